@@ -1,0 +1,30 @@
+# bistiff: every target creates .venv when absent and installs from the lock, so a fresh clone needs nothing else.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+OUT ?= runs
+export MPLBACKEND := Agg
+
+.PHONY: reproduce test bench lint clean
+
+$(STAMP): pyproject.toml requirements.lock
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements.lock
+	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+reproduce: $(STAMP)
+	$(VENV)/bin/bistiff reproduce --out $(OUT)
+
+test: $(STAMP)
+	$(PY) -m pytest -q -n 2 -p no:cacheprovider tests
+
+bench: $(STAMP)
+	$(PY) benchmarks/run.py --out $(OUT)/bench
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests benchmarks
+
+clean:
+	rm -rf $(VENV) $(OUT) build src/*.egg-info

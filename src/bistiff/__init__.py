@@ -1,0 +1,36 @@
+"""bistiff: hybrid models, simulation and optimal control of robots with clutched elastic joints.
+
+Bi-stiffness actuators (BSA), variable stiffness actuators (VSA), series elastic actuators (SEA) and a
+rigid baseline on a planar serial chain, after Ossadnik et al., "BSA - Bi-Stiffness Actuation ...",
+IROS 2022 (arXiv 2212.14741).
+"""
+
+import casadi as _ca
+
+if hasattr(_ca.GlobalOptions, "setNumpyMode"):  # keep CasADi's classic numpy interop, without the notice
+    _ca.GlobalOptions.setNumpyMode(-1)
+
+from bistiff.actuators import BsaSystem, RigidSystem, SeaSystem, System, VsaSystem
+from bistiff.hybrid.modes import Clutch, Mode, all_modes
+from bistiff.params import (
+    BsaParams,
+    ChainParams,
+    ClutchParams,
+    LinkParams,
+    SeaParams,
+    VsaParams,
+    paper_bsa,
+    paper_chain,
+    paper_sea,
+    paper_vsa,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "BsaSystem", "VsaSystem", "SeaSystem", "RigidSystem", "System",
+    "Clutch", "Mode", "all_modes",
+    "LinkParams", "ChainParams", "BsaParams", "VsaParams", "SeaParams", "ClutchParams",
+    "paper_chain", "paper_bsa", "paper_vsa", "paper_sea",
+    "__version__",
+]

@@ -1,0 +1,9 @@
+"""Robot + actuator systems: one actuator kind per file, all sharing the chain model and one interface."""
+
+from bistiff.actuators.base import System
+from bistiff.actuators.bsa import BsaSystem
+from bistiff.actuators.rigid import RigidSystem
+from bistiff.actuators.sea import SeaSystem
+from bistiff.actuators.vsa import VsaSystem
+
+__all__ = ["System", "BsaSystem", "VsaSystem", "SeaSystem", "RigidSystem"]

@@ -1,0 +1,168 @@
+"""The interface every robot + actuator system offers to the simulator, the optimiser and the analysis.
+
+A system is built once: its symbols ``x`` (state) and ``u`` (input) and, per mode, a flow map
+f_p(x, u) and a jump map g_p(x^-) into that mode, all as expanded SX CasADi Functions. Systems without
+clutches have a single mode whose jump map is the identity.
+
+Functions shared by all systems (each takes (x, u); u is unused where the quantity is a state function):
+    energy(x, u)       -> [link_kinetic, spring_kinetic, gravity_potential, spring_potential_1..n]  (J)
+    motor_power(x, u)  -> power each actuator's motor(s) put into the system, per joint (W)
+    spring_power(x, u) -> [P_out, dE_s, P_in] per joint (W), Section II-D
+    tcp(x, u)          -> [TCP position (2), TCP velocity (2), TCP speed]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from bistiff.hybrid.modes import Mode
+from bistiff.model.chain import Chain
+from bistiff.params import ChainParams
+
+__all__ = ["System", "Flow"]
+
+_FN_OPTS = {"cse": True}
+
+
+def sx_function(name: str, inputs: list, outputs: list, in_names: list[str], out_names: list[str]) -> ca.Function:
+    """An SX Function with common-subexpression elimination (the one way functions are made here)."""
+    return ca.Function(name, inputs, outputs, in_names, out_names, _FN_OPTS)
+
+
+@dataclass(frozen=True)
+class Flow:
+    """A mode of a system: its flow map and the jump map applied on entering it."""
+
+    mode: Mode | None
+    f: ca.Function  # (x, u) -> xdot
+    g: ca.Function  # x^- -> x^+
+    extra: ca.Function  # (x, u) -> constraint torques lam (n_c) or empty
+
+
+class System:
+    """Base class: subclasses set the symbols and expressions in ``__init__`` and call ``_finish``."""
+
+    kind: str = ""
+    x: ca.SX
+    u: ca.SX
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+
+    def __init__(self, chain: ChainParams):
+        self.chain_params = chain
+        self.chain = Chain(chain)
+        self.n = chain.n
+
+    # --- to be provided by subclasses -----------------------------------------------------------
+    def _q_dq(self) -> tuple[ca.SX, ca.SX]:
+        """Link angles and rates as expressions in (x, u)."""
+        raise NotImplementedError
+
+    def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+        """(spring_kinetic, spring_potential per joint, P_out per joint, dE_s per joint) in (x, u)."""
+        raise NotImplementedError
+
+    def _motor_power_expr(self) -> ca.SX:
+        raise NotImplementedError
+
+    def _flows(self) -> dict[Mode | None, Flow]:
+        raise NotImplementedError
+
+    @property
+    def hybrid(self) -> bool:
+        return self.modes[0] is not None
+
+    # --- shared ----------------------------------------------------------------------------------
+    @property
+    def nx(self) -> int:
+        return self.x.shape[0]
+
+    @property
+    def nu(self) -> int:
+        return self.u.shape[0]
+
+    @cached_property
+    def flows(self) -> dict[Mode | None, Flow]:
+        return self._flows()
+
+    @property
+    def modes(self) -> tuple[Mode | None, ...]:
+        return tuple(self.flows)
+
+    def flow(self, mode: Mode | str | None = None) -> Flow:
+        """The Flow of a mode (by Mode or name); systems without clutches take None."""
+        if isinstance(mode, str):
+            mode = Mode.parse(mode, self.n)
+        try:
+            return self.flows[mode]
+        except KeyError:
+            raise ValueError(f"mode {mode}: not a mode of the {self.kind} system") from None
+
+    @cached_property
+    def energy_names(self) -> tuple[str, ...]:
+        return ("link_kinetic", "spring_kinetic", "gravity_potential") + tuple(
+            f"spring_potential_{i + 1}" for i in range(self.n))
+
+    @cached_property
+    def energy(self) -> ca.Function:
+        q, dq = self._q_dq()
+        e_kin, e_grav = self.chain.energy(q, dq)
+        s_kin, s_pot, _, _ = self._spring_terms()
+        return sx_function("energy", [self.x, self.u], [ca.vertcat(e_kin, s_kin, e_grav, s_pot)],
+                           ["x", "u"], ["E"])
+
+    def total_energy(self, x, u=None) -> float:
+        """Total mechanical energy (J) at a numeric state."""
+        return float(ca.sum1(self.energy(x, self._u0() if u is None else u)))
+
+    @cached_property
+    def motor_power(self) -> ca.Function:
+        return sx_function("motor_power", [self.x, self.u], [self._motor_power_expr()], ["x", "u"], ["P"])
+
+    @cached_property
+    def spring_power(self) -> ca.Function:
+        _, _, p_out, des = self._spring_terms()
+        return sx_function("spring_power", [self.x, self.u], [p_out, des, p_out + des],
+                           ["x", "u"], ["P_out", "dE_s", "P_in"])
+
+    @cached_property
+    def tcp(self) -> ca.Function:
+        q, dq = self._q_dq()
+        p, _ = self.chain.tcp(q)
+        v, speed = self.chain.tcp_velocity(q, dq)
+        return sx_function("tcp", [self.x, self.u], [p, v, speed], ["x", "u"], ["p", "v", "speed"])
+
+    @cached_property
+    def link_angles(self) -> ca.Function:
+        q, dq = self._q_dq()
+        return sx_function("link_angles", [self.x, self.u], [q, dq], ["x", "u"], ["q", "dq"])
+
+    def tcp_speed(self, x, u=None) -> float:
+        return float(self.tcp(x, self._u0() if u is None else u)[2])
+
+    def _u0(self) -> np.ndarray:
+        return np.zeros(self.nu)
+
+    def rest_state(self) -> np.ndarray:
+        """At rest, springs relaxed, hanging straight down."""
+        return np.zeros(self.nx)
+
+    def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.full(self.nx, -np.inf), np.full(self.nx, np.inf)
+
+    def free_initial_states(self) -> tuple[int, ...]:
+        """Indices of initial-state components that the optimiser may choose (VSA: the stiffness)."""
+        return ()
+
+    def describe(self) -> dict:
+        """Parameters, for provenance."""
+        from bistiff.params import as_dict
+
+        return {"kind": self.kind, "chain": as_dict(self.chain_params)}

@@ -1,0 +1,103 @@
+"""A chain of n links driven by bi-stiffness actuators (Section II-A/B).
+
+State x = [theta, psi, q, dpsi, dq] in R^(5n)  (= [theta, xi, dxi], xi = [psi, q]); input u = dtheta in
+R^n (rad/s, ideal motor velocity source). Mode p fixes each clutch (DEC/SEA), constraint C_p dxi = 0.
+
+    Pi(xi) ddxi + eta(xi, dxi) + tau_k = C_p^T lam,   Pi = blkdiag(B, M(q)),  eta = [0; h(q, dq)]
+
+The spring potential is V_s = 1/2 sum K_i (theta_i - psi_i)^2, so the generalised spring force is
+tau_k = dV_s/dxi = [K (psi - theta); 0]. The paper prints tau_k = [K (theta - psi); 0], which with this
+left-hand-side placement would push psi away from theta (an unstable spring); this package uses the
+physical sign, checked by the energy tests (tests/physics/test_bsa.py::test_spring_restores).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from bistiff.actuators.base import Flow, System, sx_function
+from bistiff.hybrid.constrained import eliminate, impulsive_reset
+from bistiff.hybrid.modes import all_modes
+from bistiff.params import BsaParams, ChainParams, as_dict
+
+__all__ = ["BsaSystem"]
+
+
+class BsaSystem(System):
+    """BSA-driven chain. ``flow(mode)`` gives f_p, g_p (jump into p) and lam_p."""
+
+    kind = "bsa"
+
+    def __init__(self, chain: ChainParams, bsa: BsaParams):
+        super().__init__(chain)
+        n = self.n
+        if len(bsa.stiffness) != n:
+            raise ValueError(f"bsa.stiffness has {len(bsa.stiffness)} entries: must have one per joint ({n})")
+        self.params = bsa
+        self.theta = ca.SX.sym("theta", n)
+        self.psi = ca.SX.sym("psi", n)
+        self.dpsi = ca.SX.sym("dpsi", n)
+        self.xi = ca.vertcat(self.psi, self.chain.q)
+        self.dxi = ca.vertcat(self.dpsi, self.chain.dq)
+        self.x = ca.vertcat(self.theta, self.xi, self.dxi)
+        self.u = ca.SX.sym("dtheta", n)
+        idx = [f"{i + 1}" for i in range(n)]
+        self.state_names = tuple(
+            [f"theta{i}" for i in idx] + [f"psi{i}" for i in idx] + [f"q{i}" for i in idx]
+            + [f"dpsi{i}" for i in idx] + [f"dq{i}" for i in idx])
+        self.input_names = tuple(f"dtheta{i}" for i in idx)
+
+        self.K = ca.DM(bsa.stiffness)
+        B = ca.diag(ca.DM(bsa.spring_inertia))
+        M = self.chain.M_expr
+        self.Pi = ca.diagcat(B, M)
+        self.Pi_inv = ca.diagcat(ca.diag(1.0 / ca.DM(bsa.spring_inertia)), ca.inv(M))
+        self.eta = ca.vertcat(ca.SX.zeros(n), self.chain.h_expr)
+        self.spring_torque = self.K * (self.theta - self.psi)  # torque the spring exerts on its output
+        self.tau_k = ca.vertcat(-self.spring_torque, ca.SX.zeros(n))  # = dV_s / dxi
+
+    def _q_dq(self):
+        return self.chain.q, self.chain.dq
+
+    def _spring_terms(self):
+        s_kin = 0.5 * ca.sumsqr(ca.sqrt(ca.DM(self.params.spring_inertia)) * self.dpsi)
+        s_pot = 0.5 * self.K * (self.theta - self.psi) ** 2
+        p_out = self.spring_torque * self.dpsi  # the spring's output end moves with psi (braked: no work)
+        des = self.spring_torque * (self.u - self.dpsi)
+        return s_kin, s_pot, p_out, des
+
+    def _motor_power_expr(self):
+        return self.spring_torque * self.u
+
+    def _flows(self):
+        out = {}
+        rhs = -(self.eta + self.tau_k)
+        for mode in all_modes(self.n):
+            C = ca.DM(mode.constraint_matrix())
+            ddxi, lam = eliminate(self.Pi_inv, C, rhs)
+            dxi_plus, Lam = impulsive_reset(self.Pi_inv, C, self.dxi)
+            xdot = ca.vertcat(self.u, self.dxi, ddxi)
+            x_plus = ca.vertcat(self.theta, self.xi, dxi_plus)
+            tag = mode.name.replace("-", "_")
+            out[mode] = Flow(
+                mode=mode,
+                f=sx_function(f"f_{tag}", [self.x, self.u], [xdot], ["x", "u"], ["xdot"]),
+                g=sx_function(f"g_{tag}", [self.x], [x_plus, Lam], ["x"], ["x_plus", "Lam"]),
+                extra=sx_function(f"lam_{tag}", [self.x, self.u], [lam], ["x", "u"], ["lam"]),
+            )
+        return out
+
+    def input_bounds(self):
+        b = np.full(self.n, self.params.motor_velocity_max)
+        return -b, b
+
+    def describe(self):
+        return {**super().describe(), "bsa": as_dict(self.params)}
+
+    # Building blocks for the frictional clutch model (same expressions, no second copy).
+    def terms(self) -> ca.Function:
+        """(x) -> (Pi, Pi_inv, eta + tau_k) for the frictional contact model."""
+        return sx_function("bsa_terms", [self.x], [self.Pi, self.Pi_inv, self.eta + self.tau_k],
+                           ["x"], ["Pi", "Pi_inv", "bias"])
+

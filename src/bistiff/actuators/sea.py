@@ -1,0 +1,60 @@
+"""A chain driven by series elastic actuators of fixed stiffness (always coupled, no spring inertia).
+
+State x = [theta, q, dq] in R^(3n); input u = dtheta in R^n.   M ddq + h + K (q - theta) = 0.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from bistiff.actuators.base import Flow, System, sx_function
+from bistiff.params import ChainParams, SeaParams, as_dict
+
+__all__ = ["SeaSystem"]
+
+
+class SeaSystem(System):
+    kind = "sea"
+
+    def __init__(self, chain: ChainParams, sea: SeaParams):
+        super().__init__(chain)
+        n = self.n
+        if len(sea.stiffness) != n:
+            raise ValueError(f"sea.stiffness has {len(sea.stiffness)} entries: must have one per joint ({n})")
+        self.params = sea
+        self.theta = ca.SX.sym("theta", n)
+        self.x = ca.vertcat(self.theta, self.chain.q, self.chain.dq)
+        self.u = ca.SX.sym("dtheta", n)
+        idx = [f"{i + 1}" for i in range(n)]
+        self.state_names = tuple([f"theta{i}" for i in idx] + [f"q{i}" for i in idx] + [f"dq{i}" for i in idx])
+        self.input_names = tuple(f"dtheta{i}" for i in idx)
+        self.spring_torque = ca.DM(sea.stiffness) * (self.theta - self.chain.q)
+
+    def _q_dq(self):
+        return self.chain.q, self.chain.dq
+
+    def _spring_terms(self):
+        defl = self.theta - self.chain.q
+        s_pot = 0.5 * ca.DM(self.params.stiffness) * defl ** 2
+        p_out = self.spring_torque * self.chain.dq
+        des = self.spring_torque * (self.u - self.chain.dq)
+        return ca.SX(0), s_pot, p_out, des
+
+    def _motor_power_expr(self):
+        return self.spring_torque * self.u
+
+    def _flows(self):
+        ddq = ca.solve(self.chain.M_expr, self.spring_torque - self.chain.h_expr)
+        xdot = ca.vertcat(self.u, self.chain.dq, ddq)
+        f = sx_function("f_sea", [self.x, self.u], [xdot], ["x", "u"], ["xdot"])
+        g = sx_function("g_sea", [self.x], [self.x, ca.SX.zeros(0, 1)], ["x"], ["x_plus", "Lam"])
+        lam = sx_function("lam_sea", [self.x, self.u], [ca.SX.zeros(0, 1)], ["x", "u"], ["lam"])
+        return {None: Flow(mode=None, f=f, g=g, extra=lam)}
+
+    def input_bounds(self):
+        b = np.full(self.n, self.params.motor_velocity_max)
+        return -b, b
+
+    def describe(self):
+        return {**super().describe(), "sea": as_dict(self.params)}

@@ -1,0 +1,1 @@
+"""The paper's experiments as configs + pure run() functions that write data with provenance."""

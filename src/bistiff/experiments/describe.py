@@ -1,0 +1,27 @@
+"""A plain-data description of the paper's model: parameters, assumptions, modes, constraint matrices."""
+
+from __future__ import annotations
+
+import bistiff as b
+from bistiff.params import as_dict
+
+ASSUMPTIONS = {
+    "bsa_stiffness": "K = 100 Nm/rad per joint (not printed in the paper; the VSA's upper bound)",
+    "center_of_mass": "at mid-link; Table III inertias are about the centre of mass",
+    "gravity": "9.81 m/s^2 in the plane of motion; q = 0 hangs straight down",
+    "initial_state": "at rest, springs relaxed: theta = psi = q = 0, all velocities zero",
+    "spring_sign": "tau_k = dV/dxi = [K (psi - theta); 0] (the print has K (theta - psi), which destabilises)",
+    "joint_sticking": "with several sticking clutches their torques are solved jointly, not one by one (eq. 12)",
+}
+
+
+def describe_paper_model() -> dict:
+    chain = b.paper_chain()
+    return {
+        "bistiff_version": b.__version__,
+        "chain": as_dict(chain),
+        "bsa": as_dict(b.paper_bsa()),
+        "vsa": as_dict(b.paper_vsa()),
+        "assumptions": ASSUMPTIONS,
+        "modes": {m.name: m.constraint_matrix().tolist() for m in b.all_modes(chain.n)},
+    }

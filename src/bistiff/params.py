@@ -1,0 +1,198 @@
+"""Model parameters as frozen, validated dataclasses in SI units.
+
+Every field is validated on construction; an invalid value raises ``ValueError`` whose message names the
+field, the value and what is allowed (e.g. ``links[1].mass = -4.6: must be > 0 kg``).
+
+Defaults are the paper's Table III plus the documented assumptions for what the paper leaves open
+(see the README's assumption table): K = 100 Nm/rad, centre of mass at mid-link, g = 9.81 m/s^2.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+__all__ = [
+    "LinkParams",
+    "ChainParams",
+    "BsaParams",
+    "VsaParams",
+    "SeaParams",
+    "ClutchParams",
+    "paper_chain",
+    "paper_bsa",
+    "paper_vsa",
+    "paper_sea",
+    "as_dict",
+]
+
+
+def _check(owner: str, name: str, value: float, *, low: float | None = None, strict: bool = True,
+           high: float | None = None, unit: str = "") -> None:
+    """Raise ValueError naming ``owner.name`` unless ``value`` is a finite real within the bounds."""
+    label = f"{owner}.{name}" if owner else name
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{label} = {value!r}: must be a number")
+    if not math.isfinite(value):
+        raise ValueError(f"{label} = {value}: must be finite")
+    unit_s = f" {unit}" if unit else ""
+    if low is not None:
+        if strict and not value > low:
+            raise ValueError(f"{label} = {value}: must be > {low:g}{unit_s}")
+        if not strict and not value >= low:
+            raise ValueError(f"{label} = {value}: must be >= {low:g}{unit_s}")
+    if high is not None and not value <= high:
+        raise ValueError(f"{label} = {value}: must be <= {high:g}{unit_s}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinkParams:
+    """One rigid link of a planar serial chain."""
+
+    mass: float  # kg
+    length: float  # m, joint-to-joint (or joint-to-TCP for the last link)
+    inertia: float  # kg m^2, about the link's centre of mass, out of the plane
+    com: float | None = None  # m, distance of the centre of mass from the proximal joint; None = length / 2
+    label: str = "link"
+
+    def __post_init__(self) -> None:
+        _check(self.label, "mass", self.mass, low=0.0, unit="kg")
+        _check(self.label, "length", self.length, low=0.0, unit="m")
+        _check(self.label, "inertia", self.inertia, low=0.0, strict=False, unit="kg m^2")
+        if self.com is not None:
+            _check(self.label, "com", self.com, low=0.0, strict=False, high=self.length, unit="m")
+
+    @property
+    def com_distance(self) -> float:
+        """Distance from the proximal joint to the centre of mass, m."""
+        return self.length / 2 if self.com is None else float(self.com)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ChainParams:
+    """A planar serial chain of revolute joints hanging in gravity (q = 0: straight down)."""
+
+    links: tuple[LinkParams, ...]
+    gravity: float = 9.81  # m/s^2, in the plane of motion, pointing down
+
+    def __post_init__(self) -> None:
+        if len(self.links) < 1:
+            raise ValueError("links = []: a chain needs at least one link")
+        relabelled = tuple(
+            link if link.label == f"links[{i}]" else LinkParams(
+                mass=link.mass, length=link.length, inertia=link.inertia, com=link.com, label=f"links[{i}]")
+            for i, link in enumerate(self.links))
+        object.__setattr__(self, "links", relabelled)
+        _check("", "gravity", self.gravity, low=0.0, strict=False, unit="m/s^2")
+
+    @property
+    def n(self) -> int:
+        """Number of joints (= links)."""
+        return len(self.links)
+
+
+def _per_joint(owner: str, name: str, values: tuple[float, ...], n: int | None, **bounds) -> tuple[float, ...]:
+    vals = tuple(values)
+    if n is not None and len(vals) != n:
+        raise ValueError(f"{owner}.{name} has {len(vals)} entries: must have one per joint ({n})")
+    for i, v in enumerate(vals):
+        _check(owner, f"{name}[{i}]", v, **bounds)
+    return tuple(float(v) for v in vals)
+
+
+@dataclass(frozen=True, kw_only=True)
+class BsaParams:
+    """Bi-stiffness actuators, one per joint: motor -> spring (K) -> spring inertia J_s -> clutch."""
+
+    stiffness: tuple[float, ...]  # Nm/rad, K_i
+    spring_inertia: tuple[float, ...]  # kg m^2, J_s,i
+    motor_velocity_max: float = 2.0  # rad/s, |dtheta_i| bound
+
+    def __post_init__(self) -> None:
+        n = len(self.stiffness)
+        object.__setattr__(self, "stiffness",
+                           _per_joint("bsa", "stiffness", self.stiffness, None, low=0.0, unit="Nm/rad"))
+        object.__setattr__(self, "spring_inertia",
+                           _per_joint("bsa", "spring_inertia", self.spring_inertia, n, low=0.0, unit="kg m^2"))
+        _check("bsa", "motor_velocity_max", self.motor_velocity_max, low=0.0, unit="rad/s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SeaParams:
+    """Series elastic actuators with fixed stiffness, always coupled to the link."""
+
+    stiffness: tuple[float, ...]  # Nm/rad
+    motor_velocity_max: float = 2.0  # rad/s
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "stiffness",
+                           _per_joint("sea", "stiffness", self.stiffness, None, low=0.0, unit="Nm/rad"))
+        _check("sea", "motor_velocity_max", self.motor_velocity_max, low=0.0, unit="rad/s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class VsaParams:
+    """Variable stiffness actuators: motor position and stiffness are both velocity-controlled."""
+
+    stiffness_min: float = 0.0  # Nm/rad
+    stiffness_max: float = 100.0  # Nm/rad
+    stiffness_rate_max: float = 650.0  # Nm/(rad s)
+    motor_velocity_max: float = 2.0  # rad/s
+
+    def __post_init__(self) -> None:
+        _check("vsa", "stiffness_min", self.stiffness_min, low=0.0, strict=False, unit="Nm/rad")
+        _check("vsa", "stiffness_max", self.stiffness_max, low=self.stiffness_min, unit="Nm/rad")
+        _check("vsa", "stiffness_rate_max", self.stiffness_rate_max, low=0.0, unit="Nm/(rad s)")
+        _check("vsa", "motor_velocity_max", self.motor_velocity_max, low=0.0, unit="rad/s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ClutchParams:
+    """Friction-disc clutches of the switch-and-hold mechanism (Section II-E)."""
+
+    torque_max: float = 30.0  # Nm, M_max: capacity when fully engaged
+    t_separate: float = 0.02  # s, ramp from M_max down to 0
+    t_connect: float = 0.02  # s, ramp from 0 up to M_max
+
+    def __post_init__(self) -> None:
+        _check("clutch", "torque_max", self.torque_max, low=0.0, unit="Nm")
+        _check("clutch", "t_separate", self.t_separate, low=0.0, strict=False, unit="s")
+        _check("clutch", "t_connect", self.t_connect, low=0.0, strict=False, unit="s")
+
+
+def paper_chain(*, gravity: float = 9.81) -> ChainParams:
+    """The double pendulum of Table III (centres of mass at mid-link: an assumption)."""
+    return ChainParams(links=(
+        LinkParams(mass=5.0, length=0.34, inertia=0.0453),
+        LinkParams(mass=4.6, length=0.34, inertia=0.0492),
+    ), gravity=gravity)
+
+
+def paper_bsa(*, stiffness: float = 100.0) -> BsaParams:
+    """Two BSAs: J_s = 0.001 kg m^2 (Table III), K = 100 Nm/rad (assumed: not printed)."""
+    return BsaParams(stiffness=(stiffness, stiffness), spring_inertia=(0.001, 0.001))
+
+
+def paper_vsa() -> VsaParams:
+    """Two VSAs: K in [0, 100] Nm/rad, |dK| <= 650 Nm/(rad s) (Section III-C)."""
+    return VsaParams()
+
+
+def paper_sea(*, stiffness: float = 100.0) -> SeaParams:
+    """Two SEAs with the BSA's default stiffness."""
+    return SeaParams(stiffness=(stiffness, stiffness))
+
+
+def as_dict(obj) -> dict:
+    """Plain-data view of a parameter dataclass (for summary.json)."""
+    out = {}
+    for f in fields(obj):
+        v = getattr(obj, f.name)
+        if isinstance(v, tuple) and v and hasattr(v[0], "__dataclass_fields__"):
+            out[f.name] = [as_dict(x) for x in v]
+        elif isinstance(v, tuple):
+            out[f.name] = list(v)
+        else:
+            out[f.name] = v
+    return out
+

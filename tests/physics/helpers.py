@@ -1,0 +1,21 @@
+"""Independent tools for the physics tests: a scipy integrator and symbolic time derivatives."""
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+
+def integrate(f: ca.Function, x0, u, t_end: float, rtol: float = 1e-12, atol: float = 1e-12):
+    """Integrate xdot = f(x, u) with constant u by scipy's DOP853 (not the package's simulator)."""
+    u = np.asarray(u, float)
+    sol = solve_ivp(lambda t, x: np.asarray(f(x, u)).ravel(), (0.0, t_end), np.asarray(x0, float),
+                    method="DOP853", rtol=rtol, atol=atol, dense_output=False)
+    assert sol.success, sol.message
+    return sol.t, sol.y.T
+
+
+def energy_rate(system, f: ca.Function) -> ca.Function:
+    """dE/dt = dE/dx f(x, u) for constant u, built symbolically from the system's energy function."""
+    E = ca.sum1(system.energy(system.x, system.u))
+    dE = ca.jtimes(E, system.x, f(system.x, system.u))
+    return ca.Function("dE", [system.x, system.u], [dE])

@@ -1,0 +1,84 @@
+"""M(q) of the planar chain: symmetric positive definite, and equal to the hand-derived 2-link closed form."""
+
+import math
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+import bistiff as b
+from bistiff.model import Chain
+
+angles = st.floats(-math.pi, math.pi)
+positive = st.floats(0.05, 10.0)
+
+
+def closed_form_M(p: b.ChainParams, q2: float) -> np.ndarray:
+    """Two-link planar arm, relative angles, inertias about the centres of mass (textbook form)."""
+    l1 = p.links[0].length
+    m1, m2 = p.links[0].mass, p.links[1].mass
+    c1, c2 = p.links[0].com_distance, p.links[1].com_distance
+    J1, J2 = p.links[0].inertia, p.links[1].inertia
+    m11 = J1 + J2 + m1 * c1**2 + m2 * (l1**2 + c2**2 + 2 * l1 * c2 * math.cos(q2))
+    m12 = J2 + m2 * (c2**2 + l1 * c2 * math.cos(q2))
+    m22 = J2 + m2 * c2**2
+    return np.array([[m11, m12], [m12, m22]])
+
+
+def closed_form_h(p: b.ChainParams, q, dq) -> np.ndarray:
+    l1 = p.links[0].length
+    m1, m2 = p.links[0].mass, p.links[1].mass
+    c1, c2 = p.links[0].com_distance, p.links[1].com_distance
+    g = p.gravity
+    s2 = math.sin(q[1])
+    hc = m2 * l1 * c2 * s2
+    cor = np.array([-hc * (2 * dq[0] * dq[1] + dq[1] ** 2), hc * dq[0] ** 2])
+    grav = np.array([
+        (m1 * c1 + m2 * l1) * g * math.sin(q[0]) + m2 * c2 * g * math.sin(q[0] + q[1]),
+        m2 * c2 * g * math.sin(q[0] + q[1]),
+    ])
+    return cor + grav
+
+
+@st.composite
+def chains(draw, n=None):
+    n = draw(st.integers(1, 4)) if n is None else n
+    links = tuple(
+        b.LinkParams(mass=draw(positive), length=draw(st.floats(0.1, 1.0)), inertia=draw(st.floats(0.0, 0.5)))
+        for _ in range(n))
+    return b.ChainParams(links=links, gravity=draw(st.floats(0.0, 20.0)))
+
+
+@given(chains(), st.data())
+def test_mass_matrix_symmetric_positive_definite(params, data):
+    chain = Chain(params)
+    q = data.draw(st.lists(angles, min_size=params.n, max_size=params.n))
+    M = np.asarray(chain.M(q))
+    assert np.allclose(M, M.T, atol=1e-14)
+    assert np.linalg.eigvalsh(M).min() > 0
+
+
+@given(chains(n=2), angles, angles, st.floats(-20, 20), st.floats(-20, 20))
+def test_two_link_matches_closed_form(params, q1, q2, dq1, dq2):
+    chain = Chain(params)
+    M = np.asarray(chain.M([q1, q2]))
+    np.testing.assert_allclose(M, closed_form_M(params, q2), rtol=1e-12, atol=1e-12)
+    h = np.asarray(chain.h([q1, q2], [dq1, dq2])).ravel()
+    np.testing.assert_allclose(h, closed_form_h(params, [q1, q2], [dq1, dq2]), rtol=1e-10, atol=1e-9)
+
+
+def test_tcp_hangs_down_at_rest():
+    chain = Chain(b.paper_chain())
+    p, J = chain.tcp([0.0, 0.0])
+    np.testing.assert_allclose(np.asarray(p).ravel(), [0.0, -0.68], atol=1e-15)
+    # at q = 0 a positive dq1 moves the TCP in +x at speed (l1 + l2) dq1
+    np.testing.assert_allclose(np.asarray(J), [[0.68, 0.34], [0.0, 0.0]], atol=1e-15)
+
+
+def test_tcp_speed_is_norm_of_jacobian_times_rate():
+    chain = Chain(b.paper_chain())
+    q, dq = [0.3, -1.1], [2.0, -5.0]
+    _, J = chain.tcp(q)
+    v, speed = chain.tcp_velocity(q, dq)
+    np.testing.assert_allclose(np.asarray(v).ravel(), np.asarray(J) @ dq, atol=1e-13)
+    assert float(speed) == np.linalg.norm(np.asarray(J) @ dq)
