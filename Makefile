@@ -21,7 +21,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q -n 2 -p no:cacheprovider tests
 
 bench: $(STAMP)
-	$(PY) benchmarks/run.py --out $(OUT)/bench
+	$(PY) -m benchmarks.run --out $(OUT)/bench
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks

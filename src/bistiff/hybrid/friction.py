@@ -1,0 +1,132 @@
+"""Frictional contact model of the switch-and-hold mechanism (Section II-E, eqs. 11-14, Table II).
+
+Each joint i has two friction-disc clutches: a brake (gap velocity g = dpsi_i, the paper's A and C) and a
+coupling (g = dpsi_i - dq_i, the paper's B and D); clutch order is [brake_1, coupling_1, brake_2, ...],
+lettered A, B, C, D, ... With Gamma_j = dg_j/dxi (constant) and a stick set S (the others slip, D):
+
+    Pi ddxi + eta + tau_k = Gamma_S^T zeta_S + Gamma_D^T zeta_D                              (11)
+    zeta_D,j = -s_j M_j(t)   (Coulomb, s_j = sign of the slip velocity g_j)                 (13)
+    Gamma_S Pi^-1 Gamma_S^T zeta_S = Gamma_S Pi^-1 (eta + tau_k - Gamma_D^T zeta_D)          (12, jointly)
+
+Eq. (12) as printed gives each sticking torque alone; with two sticking clutches that ignores their
+coupling through Pi^-1, so here all sticking torques are solved from one linear system.
+"""
+
+from __future__ import annotations
+
+import string
+from dataclasses import dataclass
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from bistiff.actuators.base import sx_function
+from bistiff.actuators.bsa import BsaSystem
+from bistiff.hybrid.modes import Clutch, Mode
+
+__all__ = ["FrictionModel", "clutch_names", "TABLE_II", "stick_set_name"]
+
+
+def clutch_names(n: int) -> tuple[str, ...]:
+    """A, B, C, D, ... for 2n clutches (brake, coupling per joint)."""
+    letters = string.ascii_uppercase
+    return tuple(letters[j] if j < 26 else f"K{j}" for j in range(2 * n))
+
+
+# Table II: the nine modes of the paper, by their stick sets.
+TABLE_II = {
+    frozenset(): 1, frozenset("A"): 2, frozenset("B"): 3, frozenset("C"): 4, frozenset("D"): 5,
+    frozenset("AC"): 6, frozenset("AD"): 7, frozenset("BC"): 8, frozenset("BD"): 9,
+}
+
+
+def stick_set_name(names: tuple[str, ...], mask: int) -> str:
+    """'{A,C}' for the stick set of a bitmask."""
+    return "{" + ",".join(nm for j, nm in enumerate(names) if mask >> j & 1) + "}"
+
+
+def mode_stick_mask(mode: Mode) -> int:
+    """The clutches an ideal mode engages: DEC -> brake, SEA -> coupling."""
+    mask = 0
+    for i, c in enumerate(mode.clutches):
+        mask |= 1 << (2 * i + (1 if c is Clutch.SEA else 0))
+    return mask
+
+
+@dataclass(frozen=True)
+class StickFunctions:
+    """Numeric functions of one stick set."""
+
+    mask: int
+    f: ca.Function  # (x, u, Mcap, s) -> (z_dot = [xdot; P_motor; P_friction], zeta, g)
+
+
+class FrictionModel:
+    """The BSA system with 2n friction clutches. Uses the BSA's own Pi, eta, tau_k (no second copy)."""
+
+    def __init__(self, bsa: BsaSystem):
+        self.bsa = bsa
+        n = bsa.n
+        self.n = n
+        self.names = clutch_names(n)
+        G = np.zeros((2 * n, 2 * n))
+        for i in range(n):
+            G[2 * i, i] = 1.0  # brake: g = dpsi_i
+            G[2 * i + 1, i] = 1.0  # coupling: g = dpsi_i - dq_i
+            G[2 * i + 1, n + i] = -1.0
+        self.Gamma = G
+        self.Mcap = ca.SX.sym("Mcap", 2 * n)
+        self.s = ca.SX.sym("s", 2 * n)
+        self._cache: dict[int, StickFunctions] = {}
+
+    @cached_property
+    def gap(self) -> ca.Function:
+        return sx_function("gap", [self.bsa.x], [ca.DM(self.Gamma) @ self.bsa.dxi], ["x"], ["g"])
+
+    def stick(self, mask: int) -> StickFunctions:
+        """Dynamics with the clutches of ``mask`` sticking and the others slipping with directions s."""
+        if mask not in self._cache:
+            self._cache[mask] = self._build(mask)
+        return self._cache[mask]
+
+    def _build(self, mask: int) -> StickFunctions:
+        b = self.bsa
+        n2 = 2 * self.n
+        S = [j for j in range(n2) if mask >> j & 1]
+        D = [j for j in range(n2) if not mask >> j & 1]
+        G = ca.DM(self.Gamma)
+        bias = b.eta + b.tau_k
+        zeta = ca.SX.zeros(n2)
+        force = -bias
+        if D:
+            zD = -self.s[D] * self.Mcap[D]
+            force = force + G[D, :].T @ zD
+            for k, j in enumerate(D):
+                zeta[j] = zD[k]
+        if S:
+            GS = G[S, :]
+            A = GS @ b.Pi_inv @ GS.T
+            zS = -ca.solve(A, GS @ b.Pi_inv @ force)
+            force = force + GS.T @ zS
+            for k, j in enumerate(S):
+                zeta[j] = zS[k]
+        ddxi = b.Pi_inv @ force
+        g = G @ b.dxi
+        xdot = ca.vertcat(b.u, b.dxi, ddxi)
+        p_motor = ca.sum1(b.spring_torque * b.u)
+        p_fric = -ca.dot(zeta[D], g[D]) if D else ca.SX(0)  # = sum M_j |g_j| >= 0 while slipping
+        f = sx_function(f"friction_{mask}", [b.x, b.u, self.Mcap, self.s],
+                        [ca.vertcat(xdot, p_motor, p_fric), zeta, g], ["x", "u", "Mcap", "s"],
+                        ["z_dot", "zeta", "g"])
+        return StickFunctions(mask=mask, f=f)
+
+    def project(self, mask: int) -> ca.Function:
+        """Velocity projection enforcing Gamma_S dxi = 0 (for exact sticking at a located zero crossing)."""
+        from bistiff.hybrid.constrained import impulsive_reset
+
+        b = self.bsa
+        S = [j for j in range(2 * self.n) if mask >> j & 1]
+        G = ca.DM(self.Gamma)[S, :] if S else ca.DM.zeros(0, 2 * self.n)
+        dxi_plus, _ = impulsive_reset(b.Pi_inv, G, b.dxi)
+        return sx_function(f"stick_project_{mask}", [b.x], [ca.vertcat(b.theta, b.xi, dxi_plus)], ["x"], ["x_plus"])

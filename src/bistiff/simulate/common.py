@@ -1,0 +1,81 @@
+"""Pieces shared by the ideal and the frictional simulators: numeric functions per system, sample columns."""
+
+from __future__ import annotations
+
+import weakref
+
+import casadi as ca
+import numpy as np
+
+from bistiff.actuators.base import System, sx_function
+from bistiff.simulate.fast import FastFunction
+
+__all__ = ["numeric", "columns_for", "DEFAULT_RTOL", "DEFAULT_ATOL"]
+
+DEFAULT_RTOL = 1e-10
+DEFAULT_ATOL = 1e-11
+
+_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+class Numeric:
+    """Fast numeric versions of a system's symbolic functions, made once per system."""
+
+    def __init__(self, system: System):
+        self.system = system
+        x, u = system.x, system.u
+        E = system.energy(x, u)
+        p, v, speed = system.tcp(x, u)
+        P = system.motor_power(x, u)
+        Pout, dEs, Pin = system.spring_power(x, u)
+        self.observe = FastFunction(sx_function(
+            "observe", [x, u], [E, ca.vertcat(p, v, speed), P, Pout, Pin], ["x", "u"],
+            ["E", "tcp", "P", "P_out", "P_in"]))
+        self._flows: dict = {}
+        self._jumps: dict = {}
+
+    def flow_with_work(self, mode) -> FastFunction:
+        """(x, u) -> [xdot; total motor power] for a mode: the motor work is integrated as a quadrature."""
+        if mode not in self._flows:
+            s = self.system
+            xdot = s.flow(mode).f(s.x, s.u)
+            P = ca.sum1(s.motor_power(s.x, s.u))
+            self._flows[mode] = FastFunction(
+                sx_function("f_work", [s.x, s.u], [ca.vertcat(xdot, P)], ["x", "u"], ["z"]))
+        return self._flows[mode]
+
+    def jump(self, mode) -> FastFunction:
+        if mode not in self._jumps:
+            self._jumps[mode] = FastFunction(self.system.flow(mode).g)
+        return self._jumps[mode]
+
+
+def numeric(system: System) -> Numeric:
+    try:
+        return _CACHE[system]
+    except KeyError:
+        _CACHE[system] = nm = Numeric(system)
+        return nm
+
+
+def columns_for(system: System, xs: np.ndarray, us: np.ndarray) -> dict[str, np.ndarray]:
+    """Named columns for samples xs (K, nx), us (K, nu): states, inputs, energies, TCP, powers."""
+    obs = numeric(system).observe
+    rows = [obs(x, u) for x, u in zip(xs, us, strict=True)]
+    cols: dict[str, np.ndarray] = {}
+    for j, name in enumerate(system.state_names):
+        cols[name] = xs[:, j].copy()
+    for j, name in enumerate(system.input_names):
+        cols[name] = us[:, j].copy()
+    E = np.array([r[0] for r in rows])
+    for j, name in enumerate(system.energy_names):
+        cols[f"E_{name}"] = E[:, j]
+    cols["E_total"] = E.sum(axis=1)
+    tcp = np.array([r[1] for r in rows])
+    cols["tcp_x"], cols["tcp_y"], cols["tcp_vx"], cols["tcp_vy"], cols["v_tcp"] = tcp.T
+    n = system.n
+    for name, idx in (("P_motor", 2), ("P_out", 3), ("P_in", 4)):
+        arr = np.array([r[idx] for r in rows]).reshape(-1, n)
+        for i in range(n):
+            cols[f"{name}{i + 1}"] = arr[:, i]
+    return cols

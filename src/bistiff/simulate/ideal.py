@@ -1,0 +1,139 @@
+"""Event-driven simulation of the switched-impulsive system (eq. 8) with commanded switching times.
+
+Each mode's flow map is integrated with an adaptive 8th-order Runge-Kutta method (DOP853) from one
+breakpoint (a control-grid time or a switching time) to the next, so no discontinuity ever lies inside an
+integration step; at a switching time the jump map of the new mode (eq. 7) is applied exactly once.
+The motor work is integrated alongside the state, so the energy balance E(t) - E(0) = W_motor(t) +
+sum(impact losses) can be checked on the output.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from bistiff.actuators.base import System
+from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for, numeric
+from bistiff.simulate.inputs import Controls, Schedule
+from bistiff.simulate.trajectory import Event, Segment, Trajectory
+
+__all__ = ["simulate"]
+
+
+def simulate(system: System, x0, controls: Controls, schedule: Schedule | None = None, *,
+             t_end: float | None = None, samples_per_interval: int = 8,
+             rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL) -> Trajectory:
+    """Simulate ``system`` from ``x0`` under ``controls`` and a switching ``schedule``.
+
+    Parameters
+    ----------
+    x0 : (nx,) initial state; the initial mode's jump map is applied to it (a no-op for a consistent state).
+    controls : piecewise controls; their grid sets the default horizon [t_0, t_N].
+    schedule : [(t, mode), ...] with the first time equal to t_0; required for clutched (BSA) systems.
+    samples_per_interval : output samples inside each control interval (plus its ends).
+    """
+    t0 = float(controls.times[0])
+    t_end = float(controls.times[-1]) if t_end is None else float(t_end)
+    if not t_end > t0:
+        raise ValueError(f"t_end = {t_end}: must be > the first control time {t0}")
+    if controls.nu != system.nu:
+        raise ValueError(f"controls have {controls.nu} inputs: the {system.kind} system takes {system.nu}")
+    if system.hybrid:
+        if schedule is None:
+            raise ValueError(f"the {system.kind} system needs a switching schedule")
+        if schedule.times[0] != t0:
+            raise ValueError(f"schedule starts at {schedule.times[0]}: must start at the first control time {t0}")
+        for t, m in schedule.entries:
+            system.flow(m)  # validates the mode against the system
+            if not t0 <= t <= t_end:
+                raise ValueError(f"switching time {t} lies outside [{t0}, {t_end}]")
+        switches = list(schedule.entries)
+    else:
+        if schedule is not None and len(schedule.entries) > 1:
+            raise ValueError(f"the {system.kind} system has no clutches to switch")
+        switches = [(t0, None)]
+    x = np.asarray(x0, float).ravel()
+    if x.size != system.nx:
+        raise ValueError(f"x0 has {x.size} entries: the {system.kind} system has {system.nx} states")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x0 must be finite")
+
+    nm = numeric(system)
+    breaks = sorted({t0, t_end, *[t for t in controls.times if t0 < t < t_end],
+                     *[t for t, _ in switches[1:] if t < t_end]})
+    switch_at = {t: m for t, m in switches}
+    mode = switches[0][1]
+    x = _apply_jump(nm, mode, x)
+    work = 0.0
+    ts, xs, us, modes, ws = [], [], [], [], []
+    segments, events = [], []
+    for a, b in zip(breaks[:-1], breaks[1:], strict=True):
+        if a in switch_at and a != t0:
+            new = switch_at[a]
+            e_before = system.total_energy(x, controls(a))
+            x = _apply_jump(nm, new, x)
+            dE = system.total_energy(x, controls(a)) - e_before
+            events.append(Event(t=a, kind="switch", detail=f"{mode} -> {new}", energy_jump=dE))
+            mode = new
+        k = controls.interval(0.5 * (a + b))
+        u_of = controls.on_interval(k)
+        f = nm.flow_with_work(mode)
+        z0 = np.append(x, work)
+        sol = solve_ivp(lambda t, z, f=f, u_of=u_of: f(z[:-1], u_of(t))[0], (a, b), z0, method="DOP853",
+                        rtol=rtol, atol=atol, dense_output=True)
+        if not sol.success:
+            raise RuntimeError(f"integration failed in mode {mode} on [{a}, {b}]: {sol.message}")
+        n_s = max(2, int(np.ceil(samples_per_interval * (b - a) / _interval_len(controls, k))) + 1)
+        tt = np.linspace(a, b, n_s)
+        zz = sol.sol(tt).T
+        zz[0], zz[-1] = z0, sol.y[:, -1]
+        ts.append(tt)
+        xs.append(zz[:, :-1])
+        ws.append(zz[:, -1])
+        us.append(np.array([u_of(t) for t in tt]))
+        modes.extend([_name(mode, system)] * n_s)
+        segments.append(Segment(a, b, _name(mode, system)))
+        x, work = sol.y[:-1, -1], sol.y[-1, -1]
+
+    t = np.concatenate(ts)
+    X, U = np.vstack(xs), np.vstack(us)
+    cols = columns_for(system, X, U)
+    cols["W_motor"] = np.concatenate(ws)
+    losses = np.zeros_like(t)
+    for ev in events:
+        losses[t >= ev.t] += ev.energy_jump
+        # the sample at the switch instant that belongs to the segment before it has not jumped yet
+    _fix_pre_jump_samples(t, modes, losses, events)
+    cols["E_impacts"] = losses
+    return Trajectory(t=t, columns=cols, mode=tuple(modes), segments=tuple(_merge(segments)),
+                      events=tuple(events), meta={"system": system.kind, "rtol": rtol, "atol": atol})
+
+
+def _apply_jump(nm, mode, x):
+    return nm.jump(mode)(x)[0]
+
+
+def _interval_len(controls: Controls, k: int) -> float:
+    return float(controls.times[k + 1] - controls.times[k])
+
+
+def _name(mode, system) -> str:
+    return mode.name if mode is not None else system.kind.upper()
+
+
+def _merge(segments: list[Segment]) -> list[Segment]:
+    out: list[Segment] = []
+    for s in segments:
+        if out and out[-1].mode == s.mode and out[-1].t_end == s.t_start:
+            out[-1] = Segment(out[-1].t_start, s.t_end, s.mode)
+        else:
+            out.append(s)
+    return out
+
+
+def _fix_pre_jump_samples(t, modes, losses, events):
+    """At a switch time two samples share t: the first (old mode) is before the jump."""
+    for ev in events:
+        idx = np.flatnonzero(t == ev.t)
+        if idx.size >= 2:
+            losses[idx[0]] -= ev.energy_jump

@@ -1,0 +1,95 @@
+"""Inputs to a simulation: piecewise controls over given intervals and a switching schedule."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bistiff.hybrid.modes import Mode
+
+__all__ = ["Controls", "Schedule"]
+
+
+@dataclass(frozen=True)
+class Controls:
+    """Piecewise controls on a grid t_0 < t_1 < ... < t_N.
+
+    ``hold="constant"``: ``values`` has shape (N, nu), value k holds on [t_k, t_k+1).
+    ``hold="linear"``: ``values`` has shape (N + 1, nu), linear interpolation between grid points.
+    """
+
+    times: np.ndarray
+    values: np.ndarray
+    hold: str = "constant"
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.times, float).ravel()
+        v = np.atleast_2d(np.asarray(self.values, float))
+        if self.hold not in ("constant", "linear"):
+            raise ValueError(f"controls.hold = {self.hold!r}: must be 'constant' or 'linear'")
+        if t.size < 2 or not np.all(np.diff(t) > 0):
+            raise ValueError("controls.times: need at least two strictly increasing times")
+        want = t.size - 1 if self.hold == "constant" else t.size
+        if v.shape[0] != want:
+            raise ValueError(f"controls.values has {v.shape[0]} rows: {self.hold} hold on {t.size} times needs {want}")
+        if not np.all(np.isfinite(v)) or not np.all(np.isfinite(t)):
+            raise ValueError("controls: times and values must be finite")
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "values", v)
+
+    @classmethod
+    def constant(cls, value, t_end: float, t_start: float = 0.0) -> Controls:
+        return cls(np.array([t_start, t_end]), np.atleast_2d(np.asarray(value, float)))
+
+    @property
+    def nu(self) -> int:
+        return self.values.shape[1]
+
+    def interval(self, t: float) -> int:
+        """Index k of the interval [t_k, t_k+1) holding t (the last interval includes its end)."""
+        k = int(np.searchsorted(self.times, t, side="right")) - 1
+        return min(max(k, 0), self.times.size - 2)
+
+    def on_interval(self, k: int):
+        """Callable u(t) valid on interval k (no discontinuity inside)."""
+        if self.hold == "constant":
+            val = self.values[k]
+            return lambda t: val
+        t0, t1 = self.times[k], self.times[k + 1]
+        a, b = self.values[k], self.values[k + 1]
+        return lambda t: a + (b - a) * ((t - t0) / (t1 - t0))
+
+    def __call__(self, t: float) -> np.ndarray:
+        return self.on_interval(self.interval(t))(t)
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Switching schedule [(time, mode), ...]: the first entry gives the initial mode."""
+
+    entries: tuple[tuple[float, Mode], ...]
+
+    def __post_init__(self) -> None:
+        entries = tuple((float(t), m if isinstance(m, Mode) else Mode.parse(m)) for t, m in self.entries)
+        if not entries:
+            raise ValueError("schedule: needs at least the initial mode")
+        times = [t for t, _ in entries]
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise ValueError(f"schedule: switching times {times} must be strictly increasing")
+        for (_, a), (t, b) in zip(entries, entries[1:], strict=False):
+            if a == b:
+                raise ValueError(f"schedule: mode {a} at t = {t} repeats the mode before it")
+        object.__setattr__(self, "entries", entries)
+
+    @classmethod
+    def of(cls, *entries) -> Schedule:
+        return cls(tuple(entries))
+
+    @property
+    def modes(self) -> tuple[Mode, ...]:
+        return tuple(m for _, m in self.entries)
+
+    @property
+    def times(self) -> tuple[float, ...]:
+        return tuple(t for t, _ in self.entries)

@@ -1,0 +1,159 @@
+"""The event-driven simulators: closed-form cases, exact switching, energy balance, friction convergence."""
+
+import numpy as np
+import pytest
+
+import bistiff as b
+from bistiff.hybrid.friction import FrictionModel
+from bistiff.simulate import Controls, Schedule, simulate
+from bistiff.simulate.clutch_commands import ClutchCommands
+from bistiff.simulate.friction import simulate_friction
+
+PAPER = Schedule.of((0.0, "SEA-DEC"), (0.157, "DEC-SEA"))
+
+
+def bang(n_int=40, t_f=0.2, u=(2.0, -2.0)):
+    return Controls(np.linspace(0, t_f, n_int + 1), np.tile(u, (n_int, 1)))
+
+
+def test_sea_harmonic_oscillator_closed_form():
+    """One link, no gravity, motor at rest: q(t) = q0 cos(w t), w = sqrt(K / (J + m c^2))."""
+    chain = b.ChainParams(links=(b.LinkParams(mass=1.0, length=0.5, inertia=0.01),), gravity=0.0)
+    sea = b.SeaSystem(chain, b.SeaParams(stiffness=(4.0,)))
+    tr = simulate(sea, [0.0, 0.1, 0.0], Controls.constant([0.0], 2.0), samples_per_interval=200)
+    w = np.sqrt(4.0 / (0.01 + 0.25**2))
+    np.testing.assert_allclose(tr["q1"], 0.1 * np.cos(w * tr.t), atol=1e-9)
+
+
+def test_bsa_single_joint_sea_mode_oscillator():
+    """One BSA joint in SEA mode: the spring inertia adds to the link inertia."""
+    chain = b.ChainParams(links=(b.LinkParams(mass=1.0, length=0.5, inertia=0.01),), gravity=0.0)
+    bsa = b.BsaSystem(chain, b.BsaParams(stiffness=(4.0,), spring_inertia=(0.005,)))
+    x0 = np.array([0.0, 0.1, 0.1, 0.0, 0.0])  # theta, psi, q, dpsi, dq
+    tr = simulate(bsa, x0, Controls.constant([0.0], 1.5), Schedule.of((0.0, "SEA")))
+    w = np.sqrt(4.0 / (0.01 + 0.25**2 + 0.005))
+    np.testing.assert_allclose(tr["q1"], 0.1 * np.cos(w * tr.t), atol=1e-9)
+    np.testing.assert_allclose(tr["psi1"], tr["q1"], atol=1e-12)
+
+
+def test_switching_time_hit_exactly_and_jump_applied_once(bsa):
+    tr = simulate(bsa, np.zeros(10), bang(), PAPER)
+    assert [e.t for e in tr.events] == [0.157]
+    assert tr.mode_sequence == ("SEA-DEC", "DEC-SEA")
+    assert tr.segments[0].t_end == 0.157 and tr.segments[1].t_start == 0.157
+    after = np.flatnonzero(tr.t == 0.157)
+    assert after.size == 2  # the instant is sampled before and after the jump
+    pre, post = after
+    assert abs(tr["dpsi2"][pre]) < 1e-10 and abs(tr["dpsi2"][post]) > 0.1  # coupling impact on joint 2
+    assert abs(tr["dpsi1"][post]) < 1e-12  # braked joint 1
+    assert tr.events[0].energy_jump < 0  # an inelastic impact
+    # applying the jump once more would change nothing: dpsi2 already equals dq2
+    assert tr["dpsi2"][post] == pytest.approx(tr["dq2"][post], abs=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["bsa", "vsa", "sea"])
+def test_energy_balance_elastic_systems(kind, bsa, vsa, sea):
+    """E(t) - E(0) = motor work + impact losses along the run, for every elastic system kind."""
+    system = {"bsa": bsa, "vsa": vsa, "sea": sea}[kind]
+    rng = np.random.default_rng(3)
+    lo, hi = system.input_bounds()
+    U = rng.uniform(lo, hi, size=(20, system.nu))
+    x0 = system.rest_state()
+    if kind == "vsa":
+        x0[2:4] = 50.0
+    tr = simulate(system, x0, Controls(np.linspace(0, 0.2, 21), U), PAPER if kind == "bsa" else None)
+    bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] - tr["E_impacts"]
+    assert np.abs(bal).max() <= 1e-8
+
+
+def test_rigid_energy_balance_within_intervals(rigid):
+    """The rigid chain's input steps change its kinetic energy impulsively; within each interval of
+    constant input the energy change equals the motor work u^T h(q, u) integrated."""
+    rng = np.random.default_rng(5)
+    grid = np.linspace(0, 0.2, 11)
+    U = rng.uniform(-2, 2, size=(10, 2))
+    tr = simulate(rigid, np.zeros(2), Controls(grid, U))
+    for a, c in zip(grid[:-1], grid[1:], strict=True):
+        i = np.flatnonzero(tr.t == a)[-1]  # first sample of the interval (after the input step)
+        j = np.flatnonzero(tr.t == c)[0]  # last sample of the interval (before the next step)
+        dE = tr["E_total"][j] - tr["E_total"][i]
+        assert dE == pytest.approx(tr["W_motor"][j] - tr["W_motor"][i], abs=1e-9)
+    np.testing.assert_allclose([tr["q1"][-1], tr["q2"][-1]], np.diff(grid) @ U, atol=1e-9)  # q = integral of u
+
+
+def test_trajectory_csv_round_trip(bsa, tmp_path):
+    tr = simulate(bsa, np.zeros(10), bang(), PAPER)
+    path = tmp_path / "t.csv"
+    tr.to_csv(path)
+    header = path.read_text().splitlines()[0].split(",")
+    assert header[:3] == ["t", "mode", "theta1"] and "v_tcp" in header and "E_total" in header
+    data = np.genfromtxt(path, delimiter=",", skip_header=1, usecols=[0, header.index("v_tcp")])
+    np.testing.assert_allclose(data[:, 1], tr["v_tcp"], rtol=1e-15)
+
+
+def test_bad_schedule_rejected(bsa):
+    with pytest.raises(ValueError, match="repeats"):
+        Schedule.of((0.0, "SEA-DEC"), (0.1, "SEA-DEC"))
+    with pytest.raises(ValueError, match="outside"):
+        simulate(bsa, np.zeros(10), bang(), Schedule.of((0.0, "SEA-DEC"), (0.3, "DEC-SEA")))
+    with pytest.raises(ValueError, match="DEC or SEA"):
+        Schedule.of((0.0, "SEA-XYZ"))
+
+
+@pytest.fixture(scope="module")
+def friction(bsa):
+    return FrictionModel(bsa)
+
+
+def test_friction_energy_balance_and_modes(friction):
+    cmd = ClutchCommands.from_schedule(PAPER, b.ClutchParams(), advance=0.01)
+    tr = simulate_friction(friction, np.zeros(10), bang(), cmd)
+    bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] + tr["W_friction"] - tr["E_projections"]
+    assert np.abs(bal).max() <= 1e-6
+    assert tr.final("W_friction") > 0
+    seq = [s.mode for s in tr.segments]
+    assert seq[0] == "{B,C}" and seq[-1] == "{A,D}"  # Table II modes 8 and 7
+    assert np.all(np.diff(tr["W_friction"]) >= -1e-12)  # dissipation never negative
+
+
+def test_friction_converges_to_ideal_jumps(bsa, friction):
+    """M_max up, ramps down (M_max * ramp -> 0): the final TCP speed approaches the ideal model's."""
+    ideal = simulate(bsa, np.zeros(10), bang(), PAPER).final("v_tcp")
+    errs = []
+    for m in (300.0, 3000.0, 30000.0):
+        ramp = 0.02 * (30.0 / m) ** 2
+        cmd = ClutchCommands.from_schedule(PAPER, b.ClutchParams(torque_max=m, t_separate=ramp, t_connect=ramp))
+        errs.append(abs(simulate_friction(friction, np.zeros(10), bang(), cmd).final("v_tcp") - ideal) / ideal)
+    assert errs[-1] < 0.01
+    assert errs[0] > errs[1] > errs[2]
+
+
+def test_friction_is_deterministic(friction):
+    cmd = ClutchCommands.from_schedule(PAPER, b.ClutchParams(), advance=0.01)
+    a = simulate_friction(friction, np.zeros(10), bang(), cmd)
+    c = simulate_friction(friction, np.zeros(10), bang(), cmd)
+    np.testing.assert_array_equal(a["v_tcp"], c["v_tcp"])
+    assert a.events == c.events
+
+
+def test_friction_engaging_at_matched_speed_and_from_zero_capacity(friction):
+    """Hard cases: a clutch engaging when its gap is already zero, with capacity ramping up from zero.
+
+    At rest with the motors still, every gap is zero; the clutches that the schedule engages later start
+    from zero capacity. Nothing may fire endlessly, and the state must stay at rest.
+    """
+    still = Controls(np.linspace(0, 0.1, 11), np.zeros((10, 2)))
+    sch = Schedule.of((0.0, "SEA-DEC"), (0.05, "DEC-SEA"))
+    tr = simulate_friction(friction, np.zeros(10), still, ClutchCommands.from_schedule(sch, b.ClutchParams()))
+    np.testing.assert_allclose(tr["q1"], 0.0, atol=1e-12)
+    assert len(tr.events) < 10
+
+
+def test_friction_chatter_is_bounded(friction):
+    """A weak clutch (1 Nm) against a strong spring: many stick/slip changes, but a finite, fast run."""
+    cmd = ClutchCommands.from_schedule(PAPER, b.ClutchParams(torque_max=1.0))
+    tr = simulate_friction(friction, np.zeros(10), bang(), cmd)
+    assert tr.t[-1] == pytest.approx(0.2)
+    assert len(tr.events) > 5  # it does stick and slip repeatedly
+    bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] + tr["W_friction"] - tr["E_projections"]
+    assert np.abs(bal).max() <= 1e-6
