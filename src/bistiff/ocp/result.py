@@ -1,0 +1,156 @@
+"""Optimal-control results: immutable, queried by name, never by slicing a flat decision vector."""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bistiff.hybrid.modes import Mode
+from bistiff.simulate.inputs import Controls, Schedule
+
+__all__ = ["OcpResult", "SolveFailed", "StageSolution"]
+
+
+@dataclass(frozen=True)
+class StageSolution:
+    mode: Mode | None
+    t_start: float  # s, absolute
+    duration: float  # s
+    X: np.ndarray  # (nx, N + 1) states at the interval boundaries
+    Xc: np.ndarray  # (nx, N d) states at the collocation points
+    U: np.ndarray  # (nu, N) controls, constant per interval
+
+    @property
+    def N(self) -> int:
+        return self.U.shape[1]
+
+    @property
+    def grid(self) -> np.ndarray:
+        return self.t_start + self.duration * np.arange(self.N + 1) / self.N
+
+
+@dataclass(frozen=True)
+class OcpResult:
+    """The solution of an OcpProblem by a method: what Ipopt said, and the trajectory it found."""
+
+    status: str  # Ipopt's return status, e.g. "Solve_Succeeded"
+    success: bool
+    iterations: int
+    solve_seconds: float  # wall time of the Ipopt call(s)
+    objective: float
+    v_tcp: float  # m/s, TCP speed at t_f of the optimised trajectory
+    effort: float  # integral of the scaled squared inputs
+    stages: tuple[StageSolution, ...]
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    tau: np.ndarray  # collocation points on [0, 1]
+    x0: np.ndarray  # the initial state (free components such as the VSA's k0 as optimised)
+    history: tuple[dict, ...] = ()  # every Ipopt call on the way (strategy steps), for the record
+
+    @property
+    def mode_sequence(self) -> tuple[str, ...]:
+        return tuple(s.mode.name if s.mode is not None else "" for s in self.stages)
+
+    @property
+    def durations(self) -> tuple[float, ...]:
+        return tuple(s.duration for s in self.stages)
+
+    @property
+    def switch_times(self) -> tuple[float, ...]:
+        """Absolute times at which a new stage (mode) starts, s."""
+        return tuple(s.t_start for s in self.stages[1:])
+
+    @property
+    def t_f(self) -> float:
+        last = self.stages[-1]
+        return last.t_start + last.duration
+
+    def controls(self) -> Controls:
+        """The optimised piecewise-constant controls on their grid, for replay."""
+        times = [self.stages[0].t_start]
+        values = []
+        for s in self.stages:
+            grid = s.grid
+            times.extend(grid[1:])
+            values.extend(s.U.T)
+        return Controls(np.array(times), np.array(values))
+
+    def schedule(self) -> Schedule | None:
+        if self.stages[0].mode is None:
+            return None
+        return Schedule(tuple((s.t_start, s.mode) for s in self.stages))
+
+    def control_rows(self) -> list[dict]:
+        rows = []
+        for s in self.stages:
+            g = s.grid
+            for j in range(s.N):
+                row = {"t_start": float(g[j]), "t_end": float(g[j + 1])}
+                if s.mode is not None:
+                    row["mode"] = s.mode.name
+                for i in range(s.U.shape[0]):
+                    row[f"u{i + 1}"] = float(s.U[i, j])
+                rows.append(row)
+        return rows
+
+    def write_controls_csv(self, path: str | Path) -> None:
+        rows = self.control_rows()
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp")
+        with tmp.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            for r in rows:
+                w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+        tmp.replace(path)
+
+    def sample(self, per_interval: int = 8) -> tuple[np.ndarray, np.ndarray, list[str]]:
+        """States on a dense grid from the collocation polynomials: (t (K,), x (K, nx), mode (K,))."""
+        pts = np.concatenate([[0.0], self.tau])
+        taus = np.linspace(0.0, 1.0, per_interval + 1)
+        L = _lagrange_basis(pts, taus)  # (len(taus), d+1)
+        ts, xs, ms = [], [], []
+        d = self.tau.size
+        for s in self.stages:
+            g = s.grid
+            for j in range(s.N):
+                Z = np.column_stack([s.X[:, j], s.Xc[:, j * d:(j + 1) * d]])
+                vals = (Z @ L.T).T
+                vals[-1] = s.X[:, j + 1]  # the continuity-enforced node
+                tt = g[j] + (g[j + 1] - g[j]) * taus
+                if j > 0:
+                    tt, vals = tt[1:], vals[1:]
+                ts.append(tt)
+                xs.append(vals)
+                ms.extend([s.mode.name if s.mode is not None else ""] * tt.size)
+        return np.concatenate(ts), np.vstack(xs), ms
+
+    def to_dict(self) -> dict:
+        return {
+            "ipopt_status": self.status, "success": self.success, "iterations": self.iterations,
+            "solve_seconds": self.solve_seconds, "objective": self.objective, "v_tcp": self.v_tcp,
+            "effort": self.effort, "mode_sequence": list(self.mode_sequence),
+            "durations": list(self.durations), "switch_times": list(self.switch_times),
+            "history": list(self.history),
+        }
+
+
+def _lagrange_basis(pts: np.ndarray, at: np.ndarray) -> np.ndarray:
+    L = np.ones((at.size, pts.size))
+    for j, pj in enumerate(pts):
+        for m, pm in enumerate(pts):
+            if m != j:
+                L[:, j] *= (at - pm) / (pj - pm)
+    return L
+
+
+class SolveFailed(RuntimeError):
+    """Ipopt did not converge. Carries Ipopt's status and the best iterate as ``result``."""
+
+    def __init__(self, result: OcpResult, hint: str = ""):
+        self.result = result
+        msg = f"Ipopt did not converge: {result.status} after {result.iterations} iterations"
+        super().__init__(msg + (f"; {hint}" if hint else ""))

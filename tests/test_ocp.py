@@ -1,0 +1,88 @@
+"""Optimal control: convergence, replay in the simulator, agreement of transcriptions, bad problems rejected."""
+
+import numpy as np
+import pytest
+
+from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort, OcpProblem, SolveFailed, solve
+from bistiff.simulate import simulate
+
+PAPER_MODES = ("SEA-DEC", "DEC-SEA")
+COARSE = Collocation(intervals=(12, 6))
+
+
+@pytest.fixture(scope="module")
+def bsa_result(bsa):
+    return solve(OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES), COARSE)
+
+
+def test_bsa_max_speed_converges_to_a_launch(bsa_result):
+    r = bsa_result
+    assert r.success and r.status == "Solve_Succeeded"
+    assert r.mode_sequence == PAPER_MODES
+    assert 0.1 < r.switch_times[0] < 0.2  # the launch comes late in the horizon (paper: 0.157 s)
+    assert r.v_tcp > 2.5
+    assert sum(r.durations) == pytest.approx(0.2, abs=1e-9)
+    lo, hi = -2.0 - 1e-7, 2.0 + 1e-7
+    assert all(lo <= u <= hi for s in r.stages for u in s.U.ravel())
+
+
+def test_replay_matches_optimiser(bsa, bsa_result):
+    """The optimal controls and switching times, fed to the simulator, give the optimiser's final speed."""
+    r = bsa_result
+    tr = simulate(bsa, r.x0, r.controls(), r.schedule())
+    assert tr.final("v_tcp") == pytest.approx(r.v_tcp, rel=5e-3)
+
+
+def test_free_durations_beat_or_match_any_fixed_switch(bsa, bsa_result):
+    """The free-duration optimum is at least as good as the fixed-switch optimum at nearby switch times."""
+    for tp in (bsa_result.switch_times[0] - 0.01, bsa_result.switch_times[0] + 0.01):
+        pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES, free_durations=False,
+                        durations=(tp, 0.2 - tp))
+        assert solve(pr, COARSE).v_tcp <= bsa_result.v_tcp + 1e-6
+
+
+def test_legendre_and_radau_agree(bsa, bsa_result):
+    radau = solve(OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES),
+                  Collocation(scheme="radau", intervals=(12, 6)))
+    assert radau.v_tcp == pytest.approx(bsa_result.v_tcp, rel=2e-3)
+    assert radau.switch_times[0] == pytest.approx(bsa_result.switch_times[0], abs=2e-3)
+
+
+def test_vsa_single_stage_with_free_initial_stiffness(vsa):
+    r = solve(OcpProblem(system=vsa, t_f=0.2, objective=MaxTcpSpeed()), Collocation(intervals=16))
+    assert r.success and r.v_tcp > 2.5
+    k = np.concatenate([r.stages[0].X[2:4].ravel(), r.stages[0].Xc[2:4].ravel()])
+    assert k.min() >= -1e-5 and k.max() <= 100 + 1e-5  # Ipopt relaxes bounds by 1e-8 relative
+    assert 0 <= r.x0[2] <= 100 and r.x0[3] <= 100
+    tr = simulate(vsa, r.x0, r.controls())
+    assert tr.final("v_tcp") == pytest.approx(r.v_tcp, rel=5e-3)
+
+
+def test_min_effort_reaches_target(bsa):
+    pr = OcpProblem(system=bsa, t_f=0.3, objective=MinEffort(target_speed=2.0), modes=PAPER_MODES)
+    r = solve(pr, COARSE)
+    assert r.success
+    assert r.v_tcp == pytest.approx(2.0, abs=1e-6)
+    assert r.effort < 0.3  # less than full-range inputs throughout (2 inputs x 0.3 s x 1)
+
+
+def test_failure_reported_with_ipopt_status(bsa):
+    pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES)
+    with pytest.raises(SolveFailed, match="Maximum_Iterations_Exceeded") as info:
+        solve(pr, COARSE, IpoptOptions(max_iter=2), strategy="direct")
+    assert info.value.result.status == "Maximum_Iterations_Exceeded"
+    r = solve(pr, COARSE, IpoptOptions(max_iter=2), strategy="direct", throw=False)
+    assert not r.success and r.iterations == 2
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"t_f": -1.0}, "t_f"),
+    ({"modes": ("SEA-DEC", "SEA-DEC")}, "follows itself"),
+    ({"modes": ("SEA-FOO",)}, "DEC or SEA"),
+    ({"modes": ("SEA",)}, "names 1 joints"),
+    ({"free_durations": False, "durations": (0.1, 0.2)}, "sum to t_f"),
+])
+def test_bad_problems_rejected(bsa, kwargs, message):
+    base = {"system": bsa, "t_f": 0.2, "objective": MaxTcpSpeed(), "modes": PAPER_MODES}
+    with pytest.raises(ValueError, match=message):
+        OcpProblem(**{**base, **kwargs})
