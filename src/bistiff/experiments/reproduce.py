@@ -1,16 +1,31 @@
-"""`bistiff reproduce`: the paper's experiments, one command."""
+"""`bistiff reproduce`: the paper's experiments, one command, with progress on stderr."""
 
 from __future__ import annotations
 
-import json
+import sys
+import time
 from pathlib import Path
 
 from bistiff.experiments.describe import describe_paper_model
+from bistiff.experiments.io import write_json
+
+__all__ = ["reproduce"]
+
+
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
 
 
 def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "model.json"
-    path.write_text(json.dumps(describe_paper_model(), indent=2))
-    print(f"wrote {path}")
+    t0 = time.perf_counter()
+    write_json(out / "model.json", describe_paper_model())
+    if what in ("all", "sim1"):
+        from bistiff.experiments import sim1
+
+        cfg = sim1.Sim1Config.quick() if quick else sim1.Sim1Config()
+        path = sim1.write(sim1.run(cfg, progress=_progress), out)
+        _progress(f"sim1: wrote {path}")
+    _progress(f"reproduce {what}: done in {time.perf_counter() - t0:.1f} s")
     return 0

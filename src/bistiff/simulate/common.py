@@ -35,14 +35,21 @@ class Numeric:
         self._jumps: dict = {}
 
     def flow_with_work(self, mode) -> FastFunction:
-        """(x, u) -> [xdot; total motor power] for a mode: the motor work is integrated as a quadrature."""
+        """(x, u) -> [xdot; quadratures] for a mode. The quadratures, integrated with the state, are the
+        total motor work and, per actuator, the positive and negative parts of its power (``WORK_COLUMNS``)."""
         if mode not in self._flows:
             s = self.system
             xdot = s.flow(mode).f(s.x, s.u)
-            P = ca.sum1(s.motor_power(s.x, s.u))
+            P = s.motor_power(s.x, s.u)
+            quad = ca.vertcat(ca.sum1(P), ca.fmax(P, 0), ca.fmin(P, 0))
             self._flows[mode] = FastFunction(
-                sx_function("f_work", [s.x, s.u], [ca.vertcat(xdot, P)], ["x", "u"], ["z"]))
+                sx_function("f_work", [s.x, s.u], [ca.vertcat(xdot, quad)], ["x", "u"], ["z"]))
         return self._flows[mode]
+
+    @property
+    def work_columns(self) -> tuple[str, ...]:
+        n = self.system.n
+        return ("W_motor",) + tuple(f"W_pos{i + 1}" for i in range(n)) + tuple(f"W_neg{i + 1}" for i in range(n))
 
     def jump(self, mode) -> FastFunction:
         if mode not in self._jumps:

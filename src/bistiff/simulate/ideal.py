@@ -64,7 +64,8 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
     switch_at = {t: m for t, m in switches}
     mode = switches[0][1]
     x = _apply_jump(nm, mode, x)
-    work = 0.0
+    nq = len(nm.work_columns)
+    work = np.zeros(nq)
     ts, xs, us, modes, ws = [], [], [], [], []
     segments, events = [], []
     for a, b in zip(breaks[:-1], breaks[1:], strict=True):
@@ -78,8 +79,8 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
         k = controls.interval(0.5 * (a + b))
         u_of = controls.on_interval(k)
         f = nm.flow_with_work(mode)
-        z0 = np.append(x, work)
-        sol = solve_ivp(lambda t, z, f=f, u_of=u_of: f(z[:-1], u_of(t))[0], (a, b), z0, method="DOP853",
+        z0 = np.concatenate([x, work])
+        sol = solve_ivp(lambda t, z, f=f, u_of=u_of: f(z[:-nq], u_of(t))[0], (a, b), z0, method="DOP853",
                         rtol=rtol, atol=atol, dense_output=True)
         if not sol.success:
             raise RuntimeError(f"integration failed in mode {mode} on [{a}, {b}]: {sol.message}")
@@ -88,17 +89,19 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
         zz = sol.sol(tt).T
         zz[0], zz[-1] = z0, sol.y[:, -1]
         ts.append(tt)
-        xs.append(zz[:, :-1])
-        ws.append(zz[:, -1])
+        xs.append(zz[:, :-nq])
+        ws.append(zz[:, -nq:])
         us.append(np.array([u_of(t) for t in tt]))
         modes.extend([_name(mode, system)] * n_s)
         segments.append(Segment(a, b, _name(mode, system)))
-        x, work = sol.y[:-1, -1], sol.y[-1, -1]
+        x, work = sol.y[:-nq, -1], sol.y[-nq:, -1]
 
     t = np.concatenate(ts)
     X, U = np.vstack(xs), np.vstack(us)
     cols = columns_for(system, X, U)
-    cols["W_motor"] = np.concatenate(ws)
+    W = np.vstack(ws)
+    for j, name in enumerate(nm.work_columns):
+        cols[name] = W[:, j]
     losses = np.zeros_like(t)
     for ev in events:
         losses[t >= ev.t] += ev.energy_jump

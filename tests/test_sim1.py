@@ -1,0 +1,59 @@
+"""Simulation 1 end to end at smoke size: files, contract keys, replay agreement, energy bookkeeping."""
+
+import csv
+import json
+
+import pytest
+
+from bistiff.cli import main
+
+
+@pytest.fixture(scope="module")
+def sim1_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    assert main(["reproduce", "sim1", "--quick", "--out", str(out)]) == 0
+    return out / "sim1"
+
+
+def test_summary_contract(sim1_dir):
+    s = json.loads((sim1_dir / "summary.json").read_text())
+    for key in ("v_tcp", "mode_sequence", "switch_times", "energy_injected", "positive_work", "negative_work",
+                "replay_v_tcp", "ipopt_status", "iterations", "solve_seconds"):
+        assert key in s["bsa"], key
+    for key in ("v_tcp", "energy_injected", "positive_work", "negative_work", "replay_v_tcp", "ipopt_status",
+                "iterations", "solve_seconds", "k0"):
+        assert key in s["vsa"], key
+    assert s["bsa"]["mode_sequence"] == ["SEA-DEC", "DEC-SEA"]
+    assert s["bsa"]["ipopt_status"] == "Solve_Succeeded"
+    assert abs(s["bsa"]["replay_v_tcp"] - s["bsa"]["v_tcp"]) <= 5e-3 * s["bsa"]["v_tcp"]
+    assert abs(s["vsa"]["replay_v_tcp"] - s["vsa"]["v_tcp"]) <= 5e-3 * s["vsa"]["v_tcp"]
+    assert len(s["bsa"]["positive_work"]) == 2 and len(s["vsa"]["k0"]) == 2
+    # positive + negative work adds up to the injected energy (the motor work integrated with the state)
+    for a in ("bsa", "vsa"):
+        total = sum(s[a]["positive_work"]) + sum(s[a]["negative_work"])
+        assert total == pytest.approx(s[a]["energy_injected"], abs=1e-3)
+    assert s["parameters"]["bsa"]["stiffness"] == [100.0, 100.0]
+    for key in ("git_revision", "casadi", "ipopt", "numpy", "date", "wall_seconds"):
+        assert key in s["provenance"]
+
+
+def test_control_and_state_files(sim1_dir):
+    with (sim1_dir / "bsa_controls.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == ["t_start", "t_end", "mode", "u1", "u2"]
+    assert rows[0]["mode"] == "SEA-DEC" and rows[-1]["mode"] == "DEC-SEA"
+    assert float(rows[-1]["t_end"]) == pytest.approx(0.2)
+    with (sim1_dir / "vsa_controls.csv").open() as fh:
+        assert next(csv.reader(fh)) == ["t_start", "t_end", "u1", "u2", "u3", "u4"]
+    with (sim1_dir / "bsa_states.csv").open() as fh:
+        header = next(csv.reader(fh))
+    for col in ("t", "mode", "theta1", "psi2", "q1", "dq2", "v_tcp", "E_total", "E_spring_potential_2"):
+        assert col in header
+
+
+def test_figures_written(sim1_dir):
+    for stem in ("fig7_bsa", "fig8_vsa", "fig9_power", "fig10_work", "fig11_sketch"):
+        for ext in ("png", "pdf"):
+            p = sim1_dir / f"{stem}.{ext}"
+            assert p.stat().st_size > 5000, p
+    assert not list(sim1_dir.parent.glob(".sim1.partial-*"))
