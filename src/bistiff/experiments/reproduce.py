@@ -27,5 +27,11 @@ def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
         cfg = sim1.Sim1Config.quick() if quick else sim1.Sim1Config()
         path = sim1.write(sim1.run(cfg, progress=_progress), out)
         _progress(f"sim1: wrote {path}")
+    if what in ("all", "sim3"):
+        from bistiff.experiments import sim3
+
+        cfg3 = sim3.Sim3Config.quick() if quick else sim3.Sim3Config()
+        path = sim3.write(sim3.run(cfg3, sim1_dir=out / "sim1", progress=_progress), out)
+        _progress(f"sim3: wrote {path}")
     _progress(f"reproduce {what}: done in {time.perf_counter() - t0:.1f} s")
     return 0

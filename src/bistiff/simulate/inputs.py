@@ -8,7 +8,7 @@ import numpy as np
 
 from bistiff.hybrid.modes import Mode
 
-__all__ = ["Controls", "Schedule"]
+__all__ = ["Controls", "Schedule", "load_controls_csv"]
 
 
 @dataclass(frozen=True)
@@ -93,3 +93,30 @@ class Schedule:
     @property
     def times(self) -> tuple[float, ...]:
         return tuple(t for t, _ in self.entries)
+
+
+def load_controls_csv(path) -> tuple[Controls, Schedule | None]:
+    """Read a controls file as written by ``OcpResult.write_controls_csv``
+    (columns t_start, t_end[, mode], u1..um): the piecewise-constant controls and, with a mode column,
+    the switching schedule (a new entry wherever the mode changes)."""
+    import csv
+    from pathlib import Path
+
+    with Path(path).open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        raise ValueError(f"{path}: no control rows")
+    ucols = sorted((k for k in rows[0] if k.startswith("u") and k[1:].isdigit()), key=lambda k: int(k[1:]))
+    try:
+        times = [float(rows[0]["t_start"])] + [float(r["t_end"]) for r in rows]
+        values = [[float(r[c]) for c in ucols] for r in rows]
+    except (KeyError, ValueError) as exc:
+        raise ValueError(f"{path}: malformed controls file ({exc})") from None
+    schedule = None
+    if "mode" in rows[0]:
+        entries = []
+        for r in rows:
+            if not entries or entries[-1][1] != r["mode"]:
+                entries.append((float(r["t_start"]), r["mode"]))
+        schedule = Schedule(tuple(entries))
+    return Controls(np.array(times), np.array(values)), schedule

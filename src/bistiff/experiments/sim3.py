@@ -1,0 +1,132 @@
+"""Simulation 3 (Section III-C): Simulation 1's BSA controls applied to the frictional clutch model.
+
+The clutch commands switch ``advance`` (10 ms) before the ideal switching time; capacities ramp between 0
+and M_max = 30 Nm over t_separate = t_connect = 0.02 s. Beyond the paper: the final speed over the
+switching advance and M_max, as a heat map.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+import bistiff as b
+from bistiff.experiments import sim1
+from bistiff.experiments.io import save_figure, staged_dir, write_json
+from bistiff.experiments.provenance import provenance
+from bistiff.hybrid.friction import FrictionModel
+from bistiff.simulate import Controls, Schedule, simulate
+from bistiff.simulate.clutch_commands import ClutchCommands
+from bistiff.simulate.friction import simulate_friction
+from bistiff.simulate.inputs import load_controls_csv
+from bistiff.simulate.trajectory import Trajectory
+
+__all__ = ["Sim3Config", "Sim3Result", "run", "write", "PAPER"]
+
+PAPER = {"v_tcp": 2.7, "ratio": 0.90, "E_p2_max_below": 5.0, "T_p_friction": 0.147}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sim3Config:
+    advance: float = 0.01  # s, clutch commands this much before the ideal switching time
+    torque_max: float = 30.0  # Nm
+    t_separate: float = 0.02  # s
+    t_connect: float = 0.02  # s
+    sweep_advance: tuple[float, ...] = tuple(np.round(np.arange(0.0, 0.0201, 0.0025), 4))
+    sweep_torque: tuple[float, ...] = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
+    sweep: bool = True
+
+    @classmethod
+    def quick(cls) -> Sim3Config:
+        return cls(sweep_advance=(0.0, 0.01), sweep_torque=(30.0, 60.0))
+
+
+@dataclass(frozen=True)
+class Sim3Result:
+    config: Sim3Config
+    ideal: Trajectory
+    friction: Trajectory
+    sweep: list[dict]
+    source: str
+    wall_seconds: float
+
+
+def bsa_controls(sim1_dir: Path | None, progress) -> tuple[Controls, Schedule, np.ndarray, str]:
+    """Simulation 1's exported BSA controls if present (what an outside tool would read), else solve it."""
+    if sim1_dir is not None and (sim1_dir / "bsa_controls.csv").exists():
+        c, s = load_controls_csv(sim1_dir / "bsa_controls.csv")
+        return c, s, np.zeros(10), str(sim1_dir / "bsa_controls.csv")
+    progress("sim3: no Simulation 1 controls on disk; solving Simulation 1 (BSA) first ...")
+    cfg = sim1.Sim1Config()
+    run1 = sim1.solve_actuator(sim1.bsa_system(cfg), cfg, cfg.bsa_intervals)
+    return run1.result.controls(), run1.result.schedule(), run1.result.x0, "solved afresh"
+
+
+def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
+        progress: Callable[[str], None] = print) -> Sim3Result:
+    cfg = Sim3Config() if cfg is None else cfg
+    t0 = time.perf_counter()
+    bsa = sim1.bsa_system(sim1.Sim1Config())
+    controls, schedule, x0, source = bsa_controls(sim1_dir, progress)
+    ideal = simulate(bsa, x0, controls, schedule, samples_per_interval=10)
+    model = FrictionModel(bsa)
+
+    def fric(advance, torque):
+        cmd = ClutchCommands.from_schedule(schedule, b.ClutchParams(
+            torque_max=torque, t_separate=cfg.t_separate, t_connect=cfg.t_connect), advance=advance)
+        return simulate_friction(model, x0, controls, cmd, samples_per_interval=10)
+
+    progress(f"sim3: friction model, advance {cfg.advance * 1e3:g} ms, M_max {cfg.torque_max:g} Nm ...")
+    tr = fric(cfg.advance, cfg.torque_max)
+    progress(f"sim3: v_TCP = {tr.final('v_tcp'):.4f} m/s ({tr.final('v_tcp') / ideal.final('v_tcp'):.1%} of ideal)")
+    sweep = []
+    if cfg.sweep:
+        total = len(cfg.sweep_advance) * len(cfg.sweep_torque)
+        for adv in cfg.sweep_advance:
+            for torque in cfg.sweep_torque:
+                t = fric(adv, torque)
+                sweep.append({"advance_seconds": float(adv), "torque_max": float(torque), "v_tcp": t.final("v_tcp"),
+                              "ratio": t.final("v_tcp") / ideal.final("v_tcp"), "friction_loss": t.final("W_friction")})
+            progress(f"  sweep {len(sweep)}/{total}")
+    return Sim3Result(config=cfg, ideal=ideal, friction=tr, sweep=sweep, source=source,
+                      wall_seconds=time.perf_counter() - t0)
+
+
+def modes_visited(tr: Trajectory) -> list[dict]:
+    table = tr.meta.get("table_ii", {})
+    return [{"mode": s.mode, "table_ii": table.get(s.mode), "t_start": s.t_start, "t_end": s.t_end}
+            for s in tr.segments]
+
+
+def summary(res: Sim3Result) -> dict:
+    tr, ideal = res.friction, res.ideal
+    bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] + tr["W_friction"] - tr["E_projections"]
+    return {
+        "v_tcp": tr.final("v_tcp"), "v_tcp_ideal": ideal.final("v_tcp"),
+        "ratio": tr.final("v_tcp") / ideal.final("v_tcp"), "advance_seconds": res.config.advance,
+        "friction_loss": tr.final("W_friction"), "modes_visited": modes_visited(tr),
+        "events": [{"t": e.t, "kind": e.kind, "detail": e.detail} for e in tr.events],
+        "E_p2_max": float(np.max(tr["E_spring_potential_2"])),
+        "E_p2_max_ideal": float(np.max(ideal["E_spring_potential_2"])),
+        "motor_work": tr.final("W_motor"), "energy_balance_error": float(np.abs(bal).max()),
+        "controls_source": res.source, "config": asdict(res.config), "paper": PAPER, "sweep": res.sweep,
+        "provenance": provenance(res.wall_seconds),
+    }
+
+
+def write(res: Sim3Result, out: Path) -> Path:
+    from bistiff.plotting.friction import fig_friction, fig_sweep, fig_transition_graph
+
+    final = Path(out) / "sim3"
+    with staged_dir(final) as d:
+        write_json(d / "summary.json", summary(res))
+        res.friction.to_csv(d / "friction_states.csv")
+        save_figure(fig_friction(res.friction, res.ideal), d / "fig13_friction")
+        save_figure(fig_transition_graph(res.friction), d / "fig14_transitions")
+        if res.sweep:
+            save_figure(fig_sweep(res.sweep), d / "sweep_heatmap")
+    return final

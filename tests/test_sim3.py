@@ -1,0 +1,44 @@
+"""Simulation 3 end to end (quick sweep): contract keys, physics of the result, figures."""
+
+import json
+
+import pytest
+
+from bistiff.cli import main
+
+
+@pytest.fixture(scope="module")
+def sim3_summary(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs")
+    assert main(["reproduce", "sim3", "--quick", "--out", str(out)]) == 0
+    return out / "sim3", json.loads((out / "sim3" / "summary.json").read_text())
+
+
+def test_contract_keys(sim3_summary):
+    _, s = sim3_summary
+    for key in ("v_tcp", "v_tcp_ideal", "ratio", "advance_seconds", "friction_loss", "modes_visited"):
+        assert key in s, key
+    assert s["advance_seconds"] == 0.01
+    assert s["ratio"] == pytest.approx(s["v_tcp"] / s["v_tcp_ideal"])
+
+
+def test_friction_physics(sim3_summary):
+    _, s = sim3_summary
+    assert 0.5 < s["ratio"] < 1.0  # friction costs speed, but the launch still works
+    assert s["friction_loss"] > 0
+    assert s["energy_balance_error"] < 1e-6
+    # a 30 Nm brake cannot hold more than M^2 / (2K) = 4.5 J of static spring energy: E_p2 stays below 5 J
+    assert s["E_p2_max"] < 5.0 < s["E_p2_max_ideal"]
+    seq = [m["mode"] for m in s["modes_visited"]]
+    assert seq[0] == "{B,C}" and seq[-1] == "{A,D}"
+    assert s["modes_visited"][0]["table_ii"] == 8 and s["modes_visited"][-1]["table_ii"] == 7
+    times = [m["t_start"] for m in s["modes_visited"]]
+    assert times == sorted(times)
+
+
+def test_figures(sim3_summary):
+    d, s = sim3_summary
+    for stem in ("fig13_friction", "fig14_transitions", "sweep_heatmap"):
+        assert (d / f"{stem}.png").stat().st_size > 5000
+        assert (d / f"{stem}.pdf").exists()
+    assert len(s["sweep"]) == 4
