@@ -86,3 +86,18 @@ def test_bad_problems_rejected(bsa, kwargs, message):
     base = {"system": bsa, "t_f": 0.2, "objective": MaxTcpSpeed(), "modes": PAPER_MODES}
     with pytest.raises(ValueError, match=message):
         OcpProblem(**{**base, **kwargs})
+
+
+def test_collocation_sample_matches_replay(bsa, bsa_result):
+    """The collocation polynomials, sampled densely, follow the simulated trajectory (same controls)."""
+    t, X, _ = bsa_result.sample(per_interval=4)
+    tr = simulate(bsa, bsa_result.x0, bsa_result.controls(), bsa_result.schedule())
+    q2_sim = np.interp(t, tr.t, tr["q2"])
+    assert np.abs(X[:, 5] - q2_sim).max() < 1e-3
+
+
+def test_warm_start_from_neighbouring_horizon(bsa, bsa_result):
+    """A result for t_f = 0.2 s seeds t_f = 0.22 s (scaled in time): converges to a faster launch."""
+    pr = OcpProblem(system=bsa, t_f=0.22, objective=MaxTcpSpeed(), modes=PAPER_MODES)
+    r = solve(pr, COARSE, initial_guess=bsa_result)
+    assert r.success and r.v_tcp > bsa_result.v_tcp

@@ -50,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=_describe)
 
     r = sub.add_parser("reproduce", help="reproduce the paper's simulations")
-    r.add_argument("what", nargs="?", default="all", choices=["all", "sim1", "sim3"])
+    r.add_argument("what", nargs="?", default="all", choices=["all", "sim1", "sim2", "sim3"])
     r.add_argument("--out", default="runs", help="output folder (default: runs)")
     r.add_argument("--quick", action="store_true", help="coarse grids, for smoke tests")
     r.set_defaults(func=_reproduce)

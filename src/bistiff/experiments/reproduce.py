@@ -27,6 +27,14 @@ def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
         cfg = sim1.Sim1Config.quick() if quick else sim1.Sim1Config()
         path = sim1.write(sim1.run(cfg, progress=_progress), out)
         _progress(f"sim1: wrote {path}")
+    if what in ("all", "sim2"):
+        from bistiff.experiments import sim2
+
+        cfg2 = sim2.Sim2Config.quick() if quick else sim2.Sim2Config()
+        t2 = time.perf_counter()
+        cases = sim2.run(cfg2, progress=_progress)
+        path = sim2.write(cases, cfg2, out, time.perf_counter() - t2)
+        _progress(f"sim2: wrote {path}")
     if what in ("all", "sim3"):
         from bistiff.experiments import sim3
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +22,7 @@ class StageSolution:
     X: np.ndarray  # (nx, N + 1) states at the interval boundaries
     Xc: np.ndarray  # (nx, N d) states at the collocation points
     U: np.ndarray  # (nu, N) controls, constant per interval
+    _tau: np.ndarray = field(default=None, repr=False)  # collocation points on [0, 1]
 
     @property
     def N(self) -> int:
@@ -30,6 +31,26 @@ class StageSolution:
     @property
     def grid(self) -> np.ndarray:
         return self.t_start + self.duration * np.arange(self.N + 1) / self.N
+
+    def sample_normalised(self, per_interval: int = 8, tau: np.ndarray | None = None):
+        """States from the collocation polynomials at normalised stage times s in [0, 1]:
+        (s (K,), X (nx, K)). ``tau`` are the collocation points (default: from the stored Xc count)."""
+        d = self.Xc.shape[1] // self.N
+        tau = self._tau if tau is None else tau
+        pts = np.concatenate([[0.0], tau])
+        taus = np.linspace(0.0, 1.0, per_interval + 1)
+        L = _lagrange_basis(pts, taus)
+        ss, xs = [], []
+        for j in range(self.N):
+            Z = np.column_stack([self.X[:, j], self.Xc[:, j * d:(j + 1) * d]])
+            vals = Z @ L.T
+            vals[:, -1] = self.X[:, j + 1]
+            s = (j + taus) / self.N
+            if j > 0:
+                s, vals = s[1:], vals[:, 1:]
+            ss.append(s)
+            xs.append(vals)
+        return np.concatenate(ss), np.hstack(xs)
 
 
 @dataclass(frozen=True)
@@ -108,24 +129,14 @@ class OcpResult:
         tmp.replace(path)
 
     def sample(self, per_interval: int = 8) -> tuple[np.ndarray, np.ndarray, list[str]]:
-        """States on a dense grid from the collocation polynomials: (t (K,), x (K, nx), mode (K,))."""
-        pts = np.concatenate([[0.0], self.tau])
-        taus = np.linspace(0.0, 1.0, per_interval + 1)
-        L = _lagrange_basis(pts, taus)  # (len(taus), d+1)
+        """States on a dense grid from the collocation polynomials: (t (K,), x (K, nx), mode (K,));
+        each stage boundary appears twice, before and after its jump."""
         ts, xs, ms = [], [], []
-        d = self.tau.size
         for s in self.stages:
-            g = s.grid
-            for j in range(s.N):
-                Z = np.column_stack([s.X[:, j], s.Xc[:, j * d:(j + 1) * d]])
-                vals = (Z @ L.T).T
-                vals[-1] = s.X[:, j + 1]  # the continuity-enforced node
-                tt = g[j] + (g[j + 1] - g[j]) * taus
-                if j > 0:
-                    tt, vals = tt[1:], vals[1:]
-                ts.append(tt)
-                xs.append(vals)
-                ms.extend([s.mode.name if s.mode is not None else ""] * tt.size)
+            sn, X = s.sample_normalised(per_interval, self.tau)
+            ts.append(s.t_start + s.duration * sn)
+            xs.append(X.T)
+            ms.extend([s.mode.name if s.mode is not None else ""] * sn.size)
         return np.concatenate(ts), np.vstack(xs), ms
 
     def to_dict(self) -> dict:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -17,6 +18,7 @@ from bistiff.simulate.inputs import Controls, Schedule
 __all__ = ["solve", "rollout_guess"]
 
 ACCEPTABLE = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+SCAN_MAX_ITER = 60  # Ipopt iterations per candidate of the outer switching-time scan
 
 
 def _tr(problem: OcpProblem, method: Collocation, options: IpoptOptions, free: bool) -> Transcription:
@@ -104,7 +106,8 @@ def _result(tr: Transcription, problem: OcpProblem, run: dict, history: list[dic
     stages_raw = tr.unpack(run["w"], run["p"])
     stages, t = [], 0.0
     for mode, s in zip(problem.modes, stages_raw, strict=True):
-        stages.append(StageSolution(mode=mode, t_start=t, duration=s["T"], X=s["X"], Xc=s["Xc"], U=s["U"]))
+        stages.append(StageSolution(mode=mode, t_start=t, duration=s["T"], X=s["X"], Xc=s["Xc"], U=s["U"],
+                                    _tau=tr.tau))
         t += s["T"]
     x_f = stages[-1].X[:, -1]
     sys = problem.system
@@ -134,7 +137,12 @@ def solve(problem: OcpProblem, method: Collocation | None = None, options: Ipopt
         raise ValueError(f"strategy = {strategy!r}: must be 'auto' or 'direct'")
     free = problem.free_durations
     history: list[dict] = []
-    d0 = problem.durations if problem.durations is not None else (problem.t_f / problem.n_stages,) * problem.n_stages
+    if problem.durations is not None:
+        d0 = tuple(problem.durations)
+    elif initial_guess is not None and len(initial_guess.stages) == problem.n_stages:
+        d0 = tuple(d * problem.t_f / initial_guess.t_f for d in initial_guess.durations)
+    else:
+        d0 = (problem.t_f / problem.n_stages,) * problem.n_stages
     guess_problem = problem.with_(durations=tuple(d0))
 
     def w_from(tr, res):
@@ -186,9 +194,11 @@ def _scan_durations(problem: OcpProblem, method: Collocation, options: IpoptOpti
     coarse = Collocation(degree=method.degree, scheme=method.scheme,
                          intervals=tuple(max(4, n // 4) for n in method.per_stage(problem.n_stages)))
     best, best_obj = None, np.inf
+    # infeasible candidates (a target speed out of reach with that switch) need not be proven so
+    scan_options = replace(options, max_iter=min(options.max_iter, SCAN_MAX_ITER))
     for cand in scan_candidates(problem.t_f, problem.n_stages, problem.min_duration):
         pr = problem.with_(free_durations=False, durations=cand)
-        tr = _tr(pr, coarse, options, False)
+        tr = _tr(pr, coarse, scan_options, False)
         r = _run(tr, pr, rollout_guess(tr, pr, cand))
         ok = r["status"] in ACCEPTABLE
         history.append({"step": "scan", "status": r["status"], "iterations": r["iter"], "seconds": r["wall"],
@@ -206,32 +216,20 @@ def _transfer(src: Transcription, dst: Transcription, w: np.ndarray, p: np.ndarr
 
 
 def _resample_guess(tr: Transcription, problem: OcpProblem, res: OcpResult) -> np.ndarray:
-    """An OcpResult (possibly on another grid or horizon) as initial guess: scale its stages in time
-    to this problem's durations, interpolate states and controls."""
-    t_s, x_s, _ = res.sample(per_interval=8)
-    scale = problem.t_f / res.t_f
-    stages = []
-    t = 0.0
-    durs = [s.duration * scale for s in res.stages] if len(res.stages) == len(tr.layouts) else \
-        [problem.t_f / len(tr.layouts)] * len(tr.layouts)
-    for k, L in enumerate(tr.layouts):
-        T = durs[k]
-        src = res.stages[min(k, len(res.stages) - 1)]
-        grid = t + T * np.arange(L.N + 1) / L.N
-        tc = (grid[:-1, None] + (T / L.N) * tr.tau[None, :]).ravel()
-        # interpolate within the source stage only (the jump makes the states discontinuous between stages)
-        m = (t_s >= src.t_start * scale - 1e-12) & (t_s <= (src.t_start + src.duration) * scale + 1e-12)
-        ts_k, xs_k = t_s[m] * 1.0, x_s[m]
-        ts_k = src.t_start * scale + (ts_k * scale - src.t_start * scale) if False else t_s[m] * scale
-        tl = (ts_k - src.t_start * scale) / (src.duration * scale) * T + t
-        X = np.array([np.interp(grid, tl, xs_k[:, i]) for i in range(tr.nx)])
-        Xc = np.array([np.interp(tc, tl, xs_k[:, i]) for i in range(tr.nx)])
-        sg = src.grid
-        mid_src = (sg[:-1] + sg[1:]) / 2
-        mid_src = (mid_src - src.t_start) / src.duration * T + t
-        mid = (grid[:-1] + grid[1:]) / 2
+    """An OcpResult with the same number of stages (possibly another grid or horizon) as initial guess:
+    each stage is mapped onto the new stage by normalised time, states and controls interpolated."""
+    if len(res.stages) != len(tr.layouts):
+        return rollout_guess(tr, problem, problem.durations)
+    stages, t = [], 0.0
+    for L, src, T in zip(tr.layouts, res.stages, problem.durations, strict=True):
+        s_src, X_src = src.sample_normalised(per_interval=8)
+        s_nodes = np.arange(L.N + 1) / L.N
+        s_coll = (s_nodes[:-1, None] + tr.tau[None, :] / L.N).ravel()
+        X = np.array([np.interp(s_nodes, s_src, X_src[i]) for i in range(tr.nx)])
+        Xc = np.array([np.interp(s_coll, s_src, X_src[i]) for i in range(tr.nx)])
+        mid_src = (np.arange(src.N) + 0.5) / src.N
+        mid = (np.arange(L.N) + 0.5) / L.N
         U = np.array([np.interp(mid, mid_src, src.U[i]) for i in range(tr.nu)])
         stages.append({"T": T, "X": X, "Xc": Xc, "U": U})
         t += T
     return tr.pack(stages)
-

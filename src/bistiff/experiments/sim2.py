@@ -1,0 +1,147 @@
+"""Simulation 2 (Section III-C): minimise the control effort for a fixed final TCP speed of 3 m/s,
+for horizons t_f = 0.2, 0.3, ..., 1.0 s, BSA (free switching time) and VSA.
+
+Effort (eq. 16): integral of sum_i (u_i / u_i,max)^2; for the VSA the motor velocities are divided by
+2 rad/s and the stiffness rates by 650 Nm/(rad s), so both terms matter equally at full range. Each
+horizon is warm-started from its solved neighbour (time-scaled).
+
+Quantified, per case: the launch time (from the peak of total potential energy to t_f) and the number
+of potential-energy oscillations before the launch (local maxima of the total potential energy with a
+prominence of at least 10 % of its peak, the peak itself excluded): 0 for a single wind-up, more for
+resonant excitation.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.signal import find_peaks
+
+from bistiff.experiments import sim1
+from bistiff.experiments.io import save_figure, staged_dir, write_json
+from bistiff.experiments.provenance import provenance
+from bistiff.ocp import Collocation, IpoptOptions, MinEffort, OcpProblem, OcpResult, solve
+from bistiff.simulate import simulate
+from bistiff.simulate.trajectory import Trajectory
+
+__all__ = ["Sim2Config", "Sim2Case", "run", "write", "launch_metrics"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sim2Config:
+    horizons: tuple[float, ...] = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+    target_speed: float = 3.0  # m/s
+    bsa_intervals: tuple[int, int] = (80, 20)  # the same grid for every t_f: one NLP, t_f is a parameter
+    vsa_intervals: int = 100
+    ipopt: IpoptOptions = field(default_factory=lambda: IpoptOptions(max_iter=400))
+
+    @classmethod
+    def quick(cls) -> Sim2Config:
+        return cls(horizons=(0.2, 0.4), bsa_intervals=(16, 6), vsa_intervals=20)
+
+
+@dataclass(frozen=True)
+class Sim2Case:
+    actuator: str
+    t_f: float
+    result: OcpResult | None
+    replay: Trajectory | None
+    error: str = ""
+    start: str = ""  # which start gave the kept solution: "warm" (neighbour) or "fresh"
+    tried: dict = field(default_factory=dict)
+    wall: float = 0.0  # s, all attempts for this case
+
+    def row(self) -> dict:
+        r = self.result
+        base = {"actuator": self.actuator, "t_f": self.t_f}
+        if r is None:
+            return {**base, "v_tcp": None, "effort": None, "ipopt_status": self.error, "solve_seconds": None,
+                    "launch_seconds": None, "oscillations": None, "success": False}
+        m = launch_metrics(self.replay) if self.replay is not None else {}
+        return {**base, "v_tcp": r.v_tcp, "effort": r.effort, "ipopt_status": r.status,
+                "solve_seconds": r.solve_seconds, "iterations": r.iterations, "success": r.success,
+                "switch_times": list(r.switch_times), "start": self.start, "tried": self.tried, "wall_seconds": self.wall, **m}
+
+
+def launch_metrics(tr: Trajectory) -> dict:
+    """Launch time (peak of total potential energy -> t_f) and oscillations before it."""
+    Ep = tr["E_gravity_potential"] - tr["E_gravity_potential"][0]
+    for name in tr.names:
+        if name.startswith("E_spring_potential_"):
+            Ep = Ep + tr[name]
+    k = int(np.argmax(Ep))
+    peak = float(Ep[k])
+    # local maxima before the global one that stand out by at least 10 % of the peak (prominence):
+    # each is a swing of potential energy into kinetic energy and back
+    peaks, _ = find_peaks(Ep[: k + 1], prominence=0.1 * peak)
+    return {"launch_seconds": float(tr.t[-1] - tr.t[k]), "oscillations": int(np.sum(peaks < k)),
+            "peak_potential": peak}
+
+
+def _best(candidates: list[tuple[str, OcpResult]]) -> tuple[str, OcpResult]:
+    """The successful candidate with the lowest objective; if none succeeded, the lowest objective."""
+    ok = [c for c in candidates if c[1].success]
+    return min(ok or candidates, key=lambda c: c[1].objective)
+
+
+def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) -> list[Sim2Case]:
+    cfg = Sim2Config() if cfg is None else cfg
+    base = sim1.Sim1Config()
+    systems = {"bsa": sim1.bsa_system(base), "vsa": sim1.vsa_system(base)}
+    cases: list[Sim2Case] = []
+    for kind, system in systems.items():
+        prev: OcpResult | None = None
+        for t_f in cfg.horizons:
+            modes = base.modes if system.hybrid else (None,)
+            pr = OcpProblem(system=system, t_f=t_f, objective=MinEffort(target_speed=cfg.target_speed), modes=modes)
+            method = Collocation(intervals=cfg.bsa_intervals if kind == "bsa" else cfg.vsa_intervals)
+            t0 = time.perf_counter()
+            try:
+                # warm start from the neighbour, and a fresh start (rollout guess, switching-time scan):
+                # the min-effort problem has several local optima, so keep the better of the two
+                candidates = [("fresh", solve(pr, method, cfg.ipopt, throw=False))]
+                if prev is not None:
+                    candidates.insert(0, ("warm", solve(pr, method, cfg.ipopt, initial_guess=prev, throw=False)))
+                start, r = _best(candidates)
+                tr = simulate(system, r.x0, r.controls(), r.schedule(), samples_per_interval=6)
+                case = Sim2Case(kind, t_f, r, tr, start=start, wall=time.perf_counter() - t0,
+                                tried={name: {"status": c.status, "effort": c.effort, "iterations": c.iterations}
+                                       for name, c in candidates})
+                if r.success:
+                    prev = r
+            except RuntimeError as exc:  # a solver or integrator error is a reported case, not a crash
+                case = Sim2Case(kind, t_f, None, None, error=f"error: {exc}")
+            cases.append(case)
+            row = case.row()
+            progress(f"sim2: {kind} t_f = {t_f:.1f} s: {row['ipopt_status']}, effort = "
+                     f"{row['effort'] if row['effort'] is None else round(row['effort'], 4)}, "
+                     f"oscillations = {row['oscillations']} ({time.perf_counter() - t0:.1f} s)")
+    return cases
+
+
+def write(cases: list[Sim2Case], cfg: Sim2Config, out: Path, wall: float) -> Path:
+    from bistiff.plotting.sim2 import fig_energies
+
+    final = Path(out) / "sim2"
+    with staged_dir(final) as d:
+        rows = [c.row() for c in cases]
+        write_json(d / "summary.json", {"cases": rows, "config": asdict(cfg), "provenance": provenance(wall)})
+        for c in cases:
+            if c.replay is not None:
+                sub = {n: c.replay[n] for n in c.replay.names if n.startswith("E_")}
+                _write_energy_csv(d / f"{c.actuator}_energies_tf{c.t_f:.1f}.csv", c.replay.t, sub)
+        for kind in ("bsa", "vsa"):
+            ok = [c for c in cases if c.actuator == kind and c.replay is not None]
+            if ok:
+                save_figure(fig_energies(ok, kind.upper()), d / f"fig12_{kind}")
+    return final
+
+
+def _write_energy_csv(path: Path, t, cols: dict) -> None:
+    names = list(cols)
+    data = np.column_stack([t] + [cols[n] for n in names])
+    np.savetxt(path, data, delimiter=",", header=",".join(["t", *names]), comments="", fmt="%.10g")
