@@ -33,3 +33,14 @@ def sea():
 @pytest.fixture(scope="session")
 def rigid():
     return b.RigidSystem(b.paper_chain())
+
+
+def reproduce_quick(what: str, tmp_path_factory):
+    """Run `bistiff reproduce WHAT --quick` in-process into a fresh folder; return (folder, summary)."""
+    import json
+
+    from bistiff.cli import main
+
+    out = tmp_path_factory.mktemp("runs")
+    assert main(["reproduce", what, "--quick", "--out", str(out)]) == 0
+    return out / what, json.loads((out / what / "summary.json").read_text())

@@ -1,22 +1,18 @@
 """Simulation 2 at smoke size: case contract, target reached, launch metrics on known signals."""
 
-import json
-
 import numpy as np
 import pytest
 
-from bistiff.cli import main
 from bistiff.experiments.sim2 import launch_metrics
 from bistiff.simulate.trajectory import Trajectory
+from tests.conftest import reproduce_quick
 
 KEYS = ("actuator", "t_f", "v_tcp", "effort", "ipopt_status", "solve_seconds", "launch_seconds", "oscillations")
 
 
 @pytest.fixture(scope="module")
 def sim2(tmp_path_factory):
-    out = tmp_path_factory.mktemp("runs")
-    assert main(["reproduce", "sim2", "--quick", "--out", str(out)]) == 0
-    return out / "sim2", json.loads((out / "sim2" / "summary.json").read_text())
+    return reproduce_quick("sim2", tmp_path_factory)
 
 
 def test_cases_contract(sim2):

@@ -1,17 +1,13 @@
 """Simulation 3 end to end (quick sweep): contract keys, physics of the result, figures."""
 
-import json
-
 import pytest
 
-from bistiff.cli import main
+from tests.conftest import reproduce_quick
 
 
 @pytest.fixture(scope="module")
 def sim3_summary(tmp_path_factory):
-    out = tmp_path_factory.mktemp("runs")
-    assert main(["reproduce", "sim3", "--quick", "--out", str(out)]) == 0
-    return out / "sim3", json.loads((out / "sim3" / "summary.json").read_text())
+    return reproduce_quick("sim3", tmp_path_factory)
 
 
 def test_contract_keys(sim3_summary):

@@ -64,7 +64,8 @@ class Sim2Case:
         m = launch_metrics(self.replay) if self.replay is not None else {}
         return {**base, "v_tcp": r.v_tcp, "effort": r.effort, "ipopt_status": r.status,
                 "solve_seconds": r.solve_seconds, "iterations": r.iterations, "success": r.success,
-                "switch_times": list(r.switch_times), "start": self.start, "tried": self.tried, "wall_seconds": self.wall, **m}
+                "switch_times": list(r.switch_times), "start": self.start, "tried": self.tried,
+                "wall_seconds": self.wall, **m}
 
 
 def launch_metrics(tr: Trajectory) -> dict:
