@@ -102,11 +102,13 @@ def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) 
             method = Collocation(intervals=cfg.bsa_intervals if kind == "bsa" else cfg.vsa_intervals)
             t0 = time.perf_counter()
             try:
-                # warm start from the neighbour, and a fresh start (rollout guess, switching-time scan):
-                # the min-effort problem has several local optima, so keep the better of the two
-                candidates = [("fresh", solve(pr, method, cfg.ipopt, throw=False))]
+                # warm start from the neighbour; when that fails, a fresh start (rollout guess and the
+                # switching-time scan) as well, keeping the better of the two
+                candidates = []
                 if prev is not None:
-                    candidates.insert(0, ("warm", solve(pr, method, cfg.ipopt, initial_guess=prev, throw=False)))
+                    candidates.append(("warm", solve(pr, method, cfg.ipopt, initial_guess=prev, throw=False)))
+                if not candidates or not candidates[0][1].success:
+                    candidates.append(("fresh", solve(pr, method, cfg.ipopt, throw=False)))
                 start, r = _best(candidates)
                 tr = simulate(system, r.x0, r.controls(), r.schedule(), samples_per_interval=6)
                 case = Sim2Case(kind, t_f, r, tr, start=start, wall=time.perf_counter() - t0,

@@ -9,8 +9,12 @@ U[k][:, j]. On the normalised interval tau in [0, 1] the state is the Lagrange p
     X[:, j+1] = [X, Xc] D              (continuity)
     X[k+1][:, 0] = g_{p_{k+1}}(X[k][:, N_k])   (the jump map into the next mode, eq. 7)
 
-Parameters of the NLP (so one solver serves many horizons): t_f, the target speed, fixed durations.
-The NLP is built once per (system, mode sequence, method, objective kind, free/fixed durations) and cached.
+Stage k's step length is a decision variable per interval, h[k][j], chained equal (h[k][j+1] = h[k][j]),
+and sum_k N_k h[k][0] = t_f. A single duration variable per stage would put one dense column into the
+KKT matrix; the chain keeps it banded. Fixed durations are the same NLP with the step lengths' bounds
+pinned (lbx = ubx), so one solver serves fixed, free and scanned durations alike. Parameters of the NLP
+(so one solver also serves many horizons): t_f and the target speed.
+The NLP is built once per (system, mode sequence, method, objective kind) and cached.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ class StageLayout:
     """Where stage k's variables sit in the flat decision vector."""
 
     N: int
-    T: slice | None  # the N step lengths (free durations) or None
+    h: slice  # the N step lengths
     X: slice  # nx * (N + 1), column-major
     Xc: slice  # nx * N * d
     U: slice  # nu * N
@@ -41,9 +45,9 @@ class StageLayout:
 
 class Transcription:
     def __init__(self, system: System, modes: tuple[Mode | None, ...], method: Collocation, objective: str,
-                 free_durations: bool, min_duration: float, options: IpoptOptions):
+                 min_duration: float, options: IpoptOptions):
         self.system, self.modes, self.method = system, modes, method
-        self.objective, self.free_durations, self.min_duration = objective, free_durations, min_duration
+        self.objective, self.min_duration = objective, min_duration
         nx, nu, d = system.nx, system.nu, method.degree
         self.nx, self.nu, self.d = nx, nu, d
         Ns = method.per_stage(len(modes))
@@ -53,8 +57,7 @@ class Transcription:
 
         p_tf = ca.MX.sym("t_f")
         p_target = ca.MX.sym("target")
-        p_dur = ca.MX.sym("durations", len(modes))
-        self.p_names = ["t_f", "target"] + [f"T{k}" for k in range(len(modes))]
+        self.p_names = ["t_f", "target"]
 
         lo_u, hi_u = system.input_bounds()
         lo_x, hi_x = system.state_bounds()
@@ -80,26 +83,18 @@ class Transcription:
             return sl
 
         for k, (mode, N) in enumerate(zip(modes, Ns, strict=True)):
-            if free_durations:
-                # one step length per interval, chained equal: keeps the KKT matrix banded (a single
-                # duration variable would couple every defect of the stage in one dense column)
-                Hs = ca.MX.sym(f"h{k}", 1, N)
-                sT = add(Hs, min_duration / N, np.inf)
-                T = N * Hs[0]
-                if N > 1:
-                    g_chain.append(ca.vec(Hs[1:] - Hs[:-1]))
-                h = Hs
-            else:
-                T, sT = p_dur[k], None
-                h = T / N
-            durations.append(T)
+            h = ca.MX.sym(f"h{k}", 1, N)
+            sh = add(h, min_duration / N, np.inf)
+            durations.append(N * h[0])
+            if N > 1:
+                g_chain.append(ca.vec(h[1:] - h[:-1]))
             X = ca.MX.sym(f"X{k}", nx, N + 1)
             Xc = ca.MX.sym(f"Xc{k}", nx, N * d)
             U = ca.MX.sym(f"U{k}", nu, N)
             sX = add(X, lo_x[:, None], hi_x[:, None])
             sXc = add(Xc, lo_x[:, None], hi_x[:, None])
             sU = add(U, lo_u[:, None], hi_u[:, None])
-            layouts.append(StageLayout(N=N, T=sT, X=sX, Xc=sXc, U=sU))
+            layouts.append(StageLayout(N=N, h=sh, X=sX, Xc=sXc, U=sU))
 
             F = self._interval_function(mode, u_scale).map(N)
             defects, x_end, q = F(X[:, :N], Xc, U, h)
@@ -114,10 +109,9 @@ class Transcription:
         n_def = sum(gg.numel() for gg in g)
         lbg.append(np.zeros(n_def))
         ubg.append(np.zeros(n_def))
-        if free_durations:
-            g.append(sum(durations) - p_tf)
-            lbg.append([0.0])
-            ubg.append([0.0])
+        g.append(sum(durations) - p_tf)
+        lbg.append([0.0])
+        ubg.append([0.0])
         x_f = prev_end
         _, _, speed = system.tcp(x_f, ca.MX.zeros(nu))
         if objective == "max_tcp_speed":
@@ -132,10 +126,8 @@ class Transcription:
         self.lbw, self.ubw = np.concatenate(lbw), np.concatenate(ubw)
         self.lbg, self.ubg = np.concatenate([np.ravel(a) for a in lbg]), np.concatenate([np.ravel(a) for a in ubg])
         W = ca.vertcat(*w)
-        P = ca.vertcat(p_tf, p_target, p_dur)
+        P = ca.vertcat(p_tf, p_target)
         nlp = {"x": W, "p": P, "f": J, "g": ca.vertcat(*g)}
-        self.n_main = n_def - sum(gg.numel() for gg in g_chain)  # defects, continuity, jumps
-        self.n_chain = n_def - self.n_main
         self.solver = ca.nlpsol("ocp", "ipopt", nlp, {"expand": True, **options.as_dict()})
         self.speed_fn = ca.Function("speed", [W], [speed])
         self.effort_fn = ca.Function("effort", [W, P], [effort])
@@ -156,13 +148,12 @@ class Transcription:
         effort = h * ca.sumsqr(U / ca.DM(u_scale))
         return ca.Function("interval", [X0, Xc, U, h], [defects, x_end, effort])
 
-    def unpack(self, w: np.ndarray, p: np.ndarray) -> list[dict]:
+    def unpack(self, w: np.ndarray) -> list[dict]:
         """Per stage: duration, X (nx, N+1), Xc (nx, N d), U (nu, N)."""
         out = []
-        for k, L in enumerate(self.layouts):
-            T = float(np.sum(w[L.T])) if L.T is not None else float(p[2 + k])
+        for L in self.layouts:
             out.append({
-                "T": T,
+                "T": float(np.sum(w[L.h])),
                 "X": w[L.X].reshape((self.nx, L.N + 1), order="F"),
                 "Xc": w[L.Xc].reshape((self.nx, L.N * self.d), order="F"),
                 "U": w[L.U].reshape((self.nu, L.N), order="F"),
@@ -172,8 +163,7 @@ class Transcription:
     def pack(self, stages: list[dict]) -> np.ndarray:
         w = np.zeros(self.nw)
         for L, st in zip(self.layouts, stages, strict=True):
-            if L.T is not None:
-                w[L.T] = st["T"] / L.N
+            w[L.h] = st["T"] / L.N
             w[L.X] = np.asarray(st["X"]).ravel(order="F")
             w[L.Xc] = np.asarray(st["Xc"]).ravel(order="F")
             w[L.U] = np.asarray(st["U"]).ravel(order="F")
@@ -183,11 +173,11 @@ class Transcription:
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def transcription_for(system: System, modes, method: Collocation, objective: str, free_durations: bool,
-                      min_duration: float, options: IpoptOptions) -> Transcription:
+def transcription_for(system: System, modes, method: Collocation, objective: str, min_duration: float,
+                      options: IpoptOptions) -> Transcription:
     """Build once, reuse: keyed by the system object and everything that changes the NLP's structure."""
     per_system = _CACHE.setdefault(system, {})
-    key = (modes, method, objective, free_durations, min_duration, repr(options))
+    key = (modes, method, objective, min_duration, repr(options))
     if key not in per_system:
-        per_system[key] = Transcription(system, modes, method, objective, free_durations, min_duration, options)
+        per_system[key] = Transcription(system, modes, method, objective, min_duration, options)
     return per_system[key]
