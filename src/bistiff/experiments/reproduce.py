@@ -41,5 +41,10 @@ def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
         cfg3 = sim3.Sim3Config.quick() if quick else sim3.Sim3Config()
         path = sim3.write(sim3.run(cfg3, sim1_dir=out / "sim1", progress=_progress), out)
         _progress(f"sim3: wrote {path}")
+    if what == "all":
+        from bistiff.experiments.report import write_report
+
+        md, html = write_report(out, time.perf_counter() - t0)
+        _progress(f"report: wrote {md} and {html}")
     _progress(f"reproduce {what}: done in {time.perf_counter() - t0:.1f} s")
     return 0

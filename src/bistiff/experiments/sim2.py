@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -37,7 +37,8 @@ class Sim2Config:
     target_speed: float = 3.0  # m/s
     bsa_intervals: tuple[int, int] = (80, 20)  # the same grid for every t_f: one NLP, t_f is a parameter
     vsa_intervals: int = 100
-    ipopt: IpoptOptions = field(default_factory=lambda: IpoptOptions(max_iter=400))
+    ipopt: IpoptOptions = field(default_factory=lambda: IpoptOptions(max_iter=1000))
+    warm_max_iter: int = 300  # a warm start that needs more than this is abandoned for a fresh start
 
     @classmethod
     def quick(cls) -> Sim2Config:
@@ -106,7 +107,8 @@ def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) 
                 # switching-time scan) as well, keeping the better of the two
                 candidates = []
                 if prev is not None:
-                    candidates.append(("warm", solve(pr, method, cfg.ipopt, initial_guess=prev, throw=False)))
+                    warm_opts = replace(cfg.ipopt, max_iter=min(cfg.ipopt.max_iter, cfg.warm_max_iter))
+                    candidates.append(("warm", solve(pr, method, warm_opts, initial_guess=prev, throw=False)))
                 if not candidates or not candidates[0][1].success:
                     candidates.append(("fresh", solve(pr, method, cfg.ipopt, throw=False)))
                 start, r = _best(candidates)

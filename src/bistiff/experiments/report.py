@@ -1,0 +1,221 @@
+"""runs/report.md and a self-contained runs/report.html: the paper's numbers beside ours, from the
+summary.json files of the three simulations (nothing typed in: every number here is read from a run)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+from pathlib import Path
+
+from bistiff.experiments.describe import ASSUMPTIONS
+
+__all__ = ["write_report"]
+
+
+def _f(v, nd=3, unit=""):
+    if v is None:
+        return "–"
+    if isinstance(v, (int, float)):
+        return f"{v:.{nd}f}{unit}"
+    return str(v)
+
+
+def _pct(a, b):
+    return "–" if a is None or b in (None, 0) else f"{(a - b) / b:+.1%}"
+
+
+def _table(header: list[str], rows: list[list]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return out + [""]
+
+
+def _load(out: Path, name: str):
+    p = out / name / "summary.json"
+    return json.loads(p.read_text()) if p.exists() else None
+
+
+def sim1_section(s1: dict) -> list[str]:
+    b, v, paper = s1["bsa"], s1["vsa"], s1["paper"]
+    lines = ["## Simulation 1: maximise the end-link velocity (t_f = 0.2 s)", ""]
+    lines += _table(["quantity", "paper", "bistiff", "difference"], [
+        ["BSA v_TCP(t_f) [m/s]", paper["bsa_v_tcp"], _f(b["v_tcp"], 4), _pct(b["v_tcp"], paper["bsa_v_tcp"])],
+        ["VSA v_TCP(t_f) [m/s]", paper["vsa_v_tcp"], _f(v["v_tcp"], 4), _pct(v["v_tcp"], paper["vsa_v_tcp"])],
+        ["BSA switching time T_p [s]", paper["T_p"], _f(b["switch_times"][0], 4),
+         _pct(b["switch_times"][0], paper["T_p"])],
+        ["BSA energy injected [J]", paper["bsa_energy"], _f(b["energy_injected"], 2),
+         _pct(b["energy_injected"], paper["bsa_energy"])],
+        ["VSA energy injected [J]", paper["vsa_energy"], _f(v["energy_injected"], 2),
+         _pct(v["energy_injected"], paper["vsa_energy"])],
+    ])
+    lines += [
+        f"- BSA: mode sequence {' → '.join(b['mode_sequence'])}, Ipopt `{b['ipopt_status']}`, {b['iterations']} "
+        f"iterations in {b['solve_seconds']:.2f} s; replay in the simulator {_f(b['replay_v_tcp'], 5)} m/s "
+        f"(relative difference {b['replay_rel_error']:.1e}).",
+        f"- VSA: initial stiffness k0 = [{', '.join(_f(k, 1) for k in v['k0'])}] Nm/rad (a decision variable), "
+        f"Ipopt `{v['ipopt_status']}`, {v['iterations']} iterations in {v['solve_seconds']:.2f} s; replay "
+        f"{_f(v['replay_v_tcp'], 5)} m/s.",
+        "- Work per actuator (positive / negative, J): BSA "
+        + ", ".join(f"joint {i + 1}: {_f(p, 2)} / {_f(n, 2)}" for i, (p, n) in
+                    enumerate(zip(b["positive_work"], b["negative_work"], strict=True)))
+        + "; VSA " + ", ".join(f"joint {i + 1}: {_f(p, 2)} / {_f(n, 2)}" for i, (p, n) in
+                               enumerate(zip(v["positive_work"], v["negative_work"], strict=True))) + ".", ""]
+    if s1.get("refinement"):
+        lines += ["Grid refinement (Legendre, degree 3; relative change of v_TCP to the previous grid):", ""]
+        lines += _table(["actuator", "intervals", "v_TCP [m/s]", "T_p [s]", "rel. change", "Ipopt", "iterations",
+                         "seconds"], [[r["actuator"], r["intervals"], _f(r["v_tcp"], 5), _f(r["T_p"], 4),
+                                       "–" if r["rel_change"] is None else f"{r['rel_change']:.2e}",
+                                       r["ipopt_status"], r["iterations"], _f(r["solve_seconds"], 2)]
+                                      for r in s1["refinement"]])
+    if s1.get("sensitivity"):
+        lines += ["Sensitivity of the BSA optimum to the unprinted stiffness K and to gravity:", ""]
+        lines += _table(["K [Nm/rad]", "g [m/s²]", "v_TCP [m/s]", "T_p [s]", "Ipopt"],
+                        [[_f(r["stiffness"], 0), _f(r["gravity"], 2), _f(r["v_tcp"], 4), _f(r["T_p"], 4),
+                          r["ipopt_status"]] for r in s1["sensitivity"]])
+    return lines
+
+
+def sim2_section(s2: dict) -> list[str]:
+    lines = ["## Simulation 2: minimum effort for v_TCP(t_f) = 3 m/s", ""]
+    rows = [[c["actuator"].upper(), _f(c["t_f"], 1), _f(c["effort"], 4), c["ipopt_status"], _f(c["v_tcp"], 4),
+             _f(c["launch_seconds"], 3), c["oscillations"], c.get("start", "")] for c in s2["cases"]]
+    lines += _table(["actuator", "t_f [s]", "effort", "Ipopt", "v_TCP [m/s]", "launch [s]",
+                     "oscillations before launch", "start"], rows)
+    lines += ["Effort: integral of Σ (u_i/u_i,max)², each input divided by its bound (2 rad/s, 650 Nm/(rad s)). "
+              "Launch: from the peak of total potential energy to t_f. Oscillations: local maxima of the total "
+              "potential energy before its peak with a prominence of at least 10 % of the peak. "
+              "Start: warm (from the neighbouring t_f) or fresh (rollout guess and switching-time scan).", ""]
+    return lines
+
+
+def sim3_section(s3: dict) -> list[str]:
+    p = s3["paper"]
+    lines = ["## Simulation 3: Simulation 1's BSA controls on the frictional clutch model", ""]
+    lines += _table(["quantity", "paper", "bistiff"], [
+        ["v_TCP(t_f) with friction [m/s]", p["v_tcp"], _f(s3["v_tcp"], 4)],
+        ["ratio to the ideal model", f"{p['ratio']:.0%}", f"{s3['ratio']:.1%}"],
+        ["max. E_p,2 with friction [J]", f"< {p['E_p2_max_below']}", _f(s3["E_p2_max"], 3)],
+        ["clutch commands advanced by [s]", 0.01, s3["advance_seconds"]],
+        ["friction loss [J]", "–", _f(s3["friction_loss"], 3)],
+        ["energy balance error [J]", "–", f"{s3['energy_balance_error']:.1e}"],
+    ])
+    lines += ["Modes visited (sticking clutches; Table II index):", ""]
+    lines += _table(["from [s]", "to [s]", "I_s", "Table II"],
+                    [[_f(m["t_start"], 5), _f(m["t_end"], 5), m["mode"], m["table_ii"] or "not listed"]
+                     for m in s3["modes_visited"]])
+    return lines
+
+
+DEVIATIONS = """## Deviations and their reasons
+
+- **Spring sign.** Eqs. (1) and (9) as printed make the spring push away from equilibrium; we use the
+  restoring sign (README, tests `test_spring_restores`).
+- **Unprinted parameters.** K (BSA), the centres of mass and the exact gravity set-up are not printed. With
+  K = 100 Nm/rad the BSA's switching time and injected energy come out within a fraction of a percent of the
+  paper's, while the final speed is a few percent higher: the energy is the same, the speed it buys depends
+  on the inertia distribution (centres of mass), which the paper does not give. We did not tune any
+  parameter to meet a printed number; the sensitivity table shows how K and gravity move the result.
+- **VSA.** Our VSA optimum also lies a few percent above the paper's speed, with less energy injected. The
+  VSA problem is non-convex in the stiffness schedule; the paper's solution may be another local optimum,
+  and its k0 is not printed (ours is a decision variable).
+- **Simulation 3.** Our friction run reaches a similar absolute speed to the paper's 2.7 m/s, which is a
+  smaller fraction of our higher ideal speed. The cap on E_p,2 is physical: a 30 Nm brake cannot hold more
+  than M²/(2K) = 4.5 J of static spring energy at K = 100 Nm/rad, so the brake slips before the launch.
+"""
+
+
+def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Path]:
+    out = Path(out)
+    s1, s2, s3 = _load(out, "sim1"), _load(out, "sim2"), _load(out, "sim3")
+    lines = ["# bistiff: reproduction of Ossadnik et al., BSA, IROS 2022", ""]
+    prov = (s1 or s2 or s3 or {}).get("provenance", {})
+    if prov:
+        lines += [f"bistiff {prov.get('bistiff')} at git `{prov.get('git_revision')}`, CasADi {prov.get('casadi')}, "
+                  f"Ipopt {prov.get('ipopt')} (MUMPS), numpy {prov.get('numpy')}, scipy {prov.get('scipy')}, "
+                  f"Python {prov.get('python')}, {prov.get('date')}"
+                  + (f"; whole reproduction {wall_seconds:.0f} s." if wall_seconds else "."), ""]
+    lines += ["## Assumptions (where the paper is silent)", ""]
+    lines += _table(["what", "assumption"], [[k, v] for k, v in ASSUMPTIONS.items()])
+    figures: list[tuple[str, str]] = []
+    if s1:
+        lines += sim1_section(s1)
+        figures += [("sim1", f) for f in ("fig7_bsa", "fig8_vsa", "fig9_power", "fig10_work", "fig11_sketch")]
+    if s2:
+        lines += sim2_section(s2)
+        figures += [("sim2", f) for f in ("fig12_bsa", "fig12_vsa")]
+    if s3:
+        lines += sim3_section(s3)
+        figures += [("sim3", f) for f in ("fig13_friction", "fig14_transitions", "sweep_heatmap")]
+    lines += DEVIATIONS.splitlines() + [""]
+    lines += ["## Figures", ""]
+    present = [(d, f) for d, f in figures if (out / d / f"{f}.png").exists()]
+    lines += [f"![{f}]({d}/{f}.png)" for d, f in present] + [""]
+    md = "\n".join(lines)
+    md_path, html_path = out / "report.md", out / "report.html"
+    tmp = md_path.with_suffix(".md.tmp")
+    tmp.write_text(md)
+    tmp.replace(md_path)
+    tmp = html_path.with_suffix(".html.tmp")
+    tmp.write_text(_html(md, out, present))
+    tmp.replace(html_path)
+    return md_path, html_path
+
+
+def _html(md: str, out: Path, figures) -> str:
+    """A small Markdown subset (headings, tables, lists, paragraphs) to HTML, figures inlined as base64."""
+    body, in_table, in_list = [], False, False
+    imgs = {f"![{f}]({d}/{f}.png)": (out / d / f"{f}.png") for d, f in figures}
+
+    def inline(t: str) -> str:
+        t = html.escape(t)
+        parts = t.split("`")
+        t = "".join(f"<code>{p}</code>" if i % 2 else p for i, p in enumerate(parts))
+        parts = t.split("**")
+        return "".join(f"<b>{p}</b>" if i % 2 else p for i, p in enumerate(parts))
+
+    for line in md.splitlines():
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if set("".join(cells)) <= set("-"):
+                continue
+            if not in_table:
+                body.append("<table>")
+                body.append("<tr>" + "".join(f"<th>{inline(c)}</th>" for c in cells) + "</tr>")
+                in_table = True
+            else:
+                body.append("<tr>" + "".join(f"<td>{inline(c)}</td>" for c in cells) + "</tr>")
+            continue
+        if in_table:
+            body.append("</table>")
+            in_table = False
+        if line.startswith("- ") or (in_list and line.startswith("  ")):
+            if not in_list:
+                body.append("<ul>")
+                in_list = True
+            if line.startswith("- "):
+                body.append(f"<li>{inline(line[2:])}")
+            else:
+                body.append(inline(line.strip()))
+            continue
+        if in_list:
+            body.append("</ul>")
+            in_list = False
+        if line.startswith("#"):
+            level = len(line) - len(line.lstrip("#"))
+            body.append(f"<h{level}>{inline(line[level:].strip())}</h{level}>")
+        elif line in imgs:
+            data = base64.b64encode(imgs[line].read_bytes()).decode()
+            body.append(f'<figure><img alt="{imgs[line].stem}" src="data:image/png;base64,{data}">'
+                        f"<figcaption>{imgs[line].parent.name}/{imgs[line].stem}</figcaption></figure>")
+        elif line.strip():
+            body.append(f"<p>{inline(line)}</p>")
+    if in_table:
+        body.append("</table>")
+    if in_list:
+        body.append("</ul>")
+    style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;line-height:1.4}"
+             "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #bbb;padding:2px 8px}"
+             "th{background:#eee}img{max-width:100%}code{background:#f4f4f4}")
+    return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>bistiff report</title>"
+            f"<style>{style}</style></head><body>" + "\n".join(body) + "</body></html>\n")

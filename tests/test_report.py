@@ -1,0 +1,16 @@
+"""The report is built from the summary files: every paper number beside ours, figures inlined."""
+
+from bistiff.experiments.report import write_report
+from tests.conftest import reproduce_quick
+
+
+def test_report_from_quick_runs(tmp_path_factory):
+    d1, s1 = reproduce_quick("sim1", tmp_path_factory)
+    out = d1.parent
+    md, html = write_report(out)
+    text = md.read_text()
+    assert "2.99" in text and "10.16" in text  # the paper's numbers
+    assert f"{s1['bsa']['v_tcp']:.4f}" in text  # ours, read from summary.json
+    assert "Assumptions" in text and "Deviations" in text
+    page = html.read_text()
+    assert page.startswith("<!DOCTYPE html>") and page.count("data:image/png;base64,") == 5
