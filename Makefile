@@ -21,6 +21,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q -n 2 -p no:cacheprovider tests
 
 bench: $(STAMP)
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements-bench.lock
 	$(PY) -m benchmarks.run --out $(OUT)/bench
 
 lint: $(STAMP)

@@ -103,13 +103,15 @@ def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) 
             method = Collocation(intervals=cfg.bsa_intervals if kind == "bsa" else cfg.vsa_intervals)
             t0 = time.perf_counter()
             try:
-                # warm start from the neighbour; when that fails, a fresh start (rollout guess and the
-                # switching-time scan) as well, keeping the better of the two
+                # warm start from the neighbour, and a fresh start (rollout guess; for the BSA with the
+                # switching-time scan), keeping the better. The fresh BSA start costs a scan and lost to
+                # the warm start at every t_f > 0.4 s in our runs, so it is tried only when the warm one
+                # fails; the single-stage VSA has many local optima and a cheap fresh start: always both.
                 candidates = []
                 if prev is not None:
                     warm_opts = replace(cfg.ipopt, max_iter=min(cfg.ipopt.max_iter, cfg.warm_max_iter))
                     candidates.append(("warm", solve(pr, method, warm_opts, initial_guess=prev, throw=False)))
-                if not candidates or not candidates[0][1].success:
+                if not candidates or not candidates[0][1].success or not system.hybrid:
                     candidates.append(("fresh", solve(pr, method, cfg.ipopt, throw=False)))
                 start, r = _best(candidates)
                 tr = simulate(system, r.x0, r.controls(), r.schedule(), samples_per_interval=6)

@@ -8,7 +8,8 @@ Strategy "auto" for a multi-stage problem with free durations (docs/ocp.md has t
    (Sim. 1: 2.33 m/s at T_p = 0.106 s beside 3.13 m/s at 0.157 s); a local solver cannot choose between
    them, a scan can.
 2. fixed: on the real grid, durations pinned at the best candidate, from its rollout guess.
-3. free: the same NLP with the durations released, started from step 2's solution.
+3. free: the same NLP with the durations released within a trust region of +-25 % around step 2's,
+   started from its solution, re-centred while a duration ends on the region's edge.
 
 With ``initial_guess`` (a neighbouring solution, e.g. another t_f) the scan is skipped and its durations,
 scaled to t_f, are used in step 2.
@@ -31,7 +32,7 @@ from bistiff.simulate.inputs import Controls, Schedule
 __all__ = ["solve", "rollout_guess", "scan_candidates"]
 
 ACCEPTABLE = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
-SCAN_MAX_ITER = 60  # Ipopt iterations per candidate of the outer switching-time scan
+SCAN_MAX_ITER = 150  # Ipopt iterations per candidate of the outer switching-time scan
 
 
 def _tr(problem: OcpProblem, method: Collocation, options: IpoptOptions) -> Transcription:
@@ -96,9 +97,10 @@ def _resample_guess(tr: Transcription, problem: OcpProblem, res: OcpResult, dura
     return tr.pack(stages)
 
 
-def _bounds(tr: Transcription, problem: OcpProblem, durations=None):
+def _bounds(tr: Transcription, problem: OcpProblem, durations=None, window: float = 0.0):
     """Variable bounds: the initial state pinned (but for free components such as the VSA's k0), and
-    with ``durations`` the step lengths pinned too."""
+    with ``durations`` the step lengths pinned too, or with ``window`` > 0 kept within that relative
+    distance of them (a trust region on the durations)."""
     lbw, ubw = tr.lbw.copy(), tr.ubw.copy()
     x0 = np.asarray(problem.system.flow(problem.modes[0]).g(problem.x0)[0], float).ravel()
     first = tr.layouts[0].X.start
@@ -108,12 +110,13 @@ def _bounds(tr: Transcription, problem: OcpProblem, durations=None):
             lbw[first + i] = ubw[first + i] = x0[i]
     if durations is not None:
         for L, T in zip(tr.layouts, durations, strict=True):
-            lbw[L.h] = ubw[L.h] = T / L.N
+            lo_h = max(T * (1 - window), problem.min_duration) / L.N
+            lbw[L.h], ubw[L.h] = lo_h, max(T * (1 + window) / L.N, lo_h)
     return lbw, ubw
 
 
-def _run(tr: Transcription, problem: OcpProblem, w0: np.ndarray, durations=None) -> dict:
-    lbw, ubw = _bounds(tr, problem, durations)
+def _run(tr: Transcription, problem: OcpProblem, w0: np.ndarray, durations=None, window: float = 0.0) -> dict:
+    lbw, ubw = _bounds(tr, problem, durations, window)
     p = np.array([problem.t_f, getattr(problem.objective, "target_speed", 0.0)])
     t = time.perf_counter()
     sol = tr.solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=tr.lbg, ubg=tr.ubg)
@@ -177,9 +180,10 @@ def solve(problem: OcpProblem, method: Collocation | None = None, options: Ipopt
         r = _run(tr, problem, w0, durations=d0)
         _record(history, "fixed durations", r, durations=list(d0))
         if r["status"] in ACCEPTABLE:
-            w0 = r["w"]
-        r = _run(tr, problem, w0)
-        _record(history, "free durations", r)
+            r = _free_in_windows(tr, problem, r, d0, history)
+        else:
+            r = _run(tr, problem, w0)
+            _record(history, "free durations", r)
     else:
         r = _run(tr, problem, w0)
         _record(history, "free durations", r)
@@ -187,6 +191,30 @@ def solve(problem: OcpProblem, method: Collocation | None = None, options: Ipopt
     if not res.success and throw:
         raise SolveFailed(res, hint="try more intervals, a better initial guess (initial_guess=...) or fixed durations")
     return res
+
+
+WINDOW = 0.25  # relative trust region on the stage durations in each free step
+MAX_WINDOWS = 6
+
+
+def _free_in_windows(tr: Transcription, problem: OcpProblem, r: dict, d0, history: list[dict]) -> dict:
+    """Free the durations within +-WINDOW of the current ones, from the current solution; while a
+    duration ends on the window's edge, re-centre and go on. Unbounded, Ipopt may leave a good basin
+    for a worse one (seen: Sim. 1 with K = 120 Nm/rad fell from 3.42 to 2.06 m/s); within a window it
+    cannot, and a solution strictly inside the last window is a local optimum of the free problem."""
+    d = tuple(d0)
+    for _ in range(MAX_WINDOWS):
+        r_new = _run(tr, problem, r["w"], durations=d, window=WINDOW)
+        d_new = tuple(s["T"] for s in tr.unpack(r_new["w"]))
+        _record(history, "free durations", r_new, window=[[x * (1 - WINDOW), x * (1 + WINDOW)] for x in d])
+        if r_new["status"] not in ACCEPTABLE:
+            return r_new if r["status"] not in ACCEPTABLE else r
+        r = r_new
+        on_edge = any(abs(a - b) > (1 - 1e-3) * WINDOW * b for a, b in zip(d_new, d, strict=True))
+        d = d_new
+        if not on_edge:
+            break
+    return r
 
 
 def scan_candidates(t_f: float, n_stages: int, min_duration: float, points: int = 9) -> list[tuple[float, ...]]:

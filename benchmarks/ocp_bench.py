@@ -1,0 +1,187 @@
+"""Optimal-control benchmarks: bistiff's solve() beside a plain CasADi Opti formulation and rockit, on the
+same Simulation 1 problems and grid (Legendre collocation, degree 3), in the same run.
+
+The peers use the package's own flow and jump Functions (the same model), so what differs is only the
+formulation and the solve strategy. Each is run as a new user would write it: Opti and rockit with free
+stage durations, states guessed zero, the motors guessed at +2 rad/s and the durations at t_f / stages.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+
+import casadi as ca
+
+import bistiff as b
+from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, solve
+
+BSA_GRID = (40, 20)
+VSA_GRID = 60
+MAX_ITER = 3000
+PEER_BUDGET_S = 60.0  # a peer run slower than this is not repeated
+
+
+def _stats(runs: list[dict]) -> dict:
+    walls = [r["wall_s"] for r in runs]
+    last = runs[-1]
+    return {"median_s": statistics.median(walls), "repeats": len(runs), "status": last["status"],
+            "iterations": last["iterations"], "v_tcp": last["v_tcp"]}
+
+
+def _repeat(fn, repeats: int) -> dict:
+    runs = [fn()]
+    while len(runs) < repeats and runs[0]["wall_s"] < PEER_BUDGET_S:
+        runs.append(fn())
+    return _stats(runs)
+
+
+def ours(system, modes, grid, repeats: int) -> dict:
+    pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=modes)
+    method = Collocation(intervals=grid)
+    solve(pr, method, throw=False)  # build (cached) and warm up
+
+    def one():
+        t = time.perf_counter()
+        r = solve(pr, method, IpoptOptions(max_iter=MAX_ITER), throw=False)
+        return {"wall_s": time.perf_counter() - t, "status": r.status, "iterations": r.iterations, "v_tcp": r.v_tcp}
+
+    return _repeat(one, repeats)
+
+
+def _guess_u(system) -> list[float]:
+    """The peers' initial control guess: motors at +2 rad/s (zero everywhere is a stationary point of
+    -v^2, where Ipopt stops at once with v = 0), stiffness rates 0; states start at zero."""
+    _, hi = system.input_bounds()
+    return [float(hi[i]) if i < system.n else 0.0 for i in range(system.nu)]
+
+
+def _collocate(opti, f, x0, N, d, T, nx, nu, lo, hi, guess_u):
+    """Plain Legendre collocation of one stage in Opti; returns the end state."""
+    tau = ca.collocation_points(d, "legendre")
+    C, D, _ = ca.collocation_coeff(tau)
+    h = T / N
+    x = x0
+    for _ in range(N):
+        Xc = opti.variable(nx, d)
+        U = opti.variable(nu)
+        opti.subject_to(opti.bounded(lo, U, hi))
+        opti.set_initial(U, guess_u)
+        Z = ca.horzcat(x, Xc)
+        dZ = Z @ C
+        for j in range(d):
+            opti.subject_to(dZ[:, j] == h * f(Xc[:, j], U))
+        x_next = opti.variable(nx)
+        opti.subject_to(x_next == Z @ D)
+        x = x_next
+    return x
+
+
+def plain_opti(system, modes, grid, repeats: int) -> dict:
+    def one():
+        opti = ca.Opti()
+        lo, hi = system.input_bounds()
+        x = ca.DM(system.rest_state())
+        Ts = []
+        for k, (mode, N) in enumerate(zip(modes, grid if isinstance(grid, tuple) else (grid,), strict=True)):
+            T = opti.variable()
+            opti.subject_to(T >= 1e-3)
+            opti.set_initial(T, 0.2 / len(modes))
+            Ts.append(T)
+            fl = system.flow(mode)
+            if k > 0:
+                x = fl.g(x)[0]
+            if system.kind == "vsa" and k == 0:
+                x0 = opti.variable(system.nx)
+                opti.subject_to(x0[[0, 1, 4, 5, 6, 7]] == 0)
+                opti.subject_to(opti.bounded(0, x0[2:4], 100))
+                x = x0
+            x = _collocate(opti, fl.f, x, N, 3, T, system.nx, system.nu, lo, hi, _guess_u(system))
+        opti.subject_to(sum(Ts) == 0.2)
+        speed = system.tcp(x, ca.DM.zeros(system.nu))[2]
+        opti.minimize(-speed**2)
+        opti.solver("ipopt", {"expand": True, "print_time": False},
+                    {"max_iter": MAX_ITER, "print_level": 0, "sb": "yes"})
+        t = time.perf_counter()
+        try:
+            sol = opti.solve()
+            st, v = sol.stats(), float(sol.value(speed))
+        except RuntimeError:
+            st, v = opti.stats(), float(opti.debug.value(speed))
+        return {"wall_s": time.perf_counter() - t, "status": st["return_status"],
+                "iterations": int(st["iter_count"]), "v_tcp": v}
+
+    return _repeat(one, repeats)
+
+
+def rockit_bsa(system, modes, grid, repeats: int) -> dict | None:
+    try:
+        from rockit import DirectCollocation, FreeTime, Ocp
+    except ImportError:
+        return None
+
+    def one():
+        ocp = Ocp()
+        stages, xs = [], []
+        lo, hi = system.input_bounds()
+        for k, (mode, N) in enumerate(zip(modes, grid, strict=True)):
+            st = ocp.stage(t0=0 if k == 0 else FreeTime(0.1 * k), T=FreeTime(0.2 / len(modes)))
+            x = st.state(system.nx)
+            u = st.control(system.nu)
+            st.set_der(x, system.flow(mode).f(x, u))
+            st.subject_to(lo <= u)
+            st.subject_to(u <= hi)
+            st.subject_to(st.T >= 1e-3)
+            st.set_initial(u, _guess_u(system))
+            st.method(DirectCollocation(N=N, degree=3, scheme="legendre"))
+            if k == 0:
+                ocp.subject_to(st.at_t0(x) == system.rest_state())
+            else:
+                ocp.subject_to(st.t0 == stages[-1].tf)
+                ocp.subject_to(st.at_t0(x) == system.flow(mode).g(stages[-1].at_tf(xs[-1]))[0])
+            stages.append(st)
+            xs.append(x)
+        ocp.subject_to(stages[-1].tf == 0.2)
+        speed = system.tcp(stages[-1].at_tf(xs[-1]), ca.DM.zeros(system.nu))[2]
+        ocp.add_objective(-speed**2)
+        ocp.solver("ipopt", {"expand": True, "print_time": False,
+                             "ipopt": {"max_iter": MAX_ITER, "print_level": 0, "sb": "yes"}})
+        t = time.perf_counter()
+        try:
+            sol = ocp.solve()
+            st = sol.stats
+            v = float(sol.value(speed))
+        except RuntimeError:
+            st = ocp._method.opti.stats() if hasattr(ocp, "_method") else {"return_status": "error", "iter_count": -1}
+            v = float("nan")
+        return {"wall_s": time.perf_counter() - t, "status": st["return_status"],
+                "iterations": int(st["iter_count"]), "v_tcp": v}
+
+    return _repeat(one, repeats)
+
+
+def ocp_benchmarks(repeats: int) -> dict:
+    chain = b.paper_chain()
+    bsa = b.BsaSystem(chain, b.paper_bsa())
+    vsa = b.VsaSystem(chain, b.paper_vsa())
+    modes = (b.Mode.parse("SEA-DEC"), b.Mode.parse("DEC-SEA"))
+    out = {
+        "sim1_bsa_ours": ours(bsa, modes, BSA_GRID, repeats),
+        "sim1_vsa_ours": ours(vsa, (None,), VSA_GRID, repeats),
+        "sim1_bsa_plain_opti": plain_opti(bsa, modes, BSA_GRID, repeats),
+        "sim1_vsa_plain_opti": plain_opti(vsa, (None,), VSA_GRID, repeats),
+    }
+    rk = rockit_bsa(bsa, modes, BSA_GRID, repeats)
+    if rk is not None:
+        out["sim1_bsa_rockit"] = rk
+    for actuator in ("bsa", "vsa"):
+        ref = out[f"sim1_{actuator}_ours"]["median_s"]
+        for peer in ("plain_opti", "rockit"):
+            key = f"sim1_{actuator}_{peer}"
+            if key in out:
+                out[key]["ratio_to_ours"] = out[key]["median_s"] / ref
+    out["grid"] = {"bsa": list(BSA_GRID), "vsa": VSA_GRID, "collocation": "legendre, degree 3"}
+    return out
+
+
+
