@@ -1,9 +1,15 @@
-"""`bistiff reproduce`: the paper's experiments, one command, with progress on stderr."""
+"""`bistiff reproduce`: the paper's experiments, one command, with progress on stderr.
+
+`reproduce all` runs Simulation 2 in a second process beside Simulations 1 and 3 (the machine has two
+cores; the runs share nothing but the output folder), then writes the report.
+"""
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from bistiff.experiments.describe import describe_paper_model
@@ -16,35 +22,46 @@ def _progress(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
+def run_sim1(out: Path, quick: bool) -> Path:
+    from bistiff.experiments import sim1
+
+    cfg = sim1.Sim1Config.quick() if quick else sim1.Sim1Config()
+    return sim1.write(sim1.run(cfg, progress=_progress), out)
+
+
+def run_sim2(out: Path, quick: bool) -> Path:
+    from bistiff.experiments import sim2
+
+    cfg = sim2.Sim2Config.quick() if quick else sim2.Sim2Config()
+    t0 = time.perf_counter()
+    cases = sim2.run(cfg, progress=_progress)
+    return sim2.write(cases, cfg, out, time.perf_counter() - t0)
+
+
+def run_sim3(out: Path, quick: bool) -> Path:
+    from bistiff.experiments import sim3
+
+    cfg = sim3.Sim3Config.quick() if quick else sim3.Sim3Config()
+    return sim3.write(sim3.run(cfg, sim1_dir=out / "sim1", progress=_progress), out)
+
+
 def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     write_json(out / "model.json", describe_paper_model())
-    if what in ("all", "sim1"):
-        from bistiff.experiments import sim1
-
-        cfg = sim1.Sim1Config.quick() if quick else sim1.Sim1Config()
-        path = sim1.write(sim1.run(cfg, progress=_progress), out)
-        _progress(f"sim1: wrote {path}")
-    if what in ("all", "sim2"):
-        from bistiff.experiments import sim2
-
-        cfg2 = sim2.Sim2Config.quick() if quick else sim2.Sim2Config()
-        t2 = time.perf_counter()
-        cases = sim2.run(cfg2, progress=_progress)
-        path = sim2.write(cases, cfg2, out, time.perf_counter() - t2)
-        _progress(f"sim2: wrote {path}")
-    if what in ("all", "sim3"):
-        from bistiff.experiments import sim3
-
-        cfg3 = sim3.Sim3Config.quick() if quick else sim3.Sim3Config()
-        path = sim3.write(sim3.run(cfg3, sim1_dir=out / "sim1", progress=_progress), out)
-        _progress(f"sim3: wrote {path}")
     if what == "all":
+        with ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")) as pool:
+            job2 = pool.submit(run_sim2, out, quick)
+            _progress(f"sim1: wrote {run_sim1(out, quick)}")
+            _progress(f"sim3: wrote {run_sim3(out, quick)}")
+            _progress(f"sim2: wrote {job2.result()}")
         from bistiff.experiments.report import write_report
 
         md, html = write_report(out, time.perf_counter() - t0)
         _progress(f"report: wrote {md} and {html}")
+    else:
+        path = {"sim1": run_sim1, "sim2": run_sim2, "sim3": run_sim3}[what](out, quick)
+        _progress(f"{what}: wrote {path}")
     _progress(f"reproduce {what}: done in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -1,0 +1,184 @@
+"""`bistiff run` and `bistiff simulate`: one experiment from a TOML file, solved (or simulated), replayed,
+plotted and written safely (staged folder, renamed when complete; a different experiment's results are
+never overwritten without --force)."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from bistiff.analysis.power import work_summary
+from bistiff.experiments.config import ConfigError, Experiment
+from bistiff.experiments.io import save_figure, staged_dir, write_json
+from bistiff.experiments.provenance import provenance
+from bistiff.ocp import OcpProblem, OcpResult, solve
+from bistiff.params import as_dict
+from bistiff.simulate import Controls, Schedule, simulate
+from bistiff.simulate.inputs import load_controls_csv
+
+__all__ = ["run_experiment", "simulate_experiment", "SolverFailure", "guard_output"]
+
+MARKER = "experiment.json"
+
+
+class SolverFailure(RuntimeError):
+    """Ipopt did not deliver: exit code 3, with its status and a hint."""
+
+    def __init__(self, status: str, hint: str):
+        self.status = status
+        super().__init__(f"solver failed: Ipopt status {status}; {hint}")
+
+
+HINTS = {
+    "Infeasible_Problem_Detected": "the request cannot be met (e.g. a target speed beyond reach in t_f): "
+                                   "lower problem.target_speed or lengthen problem.t_f",
+    "Restoration_Failed": "Ipopt could not find a feasible point: if a target speed is set it may be out of "
+                          "reach in t_f; otherwise try more method.intervals",
+    "Maximum_Iterations_Exceeded": "raise solver.max_iter, or try other method.intervals",
+    "Maximum_CpuTime_Exceeded": "the solve hit solver.max_seconds (--max-seconds); raise it",
+}
+
+
+def guard_output(out: Path, exp: Experiment, force: bool) -> None:
+    """Refuse to replace results of a different experiment in ``out`` unless forced."""
+    marker = Path(out) / MARKER
+    if marker.exists() and not force:
+        try:
+            old = json.loads(marker.read_text())
+        except (OSError, ValueError):
+            old = {}
+        if old.get("fingerprint") != exp.fingerprint():
+            raise ConfigError(f"{out} holds results of another experiment ({old.get('name', '?')}); "
+                              "choose another --out or pass --force")
+    if Path(out).exists() and not Path(out).is_dir():
+        raise ConfigError(f"{out}: exists and is not a folder")
+
+
+def _problem(exp: Experiment, system) -> OcpProblem:
+    return OcpProblem(system=system, t_f=exp.t_f, objective=exp.objective, modes=exp.modes or (None,),
+                      durations=exp.durations, free_durations=exp.free_durations)
+
+
+def _solve(exp: Experiment, system, progress) -> OcpResult:
+    progress(f"{exp.name}: solving ({exp.kind}, {exp.objective.name}, t_f = {exp.t_f:g} s) ...")
+    res = solve(_problem(exp, system), exp.method, exp.ipopt, throw=False)
+    progress(f"{exp.name}: Ipopt {res.status}, {res.iterations} iterations, {res.solve_seconds:.2f} s, "
+             f"v_TCP = {res.v_tcp:.4f} m/s")
+    if not res.success:
+        raise SolverFailure(res.status, HINTS.get(res.status, "try more method.intervals or other solver options"))
+    return res
+
+
+def _marker(d: Path, exp: Experiment, command: str) -> None:
+    write_json(d / MARKER, {"name": exp.name, "fingerprint": exp.fingerprint(), "command": command,
+                            "experiment": exp.source})
+
+
+def _figures(d: Path, system, res: OcpResult | None, tr) -> None:
+    from bistiff.plotting.figures import fig_bsa, fig_power, fig_sketch, fig_vsa
+
+    if res is not None and system.kind == "bsa":
+        save_figure(fig_bsa(res, tr, system), d / "fig_results")
+    elif res is not None and system.kind == "vsa":
+        save_figure(fig_vsa(res, tr, system), d / "fig_results")
+    if system.kind != "rigid":
+        save_figure(fig_power({system.kind.upper(): tr}, system.n), d / "fig_power")
+    save_figure(fig_sketch({system.kind.upper(): (tr, system)}), d / "fig_sketch")
+
+
+def run_experiment(exp: Experiment, out: Path, *, force: bool = False,
+                   progress: Callable[[str], None] = print) -> Path:
+    """Solve, replay, analyse and plot; write ``out`` atomically."""
+    guard_output(out, exp, force)
+    t0 = time.perf_counter()
+    system = exp.system()
+    res = _solve(exp, system, progress)
+    tr = simulate(system, res.x0, res.controls(), res.schedule(), samples_per_interval=10)
+    work = work_summary(tr, system.n)
+    summary = {
+        "name": exp.name, "actuator": exp.kind, "objective": exp.objective.name, "t_f": exp.t_f,
+        **res.to_dict(), "replay_v_tcp": tr.final("v_tcp"), "x0": res.x0, **work.to_dict(),
+        "parameters": {"chain": as_dict(exp.chain), "actuator": as_dict(exp.actuator)
+                       if hasattr(exp.actuator, "__dataclass_fields__") else {"motor_velocity_max": exp.actuator}},
+        "experiment": exp.source,
+    }
+    with staged_dir(Path(out)) as d:
+        res.write_controls_csv(d / "controls.csv")
+        tr.to_csv(d / "states.csv")
+        _figures(d, system, res, tr)
+        summary["provenance"] = provenance(time.perf_counter() - t0)
+        write_json(d / "summary.json", summary)
+        _marker(d, exp, "run")
+    return Path(out)
+
+
+def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule | None, np.ndarray, OcpResult | None]:
+    spec = exp.simulate
+    if spec.controls == "optimize":
+        res = _solve(exp, system, progress)
+        return res.controls(), res.schedule(), res.x0, res
+    if spec.controls == "constant":
+        if len(spec.constant) != system.nu:
+            raise ConfigError(f"simulate.constant has {len(spec.constant)} values: the {exp.kind} system takes "
+                              f"{system.nu} inputs")
+        controls = Controls.constant(spec.constant, exp.t_f)
+        schedule = None
+    else:
+        try:
+            controls, schedule = load_controls_csv(spec.controls)
+        except FileNotFoundError:
+            raise ConfigError(f"simulate.controls: {spec.controls}: no such file") from None
+        except ValueError as exc:
+            raise ConfigError(f"simulate.controls: {exc}") from None
+        if controls.nu != system.nu:
+            raise ConfigError(f"simulate.controls: {spec.controls} has {controls.nu} inputs: the {exp.kind} "
+                              f"system takes {system.nu}")
+    if system.hybrid and (spec.switch_times is not None or schedule is None):
+        if spec.switch_times is None:
+            raise ConfigError("simulate.switch_times: needed with problem.modes when the controls have no modes")
+        schedule = Schedule(tuple(zip(spec.switch_times, exp.modes, strict=True)))
+    return controls, schedule, system.rest_state(), None
+
+
+def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
+                        progress: Callable[[str], None] = print) -> Path:
+    """Run a given schedule (controls, switching times, optional friction clutches) without optimising
+    (or after optimising, with ``simulate.controls = "optimize"``)."""
+    guard_output(out, exp, force)
+    t0 = time.perf_counter()
+    system = exp.system()
+    controls, schedule, x0, res = _controls_for(exp, system, progress)
+    fr = exp.simulate.friction
+    if fr is None:
+        tr = simulate(system, x0, controls, schedule, samples_per_interval=10)
+        extra = {}
+    else:
+        from bistiff.hybrid.friction import FrictionModel
+        from bistiff.params import ClutchParams
+        from bistiff.simulate.clutch_commands import ClutchCommands
+        from bistiff.simulate.friction import simulate_friction
+
+        cmd = ClutchCommands.from_schedule(schedule, ClutchParams(
+            torque_max=fr.torque_max, t_separate=fr.t_separate, t_connect=fr.t_connect), advance=fr.advance)
+        progress(f"{exp.name}: simulating the frictional clutch model ...")
+        tr = simulate_friction(FrictionModel(system), x0, controls, cmd, samples_per_interval=10)
+        extra = {"friction_loss": tr.final("W_friction"),
+                 "modes_visited": [{"mode": s.mode, "t_start": s.t_start, "t_end": s.t_end} for s in tr.segments]}
+    progress(f"{exp.name}: v_TCP(t_end) = {tr.final('v_tcp'):.4f} m/s")
+    summary = {"name": exp.name, "actuator": exp.kind, "v_tcp": tr.final("v_tcp"),
+               "mode_sequence": list(tr.mode_sequence),
+               "events": [{"t": e.t, "kind": e.kind, "detail": e.detail} for e in tr.events],
+               "motor_work": tr.final("W_motor"), **extra, "experiment": exp.source}
+    if res is not None:
+        summary["optimised"] = res.to_dict()
+    with staged_dir(Path(out)) as d:
+        tr.to_csv(d / "states.csv")
+        _figures(d, system, None, tr)
+        summary["provenance"] = provenance(time.perf_counter() - t0)
+        write_json(d / "summary.json", summary)
+        _marker(d, exp, "simulate")
+    return Path(out)
