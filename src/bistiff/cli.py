@@ -1,35 +1,108 @@
 """Command-line front end (thin): parses arguments, calls the library, writes files, maps errors to exit codes.
 
-Exit codes: 0 success, 2 user error (bad input), 3 solver failure, 130 interrupted.
+Exit codes: 0 success, 2 user error (bad input: one line on stderr, no traceback; --debug shows it),
+3 solver failure (Ipopt's status and a hint), 130 interrupted (Ctrl-C or SIGTERM; no partial files kept).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import signal
 import sys
+from importlib import resources
 from pathlib import Path
 
 import bistiff
 
 __all__ = ["main"]
 
+EXIT_USER, EXIT_SOLVER, EXIT_INTERRUPTED = 2, 3, 130
+
 
 class UserError(Exception):
     """Bad input: reported as one line on stderr, exit code 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's usage errors: one line, exit code 2
+        self.exit(EXIT_USER, f"bistiff: error: {message} (see bistiff --help)\n")
+
+
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _configs() -> dict[str, Path]:
+    root = resources.files("bistiff.experiments") / "configs"
+    return {p.name.removesuffix(".toml"): Path(str(p)) for p in root.iterdir() if p.name.endswith(".toml")}
+
+
+def _load(path: str):
+    from bistiff.experiments.config import load
+
+    shipped = _configs()
+    if not Path(path).exists() and path in shipped:  # `bistiff run sim1` runs the shipped file
+        path = str(shipped[path])
+    return load(path)
+
+
+def _apply_max_seconds(exp, seconds):
+    if seconds is None:
+        return exp
+    from dataclasses import replace
+
+    if not seconds > 0:
+        raise UserError(f"--max-seconds = {seconds}: must be > 0")
+    return replace(exp, ipopt=replace(exp.ipopt, max_cpu_time=float(seconds)))
+
+
+def _check(args) -> int:
+    exp = _load(args.experiment)
+    stages = " -> ".join(m.name for m in exp.modes) if exp.modes else "one stage"
+    print(f"ok: {exp.name}: {exp.kind}, {exp.chain.n} links, t_f = {exp.t_f:g} s, {stages}, "
+          f"objective {exp.objective.name}")
+    return 0
+
+
+def _run(args) -> int:
+    from bistiff.experiments.runner import run_experiment
+
+    exp = _apply_max_seconds(_load(args.experiment), args.max_seconds)
+    out = run_experiment(exp, Path(args.out), force=args.force, progress=_progress)
+    print(f"wrote {out}")
+    return 0
+
+
+def _simulate(args) -> int:
+    from bistiff.experiments.runner import simulate_experiment
+
+    exp = _apply_max_seconds(_load(args.experiment), args.max_seconds)
+    out = simulate_experiment(exp, Path(args.out), force=args.force, progress=_progress)
+    print(f"wrote {out}")
+    return 0
+
+
+def _experiments(args) -> int:
+    shipped = _configs()
+    if args.action == "list":
+        for name, path in sorted(shipped.items()):
+            first = next((ln for ln in path.read_text().splitlines() if ln.startswith("#")), "#").lstrip("# ")
+            print(f"{name:10s} {first}")
+        return 0
+    if args.name not in shipped:
+        raise UserError(f"experiment {args.name!r}: not shipped; choose one of {', '.join(sorted(shipped))}")
+    sys.stdout.write(shipped[args.name].read_text())
+    return 0
+
+
 def _describe(args) -> int:
     from bistiff.experiments.describe import describe_paper_model
+    from bistiff.experiments.io import write_json
 
     out = Path(args.out)
-    info = describe_paper_model()
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "model.json"
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(info, indent=2))
-    tmp.replace(path)
-    print(f"wrote {path}")
+    write_json(out / "model.json", describe_paper_model())
+    print(f"wrote {out / 'model.json'}")
     return 0
 
 
@@ -40,16 +113,36 @@ def _reproduce(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="bistiff", description=bistiff.__doc__.splitlines()[0])
+    p = _Parser(prog="bistiff", description=bistiff.__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"bistiff {bistiff.__version__}")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    def experiment_cmd(name, help_, func, out=True):
+        c = sub.add_parser(name, help=help_)
+        c.add_argument("experiment", help="experiment TOML file (or the name of a shipped one, e.g. sim1)")
+        if out:
+            c.add_argument("--out", required=True, help="output folder")
+            c.add_argument("--force", action="store_true", help="replace another experiment's results in --out")
+            c.add_argument("--max-seconds", type=float, default=None, help="bound each Ipopt solve (CPU seconds)")
+        c.set_defaults(func=func)
+
+    experiment_cmd("run", "solve, replay and plot one experiment", _run)
+    experiment_cmd("simulate", "simulate a given schedule (controls, switching times, clutch commands)", _simulate)
+    experiment_cmd("check", "validate an experiment file without solving", _check, out=False)
+
+    e = sub.add_parser("experiments", help="the experiment files shipped with bistiff")
+    e_sub = e.add_subparsers(dest="action", metavar="ACTION", required=True, parser_class=_Parser)
+    e_sub.add_parser("list", help="list them")
+    show = e_sub.add_parser("show", help="print one, to start from")
+    show.add_argument("name")
+    e.set_defaults(func=_experiments)
 
     d = sub.add_parser("describe", help="write the paper model's parameters, modes and constraint matrices")
     d.add_argument("--out", default="runs", help="output folder (default: runs)")
     d.set_defaults(func=_describe)
 
-    r = sub.add_parser("reproduce", help="reproduce the paper's simulations")
+    r = sub.add_parser("reproduce", help="reproduce the paper's simulations (and the report)")
     r.add_argument("what", nargs="?", default="all", choices=["all", "sim1", "sim2", "sim3"])
     r.add_argument("--out", default="runs", help="output folder (default: runs)")
     r.add_argument("--quick", action="store_true", help="coarse grids, for smoke tests")
@@ -57,22 +150,44 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _sigterm(signum, frame):
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
+    from bistiff.experiments.config import ConfigError
+    from bistiff.experiments.runner import SolverFailure
+    from bistiff.ocp import SolveFailed
+
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
+    previous = signal.signal(signal.SIGTERM, _sigterm)
     try:
         return args.func(args)
     except KeyboardInterrupt:
         print("bistiff: interrupted; no partial results were kept", file=sys.stderr)
-        return 130
-    except (UserError, ValueError, OSError) as exc:
+        return EXIT_INTERRUPTED
+    except (SolverFailure, SolveFailed) as exc:
+        if args.debug:
+            raise
+        print(f"bistiff: {exc}", file=sys.stderr)
+        return EXIT_SOLVER
+    except (UserError, ConfigError, ValueError) as exc:
         if args.debug:
             raise
         print(f"bistiff: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USER
+    except OSError as exc:
+        if args.debug:
+            raise
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"bistiff: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USER
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -77,14 +77,19 @@ def _check_keys(d: dict, path: str, allowed: tuple[str, ...]) -> None:
             raise ConfigError(f"{path + '.' if path else ''}{k}: unknown key{hint}")
 
 
-def _num(d: dict, key: str, path: str, *, default=None, gt=None, ge=None, le=None, unit: str = "",
-         integer: bool = False):
+def _num(d: dict, key: str, path: str, *, default=None, **bounds):
+    """The number ``d[key]`` (or ``default`` when absent), checked by ``_value``."""
     label = f"{path}.{key}" if path else key
     if key not in d:
         if default is None:
+            unit = bounds.get("unit", "")
             raise ConfigError(f"{label}: missing (a number{' in ' + unit if unit else ''})")
         return default
-    v = d[key]
+    return _value(d[key], label, **bounds)
+
+
+def _value(v, label: str, *, gt=None, ge=None, le=None, unit: str = "", integer: bool = False):
+    """A finite number within the bounds, else ConfigError naming ``label``, the value and the range."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ConfigError(f"{label} = {_fmt(v)}: must be {'an integer' if integer else 'a number'}")
     if integer and not isinstance(v, int):
@@ -110,7 +115,7 @@ def _per_joint(d: dict, key: str, path: str, n: int, **kw) -> tuple[float, ...]:
     if len(vals) != n:
         raise ConfigError(f"{label} has {len(vals)} entries: must be one number or one per joint ({n})")
     kw.pop("default", None)
-    return tuple(float(_num({f"{key}[{i}]": x}, f"{key}[{i}]", path, **kw)) for i, x in enumerate(vals))
+    return tuple(float(_value(x, f"{label}[{i}]", **kw)) for i, x in enumerate(vals))
 
 
 def _str(d: dict, key: str, path: str, *, default=None, choices=None) -> str:
@@ -196,6 +201,15 @@ TOP = ("name", "description", "gravity", "links", "actuator", "problem", "method
 
 def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
     """Validate a TOML-shaped dict into an Experiment; raises ConfigError naming the first problem."""
+    try:
+        return _parse(data, base_dir)
+    except ConfigError:
+        raise
+    except ValueError as exc:  # a parameter dataclass's own check
+        raise ConfigError(str(exc)) from None
+
+
+def _parse(data: dict, base_dir: Path | None) -> Experiment:
     _check_keys(data, "", TOP)
     name = _str(data, "name", "", default="experiment")
     _str(data, "description", "", default="")
@@ -285,7 +299,7 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
     if durations is not None:
         if len(durations) != n_stages:
             raise ConfigError(f"problem.durations has {len(durations)} entries: must have one per stage ({n_stages})")
-        durations = tuple(float(_num({"d": x}, "d", f"problem.durations[{i}]", gt=0, unit="s"))
+        durations = tuple(float(_value(x, f"problem.durations[{i}]", gt=0, unit="s"))
                           for i, x in enumerate(durations))
         if abs(sum(durations) - t_f) > 1e-9 * t_f:
             raise ConfigError(f"problem.durations sum to {sum(durations):g} s: must sum to t_f = {t_f:g} s")
@@ -303,9 +317,9 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
         if len(iv) != n_stages:
             raise ConfigError(f"method.intervals has {len(iv)} entries: must be one number or one per stage "
                               f"({n_stages})")
-        ivs = tuple(int(_num({"n": x}, "n", f"method.intervals[{i}]", ge=1, integer=True)) for i, x in enumerate(iv))
+        ivs = tuple(int(_value(x, f"method.intervals[{i}]", ge=1, le=2000, integer=True)) for i, x in enumerate(iv))
     else:
-        ivs = int(_num({"intervals": iv}, "intervals", "method", ge=1, le=2000, integer=True))
+        ivs = int(_value(iv, "method.intervals", ge=1, le=2000, integer=True))
     method = Collocation(degree=int(_num(meth, "degree", "method", default=3, ge=1, le=9, integer=True)),
                          scheme=_str(meth, "scheme", "method", default="legendre", choices=("legendre", "radau")),
                          intervals=ivs)
@@ -324,7 +338,7 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
         c = _list(sim, "constant", "simulate")
         if c is None:
             raise ConfigError("simulate.constant: missing (one value per input) for controls = \"constant\"")
-        constant = tuple(float(_num({"u": x}, "u", f"simulate.constant[{i}]")) for i, x in enumerate(c))
+        constant = tuple(float(_value(x, f"simulate.constant[{i}]")) for i, x in enumerate(c))
     elif controls != "optimize":
         path = Path(controls)
         if not path.is_absolute() and base_dir is not None:
@@ -334,7 +348,7 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
     if switch_times is not None:
         if kind != "bsa":
             raise ConfigError(f"simulate.switch_times: the {kind} actuator has no clutches to switch")
-        st = tuple(float(_num({"t": x}, "t", f"simulate.switch_times[{i}]", ge=0, le=t_f, unit="s"))
+        st = tuple(float(_value(x, f"simulate.switch_times[{i}]", ge=0, le=t_f, unit="s"))
                    for i, x in enumerate(switch_times))
         if len(st) != n_stages:
             raise ConfigError(f"simulate.switch_times has {len(st)} entries: must have one per mode ({n_stages}), "
@@ -368,12 +382,7 @@ def loads(text: str, *, base_dir: Path | None = None) -> Experiment:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"malformed TOML: {exc}") from None
-    try:
-        return parse(data, base_dir=base_dir)
-    except ConfigError:
-        raise
-    except ValueError as exc:  # a parameter dataclass's own check
-        raise ConfigError(str(exc)) from None
+    return parse(data, base_dir=base_dir)
 
 
 def load(path: str | Path) -> Experiment:

@@ -5,6 +5,7 @@ never overwritten without --force)."""
 from __future__ import annotations
 
 import json
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -54,8 +55,20 @@ def guard_output(out: Path, exp: Experiment, force: bool) -> None:
         if old.get("fingerprint") != exp.fingerprint():
             raise ConfigError(f"{out} holds results of another experiment ({old.get('name', '?')}); "
                               "choose another --out or pass --force")
-    if Path(out).exists() and not Path(out).is_dir():
-        raise ConfigError(f"{out}: exists and is not a folder")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a folder")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ConfigError(f"--out {out}: {parent} is a file, not a folder")
+            break
+    try:  # fail before any work if the results could not be written
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out.parent):
+            pass
+    except OSError as exc:
+        raise ConfigError(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
 
 
 def _problem(exp: Experiment, system) -> OcpProblem:

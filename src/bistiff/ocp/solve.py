@@ -18,7 +18,10 @@ scaled to t_f, are used in step 2.
 from __future__ import annotations
 
 import itertools
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
@@ -119,11 +122,34 @@ def _run(tr: Transcription, problem: OcpProblem, w0: np.ndarray, durations=None,
     lbw, ubw = _bounds(tr, problem, durations, window)
     p = np.array([problem.t_f, getattr(problem.objective, "target_speed", 0.0)])
     t = time.perf_counter()
-    sol = tr.solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=tr.lbg, ubg=tr.ubg)
+    with _interrupts() as interrupted:
+        sol = tr.solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=tr.lbg, ubg=tr.ubg)
+    if interrupted:  # CasADi catches the KeyboardInterrupt inside Ipopt and returns; pass it on
+        raise KeyboardInterrupt
     wall = time.perf_counter() - t
     st = tr.solver.stats()
     return {"w": np.asarray(sol["x"]).ravel(), "p": p, "f": float(sol["f"]), "status": st["return_status"],
             "iter": int(st["iter_count"]), "wall": wall}
+
+
+@contextmanager
+def _interrupts():
+    """While Ipopt runs, note SIGINT/SIGTERM (CasADi turns them into a NonIpopt_Exception status)."""
+    seen: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield seen
+        return
+
+    def handler(signum, frame):
+        seen.append(signum)
+        raise KeyboardInterrupt
+
+    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield seen
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
 
 
 def _record(history: list[dict], step: str, r: dict, **extra) -> None:

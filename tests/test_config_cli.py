@@ -1,0 +1,226 @@
+"""Experiment files through the real CLI (subprocesses): bad input gets one clear line and exit code 2,
+solver failures exit 3, results are never half-written or silently replaced, interrupts leave nothing."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+BASE = """
+name = "t"
+gravity = 9.81
+[[links]]
+mass = 5.0
+length = 0.34
+inertia = 0.0453
+[[links]]
+mass = 4.6
+length = 0.34
+inertia = 0.0492
+[actuator]
+kind = "bsa"
+stiffness = 100.0
+spring_inertia = 0.001
+motor_velocity_max = 2.0
+[problem]
+t_f = 0.2
+modes = ["SEA-DEC", "DEC-SEA"]
+objective = "max_tcp_speed"
+[method]
+intervals = [8, 4]
+[simulate]
+controls = "constant"
+constant = [2.0, 2.0]
+switch_times = [0.0, 0.15]
+"""
+
+VSA = BASE.replace('kind = "bsa"\nstiffness = 100.0\nspring_inertia = 0.001\n', 'kind = "vsa"\n').replace(
+    'modes = ["SEA-DEC", "DEC-SEA"]\n', "").replace("intervals = [8, 4]", "intervals = 8").replace(
+    "constant = [2.0, 2.0]\nswitch_times = [0.0, 0.15]\n", "constant = [2.0, 2.0, 0.0, 0.0]\n")
+
+
+def cli(*args, cwd=None, timeout=120):
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    return subprocess.run([sys.executable, "-m", "bistiff.cli", *args], capture_output=True, text=True, cwd=cwd,
+                          timeout=timeout, env=env)
+
+
+def sub(old, new, text=BASE):
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+# (id, file text or None for no file, command, expected message, exit code)
+BAD = [
+    ("negative mass", sub("mass = 4.6", "mass = -4.6"), "check", "links[1].mass = -4.6: must be > 0 kg", 2),
+    ("zero mass", sub("mass = 5.0", "mass = 0"), "check", "links[0].mass = 0: must be > 0 kg", 2),
+    ("zero length", sub("length = 0.34", "length = 0.0"), "check",
+     "links[0].length = 0: must be > 0 m", 2),
+    ("negative length", sub("length = 0.34", "length = -1"), "check", "links[0].length = -1: must be > 0 m", 2),
+    ("negative inertia", sub("inertia = 0.0453", "inertia = -0.1"), "check",
+     "links[0].inertia = -0.1: must be >= 0", 2),
+    ("com beyond link", sub("inertia = 0.0453", "inertia = 0.0453\ncom = 0.5"), "check",
+     "links[0].com = 0.5: must be <= 0.34 m", 2),
+    ("negative K", sub("stiffness = 100.0", "stiffness = -5"), "check",
+     "actuator.stiffness[0] = -5: must be >= 0 Nm/rad", 2),
+    ("K list too long", sub("stiffness = 100.0", "stiffness = [1, 2, 3]"), "check", "has 3 entries", 2),
+    ("zero J_s", sub("spring_inertia = 0.001", "spring_inertia = 0.0"), "check",
+     "actuator.spring_inertia[0] = 0: must be > 0 kg m^2", 2),
+    ("zero motor limit", sub("motor_velocity_max = 2.0", "motor_velocity_max = 0"), "check",
+     "actuator.motor_velocity_max = 0: must be > 0 rad/s", 2),
+    ("zero t_f", sub("t_f = 0.2", "t_f = 0"), "check", "problem.t_f = 0: must be > 0 s", 2),
+    ("negative t_f", sub("t_f = 0.2", "t_f = -0.2"), "check", "problem.t_f = -0.2: must be > 0 s", 2),
+    ("infinite t_f", sub("t_f = 0.2", "t_f = inf"), "check", "problem.t_f = inf: must be finite", 2),
+    ("NaN mass", sub("mass = 5.0", "mass = nan"), "check", "links[0].mass = nan: must be finite", 2),
+    ("negative gravity", sub("gravity = 9.81", "gravity = -9.81"), "check", "gravity = -9.81: must be >= 0", 2),
+    ("switch after t_f", sub("switch_times = [0.0, 0.15]", "switch_times = [0.0, 0.3]"), "check",
+     "simulate.switch_times[1] = 0.3: must be <= 0.2 s", 2),
+    ("switch not increasing", sub("switch_times = [0.0, 0.15]", "switch_times = [0.0, 0.0]"), "check",
+     "simulate.switch_times[1] = 0: must be > the one before", 2),
+    ("first switch not 0", sub("switch_times = [0.0, 0.15]", "switch_times = [0.05, 0.15]"), "check",
+     "simulate.switch_times[0] = 0.05: must be 0", 2),
+    ("unknown actuator kind", sub('kind = "bsa"', 'kind = "bsx"'), "check",
+     "actuator.kind = 'bsx': must be one of bsa, vsa, sea, rigid; did you mean 'bsa'?", 2),
+    ("unknown mode name", sub('"DEC-SEA"]', '"FOO-SEA"]'), "check", "problem.modes[1]: mode 'FOO-SEA'", 2),
+    ("repeated mode", sub('"DEC-SEA"]', '"SEA-DEC"]'), "check", "repeats the mode before it", 2),
+    ("mode for wrong joint count", sub('modes = ["SEA-DEC", "DEC-SEA"]', 'modes = ["SEA"]'), "check",
+     "names 1 joints: the robot has 2", 2),
+    ("modes on a VSA", sub("[problem]\n", '[problem]\nmodes = ["SEA-DEC"]\n', VSA), "check", "has no clutch modes", 2),
+    ("wrong type", sub("mass = 5.0", 'mass = "five"'), "check", "links[0].mass = 'five': must be a number", 2),
+    ("boolean as number", sub("t_f = 0.2", "t_f = true"), "check", "problem.t_f = True: must be a number", 2),
+    ("unknown key", sub("mass = 5.0", "mas = 5.0"), "check", "links[0].mas: unknown key; did you mean 'mass'?", 2),
+    ("unknown table", sub("[problem]", "[problme]"), "check", "problme: unknown key; did you mean 'problem'?", 2),
+    ("unknown objective", sub('objective = "max_tcp_speed"', 'objective = "max_speed"'), "check",
+     "problem.objective = 'max_speed': must be one of max_tcp_speed, min_effort", 2),
+    ("min effort without target", sub('objective = "max_tcp_speed"', 'objective = "min_effort"'), "check",
+     "problem.target_speed: missing", 2),
+    ("durations not summing", sub("t_f = 0.2", "t_f = 0.2\ndurations = [0.1, 0.2]"),
+     "check",
+     "problem.durations sum to 0.3 s: must sum to t_f = 0.2 s", 2),
+    ("zero intervals", sub("intervals = [8, 4]", "intervals = [0, 4]"), "check",
+     "method.intervals[0] = 0: must be >= 1", 2),
+    ("unknown scheme", sub("intervals = [8, 4]", 'intervals = [8, 4]\nscheme = "gauss"'), "check",
+     "method.scheme = 'gauss': must be one of legendre, radau", 2),
+    ("no links", BASE.split("[[links]]")[0] + BASE.split("inertia = 0.0492\n")[1], "check",
+     "links: missing or empty", 2),
+    ("malformed TOML", sub("t_f = 0.2", "t_f = = 0.2"), "check", "malformed TOML", 2),
+    ("missing file", None, "check", "no such file", 2),
+    ("friction on a VSA", VSA + "[simulate.friction]\ntorque_max = 30\n", "check",
+     "the frictional clutch model is for the bsa actuator", 2),
+]
+
+
+@pytest.mark.parametrize("case", BAD, ids=[c[0] for c in BAD])
+def test_bad_input(case, tmp_path):
+    _, text, command, message, code = case
+    path = tmp_path / "exp.toml"
+    if text is not None:
+        path.write_text(text)
+    r = cli(command, str(path))
+    assert r.returncode == code, (r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1, r.stderr  # one line, no traceback
+    assert message in lines[0]
+    assert "Traceback" not in r.stderr
+
+
+def test_enough_distinct_bad_inputs():
+    assert len({c[0] for c in BAD}) >= 25
+
+
+def test_good_file_checks(tmp_path):
+    path = tmp_path / "exp.toml"
+    path.write_text(BASE)
+    r = cli("check", str(path))
+    assert r.returncode == 0 and r.stdout.startswith("ok: t: bsa, 2 links")
+
+
+def test_unwritable_output(tmp_path):
+    path = tmp_path / "exp.toml"
+    path.write_text(BASE)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    r = cli("simulate", str(path), "--out", str(blocker / "sub"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "is a file, not a folder" in r.stderr
+
+
+def test_infeasible_target_is_a_solver_failure(tmp_path):
+    path = tmp_path / "exp.toml"
+    path.write_text(sub('objective = "max_tcp_speed"', 'objective = "min_effort"\ntarget_speed = 40.0')
+                    .replace("[method]", "[solver]\nmax_iter = 200\n[method]"))
+    out = tmp_path / "out"
+    r = cli("run", str(path), "--out", str(out))
+    assert r.returncode == 3, r.stderr
+    assert "Ipopt status" in r.stderr and "Traceback" not in r.stderr
+    assert not out.exists()
+
+
+def test_debug_shows_traceback(tmp_path):
+    path = tmp_path / "exp.toml"
+    path.write_text(sub("mass = 4.6", "mass = -4.6"))
+    r = cli("--debug", "check", str(path))
+    assert r.returncode != 0 and "Traceback" in r.stderr
+
+
+def test_run_then_refuse_other_experiment_then_force(tmp_path):
+    a, c = tmp_path / "a.toml", tmp_path / "c.toml"
+    a.write_text(BASE)
+    c.write_text(sub("stiffness = 100.0", "stiffness = 90.0"))
+    out = tmp_path / "out"
+    r = cli("simulate", str(a), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    first = json.loads((out / "summary.json").read_text())
+    assert first["v_tcp"] > 0 and (out / "states.csv").exists()
+    r = cli("simulate", str(a), "--out", str(out))  # the same experiment again: fine
+    assert r.returncode == 0
+    r = cli("simulate", str(c), "--out", str(out))
+    assert r.returncode == 2 and "holds results of another experiment" in r.stderr
+    assert json.loads((out / "summary.json").read_text())["v_tcp"] == first["v_tcp"]
+    r = cli("simulate", str(c), "--out", str(out), "--force")
+    assert r.returncode == 0
+    assert json.loads((out / "summary.json").read_text())["v_tcp"] != first["v_tcp"]
+
+
+def test_determinism(tmp_path):
+    path = tmp_path / "exp.toml"
+    path.write_text(BASE)
+    outs = []
+    for k in range(2):
+        r = cli("run", str(path), "--out", str(tmp_path / f"o{k}"))
+        assert r.returncode == 0, r.stderr
+        s = json.loads((tmp_path / f"o{k}" / "summary.json").read_text())
+        outs.append((s["v_tcp"], s["switch_times"], s["energy_injected"], s["iterations"]))
+    assert outs[0] == outs[1]
+
+
+def test_interrupt_leaves_no_partial_files(tmp_path):
+    """SIGINT while the solver runs: exit 130, a message, and no result or temporary folder left."""
+    out = tmp_path / "out"
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    p = subprocess.Popen([sys.executable, "-m", "bistiff.cli", "run", "sim1-vsa", "--out", str(out)],
+                         stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+    line = p.stderr.readline()  # "sim1-vsa: solving ..." is printed before the NLP is built and solved
+    assert "solving" in line
+    time.sleep(0.5)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "interrupted; no partial results were kept" in err
+    assert not out.exists()
+    assert not [q for q in tmp_path.iterdir() if q.name.startswith(".out")]
+
+
+def test_shipped_experiments_check_and_show():
+    r = cli("experiments", "list")
+    assert r.returncode == 0 and {"sim1", "sim1-vsa", "sim2", "sim3"} <= {ln.split()[0] for ln in r.stdout.splitlines()}
+    r = cli("experiments", "show", "sim1")
+    assert r.returncode == 0 and 'modes = ["SEA-DEC", "DEC-SEA"]' in r.stdout
+    for name in ("sim1", "sim1-vsa", "sim2", "sim3"):
+        assert cli("check", name).returncode == 0
+    r = cli("experiments", "show", "nope")
+    assert r.returncode == 2 and "not shipped" in r.stderr
