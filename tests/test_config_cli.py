@@ -109,6 +109,10 @@ BAD = [
      "links: missing or empty", 2),
     ("malformed TOML", sub("t_f = 0.2", "t_f = = 0.2"), "check", "malformed TOML", 2),
     ("missing file", None, "check", "no such file", 2),
+    ("unknown state in bounds", sub("t_f = 0.2", "t_f = 0.2\nstate_bounds = { q7 = [-1, 1] }"), "check",
+     "problem: state_bounds: no state 'q7'", 2),
+    ("horizon bounds exclude t_f", sub("t_f = 0.2", "t_f = 0.2\nt_f_bounds = [0.3, 0.5]"), "check",
+     "problem.t_f_bounds[0] = 0.3: must be <= 0.2 s", 2),
     ("friction on a VSA", VSA + "[simulate.friction]\ntorque_max = 30\n", "check",
      "the frictional clutch model is for the bsa actuator", 2),
 ]

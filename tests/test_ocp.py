@@ -101,3 +101,28 @@ def test_warm_start_from_neighbouring_horizon(bsa, bsa_result):
     pr = OcpProblem(system=bsa, t_f=0.22, objective=MaxTcpSpeed(), modes=PAPER_MODES)
     r = solve(pr, COARSE, initial_guess=bsa_result)
     assert r.success and r.v_tcp > bsa_result.v_tcp
+
+
+def test_free_horizon_within_bounds(bsa):
+    """Minimum effort for 2 m/s with the horizon free in [0.2, 0.5] s: more time costs less, so the
+    optimum takes all of it."""
+    pr = OcpProblem(system=bsa, t_f=0.3, t_f_bounds=(0.2, 0.5), objective=MinEffort(target_speed=2.0),
+                    modes=PAPER_MODES)
+    r = solve(pr, COARSE)
+    assert r.success and r.v_tcp == pytest.approx(2.0, abs=1e-6)
+    assert r.t_f == pytest.approx(0.5, abs=1e-4)
+
+
+def test_state_bounds_are_respected(bsa, bsa_result):
+    """Keep link 2 within |q2| <= 0.4 rad: the bound holds on the grid and the optimum is slower."""
+    q2_free = max(np.abs(s.X[5]).max() for s in bsa_result.stages)
+    assert q2_free > 0.4  # the unconstrained motion goes further
+    pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES,
+                    state_bounds={"q2": (-0.4, 0.4)})
+    r = solve(pr, COARSE)
+    assert r.success
+    for s in r.stages:
+        assert np.abs(s.X[5]).max() <= 0.4 + 1e-6 and np.abs(s.Xc[5]).max() <= 0.4 + 1e-6
+    assert r.v_tcp < bsa_result.v_tcp
+    with pytest.raises(ValueError, match="no state 'q9'"):
+        OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES, state_bounds={"q9": (0, 1)})

@@ -58,6 +58,7 @@ def _apply_max_seconds(exp, seconds):
 
 def _check(args) -> int:
     exp = _load(args.experiment)
+    exp.problem()  # cross-checks that need the system (state names of state_bounds)
     stages = " -> ".join(m.name for m in exp.modes) if exp.modes else "one stage"
     print(f"ok: {exp.name}: {exp.kind}, {exp.chain.n} links, t_f = {exp.t_f:g} s, {stages}, "
           f"objective {exp.objective.name}")

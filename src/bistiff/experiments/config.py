@@ -180,6 +180,8 @@ class Experiment:
     method: Collocation
     ipopt: IpoptOptions
     simulate: SimulateSpec
+    t_f_bounds: tuple[float, float] | None = None
+    state_bounds: dict | None = None
     source: dict = field(default_factory=dict, compare=False)
 
     def system(self) -> b.System:
@@ -190,6 +192,18 @@ class Experiment:
         if self.kind == "sea":
             return b.SeaSystem(self.chain, self.actuator)
         return b.RigidSystem(self.chain, motor_velocity_max=self.actuator)
+
+    def problem(self, system: b.System | None = None):
+        """The OcpProblem of this experiment (state names are checked against the system here)."""
+        from bistiff.ocp import OcpProblem
+
+        system = self.system() if system is None else system
+        try:
+            return OcpProblem(system=system, t_f=self.t_f, objective=self.objective, modes=self.modes or (None,),
+                              durations=self.durations, free_durations=self.free_durations,
+                              t_f_bounds=self.t_f_bounds, state_bounds=self.state_bounds)
+        except ValueError as exc:
+            raise ConfigError(f"problem: {exc}") from None
 
     def fingerprint(self) -> str:
         """A hash of the experiment's content (what makes two runs the same experiment)."""
@@ -266,7 +280,7 @@ def _parse(data: dict, base_dir: Path | None) -> Experiment:
     if prob is None:
         raise ConfigError("problem: missing; e.g. [problem] t_f = 0.2")
     _check_keys(prob, "problem", ("t_f", "modes", "objective", "target_speed", "durations", "free_durations",
-                                  "min_duration"))
+                                  "min_duration", "t_f_bounds", "state_bounds"))
     t_f = _num(prob, "t_f", "problem", gt=0, unit="s")
     modes = None
     if kind == "bsa":
@@ -309,6 +323,28 @@ def _parse(data: dict, base_dir: Path | None) -> Experiment:
     min_duration = _num(prob, "min_duration", "problem", default=1e-3, gt=0, unit="s")
     if min_duration * n_stages >= t_f:
         raise ConfigError(f"problem.min_duration = {min_duration:g}: {n_stages} stages do not fit in t_f = {t_f:g} s")
+
+    t_f_bounds = _list(prob, "t_f_bounds", "problem")
+    if t_f_bounds is not None:
+        if len(t_f_bounds) != 2:
+            raise ConfigError(f"problem.t_f_bounds has {len(t_f_bounds)} entries: must be [lo, hi]")
+        lo = _value(t_f_bounds[0], "problem.t_f_bounds[0]", gt=0, le=t_f, unit="s")
+        hi = _value(t_f_bounds[1], "problem.t_f_bounds[1]", ge=t_f, unit="s")
+        t_f_bounds = (float(lo), float(hi))
+    state_bounds = prob.get("state_bounds")
+    if state_bounds is not None:
+        if not isinstance(state_bounds, dict):
+            raise ConfigError(f"problem.state_bounds = {_fmt(state_bounds)}: must be a table of name = [lo, hi]")
+        parsed = {}
+        for name, pair in state_bounds.items():
+            label = f"problem.state_bounds.{name}"
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise ConfigError(f"{label} = {_fmt(pair)}: must be [lo, hi]")
+            lo, hi = float(_value(pair[0], f"{label}[0]")), float(_value(pair[1], f"{label}[1]"))
+            if not lo <= hi:
+                raise ConfigError(f"{label} = [{lo:g}, {hi:g}]: lo must be <= hi")
+            parsed[name] = (lo, hi)
+        state_bounds = parsed
 
     meth = data.get("method", {})
     _check_keys(meth, "method", ("degree", "scheme", "intervals"))
@@ -372,6 +408,7 @@ def _parse(data: dict, base_dir: Path | None) -> Experiment:
             advance=_num(fr, "advance", "simulate.friction", default=0.0, ge=0, le=t_f, unit="s"))
     return Experiment(name=name, chain=chain, kind=kind, actuator=actuator, t_f=t_f, modes=modes,
                       objective=objective, durations=durations, free_durations=free, method=method, ipopt=ipopt,
+                      t_f_bounds=t_f_bounds, state_bounds=state_bounds,
                       simulate=SimulateSpec(controls=controls, constant=constant, switch_times=switch_times,
                                             friction=friction),
                       source=data)

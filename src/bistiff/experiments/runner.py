@@ -16,7 +16,7 @@ from bistiff.analysis.power import work_summary
 from bistiff.experiments.config import ConfigError, Experiment
 from bistiff.experiments.io import save_figure, staged_dir, write_json
 from bistiff.experiments.provenance import provenance
-from bistiff.ocp import OcpProblem, OcpResult, solve
+from bistiff.ocp import OcpResult, solve
 from bistiff.params import as_dict
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.inputs import load_controls_csv
@@ -71,14 +71,9 @@ def guard_output(out: Path, exp: Experiment, force: bool) -> None:
         raise ConfigError(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
 
 
-def _problem(exp: Experiment, system) -> OcpProblem:
-    return OcpProblem(system=system, t_f=exp.t_f, objective=exp.objective, modes=exp.modes or (None,),
-                      durations=exp.durations, free_durations=exp.free_durations)
-
-
 def _solve(exp: Experiment, system, progress) -> OcpResult:
     progress(f"{exp.name}: solving ({exp.kind}, {exp.objective.name}, t_f = {exp.t_f:g} s) ...")
-    res = solve(_problem(exp, system), exp.method, exp.ipopt, throw=False)
+    res = solve(exp.problem(system), exp.method, exp.ipopt, throw=False)
     progress(f"{exp.name}: Ipopt {res.status}, {res.iterations} iterations, {res.solve_seconds:.2f} s, "
              f"v_TCP = {res.v_tcp:.4f} m/s")
     if not res.success:

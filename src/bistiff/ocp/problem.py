@@ -88,6 +88,9 @@ class OcpProblem:
 
     ``free_durations``: the stage durations are decision variables (>= ``min_duration``, summing to t_f);
     otherwise ``durations`` fixes them. For systems without clutches ``modes`` is ``(None,)``.
+    ``t_f_bounds = (lo, hi)``: the horizon itself is free within [lo, hi] (t_f is then its initial guess).
+    ``state_bounds = {"q2": (-2.0, 2.0), ...}``: extra bounds on named states at every grid and
+    collocation point (on top of the system's own, e.g. the VSA's stiffness range).
     """
 
     system: System
@@ -98,6 +101,8 @@ class OcpProblem:
     free_durations: bool = True
     durations: tuple[float, ...] | None = None
     min_duration: float = 1e-3  # s
+    t_f_bounds: tuple[float, float] | None = None  # s
+    state_bounds: dict | None = None  # state name -> (lo, hi)
 
     def __post_init__(self) -> None:
         modes = tuple(Mode.parse(m, self.system.n) if isinstance(m, str) else m for m in self.modes)
@@ -129,6 +134,17 @@ class OcpProblem:
         elif self.durations is not None:
             if len(self.durations) != len(modes):
                 raise ValueError("durations (initial guess) must have one entry per stage")
+        if self.t_f_bounds is not None:
+            lo, hi = self.t_f_bounds
+            if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo <= self.t_f <= hi):
+                raise ValueError(f"t_f_bounds = {self.t_f_bounds}: need 0 < lo <= t_f = {self.t_f} <= hi")
+            if not self.free_durations:
+                raise ValueError("t_f_bounds: a free horizon needs free_durations=True")
+        for name, (lo, hi) in (self.state_bounds or {}).items():
+            if name not in self.system.state_names:
+                raise ValueError(f"state_bounds: no state {name!r}; states are {', '.join(self.system.state_names)}")
+            if not lo <= hi:
+                raise ValueError(f"state_bounds[{name!r}] = ({lo}, {hi}): need lo <= hi")
 
     @property
     def n_stages(self) -> int:

@@ -108,7 +108,13 @@ def _bounds(tr: Transcription, problem: OcpProblem, durations=None, window: floa
     x0 = np.asarray(problem.system.flow(problem.modes[0]).g(problem.x0)[0], float).ravel()
     first = tr.layouts[0].X.start
     free = set(problem.system.free_initial_states())
-    for i in range(tr.nx):
+    for name, (lo, hi) in (problem.state_bounds or {}).items():
+        i = problem.system.state_names.index(name)
+        for L in tr.layouts:
+            for sl in (L.X, L.Xc):
+                lbw[sl.start + i:sl.stop:tr.nx] = np.maximum(lbw[sl.start + i:sl.stop:tr.nx], lo)
+                ubw[sl.start + i:sl.stop:tr.nx] = np.minimum(ubw[sl.start + i:sl.stop:tr.nx], hi)
+    for i in range(tr.nx):  # the pinned initial state stays pinned
         if i not in free:
             lbw[first + i] = ubw[first + i] = x0[i]
     if durations is not None:
@@ -121,9 +127,15 @@ def _bounds(tr: Transcription, problem: OcpProblem, durations=None, window: floa
 def _run(tr: Transcription, problem: OcpProblem, w0: np.ndarray, durations=None, window: float = 0.0) -> dict:
     lbw, ubw = _bounds(tr, problem, durations, window)
     p = np.array([problem.t_f, getattr(problem.objective, "target_speed", 0.0)])
+    lbg, ubg = tr.lbg, tr.ubg
+    if problem.t_f_bounds is not None and (durations is None or window > 0):
+        # a free horizon: sum(durations) - t_f within [lo - t_f, hi - t_f]
+        lbg, ubg = lbg.copy(), ubg.copy()
+        lbg[tr.i_horizon] = problem.t_f_bounds[0] - problem.t_f
+        ubg[tr.i_horizon] = problem.t_f_bounds[1] - problem.t_f
     t = time.perf_counter()
     with _interrupts() as interrupted:
-        sol = tr.solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=tr.lbg, ubg=tr.ubg)
+        sol = tr.solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
     if interrupted:  # CasADi catches the KeyboardInterrupt inside Ipopt and returns; pass it on
         raise KeyboardInterrupt
     wall = time.perf_counter() - t

@@ -109,6 +109,7 @@ class Transcription:
         n_def = sum(gg.numel() for gg in g)
         lbg.append(np.zeros(n_def))
         ubg.append(np.zeros(n_def))
+        self.i_horizon = n_def  # index of sum(durations) - t_f in g
         g.append(sum(durations) - p_tf)
         lbg.append([0.0])
         ubg.append([0.0])
