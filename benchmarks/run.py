@@ -34,13 +34,21 @@ def simulator_benchmarks(repeats: int) -> dict:
     bsa = b.BsaSystem(b.paper_chain(), b.paper_bsa())
     fm = FrictionModel(bsa)
     n = 60
-    controls = Controls(np.linspace(0, 0.2, n + 1), np.tile([2.0, -2.0], (n, 1)))
+    grid = np.linspace(0, 0.2, n + 1)
+    # Simulation 1's optimal controls are bang-bang (motors at +2 rad/s, motor 1 at 0 after the switch):
+    # the simulators integrate across the intervals where the input does not change
+    bang = np.tile([2.0, 2.0], (n, 1))
+    bang[int(0.157 / 0.2 * n):, 0] = 0.0
+    # a harder case: a different random input on each of the 60 intervals (60 restarts)
+    rand = np.random.default_rng(0).uniform(-2, 2, size=(n, 2))
     sched = Schedule.of((0.0, "SEA-DEC"), (0.157, "DEC-SEA"))
     cmd = ClutchCommands.from_schedule(sched, b.ClutchParams(), advance=0.01)
-    return {
-        "sim_ideal_0.2s": timed(lambda: simulate(bsa, np.zeros(10), controls, sched), repeats),
-        "sim_friction_0.2s": timed(lambda: simulate_friction(fm, np.zeros(10), controls, cmd), repeats),
-    }
+    out = {}
+    for label, U in (("sim1_controls", bang), ("random_controls", rand)):
+        c = Controls(grid, U)
+        out[f"sim_ideal_0.2s_{label}"] = timed(lambda c=c: simulate(bsa, np.zeros(10), c, sched), repeats)
+        out[f"sim_friction_0.2s_{label}"] = timed(lambda c=c: simulate_friction(fm, np.zeros(10), c, cmd), repeats)
+    return out
 
 
 def main() -> None:

@@ -25,6 +25,12 @@ class ClutchCommands:
     def capacity(self, t: float) -> np.ndarray:
         return np.array([np.interp(t, ts, vs) for ts, vs in zip(self.times, self.values, strict=True)])
 
+    def linear_on(self, a: float, b: float):
+        """Capacities as a fast callable valid on [a, b], a segment with no breakpoint inside (linear there)."""
+        m_a, m_b = self.capacity(a), self.capacity(b)
+        slope = (m_b - m_a) / (b - a) if b > a else np.zeros_like(m_a)
+        return lambda t: m_a + slope * (t - a)
+
     def breakpoints(self) -> np.ndarray:
         return np.unique(np.concatenate(self.times))
 

@@ -64,6 +64,12 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
             fast[mask] = FastFunction(model.stick(mask).f)
         return fast[mask]
 
+    gap = FastFunction(model.gap)
+    energy = FastFunction(bsa.energy)
+
+    def total_energy(x, u):
+        return float(np.sum(energy(x, u)[0]))
+
     def P(mask):
         if mask not in proj:
             proj[mask] = FastFunction(model.project(mask))
@@ -98,10 +104,10 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
 
     def try_stick(t, x, u, Mc, j):
         """Clutch j's gap is at zero: stick if the joint solve can hold it, else reverse its slip."""
-        e0 = bsa.total_energy(x, u)
+        e0 = total_energy(x, u)
         st.mask |= 1 << j
         x = P(st.mask)(x)[0]
-        dE = bsa.total_energy(x, u) - e0
+        dE = total_energy(x, u) - e0
         _, zeta, _ = F(st.mask)(x, u, Mc, st.s)
         log(t, "stick", f"{model.names[j]} sticks", dE)
         settle(t, x, u, Mc)
@@ -112,7 +118,7 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
     # initial stick set: the initial mode's engaged clutches, at matched velocity
     u0 = controls(t0)
     M0 = commands.capacity(t0)
-    g0 = np.asarray(model.gap(x), float).ravel()
+    g0 = gap(x)[0]
     for j in range(n2):
         if M0[j] > 0 and abs(g0[j]) <= v_tol:
             st.mask |= 1 << j
@@ -122,10 +128,10 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
     x = P(st.mask)(x)[0]
     settle(t0, x, u0, M0)
 
-    breaks = np.unique(np.concatenate([[t0, t_end], controls.times, commands.breakpoints()]))
+    breaks = np.unique(np.concatenate([[t0, t_end], controls.breakpoints(), commands.breakpoints()]))
     breaks = breaks[(breaks >= t0) & (breaks <= t_end)]
     W = np.zeros(2)  # motor work, friction dissipation
-    T, X, U, MODES, WS, MASKS, SS = [], [], [], [], [], [], []
+    T, X, U, MODES, WS, MASKS, SS, CAP = [], [], [], [], [], [], [], []
     segments: list[Segment] = []
     dt_sample = float(np.min(np.diff(controls.times))) / samples_per_interval
     names = model.names
@@ -134,9 +140,10 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
         k = controls.interval(0.5 * (a + b))
         u_of = controls.on_interval(k)
         open_ = commands.open_on(a, b)
+        cap_of = commands.linear_on(a, b)
         # clutches starting to engage: open before, capacity rising now
-        Ma = commands.capacity(a)
-        g_now = np.asarray(model.gap(x), float).ravel()
+        Ma = cap_of(a)
+        g_now = gap(x)[0]
         for j in range(n2):
             if (st.mask >> j) & 1 or open_[j]:
                 continue
@@ -148,7 +155,7 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
         t = a
         while t < b:
             mask, s = st.mask, st.s.copy()
-            ev = _Evaluator(F(mask), u_of, commands.capacity, s)
+            ev = _Evaluator(F(mask), u_of, cap_of, s)
             guards, tags = [], []
             for j in range(n2):
                 if (mask >> j) & 1:
@@ -178,6 +185,7 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
             zz[0], zz[-1] = z0, sol.y[:, -1]
             label = stick_set_name(names, mask)
             T.append(tt)
+            CAP.append(np.array([cap_of(t_) for t_ in tt]))
             X.append(zz[:, :-2])
             WS.append(zz[:, -2:])
             U.append(np.array([u_of(t_) for t_ in tt]))
@@ -190,7 +198,7 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
                 fired = [i for i, te in enumerate(sol.t_events) if te.size]
                 i = min(fired, key=lambda i: sol.t_events[i][0])
                 kind, j = tags[i]
-                uu, Mc = u_of(t_stop), commands.capacity(t_stop)
+                uu, Mc = u_of(t_stop), cap_of(t_stop)
                 if kind == "arm":
                     st.armed[j] = True
                 elif kind == "slip":
@@ -209,9 +217,9 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
     cols = columns_for(bsa, XA, UA)
     WA = np.vstack(WS)
     cols["W_motor"], cols["W_friction"] = WA[:, 0], WA[:, 1]
-    cap = np.array([commands.capacity(t_) for t_ in tA])
+    cap = np.vstack(CAP)
     zetas = np.array([F(m)(xx, uu, cc, ss)[1] for m, xx, uu, cc, ss in zip(MASKS, XA, UA, cap, SS, strict=True)])
-    gaps = np.array([np.asarray(model.gap(xx), float).ravel() for xx in XA])
+    gaps = np.array([gap(xx)[0] for xx in XA])
     for j, nm in enumerate(names):
         cols[f"M_{nm}"] = cap[:, j]
         cols[f"zeta_{nm}"] = zetas[:, j]

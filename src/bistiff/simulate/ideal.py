@@ -59,7 +59,7 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
         raise ValueError("x0 must be finite")
 
     nm = numeric(system)
-    breaks = sorted({t0, t_end, *[t for t in controls.times if t0 < t < t_end],
+    breaks = sorted({t0, t_end, *[t for t in controls.breakpoints() if t0 < t < t_end],
                      *[t for t, _ in switches[1:] if t < t_end]})
     switch_at = {t: m for t, m in switches}
     mode = switches[0][1]

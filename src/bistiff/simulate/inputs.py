@@ -46,6 +46,17 @@ class Controls:
     def nu(self) -> int:
         return self.values.shape[1]
 
+    def breakpoints(self) -> np.ndarray:
+        """Grid times where the input actually changes (value, or slope for linear hold), plus both ends:
+        the simulators integrate across intervals whose constant values are equal without restarting."""
+        t = self.times
+        if self.hold == "constant":
+            change = np.any(self.values[1:] != self.values[:-1], axis=1)
+        else:
+            slopes = np.diff(self.values, axis=0) / np.diff(t)[:, None]
+            change = np.any(slopes[1:] != slopes[:-1], axis=1)
+        return np.concatenate([[t[0]], t[1:-1][change], [t[-1]]])
+
     def interval(self, t: float) -> int:
         """Index k of the interval [t_k, t_k+1) holding t (the last interval includes its end)."""
         k = int(np.searchsorted(self.times, t, side="right")) - 1
