@@ -83,6 +83,28 @@ def _simulate(args) -> int:
     return 0
 
 
+def _discover(args) -> int:
+    import tomllib
+
+    from bistiff.discover import discover
+
+    exp = _load(args.experiment)  # validates the file first
+    shipped = _configs()
+    path = Path(args.experiment) if Path(args.experiment).exists() else shipped[args.experiment]
+    data = tomllib.loads(path.read_text())
+    if args.intervals is not None and args.intervals < 1:
+        raise UserError(f"--intervals = {args.intervals}: must be >= 1")
+    summary = discover(data, Path(args.out), max_length=args.max_length,
+                       intervals_per_stage=args.intervals or 15, scheduler=args.scheduler, workers=args.workers,
+                       progress=_progress)
+    best = summary["best"]
+    if best:
+        print(f"{exp.name}: best {' -> '.join(best['effective_sequence'])} at {best['v_tcp']:.4f} m/s; "
+              f"{summary['n_distinct_optima']} distinct optima of {summary['n_sequences']} sequences; "
+              f"wrote {args.out}")
+    return 0
+
+
 def _experiments(args) -> int:
     shipped = _configs()
     if args.action == "list":
@@ -131,6 +153,15 @@ def build_parser() -> argparse.ArgumentParser:
     experiment_cmd("run", "solve, replay and plot one experiment", _run)
     experiment_cmd("simulate", "simulate a given schedule (controls, switching times, clutch commands)", _simulate)
     experiment_cmd("check", "validate an experiment file without solving", _check, out=False)
+
+    dsc = sub.add_parser("discover", help="enumerate clutch mode sequences, solve each, rank them")
+    dsc.add_argument("experiment", help="experiment TOML file (its problem.modes are ignored)")
+    dsc.add_argument("--max-length", type=int, required=True, help="longest sequence (stages)")
+    dsc.add_argument("--out", required=True, help="output folder (case results are kept there: reruns resume)")
+    dsc.add_argument("--intervals", type=int, default=None, help="collocation intervals per stage (default 15)")
+    dsc.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    dsc.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:PORT")
+    dsc.set_defaults(func=_discover)
 
     e = sub.add_parser("experiments", help="the experiment files shipped with bistiff")
     e_sub = e.add_subparsers(dest="action", metavar="ACTION", required=True, parser_class=_Parser)

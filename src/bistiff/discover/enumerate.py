@@ -1,0 +1,121 @@
+"""Mode sequences and one solve per sequence, as a pure function of plain data (picklable, for workers).
+
+Every sequence of up to L modes with no mode repeated back to back: for two joints (4 modes) that is
+4 + 12 + 36 + 108 = 160 sequences for L = 4. Each is solved as a multi-stage problem with free stage
+durations (``bistiff.ocp.solve``, strategy "auto"). A stage whose duration collapses to (near) the lower
+bound contributes nothing: such a solution is the solution of the shorter sequence without that stage,
+so ``effective_sequence`` drops collapsed stages and merges the neighbours that then repeat.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import time
+from dataclasses import dataclass
+
+from bistiff.hybrid.modes import all_modes
+
+__all__ = ["sequences", "CaseSpec", "solve_case", "effective_sequence", "distinct_optima"]
+
+
+def sequences(n_joints: int, max_length: int) -> list[tuple[str, ...]]:
+    """All mode sequences of length 1..max_length without a mode repeated back to back."""
+    modes = [m.name for m in all_modes(n_joints)]
+    out: list[tuple[str, ...]] = []
+    for length in range(1, max_length + 1):
+        for seq in itertools.product(modes, repeat=length):
+            if all(a != b for a, b in zip(seq, seq[1:], strict=False)):
+                out.append(seq)
+    return out
+
+
+@dataclass(frozen=True)
+class CaseSpec:
+    """Everything a worker needs: the experiment as written (TOML data), a sequence, a grid per stage."""
+
+    experiment: dict  # the experiment file's data (bistiff.experiments.config.parse input)
+    sequence: tuple[str, ...]
+    intervals_per_stage: int
+
+    def key(self) -> str:
+        """A hash of the inputs: the on-disk name of this case's result (resumable runs)."""
+        blob = json.dumps({"experiment": self.experiment, "sequence": list(self.sequence),
+                           "intervals": self.intervals_per_stage}, sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+_SYSTEMS: dict[str, object] = {}  # per worker process: experiment hash -> (Experiment, System)
+
+
+def _experiment(data: dict):
+    from bistiff.experiments.config import parse
+
+    h = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+    if h not in _SYSTEMS:
+        exp = parse(data)
+        _SYSTEMS[h] = (exp, exp.system())
+    return _SYSTEMS[h]
+
+
+def solve_case(spec: CaseSpec) -> dict:
+    """Solve one sequence; returns a plain-data row (never raises for a solver failure)."""
+    from dataclasses import replace
+
+    from bistiff.ocp import Collocation, solve
+
+    exp, system = _experiment(spec.experiment)
+    t0 = time.perf_counter()
+    row = {"key": spec.key(), "sequence": list(spec.sequence), "length": len(spec.sequence),
+           "intervals_per_stage": spec.intervals_per_stage}
+    try:
+        exp = replace(exp, modes=tuple(_parse_modes(spec.sequence, system.n)), durations=None, free_durations=True)
+        res = solve(exp.problem(system), Collocation(degree=exp.method.degree, scheme=exp.method.scheme,
+                                                     intervals=spec.intervals_per_stage), exp.ipopt, throw=False)
+        row.update({"status": res.status, "success": res.success, "objective": res.objective,
+                    "v_tcp": res.v_tcp, "effort": res.effort, "iterations": res.iterations,
+                    "solve_seconds": res.solve_seconds, "durations": list(res.durations),
+                    "switch_times": list(res.switch_times),
+                    "effective_sequence": list(effective_sequence(spec.sequence, res.durations,
+                                                                  2 * exp.problem(system).min_duration)),
+                    "controls": res.control_rows(), "x0": res.x0.tolist()})
+    except Exception as exc:  # noqa: BLE001 - a worker reports any failure as the case's status
+        row.update({"status": f"error: {type(exc).__name__}: {exc}", "success": False})
+    row["wall_seconds"] = time.perf_counter() - t0
+    return row
+
+
+def _parse_modes(seq, n):
+    from bistiff.hybrid.modes import Mode
+
+    return [Mode.parse(m, n) for m in seq]
+
+
+def effective_sequence(seq, durations, collapse: float) -> tuple[str, ...]:
+    """The sequence without stages shorter than ``collapse`` seconds, repeats merged."""
+    out: list[str] = []
+    for m, d in zip(seq, durations, strict=True):
+        if d >= collapse and (not out or out[-1] != m):
+            out.append(m)
+    return tuple(out) or (seq[int(max(range(len(seq)), key=lambda i: durations[i]))],)
+
+
+def distinct_optima(rows: list[dict], rel_tol: float = 1e-4) -> list[dict]:
+    """Successful rows grouped by effective sequence and objective (to ``rel_tol``): one per optimum,
+    the best first, with how many enumerated sequences reached it."""
+    groups: list[dict] = []
+    for r in sorted((r for r in rows if r.get("success")), key=lambda r: r["objective"]):
+        for g in groups:
+            if g["effective_sequence"] == r["effective_sequence"] and \
+                    abs(g["objective"] - r["objective"]) <= rel_tol * max(1.0, abs(g["objective"])):
+                g["count"] += 1
+                g["members"].append(r["sequence"])
+                break
+        else:
+            groups.append({**{k: r[k] for k in ("effective_sequence", "objective", "v_tcp", "effort",
+                                                 "durations", "sequence")}, "count": 1, "members": [r["sequence"]]})
+    return groups
+
+
+

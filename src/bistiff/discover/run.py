@@ -1,0 +1,209 @@
+"""`bistiff discover`: enumerate mode sequences, solve them in parallel, resumably; rank and plot.
+
+Local processes by default (all cores, a progress line); a Dask distributed cluster when a scheduler
+address is given. CasADi's threaded map is not used for this (not safe with MUMPS). Each case's result
+is stored as DIR/cases/<key>.json, the key a hash of its inputs: a rerun computes only what is missing,
+and a crashed worker loses only its own case.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+from bistiff.discover.enumerate import CaseSpec, distinct_optima, sequences, solve_case
+from bistiff.experiments.io import write_json
+
+__all__ = ["discover"]
+
+PAPER_SEQUENCE = ("SEA-DEC", "DEC-SEA")
+
+
+def _progress_line(done: int, total: int, t0: float, extra: str = "") -> None:
+    width = 30
+    filled = int(width * done / max(1, total))
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} "
+                     f"{time.perf_counter() - t0:6.1f} s {extra:40.40s}")
+    sys.stderr.flush()
+    if done == total:
+        sys.stderr.write("\n")
+
+
+def _store(cases_dir: Path, row: dict) -> None:
+    path = cases_dir / f"{row['key']}.json"
+    tmp = path.with_suffix(".json.tmp")
+    write_json(tmp, row)
+    tmp.replace(path)
+
+
+def _run_local(specs: list[CaseSpec], workers: int, on_result: Callable[[dict], None]) -> None:
+    import multiprocessing as mp
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        futures = {pool.submit(solve_case, s): s for s in specs}
+        for f in as_completed(futures):
+            try:
+                row = f.result()
+            except Exception as exc:  # noqa: BLE001 - a crashed worker loses only its own case
+                s = futures[f]
+                row = {"key": s.key(), "sequence": list(s.sequence), "length": len(s.sequence),
+                       "status": f"worker crashed: {type(exc).__name__}: {exc}", "success": False}
+            on_result(row)
+
+
+def _run_dask(specs: list[CaseSpec], scheduler: str, on_result: Callable[[dict], None]) -> None:
+    try:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+    except ImportError:
+        raise RuntimeError("--scheduler needs the 'distributed' package (pip install bistiff[dask])") from None
+    with Client(scheduler, timeout="20s") as client:
+        futures = {client.submit(solve_case, s, key=f"bistiff-{s.key()}", pure=False): s for s in specs}
+        for f in dask_completed(list(futures)):
+            s = futures[f]
+            try:
+                row = f.result()
+            except Exception as exc:  # noqa: BLE001
+                row = {"key": s.key(), "sequence": list(s.sequence), "length": len(s.sequence),
+                       "status": f"worker failed: {type(exc).__name__}: {exc}", "success": False}
+            on_result(row)
+
+
+def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stage: int = 15,
+             scheduler: str | None = None, workers: int | None = None,
+             progress: Callable[[str], None] | None = None) -> dict:
+    """Enumerate, solve (what is not on disk yet), rank; write the table, trajectories and a figure."""
+    from bistiff.experiments.config import parse
+
+    exp = parse(experiment)
+    if exp.kind != "bsa":
+        raise ValueError(f"actuator.kind = {exp.kind!r}: mode-sequence discovery needs clutches (bsa)")
+    if not 1 <= max_length <= 6:
+        raise ValueError(f"--max-length = {max_length}: must be in 1..6")
+    out = Path(out)
+    cases_dir = out / "cases"
+    cases_dir.mkdir(parents=True, exist_ok=True)
+    seqs = sequences(exp.chain.n, max_length)
+    specs = [CaseSpec(experiment=experiment, sequence=s, intervals_per_stage=intervals_per_stage) for s in seqs]
+    rows: dict[str, dict] = {}
+    todo = []
+    for s in specs:
+        p = cases_dir / f"{s.key()}.json"
+        if p.exists():
+            rows[s.key()] = json.loads(p.read_text())
+        else:
+            todo.append(s)
+    t0 = time.perf_counter()
+    total = len(specs)
+    if progress:
+        progress(f"discover: {total} sequences up to length {max_length}; {len(rows)} on disk, {len(todo)} to solve"
+                 + (f" on {scheduler}" if scheduler else f" with {workers or os.cpu_count()} processes"))
+
+    def on_result(row):
+        _store(cases_dir, row)
+        rows[row["key"]] = row
+        _progress_line(len(rows), total, t0, " ".join(row["sequence"]))
+
+    if todo:
+        if scheduler:
+            _run_dask(todo, scheduler, on_result)
+        else:
+            _run_local(todo, workers or os.cpu_count() or 1, on_result)
+    ranked = sorted(rows.values(), key=lambda r: (not r.get("success"), r.get("objective", float("inf"))))
+    optima = distinct_optima(ranked)
+    summary = _write_outputs(out, exp, ranked, optima)
+    summary["solve_wall_seconds"] = time.perf_counter() - t0
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict]) -> dict:
+    import csv
+
+    from bistiff.experiments.provenance import provenance
+
+    cols = ["rank", "sequence", "effective_sequence", "status", "v_tcp", "objective", "effort", "durations",
+            "iterations", "solve_seconds"]
+    tmp = out / "ranking.csv.tmp"
+    with tmp.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for i, r in enumerate(ranked, 1):
+            w.writerow([i, " ".join(r["sequence"]), " ".join(r.get("effective_sequence", [])), r["status"],
+                        r.get("v_tcp"), r.get("objective"), r.get("effort"),
+                        " ".join(f"{d:.5f}" for d in r.get("durations", [])), r.get("iterations"),
+                        r.get("solve_seconds")])
+    tmp.replace(out / "ranking.csv")
+    paper = next((r for r in ranked if tuple(r["sequence"]) == PAPER_SEQUENCE), None)
+    lines = [f"# Mode-sequence discovery: {exp.name}", "",
+             f"{len(ranked)} sequences, {sum(1 for r in ranked if r.get('success'))} solved, "
+             f"{len(optima)} distinct optima (collapsed stages removed).", ""]
+    if paper is not None and paper.get("success") and optima:
+        best = optima[0]
+        verdict = "is" if tuple(best["effective_sequence"]) == PAPER_SEQUENCE else "is not"
+        lines += [f"The paper's sequence SEA-DEC, DEC-SEA reaches {paper['v_tcp']:.4f} m/s; the best optimum "
+                  f"found is {' -> '.join(best['effective_sequence'])} with {best['v_tcp']:.4f} m/s: the paper's "
+                  f"sequence {verdict} the best among those tried.", ""]
+    lines += ["| rank | effective sequence | v_TCP [m/s] | objective | reached by | durations [s] |",
+              "|---|---|---|---|---|---|"]
+    for i, g in enumerate(optima[:20], 1):
+        lines.append(f"| {i} | {' → '.join(g['effective_sequence'])} | {g['v_tcp']:.4f} | {g['objective']:.5g} | "
+                     f"{g['count']} | {', '.join(f'{d:.4f}' for d in g['durations'])} |")
+    failed = [r for r in ranked if not r.get("success")]
+    if failed:
+        lines += ["", f"{len(failed)} sequences did not converge:", ""]
+        lines += [f"- {' '.join(r['sequence'])}: {r['status']}" for r in failed[:30]]
+    (out / "ranking.md").write_text("\n".join(lines) + "\n")
+    _trajectories_and_figure(out, exp, ranked, optima, paper)
+    return {"n_sequences": len(ranked), "n_solved": sum(1 for r in ranked if r.get("success")),
+            "n_distinct_optima": len(optima), "best": optima[0] if optima else None,
+            "paper_sequence": None if paper is None else {k: paper.get(k) for k in ("v_tcp", "status", "durations")},
+            "optima": [{k: v for k, v in g.items() if k != "members"} for g in optima],
+            "provenance": provenance()}
+
+
+def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
+    import numpy as np
+
+    from bistiff.experiments.io import save_figure
+    from bistiff.plotting.style import figure, finish
+    from bistiff.simulate import Controls, Schedule, simulate
+
+    system = exp.system()
+    picks = []
+    for g in optima[:3]:
+        picks.append(next(r for r in ranked if r["sequence"] == g["sequence"]))
+    if paper is not None and paper.get("success") and paper not in picks:
+        picks.append(paper)
+    traj_dir = out / "trajectories"
+    traj_dir.mkdir(exist_ok=True)
+    fig, axes = figure(1, 2, width=11.0, height=3.6, sharex=False)
+    for r in picks:
+        rows = r["controls"]
+        times = np.array([rows[0]["t_start"]] + [c["t_end"] for c in rows])
+        U = np.array([[c[f"u{i + 1}"] for i in range(system.nu)] for c in rows])
+        entries = []
+        for c in rows:
+            if not entries or entries[-1][1] != c["mode"]:
+                entries.append((c["t_start"], c["mode"]))
+        tr = simulate(system, np.array(r["x0"]), Controls(times, U), Schedule(tuple(entries)), samples_per_interval=6)
+        name = "-".join(m.replace("-", "") for m in r["sequence"])
+        tr.to_csv(traj_dir / f"{name}.csv")
+        label = " → ".join(r["sequence"]) + (" (paper)" if r is paper else "")
+        axes[0, 0].plot(tr.t, tr["v_tcp"], label=f"{label}: {tr.final('v_tcp'):.3f} m/s")
+    finish(axes[0, 0], "$v_{TCP}$ [m/s]")
+    axes[0, 0].set_xlabel("time [s]")
+    top = optima[:10]
+    axes[0, 1].barh(range(len(top)), [g["v_tcp"] for g in top],
+                    color=["#d62728" if tuple(g["effective_sequence"]) == PAPER_SEQUENCE else "#1f77b4" for g in top])
+    axes[0, 1].set_yticks(range(len(top)), [" → ".join(g["effective_sequence"]) for g in top], fontsize=7)
+    axes[0, 1].invert_yaxis()
+    axes[0, 1].set_xlabel("$v_{TCP}(t_f)$ [m/s] (red: the paper's sequence)")
+    finish(axes[0, 1], "", legend=False)
+    fig.suptitle(f"mode-sequence discovery, t_f = {exp.t_f:g} s")
+    save_figure(fig, out / "fig_sequences")

@@ -1,0 +1,109 @@
+"""Mode-sequence discovery: enumeration, pruning of collapsed stages, resumable local runs, the Dask path."""
+
+import json
+import socket
+import subprocess
+import sys
+import time
+import tomllib
+
+import pytest
+
+from bistiff.discover import discover, distinct_optima, effective_sequence, sequences
+from tests.test_config_cli import BASE
+
+DATA = tomllib.loads(BASE)
+
+
+def test_enumeration_counts():
+    assert [len(sequences(2, L)) for L in (1, 2, 3, 4)] == [4, 16, 52, 160]  # 4 + 12 + 36 + 108
+    for seq in sequences(2, 4):
+        assert all(a != b for a, b in zip(seq, seq[1:], strict=False))
+    assert len(sequences(3, 2)) == 8 + 8 * 7
+
+
+def test_collapsed_stages_are_pruned():
+    seq = ("SEA-DEC", "DEC-DEC", "SEA-DEC", "DEC-SEA")
+    assert effective_sequence(seq, (0.1, 0.001, 0.05, 0.049), 0.002) == ("SEA-DEC", "DEC-SEA")
+    rows = [
+        {"success": True, "effective_sequence": ["SEA-DEC", "DEC-SEA"], "objective": -9.0, "v_tcp": 3.0,
+         "effort": 0.1, "durations": [0.15, 0.05], "sequence": ["SEA-DEC", "DEC-SEA"]},
+        {"success": True, "effective_sequence": ["SEA-DEC", "DEC-SEA"], "objective": -9.0 + 1e-7, "v_tcp": 3.0,
+         "effort": 0.1, "durations": [0.1, 0.001, 0.05, 0.049], "sequence": list(seq)},
+        {"success": True, "effective_sequence": ["SEA-SEA"], "objective": -4.0, "v_tcp": 2.0, "effort": 0.1,
+         "durations": [0.2], "sequence": ["SEA-SEA"]},
+        {"success": False, "status": "Infeasible"},
+    ]
+    optima = distinct_optima(rows)
+    assert [o["count"] for o in optima] == [2, 1] and optima[0]["v_tcp"] == 3.0
+
+
+def test_local_run_ranks_and_resumes(tmp_path):
+    out = tmp_path / "d"
+    s = discover(DATA, out, max_length=1, intervals_per_stage=6, workers=2)
+    assert s["n_sequences"] == 4 and s["n_solved"] == 4
+    best = s["best"]
+    assert best["effective_sequence"] == ["SEA-SEA"]  # of the single modes, only both coupled moves both links
+    assert (out / "ranking.csv").exists() and (out / "ranking.md").exists() and (out / "fig_sequences.png").exists()
+    cases = sorted((out / "cases").glob("*.json"))
+    assert len(cases) == 4
+    stamp = {p: p.stat().st_mtime_ns for p in cases}
+    victim = cases[0]
+    victim.unlink()  # as if its worker had crashed
+    messages = []
+    s2 = discover(DATA, out, max_length=1, intervals_per_stage=6, workers=1, progress=messages.append)
+    assert "3 on disk, 1 to solve" in messages[0]
+    assert s2["best"]["v_tcp"] == best["v_tcp"]
+    for p in cases[1:]:
+        assert p.stat().st_mtime_ns == stamp[p]  # untouched
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def dask_cluster():
+    """A Dask scheduler and one worker process on localhost, as a user would start them."""
+    pytest.importorskip("distributed")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    sched = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                              "--port", str(port), "--no-dashboard"], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
+                               "--nthreads", "1", "--no-dashboard"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        from distributed import Client
+
+        deadline = time.time() + 60
+        while True:
+            try:
+                with Client(address, timeout="5s") as c:
+                    if c.scheduler_info()["workers"]:
+                        break
+            except OSError:
+                pass
+            if time.time() > deadline:
+                raise RuntimeError("the Dask cluster did not come up")
+            time.sleep(0.5)
+        yield address
+    finally:
+        for p in (worker, sched):
+            p.terminate()
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_dask_path(tmp_path, dask_cluster):
+    out = tmp_path / "d"
+    s = discover(DATA, out, max_length=1, intervals_per_stage=6, scheduler=dask_cluster)
+    assert s["n_sequences"] == 4 and s["n_solved"] == 4
+    local = discover(DATA, tmp_path / "local", max_length=1, intervals_per_stage=6, workers=1)
+    assert s["best"]["v_tcp"] == pytest.approx(local["best"]["v_tcp"], rel=1e-9)
+    assert json.loads((out / "summary.json").read_text())["n_distinct_optima"] == s["n_distinct_optima"]
