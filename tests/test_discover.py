@@ -107,3 +107,17 @@ def test_dask_path(tmp_path, dask_cluster):
     local = discover(DATA, tmp_path / "local", max_length=1, intervals_per_stage=6, workers=1)
     assert s["best"]["v_tcp"] == pytest.approx(local["best"]["v_tcp"], rel=1e-9)
     assert json.loads((out / "summary.json").read_text())["n_distinct_optima"] == s["n_distinct_optima"]
+
+
+def test_contact_implicit_finds_a_binary_sequence_and_polishes_it(bsa):
+    from bistiff.discover.contact_implicit import contact_implicit
+    from bistiff.simulate import simulate
+
+    r = contact_implicit(bsa, 0.2, intervals=12, polish_intervals=6)
+    assert r.history[-1]["max_fractional"] <= 2e-4  # the homotopy drove every clutch to 0 or 1
+    assert len(r.sequence) >= 1 and sum(r.durations) == pytest.approx(0.2)
+    assert all(a != b for a, b in zip(r.sequence, r.sequence[1:], strict=False))
+    p = r.polished
+    assert p.success and p.mode_sequence == r.sequence
+    tr = simulate(bsa, p.x0, p.controls(), p.schedule())
+    assert tr.final("v_tcp") == pytest.approx(p.v_tcp, rel=5e-3)

@@ -96,7 +96,7 @@ def _discover(args) -> int:
         raise UserError(f"--intervals = {args.intervals}: must be >= 1")
     summary = discover(data, Path(args.out), max_length=args.max_length,
                        intervals_per_stage=args.intervals or 15, scheduler=args.scheduler, workers=args.workers,
-                       progress=_progress)
+                       contact_implicit=args.contact_implicit, progress=_progress)
     best = summary["best"]
     if best:
         print(f"{exp.name}: best {' -> '.join(best['effective_sequence'])} at {best['v_tcp']:.4f} m/s; "
@@ -161,6 +161,8 @@ def build_parser() -> argparse.ArgumentParser:
     dsc.add_argument("--intervals", type=int, default=None, help="collocation intervals per stage (default 15)")
     dsc.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
     dsc.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:PORT")
+    dsc.add_argument("--contact-implicit", action="store_true",
+                     help="also let the optimiser choose the clutch states (relaxed complementarity), then polish")
     dsc.set_defaults(func=_discover)
 
     e = sub.add_parser("experiments", help="the experiment files shipped with bistiff")

@@ -75,8 +75,8 @@ def _run_dask(specs: list[CaseSpec], scheduler: str, on_result: Callable[[dict],
 
 
 def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stage: int = 15,
-             scheduler: str | None = None, workers: int | None = None,
-             progress: Callable[[str], None] | None = None) -> dict:
+             scheduler: str | None = None, workers: int | None = None, contact_implicit: bool = False,
+             contact_intervals: int = 40, progress: Callable[[str], None] | None = None) -> dict:
     """Enumerate, solve (what is not on disk yet), rank; write the table, trajectories and a figure."""
     from bistiff.experiments.config import parse
 
@@ -116,13 +116,28 @@ def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stag
             _run_local(todo, workers or os.cpu_count() or 1, on_result)
     ranked = sorted(rows.values(), key=lambda r: (not r.get("success"), r.get("objective", float("inf"))))
     optima = distinct_optima(ranked)
-    summary = _write_outputs(out, exp, ranked, optima)
-    summary["solve_wall_seconds"] = time.perf_counter() - t0
+    enum_seconds = time.perf_counter() - t0
+    ci = None
+    if contact_implicit:
+        from bistiff.discover.contact_implicit import contact_implicit as run_ci
+
+        if progress:
+            progress(f"discover: contact-implicit formulation, {contact_intervals} intervals ...")
+        r = run_ci(exp.system(), exp.t_f, intervals=contact_intervals, options=exp.ipopt,
+                   polish_intervals=intervals_per_stage)
+        ci = {"sequence": list(r.sequence), "durations": list(r.durations), "relaxed_v_tcp": r.relaxed_v_tcp,
+              "homotopy": list(r.history), "seconds": r.seconds,
+              "polished": None if r.polished is None else {
+                  "status": r.polished.status, "v_tcp": r.polished.v_tcp,
+                  "durations": list(r.polished.durations), "mode_sequence": list(r.polished.mode_sequence)}}
+    summary = _write_outputs(out, exp, ranked, optima, ci)
+    summary["enumeration_wall_seconds"] = enum_seconds
+    summary["contact_implicit"] = ci
     write_json(out / "summary.json", summary)
     return summary
 
 
-def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict]) -> dict:
+def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: dict | None = None) -> dict:
     import csv
 
     from bistiff.experiments.provenance import provenance
@@ -149,6 +164,10 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict]) -> di
         lines += [f"The paper's sequence SEA-DEC, DEC-SEA reaches {paper['v_tcp']:.4f} m/s; the best optimum "
                   f"found is {' -> '.join(best['effective_sequence'])} with {best['v_tcp']:.4f} m/s: the paper's "
                   f"sequence {verdict} the best among those tried.", ""]
+    if ci is not None and ci["polished"] is not None:
+        lines += [f"Contact-implicit formulation ({ci['seconds']:.0f} s): sequence {' -> '.join(ci['sequence'])}, "
+                  f"relaxed {ci['relaxed_v_tcp']:.4f} m/s, polished as a fixed sequence "
+                  f"{ci['polished']['v_tcp']:.4f} m/s (Ipopt {ci['polished']['status']}).", ""]
     lines += ["| rank | effective sequence | v_TCP [m/s] | objective | reached by | durations [s] |",
               "|---|---|---|---|---|---|"]
     for i, g in enumerate(optima[:20], 1):

@@ -9,7 +9,8 @@ Strategy "auto" for a multi-stage problem with free durations (docs/ocp.md has t
    them, a scan can.
 2. fixed: on the real grid, durations pinned at the best candidate, from its rollout guess.
 3. free: the same NLP with the durations released within a trust region of +-25 % around step 2's,
-   started from its solution, re-centred while a duration ends on the region's edge.
+   started from its solution, re-centred (and doubled, up to +-100 %) while a duration ends on the
+   region's edge.
 
 With ``initial_guess`` (a neighbouring solution, e.g. another t_f) the scan is skipped and its durations,
 scaled to t_f, are used in step 2.
@@ -231,8 +232,8 @@ def solve(problem: OcpProblem, method: Collocation | None = None, options: Ipopt
     return res
 
 
-WINDOW = 0.25  # relative trust region on the stage durations in each free step
-MAX_WINDOWS = 6
+WINDOW = 0.25  # relative trust region on the stage durations in the first free step
+MAX_WINDOWS = 8  # re-centrings; the region doubles (up to +-100 %) each time a duration ends on its edge
 
 
 def _free_in_windows(tr: Transcription, problem: OcpProblem, r: dict, d0, history: list[dict]) -> dict:
@@ -241,17 +242,20 @@ def _free_in_windows(tr: Transcription, problem: OcpProblem, r: dict, d0, histor
     for a worse one (seen: Sim. 1 with K = 120 Nm/rad fell from 3.42 to 2.06 m/s); within a window it
     cannot, and a solution strictly inside the last window is a local optimum of the free problem."""
     d = tuple(d0)
+    rho = WINDOW
     for _ in range(MAX_WINDOWS):
-        r_new = _run(tr, problem, r["w"], durations=d, window=WINDOW)
+        r_new = _run(tr, problem, r["w"], durations=d, window=rho)
         d_new = tuple(s["T"] for s in tr.unpack(r_new["w"]))
-        _record(history, "free durations", r_new, window=[[x * (1 - WINDOW), x * (1 + WINDOW)] for x in d])
+        _record(history, "free durations", r_new, window=[[x * (1 - rho), x * (1 + rho)] for x in d])
         if r_new["status"] not in ACCEPTABLE:
             return r_new if r["status"] not in ACCEPTABLE else r
         r = r_new
-        on_edge = any(abs(a - b) > (1 - 1e-3) * WINDOW * b for a, b in zip(d_new, d, strict=True))
+        on_edge = [abs(a - b) > (1 - 1e-3) * rho * b and a > problem.min_duration * (1 + 1e-3)
+                   for a, b in zip(d_new, d, strict=True)]
         d = d_new
-        if not on_edge:
+        if not any(on_edge):
             break
+        rho = min(2 * rho, 1.0)  # lets a useless stage collapse to min_duration in a few steps
     return r
 
 
