@@ -136,6 +136,7 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
     dt_sample = float(np.min(np.diff(controls.times))) / samples_per_interval
     names = model.names
 
+    h_last = None  # carried across segments (see the ideal simulator)
     for a, b in zip(breaks[:-1], breaks[1:], strict=True):
         k = controls.interval(0.5 * (a + b))
         u_of = controls.on_interval(k)
@@ -173,7 +174,7 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
                     tags += [("arm", j), ("cross", j)]
             z0 = np.concatenate([x, W])
             sol = solve_ivp(ev.rhs, (t, b), z0, method="DOP853", rtol=rtol, atol=atol, dense_output=True,
-                            events=guards or None)
+                            events=guards or None, first_step=None if h_last is None else min(h_last, b - t))
             if sol.status == -1:
                 raise RuntimeError(f"integration failed at t = {t}: {sol.message}")
             t_stop = float(sol.t[-1])
@@ -194,6 +195,8 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
             SS.extend([s] * tt.size)
             segments.append(Segment(t, t_stop, label))
             x, W = sol.y[:-2, -1].copy(), sol.y[-2:, -1].copy()
+            if sol.t.size > 3:
+                h_last = float(sol.t[-2] - sol.t[-3])
             if sol.status == 1:  # a guard fired
                 fired = [i for i, te in enumerate(sol.t_events) if te.size]
                 i = min(fired, key=lambda i: sol.t_events[i][0])

@@ -66,6 +66,7 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
     x = _apply_jump(nm, mode, x)
     nq = len(nm.work_columns)
     work = np.zeros(nq)
+    h_last = None  # carried across intervals: spares the integrator's initial step guess (and its rejections)
     ts, xs, us, modes, ws = [], [], [], [], []
     segments, events = [], []
     for a, b in zip(breaks[:-1], breaks[1:], strict=True):
@@ -81,7 +82,8 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
         f = nm.flow_with_work(mode)
         z0 = np.concatenate([x, work])
         sol = solve_ivp(lambda t, z, f=f, u_of=u_of: f(z[:-nq], u_of(t))[0], (a, b), z0, method="DOP853",
-                        rtol=rtol, atol=atol, dense_output=True)
+                        rtol=rtol, atol=atol, dense_output=True,
+                        first_step=None if h_last is None else min(0.5 * h_last, b - a))
         if not sol.success:
             raise RuntimeError(f"integration failed in mode {mode} on [{a}, {b}]: {sol.message}")
         n_s = max(2, int(np.ceil(samples_per_interval * (b - a) / _interval_len(controls, k))) + 1)
@@ -95,6 +97,8 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
         modes.extend([_name(mode, system)] * n_s)
         segments.append(Segment(a, b, _name(mode, system)))
         x, work = sol.y[:-nq, -1], sol.y[-nq:, -1]
+        if sol.t.size > 2:  # the last full step (the final one may be cut short by the interval's end)
+            h_last = float(sol.t[-2] - sol.t[-3]) if sol.t.size > 3 else float(sol.t[-2] - sol.t[0])
 
     t = np.concatenate(ts)
     X, U = np.vstack(xs), np.vstack(us)
