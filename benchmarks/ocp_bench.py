@@ -19,6 +19,7 @@ from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, solv
 BSA_GRID = (40, 20)
 VSA_GRID = 60
 MAX_ITER = 3000
+PEER_CPU_LIMIT_S = 150.0  # Ipopt's max_cpu_time for the peers: a stalled peer is stopped and reported so
 PEER_BUDGET_S = 60.0  # a peer run slower than this is not repeated
 
 
@@ -101,7 +102,7 @@ def plain_opti(system, modes, grid, repeats: int) -> dict:
         speed = system.tcp(x, ca.DM.zeros(system.nu))[2]
         opti.minimize(-speed**2)
         opti.solver("ipopt", {"expand": True, "print_time": False},
-                    {"max_iter": MAX_ITER, "print_level": 0, "sb": "yes"})
+                    {"max_iter": MAX_ITER, "max_cpu_time": PEER_CPU_LIMIT_S, "print_level": 0, "sb": "yes"})
         t = time.perf_counter()
         try:
             sol = opti.solve()
@@ -145,7 +146,8 @@ def rockit_bsa(system, modes, grid, repeats: int) -> dict | None:
         speed = system.tcp(stages[-1].at_tf(xs[-1]), ca.DM.zeros(system.nu))[2]
         ocp.add_objective(-speed**2)
         ocp.solver("ipopt", {"expand": True, "print_time": False,
-                             "ipopt": {"max_iter": MAX_ITER, "print_level": 0, "sb": "yes"}})
+                             "ipopt": {"max_iter": MAX_ITER, "max_cpu_time": PEER_CPU_LIMIT_S,
+                                       "print_level": 0, "sb": "yes"}})
         t = time.perf_counter()
         try:
             sol = ocp.solve()

@@ -66,11 +66,16 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "bench.json").write_text(json.dumps(results, indent=2))
-    print(f"{'benchmark':40s} {'median':>12s}")
+    head = f"{'benchmark':40s} {'median':>12s} {'repeats':>8s}"
+    print(head + f" {'status':>28s} {'iter':>6s} {'v_tcp':>8s} {'x ours':>7s}")
     for group in results.values():
         for name, r in group.items():
             if "median_s" in r:
-                print(f"{name:40s} {r['median_s'] * 1e3:10.2f} ms")
+                extra = ""
+                if "status" in r:
+                    ratio = f"{r['ratio_to_ours']:.1f}" if "ratio_to_ours" in r else ""
+                    extra = f" {r['status']:>28s} {r['iterations']:6d} {r['v_tcp']:8.4f} {ratio:>7s}"
+                print(f"{name:40s} {r['median_s'] * 1e3:10.1f} ms {r['repeats']:8d}{extra}")
     print(f"wrote {out / 'bench.json'}")
 
 
