@@ -86,6 +86,21 @@ def _marker(d: Path, exp: Experiment, command: str) -> None:
                             "experiment": exp.source})
 
 
+def _write_results(out: Path, exp: Experiment, command: str, summary: dict, system, tr, res: OcpResult | None,
+                   t0: float) -> Path:
+    """Everything a run writes, into a staged folder renamed into place when complete: the controls
+    (when optimised), the sampled states, the figures, summary.json with provenance, the marker."""
+    with staged_dir(out) as d:
+        if res is not None:
+            res.write_controls_csv(d / "controls.csv")
+        tr.to_csv(d / "states.csv")
+        _figures(d, system, res, tr)
+        summary["provenance"] = provenance(time.perf_counter() - t0)
+        write_json(d / "summary.json", summary)
+        _marker(d, exp, command)
+    return out
+
+
 def _figures(d: Path, system, res: OcpResult | None, tr) -> None:
     from bistiff.plotting.figures import fig_bsa, fig_power, fig_sketch, fig_vsa
 
@@ -114,14 +129,7 @@ def run_experiment(exp: Experiment, out: Path, *, force: bool = False,
                        if hasattr(exp.actuator, "__dataclass_fields__") else {"motor_velocity_max": exp.actuator}},
         "experiment": exp.source,
     }
-    with staged_dir(Path(out)) as d:
-        res.write_controls_csv(d / "controls.csv")
-        tr.to_csv(d / "states.csv")
-        _figures(d, system, res, tr)
-        summary["provenance"] = provenance(time.perf_counter() - t0)
-        write_json(d / "summary.json", summary)
-        _marker(d, exp, "run")
-    return Path(out)
+    return _write_results(Path(out), exp, "run", summary, system, tr, res, t0)
 
 
 def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule | None, np.ndarray, OcpResult | None]:
@@ -183,10 +191,4 @@ def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
                "motor_work": tr.final("W_motor"), **extra, "experiment": exp.source}
     if res is not None:
         summary["optimised"] = res.to_dict()
-    with staged_dir(Path(out)) as d:
-        tr.to_csv(d / "states.csv")
-        _figures(d, system, None, tr)
-        summary["provenance"] = provenance(time.perf_counter() - t0)
-        write_json(d / "summary.json", summary)
-        _marker(d, exp, "simulate")
-    return Path(out)
+    return _write_results(Path(out), exp, "simulate", summary, system, tr, None, t0)
