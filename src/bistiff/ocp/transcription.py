@@ -52,12 +52,11 @@ class Transcription:
         self.nx, self.nu, self.d = nx, nu, d
         Ns = method.per_stage(len(modes))
         self.tau = np.array(ca.collocation_points(d, method.scheme))
-        C, D, B = ca.collocation_coeff(self.tau)
-        self.C, self.D, self.B = np.array(C), np.array(D).ravel(), np.array(B).ravel()
+        C, D, _ = ca.collocation_coeff(self.tau)
+        self.C, self.D = np.array(C), np.array(D).ravel()
 
         p_tf = ca.MX.sym("t_f")
         p_target = ca.MX.sym("target")
-        self.p_names = ["t_f", "target"]
 
         lo_u, hi_u = system.input_bounds()
         lo_x, hi_x = system.state_bounds()

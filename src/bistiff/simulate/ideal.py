@@ -108,9 +108,9 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
         cols[name] = W[:, j]
     losses = np.zeros_like(t)
     for ev in events:
-        losses[t >= ev.t] += ev.energy_jump
-        # the sample at the switch instant that belongs to the segment before it has not jumped yet
-    _fix_pre_jump_samples(t, modes, losses, events)
+        after = t >= ev.t
+        after[np.argmax(after)] = False  # the first sample at the switch instant is the pre-jump one
+        losses[after] += ev.energy_jump
     cols["E_impacts"] = losses
     return Trajectory(t=t, columns=cols, mode=tuple(modes), segments=tuple(_merge(segments)),
                       events=tuple(events), meta={"system": system.kind, "rtol": rtol, "atol": atol})
@@ -136,11 +136,3 @@ def _merge(segments: list[Segment]) -> list[Segment]:
         else:
             out.append(s)
     return out
-
-
-def _fix_pre_jump_samples(t, modes, losses, events):
-    """At a switch time two samples share t: the first (old mode) is before the jump."""
-    for ev in events:
-        idx = np.flatnonzero(t == ev.t)
-        if idx.size >= 2:
-            losses[idx[0]] -= ev.energy_jump
