@@ -66,7 +66,7 @@ BAD = [
     ("com beyond link", sub("inertia = 0.0453", "inertia = 0.0453\ncom = 0.5"), "check",
      "links[0].com = 0.5: must be <= 0.34 m", 2),
     ("negative K", sub("stiffness = 100.0", "stiffness = -5"), "check",
-     "actuator.stiffness[0] = -5: must be >= 0 Nm/rad", 2),
+     "actuator.stiffness[0] = -5: must be > 0 Nm/rad", 2),
     ("K list too long", sub("stiffness = 100.0", "stiffness = [1, 2, 3]"), "check", "has 3 entries", 2),
     ("zero J_s", sub("spring_inertia = 0.001", "spring_inertia = 0.0"), "check",
      "actuator.spring_inertia[0] = 0: must be > 0 kg m^2", 2),

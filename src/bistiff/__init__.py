@@ -17,6 +17,7 @@ from bistiff.params import (
     ChainParams,
     ClutchParams,
     LinkParams,
+    RigidParams,
     SeaParams,
     VsaParams,
     paper_bsa,
@@ -30,7 +31,7 @@ __version__ = "0.1.0"
 __all__ = [
     "BsaSystem", "VsaSystem", "SeaSystem", "RigidSystem", "System",
     "Clutch", "Mode", "all_modes",
-    "LinkParams", "ChainParams", "BsaParams", "VsaParams", "SeaParams", "ClutchParams",
+    "LinkParams", "ChainParams", "BsaParams", "VsaParams", "SeaParams", "ClutchParams", "RigidParams",
     "paper_chain", "paper_bsa", "paper_vsa", "paper_sea",
     "__version__",
 ]

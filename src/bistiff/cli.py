@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
-from importlib import resources
 from pathlib import Path
 
 import bistiff
@@ -33,8 +32,9 @@ def _progress(msg: str) -> None:
 
 
 def _configs() -> dict[str, Path]:
-    root = resources.files("bistiff.experiments") / "configs"
-    return {p.name.removesuffix(".toml"): Path(str(p)) for p in root.iterdir() if p.name.endswith(".toml")}
+    from bistiff.experiments.config import shipped_files
+
+    return shipped_files()
 
 
 def _load(path: str):

@@ -19,12 +19,21 @@ __all__ = [
     "VsaParams",
     "SeaParams",
     "ClutchParams",
+    "RigidParams",
+    "PAPER_STIFFNESS",
+    "PAPER_SPRING_INERTIA",
+    "DURATION_RTOL",
     "paper_chain",
     "paper_bsa",
     "paper_vsa",
     "paper_sea",
     "as_dict",
 ]
+
+
+PAPER_STIFFNESS = 100.0  # Nm/rad, K per joint: not printed in the paper (assumed; the VSA's upper bound)
+PAPER_SPRING_INERTIA = 0.001  # kg m^2, J_s per joint (Table III)
+DURATION_RTOL = 1e-9  # relative tolerance of "stage durations sum to t_f", everywhere
 
 
 def _check(owner: str, name: str, value: float, *, low: float | None = None, strict: bool = True,
@@ -36,13 +45,14 @@ def _check(owner: str, name: str, value: float, *, low: float | None = None, str
     if not math.isfinite(value):
         raise ValueError(f"{label} = {value}: must be finite")
     unit_s = f" {unit}" if unit else ""
+    shown = f"{value:g}"
     if low is not None:
         if strict and not value > low:
-            raise ValueError(f"{label} = {value}: must be > {low:g}{unit_s}")
+            raise ValueError(f"{label} = {shown}: must be > {low:g}{unit_s}")
         if not strict and not value >= low:
-            raise ValueError(f"{label} = {value}: must be >= {low:g}{unit_s}")
+            raise ValueError(f"{label} = {shown}: must be >= {low:g}{unit_s}")
     if high is not None and not value <= high:
-        raise ValueError(f"{label} = {value}: must be <= {high:g}{unit_s}")
+        raise ValueError(f"{label} = {shown}: must be <= {high:g}{unit_s}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -147,6 +157,16 @@ class VsaParams:
 
 
 @dataclass(frozen=True, kw_only=True)
+class RigidParams:
+    """A rigid velocity source per joint (the baseline without elasticity)."""
+
+    motor_velocity_max: float = 2.0  # rad/s, |dq_i| bound
+
+    def __post_init__(self) -> None:
+        _check("rigid", "motor_velocity_max", self.motor_velocity_max, low=0.0, unit="rad/s")
+
+
+@dataclass(frozen=True, kw_only=True)
 class ClutchParams:
     """Friction-disc clutches of the switch-and-hold mechanism (Section II-E)."""
 
@@ -160,17 +180,16 @@ class ClutchParams:
         _check("clutch", "t_connect", self.t_connect, low=0.0, strict=False, unit="s")
 
 
-def paper_chain(*, gravity: float = 9.81) -> ChainParams:
-    """The double pendulum of Table III (centres of mass at mid-link: an assumption)."""
-    return ChainParams(links=(
-        LinkParams(mass=5.0, length=0.34, inertia=0.0453),
-        LinkParams(mass=4.6, length=0.34, inertia=0.0492),
-    ), gravity=gravity)
+def paper_chain(*, gravity: float | None = None) -> ChainParams:
+    """The double pendulum of Table III (centres of mass at mid-link: an assumption); ``gravity`` in m/s^2
+    (default: ChainParams' 9.81)."""
+    links = (LinkParams(mass=5.0, length=0.34, inertia=0.0453), LinkParams(mass=4.6, length=0.34, inertia=0.0492))
+    return ChainParams(links=links) if gravity is None else ChainParams(links=links, gravity=gravity)
 
 
-def paper_bsa(*, stiffness: float = 100.0) -> BsaParams:
+def paper_bsa(*, stiffness: float = PAPER_STIFFNESS) -> BsaParams:
     """Two BSAs: J_s = 0.001 kg m^2 (Table III), K = 100 Nm/rad (assumed: not printed)."""
-    return BsaParams(stiffness=(stiffness, stiffness), spring_inertia=(0.001, 0.001))
+    return BsaParams(stiffness=(stiffness, stiffness), spring_inertia=(PAPER_SPRING_INERTIA,) * 2)
 
 
 def paper_vsa() -> VsaParams:
@@ -178,7 +197,7 @@ def paper_vsa() -> VsaParams:
     return VsaParams()
 
 
-def paper_sea(*, stiffness: float = 100.0) -> SeaParams:
+def paper_sea(*, stiffness: float = PAPER_STIFFNESS) -> SeaParams:
     """Two SEAs with the BSA's default stiffness."""
     return SeaParams(stiffness=(stiffness, stiffness))
 

@@ -85,6 +85,20 @@ class System:
     def nu(self) -> int:
         return self.u.shape[0]
 
+    def index(self, name: str) -> int:
+        """Position of a state by name (``system.index("q2")``); KeyError names the states."""
+        try:
+            return self.state_names.index(name)
+        except ValueError:
+            raise KeyError(f"no state {name!r}; states are {', '.join(self.state_names)}") from None
+
+    def input_index(self, name: str) -> int:
+        """Position of an input by name (``system.input_index("dtheta1")``)."""
+        try:
+            return self.input_names.index(name)
+        except ValueError:
+            raise KeyError(f"no input {name!r}; inputs are {', '.join(self.input_names)}") from None
+
     @cached_property
     def flows(self) -> dict[Mode | None, Flow]:
         return self._flows()

@@ -1,14 +1,18 @@
-"""Experiments described in TOML files: loading, validation with actionable messages, and the typed result.
+"""Experiments described in TOML files: the loader and the typed, validated ``Experiment``.
 
-Every field is typed and range-checked; a message names the field, the value and what is allowed
-(``links[1].mass = -4.6: must be > 0 kg``); unknown keys are rejected with a "did you mean" hint.
-All problems raise ``ConfigError`` (a ``ValueError``), which the CLI reports in one line (exit code 2).
+The loader checks the file's shape (known keys, with a "did you mean" hint; tables, lists and their
+lengths) and hands every value to the parameter object that owns it (``LinkParams``, ``BsaParams``,
+``Collocation``, ``IpoptOptions``, ...). Defaults and range checks live in those objects only; their
+messages name the file's key (``links[1].mass = -4.6: must be > 0 kg``). Every problem raises
+``ConfigError`` (a ``ValueError``), which the CLI reports in one line (exit code 2).
 
-Layout (all tables optional but ``links``, ``actuator`` and ``problem``; see ``bistiff experiments show``)::
+Layout (see ``bistiff experiments show sim1``; every table but ``actuator`` and ``problem`` optional)::
 
-    name = "sim1-bsa"
+    name = "sim1"
     gravity = 9.81                       # m/s^2
-    [[links]]                            # one table per link, proximal first
+    [robot]
+    preset = "paper"                     # Table III (bistiff.paper_chain) ...
+    [[links]]                            # ... or one table per link, proximal first
     mass = 5.0                           # kg
     length = 0.34                        # m
     inertia = 0.0453                     # kg m^2, about the centre of mass
@@ -22,6 +26,7 @@ Layout (all tables optional but ``links``, ``actuator`` and ``problem``; see ``b
     t_f = 0.2                            # s
     modes = ["SEA-DEC", "DEC-SEA"]       # bsa only
     objective = "max_tcp_speed"          # or "min_effort" with target_speed
+    min_duration = 0.001                 # s, shortest stage
     [method]
     degree = 3
     scheme = "legendre"
@@ -43,23 +48,50 @@ import hashlib
 import json
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import bistiff as b
 from bistiff.hybrid.modes import Mode
-from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort
+from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort, OcpProblem
+from bistiff.ocp.problem import MIN_DURATION, check_timing
+from bistiff.params import PAPER_SPRING_INERTIA, PAPER_STIFFNESS, _check
 
-__all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "load", "loads", "parse"]
+__all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", "load", "loads", "parse",
+           "shipped", "shipped_files"]
 
-KINDS = ("bsa", "vsa", "sea", "rigid")
+ActuatorParams = b.BsaParams | b.VsaParams | b.SeaParams | b.RigidParams
+
+#: Every key the loader accepts, per table ("actuator.bsa": the actuator table when kind = "bsa").
+KEYS: dict[str, tuple[str, ...]] = {
+    "": ("name", "description", "gravity", "robot", "links", "actuator", "problem", "method", "solver",
+         "simulate"),
+    "robot": ("preset",),
+    "links": ("mass", "length", "inertia", "com"),
+    "actuator.bsa": ("kind", "stiffness", "spring_inertia", "motor_velocity_max"),
+    "actuator.sea": ("kind", "stiffness", "motor_velocity_max"),
+    "actuator.vsa": ("kind", "stiffness_min", "stiffness_max", "stiffness_rate_max", "motor_velocity_max"),
+    "actuator.rigid": ("kind", "motor_velocity_max"),
+    "problem": ("t_f", "modes", "objective", "target_speed", "durations", "free_durations", "min_duration",
+                "t_f_bounds", "state_bounds"),
+    "method": ("degree", "scheme", "intervals"),
+    "solver": ("max_iter", "tol", "max_seconds"),
+    "simulate": ("controls", "constant", "switch_times", "friction"),
+    "simulate.friction": ("torque_max", "t_separate", "t_connect", "advance"),
+}
+ACTUATORS = {"bsa": b.BsaParams, "vsa": b.VsaParams, "sea": b.SeaParams, "rigid": b.RigidParams}
+PRESETS = {"paper": b.paper_chain}
+# the owner names the parameter objects use in their messages -> the file's tables and keys
+_RELABEL = {"bsa.": "actuator.", "vsa.": "actuator.", "sea.": "actuator.", "rigid.": "actuator.",
+            "clutch.": "simulate.friction."}
 
 
 class ConfigError(ValueError):
     """An experiment file that cannot be used as written."""
 
 
-def _fmt(v) -> str:
+def _fmt(v: Any) -> str:
     if isinstance(v, str):
         return repr(v)
     if isinstance(v, float) and math.isfinite(v):
@@ -67,9 +99,45 @@ def _fmt(v) -> str:
     return str(v)
 
 
-def _check_keys(d: dict, path: str, allowed: tuple[str, ...]) -> None:
-    if not isinstance(d, dict):
-        raise ConfigError(f"{path or 'file'} = {_fmt(d)}: must be a table")
+def _relabel(msg: str) -> str:
+    for owner, table in _RELABEL.items():
+        if msg.startswith(owner):
+            return table + msg[len(owner):]
+    return msg
+
+
+def _build(cls, **kwargs):
+    """``cls(**kwargs)``; its ValueError becomes a ConfigError that names the file's key."""
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise ConfigError(_relabel(str(exc))) from None
+
+
+def _number(owner: str, name: str, value, **bounds) -> None:
+    """A finite number within bounds (``params._check``'s rules and messages), else ConfigError."""
+    try:
+        _check(owner, name, value, **bounds)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def _table(data: dict, key: str, path: str, *, required: str | None = None) -> dict:
+    v = data.get(key)
+    label = f"{path}.{key}" if path else key
+    if v is None:
+        if required:
+            raise ConfigError(f"{label}: missing; {required}")
+        return {}
+    if not isinstance(v, dict):
+        raise ConfigError(f"{label} = {_fmt(v)}: must be a table")
+    return v
+
+
+def _check_keys(d: dict, path: str, schema: str | None = None) -> None:
+    allowed = KEYS[path if schema is None else schema]
     for k in d:
         if k not in allowed:
             near = difflib.get_close_matches(k, allowed, n=1)
@@ -77,54 +145,28 @@ def _check_keys(d: dict, path: str, allowed: tuple[str, ...]) -> None:
             raise ConfigError(f"{path + '.' if path else ''}{k}: unknown key{hint}")
 
 
-def _num(d: dict, key: str, path: str, *, default=None, **bounds):
-    """The number ``d[key]`` (or ``default`` when absent), checked by ``_value``."""
-    label = f"{path}.{key}" if path else key
-    if key not in d:
-        if default is None:
-            unit = bounds.get("unit", "")
-            raise ConfigError(f"{label}: missing (a number{' in ' + unit if unit else ''})")
-        return default
-    return _value(d[key], label, **bounds)
+def _given(d: dict, *keys: str, rename: dict[str, str] | None = None) -> dict:
+    """The keys of ``d`` that are present (their defaults belong to the object they configure)."""
+    rename = rename or {}
+    return {rename.get(k, k): d[k] for k in keys if k in d}
 
 
-def _value(v, label: str, *, gt=None, ge=None, le=None, unit: str = "", integer: bool = False):
-    """A finite number within the bounds, else ConfigError naming ``label``, the value and the range."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ConfigError(f"{label} = {_fmt(v)}: must be {'an integer' if integer else 'a number'}")
-    if integer and not isinstance(v, int):
-        raise ConfigError(f"{label} = {_fmt(v)}: must be an integer")
-    if not math.isfinite(v):
-        raise ConfigError(f"{label} = {v}: must be finite")
-    u = f" {unit}" if unit else ""
-    if gt is not None and not v > gt:
-        raise ConfigError(f"{label} = {_fmt(v)}: must be > {gt:g}{u}")
-    if ge is not None and not v >= ge:
-        raise ConfigError(f"{label} = {_fmt(v)}: must be >= {ge:g}{u}")
-    if le is not None and not v <= le:
-        raise ConfigError(f"{label} = {_fmt(v)}: must be <= {le:g}{u}")
+def _list(d: dict, key: str, path: str, *, length: int | None = None, what: str = "") -> list | None:
+    v = d.get(key)
+    if v is None:
+        return None
+    if not isinstance(v, list):
+        raise ConfigError(f"{path}.{key} = {_fmt(v)}: must be a list")
+    if length is not None and len(v) != length:
+        raise ConfigError(f"{path}.{key} has {len(v)} entries: must have {what or length}")
     return v
 
 
-def _per_joint(d: dict, key: str, path: str, n: int, **kw) -> tuple[float, ...]:
-    label = f"{path}.{key}"
-    v = d.get(key, kw.get("default"))
-    if v is None:
-        raise ConfigError(f"{label}: missing (one number, or one per joint)")
-    vals = v if isinstance(v, list) else [v] * n
-    if len(vals) != n:
-        raise ConfigError(f"{label} has {len(vals)} entries: must be one number or one per joint ({n})")
-    kw.pop("default", None)
-    return tuple(float(_value(x, f"{label}[{i}]", **kw)) for i, x in enumerate(vals))
-
-
-def _str(d: dict, key: str, path: str, *, default=None, choices=None) -> str:
+def _str(d: dict, key: str, path: str, *, default: str | None = None, choices: tuple[str, ...] = ()) -> str:
     label = f"{path}.{key}" if path else key
-    if key not in d:
-        if default is None:
-            raise ConfigError(f"{label}: missing")
-        return default
-    v = d[key]
+    v = d.get(key, default)
+    if v is None:
+        raise ConfigError(f"{label}: missing")
     if not isinstance(v, str):
         raise ConfigError(f"{label} = {_fmt(v)}: must be a string")
     if choices and v not in choices:
@@ -134,26 +176,21 @@ def _str(d: dict, key: str, path: str, *, default=None, choices=None) -> str:
     return v
 
 
-def _bool(d: dict, key: str, path: str, default: bool) -> bool:
+def _per_joint(d: dict, key: str, path: str, n: int, default: float) -> tuple:
+    """One value for every joint, or one per joint (the parameter object checks each)."""
     v = d.get(key, default)
-    if not isinstance(v, bool):
-        raise ConfigError(f"{path}.{key} = {_fmt(v)}: must be true or false")
-    return v
-
-
-def _list(d: dict, key: str, path: str):
-    v = d.get(key)
-    if v is not None and not isinstance(v, list):
-        raise ConfigError(f"{path}.{key} = {_fmt(v)}: must be a list")
-    return v
+    vals = v if isinstance(v, list) else [v] * n
+    if len(vals) != n:
+        raise ConfigError(f"{path}.{key} has {len(vals)} entries: must be one number or one per joint ({n})")
+    return tuple(vals)
 
 
 @dataclass(frozen=True)
 class FrictionSpec:
-    torque_max: float = 30.0
-    t_separate: float = 0.02
-    t_connect: float = 0.02
-    advance: float = 0.0
+    """The frictional clutch model of ``bistiff simulate``: clutch parameters and the command advance."""
+
+    clutch: b.ClutchParams = field(default_factory=b.ClutchParams)
+    advance: float = 0.0  # s, clutch commands this much before the ideal switching times
 
 
 @dataclass(frozen=True)
@@ -164,257 +201,257 @@ class SimulateSpec:
     friction: FrictionSpec | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Experiment:
-    """A validated experiment: a system, an optimal-control problem, a method, solver options."""
+    """A validated experiment: a robot, an actuator, an optimal-control problem, a method, solver options."""
 
     name: str
     chain: b.ChainParams
-    kind: str
-    actuator: object  # BsaParams | VsaParams | SeaParams | float (rigid motor limit)
-    t_f: float
+    actuator: ActuatorParams
+    t_f: float  # s
     modes: tuple[Mode, ...] | None
     objective: MaxTcpSpeed | MinEffort
-    durations: tuple[float, ...] | None
-    free_durations: bool
-    method: Collocation
-    ipopt: IpoptOptions
-    simulate: SimulateSpec
+    durations: tuple[float, ...] | None = None
+    free_durations: bool = True
+    min_duration: float = MIN_DURATION  # s
     t_f_bounds: tuple[float, float] | None = None
-    state_bounds: dict | None = None
+    state_bounds: dict[str, tuple[float, float]] | None = None
+    method: Collocation = field(default_factory=Collocation)
+    ipopt: IpoptOptions = field(default_factory=IpoptOptions)
+    simulate: SimulateSpec = field(default_factory=SimulateSpec)
     source: dict = field(default_factory=dict, compare=False)
 
+    @property
+    def kind(self) -> str:
+        return next(k for k, cls in ACTUATORS.items() if isinstance(self.actuator, cls))
+
     def system(self) -> b.System:
-        if self.kind == "bsa":
-            return b.BsaSystem(self.chain, self.actuator)
-        if self.kind == "vsa":
-            return b.VsaSystem(self.chain, self.actuator)
-        if self.kind == "sea":
-            return b.SeaSystem(self.chain, self.actuator)
-        return b.RigidSystem(self.chain, motor_velocity_max=self.actuator)
+        """The robot + actuator system (built once per Experiment object)."""
+        cached = self.__dict__.get("_system")
+        if cached is None:
+            a = self.actuator
+            if isinstance(a, b.RigidParams):
+                cached = b.RigidSystem(self.chain, motor_velocity_max=a.motor_velocity_max)
+            else:
+                cached = {"bsa": b.BsaSystem, "vsa": b.VsaSystem, "sea": b.SeaSystem}[self.kind](self.chain, a)
+            self.__dict__["_system"] = cached
+        return cached
 
-    def problem(self, system: b.System | None = None):
-        """The OcpProblem of this experiment (state names are checked against the system here)."""
-        from bistiff.ocp import OcpProblem
-
+    def problem(self, system: b.System | None = None, **changes) -> OcpProblem:
+        """The OcpProblem of this experiment (``changes`` override fields, e.g. ``t_f=0.4``)."""
         system = self.system() if system is None else system
+        fields_ = dict(t_f=self.t_f, objective=self.objective, modes=self.modes or (None,),
+                       durations=self.durations, free_durations=self.free_durations,
+                       min_duration=self.min_duration, t_f_bounds=self.t_f_bounds, state_bounds=self.state_bounds)
+        fields_.update(changes)
         try:
-            return OcpProblem(system=system, t_f=self.t_f, objective=self.objective, modes=self.modes or (None,),
-                              durations=self.durations, free_durations=self.free_durations,
-                              t_f_bounds=self.t_f_bounds, state_bounds=self.state_bounds)
+            return OcpProblem(system=system, **fields_)
         except ValueError as exc:
-            raise ConfigError(f"problem: {exc}") from None
+            raise ConfigError(str(exc) if str(exc).startswith("problem.") else f"problem: {exc}") from None
+
+    def with_intervals(self, intervals: int | tuple[int, ...]) -> Experiment:
+        """The same experiment on another grid."""
+        return replace(self, method=replace(self.method, intervals=intervals))
 
     def fingerprint(self) -> str:
         """A hash of the experiment's content (what makes two runs the same experiment)."""
         return hashlib.sha256(json.dumps(self.source, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
-TOP = ("name", "description", "gravity", "links", "actuator", "problem", "method", "solver", "simulate")
-
-
 def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
     """Validate a TOML-shaped dict into an Experiment; raises ConfigError naming the first problem."""
-    try:
-        return _parse(data, base_dir)
-    except ConfigError:
-        raise
-    except ValueError as exc:  # a parameter dataclass's own check
-        raise ConfigError(str(exc)) from None
-
-
-def _parse(data: dict, base_dir: Path | None) -> Experiment:
-    _check_keys(data, "", TOP)
+    if not isinstance(data, dict):
+        raise ConfigError(f"file = {_fmt(data)}: must be a table")
+    _check_keys(data, "")
     name = _str(data, "name", "", default="experiment")
     _str(data, "description", "", default="")
-    gravity = _num(data, "gravity", "", default=9.81, ge=0, unit="m/s^2")
-    links_raw = data.get("links")
+    chain = _chain(data)
+    kind, actuator = _actuator(_table(data, "actuator", "", required='e.g. [actuator] kind = "bsa"'), chain.n)
+    prob = _table(data, "problem", "", required="e.g. [problem] t_f = 0.2")
+    _check_keys(prob, "problem")
+    problem = _problem(prob, kind, chain.n)
+    n_stages = len(problem["modes"]) if problem["modes"] else 1
+    return Experiment(name=name, chain=chain, actuator=actuator, **problem,
+                      method=_method(_table(data, "method", ""), n_stages),
+                      ipopt=_solver(_table(data, "solver", "")),
+                      simulate=_simulate(_table(data, "simulate", ""), kind, problem, base_dir),
+                      source=data)
+
+
+def _chain(data: dict) -> b.ChainParams:
+    robot, links_raw = _table(data, "robot", ""), data.get("links")
+    _check_keys(robot, "robot")
+    extra = _given(data, "gravity")
+    if "preset" in robot:
+        if links_raw is not None:
+            raise ConfigError("robot.preset: give either robot.preset or [[links]] tables, not both")
+        preset = _str(robot, "preset", "robot", choices=tuple(PRESETS))
+        base = PRESETS[preset]()
+        return _build(b.ChainParams, links=base.links, **extra)
     if not isinstance(links_raw, list) or not links_raw:
-        raise ConfigError("links: missing or empty; give one [[links]] table per link")
+        raise ConfigError('links: missing or empty; give one [[links]] table per link, or robot.preset = "paper"')
     links = []
     for i, lk in enumerate(links_raw):
-        p = f"links[{i}]"
-        _check_keys(lk, p, ("mass", "length", "inertia", "com"))
-        length = _num(lk, "length", p, gt=0, unit="m")
-        com = lk.get("com")
-        if com is not None:
-            com = _num(lk, "com", p, ge=0, le=length, unit="m")
-        links.append(b.LinkParams(mass=_num(lk, "mass", p, gt=0, unit="kg"), length=length,
-                                  inertia=_num(lk, "inertia", p, ge=0, unit="kg m^2"), com=com, label=p))
-    n = len(links)
-    chain = b.ChainParams(links=tuple(links), gravity=gravity)
+        if not isinstance(lk, dict):
+            raise ConfigError(f"links[{i}] = {_fmt(lk)}: must be a table")
+        _check_keys(lk, f"links[{i}]", "links")
+        for key in ("mass", "length", "inertia"):
+            if key not in lk:
+                raise ConfigError(f"links[{i}].{key}: missing (a number)")
+        links.append(_build(b.LinkParams, **_given(lk, *KEYS["links"]), label=f"links[{i}]"))
+    return _build(b.ChainParams, links=tuple(links), **extra)
 
-    act = data.get("actuator")
-    if act is None:
-        raise ConfigError("actuator: missing; e.g. [actuator] kind = \"bsa\"")
-    if not isinstance(act, dict):
-        raise ConfigError(f"actuator = {_fmt(act)}: must be a table")
-    kind = _str(act, "kind", "actuator", choices=KINDS)
-    vmax = _num(act, "motor_velocity_max", "actuator", default=2.0, gt=0, unit="rad/s")
-    if kind == "bsa":
-        _check_keys(act, "actuator", ("kind", "stiffness", "spring_inertia", "motor_velocity_max"))
-        actuator = b.BsaParams(stiffness=_per_joint(act, "stiffness", "actuator", n, default=100.0, ge=0,
-                                                    unit="Nm/rad"),
-                               spring_inertia=_per_joint(act, "spring_inertia", "actuator", n, default=0.001,
-                                                         gt=0, unit="kg m^2"),
-                               motor_velocity_max=vmax)
-    elif kind == "sea":
-        _check_keys(act, "actuator", ("kind", "stiffness", "motor_velocity_max"))
-        actuator = b.SeaParams(stiffness=_per_joint(act, "stiffness", "actuator", n, default=100.0, ge=0,
-                                                    unit="Nm/rad"), motor_velocity_max=vmax)
-    elif kind == "vsa":
-        _check_keys(act, "actuator", ("kind", "stiffness_min", "stiffness_max", "stiffness_rate_max",
-                                      "motor_velocity_max"))
-        kmin = _num(act, "stiffness_min", "actuator", default=0.0, ge=0, unit="Nm/rad")
-        actuator = b.VsaParams(stiffness_min=kmin,
-                               stiffness_max=_num(act, "stiffness_max", "actuator", default=100.0, gt=kmin,
-                                                  unit="Nm/rad"),
-                               stiffness_rate_max=_num(act, "stiffness_rate_max", "actuator", default=650.0, gt=0,
-                                                       unit="Nm/(rad s)"),
-                               motor_velocity_max=vmax)
-    else:
-        _check_keys(act, "actuator", ("kind", "motor_velocity_max"))
-        actuator = vmax
 
-    prob = data.get("problem")
-    if prob is None:
-        raise ConfigError("problem: missing; e.g. [problem] t_f = 0.2")
-    _check_keys(prob, "problem", ("t_f", "modes", "objective", "target_speed", "durations", "free_durations",
-                                  "min_duration", "t_f_bounds", "state_bounds"))
-    t_f = _num(prob, "t_f", "problem", gt=0, unit="s")
-    modes = None
+def _actuator(act: dict, n: int) -> tuple[str, ActuatorParams]:
+    kind = _str(act, "kind", "actuator", choices=tuple(ACTUATORS))
+    _check_keys(act, "actuator", f"actuator.{kind}")
+    kw = _given(act, "motor_velocity_max", "stiffness_min", "stiffness_max", "stiffness_rate_max")
+    if kind in ("bsa", "sea"):
+        kw["stiffness"] = _per_joint(act, "stiffness", "actuator", n, PAPER_STIFFNESS)
     if kind == "bsa":
-        names = _list(prob, "modes", "problem")
-        if not names:
-            raise ConfigError("problem.modes: missing; the BSA needs a mode sequence, e.g. [\"SEA-DEC\", \"DEC-SEA\"]")
-        modes = []
-        for i, m in enumerate(names):
-            if not isinstance(m, str):
-                raise ConfigError(f"problem.modes[{i}] = {_fmt(m)}: must be a mode name such as 'SEA-DEC'")
-            try:
-                modes.append(Mode.parse(m, n))
-            except ValueError as exc:
-                raise ConfigError(f"problem.modes[{i}]: {exc}") from None
-            if i and modes[-1] == modes[-2]:
-                raise ConfigError(f"problem.modes[{i}] = {_fmt(m)}: repeats the mode before it; merge the stages")
-        modes = tuple(modes)
-    elif "modes" in prob:
-        raise ConfigError(f"problem.modes: the {kind} actuator has no clutch modes; remove it")
-    objective_name = _str(prob, "objective", "problem", default="max_tcp_speed",
-                          choices=("max_tcp_speed", "min_effort"))
-    if objective_name == "min_effort":
-        objective = MinEffort(target_speed=_num(prob, "target_speed", "problem", gt=0, unit="m/s"))
-    else:
-        if "target_speed" in prob:
-            raise ConfigError("problem.target_speed: only for objective = \"min_effort\"")
-        objective = MaxTcpSpeed()
-    n_stages = len(modes) if modes else 1
+        kw["spring_inertia"] = _per_joint(act, "spring_inertia", "actuator", n, PAPER_SPRING_INERTIA)
+    return kind, _build(ACTUATORS[kind], **kw)
+
+
+def _modes(prob: dict, kind: str, n: int) -> tuple[Mode, ...] | None:
+    names = _list(prob, "modes", "problem")
+    if kind != "bsa":
+        if names is not None:
+            raise ConfigError(f"problem.modes: the {kind} actuator has no clutch modes; remove it")
+        return None
+    if not names:
+        raise ConfigError('problem.modes: missing; the BSA needs a mode sequence, e.g. ["SEA-DEC", "DEC-SEA"]')
+    modes: list[Mode] = []
+    for i, m in enumerate(names):
+        if not isinstance(m, str):
+            raise ConfigError(f"problem.modes[{i}] = {_fmt(m)}: must be a mode name such as 'SEA-DEC'")
+        try:
+            modes.append(Mode.parse(m, n))
+        except ValueError as exc:
+            raise ConfigError(f"problem.modes[{i}]: {exc}") from None
+        if i and modes[-1] == modes[-2]:
+            raise ConfigError(f"problem.modes[{i}] = {_fmt(m)}: repeats the mode before it; merge the stages")
+    return tuple(modes)
+
+
+def _objective(prob: dict) -> MaxTcpSpeed | MinEffort:
+    name = _str(prob, "objective", "problem", default="max_tcp_speed", choices=("max_tcp_speed", "min_effort"))
+    if name == "min_effort":
+        if "target_speed" not in prob:
+            raise ConfigError("problem.target_speed: missing (a number in m/s) for objective = \"min_effort\"")
+        return _build(MinEffort, target_speed=prob["target_speed"])
+    if "target_speed" in prob:
+        raise ConfigError("problem.target_speed: only for objective = \"min_effort\"")
+    return MaxTcpSpeed()
+
+
+def _pair(v, label: str) -> tuple[float, float]:
+    if not isinstance(v, list) or len(v) != 2:
+        raise ConfigError(f"{label} = {_fmt(v)}: must be [lo, hi]")
+    for i, x in enumerate(v):
+        _number("", f"{label}[{i}]", x)
+    if not v[0] <= v[1]:
+        raise ConfigError(f"{label} = [{v[0]:g}, {v[1]:g}]: lo must be <= hi")
+    return float(v[0]), float(v[1])
+
+
+def _problem(prob: dict, kind: str, n: int) -> dict:
+    """The [problem] table as the Experiment's problem fields (checked by ``check_timing``)."""
+    if "t_f" not in prob:
+        raise ConfigError("problem.t_f: missing (a number in s)")
+    modes = _modes(prob, kind, n)
+    out: dict[str, Any] = {"t_f": prob["t_f"], "modes": modes, "objective": _objective(prob),
+                           **_given(prob, "free_durations", "min_duration")}
+    if not isinstance(out.get("free_durations", True), bool):
+        raise ConfigError(f"problem.free_durations = {_fmt(out['free_durations'])}: must be true or false")
     durations = _list(prob, "durations", "problem")
     if durations is not None:
-        if len(durations) != n_stages:
-            raise ConfigError(f"problem.durations has {len(durations)} entries: must have one per stage ({n_stages})")
-        durations = tuple(float(_value(x, f"problem.durations[{i}]", gt=0, unit="s"))
-                          for i, x in enumerate(durations))
-        if abs(sum(durations) - t_f) > 1e-9 * t_f:
-            raise ConfigError(f"problem.durations sum to {sum(durations):g} s: must sum to t_f = {t_f:g} s")
-    free = _bool(prob, "free_durations", "problem", True)
-    if not free and durations is None and n_stages > 1:
-        raise ConfigError("problem.free_durations = false: give problem.durations")
-    min_duration = _num(prob, "min_duration", "problem", default=1e-3, gt=0, unit="s")
-    if min_duration * n_stages >= t_f:
-        raise ConfigError(f"problem.min_duration = {min_duration:g}: {n_stages} stages do not fit in t_f = {t_f:g} s")
+        out["durations"] = tuple(durations)
+    bounds = _list(prob, "t_f_bounds", "problem")
+    if bounds is not None:
+        out["t_f_bounds"] = tuple(bounds)
+    try:
+        check_timing(n_stages=len(modes) if modes else 1, **{k: v for k, v in out.items()
+                                                             if k not in ("modes", "objective")})
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    if out.get("durations") is not None:
+        out["durations"] = tuple(float(v) for v in out["durations"])
+    if bounds is not None:
+        out["t_f_bounds"] = (float(bounds[0]), float(bounds[1]))
+    sb = prob.get("state_bounds")
+    if sb is not None:
+        if not isinstance(sb, dict):
+            raise ConfigError(f"problem.state_bounds = {_fmt(sb)}: must be a table of name = [lo, hi]")
+        out["state_bounds"] = {state: _pair(pair, f"problem.state_bounds.{state}") for state, pair in sb.items()}
+    return out
 
-    t_f_bounds = _list(prob, "t_f_bounds", "problem")
-    if t_f_bounds is not None:
-        if len(t_f_bounds) != 2:
-            raise ConfigError(f"problem.t_f_bounds has {len(t_f_bounds)} entries: must be [lo, hi]")
-        lo = _value(t_f_bounds[0], "problem.t_f_bounds[0]", gt=0, le=t_f, unit="s")
-        hi = _value(t_f_bounds[1], "problem.t_f_bounds[1]", ge=t_f, unit="s")
-        t_f_bounds = (float(lo), float(hi))
-    state_bounds = prob.get("state_bounds")
-    if state_bounds is not None:
-        if not isinstance(state_bounds, dict):
-            raise ConfigError(f"problem.state_bounds = {_fmt(state_bounds)}: must be a table of name = [lo, hi]")
-        parsed = {}
-        for name, pair in state_bounds.items():
-            label = f"problem.state_bounds.{name}"
-            if not isinstance(pair, list) or len(pair) != 2:
-                raise ConfigError(f"{label} = {_fmt(pair)}: must be [lo, hi]")
-            lo, hi = float(_value(pair[0], f"{label}[0]")), float(_value(pair[1], f"{label}[1]"))
-            if not lo <= hi:
-                raise ConfigError(f"{label} = [{lo:g}, {hi:g}]: lo must be <= hi")
-            parsed[name] = (lo, hi)
-        state_bounds = parsed
 
-    meth = data.get("method", {})
-    _check_keys(meth, "method", ("degree", "scheme", "intervals"))
-    iv = meth.get("intervals", 30 if n_stages == 1 else [40, 20] if n_stages == 2 else 20)
-    if isinstance(iv, list):
-        if len(iv) != n_stages:
-            raise ConfigError(f"method.intervals has {len(iv)} entries: must be one number or one per stage "
-                              f"({n_stages})")
-        ivs = tuple(int(_value(x, f"method.intervals[{i}]", ge=1, le=2000, integer=True)) for i, x in enumerate(iv))
-    else:
-        ivs = int(_value(iv, "method.intervals", ge=1, le=2000, integer=True))
-    method = Collocation(degree=int(_num(meth, "degree", "method", default=3, ge=1, le=9, integer=True)),
-                         scheme=_str(meth, "scheme", "method", default="legendre", choices=("legendre", "radau")),
-                         intervals=ivs)
+def _method(meth: dict, n_stages: int) -> Collocation:
+    _check_keys(meth, "method")
+    kw = _given(meth, "degree", "scheme", "intervals")
+    iv = kw.get("intervals", 30 if n_stages == 1 else [40, 20] if n_stages == 2 else 20)
+    if isinstance(iv, list) and len(iv) != n_stages:
+        raise ConfigError(f"method.intervals has {len(iv)} entries: must be one number or one per stage ({n_stages})")
+    kw["intervals"] = tuple(iv) if isinstance(iv, list) else iv
+    return _build(Collocation, **kw)
 
-    solv = data.get("solver", {})
-    _check_keys(solv, "solver", ("max_iter", "tol", "max_seconds"))
-    ipopt = IpoptOptions(max_iter=int(_num(solv, "max_iter", "solver", default=3000, ge=1, integer=True)),
-                         tol=float(_num(solv, "tol", "solver", default=1e-8, gt=0)),
-                         max_cpu_time=float(_num(solv, "max_seconds", "solver", default=1e6, gt=0, unit="s")))
 
-    sim = data.get("simulate", {})
-    _check_keys(sim, "simulate", ("controls", "constant", "switch_times", "friction"))
+def _solver(solv: dict) -> IpoptOptions:
+    _check_keys(solv, "solver")
+    kw = _given(solv, "max_iter", "tol", "max_seconds", rename={"max_seconds": "max_cpu_time"})
+    return _build(IpoptOptions, **kw)
+
+
+def _simulate(sim: dict, kind: str, problem: dict, base_dir: Path | None) -> SimulateSpec:
+    _check_keys(sim, "simulate")
     controls = _str(sim, "controls", "simulate", default="optimize")
     constant = None
     if controls == "constant":
         c = _list(sim, "constant", "simulate")
         if c is None:
-            raise ConfigError("simulate.constant: missing (one value per input) for controls = \"constant\"")
-        constant = tuple(float(_value(x, f"simulate.constant[{i}]")) for i, x in enumerate(c))
+            raise ConfigError('simulate.constant: missing (one value per input) for controls = "constant"')
+        for i, x in enumerate(c):
+            _number("simulate", f"constant[{i}]", x)
+        constant = tuple(float(x) for x in c)
     elif controls != "optimize":
         path = Path(controls)
-        if not path.is_absolute() and base_dir is not None:
-            path = base_dir / path
-        controls = str(path)
-    switch_times = _list(sim, "switch_times", "simulate")
-    if switch_times is not None:
-        if kind != "bsa":
-            raise ConfigError(f"simulate.switch_times: the {kind} actuator has no clutches to switch")
-        st = tuple(float(_value(x, f"simulate.switch_times[{i}]", ge=0, le=t_f, unit="s"))
-                   for i, x in enumerate(switch_times))
-        if len(st) != n_stages:
-            raise ConfigError(f"simulate.switch_times has {len(st)} entries: must have one per mode ({n_stages}), "
-                              "the first 0")
-        if st[0] != 0.0:
-            raise ConfigError(f"simulate.switch_times[0] = {st[0]:g}: must be 0 (the start of the first mode)")
-        for i in range(1, len(st)):
-            if not st[i] > st[i - 1]:
-                raise ConfigError(f"simulate.switch_times[{i}] = {st[i]:g}: must be > the one before ({st[i - 1]:g})")
-        switch_times = st
+        controls = str(base_dir / path if not path.is_absolute() and base_dir is not None else path)
+    modes, t_f = problem["modes"], problem["t_f"]
+    switch_times = _switch_times(sim, kind, len(modes) if modes else 1, t_f)
     friction = None
     if "friction" in sim:
-        fr = sim["friction"]
-        _check_keys(fr, "simulate.friction", ("torque_max", "t_separate", "t_connect", "advance"))
+        fr = _table(sim, "friction", "simulate")
+        _check_keys(fr, "simulate.friction")
         if kind != "bsa":
             raise ConfigError(f"simulate.friction: the frictional clutch model is for the bsa actuator, not {kind}")
-        friction = FrictionSpec(
-            torque_max=_num(fr, "torque_max", "simulate.friction", default=30.0, gt=0, unit="Nm"),
-            t_separate=_num(fr, "t_separate", "simulate.friction", default=0.02, ge=0, unit="s"),
-            t_connect=_num(fr, "t_connect", "simulate.friction", default=0.02, ge=0, unit="s"),
-            advance=_num(fr, "advance", "simulate.friction", default=0.0, ge=0, le=t_f, unit="s"))
-    return Experiment(name=name, chain=chain, kind=kind, actuator=actuator, t_f=t_f, modes=modes,
-                      objective=objective, durations=durations, free_durations=free, method=method, ipopt=ipopt,
-                      t_f_bounds=t_f_bounds, state_bounds=state_bounds,
-                      simulate=SimulateSpec(controls=controls, constant=constant, switch_times=switch_times,
-                                            friction=friction),
-                      source=data)
+        clutch = _build(b.ClutchParams, **_given(fr, "torque_max", "t_separate", "t_connect"))
+        advance = fr.get("advance", 0.0)
+        _number("simulate.friction", "advance", advance, low=0.0, strict=False, high=t_f, unit="s")
+        friction = FrictionSpec(clutch=clutch, advance=float(advance))
+    return SimulateSpec(controls=controls, constant=constant, switch_times=switch_times, friction=friction)
+
+
+def _switch_times(sim: dict, kind: str, n_stages: int, t_f: float) -> tuple[float, ...] | None:
+    raw = _list(sim, "switch_times", "simulate")
+    if raw is None:
+        return None
+    if kind != "bsa":
+        raise ConfigError(f"simulate.switch_times: the {kind} actuator has no clutches to switch")
+    if len(raw) != n_stages:
+        raise ConfigError(f"simulate.switch_times has {len(raw)} entries: must have one per mode ({n_stages}), "
+                          "the first 0")
+    for i, x in enumerate(raw):
+        _number("simulate", f"switch_times[{i}]", x, low=0.0, strict=False, high=t_f, unit="s")
+        if i == 0 and x != 0:
+            raise ConfigError(f"simulate.switch_times[0] = {x:g}: must be 0 (the start of the first mode)")
+        if i and not x > raw[i - 1]:
+            raise ConfigError(f"simulate.switch_times[{i}] = {x:g}: must be > the one before ({raw[i - 1]:g})")
+    return tuple(float(x) for x in raw)
 
 
 def loads(text: str, *, base_dir: Path | None = None) -> Experiment:
+    """An Experiment from TOML text (relative paths resolved against ``base_dir``)."""
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -423,6 +460,7 @@ def loads(text: str, *, base_dir: Path | None = None) -> Experiment:
 
 
 def load(path: str | Path) -> Experiment:
+    """An Experiment from a TOML file."""
     path = Path(path)
     try:
         text = path.read_text()
@@ -433,3 +471,19 @@ def load(path: str | Path) -> Experiment:
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read ({exc})") from None
     return loads(text, base_dir=path.parent)
+
+
+def shipped_files() -> dict[str, Path]:
+    """The experiment files shipped with bistiff, by name (``sim1`` -> .../configs/sim1.toml)."""
+    from importlib import resources
+
+    root = resources.files("bistiff.experiments") / "configs"
+    return {p.name.removesuffix(".toml"): Path(str(p)) for p in root.iterdir() if p.name.endswith(".toml")}
+
+
+def shipped(name: str) -> Experiment:
+    """A shipped experiment by name: the paper's simulations are defined there and only there."""
+    files = shipped_files()
+    if name not in files:
+        raise ConfigError(f"experiment {name!r}: not shipped; choose one of {', '.join(sorted(files))}")
+    return load(files[name])

@@ -125,8 +125,7 @@ def run_experiment(exp: Experiment, out: Path, *, force: bool = False,
     summary = {
         "name": exp.name, "actuator": exp.kind, "objective": exp.objective.name, "t_f": exp.t_f,
         **res.to_dict(), "replay_v_tcp": tr.final("v_tcp"), "x0": res.x0, **work.to_dict(),
-        "parameters": {"chain": as_dict(exp.chain), "actuator": as_dict(exp.actuator)
-                       if hasattr(exp.actuator, "__dataclass_fields__") else {"motor_velocity_max": exp.actuator}},
+        "parameters": {"chain": as_dict(exp.chain), "actuator": as_dict(exp.actuator)},
         "experiment": exp.source,
     }
     return _write_results(Path(out), exp, "run", summary, system, tr, res, t0)
@@ -174,12 +173,10 @@ def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
         extra = {}
     else:
         from bistiff.hybrid.friction import FrictionModel
-        from bistiff.params import ClutchParams
         from bistiff.simulate.clutch_commands import ClutchCommands
         from bistiff.simulate.friction import simulate_friction
 
-        cmd = ClutchCommands.from_schedule(schedule, ClutchParams(
-            torque_max=fr.torque_max, t_separate=fr.t_separate, t_connect=fr.t_connect), advance=fr.advance)
+        cmd = ClutchCommands.from_schedule(schedule, fr.clutch, advance=fr.advance)
         progress(f"{exp.name}: simulating the frictional clutch model ...")
         tr = simulate_friction(FrictionModel(system), x0, controls, cmd, samples_per_interval=10)
         extra = {"friction_loss": tr.final("W_friction"),

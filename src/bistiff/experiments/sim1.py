@@ -9,15 +9,17 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import bistiff as b
 from bistiff.analysis.power import WorkSummary, work_summary
+from bistiff.experiments.config import Experiment, shipped
 from bistiff.experiments.describe import ASSUMPTIONS
 from bistiff.experiments.io import save_figure, staged_dir, write_json
 from bistiff.experiments.provenance import provenance
-from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, OcpResult, solve
+from bistiff.ocp import OcpResult, solve
 from bistiff.params import as_dict
 from bistiff.simulate import simulate
 from bistiff.simulate.trajectory import Trajectory
@@ -29,20 +31,23 @@ PAPER = {"bsa_v_tcp": 2.99, "vsa_v_tcp": 2.97, "T_p": 0.157, "bsa_energy": 10.16
 
 @dataclass(frozen=True, kw_only=True)
 class Sim1Config:
-    t_f: float = 0.2  # s
-    stiffness: float = 100.0  # Nm/rad, BSA spring (assumed; not printed)
-    gravity: float = 9.81  # m/s^2
-    modes: tuple[str, ...] = ("SEA-DEC", "DEC-SEA")
-    bsa_intervals: tuple[int, ...] = (40, 20)
-    vsa_intervals: int = 60
+    """What an experiment file cannot say: the studies around the two shipped experiments (``sim1.toml``,
+    the BSA, and ``sim1-vsa.toml``), and the coarse grids of ``--quick``."""
+
+    bsa: str = "sim1"  # shipped experiment names
+    vsa: str = "sim1-vsa"
     refinement: bool = True  # grid-refinement table
     sensitivity: bool = True  # v_TCP and T_p over K and gravity
     sensitivity_stiffness: tuple[float, ...] = (60.0, 80.0, 100.0, 120.0)
-    ipopt: IpoptOptions = field(default_factory=IpoptOptions)
+    intervals: dict[str, Any] = field(default_factory=dict)  # experiment name -> grid overriding the file's
 
     @classmethod
     def quick(cls) -> Sim1Config:
-        return cls(bsa_intervals=(12, 6), vsa_intervals=16, refinement=False, sensitivity=False)
+        return cls(intervals={"sim1": (12, 6), "sim1-vsa": 16}, refinement=False, sensitivity=False)
+
+    def experiment(self, name: str) -> Experiment:
+        exp = shipped(name)
+        return exp.with_intervals(self.intervals[name]) if name in self.intervals else exp
 
 
 @dataclass(frozen=True)
@@ -71,6 +76,7 @@ class ActuatorRun:
 @dataclass(frozen=True)
 class Sim1Result:
     config: Sim1Config
+    experiments: tuple[Experiment, Experiment]  # BSA, VSA
     bsa: ActuatorRun
     vsa: ActuatorRun
     refinement: list[dict]
@@ -78,20 +84,17 @@ class Sim1Result:
     wall_seconds: float
 
 
-def bsa_system(cfg: Sim1Config, *, stiffness: float | None = None, gravity: float | None = None) -> b.BsaSystem:
-    return b.BsaSystem(b.paper_chain(gravity=cfg.gravity if gravity is None else gravity),
-                       b.paper_bsa(stiffness=cfg.stiffness if stiffness is None else stiffness))
+def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True) -> ActuatorRun:
+    """Solve an experiment's problem (on its own grid or ``intervals``) and replay it in the simulator."""
+    method = exp.method if intervals is None else replace(exp.method, intervals=intervals)
+    return replay(exp.system(), solve(exp.problem(), method, exp.ipopt, throw=throw))
 
 
-def vsa_system(cfg: Sim1Config) -> b.VsaSystem:
-    return b.VsaSystem(b.paper_chain(gravity=cfg.gravity), b.paper_vsa())
-
-
-def solve_actuator(system: b.System, cfg: Sim1Config, intervals, *, throw: bool = True) -> ActuatorRun:
-    modes = cfg.modes if system.hybrid else (None,)
-    problem = OcpProblem(system=system, t_f=cfg.t_f, objective=MaxTcpSpeed(), modes=modes)
-    res = solve(problem, Collocation(degree=3, scheme="legendre", intervals=intervals), cfg.ipopt, throw=throw)
-    return replay(system, res)
+def variant(exp: Experiment, *, stiffness: float | None = None, gravity: float | None = None) -> Experiment:
+    """The same experiment with every joint's spring stiffness and/or the gravity changed."""
+    chain = exp.chain if gravity is None else replace(exp.chain, gravity=gravity)
+    act = exp.actuator if stiffness is None else replace(exp.actuator, stiffness=(stiffness,) * exp.chain.n)
+    return replace(exp, chain=chain, actuator=act)
 
 
 def replay(system: b.System, res: OcpResult) -> ActuatorRun:
@@ -99,68 +102,73 @@ def replay(system: b.System, res: OcpResult) -> ActuatorRun:
     return ActuatorRun(system=system, result=res, replay=tr, work=work_summary(tr, system.n))
 
 
-def _refinement(system, cfg: Sim1Config, base, progress) -> list[dict]:
+def _refinement(exp: Experiment, base, progress) -> list[dict]:
     rows, prev = [], None
     for level in (1, 2, 4, 8):
         ivs = tuple(n * level for n in base) if isinstance(base, tuple) else base * level
-        r = solve_actuator(system, cfg, ivs, throw=False).result
-        row = {"actuator": system.kind, "intervals": list(ivs) if isinstance(ivs, tuple) else [ivs],
+        r = solve_actuator(exp, intervals=ivs, throw=False).result
+        row = {"actuator": exp.kind, "intervals": list(ivs) if isinstance(ivs, tuple) else [ivs],
                "v_tcp": r.v_tcp, "T_p": r.switch_times[0] if r.switch_times else None,
                "ipopt_status": r.status, "iterations": r.iterations, "solve_seconds": r.solve_seconds,
                "rel_change": None if prev is None else abs(r.v_tcp - prev) / prev}
         rows.append(row)
         prev = r.v_tcp
-        progress(f"  refinement {system.kind} {row['intervals']}: v_tcp = {r.v_tcp:.5f} m/s ({r.status})")
+        progress(f"  refinement {exp.kind} {row['intervals']}: v_tcp = {r.v_tcp:.5f} m/s ({r.status})")
     return rows
 
 
 def run(cfg: Sim1Config | None = None, progress: Callable[[str], None] = print) -> Sim1Result:
     cfg = Sim1Config() if cfg is None else cfg
     t0 = time.perf_counter()
+    bsa_exp, vsa_exp = cfg.experiment(cfg.bsa), cfg.experiment(cfg.vsa)
     progress("sim1: BSA, maximise v_TCP (free switching time) ...")
-    bsa = solve_actuator(bsa_system(cfg), cfg, cfg.bsa_intervals)
+    bsa = solve_actuator(bsa_exp)
     progress(f"sim1: BSA v_TCP = {bsa.result.v_tcp:.4f} m/s, T_p = {bsa.result.switch_times[0]:.4f} s, "
              f"{bsa.result.status}, {bsa.result.iterations} iterations, {bsa.result.solve_seconds:.2f} s")
     progress("sim1: VSA, maximise v_TCP ...")
-    vsa = solve_actuator(vsa_system(cfg), cfg, cfg.vsa_intervals)
+    vsa = solve_actuator(vsa_exp)
     progress(f"sim1: VSA v_TCP = {vsa.result.v_tcp:.4f} m/s, {vsa.result.status}, "
              f"{vsa.result.iterations} iterations, {vsa.result.solve_seconds:.2f} s")
     refinement: list[dict] = []
     if cfg.refinement:
         progress("sim1: grid refinement ...")
-        base_b = tuple(max(1, n // 4) for n in cfg.bsa_intervals)
-        refinement += _refinement(bsa.system, cfg, base_b, progress)
-        refinement += _refinement(vsa.system, cfg, max(1, cfg.vsa_intervals // 4), progress)
+        refinement += _refinement(bsa_exp, tuple(max(1, n // 4) for n in bsa_exp.method.per_stage(2)), progress)
+        refinement += _refinement(vsa_exp, max(1, vsa_exp.method.per_stage(1)[0] // 4), progress)
     sensitivity: list[dict] = []
     if cfg.sensitivity:
         progress("sim1: sensitivity of the BSA optimum to K and gravity ...")
-        for g in (cfg.gravity, 0.0):
+        for g in (bsa_exp.chain.gravity, 0.0):
             for k in cfg.sensitivity_stiffness:
-                r = solve_actuator(bsa_system(cfg, stiffness=k, gravity=g), cfg, cfg.bsa_intervals, throw=False).result
+                r = solve_actuator(variant(bsa_exp, stiffness=k, gravity=g), throw=False).result
                 sensitivity.append({"stiffness": k, "gravity": g, "v_tcp": r.v_tcp, "T_p": r.switch_times[0],
                                     "ipopt_status": r.status})
                 progress(f"  K = {k:g} Nm/rad, g = {g:g}: v_tcp = {r.v_tcp:.4f} m/s, T_p = {r.switch_times[0]:.4f} s")
-    return Sim1Result(config=cfg, bsa=bsa, vsa=vsa, refinement=refinement, sensitivity=sensitivity,
-                      wall_seconds=time.perf_counter() - t0)
+    return Sim1Result(config=cfg, experiments=(bsa_exp, vsa_exp), bsa=bsa, vsa=vsa, refinement=refinement,
+                      sensitivity=sensitivity, wall_seconds=time.perf_counter() - t0)
 
 
-def parameters(cfg: Sim1Config) -> dict:
+def parameters(res: Sim1Result) -> dict:
+    cfg, (bsa_exp, vsa_exp) = res.config, res.experiments
     return {
-        "config": {k: v for k, v in asdict(cfg).items() if k != "ipopt"},
-        "ipopt": {k: v for k, v in cfg.ipopt.as_dict().items()},
-        "chain": as_dict(b.paper_chain(gravity=cfg.gravity)),
-        "bsa": as_dict(b.paper_bsa(stiffness=cfg.stiffness)),
-        "vsa": as_dict(b.paper_vsa()),
-        "collocation": {"degree": 3, "scheme": "legendre"},
+        "config": {"t_f": bsa_exp.t_f, "stiffness": bsa_exp.actuator.stiffness[0], "gravity": bsa_exp.chain.gravity,
+                   "modes": [m.name for m in bsa_exp.modes], "bsa_intervals": list(bsa_exp.method.per_stage(2)),
+                   "vsa_intervals": vsa_exp.method.per_stage(1)[0], "refinement": cfg.refinement,
+                   "sensitivity": cfg.sensitivity, "sensitivity_stiffness": list(cfg.sensitivity_stiffness)},
+        "ipopt": bsa_exp.ipopt.as_dict(),
+        "chain": as_dict(bsa_exp.chain),
+        "bsa": as_dict(bsa_exp.actuator),
+        "vsa": as_dict(vsa_exp.actuator),
+        "collocation": {"degree": bsa_exp.method.degree, "scheme": bsa_exp.method.scheme},
+        "experiments": {"bsa": bsa_exp.source, "vsa": vsa_exp.source},
         "assumptions": ASSUMPTIONS,
     }
 
 
 def summary(res: Sim1Result) -> dict:
     vsa = res.vsa.summary()
-    vsa["k0"] = [float(res.vsa.result.x0[2 + i]) for i in range(res.vsa.system.n)]
+    vsa["k0"] = [float(res.vsa.result.x0[res.vsa.system.index(f"k{i + 1}")]) for i in range(res.vsa.system.n)]
     return {"bsa": res.bsa.summary(), "vsa": vsa, "paper": PAPER, "refinement": res.refinement,
-            "sensitivity": res.sensitivity, "parameters": parameters(res.config),
+            "sensitivity": res.sensitivity, "parameters": parameters(res),
             "provenance": provenance(res.wall_seconds)}
 
 

@@ -17,14 +17,15 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.signal import find_peaks
 
-from bistiff.experiments import sim1
+from bistiff.experiments.config import Experiment, shipped
 from bistiff.experiments.io import save_figure, staged_dir, write_json
 from bistiff.experiments.provenance import provenance
-from bistiff.ocp import Collocation, IpoptOptions, MinEffort, OcpProblem, OcpResult, solve
+from bistiff.ocp import OcpResult, solve
 from bistiff.simulate import simulate
 from bistiff.simulate.trajectory import Trajectory
 
@@ -33,16 +34,30 @@ __all__ = ["Sim2Config", "Sim2Case", "run", "write", "launch_metrics"]
 
 @dataclass(frozen=True, kw_only=True)
 class Sim2Config:
+    """What an experiment file cannot say: the horizons of the sweep over the shipped experiments
+    (``sim2.toml``, the BSA, and ``sim2-vsa.toml``; each gives one grid for every t_f: one NLP, t_f is a
+    parameter), the warm-start budget, and the coarse grids of ``--quick``."""
+
+    experiments: tuple[str, ...] = ("sim2", "sim2-vsa")
     horizons: tuple[float, ...] = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
-    target_speed: float = 3.0  # m/s
-    bsa_intervals: tuple[int, int] = (80, 20)  # the same grid for every t_f: one NLP, t_f is a parameter
-    vsa_intervals: int = 100
-    ipopt: IpoptOptions = field(default_factory=lambda: IpoptOptions(max_iter=1000))
     warm_max_iter: int = 300  # a warm start that needs more than this is abandoned for a fresh start
+    intervals: dict[str, Any] = field(default_factory=dict)  # experiment name -> grid overriding the file's
 
     @classmethod
     def quick(cls) -> Sim2Config:
-        return cls(horizons=(0.2, 0.4), bsa_intervals=(16, 6), vsa_intervals=20)
+        return cls(horizons=(0.2, 0.4), intervals={"sim2": (16, 6), "sim2-vsa": 20})
+
+    def experiment(self, name: str) -> Experiment:
+        exp = shipped(name)
+        return exp.with_intervals(self.intervals[name]) if name in self.intervals else exp
+
+    def record(self) -> dict:
+        """The sweep's settings for summary.json."""
+        bsa, vsa = (self.experiment(n) for n in self.experiments)
+        return {"horizons": list(self.horizons), "target_speed": bsa.objective.target_speed,
+                "bsa_intervals": list(bsa.method.per_stage(2)), "vsa_intervals": vsa.method.per_stage(1)[0],
+                "ipopt": {k: v for k, v in asdict(bsa.ipopt).items()}, "warm_max_iter": self.warm_max_iter,
+                "experiments": {"bsa": bsa.source, "vsa": vsa.source}}
 
 
 @dataclass(frozen=True)
@@ -92,15 +107,12 @@ def _best(candidates: list[tuple[str, OcpResult]]) -> tuple[str, OcpResult]:
 
 def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) -> list[Sim2Case]:
     cfg = Sim2Config() if cfg is None else cfg
-    base = sim1.Sim1Config()
-    systems = {"bsa": sim1.bsa_system(base), "vsa": sim1.vsa_system(base)}
     cases: list[Sim2Case] = []
-    for kind, system in systems.items():
+    for exp in (cfg.experiment(n) for n in cfg.experiments):
+        kind, system, method, ipopt = exp.kind, exp.system(), exp.method, exp.ipopt
         prev: OcpResult | None = None
         for t_f in cfg.horizons:
-            modes = base.modes if system.hybrid else (None,)
-            pr = OcpProblem(system=system, t_f=t_f, objective=MinEffort(target_speed=cfg.target_speed), modes=modes)
-            method = Collocation(intervals=cfg.bsa_intervals if kind == "bsa" else cfg.vsa_intervals)
+            pr = exp.problem(t_f=t_f)
             t0 = time.perf_counter()
             try:
                 # warm start from the neighbour, and a fresh start (rollout guess; for the BSA with the
@@ -109,10 +121,10 @@ def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) 
                 # fails; the single-stage VSA has many local optima and a cheap fresh start: always both.
                 candidates = []
                 if prev is not None:
-                    warm_opts = replace(cfg.ipopt, max_iter=min(cfg.ipopt.max_iter, cfg.warm_max_iter))
+                    warm_opts = replace(ipopt, max_iter=min(ipopt.max_iter, cfg.warm_max_iter))
                     candidates.append(("warm", solve(pr, method, warm_opts, initial_guess=prev, throw=False)))
                 if not candidates or not candidates[0][1].success or not system.hybrid:
-                    candidates.append(("fresh", solve(pr, method, cfg.ipopt, throw=False)))
+                    candidates.append(("fresh", solve(pr, method, ipopt, throw=False)))
                 start, r = _best(candidates)
                 tr = simulate(system, r.x0, r.controls(), r.schedule(), samples_per_interval=6)
                 case = Sim2Case(kind, t_f, r, tr, start=start, wall=time.perf_counter() - t0,
@@ -136,7 +148,7 @@ def write(cases: list[Sim2Case], cfg: Sim2Config, out: Path, wall: float) -> Pat
     final = Path(out) / "sim2"
     with staged_dir(final) as d:
         rows = [c.row() for c in cases]
-        write_json(d / "summary.json", {"cases": rows, "config": asdict(cfg), "provenance": provenance(wall)})
+        write_json(d / "summary.json", {"cases": rows, "config": cfg.record(), "provenance": provenance(wall)})
         for c in cases:
             if c.replay is not None:
                 sub = {n: c.replay[n] for n in c.replay.names if n.startswith("E_")}

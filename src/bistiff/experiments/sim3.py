@@ -9,16 +9,16 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-import bistiff as b
-from bistiff.experiments import sim1
+from bistiff.experiments.config import Experiment, shipped
 from bistiff.experiments.io import save_figure, staged_dir, write_json
 from bistiff.experiments.provenance import provenance
 from bistiff.hybrid.friction import FrictionModel
+from bistiff.ocp import solve
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.friction import simulate_friction
@@ -32,10 +32,10 @@ PAPER = {"v_tcp": 2.7, "ratio": 0.90, "E_p2_max_below": 5.0, "T_p_friction": 0.1
 
 @dataclass(frozen=True, kw_only=True)
 class Sim3Config:
-    advance: float = 0.01  # s, clutch commands this much before the ideal switching time
-    torque_max: float = 30.0  # Nm
-    t_separate: float = 0.02  # s
-    t_connect: float = 0.02  # s
+    """What an experiment file cannot say: the sweep around the shipped ``sim3.toml`` (the Simulation 1
+    problem with its ``[simulate.friction]`` clutches: advance, M_max and ramps are defined there)."""
+
+    experiment: str = "sim3"
     sweep_advance: tuple[float, ...] = tuple(np.round(np.arange(0.0, 0.0201, 0.0025), 4))
     sweep_torque: tuple[float, ...] = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
     sweep: bool = True
@@ -44,10 +44,18 @@ class Sim3Config:
     def quick(cls) -> Sim3Config:
         return cls(sweep_advance=(0.0, 0.01), sweep_torque=(30.0, 60.0))
 
+    def record(self, exp: Experiment) -> dict:
+        """The settings for summary.json."""
+        fr = exp.simulate.friction
+        return {"advance": fr.advance, "torque_max": fr.clutch.torque_max, "t_separate": fr.clutch.t_separate,
+                "t_connect": fr.clutch.t_connect, "sweep_advance": list(self.sweep_advance),
+                "sweep_torque": list(self.sweep_torque), "sweep": self.sweep, "experiment": exp.source}
+
 
 @dataclass(frozen=True)
 class Sim3Result:
     config: Sim3Config
+    experiment: Experiment
     ideal: Trajectory
     friction: Trajectory
     sweep: list[dict]
@@ -55,33 +63,34 @@ class Sim3Result:
     wall_seconds: float
 
 
-def bsa_controls(sim1_dir: Path | None, progress) -> tuple[Controls, Schedule, np.ndarray, str]:
-    """Simulation 1's exported BSA controls if present (what an outside tool would read), else solve it."""
+def bsa_controls(exp: Experiment, sim1_dir: Path | None, progress) -> tuple[Controls, Schedule, np.ndarray, str]:
+    """Simulation 1's exported BSA controls if present (what an outside tool would read), else solve the
+    experiment's problem (the same as Simulation 1's)."""
     if sim1_dir is not None and (sim1_dir / "bsa_controls.csv").exists():
         c, s = load_controls_csv(sim1_dir / "bsa_controls.csv")
-        return c, s, np.zeros(10), str(sim1_dir / "bsa_controls.csv")
+        return c, s, exp.system().rest_state(), str(sim1_dir / "bsa_controls.csv")
     progress("sim3: no Simulation 1 controls on disk; solving Simulation 1 (BSA) first ...")
-    cfg = sim1.Sim1Config()
-    run1 = sim1.solve_actuator(sim1.bsa_system(cfg), cfg, cfg.bsa_intervals)
-    return run1.result.controls(), run1.result.schedule(), run1.result.x0, "solved afresh"
+    res = solve(exp.problem(), exp.method, exp.ipopt)
+    return res.controls(), res.schedule(), res.x0, "solved afresh"
 
 
 def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
         progress: Callable[[str], None] = print) -> Sim3Result:
     cfg = Sim3Config() if cfg is None else cfg
     t0 = time.perf_counter()
-    bsa = sim1.bsa_system(sim1.Sim1Config())
-    controls, schedule, x0, source = bsa_controls(sim1_dir, progress)
+    exp = shipped(cfg.experiment)
+    fr = exp.simulate.friction
+    bsa = exp.system()
+    controls, schedule, x0, source = bsa_controls(exp, sim1_dir, progress)
     ideal = simulate(bsa, x0, controls, schedule, samples_per_interval=10)
     model = FrictionModel(bsa)
 
     def fric(advance, torque):
-        cmd = ClutchCommands.from_schedule(schedule, b.ClutchParams(
-            torque_max=torque, t_separate=cfg.t_separate, t_connect=cfg.t_connect), advance=advance)
+        cmd = ClutchCommands.from_schedule(schedule, replace(fr.clutch, torque_max=torque), advance=advance)
         return simulate_friction(model, x0, controls, cmd, samples_per_interval=10)
 
-    progress(f"sim3: friction model, advance {cfg.advance * 1e3:g} ms, M_max {cfg.torque_max:g} Nm ...")
-    tr = fric(cfg.advance, cfg.torque_max)
+    progress(f"sim3: friction model, advance {fr.advance * 1e3:g} ms, M_max {fr.clutch.torque_max:g} Nm ...")
+    tr = fric(fr.advance, fr.clutch.torque_max)
     progress(f"sim3: v_TCP = {tr.final('v_tcp'):.4f} m/s ({tr.final('v_tcp') / ideal.final('v_tcp'):.1%} of ideal)")
     sweep = []
     if cfg.sweep:
@@ -92,7 +101,7 @@ def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
                 sweep.append({"advance_seconds": float(adv), "torque_max": float(torque), "v_tcp": t.final("v_tcp"),
                               "ratio": t.final("v_tcp") / ideal.final("v_tcp"), "friction_loss": t.final("W_friction")})
             progress(f"  sweep {len(sweep)}/{total}")
-    return Sim3Result(config=cfg, ideal=ideal, friction=tr, sweep=sweep, source=source,
+    return Sim3Result(config=cfg, experiment=exp, ideal=ideal, friction=tr, sweep=sweep, source=source,
                       wall_seconds=time.perf_counter() - t0)
 
 
@@ -107,13 +116,13 @@ def summary(res: Sim3Result) -> dict:
     bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] + tr["W_friction"] - tr["E_projections"]
     return {
         "v_tcp": tr.final("v_tcp"), "v_tcp_ideal": ideal.final("v_tcp"),
-        "ratio": tr.final("v_tcp") / ideal.final("v_tcp"), "advance_seconds": res.config.advance,
+        "ratio": tr.final("v_tcp") / ideal.final("v_tcp"), "advance_seconds": res.experiment.simulate.friction.advance,
         "friction_loss": tr.final("W_friction"), "modes_visited": modes_visited(tr),
         "events": [{"t": e.t, "kind": e.kind, "detail": e.detail} for e in tr.events],
         "E_p2_max": float(np.max(tr["E_spring_potential_2"])),
         "E_p2_max_ideal": float(np.max(ideal["E_spring_potential_2"])),
         "motor_work": tr.final("W_motor"), "energy_balance_error": float(np.abs(bal).max()),
-        "controls_source": res.source, "config": asdict(res.config), "paper": PAPER, "sweep": res.sweep,
+        "controls_source": res.source, "config": res.config.record(res.experiment), "paper": PAPER, "sweep": res.sweep,
         "provenance": provenance(res.wall_seconds),
     }
 

@@ -12,8 +12,18 @@ import numpy as np
 
 from bistiff.actuators.base import System
 from bistiff.hybrid.modes import Mode
+from bistiff.params import DURATION_RTOL, _check
 
-__all__ = ["OcpProblem", "MaxTcpSpeed", "MinEffort", "Collocation", "IpoptOptions"]
+__all__ = ["OcpProblem", "MaxTcpSpeed", "MinEffort", "Collocation", "IpoptOptions", "check_timing", "MIN_DURATION"]
+
+
+def _integer(label: str, value, low: int, high: int | None = None) -> None:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{label} = {value!r}: must be an integer")
+    if value < low:
+        raise ValueError(f"{label} = {value}: must be >= {low}")
+    if high is not None and value > high:
+        raise ValueError(f"{label} = {value}: must be <= {high}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -35,8 +45,11 @@ class MinEffort:
     name: str = "min_effort"
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.target_speed) and self.target_speed > 0):
-            raise ValueError(f"objective.target_speed = {self.target_speed}: must be > 0 m/s")
+        _check("problem", "target_speed", self.target_speed, low=0.0, unit="m/s")
+
+
+MAX_INTERVALS = 2000  # per stage
+MIN_DURATION = 1e-3  # s, the shortest stage by default
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -50,12 +63,14 @@ class Collocation:
 
     def __post_init__(self) -> None:
         if self.scheme not in ("legendre", "radau"):
-            raise ValueError(f"method.scheme = {self.scheme!r}: must be 'legendre' or 'radau'")
-        if not 1 <= self.degree <= 9:
-            raise ValueError(f"method.degree = {self.degree}: must be in 1..9")
-        ivs = (self.intervals,) if isinstance(self.intervals, int) else tuple(self.intervals)
-        if any((not isinstance(n, int)) or n < 1 for n in ivs):
-            raise ValueError(f"method.intervals = {self.intervals}: must be integers >= 1")
+            raise ValueError(f"method.scheme = {self.scheme!r}: must be one of legendre, radau")
+        _integer("method.degree", self.degree, 1, 9)
+        if isinstance(self.intervals, int):
+            _integer("method.intervals", self.intervals, 1, MAX_INTERVALS)
+        else:
+            object.__setattr__(self, "intervals", tuple(self.intervals))
+            for i, n in enumerate(self.intervals):
+                _integer(f"method.intervals[{i}]", n, 1, MAX_INTERVALS)
 
     def per_stage(self, n_stages: int) -> tuple[int, ...]:
         if isinstance(self.intervals, int):
@@ -75,11 +90,45 @@ class IpoptOptions:
     mu_init: float = 1e-3  # Ipopt's default 0.1 pulls bang-bang controls off their bounds first (docs/ocp.md)
     extra: dict = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        _integer("solver.max_iter", self.max_iter, 1)
+        _check("solver", "tol", self.tol, low=0.0)
+        _check("solver", "max_seconds", self.max_cpu_time, low=0.0, unit="s")
+        if self.linear_solver not in ("mumps", "spral", "ma27", "ma57", "ma86", "ma97"):
+            raise ValueError(f"solver.linear_solver = {self.linear_solver!r}: must be mumps or spral")
+
     def as_dict(self) -> dict:
         return {"ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol, "ipopt.max_cpu_time": self.max_cpu_time,
                 "ipopt.print_level": self.print_level, "ipopt.linear_solver": self.linear_solver,
                 "ipopt.mu_init": self.mu_init,
                 "ipopt.sb": "yes", "print_time": False, **{f"ipopt.{k}": v for k, v in self.extra.items()}}
+
+
+def check_timing(*, t_f: float, n_stages: int, durations=None, free_durations: bool = True,
+                 min_duration: float = MIN_DURATION, t_f_bounds=None) -> None:
+    """Validate the horizon, stage durations and their bounds (ValueError naming the field, as in the
+    experiment file's ``[problem]`` table)."""
+    _check("problem", "t_f", t_f, low=0.0, unit="s")
+    _check("problem", "min_duration", min_duration, low=0.0, unit="s")
+    if min_duration * n_stages >= t_f:
+        raise ValueError(f"problem.min_duration = {min_duration:g}: {n_stages} stages do not fit in t_f = {t_f:g} s")
+    if durations is not None:
+        if len(durations) != n_stages:
+            raise ValueError(f"problem.durations has {len(durations)} entries: must have one per stage ({n_stages})")
+        for i, v in enumerate(durations):
+            _check("problem", f"durations[{i}]", v, low=0.0, unit="s")
+        if abs(sum(durations) - t_f) > DURATION_RTOL * t_f:
+            raise ValueError(f"problem.durations sum to {sum(durations):g} s: must sum to t_f = {t_f:g} s")
+    elif not free_durations and n_stages > 1:
+        raise ValueError("problem.free_durations = false: give problem.durations")
+    if t_f_bounds is not None:
+        if len(t_f_bounds) != 2:
+            raise ValueError(f"problem.t_f_bounds has {len(t_f_bounds)} entries: must be [lo, hi]")
+        lo, hi = t_f_bounds
+        _check("problem", "t_f_bounds[0]", lo, low=0.0, high=t_f, unit="s")
+        _check("problem", "t_f_bounds[1]", hi, low=t_f, strict=False, unit="s")
+        if not free_durations:
+            raise ValueError("problem.t_f_bounds: a free horizon needs free_durations = true")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -100,7 +149,7 @@ class OcpProblem:
     x0: np.ndarray | None = None
     free_durations: bool = True
     durations: tuple[float, ...] | None = None
-    min_duration: float = 1e-3  # s
+    min_duration: float = MIN_DURATION  # s
     t_f_bounds: tuple[float, float] | None = None  # s
     state_bounds: dict | None = None  # state name -> (lo, hi)
 
@@ -115,31 +164,12 @@ class OcpProblem:
         elif modes != (None,):
             raise ValueError(f"modes: the {self.system.kind} system has no clutch modes")
         object.__setattr__(self, "modes", modes)
-        if not (np.isfinite(self.t_f) and self.t_f > 0):
-            raise ValueError(f"t_f = {self.t_f}: must be > 0 s")
-        if not self.min_duration > 0:
-            raise ValueError(f"min_duration = {self.min_duration}: must be > 0 s")
-        if self.min_duration * len(modes) >= self.t_f:
-            raise ValueError(f"min_duration = {self.min_duration} s per stage does not fit {len(modes)} stages in t_f")
+        check_timing(t_f=self.t_f, n_stages=len(modes), durations=self.durations,
+                     free_durations=self.free_durations, min_duration=self.min_duration, t_f_bounds=self.t_f_bounds)
         x0 = self.system.rest_state() if self.x0 is None else np.asarray(self.x0, float).ravel()
         if x0.size != self.system.nx or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must be {self.system.nx} finite numbers")
         object.__setattr__(self, "x0", x0)
-        if not self.free_durations:
-            d = self.durations
-            if d is None or len(d) != len(modes):
-                raise ValueError("durations: with free_durations=False give one duration per stage")
-            if any(not v > 0 for v in d) or abs(sum(d) - self.t_f) > 1e-12 * self.t_f:
-                raise ValueError(f"durations {d}: must be > 0 and sum to t_f = {self.t_f}")
-        elif self.durations is not None:
-            if len(self.durations) != len(modes):
-                raise ValueError("durations (initial guess) must have one entry per stage")
-        if self.t_f_bounds is not None:
-            lo, hi = self.t_f_bounds
-            if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo <= self.t_f <= hi):
-                raise ValueError(f"t_f_bounds = {self.t_f_bounds}: need 0 < lo <= t_f = {self.t_f} <= hi")
-            if not self.free_durations:
-                raise ValueError("t_f_bounds: a free horizon needs free_durations=True")
         for name, (lo, hi) in (self.state_bounds or {}).items():
             if name not in self.system.state_names:
                 raise ValueError(f"state_bounds: no state {name!r}; states are {', '.join(self.system.state_names)}")

@@ -1,0 +1,155 @@
+"""Every key the loader accepts reaches the object that uses it (a key accepted, validated and then
+dropped, as problem.min_duration once was, fails here). The table below must cover ``config.KEYS``."""
+
+import tomllib
+
+import pytest
+
+from bistiff.experiments.config import KEYS, parse
+from bistiff.hybrid.modes import Mode
+
+BASE = """
+name = "t"
+[[links]]
+mass = 5.0
+length = 0.34
+inertia = 0.0453
+[[links]]
+mass = 4.6
+length = 0.34
+inertia = 0.0492
+[actuator]
+kind = "bsa"
+[problem]
+t_f = 0.2
+modes = ["SEA-DEC", "DEC-SEA"]
+"""
+
+KIND_BASE = {
+    "bsa": {},
+    "sea": {"stiffness": 100.0},
+    "vsa": {},
+    "rigid": {},
+}
+
+
+def _data(kind="bsa"):
+    d = tomllib.loads(BASE)
+    d["actuator"] = {"kind": kind, **KIND_BASE[kind]}
+    if kind != "bsa":
+        del d["problem"]["modes"]
+    return d
+
+
+def _set(d, table, key, value):
+    if table == "":
+        d[key] = value
+    elif table == "links":
+        d["links"][1][key] = value
+    elif table.startswith("actuator."):
+        d["actuator"][key] = value
+    elif table == "simulate.friction":
+        d.setdefault("simulate", {}).setdefault("friction", {})[key] = value
+    else:
+        d.setdefault(table, {})[key] = value
+    return d
+
+
+# (table, key) -> (value, what reaches the object; compared with ``expected``)
+def _problem(exp):
+    return exp.problem()
+
+
+CASES = {
+    ("", "name"): ("renamed", lambda e: e.name, "renamed"),
+    ("", "description"): ("any text", lambda e: e.source["description"], "any text"),
+    ("", "gravity"): (3.7, lambda e: e.system().chain_params.gravity, 3.7),
+    ("", "robot"): None,  # table; its keys below
+    ("robot", "preset"): ("paper", lambda e: e.chain.links[1].mass, 4.6),
+    ("", "links"): None,
+    ("links", "mass"): (7.5, lambda e: e.system().chain_params.links[1].mass, 7.5),
+    ("links", "length"): (0.5, lambda e: e.system().chain_params.links[1].length, 0.5),
+    ("links", "inertia"): (0.07, lambda e: e.system().chain_params.links[1].inertia, 0.07),
+    ("links", "com"): (0.1, lambda e: e.system().chain_params.links[1].com_distance, 0.1),
+    ("", "actuator"): None,
+    ("", "problem"): None,
+    ("", "method"): None,
+    ("", "solver"): None,
+    ("", "simulate"): None,
+    ("actuator.bsa", "kind"): ("bsa", lambda e: e.system().kind, "bsa"),
+    ("actuator.bsa", "stiffness"): ([50.0, 70.0], lambda e: e.system().params.stiffness, (50.0, 70.0)),
+    ("actuator.bsa", "spring_inertia"): (0.002, lambda e: e.system().params.spring_inertia, (0.002, 0.002)),
+    ("actuator.bsa", "motor_velocity_max"): (3.0, lambda e: e.system().input_bounds()[1][0], 3.0),
+    ("actuator.sea", "kind"): ("sea", lambda e: e.system().kind, "sea"),
+    ("actuator.sea", "stiffness"): (40.0, lambda e: e.system().params.stiffness, (40.0, 40.0)),
+    ("actuator.sea", "motor_velocity_max"): (3.0, lambda e: e.system().input_bounds()[1][0], 3.0),
+    ("actuator.vsa", "kind"): ("vsa", lambda e: e.system().kind, "vsa"),
+    ("actuator.vsa", "stiffness_min"): (5.0, lambda e: e.system().state_bounds()[0][2], 5.0),
+    ("actuator.vsa", "stiffness_max"): (80.0, lambda e: e.system().state_bounds()[1][2], 80.0),
+    ("actuator.vsa", "stiffness_rate_max"): (300.0, lambda e: e.system().input_bounds()[1][2], 300.0),
+    ("actuator.vsa", "motor_velocity_max"): (3.0, lambda e: e.system().input_bounds()[1][0], 3.0),
+    ("actuator.rigid", "kind"): ("rigid", lambda e: e.system().kind, "rigid"),
+    ("actuator.rigid", "motor_velocity_max"): (3.0, lambda e: e.system().input_bounds()[1][0], 3.0),
+    ("problem", "t_f"): (0.3, lambda e: _problem(e).t_f, 0.3),
+    ("problem", "modes"): (["DEC-SEA", "SEA-SEA"], lambda e: _problem(e).modes,
+                           (Mode.parse("DEC-SEA"), Mode.parse("SEA-SEA"))),
+    ("problem", "objective"): ("min_effort", lambda e: _problem(e).objective.name, "min_effort"),
+    ("problem", "target_speed"): (2.5, lambda e: _problem(e).objective.target_speed, 2.5),
+    ("problem", "durations"): ([0.05, 0.15], lambda e: _problem(e).durations, (0.05, 0.15)),
+    ("problem", "free_durations"): (False, lambda e: _problem(e).free_durations, False),
+    ("problem", "min_duration"): (0.02, lambda e: _problem(e).min_duration, 0.02),
+    ("problem", "t_f_bounds"): ([0.1, 0.4], lambda e: _problem(e).t_f_bounds, (0.1, 0.4)),
+    ("problem", "state_bounds"): ({"q2": [-1.0, 1.0]}, lambda e: _problem(e).state_bounds, {"q2": (-1.0, 1.0)}),
+    ("method", "degree"): (4, lambda e: e.method.degree, 4),
+    ("method", "scheme"): ("radau", lambda e: e.method.scheme, "radau"),
+    ("method", "intervals"): ([10, 6], lambda e: e.method.per_stage(2), (10, 6)),
+    ("solver", "max_iter"): (77, lambda e: e.ipopt.as_dict()["ipopt.max_iter"], 77),
+    ("solver", "tol"): (1e-6, lambda e: e.ipopt.as_dict()["ipopt.tol"], 1e-6),
+    ("solver", "max_seconds"): (12.0, lambda e: e.ipopt.as_dict()["ipopt.max_cpu_time"], 12.0),
+    ("simulate", "controls"): ("constant", lambda e: e.simulate.controls, "constant"),
+    ("simulate", "constant"): ([1.0, 1.5], lambda e: e.simulate.constant, (1.0, 1.5)),
+    ("simulate", "switch_times"): ([0.0, 0.1], lambda e: e.simulate.switch_times, (0.0, 0.1)),
+    ("simulate", "friction"): None,
+    ("simulate.friction", "torque_max"): (25.0, lambda e: e.simulate.friction.clutch.torque_max, 25.0),
+    ("simulate.friction", "t_separate"): (0.01, lambda e: e.simulate.friction.clutch.t_separate, 0.01),
+    ("simulate.friction", "t_connect"): (0.03, lambda e: e.simulate.friction.clutch.t_connect, 0.03),
+    ("simulate.friction", "advance"): (0.005, lambda e: e.simulate.friction.advance, 0.005),
+}
+
+# keys whose value only makes sense together with another one
+COMPANIONS = {
+    ("problem", "target_speed"): [("problem", "objective", "min_effort")],
+    ("problem", "free_durations"): [("problem", "durations", [0.05, 0.15])],
+    ("simulate", "constant"): [("simulate", "controls", "constant")],
+    ("simulate", "controls"): [("simulate", "constant", [1.0, 1.0])],
+    ("problem", "objective"): [("problem", "target_speed", 2.5)],
+}
+
+
+def test_every_accepted_key_has_a_case():
+    accepted = {(table, key) for table, keys in KEYS.items() for key in keys}
+    assert accepted == set(CASES), accepted ^ set(CASES)
+
+
+@pytest.mark.parametrize("table,key", sorted(k for k, v in CASES.items() if v is not None))
+def test_key_reaches_its_object(table, key):
+    value, read, expected = CASES[(table, key)]
+    kind = table.split(".")[1] if table.startswith("actuator.") else "bsa"
+    d = _set(_data(kind), table, key, value)
+    if (table, key) == ("robot", "preset"):
+        del d["links"]
+    for t, k, v in COMPANIONS.get((table, key), []):
+        _set(d, t, k, v)
+    got = read(parse(d))
+    assert got == expected or (hasattr(got, "__len__") and tuple(got) == tuple(expected)), (got, expected)
+    # and the default differs, so the value is what made the difference
+    base_kind_data = _data(kind)
+    for t, k, v in COMPANIONS.get((table, key), []):
+        _set(base_kind_data, t, k, v)
+    if table == "simulate.friction":
+        base_kind_data["simulate"] = {"friction": {}}
+    if (table, key) not in {("actuator.bsa", "kind"), ("actuator.sea", "kind"), ("actuator.vsa", "kind"),
+                            ("actuator.rigid", "kind"), ("robot", "preset"), ("", "description"),
+                            ("simulate", "controls"), ("simulate", "constant"), ("problem", "objective"),
+                            ("problem", "target_speed"), ("problem", "free_durations")}:
+        assert read(parse(base_kind_data)) != got
