@@ -5,11 +5,6 @@ rigid baseline on a planar serial chain, after Ossadnik et al., "BSA - Bi-Stiffn
 IROS 2022 (arXiv 2212.14741).
 """
 
-import casadi as _ca
-
-if hasattr(_ca.GlobalOptions, "setNumpyMode"):  # keep CasADi's classic numpy interop, without the notice
-    _ca.GlobalOptions.setNumpyMode(-1)
-
 from bistiff.actuators import BsaSystem, RigidSystem, SeaSystem, System, VsaSystem
 from bistiff.hybrid.modes import Clutch, Mode, all_modes
 from bistiff.params import (
@@ -28,10 +23,21 @@ from bistiff.params import (
 
 __version__ = "0.1.0"
 
+
+def clear_caches() -> None:
+    """Drop the Ipopt solvers and numeric functions built for systems. They are also freed with their
+    system (weak references); this frees them while the systems live on."""
+    from bistiff.ocp import transcription
+    from bistiff.simulate import common
+
+    transcription.clear_cache()
+    common.clear_cache()
+
+
 __all__ = [
     "BsaSystem", "VsaSystem", "SeaSystem", "RigidSystem", "System",
     "Clutch", "Mode", "all_modes",
     "LinkParams", "ChainParams", "BsaParams", "VsaParams", "SeaParams", "ClutchParams", "RigidParams",
     "paper_chain", "paper_bsa", "paper_vsa", "paper_sea",
-    "__version__",
+    "clear_caches", "__version__",
 ]

@@ -1,7 +1,8 @@
 """Command-line front end (thin): parses arguments, calls the library, writes files, maps errors to exit codes.
 
 Exit codes: 0 success, 2 user error (bad input: one line on stderr, no traceback; --debug shows it),
-3 solver failure (Ipopt's status and a hint), 130 interrupted (Ctrl-C or SIGTERM; no partial files kept).
+3 solver or simulation failure (Ipopt's status and a hint), 130 interrupted (Ctrl-C or SIGTERM; no partial
+files kept), 1 an internal error (a bug in bistiff, said as such; --debug shows the traceback).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import bistiff
 
 __all__ = ["main"]
 
-EXIT_USER, EXIT_SOLVER, EXIT_INTERRUPTED = 2, 3, 130
+EXIT_BUG, EXIT_USER, EXIT_SOLVER, EXIT_INTERRUPTED = 1, 2, 3, 130
 
 
 class UserError(Exception):
@@ -189,39 +190,47 @@ def _sigterm(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from bistiff.experiments.config import ConfigError
-    from bistiff.experiments.runner import SolverFailure
-    from bistiff.ocp import SolveFailed
-
+    """The ``bistiff`` command; returns the exit code (module docstring)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
+    # the application, not the library, owns the process: SIGTERM stops a run like Ctrl-C does
     previous = signal.signal(signal.SIGTERM, _sigterm)
+    try:
+        return _dispatch(args)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _dispatch(args) -> int:
+    from bistiff.errors import IntegrationError, SolveFailed
+    from bistiff.experiments.config import ConfigError
+
+    def fail(code: int, msg: str) -> int:
+        if args.debug:
+            raise
+        print(msg, file=sys.stderr)
+        return code
+
     try:
         return args.func(args)
     except KeyboardInterrupt:
         print("bistiff: interrupted; no partial results were kept", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except (SolverFailure, SolveFailed) as exc:
-        if args.debug:
-            raise
-        print(f"bistiff: {exc}", file=sys.stderr)
-        return EXIT_SOLVER
-    except (UserError, ConfigError, ValueError) as exc:
-        if args.debug:
-            raise
-        print(f"bistiff: error: {exc}", file=sys.stderr)
-        return EXIT_USER
+    except SolveFailed as exc:
+        return fail(EXIT_SOLVER, f"bistiff: {exc}")
+    except IntegrationError as exc:
+        return fail(EXIT_SOLVER, f"bistiff: simulation failed: {exc}")
+    except (UserError, ConfigError) as exc:
+        return fail(EXIT_USER, f"bistiff: error: {exc}")
     except OSError as exc:
-        if args.debug:
-            raise
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
-        print(f"bistiff: error: {where}{exc.strerror or exc}", file=sys.stderr)
-        return EXIT_USER
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+        return fail(EXIT_USER, f"bistiff: error: {where}{exc.strerror or exc}")
+    except Exception as exc:  # not bad input: a bug in bistiff, and said so
+        return fail(EXIT_BUG, f"bistiff: internal error ({type(exc).__name__}: {exc}); this is a bug in "
+                              "bistiff, please report it (--debug shows the traceback)")
 
 
 if __name__ == "__main__":

@@ -75,7 +75,7 @@ def test_power_balance_pointwise(bsa, mode, x, u):
     x = consistent(bsa, mode, x)
     f = bsa.flow(mode).f
     dE = float(energy_rate(bsa, f)(x, u))
-    P = float(np.sum(bsa.motor_power(x, u)))
+    P = float(np.asarray(bsa.motor_power(x, u)).sum())
     K = np.array(bsa.params.stiffness)
     assert P == pytest.approx(float(np.sum(K * (x[:2] - x[2:4]) * np.array(u))), rel=1e-14, abs=1e-12)
     scale = 1.0 + abs(P) + float(np.abs(np.asarray(f(x, u))).max())

@@ -40,7 +40,7 @@ def test_jump_and_power_for_random_robots(case):
     np.testing.assert_allclose(np.asarray(fl.g(x_plus)[0]).ravel(), x_plus, atol=1e-11 * max(1, np.abs(x_plus).max()))
     # power balance on the constraint manifold
     dE = float(energy_rate(system, fl.f)(x_plus, u))
-    P = float(np.sum(system.motor_power(x_plus, u)))
+    P = float(np.asarray(system.motor_power(x_plus, u)).sum())
     scale = 1.0 + abs(P) + float(np.abs(np.asarray(fl.f(x_plus, u))).max())
     assert abs(dE - P) <= 1e-9 * scale
     # M(q) symmetric positive definite

@@ -20,7 +20,7 @@ def test_vsa_power_balance(vsa, theta, k, q, dq, ut, uk):
     dE = float(energy_rate(vsa, vsa.flow().f)(x, u))
     d = np.array(theta) - np.array(q)
     P = float(np.sum(np.array(k) * d * np.array(ut) + 0.5 * np.array(uk) * d**2))
-    assert float(np.sum(vsa.motor_power(x, u))) == pytest.approx(P, rel=1e-13, abs=1e-12)
+    assert float(np.asarray(vsa.motor_power(x, u)).sum()) == pytest.approx(P, rel=1e-13, abs=1e-12)
     assert abs(dE - P) <= 1e-9 * (1 + abs(P) + float(np.abs(np.asarray(vsa.flow().f(x, u))).max()))
     P_out, dEs, P_in = (np.asarray(v).ravel() for v in vsa.spring_power(x, u))
     np.testing.assert_allclose(P_in, P_out + dEs, atol=1e-12)
@@ -49,7 +49,7 @@ def test_sea_energy_and_power(sea):
     assert np.abs(E - E[0]).max() <= 1e-8 * abs(E[0])
     u = np.array([1.5, -0.7])
     dE = float(energy_rate(sea, sea.flow().f)(x0, u))
-    assert dE == pytest.approx(float(np.sum(sea.motor_power(x0, u))), rel=1e-10)
+    assert dE == pytest.approx(float(np.asarray(sea.motor_power(x0, u)).sum()), rel=1e-10)
 
 
 def test_sea_is_a_harmonic_oscillator_for_small_motion():
@@ -68,4 +68,4 @@ def test_rigid_power_balance(rigid):
     """Within an interval of constant input, dE/dt = u^T h(q, u)."""
     x, u = np.array([0.4, -0.3]), np.array([1.2, -2.0])
     dE = float(energy_rate(rigid, rigid.flow().f)(x, u))
-    assert dE == pytest.approx(float(np.sum(rigid.motor_power(x, u))), rel=1e-12)
+    assert dE == pytest.approx(float(np.asarray(rigid.motor_power(x, u)).sum()), rel=1e-12)

@@ -17,6 +17,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from bistiff.discover.enumerate import CaseSpec, distinct_optima, sequences, solve_case
+from bistiff.experiments.config import ConfigError, parse
 from bistiff.experiments.io import write_json
 
 __all__ = ["discover"]
@@ -61,7 +62,7 @@ def _run_dask(specs: list[CaseSpec], scheduler: str, on_result: Callable[[dict],
         from distributed import Client
         from distributed import as_completed as dask_completed
     except ImportError:
-        raise RuntimeError("--scheduler needs the 'distributed' package (pip install bistiff[dask])") from None
+        raise ConfigError("--scheduler needs the 'distributed' package (pip install bistiff[dask])") from None
     with Client(scheduler, timeout="20s") as client:
         futures = {client.submit(solve_case, s, key=f"bistiff-{s.key()}", pure=False): s for s in specs}
         for f in dask_completed(list(futures)):
@@ -78,13 +79,11 @@ def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stag
              scheduler: str | None = None, workers: int | None = None, contact_implicit: bool = False,
              contact_intervals: int = 40, progress: Callable[[str], None] | None = None) -> dict:
     """Enumerate, solve (what is not on disk yet), rank; write the table, trajectories and a figure."""
-    from bistiff.experiments.config import parse
-
     exp = parse(experiment)
     if exp.kind != "bsa":
-        raise ValueError(f"actuator.kind = {exp.kind!r}: mode-sequence discovery needs clutches (bsa)")
+        raise ConfigError(f"actuator.kind = {exp.kind!r}: mode-sequence discovery needs clutches (bsa)")
     if not 1 <= max_length <= 6:
-        raise ValueError(f"--max-length = {max_length}: must be in 1..6")
+        raise ConfigError(f"--max-length = {max_length}: must be in 1..6")
     out = Path(out)
     cases_dir = out / "cases"
     cases_dir.mkdir(parents=True, exist_ok=True)

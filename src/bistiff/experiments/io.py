@@ -32,14 +32,12 @@ def write_json(path: Path, data) -> None:
 
 
 def save_figure(fig, stem: Path) -> list[Path]:
-    import matplotlib.pyplot as plt
-
+    """Write a Figure as STEM.png and STEM.pdf."""
     paths = []
     for ext in ("png", "pdf"):
         p = Path(f"{stem}.{ext}")
         fig.savefig(p, dpi=150)
         paths.append(p)
-    plt.close(fig)
     return paths
 
 

@@ -16,22 +16,14 @@ from bistiff.analysis.power import work_summary
 from bistiff.experiments.config import ConfigError, Experiment
 from bistiff.experiments.io import save_figure, staged_dir, write_json
 from bistiff.experiments.provenance import provenance
-from bistiff.ocp import OcpResult, solve
+from bistiff.ocp import OcpResult, SolveFailed, solve
 from bistiff.params import as_dict
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.inputs import load_controls_csv
 
-__all__ = ["run_experiment", "simulate_experiment", "SolverFailure", "guard_output"]
+__all__ = ["run_experiment", "simulate_experiment", "guard_output"]
 
 MARKER = "experiment.json"
-
-
-class SolverFailure(RuntimeError):
-    """Ipopt did not deliver: exit code 3, with its status and a hint."""
-
-    def __init__(self, status: str, hint: str):
-        self.status = status
-        super().__init__(f"solver failed: Ipopt status {status}; {hint}")
 
 
 HINTS = {
@@ -77,7 +69,7 @@ def _solve(exp: Experiment, system, progress) -> OcpResult:
     progress(f"{exp.name}: Ipopt {res.status}, {res.iterations} iterations, {res.solve_seconds:.2f} s, "
              f"v_TCP = {res.v_tcp:.4f} m/s")
     if not res.success:
-        raise SolverFailure(res.status, HINTS.get(res.status, "try more method.intervals or other solver options"))
+        raise SolveFailed(res, HINTS.get(res.status, "try more method.intervals or other solver options"))
     return res
 
 

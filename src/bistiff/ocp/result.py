@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bistiff.errors import SolveFailed
 from bistiff.hybrid.modes import Mode
 from bistiff.simulate.inputs import Controls, Schedule
 
@@ -157,11 +158,3 @@ def _lagrange_basis(pts: np.ndarray, at: np.ndarray) -> np.ndarray:
                 L[:, j] *= (at - pm) / (pj - pm)
     return L
 
-
-class SolveFailed(RuntimeError):
-    """Ipopt did not converge. Carries Ipopt's status and the best iterate as ``result``."""
-
-    def __init__(self, result: OcpResult, hint: str = ""):
-        self.result = result
-        msg = f"Ipopt did not converge: {result.status} after {result.iterations} iterations"
-        super().__init__(msg + (f"; {hint}" if hint else ""))

@@ -19,10 +19,7 @@ scaled to t_f, are used in step 2.
 from __future__ import annotations
 
 import itertools
-import signal
-import threading
 import time
-from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
@@ -36,6 +33,7 @@ from bistiff.simulate.inputs import Controls, Schedule
 __all__ = ["solve", "rollout_guess", "scan_candidates"]
 
 ACCEPTABLE = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
+INTERRUPTED = "NonIpopt_Exception_Thrown"  # what CasADi reports when a KeyboardInterrupt stops Ipopt
 SCAN_MAX_ITER = 150  # Ipopt iterations per candidate of the outer switching-time scan
 
 
@@ -135,34 +133,15 @@ def _run(tr: Transcription, problem: OcpProblem, w0: np.ndarray, durations=None,
         lbg[tr.i_horizon] = problem.t_f_bounds[0] - problem.t_f
         ubg[tr.i_horizon] = problem.t_f_bounds[1] - problem.t_f
     t = time.perf_counter()
-    with _interrupts() as interrupted:
-        sol = tr.solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
-    if interrupted:  # CasADi catches the KeyboardInterrupt inside Ipopt and returns; pass it on
-        raise KeyboardInterrupt
+    sol = tr.solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
     wall = time.perf_counter() - t
     st = tr.solver.stats()
+    if st["return_status"] == INTERRUPTED:
+        # CasADi catches the KeyboardInterrupt (SIGINT, or whatever the caller's handler raised) inside
+        # Ipopt and returns with this status; our functions raise nothing else, so pass it on
+        raise KeyboardInterrupt("Ipopt was interrupted")
     return {"w": np.asarray(sol["x"]).ravel(), "p": p, "f": float(sol["f"]), "status": st["return_status"],
             "iter": int(st["iter_count"]), "wall": wall}
-
-
-@contextmanager
-def _interrupts():
-    """While Ipopt runs, note SIGINT/SIGTERM (CasADi turns them into a NonIpopt_Exception status)."""
-    seen: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
-        yield seen
-        return
-
-    def handler(signum, frame):
-        seen.append(signum)
-        raise KeyboardInterrupt
-
-    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield seen
-    finally:
-        for sig, h in old.items():
-            signal.signal(sig, h)
 
 
 def _record(history: list[dict], step: str, r: dict, **extra) -> None:

@@ -173,6 +173,11 @@ class Transcription:
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
+def clear_cache() -> None:
+    """Forget everything built so far (``bistiff.clear_caches``)."""
+    _CACHE.clear()
+
+
 def transcription_for(system: System, modes, method: Collocation, objective: str, min_duration: float,
                       options: IpoptOptions) -> Transcription:
     """Build once, reuse: keyed by the system object and everything that changes the NLP's structure."""

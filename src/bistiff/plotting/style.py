@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-import matplotlib
-
-matplotlib.use("Agg", force=False)
-import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure
 
 JOINT_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd")
 POS, NEG = "#2ca02c", "#d62728"
 
 
 def figure(rows: int, cols: int = 1, *, width: float = 7.0, height: float = 2.2, sharex: bool = True):
-    fig, axes = plt.subplots(rows, cols, figsize=(width, height * rows), sharex=sharex, squeeze=False,
-                             layout="constrained")
+    """A Figure with a grid of axes (no pyplot: no backend is chosen, no global figure list is touched)."""
+    fig = Figure(figsize=(width, height * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, sharex=sharex, squeeze=False)
     return fig, axes
 
 

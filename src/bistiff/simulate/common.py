@@ -18,6 +18,11 @@ DEFAULT_ATOL = 1e-11
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
+def clear_cache() -> None:
+    """Forget everything built so far (``bistiff.clear_caches``)."""
+    _CACHE.clear()
+
+
 class Numeric:
     """Fast numeric versions of a system's symbolic functions, made once per system."""
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from bistiff.errors import IntegrationError, ZenoError
 from bistiff.hybrid.friction import TABLE_II, FrictionModel, stick_set_name
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for
@@ -31,10 +32,6 @@ from bistiff.simulate.inputs import Controls
 from bistiff.simulate.trajectory import Event, Segment, Trajectory
 
 __all__ = ["simulate_friction", "ZenoError"]
-
-
-class ZenoError(RuntimeError):
-    """Too many stick/slip events in too short a time (chattering)."""
 
 
 class _State:
@@ -176,7 +173,7 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
             sol = solve_ivp(ev.rhs, (t, b), z0, method="DOP853", rtol=rtol, atol=atol, dense_output=True,
                             events=guards or None, first_step=None if h_last is None else min(h_last, b - t))
             if sol.status == -1:
-                raise RuntimeError(f"integration failed at t = {t}: {sol.message}")
+                raise IntegrationError(f"integration failed at t = {t:.9g} s: {sol.message}")
             t_stop = float(sol.t[-1])
             # samples on the global grid inside [t, t_stop], plus both ends
             grid = np.arange(np.ceil((t - t0) / dt_sample - 1e-9), np.floor((t_stop - t0) / dt_sample + 1e-9) + 1)

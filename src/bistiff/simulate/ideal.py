@@ -13,6 +13,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from bistiff.actuators.base import System
+from bistiff.errors import IntegrationError
 from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for, numeric
 from bistiff.simulate.inputs import Controls, Schedule
 from bistiff.simulate.trajectory import Event, Segment, Trajectory
@@ -85,7 +86,7 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
                         rtol=rtol, atol=atol, dense_output=True,
                         first_step=None if h_last is None else min(0.5 * h_last, b - a))
         if not sol.success:
-            raise RuntimeError(f"integration failed in mode {mode} on [{a}, {b}]: {sol.message}")
+            raise IntegrationError(f"integration failed in mode {mode} on [{a:.9g}, {b:.9g}] s: {sol.message}")
         n_s = max(2, int(np.ceil(samples_per_interval * (b - a) / _interval_len(controls, k))) + 1)
         tt = np.linspace(a, b, n_s)
         zz = sol.sol(tt).T

@@ -1,0 +1,38 @@
+"""The exceptions bistiff raises on purpose (the bottom layer: every module may import it).
+
+- ``SolveFailed``: Ipopt did not deliver; carries Ipopt's status and the best iterate (``result``).
+- ``IntegrationError``: the simulator could not integrate (a stiff or singular model, a blow-up);
+  ``ZenoError``, a subclass, for chattering stick/slip events.
+
+Bad input raises ``ValueError`` subclasses naming the field (the experiment loader's ``ConfigError``).
+Anything else escaping a command is a bug in bistiff, and the CLI says so.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["BistiffError", "SolveFailed", "IntegrationError", "ZenoError"]
+
+
+class BistiffError(Exception):
+    """Base of the errors bistiff raises on purpose (not for bad input, which raises ValueError)."""
+
+
+class SolveFailed(BistiffError, RuntimeError):
+    """Ipopt did not converge. ``result`` is the OcpResult of the best iterate, ``status`` Ipopt's status."""
+
+    def __init__(self, result: Any, hint: str = ""):
+        self.result = result
+        self.status: str = result.status
+        self.hint = hint
+        msg = f"solver failed: Ipopt status {result.status} after {result.iterations} iterations"
+        super().__init__(msg + (f"; {hint}" if hint else ""))
+
+
+class IntegrationError(BistiffError, RuntimeError):
+    """The simulator could not integrate the model (at ``t``, in ``mode`` when known)."""
+
+
+class ZenoError(IntegrationError):
+    """Too many stick/slip events in too short a time (chattering)."""
