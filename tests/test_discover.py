@@ -118,6 +118,6 @@ def test_contact_implicit_finds_a_binary_sequence_and_polishes_it(bsa):
     assert len(r.sequence) >= 1 and sum(r.durations) == pytest.approx(0.2)
     assert all(a != b for a, b in zip(r.sequence, r.sequence[1:], strict=False))
     p = r.polished
-    assert p.success and p.mode_sequence == r.sequence
+    assert p.success and tuple(m.name for m in p.mode_sequence) == tuple(r.sequence)
     tr = simulate(bsa, p.x0, p.controls(), p.schedule())
     assert tr.final("v_tcp") == pytest.approx(p.v_tcp, rel=5e-3)

@@ -18,7 +18,7 @@ def bsa_result(bsa):
 def test_bsa_max_speed_converges_to_a_launch(bsa_result):
     r = bsa_result
     assert r.success and r.status == "Solve_Succeeded"
-    assert r.mode_sequence == PAPER_MODES
+    assert tuple(m.name for m in r.mode_sequence) == PAPER_MODES
     assert 0.1 < r.switch_times[0] < 0.2  # the launch comes late in the horizon (paper: 0.157 s)
     assert r.v_tcp > 2.5
     assert sum(r.durations) == pytest.approx(0.2, abs=1e-9)

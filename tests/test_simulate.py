@@ -5,6 +5,7 @@ import pytest
 
 import bistiff as b
 from bistiff.hybrid.friction import FrictionModel
+from bistiff.hybrid.modes import Mode, StickSet
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.friction import simulate_friction
@@ -39,7 +40,7 @@ def test_bsa_single_joint_sea_mode_oscillator():
 def test_switching_time_hit_exactly_and_jump_applied_once(bsa):
     tr = simulate(bsa, np.zeros(10), bang(), PAPER)
     assert [e.t for e in tr.events] == [0.157]
-    assert tr.mode_sequence == ("SEA-DEC", "DEC-SEA")
+    assert tr.mode_sequence == (Mode.parse("SEA-DEC"), Mode.parse("DEC-SEA"))
     assert tr.segments[0].t_end == 0.157 and tr.segments[1].t_start == 0.157
     after = np.flatnonzero(tr.t == 0.157)
     assert after.size == 2  # the instant is sampled before and after the jump
@@ -112,7 +113,9 @@ def test_friction_energy_balance_and_modes(friction):
     assert np.abs(bal).max() <= 1e-6
     assert tr.final("W_friction") > 0
     seq = [s.mode for s in tr.segments]
-    assert seq[0] == "{B,C}" and seq[-1] == "{A,D}"  # Table II modes 8 and 7
+    assert str(seq[0]) == "{B,C}" and str(seq[-1]) == "{A,D}"  # Table II modes 8 and 7
+    assert (seq[0].table_ii, seq[-1].table_ii) == (8, 7)
+    assert seq[0] == StickSet.of_mode(Mode.parse("SEA-DEC")) and seq[-1] == StickSet.of_mode(Mode.parse("DEC-SEA"))
     assert np.all(np.diff(tr["W_friction"]) >= -1e-12)  # dissipation never negative
 
 

@@ -21,17 +21,10 @@ import numpy as np
 
 from bistiff.hybrid.modes import Mode
 from bistiff.model.chain import Chain
+from bistiff.model.functions import sx_function
 from bistiff.params import ChainParams
 
 __all__ = ["System", "Flow"]
-
-_FN_OPTS = {"cse": True}
-
-
-def sx_function(name: str, inputs: list, outputs: list, in_names: list[str], out_names: list[str]) -> ca.Function:
-    """An SX Function with common-subexpression elimination (the one way functions are made here)."""
-    return ca.Function(name, inputs, outputs, in_names, out_names, _FN_OPTS)
-
 
 @dataclass(frozen=True)
 class Flow:

@@ -16,9 +16,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import Flow, System, sx_function
+from bistiff.actuators.base import Flow, System
 from bistiff.hybrid.constrained import eliminate, impulsive_reset
 from bistiff.hybrid.modes import all_modes
+from bistiff.model.functions import sx_function
 from bistiff.params import BsaParams, ChainParams, as_dict
 
 __all__ = ["BsaSystem"]

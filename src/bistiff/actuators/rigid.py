@@ -11,7 +11,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import Flow, System, sx_function
+from bistiff.actuators.base import Flow, System
+from bistiff.model.functions import sx_function
 from bistiff.params import ChainParams
 
 __all__ = ["RigidSystem"]

@@ -8,7 +8,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import Flow, System, sx_function
+from bistiff.actuators.base import Flow, System
+from bistiff.model.functions import sx_function
 from bistiff.params import ChainParams, SeaParams, as_dict
 
 __all__ = ["SeaSystem"]

@@ -18,10 +18,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import sx_function
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.hybrid.constrained import eliminate, impulsive_reset
 from bistiff.hybrid.modes import Clutch, Mode
+from bistiff.model.functions import sx_function
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, OcpResult, solve
 
 __all__ = ["ContactImplicitResult", "contact_implicit"]

@@ -128,7 +128,7 @@ def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stag
               "homotopy": list(r.history), "seconds": r.seconds,
               "polished": None if r.polished is None else {
                   "status": r.polished.status, "v_tcp": r.polished.v_tcp,
-                  "durations": list(r.polished.durations), "mode_sequence": list(r.polished.mode_sequence)}}
+                  "durations": list(r.polished.durations), "mode_sequence": [m.name for m in r.polished.mode_sequence]}}
     summary = _write_outputs(out, exp, ranked, optima, ci)
     summary["enumeration_wall_seconds"] = enum_seconds
     summary["contact_implicit"] = ci

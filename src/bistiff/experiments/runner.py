@@ -20,6 +20,7 @@ from bistiff.ocp import OcpResult, SolveFailed, solve
 from bistiff.params import as_dict
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.inputs import load_controls_csv
+from bistiff.simulate.trajectory import label_name
 
 __all__ = ["run_experiment", "simulate_experiment", "guard_output"]
 
@@ -172,10 +173,10 @@ def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
         progress(f"{exp.name}: simulating the frictional clutch model ...")
         tr = simulate_friction(FrictionModel(system), x0, controls, cmd, samples_per_interval=10)
         extra = {"friction_loss": tr.final("W_friction"),
-                 "modes_visited": [{"mode": s.mode, "t_start": s.t_start, "t_end": s.t_end} for s in tr.segments]}
+                 "modes_visited": [{"mode": str(s.mode), "t_start": s.t_start, "t_end": s.t_end} for s in tr.segments]}
     progress(f"{exp.name}: v_TCP(t_end) = {tr.final('v_tcp'):.4f} m/s")
     summary = {"name": exp.name, "actuator": exp.kind, "v_tcp": tr.final("v_tcp"),
-               "mode_sequence": list(tr.mode_sequence),
+               "mode_sequence": [label_name(m) for m in tr.mode_sequence],
                "events": [{"t": e.t, "kind": e.kind, "detail": e.detail} for e in tr.events],
                "motor_work": tr.final("W_motor"), **extra, "experiment": exp.source}
     if res is not None:

@@ -67,7 +67,7 @@ class ActuatorRun:
             "intervals": [s.N for s in r.stages], "strategy": list(r.history),
         }
         if r.stages[0].mode is not None:
-            out["mode_sequence"] = list(r.mode_sequence)
+            out["mode_sequence"] = [m.name for m in r.mode_sequence]
             out["switch_times"] = list(r.switch_times)
             out["durations"] = list(r.durations)
         return out

@@ -106,8 +106,7 @@ def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
 
 
 def modes_visited(tr: Trajectory) -> list[dict]:
-    table = tr.meta.get("table_ii", {})
-    return [{"mode": s.mode, "table_ii": table.get(s.mode), "t_start": s.t_start, "t_end": s.t_end}
+    return [{"mode": str(s.mode), "table_ii": s.mode.table_ii, "t_start": s.t_start, "t_end": s.t_end}
             for s in tr.segments]
 
 

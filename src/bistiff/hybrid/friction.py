@@ -14,44 +14,20 @@ coupling through Pi^-1, so here all sticking torques are solved from one linear 
 
 from __future__ import annotations
 
-import string
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import sx_function
-from bistiff.actuators.bsa import BsaSystem
-from bistiff.hybrid.modes import Clutch, Mode
+from bistiff.hybrid.modes import TABLE_II, Clutch, Mode, StickSet, clutch_index, clutch_names
+from bistiff.model.functions import sx_function
 
-__all__ = ["FrictionModel", "clutch_names", "TABLE_II", "stick_set_name"]
+if TYPE_CHECKING:  # the model is built from a BsaSystem's expressions; no import upwards at run time
+    from bistiff.actuators.bsa import BsaSystem
 
-
-def clutch_names(n: int) -> tuple[str, ...]:
-    """A, B, C, D, ... for 2n clutches (brake, coupling per joint)."""
-    letters = string.ascii_uppercase
-    return tuple(letters[j] if j < 26 else f"K{j}" for j in range(2 * n))
-
-
-# Table II: the nine modes of the paper, by their stick sets.
-TABLE_II = {
-    frozenset(): 1, frozenset("A"): 2, frozenset("B"): 3, frozenset("C"): 4, frozenset("D"): 5,
-    frozenset("AC"): 6, frozenset("AD"): 7, frozenset("BC"): 8, frozenset("BD"): 9,
-}
-
-
-def stick_set_name(names: tuple[str, ...], mask: int) -> str:
-    """'{A,C}' for the stick set of a bitmask."""
-    return "{" + ",".join(nm for j, nm in enumerate(names) if mask >> j & 1) + "}"
-
-
-def mode_stick_mask(mode: Mode) -> int:
-    """The clutches an ideal mode engages: DEC -> brake, SEA -> coupling."""
-    mask = 0
-    for i, c in enumerate(mode.clutches):
-        mask |= 1 << (2 * i + (1 if c is Clutch.SEA else 0))
-    return mask
+__all__ = ["FrictionModel", "StickSet", "clutch_names", "TABLE_II"]  # the last three live in hybrid.modes
 
 
 @dataclass(frozen=True)
@@ -71,10 +47,10 @@ class FrictionModel:
         self.n = n
         self.names = clutch_names(n)
         G = np.zeros((2 * n, 2 * n))
-        for i in range(n):
-            G[2 * i, i] = 1.0  # brake: g = dpsi_i
-            G[2 * i + 1, i] = 1.0  # coupling: g = dpsi_i - dq_i
-            G[2 * i + 1, n + i] = -1.0
+        for i in range(n):  # the gap rows are the mode constraint rows (Mode.constraint_matrix) of DEC and SEA
+            for c in Clutch:
+                one = Mode(tuple(c if k == i else Clutch.DEC for k in range(n)))
+                G[clutch_index(i, c)] = one.constraint_matrix()[i]
         self.Gamma = G
         self.Mcap = ca.SX.sym("Mcap", 2 * n)
         self.s = ca.SX.sym("s", 2 * n)

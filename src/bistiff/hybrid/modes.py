@@ -12,12 +12,13 @@ For n = 2 this reproduces the four constraint matrices of Table I (DEC-DEC, SEA-
 from __future__ import annotations
 
 import itertools
+import string
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
 
-__all__ = ["Clutch", "Mode", "all_modes"]
+__all__ = ["Clutch", "Mode", "StickSet", "all_modes", "clutch_index", "clutch_names", "TABLE_II"]
 
 
 class Clutch(Enum):
@@ -67,6 +68,63 @@ class Mode:
         return C
 
 
+def clutch_index(joint: int, clutch: Clutch) -> int:
+    """Index of the friction clutch that realises ``clutch`` at ``joint`` (0-based) in the frictional
+    model's order [brake_1, coupling_1, brake_2, coupling_2, ...]: DEC is the brake, SEA the coupling."""
+    return 2 * joint + (1 if clutch is Clutch.SEA else 0)
+
+
 def all_modes(n: int) -> tuple[Mode, ...]:
     """All 2^n clutch modes of n joints."""
     return tuple(Mode(tuple(c)) for c in itertools.product(Clutch, repeat=n))
+
+
+def clutch_names(n: int) -> tuple[str, ...]:
+    """A, B, C, D, ... for 2n clutches (brake, coupling per joint)."""
+    letters = string.ascii_uppercase
+    return tuple(letters[j] if j < 26 else f"K{j}" for j in range(2 * n))
+
+
+# Table II: the nine modes of the paper, by their stick sets.
+TABLE_II = {
+    frozenset(): 1, frozenset("A"): 2, frozenset("B"): 3, frozenset("C"): 4, frozenset("D"): 5,
+    frozenset("AC"): 6, frozenset("AD"): 7, frozenset("BC"): 8, frozenset("BD"): 9,
+}
+
+
+@dataclass(frozen=True)
+class StickSet:
+    """The set of sticking clutches of the frictional model (the discrete state of Table II).
+
+    ``mask`` has bit j set when clutch j (order [brake_1, coupling_1, ...], lettered A, B, ...) sticks;
+    ``n`` is the number of joints. Written ``{A,C}`` in files and figures.
+    """
+
+    mask: int
+    n: int
+
+    @classmethod
+    def of_mode(cls, mode: Mode) -> StickSet:
+        """The clutches an ideal mode engages: DEC -> the brake, SEA -> the coupling."""
+        return cls(sum(1 << clutch_index(i, c) for i, c in enumerate(mode.clutches)), mode.n)
+
+    def sticks(self, j: int) -> bool:
+        return bool(self.mask >> j & 1)
+
+    @property
+    def clutches(self) -> tuple[str, ...]:
+        """Names of the sticking clutches."""
+        names = clutch_names(self.n)
+        return tuple(nm for j, nm in enumerate(names) if self.sticks(j))
+
+    @property
+    def name(self) -> str:
+        return "{" + ",".join(self.clutches) + "}"
+
+    @property
+    def table_ii(self) -> int | None:
+        """The mode's number in the paper's Table II (two joints; None for other stick sets)."""
+        return TABLE_II.get(frozenset(self.clutches)) if self.n == 2 else None
+
+    def __str__(self) -> str:
+        return self.name

@@ -73,8 +73,8 @@ class OcpResult:
     history: tuple[dict, ...] = ()  # every Ipopt call on the way (strategy steps), for the record
 
     @property
-    def mode_sequence(self) -> tuple[str, ...]:
-        return tuple(s.mode.name if s.mode is not None else "" for s in self.stages)
+    def mode_sequence(self) -> tuple[Mode | None, ...]:
+        return tuple(s.mode for s in self.stages)
 
     @property
     def durations(self) -> tuple[float, ...]:
@@ -144,7 +144,7 @@ class OcpResult:
         return {
             "ipopt_status": self.status, "success": self.success, "iterations": self.iterations,
             "solve_seconds": self.solve_seconds, "objective": self.objective, "v_tcp": self.v_tcp,
-            "effort": self.effort, "mode_sequence": list(self.mode_sequence),
+            "effort": self.effort, "mode_sequence": [m.name if m else "" for m in self.mode_sequence],
             "durations": list(self.durations), "switch_times": list(self.switch_times),
             "history": list(self.history),
         }

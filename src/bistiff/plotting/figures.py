@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from bistiff.actuators.base import System
+from bistiff.hybrid.modes import Clutch
 from bistiff.ocp.result import OcpResult
 from bistiff.plotting.style import JOINT_COLORS, NEG, POS, figure, finish
 from bistiff.simulate.trajectory import Trajectory
@@ -42,7 +43,7 @@ def fig_bsa(res: OcpResult, tr: Trajectory, system: System):
     a0, a1, a2 = axes[:, 0]
     _controls(a0, res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)])
     for i in range(system.n):
-        state = np.array([1.0 if m.split("-")[i] == "SEA" else 0.0 for m in tr.mode])
+        state = np.array([1.0 if m.clutches[i] is Clutch.SEA else 0.0 for m in tr.mode])
         a1.step(tr.t, state + 1.2 * i, where="post", color=JOINT_COLORS[i], label=f"joint {i + 1}")
     a1.set_yticks([y + 1.2 * i for i in range(system.n) for y in (0, 1)],
                   [f"{lab} {i + 1}" for i in range(system.n) for lab in ("DEC", "SEA")])

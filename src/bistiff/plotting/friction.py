@@ -44,11 +44,10 @@ def fig_friction(tr: Trajectory, ideal: Trajectory):
 def fig_transition_graph(tr: Trajectory):
     """Fig. 14: the friction modes visited, in order, with the transition times."""
     segs = list(tr.segments)
-    table = tr.meta.get("table_ii", {})
     fig, axes = figure(1, 1, width=max(6.0, 1.9 * len(segs)), height=2.4)
     ax = axes[0, 0]
     for k, s in enumerate(segs):
-        idx = table.get(s.mode)
+        idx = s.mode.table_ii
         label = f"$I_s$ = {s.mode}" + (f"\n(Table II: {idx})" if idx else "\n(not in Table II)")
         ax.text(k, 0, label, ha="center", va="center", fontsize=9,
                 bbox={"boxstyle": "round", "fc": "#e8f0fe" if idx else "#fde8e8", "ec": "k"})

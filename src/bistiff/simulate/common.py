@@ -7,7 +7,8 @@ import weakref
 import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import System, sx_function
+from bistiff.actuators.base import System
+from bistiff.model.functions import sx_function
 from bistiff.simulate.fast import FastFunction
 
 __all__ = ["numeric", "columns_for", "DEFAULT_RTOL", "DEFAULT_ATOL"]

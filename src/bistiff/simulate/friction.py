@@ -24,7 +24,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from bistiff.errors import IntegrationError, ZenoError
-from bistiff.hybrid.friction import TABLE_II, FrictionModel, stick_set_name
+from bistiff.hybrid.friction import FrictionModel
+from bistiff.hybrid.modes import StickSet
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for
 from bistiff.simulate.fast import FastFunction
@@ -181,7 +182,7 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
             tt = tt[(tt >= t) & (tt <= t_stop)]
             zz = sol.sol(tt).T
             zz[0], zz[-1] = z0, sol.y[:, -1]
-            label = stick_set_name(names, mask)
+            label = StickSet(mask, model.n)
             T.append(tt)
             CAP.append(np.array([cap_of(t_) for t_ in tt]))
             X.append(zz[:, :-2])
@@ -236,10 +237,8 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
             merged[-1] = Segment(merged[-1].t_start, sg.t_end, sg.mode)
         elif sg.t_end > sg.t_start or not merged:
             merged.append(sg)
-    table = {stick_set_name(names, sum(1 << names.index(c) for c in k)): v for k, v in TABLE_II.items()} \
-        if model.n == 2 else {}
     return Trajectory(t=tA, columns=cols, mode=tuple(MODES), segments=tuple(merged), events=tuple(events),
-                      meta={"system": "bsa-friction", "table_ii": table, "clutches": list(names),
+                      meta={"system": "bsa-friction", "clutches": list(names),
                             "rtol": rtol, "atol": atol, "v_tol": v_tol})
 
 

@@ -95,8 +95,8 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
         xs.append(zz[:, :-nq])
         ws.append(zz[:, -nq:])
         us.append(np.array([u_of(t) for t in tt]))
-        modes.extend([_name(mode, system)] * n_s)
-        segments.append(Segment(a, b, _name(mode, system)))
+        modes.extend([mode] * n_s)
+        segments.append(Segment(a, b, mode))
         x, work = sol.y[:-nq, -1], sol.y[-nq:, -1]
         if sol.t.size > 2:  # the last full step (the final one may be cut short by the interval's end)
             h_last = float(sol.t[-2] - sol.t[-3]) if sol.t.size > 3 else float(sol.t[-2] - sol.t[0])
@@ -123,10 +123,6 @@ def _apply_jump(nm, mode, x):
 
 def _interval_len(controls: Controls, k: int) -> float:
     return float(controls.times[k + 1] - controls.times[k])
-
-
-def _name(mode, system) -> str:
-    return mode.name if mode is not None else system.kind.upper()
 
 
 def _merge(segments: list[Segment]) -> list[Segment]:

@@ -8,14 +8,25 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Trajectory", "Segment", "Event"]
+from bistiff.hybrid.friction import StickSet
+from bistiff.hybrid.modes import Mode
+
+__all__ = ["Trajectory", "Segment", "Event", "Label", "label_name"]
+
+
+def label_name(label) -> str:
+    """How a mode or stick set is written in files ("" for none)."""
+    return "" if label is None else str(label)
+
+
+Label = Mode | StickSet | None  # the discrete state of a sample: an ideal mode, a stick set, or none
 
 
 @dataclass(frozen=True)
 class Segment:
     t_start: float
     t_end: float
-    mode: str
+    mode: Label  # an ideal clutch mode (BSA), a stick set (friction model) or None (no clutches)
 
 
 @dataclass(frozen=True)
@@ -34,7 +45,7 @@ class Trajectory:
 
     t: np.ndarray  # (K,)
     columns: dict[str, np.ndarray]  # name -> (K,)
-    mode: tuple[str, ...]  # (K,) mode at each sample
+    mode: tuple[Label, ...]  # (K,) mode (or stick set) at each sample
     segments: tuple[Segment, ...]
     events: tuple[Event, ...]
     meta: dict = field(default_factory=dict)
@@ -55,8 +66,8 @@ class Trajectory:
         return float(self[name][-1])
 
     @property
-    def mode_sequence(self) -> tuple[str, ...]:
-        seq: list[str] = []
+    def mode_sequence(self) -> tuple[Label, ...]:
+        seq: list[Label] = []
         for s in self.segments:
             if not seq or seq[-1] != s.mode:
                 seq.append(s.mode)
@@ -72,5 +83,5 @@ class Trajectory:
             w.writerow(["t", "mode", *names])
             data = np.column_stack([self.columns[n] for n in names])
             for k in range(self.t.size):
-                w.writerow([repr(float(self.t[k])), self.mode[k], *(repr(float(v)) for v in data[k])])
+                w.writerow([repr(float(self.t[k])), label_name(self.mode[k]), *(repr(float(v)) for v in data[k])])
         tmp.replace(path)
