@@ -25,6 +25,7 @@ from bistiff.simulate.trajectory import label_name
 __all__ = ["run_experiment", "simulate_experiment", "guard_output"]
 
 MARKER = "experiment.json"
+REPLAY_WARN = 1e-3  # relative difference of replayed and optimised v_TCP above which `run` warns
 
 
 HINTS = {
@@ -80,7 +81,7 @@ def _marker(d: Path, exp: Experiment, command: str) -> None:
 
 
 def _write_results(out: Path, exp: Experiment, command: str, summary: dict, system, tr, res: OcpResult | None,
-                   t0: float) -> Path:
+                   t0: float, figures: dict | None = None) -> Path:
     """Everything a run writes, into a staged folder renamed into place when complete: the controls
     (when optimised), the sampled states, the figures, summary.json with provenance, the marker."""
     with staged_dir(out) as d:
@@ -88,6 +89,8 @@ def _write_results(out: Path, exp: Experiment, command: str, summary: dict, syst
             res.write_controls_csv(d / "controls.csv")
         tr.to_csv(d / "states.csv")
         _figures(d, system, res, tr)
+        for stem, make in (figures or {}).items():
+            save_figure(make(), d / stem)
         summary["provenance"] = provenance(time.perf_counter() - t0)
         write_json(d / "summary.json", summary)
         _marker(d, exp, command)
@@ -114,10 +117,15 @@ def run_experiment(exp: Experiment, out: Path, *, force: bool = False,
     system = exp.system()
     res = _solve(exp, system, progress)
     tr = simulate(system, res.x0, res.controls(), res.schedule(), samples_per_interval=10)
+    replay_error = abs(tr.final("v_tcp") - res.v_tcp) / max(abs(res.v_tcp), 1e-12)
+    if replay_error > REPLAY_WARN:
+        progress(f"{exp.name}: warning: the simulator's replay gives v_TCP = {tr.final('v_tcp'):.4f} m/s, "
+                 f"{replay_error:.1e} off the optimiser's: the grid is too coarse; raise method.intervals")
     work = work_summary(tr, system.n)
     summary = {
         "name": exp.name, "actuator": exp.kind, "objective": exp.objective.name, "t_f": exp.t_f,
-        **res.to_dict(), "replay_v_tcp": tr.final("v_tcp"), "x0": res.x0, **work.to_dict(),
+        **res.to_dict(), "replay_v_tcp": tr.final("v_tcp"), "replay_rel_error": replay_error, "x0": res.x0,
+        **work.to_dict(),
         "parameters": {"chain": as_dict(exp.chain), "actuator": as_dict(exp.actuator)},
         "experiment": exp.source,
     }
@@ -161,6 +169,8 @@ def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
     system = exp.system()
     controls, schedule, x0, res = _controls_for(exp, system, progress)
     fr = exp.simulate.friction
+    from bistiff.plotting.friction import fig_friction
+
     if fr is None:
         tr = simulate(system, x0, controls, schedule, samples_per_interval=10)
         extra = {}
@@ -172,7 +182,8 @@ def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
         cmd = ClutchCommands.from_schedule(schedule, fr.clutch, advance=fr.advance)
         progress(f"{exp.name}: simulating the frictional clutch model ...")
         tr = simulate_friction(FrictionModel(system), x0, controls, cmd, samples_per_interval=10)
-        extra = {"friction_loss": tr.final("W_friction"),
+        ideal = simulate(system, x0, controls, schedule, samples_per_interval=10)
+        extra = {"friction_loss": tr.final("W_friction"), "v_tcp_ideal": ideal.final("v_tcp"),
                  "modes_visited": [{"mode": str(s.mode), "t_start": s.t_start, "t_end": s.t_end} for s in tr.segments]}
     progress(f"{exp.name}: v_TCP(t_end) = {tr.final('v_tcp'):.4f} m/s")
     summary = {"name": exp.name, "actuator": exp.kind, "v_tcp": tr.final("v_tcp"),
@@ -181,4 +192,5 @@ def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
                "motor_work": tr.final("W_motor"), **extra, "experiment": exp.source}
     if res is not None:
         summary["optimised"] = res.to_dict()
-    return _write_results(Path(out), exp, "simulate", summary, system, tr, None, t0)
+    figures = {} if fr is None else {"fig_friction": lambda: fig_friction(tr, ideal)}
+    return _write_results(Path(out), exp, "simulate", summary, system, tr, None, t0, figures)

@@ -17,7 +17,7 @@ def _controls(ax, res: OcpResult, names, scale=1.0, unit="rad/s", label="motor v
     c = res.controls()
     for i, nm in enumerate(names):
         ax.step(c.times, np.append(c.values[:, i], c.values[-1, i]) * scale, where="post",
-                color=JOINT_COLORS[i % 4], label=nm)
+                color=JOINT_COLORS[i % len(JOINT_COLORS)], label=nm)
     finish(ax, f"{label} [{unit}]")
 
 
@@ -30,7 +30,7 @@ def _switch_lines(axes, res: OcpResult):
 def plot_energies(ax, tr: Trajectory, n: int, *, title_prefix: str = ""):
     ax.plot(tr.t, tr["E_link_kinetic"] + tr["E_spring_kinetic"], color="k", label="$E_k$ (kinetic)")
     for i in range(n):
-        ax.plot(tr.t, tr[f"E_spring_potential_{i + 1}"], color=JOINT_COLORS[i], ls="--",
+        ax.plot(tr.t, tr[f"E_spring_potential_{i + 1}"], color=JOINT_COLORS[i % len(JOINT_COLORS)], ls="--",
                 label=f"$E_{{p,{i + 1}}}$ (spring {i + 1})")
     ax.plot(tr.t, tr["E_gravity_potential"] - tr["E_gravity_potential"][0], color="0.5", ls="-.",
             label="gravity potential (rel. start)")
@@ -42,17 +42,19 @@ def fig_bsa(res: OcpResult, tr: Trajectory, system: System):
     fig, axes = figure(3)
     a0, a1, a2 = axes[:, 0]
     _controls(a0, res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)])
-    for i in range(system.n):
+    for i in range(system.n):  # joint i's clutch steps between 2 i (DEC) and 2 i + 1 (SEA): evenly spaced ticks
         state = np.array([1.0 if m.clutches[i] is Clutch.SEA else 0.0 for m in tr.mode])
-        a1.step(tr.t, state + 1.2 * i, where="post", color=JOINT_COLORS[i], label=f"joint {i + 1}")
-    a1.set_yticks([y + 1.2 * i for i in range(system.n) for y in (0, 1)],
-                  [f"{lab} {i + 1}" for i in range(system.n) for lab in ("DEC", "SEA")])
-    finish(a1, "clutch mode")
+        a1.step(tr.t, state + 2 * i, where="post", color=JOINT_COLORS[i % len(JOINT_COLORS)])
+    a1.set_yticks([y + 2 * i for i in range(system.n) for y in (0, 1)],
+                  [f"{lab} {i + 1}" for i in range(system.n) for lab in ("DEC", "SEA")], fontsize=8)
+    a1.set_ylim(-0.5, 2 * system.n - 0.5)
+    finish(a1, "clutch mode", legend=False)
     plot_energies(a2, tr, system.n)
     a2.set_xlabel("time [s]")
     _switch_lines(axes[:, 0], res)
+    switches = ", ".join(f"{t:.4f}" for t in res.switch_times)
     fig.suptitle(f"BSA, max. end-link velocity: $v_{{TCP}}$ = {res.v_tcp:.3f} m/s, "
-                 f"$T_p$ = {res.switch_times[0]:.4f} s" if res.switch_times else "BSA")
+                 f"switches at {switches} s" if res.switch_times else "BSA")
     return fig
 
 
@@ -62,7 +64,7 @@ def fig_vsa(res: OcpResult, tr: Trajectory, system: System):
     a0, a1, a2 = axes[:, 0]
     _controls(a0, res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)])
     for i in range(system.n):
-        a1.plot(tr.t, tr[f"k{i + 1}"], color=JOINT_COLORS[i], label=f"$K_{i + 1}$")
+        a1.plot(tr.t, tr[f"k{i + 1}"], color=JOINT_COLORS[i % len(JOINT_COLORS)], label=f"$K_{i + 1}$")
     finish(a1, "stiffness [Nm/rad]")
     plot_energies(a2, tr, system.n)
     a2.set_xlabel("time [s]")

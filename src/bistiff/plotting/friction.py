@@ -16,8 +16,9 @@ def fig_friction(tr: Trajectory, ideal: Trajectory):
     """Fig. 13: motor and spring velocities, link velocities, energies, clutch torques."""
     fig, axes = figure(4, height=2.0)
     a0, a1, a2, a3 = axes[:, 0]
-    for i in range(2):
-        c = JOINT_COLORS[i]
+    n = len(tr.meta["clutches"]) // 2  # two clutches per joint
+    for i in range(n):
+        c = JOINT_COLORS[i % len(JOINT_COLORS)]
         a0.plot(tr.t, tr[f"dtheta{i + 1}"], color=c, lw=1, label=f"$\\dot\\theta_{i + 1}$")
         a0.plot(tr.t, tr[f"dpsi{i + 1}"], color=c, ls="--", lw=1, label=f"$\\dot\\psi_{i + 1}$")
         a1.plot(tr.t, tr[f"dq{i + 1}"], color=c, label=f"$\\dot q_{i + 1}$ friction")
@@ -25,11 +26,12 @@ def fig_friction(tr: Trajectory, ideal: Trajectory):
     finish(a0, "velocity [rad/s]")
     finish(a1, "link velocity [rad/s]")
     a2.plot(tr.t, tr["E_link_kinetic"] + tr["E_spring_kinetic"], color="k", label="$E_k$")
-    for i in range(2):
-        a2.plot(tr.t, tr[f"E_spring_potential_{i + 1}"], color=JOINT_COLORS[i], ls="--", label=f"$E_{{p,{i + 1}}}$")
+    for i in range(n):
+        a2.plot(tr.t, tr[f"E_spring_potential_{i + 1}"], color=JOINT_COLORS[i % len(JOINT_COLORS)], ls="--",
+                label=f"$E_{{p,{i + 1}}}$")
     a2.plot(tr.t, tr["W_friction"], color="#8c564b", ls="-.", label="friction loss")
     finish(a2, "energy [J]")
-    names = tr.meta.get("clutches", ["A", "B", "C", "D"])
+    names = tr.meta["clutches"]
     for j, nm in enumerate(names):
         a3.plot(tr.t, tr[f"zeta_{nm}"], color=CLUTCH_COLORS[j % 4], label=f"$\\zeta_{nm}$")
         a3.plot(tr.t, tr[f"M_{nm}"], color=CLUTCH_COLORS[j % 4], ls=":", lw=0.8)
