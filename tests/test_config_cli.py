@@ -228,3 +228,49 @@ def test_shipped_experiments_check_and_show():
         assert cli("check", name).returncode == 0
     r = cli("experiments", "show", "nope")
     assert r.returncode == 2 and "not shipped" in r.stderr
+
+
+def test_user_folder_is_never_replaced(tmp_path):
+    """A folder with the user's own files is never replaced, not even with --force, and nothing is left
+    beside it; the check comes before any work."""
+    exp = tmp_path / "e.toml"
+    exp.write_text(BASE)
+    mine = tmp_path / "mydata"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("years of work")
+    for cmd in (["run", str(exp)], ["simulate", str(exp)], ["run", str(exp), "--force"]):
+        r = cli(*cmd, "--out", str(mine))
+        assert r.returncode == 2 and "did not write" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    r = cli("reproduce", "sim1", "--quick", "--out", str(tmp_path))  # runs into tmp_path/sim1: fine
+    (tmp_path / "sim2").mkdir()
+    (tmp_path / "sim2" / "notes.txt").write_text("mine")
+    r = cli("reproduce", "--quick", "--out", str(tmp_path))
+    assert r.returncode == 2 and "sim2" in r.stderr and "did not write" in r.stderr
+    r = cli("discover", str(exp), "--max-length", "1", "--out", str(mine))
+    assert r.returncode == 2 and "did not write" in r.stderr
+    assert sorted(p.name for p in mine.iterdir()) == ["thesis.tex"]
+    assert (mine / "thesis.tex").read_text() == "years of work"
+    assert not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
+
+
+def test_out_dot_refused_before_any_work(tmp_path):
+    exp = tmp_path / "e.toml"
+    exp.write_text(BASE)
+    t = time.perf_counter()
+    r = cli("run", str(exp), "--out", ".", cwd=tmp_path)
+    assert r.returncode == 2 and "working folder" in r.stderr
+    assert time.perf_counter() - t < 60  # no solve happened (it would also leave no .partial-* folder)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["e.toml"]
+
+
+def test_discover_refuses_another_experiments_folder(tmp_path):
+    a, b2 = tmp_path / "a.toml", tmp_path / "b.toml"
+    a.write_text(BASE.replace("intervals = [8, 4]", "intervals = [4, 2]"))
+    b2.write_text(BASE.replace("intervals = [8, 4]", "intervals = [4, 2]").replace("mass = 4.6", "mass = 3.0"))
+    out = tmp_path / "disc"
+    r = cli("discover", str(a), "--max-length", "1", "--intervals", "4", "--workers", "1", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    ranking = (out / "ranking.csv").read_text()
+    r = cli("discover", str(b2), "--max-length", "1", "--intervals", "4", "--workers", "1", "--out", str(out))
+    assert r.returncode == 2 and "another experiment" in r.stderr
+    assert (out / "ranking.csv").read_text() == ranking

@@ -207,6 +207,7 @@ def main(argv: list[str] | None = None) -> int:
 def _dispatch(args) -> int:
     from bistiff.errors import IntegrationError, SolveFailed
     from bistiff.experiments.config import ConfigError
+    from bistiff.experiments.io import OutputRefused
 
     def fail(code: int, msg: str) -> int:
         if args.debug:
@@ -223,7 +224,7 @@ def _dispatch(args) -> int:
         return fail(EXIT_SOLVER, f"bistiff: {exc}")
     except IntegrationError as exc:
         return fail(EXIT_SOLVER, f"bistiff: simulation failed: {exc}")
-    except (UserError, ConfigError) as exc:
+    except (UserError, ConfigError, OutputRefused) as exc:
         return fail(EXIT_USER, f"bistiff: error: {exc}")
     except OSError as exc:
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""

@@ -8,6 +8,7 @@ and a crashed worker loses only its own case.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sys
@@ -18,7 +19,7 @@ from pathlib import Path
 
 from bistiff.discover.enumerate import CaseSpec, distinct_optima, sequences, solve_case
 from bistiff.experiments.config import ConfigError, parse
-from bistiff.experiments.io import write_json
+from bistiff.experiments.io import RESULTS_MARKER, OutputRefused, check_replaceable, write_json
 
 __all__ = ["discover"]
 
@@ -75,6 +76,30 @@ def _run_dask(specs: list[CaseSpec], scheduler: str, on_result: Callable[[dict],
             on_result(row)
 
 
+def _claim(out: Path, exp) -> None:
+    """Before any work: ``out`` is new, empty, or this experiment's discovery folder (a rerun resumes);
+    a user's folder, or another experiment's discovery, is refused (its ranking would be overwritten)."""
+    try:
+        check_replaceable(out)
+    except OutputRefused as exc:
+        raise ConfigError(str(exc)) from None
+    owner = out / "discover.json"
+    # what makes two discoveries the same: everything but the mode sequence the file proposes
+    source = {k: v for k, v in exp.source.items() if k != "problem"}
+    source["problem"] = {k: v for k, v in exp.source.get("problem", {}).items() if k != "modes"}
+    fingerprint = hashlib.sha256(json.dumps(source, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    if owner.exists():
+        try:
+            held = json.loads(owner.read_text()).get("fingerprint")
+        except (OSError, ValueError, AttributeError):
+            held = None
+        if held != fingerprint:
+            raise ConfigError(f"--out {out}: holds the discovery of another experiment; choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / RESULTS_MARKER).write_text("written by bistiff discover\n")
+    write_json(owner, {"name": exp.name, "fingerprint": fingerprint})
+
+
 def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stage: int = 15,
              scheduler: str | None = None, workers: int | None = None, contact_implicit: bool = False,
              contact_intervals: int = 40, progress: Callable[[str], None] | None = None) -> dict:
@@ -85,6 +110,7 @@ def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stag
     if not 1 <= max_length <= 6:
         raise ConfigError(f"--max-length = {max_length}: must be in 1..6")
     out = Path(out)
+    _claim(out, exp)
     cases_dir = out / "cases"
     cases_dir.mkdir(parents=True, exist_ok=True)
     seqs = sequences(exp.chain.n, max_length)

@@ -10,7 +10,36 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["staged_dir", "write_json", "save_figure"]
+__all__ = ["staged_dir", "write_json", "save_figure", "check_replaceable", "OutputRefused", "RESULTS_MARKER"]
+
+RESULTS_MARKER = ".bistiff-results"  # in every folder bistiff writes: only such folders are ever replaced
+
+
+class OutputRefused(ValueError):
+    """An output folder that bistiff will not write to or replace (bad input: exit code 2)."""
+
+
+def _written_by_bistiff(folder: Path) -> bool:
+    if (folder / RESULTS_MARKER).exists():
+        return True
+    try:  # results of versions before the marker: a summary.json with bistiff's provenance
+        return "bistiff" in json.loads((folder / "summary.json").read_text()).get("provenance", {})
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def check_replaceable(final: Path) -> None:
+    """Raise OutputRefused unless ``final`` may become a results folder: absent, empty, or written by
+    bistiff; never the working folder, one of its parents, or a file."""
+    final = Path(final)
+    resolved = final.resolve()
+    if resolved == Path.cwd().resolve() or resolved in Path.cwd().resolve().parents:
+        raise OutputRefused(f"--out {final}: is the working folder or one of its parents; name a new folder")
+    if final.exists() and not final.is_dir():
+        raise OutputRefused(f"--out {final}: exists and is not a folder")
+    if final.is_dir() and any(final.iterdir()) and not _written_by_bistiff(final):
+        raise OutputRefused(f"--out {final}: holds files that bistiff did not write; they are never replaced "
+                            "(choose another --out)")
 
 
 def _clean(o):
@@ -46,9 +75,11 @@ def staged_dir(final: Path):
     """Yield a temporary folder beside ``final``; on success it replaces ``final``, on any error or
     interruption it is removed and ``final`` is left as it was."""
     final = Path(final)
+    check_replaceable(final)
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
     try:
+        (tmp / RESULTS_MARKER).write_text("written by bistiff; this folder may be replaced by a rerun\n")
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -13,7 +13,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from bistiff.experiments.describe import describe_paper_model
-from bistiff.experiments.io import write_json
+from bistiff.experiments.io import check_replaceable, write_json
 
 __all__ = ["reproduce"]
 
@@ -47,6 +47,8 @@ def run_sim3(out: Path, quick: bool) -> Path:
 
 def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
     out = Path(out)
+    for name in ("sim1", "sim2", "sim3") if what == "all" else (what,):  # before any work
+        check_replaceable(out / name)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     write_json(out / "model.json", describe_paper_model())

@@ -14,7 +14,7 @@ import numpy as np
 
 from bistiff.analysis.power import work_summary
 from bistiff.experiments.config import ConfigError, Experiment
-from bistiff.experiments.io import save_figure, staged_dir, write_json
+from bistiff.experiments.io import OutputRefused, check_replaceable, save_figure, staged_dir, write_json
 from bistiff.experiments.provenance import provenance
 from bistiff.ocp import OcpResult, SolveFailed, solve
 from bistiff.params import as_dict
@@ -39,8 +39,14 @@ HINTS = {
 
 
 def guard_output(out: Path, exp: Experiment, force: bool) -> None:
-    """Refuse to replace results of a different experiment in ``out`` unless forced."""
-    marker = Path(out) / MARKER
+    """Before any work: refuse an output folder that bistiff did not write (never replaced, even with
+    --force), or one holding results of a different experiment unless forced, or one that cannot be written."""
+    out = Path(out)
+    try:
+        check_replaceable(out)
+    except OutputRefused as exc:
+        raise ConfigError(str(exc)) from None
+    marker = out / MARKER
     if marker.exists() and not force:
         try:
             old = json.loads(marker.read_text())
@@ -49,9 +55,6 @@ def guard_output(out: Path, exp: Experiment, force: bool) -> None:
         if old.get("fingerprint") != exp.fingerprint():
             raise ConfigError(f"{out} holds results of another experiment ({old.get('name', '?')}); "
                               "choose another --out or pass --force")
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out {out}: exists and is not a folder")
     for parent in out.parents:
         if parent.exists():
             if not parent.is_dir():
