@@ -90,10 +90,15 @@ def test_bad_problems_rejected(bsa, kwargs, message):
 
 def test_collocation_sample_matches_replay(bsa, bsa_result):
     """The collocation polynomials, sampled densely, follow the simulated trajectory (same controls)."""
-    t, X, _ = bsa_result.sample(per_interval=4)
+    t, q2 = bsa_result.sample("q2", per_interval=4)
     tr = simulate(bsa, bsa_result.x0, bsa_result.controls(), bsa_result.schedule())
     q2_sim = np.interp(t, tr.t, tr["q2"])
-    assert np.abs(X[:, 5] - q2_sim).max() < 1e-3
+    assert np.abs(q2 - q2_sim).max() < 1e-3
+    tc, q2c = bsa_result.sample("q2", grid="control")
+    assert np.allclose(q2c, np.concatenate([s.X[bsa.index("q2")] for s in bsa_result.stages]), atol=1e-14)
+    tu, u1 = bsa_result.sample("dtheta1", grid="control")
+    expected = np.concatenate([np.append(s.U[0], s.U[0, -1]) for s in bsa_result.stages])  # interval values
+    assert np.array_equal(tu, tc) and np.array_equal(u1, expected)
 
 
 def test_warm_start_from_neighbouring_horizon(bsa, bsa_result):

@@ -149,7 +149,7 @@ class System:
         return sx_function("link_angles", [self.x, self.u], [q, dq], ["x", "u"], ["q", "dq"])
 
     def tcp_speed(self, x, u=None) -> float:
-        return float(self.tcp(x, self._u0() if u is None else u)[2])
+        return float(self.tcp(x=x, u=self._u0() if u is None else u)["speed"])
 
     def _u0(self) -> np.ndarray:
         return np.zeros(self.nu)

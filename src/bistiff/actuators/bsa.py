@@ -13,6 +13,8 @@ physical sign, checked by the energy tests (tests/physics/test_bsa.py::test_spri
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import casadi as ca
 import numpy as np
 
@@ -95,6 +97,25 @@ class BsaSystem(System):
 
     def describe(self):
         return {**super().describe(), "bsa": as_dict(self.params)}
+
+    @cached_property
+    def relaxed(self) -> Flow:
+        """The clutches as continuous variables c in [0, 1]^n (contact-implicit optimisation): joint i's
+        constraint row is e_i^T dxi - c_i e_(n+i)^T dxi = 0 (c = 0: DEC, c = 1: SEA), in place of C_p in the
+        same flow map (eq. 3, 6) and impulsive reset (eq. 5). ``f(x, u, c)``, ``g(x, c)``."""
+        n = self.n
+        c = ca.SX.sym("c", n)
+        C = ca.horzcat(ca.SX.eye(n), -ca.diag(c))
+        ddxi, lam = eliminate(self.Pi_inv, C, -(self.eta + self.tau_k))
+        dxi_plus, Lam = impulsive_reset(self.Pi_inv, C, self.dxi)
+        return Flow(
+            mode=None,
+            f=sx_function("f_relaxed", [self.x, self.u, c], [ca.vertcat(self.u, self.dxi, ddxi)],
+                          ["x", "u", "c"], ["xdot"]),
+            g=sx_function("g_relaxed", [self.x, c], [ca.vertcat(self.theta, self.xi, dxi_plus), Lam],
+                          ["x", "c"], ["x_plus", "Lam"]),
+            extra=sx_function("lam_relaxed", [self.x, self.u, c], [lam], ["x", "u", "c"], ["lam"]),
+        )
 
     # Building blocks for the frictional clutch model (same expressions, no second copy).
     def terms(self) -> ca.Function:

@@ -6,62 +6,33 @@ lengths) and hands every value to the parameter object that owns it (``LinkParam
 messages name the file's key (``links[1].mass = -4.6: must be > 0 kg``). Every problem raises
 ``ConfigError`` (a ``ValueError``), which the CLI reports in one line (exit code 2).
 
-Layout (see ``bistiff experiments show sim1``; every table but ``actuator`` and ``problem`` optional)::
-
-    name = "sim1"
-    gravity = 9.81                       # m/s^2
-    [robot]
-    preset = "paper"                     # Table III (bistiff.paper_chain) ...
-    [[links]]                            # ... or one table per link, proximal first
-    mass = 5.0                           # kg
-    length = 0.34                        # m
-    inertia = 0.0453                     # kg m^2, about the centre of mass
-    com = 0.17                           # m from the proximal joint (default: length / 2)
-    [actuator]
-    kind = "bsa"                         # bsa | vsa | sea | rigid (the same kind at every joint)
-    stiffness = 100.0                    # Nm/rad, one value or one per joint (bsa, sea)
-    spring_inertia = 0.001               # kg m^2 (bsa)
-    motor_velocity_max = 2.0             # rad/s
-    [problem]
-    t_f = 0.2                            # s
-    modes = ["SEA-DEC", "DEC-SEA"]       # bsa only
-    objective = "max_tcp_speed"          # or "min_effort" with target_speed
-    min_duration = 0.001                 # s, shortest stage
-    [method]
-    degree = 3
-    scheme = "legendre"
-    intervals = [40, 20]
-    [solver]
-    max_iter = 3000
-    max_seconds = 60.0
-    [simulate]                           # for `bistiff simulate`
-    controls = "optimize"                # or a CSV file (t_start,t_end[,mode],u1..) or constant = [...]
-    switch_times = [0.0, 0.157]          # with problem.modes, when the controls file has no mode column
-    [simulate.friction]                  # optional: the frictional clutch model (bsa)
-    torque_max = 30.0
+The file layout, key by key, is in docs/experiment-files.md (and ``bistiff experiments show sim1``).
 """
 
 from __future__ import annotations
 
 import difflib
-import hashlib
-import json
 import math
 import tomllib
-from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import bistiff as b
+from bistiff.experiments.experiment import (
+    ACTUATORS,
+    ActuatorParams,
+    ConfigError,
+    Experiment,
+    FrictionSpec,
+    SimulateSpec,
+)
 from bistiff.hybrid.modes import Mode
-from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort, OcpProblem
-from bistiff.ocp.problem import MIN_DURATION, check_timing
+from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort
+from bistiff.ocp.problem import check_timing
 from bistiff.params import PAPER_SPRING_INERTIA, PAPER_STIFFNESS, _check
 
 __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", "load", "loads", "parse",
            "shipped", "shipped_files"]
-
-ActuatorParams = b.BsaParams | b.VsaParams | b.SeaParams | b.RigidParams
 
 #: Every key the loader accepts, per table ("actuator.bsa": the actuator table when kind = "bsa").
 KEYS: dict[str, tuple[str, ...]] = {
@@ -80,15 +51,10 @@ KEYS: dict[str, tuple[str, ...]] = {
     "simulate": ("controls", "constant", "switch_times", "friction"),
     "simulate.friction": ("torque_max", "t_separate", "t_connect", "advance"),
 }
-ACTUATORS = {"bsa": b.BsaParams, "vsa": b.VsaParams, "sea": b.SeaParams, "rigid": b.RigidParams}
 PRESETS = {"paper": b.paper_chain}
 # the owner names the parameter objects use in their messages -> the file's tables and keys
 _RELABEL = {"bsa.": "actuator.", "vsa.": "actuator.", "sea.": "actuator.", "rigid.": "actuator.",
             "clutch.": "simulate.friction."}
-
-
-class ConfigError(ValueError):
-    """An experiment file that cannot be used as written."""
 
 
 def _fmt(v: Any) -> str:
@@ -183,79 +149,6 @@ def _per_joint(d: dict, key: str, path: str, n: int, default: float) -> tuple:
     if len(vals) != n:
         raise ConfigError(f"{path}.{key} has {len(vals)} entries: must be one number or one per joint ({n})")
     return tuple(vals)
-
-
-@dataclass(frozen=True)
-class FrictionSpec:
-    """The frictional clutch model of ``bistiff simulate``: clutch parameters and the command advance."""
-
-    clutch: b.ClutchParams = field(default_factory=b.ClutchParams)
-    advance: float = 0.0  # s, clutch commands this much before the ideal switching times
-
-
-@dataclass(frozen=True)
-class SimulateSpec:
-    controls: str = "optimize"  # "optimize", "constant" or a CSV path (resolved)
-    constant: tuple[float, ...] | None = None
-    switch_times: tuple[float, ...] | None = None
-    friction: FrictionSpec | None = None
-
-
-@dataclass(frozen=True, kw_only=True)
-class Experiment:
-    """A validated experiment: a robot, an actuator, an optimal-control problem, a method, solver options."""
-
-    name: str
-    chain: b.ChainParams
-    actuator: ActuatorParams
-    t_f: float  # s
-    modes: tuple[Mode, ...] | None
-    objective: MaxTcpSpeed | MinEffort
-    durations: tuple[float, ...] | None = None
-    free_durations: bool = True
-    min_duration: float = MIN_DURATION  # s
-    t_f_bounds: tuple[float, float] | None = None
-    state_bounds: dict[str, tuple[float, float]] | None = None
-    method: Collocation = field(default_factory=Collocation)
-    ipopt: IpoptOptions = field(default_factory=IpoptOptions)
-    simulate: SimulateSpec = field(default_factory=SimulateSpec)
-    source: dict = field(default_factory=dict, compare=False)
-
-    @property
-    def kind(self) -> str:
-        return next(k for k, cls in ACTUATORS.items() if isinstance(self.actuator, cls))
-
-    def system(self) -> b.System:
-        """The robot + actuator system (built once per Experiment object)."""
-        cached = self.__dict__.get("_system")
-        if cached is None:
-            a = self.actuator
-            if isinstance(a, b.RigidParams):
-                cached = b.RigidSystem(self.chain, motor_velocity_max=a.motor_velocity_max)
-            else:
-                cached = {"bsa": b.BsaSystem, "vsa": b.VsaSystem, "sea": b.SeaSystem}[self.kind](self.chain, a)
-            self.__dict__["_system"] = cached
-        return cached
-
-    def problem(self, system: b.System | None = None, **changes) -> OcpProblem:
-        """The OcpProblem of this experiment (``changes`` override fields, e.g. ``t_f=0.4``)."""
-        system = self.system() if system is None else system
-        fields_ = dict(t_f=self.t_f, objective=self.objective, modes=self.modes or (None,),
-                       durations=self.durations, free_durations=self.free_durations,
-                       min_duration=self.min_duration, t_f_bounds=self.t_f_bounds, state_bounds=self.state_bounds)
-        fields_.update(changes)
-        try:
-            return OcpProblem(system=system, **fields_)
-        except ValueError as exc:
-            raise ConfigError(str(exc) if str(exc).startswith("problem.") else f"problem: {exc}") from None
-
-    def with_intervals(self, intervals: int | tuple[int, ...]) -> Experiment:
-        """The same experiment on another grid."""
-        return replace(self, method=replace(self.method, intervals=intervals))
-
-    def fingerprint(self) -> str:
-        """A hash of the experiment's content (what makes two runs the same experiment)."""
-        return hashlib.sha256(json.dumps(self.source, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:

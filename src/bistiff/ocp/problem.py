@@ -12,6 +12,7 @@ import numpy as np
 
 from bistiff.actuators.base import System
 from bistiff.hybrid.modes import Mode
+from bistiff.ocp.objectives import MaxTcpSpeed, MinEffort, Objective
 from bistiff.params import DURATION_RTOL, _check
 
 __all__ = ["OcpProblem", "MaxTcpSpeed", "MinEffort", "Collocation", "IpoptOptions", "check_timing", "MIN_DURATION"]
@@ -24,28 +25,6 @@ def _integer(label: str, value, low: int, high: int | None = None) -> None:
         raise ValueError(f"{label} = {value}: must be >= {low}")
     if high is not None and value > high:
         raise ValueError(f"{label} = {value}: must be <= {high}")
-
-
-@dataclass(frozen=True, kw_only=True)
-class MaxTcpSpeed:
-    """Eq. (15): maximise the TCP speed at t_f (solved as minimising -v_TCP(t_f)^2, the same maximiser)."""
-
-    name: str = "max_tcp_speed"
-
-
-@dataclass(frozen=True, kw_only=True)
-class MinEffort:
-    """Eq. (16): minimise the integral of sum_i (u_i / u_i,max)^2 subject to v_TCP(t_f) = target.
-
-    Each input is divided by its bound, so motor velocities (rad/s) and stiffness rates (Nm/(rad s)) weigh
-    alike: a full-range input costs 1 per second whatever its unit.
-    """
-
-    target_speed: float  # m/s
-    name: str = "min_effort"
-
-    def __post_init__(self) -> None:
-        _check("problem", "target_speed", self.target_speed, low=0.0, unit="m/s")
 
 
 MAX_INTERVALS = 2000  # per stage
@@ -144,7 +123,7 @@ class OcpProblem:
 
     system: System
     t_f: float
-    objective: MaxTcpSpeed | MinEffort
+    objective: Objective
     modes: tuple[Mode | None, ...] = (None,)
     x0: np.ndarray | None = None
     free_durations: bool = True

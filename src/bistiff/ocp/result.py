@@ -129,16 +129,33 @@ class OcpResult:
                 w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
         tmp.replace(path)
 
-    def sample(self, per_interval: int = 8) -> tuple[np.ndarray, np.ndarray, list[str]]:
-        """States on a dense grid from the collocation polynomials: (t (K,), x (K, nx), mode (K,));
-        each stage boundary appears twice, before and after its jump."""
-        ts, xs, ms = [], [], []
+    def sample(self, name: str, *, grid: str = "dense", per_interval: int = 8) -> tuple[np.ndarray, np.ndarray]:
+        """One state or input by name, as (t (K,), values (K,)), in the spirit of rockit's ``sol.sample``.
+
+        grid
+            "control": the interval boundaries of every stage; "dense": ``per_interval`` points per interval
+            from the collocation polynomials (inputs: their constant value on each interval). Each stage
+            boundary appears twice, before and after its jump.
+        """
+        if grid not in ("control", "dense"):
+            raise ValueError(f"grid = {grid!r}: must be 'control' or 'dense'")
+        if name in self.state_names:
+            i, is_state = self.state_names.index(name), True
+        elif name in self.input_names:
+            i, is_state = self.input_names.index(name), False
+        else:
+            raise KeyError(f"no state or input {name!r}; states are {', '.join(self.state_names)}, inputs "
+                           f"{', '.join(self.input_names)}")
+        ts, vs = [], []
         for s in self.stages:
-            sn, X = s.sample_normalised(per_interval, self.tau)
+            sn, X = s.sample_normalised(per_interval if grid == "dense" else 1, self.tau)
             ts.append(s.t_start + s.duration * sn)
-            xs.append(X.T)
-            ms.extend([s.mode.name if s.mode is not None else ""] * sn.size)
-        return np.concatenate(ts), np.vstack(xs), ms
+            if is_state:
+                vs.append(X[i])
+            else:  # the constant input of the interval a sample starts or lies in (the stage's end: the last)
+                k = np.minimum(np.floor(sn * s.N + 1e-9).astype(int), s.N - 1)
+                vs.append(s.U[i, k])
+        return np.concatenate(ts), np.concatenate(vs)
 
     def to_dict(self) -> dict:
         return {

@@ -22,24 +22,33 @@ import itertools
 import time
 from dataclasses import replace
 
+import casadi as ca
 import numpy as np
 
+from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult, SolveFailed, StageSolution
-from bistiff.ocp.transcription import Transcription, transcription_for
+from bistiff.ocp.transcription import RelaxedClutches, Transcription, transcription_for
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule
 
-__all__ = ["solve", "rollout_guess", "scan_candidates"]
+__all__ = ["solve", "rollout_guess", "scan_candidates", "nlp_solver", "bounds"]
 
 ACCEPTABLE = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 INTERRUPTED = "NonIpopt_Exception_Thrown"  # what CasADi reports when a KeyboardInterrupt stops Ipopt
 SCAN_MAX_ITER = 150  # Ipopt iterations per candidate of the outer switching-time scan
 
 
-def _tr(problem: OcpProblem, method: Collocation, options: IpoptOptions) -> Transcription:
-    return transcription_for(problem.system, problem.modes, method, problem.objective.name,
-                             problem.min_duration, options)
+def _tr(problem: OcpProblem, method: Collocation) -> Transcription:
+    return transcription_for(problem.system, problem.modes, method, problem.objective, problem.min_duration)
+
+
+def nlp_solver(tr: Transcription, options: IpoptOptions) -> ca.Function:
+    """The Ipopt solver of a transcription's NLP for these options (made once, kept with the transcription)."""
+    key = repr(options)
+    if key not in tr.solvers:
+        tr.solvers[key] = ca.nlpsol("ocp", "ipopt", tr.nlp, {"expand": True, **options.as_dict()})
+    return tr.solvers[key]
 
 
 def default_guess_input(system) -> np.ndarray:
@@ -68,6 +77,8 @@ def rollout_guess(tr: Transcription, problem: OcpProblem, durations) -> np.ndarr
     for mode, L, T in zip(problem.modes, tr.layouts, durations, strict=True):
         grid = t + T * np.arange(L.N + 1) / L.N
         U = np.tile(default_guess_input(system), (L.N, 1))
+        if isinstance(mode, RelaxedClutches):  # guess the relaxed clutches all coupled
+            mode = Mode((Clutch.SEA,) * system.n)
         traj = simulate(system, x, Controls(grid, U), Schedule.of((t, mode)) if mode is not None else None,
                         samples_per_interval=8)
         X = np.array([np.interp(grid, traj.t, traj[n]) for n in system.state_names])
@@ -99,12 +110,14 @@ def _resample_guess(tr: Transcription, problem: OcpProblem, res: OcpResult, dura
     return tr.pack(stages)
 
 
-def _bounds(tr: Transcription, problem: OcpProblem, durations=None, window: float = 0.0):
+def bounds(tr: Transcription, problem: OcpProblem, durations=None, window: float = 0.0):
     """Variable bounds: the initial state pinned (but for free components such as the VSA's k0), and
     with ``durations`` the step lengths pinned too, or with ``window`` > 0 kept within that relative
     distance of them (a trust region on the durations)."""
     lbw, ubw = tr.lbw.copy(), tr.ubw.copy()
-    x0 = np.asarray(problem.system.flow(problem.modes[0]).g(problem.x0)[0], float).ravel()
+    first_mode = problem.modes[0]
+    x0 = problem.x0 if isinstance(first_mode, RelaxedClutches) else \
+        np.asarray(problem.system.flow(first_mode).g(problem.x0)[0], float).ravel()
     first = tr.layouts[0].X.start
     free = set(problem.system.free_initial_states())
     for name, (lo, hi) in (problem.state_bounds or {}).items():
@@ -123,9 +136,11 @@ def _bounds(tr: Transcription, problem: OcpProblem, durations=None, window: floa
     return lbw, ubw
 
 
-def _run(tr: Transcription, problem: OcpProblem, w0: np.ndarray, durations=None, window: float = 0.0) -> dict:
-    lbw, ubw = _bounds(tr, problem, durations, window)
-    p = np.array([problem.t_f, getattr(problem.objective, "target_speed", 0.0)])
+def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.ndarray, durations=None,
+         window: float = 0.0) -> dict:
+    lbw, ubw = bounds(tr, problem, durations, window)
+    p = tr.parameters(problem.t_f, problem.objective)
+    solver = nlp_solver(tr, options)
     lbg, ubg = tr.lbg, tr.ubg
     if problem.t_f_bounds is not None and (durations is None or window > 0):
         # a free horizon: sum(durations) - t_f within [lo - t_f, hi - t_f]
@@ -133,9 +148,9 @@ def _run(tr: Transcription, problem: OcpProblem, w0: np.ndarray, durations=None,
         lbg[tr.i_horizon] = problem.t_f_bounds[0] - problem.t_f
         ubg[tr.i_horizon] = problem.t_f_bounds[1] - problem.t_f
     t = time.perf_counter()
-    sol = tr.solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+    sol = solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
     wall = time.perf_counter() - t
-    st = tr.solver.stats()
+    st = solver.stats()
     if st["return_status"] == INTERRUPTED:
         # CasADi catches the KeyboardInterrupt (SIGINT, or whatever the caller's handler raised) inside
         # Ipopt and returns with this status; our functions raise nothing else, so pass it on
@@ -180,7 +195,7 @@ def solve(problem: OcpProblem, method: Collocation | None = None, options: Ipopt
     if strategy not in ("auto", "direct"):
         raise ValueError(f"strategy = {strategy!r}: must be 'auto' or 'direct'")
     history: list[dict] = []
-    tr = _tr(problem, method, options)
+    tr = _tr(problem, method)
     if problem.durations is not None:
         d0 = tuple(problem.durations)
     elif initial_guess is not None and len(initial_guess.stages) == problem.n_stages:
@@ -192,18 +207,18 @@ def solve(problem: OcpProblem, method: Collocation | None = None, options: Ipopt
         d0 = _scan_durations(problem, method, options, history)
     w0 = rollout_guess(tr, problem, d0) if initial_guess is None else _resample_guess(tr, problem, initial_guess, d0)
     if not problem.free_durations:
-        r = _run(tr, problem, w0, durations=d0)
+        r = _run(tr, options, problem, w0, durations=d0)
         _record(history, "fixed durations", r, durations=list(d0))
     elif staged:
-        r = _run(tr, problem, w0, durations=d0)
+        r = _run(tr, options, problem, w0, durations=d0)
         _record(history, "fixed durations", r, durations=list(d0))
         if r["status"] in ACCEPTABLE:
-            r = _free_in_windows(tr, problem, r, d0, history)
+            r = _free_in_windows(tr, options, problem, r, d0, history)
         else:
-            r = _run(tr, problem, w0)
+            r = _run(tr, options, problem, w0)
             _record(history, "free durations", r)
     else:
-        r = _run(tr, problem, w0)
+        r = _run(tr, options, problem, w0)
         _record(history, "free durations", r)
     res = _result(tr, problem, r, history)
     if not res.success and throw:
@@ -215,7 +230,8 @@ WINDOW = 0.25  # relative trust region on the stage durations in the first free 
 MAX_WINDOWS = 8  # re-centrings; the region doubles (up to +-100 %) each time a duration ends on its edge
 
 
-def _free_in_windows(tr: Transcription, problem: OcpProblem, r: dict, d0, history: list[dict]) -> dict:
+def _free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProblem, r: dict, d0,
+                     history: list[dict]) -> dict:
     """Free the durations within +-WINDOW of the current ones, from the current solution; while a
     duration ends on the window's edge, re-centre and go on. Unbounded, Ipopt may leave a good basin
     for a worse one (seen: Sim. 1 with K = 120 Nm/rad fell from 3.42 to 2.06 m/s); within a window it
@@ -223,7 +239,7 @@ def _free_in_windows(tr: Transcription, problem: OcpProblem, r: dict, d0, histor
     d = tuple(d0)
     rho = WINDOW
     for _ in range(MAX_WINDOWS):
-        r_new = _run(tr, problem, r["w"], durations=d, window=rho)
+        r_new = _run(tr, options, problem, r["w"], durations=d, window=rho)
         d_new = tuple(s["T"] for s in tr.unpack(r_new["w"]))
         _record(history, "free durations", r_new, window=[[x * (1 - rho), x * (1 + rho)] for x in d])
         if r_new["status"] not in ACCEPTABLE:
@@ -258,10 +274,11 @@ def _scan_durations(problem: OcpProblem, method: Collocation, options: IpoptOpti
     coarse = Collocation(degree=method.degree, scheme=method.scheme,
                          intervals=tuple(max(4, n // 4) for n in method.per_stage(problem.n_stages)))
     # infeasible candidates (a target speed out of reach with that switch) need not be proven so
-    tr = _tr(problem, coarse, replace(options, max_iter=min(options.max_iter, SCAN_MAX_ITER)))
+    tr = _tr(problem, coarse)
+    scan_options = replace(options, max_iter=min(options.max_iter, SCAN_MAX_ITER))
     best, best_obj = None, np.inf
     for cand in scan_candidates(problem.t_f, problem.n_stages, problem.min_duration):
-        r = _run(tr, problem, rollout_guess(tr, problem, cand), durations=cand)
+        r = _run(tr, scan_options, problem, rollout_guess(tr, problem, cand), durations=cand)
         _record(history, "scan", r, durations=list(cand))
         if r["status"] in ACCEPTABLE and r["f"] < best_obj:
             best, best_obj = cand, r["f"]

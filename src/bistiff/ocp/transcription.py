@@ -12,9 +12,17 @@ U[k][:, j]. On the normalised interval tau in [0, 1] the state is the Lagrange p
 Stage k's step length is a decision variable per interval, h[k][j], chained equal (h[k][j+1] = h[k][j]),
 and sum_k N_k h[k][0] = t_f. A single duration variable per stage would put one dense column into the
 KKT matrix; the chain keeps it banded. Fixed durations are the same NLP with the step lengths' bounds
-pinned (lbx = ubx), so one solver serves fixed, free and scanned durations alike. Parameters of the NLP
-(so one solver also serves many horizons): t_f and the target speed.
-The NLP is built once per (system, mode sequence, method, objective kind) and cached.
+pinned (lbx = ubx), so one NLP serves fixed, free and scanned durations alike.
+
+A stage may instead have relaxed clutches (``RelaxedClutches``, contact-implicit optimisation): the
+clutch variables c (n x N, in [0, 1], constant per interval) are decision variables, the flow and reset
+are the system's ``relaxed`` ones, the state is reset into each interval's constraint at its start,
+c (1 - c) <= eps (a parameter, for a homotopy) and a penalty on switching is added to the cost.
+
+NLP parameters (so one solver serves many values): t_f, then the objective's (e.g. the target speed),
+then each relaxed stage's eps. The objective's formulas are its own (``bistiff.ocp.objectives``).
+The NLP is built once per (system, stages, method, objective kind, min_duration) and cached; ``solve``
+creates its solvers.
 """
 
 from __future__ import annotations
@@ -27,9 +35,20 @@ import numpy as np
 
 from bistiff.actuators.base import System
 from bistiff.hybrid.modes import Mode
-from bistiff.ocp.problem import Collocation, IpoptOptions
+from bistiff.ocp.objectives import Measures, Objective
+from bistiff.ocp.problem import Collocation
 
-__all__ = ["Transcription", "transcription_for"]
+__all__ = ["Transcription", "transcription_for", "RelaxedClutches", "clear_cache"]
+
+
+@dataclass(frozen=True)
+class RelaxedClutches:
+    """A stage whose clutch states the optimiser chooses (relaxed complementarity, see the module doc)."""
+
+    switch_penalty: float = 0.05  # weight of sum (c_{j+1} - c_j)^2 in the cost
+
+
+Stage = Mode | None | RelaxedClutches
 
 
 @dataclass(frozen=True)
@@ -41,132 +60,150 @@ class StageLayout:
     X: slice  # nx * (N + 1), column-major
     Xc: slice  # nx * N * d
     U: slice  # nu * N
+    C: slice | None = None  # n * N relaxed clutch variables (RelaxedClutches stages)
+
+
+class _Builder:
+    """Accumulates decision variables with bounds and constraints with bounds, in order."""
+
+    def __init__(self):
+        self.w, self.lbw, self.ubw, self.g, self.lbg, self.ubg = [], [], [], [], [], []
+        self.offset = 0
+
+    def var(self, sym, lo, hi) -> slice:
+        self.w.append(ca.vec(sym))
+        n = sym.numel()
+        self.lbw.append(np.broadcast_to(lo, sym.shape).ravel(order="F") if np.ndim(lo) else np.full(n, lo))
+        self.ubw.append(np.broadcast_to(hi, sym.shape).ravel(order="F") if np.ndim(hi) else np.full(n, hi))
+        sl = slice(self.offset, self.offset + n)
+        self.offset += n
+        return sl
+
+    def con(self, expr, lo=0.0, hi=0.0) -> int:
+        """Add constraints lo <= expr <= hi; returns the index of the first."""
+        start = sum(e.numel() for e in self.g)
+        self.g.append(ca.vec(expr))
+        self.lbg.append(np.full(expr.numel(), lo))
+        self.ubg.append(np.full(expr.numel(), hi))
+        return start
 
 
 class Transcription:
-    def __init__(self, system: System, modes: tuple[Mode | None, ...], method: Collocation, objective: str,
-                 min_duration: float, options: IpoptOptions):
+    """The NLP of a multi-stage problem: ``nlp`` (x, p, f, g for ``ca.nlpsol``), bounds, the layout of the
+    decision vector, and numeric functions of it (``speed_fn``, ``effort_fn``)."""
+
+    def __init__(self, system: System, modes: tuple[Stage, ...], method: Collocation, objective: Objective,
+                 min_duration: float):
         self.system, self.modes, self.method = system, modes, method
-        self.objective, self.min_duration = objective, min_duration
-        nx, nu, d = system.nx, system.nu, method.degree
-        self.nx, self.nu, self.d = nx, nu, d
-        Ns = method.per_stage(len(modes))
-        self.tau = np.array(ca.collocation_points(d, method.scheme))
+        self.objective_kind, self.min_duration = type(objective), min_duration
+        self.nx, self.nu, self.d = system.nx, system.nu, method.degree
+        self.tau = np.array(ca.collocation_points(self.d, method.scheme))
         C, D, _ = ca.collocation_coeff(self.tau)
         self.C, self.D = np.array(C), np.array(D).ravel()
+        n_obj = len(objective.parameter_values())
+        n_relaxed = sum(isinstance(m, RelaxedClutches) for m in modes)
+        p_tf, p_obj, p_eps = ca.MX.sym("t_f"), ca.MX.sym("objective", n_obj), ca.MX.sym("eps", n_relaxed)
+        self.n_parameters = 1 + n_obj + n_relaxed
 
-        p_tf = ca.MX.sym("t_f")
-        p_target = ca.MX.sym("target")
-
-        lo_u, hi_u = system.input_bounds()
-        lo_x, hi_x = system.state_bounds()
-        u_scale = np.where(np.isfinite(hi_u), np.maximum(np.abs(lo_u), np.abs(hi_u)), 1.0)
-
-        w, lbw, ubw = [], [], []
-        g, lbg, ubg = [], [], []
-        layouts: list[StageLayout] = []
-        offset = 0
-        effort = 0
-        prev_end = None
-        durations = []
-        g_chain = []
-
-        def add(sym, lo, hi):
-            nonlocal offset
-            w.append(ca.vec(sym))
-            n = sym.numel()
-            lbw.append(np.broadcast_to(lo, sym.shape).ravel(order="F") if np.ndim(lo) else np.full(n, lo))
-            ubw.append(np.broadcast_to(hi, sym.shape).ravel(order="F") if np.ndim(hi) else np.full(n, hi))
-            sl = slice(offset, offset + n)
-            offset += n
-            return sl
-
-        for k, (mode, N) in enumerate(zip(modes, Ns, strict=True)):
-            h = ca.MX.sym(f"h{k}", 1, N)
-            sh = add(h, min_duration / N, np.inf)
-            durations.append(N * h[0])
-            if N > 1:
-                g_chain.append(ca.vec(h[1:] - h[:-1]))
-            X = ca.MX.sym(f"X{k}", nx, N + 1)
-            Xc = ca.MX.sym(f"Xc{k}", nx, N * d)
-            U = ca.MX.sym(f"U{k}", nu, N)
-            sX = add(X, lo_x[:, None], hi_x[:, None])
-            sXc = add(Xc, lo_x[:, None], hi_x[:, None])
-            sU = add(U, lo_u[:, None], hi_u[:, None])
-            layouts.append(StageLayout(N=N, h=sh, X=sX, Xc=sXc, U=sU))
-
-            F = self._interval_function(mode, u_scale).map(N)
-            defects, x_end, q = F(X[:, :N], Xc, U, h)
-            g.append(ca.vec(defects))
-            g.append(ca.vec(X[:, 1:] - x_end))
-            effort = effort + ca.sum2(q)
-            if prev_end is not None:
-                jump = system.flow(mode).g
-                g.append(X[:, 0] - jump(prev_end)[0])
-            prev_end = X[:, N]
-        g += g_chain
-        n_def = sum(gg.numel() for gg in g)
-        lbg.append(np.zeros(n_def))
-        ubg.append(np.zeros(n_def))
-        self.i_horizon = n_def  # index of sum(durations) - t_f in g
-        g.append(sum(durations) - p_tf)
-        lbg.append([0.0])
-        ubg.append([0.0])
-        x_f = prev_end
-        _, _, speed = system.tcp(x_f, ca.MX.zeros(nu))
-        if objective == "max_tcp_speed":
-            J = -speed**2
-        else:
-            J = effort
-            g.append(speed - p_target)
-            lbg.append([0.0])
-            ubg.append([0.0])
-        self.layouts = layouts
-        self.nw = offset
-        self.lbw, self.ubw = np.concatenate(lbw), np.concatenate(ubw)
-        self.lbg, self.ubg = np.concatenate([np.ravel(a) for a in lbg]), np.concatenate([np.ravel(a) for a in ubg])
-        W = ca.vertcat(*w)
-        P = ca.vertcat(p_tf, p_target)
-        nlp = {"x": W, "p": P, "f": J, "g": ca.vertcat(*g)}
-        self.solver = ca.nlpsol("ocp", "ipopt", nlp, {"expand": True, **options.as_dict()})
+        b = _Builder()
+        effort, penalty, x_f, durations, chains, relaxed = self._stages(b, method.per_stage(len(modes)), p_eps)
+        for ch in chains:
+            b.con(ch)
+        self.i_horizon = b.con(sum(durations) - p_tf)  # index of sum(durations) - t_f in g
+        _, _, speed = system.tcp(x_f, ca.MX.zeros(self.nu))
+        form = objective.formulate(Measures(speed=speed, effort=effort), p_obj)
+        for expr, lo, hi in form.constraints:
+            b.con(expr, lo, hi)
+        for Cv, eps in relaxed:  # relaxed complementarity c (1 - c) <= eps
+            b.con(ca.vec(Cv * (1 - Cv)) - eps, -np.inf, 0.0)
+        self.nw = b.offset
+        self.lbw, self.ubw = np.concatenate(b.lbw), np.concatenate(b.ubw)
+        self.lbg, self.ubg = np.concatenate(b.lbg), np.concatenate(b.ubg)
+        W, P = ca.vertcat(*b.w), ca.vertcat(p_tf, p_obj, p_eps)
+        cost = form.cost + penalty if relaxed else form.cost
+        self.nlp = {"x": W, "p": P, "f": cost, "g": ca.vertcat(*b.g)}
         self.speed_fn = ca.Function("speed", [W], [speed])
         self.effort_fn = ca.Function("effort", [W, P], [effort])
+        self.solvers: dict[str, ca.Function] = {}  # made by bistiff.ocp.solve, per solver options
 
-    def _interval_function(self, mode, u_scale) -> ca.Function:
-        """One interval: (X0, Xc, U, h) -> (defects (nx x d), X_end, effort)."""
+    def parameters(self, t_f: float, objective: Objective, eps: tuple[float, ...] = ()) -> np.ndarray:
+        """The NLP parameter vector for a horizon, an objective's values and the relaxed stages' eps."""
+        return np.array([t_f, *objective.parameter_values(), *eps], float)
+
+    def _stages(self, b: _Builder, Ns: tuple[int, ...], p_eps):
         s = self.system
-        nx, nu, d = self.nx, self.nu, self.d
-        f = s.flow(mode).f
-        X0 = ca.SX.sym("X0", nx)
-        Xc = ca.SX.sym("Xc", nx, d)
-        U = ca.SX.sym("U", nu)
-        h = ca.SX.sym("h")
+        lo_u, hi_u = s.input_bounds()
+        lo_x, hi_x = s.state_bounds()
+        u_scale = np.where(np.isfinite(hi_u), np.maximum(np.abs(lo_u), np.abs(hi_u)), 1.0)
+        layouts, durations, chains, relaxed = [], [], [], []
+        effort, penalty, prev_end = 0, 0, None
+        for k, (mode, N) in enumerate(zip(self.modes, Ns, strict=True)):
+            h = ca.MX.sym(f"h{k}", 1, N)
+            sh = b.var(h, self.min_duration / N, np.inf)
+            durations.append(N * h[0])
+            if N > 1:
+                chains.append(h[1:] - h[:-1])
+            X, Xc, U = ca.MX.sym(f"X{k}", self.nx, N + 1), ca.MX.sym(f"Xc{k}", self.nx, N * self.d), \
+                ca.MX.sym(f"U{k}", self.nu, N)
+            sX, sXc = b.var(X, lo_x[:, None], hi_x[:, None]), b.var(Xc, lo_x[:, None], hi_x[:, None])
+            sU = b.var(U, lo_u[:, None], hi_u[:, None])
+            is_relaxed = isinstance(mode, RelaxedClutches)
+            Cv = ca.MX.sym(f"C{k}", s.n, N) if is_relaxed else None
+            sC = b.var(Cv, 0.0, 1.0) if is_relaxed else None
+            layouts.append(StageLayout(N=N, h=sh, X=sX, Xc=sXc, U=sU, C=sC))
+            F = self._interval_function(mode, u_scale).map(N)
+            defects, x_end, q = F(X[:, :N], Xc, U, h, *([Cv] if is_relaxed else []))
+            b.con(defects)
+            if is_relaxed:  # reset into each interval's constraint at its start
+                resets = s.relaxed.g.map(N - 1)(x_end[:, :N - 1], Cv[:, 1:])[0] if N > 1 else ca.MX(self.nx, 0)
+                b.con(ca.horzcat(X[:, 1:N] - resets, X[:, N] - x_end[:, N - 1]))
+                penalty = penalty + mode.switch_penalty * ca.sumsqr(Cv[:, 1:] - Cv[:, :-1])
+                relaxed.append((Cv, p_eps[len(relaxed)]))
+            else:
+                b.con(X[:, 1:] - x_end)
+            effort = effort + ca.sum2(q)
+            if prev_end is not None:
+                jump = s.relaxed.g if is_relaxed else s.flow(mode).g
+                b.con(X[:, 0] - (jump(prev_end, Cv[:, 0]) if is_relaxed else jump(prev_end))[0])
+            prev_end = X[:, N]
+        self.layouts = layouts
+        return effort, penalty, prev_end, durations, chains, relaxed
+
+    def _interval_function(self, mode: Stage, u_scale) -> ca.Function:
+        """One interval: (X0, Xc, U, h[, c]) -> (defects (nx x d), X_end, effort)."""
+        s, nx, nu, d = self.system, self.nx, self.nu, self.d
+        X0, Xc, U, h = ca.SX.sym("X0", nx), ca.SX.sym("Xc", nx, d), ca.SX.sym("U", nu), ca.SX.sym("h")
+        extra = [ca.SX.sym("c", s.n)] if isinstance(mode, RelaxedClutches) else []
+        f = s.relaxed.f if extra else s.flow(mode).f
         Z = ca.horzcat(X0, Xc)
         dZ = Z @ ca.DM(self.C)
-        defects = ca.horzcat(*[dZ[:, c] - h * f(Xc[:, c], U) for c in range(d)])
+        defects = ca.horzcat(*[dZ[:, c] - h * f(Xc[:, c], U, *extra) for c in range(d)])
         x_end = Z @ ca.DM(self.D)
         effort = h * ca.sumsqr(U / ca.DM(u_scale))
-        return ca.Function("interval", [X0, Xc, U, h], [defects, x_end, effort])
+        return ca.Function("interval", [X0, Xc, U, h, *extra], [defects, x_end, effort])
 
     def unpack(self, w: np.ndarray) -> list[dict]:
-        """Per stage: duration, X (nx, N+1), Xc (nx, N d), U (nu, N)."""
+        """Per stage: duration T, X (nx, N+1), Xc (nx, N d), U (nu, N) and, for relaxed stages, C (n, N)."""
         out = []
         for L in self.layouts:
-            out.append({
-                "T": float(np.sum(w[L.h])),
-                "X": w[L.X].reshape((self.nx, L.N + 1), order="F"),
-                "Xc": w[L.Xc].reshape((self.nx, L.N * self.d), order="F"),
-                "U": w[L.U].reshape((self.nu, L.N), order="F"),
-            })
+            st = {"T": float(np.sum(w[L.h])), "X": w[L.X].reshape((self.nx, L.N + 1), order="F"),
+                  "Xc": w[L.Xc].reshape((self.nx, L.N * self.d), order="F"),
+                  "U": w[L.U].reshape((self.nu, L.N), order="F")}
+            if L.C is not None:
+                st["C"] = w[L.C].reshape((self.system.n, L.N), order="F")
+            out.append(st)
         return out
 
     def pack(self, stages: list[dict]) -> np.ndarray:
+        """The decision vector of per-stage values (``unpack``'s layout); C defaults to 0.5."""
         w = np.zeros(self.nw)
         for L, st in zip(self.layouts, stages, strict=True):
             w[L.h] = st["T"] / L.N
             w[L.X] = np.asarray(st["X"]).ravel(order="F")
             w[L.Xc] = np.asarray(st["Xc"]).ravel(order="F")
             w[L.U] = np.asarray(st["U"]).ravel(order="F")
+            if L.C is not None:
+                w[L.C] = np.asarray(st.get("C", np.full((self.system.n, L.N), 0.5))).ravel(order="F")
         return w
 
 
@@ -178,11 +215,11 @@ def clear_cache() -> None:
     _CACHE.clear()
 
 
-def transcription_for(system: System, modes, method: Collocation, objective: str, min_duration: float,
-                      options: IpoptOptions) -> Transcription:
+def transcription_for(system: System, modes: tuple[Stage, ...], method: Collocation, objective: Objective,
+                      min_duration: float) -> Transcription:
     """Build once, reuse: keyed by the system object and everything that changes the NLP's structure."""
     per_system = _CACHE.setdefault(system, {})
-    key = (modes, method, objective, min_duration, repr(options))
+    key = (modes, method, type(objective), min_duration)
     if key not in per_system:
-        per_system[key] = Transcription(system, modes, method, objective, min_duration, options)
+        per_system[key] = Transcription(system, modes, method, objective, min_duration)
     return per_system[key]

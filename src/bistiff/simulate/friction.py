@@ -35,211 +35,255 @@ from bistiff.simulate.trajectory import Event, Segment, Trajectory
 __all__ = ["simulate_friction", "ZenoError"]
 
 
-class _State:
-    def __init__(self, n2):
-        self.mask = 0
-        self.s = np.ones(n2)
-        self.armed = np.zeros(n2, bool)
-
-
 def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: ClutchCommands, *,
                       t_end: float | None = None, samples_per_interval: int = 8, v_tol: float = 1e-9,
                       torque_tol: float = 1e-9, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
                       max_events: int = 10_000, zeno_events: int = 200, zeno_window: float = 1e-6) -> Trajectory:
-    """Simulate the frictional clutch model from ``x0`` under motor ``controls`` and clutch ``commands``."""
-    bsa = model.bsa
-    n2 = 2 * model.n
+    """Simulate the frictional clutch model from ``x0`` under motor ``controls`` and clutch ``commands``.
+
+    Raises ``ZenoError`` on chattering (see the module docstring) and ``IntegrationError`` when the
+    integrator fails."""
+    x = np.asarray(x0, float).ravel().copy()
+    if x.size != model.bsa.nx:
+        raise ValueError(f"x0 has {x.size} entries: the BSA system has {model.bsa.nx} states")
+    run = _StickSlip(model, controls, commands, v_tol=v_tol, torque_tol=torque_tol, max_events=max_events,
+                     zeno_events=zeno_events, zeno_window=zeno_window)
     t0 = float(controls.times[0])
     t_end = float(controls.times[-1]) if t_end is None else float(t_end)
-    x = np.asarray(x0, float).ravel().copy()
-    if x.size != bsa.nx:
-        raise ValueError(f"x0 has {x.size} entries: the BSA system has {bsa.nx} states")
-    fast: dict[int, FastFunction] = {}
-    proj: dict[int, FastFunction] = {}
+    x = run.start(t0, x)
+    breaks = np.unique(np.concatenate([[t0, t_end], controls.breakpoints(), commands.breakpoints()]))
+    breaks = breaks[(breaks >= t0) & (breaks <= t_end)]
+    rec = _Recorder(t0, float(np.min(np.diff(controls.times))) / samples_per_interval)
+    W = np.zeros(2)  # motor work, friction dissipation
+    h_last = None  # carried across segments (see the ideal simulator)
+    for a, b in zip(breaks[:-1], breaks[1:], strict=True):
+        seg = _Segment(controls, commands, a, b)
+        x = run.engage(a, x, seg)
+        t = a
+        while t < b:
+            x, W, t, h_last = run.piece(t, b, x, W, seg, rec, rtol=rtol, atol=atol, h_last=h_last)
+    return rec.trajectory(model, run, rtol=rtol, atol=atol, v_tol=v_tol)
 
-    def F(mask):
-        if mask not in fast:
-            fast[mask] = FastFunction(model.stick(mask).f)
-        return fast[mask]
 
-    gap = FastFunction(model.gap)
-    energy = FastFunction(bsa.energy)
+class _Segment:
+    """What holds between two breakpoints of the controls and the clutch commands."""
 
-    def total_energy(x, u):
-        return float(np.sum(energy(x, u)[0]))
+    def __init__(self, controls: Controls, commands: ClutchCommands, a: float, b: float):
+        self.u_of = controls.on_interval(controls.interval(0.5 * (a + b)))
+        self.open_ = commands.open_on(a, b)
+        self.cap_of = commands.linear_on(a, b)
 
-    def P(mask):
-        if mask not in proj:
-            proj[mask] = FastFunction(model.project(mask))
-        return proj[mask]
 
-    st = _State(n2)
-    events: list[Event] = []
-    recent: list[float] = []
+class _StickSlip:
+    """The discrete state and its transitions: the stick set (bitmask), a slip direction s_j = +-1 and an
+    "armed" flag per slipping clutch (module docstring), with the event log."""
 
-    def log(t, kind, detail, dE=0.0):
-        events.append(Event(t=t, kind=kind, detail=detail, energy_jump=dE))
-        recent.append(t)
-        if len(events) > max_events:
-            raise ZenoError(f"more than {max_events} stick/slip events by t = {t:.6g} s")
-        while recent and recent[0] < t - zeno_window:
-            recent.pop(0)
-        if len(recent) > zeno_events:
-            raise ZenoError(f"{len(recent)} stick/slip events within {zeno_window:g} s at t = {t:.9g} s (chattering)")
+    def __init__(self, model: FrictionModel, controls: Controls, commands: ClutchCommands, *, v_tol: float,
+                 torque_tol: float, max_events: int, zeno_events: int, zeno_window: float):
+        self.model, self.controls, self.commands = model, controls, commands
+        self.n2 = 2 * model.n
+        self.v_tol, self.torque_tol = v_tol, torque_tol
+        self.max_events, self.zeno_events, self.zeno_window = max_events, zeno_events, zeno_window
+        self.mask = 0
+        self.s = np.ones(self.n2)
+        self.armed = np.zeros(self.n2, bool)
+        self.events: list[Event] = []
+        self._recent: list[float] = []
+        self._fast: dict[int, FastFunction] = {}
+        self._proj: dict[int, FastFunction] = {}
+        self.gap = FastFunction(model.gap)
+        self._energy = FastFunction(model.bsa.energy)
 
-    def settle(t, x, u, Mc):
+    def F(self, mask: int) -> FastFunction:
+        """The dynamics of a stick set (made once)."""
+        if mask not in self._fast:
+            self._fast[mask] = FastFunction(self.model.stick(mask).f)
+        return self._fast[mask]
+
+    def P(self, mask: int) -> FastFunction:
+        """The velocity projection onto a stick set's constraint (made once)."""
+        if mask not in self._proj:
+            self._proj[mask] = FastFunction(self.model.project(mask))
+        return self._proj[mask]
+
+    def total_energy(self, x, u) -> float:
+        return float(np.sum(self._energy(x, u)[0]))
+
+    def sticks(self, j: int) -> bool:
+        return bool((self.mask >> j) & 1)
+
+    def log(self, t: float, kind: str, detail: str, dE: float = 0.0) -> None:
+        self.events.append(Event(t=t, kind=kind, detail=detail, energy_jump=dE))
+        self._recent.append(t)
+        if len(self.events) > self.max_events:
+            raise ZenoError(f"more than {self.max_events} stick/slip events by t = {t:.6g} s")
+        while self._recent and self._recent[0] < t - self.zeno_window:
+            self._recent.pop(0)
+        if len(self._recent) > self.zeno_events:
+            raise ZenoError(f"{len(self._recent)} stick/slip events within {self.zeno_window:g} s at t = {t:.9g} s "
+                            "(chattering)")
+
+    def release(self, t: float, j: int, zeta_j: float, detail: str) -> None:
+        """Clutch j stops sticking and slips the way its insufficient torque lets it go."""
+        self.mask &= ~(1 << j)
+        self.s[j] = -np.sign(zeta_j) or 1.0
+        self.armed[j] = False
+        self.log(t, "slip", detail)
+
+    def settle(self, t, x, u, Mc) -> None:
         """Release sticking clutches whose needed torque exceeds capacity, largest excess first."""
-        while st.mask:
-            _, zeta, _ = F(st.mask)(x, u, Mc, st.s)
-            excess = np.where([(st.mask >> j) & 1 for j in range(n2)], np.abs(zeta) - Mc - torque_tol, -np.inf)
+        while self.mask:
+            _, zeta, _ = self.F(self.mask)(x, u, Mc, self.s)
+            excess = np.where([self.sticks(j) for j in range(self.n2)], np.abs(zeta) - Mc - self.torque_tol, -np.inf)
             j = int(np.argmax(excess))
             if excess[j] <= 0:
                 return
-            st.mask &= ~(1 << j)
-            st.s[j] = -np.sign(zeta[j]) or 1.0
-            st.armed[j] = False
-            log(t, "slip", f"{model.names[j]} slips (needs {abs(zeta[j]):.4g} Nm > {Mc[j]:.4g} Nm)")
+            self.release(t, j, zeta[j], f"{self.model.names[j]} slips (needs {abs(zeta[j]):.4g} Nm > {Mc[j]:.4g} Nm)")
 
-    def try_stick(t, x, u, Mc, j):
+    def try_stick(self, t, x, u, Mc, j):
         """Clutch j's gap is at zero: stick if the joint solve can hold it, else reverse its slip."""
-        e0 = total_energy(x, u)
-        st.mask |= 1 << j
-        x = P(st.mask)(x)[0]
-        dE = total_energy(x, u) - e0
-        _, zeta, _ = F(st.mask)(x, u, Mc, st.s)
-        log(t, "stick", f"{model.names[j]} sticks", dE)
-        settle(t, x, u, Mc)
-        if not (st.mask >> j) & 1:
-            events[-1] = Event(t=t, kind="reverse", detail=f"{model.names[j]} slip reverses", energy_jump=0.0)
+        e0 = self.total_energy(x, u)
+        self.mask |= 1 << j
+        x = self.P(self.mask)(x)[0]
+        dE = self.total_energy(x, u) - e0
+        self.log(t, "stick", f"{self.model.names[j]} sticks", dE)
+        self.settle(t, x, u, Mc)
+        if not self.sticks(j):
+            self.events[-1] = Event(t=t, kind="reverse", detail=f"{self.model.names[j]} slip reverses", energy_jump=0.0)
         return x
 
-    # initial stick set: the initial mode's engaged clutches, at matched velocity
-    u0 = controls(t0)
-    M0 = commands.capacity(t0)
-    g0 = gap(x)[0]
-    for j in range(n2):
-        if M0[j] > 0 and abs(g0[j]) <= v_tol:
-            st.mask |= 1 << j
-        else:
-            st.s[j] = np.sign(g0[j]) or 1.0
-            st.armed[j] = abs(g0[j]) > v_tol
-    x = P(st.mask)(x)[0]
-    settle(t0, x, u0, M0)
+    def start(self, t0: float, x):
+        """The initial stick set: the initial mode's engaged clutches, at matched velocity."""
+        M0 = self.commands.capacity(t0)
+        g0 = self.gap(x)[0]
+        for j in range(self.n2):
+            if M0[j] > 0 and abs(g0[j]) <= self.v_tol:
+                self.mask |= 1 << j
+            else:
+                self.s[j] = np.sign(g0[j]) or 1.0
+                self.armed[j] = abs(g0[j]) > self.v_tol
+        x = self.P(self.mask)(x)[0]
+        self.settle(t0, x, self.controls(t0), M0)
+        return x
 
-    breaks = np.unique(np.concatenate([[t0, t_end], controls.breakpoints(), commands.breakpoints()]))
-    breaks = breaks[(breaks >= t0) & (breaks <= t_end)]
-    W = np.zeros(2)  # motor work, friction dissipation
-    T, X, U, MODES, WS, MASKS, SS, CAP = [], [], [], [], [], [], [], []
-    segments: list[Segment] = []
-    dt_sample = float(np.min(np.diff(controls.times))) / samples_per_interval
-    names = model.names
-
-    h_last = None  # carried across segments (see the ideal simulator)
-    for a, b in zip(breaks[:-1], breaks[1:], strict=True):
-        k = controls.interval(0.5 * (a + b))
-        u_of = controls.on_interval(k)
-        open_ = commands.open_on(a, b)
-        cap_of = commands.linear_on(a, b)
-        # clutches starting to engage: open before, capacity rising now
-        Ma = cap_of(a)
-        g_now = gap(x)[0]
-        for j in range(n2):
-            if (st.mask >> j) & 1 or open_[j]:
+    def engage(self, a: float, x, seg: _Segment):
+        """Clutches starting to engage (open before, capacity rising now) stick at once if matched."""
+        Ma = seg.cap_of(a)
+        g_now = self.gap(x)[0]
+        for j in range(self.n2):
+            if self.sticks(j) or seg.open_[j]:
                 continue
-            if Ma[j] == 0.0 and not st.armed[j]:
-                if abs(g_now[j]) <= v_tol:
-                    x = try_stick(a, x, u_of(a), Ma, j)
+            if Ma[j] == 0.0 and not self.armed[j]:
+                if abs(g_now[j]) <= self.v_tol:
+                    x = self.try_stick(a, x, seg.u_of(a), Ma, j)
                 else:
-                    st.s[j], st.armed[j] = np.sign(g_now[j]), True
-        t = a
-        while t < b:
-            mask, s = st.mask, st.s.copy()
-            ev = _Evaluator(F(mask), u_of, cap_of, s)
-            guards, tags = [], []
-            for j in range(n2):
-                if (mask >> j) & 1:
-                    guards += [_guard(lambda tt, z, j=j, ev=ev, s=s: ev.zeta(tt, z)[j] - ev.cap(tt)[j], +1),
-                               _guard(lambda tt, z, j=j, ev=ev, s=s: -ev.zeta(tt, z)[j] - ev.cap(tt)[j], +1)]
-                    tags += [("slip", j), ("slip", j)]
-                elif open_[j]:
-                    continue
-                elif st.armed[j]:
-                    guards.append(_guard(lambda tt, z, j=j, ev=ev, s=s: s[j] * ev.gap(tt, z)[j], -1))
-                    tags.append(("cross", j))
-                else:
-                    guards += [_guard(lambda tt, z, j=j, ev=ev, s=s: s[j] * ev.gap(tt, z)[j] - v_tol, +1),
-                               _guard(lambda tt, z, j=j, ev=ev, s=s: s[j] * ev.gap(tt, z)[j] + v_tol, -1)]
-                    tags += [("arm", j), ("cross", j)]
-            z0 = np.concatenate([x, W])
-            sol = solve_ivp(ev.rhs, (t, b), z0, method="DOP853", rtol=rtol, atol=atol, dense_output=True,
-                            events=guards or None, first_step=None if h_last is None else min(h_last, b - t))
-            if sol.status == -1:
-                raise IntegrationError(f"integration failed at t = {t:.9g} s: {sol.message}")
-            t_stop = float(sol.t[-1])
-            # samples on the global grid inside [t, t_stop], plus both ends
-            grid = np.arange(np.ceil((t - t0) / dt_sample - 1e-9), np.floor((t_stop - t0) / dt_sample + 1e-9) + 1)
-            tt = np.unique(np.concatenate([[t], t0 + grid * dt_sample, [t_stop]]))
-            tt = tt[(tt >= t) & (tt <= t_stop)]
-            zz = sol.sol(tt).T
-            zz[0], zz[-1] = z0, sol.y[:, -1]
-            label = StickSet(mask, model.n)
-            T.append(tt)
-            CAP.append(np.array([cap_of(t_) for t_ in tt]))
-            X.append(zz[:, :-2])
-            WS.append(zz[:, -2:])
-            U.append(np.array([u_of(t_) for t_ in tt]))
-            MODES.extend([label] * tt.size)
-            MASKS.extend([mask] * tt.size)
-            SS.extend([s] * tt.size)
-            segments.append(Segment(t, t_stop, label))
-            x, W = sol.y[:-2, -1].copy(), sol.y[-2:, -1].copy()
-            if sol.t.size > 3:
-                h_last = float(sol.t[-2] - sol.t[-3])
-            if sol.status == 1:  # a guard fired
-                fired = [i for i, te in enumerate(sol.t_events) if te.size]
-                i = min(fired, key=lambda i: sol.t_events[i][0])
-                kind, j = tags[i]
-                uu, Mc = u_of(t_stop), cap_of(t_stop)
-                if kind == "arm":
-                    st.armed[j] = True
-                elif kind == "slip":
-                    zeta = ev.zeta(t_stop, sol.y[:, -1])
-                    st.mask &= ~(1 << j)
-                    st.s[j] = -np.sign(zeta[j]) or 1.0
-                    st.armed[j] = False
-                    log(t_stop, "slip", f"{names[j]} slips")
-                    settle(t_stop, x, uu, Mc)
-                else:
-                    x = try_stick(t_stop, x, uu, Mc, j)
-            t = t_stop
+                    self.s[j], self.armed[j] = np.sign(g_now[j]), True
+        return x
 
-    tA = np.concatenate(T)
-    XA, UA = np.vstack(X), np.vstack(U)
-    cols = columns_for(bsa, XA, UA)
-    WA = np.vstack(WS)
-    cols["W_motor"], cols["W_friction"] = WA[:, 0], WA[:, 1]
-    cap = np.vstack(CAP)
-    zetas = np.array([F(m)(xx, uu, cc, ss)[1] for m, xx, uu, cc, ss in zip(MASKS, XA, UA, cap, SS, strict=True)])
-    gaps = np.array([gap(xx)[0] for xx in XA])
-    for j, nm in enumerate(names):
-        cols[f"M_{nm}"] = cap[:, j]
-        cols[f"zeta_{nm}"] = zetas[:, j]
-        cols[f"g_{nm}"] = gaps[:, j]
-        cols[f"stick_{nm}"] = np.array([(m >> j) & 1 for m in MASKS], float)
-    losses = np.zeros_like(tA)
-    for ev in events:
-        if ev.energy_jump:
-            losses[tA > ev.t] += ev.energy_jump
-    cols["E_projections"] = losses
-    merged: list[Segment] = []
-    for sg in segments:
-        if merged and merged[-1].mode == sg.mode:
-            merged[-1] = Segment(merged[-1].t_start, sg.t_end, sg.mode)
-        elif sg.t_end > sg.t_start or not merged:
-            merged.append(sg)
-    return Trajectory(t=tA, columns=cols, mode=tuple(MODES), segments=tuple(merged), events=tuple(events),
-                      meta={"system": "bsa-friction", "clutches": list(names),
-                            "rtol": rtol, "atol": atol, "v_tol": v_tol})
+    def guards(self, ev: _Evaluator, seg: _Segment, s) -> tuple[list, list]:
+        """Terminal event functions of the current discrete state, with what each one means."""
+        guards, tags = [], []
+        v_tol = self.v_tol
+        for j in range(self.n2):
+            if self.sticks(j):  # the holding torque reaches the capacity, either way
+                guards += [_guard(lambda tt, z, j=j: ev.zeta(tt, z)[j] - ev.cap(tt)[j], +1),
+                           _guard(lambda tt, z, j=j: -ev.zeta(tt, z)[j] - ev.cap(tt)[j], +1)]
+                tags += [("slip", j), ("slip", j)]
+            elif seg.open_[j]:
+                continue
+            elif self.armed[j]:  # the slip velocity crosses zero
+                guards.append(_guard(lambda tt, z, j=j: s[j] * ev.gap(tt, z)[j], -1))
+                tags.append(("cross", j))
+            else:  # unarmed: arms beyond +v_tol, or crosses below -v_tol
+                guards += [_guard(lambda tt, z, j=j: s[j] * ev.gap(tt, z)[j] - v_tol, +1),
+                           _guard(lambda tt, z, j=j: s[j] * ev.gap(tt, z)[j] + v_tol, -1)]
+                tags += [("arm", j), ("cross", j)]
+        return guards, tags
+
+    def piece(self, t, b, x, W, seg: _Segment, rec: _Recorder, *, rtol, atol, h_last):
+        """Integrate from t towards b in the current discrete state until b or the first guard; record the
+        samples; apply the transition. Returns (x, W, t, h_last) where the piece stopped."""
+        mask, s = self.mask, self.s.copy()
+        ev = _Evaluator(self.F(mask), seg.u_of, seg.cap_of, s)
+        guards, tags = self.guards(ev, seg, s)
+        z0 = np.concatenate([x, W])
+        sol = solve_ivp(ev.rhs, (t, b), z0, method="DOP853", rtol=rtol, atol=atol, dense_output=True,
+                        events=guards or None, first_step=None if h_last is None else min(h_last, b - t))
+        if sol.status == -1:
+            raise IntegrationError(f"integration failed at t = {t:.9g} s: {sol.message}")
+        t_stop = float(sol.t[-1])
+        rec.add(t, t_stop, z0, sol, mask, s, StickSet(mask, self.model.n), seg)
+        x, W = sol.y[:-2, -1].copy(), sol.y[-2:, -1].copy()
+        if sol.t.size > 3:
+            h_last = float(sol.t[-2] - sol.t[-3])
+        if sol.status == 1:  # a guard fired
+            fired = [i for i, te in enumerate(sol.t_events) if te.size]
+            kind, j = tags[min(fired, key=lambda i: sol.t_events[i][0])]
+            uu, Mc = seg.u_of(t_stop), seg.cap_of(t_stop)
+            if kind == "arm":
+                self.armed[j] = True
+            elif kind == "slip":
+                self.release(t_stop, j, ev.zeta(t_stop, sol.y[:, -1])[j], f"{self.model.names[j]} slips")
+                self.settle(t_stop, x, uu, Mc)
+            else:
+                x = self.try_stick(t_stop, x, uu, Mc, j)
+        return x, W, t_stop, h_last
+
+
+class _Recorder:
+    """Samples on a global grid (plus every piece's ends), segments, and the final Trajectory."""
+
+    def __init__(self, t0: float, dt: float):
+        self.t0, self.dt = t0, dt
+        self.T, self.X, self.U, self.WS, self.CAP = [], [], [], [], []
+        self.labels, self.masks, self.dirs = [], [], []
+        self.segments: list[Segment] = []
+
+    def add(self, t, t_stop, z0, sol, mask, s, label: StickSet, seg: _Segment) -> None:
+        grid = np.arange(np.ceil((t - self.t0) / self.dt - 1e-9), np.floor((t_stop - self.t0) / self.dt + 1e-9) + 1)
+        tt = np.unique(np.concatenate([[t], self.t0 + grid * self.dt, [t_stop]]))
+        tt = tt[(tt >= t) & (tt <= t_stop)]
+        zz = sol.sol(tt).T
+        zz[0], zz[-1] = z0, sol.y[:, -1]
+        self.T.append(tt)
+        self.CAP.append(np.array([seg.cap_of(t_) for t_ in tt]))
+        self.X.append(zz[:, :-2])
+        self.WS.append(zz[:, -2:])
+        self.U.append(np.array([seg.u_of(t_) for t_ in tt]))
+        self.labels.extend([label] * tt.size)
+        self.masks.extend([mask] * tt.size)
+        self.dirs.extend([s] * tt.size)
+        self.segments.append(Segment(t, t_stop, label))
+
+    def trajectory(self, model: FrictionModel, run: _StickSlip, **meta) -> Trajectory:
+        tA = np.concatenate(self.T)
+        XA, UA = np.vstack(self.X), np.vstack(self.U)
+        cols = columns_for(model.bsa, XA, UA)
+        WA = np.vstack(self.WS)
+        cols["W_motor"], cols["W_friction"] = WA[:, 0], WA[:, 1]
+        cap = np.vstack(self.CAP)
+        zetas = np.array([run.F(m)(xx, uu, cc, ss)[1]
+                          for m, xx, uu, cc, ss in zip(self.masks, XA, UA, cap, self.dirs, strict=True)])
+        gaps = np.array([run.gap(xx)[0] for xx in XA])
+        for j, nm in enumerate(model.names):
+            cols[f"M_{nm}"] = cap[:, j]
+            cols[f"zeta_{nm}"] = zetas[:, j]
+            cols[f"g_{nm}"] = gaps[:, j]
+            cols[f"stick_{nm}"] = np.array([(m >> j) & 1 for m in self.masks], float)
+        losses = np.zeros_like(tA)
+        for ev in run.events:
+            if ev.energy_jump:
+                losses[tA > ev.t] += ev.energy_jump
+        cols["E_projections"] = losses
+        merged: list[Segment] = []
+        for sg in self.segments:
+            if merged and merged[-1].mode == sg.mode:
+                merged[-1] = Segment(merged[-1].t_start, sg.t_end, sg.mode)
+            elif sg.t_end > sg.t_start or not merged:
+                merged.append(sg)
+        return Trajectory(t=tA, columns=cols, mode=tuple(self.labels), segments=tuple(merged),
+                          events=tuple(run.events),
+                          meta={"system": "bsa-friction", "clutches": list(model.names), **meta})
 
 
 class _Evaluator:

@@ -35,29 +35,7 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
     """
     t0 = float(controls.times[0])
     t_end = float(controls.times[-1]) if t_end is None else float(t_end)
-    if not t_end > t0:
-        raise ValueError(f"t_end = {t_end}: must be > the first control time {t0}")
-    if controls.nu != system.nu:
-        raise ValueError(f"controls have {controls.nu} inputs: the {system.kind} system takes {system.nu}")
-    if system.hybrid:
-        if schedule is None:
-            raise ValueError(f"the {system.kind} system needs a switching schedule")
-        if schedule.times[0] != t0:
-            raise ValueError(f"schedule starts at {schedule.times[0]}: must start at the first control time {t0}")
-        for t, m in schedule.entries:
-            system.flow(m)  # validates the mode against the system
-            if not t0 <= t <= t_end:
-                raise ValueError(f"switching time {t} lies outside [{t0}, {t_end}]")
-        switches = list(schedule.entries)
-    else:
-        if schedule is not None and len(schedule.entries) > 1:
-            raise ValueError(f"the {system.kind} system has no clutches to switch")
-        switches = [(t0, None)]
-    x = np.asarray(x0, float).ravel()
-    if x.size != system.nx:
-        raise ValueError(f"x0 has {x.size} entries: the {system.kind} system has {system.nx} states")
-    if not np.all(np.isfinite(x)):
-        raise ValueError("x0 must be finite")
+    x, switches = _checked(system, x0, controls, schedule, t0, t_end)
 
     nm = numeric(system)
     breaks = sorted({t0, t_end, *[t for t in controls.breakpoints() if t0 < t < t_end],
@@ -101,6 +79,40 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
         if sol.t.size > 2:  # the last full step (the final one may be cut short by the interval's end)
             h_last = float(sol.t[-2] - sol.t[-3]) if sol.t.size > 3 else float(sol.t[-2] - sol.t[0])
 
+    return _trajectory(system, nm, ts, xs, us, ws, modes, segments, events, rtol=rtol, atol=atol)
+
+
+def _checked(system: System, x0, controls: Controls, schedule: Schedule | None, t0: float, t_end: float):
+    """The initial state as an array and the switches [(t, mode), ...], or ValueError naming the problem."""
+    if not t_end > t0:
+        raise ValueError(f"t_end = {t_end}: must be > the first control time {t0}")
+    if controls.nu != system.nu:
+        raise ValueError(f"controls have {controls.nu} inputs: the {system.kind} system takes {system.nu}")
+    if system.hybrid:
+        if schedule is None:
+            raise ValueError(f"the {system.kind} system needs a switching schedule")
+        if schedule.times[0] != t0:
+            raise ValueError(f"schedule starts at {schedule.times[0]}: must start at the first control time {t0}")
+        for t, m in schedule.entries:
+            system.flow(m)  # validates the mode against the system
+            if not t0 <= t <= t_end:
+                raise ValueError(f"switching time {t} lies outside [{t0}, {t_end}]")
+        switches = list(schedule.entries)
+    else:
+        if schedule is not None and len(schedule.entries) > 1:
+            raise ValueError(f"the {system.kind} system has no clutches to switch")
+        switches = [(t0, None)]
+    x = np.asarray(x0, float).ravel()
+    if x.size != system.nx:
+        raise ValueError(f"x0 has {x.size} entries: the {system.kind} system has {system.nx} states")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x0 must be finite")
+
+    return x, switches
+
+
+def _trajectory(system, nm, ts, xs, us, ws, modes, segments, events, **meta) -> Trajectory:
+    """The samples of every interval as one Trajectory with named columns, work and impact losses."""
     t = np.concatenate(ts)
     X, U = np.vstack(xs), np.vstack(us)
     cols = columns_for(system, X, U)
@@ -114,7 +126,7 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
         losses[after] += ev.energy_jump
     cols["E_impacts"] = losses
     return Trajectory(t=t, columns=cols, mode=tuple(modes), segments=tuple(_merge(segments)),
-                      events=tuple(events), meta={"system": system.kind, "rtol": rtol, "atol": atol})
+                      events=tuple(events), meta={"system": system.kind, **meta})
 
 
 def _apply_jump(nm, mode, x):

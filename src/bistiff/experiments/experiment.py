@@ -1,0 +1,95 @@
+"""The typed, validated experiment that the loader (``bistiff.experiments.config``) builds from a file."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field, replace
+
+import bistiff as b
+from bistiff.hybrid.modes import Mode
+from bistiff.ocp import Collocation, IpoptOptions, OcpProblem
+from bistiff.ocp.objectives import Objective
+from bistiff.ocp.problem import MIN_DURATION
+
+__all__ = ["Experiment", "SimulateSpec", "FrictionSpec", "ACTUATORS", "ConfigError"]
+
+ActuatorParams = b.BsaParams | b.VsaParams | b.SeaParams | b.RigidParams
+ACTUATORS = {"bsa": b.BsaParams, "vsa": b.VsaParams, "sea": b.SeaParams, "rigid": b.RigidParams}
+
+
+class ConfigError(ValueError):
+    """An experiment file that cannot be used as written."""
+
+
+@dataclass(frozen=True)
+class FrictionSpec:
+    """The frictional clutch model of ``bistiff simulate``: clutch parameters and the command advance."""
+
+    clutch: b.ClutchParams = field(default_factory=b.ClutchParams)
+    advance: float = 0.0  # s, clutch commands this much before the ideal switching times
+
+
+@dataclass(frozen=True)
+class SimulateSpec:
+    controls: str = "optimize"  # "optimize", "constant" or a CSV path (resolved)
+    constant: tuple[float, ...] | None = None
+    switch_times: tuple[float, ...] | None = None
+    friction: FrictionSpec | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Experiment:
+    """A validated experiment: a robot, an actuator, an optimal-control problem, a method, solver options."""
+
+    name: str
+    chain: b.ChainParams
+    actuator: ActuatorParams
+    t_f: float  # s
+    modes: tuple[Mode, ...] | None
+    objective: Objective
+    durations: tuple[float, ...] | None = None
+    free_durations: bool = True
+    min_duration: float = MIN_DURATION  # s
+    t_f_bounds: tuple[float, float] | None = None
+    state_bounds: dict[str, tuple[float, float]] | None = None
+    method: Collocation = field(default_factory=Collocation)
+    ipopt: IpoptOptions = field(default_factory=IpoptOptions)
+    simulate: SimulateSpec = field(default_factory=SimulateSpec)
+    source: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def kind(self) -> str:
+        return next(k for k, cls in ACTUATORS.items() if isinstance(self.actuator, cls))
+
+    def system(self) -> b.System:
+        """The robot + actuator system (built once per Experiment object)."""
+        cached = self.__dict__.get("_system")
+        if cached is None:
+            a = self.actuator
+            if isinstance(a, b.RigidParams):
+                cached = b.RigidSystem(self.chain, motor_velocity_max=a.motor_velocity_max)
+            else:
+                cached = {"bsa": b.BsaSystem, "vsa": b.VsaSystem, "sea": b.SeaSystem}[self.kind](self.chain, a)
+            self.__dict__["_system"] = cached
+        return cached
+
+    def problem(self, system: b.System | None = None, **changes) -> OcpProblem:
+        """The OcpProblem of this experiment (``changes`` override fields, e.g. ``t_f=0.4``)."""
+        system = self.system() if system is None else system
+        fields_ = dict(t_f=self.t_f, objective=self.objective, modes=self.modes or (None,),
+                       durations=self.durations, free_durations=self.free_durations,
+                       min_duration=self.min_duration, t_f_bounds=self.t_f_bounds, state_bounds=self.state_bounds)
+        fields_.update(changes)
+        try:
+            return OcpProblem(system=system, **fields_)
+        except ValueError as exc:
+            raise ConfigError(str(exc) if str(exc).startswith("problem.") else f"problem: {exc}") from None
+
+    def with_intervals(self, intervals: int | tuple[int, ...]) -> Experiment:
+        """The same experiment on another grid."""
+        return replace(self, method=replace(self.method, intervals=intervals))
+
+    def fingerprint(self) -> str:
+        """A hash of the experiment's content (what makes two runs the same experiment)."""
+        return hashlib.sha256(json.dumps(self.source, sort_keys=True, default=str).encode()).hexdigest()[:16]
