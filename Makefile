@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed-stamp
 OUT ?= runs
 export MPLBACKEND := Agg
 
-.PHONY: reproduce test bench lint clean
+.PHONY: reproduce test bench lint docs clean
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -25,7 +25,12 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.run --out $(OUT)/bench
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff check src tests benchmarks examples
+	$(VENV)/bin/mypy
+
+docs: $(STAMP)
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements-docs.lock
+	$(VENV)/bin/mkdocs build --strict
 
 clean:
 	rm -rf $(VENV) $(OUT) build src/*.egg-info

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Any
 
 __all__ = [
     "LinkParams",
@@ -101,7 +102,7 @@ class ChainParams:
         return len(self.links)
 
 
-def _per_joint(owner: str, name: str, values: tuple[float, ...], n: int | None, **bounds) -> tuple[float, ...]:
+def _per_joint(owner: str, name: str, values: tuple[float, ...], n: int | None, **bounds: Any) -> tuple[float, ...]:
     vals = tuple(values)
     if n is not None and len(vals) != n:
         raise ValueError(f"{owner}.{name} has {len(vals)} entries: must have one per joint ({n})")
@@ -202,7 +203,7 @@ def paper_sea(*, stiffness: float = PAPER_STIFFNESS) -> SeaParams:
     return SeaParams(stiffness=(stiffness, stiffness))
 
 
-def as_dict(obj) -> dict:
+def as_dict(obj: Any) -> dict:
     """Plain-data view of a parameter dataclass (for summary.json)."""
     out = {}
     for f in fields(obj):

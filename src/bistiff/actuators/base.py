@@ -18,6 +18,7 @@ from functools import cached_property
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bistiff.hybrid.modes import Mode
 from bistiff.model.chain import Chain
@@ -122,7 +123,7 @@ class System:
         return sx_function("energy", [self.x, self.u], [ca.vertcat(e_kin, s_kin, e_grav, s_pot)],
                            ["x", "u"], ["E"])
 
-    def total_energy(self, x, u=None) -> float:
+    def total_energy(self, x: ArrayLike, u: ArrayLike | None = None) -> float:
         """Total mechanical energy (J) at a numeric state."""
         return float(ca.sum1(self.energy(x, self._u0() if u is None else u)))
 
@@ -148,7 +149,7 @@ class System:
         q, dq = self._q_dq()
         return sx_function("link_angles", [self.x, self.u], [q, dq], ["x", "u"], ["q", "dq"])
 
-    def tcp_speed(self, x, u=None) -> float:
+    def tcp_speed(self, x: ArrayLike, u: ArrayLike | None = None) -> float:
         return float(self.tcp(x=x, u=self._u0() if u is None else u)["speed"])
 
     def _u0(self) -> np.ndarray:

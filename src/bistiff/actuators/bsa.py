@@ -20,7 +20,7 @@ import numpy as np
 
 from bistiff.actuators.base import Flow, System
 from bistiff.hybrid.constrained import eliminate, impulsive_reset
-from bistiff.hybrid.modes import all_modes
+from bistiff.hybrid.modes import Mode, all_modes
 from bistiff.model.functions import sx_function
 from bistiff.params import BsaParams, ChainParams, as_dict
 
@@ -60,21 +60,21 @@ class BsaSystem(System):
         self.spring_torque = self.K * (self.theta - self.psi)  # torque the spring exerts on its output
         self.tau_k = ca.vertcat(-self.spring_torque, ca.SX.zeros(n))  # = dV_s / dxi
 
-    def _q_dq(self):
+    def _q_dq(self) -> tuple[ca.SX, ca.SX]:
         return self.chain.q, self.chain.dq
 
-    def _spring_terms(self):
+    def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         s_kin = 0.5 * ca.sumsqr(ca.sqrt(ca.DM(self.params.spring_inertia)) * self.dpsi)
         s_pot = 0.5 * self.K * (self.theta - self.psi) ** 2
         p_out = self.spring_torque * self.dpsi  # the spring's output end moves with psi (braked: no work)
         des = self.spring_torque * (self.u - self.dpsi)
         return s_kin, s_pot, p_out, des
 
-    def _motor_power_expr(self):
+    def _motor_power_expr(self) -> ca.SX:
         return self.spring_torque * self.u
 
-    def _flows(self):
-        out = {}
+    def _flows(self) -> dict[Mode | None, Flow]:
+        out: dict[Mode | None, Flow] = {}
         rhs = -(self.eta + self.tau_k)
         for mode in all_modes(self.n):
             C = ca.DM(mode.constraint_matrix())
@@ -91,11 +91,11 @@ class BsaSystem(System):
             )
         return out
 
-    def input_bounds(self):
+    def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         b = np.full(self.n, self.params.motor_velocity_max)
         return -b, b
 
-    def describe(self):
+    def describe(self) -> dict:
         return {**super().describe(), "bsa": as_dict(self.params)}
 
     @cached_property

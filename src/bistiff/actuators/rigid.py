@@ -12,6 +12,7 @@ import casadi as ca
 import numpy as np
 
 from bistiff.actuators.base import Flow, System
+from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
 from bistiff.params import ChainParams
 
@@ -32,27 +33,27 @@ class RigidSystem(System):
         self.state_names = tuple(f"q{i}" for i in idx)
         self.input_names = tuple(f"dq{i}" for i in idx)
 
-    def _q_dq(self):
+    def _q_dq(self) -> tuple[ca.SX, ca.SX]:
         # dq is the input; substitute it for the chain's dq symbol
         return self.chain.q, self.u
 
-    def _spring_terms(self):
+    def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         z = ca.SX.zeros(self.n)
         return ca.SX(0), z, z, z
 
-    def _motor_power_expr(self):
+    def _motor_power_expr(self) -> ca.SX:
         h = ca.substitute(self.chain.h_expr, self.chain.dq, self.u)
         return self.u * h
 
-    def _flows(self):
+    def _flows(self) -> dict[Mode | None, Flow]:
         f = sx_function("f_rigid", [self.x, self.u], [self.u], ["x", "u"], ["xdot"])
         g = sx_function("g_rigid", [self.x], [self.x, ca.SX.zeros(0, 1)], ["x"], ["x_plus", "Lam"])
         lam = sx_function("lam_rigid", [self.x, self.u], [ca.SX.zeros(0, 1)], ["x", "u"], ["lam"])
         return {None: Flow(mode=None, f=f, g=g, extra=lam)}
 
-    def input_bounds(self):
+    def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         b = np.full(self.n, self.motor_velocity_max)
         return -b, b
 
-    def describe(self):
+    def describe(self) -> dict:
         return {**super().describe(), "rigid": {"motor_velocity_max": self.motor_velocity_max}}

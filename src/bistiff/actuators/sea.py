@@ -9,6 +9,7 @@ import casadi as ca
 import numpy as np
 
 from bistiff.actuators.base import Flow, System
+from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
 from bistiff.params import ChainParams, SeaParams, as_dict
 
@@ -32,20 +33,20 @@ class SeaSystem(System):
         self.input_names = tuple(f"dtheta{i}" for i in idx)
         self.spring_torque = ca.DM(sea.stiffness) * (self.theta - self.chain.q)
 
-    def _q_dq(self):
+    def _q_dq(self) -> tuple[ca.SX, ca.SX]:
         return self.chain.q, self.chain.dq
 
-    def _spring_terms(self):
+    def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         defl = self.theta - self.chain.q
         s_pot = 0.5 * ca.DM(self.params.stiffness) * defl ** 2
         p_out = self.spring_torque * self.chain.dq
         des = self.spring_torque * (self.u - self.chain.dq)
         return ca.SX(0), s_pot, p_out, des
 
-    def _motor_power_expr(self):
+    def _motor_power_expr(self) -> ca.SX:
         return self.spring_torque * self.u
 
-    def _flows(self):
+    def _flows(self) -> dict[Mode | None, Flow]:
         ddq = ca.solve(self.chain.M_expr, self.spring_torque - self.chain.h_expr)
         xdot = ca.vertcat(self.u, self.chain.dq, ddq)
         f = sx_function("f_sea", [self.x, self.u], [xdot], ["x", "u"], ["xdot"])
@@ -53,9 +54,9 @@ class SeaSystem(System):
         lam = sx_function("lam_sea", [self.x, self.u], [ca.SX.zeros(0, 1)], ["x", "u"], ["lam"])
         return {None: Flow(mode=None, f=f, g=g, extra=lam)}
 
-    def input_bounds(self):
+    def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         b = np.full(self.n, self.params.motor_velocity_max)
         return -b, b
 
-    def describe(self):
+    def describe(self) -> dict:
         return {**super().describe(), "sea": as_dict(self.params)}

@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from bistiff.actuators.base import Flow, System
+from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
 from bistiff.params import ChainParams, VsaParams, as_dict
 
@@ -41,21 +42,21 @@ class VsaSystem(System):
         self.input_names = tuple([f"dtheta{i}" for i in idx] + [f"dk{i}" for i in idx])
         self.spring_torque = self.k * (self.theta - q)
 
-    def _q_dq(self):
+    def _q_dq(self) -> tuple[ca.SX, ca.SX]:
         return self.chain.q, self.chain.dq
 
-    def _spring_terms(self):
+    def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         defl = self.theta - self.chain.q
         s_pot = 0.5 * self.k * defl ** 2
         p_out = self.spring_torque * self.chain.dq
         des = 0.5 * self.u_k * defl ** 2 + self.spring_torque * (self.u_theta - self.chain.dq)
         return ca.SX(0), s_pot, p_out, des
 
-    def _motor_power_expr(self):
+    def _motor_power_expr(self) -> ca.SX:
         defl = self.theta - self.chain.q
         return self.spring_torque * self.u_theta + 0.5 * self.u_k * defl ** 2
 
-    def _flows(self):
+    def _flows(self) -> dict[Mode | None, Flow]:
         dq = self.chain.dq
         ddq = ca.solve(self.chain.M_expr, self.spring_torque - self.chain.h_expr)
         xdot = ca.vertcat(self.u_theta, self.u_k, dq, ddq)
@@ -64,19 +65,19 @@ class VsaSystem(System):
         lam = sx_function("lam_vsa", [self.x, self.u], [ca.SX.zeros(0, 1)], ["x", "u"], ["lam"])
         return {None: Flow(mode=None, f=f, g=g, extra=lam)}
 
-    def input_bounds(self):
+    def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         b = np.concatenate([np.full(self.n, self.params.motor_velocity_max),
                             np.full(self.n, self.params.stiffness_rate_max)])
         return -b, b
 
-    def state_bounds(self):
+    def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = super().state_bounds()
         lo[self.n:2 * self.n] = self.params.stiffness_min
         hi[self.n:2 * self.n] = self.params.stiffness_max
         return lo, hi
 
-    def free_initial_states(self):
+    def free_initial_states(self) -> tuple[int, ...]:
         return tuple(range(self.n, 2 * self.n))
 
-    def describe(self):
+    def describe(self) -> dict:
         return {**super().describe(), "vsa": as_dict(self.params)}

@@ -21,8 +21,9 @@ import numpy as np
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, OcpResult, solve
+from bistiff.ocp.problem import RelaxedClutches
 from bistiff.ocp.solve import bounds, nlp_solver, rollout_guess
-from bistiff.ocp.transcription import RelaxedClutches, transcription_for
+from bistiff.ocp.transcription import transcription_for
 
 __all__ = ["ContactImplicitResult", "contact_implicit"]
 
@@ -65,8 +66,9 @@ def contact_implicit(bsa: BsaSystem, t_f: float, *, intervals: int = 40, switch_
                         "v_tcp": float(tr.speed_fn(wk)), "max_fractional": float(np.max(np.minimum(c_val, 1 - c_val)))})
     n, h = bsa.n, t_f / intervals
     c_bin = np.round(c_val).astype(int)
-    modes = [Mode(tuple(Clutch.SEA if c_bin[i, j] else Clutch.DEC for i in range(n))).name for j in range(intervals)]
-    seq, counts = [], []
+    modes = [Mode(tuple(Clutch.SEA if c_bin[i, j] else Clutch.DEC for i in range(n))) for j in range(intervals)]
+    seq: list[Mode] = []
+    counts: list[int] = []
     for m in modes:
         if seq and seq[-1] == m:
             counts[-1] += 1
@@ -79,6 +81,7 @@ def contact_implicit(bsa: BsaSystem, t_f: float, *, intervals: int = 40, switch_
         pr = OcpProblem(system=bsa, t_f=t_f, objective=MaxTcpSpeed(), modes=tuple(seq),
                         durations=durations if len(seq) > 1 else None)
         polished = solve(pr, Collocation(intervals=polish_intervals), throw=False)
-    return ContactImplicitResult(sequence=tuple(seq), durations=durations, relaxed_v_tcp=history[-1]["v_tcp"],
+    return ContactImplicitResult(sequence=tuple(m.name for m in seq), durations=durations,
+                                 relaxed_v_tcp=history[-1]["v_tcp"],
                                  c=c_val, history=tuple(history), polished=polished,
                                  seconds=time.perf_counter() - t0)

@@ -20,6 +20,7 @@ from pathlib import Path
 from bistiff.discover.enumerate import CaseSpec, distinct_optima, sequences, solve_case
 from bistiff.experiments.config import ConfigError, parse
 from bistiff.experiments.io import RESULTS_MARKER, OutputRefused, check_replaceable, write_json
+from bistiff.hybrid.modes import Mode
 
 __all__ = ["discover"]
 
@@ -148,13 +149,13 @@ def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stag
 
         if progress:
             progress(f"discover: contact-implicit formulation, {contact_intervals} intervals ...")
-        r = run_ci(exp.system(), exp.t_f, intervals=contact_intervals, options=exp.ipopt,
+        r = run_ci(exp.bsa_system(), exp.t_f, intervals=contact_intervals, options=exp.ipopt,
                    polish_intervals=intervals_per_stage)
         ci = {"sequence": list(r.sequence), "durations": list(r.durations), "relaxed_v_tcp": r.relaxed_v_tcp,
               "homotopy": list(r.history), "seconds": r.seconds,
               "polished": None if r.polished is None else {
                   "status": r.polished.status, "v_tcp": r.polished.v_tcp,
-                  "durations": list(r.polished.durations), "mode_sequence": [m.name for m in r.polished.mode_sequence]}}
+                  "durations": list(r.polished.durations), "mode_sequence": [str(m) for m in r.polished.mode_sequence]}}
     summary = _write_outputs(out, exp, ranked, optima, ci)
     summary["enumeration_wall_seconds"] = enum_seconds
     summary["contact_implicit"] = ci
@@ -231,10 +232,11 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
         rows = r["controls"]
         times = np.array([rows[0]["t_start"]] + [c["t_end"] for c in rows])
         U = np.array([[c[f"u{i + 1}"] for i in range(system.nu)] for c in rows])
-        entries = []
-        for c in rows:
-            if not entries or entries[-1][1] != c["mode"]:
-                entries.append((c["t_start"], c["mode"]))
+        entries: list[tuple[float, Mode]] = []
+        for c in rows:  # the stored case file names its modes
+            mode = Mode.parse(c["mode"])
+            if not entries or entries[-1][1] != mode:
+                entries.append((c["t_start"], mode))
         tr = simulate(system, np.array(r["x0"]), Controls(times, U), Schedule(tuple(entries)), samples_per_interval=6)
         name = "-".join(m.replace("-", "") for m in r["sequence"])
         tr.to_csv(traj_dir / f"{name}.csv")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import bistiff as b
 from bistiff.hybrid.modes import Mode
@@ -74,10 +75,23 @@ class Experiment:
             self.__dict__["_system"] = cached
         return cached
 
-    def problem(self, system: b.System | None = None, **changes) -> OcpProblem:
+    def bsa_system(self) -> b.BsaSystem:
+        """The system, which must be a BSA (clutches), else ConfigError."""
+        system = self.system()
+        if not isinstance(system, b.BsaSystem):
+            raise ConfigError(f"actuator.kind = {self.kind!r}: this needs clutches (the bsa actuator)")
+        return system
+
+    def friction(self) -> FrictionSpec:
+        """The ``[simulate.friction]`` table, which must be there, else ConfigError."""
+        if self.simulate.friction is None:
+            raise ConfigError("simulate.friction: missing; add a [simulate.friction] table (torque_max, ...)")
+        return self.simulate.friction
+
+    def problem(self, system: b.System | None = None, **changes: Any) -> OcpProblem:
         """The OcpProblem of this experiment (``changes`` override fields, e.g. ``t_f=0.4``)."""
         system = self.system() if system is None else system
-        fields_ = dict(t_f=self.t_f, objective=self.objective, modes=self.modes or (None,),
+        fields_: dict[str, Any] = dict(t_f=self.t_f, objective=self.objective, modes=self.modes or (None,),
                        durations=self.durations, free_durations=self.free_durations,
                        min_duration=self.min_duration, t_f_bounds=self.t_f_bounds, state_bounds=self.state_bounds)
         fields_.update(changes)

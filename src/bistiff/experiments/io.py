@@ -5,10 +5,12 @@ from __future__ import annotations
 import json
 import shutil
 import tempfile
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
 __all__ = ["staged_dir", "write_json", "save_figure", "check_replaceable", "OutputRefused", "RESULTS_MARKER"]
 
@@ -56,11 +58,11 @@ def _clean(o):
     return o
 
 
-def write_json(path: Path, data) -> None:
+def write_json(path: Path, data: object) -> None:
     Path(path).write_text(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n")
 
 
-def save_figure(fig, stem: Path) -> list[Path]:
+def save_figure(fig: Figure, stem: Path) -> list[Path]:
     """Write a Figure as STEM.png and STEM.pdf."""
     paths = []
     for ext in ("png", "pdf"):
@@ -71,7 +73,7 @@ def save_figure(fig, stem: Path) -> list[Path]:
 
 
 @contextmanager
-def staged_dir(final: Path):
+def staged_dir(final: Path) -> Iterator[Path]:
     """Yield a temporary folder beside ``final``; on success it replaces ``final``, on any error or
     interruption it is removed and ``final`` is left as it was."""
     final = Path(final)

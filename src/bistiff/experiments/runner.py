@@ -141,6 +141,7 @@ def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule
         res = _solve(exp, system, progress)
         return res.controls(), res.schedule(), res.x0, res
     if spec.controls == "constant":
+        assert spec.constant is not None  # the loader requires it with controls = "constant"
         if len(spec.constant) != system.nu:
             raise ConfigError(f"simulate.constant has {len(spec.constant)} values: the {exp.kind} system takes "
                               f"{system.nu} inputs")
@@ -159,7 +160,7 @@ def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule
     if system.hybrid and (spec.switch_times is not None or schedule is None):
         if spec.switch_times is None:
             raise ConfigError("simulate.switch_times: needed with problem.modes when the controls have no modes")
-        schedule = Schedule(tuple(zip(spec.switch_times, exp.modes, strict=True)))
+        schedule = Schedule(tuple(zip(spec.switch_times, exp.modes or (), strict=True)))
     return controls, schedule, system.rest_state(), None
 
 
@@ -182,9 +183,11 @@ def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
         from bistiff.simulate.clutch_commands import ClutchCommands
         from bistiff.simulate.friction import simulate_friction
 
+        if schedule is None:
+            raise ConfigError("simulate.friction: needs a switching schedule (problem.modes with switch_times)")
         cmd = ClutchCommands.from_schedule(schedule, fr.clutch, advance=fr.advance)
         progress(f"{exp.name}: simulating the frictional clutch model ...")
-        tr = simulate_friction(FrictionModel(system), x0, controls, cmd, samples_per_interval=10)
+        tr = simulate_friction(FrictionModel(exp.bsa_system()), x0, controls, cmd, samples_per_interval=10)
         ideal = simulate(system, x0, controls, schedule, samples_per_interval=10)
         extra = {"friction_loss": tr.final("W_friction"), "v_tcp_ideal": ideal.final("v_tcp"),
                  "modes_visited": [{"mode": str(s.mode), "t_start": s.t_start, "t_end": s.t_end} for s in tr.segments]}

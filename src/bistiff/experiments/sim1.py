@@ -67,7 +67,7 @@ class ActuatorRun:
             "intervals": [s.N for s in r.stages], "strategy": list(r.history),
         }
         if r.stages[0].mode is not None:
-            out["mode_sequence"] = [m.name for m in r.mode_sequence]
+            out["mode_sequence"] = [str(m) for m in r.mode_sequence]
             out["switch_times"] = list(r.switch_times)
             out["durations"] = list(r.durations)
         return out
@@ -93,7 +93,11 @@ def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True) -> Ac
 def variant(exp: Experiment, *, stiffness: float | None = None, gravity: float | None = None) -> Experiment:
     """The same experiment with every joint's spring stiffness and/or the gravity changed."""
     chain = exp.chain if gravity is None else replace(exp.chain, gravity=gravity)
-    act = exp.actuator if stiffness is None else replace(exp.actuator, stiffness=(stiffness,) * exp.chain.n)
+    act = exp.actuator
+    if stiffness is not None:
+        if not isinstance(act, b.BsaParams | b.SeaParams):
+            raise ValueError(f"variant: the {exp.kind} actuator has no fixed spring stiffness")
+        act = replace(act, stiffness=(stiffness,) * exp.chain.n)
     return replace(exp, chain=chain, actuator=act)
 
 
@@ -150,8 +154,9 @@ def run(cfg: Sim1Config | None = None, progress: Callable[[str], None] = print) 
 def parameters(res: Sim1Result) -> dict:
     cfg, (bsa_exp, vsa_exp) = res.config, res.experiments
     return {
-        "config": {"t_f": bsa_exp.t_f, "stiffness": bsa_exp.actuator.stiffness[0], "gravity": bsa_exp.chain.gravity,
-                   "modes": [m.name for m in bsa_exp.modes], "bsa_intervals": list(bsa_exp.method.per_stage(2)),
+        "config": {"t_f": bsa_exp.t_f, "stiffness": bsa_exp.bsa_system().params.stiffness[0],
+                   "gravity": bsa_exp.chain.gravity, "modes": [m.name for m in bsa_exp.modes or ()],
+                   "bsa_intervals": list(bsa_exp.method.per_stage(2)),
                    "vsa_intervals": vsa_exp.method.per_stage(1)[0], "refinement": cfg.refinement,
                    "sensitivity": cfg.sensitivity, "sensitivity_stiffness": list(cfg.sensitivity_stiffness)},
         "ipopt": bsa_exp.ipopt.as_dict(),

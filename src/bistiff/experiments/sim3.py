@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from bistiff.experiments.config import Experiment, shipped
+from bistiff.experiments.config import ConfigError, Experiment, shipped
 from bistiff.experiments.io import save_figure, staged_dir, write_json
 from bistiff.experiments.provenance import provenance
 from bistiff.hybrid.friction import FrictionModel
+from bistiff.hybrid.modes import StickSet
 from bistiff.ocp import solve
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.clutch_commands import ClutchCommands
@@ -46,7 +47,7 @@ class Sim3Config:
 
     def record(self, exp: Experiment) -> dict:
         """The settings for summary.json."""
-        fr = exp.simulate.friction
+        fr = exp.friction()
         return {"advance": fr.advance, "torque_max": fr.clutch.torque_max, "t_separate": fr.clutch.t_separate,
                 "t_connect": fr.clutch.t_connect, "sweep_advance": list(self.sweep_advance),
                 "sweep_torque": list(self.sweep_torque), "sweep": self.sweep, "experiment": exp.source}
@@ -63,15 +64,21 @@ class Sim3Result:
     wall_seconds: float
 
 
-def bsa_controls(exp: Experiment, sim1_dir: Path | None, progress) -> tuple[Controls, Schedule, np.ndarray, str]:
+def bsa_controls(exp: Experiment, sim1_dir: Path | None,
+                 progress) -> tuple[Controls, Schedule, np.ndarray, str]:
     """Simulation 1's exported BSA controls if present (what an outside tool would read), else solve the
     experiment's problem (the same as Simulation 1's)."""
     if sim1_dir is not None and (sim1_dir / "bsa_controls.csv").exists():
         c, s = load_controls_csv(sim1_dir / "bsa_controls.csv")
-        return c, s, exp.system().rest_state(), str(sim1_dir / "bsa_controls.csv")
-    progress("sim3: no Simulation 1 controls on disk; solving Simulation 1 (BSA) first ...")
-    res = solve(exp.problem(), exp.method, exp.ipopt)
-    return res.controls(), res.schedule(), res.x0, "solved afresh"
+        source = str(sim1_dir / "bsa_controls.csv")
+        x0 = exp.system().rest_state()
+    else:
+        progress("sim3: no Simulation 1 controls on disk; solving Simulation 1 (BSA) first ...")
+        res = solve(exp.problem(), exp.method, exp.ipopt)
+        c, s, x0, source = res.controls(), res.schedule(), res.x0, "solved afresh"
+    if s is None:
+        raise ConfigError(f"{source}: the controls have no mode column (Simulation 3 needs the switching times)")
+    return c, s, x0, source
 
 
 def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
@@ -79,8 +86,8 @@ def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
     cfg = Sim3Config() if cfg is None else cfg
     t0 = time.perf_counter()
     exp = shipped(cfg.experiment)
-    fr = exp.simulate.friction
-    bsa = exp.system()
+    fr = exp.friction()
+    bsa = exp.bsa_system()
     controls, schedule, x0, source = bsa_controls(exp, sim1_dir, progress)
     ideal = simulate(bsa, x0, controls, schedule, samples_per_interval=10)
     model = FrictionModel(bsa)
@@ -106,7 +113,8 @@ def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
 
 
 def modes_visited(tr: Trajectory) -> list[dict]:
-    return [{"mode": str(s.mode), "table_ii": s.mode.table_ii, "t_start": s.t_start, "t_end": s.t_end}
+    return [{"mode": str(s.mode), "table_ii": s.mode.table_ii if isinstance(s.mode, StickSet) else None,
+             "t_start": s.t_start, "t_end": s.t_end}
             for s in tr.segments]
 
 
@@ -115,7 +123,7 @@ def summary(res: Sim3Result) -> dict:
     bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] + tr["W_friction"] - tr["E_projections"]
     return {
         "v_tcp": tr.final("v_tcp"), "v_tcp_ideal": ideal.final("v_tcp"),
-        "ratio": tr.final("v_tcp") / ideal.final("v_tcp"), "advance_seconds": res.experiment.simulate.friction.advance,
+        "ratio": tr.final("v_tcp") / ideal.final("v_tcp"), "advance_seconds": res.experiment.friction().advance,
         "friction_loss": tr.final("W_friction"), "modes_visited": modes_visited(tr),
         "events": [{"t": e.t, "kind": e.kind, "detail": e.detail} for e in tr.events],
         "E_p2_max": float(np.max(tr["E_spring_potential_2"])),

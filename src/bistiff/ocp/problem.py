@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, TypeAlias
 
 import numpy as np
 
@@ -15,16 +16,27 @@ from bistiff.hybrid.modes import Mode
 from bistiff.ocp.objectives import MaxTcpSpeed, MinEffort, Objective
 from bistiff.params import DURATION_RTOL, _check
 
-__all__ = ["OcpProblem", "MaxTcpSpeed", "MinEffort", "Collocation", "IpoptOptions", "check_timing", "MIN_DURATION"]
+__all__ = ["RelaxedClutches", "Stage", "OcpProblem", "MaxTcpSpeed", "MinEffort", "Collocation", "IpoptOptions",
+           "check_timing", "MIN_DURATION"]
 
 
-def _integer(label: str, value, low: int, high: int | None = None) -> None:
+def _integer(label: str, value: object, low: int, high: int | None = None) -> None:
     if isinstance(value, bool) or not isinstance(value, int):
         raise ValueError(f"{label} = {value!r}: must be an integer")
     if value < low:
         raise ValueError(f"{label} = {value}: must be >= {low}")
     if high is not None and value > high:
         raise ValueError(f"{label} = {value}: must be <= {high}")
+
+
+@dataclass(frozen=True)
+class RelaxedClutches:
+    """A stage whose clutch states the optimiser chooses (relaxed complementarity: ``bistiff.ocp.transcription``)."""
+
+    switch_penalty: float = 0.05  # weight of sum (c_{j+1} - c_j)^2 in the cost
+
+
+Stage: TypeAlias = Mode | None | RelaxedClutches  # what a stage of a multi-stage problem is in
 
 
 MAX_INTERVALS = 2000  # per stage
@@ -83,8 +95,8 @@ class IpoptOptions:
                 "ipopt.sb": "yes", "print_time": False, **{f"ipopt.{k}": v for k, v in self.extra.items()}}
 
 
-def check_timing(*, t_f: float, n_stages: int, durations=None, free_durations: bool = True,
-                 min_duration: float = MIN_DURATION, t_f_bounds=None) -> None:
+def check_timing(*, t_f: float, n_stages: int, durations: tuple[float, ...] | None = None, free_durations: bool = True,
+                 min_duration: float = MIN_DURATION, t_f_bounds: tuple[float, ...] | None = None) -> None:
     """Validate the horizon, stage durations and their bounds (ValueError naming the field, as in the
     experiment file's ``[problem]`` table)."""
     _check("problem", "t_f", t_f, low=0.0, unit="s")
@@ -124,7 +136,7 @@ class OcpProblem:
     system: System
     t_f: float
     objective: Objective
-    modes: tuple[Mode | None, ...] = (None,)
+    modes: tuple[Stage, ...] = (None,)
     x0: np.ndarray | None = None
     free_durations: bool = True
     durations: tuple[float, ...] | None = None
@@ -155,11 +167,16 @@ class OcpProblem:
             if not lo <= hi:
                 raise ValueError(f"state_bounds[{name!r}] = ({lo}, {hi}): need lo <= hi")
 
+    def rest_or_x0(self) -> np.ndarray:
+        """The initial state (``x0``, which ``__post_init__`` sets to the rest state when not given)."""
+        assert self.x0 is not None  # set in __post_init__
+        return self.x0
+
     @property
     def n_stages(self) -> int:
         return len(self.modes)
 
-    def with_(self, **changes) -> OcpProblem:
+    def with_(self, **changes: Any) -> OcpProblem:
         from dataclasses import replace
 
         return replace(self, **changes)

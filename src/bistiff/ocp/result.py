@@ -23,7 +23,7 @@ class StageSolution:
     X: np.ndarray  # (nx, N + 1) states at the interval boundaries
     Xc: np.ndarray  # (nx, N d) states at the collocation points
     U: np.ndarray  # (nu, N) controls, constant per interval
-    _tau: np.ndarray = field(default=None, repr=False)  # collocation points on [0, 1]
+    _tau: np.ndarray | None = field(default=None, repr=False)  # collocation points on [0, 1]
 
     @property
     def N(self) -> int:
@@ -33,7 +33,8 @@ class StageSolution:
     def grid(self) -> np.ndarray:
         return self.t_start + self.duration * np.arange(self.N + 1) / self.N
 
-    def sample_normalised(self, per_interval: int = 8, tau: np.ndarray | None = None):
+    def sample_normalised(self, per_interval: int = 8,
+                          tau: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """States from the collocation polynomials at normalised stage times s in [0, 1]:
         (s (K,), X (nx, K)). ``tau`` are the collocation points (default: from the stored Xc count)."""
         d = self.Xc.shape[1] // self.N
@@ -93,7 +94,7 @@ class OcpResult:
     def controls(self) -> Controls:
         """The optimised piecewise-constant controls on their grid, for replay."""
         times = [self.stages[0].t_start]
-        values = []
+        values: list[np.ndarray] = []
         for s in self.stages:
             grid = s.grid
             times.extend(grid[1:])
@@ -101,16 +102,17 @@ class OcpResult:
         return Controls(np.array(times), np.array(values))
 
     def schedule(self) -> Schedule | None:
-        if self.stages[0].mode is None:
+        modes = [s.mode for s in self.stages]
+        if any(m is None for m in modes):
             return None
-        return Schedule(tuple((s.t_start, s.mode) for s in self.stages))
+        return Schedule(tuple((s.t_start, m) for s, m in zip(self.stages, modes, strict=True) if m is not None))
 
     def control_rows(self) -> list[dict]:
         rows = []
         for s in self.stages:
             g = s.grid
             for j in range(s.N):
-                row = {"t_start": float(g[j]), "t_end": float(g[j + 1])}
+                row: dict[str, float | str] = {"t_start": float(g[j]), "t_end": float(g[j + 1])}
                 if s.mode is not None:
                     row["mode"] = s.mode.name
                 for i in range(s.U.shape[0]):

@@ -25,10 +25,11 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
+from bistiff.actuators.base import System
 from bistiff.hybrid.modes import Clutch, Mode
-from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
+from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem, RelaxedClutches
 from bistiff.ocp.result import OcpResult, SolveFailed, StageSolution
-from bistiff.ocp.transcription import RelaxedClutches, Transcription, transcription_for
+from bistiff.ocp.transcription import Transcription, transcription_for
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule
 
@@ -51,7 +52,7 @@ def nlp_solver(tr: Transcription, options: IpoptOptions) -> ca.Function:
     return tr.solvers[key]
 
 
-def default_guess_input(system) -> np.ndarray:
+def default_guess_input(system: System) -> np.ndarray:
     """Motors at their upper velocity bound, other inputs (stiffness rates) at zero."""
     _, hi = system.input_bounds()
     u = np.zeros(system.nu)
@@ -60,14 +61,14 @@ def default_guess_input(system) -> np.ndarray:
 
 
 def default_guess_x0(problem: OcpProblem) -> np.ndarray:
-    x0 = problem.x0.copy()
+    x0 = problem.rest_or_x0().copy()
     lo, hi = problem.system.state_bounds()
     for i in problem.system.free_initial_states():
         x0[i] = 0.5 * (lo[i] + hi[i])
     return x0
 
 
-def rollout_guess(tr: Transcription, problem: OcpProblem, durations) -> np.ndarray:
+def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...]) -> np.ndarray:
     """A dynamically consistent initial guess: simulate the guess controls stage by stage (with the
     jumps) and sample the states at the interval boundaries and collocation points."""
     system = problem.system
@@ -110,14 +111,15 @@ def _resample_guess(tr: Transcription, problem: OcpProblem, res: OcpResult, dura
     return tr.pack(stages)
 
 
-def bounds(tr: Transcription, problem: OcpProblem, durations=None, window: float = 0.0):
+def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] | None = None,
+           window: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Variable bounds: the initial state pinned (but for free components such as the VSA's k0), and
     with ``durations`` the step lengths pinned too, or with ``window`` > 0 kept within that relative
     distance of them (a trust region on the durations)."""
     lbw, ubw = tr.lbw.copy(), tr.ubw.copy()
     first_mode = problem.modes[0]
-    x0 = problem.x0 if isinstance(first_mode, RelaxedClutches) else \
-        np.asarray(problem.system.flow(first_mode).g(problem.x0)[0], float).ravel()
+    x0 = problem.rest_or_x0() if isinstance(first_mode, RelaxedClutches) else \
+        np.asarray(problem.system.flow(first_mode).g(problem.rest_or_x0())[0], float).ravel()
     first = tr.layouts[0].X.start
     free = set(problem.system.free_initial_states())
     for name, (lo, hi) in (problem.state_bounds or {}).items():
@@ -167,7 +169,8 @@ def _record(history: list[dict], step: str, r: dict, **extra) -> None:
 def _result(tr: Transcription, problem: OcpProblem, run: dict, history: list[dict]) -> OcpResult:
     stages, t = [], 0.0
     for mode, s in zip(problem.modes, tr.unpack(run["w"]), strict=True):
-        stages.append(StageSolution(mode=mode, t_start=t, duration=s["T"], X=s["X"], Xc=s["Xc"], U=s["U"],
+        stages.append(StageSolution(mode=None if isinstance(mode, RelaxedClutches) else mode, t_start=t,
+                                    duration=s["T"], X=s["X"], Xc=s["Xc"], U=s["U"],
                                     _tau=tr.tau))
         t += s["T"]
     sys = problem.system
@@ -257,11 +260,11 @@ def _free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProbl
 def scan_candidates(t_f: float, n_stages: int, min_duration: float, points: int = 9) -> list[tuple[float, ...]]:
     """Stage-duration candidates for the outer scan: for two stages, switching times at
     t_f (1..points)/(points+1); for more, the lattice of stage fractions in steps of 1/(n + 2)."""
+    out: list[tuple[float, ...]] = []
     if n_stages == 2:
         out = [(t_f * f, t_f * (1 - f)) for f in np.arange(1, points + 1) / (points + 1)]
     else:
         m = n_stages + 2
-        out = []
         for combo in itertools.product(range(1, m), repeat=n_stages - 1):
             last = m - sum(combo)
             if last >= 1:

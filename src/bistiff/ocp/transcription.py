@@ -1,18 +1,18 @@
 """Multi-stage direct collocation of a fixed mode sequence with free stage durations (Section III-A).
 
 Stage k (mode p_k, duration T_k, N_k intervals of length h_k = T_k / N_k) has, per interval j, the state at
-its start X[k][:, j], states at the d collocation points Xc[k][:, j d : (j+1) d] and a constant control
-U[k][:, j]. On the normalised interval tau in [0, 1] the state is the Lagrange polynomial through
+its start ``X[k][:, j]``, states at the d collocation points ``Xc[k][:, j d : (j+1) d]`` and a constant
+control ``U[k][:, j]``. On the normalised interval tau in [0, 1] the state is the Lagrange polynomial through
 (0, X) and (tau_c, Xc); with CasADi's collocation coefficients (C, D, B):
 
     [X, Xc] C = h f_p(Xc, U)           (defects at the collocation points)
     X[:, j+1] = [X, Xc] D              (continuity)
     X[k+1][:, 0] = g_{p_{k+1}}(X[k][:, N_k])   (the jump map into the next mode, eq. 7)
 
-Stage k's step length is a decision variable per interval, h[k][j], chained equal (h[k][j+1] = h[k][j]),
-and sum_k N_k h[k][0] = t_f. A single duration variable per stage would put one dense column into the
-KKT matrix; the chain keeps it banded. Fixed durations are the same NLP with the step lengths' bounds
-pinned (lbx = ubx), so one NLP serves fixed, free and scanned durations alike.
+Stage k's step length is a decision variable per interval, ``h[k][j]``, chained equal
+(``h[k][j+1] = h[k][j]``), and ``sum_k N_k h[k][0] = t_f``. A single duration variable per stage would
+put one dense column into the KKT matrix; the chain keeps it banded. Fixed durations are the same NLP with
+the step lengths' bounds pinned (lbx = ubx), so one NLP serves fixed, free and scanned durations alike.
 
 A stage may instead have relaxed clutches (``RelaxedClutches``, contact-implicit optimisation): the
 clutch variables c (n x N, in [0, 1], constant per interval) are decision variables, the flow and reset
@@ -29,26 +29,16 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from bistiff.actuators.base import System
-from bistiff.hybrid.modes import Mode
 from bistiff.ocp.objectives import Measures, Objective
-from bistiff.ocp.problem import Collocation
+from bistiff.ocp.problem import Collocation, RelaxedClutches, Stage
 
 __all__ = ["Transcription", "transcription_for", "RelaxedClutches", "clear_cache"]
-
-
-@dataclass(frozen=True)
-class RelaxedClutches:
-    """A stage whose clutch states the optimiser chooses (relaxed complementarity, see the module doc)."""
-
-    switch_penalty: float = 0.05  # weight of sum (c_{j+1} - c_j)^2 in the cost
-
-
-Stage = Mode | None | RelaxedClutches
 
 
 @dataclass(frozen=True)
@@ -135,8 +125,13 @@ class Transcription:
         lo_u, hi_u = s.input_bounds()
         lo_x, hi_x = s.state_bounds()
         u_scale = np.where(np.isfinite(hi_u), np.maximum(np.abs(lo_u), np.abs(hi_u)), 1.0)
-        layouts, durations, chains, relaxed = [], [], [], []
-        effort, penalty, prev_end = 0, 0, None
+        layouts: list[StageLayout] = []
+        durations: list[Any] = []
+        chains: list[Any] = []
+        relaxed: list[tuple[Any, Any]] = []
+        effort: Any = 0
+        penalty: Any = 0
+        prev_end: Any = None
         for k, (mode, N) in enumerate(zip(self.modes, Ns, strict=True)):
             h = ca.MX.sym(f"h{k}", 1, N)
             sh = b.var(h, self.min_duration / N, np.inf)
@@ -147,24 +142,27 @@ class Transcription:
                 ca.MX.sym(f"U{k}", self.nu, N)
             sX, sXc = b.var(X, lo_x[:, None], hi_x[:, None]), b.var(Xc, lo_x[:, None], hi_x[:, None])
             sU = b.var(U, lo_u[:, None], hi_u[:, None])
-            is_relaxed = isinstance(mode, RelaxedClutches)
-            Cv = ca.MX.sym(f"C{k}", s.n, N) if is_relaxed else None
-            sC = b.var(Cv, 0.0, 1.0) if is_relaxed else None
-            layouts.append(StageLayout(N=N, h=sh, X=sX, Xc=sXc, U=sU, C=sC))
-            F = self._interval_function(mode, u_scale).map(N)
-            defects, x_end, q = F(X[:, :N], Xc, U, h, *([Cv] if is_relaxed else []))
-            b.con(defects)
-            if is_relaxed:  # reset into each interval's constraint at its start
-                resets = s.relaxed.g.map(N - 1)(x_end[:, :N - 1], Cv[:, 1:])[0] if N > 1 else ca.MX(self.nx, 0)
+            if isinstance(mode, RelaxedClutches):
+                rel = _relaxed_flow(s)
+                Cv = ca.MX.sym(f"C{k}", s.n, N)
+                layouts.append(StageLayout(N=N, h=sh, X=sX, Xc=sXc, U=sU, C=b.var(Cv, 0.0, 1.0)))
+                defects, x_end, q = self._interval_function(mode, u_scale).map(N)(X[:, :N], Xc, U, h, Cv)
+                b.con(defects)
+                # reset into each interval's constraint at its start
+                resets = rel.g.map(N - 1)(x_end[:, :N - 1], Cv[:, 1:])[0] if N > 1 else ca.MX(self.nx, 0)
                 b.con(ca.horzcat(X[:, 1:N] - resets, X[:, N] - x_end[:, N - 1]))
                 penalty = penalty + mode.switch_penalty * ca.sumsqr(Cv[:, 1:] - Cv[:, :-1])
                 relaxed.append((Cv, p_eps[len(relaxed)]))
+                jump_in = None if prev_end is None else rel.g(prev_end, Cv[:, 0])[0]
             else:
+                layouts.append(StageLayout(N=N, h=sh, X=sX, Xc=sXc, U=sU))
+                defects, x_end, q = self._interval_function(mode, u_scale).map(N)(X[:, :N], Xc, U, h)
+                b.con(defects)
                 b.con(X[:, 1:] - x_end)
+                jump_in = None if prev_end is None else s.flow(mode).g(prev_end)[0]
             effort = effort + ca.sum2(q)
-            if prev_end is not None:
-                jump = s.relaxed.g if is_relaxed else s.flow(mode).g
-                b.con(X[:, 0] - (jump(prev_end, Cv[:, 0]) if is_relaxed else jump(prev_end))[0])
+            if jump_in is not None:
+                b.con(X[:, 0] - jump_in)
             prev_end = X[:, N]
         self.layouts = layouts
         return effort, penalty, prev_end, durations, chains, relaxed
@@ -173,8 +171,9 @@ class Transcription:
         """One interval: (X0, Xc, U, h[, c]) -> (defects (nx x d), X_end, effort)."""
         s, nx, nu, d = self.system, self.nx, self.nu, self.d
         X0, Xc, U, h = ca.SX.sym("X0", nx), ca.SX.sym("Xc", nx, d), ca.SX.sym("U", nu), ca.SX.sym("h")
-        extra = [ca.SX.sym("c", s.n)] if isinstance(mode, RelaxedClutches) else []
-        f = s.relaxed.f if extra else s.flow(mode).f
+        relaxed = isinstance(mode, RelaxedClutches)
+        extra = [ca.SX.sym("c", s.n)] if relaxed else []
+        f = _relaxed_flow(s).f if relaxed else s.flow(mode).f  # type: ignore[arg-type]
         Z = ca.horzcat(X0, Xc)
         dZ = Z @ ca.DM(self.C)
         defects = ca.horzcat(*[dZ[:, c] - h * f(Xc[:, c], U, *extra) for c in range(d)])
@@ -205,6 +204,14 @@ class Transcription:
             if L.C is not None:
                 w[L.C] = np.asarray(st.get("C", np.full((self.system.n, L.N), 0.5))).ravel(order="F")
         return w
+
+
+def _relaxed_flow(system: System):
+    """The system's flow with relaxed clutches (``BsaSystem.relaxed``), or ValueError."""
+    rel = getattr(system, "relaxed", None)
+    if rel is None:
+        raise ValueError(f"RelaxedClutches: the {system.kind} system has no clutches to relax")
+    return rel
 
 
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

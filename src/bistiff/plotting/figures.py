@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 from bistiff.actuators.base import System
-from bistiff.hybrid.modes import Clutch
+from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp.result import OcpResult
 from bistiff.plotting.style import JOINT_COLORS, NEG, POS, figure, finish
 from bistiff.simulate.trajectory import Trajectory
@@ -13,7 +15,8 @@ from bistiff.simulate.trajectory import Trajectory
 __all__ = ["fig_bsa", "fig_vsa", "fig_power", "fig_work", "fig_sketch", "plot_energies"]
 
 
-def _controls(ax, res: OcpResult, names, scale=1.0, unit="rad/s", label="motor velocity"):
+def _controls(ax: Axes, res: OcpResult, names: list[str], scale: float = 1.0, unit: str = "rad/s",
+              label: str = "motor velocity") -> None:
     c = res.controls()
     for i, nm in enumerate(names):
         ax.step(c.times, np.append(c.values[:, i], c.values[-1, i]) * scale, where="post",
@@ -21,13 +24,13 @@ def _controls(ax, res: OcpResult, names, scale=1.0, unit="rad/s", label="motor v
     finish(ax, f"{label} [{unit}]")
 
 
-def _switch_lines(axes, res: OcpResult):
+def _switch_lines(axes: np.ndarray, res: OcpResult) -> None:
     for t in res.switch_times:
         for ax in axes:
             ax.axvline(t, color="k", ls=":", lw=1)
 
 
-def plot_energies(ax, tr: Trajectory, n: int, *, title_prefix: str = ""):
+def plot_energies(ax: Axes, tr: Trajectory, n: int, *, title_prefix: str = "") -> None:
     ax.plot(tr.t, tr["E_link_kinetic"] + tr["E_spring_kinetic"], color="k", label="$E_k$ (kinetic)")
     for i in range(n):
         ax.plot(tr.t, tr[f"E_spring_potential_{i + 1}"], color=JOINT_COLORS[i % len(JOINT_COLORS)], ls="--",
@@ -37,13 +40,13 @@ def plot_energies(ax, tr: Trajectory, n: int, *, title_prefix: str = ""):
     finish(ax, "energy [J]")
 
 
-def fig_bsa(res: OcpResult, tr: Trajectory, system: System):
+def fig_bsa(res: OcpResult, tr: Trajectory, system: System) -> Figure:
     """Fig. 7: motor velocities, clutch modes, energies."""
     fig, axes = figure(3)
     a0, a1, a2 = axes[:, 0]
     _controls(a0, res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)])
     for i in range(system.n):  # joint i's clutch steps between 2 i (DEC) and 2 i + 1 (SEA): evenly spaced ticks
-        state = np.array([1.0 if m.clutches[i] is Clutch.SEA else 0.0 for m in tr.mode])
+        state = np.array([1.0 if isinstance(m, Mode) and m.clutches[i] is Clutch.SEA else 0.0 for m in tr.mode])
         a1.step(tr.t, state + 2 * i, where="post", color=JOINT_COLORS[i % len(JOINT_COLORS)])
     a1.set_yticks([y + 2 * i for i in range(system.n) for y in (0, 1)],
                   [f"{lab} {i + 1}" for i in range(system.n) for lab in ("DEC", "SEA")], fontsize=8)
@@ -58,7 +61,7 @@ def fig_bsa(res: OcpResult, tr: Trajectory, system: System):
     return fig
 
 
-def fig_vsa(res: OcpResult, tr: Trajectory, system: System):
+def fig_vsa(res: OcpResult, tr: Trajectory, system: System) -> Figure:
     """Fig. 8: motor velocities, stiffness, energies."""
     fig, axes = figure(3)
     a0, a1, a2 = axes[:, 0]
@@ -72,7 +75,7 @@ def fig_vsa(res: OcpResult, tr: Trajectory, system: System):
     return fig
 
 
-def fig_power(trajs: dict[str, Trajectory], n: int):
+def fig_power(trajs: dict[str, Trajectory], n: int) -> Figure:
     """Fig. 9: power into each spring, positive (green) and negative (red) areas shaded."""
     fig, axes = figure(n, len(trajs), width=4.2 * len(trajs), sharex=False)
     for c, (label, tr) in enumerate(trajs.items()):
@@ -89,7 +92,7 @@ def fig_power(trajs: dict[str, Trajectory], n: int):
     return fig
 
 
-def fig_work(works: dict[str, dict], n: int):
+def fig_work(works: dict[str, dict], n: int) -> Figure:
     """Fig. 10: positive, negative and net work per actuator."""
     fig, axes = figure(1, 1, width=6.0, height=3.2)
     ax = axes[0, 0]
@@ -114,7 +117,7 @@ def fig_work(works: dict[str, dict], n: int):
     return fig
 
 
-def fig_sketch(items: dict[str, tuple[Trajectory, System]], frames: int = 12):
+def fig_sketch(items: dict[str, tuple[Trajectory, System]], frames: int = 12) -> Figure:
     """Fig. 11: line sketch of the motion, links drawn at evenly spaced times (light: early, dark: late)."""
     fig, axes = figure(1, len(items), width=4.0 * len(items), height=4.0, sharex=False)
     for c, (label, (tr, system)) in enumerate(items.items()):

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.figure import Figure
 
+from bistiff.hybrid.modes import StickSet
 from bistiff.plotting.style import JOINT_COLORS, figure, finish
 from bistiff.simulate.trajectory import Trajectory
 
@@ -12,7 +14,7 @@ __all__ = ["fig_friction", "fig_transition_graph", "fig_sweep"]
 CLUTCH_COLORS = ("#1f77b4", "#aec7e8", "#d62728", "#ff9896")
 
 
-def fig_friction(tr: Trajectory, ideal: Trajectory):
+def fig_friction(tr: Trajectory, ideal: Trajectory) -> Figure:
     """Fig. 13: motor and spring velocities, link velocities, energies, clutch torques."""
     fig, axes = figure(4, height=2.0)
     a0, a1, a2, a3 = axes[:, 0]
@@ -43,13 +45,13 @@ def fig_friction(tr: Trajectory, ideal: Trajectory):
     return fig
 
 
-def fig_transition_graph(tr: Trajectory):
+def fig_transition_graph(tr: Trajectory) -> Figure:
     """Fig. 14: the friction modes visited, in order, with the transition times."""
     segs = list(tr.segments)
     fig, axes = figure(1, 1, width=max(6.0, 1.9 * len(segs)), height=2.4)
     ax = axes[0, 0]
     for k, s in enumerate(segs):
-        idx = s.mode.table_ii
+        idx = s.mode.table_ii if isinstance(s.mode, StickSet) else None
         label = f"$I_s$ = {s.mode}" + (f"\n(Table II: {idx})" if idx else "\n(not in Table II)")
         ax.text(k, 0, label, ha="center", va="center", fontsize=9,
                 bbox={"boxstyle": "round", "fc": "#e8f0fe" if idx else "#fde8e8", "ec": "k"})
@@ -63,7 +65,7 @@ def fig_transition_graph(tr: Trajectory):
     return fig
 
 
-def fig_sweep(sweep: list[dict]):
+def fig_sweep(sweep: list[dict]) -> Figure:
     adv = sorted({r["advance_seconds"] for r in sweep})
     tq = sorted({r["torque_max"] for r in sweep})
     Z = np.full((len(tq), len(adv)), np.nan)

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import matplotlib as mpl
 import numpy as np
+from matplotlib.figure import Figure
 
 from bistiff.plotting.style import figure, finish
 
 __all__ = ["fig_energies"]
 
 
-def fig_energies(cases, label: str):
+def fig_energies(cases: list, label: str) -> Figure:
     fig, axes = figure(1, 1, width=7.0, height=3.6)
     ax = axes[0, 0]
     cmap = mpl.colors.LinearSegmentedColormap.from_list("gb", ["#2ca02c", "#1f3bb4"])

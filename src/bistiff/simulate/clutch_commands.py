@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +26,7 @@ class ClutchCommands:
     def capacity(self, t: float) -> np.ndarray:
         return np.array([np.interp(t, ts, vs) for ts, vs in zip(self.times, self.values, strict=True)])
 
-    def linear_on(self, a: float, b: float):
+    def linear_on(self, a: float, b: float) -> Callable[[float], np.ndarray]:
         """Capacities as a fast callable valid on [a, b], a segment with no breakpoint inside (linear there)."""
         m_a, m_b = self.capacity(a), self.capacity(b)
         slope = (m_b - m_a) / (b - a) if b > a else np.zeros_like(m_a)

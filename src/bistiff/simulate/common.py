@@ -8,6 +8,7 @@ import casadi as ca
 import numpy as np
 
 from bistiff.actuators.base import System
+from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
 from bistiff.simulate.fast import FastFunction
 
@@ -40,7 +41,7 @@ class Numeric:
         self._flows: dict = {}
         self._jumps: dict = {}
 
-    def flow_with_work(self, mode) -> FastFunction:
+    def flow_with_work(self, mode: Mode | None) -> FastFunction:
         """(x, u) -> [xdot; quadratures] for a mode. The quadratures, integrated with the state, are the
         total motor work and, per actuator, the positive and negative parts of its power (``WORK_COLUMNS``)."""
         if mode not in self._flows:
@@ -57,7 +58,7 @@ class Numeric:
         n = self.system.n
         return ("W_motor",) + tuple(f"W_pos{i + 1}" for i in range(n)) + tuple(f"W_neg{i + 1}" for i in range(n))
 
-    def jump(self, mode) -> FastFunction:
+    def jump(self, mode: Mode | None) -> FastFunction:
         if mode not in self._jumps:
             self._jumps[mode] = FastFunction(self.system.flow(mode).g)
         return self._jumps[mode]

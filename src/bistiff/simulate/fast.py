@@ -20,9 +20,9 @@ class FastFunction:
                 raise ValueError(f"{f.name()}: output {i} is sparse; FastFunction needs dense outputs")
         self._buf, self._eval = f.buffer()
         for i, a in enumerate(self._args):
-            self._buf.set_arg(i, memoryview(a))
+            self._buf.set_arg(i, memoryview(a))  # type: ignore[arg-type]  # numpy buffers
         for i, r in enumerate(self._res):
-            self._buf.set_res(i, memoryview(r))
+            self._buf.set_res(i, memoryview(r))  # type: ignore[arg-type]
 
     def __call__(self, *args) -> list[np.ndarray]:
         for dst, src in zip(self._args, args, strict=True):

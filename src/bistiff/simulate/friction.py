@@ -235,8 +235,14 @@ class _Recorder:
 
     def __init__(self, t0: float, dt: float):
         self.t0, self.dt = t0, dt
-        self.T, self.X, self.U, self.WS, self.CAP = [], [], [], [], []
-        self.labels, self.masks, self.dirs = [], [], []
+        self.T: list[np.ndarray] = []
+        self.X: list[np.ndarray] = []
+        self.U: list[np.ndarray] = []
+        self.WS: list[np.ndarray] = []
+        self.CAP: list[np.ndarray] = []
+        self.labels: list[StickSet] = []
+        self.masks: list[int] = []
+        self.dirs: list[np.ndarray] = []
         self.segments: list[Segment] = []
 
     def add(self, t, t_stop, z0, sol, mask, s, label: StickSet, seg: _Segment) -> None:
@@ -292,10 +298,10 @@ class _Evaluator:
 
     def __init__(self, f: FastFunction, u_of, capacity, s):
         self.f, self.u_of, self.capacity, self.s = f, u_of, capacity, s
-        self._key = None
-        self._val = None
-        self._cap_t = None
-        self._cap = None
+        self._key: tuple | None = None
+        self._val: list = []
+        self._cap_t: float | None = None
+        self._cap: np.ndarray | None = None
 
     def cap(self, t):
         if t != self._cap_t:

@@ -9,11 +9,15 @@ sum(impact losses) can be checked on the output.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
 from bistiff.actuators.base import System
 from bistiff.errors import IntegrationError
+from bistiff.hybrid.modes import Mode
 from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for, numeric
 from bistiff.simulate.inputs import Controls, Schedule
 from bistiff.simulate.trajectory import Event, Segment, Trajectory
@@ -21,7 +25,7 @@ from bistiff.simulate.trajectory import Event, Segment, Trajectory
 __all__ = ["simulate"]
 
 
-def simulate(system: System, x0, controls: Controls, schedule: Schedule | None = None, *,
+def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedule | None = None, *,
              t_end: float | None = None, samples_per_interval: int = 8,
              rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL) -> Trajectory:
     """Simulate ``system`` from ``x0`` under ``controls`` and a switching ``schedule``.
@@ -82,7 +86,8 @@ def simulate(system: System, x0, controls: Controls, schedule: Schedule | None =
     return _trajectory(system, nm, ts, xs, us, ws, modes, segments, events, rtol=rtol, atol=atol)
 
 
-def _checked(system: System, x0, controls: Controls, schedule: Schedule | None, t0: float, t_end: float):
+def _checked(system: System, x0: ArrayLike, controls: Controls, schedule: Schedule | None, t0: float,
+             t_end: float) -> tuple[np.ndarray, list[tuple[float, Mode | None]]]:
     """The initial state as an array and the switches [(t, mode), ...], or ValueError naming the problem."""
     if not t_end > t0:
         raise ValueError(f"t_end = {t_end}: must be > the first control time {t0}")
@@ -97,7 +102,7 @@ def _checked(system: System, x0, controls: Controls, schedule: Schedule | None, 
             system.flow(m)  # validates the mode against the system
             if not t0 <= t <= t_end:
                 raise ValueError(f"switching time {t} lies outside [{t0}, {t_end}]")
-        switches = list(schedule.entries)
+        switches: list[tuple[float, Mode | None]] = list(schedule.entries)
     else:
         if schedule is not None and len(schedule.entries) > 1:
             raise ValueError(f"the {system.kind} system has no clutches to switch")
@@ -111,7 +116,8 @@ def _checked(system: System, x0, controls: Controls, schedule: Schedule | None, 
     return x, switches
 
 
-def _trajectory(system, nm, ts, xs, us, ws, modes, segments, events, **meta) -> Trajectory:
+def _trajectory(system: System, nm: Any, ts: list, xs: list, us: list, ws: list, modes: list, segments: list,
+                events: list, **meta: Any) -> Trajectory:
     """The samples of every interval as one Trajectory with named columns, work and impact losses."""
     t = np.concatenate(ts)
     X, U = np.vstack(xs), np.vstack(us)
@@ -129,7 +135,7 @@ def _trajectory(system, nm, ts, xs, us, ws, modes, segments, events, **meta) -> 
                       events=tuple(events), meta={"system": system.kind, **meta})
 
 
-def _apply_jump(nm, mode, x):
+def _apply_jump(nm: Any, mode: Mode | None, x: np.ndarray) -> np.ndarray:
     return nm.jump(mode)(x)[0]
 
 

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bistiff.hybrid.modes import Mode
 
@@ -39,7 +42,7 @@ class Controls:
         object.__setattr__(self, "values", v)
 
     @classmethod
-    def constant(cls, value, t_end: float, t_start: float = 0.0) -> Controls:
+    def constant(cls, value: ArrayLike, t_end: float, t_start: float = 0.0) -> Controls:
         return cls(np.array([t_start, t_end]), np.atleast_2d(np.asarray(value, float)))
 
     @property
@@ -62,7 +65,7 @@ class Controls:
         k = int(np.searchsorted(self.times, t, side="right")) - 1
         return min(max(k, 0), self.times.size - 2)
 
-    def on_interval(self, k: int):
+    def on_interval(self, k: int) -> Callable[[float], np.ndarray]:
         """Callable u(t) valid on interval k (no discontinuity inside)."""
         if self.hold == "constant":
             val = self.values[k]
@@ -94,8 +97,9 @@ class Schedule:
         object.__setattr__(self, "entries", entries)
 
     @classmethod
-    def of(cls, *entries) -> Schedule:
-        return cls(tuple(entries))
+    def of(cls, *entries: tuple[float, Mode | str]) -> Schedule:
+        """A schedule from (time, mode or mode name) pairs."""
+        return cls(tuple((t, m if isinstance(m, Mode) else Mode.parse(m)) for t, m in entries))
 
     @property
     def modes(self) -> tuple[Mode, ...]:
@@ -106,7 +110,7 @@ class Schedule:
         return tuple(t for t, _ in self.entries)
 
 
-def load_controls_csv(path) -> tuple[Controls, Schedule | None]:
+def load_controls_csv(path: str | Path) -> tuple[Controls, Schedule | None]:
     """Read a controls file as written by ``OcpResult.write_controls_csv``
     (columns t_start, t_end[, mode], u1..um): the piecewise-constant controls and, with a mode column,
     the switching schedule (a new entry wherever the mode changes)."""
@@ -125,9 +129,13 @@ def load_controls_csv(path) -> tuple[Controls, Schedule | None]:
         raise ValueError(f"{path}: malformed controls file ({exc})") from None
     schedule = None
     if "mode" in rows[0]:
-        entries = []
-        for r in rows:
-            if not entries or entries[-1][1] != r["mode"]:
-                entries.append((float(r["t_start"]), r["mode"]))
+        entries: list[tuple[float, Mode]] = []
+        try:
+            for r in rows:
+                mode = Mode.parse(r["mode"])
+                if not entries or entries[-1][1] != mode:
+                    entries.append((float(r["t_start"]), mode))
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
         schedule = Schedule(tuple(entries))
     return Controls(np.array(times), np.array(values)), schedule

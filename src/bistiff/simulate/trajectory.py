@@ -14,7 +14,7 @@ from bistiff.hybrid.modes import Mode
 __all__ = ["Trajectory", "Segment", "Event", "Label", "label_name"]
 
 
-def label_name(label) -> str:
+def label_name(label: Label) -> str:
     """How a mode or stick set is written in files ("" for none)."""
     return "" if label is None else str(label)
 

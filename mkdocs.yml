@@ -1,0 +1,34 @@
+site_name: bistiff
+site_description: Hybrid models, simulation and optimal control of robots with clutched elastic joints
+docs_dir: docs
+site_dir: build/site
+strict: true
+nav:
+  - Home: index.md
+  - Experiment files: experiment-files.md
+  - Optimal control: ocp.md
+  - Mode-sequence discovery: discovery.md
+  - Results against the paper: results.md
+  - Benchmarks: benchmarks.md
+  - API reference:
+      - Parameters and systems: api/systems.md
+      - Optimal control: api/ocp.md
+      - Simulation: api/simulate.md
+      - Experiments: api/experiments.md
+      - Errors: api/errors.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            filters: ["!^_"]
+markdown_extensions:
+  - tables
+  - toc:
+      permalink: true
