@@ -25,8 +25,10 @@ __version__ = "0.1.0"
 
 
 def clear_caches() -> None:
-    """Drop the Ipopt solvers and numeric functions built for systems. They are also freed with their
-    system (weak references); this frees them while the systems live on."""
+    """Drop the Ipopt solvers and numeric functions built for systems.
+
+    They are also freed with their system (weak references); this frees them while the systems live on.
+    """
     from bistiff.ocp import transcription
     from bistiff.simulate import common
 

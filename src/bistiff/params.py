@@ -182,8 +182,10 @@ class ClutchParams:
 
 
 def paper_chain(*, gravity: float | None = None) -> ChainParams:
-    """The double pendulum of Table III (centres of mass at mid-link: an assumption); ``gravity`` in m/s^2
-    (default: ChainParams' 9.81)."""
+    """The double pendulum of Table III (centres of mass at mid-link.
+
+    An assumption); ``gravity`` in m/s^2 (default: ChainParams' 9.81).
+    """
     links = (LinkParams(mass=5.0, length=0.34, inertia=0.0453), LinkParams(mass=4.6, length=0.34, inertia=0.0492))
     return ChainParams(links=links) if gravity is None else ChainParams(links=links, gravity=gravity)
 

@@ -68,15 +68,18 @@ class System:
 
     @property
     def hybrid(self) -> bool:
+        """Whether the system has clutch modes (a BSA) or a single flow."""
         return self.modes[0] is not None
 
     # --- shared ----------------------------------------------------------------------------------
     @property
     def nx(self) -> int:
+        """Number of states."""
         return self.x.shape[0]
 
     @property
     def nu(self) -> int:
+        """Number of inputs."""
         return self.u.shape[0]
 
     def index(self, name: str) -> int:
@@ -95,10 +98,12 @@ class System:
 
     @cached_property
     def flows(self) -> dict[Mode | None, Flow]:
+        """The Flow of every mode, built once."""
         return self._flows()
 
     @property
     def modes(self) -> tuple[Mode | None, ...]:
+        """The system's modes (``(None,)`` without clutches)."""
         return tuple(self.flows)
 
     def flow(self, mode: Mode | str | None = None) -> Flow:
@@ -112,11 +117,13 @@ class System:
 
     @cached_property
     def energy_names(self) -> tuple[str, ...]:
+        """Names of the ``energy`` outputs, in order."""
         return ("link_kinetic", "spring_kinetic", "gravity_potential") + tuple(
             f"spring_potential_{i + 1}" for i in range(self.n))
 
     @cached_property
     def energy(self) -> ca.Function:
+        """``(x, u) -> E`` (n + 3,): link kinetic, spring kinetic, gravity potential, spring potentials (J)."""
         q, dq = self._q_dq()
         e_kin, e_grav = self.chain.energy(q, dq)
         s_kin, s_pot, _, _ = self._spring_terms()
@@ -129,16 +136,19 @@ class System:
 
     @cached_property
     def motor_power(self) -> ca.Function:
+        """``(x, u) -> P`` (n,): power each actuator's motor(s) put into the system (W)."""
         return sx_function("motor_power", [self.x, self.u], [self._motor_power_expr()], ["x", "u"], ["P"])
 
     @cached_property
     def spring_power(self) -> ca.Function:
+        """``(x, u) -> (P_out, dE_s, P_in)``, each (n,): spring output power, stored-energy rate, input (W)."""
         _, _, p_out, des = self._spring_terms()
         return sx_function("spring_power", [self.x, self.u], [p_out, des, p_out + des],
                            ["x", "u"], ["P_out", "dE_s", "P_in"])
 
     @cached_property
     def tcp(self) -> ca.Function:
+        """``(x, u) -> (p (2,), v (2,), speed)``: TCP position (m), velocity (m/s) and speed (m/s)."""
         q, dq = self._q_dq()
         p, _ = self.chain.tcp(q)
         v, speed = self.chain.tcp_velocity(q, dq)
@@ -146,10 +156,12 @@ class System:
 
     @cached_property
     def link_angles(self) -> ca.Function:
+        """``(x, u) -> (q (n,), dq (n,))``: link angles (rad) and rates (rad/s)."""
         q, dq = self._q_dq()
         return sx_function("link_angles", [self.x, self.u], [q, dq], ["x", "u"], ["q", "dq"])
 
     def tcp_speed(self, x: ArrayLike, u: ArrayLike | None = None) -> float:
+        """TCP speed (m/s) at a numeric state (and input, for systems whose link rates are inputs)."""
         return float(self.tcp(x=x, u=self._u0() if u is None else u)["speed"])
 
     def _u0(self) -> np.ndarray:
@@ -160,9 +172,11 @@ class System:
         return np.zeros(self.nx)
 
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper input bounds, each (nu,)."""
         raise NotImplementedError
 
     def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper state bounds, each (nx,) (infinite where unbounded)."""
         return np.full(self.nx, -np.inf), np.full(self.nx, np.inf)
 
     def free_initial_states(self) -> tuple[int, ...]:

@@ -92,17 +92,21 @@ class BsaSystem(System):
         return out
 
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Motor velocity bounds, each (n,) in rad/s."""
         b = np.full(self.n, self.params.motor_velocity_max)
         return -b, b
 
     def describe(self) -> dict:
+        """Parameters, for provenance."""
         return {**super().describe(), "bsa": as_dict(self.params)}
 
     @cached_property
     def relaxed(self) -> Flow:
-        """The clutches as continuous variables c in [0, 1]^n (contact-implicit optimisation): joint i's
-        constraint row is e_i^T dxi - c_i e_(n+i)^T dxi = 0 (c = 0: DEC, c = 1: SEA), in place of C_p in the
-        same flow map (eq. 3, 6) and impulsive reset (eq. 5). ``f(x, u, c)``, ``g(x, c)``."""
+        """The clutches as continuous variables c in [0, 1]^n (contact-implicit optimisation).
+
+        Joint i's constraint row is e_i^T dxi - c_i e_(n+i)^T dxi = 0 (c = 0: DEC, c = 1: SEA), in place of C_p
+        in the same flow map (eq. 3, 6) and impulsive reset (eq. 5). ``f(x, u, c)``, ``g(x, c)``.
+        """
         n = self.n
         c = ca.SX.sym("c", n)
         C = ca.horzcat(ca.SX.eye(n), -ca.diag(c))

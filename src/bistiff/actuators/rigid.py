@@ -20,6 +20,8 @@ __all__ = ["RigidSystem"]
 
 
 class RigidSystem(System):
+    """A rigid chain whose link rates are the inputs (velocity sources), the baseline without elasticity."""
+
     kind = "rigid"
 
     def __init__(self, chain: ChainParams, *, motor_velocity_max: float = 2.0):
@@ -52,8 +54,10 @@ class RigidSystem(System):
         return {None: Flow(mode=None, f=f, g=g, extra=lam)}
 
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Link rate bounds, each (n,) in rad/s."""
         b = np.full(self.n, self.motor_velocity_max)
         return -b, b
 
     def describe(self) -> dict:
+        """Parameters, for provenance."""
         return {**super().describe(), "rigid": {"motor_velocity_max": self.motor_velocity_max}}

@@ -17,6 +17,8 @@ __all__ = ["SeaSystem"]
 
 
 class SeaSystem(System):
+    """A chain driven by series elastic actuators of fixed stiffness, always coupled to the link."""
+
     kind = "sea"
 
     def __init__(self, chain: ChainParams, sea: SeaParams):
@@ -55,8 +57,10 @@ class SeaSystem(System):
         return {None: Flow(mode=None, f=f, g=g, extra=lam)}
 
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Motor velocity bounds, each (n,) in rad/s."""
         b = np.full(self.n, self.params.motor_velocity_max)
         return -b, b
 
     def describe(self) -> dict:
+        """Parameters, for provenance."""
         return {**super().describe(), "sea": as_dict(self.params)}

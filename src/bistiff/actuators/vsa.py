@@ -23,6 +23,8 @@ __all__ = ["VsaSystem"]
 
 
 class VsaSystem(System):
+    """A chain driven by variable stiffness actuators (eq. 10): motor position and stiffness are inputs."""
+
     kind = "vsa"
 
     def __init__(self, chain: ChainParams, vsa: VsaParams):
@@ -66,18 +68,22 @@ class VsaSystem(System):
         return {None: Flow(mode=None, f=f, g=g, extra=lam)}
 
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of [motor velocities (rad/s), stiffness rates (Nm/(rad s))], each (2n,)."""
         b = np.concatenate([np.full(self.n, self.params.motor_velocity_max),
                             np.full(self.n, self.params.stiffness_rate_max)])
         return -b, b
 
     def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """State bounds, each (nx,): the stiffness within [stiffness_min, stiffness_max], the rest free."""
         lo, hi = super().state_bounds()
         lo[self.n:2 * self.n] = self.params.stiffness_min
         hi[self.n:2 * self.n] = self.params.stiffness_max
         return lo, hi
 
     def free_initial_states(self) -> tuple[int, ...]:
+        """The initial stiffnesses, which the optimiser chooses."""
         return tuple(range(self.n, 2 * self.n))
 
     def describe(self) -> dict:
+        """Parameters, for provenance."""
         return {**super().describe(), "vsa": as_dict(self.params)}

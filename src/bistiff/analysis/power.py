@@ -20,19 +20,24 @@ __all__ = ["WorkSummary", "work_summary", "split_work"]
 
 @dataclass(frozen=True)
 class WorkSummary:
+    """Motor work per actuator over a run (J): positive, negative, net, and the energy injected."""
+
     positive: tuple[float, ...]  # J per actuator: integral of max(P_in, 0)
     negative: tuple[float, ...]  # J per actuator: integral of min(P_in, 0)
     injected: float  # J, total motor work (integrated with the state)
     quadrature_error: float  # J, |sum(positive + negative) - injected|: the integration error of the split
 
     def to_dict(self) -> dict:
+        """Plain-data view, for summary.json."""
         return {"positive_work": list(self.positive), "negative_work": list(self.negative),
                 "energy_injected": self.injected, "work_split_quadrature_error": self.quadrature_error}
 
 
 def split_work(t: np.ndarray, p: np.ndarray) -> tuple[float, float]:
-    """Integrals of the positive and negative parts of a sampled power signal (trapezoid, with the exact
-    zero crossing of the linear interpolant inside each sample interval)."""
+    """Integrals of the positive and negative parts of a sampled power signal (J).
+
+    Trapezoid rule, with the exact zero crossing of the linear interpolant inside each sample interval.
+    """
     pos = neg = 0.0
     for a, b, pa, pb in zip(t[:-1], t[1:], p[:-1], p[1:], strict=True):
         dt = b - a
@@ -50,8 +55,11 @@ def split_work(t: np.ndarray, p: np.ndarray) -> tuple[float, float]:
 
 
 def work_summary(traj: Trajectory, n: int) -> WorkSummary:
-    """Positive and negative work per actuator: from the quadratures the simulator integrated with the
-    state (W_pos, W_neg) when present, else from the sampled power (``split_work``)."""
+    """Positive and negative work per actuator.
+
+    From the quadratures the simulator integrated with the state (W_pos, W_neg) when present, else from the
+    sampled power (``split_work``).
+    """
     pos, neg = [], []
     for i in range(n):
         if f"W_pos{i + 1}" in traj.columns:

@@ -32,6 +32,8 @@ EPS_STEPS = (0.25, 0.1, 0.03, 0.01, 1e-3, 1e-4)
 
 @dataclass(frozen=True)
 class ContactImplicitResult:
+    """What the contact-implicit formulation found: the sequence, its durations and the polished solve."""
+
     sequence: tuple[str, ...]
     durations: tuple[float, ...]
     relaxed_v_tcp: float  # the last homotopy step's speed (c nearly binary)
@@ -44,8 +46,11 @@ class ContactImplicitResult:
 def contact_implicit(bsa: BsaSystem, t_f: float, *, intervals: int = 40, switch_penalty: float = 0.05,
                      options: IpoptOptions | None = None, polish: bool = True,
                      polish_intervals: int = 20) -> ContactImplicitResult:
-    """Let the optimiser choose the clutch states (one relaxed stage of the ordinary transcription), drive
-    them to 0 or 1 by the homotopy on eps, read the mode sequence off, and polish it (module docstring)."""
+    """Let the optimiser choose the clutch states, then polish the mode sequence it found.
+
+    One relaxed stage of the ordinary transcription; the homotopy on eps drives the clutch variables to 0
+    or 1, the mode sequence is read off and polished as a fixed-sequence problem (module docstring).
+    """
     t0 = time.perf_counter()
     options = IpoptOptions(max_iter=1000) if options is None else options
     stage = RelaxedClutches(switch_penalty=switch_penalty)

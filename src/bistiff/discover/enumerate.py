@@ -102,8 +102,10 @@ def effective_sequence(seq, durations, collapse: float) -> tuple[str, ...]:
 
 
 def distinct_optima(rows: list[dict], rel_tol: float = 1e-4) -> list[dict]:
-    """Successful rows grouped by effective sequence and objective (to ``rel_tol``): one per optimum,
-    the best first, with how many enumerated sequences reached it."""
+    """Successful rows grouped by effective sequence and objective (to ``rel_tol``).
+
+    One per optimum, the best first, with how many enumerated sequences reached it.
+    """
     groups: list[dict] = []
     for r in sorted((r for r in rows if r.get("success")), key=lambda r: r["objective"]):
         for g in groups:

@@ -78,8 +78,11 @@ def _run_dask(specs: list[CaseSpec], scheduler: str, on_result: Callable[[dict],
 
 
 def _claim(out: Path, exp) -> None:
-    """Before any work: ``out`` is new, empty, or this experiment's discovery folder (a rerun resumes);
-    a user's folder, or another experiment's discovery, is refused (its ranking would be overwritten)."""
+    """Claim ``out`` for this experiment's discovery, before any work.
+
+    ``out`` is new, empty, or this experiment's discovery folder (a rerun resumes); a user's folder, or another
+    experiment's discovery, is refused (its ranking would be overwritten).
+    """
     try:
         check_replaceable(out)
     except OutputRefused as exc:

@@ -374,9 +374,13 @@ def shipped_files() -> dict[str, Path]:
     return {p.name.removesuffix(".toml"): Path(str(p)) for p in root.iterdir() if p.name.endswith(".toml")}
 
 
-def shipped(name: str) -> Experiment:
-    """A shipped experiment by name: the paper's simulations are defined there and only there."""
+def shipped(name: str, *, intervals: int | tuple[int, ...] | None = None) -> Experiment:
+    """A shipped experiment by name, on its own grid or on ``intervals``.
+
+    The paper's simulations are defined in the shipped files and only there.
+    """
     files = shipped_files()
     if name not in files:
         raise ConfigError(f"experiment {name!r}: not shipped; choose one of {', '.join(sorted(files))}")
-    return load(files[name])
+    exp = load(files[name])
+    return exp if intervals is None else exp.with_intervals(intervals)

@@ -16,6 +16,7 @@ ASSUMPTIONS = {
 
 
 def describe_paper_model() -> dict:
+    """The paper model's parameters, assumptions, modes and constraint matrices, as plain data."""
     chain = b.paper_chain()
     return {
         "bistiff_version": b.__version__,

@@ -33,6 +33,8 @@ class FrictionSpec:
 
 @dataclass(frozen=True)
 class SimulateSpec:
+    """What ``bistiff simulate`` runs: the controls, the switching times and optional friction clutches."""
+
     controls: str = "optimize"  # "optimize", "constant" or a CSV path (resolved)
     constant: tuple[float, ...] | None = None
     switch_times: tuple[float, ...] | None = None
@@ -61,6 +63,7 @@ class Experiment:
 
     @property
     def kind(self) -> str:
+        """The actuator kind: bsa, vsa, sea or rigid."""
         return next(k for k, cls in ACTUATORS.items() if isinstance(self.actuator, cls))
 
     def system(self) -> b.System:

@@ -31,8 +31,10 @@ def _written_by_bistiff(folder: Path) -> bool:
 
 
 def check_replaceable(final: Path) -> None:
-    """Raise OutputRefused unless ``final`` may become a results folder: absent, empty, or written by
-    bistiff; never the working folder, one of its parents, or a file."""
+    """Raise OutputRefused unless ``final`` may become a results folder.
+
+    Absent, empty, or written by bistiff; never the working folder, one of its parents, or a file.
+    """
     final = Path(final)
     resolved = final.resolve()
     if resolved == Path.cwd().resolve() or resolved in Path.cwd().resolve().parents:
@@ -59,6 +61,7 @@ def _clean(o):
 
 
 def write_json(path: Path, data: object) -> None:
+    """Write JSON (NaN and infinities as null, numpy values as plain numbers)."""
     Path(path).write_text(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n")
 
 
@@ -74,8 +77,11 @@ def save_figure(fig: Figure, stem: Path) -> list[Path]:
 
 @contextmanager
 def staged_dir(final: Path) -> Iterator[Path]:
-    """Yield a temporary folder beside ``final``; on success it replaces ``final``, on any error or
-    interruption it is removed and ``final`` is left as it was."""
+    """Yield a temporary folder beside ``final`` that becomes ``final`` when complete.
+
+    On success it replaces ``final``, on any error or interruption it is removed and ``final`` is left as it
+    was.
+    """
     final = Path(final)
     check_replaceable(final)
     final.parent.mkdir(parents=True, exist_ok=True)

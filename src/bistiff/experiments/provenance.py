@@ -43,6 +43,7 @@ def git_revision() -> str:
 
 
 def provenance(wall_seconds: float | None = None) -> dict:
+    """Versions, git revision, machine and date of a run, for summary.json."""
     return {
         "bistiff": bistiff.__version__,
         "git_revision": git_revision(),

@@ -1,5 +1,8 @@
-"""runs/report.md and a self-contained runs/report.html: the paper's numbers beside ours, from the
-summary.json files of the three simulations (nothing typed in: every number here is read from a run)."""
+"""runs/report.md and a self-contained runs/report.html.
+
+The paper's numbers beside ours, from the summary.json files of the three simulations (nothing typed in: every
+number here is read from a run).
+"""
 
 from __future__ import annotations
 
@@ -126,6 +129,7 @@ DEVIATIONS = """## Deviations and their reasons
 
 
 def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Path]:
+    """Write runs/report.md and a self-contained runs/report.html from the summaries in ``out``."""
     out = Path(out)
     s1, s2, s3 = _load(out, "sim1"), _load(out, "sim2"), _load(out, "sim3")
     lines = ["# bistiff: reproduction of Ossadnik et al., BSA, IROS 2022", ""]

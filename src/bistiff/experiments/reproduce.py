@@ -46,6 +46,7 @@ def run_sim3(out: Path, quick: bool) -> Path:
 
 
 def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
+    """Run the paper's simulations (``what``: all, sim1, sim2, sim3) into ``out``; returns the exit code."""
     out = Path(out)
     for name in ("sim1", "sim2", "sim3") if what == "all" else (what,):  # before any work
         check_replaceable(out / name)

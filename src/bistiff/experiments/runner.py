@@ -1,6 +1,8 @@
-"""`bistiff run` and `bistiff simulate`: one experiment from a TOML file, solved (or simulated), replayed,
-plotted and written safely (staged folder, renamed when complete; a different experiment's results are
-never overwritten without --force)."""
+"""`bistiff run` and `bistiff simulate`.
+
+One experiment from a TOML file, solved (or simulated), replayed, plotted and written safely (staged folder,
+renamed when complete; a different experiment's results are never overwritten without --force).
+"""
 
 from __future__ import annotations
 
@@ -39,8 +41,11 @@ HINTS = {
 
 
 def guard_output(out: Path, exp: Experiment, force: bool) -> None:
-    """Before any work: refuse an output folder that bistiff did not write (never replaced, even with
-    --force), or one holding results of a different experiment unless forced, or one that cannot be written."""
+    """Check the output folder before any work.
+
+    Refuse an output folder that bistiff did not write (never replaced, even with --force), or one holding
+    results of a different experiment unless forced, or one that cannot be written.
+    """
     out = Path(out)
     try:
         check_replaceable(out)
@@ -85,8 +90,10 @@ def _marker(d: Path, exp: Experiment, command: str) -> None:
 
 def _write_results(out: Path, exp: Experiment, command: str, summary: dict, system, tr, res: OcpResult | None,
                    t0: float, figures: dict | None = None) -> Path:
-    """Everything a run writes, into a staged folder renamed into place when complete: the controls
-    (when optimised), the sampled states, the figures, summary.json with provenance, the marker."""
+    """Everything a run writes, into a staged folder renamed into place when complete.
+
+    The controls (when optimised), the sampled states, the figures, summary.json with provenance, the marker.
+    """
     with staged_dir(out) as d:
         if res is not None:
             res.write_controls_csv(d / "controls.csv")
@@ -166,8 +173,10 @@ def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule
 
 def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
                         progress: Callable[[str], None] = print) -> Path:
-    """Run a given schedule (controls, switching times, optional friction clutches) without optimising
-    (or after optimising, with ``simulate.controls = "optimize"``)."""
+    """Run a given schedule (controls, switching times, optional friction clutches).
+
+    Without optimising, or after optimising with ``simulate.controls = "optimize"``.
+    """
     guard_output(out, exp, force)
     t0 = time.perf_counter()
     system = exp.system()

@@ -31,8 +31,11 @@ PAPER = {"bsa_v_tcp": 2.99, "vsa_v_tcp": 2.97, "T_p": 0.157, "bsa_energy": 10.16
 
 @dataclass(frozen=True, kw_only=True)
 class Sim1Config:
-    """What an experiment file cannot say: the studies around the two shipped experiments (``sim1.toml``,
-    the BSA, and ``sim1-vsa.toml``), and the coarse grids of ``--quick``."""
+    """What an experiment file cannot say.
+
+    The studies around the two shipped experiments (``sim1.toml``, the BSA, and ``sim1-vsa.toml``), and the
+    coarse grids of ``--quick``.
+    """
 
     bsa: str = "sim1"  # shipped experiment names
     vsa: str = "sim1-vsa"
@@ -43,21 +46,25 @@ class Sim1Config:
 
     @classmethod
     def quick(cls) -> Sim1Config:
+        """Coarse grids, no refinement or sensitivity study (smoke tests)."""
         return cls(intervals={"sim1": (12, 6), "sim1-vsa": 16}, refinement=False, sensitivity=False)
 
     def experiment(self, name: str) -> Experiment:
-        exp = shipped(name)
-        return exp.with_intervals(self.intervals[name]) if name in self.intervals else exp
+        """A shipped experiment on this study's grid."""
+        return shipped(name, intervals=self.intervals.get(name))
 
 
 @dataclass(frozen=True)
 class ActuatorRun:
+    """One actuator's optimum, its replay in the simulator and its work."""
+
     system: b.System
     result: OcpResult
     replay: Trajectory
     work: WorkSummary
 
     def summary(self) -> dict:
+        """The figures of summary.json."""
         r = self.result
         out = {
             "v_tcp": r.v_tcp, "replay_v_tcp": self.replay.final("v_tcp"),
@@ -75,6 +82,8 @@ class ActuatorRun:
 
 @dataclass(frozen=True)
 class Sim1Result:
+    """Simulation 1: both actuators' optima and the studies around them."""
+
     config: Sim1Config
     experiments: tuple[Experiment, Experiment]  # BSA, VSA
     bsa: ActuatorRun
@@ -122,6 +131,7 @@ def _refinement(exp: Experiment, base, progress) -> list[dict]:
 
 
 def run(cfg: Sim1Config | None = None, progress: Callable[[str], None] = print) -> Sim1Result:
+    """Solve and replay Simulation 1 (BSA and VSA), then the refinement and sensitivity studies."""
     cfg = Sim1Config() if cfg is None else cfg
     t0 = time.perf_counter()
     bsa_exp, vsa_exp = cfg.experiment(cfg.bsa), cfg.experiment(cfg.vsa)

@@ -1,14 +1,12 @@
-"""Simulation 2 (Section III-C): minimise the control effort for a fixed final TCP speed of 3 m/s,
-for horizons t_f = 0.2, 0.3, ..., 1.0 s, BSA (free switching time) and VSA.
+"""Simulation 2 (Section III-C).
 
-Effort (eq. 16): integral of sum_i (u_i / u_i,max)^2; for the VSA the motor velocities are divided by
-2 rad/s and the stiffness rates by 650 Nm/(rad s), so both terms matter equally at full range. Each
-horizon is warm-started from its solved neighbour (time-scaled).
-
-Quantified, per case: the launch time (from the peak of total potential energy to t_f) and the number
-of potential-energy oscillations before the launch (local maxima of the total potential energy with a
-prominence of at least 10 % of its peak, the peak itself excluded): 0 for a single wind-up, more for
-resonant excitation.
+Minimise the control effort for a fixed final TCP speed of 3 m/s, for horizons t_f = 0.2, 0.3, ..., 1.0 s, BSA
+(free switching time) and VSA. Effort (eq. 16): integral of sum_i (u_i / u_i,max)^2; for the VSA the motor
+velocities are divided by 2 rad/s and the stiffness rates by 650 Nm/(rad s), so both terms matter equally at
+full range. Each horizon is warm-started from its solved neighbour (time-scaled). Quantified, per case: the
+launch time (from the peak of total potential energy to t_f) and the number of potential-energy oscillations
+before the launch (local maxima of the total potential energy with a prominence of at least 10 % of its peak,
+the peak itself excluded): 0 for a single wind-up, more for resonant excitation.
 """
 
 from __future__ import annotations
@@ -34,9 +32,12 @@ __all__ = ["Sim2Config", "Sim2Case", "run", "write", "launch_metrics"]
 
 @dataclass(frozen=True, kw_only=True)
 class Sim2Config:
-    """What an experiment file cannot say: the horizons of the sweep over the shipped experiments
-    (``sim2.toml``, the BSA, and ``sim2-vsa.toml``; each gives one grid for every t_f: one NLP, t_f is a
-    parameter), the warm-start budget, and the coarse grids of ``--quick``."""
+    """What an experiment file cannot say.
+
+    The horizons of the sweep over the shipped experiments (``sim2.toml``, the BSA, and ``sim2-vsa.toml``; each
+    gives one grid for every t_f: one NLP, t_f is a parameter), the warm-start budget, and the coarse grids of
+    ``--quick``.
+    """
 
     experiments: tuple[str, ...] = ("sim2", "sim2-vsa")
     horizons: tuple[float, ...] = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
@@ -45,11 +46,12 @@ class Sim2Config:
 
     @classmethod
     def quick(cls) -> Sim2Config:
+        """Two horizons on coarse grids (smoke tests)."""
         return cls(horizons=(0.2, 0.4), intervals={"sim2": (16, 6), "sim2-vsa": 20})
 
     def experiment(self, name: str) -> Experiment:
-        exp = shipped(name)
-        return exp.with_intervals(self.intervals[name]) if name in self.intervals else exp
+        """A shipped experiment on this study's grid."""
+        return shipped(name, intervals=self.intervals.get(name))
 
     def record(self) -> dict:
         """The sweep's settings for summary.json."""
@@ -62,6 +64,8 @@ class Sim2Config:
 
 @dataclass(frozen=True)
 class Sim2Case:
+    """One actuator at one horizon: the kept solution, its replay and what was tried."""
+
     actuator: str
     t_f: float
     result: OcpResult | None
@@ -72,6 +76,7 @@ class Sim2Case:
     wall: float = 0.0  # s, all attempts for this case
 
     def row(self) -> dict:
+        """The row of summary.json."""
         r = self.result
         base = {"actuator": self.actuator, "t_f": self.t_f}
         if r is None:
@@ -106,6 +111,7 @@ def _best(candidates: list[tuple[str, OcpResult]]) -> tuple[str, OcpResult]:
 
 
 def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) -> list[Sim2Case]:
+    """The minimum-effort sweep over the horizons, each warm-started from its neighbour."""
     cfg = Sim2Config() if cfg is None else cfg
     cases: list[Sim2Case] = []
     for exp in (cfg.experiment(n) for n in cfg.experiments):
@@ -143,6 +149,7 @@ def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) 
 
 
 def write(cases: list[Sim2Case], cfg: Sim2Config, out: Path, wall: float) -> Path:
+    """Write DIR/sim2/: summary.json, energy CSVs and Fig. 12."""
     from bistiff.plotting.sim2 import fig_energies
 
     final = Path(out) / "sim2"

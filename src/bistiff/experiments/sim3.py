@@ -33,8 +33,11 @@ PAPER = {"v_tcp": 2.7, "ratio": 0.90, "E_p2_max_below": 5.0, "T_p_friction": 0.1
 
 @dataclass(frozen=True, kw_only=True)
 class Sim3Config:
-    """What an experiment file cannot say: the sweep around the shipped ``sim3.toml`` (the Simulation 1
-    problem with its ``[simulate.friction]`` clutches: advance, M_max and ramps are defined there)."""
+    """What an experiment file cannot say.
+
+    The sweep around the shipped ``sim3.toml`` (the Simulation 1 problem with its ``[simulate.friction]``
+    clutches: advance, M_max and ramps are defined there).
+    """
 
     experiment: str = "sim3"
     sweep_advance: tuple[float, ...] = tuple(np.round(np.arange(0.0, 0.0201, 0.0025), 4))
@@ -43,6 +46,7 @@ class Sim3Config:
 
     @classmethod
     def quick(cls) -> Sim3Config:
+        """Fewer sweep points (smoke tests)."""
         return cls(sweep_advance=(0.0, 0.01), sweep_torque=(30.0, 60.0))
 
     def record(self, exp: Experiment) -> dict:
@@ -55,6 +59,8 @@ class Sim3Config:
 
 @dataclass(frozen=True)
 class Sim3Result:
+    """Simulation 3: the ideal and the frictional replay and the sweep."""
+
     config: Sim3Config
     experiment: Experiment
     ideal: Trajectory
@@ -66,8 +72,11 @@ class Sim3Result:
 
 def bsa_controls(exp: Experiment, sim1_dir: Path | None,
                  progress) -> tuple[Controls, Schedule, np.ndarray, str]:
-    """Simulation 1's exported BSA controls if present (what an outside tool would read), else solve the
-    experiment's problem (the same as Simulation 1's)."""
+    """Simulation 1's BSA controls, schedule, initial state and where they came from.
+
+    Simulation 1's exported controls if present (what an outside tool would read), else the solution of the
+    experiment's problem (the same as Simulation 1's).
+    """
     if sim1_dir is not None and (sim1_dir / "bsa_controls.csv").exists():
         c, s = load_controls_csv(sim1_dir / "bsa_controls.csv")
         source = str(sim1_dir / "bsa_controls.csv")
@@ -83,6 +92,7 @@ def bsa_controls(exp: Experiment, sim1_dir: Path | None,
 
 def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
         progress: Callable[[str], None] = print) -> Sim3Result:
+    """Simulation 1's BSA controls on the frictional clutch model, and the advance x M_max sweep."""
     cfg = Sim3Config() if cfg is None else cfg
     t0 = time.perf_counter()
     exp = shipped(cfg.experiment)
@@ -135,6 +145,7 @@ def summary(res: Sim3Result) -> dict:
 
 
 def write(res: Sim3Result, out: Path) -> Path:
+    """Write DIR/sim3/: summary.json, the friction states CSV, Figs. 13 and 14, the sweep heat map."""
     from bistiff.plotting.friction import fig_friction, fig_sweep, fig_transition_graph
 
     final = Path(out) / "sim3"

@@ -58,6 +58,7 @@ class FrictionModel:
 
     @cached_property
     def gap(self) -> ca.Function:
+        """``x -> g`` (2n,): the slip velocity of every clutch (rad/s)."""
         return sx_function("gap", [self.bsa.x], [ca.DM(self.Gamma) @ self.bsa.dxi], ["x"], ["g"])
 
     def stick(self, mask: int) -> StickFunctions:

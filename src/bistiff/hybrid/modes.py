@@ -36,10 +36,12 @@ class Mode:
 
     @property
     def n(self) -> int:
+        """Number of joints."""
         return len(self.clutches)
 
     @property
     def name(self) -> str:
+        """The mode's name, e.g. ``SEA-DEC``."""
         return "-".join(c.name for c in self.clutches)
 
     def __str__(self) -> str:
@@ -69,8 +71,11 @@ class Mode:
 
 
 def clutch_index(joint: int, clutch: Clutch) -> int:
-    """Index of the friction clutch that realises ``clutch`` at ``joint`` (0-based) in the frictional
-    model's order [brake_1, coupling_1, brake_2, coupling_2, ...]: DEC is the brake, SEA the coupling."""
+    """Index of the friction clutch that realises ``clutch`` at ``joint`` (0-based).
+
+    The frictional model's order is [brake_1, coupling_1, brake_2, coupling_2, ...]: DEC is the brake,
+    SEA the coupling.
+    """
     return 2 * joint + (1 if clutch is Clutch.SEA else 0)
 
 
@@ -109,6 +114,7 @@ class StickSet:
         return cls(sum(1 << clutch_index(i, c) for i, c in enumerate(mode.clutches)), mode.n)
 
     def sticks(self, j: int) -> bool:
+        """Whether clutch j sticks."""
         return bool(self.mask >> j & 1)
 
     @property
@@ -119,6 +125,7 @@ class StickSet:
 
     @property
     def name(self) -> str:
+        """The stick set as written in files, e.g. ``{A,C}``."""
         return "{" + ",".join(self.clutches) + "}"
 
     @property

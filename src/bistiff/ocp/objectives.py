@@ -1,8 +1,9 @@
-"""Objectives of the optimal-control problem: each owns its formulas (cost and constraints), written in the
-symbolic measures of a transcribed trajectory and its own NLP parameters, so a new objective is one class.
+"""Objectives of the optimal-control problem.
 
-    MaxTcpSpeed:  eq. (15), maximise v_TCP(t_f)          (cost -v_TCP(t_f)^2, the same maximiser)
-    MinEffort:    eq. (16), minimise int sum_i (u_i / u_i,max)^2 dt  subject to v_TCP(t_f) = target
+Each owns its formulas (cost and constraints), written in the symbolic measures of a transcribed trajectory and
+its own NLP parameters, so a new objective is one class. MaxTcpSpeed:  eq. (15), maximise v_TCP(t_f)
+(cost -v_TCP(t_f)^2, the same maximiser) MinEffort:    eq. (16), minimise int sum_i (u_i / u_i,max)^2 dt
+subject to v_TCP(t_f) = target
 """
 
 from __future__ import annotations
@@ -52,9 +53,11 @@ class MaxTcpSpeed:
     name: ClassVar[str] = "max_tcp_speed"
 
     def parameter_values(self) -> tuple[float, ...]:
+        """No parameters."""
         return ()
 
     def formulate(self, m: Measures, p: Any) -> Formulation:
+        """Cost -v_TCP(t_f)^2, no constraints."""
         return Formulation(cost=-m.speed**2)
 
 
@@ -73,7 +76,9 @@ class MinEffort:
         _check("problem", "target_speed", self.target_speed, low=0.0, unit="m/s")
 
     def parameter_values(self) -> tuple[float, ...]:
+        """The target speed (m/s)."""
         return (self.target_speed,)
 
     def formulate(self, m: Measures, p: Any) -> Formulation:
+        """Cost: the effort; constraint: v_TCP(t_f) = target."""
         return Formulation(cost=m.effort, constraints=((m.speed - p[0], 0.0, 0.0),))

@@ -1,7 +1,7 @@
 """Optimal-control problems, transcription methods and solver options: separate values (rockit's split).
 
-    problem = OcpProblem(system=bsa, modes=("SEA-DEC", "DEC-SEA"), t_f=0.2, objective=MaxTcpSpeed())
-    result = solve(problem, method=Collocation(degree=3, scheme="legendre", intervals=(40, 20)))
+problem = OcpProblem(system=bsa, modes=("SEA-DEC", "DEC-SEA"), t_f=0.2, objective=MaxTcpSpeed())
+result = solve(problem, method=Collocation(degree=3, scheme="legendre", intervals=(40, 20)))
 """
 
 from __future__ import annotations
@@ -45,8 +45,11 @@ MIN_DURATION = 1e-3  # s, the shortest stage by default
 
 @dataclass(frozen=True, kw_only=True)
 class Collocation:
-    """Direct collocation: Lagrange polynomials of ``degree`` on Legendre (or Radau) points, ``intervals``
-    per stage (an int for every stage, or one per stage)."""
+    """Direct collocation.
+
+    Lagrange polynomials of ``degree`` on Legendre (or Radau) points, ``intervals`` per stage (an int for every
+    stage, or one per stage).
+    """
 
     degree: int = 3
     scheme: str = "legendre"
@@ -64,6 +67,7 @@ class Collocation:
                 _integer(f"method.intervals[{i}]", n, 1, MAX_INTERVALS)
 
     def per_stage(self, n_stages: int) -> tuple[int, ...]:
+        """Intervals of each of ``n_stages`` stages."""
         if isinstance(self.intervals, int):
             return (self.intervals,) * n_stages
         if len(self.intervals) != n_stages:
@@ -73,6 +77,8 @@ class Collocation:
 
 @dataclass(frozen=True, kw_only=True)
 class IpoptOptions:
+    """Options of the Ipopt solver (the ``[solver]`` table of an experiment file)."""
+
     max_iter: int = 3000
     tol: float = 1e-8
     max_cpu_time: float = 1e6  # s
@@ -89,6 +95,7 @@ class IpoptOptions:
             raise ValueError(f"solver.linear_solver = {self.linear_solver!r}: must be mumps or spral")
 
     def as_dict(self) -> dict:
+        """The options as CasADi's nlpsol takes them."""
         return {"ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol, "ipopt.max_cpu_time": self.max_cpu_time,
                 "ipopt.print_level": self.print_level, "ipopt.linear_solver": self.linear_solver,
                 "ipopt.mu_init": self.mu_init,
@@ -97,8 +104,10 @@ class IpoptOptions:
 
 def check_timing(*, t_f: float, n_stages: int, durations: tuple[float, ...] | None = None, free_durations: bool = True,
                  min_duration: float = MIN_DURATION, t_f_bounds: tuple[float, ...] | None = None) -> None:
-    """Validate the horizon, stage durations and their bounds (ValueError naming the field, as in the
-    experiment file's ``[problem]`` table)."""
+    """Validate the horizon, stage durations and their bounds.
+
+    Raises ValueError naming the field as the experiment file's ``[problem]`` table does.
+    """
     _check("problem", "t_f", t_f, low=0.0, unit="s")
     _check("problem", "min_duration", min_duration, low=0.0, unit="s")
     if min_duration * n_stages >= t_f:
@@ -174,9 +183,11 @@ class OcpProblem:
 
     @property
     def n_stages(self) -> int:
+        """Number of stages."""
         return len(self.modes)
 
     def with_(self, **changes: Any) -> OcpProblem:
+        """A copy with some fields changed."""
         from dataclasses import replace
 
         return replace(self, **changes)

@@ -17,6 +17,8 @@ __all__ = ["OcpResult", "SolveFailed", "StageSolution"]
 
 @dataclass(frozen=True)
 class StageSolution:
+    """One stage of an optimal trajectory: its mode, timing and collocation values."""
+
     mode: Mode | None
     t_start: float  # s, absolute
     duration: float  # s
@@ -27,16 +29,20 @@ class StageSolution:
 
     @property
     def N(self) -> int:
+        """Number of intervals."""
         return self.U.shape[1]
 
     @property
     def grid(self) -> np.ndarray:
+        """Times of the interval boundaries (N + 1,), s."""
         return self.t_start + self.duration * np.arange(self.N + 1) / self.N
 
     def sample_normalised(self, per_interval: int = 8,
                           tau: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """States from the collocation polynomials at normalised stage times s in [0, 1]:
-        (s (K,), X (nx, K)). ``tau`` are the collocation points (default: from the stored Xc count)."""
+        """States from the collocation polynomials at normalised stage times s in [0, 1].
+
+        (s (K,), X (nx, K)). ``tau`` are the collocation points (default: from the stored Xc count).
+        """
         d = self.Xc.shape[1] // self.N
         tau = self._tau if tau is None else tau
         pts = np.concatenate([[0.0], tau])
@@ -75,10 +81,12 @@ class OcpResult:
 
     @property
     def mode_sequence(self) -> tuple[Mode | None, ...]:
+        """The mode of every stage."""
         return tuple(s.mode for s in self.stages)
 
     @property
     def durations(self) -> tuple[float, ...]:
+        """Stage durations, s."""
         return tuple(s.duration for s in self.stages)
 
     @property
@@ -88,6 +96,7 @@ class OcpResult:
 
     @property
     def t_f(self) -> float:
+        """The horizon, s (free when the problem has t_f_bounds)."""
         last = self.stages[-1]
         return last.t_start + last.duration
 
@@ -102,12 +111,14 @@ class OcpResult:
         return Controls(np.array(times), np.array(values))
 
     def schedule(self) -> Schedule | None:
+        """The switching schedule of the stages' modes (None without clutches)."""
         modes = [s.mode for s in self.stages]
         if any(m is None for m in modes):
             return None
         return Schedule(tuple((s.t_start, m) for s, m in zip(self.stages, modes, strict=True) if m is not None))
 
     def control_rows(self) -> list[dict]:
+        """One row per control interval: t_start, t_end, mode, u1..um (the controls CSV)."""
         rows = []
         for s in self.stages:
             g = s.grid
@@ -121,6 +132,7 @@ class OcpResult:
         return rows
 
     def write_controls_csv(self, path: str | Path) -> None:
+        """Write the controls CSV (t_start,t_end[,mode],u1..um); written to a temporary name, then renamed."""
         rows = self.control_rows()
         path = Path(path)
         tmp = path.with_name(path.name + ".tmp")
@@ -160,6 +172,7 @@ class OcpResult:
         return np.concatenate(ts), np.concatenate(vs)
 
     def to_dict(self) -> dict:
+        """Plain-data view (Ipopt's status, the objective, speed, durations, strategy history), for summary.json."""
         return {
             "ipopt_status": self.status, "success": self.success, "iterations": self.iterations,
             "solve_seconds": self.solve_seconds, "objective": self.objective, "v_tcp": self.v_tcp,

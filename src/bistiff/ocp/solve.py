@@ -69,8 +69,11 @@ def default_guess_x0(problem: OcpProblem) -> np.ndarray:
 
 
 def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...]) -> np.ndarray:
-    """A dynamically consistent initial guess: simulate the guess controls stage by stage (with the
-    jumps) and sample the states at the interval boundaries and collocation points."""
+    """A dynamically consistent initial guess.
+
+    Simulate the guess controls stage by stage (with the jumps) and sample the states at the interval boundaries
+    and collocation points.
+    """
     system = problem.system
     x = default_guess_x0(problem)
     t = 0.0
@@ -93,8 +96,10 @@ def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float
 
 
 def _resample_guess(tr: Transcription, problem: OcpProblem, res: OcpResult, durations) -> np.ndarray:
-    """An OcpResult with the same number of stages (possibly another grid or horizon) as initial guess:
-    each stage mapped onto the new one by normalised time, states and controls interpolated."""
+    """An OcpResult with the same number of stages (possibly another grid or horizon) as initial guess.
+
+    Each stage mapped onto the new one by normalised time, states and controls interpolated.
+    """
     if len(res.stages) != len(tr.layouts):
         return rollout_guess(tr, problem, durations)
     stages = []
@@ -113,9 +118,12 @@ def _resample_guess(tr: Transcription, problem: OcpProblem, res: OcpResult, dura
 
 def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] | None = None,
            window: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Variable bounds: the initial state pinned (but for free components such as the VSA's k0), and
-    with ``durations`` the step lengths pinned too, or with ``window`` > 0 kept within that relative
-    distance of them (a trust region on the durations)."""
+    """Variable bounds.
+
+    The initial state pinned (but for free components such as the VSA's k0), and with ``durations`` the step
+    lengths pinned too, or with ``window`` > 0 kept within that relative distance of them (a trust region on the
+    durations).
+    """
     lbw, ubw = tr.lbw.copy(), tr.ubw.copy()
     first_mode = problem.modes[0]
     x0 = problem.rest_or_x0() if isinstance(first_mode, RelaxedClutches) else \
@@ -235,10 +243,12 @@ MAX_WINDOWS = 8  # re-centrings; the region doubles (up to +-100 %) each time a 
 
 def _free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProblem, r: dict, d0,
                      history: list[dict]) -> dict:
-    """Free the durations within +-WINDOW of the current ones, from the current solution; while a
-    duration ends on the window's edge, re-centre and go on. Unbounded, Ipopt may leave a good basin
-    for a worse one (seen: Sim. 1 with K = 120 Nm/rad fell from 3.42 to 2.06 m/s); within a window it
-    cannot, and a solution strictly inside the last window is a local optimum of the free problem."""
+    """Free the durations within +-WINDOW of the current ones, from the current solution.
+
+    While a duration ends on the window's edge, re-centre and go on. Unbounded, Ipopt may leave a good basin for
+    a worse one (seen: Sim. 1 with K = 120 Nm/rad fell from 3.42 to 2.06 m/s); within a window it cannot, and a
+    solution strictly inside the last window is a local optimum of the free problem.
+    """
     d = tuple(d0)
     rho = WINDOW
     for _ in range(MAX_WINDOWS):
@@ -258,8 +268,11 @@ def _free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProbl
 
 
 def scan_candidates(t_f: float, n_stages: int, min_duration: float, points: int = 9) -> list[tuple[float, ...]]:
-    """Stage-duration candidates for the outer scan: for two stages, switching times at
-    t_f (1..points)/(points+1); for more, the lattice of stage fractions in steps of 1/(n + 2)."""
+    """Stage-duration candidates for the outer scan.
+
+    For two stages, switching times at t_f (1..points)/(points+1); for more, the lattice of stage fractions in
+    steps of 1/(n + 2).
+    """
     out: list[tuple[float, ...]] = []
     if n_stages == 2:
         out = [(t_f * f, t_f * (1 - f)) for f in np.arange(1, points + 1) / (points + 1)]

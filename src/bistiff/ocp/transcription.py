@@ -79,8 +79,11 @@ class _Builder:
 
 
 class Transcription:
-    """The NLP of a multi-stage problem: ``nlp`` (x, p, f, g for ``ca.nlpsol``), bounds, the layout of the
-    decision vector, and numeric functions of it (``speed_fn``, ``effort_fn``)."""
+    """The NLP of a multi-stage problem.
+
+    ``nlp`` (x, p, f, g for ``ca.nlpsol``), bounds, the layout of the decision vector, and numeric functions of
+    it (``speed_fn``, ``effort_fn``).
+    """
 
     def __init__(self, system: System, modes: tuple[Stage, ...], method: Collocation, objective: Objective,
                  min_duration: float):

@@ -31,6 +31,7 @@ def _switch_lines(axes: np.ndarray, res: OcpResult) -> None:
 
 
 def plot_energies(ax: Axes, tr: Trajectory, n: int, *, title_prefix: str = "") -> None:
+    """Kinetic, spring-potential (per joint) and gravity-potential energy over time on ``ax``."""
     ax.plot(tr.t, tr["E_link_kinetic"] + tr["E_spring_kinetic"], color="k", label="$E_k$ (kinetic)")
     for i in range(n):
         ax.plot(tr.t, tr[f"E_spring_potential_{i + 1}"], color=JOINT_COLORS[i % len(JOINT_COLORS)], ls="--",

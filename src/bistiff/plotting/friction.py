@@ -66,6 +66,7 @@ def fig_transition_graph(tr: Trajectory) -> Figure:
 
 
 def fig_sweep(sweep: list[dict]) -> Figure:
+    """Final TCP speed over the clutch command advance and M_max, as a heat map."""
     adv = sorted({r["advance_seconds"] for r in sweep})
     tq = sorted({r["torque_max"] for r in sweep})
     Z = np.full((len(tq), len(adv)), np.nan)

@@ -12,6 +12,7 @@ __all__ = ["fig_energies"]
 
 
 def fig_energies(cases: list, label: str) -> Figure:
+    """Fig. 12: energies of the minimum-effort solutions over the horizons, one actuator."""
     fig, axes = figure(1, 1, width=7.0, height=3.6)
     ax = axes[0, 0]
     cmap = mpl.colors.LinearSegmentedColormap.from_list("gb", ["#2ca02c", "#1f3bb4"])

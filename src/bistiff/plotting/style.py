@@ -19,6 +19,7 @@ def figure(rows: int, cols: int = 1, *, width: float = 7.0, height: float = 2.2,
 
 
 def finish(ax: Axes, ylabel: str, *, legend: bool = True) -> None:
+    """Label, grid and (when there is something to show) legend of an axis."""
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
     if legend and ax.get_legend_handles_labels()[0]:

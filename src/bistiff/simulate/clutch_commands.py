@@ -24,6 +24,7 @@ class ClutchCommands:
     values: tuple[np.ndarray, ...]
 
     def capacity(self, t: float) -> np.ndarray:
+        """Capacity of every clutch at time t (2n,), Nm."""
         return np.array([np.interp(t, ts, vs) for ts, vs in zip(self.times, self.values, strict=True)])
 
     def linear_on(self, a: float, b: float) -> Callable[[float], np.ndarray]:
@@ -33,6 +34,7 @@ class ClutchCommands:
         return lambda t: m_a + slope * (t - a)
 
     def breakpoints(self) -> np.ndarray:
+        """Times at which some clutch's ramp starts or ends, s."""
         return np.unique(np.concatenate(self.times))
 
     def open_on(self, a: float, b: float) -> np.ndarray:
@@ -42,9 +44,12 @@ class ClutchCommands:
 
     @classmethod
     def from_schedule(cls, schedule: Schedule, clutch: ClutchParams, *, advance: float = 0.0) -> ClutchCommands:
-        """Commands that realise an ideal mode schedule: at each switch (``advance`` s early) the clutch of a
-        joint that changes state releases (M_max -> 0 over t_separate) while the other engages (0 -> M_max
-        over t_connect). The initial mode's clutches are fully engaged from the start."""
+        """Commands that realise an ideal mode schedule.
+
+        At each switch (``advance`` s early) the clutch of a joint that changes state releases (M_max -> 0 over
+        t_separate) while the other engages (0 -> M_max over t_connect). The initial mode's clutches are fully
+        engaged from the start.
+        """
         n = schedule.modes[0].n
         names = clutch_names(n)
         t0 = schedule.times[0]

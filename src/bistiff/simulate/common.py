@@ -42,8 +42,11 @@ class Numeric:
         self._jumps: dict = {}
 
     def flow_with_work(self, mode: Mode | None) -> FastFunction:
-        """(x, u) -> [xdot; quadratures] for a mode. The quadratures, integrated with the state, are the
-        total motor work and, per actuator, the positive and negative parts of its power (``WORK_COLUMNS``)."""
+        """``(x, u) -> [xdot; quadratures]`` for a mode.
+
+        The quadratures, integrated with the state, are the total motor work and, per
+        actuator, the positive and negative parts of its power (``WORK_COLUMNS``).
+        """
         if mode not in self._flows:
             s = self.system
             xdot = s.flow(mode).f(s.x, s.u)
@@ -65,6 +68,7 @@ class Numeric:
 
 
 def numeric(system: System) -> Numeric:
+    """The system's numeric functions (made once per system)."""
     try:
         return _CACHE[system]
     except KeyError:

@@ -25,6 +25,7 @@ class FastFunction:
             self._buf.set_res(i, memoryview(r))  # type: ignore[arg-type]
 
     def __call__(self, *args) -> list[np.ndarray]:
+        """Evaluate at numeric arguments; returns the outputs as arrays (reused buffers: copy to keep them)."""
         for dst, src in zip(self._args, args, strict=True):
             dst[:] = src
         self._eval()

@@ -42,7 +42,8 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
     """Simulate the frictional clutch model from ``x0`` under motor ``controls`` and clutch ``commands``.
 
     Raises ``ZenoError`` on chattering (see the module docstring) and ``IntegrationError`` when the
-    integrator fails."""
+    integrator fails.
+    """
     x = np.asarray(x0, float).ravel().copy()
     if x.size != model.bsa.nx:
         raise ValueError(f"x0 has {x.size} entries: the BSA system has {model.bsa.nx} states")
@@ -75,8 +76,11 @@ class _Segment:
 
 
 class _StickSlip:
-    """The discrete state and its transitions: the stick set (bitmask), a slip direction s_j = +-1 and an
-    "armed" flag per slipping clutch (module docstring), with the event log."""
+    """The discrete state and its transitions.
+
+    The stick set (bitmask), a slip direction s_j = +-1 and an "armed" flag per slipping clutch (module
+    docstring), with the event log.
+    """
 
     def __init__(self, model: FrictionModel, controls: Controls, commands: ClutchCommands, *, v_tol: float,
                  torque_tol: float, max_events: int, zeno_events: int, zeno_window: float):
@@ -201,8 +205,10 @@ class _StickSlip:
         return guards, tags
 
     def piece(self, t, b, x, W, seg: _Segment, rec: _Recorder, *, rtol, atol, h_last):
-        """Integrate from t towards b in the current discrete state until b or the first guard; record the
-        samples; apply the transition. Returns (x, W, t, h_last) where the piece stopped."""
+        """Integrate from t towards b in the current discrete state until b or the first guard.
+
+        Record the samples; apply the transition. Returns (x, W, t, h_last) where the piece stopped.
+        """
         mask, s = self.mask, self.s.copy()
         ev = _Evaluator(self.F(mask), seg.u_of, seg.cap_of, s)
         guards, tags = self.guards(ev, seg, s)
@@ -293,8 +299,10 @@ class _Recorder:
 
 
 class _Evaluator:
-    """One stick set's dynamics on one sub-interval, with the last evaluation memoised: the right-hand side
-    and every guard at the same (t, z) cost one call."""
+    """One stick set's dynamics on one sub-interval, with the last evaluation memoised.
+
+    The right-hand side and every guard at the same (t, z) cost one call.
+    """
 
     def __init__(self, f: FastFunction, u_of, capacity, s):
         self.f, self.u_of, self.capacity, self.s = f, u_of, capacity, s

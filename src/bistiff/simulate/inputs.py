@@ -43,15 +43,19 @@ class Controls:
 
     @classmethod
     def constant(cls, value: ArrayLike, t_end: float, t_start: float = 0.0) -> Controls:
+        """The same input ``value`` (nu,) over [t_start, t_end]."""
         return cls(np.array([t_start, t_end]), np.atleast_2d(np.asarray(value, float)))
 
     @property
     def nu(self) -> int:
+        """Number of inputs."""
         return self.values.shape[1]
 
     def breakpoints(self) -> np.ndarray:
-        """Grid times where the input actually changes (value, or slope for linear hold), plus both ends:
-        the simulators integrate across intervals whose constant values are equal without restarting."""
+        """Grid times where the input actually changes (value, or slope for linear hold), plus both ends.
+
+        The simulators integrate across intervals whose constant values are equal without restarting.
+        """
         t = self.times
         if self.hold == "constant":
             change = np.any(self.values[1:] != self.values[:-1], axis=1)
@@ -75,6 +79,7 @@ class Controls:
         return lambda t: a + (b - a) * ((t - t0) / (t1 - t0))
 
     def __call__(self, t: float) -> np.ndarray:
+        """The input at time t (nu,)."""
         return self.on_interval(self.interval(t))(t)
 
 
@@ -103,17 +108,21 @@ class Schedule:
 
     @property
     def modes(self) -> tuple[Mode, ...]:
+        """The scheduled modes, in order."""
         return tuple(m for _, m in self.entries)
 
     @property
     def times(self) -> tuple[float, ...]:
+        """The switching times, s (the first is the initial mode's start)."""
         return tuple(t for t, _ in self.entries)
 
 
 def load_controls_csv(path: str | Path) -> tuple[Controls, Schedule | None]:
-    """Read a controls file as written by ``OcpResult.write_controls_csv``
-    (columns t_start, t_end[, mode], u1..um): the piecewise-constant controls and, with a mode column,
-    the switching schedule (a new entry wherever the mode changes)."""
+    """Read a controls file as written by ``OcpResult.write_controls_csv`` (columns t_start, t_end[, mode], u1..um).
+
+    The piecewise-constant controls and, with a mode column, the switching schedule (a new entry wherever the
+    mode changes).
+    """
     import csv
     from pathlib import Path
 

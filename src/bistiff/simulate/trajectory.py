@@ -24,6 +24,8 @@ Label = Mode | StickSet | None  # the discrete state of a sample: an ideal mode,
 
 @dataclass(frozen=True)
 class Segment:
+    """A time span with one mode (or stick set) throughout."""
+
     t_start: float
     t_end: float
     mode: Label  # an ideal clutch mode (BSA), a stick set (friction model) or None (no clutches)
@@ -60,13 +62,16 @@ class Trajectory:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """Names of the columns."""
         return tuple(self.columns)
 
     def final(self, name: str) -> float:
+        """The last sample of a column."""
         return float(self[name][-1])
 
     @property
     def mode_sequence(self) -> tuple[Label, ...]:
+        """The modes (or stick sets) in the order visited, repeats merged."""
         seq: list[Label] = []
         for s in self.segments:
             if not seq or seq[-1] != s.mode:
