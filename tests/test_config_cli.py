@@ -274,3 +274,23 @@ def test_discover_refuses_another_experiments_folder(tmp_path):
     r = cli("discover", str(b2), "--max-length", "1", "--intervals", "4", "--workers", "1", "--out", str(out))
     assert r.returncode == 2 and "another experiment" in r.stderr
     assert (out / "ranking.csv").read_text() == ranking
+
+
+def test_engage_reading_from_a_toml(tmp_path):
+    """Both ramp readings run from an experiment file; starting the engaging ramp after the release leaves
+    both clutches of the switching joint open for t_separate, so the commanded capacities differ."""
+    speeds = {}
+    for engage in ("with_release", "after_release"):
+        f = tmp_path / f"{engage}.toml"
+        f.write_text(BASE + f'[simulate.friction]\ntorque_max = 30.0\nengage = "{engage}"\n')
+        out = tmp_path / engage
+        r = cli("simulate", str(f), "--out", str(out))
+        assert r.returncode == 0, r.stderr
+        s = json.loads((out / "summary.json").read_text())
+        speeds[engage] = s["v_tcp"]
+        assert s["experiment"]["simulate"]["friction"]["engage"] == engage
+    assert speeds["with_release"] != speeds["after_release"]
+    bad = tmp_path / "bad.toml"
+    bad.write_text(BASE + '[simulate.friction]\nengage = "later"\n')
+    r = cli("check", str(bad))
+    assert r.returncode == 2 and "simulate.friction.engage" in r.stderr and "with_release" in r.stderr

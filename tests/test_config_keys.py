@@ -114,6 +114,7 @@ CASES = {
     ("simulate.friction", "t_separate"): (0.01, lambda e: e.simulate.friction.clutch.t_separate, 0.01),
     ("simulate.friction", "t_connect"): (0.03, lambda e: e.simulate.friction.clutch.t_connect, 0.03),
     ("simulate.friction", "advance"): (0.005, lambda e: e.simulate.friction.advance, 0.005),
+    ("simulate.friction", "engage"): ("after_release", lambda e: e.simulate.friction.clutch.engage, "after_release"),
 }
 
 # keys whose value only makes sense together with another one

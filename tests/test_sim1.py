@@ -32,6 +32,11 @@ def test_summary_contract(sim1_dir):
     for a in ("bsa", "vsa"):
         total = sum(s[a]["positive_work"]) + sum(s[a]["negative_work"])
         assert total == pytest.approx(s[a]["energy_injected"], abs=1e-3)
+    # the two definitions of "energy": net motor work and positive motor work (the paper's, Fig. 10)
+    for a in ("bsa", "vsa"):
+        assert s[a]["net_motor_work"] == s[a]["energy_injected"]
+        assert s[a]["positive_work_total"] == pytest.approx(sum(s[a]["positive_work"]), rel=1e-12)
+        assert s[a]["positive_work_total"] >= s[a]["net_motor_work"] - 1e-9  # negative work only lowers the net
     assert s["parameters"]["bsa"]["stiffness"] == [100.0, 100.0]
     for key in ("git_revision", "casadi", "ipopt", "numpy", "date", "wall_seconds"):
         assert key in s["provenance"]

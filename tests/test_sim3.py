@@ -38,3 +38,13 @@ def test_figures(sim3_summary):
         assert (d / f"{stem}.png").stat().st_size > 5000
         assert (d / f"{stem}.pdf").exists()
     assert len(s["sweep"]) == 4
+
+
+def test_both_ramp_readings(sim3_summary):
+    """When an engaging clutch's ramp starts is ambiguous in the paper: both readings run, the default is the
+    one the paper's 2.7 m/s supports; the other loses most of the launch (measured 0.717 m/s; a pin)."""
+    _, s = sim3_summary
+    r = s["engage_readings"]
+    assert s["engage"] == "with_release" and r["with_release"] == s["v_tcp"]
+    assert r["with_release"] == pytest.approx(2.7, abs=0.05)  # the paper's number
+    assert r["after_release"] == pytest.approx(0.7167, abs=1e-3)  # regression pin of the other reading

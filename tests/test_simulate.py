@@ -1,5 +1,7 @@
 """The event-driven simulators: closed-form cases, exact switching, energy balance, friction convergence."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -160,3 +162,41 @@ def test_friction_chatter_is_bounded(friction):
     assert len(tr.events) > 5  # it does stick and slip repeatedly
     bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] + tr["W_friction"] - tr["E_projections"]
     assert np.abs(bal).max() <= 1e-6
+
+
+def test_tangential_stick_is_seen():
+    """Simulation 3 with the commands not advanced: clutch C's slip velocity touches zero almost tangentially
+    near t = 0.16987 s and C sticks for about 0.3 us (an independent friction simulator sees it too). A
+    zero-crossing guard between two integrator steps cannot; the local-minimum search on the dense output can."""
+    from bistiff.experiments.config import shipped
+    from bistiff.ocp import solve
+
+    exp = shipped("sim3")
+    res = solve(exp.problem(), exp.method, exp.ipopt)
+    cmd = ClutchCommands.from_schedule(res.schedule(), exp.friction().clutch, advance=0.0)
+    tr = simulate_friction(FrictionModel(exp.bsa_system()), res.x0, res.controls(), cmd)
+    c_events = [(e.t, e.kind) for e in tr.events if e.detail.startswith("C ")]
+    sticks = [t for t, kind in c_events if kind == "stick" and abs(t - 0.16987) < 1e-4]
+    assert len(sticks) == 1, c_events
+    release = min(t for t, kind in c_events if kind == "slip" and t > sticks[0])
+    assert 1e-7 < release - sticks[0] < 1e-6  # held for about 0.3 us
+    bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] + tr["W_friction"] - tr["E_projections"]
+    assert np.abs(bal).max() <= 1e-8  # achieved 9e-10 on the paper's run
+
+
+def test_engage_readings_of_the_clutch_commands():
+    """At a switch of joint 2 (DEC -> SEA at 0.1 s, 20 ms ramps): the brake C releases over [0.1, 0.12] in
+    both readings; the coupling D ramps up over [0.1, 0.12] with "with_release", over [0.12, 0.14] with
+    "after_release"."""
+    sched = Schedule.of((0.0, "SEA-DEC"), (0.1, "SEA-SEA"))
+    base = b.ClutchParams(torque_max=30.0, t_separate=0.02, t_connect=0.02)
+    C, D = 2, 3
+    w = ClutchCommands.from_schedule(sched, base)
+    a = ClutchCommands.from_schedule(sched, dataclasses.replace(base, engage="after_release"))
+    for cmd in (w, a):
+        assert cmd.capacity(0.11)[C] == pytest.approx(15.0) and cmd.capacity(0.12)[C] == pytest.approx(0.0, abs=1e-12)
+    assert w.capacity(0.11)[D] == pytest.approx(15.0) and w.capacity(0.12)[D] == pytest.approx(30.0)
+    assert a.capacity(0.12)[D] == pytest.approx(0.0, abs=1e-12) and a.capacity(0.13)[D] == pytest.approx(15.0)
+    assert a.capacity(0.14)[D] == pytest.approx(30.0)
+    with pytest.raises(ValueError, match="clutch.engage"):
+        b.ClutchParams(engage="later")

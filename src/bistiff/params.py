@@ -34,6 +34,7 @@ __all__ = [
 
 PAPER_STIFFNESS = 100.0  # Nm/rad, K per joint: not printed in the paper (assumed; the VSA's upper bound)
 PAPER_SPRING_INERTIA = 0.001  # kg m^2, J_s per joint (Table III)
+ENGAGE_READINGS = ("with_release", "after_release")  # ClutchParams.engage
 DURATION_RTOL = 1e-9  # relative tolerance of "stage durations sum to t_f", everywhere
 
 
@@ -174,8 +175,13 @@ class ClutchParams:
     torque_max: float = 30.0  # Nm, M_max: capacity when fully engaged
     t_separate: float = 0.02  # s, ramp from M_max down to 0
     t_connect: float = 0.02  # s, ramp from 0 up to M_max
+    # when the engaging clutch's ramp starts at a switch: together with the releasing one's ("with_release",
+    # the reading the paper's 2.7 m/s supports) or once the release is complete ("after_release")
+    engage: str = "with_release"
 
     def __post_init__(self) -> None:
+        if self.engage not in ENGAGE_READINGS:
+            raise ValueError(f"clutch.engage = {self.engage!r}: must be one of {', '.join(ENGAGE_READINGS)}")
         _check("clutch", "torque_max", self.torque_max, low=0.0, unit="Nm")
         _check("clutch", "t_separate", self.t_separate, low=0.0, strict=False, unit="s")
         _check("clutch", "t_connect", self.t_connect, low=0.0, strict=False, unit="s")

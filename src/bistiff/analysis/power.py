@@ -24,13 +24,15 @@ class WorkSummary:
 
     positive: tuple[float, ...]  # J per actuator: integral of max(P_in, 0)
     negative: tuple[float, ...]  # J per actuator: integral of min(P_in, 0)
-    injected: float  # J, total motor work (integrated with the state)
+    injected: float  # J, net motor work (integrated with the state); "energy_injected" in summary.json
     quadrature_error: float  # J, |sum(positive + negative) - injected|: the integration error of the split
 
     def to_dict(self) -> dict:
         """Plain-data view, for summary.json."""
         return {"positive_work": list(self.positive), "negative_work": list(self.negative),
-                "energy_injected": self.injected, "work_split_quadrature_error": self.quadrature_error}
+                "energy_injected": self.injected, "net_motor_work": self.injected,
+                "positive_work_total": float(sum(self.positive)),
+                "work_split_quadrature_error": self.quadrature_error}
 
 
 def split_work(t: np.ndarray, p: np.ndarray) -> tuple[float, float]:

@@ -29,7 +29,7 @@ from bistiff.experiments.experiment import (
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort
 from bistiff.ocp.problem import check_timing
-from bistiff.params import PAPER_SPRING_INERTIA, PAPER_STIFFNESS, _check
+from bistiff.params import ENGAGE_READINGS, PAPER_SPRING_INERTIA, PAPER_STIFFNESS, _check
 
 __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", "load", "loads", "parse",
            "shipped", "shipped_files"]
@@ -49,7 +49,7 @@ KEYS: dict[str, tuple[str, ...]] = {
     "method": ("degree", "scheme", "intervals"),
     "solver": ("max_iter", "tol", "max_seconds"),
     "simulate": ("controls", "constant", "switch_times", "friction"),
-    "simulate.friction": ("torque_max", "t_separate", "t_connect", "advance"),
+    "simulate.friction": ("torque_max", "t_separate", "t_connect", "engage", "advance"),
 }
 PRESETS = {"paper": b.paper_chain}
 # the owner names the parameter objects use in their messages -> the file's tables and keys
@@ -318,7 +318,9 @@ def _simulate(sim: dict, kind: str, problem: dict, base_dir: Path | None) -> Sim
         _check_keys(fr, "simulate.friction")
         if kind != "bsa":
             raise ConfigError(f"simulate.friction: the frictional clutch model is for the bsa actuator, not {kind}")
-        clutch = _build(b.ClutchParams, **_given(fr, "torque_max", "t_separate", "t_connect"))
+        if "engage" in fr:
+            _str(fr, "engage", "simulate.friction", choices=ENGAGE_READINGS)
+        clutch = _build(b.ClutchParams, **_given(fr, "torque_max", "t_separate", "t_connect", "engage"))
         advance = fr.get("advance", 0.0)
         _number("simulate.friction", "advance", advance, low=0.0, strict=False, high=t_f, unit="s")
         friction = FrictionSpec(clutch=clutch, advance=float(advance))

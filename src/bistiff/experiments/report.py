@@ -47,10 +47,14 @@ def sim1_section(s1: dict) -> list[str]:
         ["VSA v_TCP(t_f) [m/s]", paper["vsa_v_tcp"], _f(v["v_tcp"], 4), _pct(v["v_tcp"], paper["vsa_v_tcp"])],
         ["BSA switching time T_p [s]", paper["T_p"], _f(b["switch_times"][0], 4),
          _pct(b["switch_times"][0], paper["T_p"])],
-        ["BSA energy injected [J]", paper["bsa_energy"], _f(b["energy_injected"], 2),
-         _pct(b["energy_injected"], paper["bsa_energy"])],
-        ["VSA energy injected [J]", paper["vsa_energy"], _f(v["energy_injected"], 2),
-         _pct(v["energy_injected"], paper["vsa_energy"])],
+        # the paper's "energy injected" is the motors' positive work (Fig. 10, Observation 2): compare like
+        # with like; the net motor work (positive + negative) is shown beside it
+        ["BSA positive motor work (the paper's energy injected) [J]", paper["bsa_energy"],
+         _f(b["positive_work_total"], 2), _pct(b["positive_work_total"], paper["bsa_energy"])],
+        ["VSA positive motor work (the paper's energy injected) [J]", paper["vsa_energy"],
+         _f(v["positive_work_total"], 2), _pct(v["positive_work_total"], paper["vsa_energy"])],
+        ["BSA net motor work [J]", "–", _f(b["net_motor_work"], 2), "–"],
+        ["VSA net motor work [J]", "–", _f(v["net_motor_work"], 2), "–"],
     ])
     lines += [
         f"- BSA: mode sequence {' → '.join(b['mode_sequence'])}, Ipopt `{b['ipopt_status']}`, {b['iterations']} "
@@ -103,6 +107,13 @@ def sim3_section(s3: dict) -> list[str]:
         ["friction loss [J]", "–", _f(s3["friction_loss"], 3)],
         ["energy balance error [J]", "–", f"{s3['energy_balance_error']:.1e}"],
     ])
+    if "engage_readings" in s3:
+        r = s3["engage_readings"]
+        lines += [f"The paper's \"engaging and disengaging the respective clutches earlier\" does not say when an "
+                  f"engaging clutch's ramp starts. Read as starting with the release (`engage = \"with_release\"`, "
+                  f"our default): {_f(r['with_release'], 4)} m/s; as starting once the release is complete "
+                  f"(`\"after_release\"`): {_f(r['after_release'], 4)} m/s. Only the first fits the paper's "
+                  f"{p['v_tcp']} m/s.", ""]
     lines += ["Modes visited (sticking clutches; Table II index):", ""]
     lines += _table(["from [s]", "to [s]", "I_s", "Table II"],
                     [[_f(m["t_start"], 5), _f(m["t_end"], 5), m["mode"], m["table_ii"] or "not listed"]
@@ -115,13 +126,15 @@ DEVIATIONS = """## Deviations and their reasons
 - **Spring sign.** Eqs. (1) and (9) as printed make the spring push away from equilibrium; we use the
   restoring sign (README, tests `test_spring_restores`).
 - **Unprinted parameters.** K (BSA), the centres of mass and the exact gravity set-up are not printed. With
-  K = 100 Nm/rad the BSA's switching time and injected energy come out within a fraction of a percent of the
+  K = 100 Nm/rad the BSA's switching time and positive motor work come out within a fraction of a percent of the
   paper's, while the final speed is a few percent higher: the energy is the same, the speed it buys depends
   on the inertia distribution (centres of mass), which the paper does not give. We did not tune any
   parameter to meet a printed number; the sensitivity table shows how K and gravity move the result.
-- **VSA.** Our VSA optimum also lies a few percent above the paper's speed, with less energy injected. The
-  VSA problem is non-convex in the stiffness schedule; the paper's solution may be another local optimum,
-  and its k0 is not printed (ours is a decision variable).
+- **VSA.** Our VSA optimum also lies a few percent above the paper's speed, with the same positive motor
+  work (the paper's "energy injected", Fig. 10) within half a percent; its net motor work is lower because
+  the VSA's motors also do negative work, which the BSA's do not. The VSA problem is non-convex in the
+  stiffness schedule; the paper's solution may be another local optimum, and its k0 is not printed (ours
+  is a decision variable).
 - **Simulation 3.** Our friction run reaches a similar absolute speed to the paper's 2.7 m/s, which is a
   smaller fraction of our higher ideal speed. The cap on E_p,2 is physical: a 30 Nm brake cannot hold more
   than M²/(2K) = 4.5 J of static spring energy at K = 100 Nm/rad, so the brake slips before the launch.

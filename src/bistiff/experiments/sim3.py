@@ -20,6 +20,7 @@ from bistiff.experiments.provenance import provenance
 from bistiff.hybrid.friction import FrictionModel
 from bistiff.hybrid.modes import StickSet
 from bistiff.ocp import solve
+from bistiff.params import ENGAGE_READINGS
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.friction import simulate_friction
@@ -67,6 +68,7 @@ class Sim3Result:
     friction: Trajectory
     sweep: list[dict]
     source: str
+    engage_readings: dict[str, float]  # final v_TCP with each reading of when an engaging ramp starts
     wall_seconds: float
 
 
@@ -102,13 +104,16 @@ def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
     ideal = simulate(bsa, x0, controls, schedule, samples_per_interval=10)
     model = FrictionModel(bsa)
 
-    def fric(advance, torque):
-        cmd = ClutchCommands.from_schedule(schedule, replace(fr.clutch, torque_max=torque), advance=advance)
-        return simulate_friction(model, x0, controls, cmd, samples_per_interval=10)
+    def fric(advance, torque, engage=fr.clutch.engage):
+        clutch = replace(fr.clutch, torque_max=torque, engage=engage)
+        return simulate_friction(model, x0, controls, ClutchCommands.from_schedule(schedule, clutch, advance=advance),
+                                 samples_per_interval=10)
 
     progress(f"sim3: friction model, advance {fr.advance * 1e3:g} ms, M_max {fr.clutch.torque_max:g} Nm ...")
     tr = fric(fr.advance, fr.clutch.torque_max)
     progress(f"sim3: v_TCP = {tr.final('v_tcp'):.4f} m/s ({tr.final('v_tcp') / ideal.final('v_tcp'):.1%} of ideal)")
+    readings = {e: (tr if e == fr.clutch.engage else fric(fr.advance, fr.clutch.torque_max, e)).final("v_tcp")
+                for e in ENGAGE_READINGS}  # the paper's ramp sentence read both ways
     sweep = []
     if cfg.sweep:
         total = len(cfg.sweep_advance) * len(cfg.sweep_torque)
@@ -119,7 +124,7 @@ def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
                               "ratio": t.final("v_tcp") / ideal.final("v_tcp"), "friction_loss": t.final("W_friction")})
             progress(f"  sweep {len(sweep)}/{total}")
     return Sim3Result(config=cfg, experiment=exp, ideal=ideal, friction=tr, sweep=sweep, source=source,
-                      wall_seconds=time.perf_counter() - t0)
+                      engage_readings=readings, wall_seconds=time.perf_counter() - t0)
 
 
 def modes_visited(tr: Trajectory) -> list[dict]:
@@ -139,6 +144,7 @@ def summary(res: Sim3Result) -> dict:
         "E_p2_max": float(np.max(tr["E_spring_potential_2"])),
         "E_p2_max_ideal": float(np.max(ideal["E_spring_potential_2"])),
         "motor_work": tr.final("W_motor"), "energy_balance_error": float(np.abs(bal).max()),
+        "engage": res.experiment.friction().clutch.engage, "engage_readings": res.engage_readings,
         "controls_source": res.source, "config": res.config.record(res.experiment), "paper": PAPER, "sweep": res.sweep,
         "provenance": provenance(res.wall_seconds),
     }

@@ -7,8 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bistiff.hybrid.friction import clutch_names
-from bistiff.hybrid.modes import Clutch
+from bistiff.hybrid.modes import clutch_index, clutch_names
 from bistiff.params import ClutchParams
 from bistiff.simulate.inputs import Schedule
 
@@ -47,16 +46,18 @@ class ClutchCommands:
         """Commands that realise an ideal mode schedule.
 
         At each switch (``advance`` s early) the clutch of a joint that changes state releases (M_max -> 0 over
-        t_separate) while the other engages (0 -> M_max over t_connect). The initial mode's clutches are fully
-        engaged from the start.
+        t_separate) and the other engages (0 -> M_max over t_connect): at the same time with
+        ``clutch.engage = "with_release"``, or once the release is complete with ``"after_release"`` (the
+        paper's sentence allows both). The initial mode's clutches are fully engaged from the start.
         """
         n = schedule.modes[0].n
         names = clutch_names(n)
         t0 = schedule.times[0]
         pts: list[list[tuple[float, float]]] = [[] for _ in names]
         first = schedule.modes[0]
+        delay = clutch.t_separate if clutch.engage == "after_release" else 0.0
         for i, c in enumerate(first.clutches):
-            on = 2 * i + (1 if c is Clutch.SEA else 0)
+            on = clutch_index(i, c)
             pts[on].append((t0, clutch.torque_max))
             pts[on ^ 1].append((t0, 0.0))
         prev = first
@@ -67,10 +68,9 @@ class ClutchCommands:
             for i, (a, b) in enumerate(zip(prev.clutches, mode.clutches, strict=True)):
                 if a is b:
                     continue
-                off = 2 * i + (1 if a is Clutch.SEA else 0)
-                on = off ^ 1
+                off, on = clutch_index(i, a), clutch_index(i, b)
                 pts[off] += [(ts, clutch.torque_max), (ts + clutch.t_separate, 0.0)]
-                pts[on] += [(ts, 0.0), (ts + clutch.t_connect, clutch.torque_max)]
+                pts[on] += [(ts + delay, 0.0), (ts + delay + clutch.t_connect, clutch.torque_max)]
             prev = mode
         times, values = [], []
         for p in pts:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq, minimize_scalar
 
 from bistiff.errors import IntegrationError, ZenoError
 from bistiff.hybrid.friction import FrictionModel
@@ -33,6 +34,8 @@ from bistiff.simulate.inputs import Controls
 from bistiff.simulate.trajectory import Event, Segment, Trajectory
 
 __all__ = ["simulate_friction", "ZenoError"]
+
+TOUCH_SAMPLES = 16  # dense-output samples per integrator step searched for zeros the guards cannot see
 
 
 def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: ClutchCommands, *,
@@ -204,6 +207,40 @@ class _StickSlip:
                 tags += [("arm", j), ("cross", j)]
         return guards, tags
 
+    def missed_touch(self, sol, seg: _Segment, s, per_step: int = TOUCH_SAMPLES) -> tuple[float, int] | None:
+        """The first zero of an armed slip velocity that the zero-crossing guards cannot see.
+
+        A touch, or two crossings within one integrator step (g dips through zero and back): found from the
+        local minima of s_j g_j on the dense output (``per_step`` samples a step), each refined by a bounded
+        minimisation; a minimum at or below ``v_tol`` is the clutch's zero, located by root finding when it
+        crosses (at the closest approach when it only touches). Returns (t, j) or None.
+        """
+        js = [j for j in range(self.n2) if not self.sticks(j) and not seg.open_[j] and self.armed[j]]
+        if not js or sol.t.size < 2:
+            return None
+        n, nx = self.model.n, self.model.bsa.nx
+        frac = np.linspace(0.0, 1.0, per_step + 1)[:-1]
+        tt = np.append((sol.t[:-1, None] + np.diff(sol.t)[:, None] * frac[None, :]).ravel(), sol.t[-1])
+        best: tuple[float, int] | None = None
+        for j in js:
+            gam = self.model.Gamma[j]  # the gap row, on dxi (the state's last 2n entries)
+
+            def f(t, j=j, gam=gam):
+                return float(s[j] * (gam @ sol.sol(t)[nx - 2 * n:nx]))
+
+            v = s[j] * (gam @ sol.sol(tt)[nx - 2 * n:nx])
+            for k in np.flatnonzero((v[1:-1] <= v[:-2]) & (v[1:-1] <= v[2:])) + 1:
+                m = minimize_scalar(f, bounds=(tt[k - 1], tt[k + 1]), method="bounded",
+                                    options={"xatol": 1e-15})
+                if m.fun > self.v_tol or f(tt[k - 1]) <= 0:  # no zero here, or one the guard sees
+                    continue
+                t_j = float(m.x) if m.fun > 0 else brentq(f, tt[k - 1], float(m.x), xtol=1e-15,
+                                                          rtol=4 * np.finfo(float).eps)
+                if best is None or t_j < best[0]:
+                    best = (t_j, j)
+                break
+        return best
+
     def piece(self, t, b, x, W, seg: _Segment, rec: _Recorder, *, rtol, atol, h_last):
         """Integrate from t towards b in the current discrete state until b or the first guard.
 
@@ -217,19 +254,26 @@ class _StickSlip:
                         events=guards or None, first_step=None if h_last is None else min(h_last, b - t))
         if sol.status == -1:
             raise IntegrationError(f"integration failed at t = {t:.9g} s: {sol.message}")
-        t_stop = float(sol.t[-1])
-        rec.add(t, t_stop, z0, sol, mask, s, StickSet(mask, self.model.n), seg)
-        x, W = sol.y[:-2, -1].copy(), sol.y[-2:, -1].copy()
-        if sol.t.size > 3:
-            h_last = float(sol.t[-2] - sol.t[-3])
+        t_stop, z_end = float(sol.t[-1]), sol.y[:, -1]
+        event = None
         if sol.status == 1:  # a guard fired
             fired = [i for i, te in enumerate(sol.t_events) if te.size]
-            kind, j = tags[min(fired, key=lambda i: sol.t_events[i][0])]
+            event = tags[min(fired, key=lambda i: sol.t_events[i][0])]
+        touch = self.missed_touch(sol, seg, s)
+        if touch is not None:  # a zero of a slip velocity between the solver's steps comes first
+            t_stop, j = touch
+            z_end, event = sol.sol(t_stop), ("cross", j)
+        rec.add(t, t_stop, z0, z_end, sol, mask, s, StickSet(mask, self.model.n), seg)
+        x, W = z_end[:-2].copy(), z_end[-2:].copy()
+        if sol.t.size > 3:
+            h_last = float(sol.t[-2] - sol.t[-3])
+        if event is not None:
+            kind, j = event
             uu, Mc = seg.u_of(t_stop), seg.cap_of(t_stop)
             if kind == "arm":
                 self.armed[j] = True
             elif kind == "slip":
-                self.release(t_stop, j, ev.zeta(t_stop, sol.y[:, -1])[j], f"{self.model.names[j]} slips")
+                self.release(t_stop, j, ev.zeta(t_stop, z_end)[j], f"{self.model.names[j]} slips")
                 self.settle(t_stop, x, uu, Mc)
             else:
                 x = self.try_stick(t_stop, x, uu, Mc, j)
@@ -251,12 +295,12 @@ class _Recorder:
         self.dirs: list[np.ndarray] = []
         self.segments: list[Segment] = []
 
-    def add(self, t, t_stop, z0, sol, mask, s, label: StickSet, seg: _Segment) -> None:
+    def add(self, t, t_stop, z0, z_end, sol, mask, s, label: StickSet, seg: _Segment) -> None:
         grid = np.arange(np.ceil((t - self.t0) / self.dt - 1e-9), np.floor((t_stop - self.t0) / self.dt + 1e-9) + 1)
         tt = np.unique(np.concatenate([[t], self.t0 + grid * self.dt, [t_stop]]))
         tt = tt[(tt >= t) & (tt <= t_stop)]
         zz = sol.sol(tt).T
-        zz[0], zz[-1] = z0, sol.y[:, -1]
+        zz[0], zz[-1] = z0, z_end
         self.T.append(tt)
         self.CAP.append(np.array([seg.cap_of(t_) for t_ in tt]))
         self.X.append(zz[:, :-2])
