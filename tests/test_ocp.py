@@ -131,3 +131,33 @@ def test_state_bounds_are_respected(bsa, bsa_result):
     assert r.v_tcp < bsa_result.v_tcp
     with pytest.raises(ValueError, match="no state 'q9'"):
         OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES, state_bounds={"q9": (0, 1)})
+
+
+def test_a_failed_free_step_is_reported_as_such(bsa, monkeypatch):
+    """When the free-duration step fails, the result is the pinned-duration step's and says so: it does not
+    pass as a free optimum (the durations sit on the scan grid)."""
+    import importlib
+
+    S = importlib.import_module("bistiff.ocp.solve")  # the module (bistiff.ocp.solve is also the function)
+    monkeypatch.setattr(S, "WINDOW_MAX_ITER", 1)  # every trust-region step stops after one iteration
+    r = solve(OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES), COARSE)
+    assert r.reported_step == "fixed durations" and not r.durations_optimised
+    assert r.history[-1]["step"] == "free durations" and r.history[-1]["status"] == "Maximum_Iterations_Exceeded"
+    d = r.to_dict()
+    assert d["durations_optimised"] is False and d["reported_step"] == "fixed durations"
+    scan_switches = {h["durations"][0] for h in r.history if h["step"] == "scan"}
+    assert any(abs(r.switch_times[0] - s) < 1e-12 for s in scan_switches)  # on the scan grid, not optimised
+
+
+def test_free_result_is_reported_as_optimised(bsa_result):
+    assert bsa_result.reported_step == "free durations" and bsa_result.durations_optimised
+
+
+def test_four_stage_sequence_found_without_given_durations(bsa):
+    """DEC-DEC -> SEA-DEC -> SEA-SEA -> DEC-SEA at t_f = 0.2 s: the optimum 3.4254 m/s (durations 0.0804,
+    0.0741, 0.0251, 0.0204 s) was reached only from the contact-implicit durations; the multi-start over the
+    durations simplex finds it alone (12 intervals per stage; 40 give the same, see docs/ocp.md)."""
+    seq = ("DEC-DEC", "SEA-DEC", "SEA-SEA", "DEC-SEA")
+    r = solve(OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=seq), Collocation(intervals=12))
+    assert r.success and r.v_tcp == pytest.approx(3.4254, abs=2e-4)
+    assert r.durations == pytest.approx((0.0804, 0.0741, 0.0251, 0.0204), abs=2e-4)

@@ -22,9 +22,9 @@ def test_cases_contract(sim2):
     for c in cases:
         for k in KEYS:
             assert k in c, k
-        if c["success"]:
-            assert c["v_tcp"] == pytest.approx(3.0, abs=1e-5)
-            assert 0 < c["launch_seconds"] <= c["t_f"]
+        assert c["success"], c  # every case must solve: a failed solve is not a pass
+        assert c["v_tcp"] == pytest.approx(3.0, abs=1e-5)
+        assert 0 < c["launch_seconds"] <= c["t_f"]
     assert (d / "fig12_bsa.png").exists() and (d / "fig12_vsa.pdf").exists()
     assert (d / "bsa_energies_tf0.2.csv").exists()
 
@@ -42,3 +42,32 @@ def test_launch_metrics_counts_swings():
     assert m["oscillations"] == 0 and m["launch_seconds"] == pytest.approx(0.1, abs=1e-3)
     swing = _traj(t, (0.3 + t) * (1 + np.sin(2 * np.pi * 5 * t)) * (t < 0.95))  # 5 growing swings, the last the peak
     assert launch_metrics(swing)["oscillations"] == 4
+
+
+def test_efforts_never_increase_with_the_horizon(sim2):
+    """Resting first is free (at rest, springs relaxed, zero input), so the minimum effort is non-increasing
+    in t_f; the sweep reports each case's upper bound (the least effort of a shorter horizon) and meets it."""
+    _, s = sim2
+    for kind in ("bsa", "vsa"):
+        rows = sorted((c for c in s["cases"] if c["actuator"] == kind), key=lambda c: c["t_f"])
+        assert rows[0]["effort_upper_bound"] is None
+        for a, b in zip(rows, rows[1:], strict=False):
+            assert b["effort_upper_bound"] == pytest.approx(min(r["effort"] for r in rows if r["t_f"] < b["t_f"]))
+            assert b["effort"] <= b["effort_upper_bound"] * (1 + 1e-6), (kind, a, b)
+
+
+def test_rest_first_is_the_same_motion_later(bsa):
+    """A solution padded with rest at the start reaches the same speed at the same effort (replayed)."""
+    from bistiff.ocp import Collocation, MinEffort, OcpProblem, solve
+    from bistiff.simulate import simulate
+
+    r = solve(OcpProblem(system=bsa, t_f=0.3, objective=MinEffort(target_speed=2.0), modes=("SEA-DEC", "DEC-SEA")),
+              Collocation(intervals=(16, 8)))
+    p = r.rest_first(0.1)
+    assert p.t_f == pytest.approx(0.4, abs=r.durations[0] / 16)
+    assert p.switch_times[0] == pytest.approx(r.switch_times[0] + (p.t_f - r.t_f))
+    a = simulate(bsa, r.x0, r.controls(), r.schedule())
+    b = simulate(bsa, p.x0, p.controls(), p.schedule())
+    assert b.final("v_tcp") == pytest.approx(a.final("v_tcp"), rel=1e-9)
+    assert b.final("W_motor") == pytest.approx(a.final("W_motor"), rel=1e-9, abs=1e-12)
+    assert np.abs(b["q1"][b.t <= p.t_f - r.t_f]).max() == 0.0  # it rests, exactly

@@ -85,14 +85,19 @@ def sim1_section(s1: dict) -> list[str]:
 
 def sim2_section(s2: dict) -> list[str]:
     lines = ["## Simulation 2: minimum effort for v_TCP(t_f) = 3 m/s", ""]
-    rows = [[c["actuator"].upper(), _f(c["t_f"], 1), _f(c["effort"], 4), c["ipopt_status"], _f(c["v_tcp"], 4),
-             _f(c["launch_seconds"], 3), c["oscillations"], c.get("start", "")] for c in s2["cases"]]
-    lines += _table(["actuator", "t_f [s]", "effort", "Ipopt", "v_TCP [m/s]", "launch [s]",
+    rows = [[c["actuator"].upper(), _f(c["t_f"], 1), _f(c["effort"], 4), _f(c.get("effort_upper_bound"), 4),
+             c["ipopt_status"], _f(c["v_tcp"], 4), _f(c["launch_seconds"], 3), c["oscillations"], c.get("start", "")]
+            for c in s2["cases"]]
+    lines += _table(["actuator", "t_f [s]", "effort", "upper bound", "Ipopt", "v_TCP [m/s]", "launch [s]",
                      "oscillations before launch", "start"], rows)
     lines += ["Effort: integral of Σ (u_i/u_i,max)², each input divided by its bound (2 rad/s, 650 Nm/(rad s)). "
+              "Upper bound: the least effort of a shorter horizon, which resting first (at rest, springs relaxed, "
+              "zero input: free) makes reachable, so the minimum effort cannot grow with t_f. "
               "Launch: from the peak of total potential energy to t_f. Oscillations: local maxima of the total "
               "potential energy before its peak with a prominence of at least 10 % of the peak. "
-              "Start: warm (from the neighbouring t_f) or fresh (rollout guess and switching-time scan).", ""]
+              "Start: warm (from the neighbouring t_f), padded (the cheapest shorter solution with rest "
+              "prepended, re-optimised), rest_then_shorter (that solution as it is: an exact solution of this "
+              "horizon, replayed in the simulator) or fresh (rollout guess and switching-time scan).", ""]
     return lines
 
 

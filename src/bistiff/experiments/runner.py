@@ -80,6 +80,9 @@ def _solve(exp: Experiment, system, progress) -> OcpResult:
              f"v_TCP = {res.v_tcp:.4f} m/s")
     if not res.success:
         raise SolveFailed(res, HINTS.get(res.status, "try more method.intervals or other solver options"))
+    if exp.free_durations and not res.durations_optimised:
+        progress(f"{exp.name}: warning: the free-duration step did not converge; the result is the "
+                 f"{res.reported_step or 'last'} step's, with durations not optimised ({res.history[-1]['status']})")
     return res
 
 

@@ -74,6 +74,7 @@ class Sim2Case:
     start: str = ""  # which start gave the kept solution: "warm" (neighbour) or "fresh"
     tried: dict = field(default_factory=dict)
     wall: float = 0.0  # s, all attempts for this case
+    upper_bound: float | None = None  # the least effort of a shorter horizon (reachable by resting first)
 
     def row(self) -> dict:
         """The row of summary.json."""
@@ -86,6 +87,7 @@ class Sim2Case:
         return {**base, "v_tcp": r.v_tcp, "effort": r.effort, "ipopt_status": r.status,
                 "solve_seconds": r.solve_seconds, "iterations": r.iterations, "success": r.success,
                 "switch_times": list(r.switch_times), "start": self.start, "tried": self.tried,
+                "effort_upper_bound": self.upper_bound,
                 "wall_seconds": self.wall, **m}
 
 
@@ -117,27 +119,40 @@ def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) 
     for exp in (cfg.experiment(n) for n in cfg.experiments):
         kind, system, method, ipopt = exp.kind, exp.system(), exp.method, exp.ipopt
         prev: OcpResult | None = None
+        cheapest: OcpResult | None = None  # the lowest-effort solution of a shorter horizon
         for t_f in cfg.horizons:
             pr = exp.problem(t_f=t_f)
             t0 = time.perf_counter()
             try:
-                # warm start from the neighbour, and a fresh start (rollout guess; for the BSA with the
-                # switching-time scan), keeping the better. The fresh BSA start costs a scan and lost to
-                # the warm start at every t_f > 0.4 s in our runs, so it is tried only when the warm one
-                # fails; the single-stage VSA has many local optima and a cheap fresh start: always both.
+                # Starts: warm from the neighbour; the cheapest shorter solution with rest prepended, as it is
+                # (an exact solution of this horizon on its own grid) and as a start on ours; and fresh
+                # (rollout guess; for the BSA with the switching-time scan). The best is kept. Resting first
+                # costs nothing (at rest, springs relaxed, zero input), so the minimum effort cannot grow with
+                # t_f, and the cheapest shorter effort is the case's upper bound. The fresh BSA start costs a
+                # scan and lost to the warm start at every t_f > 0.4 s in our runs, so it is tried only when
+                # the warm one fails; the single-stage VSA has many local optima and a cheap fresh start.
                 candidates = []
+                warm_opts = replace(ipopt, max_iter=min(ipopt.max_iter, cfg.warm_max_iter))
                 if prev is not None:
-                    warm_opts = replace(ipopt, max_iter=min(ipopt.max_iter, cfg.warm_max_iter))
                     candidates.append(("warm", solve(pr, method, warm_opts, initial_guess=prev, throw=False)))
+                if cheapest is not None:
+                    # as it is (an exact solution for this horizon, on its own grid), and re-optimised on ours
+                    pad = t_f - cheapest.t_f
+                    candidates.append(("rest_then_shorter", cheapest.rest_first(pad)))
+                    candidates.append(("padded", solve(pr, method, warm_opts, throw=False,
+                                                       initial_guess=cheapest.rest_first(pad, exact=False))))
                 if not candidates or not candidates[0][1].success or not system.hybrid:
                     candidates.append(("fresh", solve(pr, method, ipopt, throw=False)))
                 start, r = _best(candidates)
                 tr = simulate(system, r.x0, r.controls(), r.schedule(), samples_per_interval=6)
                 case = Sim2Case(kind, t_f, r, tr, start=start, wall=time.perf_counter() - t0,
                                 tried={name: {"status": c.status, "effort": c.effort, "iterations": c.iterations}
-                                       for name, c in candidates})
+                                       for name, c in candidates},
+                                upper_bound=None if cheapest is None else cheapest.effort)
                 if r.success:
                     prev = r
+                    if cheapest is None or r.effort < cheapest.effort:
+                        cheapest = r
             except RuntimeError as exc:  # a solver or integrator error is a reported case, not a crash
                 case = Sim2Case(kind, t_f, None, None, error=f"error: {exc}")
             cases.append(case)

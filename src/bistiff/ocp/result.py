@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -78,6 +78,8 @@ class OcpResult:
     tau: np.ndarray  # collocation points on [0, 1]
     x0: np.ndarray  # the initial state (free components such as the VSA's k0 as optimised)
     history: tuple[dict, ...] = ()  # every Ipopt call on the way (strategy steps), for the record
+    reported_step: str = ""  # the strategy step whose solution this is ("free durations", "fixed durations")
+    durations_optimised: bool = True  # False when the durations were pinned or the free-duration step failed
 
     @property
     def mode_sequence(self) -> tuple[Mode | None, ...]:
@@ -91,14 +93,45 @@ class OcpResult:
 
     @property
     def switch_times(self) -> tuple[float, ...]:
-        """Absolute times at which a new stage (mode) starts, s."""
-        return tuple(s.t_start for s in self.stages[1:])
+        """Absolute times at which a new mode starts, s."""
+        return tuple(b.t_start for a, b in zip(self.stages, self.stages[1:], strict=False) if b.mode != a.mode)
 
     @property
     def t_f(self) -> float:
         """The horizon, s (free when the problem has t_f_bounds)."""
         last = self.stages[-1]
         return last.t_start + last.duration
+
+    def rest_first(self, pad: float, *, exact: bool = True) -> OcpResult:
+        """The same motion started ``pad`` seconds later, after resting at the initial state with zero input.
+
+        Only meaningful when the initial state is an equilibrium under zero input (at rest, springs relaxed,
+        hanging: the problems' default); then the padded motion reaches the same final state at the same
+        cost, which makes it an upper bound (and a start) for a longer horizon. ``exact``: the rest is a stage
+        of its own (in the first stage's mode), so the horizon is exactly ``t_f + pad``; else it is prepended
+        to the first stage on that stage's interval length (one stage per mode, as an initial guess for a
+        problem of the same stages wants; the horizon then within half an interval of ``t_f + pad``).
+        """
+        if not pad > 0:
+            raise ValueError(f"pad = {pad}: must be > 0 s")
+        s0 = self.stages[0]
+        h0 = s0.duration / s0.N
+        n_pad = max(1, round(pad / h0))
+        d = s0.Xc.shape[1] // s0.N
+        x0 = s0.X[:, :1]
+        rest = StageSolution(mode=s0.mode, t_start=0.0, duration=pad if exact else n_pad * h0,
+                             X=np.repeat(x0, n_pad + 1, axis=1), Xc=np.repeat(x0, n_pad * d, axis=1),
+                             U=np.zeros((s0.U.shape[0], n_pad)), _tau=s0._tau)
+        shift = rest.duration
+        moved = tuple(replace(st, t_start=st.t_start + shift) for st in self.stages)
+        if exact:
+            stages = (rest, *moved)
+        else:
+            first = replace(moved[0], t_start=0.0, duration=s0.duration + shift, X=np.hstack([rest.X[:, :-1], s0.X]),
+                            Xc=np.hstack([rest.Xc, s0.Xc]), U=np.hstack([rest.U, s0.U]))
+            stages = (first, *moved[1:])
+        record = {"step": "rest then shorter", "source_t_f": self.t_f, "pad": shift}
+        return replace(self, stages=stages, iterations=0, solve_seconds=0.0, history=(record,))
 
     def controls(self) -> Controls:
         """The optimised piecewise-constant controls on their grid, for replay."""
@@ -115,7 +148,11 @@ class OcpResult:
         modes = [s.mode for s in self.stages]
         if any(m is None for m in modes):
             return None
-        return Schedule(tuple((s.t_start, m) for s, m in zip(self.stages, modes, strict=True) if m is not None))
+        entries: list[tuple[float, Mode]] = []
+        for st, m in zip(self.stages, modes, strict=True):
+            if m is not None and (not entries or entries[-1][1] != m):
+                entries.append((st.t_start, m))
+        return Schedule(tuple(entries))
 
     def control_rows(self) -> list[dict]:
         """One row per control interval: t_start, t_end, mode, u1..um (the controls CSV)."""
@@ -178,6 +215,7 @@ class OcpResult:
             "solve_seconds": self.solve_seconds, "objective": self.objective, "v_tcp": self.v_tcp,
             "effort": self.effort, "mode_sequence": [m.name if m else "" for m in self.mode_sequence],
             "durations": list(self.durations), "switch_times": list(self.switch_times),
+            "reported_step": self.reported_step, "durations_optimised": self.durations_optimised,
             "history": list(self.history),
         }
 

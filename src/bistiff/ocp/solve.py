@@ -38,6 +38,8 @@ __all__ = ["solve", "rollout_guess", "scan_candidates", "nlp_solver", "bounds"]
 ACCEPTABLE = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 INTERRUPTED = "NonIpopt_Exception_Thrown"  # what CasADi reports when a KeyboardInterrupt stops Ipopt
 SCAN_MAX_ITER = 150  # Ipopt iterations per candidate of the outer switching-time scan
+MULTISTART_POINTS = 32  # points over the durations simplex scanned for three or more stages
+MULTISTART_KEEP = 4  # best scanned candidates freed on the coarse grid (three or more stages)
 
 
 def _tr(problem: OcpProblem, method: Collocation) -> Transcription:
@@ -170,6 +172,7 @@ def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.n
 
 
 def _record(history: list[dict], step: str, r: dict, **extra) -> None:
+    r["step"] = step
     history.append({"step": step, "status": r["status"], "iterations": r["iter"], "seconds": r["wall"],
                     "objective": r["f"], **extra})
 
@@ -183,7 +186,10 @@ def _result(tr: Transcription, problem: OcpProblem, run: dict, history: list[dic
         t += s["T"]
     sys = problem.system
     status = run["status"]
+    step = run.get("step", "")
     return OcpResult(
+        reported_step=step, durations_optimised=problem.free_durations and step == "free durations" and
+        status in ACCEPTABLE,
         status=status, success=status in ACCEPTABLE, iterations=sum(h["iterations"] for h in history),
         solve_seconds=sum(h["seconds"] for h in history), objective=run["f"],
         v_tcp=sys.tcp_speed(stages[-1].X[:, -1], stages[-1].U[:, -1]),
@@ -238,6 +244,7 @@ def solve(problem: OcpProblem, method: Collocation | None = None, options: Ipopt
 
 
 WINDOW = 0.25  # relative trust region on the stage durations in the first free step
+WINDOW_MAX_ITER = 500  # Ipopt iterations per trust-region step (Sim. 1's take about 100)
 MAX_WINDOWS = 8  # re-centrings; the region doubles (up to +-100 %) each time a duration ends on its edge
 
 
@@ -251,8 +258,10 @@ def _free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProbl
     """
     d = tuple(d0)
     rho = WINDOW
+    # each window starts from a converged neighbour: a window that needs more than this will not converge
+    window_options = replace(options, max_iter=min(options.max_iter, WINDOW_MAX_ITER))
     for _ in range(MAX_WINDOWS):
-        r_new = _run(tr, options, problem, r["w"], durations=d, window=rho)
+        r_new = _run(tr, window_options, problem, r["w"], durations=d, window=rho)
         d_new = tuple(s["T"] for s in tr.unpack(r_new["w"]))
         _record(history, "free durations", r_new, window=[[x * (1 - rho), x * (1 + rho)] for x in d])
         if r_new["status"] not in ACCEPTABLE:
@@ -285,17 +294,51 @@ def scan_candidates(t_f: float, n_stages: int, min_duration: float, points: int 
     return [tuple(float(x) for x in c) for c in out if min(c) > min_duration]
 
 
+def simplex_points(t_f: float, n_stages: int, count: int, min_duration: float) -> list[tuple[float, ...]]:
+    """Up to ``count`` stage-duration vectors spread over the simplex {d >= 0, sum d = t_f}.
+
+    An unscrambled (deterministic) Sobol sequence in n - 1 dimensions, mapped by sorting: the spacings of
+    sorted uniforms are uniform on the simplex. Points with a stage shorter than ``min_duration`` are dropped.
+    """
+    from scipy.stats import qmc
+
+    m = max(1, int(np.ceil(np.log2(count))))
+    u = qmc.Sobol(d=n_stages - 1, scramble=False).random_base2(m)[:count]  # the origin maps to a corner: dropped
+    cuts = np.sort(u, axis=1)
+    d = np.diff(np.hstack([np.zeros((len(cuts), 1)), cuts, np.ones((len(cuts), 1))]), axis=1) * t_f
+    return [tuple(float(x) for x in row) for row in d if row.min() > min_duration]
+
+
 def _scan_durations(problem: OcpProblem, method: Collocation, options: IpoptOptions, history: list[dict]):
-    """Outer search: solve the pinned-duration problem on a coarse grid at each candidate; keep the best."""
+    """Outer search on a coarse grid (a quarter of the intervals).
+
+    Two stages: solve the pinned-duration problem at each candidate switching time; keep the best. Three or
+    more: the candidates are the lattice and ``MULTISTART_POINTS`` points spread over the durations simplex
+    (a lattice of a few equal splits does not cover a 4-stage simplex); the best ``MULTISTART_KEEP`` of them
+    are then freed (trust regions, as on the real grid) and the best free optimum's durations are kept.
+    """
     coarse = Collocation(degree=method.degree, scheme=method.scheme,
                          intervals=tuple(max(4, n // 4) for n in method.per_stage(problem.n_stages)))
     # infeasible candidates (a target speed out of reach with that switch) need not be proven so
     tr = _tr(problem, coarse)
     scan_options = replace(options, max_iter=min(options.max_iter, SCAN_MAX_ITER))
-    best, best_obj = None, np.inf
-    for cand in scan_candidates(problem.t_f, problem.n_stages, problem.min_duration):
+    cands = scan_candidates(problem.t_f, problem.n_stages, problem.min_duration)
+    if problem.n_stages >= 3:
+        cands += simplex_points(problem.t_f, problem.n_stages, MULTISTART_POINTS, problem.min_duration)
+    runs = []
+    for cand in cands:
         r = _run(tr, scan_options, problem, rollout_guess(tr, problem, cand), durations=cand)
         _record(history, "scan", r, durations=list(cand))
-        if r["status"] in ACCEPTABLE and r["f"] < best_obj:
-            best, best_obj = cand, r["f"]
-    return best if best is not None else (problem.t_f / problem.n_stages,) * problem.n_stages
+        if r["status"] in ACCEPTABLE:
+            runs.append((r["f"], cand, r))
+    if not runs:
+        return (problem.t_f / problem.n_stages,) * problem.n_stages
+    runs.sort(key=lambda x: x[0])
+    if problem.n_stages < 3:
+        return runs[0][1]
+    best, best_obj = runs[0][1], runs[0][0]
+    for _, cand, r in runs[:MULTISTART_KEEP]:
+        free = _free_in_windows(tr, scan_options, problem, r, cand, history)
+        if free["status"] in ACCEPTABLE and free["f"] < best_obj:
+            best, best_obj = tuple(st["T"] for st in tr.unpack(free["w"])), free["f"]
+    return best
