@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -294,3 +295,55 @@ def test_engage_reading_from_a_toml(tmp_path):
     bad.write_text(BASE + '[simulate.friction]\nengage = "later"\n')
     r = cli("check", str(bad))
     assert r.returncode == 2 and "simulate.friction.engage" in r.stderr and "with_release" in r.stderr
+
+
+@pytest.mark.parametrize("case, text, message", [
+    ("absurd mass", sub("mass = 5.0", "mass = 1e308"), "links[0].mass = 1e+308: must be <= 10000 kg"),
+    ("singular link", sub("inertia = 0.0453", "inertia = 0.0\ncom = 0.0"), "links[0].inertia = 0 with com = 0"),
+    ("absurd horizon", sub("t_f = 0.2", "t_f = 1e6"), "problem.t_f = 1e+06: must be <= 100 s"),
+    ("absurd stiffness", sub("stiffness = 100.0", "stiffness = 1e12"),
+     "actuator.stiffness[0] = 1e+12: must be <= 1e+07"),
+    ("absurd gravity", sub("gravity = 9.81", "gravity = 1e9"), "gravity = 1e+09: must be <= 100"),
+])
+def test_magnitudes_and_degenerate_robots(case, text, message, tmp_path):
+    """Values no robot has, and a robot whose mass matrix is singular, are refused with a message naming the
+    key (before: a mass of 1e308 passed `check` and crashed the integrator)."""
+    f = tmp_path / "e.toml"
+    f.write_text(text)
+    r = cli("check", str(f))
+    assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_controls_file_gap_and_short_end(tmp_path):
+    """A controls file with a gap in time is refused (it was bridged silently), one that ends before t_f too
+    (it stopped the simulation early without a word)."""
+    rows = "t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-DEC,2.0,2.0\n{a},{b},DEC-SEA,0.0,0.0\n"
+    for a, b2, message in ((0.12, 0.2, "must be contiguous"), (0.1, 0.15, "ends at t = 0.15 s")):
+        (tmp_path / "c.csv").write_text(rows.format(a=a, b=b2))
+        f = tmp_path / "e.toml"
+        f.write_text(BASE.replace('controls = "constant"\nconstant = [2.0, 2.0]\nswitch_times = [0.0, 0.15]\n',
+                                  'controls = "c.csv"\n'))
+        r = cli("simulate", str(f), "--out", str(tmp_path / "out"))
+        assert r.returncode == 2 and message in r.stderr, r.stderr
+        assert not (tmp_path / "out").exists()
+
+
+def test_a_folder_does_not_shadow_a_shipped_experiment(tmp_path):
+    (tmp_path / "sim1").mkdir()
+    r = cli("check", "sim1", cwd=tmp_path)
+    assert r.returncode == 0 and r.stdout.startswith("ok: sim1: bsa, 2 links"), r.stderr
+
+
+def test_state_bounds_keep_the_experiment_name(tmp_path):
+    """A loop variable once shadowed the experiment's name: state_bounds = {q1 = ...} renamed it "q1"."""
+    f = tmp_path / "e.toml"
+    f.write_text(sub("[method]", "state_bounds = { q1 = [-1.0, 1.0] }\n[method]"))
+    r = cli("check", str(f))
+    assert r.returncode == 0 and r.stdout.startswith("ok: t: "), r.stdout + r.stderr
+
+
+def test_one_link_is_said_in_the_singular(tmp_path):
+    f = tmp_path / "one.toml"
+    f.write_text((Path(__file__).resolve().parents[1] / "examples" / "one_link_bsa.toml").read_text())
+    r = cli("check", str(f))
+    assert r.returncode == 0 and ", 1 link," in r.stdout, r.stdout

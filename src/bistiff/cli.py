@@ -42,8 +42,8 @@ def _load(path: str):
     from bistiff.experiments.config import load
 
     shipped = _configs()
-    if not Path(path).exists() and path in shipped:  # `bistiff run sim1` runs the shipped file
-        path = str(shipped[path])
+    if not Path(path).is_file() and path in shipped:  # `bistiff run sim1` runs the shipped file (a folder
+        path = str(shipped[path])                      # named sim1 does not shadow it)
     return load(path)
 
 
@@ -61,7 +61,8 @@ def _check(args) -> int:
     exp = _load(args.experiment)
     exp.problem()  # cross-checks that need the system (state names of state_bounds)
     stages = " -> ".join(m.name for m in exp.modes) if exp.modes else "one stage"
-    print(f"ok: {exp.name}: {exp.kind}, {exp.chain.n} links, t_f = {exp.t_f:g} s, {stages}, "
+    links = "1 link" if exp.chain.n == 1 else f"{exp.chain.n} links"
+    print(f"ok: {exp.name}: {exp.kind}, {links}, t_f = {exp.t_f:g} s, {stages}, "
           f"objective {exp.objective.name}")
     return 0
 

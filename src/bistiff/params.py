@@ -68,11 +68,15 @@ class LinkParams:
     label: str = "link"
 
     def __post_init__(self) -> None:
-        _check(self.label, "mass", self.mass, low=0.0, unit="kg")
-        _check(self.label, "length", self.length, low=0.0, unit="m")
-        _check(self.label, "inertia", self.inertia, low=0.0, strict=False, unit="kg m^2")
+        # upper bounds: what a robot link can be (far beyond them the integrator and Ipopt only see round-off)
+        _check(self.label, "mass", self.mass, low=0.0, high=1e4, unit="kg")
+        _check(self.label, "length", self.length, low=0.0, high=100.0, unit="m")
+        _check(self.label, "inertia", self.inertia, low=0.0, strict=False, high=1e4, unit="kg m^2")
         if self.com is not None:
             _check(self.label, "com", self.com, low=0.0, strict=False, high=self.length, unit="m")
+        if self.inertia == 0 and self.com_distance == 0:
+            raise ValueError(f"{self.label}.inertia = 0 with com = 0: the joint would carry no inertia (M(q) "
+                             "singular); give inertia > 0 or com > 0")
 
     @property
     def com_distance(self) -> float:
@@ -85,7 +89,7 @@ class ChainParams:
     """A planar serial chain of revolute joints hanging in gravity (q = 0: straight down)."""
 
     links: tuple[LinkParams, ...]
-    gravity: float = 9.81  # m/s^2, in the plane of motion, pointing down
+    gravity: float = 9.81  # m/s^2, in the plane of motion, pointing down (at most 100)
 
     def __post_init__(self) -> None:
         if len(self.links) < 1:
@@ -95,7 +99,7 @@ class ChainParams:
                 mass=link.mass, length=link.length, inertia=link.inertia, com=link.com, label=f"links[{i}]")
             for i, link in enumerate(self.links))
         object.__setattr__(self, "links", relabelled)
-        _check("", "gravity", self.gravity, low=0.0, strict=False, unit="m/s^2")
+        _check("", "gravity", self.gravity, low=0.0, strict=False, high=100.0, unit="m/s^2")
 
     @property
     def n(self) -> int:
@@ -123,10 +127,11 @@ class BsaParams:
     def __post_init__(self) -> None:
         n = len(self.stiffness)
         object.__setattr__(self, "stiffness",
-                           _per_joint("bsa", "stiffness", self.stiffness, None, low=0.0, unit="Nm/rad"))
+                           _per_joint("bsa", "stiffness", self.stiffness, None, low=0.0, high=1e7, unit="Nm/rad"))
         object.__setattr__(self, "spring_inertia",
-                           _per_joint("bsa", "spring_inertia", self.spring_inertia, n, low=0.0, unit="kg m^2"))
-        _check("bsa", "motor_velocity_max", self.motor_velocity_max, low=0.0, unit="rad/s")
+                           _per_joint("bsa", "spring_inertia", self.spring_inertia, n, low=0.0, high=1e3,
+                                      unit="kg m^2"))
+        _check("bsa", "motor_velocity_max", self.motor_velocity_max, low=0.0, high=1e4, unit="rad/s")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -138,8 +143,8 @@ class SeaParams:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "stiffness",
-                           _per_joint("sea", "stiffness", self.stiffness, None, low=0.0, unit="Nm/rad"))
-        _check("sea", "motor_velocity_max", self.motor_velocity_max, low=0.0, unit="rad/s")
+                           _per_joint("sea", "stiffness", self.stiffness, None, low=0.0, high=1e7, unit="Nm/rad"))
+        _check("sea", "motor_velocity_max", self.motor_velocity_max, low=0.0, high=1e4, unit="rad/s")
 
 
 @dataclass(frozen=True, kw_only=True)

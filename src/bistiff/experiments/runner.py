@@ -136,7 +136,9 @@ def run_experiment(exp: Experiment, out: Path, *, force: bool = False,
                  f"{replay_error:.1e} off the optimiser's: the grid is too coarse; raise method.intervals")
     work = work_summary(tr, system.n)
     summary = {
-        "name": exp.name, "actuator": exp.kind, "objective": exp.objective.name, "t_f": exp.t_f,
+        # the horizon of the result (free within problem.t_f_bounds when given; problem.t_f is then its guess)
+        "name": exp.name, "actuator": exp.kind, "objective": exp.objective.name, "t_f": res.t_f,
+        "t_f_bounds": exp.t_f_bounds,
         **res.to_dict(), "replay_v_tcp": tr.final("v_tcp"), "replay_rel_error": replay_error, "x0": res.x0,
         **work.to_dict(),
         "parameters": {"chain": as_dict(exp.chain), "actuator": as_dict(exp.actuator)},
@@ -167,6 +169,10 @@ def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule
         if controls.nu != system.nu:
             raise ConfigError(f"simulate.controls: {spec.controls} has {controls.nu} inputs: the {exp.kind} "
                               f"system takes {system.nu}")
+        t_last = float(controls.times[-1])
+        if abs(t_last - exp.t_f) > 1e-9 * exp.t_f:
+            raise ConfigError(f"simulate.controls: {spec.controls} ends at t = {t_last:g} s: problem.t_f is "
+                              f"{exp.t_f:g} s (make the file cover the horizon, or set problem.t_f)")
     if system.hybrid and (spec.switch_times is not None or schedule is None):
         if spec.switch_times is None:
             raise ConfigError("simulate.switch_times: needed with problem.modes when the controls have no modes")

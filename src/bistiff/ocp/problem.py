@@ -41,6 +41,7 @@ Stage: TypeAlias = Mode | None | RelaxedClutches  # what a stage of a multi-stag
 
 MAX_INTERVALS = 2000  # per stage
 MIN_DURATION = 1e-3  # s, the shortest stage by default
+MAX_T_F = 100.0  # s: a motion, not a lifetime (beyond it the rollout guess alone takes minutes)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -108,7 +109,7 @@ def check_timing(*, t_f: float, n_stages: int, durations: tuple[float, ...] | No
 
     Raises ValueError naming the field as the experiment file's ``[problem]`` table does.
     """
-    _check("problem", "t_f", t_f, low=0.0, unit="s")
+    _check("problem", "t_f", t_f, low=0.0, high=MAX_T_F, unit="s")
     _check("problem", "min_duration", min_duration, low=0.0, unit="s")
     if min_duration * n_stages >= t_f:
         raise ValueError(f"problem.min_duration = {min_duration:g}: {n_stages} stages do not fit in t_f = {t_f:g} s")

@@ -136,6 +136,11 @@ def load_controls_csv(path: str | Path) -> tuple[Controls, Schedule | None]:
         values = [[float(r[c]) for c in ucols] for r in rows]
     except (KeyError, ValueError) as exc:
         raise ValueError(f"{path}: malformed controls file ({exc})") from None
+    for k in range(1, len(rows)):  # contiguous intervals: a gap or an overlap is refused, never bridged
+        t_end, t_start = float(rows[k - 1]["t_end"]), float(rows[k]["t_start"])
+        if abs(t_start - t_end) > 1e-12 * max(1.0, abs(t_end)):
+            raise ValueError(f"{path}: row {k + 1} starts at t = {t_start:g} s but row {k} ends at {t_end:g} s; "
+                             "the intervals must be contiguous")
     schedule = None
     if "mode" in rows[0]:
         entries: list[tuple[float, Mode]] = []
