@@ -78,6 +78,15 @@ class Experiment:
             self.__dict__["_system"] = cached
         return cached
 
+    @property
+    def n_stages(self) -> int:
+        """Number of stages of the problem (one without clutch modes)."""
+        return len(self.modes) if self.modes else 1
+
+    def intervals(self) -> tuple[int, ...]:
+        """Collocation intervals of each stage."""
+        return self.method.per_stage(self.n_stages)
+
     def bsa_system(self) -> b.BsaSystem:
         """The system, which must be a BSA (clutches), else ConfigError."""
         system = self.system()

@@ -146,8 +146,8 @@ def run(cfg: Sim1Config | None = None, progress: Callable[[str], None] = print) 
     refinement: list[dict] = []
     if cfg.refinement:
         progress("sim1: grid refinement ...")
-        refinement += _refinement(bsa_exp, tuple(max(1, n // 4) for n in bsa_exp.method.per_stage(2)), progress)
-        refinement += _refinement(vsa_exp, max(1, vsa_exp.method.per_stage(1)[0] // 4), progress)
+        refinement += _refinement(bsa_exp, tuple(max(1, n // 4) for n in bsa_exp.intervals()), progress)
+        refinement += _refinement(vsa_exp, max(1, vsa_exp.intervals()[0] // 4), progress)
     sensitivity: list[dict] = []
     if cfg.sensitivity:
         progress("sim1: sensitivity of the BSA optimum to K and gravity ...")
@@ -166,8 +166,8 @@ def parameters(res: Sim1Result) -> dict:
     return {
         "config": {"t_f": bsa_exp.t_f, "stiffness": bsa_exp.bsa_system().params.stiffness[0],
                    "gravity": bsa_exp.chain.gravity, "modes": [m.name for m in bsa_exp.modes or ()],
-                   "bsa_intervals": list(bsa_exp.method.per_stage(2)),
-                   "vsa_intervals": vsa_exp.method.per_stage(1)[0], "refinement": cfg.refinement,
+                   "bsa_intervals": list(bsa_exp.intervals()),
+                   "vsa_intervals": vsa_exp.intervals()[0], "refinement": cfg.refinement,
                    "sensitivity": cfg.sensitivity, "sensitivity_stiffness": list(cfg.sensitivity_stiffness)},
         "ipopt": bsa_exp.ipopt.as_dict(),
         "chain": as_dict(bsa_exp.chain),

@@ -57,7 +57,7 @@ class Sim2Config:
         """The sweep's settings for summary.json."""
         bsa, vsa = (self.experiment(n) for n in self.experiments)
         return {"horizons": list(self.horizons), "target_speed": getattr(bsa.objective, "target_speed", None),
-                "bsa_intervals": list(bsa.method.per_stage(2)), "vsa_intervals": vsa.method.per_stage(1)[0],
+                "bsa_intervals": list(bsa.intervals()), "vsa_intervals": vsa.intervals()[0],
                 "ipopt": {k: v for k, v in asdict(bsa.ipopt).items()}, "warm_max_iter": self.warm_max_iter,
                 "experiments": {"bsa": bsa.source, "vsa": vsa.source}}
 

@@ -13,6 +13,7 @@ class FastFunction:
 
     def __init__(self, f: ca.Function):
         self.f = f
+        self.out = {f.name_out(i): i for i in range(f.n_out())}  # output positions by name
         self._args = [np.zeros(f.size1_in(i) * f.size2_in(i)) for i in range(f.n_in())]
         self._res = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
         for i in range(f.n_out()):

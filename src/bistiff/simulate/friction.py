@@ -140,7 +140,8 @@ class _StickSlip:
     def settle(self, t, x, u, Mc) -> None:
         """Release sticking clutches whose needed torque exceeds capacity, largest excess first."""
         while self.mask:
-            _, zeta, _ = self.F(self.mask)(x, u, Mc, self.s)
+            F = self.F(self.mask)
+            zeta = F(x, u, Mc, self.s)[F.out["zeta"]]
             excess = np.where([self.sticks(j) for j in range(self.n2)], np.abs(zeta) - Mc - self.torque_tol, -np.inf)
             j = int(np.argmax(excess))
             if excess[j] <= 0:
@@ -318,7 +319,7 @@ class _Recorder:
         WA = np.vstack(self.WS)
         cols["W_motor"], cols["W_friction"] = WA[:, 0], WA[:, 1]
         cap = np.vstack(self.CAP)
-        zetas = np.array([run.F(m)(xx, uu, cc, ss)[1]
+        zetas = np.array([run.F(m)(xx, uu, cc, ss)[run.F(m).out["zeta"]]
                           for m, xx, uu, cc, ss in zip(self.masks, XA, UA, cap, self.dirs, strict=True)])
         gaps = np.array([run.gap(xx)[0] for xx in XA])
         for j, nm in enumerate(model.names):
@@ -350,6 +351,7 @@ class _Evaluator:
 
     def __init__(self, f: FastFunction, u_of, capacity, s):
         self.f, self.u_of, self.capacity, self.s = f, u_of, capacity, s
+        self._i_rhs, self._i_zeta, self._i_gap = f.out["z_dot"], f.out["zeta"], f.out["g"]
         self._key: tuple | None = None
         self._val: list = []
         self._cap_t: float | None = None
@@ -368,13 +370,13 @@ class _Evaluator:
         return self._val
 
     def rhs(self, t, z):
-        return self._eval(t, z)[0]
+        return self._eval(t, z)[self._i_rhs]
 
     def zeta(self, t, z):
-        return self._eval(t, z)[1]
+        return self._eval(t, z)[self._i_zeta]
 
     def gap(self, t, z):
-        return self._eval(t, z)[2]
+        return self._eval(t, z)[self._i_gap]
 
 
 def _guard(fn, direction):
