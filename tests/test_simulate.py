@@ -200,3 +200,35 @@ def test_engage_readings_of_the_clutch_commands():
     assert a.capacity(0.14)[D] == pytest.approx(30.0)
     with pytest.raises(ValueError, match="clutch.engage"):
         b.ClutchParams(engage="later")
+
+
+@pytest.fixture(scope="module")
+def sim1_plan():
+    from bistiff.experiments.config import shipped
+    from bistiff.ocp import solve
+
+    exp = shipped("sim3")
+    return exp, solve(exp.problem(), exp.method, exp.ipopt)
+
+
+@pytest.mark.parametrize("torque, advance, pin", [(30.0, 0.01, 2.6889), (60.0, 0.0, 2.7720), (60.0, 0.01, 2.8018)])
+def test_friction_clutches_obey_coulomb(sim1_plan, torque, advance, pin):
+    """Physics of every sample, whatever the path through the stick/slip logic (the 60 Nm cases release and
+    re-stick): a sticking clutch transmits at most its capacity, |zeta_j| <= M_j(t); a slipping one exactly
+    its capacity, against its slip (zeta_j g_j <= 0, eq. 13); and the books balance. The final speeds are
+    regression pins of the Simulation 3 sweep (not the paper's numbers)."""
+    exp, res = sim1_plan
+    clutch = dataclasses.replace(exp.friction().clutch, torque_max=torque)
+    cmd = ClutchCommands.from_schedule(res.schedule(), clutch, advance=advance)
+    tr = simulate_friction(FrictionModel(exp.bsa_system()), res.x0, res.controls(), cmd)
+    for c in tr.meta["clutches"]:
+        stick, zeta, M, g = tr[f"stick_{c}"] == 1, tr[f"zeta_{c}"], tr[f"M_{c}"], tr[f"g_{c}"]
+        assert np.all(np.abs(zeta[stick]) <= M[stick] + 1e-6), c
+        slip = ~stick & (M > 0)
+        np.testing.assert_allclose(np.abs(zeta[slip]), M[slip], rtol=1e-12, atol=1e-12)
+        # against the slip, but for the v_tol = 1e-9 rad/s band where a slip starts from g = 0
+        assert np.all(zeta[slip] * g[slip] <= M[slip] * 1e-9 + 1e-12), c
+    bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] + tr["W_friction"] - tr["E_projections"]
+    assert np.abs(bal).max() <= 1e-8  # achieved ~1e-9
+    assert tr.final("v_tcp") == pytest.approx(pin, abs=1e-4)
+    assert any(e.kind == "slip" for e in tr.events) and any(e.kind == "stick" for e in tr.events)

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -42,11 +43,22 @@ def closed_form_h(p: b.ChainParams, q, dq) -> np.ndarray:
 
 @st.composite
 def chains(draw, n=None):
+    """Random chains; the centre of mass anywhere on the link (or the mid-link default), so that a model
+    that ignored ``com`` fails the closed form."""
     n = draw(st.integers(1, 4)) if n is None else n
-    links = tuple(
-        b.LinkParams(mass=draw(positive), length=draw(st.floats(0.1, 1.0)), inertia=draw(st.floats(0.0, 0.5)))
-        for _ in range(n))
-    return b.ChainParams(links=links, gravity=draw(st.floats(0.0, 20.0)))
+    links = []
+    for _ in range(n):
+        length = draw(st.floats(0.1, 1.0))
+        com = draw(st.one_of(st.none(), st.floats(0.0, 1.0).map(lambda f, length=length: f * length)))
+        links.append(b.LinkParams(mass=draw(positive), length=length, inertia=draw(st.floats(1e-3, 0.5)), com=com))
+    return b.ChainParams(links=tuple(links), gravity=draw(st.floats(0.0, 20.0)))
+
+
+def test_one_link_pendulum_with_offset_centre_of_mass():
+    """One link, centre of mass 0.1 m from the joint of a 0.5 m link: M = J + m c^2, gravity m g c sin q."""
+    chain = Chain(b.ChainParams(links=(b.LinkParams(mass=2.0, length=0.5, inertia=0.01, com=0.1),), gravity=9.81))
+    assert float(chain.M([0.7])) == pytest.approx(0.01 + 2.0 * 0.1**2, rel=1e-14)
+    assert float(chain.h([0.7], [3.0])) == pytest.approx(2.0 * 9.81 * 0.1 * math.sin(0.7), rel=1e-14)
 
 
 @given(chains(), st.data())
