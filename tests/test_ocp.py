@@ -20,7 +20,7 @@ def test_bsa_max_speed_converges_to_a_launch(bsa_result):
     assert r.success and r.status == "Solve_Succeeded"
     assert tuple(m.name for m in r.mode_sequence) == PAPER_MODES
     assert 0.1 < r.switch_times[0] < 0.2  # the launch comes late in the horizon (paper: 0.157 s)
-    assert r.v_tcp > 2.5
+    assert r.v_tcp == pytest.approx(3.125523, abs=1e-5)  # regression pin of the 12 + 6 grid (3.1255 at 40 + 20)
     assert sum(r.durations) == pytest.approx(0.2, abs=1e-9)
     lo, hi = -2.0 - 1e-7, 2.0 + 1e-7
     assert all(lo <= u <= hi for s in r.stages for u in s.U.ravel())
@@ -30,7 +30,7 @@ def test_replay_matches_optimiser(bsa, bsa_result):
     """The optimal controls and switching times, fed to the simulator, give the optimiser's final speed."""
     r = bsa_result
     tr = simulate(bsa, r.x0, r.controls(), r.schedule())
-    assert tr.final("v_tcp") == pytest.approx(r.v_tcp, rel=5e-3)
+    assert tr.final("v_tcp") == pytest.approx(r.v_tcp, rel=1e-6)  # achieved 9.4e-9
 
 
 def test_free_durations_beat_or_match_any_fixed_switch(bsa, bsa_result):
@@ -50,12 +50,12 @@ def test_legendre_and_radau_agree(bsa, bsa_result):
 
 def test_vsa_single_stage_with_free_initial_stiffness(vsa):
     r = solve(OcpProblem(system=vsa, t_f=0.2, objective=MaxTcpSpeed()), Collocation(intervals=16))
-    assert r.success and r.v_tcp > 2.5
+    assert r.success and r.v_tcp == pytest.approx(3.107553, abs=1e-5)  # regression pin of 16 intervals
     k = np.concatenate([r.stages[0].X[2:4].ravel(), r.stages[0].Xc[2:4].ravel()])
     assert k.min() >= -1e-5 and k.max() <= 100 + 1e-5  # Ipopt relaxes bounds by 1e-8 relative
     assert 0 <= r.x0[2] <= 100 and r.x0[3] <= 100
     tr = simulate(vsa, r.x0, r.controls())
-    assert tr.final("v_tcp") == pytest.approx(r.v_tcp, rel=5e-3)
+    assert tr.final("v_tcp") == pytest.approx(r.v_tcp, rel=5e-5)  # achieved 4.4e-7
 
 
 def test_min_effort_reaches_target(bsa):
@@ -93,7 +93,7 @@ def test_collocation_sample_matches_replay(bsa, bsa_result):
     t, q2 = bsa_result.sample("q2", per_interval=4)
     tr = simulate(bsa, bsa_result.x0, bsa_result.controls(), bsa_result.schedule())
     q2_sim = np.interp(t, tr.t, tr["q2"])
-    assert np.abs(q2 - q2_sim).max() < 1e-3
+    assert np.abs(q2 - q2_sim).max() < 1e-4  # rad; achieved 4.0e-6
     tc, q2c = bsa_result.sample("q2", grid="control")
     assert np.allclose(q2c, np.concatenate([s.X[bsa.index("q2")] for s in bsa_result.stages]), atol=1e-14)
     tu, u1 = bsa_result.sample("dtheta1", grid="control")

@@ -25,13 +25,17 @@ def test_summary_contract(sim1_dir):
         assert key in s["vsa"], key
     assert s["bsa"]["mode_sequence"] == ["SEA-DEC", "DEC-SEA"]
     assert s["bsa"]["ipopt_status"] == "Solve_Succeeded"
-    assert abs(s["bsa"]["replay_v_tcp"] - s["bsa"]["v_tcp"]) <= 5e-3 * s["bsa"]["v_tcp"]
-    assert abs(s["vsa"]["replay_v_tcp"] - s["vsa"]["v_tcp"]) <= 5e-3 * s["vsa"]["v_tcp"]
+    # achieved on the quick grids: BSA 9.4e-9, VSA 4.4e-7 (about 100x below these)
+    assert abs(s["bsa"]["replay_v_tcp"] - s["bsa"]["v_tcp"]) <= 1e-6 * s["bsa"]["v_tcp"]
+    assert abs(s["vsa"]["replay_v_tcp"] - s["vsa"]["v_tcp"]) <= 5e-5 * s["vsa"]["v_tcp"]
+    # regression pins of the quick grids (12 + 6 and 16 intervals), not the paper's numbers
+    assert s["bsa"]["v_tcp"] == pytest.approx(3.125523, abs=1e-5)
+    assert s["vsa"]["v_tcp"] == pytest.approx(3.107553, abs=1e-5)
     assert len(s["bsa"]["positive_work"]) == 2 and len(s["vsa"]["k0"]) == 2
     # positive + negative work adds up to the injected energy (the motor work integrated with the state)
     for a in ("bsa", "vsa"):
         total = sum(s[a]["positive_work"]) + sum(s[a]["negative_work"])
-        assert total == pytest.approx(s[a]["energy_injected"], abs=1e-3)
+        assert total == pytest.approx(s[a]["energy_injected"], abs=1e-9)  # achieved 5e-15
     # the two definitions of "energy": net motor work and positive motor work (the paper's, Fig. 10)
     for a in ("bsa", "vsa"):
         assert s[a]["net_motor_work"] == s[a]["energy_injected"]

@@ -112,7 +112,7 @@ def test_friction_energy_balance_and_modes(friction):
     cmd = ClutchCommands.from_schedule(PAPER, b.ClutchParams(), advance=0.01)
     tr = simulate_friction(friction, np.zeros(10), bang(), cmd)
     bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] + tr["W_friction"] - tr["E_projections"]
-    assert np.abs(bal).max() <= 1e-6
+    assert np.abs(bal).max() <= 1e-7  # J; achieved ~3e-9
     assert tr.final("W_friction") > 0
     seq = [s.mode for s in tr.segments]
     assert str(seq[0]) == "{B,C}" and str(seq[-1]) == "{A,D}"  # Table II modes 8 and 7
@@ -161,7 +161,7 @@ def test_friction_chatter_is_bounded(friction):
     assert tr.t[-1] == pytest.approx(0.2)
     assert len(tr.events) > 5  # it does stick and slip repeatedly
     bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] + tr["W_friction"] - tr["E_projections"]
-    assert np.abs(bal).max() <= 1e-6
+    assert np.abs(bal).max() <= 1e-8  # J; achieved ~2e-11
 
 
 def test_tangential_stick_is_seen():
@@ -232,3 +232,20 @@ def test_friction_clutches_obey_coulomb(sim1_plan, torque, advance, pin):
     assert np.abs(bal).max() <= 1e-8  # achieved ~1e-9
     assert tr.final("v_tcp") == pytest.approx(pin, abs=1e-4)
     assert any(e.kind == "slip" for e in tr.events) and any(e.kind == "stick" for e in tr.events)
+
+
+def test_work_split_against_the_sampled_power(bsa):
+    """Positive and negative motor work, integrated with the state (W_pos, W_neg), agree with the positive
+    and negative parts of the sampled motor power (``split_work``, the trapezoid with exact zero crossings),
+    each with its sign: positive work >= 0 >= negative work, per actuator."""
+    from bistiff.analysis.power import split_work, work_summary
+
+    t = np.linspace(0, 0.3, 31)
+    u = np.column_stack([2 * np.sin(20 * t[:-1]), -2 * np.cos(15 * t[:-1])])
+    tr = simulate(bsa, np.zeros(10), Controls(t, u), Schedule.of((0.0, "SEA-SEA")), samples_per_interval=40)
+    w = work_summary(tr, 2)
+    for i in range(2):
+        pos, neg = split_work(tr.t, tr[f"P_motor{i + 1}"])
+        assert w.positive[i] > 0 > w.negative[i]
+        assert w.positive[i] == pytest.approx(pos, rel=1e-3) and w.negative[i] == pytest.approx(neg, rel=1e-3)
+    assert sum(w.positive) + sum(w.negative) == pytest.approx(w.injected, rel=1e-9)

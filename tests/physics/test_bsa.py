@@ -135,3 +135,22 @@ def test_spring_restores(bsa):
     np.testing.assert_allclose(xdot[6:], 0.0, atol=1e-10)
     lam = np.asarray(bsa.flow("SEA-DEC").extra(x, [0.0, 0.0])).ravel()
     assert lam[1] == pytest.approx(-100.0 * 0.2)  # the brake reacts the spring torque K (theta2 - psi2)
+
+
+@given(x=raw_states(), u=st.tuples(st.floats(-2, 2), st.floats(-2, 2)))
+def test_power_books_against_independent_formulas(bsa, x, u):
+    """Section II-D for the BSA, each term against its own formula (not against the others):
+    P_in = K (theta - psi) dtheta (the motor's power), dE_s = d/dt [K (theta - psi)^2 / 2] = K (theta - psi)
+    (dtheta - dpsi), and P_out = K (theta - psi) dpsi: the spring's output end moves with psi, so a braked
+    spring (dpsi = 0) delivers nothing however fast the link swings."""
+    x = np.asarray(x, float)
+    theta, psi, dpsi = x[0:2], x[2:4], x[6:8]
+    K = np.array(bsa.params.stiffness)
+    P_out, dEs, P_in = (np.asarray(v).ravel() for v in bsa.spring_power(x, np.array(u)))
+    tau = K * (theta - psi)
+    np.testing.assert_allclose(P_in, tau * np.array(u), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(dEs, tau * (np.array(u) - dpsi), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(P_out, tau * dpsi, rtol=1e-12, atol=1e-12)
+    braked = x.copy()
+    braked[6:8] = 0.0  # both springs braked, links still moving
+    assert np.all(np.asarray(bsa.spring_power(braked, np.array(u))[0]).ravel() == 0.0)
