@@ -211,7 +211,8 @@ def test_interrupt_leaves_no_partial_files(tmp_path):
                          stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
     line = p.stderr.readline()  # "sim1-vsa: solving ..." is printed before the NLP is built and solved
     assert "solving" in line
-    time.sleep(0.5)
+    line = p.stderr.readline()  # printed at Ipopt's first iteration: the solve runs now (106 iterations)
+    assert "Ipopt iteration 1," in line, line
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 130, err

@@ -161,3 +161,27 @@ def test_four_stage_sequence_found_without_given_durations(bsa):
     r = solve(OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=seq), Collocation(intervals=12))
     assert r.success and r.v_tcp == pytest.approx(3.4254, abs=2e-4)
     assert r.durations == pytest.approx((0.0804, 0.0741, 0.0251, 0.0204), abs=2e-4)
+
+
+def test_progress_and_interrupt_without_signal_handlers(bsa):
+    """solve(progress=...) sees Ipopt's iterations; a KeyboardInterrupt (Ctrl-C) during a solve comes out of
+    solve() as one, whether it lands in Ipopt or in the progress listener, and no signal handler is needed."""
+    seen = []
+
+    def listener(k, f, seconds):
+        seen.append((k, f, seconds))
+
+    pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES)
+    solve(pr, COARSE, progress=listener)
+    ks = [k for k, _, _ in seen]
+    assert ks[0] == 1 and all(b > a or b == 1 for a, b in zip(ks, ks[1:], strict=False))  # restarts per call
+    assert len(seen) > 50
+
+    def interrupt(k, f, seconds):
+        if k == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        solve(pr, COARSE, progress=interrupt)
+    r = solve(pr, COARSE)  # the solvers are fine afterwards
+    assert r.success

@@ -73,9 +73,24 @@ def guard_output(out: Path, exp: Experiment, force: bool) -> None:
         raise ConfigError(f"--out {out}: cannot write there ({exc.strerror or exc})") from None
 
 
+class _IpoptProgress:
+    """Progress lines of a long solve: the first Ipopt iteration, then one line every ``every`` seconds."""
+
+    def __init__(self, name: str, progress: Callable[[str], None], every: float = 2.0):
+        self.name, self.progress, self.every = name, progress, every
+        self.t0 = time.perf_counter()
+        self.last = -np.inf
+
+    def __call__(self, iteration: int, objective: float, seconds: float) -> None:
+        now = time.perf_counter() - self.t0
+        if now - self.last >= self.every:
+            self.last = now
+            self.progress(f"{self.name}: Ipopt iteration {iteration}, objective {objective:.6g}, {now:.1f} s elapsed")
+
+
 def _solve(exp: Experiment, system, progress) -> OcpResult:
     progress(f"{exp.name}: solving ({exp.kind}, {exp.objective.name}, t_f = {exp.t_f:g} s) ...")
-    res = solve(exp.problem(system), exp.method, exp.ipopt, throw=False)
+    res = solve(exp.problem(system), exp.method, exp.ipopt, throw=False, progress=_IpoptProgress(exp.name, progress))
     progress(f"{exp.name}: Ipopt {res.status}, {res.iterations} iterations, {res.solve_seconds:.2f} s, "
              f"v_TCP = {res.v_tcp:.4f} m/s")
     if not res.success:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections.abc import Callable
 from dataclasses import replace
 
 import casadi as ca
@@ -28,6 +29,7 @@ import numpy as np
 from bistiff.actuators.base import System
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem, RelaxedClutches
+from bistiff.ocp.progress import PROGRESS, IterationCallback
 from bistiff.ocp.result import OcpResult, SolveFailed, StageSolution
 from bistiff.ocp.transcription import Transcription, transcription_for
 from bistiff.simulate.ideal import simulate
@@ -50,7 +52,10 @@ def nlp_solver(tr: Transcription, options: IpoptOptions) -> ca.Function:
     """The Ipopt solver of a transcription's NLP for these options (made once, kept with the transcription)."""
     key = repr(options)
     if key not in tr.solvers:
-        tr.solvers[key] = ca.nlpsol("ocp", "ipopt", tr.nlp, {"expand": True, **options.as_dict()})
+        cb = IterationCallback(tr.nw, tr.lbg.size, tr.n_parameters)
+        tr.solvers[key] = ca.nlpsol("ocp", "ipopt", tr.nlp, {"expand": True, "iteration_callback": cb,
+                                                             **options.as_dict()})
+        tr.callbacks[key] = cb  # CasADi keeps no reference of its own
     return tr.solvers[key]
 
 
@@ -150,6 +155,7 @@ def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] 
 
 def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.ndarray, durations=None,
          window: float = 0.0) -> dict:
+    progress = PROGRESS.get()
     lbw, ubw = bounds(tr, problem, durations, window)
     p = tr.parameters(problem.t_f, problem.objective)
     solver = nlp_solver(tr, options)
@@ -160,10 +166,16 @@ def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.n
         lbg[tr.i_horizon] = problem.t_f_bounds[0] - problem.t_f
         ubg[tr.i_horizon] = problem.t_f_bounds[1] - problem.t_f
     t = time.perf_counter()
-    sol = solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+    cb = tr.callbacks[repr(options)]
+    cb.iteration, cb.interrupted = 0, False
+    cb.listener = None if progress is None else (lambda k, f: progress(k, f, time.perf_counter() - t))
+    try:
+        sol = solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+    finally:
+        cb.listener = None
     wall = time.perf_counter() - t
     st = solver.stats()
-    if st["return_status"] == INTERRUPTED:
+    if st["return_status"] == INTERRUPTED or cb.interrupted:
         # CasADi catches the KeyboardInterrupt (SIGINT, or whatever the caller's handler raised) inside
         # Ipopt and returns with this status; our functions raise nothing else, so pass it on
         raise KeyboardInterrupt("Ipopt was interrupted")
@@ -198,7 +210,8 @@ def _result(tr: Transcription, problem: OcpProblem, run: dict, history: list[dic
 
 
 def solve(problem: OcpProblem, method: Collocation | None = None, options: IpoptOptions | None = None, *,
-          initial_guess: OcpResult | None = None, strategy: str = "auto", throw: bool = True) -> OcpResult:
+          initial_guess: OcpResult | None = None, strategy: str = "auto", throw: bool = True,
+          progress: Callable[[int, float, float], None] | None = None) -> OcpResult:
     """Solve ``problem`` by multi-stage direct collocation with Ipopt.
 
     strategy
@@ -206,7 +219,19 @@ def solve(problem: OcpProblem, method: Collocation | None = None, options: Ipopt
         guess at equal stage durations (or from ``initial_guess``).
     throw
         raise SolveFailed (carrying the best iterate) when Ipopt fails; else return it with its status.
+    progress
+        called after every Ipopt iteration of every strategy step as ``progress(iteration, objective,
+        seconds)`` (the iteration counts within the current Ipopt call).
     """
+    token = PROGRESS.set(progress)
+    try:
+        return _solve(problem, method, options, initial_guess=initial_guess, strategy=strategy, throw=throw)
+    finally:
+        PROGRESS.reset(token)
+
+
+def _solve(problem: OcpProblem, method: Collocation | None, options: IpoptOptions | None, *,
+           initial_guess: OcpResult | None, strategy: str, throw: bool) -> OcpResult:
     method = Collocation() if method is None else method
     options = IpoptOptions() if options is None else options
     if strategy not in ("auto", "direct"):

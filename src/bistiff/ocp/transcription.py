@@ -118,6 +118,7 @@ class Transcription:
         self.speed_fn = ca.Function("speed", [W], [speed])
         self.effort_fn = ca.Function("effort", [W, P], [effort])
         self.solvers: dict[str, ca.Function] = {}  # made by bistiff.ocp.solve, per solver options
+        self.callbacks: dict[str, ca.Callback] = {}  # their iteration callbacks (progress)
 
     def parameters(self, t_f: float, objective: Objective, eps: tuple[float, ...] = ()) -> np.ndarray:
         """The NLP parameter vector for a horizon, an objective's values and the relaxed stages' eps."""
