@@ -1,6 +1,7 @@
 """Physics of the BSA double pendulum: eqs. (1)-(7) against invariants, in every clutch mode."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -154,3 +155,48 @@ def test_power_books_against_independent_formulas(bsa, x, u):
     braked = x.copy()
     braked[6:8] = 0.0  # both springs braked, links still moving
     assert np.all(np.asarray(bsa.spring_power(braked, np.array(u))[0]).ravel() == 0.0)
+
+
+def test_three_joint_constraint_and_contact_matrices_by_hand():
+    """n = 3, written out (xi = [psi1, psi2, psi3, q1, q2, q3]): the mode rows (a matrix right for n <= 2
+    and wrong for n = 3 fails here), and the friction model's gap matrix, rows [brake_i; coupling_i]."""
+    np.testing.assert_array_equal(b.Mode.parse("SEA-DEC-SEA").constraint_matrix(), [
+        [1, 0, 0, -1, 0, 0],
+        [0, 1, 0, 0, 0, 0],
+        [0, 0, 1, 0, 0, -1],
+    ])
+    np.testing.assert_array_equal(b.Mode.parse("DEC-SEA-SEA").constraint_matrix(), [
+        [1, 0, 0, 0, 0, 0],
+        [0, 1, 0, 0, -1, 0],
+        [0, 0, 1, 0, 0, -1],
+    ])
+    from bistiff.hybrid.friction import FrictionModel
+
+    chain = b.ChainParams(links=tuple(b.LinkParams(mass=1.0, length=0.3, inertia=0.01) for _ in range(3)))
+    fm = FrictionModel(b.BsaSystem(chain, b.BsaParams(stiffness=(50.0,) * 3, spring_inertia=(1e-3,) * 3)))
+    np.testing.assert_array_equal(fm.Gamma, [
+        [1, 0, 0, 0, 0, 0],   # A: brake 1, g = dpsi1
+        [1, 0, 0, -1, 0, 0],  # B: coupling 1, g = dpsi1 - dq1
+        [0, 1, 0, 0, 0, 0],   # C
+        [0, 1, 0, 0, -1, 0],  # D
+        [0, 0, 1, 0, 0, 0],   # E
+        [0, 0, 1, 0, 0, -1],  # F
+    ])
+    assert fm.names == ("A", "B", "C", "D", "E", "F")
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: b.LinkParams(mass=0.0, length=0.3, inertia=0.01), "link.mass = 0: must be > 0 kg"),
+    (lambda: b.LinkParams(mass=1.0, length=-0.3, inertia=0.01), "link.length = -0.3: must be > 0 m"),
+    (lambda: b.LinkParams(mass=1.0, length=0.3, inertia=0.01, com=0.4), "link.com = 0.4: must be <= 0.3 m"),
+    (lambda: b.BsaParams(stiffness=(0.0,), spring_inertia=(1e-3,)), "bsa.stiffness[0] = 0: must be > 0"),
+    (lambda: b.BsaParams(stiffness=(1.0, 2.0), spring_inertia=(1e-3,)), "one per joint"),
+    (lambda: b.VsaParams(stiffness_min=50.0, stiffness_max=40.0), "vsa.stiffness_max = 40: must be > 50"),
+    (lambda: b.ClutchParams(torque_max=-1.0), "clutch.torque_max = -1: must be > 0 Nm"),
+    (lambda: b.ChainParams(links=()), "at least one link"),
+    (lambda: b.RigidParams(motor_velocity_max=0.0), "rigid.motor_velocity_max = 0: must be > 0 rad/s"),
+])
+def test_python_api_validates_on_construction(make, message):
+    """The parameter objects check themselves (the experiment loader relies on them, not on a copy)."""
+    with pytest.raises(ValueError, match=re.escape(message)):
+        make()
