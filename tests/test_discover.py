@@ -1,11 +1,14 @@
 """Mode-sequence discovery: enumeration, pruning of collapsed stages, resumable local runs, the Dask path."""
 
 import json
+import os
+import signal
 import socket
 import subprocess
 import sys
 import time
 import tomllib
+from pathlib import Path
 
 import pytest
 
@@ -121,3 +124,66 @@ def test_contact_implicit_finds_a_binary_sequence_and_polishes_it(bsa):
     assert p.success and tuple(m.name for m in p.mode_sequence) == tuple(r.sequence)
     tr = simulate(bsa, p.x0, p.controls(), p.schedule())
     assert tr.final("v_tcp") == pytest.approx(p.v_tcp, rel=5e-3)
+
+
+def _children(pid: int) -> set[int]:
+    out = subprocess.run(["ps", "-o", "pid=", "--ppid", str(pid)], capture_output=True, text=True).stdout
+    return {int(x) for x in out.split()}
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text()
+    except OSError:
+        return ""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.split(")")[-1].split()[0] != "Z"  # a zombie is dead
+
+
+def test_workers_die_with_a_killed_discover(tmp_path):
+    """kill -9 of `bistiff discover` must not leave its worker processes running (they did, at 50 % CPU);
+    SIGINT says what was kept (the case files) instead of "no partial results were kept"."""
+    exp = tmp_path / "e.toml"
+    exp.write_text(BASE)
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    p = subprocess.Popen([sys.executable, "-m", "bistiff.cli", "discover", str(exp), "--max-length", "3",
+                          "--intervals", "12", "--workers", "2", "--out", str(tmp_path / "d")],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    deadline = time.time() + 60
+    workers: set[int] = set()
+    while time.time() < deadline and len(workers) < 2:
+        time.sleep(0.2)
+        workers = {c for c in _children(p.pid) if "spawn_main" in _cmdline(c)}
+    assert len(workers) == 2, "the workers did not start"
+    while time.time() < deadline and not list((tmp_path / "d" / "cases").glob("*.json")):
+        time.sleep(0.2)  # the workers are solving (their initialiser has run): kill the parent mid-run
+    p.kill()
+    p.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and any(_alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not any(_alive(w) for w in workers)
+
+
+def test_interrupted_discover_says_what_it_kept(tmp_path):
+    exp = tmp_path / "e.toml"
+    exp.write_text(BASE)
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    out = tmp_path / "d"
+    p = subprocess.Popen([sys.executable, "-m", "bistiff.cli", "discover", str(exp), "--max-length", "3",
+                          "--intervals", "12", "--workers", "1", "--out", str(out)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.time() + 60
+    while time.time() < deadline and not list((out / "cases").glob("*.json")):
+        time.sleep(0.2)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "the cases solved so far are kept in" in err and "no partial results" not in err
+    assert list((out / "cases").glob("*.json")) and not (out / "ranking.csv").exists()

@@ -219,7 +219,11 @@ def _dispatch(args) -> int:
     try:
         return args.func(args)
     except KeyboardInterrupt:
-        print("bistiff: interrupted; no partial results were kept", file=sys.stderr)
+        if args.command == "discover":  # its case files are kept by design: a rerun resumes from them
+            print(f"bistiff: interrupted; the cases solved so far are kept in {Path(args.out) / 'cases'} "
+                  "(a rerun computes only the rest); no ranking was written", file=sys.stderr)
+        else:
+            print("bistiff: interrupted; no partial results were kept", file=sys.stderr)
         return EXIT_INTERRUPTED
     except SolveFailed as exc:
         return fail(EXIT_SOLVER, f"bistiff: {exc}")

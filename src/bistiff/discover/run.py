@@ -44,10 +44,27 @@ def _store(cases_dir: Path, row: dict) -> None:
     tmp.replace(path)
 
 
+def _die_with_parent() -> None:
+    """Worker initialiser: on Linux, have the kernel kill this worker when its parent dies.
+
+    A ``kill -9`` of ``bistiff discover`` left its workers running; elsewhere this is a no-op.
+    """
+    import ctypes
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+        except OSError:
+            pass
+
+
 def _run_local(specs: list[CaseSpec], workers: int, on_result: Callable[[dict], None]) -> None:
     import multiprocessing as mp
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_die_with_parent)
+    try:
         futures = {pool.submit(solve_case, s): s for s in specs}
         for f in as_completed(futures):
             try:
@@ -57,6 +74,12 @@ def _run_local(specs: list[CaseSpec], workers: int, on_result: Callable[[dict], 
                 row = {"key": s.key(), "sequence": list(s.sequence), "length": len(s.sequence),
                        "status": f"worker crashed: {type(exc).__name__}: {exc}", "success": False}
             on_result(row)
+    except BaseException:  # Ctrl-C, SIGTERM or an error: stop now, not after every queued case
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
 def _run_dask(specs: list[CaseSpec], scheduler: str, on_result: Callable[[dict], None]) -> None:
