@@ -213,8 +213,9 @@ class _StickSlip:
 
         A touch, or two crossings within one integrator step (g dips through zero and back): found from the
         local minima of s_j g_j on the dense output (``per_step`` samples a step), each refined by a bounded
-        minimisation; a minimum at or below ``v_tol`` is the clutch's zero, located by root finding when it
-        crosses (at the closest approach when it only touches). Returns (t, j) or None.
+        minimisation; a minimum at or below zero is a crossing the guard missed, located by root finding. A
+        minimum that stays above zero (however close) is no zero: the clutch keeps slipping, as the exact
+        solution does. Returns (t, j) or None.
         """
         js = [j for j in range(self.n2) if not self.sticks(j) and not seg.open_[j] and self.armed[j]]
         if not js or sol.t.size < 2:
@@ -233,10 +234,9 @@ class _StickSlip:
             for k in np.flatnonzero((v[1:-1] <= v[:-2]) & (v[1:-1] <= v[2:])) + 1:
                 m = minimize_scalar(f, bounds=(tt[k - 1], tt[k + 1]), method="bounded",
                                     options={"xatol": 1e-15})
-                if m.fun > self.v_tol or f(tt[k - 1]) <= 0:  # no zero here, or one the guard sees
-                    continue
-                t_j = float(m.x) if m.fun > 0 else brentq(f, tt[k - 1], float(m.x), xtol=1e-15,
-                                                          rtol=4 * np.finfo(float).eps)
+                if m.fun > 0 or f(tt[k - 1]) <= 0:  # no zero here (a touch that stays above zero keeps
+                    continue                           # slipping, exactly), or one the guard sees
+                t_j = brentq(f, tt[k - 1], float(m.x), xtol=1e-15, rtol=4 * np.finfo(float).eps)
                 if best is None or t_j < best[0]:
                     best = (t_j, j)
                 break
