@@ -161,11 +161,9 @@ def test_workers_die_with_a_killed_discover(tmp_path):
         time.sleep(0.2)
         workers = {c for c in _children(p.pid) if "spawn_main" in _cmdline(c)}
     assert len(workers) == 2, "the workers did not start"
-    while time.time() < deadline and not list((tmp_path / "d" / "cases").glob("*.json")):
-        time.sleep(0.2)  # the workers are solving (their initialiser has run): kill the parent mid-run
-    p.kill()
+    p.kill()  # as soon as they exist: some may still be starting, before their initialiser has run
     p.wait()
-    deadline = time.time() + 10
+    deadline = time.time() + 60  # a worker still importing when its parent dies exits once it has started
     while time.time() < deadline and any(_alive(w) for w in workers):
         time.sleep(0.1)
     assert not any(_alive(w) for w in workers)

@@ -44,12 +44,14 @@ def _store(cases_dir: Path, row: dict) -> None:
     tmp.replace(path)
 
 
-def _die_with_parent() -> None:
+def _die_with_parent(parent: int) -> None:
     """Worker initialiser: on Linux, have the kernel kill this worker when its parent dies.
 
-    A ``kill -9`` of ``bistiff discover`` left its workers running; elsewhere this is a no-op.
+    A ``kill -9`` of ``bistiff discover`` left its workers running. A parent that died before this ran (the
+    worker was still starting) is seen by its pid: the worker then exits at once. Elsewhere a no-op.
     """
     import ctypes
+    import os
     import signal
     import sys
 
@@ -58,12 +60,15 @@ def _die_with_parent() -> None:
             ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
         except OSError:
             pass
+        if os.getppid() != parent:  # orphaned already, before the death signal was armed
+            os._exit(1)
 
 
 def _run_local(specs: list[CaseSpec], workers: int, on_result: Callable[[dict], None]) -> None:
     import multiprocessing as mp
 
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_die_with_parent)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_die_with_parent,
+                               initargs=(os.getpid(),))
     try:
         futures = {pool.submit(solve_case, s): s for s in specs}
         for f in as_completed(futures):
