@@ -25,6 +25,8 @@ def test_summary_contract(sim1_dir):
         assert key in s["vsa"], key
     assert s["bsa"]["mode_sequence"] == ["SEA-DEC", "DEC-SEA"]
     assert s["bsa"]["ipopt_status"] == "Solve_Succeeded"
+    # the summary says which strategy step it reports, and that the durations were optimised
+    assert s["bsa"]["reported_step"] == "free durations" and s["bsa"]["durations_optimised"] is True
     # achieved on the quick grids: BSA 9.4e-9, VSA 4.4e-7 (about 100x below these)
     assert abs(s["bsa"]["replay_v_tcp"] - s["bsa"]["v_tcp"]) <= 1e-6 * s["bsa"]["v_tcp"]
     assert abs(s["vsa"]["replay_v_tcp"] - s["vsa"]["v_tcp"]) <= 5e-5 * s["vsa"]["v_tcp"]

@@ -72,6 +72,7 @@ class ActuatorRun:
             "ipopt_status": r.status, "iterations": r.iterations, "solve_seconds": r.solve_seconds,
             **self.work.to_dict(),
             "intervals": [s.N for s in r.stages], "strategy": list(r.history),
+            "reported_step": r.reported_step, "durations_optimised": r.durations_optimised,
         }
         if r.stages[0].mode is not None:
             out["mode_sequence"] = [str(m) for m in r.mode_sequence]

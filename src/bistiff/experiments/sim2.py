@@ -87,7 +87,8 @@ class Sim2Case:
         return {**base, "v_tcp": r.v_tcp, "effort": r.effort, "ipopt_status": r.status,
                 "solve_seconds": r.solve_seconds, "iterations": r.iterations, "success": r.success,
                 "switch_times": list(r.switch_times), "start": self.start, "tried": self.tried,
-                "effort_upper_bound": self.upper_bound,
+                "effort_upper_bound": self.upper_bound, "reported_step": r.reported_step,
+                "durations_optimised": r.durations_optimised,
                 "wall_seconds": self.wall, **m}
 
 

@@ -131,7 +131,8 @@ class OcpResult:
                             Xc=np.hstack([rest.Xc, s0.Xc]), U=np.hstack([rest.U, s0.U]))
             stages = (first, *moved[1:])
         record = {"step": "rest then shorter", "source_t_f": self.t_f, "pad": shift}
-        return replace(self, stages=stages, iterations=0, solve_seconds=0.0, history=(record,))
+        return replace(self, stages=stages, iterations=0, solve_seconds=0.0, history=(record,),
+                       reported_step="rest then shorter", durations_optimised=False)
 
     def controls(self) -> Controls:
         """The optimised piecewise-constant controls on their grid, for replay."""
