@@ -7,23 +7,16 @@ import pytest
 
 from bistiff.experiments.config import KEYS, parse
 from bistiff.hybrid.modes import Mode
+from tests.test_config_cli import BASE
 
-BASE = """
-name = "t"
-[[links]]
-mass = 5.0
-length = 0.34
-inertia = 0.0453
-[[links]]
-mass = 4.6
-length = 0.34
-inertia = 0.0492
-[actuator]
-kind = "bsa"
-[problem]
-t_f = 0.2
-modes = ["SEA-DEC", "DEC-SEA"]
-"""
+
+def _minimal() -> dict:
+    """The CLI tests' experiment file cut to what every case needs (its robot and horizon), so that each
+    key's default is the objects' own."""
+    full = tomllib.loads(BASE)
+    return {"name": "t", "links": full["links"], "actuator": {"kind": "bsa"},
+            "problem": {k: full["problem"][k] for k in ("t_f", "modes")}}
+
 
 KIND_BASE = {
     "bsa": {},
@@ -34,7 +27,7 @@ KIND_BASE = {
 
 
 def _data(kind="bsa"):
-    d = tomllib.loads(BASE)
+    d = _minimal()
     d["actuator"] = {"kind": kind, **KIND_BASE[kind]}
     if kind != "bsa":
         del d["problem"]["modes"]
