@@ -24,6 +24,7 @@ __all__ = [
     "PAPER_STIFFNESS",
     "PAPER_SPRING_INERTIA",
     "DURATION_RTOL",
+    "MAX_LINKS",
     "paper_chain",
     "paper_bsa",
     "paper_vsa",
@@ -35,6 +36,7 @@ __all__ = [
 PAPER_STIFFNESS = 100.0  # Nm/rad, K per joint: not printed in the paper (assumed; the VSA's upper bound)
 PAPER_SPRING_INERTIA = 0.001  # kg m^2, J_s per joint (Table III)
 ENGAGE_READINGS = ("with_release", "after_release")  # ClutchParams.engage
+MAX_LINKS = 32  # links of a chain (README: what bistiff builds)
 DURATION_RTOL = 1e-9  # relative tolerance of "stage durations sum to t_f", everywhere
 
 
@@ -94,6 +96,9 @@ class ChainParams:
     def __post_init__(self) -> None:
         if len(self.links) < 1:
             raise ValueError("links = []: a chain needs at least one link")
+        if len(self.links) > MAX_LINKS:
+            raise ValueError(f"links: {len(self.links)} links; bistiff models chains of at most {MAX_LINKS} (the "
+                             "model of one clutch mode grows with n^3: 7e4 operations at 32 links, 2.5 s to build)")
         relabelled = tuple(
             link if link.label == f"links[{i}]" else LinkParams(
                 mass=link.mass, length=link.length, inertia=link.inertia, com=link.com, label=f"links[{i}]")

@@ -89,8 +89,8 @@ def test_flow_keeps_constraint(bsa, mode, x):
     """C ddxi = 0 pointwise, so C dxi = 0 is invariant along the flow (eq. 2 differentiated)."""
     x = consistent(bsa, mode, x)
     xdot = np.asarray(bsa.flow(mode).f(x, [0.7, -1.3])).ravel()
-    _, Pi_inv, bias = (np.asarray(v) for v in bsa.terms()(x))
-    scale = np.abs(Pi_inv @ bias).max()  # size of the accelerations the constraint cancels
+    Pi, bias = (np.asarray(v) for v in bsa.terms()(x))
+    scale = np.abs(np.linalg.solve(Pi, bias)).max()  # size of the accelerations the constraint cancels
     np.testing.assert_allclose(C_of(mode) @ xdot[6:], 0.0, atol=1e-14 * max(1.0, scale))
 
 
@@ -114,7 +114,7 @@ def test_constraint_torque_is_reported(bsa):
     fl = bsa.flow(mode)
     xdot = np.asarray(fl.f(x, u)).ravel()
     lam = np.asarray(fl.extra(x, u)).ravel()
-    Pi, _, bias = (np.asarray(v) for v in bsa.terms()(x))
+    Pi, bias = (np.asarray(v) for v in bsa.terms()(x))
     np.testing.assert_allclose(Pi @ xdot[6:] + bias.ravel(), mode.constraint_matrix().T @ lam, atol=1e-10)
 
 

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import bistiff as b
@@ -94,3 +94,76 @@ def test_tcp_speed_is_norm_of_jacobian_times_rate():
     v, speed = chain.tcp_velocity(q, dq)
     np.testing.assert_allclose(np.asarray(v).ravel(), np.asarray(J) @ dq, atol=1e-13)
     assert float(speed) == np.linalg.norm(np.asarray(J) @ dq)
+
+
+def lagrangian_h(chain: Chain):
+    """h = d/dt(dT/ddq) - dT/dq + dV/dq = (d(M dq)/dq) dq - dT/dq + dV/dq, from the energies (the other
+    formulation: the model computes h by recursive Newton-Euler)."""
+    import casadi as ca
+
+    q, dq = chain.q, chain.dq
+    T, V = chain.kinetic_expr, chain.potential_expr
+    h = ca.jacobian(ca.gradient(T, dq), q) @ dq - ca.gradient(T, q) + ca.gradient(V, q)
+    return ca.Function("h_lagrange", [q, dq], [h])
+
+
+@settings(max_examples=40)
+@given(chains(n=None), st.data())
+def test_newton_euler_h_equals_lagrangian(params, data):
+    """The recursive Newton-Euler h(q, dq) equals Lagrange's equations applied to the chain's energies."""
+    chain = Chain(params)
+    n = params.n
+    q = data.draw(st.lists(angles, min_size=n, max_size=n))
+    dq = data.draw(st.lists(st.floats(-20, 20), min_size=n, max_size=n))
+    h = np.asarray(chain.h(q, dq)).ravel()
+    ref = np.asarray(lagrangian_h(chain)(q, dq)).ravel()
+    np.testing.assert_allclose(h, ref, rtol=1e-11, atol=1e-10 * max(1.0, np.abs(ref).max()))  # achieved ~1e-14
+
+
+def test_newton_euler_mass_matrix_columns():
+    """inverse_dynamics(q, 0, e_k) without gravity is M(q) e_k: the recursion and the Jacobian form agree."""
+    import casadi as ca
+
+    from bistiff.model.chain import inverse_dynamics
+
+    rng = np.random.default_rng(3)
+    links = tuple(b.LinkParams(mass=rng.uniform(0.2, 3), length=rng.uniform(0.1, 0.5), inertia=rng.uniform(0, 0.1),
+                               com=rng.uniform(0.01, 0.1)) for _ in range(6))
+    params = b.ChainParams(links=links, gravity=0.0)
+    chain = Chain(params)
+    ddq = ca.SX.sym("ddq", 6)
+    tau = ca.Function("id", [chain.q, ddq], [inverse_dynamics(params, chain.q, ca.SX.zeros(6), ddq)])
+    q = rng.uniform(-3, 3, 6)
+    M = np.asarray(chain.M(q))
+    cols = np.column_stack([np.asarray(tau(q, e)).ravel() for e in np.eye(6)])
+    np.testing.assert_allclose(cols, M, rtol=1e-12, atol=1e-13)
+
+
+def test_model_size_grows_polynomially():
+    """h by recursion: its expression grows linearly with the links (the Lagrangian form grows with n^4)."""
+    sizes = {}
+    for n in (4, 8, 16):
+        links = tuple(b.LinkParams(mass=1.0, length=0.3, inertia=0.01) for _ in range(n))
+        sizes[n] = Chain(b.ChainParams(links=links)).h.n_instructions()
+    assert sizes[16] < 2.5 * sizes[8] < 2.5 ** 2 * sizes[4]  # measured 541, 261, 126: about 2.1x per doubling
+
+
+@settings(max_examples=30)
+@given(chains(n=None), st.data())
+def test_composite_inertia_mass_matrix_equals_jacobian_form(params, data):
+    """M(q) = sum_k m_k J_ck^T J_ck + J_k J_wk^T J_wk, built here from the centres of mass' Jacobians."""
+    import casadi as ca
+
+    chain = Chain(params)
+    q = chain.q
+    M = ca.SX.zeros(params.n, params.n)
+    joint, phi = ca.SX.zeros(2, 1), 0
+    for i, link in enumerate(params.links):
+        phi = phi + q[i]
+        e = ca.vertcat(ca.sin(phi), -ca.cos(phi))
+        Jc, Jw = ca.jacobian(joint + link.com_distance * e, q), ca.jacobian(phi, q)
+        M += link.mass * Jc.T @ Jc + link.inertia * Jw.T @ Jw
+        joint = joint + link.length * e
+    qv = data.draw(st.lists(angles, min_size=params.n, max_size=params.n))
+    ref = np.asarray(ca.Function("M_jac", [q], [M])(qv))
+    np.testing.assert_allclose(np.asarray(chain.M(qv)), ref, rtol=1e-12, atol=1e-13 * np.abs(ref).max())

@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bistiff.hybrid.modes import Mode
+from bistiff.hybrid.modes import Mode, all_modes
 from bistiff.model.chain import Chain
 from bistiff.model.functions import sx_function
 from bistiff.params import ChainParams
@@ -63,13 +63,11 @@ class System:
     def _motor_power_expr(self) -> ca.SX:
         raise NotImplementedError
 
-    def _flows(self) -> dict[Mode | None, Flow]:
+    def _build_flow(self, mode: Mode | None) -> Flow:
+        """The Flow of one mode (``None`` for systems without clutches); called once per mode, on first use."""
         raise NotImplementedError
 
-    @property
-    def hybrid(self) -> bool:
-        """Whether the system has clutch modes (a BSA) or a single flow."""
-        return self.modes[0] is not None
+    hybrid: bool = False  # whether the system has clutch modes (a BSA) or a single flow
 
     # --- shared ----------------------------------------------------------------------------------
     @property
@@ -96,24 +94,30 @@ class System:
         except ValueError:
             raise KeyError(f"no input {name!r}; inputs are {', '.join(self.input_names)}") from None
 
-    @cached_property
-    def flows(self) -> dict[Mode | None, Flow]:
-        """The Flow of every mode, built once."""
-        return self._flows()
-
     @property
     def modes(self) -> tuple[Mode | None, ...]:
-        """The system's modes (``(None,)`` without clutches)."""
-        return tuple(self.flows)
+        """The system's modes (``(None,)`` without clutches; 2^n of them for a BSA, so enumerate with care)."""
+        return all_modes(self.n) if self.hybrid else (None,)
+
+    @cached_property
+    def _flow_cache(self) -> dict[Mode | None, Flow]:
+        return {}
 
     def flow(self, mode: Mode | str | None = None) -> Flow:
-        """The Flow of a mode (by Mode or name); systems without clutches take None."""
+        """The Flow of a mode (by Mode or name); systems without clutches take None.
+
+        Each mode's functions are built on first use and kept: a chain of n BSA joints has 2^n modes, of
+        which a problem uses a handful.
+        """
         if isinstance(mode, str):
             mode = Mode.parse(mode, self.n)
-        try:
-            return self.flows[mode]
-        except KeyError:
-            raise ValueError(f"mode {mode}: not a mode of the {self.kind} system") from None
+        valid = isinstance(mode, Mode) and mode.n == self.n if self.hybrid else mode is None
+        if not valid:
+            raise ValueError(f"mode {mode}: not a mode of the {self.kind} system")
+        cache = self._flow_cache
+        if mode not in cache:
+            cache[mode] = self._build_flow(mode)
+        return cache[mode]
 
     @cached_property
     def energy_names(self) -> tuple[str, ...]:

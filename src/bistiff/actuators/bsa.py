@@ -19,8 +19,8 @@ import casadi as ca
 import numpy as np
 
 from bistiff.actuators.base import Flow, System
-from bistiff.hybrid.constrained import eliminate, impulsive_reset
-from bistiff.hybrid.modes import Mode, all_modes
+from bistiff.hybrid.constrained import Constraint, eliminate, impulsive_reset
+from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
 from bistiff.params import BsaParams, ChainParams, as_dict
 
@@ -31,6 +31,7 @@ class BsaSystem(System):
     """BSA-driven chain. ``flow(mode)`` gives f_p, g_p (jump into p) and lam_p."""
 
     kind = "bsa"
+    hybrid = True
 
     def __init__(self, chain: ChainParams, bsa: BsaParams):
         super().__init__(chain)
@@ -55,7 +56,6 @@ class BsaSystem(System):
         B = ca.diag(ca.DM(bsa.spring_inertia))
         M = self.chain.M_expr
         self.Pi = ca.diagcat(B, M)
-        self.Pi_inv = ca.diagcat(ca.diag(1.0 / ca.DM(bsa.spring_inertia)), ca.inv(M))
         self.eta = ca.vertcat(ca.SX.zeros(n), self.chain.h_expr)
         self.spring_torque = self.K * (self.theta - self.psi)  # torque the spring exerts on its output
         self.tau_k = ca.vertcat(-self.spring_torque, ca.SX.zeros(n))  # = dV_s / dxi
@@ -73,23 +73,20 @@ class BsaSystem(System):
     def _motor_power_expr(self) -> ca.SX:
         return self.spring_torque * self.u
 
-    def _flows(self) -> dict[Mode | None, Flow]:
-        out: dict[Mode | None, Flow] = {}
-        rhs = -(self.eta + self.tau_k)
-        for mode in all_modes(self.n):
-            C = ca.DM(mode.constraint_matrix())
-            ddxi, lam = eliminate(self.Pi_inv, C, rhs)
-            dxi_plus, Lam = impulsive_reset(self.Pi_inv, C, self.dxi)
-            xdot = ca.vertcat(self.u, self.dxi, ddxi)
-            x_plus = ca.vertcat(self.theta, self.xi, dxi_plus)
-            tag = mode.name.replace("-", "_")
-            out[mode] = Flow(
-                mode=mode,
-                f=sx_function(f"f_{tag}", [self.x, self.u], [xdot], ["x", "u"], ["xdot"]),
-                g=sx_function(f"g_{tag}", [self.x], [x_plus, Lam], ["x"], ["x_plus", "Lam"]),
-                extra=sx_function(f"lam_{tag}", [self.x, self.u], [lam], ["x", "u"], ["lam"]),
-            )
-        return out
+    def _build_flow(self, mode: Mode | None) -> Flow:
+        assert mode is not None
+        con = Constraint.of(mode.constraint_matrix())
+        ddxi, lam = eliminate(self.Pi, con, -(self.eta + self.tau_k))
+        dxi_plus, Lam = impulsive_reset(self.Pi, con, self.dxi)
+        xdot = ca.vertcat(self.u, self.dxi, ddxi)
+        x_plus = ca.vertcat(self.theta, self.xi, dxi_plus)
+        tag = mode.name.replace("-", "_")
+        return Flow(
+            mode=mode,
+            f=sx_function(f"f_{tag}", [self.x, self.u], [xdot], ["x", "u"], ["xdot"]),
+            g=sx_function(f"g_{tag}", [self.x], [x_plus, Lam], ["x"], ["x_plus", "Lam"]),
+            extra=sx_function(f"lam_{tag}", [self.x, self.u], [lam], ["x", "u"], ["lam"]),
+        )
 
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Motor velocity bounds, each (n,) in rad/s."""
@@ -109,9 +106,10 @@ class BsaSystem(System):
         """
         n = self.n
         c = ca.SX.sym("c", n)
-        C = ca.horzcat(ca.SX.eye(n), -ca.diag(c))
-        ddxi, lam = eliminate(self.Pi_inv, C, -(self.eta + self.tau_k))
-        dxi_plus, Lam = impulsive_reset(self.Pi_inv, C, self.dxi)
+        # kernel of C: dpsi = c * dq, so dxi = [diag(c); I] dq
+        con = Constraint(C=ca.horzcat(ca.SX.eye(n), -ca.diag(c)), N=ca.vertcat(ca.diag(c), ca.SX.eye(n)))
+        ddxi, lam = eliminate(self.Pi, con, -(self.eta + self.tau_k))
+        dxi_plus, Lam = impulsive_reset(self.Pi, con, self.dxi)
         return Flow(
             mode=None,
             f=sx_function("f_relaxed", [self.x, self.u, c], [ca.vertcat(self.u, self.dxi, ddxi)],
@@ -123,7 +121,6 @@ class BsaSystem(System):
 
     # Building blocks for the frictional clutch model (same expressions, no second copy).
     def terms(self) -> ca.Function:
-        """(x) -> (Pi, Pi_inv, eta + tau_k) for the frictional contact model."""
-        return sx_function("bsa_terms", [self.x], [self.Pi, self.Pi_inv, self.eta + self.tau_k],
-                           ["x"], ["Pi", "Pi_inv", "bias"])
+        """(x) -> (Pi, eta + tau_k): the generalised inertia and the bias forces of eq. (1)."""
+        return sx_function("bsa_terms", [self.x], [self.Pi, self.eta + self.tau_k], ["x"], ["Pi", "bias"])
 

@@ -47,11 +47,11 @@ class RigidSystem(System):
         h = ca.substitute(self.chain.h_expr, self.chain.dq, self.u)
         return self.u * h
 
-    def _flows(self) -> dict[Mode | None, Flow]:
+    def _build_flow(self, mode: Mode | None) -> Flow:
         f = sx_function("f_rigid", [self.x, self.u], [self.u], ["x", "u"], ["xdot"])
         g = sx_function("g_rigid", [self.x], [self.x, ca.SX.zeros(0, 1)], ["x"], ["x_plus", "Lam"])
         lam = sx_function("lam_rigid", [self.x, self.u], [ca.SX.zeros(0, 1)], ["x", "u"], ["lam"])
-        return {None: Flow(mode=None, f=f, g=g, extra=lam)}
+        return Flow(mode=None, f=f, g=g, extra=lam)
 
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Link rate bounds, each (n,) in rad/s."""

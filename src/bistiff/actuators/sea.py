@@ -48,13 +48,13 @@ class SeaSystem(System):
     def _motor_power_expr(self) -> ca.SX:
         return self.spring_torque * self.u
 
-    def _flows(self) -> dict[Mode | None, Flow]:
+    def _build_flow(self, mode: Mode | None) -> Flow:
         ddq = ca.solve(self.chain.M_expr, self.spring_torque - self.chain.h_expr)
         xdot = ca.vertcat(self.u, self.chain.dq, ddq)
         f = sx_function("f_sea", [self.x, self.u], [xdot], ["x", "u"], ["xdot"])
         g = sx_function("g_sea", [self.x], [self.x, ca.SX.zeros(0, 1)], ["x"], ["x_plus", "Lam"])
         lam = sx_function("lam_sea", [self.x, self.u], [ca.SX.zeros(0, 1)], ["x", "u"], ["lam"])
-        return {None: Flow(mode=None, f=f, g=g, extra=lam)}
+        return Flow(mode=None, f=f, g=g, extra=lam)
 
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Motor velocity bounds, each (n,) in rad/s."""

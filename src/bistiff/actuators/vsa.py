@@ -58,14 +58,14 @@ class VsaSystem(System):
         defl = self.theta - self.chain.q
         return self.spring_torque * self.u_theta + 0.5 * self.u_k * defl ** 2
 
-    def _flows(self) -> dict[Mode | None, Flow]:
+    def _build_flow(self, mode: Mode | None) -> Flow:
         dq = self.chain.dq
         ddq = ca.solve(self.chain.M_expr, self.spring_torque - self.chain.h_expr)
         xdot = ca.vertcat(self.u_theta, self.u_k, dq, ddq)
         f = sx_function("f_vsa", [self.x, self.u], [xdot], ["x", "u"], ["xdot"])
         g = sx_function("g_vsa", [self.x], [self.x, ca.SX.zeros(0, 1)], ["x"], ["x_plus", "Lam"])
         lam = sx_function("lam_vsa", [self.x, self.u], [ca.SX.zeros(0, 1)], ["x", "u"], ["lam"])
-        return {None: Flow(mode=None, f=f, g=g, extra=lam)}
+        return Flow(mode=None, f=f, g=g, extra=lam)
 
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Bounds of [motor velocities (rad/s), stiffness rates (Nm/(rad s))], each (2n,)."""

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
+from bistiff.hybrid.constrained import Constraint, eliminate, impulsive_reset
 from bistiff.hybrid.modes import TABLE_II, Clutch, Mode, StickSet, clutch_index, clutch_names
 from bistiff.model.functions import sx_function
 
@@ -81,14 +82,9 @@ class FrictionModel:
             force = force + G[D, :].T @ zD
             for k, j in enumerate(D):
                 zeta[j] = zD[k]
-        if S:
-            GS = G[S, :]
-            A = GS @ b.Pi_inv @ GS.T
-            zS = -ca.solve(A, GS @ b.Pi_inv @ force)
-            force = force + GS.T @ zS
-            for k, j in enumerate(S):
-                zeta[j] = zS[k]
-        ddxi = b.Pi_inv @ force
+        ddxi, zS = eliminate(b.Pi, Constraint.of(np.asarray(G[S, :]).reshape(len(S), n2)), force)
+        for k, j in enumerate(S):
+            zeta[j] = zS[k]
         g = G @ b.dxi
         xdot = ca.vertcat(b.u, b.dxi, ddxi)
         p_motor = ca.sum1(b.spring_torque * b.u)
@@ -100,10 +96,8 @@ class FrictionModel:
 
     def project(self, mask: int) -> ca.Function:
         """Velocity projection enforcing Gamma_S dxi = 0 (for exact sticking at a located zero crossing)."""
-        from bistiff.hybrid.constrained import impulsive_reset
-
         b = self.bsa
         S = [j for j in range(2 * self.n) if mask >> j & 1]
-        G = ca.DM(self.Gamma)[S, :] if S else ca.DM.zeros(0, 2 * self.n)
-        dxi_plus, _ = impulsive_reset(b.Pi_inv, G, b.dxi)
+        G = np.asarray(self.Gamma)[S, :].reshape(len(S), 2 * self.n)
+        dxi_plus, _ = impulsive_reset(b.Pi, Constraint.of(G), b.dxi)
         return sx_function(f"stick_project_{mask}", [b.x], [ca.vertcat(b.theta, b.xi, dxi_plus)], ["x"], ["x_plus"])
