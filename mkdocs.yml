@@ -15,7 +15,7 @@ nav:
       - Optimal control: api/ocp.md
       - Simulation: api/simulate.md
       - Experiments: api/experiments.md
-      - Errors: api/errors.md
+      - Errors and budgets: api/errors.md
 plugins:
   - search
   - mkdocstrings:

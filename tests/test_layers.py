@@ -6,7 +6,7 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "bistiff"
 LAYERS = [
-    {"params", "errors"},
+    {"params", "errors", "budget"},
     {"model"},
     {"hybrid"},
     {"actuators"},
@@ -14,7 +14,7 @@ LAYERS = [
     {"ocp"},
     {"analysis", "plotting"},
     {"experiments", "discover"},
-    {"cli", "__init__", "__main__"},
+    {"cli", "watchdog", "__init__", "__main__"},
 ]
 
 

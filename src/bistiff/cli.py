@@ -47,16 +47,6 @@ def _load(path: str):
     return load(path)
 
 
-def _apply_max_seconds(exp, seconds):
-    if seconds is None:
-        return exp
-    from dataclasses import replace
-
-    if not seconds > 0:
-        raise UserError(f"--max-seconds = {seconds}: must be > 0")
-    return replace(exp, ipopt=replace(exp.ipopt, max_cpu_time=float(seconds)))
-
-
 def _check(args) -> int:
     exp = _load(args.experiment)
     exp.problem()  # cross-checks that need the system (state names of state_bounds)
@@ -70,7 +60,7 @@ def _check(args) -> int:
 def _run(args) -> int:
     from bistiff.experiments.runner import run_experiment
 
-    exp = _apply_max_seconds(_load(args.experiment), args.max_seconds)
+    exp = _load(args.experiment)
     out = run_experiment(exp, Path(args.out), force=args.force, progress=_progress)
     print(f"wrote {out}")
     return 0
@@ -79,7 +69,7 @@ def _run(args) -> int:
 def _simulate(args) -> int:
     from bistiff.experiments.runner import simulate_experiment
 
-    exp = _apply_max_seconds(_load(args.experiment), args.max_seconds)
+    exp = _load(args.experiment)
     out = simulate_experiment(exp, Path(args.out), force=args.force, progress=_progress)
     print(f"wrote {out}")
     return 0
@@ -94,10 +84,9 @@ def _discover(args) -> int:
     shipped = _configs()
     path = Path(args.experiment) if Path(args.experiment).exists() else shipped[args.experiment]
     data = tomllib.loads(path.read_text())
-    if args.intervals is not None and args.intervals < 1:
-        raise UserError(f"--intervals = {args.intervals}: must be >= 1")
     summary = discover(data, Path(args.out), max_length=args.max_length,
-                       intervals_per_stage=args.intervals or 15, scheduler=args.scheduler, workers=args.workers,
+                       intervals_per_stage=(15 if args.intervals is None else args.intervals),
+                       scheduler=args.scheduler, workers=args.workers,
                        contact_implicit=args.contact_implicit, progress=_progress)
     best = summary["best"]
     if best:
@@ -137,6 +126,12 @@ def _reproduce(args) -> int:
     return reproduce(args.what, Path(args.out), quick=args.quick)
 
 
+def _budget_arg(c: argparse.ArgumentParser) -> None:
+    c.add_argument("--max-seconds", type=float, default=None,
+                   help="wall-clock budget of the whole command (guesses, scans, solves, simulations, writing); "
+                        "when it runs out the command stops with exit code 3 and keeps no partial results")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="bistiff", description=bistiff.__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"bistiff {bistiff.__version__}")
@@ -149,7 +144,7 @@ def build_parser() -> argparse.ArgumentParser:
         if out:
             c.add_argument("--out", required=True, help="output folder")
             c.add_argument("--force", action="store_true", help="replace another experiment's results in --out")
-            c.add_argument("--max-seconds", type=float, default=None, help="bound each Ipopt solve (CPU seconds)")
+            _budget_arg(c)
         c.set_defaults(func=func)
 
     experiment_cmd("run", "solve, replay and plot one experiment", _run)
@@ -165,6 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     dsc.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:PORT")
     dsc.add_argument("--contact-implicit", action="store_true",
                      help="also let the optimiser choose the clutch states (relaxed complementarity), then polish")
+    _budget_arg(dsc)
     dsc.set_defaults(func=_discover)
 
     e = sub.add_parser("experiments", help="the experiment files shipped with bistiff")
@@ -182,6 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("what", nargs="?", default="all", choices=["all", "sim1", "sim2", "sim3"])
     r.add_argument("--out", default="runs", help="output folder (default: runs)")
     r.add_argument("--quick", action="store_true", help="coarse grids, for smoke tests")
+    _budget_arg(r)
     r.set_defaults(func=_reproduce)
     return p
 
@@ -197,16 +194,27 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    # the application, not the library, owns the process: SIGTERM stops a run like Ctrl-C does
+    seconds = getattr(args, "max_seconds", None)
+    if seconds is not None and not (seconds > 0 and seconds < float("inf")):
+        print(f"bistiff: error: --max-seconds = {seconds:g}: must be a finite number of seconds > 0", file=sys.stderr)
+        return EXIT_USER
+    from bistiff.budget import wall_budget
+    from bistiff.watchdog import Watchdog
+
+    # the application, not the library, owns the process: SIGTERM stops a run like Ctrl-C does, and a
+    # watchdog ends it when the main thread cannot be stopped (inside a long C++ call) within its grace
     previous = signal.signal(signal.SIGTERM, _sigterm)
+    watchdog = Watchdog(seconds, interrupted_code=EXIT_INTERRUPTED, budget_code=EXIT_SOLVER)
     try:
-        return _dispatch(args)
+        with watchdog, wall_budget(seconds):
+            return _dispatch(args)
     finally:
         signal.signal(signal.SIGTERM, previous)
 
 
 def _dispatch(args) -> int:
-    from bistiff.errors import IntegrationError, SolveFailed
+    from bistiff.budget import BudgetExceeded
+    from bistiff.errors import IntegrationError, SolveFailed, TooLarge
     from bistiff.experiments.config import ConfigError
     from bistiff.experiments.io import OutputRefused
 
@@ -225,11 +233,16 @@ def _dispatch(args) -> int:
         else:
             print("bistiff: interrupted; no partial results were kept", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BudgetExceeded as exc:
+        kept = {"discover": f"the cases solved so far are kept in {Path(args.out) / 'cases'}",
+                "reproduce": f"the simulations completed before it are kept in {args.out}, nothing partial"}.get(
+                    args.command, "no partial results were kept")
+        return fail(EXIT_SOLVER, f"bistiff: stopped: {exc}; {kept}")
     except SolveFailed as exc:
         return fail(EXIT_SOLVER, f"bistiff: {exc}")
     except IntegrationError as exc:
         return fail(EXIT_SOLVER, f"bistiff: simulation failed: {exc}")
-    except (UserError, ConfigError, OutputRefused) as exc:
+    except (UserError, ConfigError, OutputRefused, TooLarge) as exc:
         return fail(EXIT_USER, f"bistiff: error: {exc}")
     except OSError as exc:
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""

@@ -1,6 +1,7 @@
 """The exceptions bistiff raises on purpose (the bottom layer: every module may import it).
 
 - ``SolveFailed``: Ipopt did not deliver; carries Ipopt's status and the best iterate (``result``).
+- ``TooLarge``: a problem bigger than bistiff builds (refused before building; bad input, a ValueError).
 - ``IntegrationError``: the simulator could not integrate (a stiff or singular model, a blow-up);
   ``ZenoError``, a subclass, for chattering stick/slip events.
 
@@ -12,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["BistiffError", "SolveFailed", "IntegrationError", "ZenoError"]
+__all__ = ["BistiffError", "SolveFailed", "IntegrationError", "ZenoError", "TooLarge"]
 
 
 class BistiffError(Exception):
@@ -36,3 +37,7 @@ class IntegrationError(BistiffError, RuntimeError):
 
 class ZenoError(IntegrationError):
     """Too many stick/slip events in too short a time (chattering)."""
+
+
+class TooLarge(BistiffError, ValueError):
+    """A problem whose estimated size is beyond what bistiff builds; refused before any work."""

@@ -11,15 +11,17 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import sys
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 
+import bistiff.budget as budget
 from bistiff.discover.enumerate import CaseSpec, distinct_optima, sequences, solve_case
 from bistiff.experiments.config import ConfigError, parse
 from bistiff.experiments.io import RESULTS_MARKER, OutputRefused, check_replaceable, write_json
+from bistiff.experiments.workers import pool as workers_pool
+from bistiff.experiments.workers import stop as stop_pool
 from bistiff.hybrid.modes import Mode
 
 __all__ = ["discover"]
@@ -27,14 +29,11 @@ __all__ = ["discover"]
 PAPER_SEQUENCE = ("SEA-DEC", "DEC-SEA")
 
 
-def _progress_line(done: int, total: int, t0: float, extra: str = "") -> None:
-    width = 30
-    filled = int(width * done / max(1, total))
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} "
-                     f"{time.perf_counter() - t0:6.1f} s {extra:40.40s}")
-    sys.stderr.flush()
-    if done == total:
-        sys.stderr.write("\n")
+def progress_line(done: int, total: int, solved_now: int, seconds: float, case: str) -> str:
+    """One progress line: cases done of the total, elapsed time and the ETA from this run's pace."""
+    left = total - done
+    eta = f"ETA {seconds / solved_now * left:.0f} s" if solved_now and left else ("done" if not left else "ETA ?")
+    return f"discover: {done}/{total} ({100 * done / max(1, total):.0f} %), {seconds:.0f} s, {eta}: {case}"
 
 
 def _store(cases_dir: Path, row: dict) -> None:
@@ -44,34 +43,21 @@ def _store(cases_dir: Path, row: dict) -> None:
     tmp.replace(path)
 
 
-def _die_with_parent(parent: int) -> None:
-    """Worker initialiser: on Linux, have the kernel kill this worker when its parent dies.
-
-    A ``kill -9`` of ``bistiff discover`` left its workers running. A parent that died before this ran (the
-    worker was still starting) is seen by its pid: the worker then exits at once. Elsewhere a no-op.
-    """
-    import ctypes
-    import os
-    import signal
-    import sys
-
-    if sys.platform.startswith("linux"):
-        try:
-            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
-        except OSError:
-            pass
-        if os.getppid() != parent:  # orphaned already, before the death signal was armed
-            os._exit(1)
+def _within_budget(completed, futures):
+    """``completed(futures)`` (concurrent.futures' or Dask's as_completed), ended by the run's budget."""
+    left = budget.remaining()
+    try:
+        yield from completed(futures, timeout=None if left is None else max(left, 0.0))
+    except TimeoutError:  # concurrent.futures' and Dask's (both the builtin TimeoutError since 3.11)
+        pass
+    budget.check("waiting for discovery cases")
 
 
 def _run_local(specs: list[CaseSpec], workers: int, on_result: Callable[[dict], None]) -> None:
-    import multiprocessing as mp
-
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_die_with_parent,
-                               initargs=(os.getpid(),))
+    pool = workers_pool(workers)
     try:
         futures = {pool.submit(solve_case, s): s for s in specs}
-        for f in as_completed(futures):
+        for f in _within_budget(as_completed, futures):
             try:
                 row = f.result()
             except Exception as exc:  # noqa: BLE001 - a crashed worker loses only its own case
@@ -79,23 +65,60 @@ def _run_local(specs: list[CaseSpec], workers: int, on_result: Callable[[dict], 
                 row = {"key": s.key(), "sequence": list(s.sequence), "length": len(s.sequence),
                        "status": f"worker crashed: {type(exc).__name__}: {exc}", "success": False}
             on_result(row)
-    except BaseException:  # Ctrl-C, SIGTERM or an error: stop now, not after every queued case
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            proc.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
+    except BaseException:  # Ctrl-C, SIGTERM, the budget or an error: stop now, not after every queued case
+        stop_pool(pool)
         raise
     pool.shutdown(wait=True)
 
 
-def _run_dask(specs: list[CaseSpec], scheduler: str, on_result: Callable[[dict], None]) -> None:
+SCHEDULER_TIMEOUT = 10.0  # s for a Dask scheduler to answer
+
+
+def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
+    """Raise ConfigError unless a Dask scheduler answers at ``address`` within ``timeout`` seconds.
+
+    A plain connection is not enough: a server that accepts and never speaks Dask's protocol made the client
+    wait forever. The scheduler must answer an ``identity`` call as a scheduler.
+    """
+    import asyncio
+
     try:
-        from distributed import Client
-        from distributed import as_completed as dask_completed
+        from distributed.comm import parse_address
+        from distributed.core import rpc
     except ImportError:
         raise ConfigError("--scheduler needs the 'distributed' package (pip install bistiff[dask])") from None
-    with Client(scheduler, timeout="20s") as client:
+    try:
+        parse_address(address, strict=True)
+        if ":" not in address.split("://")[-1]:
+            raise ValueError("missing port")
+    except ValueError as exc:
+        raise ConfigError(f"--scheduler {address}: not an address such as tcp://HOST:PORT ({exc})") from None
+
+    async def identity():
+        r = rpc(address, timeout=timeout)
+        try:
+            return await asyncio.wait_for(r.identity(), timeout)
+        finally:
+            await r.close_rpc()
+
+    try:
+        info = asyncio.run(asyncio.wait_for(identity(), timeout + 1.0))
+    except (OSError, TimeoutError) as exc:
+        raise ConfigError(f"--scheduler {address}: no Dask scheduler answered within {timeout:g} s "
+                          f"({type(exc).__name__}{': ' + str(exc) if str(exc) else ''})") from None
+    except Exception as exc:  # noqa: BLE001 - whatever the other end did, it is not a Dask scheduler
+        raise ConfigError(f"--scheduler {address}: not a Dask scheduler ({type(exc).__name__})") from None
+    if not isinstance(info, dict) or info.get("type") != "Scheduler":
+        raise ConfigError(f"--scheduler {address}: answered, but not as a Dask scheduler")
+
+
+def _run_dask(specs: list[CaseSpec], scheduler: str, on_result: Callable[[dict], None]) -> None:
+    from distributed import Client
+    from distributed import as_completed as dask_completed
+
+    with Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT:g}s") as client:
         futures = {client.submit(solve_case, s, key=f"bistiff-{s.key()}", pure=False): s for s in specs}
-        for f in dask_completed(list(futures)):
+        for f in _within_budget(dask_completed, list(futures)):
             s = futures[f]
             try:
                 row = f.result()
@@ -132,6 +155,32 @@ def _claim(out: Path, exp) -> None:
     write_json(owner, {"name": exp.name, "fingerprint": fingerprint})
 
 
+def _stored_case(path: Path, spec: CaseSpec) -> dict | None:
+    """A case's stored row, or None when absent, unreadable (a crash, a full disk, an edit) or not this case's."""
+    try:
+        row = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(row, dict) or row.get("key") != spec.key() or list(row.get("sequence", [])) != list(
+            spec.sequence) or "status" not in row:
+        return None
+    return row
+
+
+def _check_sizes(exp, max_length: int, intervals: int) -> None:
+    """Refuse, before any work, a grid no case can be built on."""
+    from bistiff.ocp.problem import MAX_INTERVALS
+    from bistiff.ocp.transcription import MAX_NLP_VARIABLES, estimated_variables
+
+    if isinstance(intervals, bool) or not isinstance(intervals, int) or not 1 <= intervals <= MAX_INTERVALS:
+        raise ConfigError(f"--intervals = {intervals}: must be an integer in 1..{MAX_INTERVALS}")
+    n_vars = estimated_variables(exp.bsa_system(), (intervals,) * max_length, exp.method.degree)
+    if n_vars > MAX_NLP_VARIABLES:
+        raise ConfigError(f"--intervals = {intervals}: the longest sequences' NLP would have {n_vars:.3g} "
+                          f"variables; bistiff builds at most {MAX_NLP_VARIABLES:.0e}: use fewer intervals or a "
+                          "shorter --max-length")
+
+
 def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stage: int = 15,
              scheduler: str | None = None, workers: int | None = None, contact_implicit: bool = False,
              contact_intervals: int = 40, progress: Callable[[str], None] | None = None) -> dict:
@@ -141,6 +190,9 @@ def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stag
         raise ConfigError(f"actuator.kind = {exp.kind!r}: mode-sequence discovery needs clutches (bsa)")
     if not 1 <= max_length <= 6:
         raise ConfigError(f"--max-length = {max_length}: must be in 1..6")
+    _check_sizes(exp, max_length, intervals_per_stage)
+    if scheduler:
+        check_scheduler(scheduler)
     out = Path(out)
     _claim(out, exp)
     cases_dir = out / "cases"
@@ -149,22 +201,33 @@ def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stag
     specs = [CaseSpec(experiment=experiment, sequence=s, intervals_per_stage=intervals_per_stage) for s in seqs]
     rows: dict[str, dict] = {}
     todo = []
+    damaged = 0
     for s in specs:
-        p = cases_dir / f"{s.key()}.json"
-        if p.exists():
-            rows[s.key()] = json.loads(p.read_text())
-        else:
+        row = _stored_case(cases_dir / f"{s.key()}.json", s)
+        if row is None:
+            damaged += (cases_dir / f"{s.key()}.json").exists()
             todo.append(s)
+        else:
+            rows[s.key()] = row
+    if damaged and progress:
+        progress(f"discover: {damaged} case file(s) in {cases_dir} were unreadable or not of their case; "
+                 "they are solved again")
     t0 = time.perf_counter()
     total = len(specs)
     if progress:
         progress(f"discover: {total} sequences up to length {max_length}; {len(rows)} on disk, {len(todo)} to solve"
                  + (f" on {scheduler}" if scheduler else f" with {workers or os.cpu_count()} processes"))
 
+    solved_now = 0
+
     def on_result(row):
+        nonlocal solved_now
         _store(cases_dir, row)
         rows[row["key"]] = row
-        _progress_line(len(rows), total, t0, " ".join(row["sequence"]))
+        solved_now += 1
+        if progress:
+            progress(progress_line(len(rows), total, solved_now, time.perf_counter() - t0,
+                                   f"{' -> '.join(row['sequence'])} {row['status']}"))
 
     if todo:
         if scheduler:

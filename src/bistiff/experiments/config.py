@@ -345,27 +345,41 @@ def _switch_times(sim: dict, kind: str, n_stages: int, t_f: float) -> tuple[floa
     return tuple(float(x) for x in raw)
 
 
-def loads(text: str, *, base_dir: Path | None = None) -> Experiment:
-    """An Experiment from TOML text (relative paths resolved against ``base_dir``)."""
+def loads(text: str, *, base_dir: Path | None = None, name: str = "") -> Experiment:
+    """An Experiment from TOML text.
+
+    Relative paths are resolved against ``base_dir``; ``name`` (the file) prefixes the messages.
+    """
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"malformed TOML: {exc}") from None
+        raise ConfigError(f"{name + ': ' if name else ''}malformed TOML: {exc}") from None
     return parse(data, base_dir=base_dir)
+
+
+MAX_FILE_BYTES = 1_000_000  # an experiment file (the shipped ones are about 1 kB)
 
 
 def load(path: str | Path) -> Experiment:
     """An Experiment from a TOML file."""
     path = Path(path)
     try:
-        text = path.read_text()
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES and path.is_file():
+            raise ConfigError(f"{path}: {size / 1e6:.0f} MB; an experiment file is at most "
+                              f"{MAX_FILE_BYTES / 1e6:.0f} MB (controls belong in a CSV file)")
+        text = path.read_text(encoding="utf-8")
+        if not any(ln.strip() and not ln.strip().startswith("#") for ln in text.splitlines()):
+            raise ConfigError(f"{path}: is empty (comments at most); start from `bistiff experiments show sim1`")
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
     except IsADirectoryError:
         raise ConfigError(f"{path}: is a folder, not an experiment file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read ({exc})") from None
-    return loads(text, base_dir=path.parent)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: is not UTF-8 text (byte {exc.start}); TOML files are UTF-8") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    return loads(text, base_dir=path.parent, name=str(path))
 
 
 def shipped_files() -> dict[str, Path]:

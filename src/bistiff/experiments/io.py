@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import tempfile
 from collections.abc import Iterator
@@ -12,7 +13,15 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["staged_dir", "write_json", "save_figure", "check_replaceable", "OutputRefused", "RESULTS_MARKER"]
+__all__ = ["staged_dir", "write_json", "save_figure", "check_replaceable", "OutputRefused", "RESULTS_MARKER",
+           "live_staging"]
+
+_LIVE: set[Path] = set()  # the temporary folders of staged_dir calls still running
+
+
+def live_staging() -> frozenset[Path]:
+    """The temporary results folders being written now (the CLI's watchdog removes them on a hard stop)."""
+    return frozenset(_LIVE)
 
 RESULTS_MARKER = ".bistiff-results"  # in every folder bistiff writes: only such folders are ever replaced
 
@@ -41,9 +50,22 @@ def check_replaceable(final: Path) -> None:
         raise OutputRefused(f"--out {final}: is the working folder or one of its parents; name a new folder")
     if final.exists() and not final.is_dir():
         raise OutputRefused(f"--out {final}: exists and is not a folder")
+    ancestor = resolved.parent
+    while not ancestor.exists():
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise OutputRefused(f"--out {final}: {ancestor} is a file, not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise OutputRefused(f"--out {final}: {ancestor} is not writable")
     if final.is_dir() and any(final.iterdir()) and not _written_by_bistiff(final):
         raise OutputRefused(f"--out {final}: holds files that bistiff did not write; they are never replaced "
                             "(choose another --out)")
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _clean(o):
@@ -86,12 +108,16 @@ def staged_dir(final: Path) -> Iterator[Path]:
     check_replaceable(final)
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))
+    tmp.chmod(0o777 & ~_umask())  # mkdtemp makes it 0700; results are for people to read
+    _LIVE.add(tmp)
     try:
         (tmp / RESULTS_MARKER).write_text("written by bistiff; this folder may be replaced by a rerun\n")
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    finally:
+        _LIVE.discard(tmp)
     old = None
     if final.exists():
         old = final.with_name(f".{final.name}.old-{tmp.name[-8:]}")

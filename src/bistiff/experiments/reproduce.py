@@ -6,12 +6,12 @@ cores; the runs share nothing but the output folder), then writes the report.
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import bistiff.budget as budget
+from bistiff.experiments import workers
 from bistiff.experiments.describe import describe_paper_model
 from bistiff.experiments.io import check_replaceable, write_json
 
@@ -52,19 +52,25 @@ def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
         check_replaceable(out / name)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    write_json(out / "model.json", describe_paper_model())
     if what == "all":
-        with ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn")) as pool:
-            job2 = pool.submit(run_sim2, out, quick)
+        ex = workers.pool(1)
+        try:  # the worker gets what is left of the budget, and dies with this process
+            job2 = ex.submit(workers.run_with_budget, budget.remaining(), run_sim2, out, quick)
             _progress(f"sim1: wrote {run_sim1(out, quick)}")
             _progress(f"sim3: wrote {run_sim3(out, quick)}")
             _progress(f"sim2: wrote {job2.result()}")
+        except BaseException:
+            workers.stop(ex)
+            raise
+        ex.shutdown()
+        write_json(out / "model.json", describe_paper_model())
         from bistiff.experiments.report import write_report
 
         md, html = write_report(out, time.perf_counter() - t0)
         _progress(f"report: wrote {md} and {html}")
     else:
         path = {"sim1": run_sim1, "sim2": run_sim2, "sim3": run_sim3}[what](out, quick)
+        write_json(out / "model.json", describe_paper_model())
         _progress(f"{what}: wrote {path}")
     _progress(f"reproduce {what}: done in {time.perf_counter() - t0:.1f} s")
     return 0

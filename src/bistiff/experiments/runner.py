@@ -184,7 +184,16 @@ def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule
         if controls.nu != system.nu:
             raise ConfigError(f"simulate.controls: {spec.controls} has {controls.nu} inputs: the {exp.kind} "
                               f"system takes {system.nu}")
-        t_last = float(controls.times[-1])
+        t_first, t_last = float(controls.times[0]), float(controls.times[-1])
+        if t_first != 0.0:
+            raise ConfigError(f"simulate.controls: {spec.controls} starts at t = {t_first:g} s: it must start at 0")
+        lo, hi = system.input_bounds()
+        for j in range(controls.nu):
+            v = controls.values[:, j]
+            worst = int(np.argmax(np.maximum(v - hi[j], lo[j] - v)))
+            if not lo[j] - 1e-9 * max(1.0, abs(lo[j])) <= v[worst] <= hi[j] + 1e-9 * max(1.0, abs(hi[j])):
+                raise ConfigError(f"simulate.controls: {spec.controls} row {worst + 1}: {system.input_names[j]} = "
+                                  f"{v[worst]:g} is outside the input bounds [{lo[j]:g}, {hi[j]:g}]")
         if abs(t_last - exp.t_f) > 1e-9 * exp.t_f:
             raise ConfigError(f"simulate.controls: {spec.controls} ends at t = {t_last:g} s: problem.t_f is "
                               f"{exp.t_f:g} s (make the file cover the horizon, or set problem.t_f)")

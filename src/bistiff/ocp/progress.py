@@ -7,6 +7,8 @@ from collections.abc import Callable
 
 import casadi as ca
 
+import bistiff.budget as budget
+
 __all__ = ["IterationCallback", "PROGRESS"]
 
 # the progress listener of the solve() running in this context: (iteration, objective, seconds) -> None
@@ -23,6 +25,7 @@ class IterationCallback(ca.Callback):
         self.listener: Callable[[int, float], None] | None = None
         self.iteration = 0
         self.interrupted = False
+        self.out_of_time = False
         self.construct("iterations", {})
 
     def get_n_in(self) -> int:
@@ -51,6 +54,9 @@ class IterationCallback(ca.Callback):
             self.iteration += 1
             if self.listener is not None:
                 self.listener(self.iteration, float(arg[ca.nlpsol_out().index("f")]))
+            if budget.expired():  # the run's wall-clock budget: stop here, the caller raises BudgetExceeded
+                self.out_of_time = True
+                return [1]
         except KeyboardInterrupt:  # Ctrl-C (or the CLI's SIGTERM) here: ask Ipopt to stop, and say why
             self.interrupted = True
             return [1]

@@ -26,6 +26,7 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
+import bistiff.budget as budget
 from bistiff.actuators.base import System
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem, RelaxedClutches
@@ -53,8 +54,9 @@ def nlp_solver(tr: Transcription, options: IpoptOptions) -> ca.Function:
     key = repr(options)
     if key not in tr.solvers:
         cb = IterationCallback(tr.nw, tr.lbg.size, tr.n_parameters)
-        tr.solvers[key] = ca.nlpsol("ocp", "ipopt", tr.nlp, {"expand": True, "iteration_callback": cb,
-                                                             **options.as_dict()})
+        with budget.phase("building the NLP"):
+            tr.solvers[key] = ca.nlpsol("ocp", "ipopt", tr.nlp, {"expand": tr.expand, "iteration_callback": cb,
+                                                                 **options.as_dict()})
         tr.callbacks[key] = cb  # CasADi keeps no reference of its own
     return tr.solvers[key]
 
@@ -81,6 +83,7 @@ def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float
     Simulate the guess controls stage by stage (with the jumps) and sample the states at the interval boundaries
     and collocation points.
     """
+    budget.check("simulating the initial guess")
     system = problem.system
     x = default_guess_x0(problem)
     t = 0.0
@@ -155,6 +158,7 @@ def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] 
 
 def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.ndarray, durations=None,
          window: float = 0.0) -> dict:
+    budget.check("solving")
     progress = PROGRESS.get()
     lbw, ubw = bounds(tr, problem, durations, window)
     p = tr.parameters(problem.t_f, problem.objective)
@@ -167,7 +171,7 @@ def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.n
         ubg[tr.i_horizon] = problem.t_f_bounds[1] - problem.t_f
     t = time.perf_counter()
     cb = tr.callbacks[repr(options)]
-    cb.iteration, cb.interrupted = 0, False
+    cb.iteration, cb.interrupted, cb.out_of_time = 0, False, False
     cb.listener = None if progress is None else (lambda k, f: progress(k, f, time.perf_counter() - t))
     try:
         sol = solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
@@ -179,6 +183,8 @@ def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.n
         # CasADi catches the KeyboardInterrupt (SIGINT, or whatever the caller's handler raised) inside
         # Ipopt and returns with this status; our functions raise nothing else, so pass it on
         raise KeyboardInterrupt("Ipopt was interrupted")
+    if cb.out_of_time:
+        budget.check("solving")
     return {"w": np.asarray(sol["x"]).ravel(), "p": p, "f": float(sol["f"]), "status": st["return_status"],
             "iter": int(st["iter_count"]), "wall": wall}
 
@@ -270,6 +276,7 @@ def _solve(problem: OcpProblem, method: Collocation | None, options: IpoptOption
 
 WINDOW = 0.25  # relative trust region on the stage durations in the first free step
 WINDOW_MAX_ITER = 500  # Ipopt iterations per trust-region step (Sim. 1's take about 100)
+RETRY_SHRINK = 0.25  # a failed trust-region step is retried once from the same start in a region this much smaller
 MAX_WINDOWS = 8  # re-centrings; the region doubles (up to +-100 %) each time a duration ends on its edge
 
 
@@ -287,8 +294,16 @@ def _free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProbl
     window_options = replace(options, max_iter=min(options.max_iter, WINDOW_MAX_ITER))
     for _ in range(MAX_WINDOWS):
         r_new = _run(tr, window_options, problem, r["w"], durations=d, window=rho)
-        d_new = tuple(s["T"] for s in tr.unpack(r_new["w"]))
         _record(history, "free durations", r_new, window=[[x * (1 - rho), x * (1 + rho)] for x in d])
+        if r_new["status"] not in ACCEPTABLE and r["status"] in ACCEPTABLE:
+            # recover: the same start in a smaller region (seen: Sim. 2 at t_f = 0.2 s fails in Ipopt's
+            # restoration phase in the +-25 % region, for round-off changes of the model, and converges in
+            # +-10 % and +-5 %)
+            rho = rho * RETRY_SHRINK
+            r_new = _run(tr, window_options, problem, r["w"], durations=d, window=rho)
+            _record(history, "free durations", r_new, window=[[x * (1 - rho), x * (1 + rho)] for x in d],
+                    retry=True)
+        d_new = tuple(s["T"] for s in tr.unpack(r_new["w"]))
         if r_new["status"] not in ACCEPTABLE:
             return r_new if r["status"] not in ACCEPTABLE else r
         r = r_new
@@ -311,11 +326,12 @@ def scan_candidates(t_f: float, n_stages: int, min_duration: float, points: int 
     if n_stages == 2:
         out = [(t_f * f, t_f * (1 - f)) for f in np.arange(1, points + 1) / (points + 1)]
     else:
+        # the compositions of m = n + 2 into n positive parts (stars and bars: C(n + 1, 2) of them, where
+        # enumerating all (n + 1)^(n - 1) tuples and filtering does not end for a dozen stages)
         m = n_stages + 2
-        for combo in itertools.product(range(1, m), repeat=n_stages - 1):
-            last = m - sum(combo)
-            if last >= 1:
-                out.append(tuple(t_f * c / m for c in (*combo, last)))
+        for cuts in itertools.combinations(range(1, m), n_stages - 1):
+            parts = np.diff((0, *cuts, m))
+            out.append(tuple(t_f * c / m for c in parts))
     return [tuple(float(x) for x in c) for c in out if min(c) > min_duration]
 
 

@@ -34,11 +34,25 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import System
+from bistiff.actuators.base import Flow, System
+from bistiff.errors import TooLarge
 from bistiff.ocp.objectives import Measures, Objective
 from bistiff.ocp.problem import Collocation, RelaxedClutches, Stage
 
-__all__ = ["Transcription", "transcription_for", "RelaxedClutches", "clear_cache"]
+__all__ = ["Transcription", "transcription_for", "RelaxedClutches", "clear_cache", "estimated_variables",
+           "MAX_NLP_VARIABLES", "EXPAND_LIMIT"]
+
+MAX_NLP_VARIABLES = 500_000  # 2 stages x 2000 intervals of the paper robot: 1.7e5 (builds in ~4 s, unexpanded)
+EXPAND_LIMIT = 200_000  # SX operations of the dynamics over all collocation points (Sim. 1: 2e4)
+
+
+def estimated_variables(system: System, intervals: tuple[int, ...], degree: int) -> int:
+    """Decision variables of the NLP: per interval a step, the states at d + 1 points and the inputs."""
+    return sum(N * (1 + system.nx * (degree + 1) + system.nu) + system.nx for N in intervals)
+
+
+def _stage_flow(system: System, stage: Stage) -> Flow:
+    return _relaxed_flow(system) if isinstance(stage, RelaxedClutches) else system.flow(stage)
 
 
 @dataclass(frozen=True)
@@ -93,13 +107,24 @@ class Transcription:
         self.tau = np.array(ca.collocation_points(self.d, method.scheme))
         C, D, _ = ca.collocation_coeff(self.tau)
         self.C, self.D = np.array(C), np.array(D).ravel()
+        Ns = method.per_stage(len(modes))
+        self.n_variables = estimated_variables(system, Ns, self.d)
+        if self.n_variables > MAX_NLP_VARIABLES:
+            raise TooLarge(f"method.intervals: the NLP would have {self.n_variables:.3g} variables ({len(modes)} "
+                           f"stages x {'/'.join(map(str, Ns))} intervals x {self.nx} states x {self.d + 1} points); "
+                           f"bistiff builds at most {MAX_NLP_VARIABLES:.0e}: use fewer intervals")
+        # operations of the dynamics in the expanded NLP: expanding (SX) makes each iteration faster, but
+        # building it costs about 20 us per operation and cannot be interrupted; beyond the limit, MX
+        self.expanded_ops = sum(N * self.d * _stage_flow(system, m).f.n_instructions()
+                                for m, N in zip(modes, Ns, strict=True))
+        self.expand = self.expanded_ops <= EXPAND_LIMIT
         n_obj = len(objective.parameter_values())
         n_relaxed = sum(isinstance(m, RelaxedClutches) for m in modes)
         p_tf, p_obj, p_eps = ca.MX.sym("t_f"), ca.MX.sym("objective", n_obj), ca.MX.sym("eps", n_relaxed)
         self.n_parameters = 1 + n_obj + n_relaxed
 
         b = _Builder()
-        effort, penalty, x_f, durations, chains, relaxed = self._stages(b, method.per_stage(len(modes)), p_eps)
+        effort, penalty, x_f, durations, chains, relaxed = self._stages(b, Ns, p_eps)
         for ch in chains:
             b.con(ch)
         self.i_horizon = b.con(sum(durations) - p_tf)  # index of sum(durations) - t_f in g

@@ -24,6 +24,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
+import bistiff.budget as budget
 from bistiff.errors import IntegrationError, ZenoError
 from bistiff.hybrid.friction import FrictionModel
 from bistiff.hybrid.modes import StickSet
@@ -65,6 +66,7 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
         x = run.engage(a, x, seg)
         t = a
         while t < b:
+            budget.check("simulating the frictional clutches")
             x, W, t, h_last = run.piece(t, b, x, W, seg, rec, rtol=rtol, atol=atol, h_last=h_last)
     return rec.trajectory(model, run, rtol=rtol, atol=atol, v_tol=v_tol)
 

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.integrate import solve_ivp
 
+import bistiff.budget as budget
 from bistiff.actuators.base import System
 from bistiff.errors import IntegrationError
 from bistiff.hybrid.modes import Mode
@@ -53,6 +54,7 @@ def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedu
     ts, xs, us, modes, ws = [], [], [], [], []
     segments, events = [], []
     for a, b in zip(breaks[:-1], breaks[1:], strict=True):
+        budget.check("simulating")
         if a in switch_at and a != t0:
             new = switch_at[a]
             e_before = system.total_energy(x, controls(a))

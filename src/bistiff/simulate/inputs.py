@@ -126,16 +126,36 @@ def load_controls_csv(path: str | Path) -> tuple[Controls, Schedule | None]:
     import csv
     from pathlib import Path
 
-    with Path(path).open(newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    try:
+        with Path(path).open(newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            rows = list(reader)
+            header = reader.fieldnames or []
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: is not UTF-8 text (byte {exc.start})") from None
+    except csv.Error as exc:
+        raise ValueError(f"{path}: malformed CSV ({exc})") from None
+    missing = [c for c in ("t_start", "t_end") if c not in header]
+    if missing:
+        raise ValueError(f"{path}: no column {', '.join(missing)}; the header is t_start,t_end[,mode],u1,u2,...")
     if not rows:
         raise ValueError(f"{path}: no control rows")
+    for k, r in enumerate(rows):
+        if None in r or None in r.values():  # DictReader's marks of extra and of missing values
+            given = sum(v is not None for key, v in r.items() if key is not None) + len(r.get(None) or [])
+            raise ValueError(f"{path}: row {k + 1} has {given} values, the header {len(header)}")
     ucols = sorted((k for k in rows[0] if k.startswith("u") and k[1:].isdigit()), key=lambda k: int(k[1:]))
+    if not ucols:
+        raise ValueError(f"{path}: no input columns u1, u2, ...")
     try:
         times = [float(rows[0]["t_start"])] + [float(r["t_end"]) for r in rows]
         values = [[float(r[c]) for c in ucols] for r in rows]
-    except (KeyError, ValueError) as exc:
+    except (KeyError, ValueError, TypeError) as exc:
         raise ValueError(f"{path}: malformed controls file ({exc})") from None
+    for k, r in enumerate(rows):
+        if not float(r["t_end"]) > float(r["t_start"]):
+            raise ValueError(f"{path}: row {k + 1} ends at t = {float(r['t_end']):g} s, not after its start "
+                             f"{float(r['t_start']):g} s")
     for k in range(1, len(rows)):  # contiguous intervals: a gap or an overlap is refused, never bridged
         t_end, t_start = float(rows[k - 1]["t_end"]), float(rows[k]["t_start"])
         if abs(t_start - t_end) > 1e-12 * max(1.0, abs(t_end)):
