@@ -185,3 +185,33 @@ def test_interrupted_discover_says_what_it_kept(tmp_path):
     assert p.returncode == 130, err
     assert "the cases solved so far are kept in" in err and "no partial results" not in err
     assert list((out / "cases").glob("*.json")) and not (out / "ranking.csv").exists()
+
+
+def test_a_dask_worker_killed_mid_run_loses_no_case(tmp_path, dask_cluster):
+    """The worker process is killed (SIGKILL) while cases run; its nanny starts another, the scheduler
+    reruns what was lost, and the ranking holds every case, each solved or marked failed (never missing)."""
+    exp = tmp_path / "e.toml"
+    exp.write_text(BASE.replace("intervals = [8, 4]", "intervals = [4, 2]"))
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    out = tmp_path / "d"
+    p = subprocess.Popen([sys.executable, "-m", "bistiff.cli", "discover", str(exp), "--max-length", "2",
+                          "--intervals", "4", "--scheduler", dask_cluster, "--out", str(out)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    for line in p.stderr:
+        if "discover: 1/16" in line:
+            break
+    # the nanny's worker process(es): children of the dask-worker command that the fixture started
+    nannies = [c for c in _children(os.getpid()) if "dask_worker" in _cmdline(c)]
+    victims = {w for n in nannies for w in _children(n)}
+    assert victims, "no worker process found"
+    for w in victims:
+        os.kill(w, signal.SIGKILL)
+    _, err = p.communicate(timeout=240)
+    assert p.returncode == 0, err
+    rows = json.loads((out / "summary.json").read_text())
+    assert rows["n_sequences"] == 16
+    ranking = (out / "ranking.csv").read_text().splitlines()
+    assert len(ranking) == 1 + 16
+    statuses = [json.loads(c.read_text())["status"] for c in (out / "cases").glob("*.json")]
+    assert len(statuses) == 16 and all(statuses)
+    assert sum(s in ("Solve_Succeeded", "Solved_To_Acceptable_Level") for s in statuses) >= 12
