@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed-stamp
 OUT ?= runs
 export MPLBACKEND := Agg
 
-.PHONY: reproduce test bench lint docs clean
+.PHONY: reproduce test bench lint docs mutate clean
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -25,12 +25,16 @@ bench: $(STAMP)
 	$(PY) -m benchmarks.run --out $(OUT)/bench
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks examples
+	$(VENV)/bin/ruff check src tests benchmarks examples tools
 	$(VENV)/bin/mypy
 
 docs: $(STAMP)
 	$(PY) -m pip install -q --disable-pip-version-check -r requirements-docs.lock
 	$(VENV)/bin/mkdocs build --strict
+
+mutate: $(STAMP)  # not in CI: hours on two cores; resumable (build/mutate); scores in docs/testing.md
+	$(PY) -m pip install -q --disable-pip-version-check -r requirements-mutate.lock
+	$(PY) tools/mutate.py $(MUTATE_ARGS)
 
 clean:
 	rm -rf $(VENV) $(OUT) build src/*.egg-info

@@ -276,7 +276,15 @@ def _solve(problem: OcpProblem, method: Collocation | None, options: IpoptOption
 
 WINDOW = 0.25  # relative trust region on the stage durations in the first free step
 WINDOW_MAX_ITER = 500  # Ipopt iterations per trust-region step (Sim. 1's take about 100)
-RETRY_SHRINK = 0.25  # a failed trust-region step is retried once from the same start in a region this much smaller
+RETRY_SHRINK = 0.25  # the second retry of a failed trust-region step: a region this much smaller
+RETRY_PIVTOL = 1e-4  # MUMPS' pivot tolerance in the retries (Ipopt's default: 1e-6)
+
+
+def _strict_pivoting(options: IpoptOptions) -> IpoptOptions:
+    if options.linear_solver != "mumps":
+        return options
+    return replace(options, extra={**options.extra, "mumps_pivtol": RETRY_PIVTOL})
+
 MAX_WINDOWS = 8  # re-centrings; the region doubles (up to +-100 %) each time a duration ends on its edge
 
 
@@ -295,12 +303,15 @@ def _free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProbl
     for _ in range(MAX_WINDOWS):
         r_new = _run(tr, window_options, problem, r["w"], durations=d, window=rho)
         _record(history, "free durations", r_new, window=[[x * (1 - rho), x * (1 + rho)] for x in d])
-        if r_new["status"] not in ACCEPTABLE and r["status"] in ACCEPTABLE:
-            # recover: the same start in a smaller region (seen: Sim. 2 at t_f = 0.2 s fails in Ipopt's
-            # restoration phase in the +-25 % region, for round-off changes of the model, and converges in
-            # +-10 % and +-5 %)
-            rho = rho * RETRY_SHRINK
-            r_new = _run(tr, window_options, problem, r["w"], durations=d, window=rho)
+        for shrink in (1.0, RETRY_SHRINK):
+            if r_new["status"] in ACCEPTABLE or r["status"] not in ACCEPTABLE:
+                break
+            # recover from the same start with MUMPS pivoting more strictly, then also in a smaller region.
+            # Seen: the 4-stage DEC-DEC, SEA-DEC, SEA-SEA, DEC-SEA at 40 intervals per stage ends in
+            # Error_In_Step_Computation, Sim. 2 at t_f = 0.2 s in Restoration_Failed (after a round-off change
+            # of the model); with mumps_pivtol = 1e-4 (Ipopt's default 1e-6) both converge in 15-21 iterations
+            rho = rho * shrink
+            r_new = _run(tr, _strict_pivoting(window_options), problem, r["w"], durations=d, window=rho)
             _record(history, "free durations", r_new, window=[[x * (1 - rho), x * (1 + rho)] for x in d],
                     retry=True)
         d_new = tuple(s["T"] for s in tr.unpack(r_new["w"]))
