@@ -69,6 +69,13 @@ CASES = {
     ("", "method"): None,
     ("", "solver"): None,
     ("", "simulate"): None,
+    ("", "limits"): None,
+    ("limits", "clutch_torque"): (30.0, lambda e: (_lim(e, "brake_torque"), _lim(e, "coupling_torque")), (30.0, 30.0)),
+    ("limits", "brake_torque"): (25.0, lambda e: _lim(e, "brake_torque"), 25.0),
+    ("limits", "coupling_torque"): ([20.0, 40.0], lambda e: _lim(e, "coupling_torque"), (20.0, 40.0)),
+    ("limits", "spring_torque"): (33.0, lambda e: _lim(e, "spring_torque"), 33.0),
+    ("limits", "spring_energy"): (4.5, lambda e: _lim(e, "spring_energy"), 4.5),
+    ("limits", "link_speed"): (12.0, lambda e: _lim(e, "link_speed"), 12.0),
     ("actuator.bsa", "kind"): ("bsa", lambda e: e.system().kind, "bsa"),
     ("actuator.bsa", "stiffness"): ([50.0, 70.0], lambda e: e.system().params.stiffness, (50.0, 70.0)),
     ("actuator.bsa", "spring_inertia"): (0.002, lambda e: e.system().params.spring_inertia, (0.002, 0.002)),
@@ -118,6 +125,11 @@ COMPANIONS = {
     ("simulate", "controls"): [("simulate", "constant", [1.0, 1.0])],
     ("problem", "objective"): [("problem", "target_speed", 2.5)],
 }
+
+
+def _lim(e, kind):
+    """A limit as the OcpProblem holds it (None without a [limits] table)."""
+    return getattr(_problem(e).limits, kind, None)
 
 
 def test_every_accepted_key_has_a_case():

@@ -185,3 +185,39 @@ def test_progress_and_interrupt_without_signal_handlers(bsa):
         solve(pr, COARSE, progress=interrupt)
     r = solve(pr, COARSE)  # the solvers are fine afterwards
     assert r.success
+
+
+def test_clutch_capacity_binds_and_the_simulator_confirms_it(bsa):
+    """Sim. 1 with every clutch limited to 30 Nm: its ideal plan needs 35.2 Nm (a coupling, at the launch);
+    the limited plan holds at most 30 Nm at every collocation point, is slower, and the simulator's replay
+    reaches the same speed while its own constraint torques (eq. 3 along the replay) stay at 30 Nm."""
+    from bistiff.ocp.problem import Limits
+    from bistiff.simulate import simulate
+
+    free = solve(OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=("SEA-DEC", "DEC-SEA")),
+                 Collocation(intervals=(16, 8)))
+    assert free.max_clutch_torque > 34.0  # measured 35.2 on this grid
+    lim = Limits(brake_torque=30.0, coupling_torque=30.0)
+    r = solve(OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=("SEA-DEC", "DEC-SEA"), limits=lim),
+              Collocation(intervals=(16, 8)))
+    assert r.success and r.max_clutch_torque <= 30.0 + 1e-6 and r.max_clutch_torque > 29.99  # it binds
+    assert r.v_tcp < free.v_tcp - 0.1  # measured 2.814 vs 3.125 m/s
+    tr = simulate(bsa, r.x0, r.controls(), r.schedule(), samples_per_interval=20)
+    assert tr.final("v_tcp") == pytest.approx(r.v_tcp, rel=1e-7)  # measured 2.3e-9
+    xs = np.column_stack([tr[n] for n in bsa.state_names])
+    us = np.column_stack([tr[n] for n in bsa.input_names])
+    lam = [np.abs(np.asarray(bsa.flow(m).extra(x, u)).ravel()).max()
+           for x, u, m in zip(xs, us, tr.mode, strict=True) if m is not None]
+    assert max(lam) <= 30.0 * (1 + 1e-2)  # between collocation points it may overshoot (measured: 30.029)
+
+
+def test_limits_are_validated(bsa, vsa):
+    from bistiff.ocp.problem import Limits
+
+    with pytest.raises(ValueError, match="limits.spring_energy = -1: must be > 0 J"):
+        Limits(spring_energy=-1.0)
+    with pytest.raises(ValueError, match="limits.link_speed has 3 entries"):
+        OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=("SEA-DEC", "DEC-SEA"),
+                   limits=Limits(link_speed=(1.0, 2.0, 3.0)))
+    with pytest.raises(ValueError, match="limits.brake_torque: only for the bsa"):
+        OcpProblem(system=vsa, t_f=0.2, objective=MaxTcpSpeed(), limits=Limits(brake_torque=3.0))

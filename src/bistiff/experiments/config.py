@@ -28,7 +28,7 @@ from bistiff.experiments.experiment import (
 )
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort
-from bistiff.ocp.problem import check_timing
+from bistiff.ocp.problem import Limits, check_timing
 from bistiff.params import ENGAGE_READINGS, PAPER_SPRING_INERTIA, PAPER_STIFFNESS, _check
 
 __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", "load", "loads", "parse",
@@ -36,7 +36,7 @@ __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", 
 
 #: Every key the loader accepts, per table ("actuator.bsa": the actuator table when kind = "bsa").
 KEYS: dict[str, tuple[str, ...]] = {
-    "": ("name", "description", "gravity", "robot", "links", "actuator", "problem", "method", "solver",
+    "": ("name", "description", "gravity", "robot", "links", "actuator", "problem", "limits", "method", "solver",
          "simulate"),
     "robot": ("preset",),
     "links": ("mass", "length", "inertia", "com"),
@@ -48,6 +48,7 @@ KEYS: dict[str, tuple[str, ...]] = {
                 "t_f_bounds", "state_bounds"),
     "method": ("degree", "scheme", "intervals"),
     "solver": ("max_iter", "tol", "max_seconds"),
+    "limits": ("clutch_torque", "brake_torque", "coupling_torque", "spring_torque", "spring_energy", "link_speed"),
     "simulate": ("controls", "constant", "switch_times", "friction"),
     "simulate.friction": ("torque_max", "t_separate", "t_connect", "engage", "advance"),
 }
@@ -165,10 +166,38 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
     problem = _problem(prob, kind, chain.n)
     n_stages = len(problem["modes"]) if problem["modes"] else 1
     return Experiment(name=name, chain=chain, actuator=actuator, **problem,
+                      limits=_limits(_table(data, "limits", ""), kind, chain.n),
                       method=_method(_table(data, "method", ""), n_stages),
                       ipopt=_solver(_table(data, "solver", "")),
                       simulate=_simulate(_table(data, "simulate", ""), kind, problem, base_dir),
                       source=data)
+
+
+def _limits(lim: dict, kind: str, n: int) -> Limits | None:
+    """The [limits] table (each value one number for every joint, or one per joint)."""
+    if not lim:
+        return None
+    _check_keys(lim, "limits")
+    kw: dict[str, Any] = {}
+    for key in KEYS["limits"]:
+        if key in lim:
+            v = lim[key]
+            kw[key] = tuple(_per_joint(lim, key, "limits", n, 0.0)) if isinstance(v, list) else v
+    both = kw.pop("clutch_torque", None)
+    if both is not None:
+        try:
+            Limits(brake_torque=both)
+        except (ValueError, TypeError) as exc:
+            raise ConfigError(str(exc).replace("brake_torque", "clutch_torque")) from None
+        for k in ("brake_torque", "coupling_torque"):
+            if k in kw:
+                raise ConfigError(f"limits.clutch_torque: sets brake_torque and coupling_torque; give it or {k}")
+            kw[k] = both
+    if kind != "bsa":
+        for k in kw:
+            if k != "link_speed":
+                raise ConfigError(f"limits.{k}: only for the bsa actuator (the {kind} has no clutches)")
+    return _build(Limits, **kw)
 
 
 def _chain(data: dict) -> b.ChainParams:

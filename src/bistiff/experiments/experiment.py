@@ -11,7 +11,7 @@ import bistiff as b
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.objectives import Objective
-from bistiff.ocp.problem import MIN_DURATION
+from bistiff.ocp.problem import MIN_DURATION, Limits
 
 __all__ = ["Experiment", "SimulateSpec", "FrictionSpec", "ACTUATORS", "ConfigError"]
 
@@ -56,6 +56,7 @@ class Experiment:
     min_duration: float = MIN_DURATION  # s
     t_f_bounds: tuple[float, float] | None = None
     state_bounds: dict[str, tuple[float, float]] | None = None
+    limits: Limits | None = None
     method: Collocation = field(default_factory=Collocation)
     ipopt: IpoptOptions = field(default_factory=IpoptOptions)
     simulate: SimulateSpec = field(default_factory=SimulateSpec)
@@ -105,12 +106,14 @@ class Experiment:
         system = self.system() if system is None else system
         fields_: dict[str, Any] = dict(t_f=self.t_f, objective=self.objective, modes=self.modes or (None,),
                        durations=self.durations, free_durations=self.free_durations,
-                       min_duration=self.min_duration, t_f_bounds=self.t_f_bounds, state_bounds=self.state_bounds)
+                       min_duration=self.min_duration, t_f_bounds=self.t_f_bounds, state_bounds=self.state_bounds,
+                       limits=self.limits)
         fields_.update(changes)
         try:
             return OcpProblem(system=system, **fields_)
         except ValueError as exc:
-            raise ConfigError(str(exc) if str(exc).startswith("problem.") else f"problem: {exc}") from None
+            msg = str(exc)
+            raise ConfigError(msg if msg.startswith(("problem.", "limits.")) else f"problem: {msg}") from None
 
     def with_intervals(self, intervals: int | tuple[int, ...]) -> Experiment:
         """The same experiment on another grid."""

@@ -156,10 +156,24 @@ def run_experiment(exp: Experiment, out: Path, *, force: bool = False,
         "t_f_bounds": exp.t_f_bounds,
         **res.to_dict(), "replay_v_tcp": tr.final("v_tcp"), "replay_rel_error": replay_error, "x0": res.x0,
         **work.to_dict(),
+        "max_clutch_torque": res.max_clutch_torque, "limits": limits_report(exp, res, system),
         "parameters": {"chain": as_dict(exp.chain), "actuator": as_dict(exp.actuator)},
         "experiment": exp.source,
     }
     return _write_results(Path(out), exp, "run", summary, system, tr, res, t0)
+
+
+def limits_report(exp: Experiment, res: OcpResult, system) -> dict:
+    """Per limit kind: the limit per joint, the largest magnitude per joint, and the utilisation.
+
+    The largest magnitude is over the collocation points; limit and utilisation are null where unlimited.
+    """
+    out = {}
+    for kind, peak in res.peaks.items():
+        cap = exp.limits.per_joint(kind, system.n) if exp.limits is not None else np.full(system.n, np.inf)
+        out[kind] = {"limit": [None if not np.isfinite(c) else float(c) for c in cap], "max": list(peak),
+                     "utilisation": [None if not np.isfinite(c) else p / c for p, c in zip(peak, cap, strict=True)]}
+    return out
 
 
 def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule | None, np.ndarray, OcpResult | None]:

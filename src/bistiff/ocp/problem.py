@@ -17,7 +17,7 @@ from bistiff.ocp.objectives import MaxTcpSpeed, MinEffort, Objective
 from bistiff.params import DURATION_RTOL, _check
 
 __all__ = ["RelaxedClutches", "Stage", "OcpProblem", "MaxTcpSpeed", "MinEffort", "Collocation", "IpoptOptions",
-           "check_timing", "MIN_DURATION"]
+           "check_timing", "MIN_DURATION", "Limits", "LIMIT_KINDS"]
 
 
 def _integer(label: str, value: object, low: int, high: int | None = None) -> None:
@@ -103,6 +103,55 @@ class IpoptOptions:
                 "ipopt.sb": "yes", "print_time": False, **{f"ipopt.{k}": v for k, v in self.extra.items()}}
 
 
+LIMIT_KINDS = ("brake_torque", "coupling_torque", "spring_torque", "spring_energy", "link_speed")
+_LIMIT_UNITS = {"brake_torque": "Nm", "coupling_torque": "Nm", "spring_torque": "Nm", "spring_energy": "J",
+                "link_speed": "rad/s"}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Limits:
+    """Physical limits, enforced at every collocation point of every stage (None: no limit).
+
+    ``brake_torque`` and ``coupling_torque``: the largest torque an engaged brake (DEC) or coupling (SEA)
+    transmits, |lam_i| of eq. (3) at its joint (Nm); ``spring_torque``: |K_i (theta_i - psi_i)| (Nm);
+    ``spring_energy``: 1/2 K_i (theta_i - psi_i)^2 (J); ``link_speed``: |dq_i| (rad/s). Each is one value
+    for every joint or a tuple with one per joint (``per_joint``). The impulses of the jumps between stages
+    (eq. 5) are not torques and are not limited: an ideal clutch engages instantly.
+    """
+
+    brake_torque: float | tuple[float, ...] | None = None
+    coupling_torque: float | tuple[float, ...] | None = None
+    spring_torque: float | tuple[float, ...] | None = None
+    spring_energy: float | tuple[float, ...] | None = None
+    link_speed: float | tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        for kind in LIMIT_KINDS:
+            v = getattr(self, kind)
+            if v is None:
+                continue
+            values = v if isinstance(v, tuple) else (v,)
+            for i, x in enumerate(values):
+                _check("limits", f"{kind}[{i}]" if isinstance(v, tuple) else kind, x, low=0.0,
+                       unit=_LIMIT_UNITS[kind])
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        """The limits that are set, in ``LIMIT_KINDS`` order."""
+        return tuple(k for k in LIMIT_KINDS if getattr(self, k) is not None)
+
+    def per_joint(self, kind: str, n: int) -> np.ndarray:
+        """The limit of each of n joints (inf where unset); ValueError if a tuple has the wrong length."""
+        v = getattr(self, kind)
+        if v is None:
+            return np.full(n, np.inf)
+        if isinstance(v, tuple):
+            if len(v) != n:
+                raise ValueError(f"limits.{kind} has {len(v)} entries: must be one value or one per joint ({n})")
+            return np.array(v, float)
+        return np.full(n, float(v))
+
+
 def check_timing(*, t_f: float, n_stages: int, durations: tuple[float, ...] | None = None, free_durations: bool = True,
                  min_duration: float = MIN_DURATION, t_f_bounds: tuple[float, ...] | None = None) -> None:
     """Validate the horizon, stage durations and their bounds.
@@ -153,6 +202,7 @@ class OcpProblem:
     min_duration: float = MIN_DURATION  # s
     t_f_bounds: tuple[float, float] | None = None  # s
     state_bounds: dict | None = None  # state name -> (lo, hi)
+    limits: Limits | None = None
 
     def __post_init__(self) -> None:
         modes = tuple(Mode.parse(m, self.system.n) if isinstance(m, str) else m for m in self.modes)
@@ -176,6 +226,13 @@ class OcpProblem:
                 raise ValueError(f"state_bounds: no state {name!r}; states are {', '.join(self.system.state_names)}")
             if not lo <= hi:
                 raise ValueError(f"state_bounds[{name!r}] = ({lo}, {hi}): need lo <= hi")
+        if self.limits is not None:
+            for kind in self.limits.kinds:
+                self.limits.per_joint(kind, self.system.n)  # lengths
+                if kind in ("brake_torque", "coupling_torque", "spring_torque", "spring_energy") and \
+                        self.system.kind != "bsa":
+                    raise ValueError(f"limits.{kind}: only for the bsa actuator (the {self.system.kind} "
+                                     "has no clutches or no spring of that form)")
 
     def rest_or_x0(self) -> np.ndarray:
         """The initial state (``x0``, which ``__post_init__`` sets to the rest state when not given)."""

@@ -80,6 +80,15 @@ class OcpResult:
     history: tuple[dict, ...] = ()  # every Ipopt call on the way (strategy steps), for the record
     reported_step: str = ""  # the strategy step whose solution this is ("free durations", "fixed durations")
     durations_optimised: bool = True  # False when the durations were pinned or the free-duration step failed
+    # per limit kind (bistiff.ocp.problem.LIMIT_KINDS), the largest magnitude per joint over the collocation
+    # points of the solution (whether or not the problem limits it), e.g. the clutch torques held
+    peaks: dict = field(default_factory=dict)
+
+    @property
+    def max_clutch_torque(self) -> float | None:
+        """The largest torque any engaged clutch transmits at a collocation point (Nm); None without clutches."""
+        vals = [v for k in ("brake_torque", "coupling_torque") for v in self.peaks.get(k, ())]
+        return max(vals) if vals else None
 
     @property
     def mode_sequence(self) -> tuple[Mode | None, ...]:

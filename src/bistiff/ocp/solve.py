@@ -46,7 +46,8 @@ MULTISTART_KEEP = 4  # best scanned candidates freed on the coarse grid (three o
 
 
 def _tr(problem: OcpProblem, method: Collocation) -> Transcription:
-    return transcription_for(problem.system, problem.modes, method, problem.objective, problem.min_duration)
+    kinds = () if problem.limits is None else problem.limits.kinds
+    return transcription_for(problem.system, problem.modes, method, problem.objective, problem.min_duration, kinds)
 
 
 def nlp_solver(tr: Transcription, options: IpoptOptions) -> ca.Function:
@@ -163,10 +164,11 @@ def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.n
     lbw, ubw = bounds(tr, problem, durations, window)
     p = tr.parameters(problem.t_f, problem.objective)
     solver = nlp_solver(tr, options)
-    lbg, ubg = tr.lbg, tr.ubg
+    lbg, ubg = tr.lbg.copy(), tr.ubg.copy()
+    if problem.limits is not None:
+        tr.limit_bounds(problem.limits, lbg, ubg)
     if problem.t_f_bounds is not None and (durations is None or window > 0):
         # a free horizon: sum(durations) - t_f within [lo - t_f, hi - t_f]
-        lbg, ubg = lbg.copy(), ubg.copy()
         lbg[tr.i_horizon] = problem.t_f_bounds[0] - problem.t_f
         ubg[tr.i_horizon] = problem.t_f_bounds[1] - problem.t_f
     t = time.perf_counter()
@@ -212,7 +214,8 @@ def _result(tr: Transcription, problem: OcpProblem, run: dict, history: list[dic
         solve_seconds=sum(h["seconds"] for h in history), objective=run["f"],
         v_tcp=sys.tcp_speed(stages[-1].X[:, -1], stages[-1].U[:, -1]),
         effort=float(tr.effort_fn(run["w"], run["p"])), stages=tuple(stages), state_names=sys.state_names,
-        input_names=sys.input_names, tau=tr.tau, x0=stages[0].X[:, 0].copy(), history=tuple(history))
+        input_names=sys.input_names, tau=tr.tau, x0=stages[0].X[:, 0].copy(), history=tuple(history),
+        peaks={k: np.abs(np.asarray(v)).max(axis=1).tolist() for k, v in tr.measure_fn(w=run["w"]).items()})
 
 
 def solve(problem: OcpProblem, method: Collocation | None = None, options: IpoptOptions | None = None, *,

@@ -36,6 +36,7 @@ import numpy as np
 
 from bistiff.actuators.base import Flow, System
 from bistiff.errors import TooLarge
+from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp.objectives import Measures, Objective
 from bistiff.ocp.problem import Collocation, RelaxedClutches, Stage
 
@@ -100,8 +101,9 @@ class Transcription:
     """
 
     def __init__(self, system: System, modes: tuple[Stage, ...], method: Collocation, objective: Objective,
-                 min_duration: float):
+                 min_duration: float, limit_kinds: tuple[str, ...] = ()):
         self.system, self.modes, self.method = system, modes, method
+        self.limit_kinds = limit_kinds
         self.objective_kind, self.min_duration = type(objective), min_duration
         self.nx, self.nu, self.d = system.nx, system.nu, method.degree
         self.tau = np.array(ca.collocation_points(self.d, method.scheme))
@@ -134,6 +136,7 @@ class Transcription:
             b.con(expr, lo, hi)
         for Cv, eps in relaxed:  # relaxed complementarity c (1 - c) <= eps
             b.con(ca.vec(Cv * (1 - Cv)) - eps, -np.inf, 0.0)
+        measures = self._limit_rows(b)
         self.nw = b.offset
         self.lbw, self.ubw = np.concatenate(b.lbw), np.concatenate(b.ubw)
         self.lbg, self.ubg = np.concatenate(b.lbg), np.concatenate(b.ubg)
@@ -141,9 +144,39 @@ class Transcription:
         cost = form.cost + penalty if relaxed else form.cost
         self.nlp = {"x": W, "p": P, "f": cost, "g": ca.vertcat(*b.g)}
         self.speed_fn = ca.Function("speed", [W], [speed])
+        # every limit measure at every collocation point of every stage, (n, points) each (for the report)
+        self.measure_fn = ca.Function("measures", [W], [ca.horzcat(*v) for v in measures.values()],
+                                      ["w"], list(measures))
         self.effort_fn = ca.Function("effort", [W, P], [effort])
         self.solvers: dict[str, ca.Function] = {}  # made by bistiff.ocp.solve, per solver options
         self.callbacks: dict[str, ca.Callback] = {}  # their iteration callbacks (progress)
+
+    def _limit_rows(self, b: _Builder) -> dict[str, list]:
+        """Constrain the kinds in ``limit_kinds`` at the collocation points; return every measure, per kind.
+
+        The bounds are set per solve by ``limit_bounds``; the measures feed the report.
+        """
+        self.limit_rows: list[tuple[str, int, int]] = []  # (kind, first row in g, number of points)
+        measures: dict[str, list] = {}
+        n = self.system.n
+        for stage, L, Xc, U in zip(self.modes, self.layouts, self._Xc, self._U, strict=True):
+            Uc = ca.reshape(ca.repmat(U, self.d, 1), self.nu, L.N * self.d)  # column j d + c: interval j's input
+            for kind, fn in limit_measures(self.system, stage).items():
+                values = fn.map(L.N * self.d)(Xc, Uc)
+                measures.setdefault(kind, []).append(values)
+                if kind in self.limit_kinds:
+                    self.limit_rows.append((kind, b.con(values, -np.inf, np.inf), L.N * self.d))
+        for kind in self.limit_kinds:
+            if kind not in measures:
+                raise ValueError(f"limits.{kind}: not a measure of the {self.system.kind} system")
+        return {k: v for k, v in measures.items() if v} if n else {}
+
+    def limit_bounds(self, limits, lbg: np.ndarray, ubg: np.ndarray) -> None:
+        """Set the rows of the constrained limits in lbg, ubg (copies) from a ``Limits``."""
+        n = self.system.n
+        for kind, start, points in self.limit_rows:
+            cap = np.tile(limits.per_joint(kind, n), points)
+            lbg[start:start + cap.size], ubg[start:start + cap.size] = -cap, cap
 
     def parameters(self, t_f: float, objective: Objective, eps: tuple[float, ...] = ()) -> np.ndarray:
         """The NLP parameter vector for a horizon, an objective's values and the relaxed stages' eps."""
@@ -155,6 +188,8 @@ class Transcription:
         lo_x, hi_x = s.state_bounds()
         u_scale = np.where(np.isfinite(hi_u), np.maximum(np.abs(lo_u), np.abs(hi_u)), 1.0)
         layouts: list[StageLayout] = []
+        self._Xc: list[Any] = []
+        self._U: list[Any] = []
         durations: list[Any] = []
         chains: list[Any] = []
         relaxed: list[tuple[Any, Any]] = []
@@ -169,6 +204,8 @@ class Transcription:
                 chains.append(h[1:] - h[:-1])
             X, Xc, U = ca.MX.sym(f"X{k}", self.nx, N + 1), ca.MX.sym(f"Xc{k}", self.nx, N * self.d), \
                 ca.MX.sym(f"U{k}", self.nu, N)
+            self._Xc.append(Xc)
+            self._U.append(U)
             sX, sXc = b.var(X, lo_x[:, None], hi_x[:, None]), b.var(Xc, lo_x[:, None], hi_x[:, None])
             sU = b.var(U, lo_u[:, None], hi_u[:, None])
             if isinstance(mode, RelaxedClutches):
@@ -252,10 +289,35 @@ def clear_cache() -> None:
 
 
 def transcription_for(system: System, modes: tuple[Stage, ...], method: Collocation, objective: Objective,
-                      min_duration: float) -> Transcription:
-    """Build once, reuse: keyed by the system object and everything that changes the NLP's structure."""
+                      min_duration: float, limit_kinds: tuple[str, ...] = ()) -> Transcription:
+    """Build once, reuse: keyed by the system object and everything that changes the NLP's structure.
+
+    ``limit_kinds``: which limits are constrained (their values are bounds, set per solve).
+    """
     per_system = _CACHE.setdefault(system, {})
-    key = (modes, method, type(objective), min_duration)
+    key = (modes, method, type(objective), min_duration, tuple(limit_kinds))
     if key not in per_system:
-        per_system[key] = Transcription(system, modes, method, objective, min_duration)
+        per_system[key] = Transcription(system, modes, method, objective, min_duration, tuple(limit_kinds))
     return per_system[key]
+
+
+def limit_measures(system: System, stage: Stage) -> dict[str, ca.Function]:
+    """Per limit kind, ``(x, u) -> values`` (n,) whose magnitude the limit bounds, for a stage's mode.
+
+    A stage's ``brake_torque`` rows are its constraint torques lam_i at joints whose clutch is DEC (zero
+    elsewhere); ``coupling_torque`` at joints in SEA. Only the BSA has clutch and spring measures.
+    """
+    q, dq = system._q_dq()
+    out = {"link_speed": ca.Function("link_speed", [system.x, system.u], [dq])}
+    if system.kind != "bsa":
+        return out
+    K = system.K  # type: ignore[attr-defined]
+    spring = system.spring_torque  # type: ignore[attr-defined]
+    out["spring_torque"] = ca.Function("spring_torque", [system.x, system.u], [spring])
+    out["spring_energy"] = ca.Function("spring_energy", [system.x, system.u], [0.5 * spring ** 2 / K])
+    if isinstance(stage, Mode):
+        lam = system.flow(stage).extra(system.x, system.u)
+        dec = ca.DM([1.0 if c is Clutch.DEC else 0.0 for c in stage.clutches])
+        out["brake_torque"] = ca.Function("brake_torque", [system.x, system.u], [dec * lam])
+        out["coupling_torque"] = ca.Function("coupling_torque", [system.x, system.u], [(1 - dec) * lam])
+    return out
