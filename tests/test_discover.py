@@ -215,3 +215,14 @@ def test_a_dask_worker_killed_mid_run_loses_no_case(tmp_path, dask_cluster):
     statuses = [json.loads(c.read_text())["status"] for c in (out / "cases").glob("*.json")]
     assert len(statuses) == 16 and all(statuses)
     assert sum(s in ("Solve_Succeeded", "Solved_To_Acceptable_Level") for s in statuses) >= 12
+
+
+def test_discover_honours_the_limits(tmp_path):
+    """With [limits] clutch_torque = 10 every solved sequence holds at most 10 Nm in any clutch."""
+    data = tomllib.loads(BASE.replace("intervals = [8, 4]", "intervals = [4, 2]") + "[limits]\nclutch_torque = 10.0\n")
+    s = discover(data, tmp_path / "d", max_length=1, intervals_per_stage=6, workers=1)
+    rows = [json.loads(p.read_text()) for p in (tmp_path / "d" / "cases").glob("*.json")]
+    solved = [r for r in rows if r["success"]]
+    assert s["n_sequences"] == 4 and len(solved) >= 3
+    assert all(r["max_clutch_torque"] <= 10.0 + 1e-6 for r in solved), [r["max_clutch_torque"] for r in solved]
+    assert max(r["max_clutch_torque"] for r in solved) > 9.9  # the limit binds somewhere

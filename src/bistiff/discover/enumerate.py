@@ -79,6 +79,7 @@ def solve_case(spec: CaseSpec) -> dict:
                     "switch_times": list(res.switch_times),
                     "effective_sequence": list(effective_sequence(spec.sequence, res.durations,
                                                                   2 * exp.problem(system).min_duration)),
+                    "max_clutch_torque": res.max_clutch_torque,
                     "controls": res.control_rows(), "x0": res.x0.tolist()})
     except Exception as exc:  # noqa: BLE001 - a worker reports any failure as the case's status
         row.update({"status": f"error: {type(exc).__name__}: {exc}", "success": False})
