@@ -10,6 +10,7 @@ nav:
   - Mode-sequence discovery: discovery.md
   - Results against the paper: results.md
   - Benchmarks: benchmarks.md
+  - Testing: testing.md
   - API reference:
       - Parameters and systems: api/systems.md
       - Optimal control: api/ocp.md

@@ -167,3 +167,18 @@ def test_composite_inertia_mass_matrix_equals_jacobian_form(params, data):
     qv = data.draw(st.lists(angles, min_size=params.n, max_size=params.n))
     ref = np.asarray(ca.Function("M_jac", [q], [M])(qv))
     np.testing.assert_allclose(np.asarray(chain.M(qv)), ref, rtol=1e-12, atol=1e-13 * np.abs(ref).max())
+
+
+def test_link_points_and_rest_potential():
+    """The sketch points are the joints and the TCP; the potential is zero at joint 1's height, so hanging
+    at rest it is -g sum m_i (depth of the centre of mass i)."""
+    p = b.ChainParams(links=(b.LinkParams(mass=2.0, length=0.5, inertia=0.01, com=0.1),
+                             b.LinkParams(mass=1.0, length=0.3, inertia=0.02)), gravity=9.81)
+    chain = Chain(p)
+    np.testing.assert_allclose(np.asarray(chain.link_points()([0.0, 0.0])), [[0, 0, 0], [0, -0.5, -0.8]], atol=1e-15)
+    q = [0.4, -1.1]
+    pts = np.asarray(chain.link_points()(q))
+    np.testing.assert_allclose(pts[:, -1], np.asarray(chain.tcp(q)[0]).ravel(), atol=1e-14)
+    np.testing.assert_allclose(pts[:, 1], [0.5 * math.sin(0.4), -0.5 * math.cos(0.4)], atol=1e-14)
+    _, V = chain.energy([0.0, 0.0], [0.0, 0.0])
+    assert float(V) == pytest.approx(-9.81 * (2.0 * 0.1 + 1.0 * (0.5 + 0.15)), rel=1e-14)

@@ -77,3 +77,15 @@ def test_null_basis_of_integer_rows_is_exact():
     assert N.dtype == float and N.shape == (4, 1)
     np.testing.assert_array_equal(N.ravel(), [0.0, 1.0, 0.0, 1.0])
     np.testing.assert_array_equal(null_basis(np.zeros((0, 3))), np.eye(3))
+
+
+@given(st.integers(1, 4), st.integers(2, 6), st.data())
+def test_null_basis_of_any_small_integer_matrix(m, k, data):
+    """Any matrix of small integers (not only clutch rows, pivots other than 1): C N = 0, full rank."""
+    entries = data.draw(st.lists(st.integers(-3, 3), min_size=m * k, max_size=m * k))
+    C = np.array(entries, float).reshape(m, k)
+    N = null_basis(C)
+    assert N.shape == (k, k - np.linalg.matrix_rank(C))
+    np.testing.assert_allclose(C @ N, 0.0, atol=1e-12)
+    if N.shape[1]:
+        assert np.linalg.matrix_rank(N) == N.shape[1]

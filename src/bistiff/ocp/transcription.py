@@ -158,7 +158,6 @@ class Transcription:
         """
         self.limit_rows: list[tuple[str, int, int]] = []  # (kind, first row in g, number of points)
         measures: dict[str, list] = {}
-        n = self.system.n
         for stage, L, Xc, U in zip(self.modes, self.layouts, self._Xc, self._U, strict=True):
             Uc = ca.reshape(ca.repmat(U, self.d, 1), self.nu, L.N * self.d)  # column j d + c: interval j's input
             for kind, fn in limit_measures(self.system, stage).items():
@@ -169,7 +168,7 @@ class Transcription:
         for kind in self.limit_kinds:
             if kind not in measures:
                 raise ValueError(f"limits.{kind}: not a measure of the {self.system.kind} system")
-        return {k: v for k, v in measures.items() if v} if n else {}
+        return measures
 
     def limit_bounds(self, limits, lbg: np.ndarray, ubg: np.ndarray) -> None:
         """Set the rows of the constrained limits in lbg, ubg (copies) from a ``Limits``."""
