@@ -51,9 +51,11 @@ class Watchdog:
         self._done.set()
         if self._fds is not None:
             signal.set_wakeup_fd(self._previous_fd)
-            os.write(self._fds[1], b"\0")  # wake the thread so that it ends
-            # the read end is closed by the thread; the write end here
-            os.close(self._fds[1])
+            try:
+                os.write(self._fds[1], b"\0")  # wake the thread so that it ends
+            except OSError:  # it has ended already (and closed the read end)
+                pass
+            os.close(self._fds[1])  # the read end is closed by the thread
 
     def _watch(self, r: int, deadline: float | None) -> None:
         try:
