@@ -249,3 +249,18 @@ def test_work_split_against_the_sampled_power(bsa):
         assert w.positive[i] > 0 > w.negative[i]
         assert w.positive[i] == pytest.approx(pos, rel=1e-3) and w.negative[i] == pytest.approx(neg, rel=1e-3)
     assert sum(w.positive) + sum(w.negative) == pytest.approx(w.injected, rel=1e-9)
+    assert w.quadrature_error == abs(sum(w.positive) + sum(w.negative) - w.injected) < 1e-9 * abs(w.injected)
+
+
+def test_work_summary_needs_the_quadratures(bsa):
+    """Without W_pos/W_neg/W_motor (the friction simulator's trajectories) work_summary says so, instead of
+    silently splitting some other power column."""
+    from dataclasses import replace
+
+    from bistiff.analysis.power import work_summary
+
+    t = np.linspace(0, 0.1, 11)
+    tr = simulate(bsa, np.zeros(10), Controls(t, np.full((10, 2), 1.0)), Schedule.of((0.0, "SEA-SEA")))
+    bare = replace(tr, columns={k: v for k, v in tr.columns.items() if not k.startswith("W_pos")})
+    with pytest.raises(ValueError, match="no work quadratures .*W_pos1"):
+        work_summary(bare, 2)

@@ -59,18 +59,17 @@ def split_work(t: np.ndarray, p: np.ndarray) -> tuple[float, float]:
 def work_summary(traj: Trajectory, n: int) -> WorkSummary:
     """Positive and negative work per actuator.
 
-    From the quadratures the simulator integrated with the state (W_pos, W_neg) when present, else from the
-    sampled power (``split_work``).
+    From the quadratures the ideal simulator integrates with the state (W_pos, W_neg, W_motor); a trajectory
+    without them (the friction simulator's) raises ValueError. ``split_work`` splits a sampled power instead.
     """
+    missing = [c for c in ("W_motor", *(f"W_{s}{i + 1}" for s in ("pos", "neg") for i in range(n)))
+               if c not in traj.columns]
+    if missing:
+        raise ValueError(f"work_summary: the trajectory has no work quadratures ({', '.join(missing)})")
     pos, neg = [], []
     for i in range(n):
-        if f"W_pos{i + 1}" in traj.columns:
-            a = traj.final(f"W_pos{i + 1}") - float(traj[f"W_pos{i + 1}"][0])
-            b = traj.final(f"W_neg{i + 1}") - float(traj[f"W_neg{i + 1}"][0])
-        else:
-            a, b = split_work(traj.t, traj[f"P_in{i + 1}"])
-        pos.append(a)
-        neg.append(b)
+        pos.append(traj.final(f"W_pos{i + 1}") - float(traj[f"W_pos{i + 1}"][0]))
+        neg.append(traj.final(f"W_neg{i + 1}") - float(traj[f"W_neg{i + 1}"][0]))
     injected = traj.final("W_motor") - float(traj["W_motor"][0])
     return WorkSummary(positive=tuple(pos), negative=tuple(neg), injected=injected,
                        quadrature_error=abs(sum(pos) + sum(neg) - injected))
