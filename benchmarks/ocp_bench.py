@@ -57,28 +57,54 @@ def _guess_u(system) -> list[float]:
     return [float(hi[i]) if i < system.n else 0.0 for i in range(system.nu)]
 
 
-def _collocate(opti, f, x0, N, d, T, nx, nu, lo, hi, guess_u):
-    """Plain Legendre collocation of one stage in Opti; returns the end state."""
+def _collocate(opti, f, x0, N, d, T, nx, nu, lo, hi, guess_u, start=None):
+    """Plain Legendre collocation of one stage in Opti; returns the end state.
+
+    ``start``: a stage of bistiff's rollout guess (``X``, ``Xc``, ``U``) to start every variable from.
+    """
     tau = ca.collocation_points(d, "legendre")
     C, D, _ = ca.collocation_coeff(tau)
     h = T / N
     x = x0
-    for _ in range(N):
+    for j in range(N):
         Xc = opti.variable(nx, d)
         U = opti.variable(nu)
         opti.subject_to(opti.bounded(lo, U, hi))
-        opti.set_initial(U, guess_u)
+        opti.set_initial(U, guess_u if start is None else start["U"][:, j])
+        if start is not None:
+            opti.set_initial(Xc, start["Xc"][:, j * d:(j + 1) * d])
         Z = ca.horzcat(x, Xc)
         dZ = Z @ C
         for j in range(d):
             opti.subject_to(dZ[:, j] == h * f(Xc[:, j], U))
         x_next = opti.variable(nx)
+        if start is not None:
+            opti.set_initial(x_next, start["X"][:, j + 1])
         opti.subject_to(x_next == Z @ D)
         x = x_next
     return x
 
 
-def plain_opti(system, modes, grid, repeats: int) -> dict:
+def same_start(system, modes, grid) -> dict:
+    """bistiff's start for Sim. 1: the switching-time scan's durations and the rollout guess there.
+
+    Given to the peers ("fair" rows), so that they and solve() differ in formulation and implementation,
+    not in the strategy that finds the basin. The scan's own time is reported beside it.
+    """
+    from dataclasses import replace as dc_replace
+    from importlib import import_module
+
+    S = import_module("bistiff.ocp.solve")
+    pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=modes)
+    method = Collocation(intervals=grid)
+    t = time.perf_counter()
+    d0 = S._scan_durations(pr, method, dc_replace(IpoptOptions(), max_iter=MAX_ITER), [])
+    tr = S._tr(pr, method)
+    stages = tr.unpack(S.rollout_guess(tr, pr, d0))
+    return {"durations": d0, "stages": stages, "seconds": time.perf_counter() - t}
+
+
+def plain_opti(system, modes, grid, repeats: int, start: dict | None = None) -> dict:
     def one():
         opti = ca.Opti()
         lo, hi = system.input_bounds()
@@ -87,7 +113,7 @@ def plain_opti(system, modes, grid, repeats: int) -> dict:
         for k, (mode, N) in enumerate(zip(modes, grid if isinstance(grid, tuple) else (grid,), strict=True)):
             T = opti.variable()
             opti.subject_to(T >= 1e-3)
-            opti.set_initial(T, 0.2 / len(modes))
+            opti.set_initial(T, 0.2 / len(modes) if start is None else start["durations"][k])
             Ts.append(T)
             fl = system.flow(mode)
             if k > 0:
@@ -97,7 +123,8 @@ def plain_opti(system, modes, grid, repeats: int) -> dict:
                 opti.subject_to(x0[[0, 1, 4, 5, 6, 7]] == 0)
                 opti.subject_to(opti.bounded(0, x0[2:4], 100))
                 x = x0
-            x = _collocate(opti, fl.f, x, N, 3, T, system.nx, system.nu, lo, hi, _guess_u(system))
+            x = _collocate(opti, fl.f, x, N, 3, T, system.nx, system.nu, lo, hi, _guess_u(system),
+                           None if start is None else start["stages"][k])
         opti.subject_to(sum(Ts) == 0.2)
         speed = system.tcp(x, ca.DM.zeros(system.nu))[2]
         opti.minimize(-speed**2)
@@ -173,12 +200,16 @@ def ocp_benchmarks(repeats: int) -> dict:
         "sim1_bsa_plain_opti": plain_opti(bsa, modes, BSA_GRID, repeats),
         "sim1_vsa_plain_opti": plain_opti(vsa, (None,), VSA_GRID, repeats),
     }
+    start = same_start(bsa, modes, BSA_GRID)
+    out["sim1_bsa_plain_opti_same_start"] = {**plain_opti(bsa, modes, BSA_GRID, repeats, start=start),
+                                             "start": {"durations": list(start["durations"]),
+                                                       "scan_and_rollout_s": start["seconds"]}}
     rk = rockit_bsa(bsa, modes, BSA_GRID, repeats)
     if rk is not None:
         out["sim1_bsa_rockit"] = rk
     for actuator in ("bsa", "vsa"):
         ref = out[f"sim1_{actuator}_ours"]["median_s"]
-        for peer in ("plain_opti", "rockit"):
+        for peer in ("plain_opti", "plain_opti_same_start", "rockit"):
             key = f"sim1_{actuator}_{peer}"
             if key in out:
                 out[key]["ratio_to_ours"] = out[key]["median_s"] / ref
