@@ -19,3 +19,17 @@ def energy_rate(system, f: ca.Function) -> ca.Function:
     E = ca.sum1(system.energy(system.x, system.u))
     dE = ca.jtimes(E, system.x, f(system.x, system.u))
     return ca.Function("dE", [system.x, system.u], [dE])
+
+
+def clutch_rows(n: int, draw_kinds) -> np.ndarray:
+    """A constraint matrix of clutch rows on xi = [psi, q] (2n): per joint, from ``draw_kinds()`` (a subset of
+    "brake", "coupling"), the brake row e_j and/or the coupling row e_j - e_(n+j); none, some or all."""
+    rows = []
+    for j in range(n):
+        for kind in draw_kinds():
+            r = np.zeros(2 * n)
+            r[j] = 1.0
+            if kind == "coupling":
+                r[n + j] = -1.0
+            rows.append(r)
+    return np.array(rows).reshape(len(rows), 2 * n)

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import bistiff as b
-from tests.physics.helpers import energy_rate
+from tests.physics.helpers import clutch_rows, energy_rate
 
 
 @st.composite
@@ -86,16 +86,8 @@ def test_null_basis_spans_the_kernel(n, data):
     """null_basis(C): C N = 0 exactly and N has full column rank 2n - rank(C), for clutch-row matrices."""
     from bistiff.hybrid.constrained import null_basis
 
-    rows = []
-    for j in range(n):
-        for kind in data.draw(st.lists(st.sampled_from(["brake", "coupling"]), unique=True, max_size=2)):
-            r = np.zeros(2 * n)
-            r[j] = 1.0
-            if kind == "coupling":
-                r[n + j] = -1.0
-            rows.append(r)
-    C = np.array(rows).reshape(len(rows), 2 * n)
+    C = clutch_rows(n, lambda: data.draw(st.lists(st.sampled_from(["brake", "coupling"]), unique=True, max_size=2)))
     N = null_basis(C)
     assert np.array_equal(C @ N, np.zeros((C.shape[0], N.shape[1])))
-    assert N.shape[1] == 2 * n - np.linalg.matrix_rank(C) if len(rows) else N.shape[1] == 2 * n
+    assert N.shape[1] == 2 * n - np.linalg.matrix_rank(C) if len(C) else N.shape[1] == 2 * n
     assert np.linalg.matrix_rank(N) == N.shape[1]

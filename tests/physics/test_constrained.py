@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bistiff.hybrid.constrained import Constraint, eliminate, impulsive_reset, null_basis
+from tests.physics.helpers import clutch_rows
 
 
 @st.composite
@@ -15,15 +16,7 @@ def cases(draw):
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     A = rng.normal(size=(2 * n, 2 * n))
     Pi = A @ A.T + 0.1 * np.eye(2 * n)  # symmetric positive definite
-    rows = []
-    for j in range(n):  # brake e_j, coupling e_j - e_(n+j), either, both or none
-        for kind in draw(st.lists(st.sampled_from(["brake", "coupling"]), unique=True, max_size=2)):
-            r = np.zeros(2 * n)
-            r[j] = 1.0
-            if kind == "coupling":
-                r[n + j] = -1.0
-            rows.append(r)
-    C = np.array(rows).reshape(len(rows), 2 * n)
+    C = clutch_rows(n, lambda: draw(st.lists(st.sampled_from(["brake", "coupling"]), unique=True, max_size=2)))
     return Pi, C, rng.normal(size=2 * n), rng.normal(size=2 * n)
 
 
