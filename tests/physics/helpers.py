@@ -33,3 +33,17 @@ def clutch_rows(n: int, draw_kinds) -> np.ndarray:
                 r[n + j] = -1.0
             rows.append(r)
     return np.array(rows).reshape(len(rows), 2 * n)
+
+
+def draw_bsa(draw, st, max_links: int = 3):
+    """A random BSA of 1..max_links joints (hypothesis ``draw``, strategies ``st``): masses, lengths,
+    inertias, stiffnesses, spring inertias and gravity drawn; the paper's parameters are one point of this."""
+    import bistiff as b
+
+    n = draw(st.integers(1, max_links))
+    links = tuple(b.LinkParams(mass=draw(st.floats(0.1, 10)), length=draw(st.floats(0.1, 1.0)),
+                               inertia=draw(st.floats(0.0, 0.2))) for _ in range(n))
+    chain = b.ChainParams(links=links, gravity=draw(st.sampled_from([0.0, 9.81])))
+    bsa = b.BsaParams(stiffness=tuple(draw(st.floats(1.0, 500.0)) for _ in range(n)),
+                      spring_inertia=tuple(draw(st.floats(1e-4, 0.05)) for _ in range(n)))
+    return b.BsaSystem(chain, bsa)

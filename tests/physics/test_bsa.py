@@ -195,8 +195,19 @@ def test_three_joint_constraint_and_contact_matrices_by_hand():
     (lambda: b.ClutchParams(torque_max=-1.0), "clutch.torque_max = -1: must be > 0 Nm"),
     (lambda: b.ChainParams(links=()), "at least one link"),
     (lambda: b.RigidParams(motor_velocity_max=0.0), "rigid.motor_velocity_max = 0: must be > 0 rad/s"),
+    (lambda: b.SeaParams(stiffness=(0.0,)), "sea.stiffness[0] = 0: must be > 0 Nm/rad"),
+    (lambda: b.SeaParams(stiffness=(2e7,)), "sea.stiffness[0] = 2e+07: must be <= 1e+07 Nm/rad"),
+    (lambda: b.SeaParams(stiffness=(float("nan"),)), "sea.stiffness[0] = nan: must be finite"),
+    (lambda: b.SeaParams(stiffness=(100.0,), motor_velocity_max=0.0), "sea.motor_velocity_max = 0: must be > 0 rad/s"),
+    (lambda: b.SeaParams(stiffness=(100.0,), motor_velocity_max=2e4),
+     "sea.motor_velocity_max = 20000: must be <= 10000 rad/s"),
 ])
 def test_python_api_validates_on_construction(make, message):
     """The parameter objects check themselves (the experiment loader relies on them, not on a copy)."""
     with pytest.raises(ValueError, match=re.escape(message)):
         make()
+
+
+def test_per_joint_values_are_stored_as_float_tuples():
+    assert b.SeaParams(stiffness=[100, 50]).stiffness == (100.0, 50.0)
+    assert b.BsaParams(stiffness=[100, 50], spring_inertia=[1e-3, 2e-3]).stiffness == (100.0, 50.0)

@@ -6,18 +6,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import bistiff as b
-from tests.physics.helpers import clutch_rows, energy_rate
+from tests.physics.helpers import clutch_rows, draw_bsa, energy_rate
 
 
 @st.composite
 def robots(draw):
-    n = draw(st.integers(1, 3))
-    links = tuple(b.LinkParams(mass=draw(st.floats(0.1, 10)), length=draw(st.floats(0.1, 1.0)),
-                               inertia=draw(st.floats(0.0, 0.2))) for _ in range(n))
-    chain = b.ChainParams(links=links, gravity=draw(st.sampled_from([0.0, 9.81])))
-    bsa = b.BsaParams(stiffness=tuple(draw(st.floats(1.0, 500.0)) for _ in range(n)),
-                      spring_inertia=tuple(draw(st.floats(1e-4, 0.05)) for _ in range(n)))
-    system = b.BsaSystem(chain, bsa)
+    system = draw_bsa(draw, st)
+    n = system.n
     mode = draw(st.sampled_from(b.all_modes(n)))
     x = np.array([draw(st.floats(-1.5, 1.5)) for _ in range(3 * n)] + [draw(st.floats(-6, 6)) for _ in range(2 * n)])
     u = np.array([draw(st.floats(-2, 2)) for _ in range(n)])

@@ -69,3 +69,23 @@ def test_rigid_power_balance(rigid):
     x, u = np.array([0.4, -0.3]), np.array([1.2, -2.0])
     dE = float(energy_rate(rigid, rigid.flow().f)(x, u))
     assert dE == pytest.approx(float(np.asarray(rigid.motor_power(x, u)).sum()), rel=1e-12)
+
+
+def test_spring_books_of_the_sea_and_the_vsa_by_hand(sea, vsa):
+    """Section II-D by hand: P_out = tau dq (the spring's power into the link), dE_s = tau (dtheta - dq) (SEA;
+    the VSA adds 1/2 dk (theta - q)^2), P_in = P_out + dE_s; neither spring has kinetic energy of its own."""
+    x, u = np.array([0.2, -0.1, 0.4, 0.3, 1.0, -2.0]), np.array([1.5, -0.7])
+    K = np.asarray(sea.params.stiffness)  # the paper's 100 Nm/rad
+    tau = K * (x[:2] - x[2:4])
+    P_out, dEs, P_in = (np.asarray(v).ravel() for v in sea.spring_power(x, u))
+    np.testing.assert_allclose(P_out, tau * x[4:6], rtol=1e-12)
+    np.testing.assert_allclose(dEs, tau * (u - x[4:6]), rtol=1e-12)
+    np.testing.assert_allclose(P_in, P_out + dEs, rtol=1e-12)
+    assert float(sea.energy(x, u)[1]) == 0.0  # spring kinetic
+    xv = np.array([0.2, -0.1, 40.0, 60.0, 0.4, 0.3, 1.0, -2.0])
+    uv = np.array([1.5, -0.7, 100.0, -50.0])
+    tau_v = xv[2:4] * (xv[:2] - xv[4:6])
+    P_out, dEs, _ = (np.asarray(v).ravel() for v in vsa.spring_power(xv, uv))
+    np.testing.assert_allclose(P_out, tau_v * xv[6:8], rtol=1e-12)
+    np.testing.assert_allclose(dEs, tau_v * (uv[:2] - xv[6:8]) + 0.5 * uv[2:4] * (xv[:2] - xv[4:6]) ** 2, rtol=1e-12)
+    assert float(vsa.energy(xv, uv)[1]) == 0.0

@@ -1,0 +1,94 @@
+"""The interface every system offers (actuators/base.py's docstring): state and input layout, the flow and jump
+functions' names and shapes (users call them by keyword: ``flow.f(x=..., u=...)["xdot"]``), bounds from the
+parameters, provenance, for 1 and 3 joints and parameters other than the paper's."""
+
+import numpy as np
+import pytest
+
+import bistiff as b
+
+
+def _chain(n):
+    return b.ChainParams(links=tuple(b.LinkParams(mass=1.0 + i, length=0.3, inertia=0.01) for i in range(n)))
+
+
+def _systems(n):
+    return {
+        "bsa": b.BsaSystem(_chain(n), b.BsaParams(stiffness=(70.0,) * n, spring_inertia=(2e-3,) * n,
+                                                  motor_velocity_max=1.5)),
+        "vsa": b.VsaSystem(_chain(n), b.VsaParams(stiffness_min=10.0, stiffness_max=80.0, stiffness_rate_max=300.0,
+                                                  motor_velocity_max=1.5)),
+        "sea": b.SeaSystem(_chain(n), b.SeaParams(stiffness=(70.0,) * n, motor_velocity_max=1.5)),
+        "rigid": b.RigidSystem(_chain(n), motor_velocity_max=1.5),
+    }
+
+
+LAYOUT = {  # (states, inputs) per joint index i, in order
+    "bsa": (("theta", "psi", "q", "dpsi", "dq"), ("dtheta",)),
+    "vsa": (("theta", "k", "q", "dq"), ("dtheta", "dk")),
+    "sea": (("theta", "q", "dq"), ("dtheta",)),
+    "rigid": (("q",), ("dq",)),
+}
+
+
+@pytest.mark.parametrize("n", [1, 3])
+@pytest.mark.parametrize("kind", list(LAYOUT))
+def test_layout_names_and_flow_signatures(kind, n):
+    s = _systems(n)[kind]
+    states, inputs = LAYOUT[kind]
+    assert s.kind == kind
+    assert s.state_names == tuple(f"{p}{i + 1}" for p in states for i in range(n))
+    assert s.input_names == tuple(f"{p}{i + 1}" for p in inputs for i in range(n))
+    assert (s.nx, s.nu) == (len(states) * n, len(inputs) * n)
+    assert s.index(f"q{n}") == s.state_names.index(f"q{n}")
+    with pytest.raises(KeyError, match="no state 'z1'; states are " + ", ".join(s.state_names)):
+        s.index("z1")
+    with pytest.raises(KeyError, match="no input 'z1'; inputs are " + ", ".join(s.input_names)):
+        s.input_index("z1")
+    rng = np.random.default_rng(n)
+    for mode in s.modes[:3]:
+        fl = s.flow(mode)
+        n_c = mode.constraint_matrix().shape[0] if mode is not None else 0
+        assert (fl.f.name_in(), fl.f.name_out()) == (["x", "u"], ["xdot"])
+        assert (fl.g.name_in(), fl.g.name_out()) == (["x"], ["x_plus", "Lam"])
+        assert (fl.extra.name_in(), fl.extra.name_out()) == (["x", "u"], ["lam"])
+        x, u = rng.uniform(-0.5, 0.5, s.nx), rng.uniform(-0.5, 0.5, s.nu)
+        if kind == "vsa":
+            x[n:2 * n] = 40.0  # a stiffness inside its bounds
+        xdot = np.asarray(fl.f(x=x, u=u)["xdot"]).ravel()
+        jump = fl.g(x=x)
+        assert xdot.shape == (s.nx,)
+        assert np.asarray(jump["x_plus"]).shape == (s.nx, 1) and np.asarray(jump["Lam"]).shape[0] == n_c
+        assert np.asarray(fl.extra(x=x, u=u)["lam"]).shape[0] == n_c
+        if mode is None:  # without clutches the jump map is the identity, with nothing to transmit
+            np.testing.assert_array_equal(np.asarray(jump["x_plus"]).ravel(), x)
+        if kind == "rigid":  # link rates are the inputs
+            np.testing.assert_array_equal(xdot, u)
+
+
+@pytest.mark.parametrize("kind", list(LAYOUT))
+def test_bounds_and_provenance_come_from_the_parameters(kind):
+    s = _systems(2)[kind]
+    lo, hi = s.input_bounds()
+    expect = [1.5, 1.5] + ([300.0, 300.0] if kind == "vsa" else [])
+    np.testing.assert_array_equal(hi, expect)
+    np.testing.assert_array_equal(lo, -np.array(expect))
+    xlo, xhi = s.state_bounds()
+    k = slice(2, 4)
+    if kind == "vsa":  # the stiffness stays within [k_min, k_max]; the optimiser chooses its start
+        np.testing.assert_array_equal(xlo[k], [10.0, 10.0])
+        np.testing.assert_array_equal(xhi[k], [80.0, 80.0])
+        assert s.free_initial_states() == (2, 3)
+        others = np.r_[0:2, 4:s.nx]
+        assert np.all(np.isinf(xlo[others])) and np.all(np.isinf(xhi[others]))
+    else:
+        assert np.all(xlo == -np.inf) and np.all(xhi == np.inf) and s.free_initial_states() == ()
+    d = s.describe()
+    assert d["kind"] == kind and d["chain"]["links"][1]["mass"] == 2.0
+    assert d[kind]["motor_velocity_max"] == 1.5
+    np.testing.assert_array_equal(s.rest_state(), np.zeros(s.nx))
+
+
+def test_rigid_rejects_a_zero_rate_bound():
+    with pytest.raises(ValueError, match=r"rigid.motor_velocity_max = 0.0: must be > 0 rad/s"):
+        b.RigidSystem(_chain(1), motor_velocity_max=0.0)
