@@ -48,3 +48,46 @@ def test_both_ramp_readings(sim3_summary):
     assert s["engage"] == "with_release" and r["with_release"] == s["v_tcp"]
     assert r["with_release"] == pytest.approx(2.7, abs=0.05)  # the paper's number
     assert r["after_release"] == pytest.approx(0.7167, abs=1e-3)  # regression pin of the other reading
+
+
+def test_capacity_aware_and_friction_optimised_plans(sim3_summary):
+    """Issue 12's rows at M_max = 30 Nm (the quick run has only 30): the capacity-aware ideal plan holds its
+    limit; the plan optimised through the frictional model is confirmed by the event-driven simulator and
+    beats both the paper's plan and the capacity-aware plan replayed on the same clutches."""
+    from dataclasses import replace
+
+    from bistiff.experiments.config import shipped
+    from bistiff.hybrid.friction import FrictionModel
+    from bistiff.ocp.solve import ACCEPTABLE
+    from bistiff.simulate.clutch_commands import ClutchCommands
+    from bistiff.simulate.friction import simulate_friction
+    from bistiff.simulate.inputs import load_controls_csv
+
+    d, s = sim3_summary
+    cap, fo = s["plans"]["30"]["capacity_aware"], s["plans"]["30"]["friction_optimized"]
+    for row in (cap, fo):
+        for key in ("v_tcp_planned", "v_tcp_friction", "max_clutch_torque", "ipopt_status", "solve_seconds",
+                    "t_separate", "t_connect", "torque_max"):
+            assert key in row, key
+        assert row["ipopt_status"] in ACCEPTABLE
+        assert row["torque_max"] == 30.0
+    assert cap["max_clutch_torque"] <= 30.0 + 1e-6  # achieved 30.0000003
+    assert fo["max_clutch_torque"] <= 30.0 * (1 + 1e-12)  # |M tanh(g / eps)| <= M
+    # the judge: within 1 % of the optimiser's prediction (achieved 0.4 %)
+    assert abs(fo["v_tcp_friction"] - fo["v_tcp_planned"]) <= 0.01 * fo["v_tcp_planned"]
+    # measured: 2.73 m/s against 2.58 (capacity-aware replayed) and 2.689 (the paper's plan)
+    assert fo["v_tcp_friction"] > cap["v_tcp_friction"] + 0.1
+    assert fo["v_tcp_friction"] > s["v_tcp"] + 0.02
+    assert fo["v_tcp_friction"] < cap["v_tcp_planned"]  # the ramps cost capacity an ideal clutch has
+    # the controls files mean what the contract says: replayed with their commanded modes they give the row
+    exp = shipped("sim3")
+    clutch = replace(exp.friction().clutch, torque_max=30.0)
+    model = FrictionModel(exp.bsa_system())
+    for plan, row in (("capacity_aware", cap), ("friction_optimized", fo)):
+        header = (d / f"{plan}_30_controls.csv").read_text().splitlines()[0]
+        assert header == "t_start,t_end,mode,u1,u2"
+        controls, schedule = load_controls_csv(d / f"{plan}_30_controls.csv")
+        assert schedule.times[1:] == pytest.approx(row["command_times"], abs=1e-12)
+        tr = simulate_friction(model, model.bsa.rest_state(), controls, ClutchCommands.from_schedule(schedule, clutch))
+        assert tr.final("v_tcp") == pytest.approx(row["v_tcp_friction"], rel=1e-6)
+    assert (d / "launches.png").stat().st_size > 5000

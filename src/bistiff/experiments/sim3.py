@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,11 +20,13 @@ from bistiff.experiments.provenance import provenance
 from bistiff.hybrid.friction import FrictionModel
 from bistiff.hybrid.modes import StickSet
 from bistiff.ocp import solve
+from bistiff.ocp.friction_plan import commanded_rows, plan_on_friction
+from bistiff.ocp.problem import Limits
 from bistiff.params import ENGAGE_READINGS
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.friction import simulate_friction
-from bistiff.simulate.inputs import load_controls_csv
+from bistiff.simulate.inputs import load_controls_csv, write_controls_csv
 from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Sim3Config", "Sim3Result", "run", "write", "PAPER"]
@@ -44,18 +46,20 @@ class Sim3Config:
     sweep_advance: tuple[float, ...] = tuple(np.round(np.arange(0.0, 0.0201, 0.0025), 4))
     sweep_torque: tuple[float, ...] = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
     sweep: bool = True
+    plan_torques: tuple[float, ...] = (30.0, 60.0)  # M_max of the capacity-aware and friction-optimised plans
 
     @classmethod
     def quick(cls) -> Sim3Config:
-        """Fewer sweep points (smoke tests)."""
-        return cls(sweep_advance=(0.0, 0.01), sweep_torque=(30.0, 60.0))
+        """Fewer sweep points and plans (smoke tests)."""
+        return cls(sweep_advance=(0.0, 0.01), sweep_torque=(30.0, 60.0), plan_torques=(30.0,))
 
     def record(self, exp: Experiment) -> dict:
         """The settings for summary.json."""
         fr = exp.friction()
         return {"advance": fr.advance, "torque_max": fr.clutch.torque_max, "t_separate": fr.clutch.t_separate,
                 "t_connect": fr.clutch.t_connect, "sweep_advance": list(self.sweep_advance),
-                "sweep_torque": list(self.sweep_torque), "sweep": self.sweep, "experiment": exp.source}
+                "sweep_torque": list(self.sweep_torque), "sweep": self.sweep, "plan_torques": list(self.plan_torques),
+                "experiment": exp.source}
 
 
 @dataclass(frozen=True)
@@ -70,6 +74,9 @@ class Sim3Result:
     source: str
     engage_readings: dict[str, float]  # final v_TCP with each reading of when an engaging ramp starts
     wall_seconds: float
+    plans: dict[str, dict] = field(default_factory=dict)  # M_max -> plan name -> summary row (the contract)
+    plan_controls: dict[str, list[dict]] = field(default_factory=dict)  # "<plan>_<M_max>" -> commanded rows
+    launches: dict[str, Trajectory] = field(default_factory=dict)  # at the first plan torque: the three replays
 
 
 def bsa_controls(exp: Experiment, sim1_dir: Path | None,
@@ -123,8 +130,60 @@ def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
                 sweep.append({"advance_seconds": float(adv), "torque_max": float(torque), "v_tcp": t.final("v_tcp"),
                               "ratio": t.final("v_tcp") / ideal.final("v_tcp"), "friction_loss": t.final("W_friction")})
             progress(f"  sweep {len(sweep)}/{total}")
+    plans, plan_controls, launches = capacity_plans(exp, cfg.plan_torques, model, x0, progress)
+    if launches:
+        launches = {"paper plan": fric(fr.advance, cfg.plan_torques[0]), **launches}
     return Sim3Result(config=cfg, experiment=exp, ideal=ideal, friction=tr, sweep=sweep, source=source,
-                      engage_readings=readings, wall_seconds=time.perf_counter() - t0)
+                      engage_readings=readings, wall_seconds=time.perf_counter() - t0, plans=plans,
+                      plan_controls=plan_controls, launches=launches)
+
+
+def advanced(schedule: Schedule, advance: float) -> Schedule:
+    """The commanded schedule of an ideal one: every switch commanded ``advance`` s before it."""
+    return Schedule(tuple((t - (advance if k else 0.0), m) for k, (t, m) in enumerate(schedule.entries)))
+
+
+def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionModel, x0: np.ndarray,
+                   progress: Callable[[str], None]) -> tuple[dict, dict, dict]:
+    """Per M_max: the capacity-aware ideal plan and the plan optimised through the frictional model from it.
+
+    The capacity-aware plan (clutch torques <= M_max) is replayed on friction clutches with the experiment's
+    advance; both are issue 12's rows.
+    """
+    fr = exp.friction()
+    bsa = model.bsa
+    plans: dict[str, dict] = {}
+    files: dict[str, list[dict]] = {}
+    launches: dict[str, Trajectory] = {}
+    for M in torques:
+        key = f"{M:g}"
+        clutch = replace(fr.clutch, torque_max=M)
+        progress(f"sim3: capacity-aware ideal plan, clutches <= {M:g} Nm ...")
+        cap = solve(exp.problem().with_(limits=Limits(brake_torque=M, coupling_torque=M)), exp.method, exp.ipopt,
+                    throw=False)
+        schedule = cap.schedule()
+        assert schedule is not None  # a BSA plan has modes
+        cmd = advanced(schedule, fr.advance)
+        replay = simulate_friction(model, x0, cap.controls(), ClutchCommands.from_schedule(cmd, clutch),
+                                   samples_per_interval=10)
+        row = {"v_tcp_planned": cap.v_tcp, "v_tcp_friction": replay.final("v_tcp"),
+               "max_clutch_torque": cap.max_clutch_torque, "ipopt_status": cap.status,
+               "solve_seconds": cap.solve_seconds, "command_times": list(cmd.times[1:]),
+               "advance_seconds": fr.advance, "torque_max": M, "t_separate": clutch.t_separate,
+               "t_connect": clutch.t_connect, "engage": clutch.engage}
+        progress(f"sim3: {M:g} Nm: capacity-aware {cap.v_tcp:.4f} m/s ideal, {replay.final('v_tcp'):.4f} on "
+                 "friction; optimising through the friction model ...")
+        plan = plan_on_friction(bsa, clutch, cmd, cap.controls(), exp.problem().t_f, x0=x0,
+                                progress=progress)
+        plans[key] = {"capacity_aware": row, "friction_optimized": plan.summary()}
+        files[f"capacity_aware_{key}"] = commanded_rows(cap.controls(), cmd)
+        files[f"friction_optimized_{key}"] = commanded_rows(plan.controls, plan.schedule)
+        progress(f"sim3: {M:g} Nm: friction-optimised {plan.v_tcp_planned:.4f} m/s planned, "
+                 f"{plan.v_tcp_friction:.4f} in the event-driven simulator")
+        if not launches:
+            assert plan.judged is not None
+            launches = {"capacity-aware plan": replay, "friction-optimised plan": plan.judged}
+    return plans, files, launches
 
 
 def modes_visited(tr: Trajectory) -> list[dict]:
@@ -146,13 +205,14 @@ def summary(res: Sim3Result) -> dict:
         "motor_work": tr.final("W_motor"), "energy_balance_error": float(np.abs(bal).max()),
         "engage": res.experiment.friction().clutch.engage, "engage_readings": res.engage_readings,
         "controls_source": res.source, "config": res.config.record(res.experiment), "paper": PAPER, "sweep": res.sweep,
+        "plans": res.plans,
         "provenance": provenance(res.wall_seconds),
     }
 
 
 def write(res: Sim3Result, out: Path) -> Path:
     """Write DIR/sim3/: summary.json, the friction states CSV, Figs. 13 and 14, the sweep heat map."""
-    from bistiff.plotting.friction import fig_friction, fig_sweep, fig_transition_graph
+    from bistiff.plotting.friction import fig_friction, fig_launches, fig_sweep, fig_transition_graph
 
     final = Path(out) / "sim3"
     with staged_dir(final) as d:
@@ -162,4 +222,8 @@ def write(res: Sim3Result, out: Path) -> Path:
         save_figure(fig_transition_graph(res.friction), d / "fig14_transitions")
         if res.sweep:
             save_figure(fig_sweep(res.sweep), d / "sweep_heatmap")
+        for name, rows in res.plan_controls.items():
+            write_controls_csv(d / f"{name}_controls.csv", rows)
+        if res.launches:
+            save_figure(fig_launches(res.launches), d / "launches")
     return final

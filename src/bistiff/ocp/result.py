@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -10,7 +9,7 @@ import numpy as np
 
 from bistiff.errors import SolveFailed
 from bistiff.hybrid.modes import Mode
-from bistiff.simulate.inputs import Controls, Schedule
+from bistiff.simulate.inputs import Controls, Schedule, write_controls_csv
 
 __all__ = ["OcpResult", "SolveFailed", "StageSolution"]
 
@@ -180,15 +179,7 @@ class OcpResult:
 
     def write_controls_csv(self, path: str | Path) -> None:
         """Write the controls CSV (t_start,t_end[,mode],u1..um); written to a temporary name, then renamed."""
-        rows = self.control_rows()
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        with tmp.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-            w.writeheader()
-            for r in rows:
-                w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
-        tmp.replace(path)
+        write_controls_csv(path, self.control_rows())
 
     def sample(self, name: str, *, grid: str = "dense", per_interval: int = 8) -> tuple[np.ndarray, np.ndarray]:
         """One state or input by name, as (t (K,), values (K,)), in the spirit of rockit's ``sol.sample``.

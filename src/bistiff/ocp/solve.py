@@ -128,12 +128,12 @@ def _resample_guess(tr: Transcription, problem: OcpProblem, res: OcpResult, dura
 
 
 def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] | None = None,
-           window: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+           window: float = 0.0, pinned: dict[int, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Variable bounds.
 
     The initial state pinned (but for free components such as the VSA's k0), and with ``durations`` the step
     lengths pinned too, or with ``window`` > 0 kept within that relative distance of them (a trust region on the
-    durations).
+    durations). ``pinned``: stage index -> duration, pinned whatever the rest (the ramps of a friction plan).
     """
     lbw, ubw = tr.lbw.copy(), tr.ubw.copy()
     first_mode = problem.modes[0]
@@ -154,14 +154,17 @@ def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] 
         for L, T in zip(tr.layouts, durations, strict=True):
             lo_h = max(T * (1 - window), problem.min_duration) / L.N
             lbw[L.h], ubw[L.h] = lo_h, max(T * (1 + window) / L.N, lo_h)
+    for k, T in (pinned or {}).items():
+        L = tr.layouts[k]
+        lbw[L.h] = ubw[L.h] = T / L.N
     return lbw, ubw
 
 
 def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.ndarray, durations=None,
-         window: float = 0.0) -> dict:
+         window: float = 0.0, pinned: dict[int, float] | None = None) -> dict:
     budget.check("solving")
     progress = PROGRESS.get()
-    lbw, ubw = bounds(tr, problem, durations, window)
+    lbw, ubw = bounds(tr, problem, durations, window, pinned)
     p = tr.parameters(problem.t_f, problem.objective)
     solver = nlp_solver(tr, options)
     lbg, ubg = tr.lbg.copy(), tr.ubg.copy()

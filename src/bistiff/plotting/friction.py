@@ -9,7 +9,7 @@ from bistiff.hybrid.modes import StickSet
 from bistiff.plotting.style import JOINT_COLORS, figure, finish
 from bistiff.simulate.trajectory import Trajectory
 
-__all__ = ["fig_friction", "fig_transition_graph", "fig_sweep"]
+__all__ = ["fig_friction", "fig_transition_graph", "fig_sweep", "fig_launches"]
 
 CLUTCH_COLORS = ("#1f77b4", "#aec7e8", "#d62728", "#ff9896")
 
@@ -83,4 +83,39 @@ def fig_sweep(sweep: list[dict]) -> Figure:
     ax.set_xlabel("switching advance [ms]")
     ax.set_ylabel("$M_{max}$ [Nm]")
     ax.set_title("final TCP speed with friction clutches")
+    return fig
+
+
+def fig_launches(launches: dict[str, Trajectory]) -> Figure:
+    """The launches on friction clutches side by side.
+
+    TCP speed, spring energies and, per launch, the stick set over time (one bar per clutch, coloured while it
+    sticks).
+    """
+    k = len(launches)
+    fig, axes = figure(2 + k, height=1.7)
+    a_v, a_e = axes[0, 0], axes[1, 0]
+    styles = ("-", "--", ":", "-.")
+    for m, (name, tr) in enumerate(launches.items()):
+        ls = styles[m % len(styles)]
+        a_v.plot(tr.t, tr["v_tcp"], color="k", ls=ls, label=f"{name}: {tr.final('v_tcp'):.3f} m/s")
+        n = len(tr.meta["clutches"]) // 2
+        for i in range(n):
+            a_e.plot(tr.t, tr[f"E_spring_potential_{i + 1}"], color=JOINT_COLORS[i % len(JOINT_COLORS)], ls=ls,
+                     label=f"$E_{{p,{i + 1}}}$ {name}")
+    finish(a_v, "$v_{TCP}$ [m/s]")
+    finish(a_e, "spring energy [J]")
+    for m, (name, tr) in enumerate(launches.items()):
+        ax = axes[2 + m, 0]
+        names = tr.meta["clutches"]
+        for s in tr.segments:
+            held = s.mode.clutches if isinstance(s.mode, StickSet) else frozenset()
+            for j, nm in enumerate(names):
+                ax.barh(j, s.t_end - s.t_start, left=s.t_start, height=0.6,
+                        color=CLUTCH_COLORS[j % 4] if nm in held else "#f0f0f0", edgecolor="none")
+        ax.set_yticks(range(len(names)), names)
+        ax.set_ylabel("sticks")
+        ax.set_title(name, fontsize=8, loc="left")
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle("launches on friction clutches: speed, spring energy, stick sets")
     return fig

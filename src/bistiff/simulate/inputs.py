@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 
 from bistiff.hybrid.modes import Mode
 
-__all__ = ["Controls", "Schedule", "load_controls_csv"]
+__all__ = ["Controls", "Schedule", "load_controls_csv", "write_controls_csv"]
 
 
 @dataclass(frozen=True)
@@ -115,6 +115,24 @@ class Schedule:
     def times(self) -> tuple[float, ...]:
         """The switching times, s (the first is the initial mode's start)."""
         return tuple(t for t, _ in self.entries)
+
+
+def write_controls_csv(path: str | Path, rows: list[dict]) -> None:
+    """Write controls rows (t_start, t_end[, mode], u1..um) as ``load_controls_csv`` reads them.
+
+    Floats in full precision; written to a temporary name, then renamed.
+    """
+    import csv
+    from pathlib import Path
+
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    tmp.replace(path)
 
 
 def load_controls_csv(path: str | Path) -> tuple[Controls, Schedule | None]:

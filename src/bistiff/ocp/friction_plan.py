@@ -1,0 +1,348 @@
+"""Optimisation through the frictional clutch model (issue 12): the best motion on the clutch one has.
+
+The plan is a commanded mode sequence with one command time per switch. From the commands, each clutch's
+capacity M_j(t) is the ramp of Section II-E (``ClutchCommands.from_schedule``, the judge's own): between
+consecutive breakpoints of all ramps it is linear in time. Each such piece is a *phase* of a multi-stage
+collocation problem (``bistiff.ocp.transcription``, unchanged):
+
+- the state is the BSA's with a ramp clock r (dr/dt = 1 / T_ramp in a ramp phase, 0 in a hold; reset to 0
+  by the jump into each phase), so that M_j = M_j,start + (M_j,end - M_j,start) r is linear in the phase;
+- the dynamics are the frictional model's with every clutch slipping (``FrictionModel.stick(0)``, eq. 11 with
+  S empty) and Coulomb's direction made smooth, s_j = tanh(g_j / eps): zeta_j = -M_j(t) tanh(g_j / eps);
+- ramp phases have their durations pinned to the ramp's; hold phases are free (>= min_duration), so the
+  command times (the end of each hold before a ramp) are decision variables, as are the motor velocities;
+- eps follows a homotopy (``EPS``), each step started from the last; the first from the frictional simulation
+  of the starting plan (usually the capacity-aware ideal plan, its commands ``advance`` before its switches).
+
+A sticking clutch slips at |g| ~ eps atanh(|zeta| / M) in the smooth model; the event-driven simulator
+(``simulate_friction``), exact stick and slip, judges every plan: ``FrictionPlan.v_tcp_friction``. Not
+decision variables here: the ramp durations (the clutch's, fixed); ramps of consecutive switches must not
+overlap (each hold lasts at least ``min_duration``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from bistiff.actuators.base import Flow, System
+from bistiff.actuators.bsa import BsaSystem
+from bistiff.hybrid.friction import FrictionModel
+from bistiff.hybrid.modes import Mode
+from bistiff.model.functions import sx_function
+from bistiff.ocp.objectives import MaxTcpSpeed
+from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
+from bistiff.ocp.result import OcpResult
+from bistiff.params import ClutchParams
+from bistiff.simulate.clutch_commands import ClutchCommands
+from bistiff.simulate.inputs import Controls, Schedule
+from bistiff.simulate.trajectory import Trajectory
+
+__all__ = ["Phase", "SmoothFriction", "FrictionPlan", "phases_of", "plan_on_friction", "commanded_rows", "EPS"]
+
+EPS = (0.1, 0.05, 0.03)  # rad/s: the smoothing homotopy of Coulomb's sign, coarse to fine
+HOLD_RATE = 250.0  # intervals per second of a hold phase (Sim. 1's grid: 200-300)
+RAMP_INTERVALS = 10  # intervals per ramp phase (2 ms each for the paper's 20 ms ramps)
+MAX_STEPS = 5  # Ipopt calls of the homotopy, retries included
+STEP_MAX_ITER = 300  # Ipopt iterations per homotopy step (converged steps take 60-160)
+
+
+@dataclass(frozen=True)
+class Phase:
+    """A piece of the horizon on which every clutch capacity is linear in time.
+
+    From ``M_start`` to ``M_end`` (2n, Nm) over ``ramp`` seconds (pinned), or constant (``ramp`` None, free
+    duration). ``index`` keeps phases of equal capacities apart; ``commanded``: the commanded mode then.
+    """
+
+    index: int
+    M_start: tuple[float, ...]
+    M_end: tuple[float, ...]
+    ramp: float | None
+    commanded: Mode
+
+    @property
+    def name(self) -> str:
+        """For the record: the commanded mode and the phase's kind."""
+        return f"{self.commanded.name}:{'ramp' if self.ramp is not None else 'hold'}{self.index}"
+
+
+def phases_of(schedule: Schedule, clutch: ClutchParams, t_f: float) -> tuple[tuple[Phase, ...], tuple[float, ...]]:
+    """The phases of a commanded schedule (command times = the schedule's switching times) and their durations.
+
+    ValueError when the ramps of two switches overlap or a ramp runs past t_f (a commanded plan this
+    formulation cannot represent).
+    """
+    cmd = ClutchCommands.from_schedule(schedule, clutch)
+    t0 = schedule.times[0]
+    cuts = np.unique(np.concatenate([[t0, t_f], cmd.breakpoints()]))
+    if cuts[-1] > t_f + 1e-12:
+        raise ValueError(f"a clutch ramp ends at {cuts[-1]:.4g} s, after t_f = {t_f:g} s: command the switch earlier")
+    phases, durations = [], []
+    for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:], strict=True)):
+        Ma, Mb = cmd.capacity(a), cmd.capacity(b)
+        ramp = None if np.array_equal(Ma, Mb) else float(b - a)
+        mode = [m for t, m in schedule.entries if t <= a + 1e-12][-1]
+        phases.append(Phase(k, tuple(map(float, Ma)), tuple(map(float, Mb)), ramp, mode))
+        durations.append(float(b - a))
+    for p, q in zip(phases, phases[1:], strict=False):
+        if p.ramp is not None and q.ramp is not None and p.commanded != q.commanded:
+            raise ValueError("the ramps of two switches overlap: command them at least one ramp apart")
+    return tuple(phases), tuple(durations)
+
+
+class SmoothFriction(System):
+    """The BSA on friction clutches with smoothed Coulomb friction, one flow per ``Phase`` (module docstring).
+
+    State: the BSA's and the ramp clock ``ramp``; inputs: the motor velocities. Built from the BSA's own
+    ``FrictionModel`` (no second copy of the dynamics).
+    """
+
+    kind = "bsa_friction"
+    hybrid = True
+
+    def __init__(self, bsa: BsaSystem, eps: float):
+        if not eps > 0:
+            raise ValueError(f"eps = {eps}: must be > 0 rad/s")
+        self.bsa, self.eps = bsa, float(eps)
+        self.model = FrictionModel(bsa)
+        self.chain_params, self.chain, self.n = bsa.chain_params, bsa.chain, bsa.n
+        self.clock = ca.SX.sym("ramp")
+        self.x = ca.vertcat(bsa.x, self.clock)
+        self.u = bsa.u
+        self.state_names = (*bsa.state_names, "ramp")
+        self.input_names = bsa.input_names
+
+    def _q_dq(self):
+        return self.bsa._q_dq()
+
+    def _spring_terms(self):
+        return self.bsa._spring_terms()
+
+    def _motor_power_expr(self):
+        return self.bsa._motor_power_expr()
+
+    def input_bounds(self):
+        """The BSA's motor velocity bounds."""
+        return self.bsa.input_bounds()
+
+    def state_bounds(self):
+        """Unbounded (the BSA's) and the clock."""
+        lo, hi = self.bsa.state_bounds()
+        return np.append(lo, -np.inf), np.append(hi, np.inf)
+
+    @property
+    def modes(self):
+        """Not defined: a phase list is problem data, not a property of the system."""
+        raise AttributeError("SmoothFriction: its modes are the phases of a plan (phases_of)")
+
+    def flow(self, mode=None) -> Flow:
+        """The Flow of a Phase (built on first use and kept)."""
+        if not isinstance(mode, Phase):
+            raise ValueError(f"mode {mode}: SmoothFriction's modes are Phase objects")
+        if mode not in self._phase_flows:
+            self._phase_flows[mode] = self._build_flow(mode)
+        return self._phase_flows[mode]
+
+    @cached_property
+    def _phase_flows(self) -> dict[Phase, Flow]:
+        return {}
+
+    def zeta(self, M: ca.SX) -> ca.SX:
+        """Every clutch's friction torque at the state, capacities M (2n): -M tanh(g / eps)."""
+        g = ca.DM(self.model.Gamma) @ self.bsa.dxi
+        return -M * ca.tanh(g / self.eps)
+
+    def _capacity(self, phase: Phase) -> ca.SX:
+        a, b = ca.DM(phase.M_start), ca.DM(phase.M_end)
+        return a + (b - a) * self.clock if phase.ramp is not None else a
+
+    def _build_flow(self, mode) -> Flow:
+        phase: Phase = mode
+        b = self.bsa
+        M = self._capacity(phase)
+        s = ca.tanh(ca.DM(self.model.Gamma) @ b.dxi / self.eps)
+        z_dot = self.model.stick(0).f(b.x, b.u, M, s)[0]
+        rate = 1.0 / phase.ramp if phase.ramp is not None else 0.0
+        xdot = ca.vertcat(z_dot[:b.nx], rate)
+        tag = f"phase{phase.index}"
+        f = sx_function(f"f_{tag}", [self.x, self.u], [xdot], ["x", "u"], ["xdot"])
+        g = sx_function(f"g_{tag}", [self.x], [ca.vertcat(b.x, 0.0), ca.SX.zeros(0, 1)], ["x"], ["x_plus", "Lam"])
+        lam = sx_function(f"lam_{tag}", [self.x, self.u], [self.zeta(M)], ["x", "u"], ["lam"])
+        return Flow(mode=None, f=f, g=g, extra=lam)
+
+    def describe(self) -> dict:
+        """Parameters, for provenance."""
+        return {**self.bsa.describe(), "smooth_friction": {"eps": self.eps}}
+
+
+@dataclass
+class FrictionPlan:
+    """A plan optimised through the frictional clutch model, and the event-driven simulator's verdict."""
+
+    schedule: Schedule  # commanded modes at their command times
+    controls: Controls  # motor velocities, piecewise constant
+    clutch: ClutchParams
+    phases: tuple[Phase, ...]
+    result: OcpResult  # the last homotopy step's collocation solution (states include the clock)
+    eps: float  # the smoothing of that step
+    history: list[dict] = field(default_factory=list)  # one entry per homotopy step
+    judged: Trajectory | None = None  # the event-driven friction simulation of the plan
+
+    @property
+    def v_tcp_planned(self) -> float:
+        """The optimiser's final TCP speed (m/s)."""
+        return self.result.v_tcp
+
+    @property
+    def v_tcp_friction(self) -> float | None:
+        """The event-driven friction simulator's final TCP speed (m/s)."""
+        return None if self.judged is None else self.judged.final("v_tcp")
+
+    @property
+    def command_times(self) -> tuple[float, ...]:
+        """When each switch is commanded, s."""
+        return self.schedule.times[1:]
+
+    @cached_property
+    def max_clutch_torque(self) -> float:
+        """The largest torque |zeta_j| any clutch transmits at a collocation point of the plan (Nm)."""
+        return max(float(np.abs(v).max()) for v in self._zetas())
+
+    def _zetas(self) -> list[np.ndarray]:
+        system = self._system
+        out = []
+        for ph, st in zip(self.phases, self.result.stages, strict=True):
+            U = np.repeat(st.U, st.Xc.shape[1] // st.N, axis=1)
+            out.append(np.asarray(system.flow(ph).extra.map(st.Xc.shape[1])(st.Xc, U)))
+        return out
+
+    _system: SmoothFriction = field(default=None, repr=False)  # type: ignore[assignment]
+
+    def summary(self) -> dict:
+        """Plain data for summary.json."""
+        return {"v_tcp_planned": self.v_tcp_planned, "v_tcp_friction": self.v_tcp_friction,
+                "max_clutch_torque": self.max_clutch_torque, "ipopt_status": self.result.status,
+                "solve_seconds": sum(h["seconds"] for h in self.history), "command_times": list(self.command_times),
+                "eps": self.eps, "homotopy": self.history, "torque_max": self.clutch.torque_max,
+                "t_separate": self.clutch.t_separate, "t_connect": self.clutch.t_connect,
+                "engage": self.clutch.engage}
+
+
+def commanded_rows(controls: Controls, schedule: Schedule) -> list[dict]:
+    """Controls CSV rows ``t_start,t_end,mode,u1..`` whose mode is the commanded clutch state.
+
+    Control intervals that contain a command time are split there, so that a change of mode between rows
+    is the command time at which the ramps start.
+    """
+    cuts = np.unique(np.concatenate([controls.times, schedule.times[1:]]))
+    cuts = cuts[(cuts >= controls.times[0]) & (cuts <= controls.times[-1])]
+    rows = []
+    for a, c in zip(cuts[:-1], cuts[1:], strict=True):
+        if c - a <= 1e-12 * max(1.0, abs(c)):
+            continue
+        mode = [m for t, m in schedule.entries if t <= a + 1e-12][-1]
+        u = controls(0.5 * (a + c))
+        rows.append({"t_start": float(a), "t_end": float(c), "mode": mode.name,
+                     **{f"u{i + 1}": float(v) for i, v in enumerate(u)}})
+    return rows
+
+
+def _intervals(phases: Sequence[Phase], durations: Sequence[float], hold_rate: float, ramp_intervals: int):
+    return tuple(ramp_intervals if p.ramp is not None else max(4, int(round(d * hold_rate)))
+                 for p, d in zip(phases, durations, strict=True))
+
+
+def _guess(tr, phases, durations, traj: Trajectory, controls: Controls, bsa: BsaSystem) -> np.ndarray:
+    """The decision vector sampled from a trajectory of the BSA (the frictional simulation of a start plan)."""
+    stages, t = [], 0.0
+    for ph, L, T in zip(phases, tr.layouts, durations, strict=True):
+        grid = t + T * np.arange(L.N + 1) / L.N
+        tc = (grid[:-1, None] + (T / L.N) * tr.tau[None, :]).ravel()
+
+        def sample(ts, ph=ph, t=t, T=T):
+            X = np.array([np.interp(ts, traj.t, traj[n]) for n in bsa.state_names])
+            clock = (ts - t) / ph.ramp if ph.ramp is not None else np.zeros_like(ts)
+            return np.vstack([X, clock])
+
+        U = np.array([controls(0.5 * (a + c)) for a, c in zip(grid[:-1], grid[1:], strict=True)]).T
+        stages.append({"T": T, "X": sample(grid), "Xc": sample(tc), "U": U})
+        t += T
+    return tr.pack(stages)
+
+
+def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Schedule, start_controls: Controls,
+                     t_f: float, *, x0=None, eps: Sequence[float] = EPS, options: IpoptOptions | None = None,
+                     degree: int = 3, scheme: str = "radau", hold_rate: float = HOLD_RATE,
+                     ramp_intervals: int = RAMP_INTERVALS, min_duration: float = 1e-3, judge: bool = True,
+                     max_steps: int = MAX_STEPS, progress=None) -> FrictionPlan:
+    """Maximise the final TCP speed on friction clutches of ``clutch`` (module docstring).
+
+    ``start_schedule``: the commanded modes and command times to start from (e.g. an ideal plan's switches
+    ``advance`` earlier), ``start_controls``: the motor velocities to start from. Each homotopy step is
+    recorded; a step that fails is retried from the last converged one half-way (geometrically) to its eps,
+    within ``max_steps`` Ipopt calls in all; the plan is that of the last step that converged (a failed first
+    step is returned with its status). ``judge``: run the event-driven friction simulator on the plan.
+    """
+    from bistiff.ocp.solve import ACCEPTABLE, _result, _run
+    from bistiff.ocp.transcription import transcription_for
+    from bistiff.simulate.friction import simulate_friction
+
+    options = IpoptOptions(max_iter=STEP_MAX_ITER) if options is None else options
+    x0 = bsa.rest_state() if x0 is None else np.asarray(x0, float)
+    phases, durations = phases_of(start_schedule, clutch, t_f)
+    method = Collocation(degree=degree, scheme=scheme,
+                         intervals=_intervals(phases, durations, hold_rate, ramp_intervals))
+    model = FrictionModel(bsa)
+    start = simulate_friction(model, x0, start_controls, ClutchCommands.from_schedule(start_schedule, clutch),
+                              samples_per_interval=10)
+    pinned = {k: p.ramp for k, p in enumerate(phases) if p.ramp is not None}
+    history: list[dict] = []
+    best: tuple | None = None  # (result, eps, system, w) of the last converged step
+
+    def step(e: float, w0: np.ndarray | None) -> tuple:
+        system = SmoothFriction(bsa, e)
+        # a Phase is a stage of SmoothFriction (its flow); the transcription only asks system.flow(stage)
+        problem = OcpProblem(system=system, t_f=t_f, objective=MaxTcpSpeed(), modes=phases,  # type: ignore[arg-type]
+                             x0=np.append(x0, 0.0), min_duration=min_duration)
+        tr = transcription_for(system, phases, method, problem.objective, min_duration)  # type: ignore[arg-type]
+        t = time.perf_counter()
+        r = _run(tr, options, problem, _guess(tr, phases, durations, start, start_controls, bsa) if w0 is None
+                 else w0, pinned=pinned)
+        res = _result(tr, problem, {**r, "step": f"eps {e:g}"}, [{"seconds": r["wall"], "iterations": r["iter"]}])
+        history.append({"eps": e, "status": r["status"], "iterations": r["iter"], "seconds": r["wall"],
+                        "build_seconds": time.perf_counter() - t - r["wall"], "v_tcp": res.v_tcp})
+        if progress is not None:
+            progress(f"  eps {e:g} rad/s: {r['status']}, {r['iter']} iterations, v_TCP {res.v_tcp:.4f} m/s")
+        return res, e, system, r["w"], r["status"] in ACCEPTABLE
+
+    targets = list(eps)
+    tries = 0
+    while targets and tries < max_steps:
+        e = targets[0]
+        tries += 1
+        res, e, system, w, ok = step(e, None if best is None else best[3])
+        if ok:
+            best = (res, e, system, w)
+            targets.pop(0)
+        elif best is None:
+            best = (res, e, system, w)
+            break
+        else:  # too large a step from the last converged eps: go half-way (geometrically) first
+            targets.insert(0, float(np.sqrt(best[1] * e)))
+    assert best is not None
+    res, e_best, system, _ = best
+    sched = Schedule(tuple((st.t_start, ph.commanded) for st, ph, prev in
+                           zip(res.stages, phases, (None, *phases[:-1]), strict=True)
+                           if prev is None or prev.commanded != ph.commanded))
+    plan = FrictionPlan(schedule=sched, controls=res.controls(), clutch=clutch, phases=phases, result=res,
+                        eps=e_best, history=history, _system=system)
+    if judge:
+        plan.judged = simulate_friction(model, x0, plan.controls, ClutchCommands.from_schedule(sched, clutch),
+                                        samples_per_interval=10)
+    return plan

@@ -1,0 +1,49 @@
+"""The friction-plan formulation's pieces: phases from clutch commands, commanded control rows."""
+
+import numpy as np
+import pytest
+
+import bistiff as b
+from bistiff.ocp.friction_plan import SmoothFriction, commanded_rows, phases_of
+from bistiff.params import ClutchParams
+from bistiff.simulate.inputs import Controls, Schedule
+
+
+def test_phases_follow_the_judges_ramps():
+    """One switch at 0.15 s with 20 ms ramps: hold, ramp (pinned, capacities from the commands), hold."""
+    sched = Schedule.of((0.0, "SEA-DEC"), (0.15, "DEC-SEA"))
+    phases, durations = phases_of(sched, ClutchParams(), 0.2)
+    assert [p.ramp is not None for p in phases] == [False, True, False]
+    assert durations == pytest.approx((0.15, 0.02, 0.03))
+    # clutches A, B, C, D: SEA-DEC holds B and C; DEC-SEA holds A and D
+    assert phases[0].M_start == (0.0, 30.0, 30.0, 0.0) == phases[0].M_end
+    assert phases[1].M_start == (0.0, 30.0, 30.0, 0.0) and phases[1].M_end == (30.0, 0.0, 0.0, 30.0)
+    assert [p.commanded.name for p in phases] == ["SEA-DEC", "DEC-SEA", "DEC-SEA"]
+    after = phases_of(sched, ClutchParams(engage="after_release"), 0.2)[0]  # release, then engage
+    assert [p.ramp for p in after] == [None, pytest.approx(0.02), pytest.approx(0.02), None]
+
+
+def test_phases_refuse_what_the_formulation_cannot_hold():
+    with pytest.raises(ValueError, match="after t_f"):
+        phases_of(Schedule.of((0.0, "SEA-DEC"), (0.19, "DEC-SEA")), ClutchParams(), 0.2)
+    with pytest.raises(ValueError, match="overlap"):
+        phases_of(Schedule.of((0.0, "SEA-DEC"), (0.1, "DEC-SEA"), (0.11, "DEC-DEC")), ClutchParams(), 0.2)
+
+
+def test_commanded_rows_split_the_interval_holding_a_command():
+    c = Controls(np.array([0.0, 0.1, 0.2]), np.array([[1.0, 2.0], [-1.0, 0.5]]))
+    rows = commanded_rows(c, Schedule.of((0.0, "SEA-DEC"), (0.14, "DEC-SEA")))
+    assert [(r["t_start"], r["t_end"], r["mode"], r["u1"]) for r in rows] == [
+        (0.0, 0.1, "SEA-DEC", 1.0), (0.1, 0.14, "SEA-DEC", -1.0), (0.14, 0.2, "DEC-SEA", -1.0)]
+
+
+def test_smooth_friction_tends_to_coulomb():
+    """A slipping clutch (|g| >> eps) transmits M; the smooth torque is -M tanh(g / eps) exactly."""
+    sf = SmoothFriction(b.BsaSystem(b.paper_chain(), b.paper_bsa()), eps=1e-3)
+    phases, _ = phases_of(Schedule.of((0.0, "SEA-DEC"), (0.15, "DEC-SEA")), ClutchParams(), 0.2)
+    x = np.zeros(11)
+    x[6], x[8] = 0.5, -0.2  # dpsi1 = 0.5, dq1 = -0.2: brake A slips at +0.5, coupling B at +0.7
+    zeta = np.asarray(sf.flow(phases[0]).extra(x, [0.0, 0.0])).ravel()
+    np.testing.assert_allclose(zeta, [-0.0, -30.0, -0.0, 0.0], atol=1e-12)
+    with pytest.raises(ValueError, match="eps = 0"):
+        SmoothFriction(sf.bsa, eps=0.0)
