@@ -47,3 +47,27 @@ def test_smooth_friction_tends_to_coulomb():
     np.testing.assert_allclose(zeta, [-0.0, -30.0, -0.0, 0.0], atol=1e-12)
     with pytest.raises(ValueError, match="eps = 0"):
         SmoothFriction(sf.bsa, eps=0.0)
+
+
+def test_short_ramps_approach_the_capacity_aware_ideal_optimum():
+    """The bound: clutches that ramp in 2 ms are nearly ideal clutches of the same capacity, so the plan
+    optimised through the frictional model must come within 1 % of the capacity-aware ideal optimum
+    (2.8134 m/s at 30 Nm) and not beat it by more than the discretisation; the event-driven simulator
+    confirms it within 1 %. Measured: 2.8064 planned, 2.8082 judged (99.8 %)."""
+    from dataclasses import replace
+
+    from bistiff.experiments.config import shipped
+    from bistiff.ocp import solve
+    from bistiff.ocp.friction_plan import plan_on_friction
+    from bistiff.ocp.problem import Limits
+
+    exp = shipped("sim3")
+    clutch = replace(exp.friction().clutch, torque_max=30.0, t_separate=0.002, t_connect=0.002)
+    cap = solve(exp.problem().with_(limits=Limits(brake_torque=30.0, coupling_torque=30.0)), exp.method, exp.ipopt)
+    sched = cap.schedule()
+    cmd = Schedule(((0.0, sched.modes[0]), (sched.times[1] - 0.002, sched.modes[1])))
+    plan = plan_on_friction(exp.bsa_system(), clutch, cmd, cap.controls(), 0.2)
+    assert plan.result.success and plan.eps == 0.01
+    assert plan.v_tcp_friction == pytest.approx(plan.v_tcp_planned, rel=0.01)  # achieved 6.6e-4
+    assert 0.99 * cap.v_tcp <= plan.v_tcp_friction <= 1.001 * cap.v_tcp
+    assert plan.max_clutch_torque <= 30.0 * (1 + 1e-12)

@@ -123,6 +123,35 @@ def sim3_section(s3: dict) -> list[str]:
     lines += _table(["from [s]", "to [s]", "I_s", "Table II"],
                     [[_f(m["t_start"], 5), _f(m["t_end"], 5), m["mode"], m["table_ii"] or "not listed"]
                      for m in s3["modes_visited"]])
+    lines += plans_section(s3)
+    return lines
+
+
+def plans_section(s3: dict) -> list[str]:
+    """Issue 12's rows: per M_max, the paper's plan, the capacity-aware ideal plan and the friction-optimised plan."""
+    plans = s3.get("plans") or {}
+    if not plans:
+        return []
+    lines = ["", "### Plans for the clutch one has", "",
+             "Per clutch capacity M_max: the paper's plan (Simulation 1, ideal clutches) replayed on friction clutches "
+             "(sweep row), the capacity-aware ideal plan (every engaged clutch transmits at most M_max, "
+             "replayed with its commands 10 ms early) and the plan optimised through the frictional model "
+             "(smoothed Coulomb friction, judged by the event-driven simulator). Share: the judged speed over "
+             "the capacity-aware ideal optimum.", ""]
+    rows = []
+    for key, row in plans.items():
+        cap, fo = row["capacity_aware"], row["friction_optimized"]
+        paper = [r["v_tcp"] for r in s3.get("sweep", []) if r["torque_max"] == float(key)
+                 and abs(r["advance_seconds"] - s3["advance_seconds"]) < 1e-12]
+        if paper:
+            rows.append([key, "paper plan", _f(s3["v_tcp_ideal"], 4), _f(paper[0], 4),
+                         f"{paper[0] / cap['v_tcp_planned']:.1%}", "–", "–"])
+        for name, r in (("capacity-aware ideal", cap), ("friction-optimised", fo)):
+            rows.append([key, name, _f(r["v_tcp_planned"], 4), _f(r["v_tcp_friction"], 4),
+                         f"{r['v_tcp_friction'] / cap['v_tcp_planned']:.1%}", _f(r["max_clutch_torque"], 2),
+                         f"{r['ipopt_status']}, {r['solve_seconds']:.1f} s"])
+    lines += _table(["M_max [Nm]", "plan", "v_TCP planned [m/s]", "v_TCP on friction [m/s]", "share",
+                     "max. clutch torque [Nm]", "Ipopt"], rows)
     return lines
 
 
@@ -169,6 +198,8 @@ def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Pa
     if s3:
         lines += sim3_section(s3)
         figures += [("sim3", f) for f in ("fig13_friction", "fig14_transitions", "sweep_heatmap")]
+        if s3.get("plans"):
+            figures.append(("sim3", "launches"))
     lines += DEVIATIONS.splitlines() + [""]
     lines += ["## Figures", ""]
     present = [(d, f) for d, f in figures if (out / d / f"{f}.png").exists()]

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import casadi as ca
@@ -45,11 +45,13 @@ from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Phase", "SmoothFriction", "FrictionPlan", "phases_of", "plan_on_friction", "commanded_rows", "EPS"]
 
-EPS = (0.1, 0.05, 0.03)  # rad/s: the smoothing homotopy of Coulomb's sign, coarse to fine
+EPS = (0.1, 0.05, 0.03, 0.02, 0.01)  # rad/s: the smoothing homotopy of Coulomb's sign, coarse to fine
 HOLD_RATE = 250.0  # intervals per second of a hold phase (Sim. 1's grid: 200-300)
 RAMP_INTERVALS = 10  # intervals per ramp phase (2 ms each for the paper's 20 ms ramps)
-MAX_STEPS = 5  # Ipopt calls of the homotopy, retries included
-STEP_MAX_ITER = 300  # Ipopt iterations per homotopy step (converged steps take 60-160)
+MAX_STEPS = 8  # Ipopt calls of the homotopy, retries included
+STEP_MAX_ITER = 400  # Ipopt iterations per homotopy step (converged steps take 60-260)
+WARM_MU = 1e-6  # Ipopt's initial barrier parameter in the warm-started steps
+WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9}
 
 
 @dataclass(frozen=True)
@@ -303,30 +305,36 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
                               samples_per_interval=10)
     pinned = {k: p.ramp for k, p in enumerate(phases) if p.ramp is not None}
     history: list[dict] = []
-    best: tuple | None = None  # (result, eps, system, w) of the last converged step
+    best: tuple | None = None  # (result, eps, system, (w, multipliers)) of the last converged step
 
-    def step(e: float, w0: np.ndarray | None) -> tuple:
+    # after the first step, Ipopt starts from the last converged step's primal and dual solution with a small
+    # barrier parameter (cold starts of eps < 0.04 rad/s did not converge in 300 iterations; warm ones do)
+    warm_options = replace(options, mu_init=WARM_MU, extra={**options.extra, **WARM_START})
+
+    def step(e: float, w0: np.ndarray | None, multipliers) -> tuple:
         system = SmoothFriction(bsa, e)
         # a Phase is a stage of SmoothFriction (its flow); the transcription only asks system.flow(stage)
         problem = OcpProblem(system=system, t_f=t_f, objective=MaxTcpSpeed(), modes=phases,  # type: ignore[arg-type]
                              x0=np.append(x0, 0.0), min_duration=min_duration)
         tr = transcription_for(system, phases, method, problem.objective, min_duration)  # type: ignore[arg-type]
         t = time.perf_counter()
-        r = _run(tr, options, problem, _guess(tr, phases, durations, start, start_controls, bsa) if w0 is None
-                 else w0, pinned=pinned)
+        if w0 is None:
+            r = _run(tr, options, problem, _guess(tr, phases, durations, start, start_controls, bsa), pinned=pinned)
+        else:
+            r = _run(tr, warm_options, problem, w0, pinned=pinned, multipliers=multipliers)
         res = _result(tr, problem, {**r, "step": f"eps {e:g}"}, [{"seconds": r["wall"], "iterations": r["iter"]}])
         history.append({"eps": e, "status": r["status"], "iterations": r["iter"], "seconds": r["wall"],
                         "build_seconds": time.perf_counter() - t - r["wall"], "v_tcp": res.v_tcp})
         if progress is not None:
             progress(f"  eps {e:g} rad/s: {r['status']}, {r['iter']} iterations, v_TCP {res.v_tcp:.4f} m/s")
-        return res, e, system, r["w"], r["status"] in ACCEPTABLE
+        return res, e, system, (r["w"], r["multipliers"]), r["status"] in ACCEPTABLE
 
     targets = list(eps)
     tries = 0
     while targets and tries < max_steps:
         e = targets[0]
         tries += 1
-        res, e, system, w, ok = step(e, None if best is None else best[3])
+        res, e, system, w, ok = step(e, *((None, None) if best is None else best[3]))
         if ok:
             best = (res, e, system, w)
             targets.pop(0)

@@ -161,7 +161,8 @@ def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] 
 
 
 def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.ndarray, durations=None,
-         window: float = 0.0, pinned: dict[int, float] | None = None) -> dict:
+         window: float = 0.0, pinned: dict[int, float] | None = None, multipliers: tuple | None = None) -> dict:
+    """One Ipopt call; ``multipliers`` = (lam_x, lam_g) of a neighbouring solution, for a warm start."""
     budget.check("solving")
     progress = PROGRESS.get()
     lbw, ubw = bounds(tr, problem, durations, window, pinned)
@@ -179,7 +180,8 @@ def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.n
     cb.iteration, cb.interrupted, cb.out_of_time = 0, False, False
     cb.listener = None if progress is None else (lambda k, f: progress(k, f, time.perf_counter() - t))
     try:
-        sol = solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+        warm = {} if multipliers is None else {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
+        sol = solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, **warm)
     finally:
         cb.listener = None
     wall = time.perf_counter() - t
@@ -191,7 +193,7 @@ def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.n
     if cb.out_of_time:
         budget.check("solving")
     return {"w": np.asarray(sol["x"]).ravel(), "p": p, "f": float(sol["f"]), "status": st["return_status"],
-            "iter": int(st["iter_count"]), "wall": wall}
+            "iter": int(st["iter_count"]), "wall": wall, "multipliers": (sol["lam_x"], sol["lam_g"])}
 
 
 def _record(history: list[dict], step: str, r: dict, **extra) -> None:
