@@ -116,6 +116,20 @@ BAD = [
      "problem.t_f_bounds[0] = 0.3: must be <= 0.2 s", 2),
     ("friction on a VSA", VSA + "[simulate.friction]\ntorque_max = 30\n", "check",
      "the frictional clutch model is for the bsa actuator", 2),
+    ("negative clutch capacity", BASE + "[limits]\nclutch_torque = -5.0\n", "check",
+     "limits.clutch_torque = -5: must be > 0 Nm", 2),
+    ("zero spring energy limit", BASE + "[limits]\nspring_energy = 0.0\n", "check",
+     "limits.spring_energy = 0: must be > 0 J", 2),
+    ("limit not a number", BASE + '[limits]\nclutch_torque = "big"\n', "check",
+     "limits.clutch_torque = 'big': must be a number", 2),
+    ("limit list of wrong length", BASE + "[limits]\nlink_speed = [10.0, 10.0, 10.0]\n", "check",
+     "limits.link_speed has 3 entries: must be one number or one per joint (2)", 2),
+    ("clutch and brake limits both", BASE + "[limits]\nclutch_torque = 30.0\nbrake_torque = 20.0\n", "check",
+     "limits.clutch_torque: sets brake_torque and coupling_torque; give it or brake_torque", 2),
+    ("unknown limit", BASE + "[limits]\ntorque = 30.0\n", "check",
+     "limits.torque: unknown key; did you mean 'brake_torque'?", 2),
+    ("clutch limit on a VSA", VSA + "[limits]\nclutch_torque = 30.0\n", "check",
+     "limits.clutch_torque: only for the bsa actuator", 2),
 ]
 
 

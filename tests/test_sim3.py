@@ -91,3 +91,17 @@ def test_capacity_aware_and_friction_optimised_plans(sim3_summary):
         tr = simulate_friction(model, model.bsa.rest_state(), controls, ClutchCommands.from_schedule(schedule, clutch))
         assert tr.final("v_tcp") == pytest.approx(row["v_tcp_friction"], rel=1e-6)
     assert (d / "launches.png").stat().st_size > 5000
+
+
+def test_plan_sweeps_contain_the_plans(sim3_summary):
+    """Each 30 Nm plan's advance x M_max sweep: its cell at the plan's own commands (capacity-aware: 10 ms
+    before the ideal switch; friction-optimised: shift 0) at 30 Nm is the plan's judged speed, and
+    every cell is a launch (measured: 2.44-2.75 m/s)."""
+    d, s = sim3_summary
+    for plan, at in (("capacity_aware", 0.01), ("friction_optimized", 0.0)):
+        row = s["plans"]["30"][plan]
+        cells = {(round(r["advance_seconds"], 6), r["torque_max"]): r["v_tcp"] for r in row["sweep"]}
+        assert len(cells) == 4
+        assert cells[(at, 30.0)] == pytest.approx(row["v_tcp_friction"], rel=1e-9)
+        assert (d / f"sweep_heatmap_{plan}_30.png").stat().st_size > 5000
+        assert all(2.0 < v < row["v_tcp_planned"] * 1.01 for v in cells.values())

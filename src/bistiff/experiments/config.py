@@ -194,7 +194,7 @@ def _limits(lim: dict, kind: str, n: int) -> Limits | None:
                 raise ConfigError(f"limits.clutch_torque: sets brake_torque and coupling_torque; give it or {k}")
             kw[k] = both
     if kind != "bsa":
-        for k in kw:
+        for k in lim:  # as the file names them (clutch_torque, not the two kinds it sets)
             if k != "link_speed":
                 raise ConfigError(f"limits.{k}: only for the bsa actuator (the {kind} has no clutches)")
     return _build(Limits, **kw)

@@ -11,6 +11,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -121,21 +122,34 @@ def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
     progress(f"sim3: v_TCP = {tr.final('v_tcp'):.4f} m/s ({tr.final('v_tcp') / ideal.final('v_tcp'):.1%} of ideal)")
     readings = {e: (tr if e == fr.clutch.engage else fric(fr.advance, fr.clutch.torque_max, e)).final("v_tcp")
                 for e in ENGAGE_READINGS}  # the paper's ramp sentence read both ways
-    sweep = []
-    if cfg.sweep:
-        total = len(cfg.sweep_advance) * len(cfg.sweep_torque)
-        for adv in cfg.sweep_advance:
-            for torque in cfg.sweep_torque:
-                t = fric(adv, torque)
-                sweep.append({"advance_seconds": float(adv), "torque_max": float(torque), "v_tcp": t.final("v_tcp"),
-                              "ratio": t.final("v_tcp") / ideal.final("v_tcp"), "friction_loss": t.final("W_friction")})
-            progress(f"  sweep {len(sweep)}/{total}")
-    plans, plan_controls, launches = capacity_plans(exp, cfg.plan_torques, model, x0, progress)
+    sweep = sweep_of(model, x0, controls, schedule, fr.clutch, cfg.sweep_advance, cfg.sweep_torque,
+                     ideal.final("v_tcp"), progress) if cfg.sweep else []
+    plans, plan_controls, launches = capacity_plans(exp, cfg.plan_torques, model, x0, progress,
+                                                    cfg if cfg.sweep else None)
     if launches:
         launches = {"paper plan": fric(fr.advance, cfg.plan_torques[0]), **launches}
     return Sim3Result(config=cfg, experiment=exp, ideal=ideal, friction=tr, sweep=sweep, source=source,
                       engage_readings=readings, wall_seconds=time.perf_counter() - t0, plans=plans,
                       plan_controls=plan_controls, launches=launches)
+
+
+def sweep_of(model: FrictionModel, x0: np.ndarray, controls: Controls, schedule: Schedule, clutch,
+             advances, torques, v_ref: float, progress: Callable[[str], None]) -> list[dict]:
+    """Final speed on friction clutches over the commands' advance and M_max.
+
+    The advance is in seconds before ``schedule``'s switches; one row per pair, ``ratio`` to ``v_ref``.
+    """
+    rows = []
+    total = len(advances) * len(torques)
+    for adv in advances:
+        for torque in torques:
+            c = replace(clutch, torque_max=torque)
+            t = simulate_friction(model, x0, controls, ClutchCommands.from_schedule(schedule, c, advance=adv),
+                                  samples_per_interval=10)
+            rows.append({"advance_seconds": float(adv), "torque_max": float(torque), "v_tcp": t.final("v_tcp"),
+                         "ratio": t.final("v_tcp") / v_ref, "friction_loss": t.final("W_friction")})
+        progress(f"  sweep {len(rows)}/{total}")
+    return rows
 
 
 def advanced(schedule: Schedule, advance: float) -> Schedule:
@@ -144,11 +158,14 @@ def advanced(schedule: Schedule, advance: float) -> Schedule:
 
 
 def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionModel, x0: np.ndarray,
-                   progress: Callable[[str], None]) -> tuple[dict, dict, dict]:
+                   progress: Callable[[str], None], sweep: Sim3Config | None = None) -> tuple[dict, dict, dict]:
     """Per M_max: the capacity-aware ideal plan and the plan optimised through the frictional model from it.
 
     The capacity-aware plan (clutch torques <= M_max) is replayed on friction clutches with the experiment's
-    advance; both are issue 12's rows.
+    advance; both are issue 12's rows. With ``sweep``, the plans of the first M_max are also swept over its
+    advances and torques (``sweep`` in their rows): the capacity-aware plan's commands ``advance`` before its
+    ideal switches, as the paper's; the friction-optimised plan's shifted by ``advance - experiment advance``
+    from its optimised command times (0: as planned).
     """
     fr = exp.friction()
     bsa = model.bsa
@@ -166,7 +183,7 @@ def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionM
         cmd = advanced(schedule, fr.advance)
         replay = simulate_friction(model, x0, cap.controls(), ClutchCommands.from_schedule(cmd, clutch),
                                    samples_per_interval=10)
-        row = {"v_tcp_planned": cap.v_tcp, "v_tcp_friction": replay.final("v_tcp"),
+        row: dict[str, Any] = {"v_tcp_planned": cap.v_tcp, "v_tcp_friction": replay.final("v_tcp"),
                "max_clutch_torque": cap.max_clutch_torque, "ipopt_status": cap.status,
                "solve_seconds": cap.solve_seconds, "command_times": list(cmd.times[1:]),
                "advance_seconds": fr.advance, "torque_max": M, "t_separate": clutch.t_separate,
@@ -183,6 +200,13 @@ def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionM
         if not launches:
             assert plan.judged is not None
             launches = {"capacity-aware plan": replay, "friction-optimised plan": plan.judged}
+            if sweep is not None:
+                progress(f"sim3: sweeping the {M:g} Nm plans over advance and M_max ...")
+                row["sweep"] = sweep_of(model, x0, cap.controls(), schedule, clutch, sweep.sweep_advance,
+                                        sweep.sweep_torque, cap.v_tcp, progress)
+                shifts = tuple(float(a - fr.advance) for a in sweep.sweep_advance)
+                plans[key]["friction_optimized"]["sweep"] = sweep_of(
+                    model, x0, plan.controls, plan.schedule, clutch, shifts, sweep.sweep_torque, cap.v_tcp, progress)
     return plans, files, launches
 
 
@@ -224,6 +248,14 @@ def write(res: Sim3Result, out: Path) -> Path:
             save_figure(fig_sweep(res.sweep), d / "sweep_heatmap")
         for name, rows in res.plan_controls.items():
             write_controls_csv(d / f"{name}_controls.csv", rows)
+        for key, row in res.plans.items():
+            for plan, r in row.items():
+                if r.get("sweep"):
+                    shifted = plan == "friction_optimized"
+                    save_figure(fig_sweep(r["sweep"], title=f"{plan.replace('_', ' ')} plan ({key} Nm), final TCP "
+                                          "speed with friction clutches",
+                                          xlabel="command shift from the plan [ms]" if shifted else None),
+                                d / f"sweep_heatmap_{plan}_{key}")
         if res.launches:
             save_figure(fig_launches(res.launches), d / "launches")
     return final

@@ -65,8 +65,9 @@ def fig_transition_graph(tr: Trajectory) -> Figure:
     return fig
 
 
-def fig_sweep(sweep: list[dict]) -> Figure:
-    """Final TCP speed over the clutch command advance and M_max, as a heat map."""
+def fig_sweep(sweep: list[dict], *, title: str = "final TCP speed with friction clutches",
+              xlabel: str | None = None) -> Figure:
+    """Final TCP speed over the clutch command advance (or ``xlabel``'s shift) and M_max, as a heat map."""
     adv = sorted({r["advance_seconds"] for r in sweep})
     tq = sorted({r["torque_max"] for r in sweep})
     Z = np.full((len(tq), len(adv)), np.nan)
@@ -80,9 +81,9 @@ def fig_sweep(sweep: list[dict]) -> Figure:
         for j, a in enumerate(adv):
             ax.text(a * 1e3, t, f"{Z[i, j]:.2f}", ha="center", va="center", fontsize=7, color="w")
     fig.colorbar(im, ax=ax, label="$v_{TCP}(t_f)$ [m/s]")
-    ax.set_xlabel("switching advance [ms]")
+    ax.set_xlabel(xlabel or "switching advance [ms]")
     ax.set_ylabel("$M_{max}$ [Nm]")
-    ax.set_title("final TCP speed with friction clutches")
+    ax.set_title(title, fontsize=9)
     return fig
 
 
