@@ -220,9 +220,19 @@ def test_a_dask_worker_killed_mid_run_loses_no_case(tmp_path, dask_cluster):
 def test_discover_honours_the_limits(tmp_path):
     """With [limits] clutch_torque = 10 every solved sequence holds at most 10 Nm in any clutch."""
     data = tomllib.loads(BASE.replace("intervals = [8, 4]", "intervals = [4, 2]") + "[limits]\nclutch_torque = 10.0\n")
-    s = discover(data, tmp_path / "d", max_length=1, intervals_per_stage=6, workers=1)
-    rows = [json.loads(p.read_text()) for p in (tmp_path / "d" / "cases").glob("*.json")]
+    s = discover(data, tmp_path / "discover-10nm", max_length=1, intervals_per_stage=6, workers=1)
+    rows = [json.loads(p.read_text()) for p in (tmp_path / "discover-10nm" / "cases").glob("*.json")]
     solved = [r for r in rows if r["success"]]
     assert s["n_sequences"] == 4 and len(solved) >= 3
     assert all(r["max_clutch_torque"] <= 10.0 + 1e-6 for r in solved), [r["max_clutch_torque"] for r in solved]
     assert max(r["max_clutch_torque"] for r in solved) > 9.9  # the limit binds somewhere
+    # the summary says under which problem it was ranked, and the report has the row
+    assert s["problem"]["limits"] == {"brake_torque": 10.0, "coupling_torque": 10.0}
+    assert s["best"]["max_clutch_torque"] <= 10.0 + 1e-6
+    from bistiff.experiments.report import write_report
+
+    md, _ = write_report(tmp_path)
+    table = md.read_text().split("## Mode-sequence discovery")[1]
+    row = next(line for line in table.splitlines() if line.startswith("| discover-10nm |"))
+    assert f"| {' → '.join(s['best']['effective_sequence'])} | {s['best']['v_tcp']:.4f} |" in row
+    assert "| 10.0 |" in row

@@ -116,8 +116,9 @@ def distinct_optima(rows: list[dict], rel_tol: float = 1e-4) -> list[dict]:
                 g["members"].append(r["sequence"])
                 break
         else:
-            groups.append({**{k: r[k] for k in ("effective_sequence", "objective", "v_tcp", "effort",
-                                                 "durations", "sequence")}, "count": 1, "members": [r["sequence"]]})
+            keep = ("effective_sequence", "objective", "v_tcp", "effort", "durations", "sequence")
+            groups.append({**{k: r[k] for k in keep}, "max_clutch_torque": r.get("max_clutch_torque"),
+                           "count": 1, "members": [r["sequence"]]})
     return groups
 
 

@@ -263,7 +263,7 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
     from bistiff.experiments.provenance import provenance
 
     cols = ["rank", "sequence", "effective_sequence", "status", "v_tcp", "objective", "effort", "durations",
-            "iterations", "solve_seconds"]
+            "iterations", "solve_seconds", "max_clutch_torque"]
     tmp = out / "ranking.csv.tmp"
     with tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -272,7 +272,7 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
             w.writerow([i, " ".join(r["sequence"]), " ".join(r.get("effective_sequence", [])), r["status"],
                         r.get("v_tcp"), r.get("objective"), r.get("effort"),
                         " ".join(f"{d:.5f}" for d in r.get("durations", [])), r.get("iterations"),
-                        r.get("solve_seconds")])
+                        r.get("solve_seconds"), r.get("max_clutch_torque")])
     tmp.replace(out / "ranking.csv")
     paper = next((r for r in ranked if tuple(r["sequence"]) == PAPER_SEQUENCE), None)
     lines = [f"# Mode-sequence discovery: {exp.name}", "",
@@ -301,8 +301,12 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
     _trajectories_and_figure(out, exp, ranked, optima, paper)
     return {"n_sequences": len(ranked), "n_solved": sum(1 for r in ranked if r.get("success")),
             "n_distinct_optima": len(optima), "best": optima[0] if optima else None,
-            "paper_sequence": None if paper is None else {k: paper.get(k) for k in ("v_tcp", "status", "durations")},
+            "paper_sequence": None if paper is None else {k: paper.get(k) for k in ("v_tcp", "status", "durations",
+                                                                                     "max_clutch_torque")},
             "optima": [{k: v for k, v in g.items() if k != "members"} for g in optima],
+            "problem": {"t_f": exp.t_f, "objective": exp.source.get("problem", {}).get("objective"),
+                        "limits": None if exp.limits is None else
+                        {k: getattr(exp.limits, k) for k in exp.limits.kinds}},
             "provenance": provenance()}
 
 

@@ -155,6 +155,36 @@ def plans_section(s3: dict) -> list[str]:
     return lines
 
 
+def discovery_section(out: Path) -> list[str]:
+    """One row per ``bistiff discover`` folder under ``out`` (``out/discover*/summary.json``), if any."""
+    import json
+
+    found = []
+    for path in sorted(out.glob("discover*/summary.json")):
+        try:
+            found.append((path.parent.name, json.loads(path.read_text())))
+        except (OSError, ValueError):
+            continue
+    found = [(name, s) for name, s in found if "problem" in s and s.get("best")]
+    if not found:
+        return []
+    lines = ["## Mode-sequence discovery", "",
+             "Every sequence of up to L modes solved and ranked (`bistiff discover`; the folders under this one). "
+             "Clutch limit: the largest torque any engaged clutch may transmit (none: ideal clutches).", ""]
+    rows = []
+    for name, s in sorted(found, key=lambda x: (x[1]["problem"]["t_f"], str(x[1]["problem"].get("limits")))):
+        lim = s["problem"].get("limits") or {}
+        cap = lim.get("brake_torque")
+        paper, best = s.get("paper_sequence") or {}, s["best"]
+        verdict = "paper's" if tuple(best["effective_sequence"]) == ("SEA-DEC", "DEC-SEA") else "discovered"
+        rows.append([name, s["problem"]["t_f"], "–" if cap is None else cap, _f(paper.get("v_tcp"), 4),
+                     " → ".join(best["effective_sequence"]), _f(best["v_tcp"], 4),
+                     _f(best.get("max_clutch_torque"), 2), verdict, f"{s['n_distinct_optima']} of {s['n_sequences']}"])
+    lines += _table(["folder", "t_f [s]", "clutch limit [Nm]", "paper's sequence [m/s]", "best sequence",
+                     "best [m/s]", "its max. clutch torque [Nm]", "winner", "distinct optima"], rows)
+    return lines
+
+
 DEVIATIONS = """## Deviations and their reasons
 
 - **Spring sign.** Eqs. (1) and (9) as printed make the spring push away from equilibrium; we use the
@@ -200,6 +230,7 @@ def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Pa
         figures += [("sim3", f) for f in ("fig13_friction", "fig14_transitions", "sweep_heatmap")]
         if s3.get("plans"):
             figures.append(("sim3", "launches"))
+    lines += discovery_section(out)
     lines += DEVIATIONS.splitlines() + [""]
     lines += ["## Figures", ""]
     present = [(d, f) for d, f in figures if (out / d / f"{f}.png").exists()]
