@@ -26,8 +26,11 @@ PEER_BUDGET_S = 60.0  # a peer run slower than this is not repeated
 def _stats(runs: list[dict]) -> dict:
     walls = [r["wall_s"] for r in runs]
     last = runs[-1]
-    return {"median_s": statistics.median(walls), "repeats": len(runs), "status": last["status"],
-            "iterations": last["iterations"], "v_tcp": last["v_tcp"]}
+    out = {"median_s": statistics.median(walls), "repeats": len(runs), "status": last["status"],
+           "iterations": last["iterations"], "v_tcp": last["v_tcp"]}
+    if all(r.get("ipopt_s") is not None for r in runs):  # the solver alone, without building the NLP
+        out["ipopt_median_s"] = statistics.median(r["ipopt_s"] for r in runs)
+    return out
 
 
 def _repeat(fn, repeats: int) -> dict:
@@ -45,7 +48,8 @@ def ours(system, modes, grid, repeats: int) -> dict:
     def one():
         t = time.perf_counter()
         r = solve(pr, method, IpoptOptions(max_iter=MAX_ITER), throw=False)
-        return {"wall_s": time.perf_counter() - t, "status": r.status, "iterations": r.iterations, "v_tcp": r.v_tcp}
+        return {"wall_s": time.perf_counter() - t, "status": r.status, "iterations": r.iterations, "v_tcp": r.v_tcp,
+                "ipopt_s": r.solve_seconds}
 
     return _repeat(one, repeats)
 
@@ -137,30 +141,55 @@ def plain_opti(system, modes, grid, repeats: int, start: dict | None = None) -> 
         except RuntimeError:
             st, v = opti.stats(), float(opti.debug.value(speed))
         return {"wall_s": time.perf_counter() - t, "status": st["return_status"],
-                "iterations": int(st["iter_count"]), "v_tcp": v}
+                "iterations": int(st["iter_count"]), "v_tcp": v, "ipopt_s": st.get("t_wall_total")}
 
     return _repeat(one, repeats)
 
 
-def rockit_bsa(system, modes, grid, repeats: int) -> dict | None:
+def _stage_interpolant(stage: dict, T: float, tau) -> ca.Function:
+    """A stage of bistiff's rollout guess as a function of the stage's own time (linear between the grid and
+    collocation points), so that rockit's set_initial evaluates it at its own collocation roots."""
+    import numpy as np
+
+    N = stage["U"].shape[1]
+    h = T / N
+    ts = np.concatenate([np.arange(N + 1) * h, ((np.arange(N)[:, None] + np.asarray(tau)[None, :]) * h).ravel()])
+    X = np.hstack([stage["X"], stage["Xc"]])
+    order = np.argsort(ts, kind="stable")
+    ts, X = ts[order], X[:, order]
+    keep = np.concatenate([[True], np.diff(ts) > 1e-12])
+    return ca.interpolant("guess", "linear", [ts[keep]], X[:, keep].ravel(order="F"))
+
+
+def rockit_bsa(system, modes, grid, repeats: int, start: dict | None = None) -> dict | None:
+    """rockit's multi-stage DirectCollocation; with ``start`` (``same_start``) from bistiff's durations,
+    rollout states (through an interpolant in the stage time) and controls, as a rockit user would pass them."""
     try:
         from rockit import DirectCollocation, FreeTime, Ocp
     except ImportError:
         return None
+    tau = ca.collocation_points(3, "legendre")
 
     def one():
         ocp = Ocp()
         stages, xs = [], []
         lo, hi = system.input_bounds()
+        t_start = 0.0
         for k, (mode, N) in enumerate(zip(modes, grid, strict=True)):
-            st = ocp.stage(t0=0 if k == 0 else FreeTime(0.1 * k), T=FreeTime(0.2 / len(modes)))
+            T0 = 0.2 / len(modes) if start is None else start["durations"][k]
+            st = ocp.stage(t0=0 if k == 0 else FreeTime(0.1 * k if start is None else t_start), T=FreeTime(T0))
             x = st.state(system.nx)
             u = st.control(system.nu)
             st.set_der(x, system.flow(mode).f(x, u))
             st.subject_to(lo <= u)
             st.subject_to(u <= hi)
             st.subject_to(st.T >= 1e-3)
-            st.set_initial(u, _guess_u(system))
+            if start is None:
+                st.set_initial(u, _guess_u(system))
+            else:
+                st.set_initial(u, start["stages"][k]["U"])
+                st.set_initial(x, _stage_interpolant(start["stages"][k], T0, tau)(st.t - st.t0))
+            t_start += T0
             st.method(DirectCollocation(N=N, degree=3, scheme="legendre"))
             if k == 0:
                 ocp.subject_to(st.at_t0(x) == system.rest_state())
@@ -184,7 +213,7 @@ def rockit_bsa(system, modes, grid, repeats: int) -> dict | None:
             st = ocp._method.opti.stats() if hasattr(ocp, "_method") else {"return_status": "error", "iter_count": -1}
             v = float("nan")
         return {"wall_s": time.perf_counter() - t, "status": st["return_status"],
-                "iterations": int(st["iter_count"]), "v_tcp": v}
+                "iterations": int(st["iter_count"]), "v_tcp": v, "ipopt_s": st.get("t_wall_total")}
 
     return _repeat(one, repeats)
 
@@ -204,15 +233,22 @@ def ocp_benchmarks(repeats: int) -> dict:
     out["sim1_bsa_plain_opti_same_start"] = {**plain_opti(bsa, modes, BSA_GRID, repeats, start=start),
                                              "start": {"durations": list(start["durations"]),
                                                        "scan_and_rollout_s": start["seconds"]}}
+    out["sim1_bsa_opti_fair"] = out["sim1_bsa_plain_opti_same_start"]  # issue 15's name for the same row
     rk = rockit_bsa(bsa, modes, BSA_GRID, repeats)
     if rk is not None:
         out["sim1_bsa_rockit"] = rk
+    rk = rockit_bsa(bsa, modes, BSA_GRID, repeats, start=start)
+    if rk is not None:
+        out["sim1_bsa_rockit_fair"] = {**rk, "start": out["sim1_bsa_opti_fair"]["start"]}
     for actuator in ("bsa", "vsa"):
         ref = out[f"sim1_{actuator}_ours"]["median_s"]
-        for peer in ("plain_opti", "plain_opti_same_start", "rockit"):
+        for peer in ("plain_opti", "plain_opti_same_start", "opti_fair", "rockit", "rockit_fair"):
             key = f"sim1_{actuator}_{peer}"
             if key in out:
                 out[key]["ratio_to_ours"] = out[key]["median_s"] / ref
+                if "ipopt_median_s" in out[key]:
+                    ours_ipopt = out[f"sim1_{actuator}_ours"]["ipopt_median_s"]
+                    out[key]["ipopt_ratio_to_ours"] = out[key]["ipopt_median_s"] / ours_ipopt
     out["grid"] = {"bsa": list(BSA_GRID), "vsa": VSA_GRID, "collocation": "legendre, degree 3"}
     return out
 

@@ -51,31 +51,91 @@ def simulator_benchmarks(repeats: int) -> dict:
     return out
 
 
+def job_benchmarks(work: Path) -> dict:
+    """Whole jobs, once each (wall seconds): Simulation 2's sweep (18 solves), discover L = 4 (160 sequences,
+    12 intervals per stage, local processes) and ``bistiff reproduce`` as a user runs it (a subprocess)."""
+    import subprocess
+    import sys
+    import tomllib
+
+    from bistiff.discover import discover
+    from bistiff.experiments import sim2
+    from bistiff.experiments.config import shipped_files
+
+    out = {}
+    t = time.perf_counter()
+    sim2.run(sim2.Sim2Config(), progress=lambda _m: None)
+    out["sim2_sweep_s"] = time.perf_counter() - t
+    print(f"  jobs: Simulation 2 sweep {out['sim2_sweep_s']:.1f} s", flush=True)
+    t = time.perf_counter()
+    data = tomllib.loads(shipped_files()["sim1"].read_text())
+    s = discover(data, work / "discover-L4", max_length=4, intervals_per_stage=12, progress=lambda _m: None)
+    out["discover_L4_s"] = time.perf_counter() - t
+    out["discover_L4_sequences"] = s["n_sequences"]
+    print(f"  jobs: discover L = 4 {out['discover_L4_s']:.1f} s", flush=True)
+    t = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "bistiff.cli", "reproduce", "--out", str(work / "reproduce")], check=True,
+                   capture_output=True)
+    out["reproduce_s"] = time.perf_counter() - t
+    print(f"  jobs: reproduce {out['reproduce_s']:.1f} s", flush=True)
+    return out
+
+
+GROUPS = ("simulator", "ocp", "scaling", "jobs")
+
+
 def main() -> None:
+    import shutil
+    import tempfile
+
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="runs/bench")
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--only", default=",".join(GROUPS), help=f"comma-separated groups of {', '.join(GROUPS)}")
     args = ap.parse_args()
-    results = {"simulator": simulator_benchmarks(args.repeats)}
-    try:
-        from benchmarks.ocp_bench import ocp_benchmarks  # noqa: PLC0415
-    except ImportError:
-        ocp_benchmarks = None
-    if ocp_benchmarks is not None:
-        results["ocp"] = ocp_benchmarks(args.repeats)
+    groups = [g for g in args.only.split(",") if g]
+    unknown = sorted(set(groups) - set(GROUPS))
+    if unknown:
+        raise SystemExit(f"--only: unknown group {', '.join(unknown)}; groups are {', '.join(GROUPS)}")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    previous = json.loads((out / "bench.json").read_text()) if (out / "bench.json").exists() else {}
+    results = {k: v for k, v in previous.items() if k in GROUPS and k not in groups}  # a partial run keeps the rest
+    work = Path(tempfile.mkdtemp(prefix="bistiff-bench-"))
+    try:
+        if "simulator" in groups:
+            results["simulator"] = simulator_benchmarks(args.repeats)
+        if "ocp" in groups:
+            try:
+                from benchmarks.ocp_bench import ocp_benchmarks  # noqa: PLC0415
+            except ImportError:
+                ocp_benchmarks = None
+            if ocp_benchmarks is not None:
+                results["ocp"] = ocp_benchmarks(args.repeats)
+        if "scaling" in groups:
+            from benchmarks.scaling import discover_scaling, scaling  # noqa: PLC0415
+
+            results["scaling"] = {**scaling(), "discover": discover_scaling(work)}
+        if "jobs" in groups:
+            results["jobs"] = job_benchmarks(work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    results["provenance"] = {"date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "groups": groups}
     (out / "bench.json").write_text(json.dumps(results, indent=2))
     head = f"{'benchmark':40s} {'median':>12s} {'repeats':>8s}"
     print(head + f" {'status':>28s} {'iter':>6s} {'v_tcp':>8s} {'x ours':>7s}")
-    for group in results.values():
+    for group in (results[g] for g in ("simulator", "ocp") if g in results):
         for name, r in group.items():
-            if "median_s" in r:
+            if isinstance(r, dict) and "median_s" in r:
                 extra = ""
                 if "status" in r:
                     ratio = f"{r['ratio_to_ours']:.1f}" if "ratio_to_ours" in r else ""
                     extra = f" {r['status']:>28s} {r['iterations']:6d} {r['v_tcp']:8.4f} {ratio:>7s}"
                 print(f"{name:40s} {r['median_s'] * 1e3:10.1f} ms {r['repeats']:8d}{extra}")
+    for kind, table in results.get("scaling", {}).items():
+        print(f"scaling in {kind}: exponent {table['exponent_seconds']:.2f} (seconds)")
+    for name, v in results.get("jobs", {}).items():
+        print(f"{name:40s} {v:10.1f}")
     print(f"wrote {out / 'bench.json'}")
 
 

@@ -1,0 +1,98 @@
+"""Growth on record (issue 15): solve() time and iterations against intervals per stage, links and stages,
+and discover's time against the number of sequences; fitted exponents (log-log least squares).
+
+Each point is one warm call (the transcription built and cached by a first call, which is not timed), so a
+point is what a sweep of many solves pays per solve. Written into bench.json under ``scaling``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import bistiff as b
+from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
+
+INTERVALS = (10, 20, 40, 80, 160)  # first stage; the second has half
+LINKS = (1, 2, 3, 4)
+STAGES = {1: ("SEA-SEA",), 2: ("SEA-DEC", "DEC-SEA"), 3: ("DEC-DEC", "SEA-DEC", "DEC-SEA"),
+          4: ("DEC-DEC", "SEA-DEC", "SEA-SEA", "DEC-SEA")}
+STAGE_INTERVALS = 12  # per stage in the stage study (discover's default grid)
+DISCOVER_LENGTHS = (1, 2, 3)
+
+
+def _timed_solve(problem: OcpProblem, method: Collocation) -> dict:
+    solve(problem, method, throw=False)  # build and cache
+    t = time.perf_counter()
+    r = solve(problem, method, throw=False)
+    wall = time.perf_counter() - t
+    return {"seconds": wall, "iterations": r.iterations, "status": r.status, "v_tcp": r.v_tcp,
+            "seconds_per_iteration": wall / max(r.iterations, 1)}
+
+
+def exponent(xs, ys) -> float:
+    """Slope of log y against log x (least squares)."""
+    return float(np.polyfit(np.log(np.asarray(xs, float)), np.log(np.asarray(ys, float)), 1)[0])
+
+
+def _chain(n: int) -> b.ChainParams:
+    """n links sharing the paper robot's 0.68 m reach and 9.6 kg (each 1/n of both), inertias about mid-link."""
+    length, mass = 0.68 / n, 9.6 / n
+    return b.ChainParams(links=tuple(b.LinkParams(mass=mass, length=length, inertia=mass * length ** 2 / 12)
+                                     for _ in range(n)))
+
+
+def _two_stage_modes(n: int) -> tuple[str, str]:
+    """The paper's pattern on n joints: every spring but the last coupled, the last braked; then the first
+    braked and the others coupled (one joint: braked, then coupled)."""
+    if n == 1:
+        return ("DEC", "SEA")
+    return ("-".join(["SEA"] * (n - 1) + ["DEC"]), "-".join(["DEC"] + ["SEA"] * (n - 1)))
+
+
+def scaling(progress=print) -> dict:
+    bsa = b.BsaSystem(b.paper_chain(), b.paper_bsa())
+    out: dict = {}
+    rows = []
+    for N in INTERVALS:
+        pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=STAGES[2])
+        rows.append({"intervals": [N, N // 2], **_timed_solve(pr, Collocation(intervals=(N, N // 2)))})
+        progress(f"  scaling: intervals {N}+{N // 2}: {rows[-1]['seconds']:.2f} s")
+    out["intervals"] = {"rows": rows,
+                        "exponent_seconds": exponent([r["intervals"][0] for r in rows], [r["seconds"] for r in rows]),
+                        "exponent_seconds_per_iteration": exponent([r["intervals"][0] for r in rows],
+                                                                   [r["seconds_per_iteration"] for r in rows])}
+    rows = []
+    for n in LINKS:
+        system = b.BsaSystem(_chain(n), b.BsaParams(stiffness=(100.0,) * n, spring_inertia=(1e-3,) * n))
+        pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=_two_stage_modes(n))
+        point = _timed_solve(pr, Collocation(intervals=(40, 20)))
+        rows.append({"links": n, "modes": list(_two_stage_modes(n)), **point})
+        progress(f"  scaling: {n} links: {rows[-1]['seconds']:.2f} s")
+    out["links"] = {"rows": rows, "exponent_seconds": exponent(LINKS, [r["seconds"] for r in rows]),
+                    "exponent_seconds_per_iteration": exponent(LINKS, [r["seconds_per_iteration"] for r in rows])}
+    rows = []
+    for k, modes in STAGES.items():
+        pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=modes)
+        rows.append({"stages": k, "modes": list(modes), **_timed_solve(pr, Collocation(intervals=STAGE_INTERVALS))})
+        progress(f"  scaling: {k} stages: {rows[-1]['seconds']:.2f} s")
+    out["stages"] = {"rows": rows, "exponent_seconds": exponent(list(STAGES), [r["seconds"] for r in rows])}
+    return out
+
+
+def discover_scaling(tmp, progress=print) -> dict:
+    """discover's wall time for L = 1, 2, 3 (4, 16, 52 sequences), 12 intervals per stage, local processes."""
+    import tomllib
+
+    from bistiff.discover import discover
+    from bistiff.experiments.config import shipped_files
+
+    data = tomllib.loads(shipped_files()["sim1"].read_text())
+    rows = []
+    for L in DISCOVER_LENGTHS:
+        t = time.perf_counter()
+        s = discover(data, tmp / f"discover-L{L}", max_length=L, intervals_per_stage=12, progress=lambda _m: None)
+        rows.append({"max_length": L, "sequences": s["n_sequences"], "seconds": time.perf_counter() - t})
+        progress(f"  scaling: discover L = {L}: {rows[-1]['seconds']:.1f} s")
+    return {"rows": rows, "exponent_seconds": exponent([r["sequences"] for r in rows], [r["seconds"] for r in rows])}
