@@ -3,8 +3,11 @@
 Copies the committed tree (``git archive HEAD``) to ``build/mutate``, adds mutmut's configuration (the
 modules and the tests below), runs ``mutmut run`` (resumable: a rerun continues where it stopped) and
 writes ``build/mutate/score.json`` and ``score.md``: per module the mutants killed, survived, timed out
-and not reached, and the score = killed / (killed + survived + timed out). ``--only GLOB`` narrows the
-modules (e.g. ``--only 'src/bistiff/hybrid/*'``); ``--survivors`` lists each surviving mutant's diff.
+and not reached, and the score = (killed + timed out) / (killed + survived + timed out), mutmut's own: a
+mutant whose tests use more than 4 times (2 x ``timeout_multiplier``) their measured CPU time has made them
+hang, a red run; the limit is CPU time, so a busy machine does not cause it. Beside it, killed alone.
+``--only GLOB`` narrows the modules (e.g. ``--only 'src/bistiff/hybrid/*'``); ``--survivors`` lists each
+surviving mutant's diff.
 
 Not part of CI: a full run takes hours on two cores. The measured scores are in docs/testing.md.
 """
@@ -42,7 +45,7 @@ def _config(only: list[str]) -> str:
             f"only_mutate = {q(only)}\n"
             f"pytest_add_cli_args_test_selection = {q(TESTS)}\n"
             'pytest_add_cli_args = ["-p", "no:xdist", "-p", "no:cacheprovider", "-q", "-x"]\n'
-            "timeout_multiplier = 5.0\n")
+            "timeout_multiplier = 2.0\n")
 
 
 def prepare(only: list[str]) -> None:
@@ -84,16 +87,20 @@ def main() -> int:
     for module, c in sorted(per.items()):
         total.update(c)
         tested = c["killed"] + c["survived"] + c["timeout"]
-        rows.append({"module": module, **c, "score": c["killed"] / tested if tested else None})
+        rows.append({"module": module, **c, "score": (c["killed"] + c["timeout"]) / tested if tested else None,
+                     "strict_score": c["killed"] / tested if tested else None})
     tested = total["killed"] + total["survived"] + total["timeout"]
-    summary = {"modules": rows, "total": dict(total), "score": total["killed"] / tested if tested else None}
+    summary = {"modules": rows, "total": dict(total),
+               "score": (total["killed"] + total["timeout"]) / tested if tested else None,
+               "strict_score": total["killed"] / tested if tested else None}
     (WORK / "score.json").write_text(json.dumps(summary, indent=2) + "\n")
-    lines = ["| module | killed | survived | timeout | no tests | not checked | score |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| module | killed | survived | timeout | no tests | not checked | score | killed only |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         s = "–" if r["score"] is None else f"{100 * r['score']:.1f} %"
+        k = "–" if r["strict_score"] is None else f"{100 * r['strict_score']:.1f} %"
         lines.append(f"| {r['module']} | {r.get('killed', 0)} | {r.get('survived', 0)} | {r.get('timeout', 0)} | "
-                     f"{r.get('no tests', 0)} | {r.get('not checked', 0)} | {s} |")
+                     f"{r.get('no tests', 0)} | {r.get('not checked', 0)} | {s} | {k} |")
     (WORK / "score.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     print(f"total: {dict(total)}; score {summary['score']}")
