@@ -45,11 +45,13 @@ from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Phase", "SmoothFriction", "FrictionPlan", "phases_of", "plan_on_friction", "commanded_rows", "EPS"]
 
-EPS = (0.1, 0.05, 0.03, 0.02, 0.01)  # rad/s: the smoothing homotopy of Coulomb's sign, coarse to fine
+# rad/s: the smoothing homotopy of Coulomb's sign, coarse to fine (ratio ~0.7: steps of 0.5 failed now and then)
+EPS = (0.1, 0.07, 0.05, 0.035, 0.025, 0.018, 0.013, 0.01)
 HOLD_RATE = 250.0  # intervals per second of a hold phase (Sim. 1's grid: 200-300)
 RAMP_INTERVALS = 10  # intervals per ramp phase (2 ms each for the paper's 20 ms ramps)
-MAX_STEPS = 8  # Ipopt calls of the homotopy, retries included
-STEP_MAX_ITER = 400  # Ipopt iterations per homotopy step (converged steps take 60-260)
+MAX_STEPS = 16  # Ipopt calls of the homotopy, retries included
+STEP_MAX_ITER = 300  # Ipopt iterations per homotopy step (converged steps take 60-260)
+STEP_TOL = 1e-6  # Ipopt tol per step: the judge, not the optimiser, decides what a plan reaches
 WARM_MU = 1e-6  # Ipopt's initial barrier parameter in the warm-started steps
 WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9}
 
@@ -295,7 +297,10 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
     from bistiff.ocp.transcription import transcription_for
     from bistiff.simulate.friction import simulate_friction
 
-    options = IpoptOptions(max_iter=STEP_MAX_ITER) if options is None else options
+    # MUMPS' own scaling on (Ipopt's default, which bistiff turns off elsewhere): the smoothed friction model is
+    # stiff and badly scaled, and without it the homotopy stalled at eps = 0.014 rad/s
+    if options is None:
+        options = IpoptOptions(max_iter=STEP_MAX_ITER, tol=STEP_TOL, extra={"mumps_scaling": 77})
     x0 = bsa.rest_state() if x0 is None else np.asarray(x0, float)
     phases, durations = phases_of(start_schedule, clutch, t_f)
     method = Collocation(degree=degree, scheme=scheme,

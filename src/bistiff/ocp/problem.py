@@ -96,10 +96,17 @@ class IpoptOptions:
             raise ValueError(f"solver.linear_solver = {self.linear_solver!r}: must be mumps or spral")
 
     def as_dict(self) -> dict:
-        """The options as CasADi's nlpsol takes them."""
+        """The options as CasADi's nlpsol takes them.
+
+        With MUMPS, its own scaling is off (``mumps_scaling = 0``; Ipopt's default 77 computes one at every
+        factorisation): on Sim. 1's free-duration step it took 80 % of the linear-solver time, and without
+        it the step converges in 9 instead of 10 iterations, 4.6x faster (docs/benchmarks.md). ``extra``
+        overrides it.
+        """
+        mumps = {"ipopt.mumps_scaling": 0} if self.linear_solver == "mumps" else {}
         return {"ipopt.max_iter": self.max_iter, "ipopt.tol": self.tol, "ipopt.max_cpu_time": self.max_cpu_time,
                 "ipopt.print_level": self.print_level, "ipopt.linear_solver": self.linear_solver,
-                "ipopt.mu_init": self.mu_init,
+                "ipopt.mu_init": self.mu_init, **mumps,
                 "ipopt.sb": "yes", "print_time": False, **{f"ipopt.{k}": v for k, v in self.extra.items()}}
 
 

@@ -43,6 +43,9 @@ INTERRUPTED = "NonIpopt_Exception_Thrown"  # what CasADi reports when a Keyboard
 SCAN_MAX_ITER = 150  # Ipopt iterations per candidate of the outer switching-time scan
 MULTISTART_POINTS = 32  # points over the durations simplex scanned for three or more stages
 MULTISTART_KEEP = 4  # best scanned candidates freed on the coarse grid (three or more stages)
+# the rollout guess is a start, not a result: integrated to 1e-6 (the simulator's default, 1e-10, took 30 %
+# of Sim. 1's solve() in the profile, docs/benchmarks.md); the optimum is Ipopt's, to its tolerance
+GUESS_RTOL, GUESS_ATOL = 1e-6, 1e-8
 
 
 def _tr(problem: OcpProblem, method: Collocation) -> Transcription:
@@ -95,7 +98,7 @@ def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float
         if isinstance(mode, RelaxedClutches):  # guess the relaxed clutches all coupled
             mode = Mode((Clutch.SEA,) * system.n)
         traj = simulate(system, x, Controls(grid, U), Schedule.of((t, mode)) if mode is not None else None,
-                        samples_per_interval=8)
+                        samples_per_interval=8, rtol=GUESS_RTOL, atol=GUESS_ATOL)
         X = np.array([np.interp(grid, traj.t, traj[n]) for n in system.state_names])
         tc = (grid[:-1, None] + (T / L.N) * tr.tau[None, :]).ravel()
         Xc = np.array([np.interp(tc, traj.t, traj[n]) for n in system.state_names])
