@@ -3,9 +3,10 @@
 Copies the committed tree (``git archive HEAD``) to ``build/mutate``, adds mutmut's configuration (the
 modules and the tests below), runs ``mutmut run`` (resumable: a rerun continues where it stopped) and
 writes ``build/mutate/score.json`` and ``score.md``: per module the mutants killed, survived, timed out
-and not reached, and the score = (killed + timed out) / (killed + survived + timed out), mutmut's own: a
-mutant whose tests use more than 4 times (2 x ``timeout_multiplier``) their measured CPU time has made them
-hang, a red run; the limit is CPU time, so a busy machine does not cause it. Beside it, killed alone.
+and not reached, and the score = killed / (killed + survived + timed out); beside it mutmut's own, which
+counts a timeout as detected (a mutant whose tests use more than 2 x ``timeout_multiplier`` x (their
+measured CPU time + ``timeout_constant``) of CPU; mutmut measures only the tests' call phase, not their
+fixtures, so a timeout is not proof of a failing test).
 ``--only GLOB`` narrows the modules (e.g. ``--only 'src/bistiff/hybrid/*'``); ``--survivors`` lists each
 surviving mutant's diff.
 
@@ -34,8 +35,10 @@ MODULES = [  # the physics-critical modules (issue 18): the model, actuators, hy
     "src/bistiff/params.py",
     "src/bistiff/experiments/config.py",
 ]
-TESTS = ["tests/physics", "tests/test_simulate.py", "tests/test_config_keys.py", "tests/test_config_fuzz.py",
-         "tests/test_sim3.py"]
+# not tests/test_sim3.py: its module fixture runs the quick Simulation 3 (~80 s with the friction plans), and
+# mutmut's time estimate counts only the tests' call phase, not their fixtures: every mutant it reached timed out
+# whether or not the tests would have failed. The friction paths it covered are in test_simulate.py's cases.
+TESTS = ["tests/physics", "tests/test_simulate.py", "tests/test_config_keys.py", "tests/test_config_fuzz.py"]
 
 
 def _config(only: list[str]) -> str:
@@ -45,7 +48,8 @@ def _config(only: list[str]) -> str:
             f"only_mutate = {q(only)}\n"
             f"pytest_add_cli_args_test_selection = {q(TESTS)}\n"
             'pytest_add_cli_args = ["-p", "no:xdist", "-p", "no:cacheprovider", "-q", "-x"]\n'
-            "timeout_multiplier = 2.0\n")
+            "timeout_multiplier = 2.0\n"
+            "timeout_constant = 20.0\n")  # s of CPU for fixtures (a Sim. 1 solve), which the estimate leaves out
 
 
 def prepare(only: list[str]) -> None:
@@ -87,18 +91,17 @@ def main() -> int:
     for module, c in sorted(per.items()):
         total.update(c)
         tested = c["killed"] + c["survived"] + c["timeout"]
-        rows.append({"module": module, **c, "score": (c["killed"] + c["timeout"]) / tested if tested else None,
-                     "strict_score": c["killed"] / tested if tested else None})
+        rows.append({"module": module, **c, "score": c["killed"] / tested if tested else None,
+                     "with_timeouts": (c["killed"] + c["timeout"]) / tested if tested else None})
     tested = total["killed"] + total["survived"] + total["timeout"]
-    summary = {"modules": rows, "total": dict(total),
-               "score": (total["killed"] + total["timeout"]) / tested if tested else None,
-               "strict_score": total["killed"] / tested if tested else None}
+    summary = {"modules": rows, "total": dict(total), "score": total["killed"] / tested if tested else None,
+               "with_timeouts": (total["killed"] + total["timeout"]) / tested if tested else None}
     (WORK / "score.json").write_text(json.dumps(summary, indent=2) + "\n")
-    lines = ["| module | killed | survived | timeout | no tests | not checked | score | killed only |",
+    lines = ["| module | killed | survived | timeout | no tests | not checked | score | with timeouts |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         s = "–" if r["score"] is None else f"{100 * r['score']:.1f} %"
-        k = "–" if r["strict_score"] is None else f"{100 * r['strict_score']:.1f} %"
+        k = "–" if r["with_timeouts"] is None else f"{100 * r['with_timeouts']:.1f} %"
         lines.append(f"| {r['module']} | {r.get('killed', 0)} | {r.get('survived', 0)} | {r.get('timeout', 0)} | "
                      f"{r.get('no tests', 0)} | {r.get('not checked', 0)} | {s} | {k} |")
     (WORK / "score.md").write_text("\n".join(lines) + "\n")
