@@ -43,8 +43,10 @@ INTERRUPTED = "NonIpopt_Exception_Thrown"  # what CasADi reports when a Keyboard
 SCAN_MAX_ITER = 150  # Ipopt iterations per candidate of the outer switching-time scan
 MULTISTART_POINTS = 32  # points over the durations simplex scanned for three or more stages
 MULTISTART_KEEP = 4  # best scanned candidates freed on the coarse grid (three or more stages)
-# the rollout guess is a start, not a result: integrated to 1e-6 (the simulator's default, 1e-10, took 30 %
-# of Sim. 1's solve() in the profile, docs/benchmarks.md); the optimum is Ipopt's, to its tolerance
+# the scan candidates' rollout guesses are starts, not results: integrated to 1e-6 (the simulator's default,
+# 1e-10, made the rollouts 30 % of Sim. 1's solve() in the profile, docs/benchmarks.md). The final start keeps
+# the default: Sim. 2's VSA at t_f = 0.2 s, whose problem has many local optima, did not converge from the
+# 1e-6 one
 GUESS_RTOL, GUESS_ATOL = 1e-6, 1e-8
 
 
@@ -81,24 +83,26 @@ def default_guess_x0(problem: OcpProblem) -> np.ndarray:
     return x0
 
 
-def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...]) -> np.ndarray:
+def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...], *,
+                  coarse: bool = False) -> np.ndarray:
     """A dynamically consistent initial guess.
 
     Simulate the guess controls stage by stage (with the jumps) and sample the states at the interval boundaries
-    and collocation points.
+    and collocation points. ``coarse``: integrate to ``GUESS_RTOL`` only (the scan's candidates).
     """
     budget.check("simulating the initial guess")
     system = problem.system
     x = default_guess_x0(problem)
     t = 0.0
     stages = []
+    tolerances = {"rtol": GUESS_RTOL, "atol": GUESS_ATOL} if coarse else {}
     for mode, L, T in zip(problem.modes, tr.layouts, durations, strict=True):
         grid = t + T * np.arange(L.N + 1) / L.N
         U = np.tile(default_guess_input(system), (L.N, 1))
         if isinstance(mode, RelaxedClutches):  # guess the relaxed clutches all coupled
             mode = Mode((Clutch.SEA,) * system.n)
         traj = simulate(system, x, Controls(grid, U), Schedule.of((t, mode)) if mode is not None else None,
-                        samples_per_interval=8, rtol=GUESS_RTOL, atol=GUESS_ATOL)
+                        samples_per_interval=8, **tolerances)
         X = np.array([np.interp(grid, traj.t, traj[n]) for n in system.state_names])
         tc = (grid[:-1, None] + (T / L.N) * tr.tau[None, :]).ravel()
         Xc = np.array([np.interp(tc, traj.t, traj[n]) for n in system.state_names])
@@ -390,7 +394,7 @@ def _scan_durations(problem: OcpProblem, method: Collocation, options: IpoptOpti
         cands += simplex_points(problem.t_f, problem.n_stages, MULTISTART_POINTS, problem.min_duration)
     runs = []
     for cand in cands:
-        r = _run(tr, scan_options, problem, rollout_guess(tr, problem, cand), durations=cand)
+        r = _run(tr, scan_options, problem, rollout_guess(tr, problem, cand, coarse=True), durations=cand)
         _record(history, "scan", r, durations=list(cand))
         if r["status"] in ACCEPTABLE:
             runs.append((r["f"], cand, r))
