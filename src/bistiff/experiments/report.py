@@ -230,6 +230,8 @@ def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Pa
         figures += [("sim3", f) for f in ("fig13_friction", "fig14_transitions", "sweep_heatmap")]
         if s3.get("plans"):
             figures.append(("sim3", "launches"))
+            figures += [("sim3", f"sweep_heatmap_{plan}_{key}") for key, row in s3["plans"].items() for plan in row
+                        if row[plan].get("sweep")]
     lines += discovery_section(out)
     lines += DEVIATIONS.splitlines() + [""]
     lines += ["## Figures", ""]

@@ -254,7 +254,7 @@ def write(res: Sim3Result, out: Path) -> Path:
                     shifted = plan == "friction_optimized"
                     save_figure(fig_sweep(r["sweep"], title=f"{plan.replace('_', ' ')} plan ({key} Nm), final TCP "
                                           "speed with friction clutches",
-                                          xlabel="command shift from the plan [ms]" if shifted else None),
+                                          xlabel="commands earlier than planned [ms]" if shifted else None),
                                 d / f"sweep_heatmap_{plan}_{key}")
         if res.launches:
             save_figure(fig_launches(res.launches), d / "launches")
