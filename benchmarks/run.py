@@ -113,9 +113,10 @@ def main() -> None:
             if ocp_benchmarks is not None:
                 results["ocp"] = ocp_benchmarks(args.repeats)
         if "scaling" in groups:
-            from benchmarks.scaling import discover_scaling, scaling  # noqa: PLC0415
+            from benchmarks.scaling import discover_scaling, figure, scaling  # noqa: PLC0415
 
             results["scaling"] = {**scaling(), "discover": discover_scaling(work)}
+            figure(results["scaling"], out / "scaling.png")
         if "jobs" in groups:
             results["jobs"] = job_benchmarks(work)
     finally:

@@ -96,3 +96,26 @@ def discover_scaling(tmp, progress=print) -> dict:
         rows.append({"max_length": L, "sequences": s["n_sequences"], "seconds": time.perf_counter() - t})
         progress(f"  scaling: discover L = {L}: {rows[-1]['seconds']:.1f} s")
     return {"rows": rows, "exponent_seconds": exponent([r["sequences"] for r in rows], [r["seconds"] for r in rows])}
+
+
+def figure(table: dict, path) -> None:
+    """Log-log growth figure of a ``scaling`` table (seconds and seconds per iteration)."""
+    from matplotlib.figure import Figure
+
+    kinds = [("intervals", "intervals in the first stage", lambda r: r["intervals"][0]),
+             ("links", "links", lambda r: r["links"]), ("stages", "stages", lambda r: r["stages"])]
+    kinds = [k for k in kinds if k[0] in table]
+    fig = Figure(figsize=(3.2 * len(kinds), 3.0), layout="constrained")
+    for ax, (kind, label, x_of) in zip(fig.subplots(1, len(kinds), squeeze=False)[0], kinds, strict=True):
+        rows = table[kind]["rows"]
+        xs = [x_of(r) for r in rows]
+        slope = table[kind]["exponent_seconds"]
+        ax.loglog(xs, [r["seconds"] for r in rows], "o-", label=f"solve() [s], slope {slope:.2f}")
+        ax.loglog(xs, [r["seconds_per_iteration"] for r in rows], "s--", label="per Ipopt iteration [s]")
+        ax.set_xticks(xs, [str(x) for x in xs])
+        ax.xaxis.set_minor_locator(__import__("matplotlib.ticker", fromlist=["NullLocator"]).NullLocator())
+        ax.set_xlabel(label)
+        ax.legend(fontsize=7)
+        ax.grid(True, which="both", alpha=0.3)
+    fig.suptitle("bistiff solve(): growth (Sim. 1 robot and objective)", fontsize=9)
+    fig.savefig(path, dpi=120)
