@@ -161,7 +161,7 @@ def test_scan_candidates_are_few_for_many_stages():
 
 
 # --- controls files ----------------------------------------------------------------------------------------
-@pytest.mark.parametrize("rows, message", [
+CONTROLS_CASES = [
     ("t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-DEC,abc,2.0\n0.1,0.2,DEC-SEA,0,0\n", "could not convert string"),
     ("t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-DEC,nan,2.0\n0.1,0.2,DEC-SEA,0,0\n", "must be finite"),
     ("t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-XXX,2.0,2.0\n0.1,0.2,DEC-SEA,0,0\n", "mode 'SEA-XXX'"),
@@ -178,7 +178,10 @@ def test_scan_candidates_are_few_for_many_stages():
     ("t_start,t_end,mode,u1,u2\n", "no control rows"),
     ("", "no column t_start"),
     (None, "c.csv: no such file"),
-])
+]
+
+
+@pytest.mark.parametrize("rows, message", CONTROLS_CASES)
 def test_controls_files(rows, message, tmp_path):
     (tmp_path / "e.toml").write_text(CONTROLS)
     if rows is not None:

@@ -38,7 +38,8 @@ MODULES = [  # the physics-critical modules (issue 18): the model, actuators, hy
 # not tests/test_sim3.py: its module fixture runs the quick Simulation 3 (~80 s with the friction plans), and
 # mutmut's time estimate counts only the tests' call phase, not their fixtures: every mutant it reached timed out
 # whether or not the tests would have failed. The friction paths it covered are in test_simulate.py's cases.
-TESTS = ["tests/physics", "tests/test_simulate.py", "tests/test_config_keys.py", "tests/test_config_fuzz.py"]
+TESTS = ["tests/physics", "tests/test_simulate.py", "tests/test_config_keys.py", "tests/test_config_fuzz.py",
+         "tests/test_config_inprocess.py"]
 
 
 def _config(only: list[str]) -> str:
