@@ -92,3 +92,29 @@ def test_bounds_and_provenance_come_from_the_parameters(kind):
 def test_rigid_rejects_a_zero_rate_bound():
     with pytest.raises(ValueError, match=r"rigid.motor_velocity_max = 0.0: must be > 0 rad/s"):
         b.RigidSystem(_chain(1), motor_velocity_max=0.0)
+
+
+def test_tcp_speed_by_hand_and_input_index():
+    """One link of length L: the TCP speed is L |dq|, from the state (BSA: dq is a state) or from the input
+    (rigid: the link rate is the input); inputs are found by name."""
+    bsa, rigid = _systems(1)["bsa"], _systems(1)["rigid"]
+    x = np.zeros(bsa.nx)
+    x[bsa.index("dq1")] = -1.5
+    assert bsa.tcp_speed(x) == pytest.approx(0.3 * 1.5, rel=1e-12)
+    assert bsa.tcp_speed(x, [0.7]) == pytest.approx(0.3 * 1.5, rel=1e-12)  # the motor rate does not move the TCP
+    assert rigid.tcp_speed(np.array([0.4]), [2.0]) == pytest.approx(0.3 * 2.0, rel=1e-12)
+    assert rigid.tcp_speed(np.array([0.4])) == 0.0  # no input given: at rest
+    assert bsa.input_index("dtheta1") == 0 and _systems(2)["vsa"].input_index("dk2") == 3
+
+
+def test_bsa_terms_signature_and_provenance_dicts():
+    """BsaSystem.terms(): x -> (Pi, bias), named; ``as_dict`` turns tuples into lists and nested parameter
+    objects (even a single link) into dicts, for summary.json."""
+    from bistiff.params import as_dict
+
+    bsa = _systems(1)["bsa"]
+    assert (bsa.terms().name_in(), bsa.terms().name_out()) == (["x"], ["Pi", "bias"])
+    d = as_dict(_chain(1))
+    assert d["links"] == [{"mass": 1.0, "length": 0.3, "inertia": 0.01, "com": None, "label": "links[0]"}]
+    assert as_dict(b.BsaParams(stiffness=(70.0,), spring_inertia=(2e-3,))) == {
+        "stiffness": [70.0], "spring_inertia": [2e-3], "motor_velocity_max": 2.0}
