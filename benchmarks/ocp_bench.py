@@ -132,7 +132,7 @@ def plain_opti(system, modes, grid, repeats: int, start: dict | None = None) -> 
         opti.subject_to(sum(Ts) == 0.2)
         speed = system.tcp(x, ca.DM.zeros(system.nu))[2]
         opti.minimize(-speed**2)
-        opti.solver("ipopt", {"expand": True, "print_time": False},
+        opti.solver("ipopt", {"expand": True, "print_time": False, "record_time": True},
                     {"max_iter": MAX_ITER, "max_cpu_time": PEER_CPU_LIMIT_S, "print_level": 0, "sb": "yes"})
         t = time.perf_counter()
         try:
@@ -201,7 +201,7 @@ def rockit_bsa(system, modes, grid, repeats: int, start: dict | None = None) -> 
         ocp.subject_to(stages[-1].tf == 0.2)
         speed = system.tcp(stages[-1].at_tf(xs[-1]), ca.DM.zeros(system.nu))[2]
         ocp.add_objective(-speed**2)
-        ocp.solver("ipopt", {"expand": True, "print_time": False,
+        ocp.solver("ipopt", {"expand": True, "print_time": False, "record_time": True,
                              "ipopt": {"max_iter": MAX_ITER, "max_cpu_time": PEER_CPU_LIMIT_S,
                                        "print_level": 0, "sb": "yes"}})
         t = time.perf_counter()
