@@ -162,7 +162,7 @@ def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionM
     """Per M_max: the capacity-aware ideal plan and the plan optimised through the frictional model from it.
 
     The capacity-aware plan (clutch torques <= M_max) is replayed on friction clutches with the experiment's
-    advance; both are issue 12's rows. With ``sweep``, the plans of the first M_max are also swept over its
+    advance; both are issue 12's rows. With ``sweep``, the plans of every M_max are also swept over its
     advances and torques (``sweep`` in their rows): the capacity-aware plan's commands ``advance`` before its
     ideal switches, as the paper's; the friction-optimised plan's shifted by ``advance - experiment advance``
     from its optimised command times (0: as planned).
@@ -200,13 +200,13 @@ def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionM
         if not launches:
             assert plan.judged is not None
             launches = {"capacity-aware plan": replay, "friction-optimised plan": plan.judged}
-            if sweep is not None:
-                progress(f"sim3: sweeping the {M:g} Nm plans over advance and M_max ...")
-                row["sweep"] = sweep_of(model, x0, cap.controls(), schedule, clutch, sweep.sweep_advance,
-                                        sweep.sweep_torque, cap.v_tcp, progress)
-                shifts = tuple(float(a - fr.advance) for a in sweep.sweep_advance)
-                plans[key]["friction_optimized"]["sweep"] = sweep_of(
-                    model, x0, plan.controls, plan.schedule, clutch, shifts, sweep.sweep_torque, cap.v_tcp, progress)
+        if sweep is not None:
+            progress(f"sim3: sweeping the {M:g} Nm plans over advance and M_max ...")
+            row["sweep"] = sweep_of(model, x0, cap.controls(), schedule, clutch, sweep.sweep_advance,
+                                    sweep.sweep_torque, cap.v_tcp, progress)
+            shifts = tuple(float(a - fr.advance) for a in sweep.sweep_advance)
+            plans[key]["friction_optimized"]["sweep"] = sweep_of(
+                model, x0, plan.controls, plan.schedule, clutch, shifts, sweep.sweep_torque, cap.v_tcp, progress)
     return plans, files, launches
 
 
