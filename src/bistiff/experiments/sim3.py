@@ -185,6 +185,7 @@ def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionM
                                    samples_per_interval=10)
         row: dict[str, Any] = {"v_tcp_planned": cap.v_tcp, "v_tcp_friction": replay.final("v_tcp"),
                "max_clutch_torque": cap.max_clutch_torque, "ipopt_status": cap.status,
+               "reported_step": cap.reported_step, "durations_optimised": cap.durations_optimised,
                "solve_seconds": cap.solve_seconds, "command_times": list(cmd.times[1:]),
                "advance_seconds": fr.advance, "torque_max": M, "t_separate": clutch.t_separate,
                "t_connect": clutch.t_connect, "engage": clutch.engage}

@@ -157,10 +157,14 @@ class SmoothFriction(System):
     def _phase_flows(self) -> dict[Phase, Flow]:
         return {}
 
+    @cached_property
+    def direction(self) -> ca.SX:
+        """Coulomb's sign made smooth, tanh(g / eps), for every clutch's slip velocity g (2n)."""
+        return ca.tanh(ca.DM(self.model.Gamma) @ self.bsa.dxi / self.eps)
+
     def zeta(self, M: ca.SX) -> ca.SX:
         """Every clutch's friction torque at the state, capacities M (2n): -M tanh(g / eps)."""
-        g = ca.DM(self.model.Gamma) @ self.bsa.dxi
-        return -M * ca.tanh(g / self.eps)
+        return -M * self.direction
 
     def _capacity(self, phase: Phase) -> ca.SX:
         a, b = ca.DM(phase.M_start), ca.DM(phase.M_end)
@@ -170,8 +174,7 @@ class SmoothFriction(System):
         phase: Phase = mode
         b = self.bsa
         M = self._capacity(phase)
-        s = ca.tanh(ca.DM(self.model.Gamma) @ b.dxi / self.eps)
-        z_dot = self.model.stick(0).f(b.x, b.u, M, s)[0]
+        z_dot = self.model.stick(0).f(b.x, b.u, M, self.direction)[0]
         rate = 1.0 / phase.ramp if phase.ramp is not None else 0.0
         xdot = ca.vertcat(z_dot[:b.nx], rate)
         tag = f"phase{phase.index}"
@@ -197,6 +200,7 @@ class FrictionPlan:
     eps: float  # the smoothing of that step
     history: list[dict] = field(default_factory=list)  # one entry per homotopy step
     judged: Trajectory | None = None  # the event-driven friction simulation of the plan
+    _system: SmoothFriction = field(default=None, repr=False)  # type: ignore[assignment]  # the last step's
 
     @property
     def v_tcp_planned(self) -> float:
@@ -226,12 +230,11 @@ class FrictionPlan:
             out.append(np.asarray(system.flow(ph).extra.map(st.Xc.shape[1])(st.Xc, U)))
         return out
 
-    _system: SmoothFriction = field(default=None, repr=False)  # type: ignore[assignment]
-
     def summary(self) -> dict:
         """Plain data for summary.json."""
         return {"v_tcp_planned": self.v_tcp_planned, "v_tcp_friction": self.v_tcp_friction,
                 "max_clutch_torque": self.max_clutch_torque, "ipopt_status": self.result.status,
+                "reported_step": self.result.reported_step,
                 "solve_seconds": sum(h["seconds"] for h in self.history), "command_times": list(self.command_times),
                 "eps": self.eps, "homotopy": self.history, "torque_max": self.clutch.torque_max,
                 "t_separate": self.clutch.t_separate, "t_connect": self.clutch.t_connect,
