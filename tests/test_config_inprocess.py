@@ -2,10 +2,13 @@
 one-line messages that the CLI prints (the CLI tests run bistiff in a subprocess, which a mutation tool's
 in-process trampoline cannot reach; these can)."""
 
+import re
+
 import pytest
 
 from bistiff.errors import BistiffError
 from bistiff.experiments.config import load
+from bistiff.experiments.experiment import ConfigError
 from tests.test_config_cli import BAD
 
 CASES = [c for c in BAD if c[2] == "check" and c[1] is not None]
@@ -68,3 +71,102 @@ def test_controls_files_round_trip_exactly(tmp_path):
     np.testing.assert_array_equal(controls.times, [0.0, 0.1 / 3, 0.15, 0.2])
     np.testing.assert_array_equal(controls.values, [[2.0, np.pi / 7], [-1e-17, 1.0], [0.0, -2.0]])
     assert [(t, m.name) for t, m in schedule.entries] == [(0.0, "SEA-DEC"), (0.15, "DEC-SEA")]
+
+
+HEAD = "t_start,t_end,mode,u1,u2\n"
+
+
+@pytest.mark.parametrize("body, message", [
+    ("0.0,0.1,SEA-DEC,1,1\n0.12,0.2,DEC-SEA,0,0\n",
+     "row 2 starts at t = 0.12 s but row 1 ends at 0.1 s; the intervals must be contiguous"),
+    ("0.0,0.1,SEA-DEC,1,1\n0.1,0.15,SEA-DEC,1,1\n0.14,0.2,DEC-SEA,0,0\n",
+     "row 3 starts at t = 0.14 s but row 2 ends at 0.15 s; the intervals must be contiguous"),
+    ("0.0,0.1,SEA-DEC,1,1\n0.1,0.1,DEC-SEA,0,0\n", "row 2 ends at t = 0.1 s, not after its start 0.1 s"),
+    ("0.0,0.1,SEA-DEC,1,1\n0.1000000000015,0.2,DEC-SEA,0,0\n", "row 2 starts at t = 0.1 s"),  # 1.5e-12 > 1e-12
+])
+def test_controls_reader_gaps_overlaps_and_empty_rows(body, message, tmp_path):
+    """Contiguity is checked at every boundary, the first included, to 1e-12 s (relative beyond 1 s)."""
+    from bistiff.simulate.inputs import load_controls_csv
+
+    (tmp_path / "c.csv").write_text(HEAD + body)
+    with pytest.raises(ValueError, match="^" + re.escape(f"{tmp_path / 'c.csv'}: {message}")):
+        load_controls_csv(tmp_path / "c.csv")
+
+
+def test_controls_reader_accepts_rounding_at_the_boundaries(tmp_path):
+    """Boundaries that differ by rounding (below 1e-12 s, or 1e-12 relative beyond 1 s) are one instant."""
+    from bistiff.simulate.inputs import load_controls_csv
+
+    (tmp_path / "c.csv").write_text(HEAD + "0.0,2.0,SEA-DEC,1,1\n2.0000000000015,2.5,SEA-DEC,0,0\n"
+                                    "2.5,2.6,SEA-DEC,0,0\n2.6000000000005,3.0,DEC-SEA,0,0\n")
+    controls, schedule = load_controls_csv(tmp_path / "c.csv")
+    assert controls.times.tolist() == [0.0, 2.0, 2.5, 2.6, 3.0]
+    assert schedule.times == (0.0, 2.6000000000005)
+
+
+def test_controls_reader_file_errors(tmp_path):
+    """UTF-16 text, a malformed CSV field, a file without input columns: each with its one-line message."""
+    from bistiff.simulate.inputs import load_controls_csv
+
+    p = tmp_path / "c.csv"
+    p.write_bytes((HEAD + "0.0,0.2,SEA-DEC,1,1\n").encode("utf-16"))
+    with pytest.raises(ValueError, match="^" + re.escape(f"{p}: is not UTF-8 text (byte 0)") + "$"):
+        load_controls_csv(p)
+    p.write_text(HEAD + "0.0,0.2,SEA-DEC,1," + "9" * 200_000 + "\n")
+    with pytest.raises(ValueError, match="^" + re.escape(f"{p}: malformed CSV (field larger than field limit")):
+        load_controls_csv(p)
+    p.write_text("t_start,t_end,mode\n0.0,0.2,SEA-DEC\n")
+    with pytest.raises(ValueError, match="^" + re.escape(f"{p}: no input columns u1, u2, ...") + "$"):
+        load_controls_csv(p)
+
+
+def test_controls_reader_orders_inputs_by_number(tmp_path):
+    """u10 comes after u9, not after u1 (a five-joint VSA has ten inputs); a single row is written and read back;
+    a UTF-8 mode name beyond ASCII is refused by the mode parser, not by the decoder."""
+    import numpy as np
+
+    from bistiff.simulate.inputs import load_controls_csv, write_controls_csv
+
+    row = {"t_start": 0.0, "t_end": 0.5} | {f"u{i}": float(i) for i in (2, 10, 1, 9, 3, 4, 5, 6, 7, 8)}
+    write_controls_csv(tmp_path / "c.csv", [row])
+    controls, schedule = load_controls_csv(tmp_path / "c.csv")
+    assert schedule is None
+    np.testing.assert_array_equal(controls.values, [[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]])
+    (tmp_path / "m.csv").write_text(HEAD + "0.0,0.2,SEA-DÉC,1,1\n", encoding="utf-8")
+    with pytest.raises(ValueError, match="mode 'SEA-DÉC'"):
+        load_controls_csv(tmp_path / "m.csv")
+
+
+@pytest.mark.parametrize("bounds, message", [
+    ("q1 = 1.0", "problem.state_bounds.q1 = 1: must be [lo, hi]"),
+    ("q1 = [1.0, 2.0, 3.0]", "problem.state_bounds.q1 = [1.0, 2.0, 3.0]: must be [lo, hi]"),
+    ('q1 = [1.0, "x"]', "problem.state_bounds.q1[1] = 'x': must be a number"),
+    ("q1 = [1.0, -1.0]", "problem.state_bounds.q1 = [1, -1]: lo must be <= hi"),
+])
+def test_state_bounds_refused(bounds, message, tmp_path):
+    from tests.test_config_cli import sub
+
+    (tmp_path / "e.toml").write_text(sub("t_f = 0.2", "t_f = 0.2\nstate_bounds = { " + bounds + " }"))
+    with pytest.raises(ConfigError) as info:
+        load(tmp_path / "e.toml")
+    assert str(info.value) == message
+
+
+def test_state_bounds_read_and_a_point_allowed(tmp_path):
+    from tests.test_config_cli import sub
+
+    bounds = "state_bounds = { q1 = [-0.5, 1.5], q2 = [0.25, 0.25] }"
+    (tmp_path / "e.toml").write_text(sub("t_f = 0.2", "t_f = 0.2\n" + bounds))
+    exp = load(tmp_path / "e.toml")
+    assert exp.state_bounds == {"q1": (-0.5, 1.5), "q2": (0.25, 0.25)}
+
+
+def test_shipped_experiments_by_name_and_grid():
+    from bistiff.experiments.config import shipped, shipped_files
+
+    names = sorted(shipped_files())
+    with pytest.raises(ConfigError) as info:
+        shipped("sim9")
+    assert str(info.value) == f"experiment 'sim9': not shipped; choose one of {', '.join(names)}"
+    assert shipped("sim1", intervals=(6, 3)).method.intervals == (6, 3)
+    assert shipped("sim1").method.intervals != (6, 3)

@@ -91,7 +91,18 @@ def test_trajectory_csv_round_trip(bsa, tmp_path):
     header = path.read_text().splitlines()[0].split(",")
     assert header[:3] == ["t", "mode", "theta1"] and "v_tcp" in header and "E_total" in header
     data = np.genfromtxt(path, delimiter=",", skip_header=1, usecols=[0, header.index("v_tcp")])
-    np.testing.assert_allclose(data[:, 1], tr["v_tcp"], rtol=1e-15)
+    np.testing.assert_array_equal(data[:, 0], tr.t)  # full precision (repr)
+    np.testing.assert_array_equal(data[:, 1], tr["v_tcp"])
+    modes = [line.split(",")[1] for line in path.read_text().splitlines()[1:]]
+    assert modes == [str(m) for m in tr.mode] and set(modes) == {"SEA-DEC", "DEC-SEA"}
+    assert [p.name for p in tmp_path.iterdir()] == ["t.csv"]  # written under a temporary name, then renamed
+
+
+def test_trajectory_csv_without_clutches(rigid, tmp_path):
+    """A system without clutches writes an empty mode column."""
+    tr = simulate(rigid, np.zeros(2), bang())
+    tr.to_csv(tmp_path / "r.csv")
+    assert {line.split(",")[1] for line in (tmp_path / "r.csv").read_text().splitlines()[1:]} == {""}
 
 
 def test_bad_schedule_rejected(bsa):
@@ -252,6 +263,24 @@ def test_work_split_against_the_sampled_power(bsa):
     assert w.quadrature_error == abs(sum(w.positive) + sum(w.negative) - w.injected) < 1e-9 * abs(w.injected)
 
 
+def test_work_summary_counts_from_the_first_sample(bsa):
+    """A trajectory whose quadratures do not start at zero (a piece of a longer run): the work is what was done
+    between its first and last samples."""
+    from dataclasses import replace
+
+    from bistiff.analysis.power import work_summary
+
+    t = np.linspace(0, 0.3, 31)
+    u = np.column_stack([2 * np.sin(20 * t[:-1]), -2 * np.cos(15 * t[:-1])])
+    tr = simulate(bsa, np.zeros(10), Controls(t, u), Schedule.of((0.0, "SEA-SEA")))
+    w = work_summary(tr, 2)
+    shifted = replace(tr, columns={k: (v + 7.0 if k.startswith("W_") else v) for k, v in tr.columns.items()})
+    s = work_summary(shifted, 2)
+    for a, c in ((w.positive, s.positive), (w.negative, s.negative)):
+        np.testing.assert_allclose(c, a, rtol=0, atol=1e-12)
+    assert s.injected == pytest.approx(w.injected, abs=1e-12)
+
+
 def test_work_summary_needs_the_quadratures(bsa):
     """Without W_pos/W_neg/W_motor (the friction simulator's trajectories) work_summary says so, instead of
     silently splitting some other power column."""
@@ -264,3 +293,51 @@ def test_work_summary_needs_the_quadratures(bsa):
     bare = replace(tr, columns={k: v for k, v in tr.columns.items() if not k.startswith("W_pos")})
     with pytest.raises(ValueError, match="no work quadratures .*W_pos1"):
         work_summary(bare, 2)
+
+
+def test_ideal_sampling_horizon_and_switch_events(bsa):
+    """The documented output: ``samples_per_interval`` (default 8) equal steps inside every control interval, both
+    ends included; ``t_end`` cuts the horizon; a switch is logged as kind "switch" with "OLD -> NEW"."""
+    t = np.linspace(0.0, 0.1, 11)
+    u = np.column_stack([np.linspace(1.0, 2.0, 10), np.linspace(-1.0, -2.0, 10)])  # a new value every interval
+    sched = Schedule.of((0.0, "SEA-DEC"), (0.05, "DEC-SEA"))
+    for s, per in ((3, 4), (None, 9)):
+        kw = {} if s is None else {"samples_per_interval": s}
+        tr = simulate(bsa, np.zeros(10), Controls(t, u), sched, **kw)
+        assert tr.t.size == 10 * per
+        for k in range(10):
+            np.testing.assert_allclose(tr.t[k * per:(k + 1) * per], np.linspace(t[k], t[k + 1], per), atol=1e-15)
+    assert [(e.kind, e.detail) for e in tr.events] == [("switch", "SEA-DEC -> DEC-SEA")]
+    cut = simulate(bsa, np.zeros(10), Controls(t, u), sched, t_end=0.0737)
+    assert cut.t[-1] == 0.0737 and cut.t.size == 7 * 9 + 4  # 7 whole intervals, then 0.37 of one: 3 steps
+    np.testing.assert_array_equal(cut.t[:63], tr.t[:63])
+    short = simulate(bsa, np.zeros(10), Controls(np.append(t[:8], 0.0737), u[:8]), sched)  # the grid ends there
+    for name in bsa.state_names:
+        np.testing.assert_allclose(cut[name][:63], tr[name][:63], rtol=0, atol=1e-12)
+        assert cut.final(name) == pytest.approx(short.final(name), abs=1e-12)
+
+
+def test_ideal_linear_hold_closed_form(rigid):
+    """Rigid joints are velocity sources: with a linear hold q(t) is the exact integral of the interpolated input,
+    a quadratic on every interval (the samples' inputs are the interpolated values)."""
+    t = np.linspace(0.0, 0.1, 6)
+    v = np.column_stack([[0.0, 1.0, -1.0, 2.0, 2.0, 0.5], [1.0, 0.0, 0.0, -3.0, 1.0, 1.0]])
+    tr = simulate(rigid, np.zeros(2), Controls(t, v, hold="linear"), samples_per_interval=4)
+    for i in range(2):
+        np.testing.assert_allclose(tr[f"dq{i + 1}"], np.interp(tr.t, t, v[:, i]), atol=1e-14)
+        k = np.clip(np.searchsorted(t, tr.t, side="right") - 1, 0, 4)
+        area = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:, i] + v[:-1, i]) * np.diff(t))])
+        tau = tr.t - t[k]
+        slope = (v[k + 1, i] - v[k, i]) / (t[k + 1] - t[k])
+        np.testing.assert_allclose(tr[f"q{i + 1}"], area[k] + v[k, i] * tau + 0.5 * slope * tau**2, atol=1e-12)
+
+
+def test_ideal_simulation_checks_the_budget(bsa):
+    """A run's wall-clock budget stops the simulator between intervals, naming the phase."""
+    import time
+
+    from bistiff.budget import BudgetExceeded, wall_budget
+
+    with wall_budget(1e-6), pytest.raises(BudgetExceeded, match="while simulating$"):
+        time.sleep(1e-3)
+        simulate(bsa, np.zeros(10), bang(), PAPER)

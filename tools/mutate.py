@@ -38,8 +38,14 @@ MODULES = [  # the physics-critical modules (issue 18): the model, actuators, hy
 # not tests/test_sim3.py: its module fixture runs the quick Simulation 3 (~80 s with the friction plans), and
 # mutmut's time estimate counts only the tests' call phase, not their fixtures: every mutant it reached timed out
 # whether or not the tests would have failed. The friction paths it covered are in test_simulate.py's cases.
-TESTS = ["tests/physics", "tests/test_simulate.py", "tests/test_config_keys.py", "tests/test_config_fuzz.py",
-         "tests/test_config_inprocess.py"]
+TESTS = ["tests/physics", "tests/test_simulate.py", "tests/test_friction_paths.py", "tests/test_config_keys.py",
+         "tests/test_config_fuzz.py", "tests/test_config_inprocess.py"]
+
+
+def set_work(path: Path) -> None:
+    """Where the copy lives (several runs, e.g. of different modules, may go on side by side)."""
+    global WORK
+    WORK = path
 
 
 def _config(only: list[str]) -> str:
@@ -82,7 +88,9 @@ def main() -> int:
     ap.add_argument("--only", action="append", help="glob of modules to mutate (default: all of MODULES)")
     ap.add_argument("--survivors", action="store_true", help="print the diff of each surviving mutant")
     ap.add_argument("--max-children", type=int, default=2)
+    ap.add_argument("--work", type=Path, default=WORK, help="the copy to mutate in (default build/mutate)")
     args = ap.parse_args()
+    set_work(args.work.resolve())
     if shutil.which("git") is None:
         sys.exit("make mutate needs git (it copies the committed tree)")
     prepare(args.only or MODULES)

@@ -40,6 +40,9 @@ BOUNDS = [
     (b.ClutchParams, {}, "t_connect", -0.001, "clutch.t_connect = -0.001: must be >= 0 s", 0.0),
     (b.ClutchParams, {}, "engage", "later", "clutch.engage = 'later': must be one of with_release, after_release",
      "after_release"),
+    (b.SeaParams, {"stiffness": (100.0,)}, "stiffness", (0.0,), "sea.stiffness[0] = 0: must be > 0 Nm/rad", None),
+    (b.SeaParams, {"stiffness": (100.0,)}, "stiffness", (1.0000005e7,),
+     "sea.stiffness[0] = 1e+07: must be <= 1e+07 Nm/rad", (1e7,)),
     (b.RigidParams, {}, "motor_velocity_max", 0.0, "rigid.motor_velocity_max = 0: must be > 0 rad/s", None),
 ]
 

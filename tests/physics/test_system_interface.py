@@ -118,3 +118,29 @@ def test_bsa_terms_signature_and_provenance_dicts():
     assert d["links"] == [{"mass": 1.0, "length": 0.3, "inertia": 0.01, "com": None, "label": "links[0]"}]
     assert as_dict(b.BsaParams(stiffness=(70.0,), spring_inertia=(2e-3,))) == {
         "stiffness": [70.0], "spring_inertia": [2e-3], "motor_velocity_max": 2.0}
+
+
+@pytest.mark.parametrize("kind", ["vsa", "sea", "rigid"])
+def test_systems_without_clutches_have_empty_column_multipliers_and_no_spring_inertia(kind):
+    """Without clutches the jump's Lam and the flow's lam are empty columns (0 x 1, like a BSA mode without
+    constraints), and nothing carries spring-side kinetic energy (only the BSA has a spring inertia J_s)."""
+    s = _systems(2)[kind]
+    fl = s.flow(None)
+    assert fl.g.size_out("Lam") == (0, 1) and fl.extra.size_out("lam") == (0, 1)
+    rng = np.random.default_rng(3)
+    k = s.energy_names.index("spring_kinetic")
+    for _ in range(5):
+        x, u = rng.normal(size=s.nx), rng.normal(size=s.nu)
+        if kind == "vsa":
+            x[2:4] = [20.0, 50.0]
+        assert float(s.energy(x, u)[k]) == 0.0
+
+
+def test_rigid_rate_bound_default_and_below_one():
+    assert b.RigidSystem(_chain(1)).input_bounds()[1].tolist() == [2.0]  # the paper's motors' 2 rad/s
+    assert b.RigidSystem(_chain(1), motor_velocity_max=0.5).input_bounds()[1].tolist() == [0.5]
+
+
+def test_sea_needs_one_stiffness_per_joint():
+    with pytest.raises(ValueError, match=r"^sea.stiffness has 1 entries: must have one per joint \(2\)$"):
+        b.SeaSystem(_chain(2), b.SeaParams(stiffness=(70.0,)))

@@ -3,7 +3,8 @@
 Discrete state: the stick set S (bitmask), a slip direction s_j = +-1 per slipping clutch and an "armed"
 flag per slipping clutch. Transitions (all located by root finding on the dense output, to ~1e-12 s):
 
-- stick -> slip when the holding torque a sticking clutch needs exceeds its capacity: |zeta_j| > M_j(t);
+- stick -> slip when the holding torque a sticking clutch needs exceeds its capacity: |zeta_j| > M_j(t)
+  (+ ``torque_tol``, 1e-9 Nm, the same margin as the settling below: a clutch exactly at capacity holds);
   the clutch then slips in the direction s_j = -sign(zeta_j) its insufficient torque lets it go.
 - slip -> stick when g_j crosses zero and the joint solve (eq. 12, all sticking clutches together) says
   it can hold; otherwise the slip reverses. The velocities are then projected so that g_j = 0 exactly
@@ -193,11 +194,11 @@ class _StickSlip:
     def guards(self, ev: _Evaluator, seg: _Segment, s) -> tuple[list, list]:
         """Terminal event functions of the current discrete state, with what each one means."""
         guards, tags = [], []
-        v_tol = self.v_tol
+        v_tol, tol = self.v_tol, self.torque_tol
         for j in range(self.n2):
-            if self.sticks(j):  # the holding torque reaches the capacity, either way
-                guards += [_guard(lambda tt, z, j=j: ev.zeta(tt, z)[j] - ev.cap(tt)[j], +1),
-                           _guard(lambda tt, z, j=j: -ev.zeta(tt, z)[j] - ev.cap(tt)[j], +1)]
+            if self.sticks(j):  # the holding torque exceeds the capacity (by settle's tolerance), either way
+                guards += [_guard(lambda tt, z, j=j: ev.zeta(tt, z)[j] - ev.cap(tt)[j] - tol, +1),
+                           _guard(lambda tt, z, j=j: -ev.zeta(tt, z)[j] - ev.cap(tt)[j] - tol, +1)]
                 tags += [("slip", j), ("slip", j)]
             elif seg.open_[j]:
                 continue
@@ -278,8 +279,10 @@ class _StickSlip:
             elif kind == "slip":
                 self.release(t_stop, j, ev.zeta(t_stop, z_end)[j], f"{self.model.names[j]} slips")
                 self.settle(t_stop, x, uu, Mc)
-            else:
+            elif kind == "cross":
                 x = self.try_stick(t_stop, x, uu, Mc, j)
+            else:
+                raise AssertionError(f"unknown guard {kind!r}")  # an internal bug, not bad input
         return x, W, t_stop, h_last
 
 
