@@ -341,3 +341,80 @@ def test_ideal_simulation_checks_the_budget(bsa):
     with wall_budget(1e-6), pytest.raises(BudgetExceeded, match="while simulating$"):
         time.sleep(1e-3)
         simulate(bsa, np.zeros(10), bang(), PAPER)
+
+
+def test_ideal_simulator_refuses_bad_calls_with_their_messages(bsa, rigid):
+    """Each refusal names its problem in one line (the Python API's, not only the CLI's)."""
+    sched = Schedule.of((0.0, "SEA-DEC"))
+    cases = [
+        (lambda: simulate(bsa, np.zeros(10), bang(), sched, t_end=0.0),
+         "t_end = 0.0: must be > the first control time 0.0"),
+        (lambda: simulate(bsa, np.zeros(10), Controls.constant([1.0], 0.2), sched),
+         "controls have 1 inputs: the bsa system takes 2"),
+        (lambda: simulate(bsa, np.zeros(10), bang()), "the bsa system needs a switching schedule"),
+        (lambda: simulate(bsa, np.zeros(10), bang(), Schedule.of((0.01, "SEA-DEC"))),
+         "schedule starts at 0.01: must start at the first control time 0.0"),
+        (lambda: simulate(bsa, np.zeros(10), bang(), Schedule.of((0.0, "SEA-DEC"), (0.25, "DEC-SEA"))),
+         "switching time 0.25 lies outside [0.0, 0.2]"),
+        (lambda: simulate(rigid, np.zeros(2), bang(), Schedule.of((0.0, "SEA-DEC"), (0.1, "DEC-SEA"))),
+         "the rigid system has no clutches to switch"),
+        (lambda: simulate(bsa, np.zeros(9), bang(), sched), "x0 has 9 entries: the bsa system has 10 states"),
+        (lambda: simulate(bsa, np.full(10, np.nan), bang(), sched), "x0 must be finite"),
+        (lambda: Schedule(()), "schedule: needs at least the initial mode"),
+        (lambda: Schedule.of((0.0, "SEA-DEC"), (0.1, "DEC-SEA"), (0.1, "SEA-SEA")),
+         "schedule: switching times [0.0, 0.1, 0.1] must be strictly increasing"),
+        (lambda: Schedule.of((0.0, "SEA-DEC"), (0.1, "SEA-DEC")),
+         "schedule: mode SEA-DEC at t = 0.1 repeats the mode before it"),
+    ]
+    for call, message in cases:
+        with pytest.raises(ValueError) as info:
+            call()
+        assert str(info.value) == message
+
+
+def test_schedules_keep_their_modes_and_the_meta_its_tolerances(bsa):
+    """Mode objects pass through Schedule.of unchanged (equal to their parsed names); a run records its
+    tolerances."""
+    m = Mode.parse("SEA-DEC")
+    sched = Schedule.of((0.0, m), (0.1, "DEC-SEA"))
+    assert sched.entries[0][1] is m and sched.modes == (m, Mode.parse("DEC-SEA")) and sched.times == (0.0, 0.1)
+    tr = simulate(bsa, np.zeros(10), bang(), sched, rtol=1e-9, atol=1e-10)
+    assert tr.meta == {"system": "bsa", "rtol": 1e-9, "atol": 1e-10}
+
+
+def test_a_short_piece_gets_its_two_ends(bsa):
+    """A switch just after a grid time leaves a piece shorter than one sample step: it is sampled at its two ends,
+    the rest of that interval in proportion (ceil(8 x fraction) steps)."""
+    t = np.linspace(0.0, 0.1, 11)
+    u = np.column_stack([np.linspace(1.0, 2.0, 10), np.linspace(-1.0, -2.0, 10)])
+    tr = simulate(bsa, np.zeros(10), Controls(t, u), Schedule.of((0.0, "SEA-DEC"), (0.0505, "DEC-SEA")))
+    assert tr.t.size == 9 * 9 + 2 + 9  # nine whole intervals, then [0.05, 0.0505] and [0.0505, 0.06] (8 steps)
+    k = np.flatnonzero(tr.t == 0.0505)
+    assert k.size == 2 and tr.t[k[0] - 1] == 0.05
+
+
+@pytest.mark.parametrize("which", ["ideal", "friction"])
+def test_integrator_failures_are_reported(bsa, friction, monkeypatch, which):
+    """When the integrator gives up, the error names the time (and, ideal, the mode and interval) and scipy's
+    message."""
+    import importlib
+    from types import SimpleNamespace
+
+    from bistiff.errors import IntegrationError
+
+    mod = importlib.import_module(f"bistiff.simulate.{which}")
+
+    def failing(*args, **kwargs):
+        return SimpleNamespace(success=False, status=-1, message="Required step size is less than spacing",
+                               t=np.array([0.0]), y=np.zeros((1, 1)))
+
+    monkeypatch.setattr(mod, "solve_ivp", failing)
+    if which == "ideal":
+        with pytest.raises(IntegrationError) as info:
+            simulate(bsa, np.zeros(10), bang(), PAPER)
+        assert str(info.value) == ("integration failed in mode SEA-DEC on [0, 0.157] s: Required step size is less "
+                                   "than spacing")
+    else:
+        with pytest.raises(IntegrationError) as info:
+            simulate_friction(friction, np.zeros(10), bang(), ClutchCommands.from_schedule(PAPER, b.ClutchParams()))
+        assert str(info.value) == "integration failed at t = 0 s: Required step size is less than spacing"

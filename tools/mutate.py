@@ -7,8 +7,10 @@ and not reached, and the score = killed / (killed + survived + timed out); besid
 counts a timeout as detected (a mutant whose tests use more than 2 x ``timeout_multiplier`` x (their
 measured CPU time + ``timeout_constant``) of CPU; mutmut measures only the tests' call phase, not their
 fixtures, so a timeout is not proof of a failing test).
-``--only GLOB`` narrows the modules (e.g. ``--only 'src/bistiff/hybrid/*'``); ``--survivors`` lists each
-surviving mutant's diff.
+``--only GLOB`` narrows the modules (e.g. ``--only 'src/bistiff/hybrid/*'``); ``--work DIR`` runs in another copy;
+``--report`` only reports. ``survivors.md`` lists each surviving mutant's diff with its class: one of the
+equivalence classes below (argued there and in docs/testing.md), or "open" (a test must kill it); the score
+is given with and without the equivalent ones.
 
 Not part of CI: a full run takes hours on two cores. The measured scores are in docs/testing.md.
 """
@@ -83,46 +85,151 @@ def results() -> dict[str, Counter]:
     return per
 
 
+# Survivors argued equivalent: they change no value any caller can see. Each class is a pattern on the mutated line
+# (and optionally on the mutant's name), with the argument; docs/testing.md repeats them. A survivor that matches
+# none is open: a test must kill it.
+EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, regex on the mutated line, argument)
+    ("casadi-name", "*", r"(sx_function|ca\.Function|\.sym)\(",
+     "a name of a CasADi symbol, function, input or output changed: names enter no value, and a caller that looks "
+     "an output up by name (FastFunction.out, f(x=...)[name]) fails at once when the name changes"),
+    ("empty-column", "*", r"\.zeros\(\d+, \)",
+     "SX.zeros(n, ) for SX.zeros(n, 1): CasADi's default second dimension is 1"),
+    ("zip-strict", "*", r"zip\(.*strict=(None|False)|zip\([^)]*\], \)",
+     "zip over sequences of equal length by construction: strict= only asserts it"),
+    ("first-step", "bistiff.simulate.*", r"first_step|h_last",
+     "the integrator's first-step guess and its carry-over between intervals: DOP853 adapts the step to rtol/atol "
+     "from any first guess; only the number of rejected steps changes"),
+    ("first-step", "bistiff.simulate.ideal.x_simulate__*", r"if sol\.t\.size >=? [23]:",
+     "the condition of the first-step carry-over (h_last) above"),
+    ("first-step", "bistiff.simulate.friction.*piece__*", r"if sol\.t\.size >=? [34]:",
+     "the condition of the first-step carry-over (h_last) above"),
+    ("integration-method", "bistiff.simulate.*", r"solve_ivp\((?!.*method=)",
+     "DOP853 dropped for scipy's default RK45 at the same rtol/atol: the same solution within those tolerances "
+     "(the simulators' tests compare to closed forms at 1e-9 to 1e-12 and still pass), only slower"),
+    ("event-direction", "bistiff.simulate.friction.*guards__*", r"_guard\(.*, [+-]2\)",
+     "an event direction of +-2 for +-1: scipy uses only its sign"),
+    ("guard-tolerance-sign", "bistiff.simulate.friction.*guards__*", r"ev\.cap\(tt\)\[j\] \+ tol",
+     "the release threshold of a sticking clutch moves from M + 1e-9 Nm to M - 1e-9 Nm: the release moves by "
+     "2e-9 Nm / (d|zeta|/dt), below the event location's tolerance"),
+    ("touch-search", "bistiff.simulate.friction.*missed_touch__*", r"linspace\(|v\[1:-1\] <?=? ?v|"
+     r"method=(None|\"BOUNDED\")|minimize_scalar\(f, bounds=\(tt\[k - 1\], tt\[k \+ 1\]\), options",
+     "how the local-minimum search of missed_touch samples the dense output (samples per step, plateaus, extra "
+     "candidates) or scipy's bounded minimiser's name (chosen anyway when bounds are given, case-insensitive): "
+     "any search that brackets a touch finds the same zero, located by brentq; extra candidates only cost time"),
+    ("dtype", "bistiff.simulate.*", r"np\.asarray\((x0|value), (None)?\)|np\.zeros\(self\.n2, (None)?\)",
+     "the dtype dropped where the values are made float at once (Controls, the first CasADi call) or only used "
+     "as truth values (the armed flags)"),
+    ("bsa-u-free", "bistiff.simulate.*", r"(total_energy|self\._energy|F)\(x, (None\b|\))|settle\([^,]+, x, None|"
+     r"try_stick\([^,]+, x, None",
+     "the BSA's energy and its clutch torques do not depend on the motor velocity u (it enters only dtheta/dt = u; "
+     "the ideal simulator evaluates energies at switches, which only the BSA has): "
+     "tests/physics/test_friction_model.py::test_energy_and_clutch_torques_do_not_depend_on_u proves it "
+     "symbolically"),
+]
+
+
+ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
+    "bistiff.simulate.ideal.x_simulate__mutmut_30": "t0 is in the set of breaks already",
+    "bistiff.simulate.ideal.x_simulate__mutmut_31": "t_end is in the set of breaks already",
+    "bistiff.simulate.ideal.x_simulate__mutmut_33": "a switch at t_end adds t_end, in the set already",
+    "bistiff.simulate.friction.xǁ_StickSlipǁrelease__mutmut_10":
+        "zeta_j is never 0 at a release (it needs |zeta_j| > M_j + torque_tol > 0), so the fallback is never taken",
+    "bistiff.simulate.friction.xǁ_StickSlipǁrelease__mutmut_11": "None is falsy like False (the armed flag)",
+}
+
+
+def classify(name: str, diff: str) -> str | None:
+    """The equivalence class of a survivor from its diff, or None (open)."""
+    import fnmatch
+
+    added = [ln[1:] for ln in diff.splitlines() if ln.startswith("+") and not ln.startswith("+++")]
+    removed = [ln[1:] for ln in diff.splitlines() if ln.startswith("-") and not ln.startswith("---")]
+    if name in ARGUED:
+        return "argued"
+    for cls, glob, regex, _ in EQUIVALENT:
+        if cls == "casadi-name" and not _only_strings_changed(removed, added):
+            continue
+        if fnmatch.fnmatch(name, glob) and any(re.search(regex, ln) for ln in added):
+            return cls
+    return None
+
+
+def _only_strings_changed(removed: list[str], added: list[str]) -> bool:
+    """Whether the mutation changed nothing but the contents of string literals."""
+    blank = lambda lines: [re.sub(r'"[^"]*"', '""', ln) for ln in lines]  # noqa: E731
+    return bool(added) and blank(removed) == blank(added) and removed != added
+
+
+def survivors() -> dict[str, str]:
+    """Each surviving mutant's diff (cached under WORK/survivors: ``mutmut show`` takes a second each)."""
+    out = subprocess.run([sys.executable, "-m", "mutmut", "results"], cwd=WORK, capture_output=True, text=True).stdout
+    cache = WORK / "survivors"
+    cache.mkdir(exist_ok=True)
+    diffs = {}
+    for line in out.splitlines():
+        if line.strip().endswith(": survived"):
+            name = line.split(": survived")[0].strip()
+            f = cache / (name + ".diff")
+            if not f.exists():
+                f.write_text(subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=WORK,
+                                            capture_output=True, text=True).stdout)
+            diffs[name] = f.read_text()
+    return diffs
+
+
+def report() -> dict:
+    """score.json, score.md and survivors.md in WORK from mutmut's results."""
+    per = results()
+    diffs = survivors()
+    classes = {name: classify(name, d) for name, d in diffs.items()}
+    rows, total = [], Counter()
+    for module, c in sorted(per.items()):
+        c = Counter(c)
+        c["equivalent"] = sum(1 for nm, k in classes.items() if k and nm.startswith(module + "."))
+        total.update(c)
+        rows.append({"module": module, **c, **_scores(c)})
+    summary = {"modules": rows, "total": dict(total), **_scores(total),
+               "equivalent_classes": {cls: why for cls, _, _, why in EQUIVALENT}, "argued": ARGUED}
+    (WORK / "score.json").write_text(json.dumps(summary, indent=2) + "\n")
+    lines = ["| module | killed | survived | of them equivalent | timeout | no tests | not checked | score | "
+             "score without the equivalent |", "|---|---|---|---|---|---|---|---|---|"]
+    pct = lambda v: "–" if v is None else f"{100 * v:.1f} %"  # noqa: E731
+    for r in [*rows, {"module": "all", **total, **_scores(total)}]:
+        lines.append(f"| {r['module']} | {r.get('killed', 0)} | {r.get('survived', 0)} | {r.get('equivalent', 0)} | "
+                     f"{r.get('timeout', 0)} | {r.get('no tests', 0)} | {r.get('not checked', 0)} | "
+                     f"{pct(r['score'])} | {pct(r['score_without_equivalent'])} |")
+    (WORK / "score.md").write_text("\n".join(lines) + "\n")
+    surv = ["# Surviving mutants", ""]
+    for name in sorted(diffs):
+        body = [ln for ln in diffs[name].splitlines() if ln[:1] in "+-" and ln[:3] not in ("+++", "---")]
+        surv += [f"## {name}: {classes[name] or 'open'}", "", "```diff", *body, "```", ""]
+    (WORK / "survivors.md").write_text("\n".join(surv))
+    print("\n".join(lines))
+    return summary
+
+
+def _scores(c: Counter) -> dict:
+    tested = c["killed"] + c["survived"] + c["timeout"]
+    real = tested - c["equivalent"]
+    return {"score": c["killed"] / tested if tested else None,
+            "score_without_equivalent": c["killed"] / real if real else None}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", action="append", help="glob of modules to mutate (default: all of MODULES)")
-    ap.add_argument("--survivors", action="store_true", help="print the diff of each surviving mutant")
     ap.add_argument("--max-children", type=int, default=2)
     ap.add_argument("--work", type=Path, default=WORK, help="the copy to mutate in (default build/mutate)")
+    ap.add_argument("--report", action="store_true", help="only write the report of the run in --work")
     args = ap.parse_args()
     set_work(args.work.resolve())
     if shutil.which("git") is None:
         sys.exit("make mutate needs git (it copies the committed tree)")
-    prepare(args.only or MODULES)
-    subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children)], cwd=WORK)
-    per = results()
-    rows, total = [], Counter()
-    for module, c in sorted(per.items()):
-        total.update(c)
-        tested = c["killed"] + c["survived"] + c["timeout"]
-        rows.append({"module": module, **c, "score": c["killed"] / tested if tested else None,
-                     "with_timeouts": (c["killed"] + c["timeout"]) / tested if tested else None})
-    tested = total["killed"] + total["survived"] + total["timeout"]
-    summary = {"modules": rows, "total": dict(total), "score": total["killed"] / tested if tested else None,
-               "with_timeouts": (total["killed"] + total["timeout"]) / tested if tested else None}
-    (WORK / "score.json").write_text(json.dumps(summary, indent=2) + "\n")
-    lines = ["| module | killed | survived | timeout | no tests | not checked | score | with timeouts |",
-             "|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        s = "–" if r["score"] is None else f"{100 * r['score']:.1f} %"
-        k = "–" if r["with_timeouts"] is None else f"{100 * r['with_timeouts']:.1f} %"
-        lines.append(f"| {r['module']} | {r.get('killed', 0)} | {r.get('survived', 0)} | {r.get('timeout', 0)} | "
-                     f"{r.get('no tests', 0)} | {r.get('not checked', 0)} | {s} | {k} |")
-    (WORK / "score.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-    print(f"total: {dict(total)}; score {summary['score']}")
-    if args.survivors:
-        out = subprocess.run([sys.executable, "-m", "mutmut", "results"], cwd=WORK, capture_output=True, text=True)
-        for line in out.stdout.splitlines():
-            if line.strip().endswith("survived"):
-                name = line.split(":")[0].strip()
-                print(subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=WORK, capture_output=True,
-                                     text=True).stdout)
+    if not args.report:
+        prepare(args.only or MODULES)
+        subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children)], cwd=WORK)
+    report()
+    print(f"survivors with their diffs and classes: {WORK / 'survivors.md'}")
     return 0
 
 

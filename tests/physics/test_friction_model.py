@@ -102,3 +102,25 @@ def test_clutch_names_beyond_the_alphabet():
     assert len(names) == 28 and len(set(names)) == 28
     assert names[:4] == ("A", "B", "C", "D") and names[25] == "Z"
     assert names[26:] == ("K26", "K27")
+
+
+def test_energy_and_clutch_torques_do_not_depend_on_u():
+    """The motor velocity u enters the BSA only as dtheta/dt = u: its energy, every clutch torque zeta and every
+    slip velocity g are structurally independent of u (no entry of their Jacobians in u), in every stick set of
+    a two- and a three-joint BSA, and the motor power is linear in u. (The friction simulator passes u where a
+    function's signature asks for it; this is why any value there gives the same torques and energies.)"""
+    import casadi as ca
+
+    for n in (2, 3):
+        chain = b.ChainParams(links=tuple(b.LinkParams(mass=1.0 + i, length=0.3, inertia=0.01) for i in range(n)))
+        bsa = b.BsaSystem(chain, b.BsaParams(stiffness=(80.0,) * n, spring_inertia=(1e-3,) * n))
+        assert bsa.energy.sparsity_jac("u", "E").nnz() == 0
+        model = FrictionModel(bsa)
+        for mask in range(1 << (2 * n)):
+            if any((mask >> (2 * i)) & 3 == 3 for i in range(n)):
+                continue  # both clutches of one joint: a redundant pair (see cases())
+            f = model.stick(mask).f
+            assert f.sparsity_jac("u", "zeta").nnz() == 0 and f.sparsity_jac("u", "g").nnz() == 0, mask
+        x, u = bsa.x, bsa.u
+        p_motor = ca.sum1(bsa.motor_power(x, u))
+        assert ca.depends_on(p_motor, u) and not ca.depends_on(ca.jacobian(p_motor, u), u)
