@@ -291,7 +291,7 @@ def test_work_summary_needs_the_quadratures(bsa):
     t = np.linspace(0, 0.1, 11)
     tr = simulate(bsa, np.zeros(10), Controls(t, np.full((10, 2), 1.0)), Schedule.of((0.0, "SEA-SEA")))
     bare = replace(tr, columns={k: v for k, v in tr.columns.items() if not k.startswith("W_pos")})
-    with pytest.raises(ValueError, match="no work quadratures .*W_pos1"):
+    with pytest.raises(ValueError, match=r"no work quadratures \(W_pos1, W_pos2\)$"):
         work_summary(bare, 2)
 
 

@@ -92,6 +92,12 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
     ("casadi-name", "*", r"(sx_function|ca\.Function|\.sym)\(",
      "a name of a CasADi symbol, function, input or output changed: names enter no value, and a caller that looks "
      "an output up by name (FastFunction.out, f(x=...)[name]) fails at once when the name changes"),
+    ("temp-name", "*", r"with_name\(path\.name \+ \"",
+     "the name of the temporary file a result is written to before the rename: any name gives the same file"),
+    ("posix-newline", "*", r"\.open\(\"w\", (newline=None)?\)|\.open\((newline=None, )?encoding=\"utf-8\"\)",
+     "newline translation on or off: on POSIX (the supported platform) writing translates nothing, and the csv "
+     "reader takes \\r\\n and \\n alike (no field of ours holds a line break)"),
+    ("encoding-name", "*", r"encoding=\"UTF-8\"", "UTF-8 for utf-8: the same codec"),
     ("empty-column", "*", r"\.zeros\(\d+, \)",
      "SX.zeros(n, ) for SX.zeros(n, 1): CasADi's default second dimension is 1"),
     ("zip-strict", "*", r"zip\(.*strict=(None|False)|zip\([^)]*\], \)",
@@ -135,6 +141,12 @@ ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
     "bistiff.simulate.friction.xǁ_StickSlipǁrelease__mutmut_10":
         "zeta_j is never 0 at a release (it needs |zeta_j| > M_j + torque_tol > 0), so the fallback is never taken",
     "bistiff.simulate.friction.xǁ_StickSlipǁrelease__mutmut_11": "None is falsy like False (the armed flag)",
+    "bistiff.params.xǁVsaParamsǁ__post_init____mutmut_5": "strict=None for strict=False: both falsy",
+    "bistiff.analysis.power.x_split_work__mutmut_22": "a zero-length sample interval adds zero area either way",
+    "bistiff.analysis.power.x_split_work__mutmut_38":
+        "pa + pb = 0 with pa pb >= 0 means pa = pb = 0: a zero area, added to either sum",
+    "bistiff.hybrid.friction.xǁFrictionModelǁ_build__mutmut_59":
+        "with every clutch sticking (D empty) the dot product over no slipping clutch is 0 as well",
 }
 
 
@@ -146,10 +158,14 @@ def classify(name: str, diff: str) -> str | None:
     removed = [ln[1:] for ln in diff.splitlines() if ln.startswith("-") and not ln.startswith("---")]
     if name in ARGUED:
         return "argued"
+    hunk = [ln[1:] for ln in diff.splitlines() if ln[:1] in " +" and ln[:3] != "+++"]  # context and the mutant
     for cls, glob, regex, _ in EQUIVALENT:
-        if cls == "casadi-name" and not _only_strings_changed(removed, added):
+        if not fnmatch.fnmatch(name, glob):
             continue
-        if fnmatch.fnmatch(name, glob) and any(re.search(regex, ln) for ln in added):
+        if cls == "casadi-name":  # only a string changed, in a call that builds a CasADi symbol or function
+            if _only_strings_changed(removed, added) and any(re.search(regex, ln) for ln in hunk):
+                return cls
+        elif any(re.search(regex, ln) for ln in added):
             return cls
     return None
 

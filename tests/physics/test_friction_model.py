@@ -124,3 +124,9 @@ def test_energy_and_clutch_torques_do_not_depend_on_u():
         x, u = bsa.x, bsa.u
         p_motor = ca.sum1(bsa.motor_power(x, u))
         assert ca.depends_on(p_motor, u) and not ca.depends_on(ca.jacobian(p_motor, u), u)
+
+
+def test_stick_functions_know_their_stick_set():
+    model = FrictionModel(b.BsaSystem(b.paper_chain(), b.paper_bsa()))
+    assert [model.stick(m).mask for m in (0, 5, 9)] == [0, 5, 9]
+    assert model.stick(5) is model.stick(5)  # made once
