@@ -52,7 +52,8 @@ def coulomb_holds(tr):
         assert np.all(np.abs(zeta[stick]) <= M[stick] + 1e-9), c
         slip = ~stick & (M > 0)
         np.testing.assert_allclose(np.abs(zeta[slip]), M[slip], rtol=1e-12, atol=1e-12)
-        assert np.all(zeta[slip] * g[slip] <= 1e-9 * M[slip] + 1e-12), c
+        # against the slip (eq. 13), but inside the hysteresis band |g| <= v_tol of a slip that starts at g = 0
+        assert np.all(zeta[slip] * g[slip] <= tr.meta["v_tol"] * M[slip] * (1 + 1e-9) + 1e-12), c
     bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] + tr["W_friction"] - tr["E_projections"]
     assert np.abs(bal).max() <= 1e-8  # J; achieved 2.5e-9 (16 events in the damped swing), most cases ~1e-10
 
@@ -278,4 +279,22 @@ def test_engaging_with_a_small_mismatch_is_an_inelastic_impact(joint):
     assert (tr["dpsi1"][pre], tr["dq1"][pre]) == (0.0, pytest.approx(dq, rel=1e-12))
     assert tr["dq1"][post] == pytest.approx(J * dq / (JS + J), rel=1e-12)
     assert tr["dpsi1"][post] == pytest.approx(tr["dq1"][post], abs=1e-18)
+    coulomb_holds(tr)
+
+
+def test_a_release_that_turns_back_inside_the_band(joint):
+    """The motor winds the spring (2 rad/s) until the brake's 30 Nm no longer hold it (theta = 0.3 rad at 0.15 s)
+    and turns back 0.1 ms later: psi slips a little, stops and comes back before its slip velocity ever leaves
+    the 1e-3 rad/s band, so the slip is caught by the band's lower edge (the unarmed guard) and the brake sticks
+    there; the projection from -v_tol to rest dissipates 1/2 J_s v_tol^2."""
+    v_tol = 1e-3
+    t = np.array([0.0, 0.1501, 0.2])
+    tr = simulate_friction(joint, x0(), Controls(t, np.array([[2.0], [-2.0]])), brake_only(30.0), v_tol=v_tol)
+    assert [(e.kind, e.detail) for e in tr.events] == [("slip", "A slips"), ("stick", "A sticks")]
+    assert tr.events[0].t == pytest.approx(0.15, abs=1e-9)
+    assert 0.1501 < tr.events[1].t < 0.151
+    k = np.flatnonzero(tr.t == tr.events[1].t)[0]
+    assert tr["g_A"][k] == pytest.approx(-v_tol, rel=1e-9)  # caught at the band's edge
+    assert 0 < tr["g_A"].max() < v_tol  # never armed
+    assert tr.events[1].energy_jump == pytest.approx(-0.5 * JS * v_tol**2, rel=1e-6)
     coulomb_holds(tr)

@@ -308,6 +308,9 @@ def test_ideal_sampling_horizon_and_switch_events(bsa):
         for k in range(10):
             np.testing.assert_allclose(tr.t[k * per:(k + 1) * per], np.linspace(t[k], t[k + 1], per), atol=1e-15)
     assert [(e.kind, e.detail) for e in tr.events] == [("switch", "SEA-DEC -> DEC-SEA")]
+    # one segment per mode: the intervals' pieces with the same mode merged
+    assert [(sg.t_start, sg.t_end, str(sg.mode)) for sg in tr.segments] == [(0.0, 0.05, "SEA-DEC"),
+                                                                          (0.05, 0.1, "DEC-SEA")]
     cut = simulate(bsa, np.zeros(10), Controls(t, u), sched, t_end=0.0737)
     assert cut.t[-1] == 0.0737 and cut.t.size == 7 * 9 + 4  # 7 whole intervals, then 0.37 of one: 3 steps
     np.testing.assert_array_equal(cut.t[:63], tr.t[:63])
@@ -418,3 +421,23 @@ def test_integrator_failures_are_reported(bsa, friction, monkeypatch, which):
         with pytest.raises(IntegrationError) as info:
             simulate_friction(friction, np.zeros(10), bang(), ClutchCommands.from_schedule(PAPER, b.ClutchParams()))
         assert str(info.value) == "integration failed at t = 0 s: Required step size is less than spacing"
+
+
+def test_impact_losses_add_up_over_switches(bsa, rigid):
+    """Two switches, two inelastic impacts: E_impacts is their running sum and the books balance; a switch at
+    t_end is accepted and changes nothing (no interval follows it); a system without clutches takes a
+    schedule of its initial entry alone."""
+    sched = Schedule.of((0.0, "SEA-DEC"), (0.08, "DEC-SEA"), (0.15, "SEA-SEA"))
+    tr = simulate(bsa, np.zeros(10), bang(), sched)
+    jumps = [e.energy_jump for e in tr.events]
+    assert len(jumps) == 2 and all(j < -1e-5 for j in jumps)  # J: -7.7e-3 and -5.7e-5
+    assert tr.final("E_impacts") == pytest.approx(sum(jumps), rel=1e-12)
+    assert tr["E_impacts"][tr.t < 0.08].max() == 0.0
+    bal = tr["E_total"] - tr["E_total"][0] - tr["W_motor"] - tr["E_impacts"]
+    assert np.abs(bal).max() < 1e-8
+    end = simulate(bsa, np.zeros(10), bang(), Schedule.of((0.0, "SEA-DEC"), (0.157, "DEC-SEA"), (0.2, "SEA-SEA")))
+    ref = simulate(bsa, np.zeros(10), bang(), PAPER)
+    assert [e.t for e in end.events] == [0.157]
+    np.testing.assert_array_equal(end["v_tcp"], ref["v_tcp"])
+    a = simulate(rigid, np.zeros(2), bang(), Schedule.of((0.0, "SEA-SEA")))
+    np.testing.assert_array_equal(a["q1"], simulate(rigid, np.zeros(2), bang())["q1"])

@@ -134,14 +134,39 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
 ]
 
 
+_F = "bistiff.simulate.friction.xǁ_StickSlipǁ"  # the friction simulator's state machine
 ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
     "bistiff.simulate.ideal.x_simulate__mutmut_30": "t0 is in the set of breaks already",
     "bistiff.simulate.ideal.x_simulate__mutmut_31": "t_end is in the set of breaks already",
     "bistiff.simulate.ideal.x_simulate__mutmut_33": "a switch at t_end adds t_end, in the set already",
-    "bistiff.simulate.friction.xǁ_StickSlipǁrelease__mutmut_10":
+    _F + "release__mutmut_10":
         "zeta_j is never 0 at a release (it needs |zeta_j| > M_j + torque_tol > 0), so the fallback is never taken",
-    "bistiff.simulate.friction.xǁ_StickSlipǁrelease__mutmut_11": "None is falsy like False (the armed flag)",
+    _F + "release__mutmut_11": "None is falsy like False (the armed flag)",
     "bistiff.params.xǁVsaParamsǁ__post_init____mutmut_5": "strict=None for strict=False: both falsy",
+    _F + "guards__mutmut_49":
+        "s/g for s g in an armed slip's zero-crossing guard: its sign changes where g does (through a pole), and "
+        "the event search converges to g = 0 either way",
+    _F + "guards__mutmut_75":
+        "no direction for -1 on the unarmed slip's lower guard: s g + v_tol starts at v_tol > 0, so its first "
+        "crossing is downward either way",
+    _F + "missed_touch__mutmut_8": "no candidate clutch (js empty) or a single sample: either way there is no interior "
+        "local minimum to search",
+    _F + "missed_touch__mutmut_77": "a bracket one sample wider on the left for the minimiser: the samples fall to "
+        "the local minimum, so the wider bracket holds the same minimum",
+    _F + "missed_touch__mutmut_106": "brentq's bracket one sample wider on the left: f stays > 0 there (an earlier "
+        "zero would have been found first), so it holds the same first zero",
+    _F + "missed_touch__mutmut_86": "a local minimum of exactly 0.0: a touch at zero, a set of measure zero",
+    _F + "missed_touch__mutmut_89": "skipping a minimum whose right neighbour is <= 0 too: that is a crossing the "
+        "zero-crossing guard sees, at the same time",
+    _F + "missed_touch__mutmut_90": "skipping when the sample two before is <= 0: an earlier crossing, which the guard "
+        "or an earlier candidate has found first",
+    _F + "missed_touch__mutmut_91": "f(tt[k - 1]) exactly 0.0: a set of measure zero",
+    _F + "missed_touch__mutmut_114": "t_j equal to the best so far: the same instant",
+    _F + "piece__mutmut_69": "solve_ivp stops at the first terminal event; every guard is terminal, so t_events holds "
+        "one time and the choice among the fired guards is unique",
+    _F + "piece__mutmut_71": "as piece__mutmut_69", _F + "piece__mutmut_72": "as piece__mutmut_69",
+    _F + "try_stick__mutmut_50": "the reverse event's energy_jump=0.0 omitted: Event's default is 0.0",
+    "bistiff.simulate.ideal.x__trajectory__mutmut_21": "None assigned into a boolean array is False",
     "bistiff.analysis.power.x_split_work__mutmut_22": "a zero-length sample interval adds zero area either way",
     "bistiff.analysis.power.x_split_work__mutmut_38":
         "pa + pb = 0 with pa pb >= 0 means pa = pb = 0: a zero area, added to either sum",
@@ -165,7 +190,7 @@ def classify(name: str, diff: str) -> str | None:
         if cls == "casadi-name":  # only a string changed, in a call that builds a CasADi symbol or function
             if _only_strings_changed(removed, added) and any(re.search(regex, ln) for ln in hunk):
                 return cls
-        elif any(re.search(regex, ln) for ln in added):
+        elif any(re.search(regex, ln) for ln in added + (removed if cls == "first-step" else [])):
             return cls
     return None
 
