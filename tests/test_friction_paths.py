@@ -298,3 +298,33 @@ def test_a_release_that_turns_back_inside_the_band(joint):
     assert 0 < tr["g_A"].max() < v_tol  # never armed
     assert tr.events[1].energy_jump == pytest.approx(-0.5 * JS * v_tol**2, rel=1e-6)
     coulomb_holds(tr)
+
+
+def test_clutch_commands_from_a_schedule():
+    """Every clutch's capacity through a three-switch schedule (20 ms ramps, with_release): the initial mode's
+    clutches full and the others open, each switch ramping the released clutch down and the engaged one up,
+    the ramps of a clutch switched twice both kept; an advance that lands exactly on the start is allowed, one
+    beyond it refused; capacities inside a segment are linear (also on a zero-length one)."""
+    from bistiff.simulate import Schedule
+
+    sched = Schedule.of((0.0, "SEA-DEC"), (0.1, "DEC-DEC"), (0.2, "SEA-DEC"), (0.3, "SEA-SEA"))
+    cmd = ClutchCommands.from_schedule(sched, b.ClutchParams(torque_max=30.0, t_separate=0.02, t_connect=0.02))
+    assert cmd.names == ("A", "B", "C", "D")
+    table = {0.0: [0, 30, 30, 0], 0.11: [15, 15, 30, 0], 0.15: [30, 0, 30, 0], 0.21: [15, 15, 30, 0],
+             0.25: [0, 30, 30, 0], 0.31: [0, 30, 15, 15], 0.4: [0, 30, 0, 30]}
+    for t, want in table.items():
+        np.testing.assert_allclose(cmd.capacity(t), want, atol=1e-9, err_msg=str(t))
+    np.testing.assert_allclose(cmd.breakpoints(), [0.0, 0.1, 0.12, 0.2, 0.22, 0.3, 0.32], rtol=0, atol=1e-15)
+    assert cmd.open_on(0.15, 0.2).tolist() == [False, True, False, True]
+    assert cmd.open_on(0.05, 0.35).tolist() == [False, False, False, False]  # D opens and closes inside
+    lin = cmd.linear_on(0.1, 0.12)
+    np.testing.assert_allclose(lin(0.11), cmd.capacity(0.11), atol=1e-12)
+    np.testing.assert_array_equal(cmd.linear_on(0.15, 0.15)(0.15), cmd.capacity(0.15))
+    one = ClutchCommands.from_schedule(Schedule.of((0.0, "DEC")), b.ClutchParams())
+    assert one.names == ("A", "B") and one.capacity(1.0).tolist() == [30.0, 0.0]
+    early = Schedule.of((0.0, "SEA-DEC"), (0.01, "DEC-SEA"))
+    at_start = ClutchCommands.from_schedule(early, b.ClutchParams(), advance=0.01)
+    assert at_start.capacity(0.0).tolist() == [0.0, 30.0, 30.0, 0.0]  # the ramps start at t0
+    np.testing.assert_allclose(at_start.capacity(0.01), [15.0, 15.0, 15.0, 15.0])
+    with pytest.raises(ValueError, match=r"^switch at 0\.01 s advanced by 0\.02 s falls before the start 0\.0 s$"):
+        ClutchCommands.from_schedule(early, b.ClutchParams(), advance=0.02)

@@ -441,3 +441,66 @@ def test_impact_losses_add_up_over_switches(bsa, rigid):
     np.testing.assert_array_equal(end["v_tcp"], ref["v_tcp"])
     a = simulate(rigid, np.zeros(2), bang(), Schedule.of((0.0, "SEA-SEA")))
     np.testing.assert_array_equal(a["q1"], simulate(rigid, np.zeros(2), bang())["q1"])
+
+
+def test_controls_contract():
+    """Controls: float arrays from any numbers, the interval holding a time (right-continuous, the last one
+    closed), the breakpoints where the input changes (value or slope), the linear hold's interpolation, and
+    one-line refusals."""
+    c = Controls([0, 1, 2, 3], [[1], [1], [2]])
+    assert c.times.dtype == float and c.values.dtype == float and c.values.shape == (3, 1)
+    assert [c.interval(t) for t in (-1.0, 0.0, 0.5, 1.0, 2.999, 3.0, 1e9)] == [0, 0, 0, 1, 2, 2, 2]
+    assert c.breakpoints().tolist() == [0.0, 2.0, 3.0]  # equal values on [0, 2) merge
+    lin = Controls([0.0, 1.0, 2.0, 3.0, 4.0], [[0.0], [1.0], [2.0], [0.0], [0.0]], hold="linear")
+    assert lin.breakpoints().tolist() == [0.0, 2.0, 3.0, 4.0]  # equal slopes on [0, 2) merge
+    assert [float(lin(t)[0]) for t in (0.25, 1.5, 2.5, 3.5, 4.0)] == [0.25, 1.5, 1.0, 0.0, 0.0]
+    assert Controls([0.0, 0.1], [[1.0, 2.0]]).nu == 2
+    cases = [
+        (lambda: Controls([0.0, 1.0], [[1.0]], hold="cubic"),
+         "controls.hold = 'cubic': must be 'constant' or 'linear'"),
+        (lambda: Controls([0.0], np.zeros((0, 1))), "controls.times: need at least two strictly increasing times"),
+        (lambda: Controls([0.0, 1.0, 1.0], [[1.0], [1.0]]),
+         "controls.times: need at least two strictly increasing times"),
+        (lambda: Controls([0.0, 1.0, 2.0], [[1.0, 2.0], [1.0, 2.0]], hold="linear"),
+         "controls.values has 2 rows: linear hold on 3 times needs 3"),
+        (lambda: Controls([0.0, 1.0], [[np.inf]]), "controls: times and values must be finite"),
+    ]
+    for call, message in cases:
+        with pytest.raises(ValueError) as info:
+            call()
+        assert str(info.value) == message
+
+
+def test_schedule_from_plain_entries_and_trajectory_lookup(bsa):
+    """A Schedule built directly from (time, name) pairs holds floats and parsed modes; a trajectory's "t" is its
+    time axis, and an unknown column is named with the ones there are."""
+    s = Schedule(((0, "SEA-DEC"), (0.1, "DEC-SEA")))
+    assert s.entries == ((0.0, Mode.parse("SEA-DEC")), (0.1, Mode.parse("DEC-SEA")))
+    assert isinstance(s.entries[0][0], float)
+    tr = simulate(bsa, np.zeros(10), bang(), PAPER)
+    assert tr["t"] is tr.t
+    with pytest.raises(KeyError) as info:
+        tr["q9"]
+    assert info.value.args[0] == f"no column 'q9'; columns are {', '.join(tr.columns)}"
+
+
+def test_sample_columns_by_hand(sea):
+    """The TCP and power columns against their definitions, for an SEA (the spring torque K (theta - q) acts on
+    the link): |p_tcp| <= the reach, v_tcp = |(vx, vy)|, the motor's power into the spring
+    P_in = tau dtheta = P_motor and the spring's into the link P_out = tau dq."""
+    t = np.linspace(0, 0.2, 21)
+    u = np.column_stack([2 * np.sin(30 * t[:-1]), -2 * np.cos(20 * t[:-1])])
+    tr = simulate(sea, np.zeros(6), Controls(t, u))
+    K = 100.0
+    assert np.all(np.hypot(tr["tcp_x"], tr["tcp_y"]) <= 0.68 + 1e-12)
+    np.testing.assert_allclose(np.hypot(tr["tcp_vx"], tr["tcp_vy"]), tr["v_tcp"], rtol=1e-12, atol=1e-15)
+    for i in (1, 2):
+        tau = K * (tr[f"theta{i}"] - tr[f"q{i}"])
+        np.testing.assert_allclose(tr[f"P_in{i}"], tau * tr[f"dtheta{i}"], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(tr[f"P_motor{i}"], tr[f"P_in{i}"], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(tr[f"P_out{i}"], tau * tr[f"dq{i}"], rtol=1e-12, atol=1e-12)
+    # the TCP's position by hand from the joint angles (q = 0 hanging, angles relative)
+    x = 0.34 * (np.sin(tr["q1"]) + np.sin(tr["q1"] + tr["q2"]))
+    y = -0.34 * (np.cos(tr["q1"]) + np.cos(tr["q1"] + tr["q2"]))
+    np.testing.assert_allclose(tr["tcp_x"], x, atol=1e-12)
+    np.testing.assert_allclose(tr["tcp_y"], y, atol=1e-12)

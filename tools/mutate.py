@@ -100,7 +100,7 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
     ("encoding-name", "*", r"encoding=\"UTF-8\"", "UTF-8 for utf-8: the same codec"),
     ("empty-column", "*", r"\.zeros\(\d+, \)",
      "SX.zeros(n, ) for SX.zeros(n, 1): CasADi's default second dimension is 1"),
-    ("zip-strict", "*", r"zip\(.*strict=(None|False)|zip\([^)]*\], \)",
+    ("zip-strict", "*", r"zip\(.*strict=(None|False)|zip\(.*, \)",
      "zip over sequences of equal length by construction: strict= only asserts it"),
     ("first-step", "bistiff.simulate.*", r"first_step|h_last",
      "the integrator's first-step guess and its carry-over between intervals: DOP853 adapts the step to rtol/atol "
@@ -167,6 +167,22 @@ ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
     _F + "piece__mutmut_71": "as piece__mutmut_69", _F + "piece__mutmut_72": "as piece__mutmut_69",
     _F + "try_stick__mutmut_50": "the reverse event's energy_jump=0.0 omitted: Event's default is 0.0",
     "bistiff.simulate.ideal.x__trajectory__mutmut_21": "None assigned into a boolean array is False",
+    "bistiff.params.xǁClutchParamsǁ__post_init____mutmut_27": "strict=None for strict=False: both falsy",
+    "bistiff.params.xǁClutchParamsǁ__post_init____mutmut_47": "strict=None for strict=False: both falsy",
+    "bistiff.hybrid.constrained.x_eliminate__mutmut_1": "a constraint matrix always has 2n > 0 columns: the test "
+        "on shape[1] == 0 is never true, like shape[0] == 0 is only for the unconstrained stage, which then takes "
+        "the general path with an empty C and gets the same solve",
+    "bistiff.hybrid.constrained.x_eliminate__mutmut_14": "the multiplier of a stage without constraints as a 0 x 2 "
+        "instead of 0 x 1 matrix: no entries either way, and no caller reads its shape",
+    "bistiff.hybrid.friction.xǁFrictionModelǁ__init____mutmut_17": "the gap row of joint i is row i of a mode's "
+        "constraint matrix, which depends only on joint i's clutch: the other joints' clutches do not matter",
+    "bistiff.hybrid.friction.xǁFrictionModelǁproject__mutmut_5": "a stick set has bits only below 2n: a range of 3n "
+        "finds the same ones",
+    "bistiff.actuators.bsa.xǁBsaSystemǁ_build_flow__mutmut_34": "the tag only names the CasADi functions",
+    "bistiff.simulate.fast.xǁFastFunctionǁ__init____mutmut_1": "the attribute is not read: the buffer keeps its own "
+        "reference to the Function (CasADi's FunctionBuffer holds a Function)",
+    "bistiff.simulate.common.x_columns_for__mutmut_65": "reshape(-2, n) for reshape(-1, n): numpy takes any negative "
+        "size as 'the rest'",
     "bistiff.analysis.power.x_split_work__mutmut_22": "a zero-length sample interval adds zero area either way",
     "bistiff.analysis.power.x_split_work__mutmut_38":
         "pa + pb = 0 with pa pb >= 0 means pa = pb = 0: a zero area, added to either sum",

@@ -144,3 +144,33 @@ def test_rigid_rate_bound_default_and_below_one():
 def test_sea_needs_one_stiffness_per_joint():
     with pytest.raises(ValueError, match=r"^sea.stiffness has 1 entries: must have one per joint \(2\)$"):
         b.SeaSystem(_chain(2), b.SeaParams(stiffness=(70.0,)))
+
+
+def test_energy_with_the_input_flows_know_their_mode_and_paper_gravity():
+    """A rigid joint's kinetic energy is in its input (the link rate): total_energy(x, u) - total_energy(x) is
+    1/2 J dq^2 with J the link about its joint; a BSA flow knows its mode; the paper's chain takes another
+    gravity and keeps its links."""
+    from bistiff.hybrid.modes import Mode
+
+    rigid = _systems(1)["rigid"]
+    J = 0.01 + 1.0 * 0.15**2
+    assert rigid.total_energy(np.array([0.3]), [2.0]) - rigid.total_energy(np.array([0.3])) == pytest.approx(
+        0.5 * J * 4.0, rel=1e-12)
+    bsa = _systems(2)["bsa"]
+    m = Mode.parse("SEA-DEC")
+    assert bsa.flow(m).mode == m
+    moon = b.paper_chain(gravity=1.62)
+    assert moon.gravity == 1.62 and moon.links == b.paper_chain().links
+
+
+def test_fast_function_refuses_sparse_outputs():
+    import casadi as ca
+
+    from bistiff.simulate.fast import FastFunction
+
+    x = ca.SX.sym("x", 2)
+    f = ca.Function("half", [x], [ca.vertcat(x[0], ca.SX(2, 1)[0])])  # the second entry structurally zero
+    with pytest.raises(ValueError, match=r"^half: output 0 is sparse; FastFunction needs dense outputs$"):
+        FastFunction(f)
+    g = FastFunction(ca.Function("g", [x], [2 * x], ["x"], ["y"]))
+    assert g.out == {"y": 0} and g(np.array([1.0, 2.0]))[0].tolist() == [2.0, 4.0]
