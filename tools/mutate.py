@@ -278,13 +278,17 @@ def main() -> int:
     ap.add_argument("--max-children", type=int, default=2)
     ap.add_argument("--work", type=Path, default=WORK, help="the copy to mutate in (default build/mutate)")
     ap.add_argument("--report", action="store_true", help="only write the report of the run in --work")
+    ap.add_argument("--mutants", nargs="+", default=[], metavar="NAME",
+                    help="run only these mutants (names or globs, as mutmut prints them): e.g. an earlier run's "
+                         "open survivors, again with newer tests")
     args = ap.parse_args()
     set_work(args.work.resolve())
     if shutil.which("git") is None:
         sys.exit("make mutate needs git (it copies the committed tree)")
     if not args.report:
         prepare(args.only or MODULES)
-        subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children)], cwd=WORK)
+        subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children),
+                        *args.mutants], cwd=WORK)
     report()
     print(f"survivors with their diffs and classes: {WORK / 'survivors.md'}")
     return 0
