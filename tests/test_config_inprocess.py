@@ -21,8 +21,12 @@ def test_bad_input_in_process(case, tmp_path):
     path.write_text(text)
     with pytest.raises((BistiffError, ValueError)) as info:
         load(path).problem()
-    assert message in str(info.value)
-    assert "\n" not in str(info.value)  # one line
+    got = str(info.value)
+    if got.startswith(f"{path}: "):  # messages about the file itself name it
+        assert message in got
+    else:  # the whole message, not only the part the CLI table quotes
+        assert got == message
+    assert "\n" not in got  # one line
 
 
 def test_every_check_case_is_covered():
@@ -170,3 +174,130 @@ def test_shipped_experiments_by_name_and_grid():
     assert str(info.value) == f"experiment 'sim9': not shipped; choose one of {', '.join(names)}"
     assert shipped("sim1", intervals=(6, 3)).method.intervals == (6, 3)
     assert shipped("sim1").method.intervals != (6, 3)
+
+
+# more refusals of the loader than the CLI table holds, each with its whole one-line message (a file named
+# x.toml); the CLI's own reporting of such messages is tested in test_config_cli
+def _more_cases():
+    from tests.test_config_cli import BASE, VSA, sub
+
+    vsa_switch = VSA.replace("constant = [2.0, 2.0, 0.0, 0.0]\n",
+                             "constant = [2.0, 2.0, 0.0, 0.0]\nswitch_times = [0.0]\n")
+    return [
+        (sub("t_f = 0.2\n", ""), "problem.t_f: missing (a number in s)"),
+        (sub('modes = ["SEA-DEC", "DEC-SEA"]\n', ""),
+         'problem.modes: missing; the BSA needs a mode sequence, e.g. ["SEA-DEC", "DEC-SEA"]'),
+        (sub('modes = ["SEA-DEC", "DEC-SEA"]', 'modes = ["SEA-DEC", 3]'),
+         "problem.modes[1] = 3: must be a mode name such as 'SEA-DEC'"),
+        (sub('modes = ["SEA-DEC", "DEC-SEA"]', 'modes = ["SEA-DEC", "DEC-SEA", "DEC-SEA"]'),
+         "problem.modes[2] = 'DEC-SEA': repeats the mode before it; merge the stages"),
+        (sub('modes = ["SEA-DEC", "DEC-SEA"]', 'modes = "SEA-DEC"'), "problem.modes = 'SEA-DEC': must be a list"),
+        (sub("t_f = 0.2", "t_f = 0.2\ntarget_speed = 2.0"),
+         'problem.target_speed: only for objective = "min_effort"'),
+        (sub('objective = "max_tcp_speed"', 'objective = "min_effort"'),
+         'problem.target_speed: missing (a number in m/s) for objective = "min_effort"'),
+        (sub("t_f = 0.2", "t_f = 0.2\nfree_durations = 1"),
+         "problem.free_durations = 1: must be true or false"),
+        (sub("t_f = 0.2", "t_f = 0.2\ndurations = [0.2]"),
+         "problem.durations has 1 entries: must have one per stage (2)"),
+        (sub("t_f = 0.2", "t_f = 0.2\nstate_bounds = 3"),
+         "problem.state_bounds = 3: must be a table of name = [lo, hi]"),
+        (sub("intervals = [8, 4]", "intervals = [8, 4, 2]"),
+         "method.intervals has 3 entries: must be one number or one per stage (2)"),
+        (sub('objective = "max_tcp_speed"', "objective = 3"), "problem.objective = 3: must be a string"),
+        (sub("constant = [2.0, 2.0]\n", ""),
+         'simulate.constant: missing (one value per input) for controls = "constant"'),
+        (sub("constant = [2.0, 2.0]", 'constant = [2.0, "x"]'), "simulate.constant[1] = 'x': must be a number"),
+        (sub('controls = "constant"', "controls = 3"), "simulate.controls = 3: must be a string"),
+        (sub("switch_times = [0.0, 0.15]", "switch_times = [0.0]"),
+         "simulate.switch_times has 1 entries: must have one per mode (2), the first 0"),
+        (sub("switch_times = [0.0, 0.15]", "switch_times = [0.0, 0.25]"),
+         "simulate.switch_times[1] = 0.25: must be <= 0.2 s"),
+        (sub("switch_times = [0.0, 0.15]", "switch_times = [0.0, 0.15, 0.1]"),
+         "simulate.switch_times has 3 entries: must have one per mode (2), the first 0"),
+        (sub('modes = ["SEA-DEC", "DEC-SEA"]', 'modes = ["SEA-DEC", "DEC-SEA", "SEA-SEA"]').replace(
+            "intervals = [8, 4]", "intervals = 4").replace("switch_times = [0.0, 0.15]",
+                                                           "switch_times = [0.0, 0.15, 0.1]"),
+         "simulate.switch_times[2] = 0.1: must be > the one before (0.15)"),
+        (sub("switch_times = [0.0, 0.15]", "switch_times = [-0.1, 0.15]"),
+         "simulate.switch_times[0] = -0.1: must be >= 0 s"),
+        (vsa_switch, "simulate.switch_times: the vsa actuator has no clutches to switch"),
+        (sub("switch_times = [0.0, 0.15]", "switch_times = [0.0, 0.15]\nfriction = 3"),
+         "simulate.friction = 3: must be a table"),
+        ("actuator = 3\n" + BASE.replace('[actuator]\nkind = "bsa"\nstiffness = 100.0\nspring_inertia = 0.001\n'
+                                         'motor_velocity_max = 2.0\n', ""), "actuator = 3: must be a table"),
+        (sub('kind = "bsa"', 'kind = "bsx"'),
+         "actuator.kind = 'bsx': must be one of bsa, vsa, sea, rigid; did you mean 'bsa'?"),
+        (sub("stiffness = 100.0", "stiffnes = 100.0"), "actuator.stiffnes: unknown key; did you mean 'stiffness'?"),
+        (sub("spring_inertia = 0.001", "spring_inertia = [0.001, 0.002, 0.003]"),
+         "actuator.spring_inertia has 3 entries: must be one number or one per joint (2)"),
+        (sub("stiffness = 100.0", "stiffness = [100.0]"),
+         "actuator.stiffness has 1 entries: must be one number or one per joint (2)"),
+        (sub("[method]", "[limits]\nclutch_torque = [30.0]\n[method]"),
+         "limits.clutch_torque has 1 entries: must be one number or one per joint (2)"),
+        ("[method\n", "x.toml: malformed TOML: Expected ']' at the end of a table declaration (at line 1, column 8)"),
+    ]
+
+
+@pytest.mark.parametrize("text, message", _more_cases())
+def test_more_refusals_in_process(text, message):
+    from bistiff.experiments.config import loads
+
+    with pytest.raises(ConfigError) as info:
+        loads(text, name="x.toml").problem()
+    assert str(info.value) == message
+
+
+def test_loader_reads_what_it_accepts(tmp_path):
+    """Accepted values as typed: horizon bounds, per-joint limits, a controls file relative to the experiment
+    file (an absolute one kept), the default grids for one, two and three stages; a nameless text's TOML
+    error has no file prefix."""
+    from tests.test_config_cli import BASE, sub
+
+    (tmp_path / "e.toml").write_text(sub("t_f = 0.2", "t_f = 0.2\nt_f_bounds = [0.1, 0.3]").replace(
+        "[method]", "[limits]\nclutch_torque = [30.0, 40.0]\nlink_speed = [3.0, 4.0]\n[method]").replace(
+        'controls = "constant"', 'controls = "c.csv"'))
+    exp = load(tmp_path / "e.toml")
+    assert exp.t_f_bounds == (0.1, 0.3)
+    assert exp.limits.brake_torque == (30.0, 40.0) and exp.limits.coupling_torque == (30.0, 40.0)
+    assert exp.limits.link_speed == (3.0, 4.0)
+    assert exp.simulate.controls == str(tmp_path / "c.csv")
+    (tmp_path / "f.toml").write_text(BASE.replace('controls = "constant"', f'controls = "{tmp_path / "abs.csv"}"'))
+    assert load(tmp_path / "f.toml").simulate.controls == str(tmp_path / "abs.csv")
+    from bistiff.experiments.config import loads
+
+    grids = {}
+    for modes in ('["SEA-DEC"]', '["SEA-DEC", "DEC-SEA"]', '["SEA-DEC", "DEC-SEA", "SEA-SEA"]'):
+        text = sub('modes = ["SEA-DEC", "DEC-SEA"]', f"modes = {modes}").replace("intervals = [8, 4]\n", "")
+        text = text.replace("switch_times = [0.0, 0.15]\n", "")
+        grids[modes.count(",") + 1] = loads(text).method.intervals
+    assert grids == {1: 30, 2: (40, 20), 3: 20}
+    with pytest.raises(ConfigError, match=r"^malformed TOML: "):
+        loads("[method\n")
+
+
+def test_loader_file_errors(tmp_path):
+    """No file, a folder, not UTF-8, only comments, more than 1 MB: each named with its path."""
+    p = tmp_path / "e.toml"
+    cases = [(p, f"{p}: no such file"), (tmp_path, f"{tmp_path}: is a folder, not an experiment file")]
+    for path, message in cases:
+        with pytest.raises(ConfigError) as info:
+            load(path)
+        assert str(info.value) == message
+    for content, message in [
+        (b"# just a comment\n\n   \n",
+         "is empty (comments at most); start from `bistiff experiments show sim1`"),
+        ("name = 'é'\n".encode("latin-1"), "is not UTF-8 text (byte 8); TOML files are UTF-8"),
+        (b"#" * 2_400_000, "2 MB; an experiment file is at most 1 MB (controls belong in a CSV file)"),
+        (b"#" * 1_000_000 + b"\nname = 'x'", None),  # 1 MB and a byte: over the limit
+    ]:
+        p.write_bytes(content)
+        with pytest.raises(ConfigError) as info:
+            load(p)
+        if message is not None:
+            assert str(info.value) == f"{p}: {message}"
+        else:
+            assert "an experiment file is at most 1 MB" in str(info.value)
+    p.write_bytes(b"#" * 999_990 + b"\n")  # just under the limit: read, and refused as empty
+    with pytest.raises(ConfigError, match="is empty"):
+        load(p)
