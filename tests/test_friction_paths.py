@@ -167,6 +167,12 @@ def test_output_contract(joint):
         off = np.flatnonzero([np.min(np.abs(grid - t)) > 1e-15 for t in tr.t])  # the ends of pieces:
         for k in off:  # an event, or the slip arming its guard at |g| = v_tol
             assert tr.t[k] in [e.t for e in tr.events] or abs(abs(tr["g_A"][k]) - tr.meta["v_tol"]) < 1e-12, tr.t[k]
+    assert np.all(np.diff(full.t) >= 0) and full.t[0] == 0.0 and full.t[-1] == 0.04
+    assert len(full.mode) == full.t.size and full["stick_A"].dtype == float
+    segs = [(sg.t_start, sg.t_end, str(sg.mode)) for sg in full.segments]  # one per stick set, end to end
+    assert segs == [(0.0, full.events[1].t, "{}"), (full.events[1].t, 0.04, "{A}")]
+    assert all(str(m) == ("{A}" if t > full.events[1].t else "{}") for t, m in zip(full.t, full.mode, strict=True)
+               if t != full.events[1].t)
     cut = simulate_friction(joint, x0(theta=0.5), Controls(np.linspace(0, 0.04, 5), np.zeros((4, 1))),
                             brake_only(M), t_end=0.0137)
     assert cut.t[-1] == 0.0137
@@ -328,3 +334,20 @@ def test_clutch_commands_from_a_schedule():
     np.testing.assert_allclose(at_start.capacity(0.01), [15.0, 15.0, 15.0, 15.0])
     with pytest.raises(ValueError, match=r"^switch at 0\.01 s advanced by 0\.02 s falls before the start 0\.0 s$"):
         ClutchCommands.from_schedule(early, b.ClutchParams(), advance=0.02)
+
+
+def test_projection_losses_add_up(joint):
+    """Engagements with mismatches inside the 1e-3 rad/s band: psi (kicked at 5e-4 rad/s, swinging on its spring)
+    meets the brake A ramping up at 0.01 s (it sticks, cannot hold the spring's 3.5e-4 Nm at zero capacity and
+    slips back, then sticks at the band's edge), the coasting link meets the coupling B at 0.02 s. Each stick
+    carries its own loss and the books carry their sum."""
+    cmd = ClutchCommands(names=("A", "B"), times=(np.array([0.0, 0.01, 0.012]), np.array([0.0, 0.02, 0.022])),
+                         values=(np.array([0.0, 0.0, 30.0]), np.array([0.0, 0.0, 30.0])))
+    tr = simulate_friction(joint, np.array([0.0, 0.0, 0.0, 5e-4, 4e-4]), held(0.03), cmd, v_tol=1e-3)
+    assert [(e.kind, e.detail) for e in tr.events] == [("stick", "A sticks"), ("reverse", "A slip reverses"),
+                                                        ("stick", "A sticks"), ("stick", "B sticks")]
+    assert tr.events[2].energy_jump == pytest.approx(-0.5 * JS * 1e-3**2, rel=1e-6)  # from the band's edge
+    jumps = [e.energy_jump for e in tr.events]
+    assert sum(j < -1e-12 for j in jumps) == 3
+    assert tr.final("E_projections") == pytest.approx(sum(jumps), rel=1e-12)
+    coulomb_holds(tr)

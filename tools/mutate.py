@@ -125,7 +125,13 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
     ("dtype", "bistiff.simulate.*", r"np\.asarray\((x0|value), (None)?\)|np\.zeros\(self\.n2, (None)?\)",
      "the dtype dropped where the values are made float at once (Controls, the first CasADi call) or only used "
      "as truth values (the armed flags)"),
-    ("bsa-u-free", "bistiff.simulate.*", r"(total_energy|self\._energy|F)\(x, (None\b|\))|settle\([^,]+, x, None|"
+    ("recorder-grid", "bistiff.simulate.friction.*_Recorderǁadd__*", r"grid = np\.arange\(",
+     "the index range of the output grid in a piece: the samples are then cut to [t, t_stop] and made unique, so "
+     "any range that covers the piece gives the same samples"),
+    ("memo", "bistiff.simulate.friction.*_Evaluatorǁ*", r"self\._key = None|self\._cap_t, self\._cap = ",
+     "the memo of the last evaluation (or capacity) not kept: the same values are computed again, only slower"),
+    ("bsa-u-free", "bistiff.simulate.*", r"(total_energy|self\._energy|F)\(x, (None\b|\))|\(xx, None, cc|"
+     r"settle\([^,]+, x, None|"
      r"try_stick\([^,]+, x, None",
      "the BSA's energy and its clutch torques do not depend on the motor velocity u (it enters only dtheta/dt = u; "
      "the ideal simulator evaluates energies at switches, which only the BSA has): "
