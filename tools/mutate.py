@@ -72,17 +72,16 @@ def prepare(only: list[str]) -> None:
     py.write_text(text + _config(only))
 
 
-def results() -> dict[str, Counter]:
-    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=WORK, capture_output=True,
+def statuses(work: Path) -> dict[str, str]:
+    """mutmut's status of every mutant in a copy (killed, survived, timeout, no tests, not checked, ...)."""
+    out = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=work, capture_output=True,
                          text=True).stdout
-    per: dict[str, Counter] = defaultdict(Counter)
-    for line in out.splitlines():
-        if ":" not in line:
-            continue
-        name, status = (s.strip() for s in line.rsplit(":", 1))
-        module = re.split(r"\.x(?:_|ǁ)", name, maxsplit=1)[0]
-        per[module][status] += 1
-    return per
+    pairs = (line.rsplit(":", 1) for line in out.splitlines() if ":" in line)
+    return {name.strip(): st.strip() for name, st in pairs}
+
+
+def module_of(name: str) -> str:
+    return re.split(r"\.x(?:_|ǁ)", name, maxsplit=1)[0]
 
 
 # Survivors argued equivalent: they change no value any caller can see. Each class is a pattern on the mutated line
@@ -223,44 +222,48 @@ def _only_strings_changed(removed: list[str], added: list[str]) -> bool:
     return bool(added) and blank(removed) == blank(added) and removed != added
 
 
-def survivors() -> dict[str, str]:
-    """Each surviving mutant's diff (cached under WORK/survivors: ``mutmut show`` takes a second each)."""
-    out = subprocess.run([sys.executable, "-m", "mutmut", "results"], cwd=WORK, capture_output=True, text=True).stdout
-    cache = WORK / "survivors"
-    cache.mkdir(exist_ok=True)
-    diffs = {}
-    for line in out.splitlines():
-        if line.strip().endswith(": survived"):
-            name = line.split(": survived")[0].strip()
-            f = cache / (name + ".diff")
-            if not f.exists():
-                f.write_text(subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=WORK,
-                                            capture_output=True, text=True).stdout)
-            diffs[name] = f.read_text()
-    return diffs
+def diff_of(work: Path, name: str) -> str:
+    """A mutant's diff (cached under work/survivors: ``mutmut show`` takes a second each)."""
+    f = work / "survivors" / (name + ".diff")
+    if not f.exists():
+        f.parent.mkdir(exist_ok=True)
+        f.write_text(subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=work, capture_output=True,
+                                    text=True).stdout)
+    return f.read_text()
 
 
-def report() -> dict:
-    """score.json, score.md and survivors.md in WORK from mutmut's results."""
-    per = results()
-    diffs = survivors()
+def report(merge: list[Path]) -> dict:
+    """score.json, score.md and survivors.md in WORK from mutmut's results there, updated by the copies in
+    ``merge`` in order (a later run of a mutant, e.g. with newer tests, replaces the earlier result)."""
+    status: dict[str, str] = {}
+    where: dict[str, Path] = {}
+    for work in [WORK, *merge]:
+        for name, st in statuses(work).items():
+            if st != "not checked" or name not in status:
+                status[name], where[name] = st, work
+    diffs = {name: diff_of(where[name], name) for name, st in sorted(status.items()) if st == "survived"}
     classes = {name: classify(name, d) for name, d in diffs.items()}
-    rows, total = [], Counter()
+    per: dict[str, Counter] = defaultdict(Counter)
+    for name, st in status.items():
+        per[module_of(name)][st] += 1
+        if classes.get(name):
+            per[module_of(name)]["equivalent"] += 1
+    rows: list[dict] = []
+    total: Counter = Counter()
     for module, c in sorted(per.items()):
-        c = Counter(c)
-        c["equivalent"] = sum(1 for nm, k in classes.items() if k and nm.startswith(module + "."))
         total.update(c)
         rows.append({"module": module, **c, **_scores(c)})
-    summary = {"modules": rows, "total": dict(total), **_scores(total),
-               "equivalent_classes": {cls: why for cls, _, _, why in EQUIVALENT}, "argued": ARGUED}
+    summary = {"modules": rows, "total": dict(total), **_scores(total), "merged": [str(m) for m in merge],
+               "equivalent_classes": {cls: why for cls, _, _, why in EQUIVALENT}, "argued": ARGUED,
+               "classes": dict(Counter(k or "open" for k in classes.values()))}
     (WORK / "score.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = ["| module | killed | survived | of them equivalent | timeout | no tests | not checked | score | "
-             "score without the equivalent |", "|---|---|---|---|---|---|---|---|---|"]
+             "without the equivalent | and timeouts as killed |", "|---|---|---|---|---|---|---|---|---|---|"]
     pct = lambda v: "–" if v is None else f"{100 * v:.1f} %"  # noqa: E731
     for r in [*rows, {"module": "all", **total, **_scores(total)}]:
         lines.append(f"| {r['module']} | {r.get('killed', 0)} | {r.get('survived', 0)} | {r.get('equivalent', 0)} | "
                      f"{r.get('timeout', 0)} | {r.get('no tests', 0)} | {r.get('not checked', 0)} | "
-                     f"{pct(r['score'])} | {pct(r['score_without_equivalent'])} |")
+                     f"{pct(r['score'])} | {pct(r['score_without_equivalent'])} | {pct(r['with_timeouts'])} |")
     (WORK / "score.md").write_text("\n".join(lines) + "\n")
     surv = ["# Surviving mutants", ""]
     for name in sorted(diffs):
@@ -272,10 +275,14 @@ def report() -> dict:
 
 
 def _scores(c: Counter) -> dict:
+    """killed / (killed + survived + timeout); the same without the argued-equivalent survivors; and counting
+    timeouts as killed (a mutant that makes a test hang fails CI, but mutmut's time estimate leaves out fixtures,
+    so a timeout is not proof)."""
     tested = c["killed"] + c["survived"] + c["timeout"]
     real = tested - c["equivalent"]
     return {"score": c["killed"] / tested if tested else None,
-            "score_without_equivalent": c["killed"] / real if real else None}
+            "score_without_equivalent": c["killed"] / real if real else None,
+            "with_timeouts": (c["killed"] + c["timeout"]) / real if real else None}
 
 
 def main() -> int:
@@ -284,6 +291,8 @@ def main() -> int:
     ap.add_argument("--max-children", type=int, default=2)
     ap.add_argument("--work", type=Path, default=WORK, help="the copy to mutate in (default build/mutate)")
     ap.add_argument("--report", action="store_true", help="only write the report of the run in --work")
+    ap.add_argument("--merge", action="append", type=Path, default=[], metavar="DIR",
+                    help="update the report with the results of other copies (later runs replace earlier ones)")
     ap.add_argument("--mutants", nargs="+", default=[], metavar="NAME",
                     help="run only these mutants (names or globs, as mutmut prints them): e.g. an earlier run's "
                          "open survivors, again with newer tests")
@@ -295,7 +304,7 @@ def main() -> int:
         prepare(args.only or MODULES)
         subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(args.max_children),
                         *args.mutants], cwd=WORK)
-    report()
+    report([m.resolve() for m in args.merge])
     print(f"survivors with their diffs and classes: {WORK / 'survivors.md'}")
     return 0
 
