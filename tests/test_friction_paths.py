@@ -351,3 +351,18 @@ def test_projection_losses_add_up(joint):
     assert sum(j < -1e-12 for j in jumps) == 3
     assert tr.final("E_projections") == pytest.approx(sum(jumps), rel=1e-12)
     coulomb_holds(tr)
+
+
+def test_engaging_while_slipping_from_rest(joint):
+    """At rest at the start, so the open coupling B's slip velocity is zero and its guard unarmed; the deflected
+    spring then swings psi, and when B starts engaging at 0.01 s it slips: armed there with the slip's sign, it
+    sticks where psi' = q' exactly (no projection energy), not at the edge of the 1e-3 rad/s band."""
+    cmd = ClutchCommands(names=("A", "B"), times=(np.array([0.0]), np.array([0.0, 0.01, 0.015])),
+                         values=(np.array([0.0]), np.array([0.0, 0.0, 30.0])))
+    tr = simulate_friction(joint, x0(theta=0.02), held(0.05), cmd, v_tol=1e-3)
+    sticks = [e for e in tr.events if e.kind == "stick"]
+    assert sticks and sticks[0].detail == "B sticks" and sticks[0].t > 0.01
+    k = np.flatnonzero(tr.t == sticks[0].t)[0]
+    assert abs(tr["g_B"][k]) < 1e-9
+    assert sticks[0].energy_jump == pytest.approx(0.0, abs=1e-12)
+    coulomb_holds(tr)
