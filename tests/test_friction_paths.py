@@ -283,6 +283,7 @@ def test_engaging_with_a_small_mismatch_is_an_inelastic_impact(joint):
     assert tr.final("E_projections") == pytest.approx(-loss, rel=1e-9)
     pre, post = np.flatnonzero(tr.t == 0.01)  # the instant is sampled before and after the jump
     assert (tr["dpsi1"][pre], tr["dq1"][pre]) == (0.0, pytest.approx(dq, rel=1e-12))
+    assert tr["E_projections"][pre] == 0.0 and tr["E_projections"][post] == pytest.approx(-loss, rel=1e-9)
     assert tr["dq1"][post] == pytest.approx(J * dq / (JS + J), rel=1e-12)
     assert tr["dpsi1"][post] == pytest.approx(tr["dq1"][post], abs=1e-18)
     coulomb_holds(tr)
