@@ -335,7 +335,9 @@ class _Recorder:
         losses = np.zeros_like(tA)
         for ev in run.events:
             if ev.energy_jump:
-                losses[tA > ev.t] += ev.energy_jump
+                after = tA >= ev.t
+                after[np.argmax(after)] = False  # the first sample at the event's instant is the one before it
+                losses[after] += ev.energy_jump
         cols["E_projections"] = losses
         merged: list[Segment] = []
         for sg in self.segments:
