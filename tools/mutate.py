@@ -133,6 +133,8 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
     ("root-tolerance", "bistiff.simulate.friction.*missed_touch__*", r"t_j = brentq\(f, tt\[k - 1\], float\(m\.x\)",
      "brentq's tolerances (1e-15 s and 4 eps) loosened to its defaults or 5 eps: the missed touch is still located "
      "to 2e-12 s or better, below every event-time tolerance downstream (1e-10 s in the tests)"),
+    ("falsy-strict", "bistiff.*", r"_check\(.*strict=None|_number\(.*strict=None",
+     "strict=None for strict=False in a bound check: both falsy (the default is strict=True)"),
     ("bsa-u-free", "bistiff.simulate.*", r"(total_energy|self\._energy|F)\(x, (None\b|\))|\(xx, None, cc|"
      r"settle\([^,]+, x, None|"
      r"try_stick\([^,]+, x, None",
@@ -152,6 +154,23 @@ ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
         "zeta_j is never 0 at a release (it needs |zeta_j| > M_j + torque_tol > 0), so the fallback is never taken",
     _F + "release__mutmut_11": "None is falsy like False (the armed flag)",
     "bistiff.params.xǁVsaParamsǁ__post_init____mutmut_5": "strict=None for strict=False: both falsy",
+    "bistiff.model.chain.x_inverse_dynamics__mutmut_17": "the sign of the angular rate in the Newton-Euler recursion: "
+        "it enters only as w^2 (the angular acceleration is accumulated separately)",
+    "bistiff.model.chain.x_inverse_dynamics__mutmut_50": "tau = [SX(1)] * n: every entry is overwritten by the "
+        "backward pass",
+    "bistiff.model.chain.x_inverse_dynamics__mutmut_57": "f_next = SX.zeros(2, 2): only its entries 0 and 1, both "
+        "zero, are read before it is replaced",
+    "bistiff.model.chain.xǁChainǁ__init____mutmut_3": "nothing reads Chain.n",
+    "bistiff.hybrid.constrained.x_null_basis__mutmut_20": "a pivot of exactly 1e-12 does not occur in the small "
+        "integer matrices the model builds",
+    "bistiff.hybrid.constrained.xǁConstraintǁ_solve_free__mutmut_8": "SX.zeros(n, ) for SX.zeros(n, 1): the same "
+        "column",
+    "bistiff.model.functions.x_sx_function__mutmut_12": "common-subexpression elimination off: the same values, "
+        "evaluated with repeated subexpressions",
+    "bistiff.params.xǁChainParamsǁ__post_init____mutmut_12": "rebuilding a link that already carries its label gives "
+        "an equal link",
+    "bistiff.params.xǁChainParamsǁ__post_init____mutmut_34": "owner None for '': both falsy, so the label is the "
+        "bare name",
     _F + "engage__mutmut_15": "|g| exactly v_tol at an engagement: a set of measure zero",
     _F + "start__mutmut_11": "|g0| exactly v_tol at the start: a set of measure zero (a start at rest has g0 = 0)",
     _F + "start__mutmut_22": "|g0| exactly v_tol at the start: a set of measure zero",

@@ -113,6 +113,8 @@ class ChainParams:
 
 
 def _per_joint(owner: str, name: str, values: tuple[float, ...], n: int | None, **bounds: Any) -> tuple[float, ...]:
+    if not isinstance(values, (tuple, list)):
+        raise ValueError(f"{owner}.{name} = {values!r}: must be a tuple, one value per joint")
     vals = tuple(values)
     if n is not None and len(vals) != n:
         raise ValueError(f"{owner}.{name} has {len(vals)} entries: must have one per joint ({n})")

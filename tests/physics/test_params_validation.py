@@ -89,3 +89,28 @@ def test_vsa_stiffness_range_is_ordered():
     with pytest.raises(ValueError, match=r"^vsa.stiffness_max = 40: must be > 50 Nm/rad$"):
         b.VsaParams(stiffness_min=50.0, stiffness_max=40.0)
     assert b.VsaParams(stiffness_min=0.0).stiffness_min == 0.0
+
+
+def test_messages_without_a_unit_and_the_singular_link():
+    """A bound without a unit ends at the number (no stray space); a link with neither inertia nor an offset
+    centre of mass is refused with the reason."""
+    from bistiff.params import _check
+
+    with pytest.raises(ValueError, match=r"^solver.tol = -1: must be > 0$"):
+        _check("solver", "tol", -1.0, low=0.0)
+    with pytest.raises(ValueError, match=r"^tol = -1: must be > 0$"):
+        _check("", "tol", -1.0, low=0.0)
+    with pytest.raises(ValueError) as info:
+        b.LinkParams(mass=1.0, length=0.3, inertia=0.0, com=0.0)
+    assert str(info.value) == ("link.inertia = 0 with com = 0: the joint would carry no inertia (M(q) singular); "
+                               "give inertia > 0 or com > 0")
+
+
+def test_per_joint_values_are_tuples_of_floats():
+    p = b.BsaParams(stiffness=[100, 120], spring_inertia=[1, 2])
+    assert p.stiffness == (100.0, 120.0) and p.spring_inertia == (1.0, 2.0)
+    assert all(isinstance(v, float) for v in (*p.stiffness, *p.spring_inertia))
+    with pytest.raises(ValueError, match=r"^bsa.spring_inertia = 0.001: must be a tuple, one value per joint$"):
+        b.BsaParams(stiffness=(100.0,), spring_inertia=0.001)
+    with pytest.raises(ValueError, match=r"^bsa.stiffness\[0\] = 1e\+07: must be <= 1e\+07 Nm/rad$"):
+        b.BsaParams(stiffness=(1.0000005e7,), spring_inertia=(1e-3,))

@@ -174,3 +174,20 @@ def test_fast_function_refuses_sparse_outputs():
         FastFunction(f)
     g = FastFunction(ca.Function("g", [x], [2 * x], ["x"], ["y"]))
     assert g.out == {"y": 0} and g(np.array([1.0, 2.0]))[0].tolist() == [2.0, 4.0]
+
+
+def test_flows_by_name_and_their_refusals():
+    """A mode given by name is parsed against the robot's joints; a mode of another size, a clutch mode for a
+    system without clutches and a wrong number of stiffnesses are refused, each with its message."""
+    from bistiff.hybrid.modes import Mode
+
+    bsa = _systems(2)["bsa"]
+    assert bsa.flow("SEA-DEC").mode == Mode.parse("SEA-DEC")
+    with pytest.raises(ValueError, match=r"^mode 'SEA' names 1 joints: the robot has 2$"):
+        bsa.flow("SEA")
+    with pytest.raises(ValueError, match=r"^mode SEA: not a mode of the bsa system$"):
+        bsa.flow(Mode.parse("SEA"))
+    with pytest.raises(ValueError, match=r"^mode SEA-DEC: not a mode of the sea system$"):
+        _systems(2)["sea"].flow(Mode.parse("SEA-DEC"))
+    with pytest.raises(ValueError, match=r"^bsa.stiffness has 1 entries: must have one per joint \(2\)$"):
+        b.BsaSystem(_chain(2), b.BsaParams(stiffness=(70.0,), spring_inertia=(2e-3,)))
