@@ -301,3 +301,94 @@ def test_loader_file_errors(tmp_path):
     p.write_bytes(b"#" * 999_990 + b"\n")  # just under the limit: read, and refused as empty
     with pytest.raises(ConfigError, match="is empty"):
         load(p)
+
+
+def _table_cases():
+    from tests.test_config_cli import BASE, sub
+
+    act = '[actuator]\nkind = "bsa"\nstiffness = 100.0\nspring_inertia = 0.001\nmotor_velocity_max = 2.0\n'
+    links = ("[[links]]\nmass = 5.0\nlength = 0.34\ninertia = 0.0453\n"
+             "[[links]]\nmass = 4.6\nlength = 0.34\ninertia = 0.0492\n")
+    prob = '[problem]\nt_f = 0.2\nmodes = ["SEA-DEC", "DEC-SEA"]\nobjective = "max_tcp_speed"\n'
+    fric = "switch_times = [0.0, 0.15]\n[simulate.friction]\n"
+    return [
+        (sub("gravity = 9.81\n", 'gravity = 9.81\nrobot = { preset = "paper" }\n'),
+         "robot.preset: give either robot.preset or [[links]] tables, not both"),
+        (sub("gravity = 9.81\n", "gravity = 9.81\nrobot = 3\n"), "robot = 3: must be a table"),
+        (sub("gravity = 9.81\n" + links, 'gravity = 9.81\nrobot = { preset = "papr" }\n'),
+         "robot.preset = 'papr': must be one of paper; did you mean 'paper'?"),
+        (sub(links, "").replace("gravity = 9.81\n", "gravity = 9.81\nlinks = 3\n"),
+         'links: missing or empty; give one [[links]] table per link, or robot.preset = "paper"'),
+        (sub(links, "").replace("gravity = 9.81\n", "gravity = 9.81\nlinks = [3, 4]\n"),
+         "links[0] = 3: must be a table"),
+        (sub("mass = 5.0\n", ""), "links[0].mass: missing (a number)"),
+        (sub("intervals = [8, 4]", "intervals = [8, 4]\nzzz = 1"),
+         "method.zzz: unknown key; allowed: degree, scheme, intervals"),
+        (sub("t_f = 0.2", "t_f = 0.2\ndurations = 3"), "problem.durations = 3: must be a list"),
+        (sub("t_f = 0.2", "t_f = 0.2\nt_f_bounds = 3"), "problem.t_f_bounds = 3: must be a list"),
+        (sub("t_f = 0.2", "t_f = 0.2\nt_f_bounds = [0.3, 0.1]"), "problem.t_f_bounds[0] = 0.3: must be <= 0.2 s"),
+        (sub("switch_times = [0.0, 0.15]\n", fric + 'engage = "later"\n'),
+         "simulate.friction.engage = 'later': must be one of with_release, after_release"),
+        (sub("switch_times = [0.0, 0.15]\n", fric + "advance = -0.01\n"),
+         "simulate.friction.advance = -0.01: must be >= 0 s"),
+        (sub("switch_times = [0.0, 0.15]\n", fric + "advance = 0.5\n"),
+         "simulate.friction.advance = 0.5: must be <= 0.2 s"),
+        (sub("constant = [2.0, 2.0]", "constant = 3"), "simulate.constant = 3: must be a list"),
+        (sub("switch_times = [0.0, 0.15]", "switch_times = 3"), "simulate.switch_times = 3: must be a list"),
+        (sub(act, ""), 'actuator: missing; e.g. [actuator] kind = "bsa"'),
+        (sub(prob, ""), "problem: missing; e.g. [problem] t_f = 0.2"),
+        ("limits = 3\n" + BASE, "limits = 3: must be a table"),
+        ("method = 3\n" + BASE.replace("[method]\nintervals = [8, 4]\n", ""), "method = 3: must be a table"),
+        ("solver = 3\n" + BASE, "solver = 3: must be a table"),
+        ("simulate = 3\n" + BASE.split("[simulate]")[0], "simulate = 3: must be a table"),
+        (sub('name = "t"', "name = 3"), "name = 3: must be a string"),
+        (sub('name = "t"', 'name = "t"\ndescription = 3'), "description = 3: must be a string"),
+        (sub('kind = "bsa"\n', ""), "actuator.kind: missing"),
+    ]
+
+
+@pytest.mark.parametrize("text, message", _table_cases())
+def test_table_and_type_refusals_in_process(text, message):
+    from bistiff.experiments.config import loads
+
+    with pytest.raises(ConfigError) as info:
+        loads(text, name="x.toml").problem()
+    assert str(info.value) == message
+
+
+def test_loader_defaults_and_conversions(tmp_path):
+    """What the loader fills in and converts: the experiment's default name, controls "optimize" without a
+    [simulate] table (no constant, no friction), the engage reading read, integer durations as floats, a grid
+    as a tuple, a VSA's single-stage durations and link-speed limit, the paper preset with its own gravity, a
+    non-table file refused by ``parse``, a path under a file refused as unreadable, a size exactly at 1 MB read."""
+    from bistiff.experiments.config import loads, parse
+    from tests.test_config_cli import BASE, VSA, sub
+
+    bare = loads(BASE.replace('name = "t"\n', "").split("[simulate]")[0])
+    assert bare.name == "experiment" and bare.simulate.controls == "optimize"
+    assert bare.simulate.constant is None and bare.simulate.friction is None
+    assert bare.method.intervals == (8, 4)
+    fr = loads(sub("switch_times = [0.0, 0.15]\n", 'switch_times = [0.0, 0.15]\n[simulate.friction]\n'
+                                                   'engage = "after_release"\n'))
+    assert fr.friction().clutch.engage == "after_release"
+    d = loads(sub("t_f = 0.2", "t_f = 2\ndurations = [1, 1]").replace("switch_times = [0.0, 0.15]",
+                                                                     "switch_times = [0.0, 1.5]"))
+    assert d.durations == (1.0, 1.0) and all(isinstance(x, float) for x in d.durations)
+    v = loads(sub("t_f = 0.2", "t_f = 0.2\ndurations = [0.2]", VSA).replace("[method]",
+                                                                         "[limits]\nlink_speed = 3.0\n[method]"))
+    assert v.durations == (0.2,) and v.limits.link_speed == 3.0
+    moon = loads(BASE.split("[[links]]")[0].replace("gravity = 9.81", "gravity = 1.62\nrobot = { preset = \"paper\" }")
+                 + "[actuator]" + BASE.split("[actuator]")[1])
+    assert moon.chain.gravity == 1.62 and moon.chain.n == 2
+    with pytest.raises(ConfigError, match=r"^file = \[\]: must be a table$"):
+        parse([])
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(ConfigError, match=r"afile/e.toml: cannot read \(Not a directory\)$"):
+        load(tmp_path / "afile" / "e.toml")
+    p = tmp_path / "e.toml"
+    p.write_bytes(b"#" * 999_999 + b"\n")  # exactly 1 MB: read (and refused only as empty)
+    with pytest.raises(ConfigError, match="is empty"):
+        load(p)
+    p.write_bytes(b"#" * 2_500_001)  # 2.500001 MB, printed rounded
+    with pytest.raises(ConfigError, match=r": 3 MB; an experiment file is at most 1 MB"):
+        load(p)

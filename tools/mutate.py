@@ -169,6 +169,12 @@ ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
         "evaluated with repeated subexpressions",
     "bistiff.params.xǁChainParamsǁ__post_init____mutmut_12": "rebuilding a link that already carries its label gives "
         "an equal link",
+    "bistiff.experiments.config.x__limits__mutmut_21": "the default of _per_joint is used only when the key is "
+        "missing, and it is called only for a key given as a list",
+    "bistiff.experiments.config.x__limits__mutmut_29": "as x__limits__mutmut_21",
+    "bistiff.experiments.config.x_load__mutmut_10": "1e6 / 1000001 prints as 1 MB as well",
+    "bistiff.experiments.config.x_load__mutmut_12": "the locale's encoding for utf-8: the same on the supported "
+        "(UTF-8) locales; a file that is not UTF-8 is refused either way",
     "bistiff.params.xǁChainParamsǁ__post_init____mutmut_34": "owner None for '': both falsy, so the label is the "
         "bare name",
     _F + "engage__mutmut_15": "|g| exactly v_tol at an engagement: a set of measure zero",
