@@ -209,6 +209,7 @@ ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
     _F + "piece__mutmut_71": "as piece__mutmut_69", _F + "piece__mutmut_72": "as piece__mutmut_69",
     _F + "try_stick__mutmut_50": "the reverse event's energy_jump=0.0 omitted: Event's default is 0.0",
     "bistiff.simulate.ideal.x__trajectory__mutmut_21": "None assigned into a boolean array is False",
+    "bistiff.simulate.friction.xǁ_Recorderǁtrajectory__mutmut_73": "None assigned into a boolean array is False",
     "bistiff.params.xǁClutchParamsǁ__post_init____mutmut_27": "strict=None for strict=False: both falsy",
     "bistiff.params.xǁClutchParamsǁ__post_init____mutmut_47": "strict=None for strict=False: both falsy",
     "bistiff.hybrid.constrained.x_eliminate__mutmut_1": "a constraint matrix always has 2n > 0 columns: the test "
