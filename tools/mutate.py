@@ -105,9 +105,11 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
      "the integrator's first-step guess and its carry-over between intervals: DOP853 adapts the step to rtol/atol "
      "from any first guess; only the number of rejected steps changes"),
     ("first-step", "bistiff.simulate.ideal.x_simulate__*", r"if sol\.t\.size >=? [23]:",
-     "the condition of the first-step carry-over (h_last) above"),
+     "the integrator's first-step guess and its carry-over between intervals: DOP853 adapts the step to rtol/atol "
+     "from any first guess; only the number of rejected steps changes"),
     ("first-step", "bistiff.simulate.friction.*piece__*", r"if sol\.t\.size >=? [34]:",
-     "the condition of the first-step carry-over (h_last) above"),
+     "the integrator's first-step guess and its carry-over between intervals: DOP853 adapts the step to rtol/atol "
+     "from any first guess; only the number of rejected steps changes"),
     ("integration-method", "bistiff.simulate.*", r"solve_ivp\((?!.*method=)",
      "DOP853 dropped for scipy's default RK45 at the same rtol/atol: the same solution within those tolerances "
      "(the simulators' tests compare to closed forms at 1e-9 to 1e-12 and still pass), only slower"),
@@ -135,6 +137,11 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
      "to 2e-12 s or better, below every event-time tolerance downstream (1e-10 s in the tests)"),
     ("falsy-strict", "bistiff.*", r"_check\(.*strict=None|_number\(.*strict=None",
      "strict=None for strict=False in a bound check: both falsy (the default is strict=True)"),
+    ("falsy-path", "bistiff.experiments.config.*", r"_(table|str|number)\((data|None), (\"\w+\", )?None\b|"
+     r"_number\(None, ",
+     "None for the empty table path or owner \"\": both falsy, so the key is named without a prefix either way"),
+    ("close-match-count", "bistiff.experiments.config.*", r"get_close_matches\(\w+, \w+, (n=2)?\)",
+     "more close matches asked of difflib: it returns the best first, and only the first is used"),
     ("bsa-u-free", "bistiff.simulate.*", r"(total_energy|self\._energy|F)\(x, (None\b|\))|\(xx, None, cc|"
      r"settle\([^,]+, x, None|"
      r"try_stick\([^,]+, x, None",
@@ -215,6 +222,14 @@ ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
     "bistiff.hybrid.constrained.x_eliminate__mutmut_1": "a constraint matrix always has 2n > 0 columns: the test "
         "on shape[1] == 0 is never true, like shape[0] == 0 is only for the unconstrained stage, which then takes "
         "the general path with an empty C and gets the same solve",
+    "bistiff.hybrid.constrained.x_impulsive_reset__mutmut_9": "as x_eliminate__mutmut_14: an empty multiplier "
+        "0 x 2 for 0 x 1",
+    "bistiff.hybrid.constrained.xǁConstraintǁof__mutmut_7": "the constraint basis is computed in floats whatever "
+        "the input type (the model's matrices are of small integers)",
+    "bistiff.hybrid.constrained.xǁConstraintǁof__mutmut_9": "as xǁConstraintǁof__mutmut_7",
+    "bistiff.hybrid.constrained.xǁConstraintǁof__mutmut_11": "reshape(-2, ...) for reshape(-1, ...): numpy takes any "
+        "negative size as 'the rest'",
+    "bistiff.hybrid.constrained.xǁConstraintǁof__mutmut_13": "np.shape(C)[+1] for [-1]: C is two-dimensional",
     "bistiff.hybrid.constrained.x_eliminate__mutmut_14": "the multiplier of a stage without constraints as a 0 x 2 "
         "instead of 0 x 1 matrix: no entries either way, and no caller reads its shape",
     "bistiff.hybrid.friction.xǁFrictionModelǁ__init____mutmut_17": "the gap row of joint i is row i of a mode's "
