@@ -136,6 +136,8 @@ def test_controls_reader_orders_inputs_by_number(tmp_path):
     controls, schedule = load_controls_csv(tmp_path / "c.csv")
     assert schedule is None
     np.testing.assert_array_equal(controls.values, [[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0]])
+    (tmp_path / "x.csv").write_text("t_start,t_end,u1,x2,u2\n0.0,0.2,1.0,9.0,2.0\n")  # x2 is no input column
+    assert load_controls_csv(tmp_path / "x.csv")[0].values.tolist() == [[1.0, 2.0]]
     (tmp_path / "m.csv").write_text(HEAD + "0.0,0.2,SEA-DÉC,1,1\n", encoding="utf-8")
     with pytest.raises(ValueError, match="mode 'SEA-DÉC'"):
         load_controls_csv(tmp_path / "m.csv")

@@ -451,6 +451,9 @@ def test_controls_contract():
     assert c.times.dtype == float and c.values.dtype == float and c.values.shape == (3, 1)
     assert [c.interval(t) for t in (-1.0, 0.0, 0.5, 1.0, 2.999, 3.0, 1e9)] == [0, 0, 0, 1, 2, 2, 2]
     assert c.breakpoints().tolist() == [0.0, 2.0, 3.0]  # equal values on [0, 2) merge
+    assert Controls([0, 1, 2, 3], [[1], [2], [2]]).breakpoints().tolist() == [0.0, 1.0, 3.0]
+    assert Controls([0, 1, 3], [[0], [1], [3]], hold="linear").breakpoints().tolist() == [0.0, 3.0]  # one slope
+    assert Controls([0, 1, 2, 3], [[0], [1], [3], [5]], hold="linear").breakpoints().tolist() == [0.0, 1.0, 3.0]
     lin = Controls([0.0, 1.0, 2.0, 3.0, 4.0], [[0.0], [1.0], [2.0], [0.0], [0.0]], hold="linear")
     assert lin.breakpoints().tolist() == [0.0, 2.0, 3.0, 4.0]  # equal slopes on [0, 2) merge
     assert [float(lin(t)[0]) for t in (0.25, 1.5, 2.5, 3.5, 4.0)] == [0.25, 1.5, 1.0, 0.0, 0.0]
@@ -461,7 +464,7 @@ def test_controls_contract():
         (lambda: Controls([0.0], np.zeros((0, 1))), "controls.times: need at least two strictly increasing times"),
         (lambda: Controls([0.0, 1.0, 1.0], [[1.0], [1.0]]),
          "controls.times: need at least two strictly increasing times"),
-        (lambda: Controls([0.0, 1.0, 2.0], [[1.0, 2.0], [1.0, 2.0]], hold="linear"),
+        (lambda: Controls([0.0, 1.0, 2.0], [[1.0], [1.0]], hold="linear"),
          "controls.values has 2 rows: linear hold on 3 times needs 3"),
         (lambda: Controls([0.0, 1.0], [[np.inf]]), "controls: times and values must be finite"),
     ]

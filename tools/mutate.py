@@ -182,6 +182,13 @@ ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
     "bistiff.experiments.config.x_load__mutmut_10": "1e6 / 1000001 prints as 1 MB as well",
     "bistiff.experiments.config.x_load__mutmut_12": "the locale's encoding for utf-8: the same on the supported "
         "(UTF-8) locales; a file that is not UTF-8 is refused either way",
+    "bistiff.simulate.inputs.x_write_controls_csv__mutmut_23": "str(v) for repr(v) of a float: the same digits in "
+        "Python 3",
+    "bistiff.simulate.inputs.xǁScheduleǁof__mutmut_4": "a mode name passed through unparsed: Schedule parses it",
+    "bistiff.simulate.inputs.x_load_controls_csv__mutmut_102": "a boundary gap of exactly 1e-12 s: a set of measure "
+        "zero",
+    "bistiff.simulate.inputs.x_load_controls_csv__mutmut_2": "as bistiff.experiments.config.x_load__mutmut_12",
+    "bistiff.simulate.inputs.x_load_controls_csv__mutmut_4": "as bistiff.experiments.config.x_load__mutmut_12",
     "bistiff.params.xǁChainParamsǁ__post_init____mutmut_34": "owner None for '': both falsy, so the label is the "
         "bare name",
     _F + "engage__mutmut_15": "|g| exactly v_tol at an engagement: a set of measure zero",

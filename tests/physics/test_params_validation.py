@@ -41,7 +41,7 @@ BOUNDS = [
     (b.ClutchParams, {}, "engage", "later", "clutch.engage = 'later': must be one of with_release, after_release",
      "after_release"),
     (b.SeaParams, {"stiffness": (100.0,)}, "stiffness", (0.0,), "sea.stiffness[0] = 0: must be > 0 Nm/rad", None),
-    (b.SeaParams, {"stiffness": (100.0,)}, "stiffness", (1.0000005e7,),
+    (b.SeaParams, {"stiffness": (100.0,)}, "stiffness", (10000000.5,),
      "sea.stiffness[0] = 1e+07: must be <= 1e+07 Nm/rad", (1e7,)),
     (b.RigidParams, {}, "motor_velocity_max", 0.0, "rigid.motor_velocity_max = 0: must be > 0 rad/s", None),
 ]
@@ -113,4 +113,4 @@ def test_per_joint_values_are_tuples_of_floats():
     with pytest.raises(ValueError, match=r"^bsa.spring_inertia = 0.001: must be a tuple, one value per joint$"):
         b.BsaParams(stiffness=(100.0,), spring_inertia=0.001)
     with pytest.raises(ValueError, match=r"^bsa.stiffness\[0\] = 1e\+07: must be <= 1e\+07 Nm/rad$"):
-        b.BsaParams(stiffness=(1.0000005e7,), spring_inertia=(1e-3,))
+        b.BsaParams(stiffness=(10000000.5,), spring_inertia=(1e-3,))  # just above the bound
