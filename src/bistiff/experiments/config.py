@@ -118,14 +118,13 @@ def _given(d: dict, *keys: str, rename: dict[str, str] | None = None) -> dict:
     return {rename.get(k, k): d[k] for k in keys if k in d}
 
 
-def _list(d: dict, key: str, path: str, *, length: int | None = None, what: str = "") -> list | None:
+def _list(d: dict, key: str, path: str) -> list | None:
+    """``d[key]`` if it is a list, None if missing; the callers check the length (against the stages or inputs)."""
     v = d.get(key)
     if v is None:
         return None
     if not isinstance(v, list):
         raise ConfigError(f"{path}.{key} = {_fmt(v)}: must be a list")
-    if length is not None and len(v) != length:
-        raise ConfigError(f"{path}.{key} has {len(v)} entries: must have {what or length}")
     return v
 
 
