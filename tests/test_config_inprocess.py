@@ -241,14 +241,6 @@ def _more_cases():
     ]
 
 
-@pytest.mark.parametrize("text, message", _more_cases())
-def test_more_refusals_in_process(text, message):
-    from bistiff.experiments.config import loads
-
-    with pytest.raises(ConfigError) as info:
-        loads(text, name="x.toml").problem()
-    assert str(info.value) == message
-
 
 def test_loader_reads_what_it_accepts(tmp_path):
     """Accepted values as typed: horizon bounds, per-joint limits, a controls file relative to the experiment
@@ -349,8 +341,8 @@ def _table_cases():
     ]
 
 
-@pytest.mark.parametrize("text, message", _table_cases())
-def test_table_and_type_refusals_in_process(text, message):
+@pytest.mark.parametrize("text, message", _more_cases() + _table_cases())
+def test_more_refusals_in_process(text, message):
     from bistiff.experiments.config import loads
 
     with pytest.raises(ConfigError) as info:

@@ -87,6 +87,8 @@ def module_of(name: str) -> str:
 # Survivors argued equivalent: they change no value any caller can see. Each class is a pattern on the mutated line
 # (and optionally on the mutant's name), with the argument; docs/testing.md repeats them. A survivor that matches
 # none is open: a test must kill it.
+_FIRST_STEP = ("the integrator's first-step guess and its carry-over between intervals: DOP853 adapts the step to "
+               "rtol/atol from any first guess; only the number of rejected steps changes")
 EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, regex on the mutated line, argument)
     ("casadi-name", "*", r"(sx_function|ca\.Function|\.sym)\(",
      "a name of a CasADi symbol, function, input or output changed: names enter no value, and a caller that looks "
@@ -102,14 +104,11 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
     ("zip-strict", "*", r"zip\(.*strict=(None|False)|zip\(.*, \)",
      "zip over sequences of equal length by construction: strict= only asserts it"),
     ("first-step", "bistiff.simulate.*", r"first_step|h_last",
-     "the integrator's first-step guess and its carry-over between intervals: DOP853 adapts the step to rtol/atol "
-     "from any first guess; only the number of rejected steps changes"),
+     _FIRST_STEP),
     ("first-step", "bistiff.simulate.ideal.x_simulate__*", r"if sol\.t\.size >=? [23]:",
-     "the integrator's first-step guess and its carry-over between intervals: DOP853 adapts the step to rtol/atol "
-     "from any first guess; only the number of rejected steps changes"),
+     _FIRST_STEP),
     ("first-step", "bistiff.simulate.friction.*piece__*", r"if sol\.t\.size >=? [34]:",
-     "the integrator's first-step guess and its carry-over between intervals: DOP853 adapts the step to rtol/atol "
-     "from any first guess; only the number of rejected steps changes"),
+     _FIRST_STEP),
     ("integration-method", "bistiff.simulate.*", r"solve_ivp\((?!.*method=)",
      "DOP853 dropped for scipy's default RK45 at the same rtol/atol: the same solution within those tolerances "
      "(the simulators' tests compare to closed forms at 1e-9 to 1e-12 and still pass), only slower"),
