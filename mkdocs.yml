@@ -8,6 +8,7 @@ nav:
   - Experiment files: experiment-files.md
   - Optimal control: ocp.md
   - Mode-sequence discovery: discovery.md
+  - Design: design.md
   - Results against the paper: results.md
   - Benchmarks: benchmarks.md
   - Testing: testing.md

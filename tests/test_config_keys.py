@@ -1,6 +1,7 @@
 """Every key the loader accepts reaches the object that uses it (a key accepted, validated and then
 dropped, as problem.min_duration once was, fails here). The table below must cover ``config.KEYS``."""
 
+import math
 import tomllib
 
 import pytest
@@ -115,6 +116,12 @@ CASES = {
     ("simulate.friction", "t_connect"): (0.03, lambda e: e.simulate.friction.clutch.t_connect, 0.03),
     ("simulate.friction", "advance"): (0.005, lambda e: e.simulate.friction.advance, 0.005),
     ("simulate.friction", "engage"): ("after_release", lambda e: e.simulate.friction.clutch.engage, "after_release"),
+    ("", "design"): None,
+    ("design", "stiffness"): ([30.0, 300.0], lambda e: _design_bound(e, "lnK2"), pytest.approx(math.log(300.0))),
+    ("design", "spring_inertia"): ([1e-4, 1e-2], lambda e: e.designed_system().design.spring_inertia, (1e-4, 1e-2)),
+    ("design", "horizons"): ([0.1, 0.3], lambda e: e.design.horizons, (0.1, 0.3)),
+    ("design", "target_speed"): (2.5, lambda e: e.design.target_speed, 2.5),
+    ("design", "pareto_points"): (5, lambda e: e.design.pareto_points, 5),
 }
 
 # keys whose value only makes sense together with another one
@@ -124,7 +131,19 @@ COMPANIONS = {
     ("simulate", "constant"): [("simulate", "controls", "constant")],
     ("simulate", "controls"): [("simulate", "constant", [1.0, 1.0])],
     ("problem", "objective"): [("problem", "target_speed", 2.5)],
+    # a [design] table designs at least one parameter
+    ("design", "stiffness"): [("design", "spring_inertia", [1e-4, 1e-2])],
+    ("design", "spring_inertia"): [("design", "stiffness", [20.0, 400.0])],
+    ("design", "horizons"): [("design", "stiffness", [20.0, 400.0])],
+    ("design", "target_speed"): [("design", "stiffness", [20.0, 400.0])],
+    ("design", "pareto_points"): [("design", "stiffness", [20.0, 400.0])],
 }
+
+
+def _design_bound(e, state):
+    """The upper bound of a design state of the designed system (None if that parameter is not designed)."""
+    s = e.designed_system()
+    return dict(zip(s.state_names, s.state_bounds()[1], strict=True)).get(state)
 
 
 def _lim(e, kind):

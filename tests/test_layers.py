@@ -13,7 +13,7 @@ LAYERS = [
     {"simulate"},
     {"ocp"},
     {"analysis", "plotting"},
-    {"experiments", "discover"},
+    {"experiments", "discover", "design"},
     {"cli", "watchdog", "__init__", "__main__"},
 ]
 

@@ -38,3 +38,32 @@ def test_import_and_solve_change_no_global_state():
                        env={"PATH": "/usr/bin:/bin"})
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip().endswith("clean")
+
+
+def test_systems_are_freed_with_their_solvers_and_functions():
+    """What bistiff builds for a system (its NLP, solvers, numeric functions) lives and dies with it: a
+    sweep over many designs must not keep every system (a module-level cache keyed by the system once did,
+    4.8 GB per worker after a few hundred designs)."""
+    import gc
+    import weakref
+
+    import bistiff as b
+    from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
+    from bistiff.simulate import simulate
+
+    refs = []
+    for k in range(3):
+        s = b.BsaSystem(b.paper_chain(), b.BsaParams(stiffness=(60.0 + k, 80.0), spring_inertia=(1e-3, 1e-3)))
+        r = solve(OcpProblem(system=s, t_f=0.2, objective=MaxTcpSpeed(), modes=("SEA-DEC", "DEC-SEA")),
+                  Collocation(intervals=(8, 4)))
+        simulate(s, r.x0, r.controls(), r.schedule())
+        assert s.cache("transcriptions") and s.cache("numeric")  # built, and kept with the system
+        refs.append(weakref.ref(s))
+        del s, r
+    gc.collect()
+    assert [x() for x in refs] == [None, None, None]
+    kept = b.BsaSystem(b.paper_chain(), b.paper_bsa())
+    solve(OcpProblem(system=kept, t_f=0.2, objective=MaxTcpSpeed(), modes=("SEA-DEC", "DEC-SEA")),
+          Collocation(intervals=(8, 4)))
+    b.clear_caches()
+    assert kept.cache("transcriptions") == {} and kept.cache("numeric") == {}

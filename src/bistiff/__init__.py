@@ -11,6 +11,7 @@ from bistiff.params import (
     BsaParams,
     ChainParams,
     ClutchParams,
+    DesignSpace,
     LinkParams,
     RigidParams,
     SeaParams,
@@ -40,6 +41,6 @@ __all__ = [
     "BsaSystem", "VsaSystem", "SeaSystem", "RigidSystem", "System",
     "Clutch", "Mode", "all_modes",
     "LinkParams", "ChainParams", "BsaParams", "VsaParams", "SeaParams", "ClutchParams", "RigidParams",
-    "paper_chain", "paper_bsa", "paper_vsa", "paper_sea",
+    "DesignSpace", "paper_chain", "paper_bsa", "paper_vsa", "paper_sea",
     "clear_caches", "__version__",
 ]

@@ -96,6 +96,19 @@ def _discover(args) -> int:
     return 0
 
 
+def _design(args) -> int:
+    from bistiff.design.run import design
+
+    exp = _load(args.experiment)  # validates the file first
+    summary = design(exp.source, Path(args.out), scheduler=args.scheduler, workers=args.workers, progress=_progress)
+    o = summary["optimum"]
+    names = {"stiffness": "K", "spring_inertia": "J_s"}
+    shown = ", ".join(f"{names[k]} = {'/'.join(f'{x:.4g}' for x in o[k])}" for k in names if o.get(k))
+    print(f"{exp.name}: co-design {o['v_tcp']:.4f} m/s at {shown} ({o['ipopt_status']}); "
+          f"wrote {Path(args.out) / 'design'}")
+    return 0
+
+
 def _experiments(args) -> int:
     shipped = _configs()
     if args.action == "list":
@@ -163,6 +176,16 @@ def build_parser() -> argparse.ArgumentParser:
     _budget_arg(dsc)
     dsc.set_defaults(func=_discover)
 
+    des = sub.add_parser("design", help="co-optimise the actuator's stiffness and spring inertia with the motion; "
+                                        "Pareto fronts and the actuator map")
+    des.add_argument("experiment", help="experiment TOML file with a [design] table (or a shipped one: design)")
+    des.add_argument("--out", required=True, help="output folder (writes OUT/design; its cases are kept: reruns "
+                                                  "resume)")
+    des.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    des.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:PORT")
+    _budget_arg(des)
+    des.set_defaults(func=_design)
+
     e = sub.add_parser("experiments", help="the experiment files shipped with bistiff")
     e_sub = e.add_subparsers(dest="action", metavar="ACTION", required=True, parser_class=_Parser)
     e_sub.add_parser("list", help="list them")
@@ -175,7 +198,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.set_defaults(func=_describe)
 
     r = sub.add_parser("reproduce", help="reproduce the paper's simulations (and the report)")
-    r.add_argument("what", nargs="?", default="all", choices=["all", "sim1", "sim2", "sim3"])
+    r.add_argument("what", nargs="?", default="all", choices=["all", "sim1", "sim2", "sim3", "design"])
     r.add_argument("--out", default="runs", help="output folder (default: runs)")
     r.add_argument("--quick", action="store_true", help="coarse grids, for smoke tests")
     _budget_arg(r)
@@ -212,6 +235,11 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, previous)
 
 
+# commands whose cases are kept on an interruption (a rerun resumes), and where
+_RESUMABLE = {"discover": lambda args: Path(args.out) / "cases",
+              "design": lambda args: Path(args.out) / "design" / "cases"}
+
+
 def _dispatch(args) -> int:
     from bistiff.budget import BudgetExceeded
     from bistiff.errors import IntegrationError, SolveFailed, TooLarge
@@ -227,16 +255,17 @@ def _dispatch(args) -> int:
     try:
         return args.func(args)
     except KeyboardInterrupt:
-        if args.command == "discover":  # its case files are kept by design: a rerun resumes from them
-            print(f"bistiff: interrupted; the cases solved so far are kept in {Path(args.out) / 'cases'} "
-                  "(a rerun computes only the rest); no ranking was written", file=sys.stderr)
+        if args.command in _RESUMABLE:  # their case files are kept by design: a rerun resumes from them
+            print(f"bistiff: interrupted; the cases solved so far are kept in {_RESUMABLE[args.command](args)} "
+                  "(a rerun computes only the rest); no summary was written", file=sys.stderr)
         else:
             print("bistiff: interrupted; no partial results were kept", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BudgetExceeded as exc:
-        kept = {"discover": f"the cases solved so far are kept in {Path(args.out) / 'cases'}",
-                "reproduce": f"the simulations completed before it are kept in {args.out}, nothing partial"}.get(
-                    args.command, "no partial results were kept")
+        kept = {"reproduce": f"the simulations completed before it are kept in {args.out}, nothing partial"}.get(
+            args.command, "no partial results were kept")
+        if args.command in _RESUMABLE:
+            kept = f"the cases solved so far are kept in {_RESUMABLE[args.command](args)}"
         return fail(EXIT_SOLVER, f"bistiff: stopped: {exc}; {kept}")
     except SolveFailed as exc:
         return fail(EXIT_SOLVER, f"bistiff: {exc}")

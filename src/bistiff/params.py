@@ -21,6 +21,7 @@ __all__ = [
     "SeaParams",
     "ClutchParams",
     "RigidParams",
+    "DesignSpace",
     "PAPER_STIFFNESS",
     "PAPER_SPRING_INERTIA",
     "DURATION_RTOL",
@@ -178,6 +179,42 @@ class RigidParams:
 
     def __post_init__(self) -> None:
         _check("rigid", "motor_velocity_max", self.motor_velocity_max, low=0.0, unit="rad/s")
+
+
+DESIGN_KEYS = ("stiffness", "spring_inertia")  # DesignSpace's fields, the [design] table's keys
+_DESIGN_UNITS = {"stiffness": "Nm/rad", "spring_inertia": "kg m^2"}
+_DESIGN_HIGH = {"stiffness": 1e7, "spring_inertia": 1e3}  # BsaParams' ranges
+
+
+@dataclass(frozen=True, kw_only=True)
+class DesignSpace:
+    """Actuator parameters the optimiser chooses with the motion (``bistiff.design``).
+
+    Each is ``(lo, hi)`` for every joint (``lo == hi`` pins it), or None: fixed at the actuator's value.
+    ``stiffness``: K_i of a BSA or an SEA (Nm/rad); ``spring_inertia``: J_s,i of a BSA (kg m^2). The
+    optimiser works on their logarithms (one scale for 20-400 Nm/rad and 1e-4-1e-2 kg m^2).
+    """
+
+    stiffness: tuple[float, float] | None = None
+    spring_inertia: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        for key in DESIGN_KEYS:
+            v = getattr(self, key)
+            if v is None:
+                continue
+            if not isinstance(v, (tuple, list)) or len(v) != 2:
+                raise ValueError(f"design.{key} = {v!r}: must be [lo, hi]")
+            for i, x in enumerate(v):
+                _check("design", f"{key}[{i}]", x, low=0.0, high=_DESIGN_HIGH[key], unit=_DESIGN_UNITS[key])
+            if not v[0] <= v[1]:
+                raise ValueError(f"design.{key} = [{v[0]:g}, {v[1]:g}]: lo must be <= hi")
+            object.__setattr__(self, key, (float(v[0]), float(v[1])))
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        """The parameters that are designed, in ``DESIGN_KEYS`` order."""
+        return tuple(k for k in DESIGN_KEYS if getattr(self, k) is not None)
 
 
 @dataclass(frozen=True, kw_only=True)

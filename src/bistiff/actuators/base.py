@@ -13,6 +13,7 @@ Functions shared by all systems (each takes (x, u); u is unused where the quanti
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -23,9 +24,33 @@ from numpy.typing import ArrayLike
 from bistiff.hybrid.modes import Mode, all_modes
 from bistiff.model.chain import Chain
 from bistiff.model.functions import sx_function
-from bistiff.params import ChainParams
+from bistiff.params import ChainParams, DesignSpace
 
-__all__ = ["System", "Flow"]
+__all__ = ["System", "Flow", "DesignParameter", "clear_system_caches"]
+
+_CACHED: weakref.WeakSet = weakref.WeakSet()  # the systems that hold caches (``System.cache``)
+
+
+def clear_system_caches(name: str) -> None:
+    """Drop the cache ``name`` of every live system (``bistiff.clear_caches``)."""
+    for system in list(_CACHED):
+        system.__dict__.get("_caches", {}).pop(name, None)
+
+
+@dataclass(frozen=True)
+class DesignParameter:
+    """An actuator parameter the optimiser chooses: per joint, its logarithm is a constant state.
+
+    A constant state (zero rate, kept by every jump) is the same in every stage and at every collocation
+    point, so the flows, jumps, limits and the transcription need nothing of their own: the optimiser frees
+    its initial value within ``bounds`` as it does the VSA's initial stiffness.
+    """
+
+    key: str  # DesignSpace's field: stiffness, spring_inertia
+    prefix: str  # of the state names: lnK1, lnK2, ... (the natural logarithm of the value in SI units)
+    symbol: ca.SX  # (n,)
+    bounds: tuple[float, float]  # of the value
+    nominal: tuple[float, ...]  # the actuator's value per joint (the rest state holds it)
 
 @dataclass(frozen=True)
 class Flow:
@@ -46,10 +71,46 @@ class System:
     state_names: tuple[str, ...]
     input_names: tuple[str, ...]
 
-    def __init__(self, chain: ChainParams):
+    def __init__(self, chain: ChainParams, design: DesignSpace | None = None):
         self.chain_params = chain
         self.chain = Chain(chain)
         self.n = chain.n
+        self.design = design
+        self.design_parameters: tuple[DesignParameter, ...] = ()
+
+    def _designed(self, key: str, prefix: str, nominal: tuple[float, ...]) -> ca.SX | ca.DM:
+        """A per-joint parameter: its value (DM), or exp of a new design symbol if ``design`` frees it."""
+        bounds = None if self.design is None else getattr(self.design, key)
+        if bounds is None:
+            return ca.DM(nominal)
+        sym = ca.SX.sym(prefix, self.n)
+        self.design_parameters += (DesignParameter(key, prefix, sym, bounds, tuple(nominal)),)
+        return ca.exp(sym)
+
+    def _design_check(self, kinds: tuple[str, ...]) -> None:
+        for key in () if self.design is None else self.design.keys:
+            if key not in kinds:
+                raise ValueError(f"design.{key}: the {self.kind} actuator has no {key.replace('_', ' ')}")
+
+    @property
+    def design_x(self) -> ca.SX:
+        """The design states (the logarithms of the designed parameters), empty without a design."""
+        return ca.vertcat(*[p.symbol for p in self.design_parameters]) if self.design_parameters else \
+            ca.SX(0, 1)
+
+    def design_names(self) -> tuple[str, ...]:
+        """Names of the design states (``lnK1, lnK2, lnJs1, ...``)."""
+        return tuple(f"{p.prefix}{i + 1}" for p in self.design_parameters for i in range(self.n))
+
+    def design_slice(self) -> slice:
+        """Where the design states sit in x (always last)."""
+        m = len(self.design_parameters) * self.n
+        return slice(self.nx - m, self.nx)
+
+    def design_values(self, x: ArrayLike) -> dict[str, list[float]]:
+        """The designed parameters' values (SI units) at a state, by DesignSpace key."""
+        z = np.asarray(x, float).ravel()[self.design_slice()]
+        return {p.key: np.exp(z[i * self.n:(i + 1) * self.n]).tolist() for i, p in enumerate(self.design_parameters)}
 
     # --- to be provided by subclasses -----------------------------------------------------------
     def _q_dq(self) -> tuple[ca.SX, ca.SX]:
@@ -68,8 +129,20 @@ class System:
         raise NotImplementedError
 
     hybrid: bool = False  # whether the system has clutch modes (a BSA) or a single flow
+    design: DesignSpace | None = None  # what the optimiser may choose of the actuator (``_designed``)
+    design_parameters: tuple[DesignParameter, ...] = ()
 
     # --- shared ----------------------------------------------------------------------------------
+    def cache(self, name: str) -> dict:
+        """A dict of things built for this system (NLPs, numeric functions), kept with it and freed with it.
+
+        A module-level WeakKeyDictionary keyed by the system cannot do this: its values (a transcription
+        holds its system) keep the keys alive, and a sweep over many designs grew by gigabytes.
+        """
+        _CACHED.add(self)
+        return self.__dict__.setdefault("_caches", {}).setdefault(name, {})
+
+
     @property
     def nx(self) -> int:
         """Number of states."""
@@ -172,23 +245,33 @@ class System:
         return np.zeros(self.nu)
 
     def rest_state(self) -> np.ndarray:
-        """At rest, springs relaxed, hanging straight down."""
-        return np.zeros(self.nx)
+        """At rest, springs relaxed, hanging straight down (the design states at the actuator's values)."""
+        x = np.zeros(self.nx)
+        lo, hi = self.state_bounds()
+        sl = self.design_slice()
+        nominal = np.log([v for p in self.design_parameters for v in p.nominal])
+        x[sl] = np.clip(nominal, lo[sl], hi[sl])
+        return x
 
     def input_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper input bounds, each (nu,)."""
         raise NotImplementedError
 
     def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Lower and upper state bounds, each (nx,) (infinite where unbounded)."""
-        return np.full(self.nx, -np.inf), np.full(self.nx, np.inf)
+        """Lower and upper state bounds, each (nx,) (infinite where unbounded; the design states' bounds)."""
+        lo, hi = np.full(self.nx, -np.inf), np.full(self.nx, np.inf)
+        sl = self.design_slice()
+        lo[sl] = [np.log(p.bounds[0]) for p in self.design_parameters for _ in range(self.n)]
+        hi[sl] = [np.log(p.bounds[1]) for p in self.design_parameters for _ in range(self.n)]
+        return lo, hi
 
     def free_initial_states(self) -> tuple[int, ...]:
-        """Indices of initial-state components that the optimiser may choose (VSA: the stiffness)."""
-        return ()
+        """Indices of initial-state components that the optimiser may choose (VSA: the stiffness; a design)."""
+        return tuple(range(self.nx)[self.design_slice()])
 
     def describe(self) -> dict:
         """Parameters, for provenance."""
         from bistiff.params import as_dict
 
-        return {"kind": self.kind, "chain": as_dict(self.chain_params)}
+        out = {"kind": self.kind, "chain": as_dict(self.chain_params)}
+        return out if self.design is None else {**out, "design": as_dict(self.design)}

@@ -22,7 +22,7 @@ from bistiff.actuators.base import Flow, System
 from bistiff.hybrid.constrained import Constraint, eliminate, impulsive_reset
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
-from bistiff.params import BsaParams, ChainParams, as_dict
+from bistiff.params import BsaParams, ChainParams, DesignSpace, as_dict
 
 __all__ = ["BsaSystem"]
 
@@ -33,38 +33,42 @@ class BsaSystem(System):
     kind = "bsa"
     hybrid = True
 
-    def __init__(self, chain: ChainParams, bsa: BsaParams):
-        super().__init__(chain)
+    def __init__(self, chain: ChainParams, bsa: BsaParams, design: DesignSpace | None = None):
+        super().__init__(chain, design)
         n = self.n
         if len(bsa.stiffness) != n:
             raise ValueError(f"bsa.stiffness has {len(bsa.stiffness)} entries: must have one per joint ({n})")
+        self._design_check(("stiffness", "spring_inertia"))
         self.params = bsa
         self.theta = ca.SX.sym("theta", n)
         self.psi = ca.SX.sym("psi", n)
         self.dpsi = ca.SX.sym("dpsi", n)
         self.xi = ca.vertcat(self.psi, self.chain.q)
         self.dxi = ca.vertcat(self.dpsi, self.chain.dq)
-        self.x = ca.vertcat(self.theta, self.xi, self.dxi)
+        # K_i and J_s,i: numbers, or (with ``design``) exp of constant states appended to x
+        self.K = self._designed("stiffness", "lnK", bsa.stiffness)
+        self.Js = self._designed("spring_inertia", "lnJs", bsa.spring_inertia)
+        self.x = ca.vertcat(self.theta, self.xi, self.dxi, self.design_x)
         self.u = ca.SX.sym("dtheta", n)
         idx = [f"{i + 1}" for i in range(n)]
         self.state_names = tuple(
             [f"theta{i}" for i in idx] + [f"psi{i}" for i in idx] + [f"q{i}" for i in idx]
-            + [f"dpsi{i}" for i in idx] + [f"dq{i}" for i in idx])
+            + [f"dpsi{i}" for i in idx] + [f"dq{i}" for i in idx]) + self.design_names()
         self.input_names = tuple(f"dtheta{i}" for i in idx)
 
-        self.K = ca.DM(bsa.stiffness)
-        B = ca.diag(ca.DM(bsa.spring_inertia))
+        B = ca.diag(self.Js)
         M = self.chain.M_expr
         self.Pi = ca.diagcat(B, M)
         self.eta = ca.vertcat(ca.SX.zeros(n), self.chain.h_expr)
         self.spring_torque = self.K * (self.theta - self.psi)  # torque the spring exerts on its output
         self.tau_k = ca.vertcat(-self.spring_torque, ca.SX.zeros(n))  # = dV_s / dxi
+        self._hold = ca.SX.zeros(self.design_x.numel())  # the design states' rates
 
     def _q_dq(self) -> tuple[ca.SX, ca.SX]:
         return self.chain.q, self.chain.dq
 
     def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
-        s_kin = 0.5 * ca.sumsqr(ca.sqrt(ca.DM(self.params.spring_inertia)) * self.dpsi)
+        s_kin = 0.5 * ca.sum1(self.Js * self.dpsi ** 2)
         s_pot = 0.5 * self.K * (self.theta - self.psi) ** 2
         p_out = self.spring_torque * self.dpsi  # the spring's output end moves with psi (braked: no work)
         des = self.spring_torque * (self.u - self.dpsi)
@@ -78,8 +82,8 @@ class BsaSystem(System):
         con = Constraint.of(mode.constraint_matrix())
         ddxi, lam = eliminate(self.Pi, con, -(self.eta + self.tau_k))
         dxi_plus, Lam = impulsive_reset(self.Pi, con, self.dxi)
-        xdot = ca.vertcat(self.u, self.dxi, ddxi)
-        x_plus = ca.vertcat(self.theta, self.xi, dxi_plus)
+        xdot = ca.vertcat(self.u, self.dxi, ddxi, self._hold)
+        x_plus = ca.vertcat(self.theta, self.xi, dxi_plus, self.design_x)
         tag = mode.name.replace("-", "_")
         return Flow(
             mode=mode,
@@ -112,9 +116,9 @@ class BsaSystem(System):
         dxi_plus, Lam = impulsive_reset(self.Pi, con, self.dxi)
         return Flow(
             mode=None,
-            f=sx_function("f_relaxed", [self.x, self.u, c], [ca.vertcat(self.u, self.dxi, ddxi)],
+            f=sx_function("f_relaxed", [self.x, self.u, c], [ca.vertcat(self.u, self.dxi, ddxi, self._hold)],
                           ["x", "u", "c"], ["xdot"]),
-            g=sx_function("g_relaxed", [self.x, c], [ca.vertcat(self.theta, self.xi, dxi_plus), Lam],
+            g=sx_function("g_relaxed", [self.x, c], [ca.vertcat(self.theta, self.xi, dxi_plus, self.design_x), Lam],
                           ["x", "c"], ["x_plus", "Lam"]),
             extra=sx_function("lam_relaxed", [self.x, self.u, c], [lam], ["x", "u", "c"], ["lam"]),
         )

@@ -11,7 +11,7 @@ import numpy as np
 from bistiff.actuators.base import Flow, System
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
-from bistiff.params import ChainParams, SeaParams, as_dict
+from bistiff.params import ChainParams, DesignSpace, SeaParams, as_dict
 
 __all__ = ["SeaSystem"]
 
@@ -21,26 +21,29 @@ class SeaSystem(System):
 
     kind = "sea"
 
-    def __init__(self, chain: ChainParams, sea: SeaParams):
-        super().__init__(chain)
+    def __init__(self, chain: ChainParams, sea: SeaParams, design: DesignSpace | None = None):
+        super().__init__(chain, design)
         n = self.n
         if len(sea.stiffness) != n:
             raise ValueError(f"sea.stiffness has {len(sea.stiffness)} entries: must have one per joint ({n})")
+        self._design_check(("stiffness",))
         self.params = sea
         self.theta = ca.SX.sym("theta", n)
-        self.x = ca.vertcat(self.theta, self.chain.q, self.chain.dq)
+        self.K = self._designed("stiffness", "lnK", sea.stiffness)  # a number, or exp of a design state
+        self.x = ca.vertcat(self.theta, self.chain.q, self.chain.dq, self.design_x)
         self.u = ca.SX.sym("dtheta", n)
         idx = [f"{i + 1}" for i in range(n)]
-        self.state_names = tuple([f"theta{i}" for i in idx] + [f"q{i}" for i in idx] + [f"dq{i}" for i in idx])
+        self.state_names = tuple([f"theta{i}" for i in idx] + [f"q{i}" for i in idx] + [f"dq{i}" for i in idx]) \
+            + self.design_names()
         self.input_names = tuple(f"dtheta{i}" for i in idx)
-        self.spring_torque = ca.DM(sea.stiffness) * (self.theta - self.chain.q)
+        self.spring_torque = self.K * (self.theta - self.chain.q)
 
     def _q_dq(self) -> tuple[ca.SX, ca.SX]:
         return self.chain.q, self.chain.dq
 
     def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         defl = self.theta - self.chain.q
-        s_pot = 0.5 * ca.DM(self.params.stiffness) * defl ** 2
+        s_pot = 0.5 * self.K * defl ** 2
         p_out = self.spring_torque * self.chain.dq
         des = self.spring_torque * (self.u - self.chain.dq)
         return ca.SX(0), s_pot, p_out, des
@@ -50,7 +53,7 @@ class SeaSystem(System):
 
     def _build_flow(self, mode: Mode | None) -> Flow:
         ddq = ca.solve(self.chain.M_expr, self.spring_torque - self.chain.h_expr)
-        xdot = ca.vertcat(self.u, self.chain.dq, ddq)
+        xdot = ca.vertcat(self.u, self.chain.dq, ddq, ca.SX.zeros(self.design_x.numel()))
         f = sx_function("f_sea", [self.x, self.u], [xdot], ["x", "u"], ["xdot"])
         g = sx_function("g_sea", [self.x], [self.x, ca.SX.zeros(0, 1)], ["x"], ["x_plus", "Lam"])
         lam = sx_function("lam_sea", [self.x, self.u], [ca.SX.zeros(0, 1)], ["x", "u"], ["lam"])

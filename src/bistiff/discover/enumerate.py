@@ -45,6 +45,11 @@ class CaseSpec:
                            "intervals": self.intervals_per_stage}, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
+    def failed(self, message: str) -> dict:
+        """The row of a case whose worker failed."""
+        return {"key": self.key(), "sequence": list(self.sequence), "length": len(self.sequence),
+                "status": message, "success": False}
+
 
 _SYSTEMS: dict[str, object] = {}  # per worker process: experiment hash -> (Experiment, System)
 

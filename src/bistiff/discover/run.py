@@ -1,9 +1,9 @@
 """`bistiff discover`: enumerate mode sequences, solve them in parallel, resumably; rank and plot.
 
 Local processes by default (all cores, a progress line); a Dask distributed cluster when a scheduler
-address is given. CasADi's threaded map is not used for this (not safe with MUMPS). Each case's result
-is stored as DIR/cases/<key>.json, the key a hash of its inputs: a rerun computes only what is missing,
-and a crashed worker loses only its own case.
+address is given (``bistiff.experiments.cases``). Each case's result is stored as DIR/cases/<key>.json,
+the key a hash of its inputs: a rerun computes only what is missing, and a crashed worker loses only its
+own case.
 """
 
 from __future__ import annotations
@@ -13,15 +13,12 @@ import json
 import os
 import time
 from collections.abc import Callable
-from concurrent.futures import as_completed
 from pathlib import Path
 
-import bistiff.budget as budget
 from bistiff.discover.enumerate import CaseSpec, distinct_optima, sequences, solve_case
+from bistiff.experiments.cases import check_scheduler, claim, progress_line, run_cases, store, stored
 from bistiff.experiments.config import ConfigError, parse
-from bistiff.experiments.io import RESULTS_MARKER, OutputRefused, check_replaceable, write_json
-from bistiff.experiments.workers import pool as workers_pool
-from bistiff.experiments.workers import stop as stop_pool
+from bistiff.experiments.io import write_json
 from bistiff.hybrid.modes import Mode
 
 __all__ = ["discover"]
@@ -29,142 +26,20 @@ __all__ = ["discover"]
 PAPER_SEQUENCE = ("SEA-DEC", "DEC-SEA")
 
 
-def progress_line(done: int, total: int, solved_now: int, seconds: float, case: str) -> str:
-    """One progress line: cases done of the total, elapsed time and the ETA from this run's pace."""
-    left = total - done
-    eta = f"ETA {seconds / solved_now * left:.0f} s" if solved_now and left else ("done" if not left else "ETA ?")
-    return f"discover: {done}/{total} ({100 * done / max(1, total):.0f} %), {seconds:.0f} s, {eta}: {case}"
-
-
-def _store(cases_dir: Path, row: dict) -> None:
-    path = cases_dir / f"{row['key']}.json"
-    tmp = path.with_suffix(".json.tmp")
-    write_json(tmp, row)
-    tmp.replace(path)
-
-
-def _within_budget(completed, futures):
-    """``completed(futures)`` (concurrent.futures' or Dask's as_completed), ended by the run's budget."""
-    left = budget.remaining()
-    try:
-        yield from completed(futures, timeout=None if left is None else max(left, 0.0))
-    except TimeoutError:  # concurrent.futures' and Dask's (both the builtin TimeoutError since 3.11)
-        pass
-    budget.check("waiting for discovery cases")
-
-
-def _run_local(specs: list[CaseSpec], workers: int, on_result: Callable[[dict], None]) -> None:
-    pool = workers_pool(workers)
-    try:
-        futures = {pool.submit(solve_case, s): s for s in specs}
-        for f in _within_budget(as_completed, futures):
-            try:
-                row = f.result()
-            except Exception as exc:  # noqa: BLE001 - a crashed worker loses only its own case
-                s = futures[f]
-                row = {"key": s.key(), "sequence": list(s.sequence), "length": len(s.sequence),
-                       "status": f"worker crashed: {type(exc).__name__}: {exc}", "success": False}
-            on_result(row)
-    except BaseException:  # Ctrl-C, SIGTERM, the budget or an error: stop now, not after every queued case
-        stop_pool(pool)
-        raise
-    pool.shutdown(wait=True)
-
-
-SCHEDULER_TIMEOUT = 10.0  # s for a Dask scheduler to answer
-
-
-def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
-    """Raise ConfigError unless a Dask scheduler answers at ``address`` within ``timeout`` seconds.
-
-    A plain connection is not enough: a server that accepts and never speaks Dask's protocol made the client
-    wait forever. The scheduler must answer an ``identity`` call as a scheduler.
-    """
-    import asyncio
-
-    try:
-        from distributed.comm import parse_address
-        from distributed.core import rpc
-    except ImportError:
-        raise ConfigError("--scheduler needs the 'distributed' package (pip install bistiff[dask])") from None
-    try:
-        parse_address(address, strict=True)
-        if ":" not in address.split("://")[-1]:
-            raise ValueError("missing port")
-    except ValueError as exc:
-        raise ConfigError(f"--scheduler {address}: not an address such as tcp://HOST:PORT ({exc})") from None
-
-    async def identity():
-        r = rpc(address, timeout=timeout)
-        try:
-            return await asyncio.wait_for(r.identity(), timeout)
-        finally:
-            await r.close_rpc()
-
-    try:
-        info = asyncio.run(asyncio.wait_for(identity(), timeout + 1.0))
-    except (OSError, TimeoutError) as exc:
-        raise ConfigError(f"--scheduler {address}: no Dask scheduler answered within {timeout:g} s "
-                          f"({type(exc).__name__}{': ' + str(exc) if str(exc) else ''})") from None
-    except Exception as exc:  # noqa: BLE001 - whatever the other end did, it is not a Dask scheduler
-        raise ConfigError(f"--scheduler {address}: not a Dask scheduler ({type(exc).__name__})") from None
-    if not isinstance(info, dict) or info.get("type") != "Scheduler":
-        raise ConfigError(f"--scheduler {address}: answered, but not as a Dask scheduler")
-
-
-def _run_dask(specs: list[CaseSpec], scheduler: str, on_result: Callable[[dict], None]) -> None:
-    from distributed import Client
-    from distributed import as_completed as dask_completed
-
-    with Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT:g}s") as client:
-        futures = {client.submit(solve_case, s, key=f"bistiff-{s.key()}", pure=False): s for s in specs}
-        for f in _within_budget(dask_completed, list(futures)):
-            s = futures[f]
-            try:
-                row = f.result()
-            except Exception as exc:  # noqa: BLE001
-                row = {"key": s.key(), "sequence": list(s.sequence), "length": len(s.sequence),
-                       "status": f"worker failed: {type(exc).__name__}: {exc}", "success": False}
-            on_result(row)
-
-
 def _claim(out: Path, exp) -> None:
-    """Claim ``out`` for this experiment's discovery, before any work.
+    """Claim ``out`` for this experiment's discovery, before any work (``cases.claim``).
 
-    ``out`` is new, empty, or this experiment's discovery folder (a rerun resumes); a user's folder, or another
-    experiment's discovery, is refused (its ranking would be overwritten).
+    What makes two discoveries the same: everything but the mode sequence the file proposes.
     """
-    try:
-        check_replaceable(out)
-    except OutputRefused as exc:
-        raise ConfigError(str(exc)) from None
-    owner = out / "discover.json"
-    # what makes two discoveries the same: everything but the mode sequence the file proposes
     source = {k: v for k, v in exp.source.items() if k != "problem"}
     source["problem"] = {k: v for k, v in exp.source.get("problem", {}).items() if k != "modes"}
     fingerprint = hashlib.sha256(json.dumps(source, sort_keys=True, default=str).encode()).hexdigest()[:16]
-    if owner.exists():
-        try:
-            held = json.loads(owner.read_text()).get("fingerprint")
-        except (OSError, ValueError, AttributeError):
-            held = None
-        if held != fingerprint:
-            raise ConfigError(f"--out {out}: holds the discovery of another experiment; choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / RESULTS_MARKER).write_text("written by bistiff discover\n")
-    write_json(owner, {"name": exp.name, "fingerprint": fingerprint})
+    claim(out, fingerprint, "discover", "written by bistiff discover\n", name=exp.name)
 
 
 def _stored_case(path: Path, spec: CaseSpec) -> dict | None:
-    """A case's stored row, or None when absent, unreadable (a crash, a full disk, an edit) or not this case's."""
-    try:
-        row = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    if not isinstance(row, dict) or row.get("key") != spec.key() or list(row.get("sequence", [])) != list(
-            spec.sequence) or "status" not in row:
-        return None
-    return row
+    """A case's stored row, or None when absent, unreadable or not this case's (its sequence too)."""
+    return stored(path, spec, lambda row: list(row.get("sequence", [])) == list(spec.sequence))
 
 
 def _check_sizes(exp, max_length: int, intervals: int) -> None:
@@ -222,7 +97,7 @@ def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stag
 
     def on_result(row):
         nonlocal solved_now
-        _store(cases_dir, row)
+        store(cases_dir, row)
         rows[row["key"]] = row
         solved_now += 1
         if progress:
@@ -230,10 +105,7 @@ def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stag
                                    f"{' -> '.join(row['sequence'])} {row['status']}"))
 
     if todo:
-        if scheduler:
-            _run_dask(todo, scheduler, on_result)
-        else:
-            _run_local(todo, workers or os.cpu_count() or 1, on_result)
+        run_cases(todo, solve_case, on_result, workers=workers or os.cpu_count() or 1, scheduler=scheduler)
     ranked = sorted(rows.values(), key=lambda r: (not r.get("success"), r.get("objective", float("inf"))))
     optima = distinct_optima(ranked)
     enum_seconds = time.perf_counter() - t0

@@ -22,13 +22,14 @@ from bistiff.experiments.experiment import (
     ACTUATORS,
     ActuatorParams,
     ConfigError,
+    DesignStudy,
     Experiment,
     FrictionSpec,
     SimulateSpec,
 )
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort
-from bistiff.ocp.problem import Limits, check_timing
+from bistiff.ocp.problem import MAX_T_F, Limits, check_timing
 from bistiff.params import ENGAGE_READINGS, PAPER_SPRING_INERTIA, PAPER_STIFFNESS, _check
 
 __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", "load", "loads", "parse",
@@ -37,7 +38,7 @@ __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", 
 #: Every key the loader accepts, per table ("actuator.bsa": the actuator table when kind = "bsa").
 KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "gravity", "robot", "links", "actuator", "problem", "limits", "method", "solver",
-         "simulate"),
+         "simulate", "design"),
     "robot": ("preset",),
     "links": ("mass", "length", "inertia", "com"),
     "actuator.bsa": ("kind", "stiffness", "spring_inertia", "motor_velocity_max"),
@@ -51,6 +52,7 @@ KEYS: dict[str, tuple[str, ...]] = {
     "limits": ("clutch_torque", "brake_torque", "coupling_torque", "spring_torque", "spring_energy", "link_speed"),
     "simulate": ("controls", "constant", "switch_times", "friction"),
     "simulate.friction": ("torque_max", "t_separate", "t_connect", "engage", "advance"),
+    "design": ("stiffness", "spring_inertia", "horizons", "target_speed", "pareto_points"),
 }
 PRESETS = {"paper": b.paper_chain}
 # the owner names the parameter objects use in their messages -> the file's tables and keys
@@ -169,7 +171,7 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
                       method=_method(_table(data, "method", ""), n_stages),
                       ipopt=_solver(_table(data, "solver", "")),
                       simulate=_simulate(_table(data, "simulate", ""), kind, problem, base_dir),
-                      source=data)
+                      design=_design(_table(data, "design", ""), kind), source=data)
 
 
 def _limits(lim: dict, kind: str, n: int) -> Limits | None:
@@ -194,9 +196,48 @@ def _limits(lim: dict, kind: str, n: int) -> Limits | None:
             kw[k] = both
     if kind != "bsa":
         for k in lim:  # as the file names them (clutch_torque, not the two kinds it sets)
-            if k != "link_speed":
+            if k in ("clutch_torque", "brake_torque", "coupling_torque"):
                 raise ConfigError(f"limits.{k}: only for the bsa actuator (the {kind} has no clutches)")
+            if kind == "rigid" and k != "link_speed":
+                raise ConfigError(f"limits.{k}: the rigid actuator has no spring")
     return _build(Limits, **kw)
+
+
+MAX_PARETO_POINTS = 100
+
+
+def _design(des: dict, kind: str) -> DesignStudy | None:
+    """The [design] table: bounds of the designed parameters and the settings of the design studies."""
+    if not des:
+        return None
+    _check_keys(des, "design")
+    bounds = {k: _pair(des[k], f"design.{k}") for k in ("stiffness", "spring_inertia") if k in des}
+    if not bounds:
+        raise ConfigError("design: gives no parameter to design; add stiffness = [lo, hi] or spring_inertia = [lo, hi]")
+    allowed = {"bsa": ("stiffness", "spring_inertia"), "sea": ("stiffness",)}.get(kind, ())
+    for k in bounds:
+        if k not in allowed:
+            raise ConfigError(f"design.{k}: the {kind} actuator has no {k.replace('_', ' ')} to design")
+    space = _build(b.DesignSpace, **bounds)
+    kw: dict[str, Any] = {}
+    horizons = _list(des, "horizons", "design")
+    if horizons is not None:
+        if not horizons:
+            raise ConfigError("design.horizons: is empty; give the actuator map's t_f values, e.g. [0.1, 0.2]")
+        for i, t in enumerate(horizons):
+            _number("design", f"horizons[{i}]", t, low=0.0, high=MAX_T_F, unit="s")
+            if i and not t > horizons[i - 1]:
+                raise ConfigError(f"design.horizons[{i}] = {t:g}: must be > the one before ({horizons[i - 1]:g})")
+        kw["horizons"] = tuple(float(t) for t in horizons)
+    if "target_speed" in des:
+        _number("design", "target_speed", des["target_speed"], low=0.0, unit="m/s")
+        kw["target_speed"] = float(des["target_speed"])
+    if "pareto_points" in des:
+        v = des["pareto_points"]
+        if isinstance(v, bool) or not isinstance(v, int) or not 2 <= v <= MAX_PARETO_POINTS:
+            raise ConfigError(f"design.pareto_points = {_fmt(v)}: must be an integer in 2..{MAX_PARETO_POINTS}")
+        kw["pareto_points"] = v
+    return DesignStudy(space=space, **kw)
 
 
 def _chain(data: dict) -> b.ChainParams:

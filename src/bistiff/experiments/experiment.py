@@ -13,7 +13,7 @@ from bistiff.ocp import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.objectives import Objective
 from bistiff.ocp.problem import MIN_DURATION, Limits
 
-__all__ = ["Experiment", "SimulateSpec", "FrictionSpec", "ACTUATORS", "ConfigError"]
+__all__ = ["Experiment", "SimulateSpec", "FrictionSpec", "DesignStudy", "ACTUATORS", "ConfigError"]
 
 ActuatorParams = b.BsaParams | b.VsaParams | b.SeaParams | b.RigidParams
 ACTUATORS = {"bsa": b.BsaParams, "vsa": b.VsaParams, "sea": b.SeaParams, "rigid": b.RigidParams}
@@ -41,6 +41,23 @@ class SimulateSpec:
     friction: FrictionSpec | None = None
 
 
+DEFAULT_HORIZONS = tuple(round(0.1 * k, 10) for k in range(1, 11))  # s, the actuator map's t_f
+
+
+@dataclass(frozen=True, kw_only=True)
+class DesignStudy:
+    """The ``[design]`` table: what ``bistiff design`` may choose, and its studies' settings.
+
+    ``space``: the designed parameters' bounds; ``horizons``: the actuator map's t_f values; ``target_speed``:
+    the map's minimum-effort task (m/s; the paper's Simulation 2: 3 m/s); ``pareto_points``: points per front.
+    """
+
+    space: b.DesignSpace
+    horizons: tuple[float, ...] = DEFAULT_HORIZONS
+    target_speed: float = 3.0
+    pareto_points: int = 8
+
+
 @dataclass(frozen=True, kw_only=True)
 class Experiment:
     """A validated experiment: a robot, an actuator, an optimal-control problem, a method, solver options."""
@@ -60,6 +77,7 @@ class Experiment:
     method: Collocation = field(default_factory=Collocation)
     ipopt: IpoptOptions = field(default_factory=IpoptOptions)
     simulate: SimulateSpec = field(default_factory=SimulateSpec)
+    design: DesignStudy | None = None
     source: dict = field(default_factory=dict, compare=False)
 
     @property
@@ -71,13 +89,36 @@ class Experiment:
         """The robot + actuator system (built once per Experiment object)."""
         cached = self.__dict__.get("_system")
         if cached is None:
-            a = self.actuator
-            if isinstance(a, b.RigidParams):
-                cached = b.RigidSystem(self.chain, motor_velocity_max=a.motor_velocity_max)
-            else:
-                cached = {"bsa": b.BsaSystem, "vsa": b.VsaSystem, "sea": b.SeaSystem}[self.kind](self.chain, a)
-            self.__dict__["_system"] = cached
+            cached = self.__dict__["_system"] = self.system_with()
         return cached
+
+    @property
+    def study(self) -> DesignStudy:
+        """The ``[design]`` table, which must be there, else ConfigError."""
+        if self.design is None:
+            raise ConfigError("design: missing; add a [design] table (stiffness = [lo, hi], spring_inertia = "
+                              "[lo, hi])")
+        return self.design
+
+    def designed_system(self) -> b.System:
+        """The system whose ``[design]`` parameters are decision variables (built once), else ConfigError."""
+        cached = self.__dict__.get("_designed")
+        if cached is None:
+            cached = self.__dict__["_designed"] = self.system_with(design=self.study.space)
+        return cached
+
+    def system_with(self, values: dict[str, list[float]] | None = None, *,
+                    design: b.DesignSpace | None = None) -> b.System:
+        """A new system with actuator parameters replaced (``{"stiffness": [...], ...}``) or designed."""
+        a = replace(self.actuator, **{k: tuple(v) for k, v in (values or {}).items()})  # type: ignore[arg-type]
+        if isinstance(a, b.RigidParams):
+            return b.RigidSystem(self.chain, motor_velocity_max=a.motor_velocity_max)
+        if isinstance(a, b.VsaParams):
+            return b.VsaSystem(self.chain, a)
+        try:
+            return {"bsa": b.BsaSystem, "sea": b.SeaSystem}[self.kind](self.chain, a, design)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
 
     @property
     def n_stages(self) -> int:

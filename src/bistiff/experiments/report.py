@@ -185,6 +185,81 @@ def discovery_section(out: Path) -> list[str]:
     return lines
 
 
+def design_section(s: dict) -> list[str]:
+    """The co-design optimum, the Pareto fronts and the actuator map (``bistiff design``, DIR/design)."""
+    from bistiff.plotting.design import SERIES_STYLE, winners
+
+    o = s["optimum"]
+    lim = s.get("limits") or {}
+    cap = lim.get("brake_torque")
+    lines = ["## Design: the actuator chosen with the motion", "",
+             f"`bistiff design` on `{s['name']}`: per joint K and J_s free within "
+             + ", ".join(f"{k} [{lo:g}, {hi:g}]" for k, (lo, hi) in s["design_space"].items())
+             + (f", every engaged clutch at most {cap} Nm" if cap is not None else ", ideal clutches") + ".", ""]
+    lines += _table(["", "K [Nm/rad]", "J_s [kg m^2]", "v_TCP(t_f) [m/s]", "replayed [m/s]", "Ipopt"], [[
+        "co-design optimum", " / ".join(f"{k:.1f}" for k in o.get("stiffness") or []),
+        " / ".join(f"{j:.2g}" for j in o.get("spring_inertia") or []), _f(o["v_tcp"], 4),
+        _f(o["replay_v_tcp"], 4), f"`{o['ipopt_status']}`"]])
+    fixed = next((p for p in s["actuator_map"] if p["actuator"] == "bsa_paper" and p["task"] == "max_speed"
+                  and abs(p["t_f"] - o["durations"][0] - o["durations"][-1]) < 1e-9 and len(o["durations"]) == 2),
+                 None)
+    if fixed is not None and fixed["value"] is not None:
+        lines += [f"The experiment's own actuator (fixed K and J_s) reaches {fixed['value']:.4f} m/s on the same "
+                  f"clutches: the co-design is {_pct(o['v_tcp'], fixed['value'])} faster.", ""]
+    rows = []
+    for front in ("clutch_torque", "spring_energy", "stiffness"):
+        pts = sorted((p for p in s["pareto"] if p["front"] == front), key=lambda p: p["bound"])
+        if pts:
+            rows.append([front.replace("_", " "), " · ".join(f"{p['bound']:.3g} → {_f(p['v_tcp'], 3)}" for p in pts)])
+    lines += ["Pareto fronts (the bound on the measure → the best final speed, motion and design optimised):", ""]
+    lines += _table(["bounded measure", "bound → v_TCP [m/s]"], rows)
+    lines += ["Actuator map: the best value of each actuator per horizon (same robot and motor limit; what reaches "
+              "the link is bounded alike, the BSA's through its clutches, the SEA's and VSA's springs at the "
+              "clutch capacity). Effort: the integral of the squared normalised inputs.", ""]
+    pts = s["actuator_map"]
+    win = winners(pts)
+    for task, label in (("max_speed", "maximum speed [m/s]"), ("min_effort", "minimum effort at "
+                                                                            f"{s['study']['target_speed']:g} m/s")):
+        tfs = sorted({p["t_f"] for p in pts if p["task"] == task})
+        header = [label, *[f"{t:g} s" for t in tfs]]
+        table = []
+        for name, (lab, _, _) in SERIES_STYLE.items():
+            vals = {p["t_f"]: p["value"] for p in pts if p["actuator"] == name and p["task"] == task}
+            if vals:
+                table.append([lab, *[_f(vals.get(t), 3) for t in tfs]])
+        table.append(["winner (margin)", *[f"{SERIES_STYLE[win[(task, t)][0]][0]} ({_pctm(win[(task, t)][1])})"
+                                            if (task, t) in win else "–" for t in tfs]])
+        lines += _table(header, table)
+    lines += _claims(pts)
+    return lines
+
+
+def _at(horizons: list[float]) -> str:
+    return f"at t_f = {', '.join(f'{t:g}' for t in horizons)} s" if horizons else "at no horizon"
+
+
+def _claims(pts: list[dict]) -> list[str]:
+    """The paper's follow-up claim (a BSA beats an SEA at low final times), read off the map's speeds."""
+    speed = {(p["actuator"], p["t_f"]): p["value"] for p in pts if p["task"] == "max_speed" and p["value"] is not None}
+    out = []
+    for bsa in ("bsa_paper", "bsa_discovered"):
+        for sea in ("sea_fixed", "sea_designed"):
+            both = sorted(t for (a, t) in speed if a == bsa and (sea, t) in speed)
+            if not both:
+                continue
+            wins = [t for t in both if speed[(bsa, t)] > speed[(sea, t)]]
+            loses = [t for t in both if t not in wins]
+            out.append(f"- {bsa} against {sea}: faster {_at(wins)}, slower {_at(loses)}.")
+    if not out:
+        return []
+    return ["The paper's follow-up claim, that a BSA beats an SEA at low final times, against this map "
+            "(maximum speed; these clutches):", "", *out, ""]
+
+
+def _pctm(m):
+    return "alone" if m is None else f"{m:.0%}"
+
+
 DEVIATIONS = """## Deviations and their reasons
 
 - **Spring sign.** Eqs. (1) and (9) as printed make the spring push away from equilibrium; we use the
@@ -233,6 +308,10 @@ def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Pa
             figures += [("sim3", f"sweep_heatmap_{plan}_{key}") for key, row in s3["plans"].items() for plan in row
                         if row[plan].get("sweep")]
     lines += discovery_section(out)
+    sd = _load(out, "design")
+    if sd:
+        lines += design_section(sd)
+        figures += [("design", f) for f in ("fig_pareto", "fig_actuator_map")]
     lines += DEVIATIONS.splitlines() + [""]
     lines += ["## Figures", ""]
     present = [(d, f) for d, f in figures if (out / d / f"{f}.png").exists()]

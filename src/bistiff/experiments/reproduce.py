@@ -1,7 +1,8 @@
 """`bistiff reproduce`: the paper's experiments, one command, with progress on stderr.
 
 `reproduce all` runs Simulation 2 in a second process beside Simulations 1 and 3 (the machine has two
-cores; the runs share nothing but the output folder), then writes the report.
+cores; the runs share nothing but the output folder), then the design study (``bistiff design`` on the
+shipped ``design`` experiment, on all cores), then writes the report.
 """
 
 from __future__ import annotations
@@ -45,10 +46,22 @@ def run_sim3(out: Path, quick: bool) -> Path:
     return sim3.write(sim3.run(cfg, sim1_dir=out / "sim1", progress=_progress), out)
 
 
+def run_design(out: Path, quick: bool) -> Path:
+    from bistiff.design import run as design_run
+    from bistiff.experiments.config import shipped
+
+    data = shipped("design").source
+    design_run.design(design_run.quick(data) if quick else data, out, progress=_progress)
+    return out / "design"
+
+
 def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
-    """Run the paper's simulations (``what``: all, sim1, sim2, sim3) into ``out``; returns the exit code."""
+    """Run the paper's simulations and the design study (``what``: all, sim1, sim2, sim3, design) into ``out``.
+
+    Returns the exit code.
+    """
     out = Path(out)
-    for name in ("sim1", "sim2", "sim3") if what == "all" else (what,):  # before any work
+    for name in ("sim1", "sim2", "sim3", "design") if what == "all" else (what,):  # before any work
         check_replaceable(out / name)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -63,13 +76,14 @@ def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
             workers.stop(ex)
             raise
         ex.shutdown()
+        _progress(f"design: wrote {run_design(out, quick)}")
         write_json(out / "model.json", describe_paper_model())
         from bistiff.experiments.report import write_report
 
         md, html = write_report(out, time.perf_counter() - t0)
         _progress(f"report: wrote {md} and {html}")
     else:
-        path = {"sim1": run_sim1, "sim2": run_sim2, "sim3": run_sim3}[what](out, quick)
+        path = {"sim1": run_sim1, "sim2": run_sim2, "sim3": run_sim3, "design": run_design}[what](out, quick)
         write_json(out / "model.json", describe_paper_model())
         _progress(f"{what}: wrote {path}")
     _progress(f"reproduce {what}: done in {time.perf_counter() - t0:.1f} s")

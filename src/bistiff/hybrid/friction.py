@@ -86,7 +86,7 @@ class FrictionModel:
         for k, j in enumerate(S):
             zeta[j] = zS[k]
         g = G @ b.dxi
-        xdot = ca.vertcat(b.u, b.dxi, ddxi)
+        xdot = ca.vertcat(b.u, b.dxi, ddxi, b._hold)  # a designed system's design states are constant
         p_motor = ca.sum1(b.spring_torque * b.u)
         p_fric = -ca.dot(zeta[D], g[D]) if D else ca.SX(0)  # = sum M_j |g_j| >= 0 while slipping
         f = sx_function(f"friction_{mask}", [b.x, b.u, self.Mcap, self.s],
@@ -100,4 +100,5 @@ class FrictionModel:
         S = [j for j in range(2 * self.n) if mask >> j & 1]
         G = np.asarray(self.Gamma)[S, :].reshape(len(S), 2 * self.n)
         dxi_plus, _ = impulsive_reset(b.Pi, Constraint.of(G), b.dxi)
-        return sx_function(f"stick_project_{mask}", [b.x], [ca.vertcat(b.theta, b.xi, dxi_plus)], ["x"], ["x_plus"])
+        return sx_function(f"stick_project_{mask}", [b.x], [ca.vertcat(b.theta, b.xi, dxi_plus, b.design_x)], ["x"],
+                           ["x_plus"])

@@ -120,8 +120,9 @@ class Limits:
     """Physical limits, enforced at every collocation point of every stage (None: no limit).
 
     ``brake_torque`` and ``coupling_torque``: the largest torque an engaged brake (DEC) or coupling (SEA)
-    transmits, |lam_i| of eq. (3) at its joint (Nm); ``spring_torque``: |K_i (theta_i - psi_i)| (Nm);
-    ``spring_energy``: 1/2 K_i (theta_i - psi_i)^2 (J); ``link_speed``: |dq_i| (rad/s). Each is one value
+    transmits, |lam_i| of eq. (3) at its joint (Nm; BSA only); ``spring_torque``: |K_i (theta_i - psi_i)|
+    (Nm; for an SEA or a VSA, the torque its spring puts on the link); ``spring_energy``: the spring's
+    potential energy 1/2 K_i (theta_i - psi_i)^2 (J); ``link_speed``: |dq_i| (rad/s). Each is one value
     for every joint or a tuple with one per joint (``per_joint``). The impulses of the jumps between stages
     (eq. 5) are not torques and are not limited: an ideal clutch engages instantly.
     """
@@ -236,10 +237,11 @@ class OcpProblem:
         if self.limits is not None:
             for kind in self.limits.kinds:
                 self.limits.per_joint(kind, self.system.n)  # lengths
-                if kind in ("brake_torque", "coupling_torque", "spring_torque", "spring_energy") and \
-                        self.system.kind != "bsa":
+                if kind in ("brake_torque", "coupling_torque") and self.system.kind != "bsa":
                     raise ValueError(f"limits.{kind}: only for the bsa actuator (the {self.system.kind} "
-                                     "has no clutches or no spring of that form)")
+                                     "has no clutches)")
+                if kind in ("spring_torque", "spring_energy") and self.system.kind == "rigid":
+                    raise ValueError(f"limits.{kind}: the rigid actuator has no spring")
 
     def rest_or_x0(self) -> np.ndarray:
         """The initial state (``x0``, which ``__post_init__`` sets to the rest state when not given)."""

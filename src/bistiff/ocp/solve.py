@@ -76,10 +76,15 @@ def default_guess_input(system: System) -> np.ndarray:
 
 
 def default_guess_x0(problem: OcpProblem) -> np.ndarray:
+    """The initial state of the rollout: the problem's, free components (the VSA's k0) mid-range.
+
+    Design states keep the problem's values (its ``x0``: the start of a co-design, ``bistiff.design``).
+    """
     x0 = problem.rest_or_x0().copy()
     lo, hi = problem.system.state_bounds()
+    design = set(range(x0.size)[problem.system.design_slice()])
     for i in problem.system.free_initial_states():
-        x0[i] = 0.5 * (lo[i] + hi[i])
+        x0[i] = np.clip(x0[i], lo[i], hi[i]) if i in design else 0.5 * (lo[i] + hi[i])
     return x0
 
 
@@ -148,8 +153,15 @@ def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] 
         np.asarray(problem.system.flow(first_mode).g(problem.rest_or_x0())[0], float).ravel()
     first = tr.layouts[0].X.start
     free = set(problem.system.free_initial_states())
+    design = set(range(tr.nx)[problem.system.design_slice()])
+    lo_x, hi_x = problem.system.state_bounds()
+    for i in design:  # constant states: bounded once, at the start (the transcription leaves the rest free)
+        lbw[first + i], ubw[first + i] = lo_x[i], hi_x[i]
     for name, (lo, hi) in (problem.state_bounds or {}).items():
         i = problem.system.state_names.index(name)
+        if i in design:
+            lbw[first + i], ubw[first + i] = max(lbw[first + i], lo), min(ubw[first + i], hi)
+            continue
         for L in tr.layouts:
             for sl in (L.X, L.Xc):
                 lbw[sl.start + i:sl.stop:tr.nx] = np.maximum(lbw[sl.start + i:sl.stop:tr.nx], lo)

@@ -27,14 +27,13 @@ creates its solvers.
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import Flow, System
+from bistiff.actuators.base import Flow, System, clear_system_caches
 from bistiff.errors import TooLarge
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp.objectives import Measures, Objective
@@ -130,7 +129,8 @@ class Transcription:
         for ch in chains:
             b.con(ch)
         self.i_horizon = b.con(sum(durations) - p_tf)  # index of sum(durations) - t_f in g
-        _, _, speed = system.tcp(x_f, ca.MX.zeros(self.nu))
+        # the final input: the rigid chain's link rates are its inputs (the other systems' speed ignores u)
+        _, _, speed = system.tcp(x_f, self._U[-1][:, -1])
         form = objective.formulate(Measures(speed=speed, effort=effort), p_obj)
         for expr, lo, hi in form.constraints:
             b.con(expr, lo, hi)
@@ -185,6 +185,9 @@ class Transcription:
         s = self.system
         lo_u, hi_u = s.input_bounds()
         lo_x, hi_x = s.state_bounds()
+        # the design states are constant (zero rate, kept by the jumps): bounded at the initial point only
+        # (``solve.bounds``), a bound at every point would repeat it as degenerate active constraints
+        lo_x[s.design_slice()], hi_x[s.design_slice()] = -np.inf, np.inf
         u_scale = np.where(np.isfinite(hi_u), np.maximum(np.abs(lo_u), np.abs(hi_u)), 1.0)
         layouts: list[StageLayout] = []
         self._Xc: list[Any] = []
@@ -279,12 +282,9 @@ def _relaxed_flow(system: System):
     return rel
 
 
-_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def clear_cache() -> None:
     """Forget everything built so far (``bistiff.clear_caches``)."""
-    _CACHE.clear()
+    clear_system_caches("transcriptions")
 
 
 def transcription_for(system: System, modes: tuple[Stage, ...], method: Collocation, objective: Objective,
@@ -293,7 +293,7 @@ def transcription_for(system: System, modes: tuple[Stage, ...], method: Collocat
 
     ``limit_kinds``: which limits are constrained (their values are bounds, set per solve).
     """
-    per_system = _CACHE.setdefault(system, {})
+    per_system = system.cache("transcriptions")
     key = (modes, method, type(objective), min_duration, tuple(limit_kinds))
     if key not in per_system:
         per_system[key] = Transcription(system, modes, method, objective, min_duration, tuple(limit_kinds))
@@ -304,16 +304,16 @@ def limit_measures(system: System, stage: Stage) -> dict[str, ca.Function]:
     """Per limit kind, ``(x, u) -> values`` (n,) whose magnitude the limit bounds, for a stage's mode.
 
     A stage's ``brake_torque`` rows are its constraint torques lam_i at joints whose clutch is DEC (zero
-    elsewhere); ``coupling_torque`` at joints in SEA. Only the BSA has clutch and spring measures.
+    elsewhere); ``coupling_torque`` at joints in SEA. Only the BSA has clutch measures; every system but the
+    rigid chain has spring measures.
     """
     q, dq = system._q_dq()
     out = {"link_speed": ca.Function("link_speed", [system.x, system.u], [dq])}
-    if system.kind != "bsa":
+    spring = getattr(system, "spring_torque", None)
+    if spring is None:  # the rigid chain
         return out
-    K = system.K  # type: ignore[attr-defined]
-    spring = system.spring_torque  # type: ignore[attr-defined]
     out["spring_torque"] = ca.Function("spring_torque", [system.x, system.u], [spring])
-    out["spring_energy"] = ca.Function("spring_energy", [system.x, system.u], [0.5 * spring ** 2 / K])
+    out["spring_energy"] = ca.Function("spring_energy", [system.x, system.u], [system._spring_terms()[1]])
     if isinstance(stage, Mode):
         lam = system.flow(stage).extra(system.x, system.u)
         dec = ca.DM([1.0 if c is Clutch.DEC else 0.0 for c in stage.clutches])

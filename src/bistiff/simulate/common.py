@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import weakref
-
 import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import System
+from bistiff.actuators.base import System, clear_system_caches
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
 from bistiff.simulate.fast import FastFunction
@@ -17,12 +15,9 @@ __all__ = ["numeric", "columns_for", "DEFAULT_RTOL", "DEFAULT_ATOL"]
 DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-11
 
-_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
 def clear_cache() -> None:
     """Forget everything built so far (``bistiff.clear_caches``)."""
-    _CACHE.clear()
+    clear_system_caches("numeric")
 
 
 class Numeric:
@@ -69,11 +64,10 @@ class Numeric:
 
 def numeric(system: System) -> Numeric:
     """The system's numeric functions (made once per system)."""
-    try:
-        return _CACHE[system]
-    except KeyError:
-        _CACHE[system] = nm = Numeric(system)
-        return nm
+    c = system.cache("numeric")
+    if "functions" not in c:
+        c["functions"] = Numeric(system)
+    return c["functions"]
 
 
 def columns_for(system: System, xs: np.ndarray, us: np.ndarray) -> dict[str, np.ndarray]:

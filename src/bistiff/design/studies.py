@@ -1,0 +1,341 @@
+"""The design studies of ``bistiff design``: Pareto fronts and the actuator map, as picklable cases.
+
+Each study is a ``DesignCase`` (plain data: the experiment as written, what to run), solved by
+``run_case`` in a worker process or on a Dask cluster and stored as one JSON row, so a rerun resumes:
+
+- ``optimum``: ``co_optimise`` (several starts, refined on the real grid, replayed).
+- ``pareto``: an epsilon-constraint front, the co-design maximised under a bound on one measure (the peak
+  clutch torque, the peak spring energy or the largest stiffness), swept from the loosest bound to the
+  tightest, each point warm-started from the one before (a failed warm start is solved cold).
+- ``map``: one actuator's best values over the horizons for both tasks (maximum speed; minimum effort at
+  the target speed, solved only where the maximum speed reaches it), each horizon warm-started from the
+  one before; ``bound_by_shorter`` then bounds each by the best shorter horizon with rest first (resting
+  at the start costs nothing and keeps the final speed: ``OcpResult.rest_first``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+import bistiff as b
+from bistiff.design.core import co_optimise, design_of, replay_speed, with_design
+from bistiff.experiments.experiment import Experiment
+from bistiff.hybrid.modes import all_modes
+from bistiff.ocp import Collocation, MaxTcpSpeed, MinEffort, OcpProblem, solve
+from bistiff.ocp.problem import Limits
+from bistiff.ocp.result import OcpResult
+
+__all__ = ["DesignCase", "run_case", "ACTUATOR_SERIES", "TASKS", "FRONTS", "front_bounds", "map_experiment",
+           "MAP_SEQUENCES", "bound_by_shorter"]
+
+ACTUATOR_SERIES = ("bsa_paper", "bsa_discovered", "sea_fixed", "sea_designed", "vsa", "rigid")
+TASKS = ("max_speed", "min_effort")
+FRONTS = ("clutch_torque", "spring_energy", "stiffness")
+PAPER_SEQUENCE = ("SEA-DEC", "DEC-SEA")
+MAP_SEQUENCES = 2  # "bsa_discovered": the best sequence of at most this many stages, per horizon and task
+
+
+@dataclass(frozen=True)
+class DesignCase:
+    """One study: ``kind`` (optimum, pareto, map) and its arguments, on the experiment as written."""
+
+    experiment: dict
+    kind: str
+    args: tuple = ()
+
+    def key(self) -> str:
+        """A hash of the inputs: the case file's name."""
+        blob = json.dumps({"experiment": self.experiment, "kind": self.kind, "args": list(self.args)},
+                          sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+    def failed(self, message: str) -> dict:
+        """The row of a case whose worker failed."""
+        return {"key": self.key(), "kind": self.kind, "args": list(self.args), "status": message, "success": False}
+
+
+_EXPERIMENTS: dict[str, Experiment] = {}  # per worker process
+
+
+def _experiment(data: dict) -> Experiment:
+    from bistiff.experiments.config import parse
+
+    h = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
+    if h not in _EXPERIMENTS:
+        _EXPERIMENTS[h] = parse(data)
+    return _EXPERIMENTS[h]
+
+
+def run_case(case: DesignCase) -> dict:
+    """Solve one case; a plain-data row (a solver failure is a status, never an exception)."""
+    t0 = time.perf_counter()
+    exp = _experiment(case.experiment)
+    row: dict[str, Any] = {"key": case.key(), "kind": case.kind, "args": list(case.args)}
+    try:
+        studies: dict[str, Callable[..., dict]] = {"optimum": _optimum, "pareto": _pareto, "map": _map}
+        run = studies[case.kind]
+        row.update(run(exp, *case.args))
+    except Exception as exc:  # noqa: BLE001 - a worker reports any failure as the case's status
+        row.update({"status": f"error: {type(exc).__name__}: {exc}", "success": False})
+    row["wall_seconds"] = time.perf_counter() - t0
+    return row
+
+
+def _optimum(exp: Experiment) -> dict:
+    opt = co_optimise(exp)
+    r = opt.result
+    return {"status": r.status, "success": r.success, **opt.summary(), "controls": r.control_rows(),
+            "x0": r.x0.tolist(), "peaks": r.peaks}
+
+
+# --- Pareto fronts -----------------------------------------------------------------------------------------
+
+def front_bounds(exp: Experiment, front: str, optimum: dict, points: int) -> list[float]:
+    """The bounds swept on a front, loosest first.
+
+    clutch_torque: from twice the experiment's clutch limit (or the optimum's peak) down to a sixth of it;
+    spring_energy: from the optimum's peak spring energy down to a tenth; stiffness: the largest K_i from
+    the design's upper bound down to its lower.
+    """
+    if front == "clutch_torque":
+        lim = exp.limits
+        ref = max(lim.per_joint(k, exp.chain.n).max() for k in ("brake_torque", "coupling_torque")) \
+            if lim is not None and lim.brake_torque is not None else max(
+                max(optimum["peaks"]["brake_torque"]), max(optimum["peaks"]["coupling_torque"]))
+        return [float(x) for x in np.geomspace(2 * ref, ref / 6, points)]
+    if front == "spring_energy":
+        ref = max(optimum["peaks"]["spring_energy"])
+        return [float(x) for x in np.geomspace(ref, ref / 10, points)]
+    if front == "stiffness":
+        lo, hi = exp.study.space.stiffness or (np.nan, np.nan)
+        return [float(x) for x in np.geomspace(hi, lo, points)]
+    raise ValueError(f"front {front!r}: must be one of {', '.join(FRONTS)}")
+
+
+def _front_problem(exp: Experiment, front: str, eps: float) -> OcpProblem:
+    system = exp.designed_system()
+    limits = exp.limits or Limits()
+    if front == "clutch_torque":
+        return exp.problem(system, limits=replace(limits, brake_torque=eps, coupling_torque=eps))
+    if front == "spring_energy":
+        return exp.problem(system, limits=replace(limits, spring_energy=eps))
+    names = [f"lnK{i + 1}" for i in range(system.n)]
+    return exp.problem(system, state_bounds={**(exp.state_bounds or {}),
+                                             **{n: (-np.inf, float(np.log(eps))) for n in names}})
+
+
+def _warm_or_cold(problem: OcpProblem, method: Collocation, exp: Experiment, prev: OcpResult | None,
+                  design: dict) -> tuple[str, OcpResult]:
+    """From the neighbour's solution; if that fails (or there is none), cold from ``design``."""
+    if prev is not None:
+        r = solve(problem, method, exp.ipopt, initial_guess=prev, throw=False)
+        if r.success:
+            return "warm", r
+    return "cold", solve(with_design(problem, design), method, exp.ipopt, throw=False)
+
+
+def _pareto(exp: Experiment, front: str, bounds: list[float], start: dict) -> dict:
+    system = exp.designed_system()
+    prev, design, points = None, start, []
+    for eps in bounds:
+        how, r = _warm_or_cold(_front_problem(exp, front, eps), exp.method, exp, prev, design)
+        d = design_of(system, r)
+        points.append({"front": front, "bound": eps, **d, "v_tcp": r.v_tcp, "ipopt_status": r.status,
+                       "start": how, "peak": _peak(r, front, d),
+                       "replay_v_tcp": replay_speed(exp, r) if r.success else None})
+        if r.success:
+            prev, design = r, d
+    return {"status": "done", "success": any(p["ipopt_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+                                             for p in points), "points": points}
+
+
+def _peak(r: OcpResult, front: str, design: dict) -> float:
+    """The measure a front bounds, at a solution (the largest over joints)."""
+    if front == "stiffness":
+        return max(design["stiffness"])
+    if front == "clutch_torque":
+        return max(max(r.peaks["brake_torque"]), max(r.peaks["coupling_torque"]))
+    return max(r.peaks["spring_energy"])
+
+
+# --- the actuator map --------------------------------------------------------------------------------------
+
+def map_experiment(exp: Experiment, actuator: str) -> Experiment:
+    """The experiment of one series of the actuator map: the same robot, motor limit, horizon and grid.
+
+    The BSAs keep the experiment's actuator and clutch limits; the SEA takes its stiffness (``sea_designed``:
+    within the [design] table's bounds), the VSA the paper's (K in [0, 100] Nm/rad, 650 Nm/(rad s)); the
+    single-stage actuators are solved on as many intervals as all the BSA's stages together.
+    """
+    a = exp.actuator
+    assert isinstance(a, b.BsaParams), "bistiff design compares actuators against a bsa"
+    if actuator in ("bsa_paper", "bsa_discovered"):
+        return replace(exp, modes=tuple(b.Mode.parse(m, exp.chain.n) for m in PAPER_SEQUENCE)
+                       if exp.chain.n == 2 else exp.modes)
+    vmax = a.motor_velocity_max
+    lim = exp.limits or Limits()
+    cap = [lim.per_joint(k, exp.chain.n) for k in ("brake_torque", "coupling_torque") if getattr(lim, k) is not None]
+    # what reaches the link is bounded alike: the BSA's through its clutches, the SEA's and VSA's springs
+    spring = None if not cap or actuator == "rigid" else tuple(float(x) for x in np.max(cap, axis=0))
+    limits = Limits(link_speed=lim.link_speed, spring_torque=spring)
+    single = replace(exp, modes=None, durations=None, limits=limits if limits.kinds else None,
+                     method=replace(exp.method, intervals=sum(exp.intervals())))
+    if actuator == "sea_fixed":
+        return replace(single, actuator=b.SeaParams(stiffness=a.stiffness, motor_velocity_max=vmax))
+    if actuator == "sea_designed":
+        space = b.DesignSpace(stiffness=exp.study.space.stiffness)
+        return replace(single, actuator=b.SeaParams(stiffness=a.stiffness, motor_velocity_max=vmax),
+                       design=replace(exp.study, space=space))
+    if actuator == "vsa":
+        return replace(single, actuator=b.VsaParams(motor_velocity_max=vmax))
+    if actuator == "rigid":
+        return replace(single, actuator=b.RigidParams(motor_velocity_max=vmax))
+    raise ValueError(f"actuator {actuator!r}: must be one of {', '.join(ACTUATOR_SERIES)}")
+
+
+def _objective(exp: Experiment, task: str):
+    return MaxTcpSpeed() if task == "max_speed" else MinEffort(target_speed=exp.study.target_speed)
+
+
+def _value(task: str, r: OcpResult) -> float:
+    return r.v_tcp if task == "max_speed" else r.effort
+
+
+def _sequences(n: int) -> list[tuple[b.Mode, ...]]:
+    modes = all_modes(n)
+    out: list[tuple[b.Mode, ...]] = [(m,) for m in modes]
+    if MAP_SEQUENCES >= 2:
+        out += [(m, p) for m in modes for p in modes if m != p]
+    return out
+
+
+def _solve_series(exp: Experiment, actuator: str, t_f: float, prev: dict[str, OcpResult | None]) -> dict:
+    """One horizon of one series, both tasks.
+
+    Maximum speed: fresh (the rollout guess and, for the BSA, the scan) and warm from the shorter horizon;
+    the better. Minimum effort only if that speed reaches the target (else nothing can: ``None``), from
+    the shorter horizon's minimum-effort motion and from this horizon's fastest one (which reaches the
+    target); fresh only if both fail.
+    """
+    system = exp.designed_system() if actuator == "sea_designed" else exp.system()
+    fastest = exp.problem(system, t_f=t_f, objective=MaxTcpSpeed())
+    tried = [solve(fastest, exp.method, exp.ipopt, throw=False)]
+    if prev["max_speed"] is not None:
+        tried.append(solve(fastest, exp.method, exp.ipopt, initial_guess=prev["max_speed"], throw=False))
+    fast = _better(tried)
+    out: dict[str, OcpResult | None] = {"max_speed": fast, "min_effort": None}
+    if not (fast.success and fast.v_tcp >= exp.study.target_speed):
+        return out
+    cheapest = exp.problem(system, t_f=t_f, objective=_objective(exp, "min_effort"))
+    starts = [r for r in (prev["min_effort"], fast) if r is not None]
+    tried = [solve(cheapest, exp.method, exp.ipopt, initial_guess=r, throw=False) for r in starts]
+    if not any(r.success for r in tried):
+        tried.append(solve(cheapest, exp.method, exp.ipopt, throw=False))
+    out["min_effort"] = _better(tried)
+    return out
+
+
+def _better(tried: list[OcpResult]) -> OcpResult:
+    ok = [r for r in tried if r.success]
+    return min(ok or tried, key=lambda r: r.objective)
+
+
+def _discovered(exp: Experiment, t_f: float) -> dict[str, OcpResult | None]:
+    """Per task, the best BSA motion over every sequence of up to ``MAP_SEQUENCES`` stages at one horizon.
+
+    Each sequence's maximum speed on a coarse grid (half the intervals of the shortest stage); the best
+    refined on the real grid.
+    The minimum effort is solved only for the sequences whose maximum speed reaches the target (the others
+    are infeasible: nothing to solve), each warm-started from its maximum-speed motion, the best refined.
+    """
+    system, method = exp.system(), exp.method
+    coarse = replace(method, intervals=max(4, min(exp.intervals()) // 2))
+    target = exp.study.target_speed
+    fast = {}
+    for seq in _sequences(system.n):
+        fast[seq] = solve(exp.problem(system, modes=seq, t_f=t_f, objective=MaxTcpSpeed()), coarse, exp.ipopt,
+                          throw=False)
+    out: dict[str, OcpResult | None] = {}
+    for task in TASKS:
+        cands = {}
+        for seq, r in fast.items():
+            if not r.success:
+                continue
+            if task == "max_speed":
+                cands[seq] = r
+            elif r.v_tcp >= target:
+                pr = exp.problem(system, modes=seq, t_f=t_f, objective=_objective(exp, task))
+                cands[seq] = solve(pr, coarse, exp.ipopt, initial_guess=r, throw=False)
+        ok = {seq: r for seq, r in cands.items() if r.success}
+        if not ok:  # no sequence reaches the target (or, for the speed, none converged)
+            out[task] = None if task == "min_effort" else _better(list(fast.values()))
+            continue
+        seq, best = min(ok.items(), key=lambda kv: kv[1].objective)
+        intervals = exp.intervals()
+        grid = intervals if len(seq) == len(intervals) else (sum(intervals) // len(seq),) * len(seq)
+        pr = exp.problem(system, modes=seq, t_f=t_f, objective=_objective(exp, task))
+        out[task] = _better([best, solve(pr, replace(method, intervals=grid), exp.ipopt, initial_guess=best,
+                                         throw=False)])
+    return out
+
+
+def _unreachable(exp: Experiment, fastest: OcpResult) -> str:
+    return (f"not solved: unreachable (the maximum speed at this horizon is {fastest.v_tcp:.4g} m/s < "
+            f"{exp.study.target_speed:g} m/s)" if fastest.success else
+            f"not solved: the maximum-speed problem failed ({fastest.status})")
+
+
+def _map(exp: Experiment, actuator: str, horizons: tuple[float, ...] | None = None) -> dict:
+    """A series of the map over ``horizons`` (default the [design] table's), both tasks.
+
+    Each horizon is warm-started from the one before (``bsa_discovered`` searches the sequences anew at each).
+    """
+    sub = map_experiment(exp, actuator)
+    prev: dict[str, OcpResult | None] = dict.fromkeys(TASKS)
+    points = []
+    for t_f in exp.study.horizons if horizons is None else horizons:
+        solved = _discovered(sub, t_f) if actuator == "bsa_discovered" else _solve_series(sub, actuator, t_f, prev)
+        for k in TASKS:
+            r = solved[k]
+            if r is None:  # the target is out of reach: nothing to solve
+                points.append({"actuator": actuator, "task": k, "t_f": t_f, "value": None,
+                               "ipopt_status": _unreachable(exp, solved["max_speed"]),  # type: ignore[arg-type]
+                               "start": "none"})
+                continue
+            points.append({"actuator": actuator, "task": k, "t_f": t_f, "value": _value(k, r) if r.success else None,
+                           "ipopt_status": r.status, "v_tcp": r.v_tcp, "effort": r.effort, "start": "solved",
+                           "mode_sequence": [m.name if m else "" for m in r.mode_sequence],
+                           **({"design": sub.designed_system().design_values(r.x0)}
+                              if actuator == "sea_designed" and r.success else {})})
+            if r.success:
+                prev[k] = r
+    return {"status": "done", "success": True, "points": points}
+
+
+def bound_by_shorter(points: list[dict]) -> list[dict]:
+    """Each series' value at least its best at a shorter horizon (rest first: ``OcpResult.rest_first``).
+
+    Resting at the start (at rest, springs relaxed, zero input) costs nothing and keeps the motion, so the
+    best speed cannot fall and the least effort cannot rise with t_f; a point beaten by a shorter horizon
+    takes that value, with ``start`` saying so.
+    """
+    out: list[dict] = []
+    best: dict[tuple[str, str], dict] = {}
+    for p in sorted(points, key=lambda p: (p["actuator"], p["task"], p["t_f"])):
+        key = (p["actuator"], p["task"])
+        b_ = best.get(key)
+        better = (lambda a, c: a > c) if p["task"] == "max_speed" else (lambda a, c: a < c)
+        if b_ is not None and (p["value"] is None or better(b_["value"], p["value"])):
+            p = {**b_, "t_f": p["t_f"], "start": f"rest then t_f = {b_['t_f']:g} s"}
+        elif p["value"] is not None:
+            best[key] = p
+        out.append(p)
+    return out
