@@ -9,6 +9,7 @@ nav:
   - Optimal control: ocp.md
   - Mode-sequence discovery: discovery.md
   - Design: design.md
+  - Closed loop: control.md
   - Results against the paper: results.md
   - Benchmarks: benchmarks.md
   - Testing: testing.md

@@ -12,7 +12,7 @@ LAYERS = [
     {"actuators"},
     {"simulate"},
     {"ocp"},
-    {"analysis", "plotting"},
+    {"analysis", "plotting", "control"},
     {"experiments", "discover", "design"},
     {"cli", "watchdog", "__init__", "__main__"},
 ]

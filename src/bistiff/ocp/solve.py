@@ -33,6 +33,7 @@ from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem, RelaxedCl
 from bistiff.ocp.progress import PROGRESS, IterationCallback
 from bistiff.ocp.result import OcpResult, SolveFailed, StageSolution
 from bistiff.ocp.transcription import Transcription, transcription_for
+from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule
 
@@ -100,14 +101,14 @@ def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float
     x = default_guess_x0(problem)
     t = 0.0
     stages = []
-    tolerances = {"rtol": GUESS_RTOL, "atol": GUESS_ATOL} if coarse else {}
+    rtol, atol = (GUESS_RTOL, GUESS_ATOL) if coarse else (DEFAULT_RTOL, DEFAULT_ATOL)
     for mode, L, T in zip(problem.modes, tr.layouts, durations, strict=True):
         grid = t + T * np.arange(L.N + 1) / L.N
         U = np.tile(default_guess_input(system), (L.N, 1))
         if isinstance(mode, RelaxedClutches):  # guess the relaxed clutches all coupled
             mode = Mode((Clutch.SEA,) * system.n)
         traj = simulate(system, x, Controls(grid, U), Schedule.of((t, mode)) if mode is not None else None,
-                        samples_per_interval=8, **tolerances)
+                        samples_per_interval=8, rtol=rtol, atol=atol)
         X = np.array([np.interp(grid, traj.t, traj[n]) for n in system.state_names])
         tc = (grid[:-1, None] + (T / L.N) * tr.tau[None, :]).ravel()
         Xc = np.array([np.interp(tc, traj.t, traj[n]) for n in system.state_names])

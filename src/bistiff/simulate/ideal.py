@@ -9,6 +9,7 @@ sum(impact losses) can be checked on the output.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -26,9 +27,12 @@ from bistiff.simulate.trajectory import Event, Segment, Trajectory
 __all__ = ["simulate"]
 
 
+Feedback = Callable[[float, np.ndarray, "Mode | None"], "tuple[np.ndarray, Mode | None]"]
+
+
 def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedule | None = None, *,
              t_end: float | None = None, samples_per_interval: int = 8,
-             rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL) -> Trajectory:
+             rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL, feedback: Feedback | None = None) -> Trajectory:
     """Simulate ``system`` from ``x0`` under ``controls`` and a switching ``schedule``.
 
     Parameters
@@ -37,13 +41,18 @@ def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedu
     controls : piecewise controls; their grid sets the default horizon [t_0, t_N].
     schedule : [(t, mode), ...] with the first time equal to t_0; required for clutched (BSA) systems.
     samples_per_interval : output samples inside each control interval (plus its ends).
+    feedback : ``(t, x, mode) -> (u, new_mode)``, called at the start of every control interval (after a
+        scheduled switch) with the state there: the input held on the interval (in place of the controls'
+        value) and a mode to switch to at once (its jump applied, an event recorded), or None. A sampled
+        controller: the controls' grid is its sample grid (``bistiff.control``).
     """
     t0 = float(controls.times[0])
     t_end = float(controls.times[-1]) if t_end is None else float(t_end)
     x, switches = _checked(system, x0, controls, schedule, t0, t_end)
 
     nm = numeric(system)
-    breaks = sorted({t0, t_end, *[t for t in controls.breakpoints() if t0 < t < t_end],
+    grid = controls.times if feedback is not None else controls.breakpoints()  # a sampled controller: every sample
+    breaks = sorted({t0, t_end, *[t for t in grid if t0 < t < t_end],
                      *[t for t, _ in switches[1:] if t < t_end]})
     switch_at = {t: m for t, m in switches}
     mode = switches[0][1]
@@ -64,6 +73,15 @@ def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedu
             mode = new
         k = controls.interval(0.5 * (a + b))
         u_of = controls.on_interval(k)
+        if feedback is not None:
+            u_fb, new = feedback(a, x.copy(), mode)
+            if new is not None and new != mode:
+                e_before = system.total_energy(x, u_fb)
+                x = _apply_jump(nm, new, x)
+                events.append(Event(t=a, kind="switch", detail=f"{mode} -> {new} (feedback)",
+                                    energy_jump=system.total_energy(x, u_fb) - e_before))
+                mode = new
+            u_of = _held(np.asarray(u_fb, float).copy())
         f = nm.flow_with_work(mode)
         z0 = np.concatenate([x, work])
         sol = solve_ivp(lambda t, z, f=f, u_of=u_of: f(z[:-nq], u_of(t))[0], (a, b), z0, method="DOP853",
@@ -135,6 +153,11 @@ def _trajectory(system: System, nm: Any, ts: list, xs: list, us: list, ws: list,
     cols["E_impacts"] = losses
     return Trajectory(t=t, columns=cols, mode=tuple(modes), segments=tuple(_merge(segments)),
                       events=tuple(events), meta={"system": system.kind, **meta})
+
+
+def _held(u: np.ndarray) -> Callable[[float], np.ndarray]:
+    """The input u held on an interval (a sampled controller's zero-order hold)."""
+    return lambda t: u
 
 
 def _apply_jump(nm: Any, mode: Mode | None, x: np.ndarray) -> np.ndarray:

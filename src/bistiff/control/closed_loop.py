@@ -1,0 +1,193 @@
+"""Controllers in the ideal simulator: the plan's feedforward plus sampled feedback, saturated, delayed.
+
+The motor commands are the plan's velocities u_ff(t) (played on the plan's own grid, as a motor's
+trajectory generator would) plus a correction sampled every ``dt`` (1 kHz by default) and held (zero-order
+hold): du_k = -K_k (x_hat_k - x_ref_k) from the hybrid LQR (``bistiff.control.lqr``), or none (open loop).
+The measurement x_hat_k is the state ``delay`` seconds earlier (whole samples) plus Gaussian noise; the
+command is saturated at the input bounds and passed through a first-order motor lag (time constant
+``motor_lag``, applied at every breakpoint of the held input: an approximation of a continuous lag that
+is exact for a lag much longer than a sample). The plant may be another system than the one planned for
+(``run(plant=...)``: model errors).
+
+Clutch commands are
+
+- time-triggered: at the plan's switching times, late by ``clutch_latency`` plus a per-switch jitter;
+- state-triggered: when a guard on the measured state is crossed, checked at the samples: the spring
+  deflection theta_i - psi_i of the joint whose spring the switch releases from its brake reaches its
+  value in the plan at the switch (crossed from the side the plan approaches it). At each sample the
+  guard's value is extrapolated from the last two: a crossing before the next sample sets a timer for
+  the predicted instant (a switch quantised to the 1 ms samples cost Sim. 1 0.2 % of its speed). The
+  brake holds the spring the motor winds; releasing it when
+  the measured deflection, not the clock, says the planned energy is stored is what makes the switch
+  robust to a plant that winds faster or slower than the model. If the guard is not reached within
+  ``window`` of the planned time, the switch is made then. Latency and jitter apply after the trigger.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bistiff.actuators.base import System
+from bistiff.control.lqr import HybridLqr, Reference
+from bistiff.hybrid.modes import Clutch, Mode
+from bistiff.ocp.result import OcpResult
+from bistiff.simulate.ideal import simulate
+from bistiff.simulate.inputs import Controls, Schedule
+from bistiff.simulate.trajectory import Trajectory
+
+__all__ = ["Disturbance", "SampledController", "run", "TRIGGERS", "guard_of"]
+
+TRIGGERS = ("time", "state")
+FINE = 20  # breakpoints per sample near a state-triggered switch: it is made within dt / FINE of its instant
+
+
+@dataclass(frozen=True, kw_only=True)
+class Disturbance:
+    """What differs from the plan at run time (the plant itself is passed to ``run``)."""
+
+    x0_offset: tuple[float, ...] | None = None  # added to the plan's initial state
+    motor_lag: float = 0.0  # s, first-order lag of the motor velocity
+    noise: float = 0.0  # standard deviation of the measurement noise (state units), per state
+    delay: float = 0.0  # s, measurement-to-command delay (rounded to whole samples)
+    clutch_latency: float = 0.0  # s, every clutch command this late
+    clutch_jitter: tuple[float, ...] = ()  # s, per switch, added to the latency
+    seed: int = 0  # of the measurement noise
+
+
+def guard_of(system: System, plan: OcpResult, i: int) -> tuple[int, float, float]:
+    """The state-triggered guard of switch ``i`` (into stage i + 1): (joint, planned value, approach sign).
+
+    The spring deflection theta_j - psi_j of the joint whose spring the switch releases from its brake
+    (DEC -> SEA; else the first joint whose clutch changes), at the end of the plan's stage before the
+    switch; the sign of its rate there says from which side it is approached (the guard fires on crossing
+    it from that side).
+    """
+    before, after = plan.stages[i], plan.stages[i + 1]
+    old, new = before.mode, after.mode
+    assert isinstance(old, Mode) and isinstance(new, Mode)
+    changing = [j for j in range(system.n) if old.clutches[j] != new.clutches[j]]
+    # a spring released from its brake into the link (DEC -> SEA): its deflection is the energy stored
+    j = next((j for j in changing if old.clutches[j] is Clutch.DEC), changing[0])
+    th, ps = system.index(f"theta{j + 1}"), system.index(f"psi{j + 1}")
+    x_minus, u = before.X[:, -1], before.U[:, -1]
+    rate = np.asarray(system.flow(old).f(x_minus, u)).ravel()
+    return j, float(x_minus[th] - x_minus[ps]), float(np.sign(rate[th] - rate[ps]) or 1.0)
+
+
+class SampledController:
+    """The feedback of ``simulate``: feedforward, sampled LQR correction, saturation, lag, clutch trigger."""
+
+    def __init__(self, system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, *,
+                 trigger: str = "time", disturbance: Disturbance | None = None, window: float = 0.02):
+        if trigger not in TRIGGERS:
+            raise ValueError(f"trigger = {trigger!r}: must be one of {', '.join(TRIGGERS)}")
+        self.system, self.ref, self.lqr, self.trigger = system, ref, lqr, trigger
+        self.d = disturbance or Disturbance()
+        self.ff = plan.controls()
+        self.lo, self.hi = system.input_bounds()
+        self.rng = np.random.default_rng(self.d.seed)
+        self.delay_k = int(round(self.d.delay / ref.dt))
+        self.window = window
+        self.history: list[np.ndarray] = []  # measured states at the samples
+        self.k_last = -1
+        self.du = np.zeros(system.nu)
+        self.u_act: np.ndarray | None = None
+        self.t_last = float(ref.t[0])
+        self.next_switch = 0  # state trigger: the next switch to make
+        self.pending: tuple[float, Mode] | None = None  # a triggered switch waiting for its latency
+        self.guards = [guard_of(system, plan, i) for i in range(len(ref.switches))] if trigger == "state" else []
+        self.switched_at: list[float] = []
+        self.h_last: float | None = None  # the guard's value at the last sample (a crossing fires it)
+
+    def _sample(self, t: float) -> int | None:
+        k = int(np.floor((t - self.ref.t[0]) / self.ref.dt + 1e-9))
+        on_grid = abs(self.ref.t[0] + k * self.ref.dt - t) < 1e-9
+        return k if on_grid and k > self.k_last and k < len(self.ref.u) else None
+
+    def __call__(self, t: float, x: np.ndarray, mode: Mode | None) -> tuple[np.ndarray, Mode | None]:
+        """The input held from t on and a mode to switch to now (``simulate``'s feedback)."""
+        new_mode = None
+        k = self._sample(t)
+        if k is not None:
+            self.k_last = k
+            x_hat = x + (self.rng.normal(0.0, self.d.noise, x.size) if self.d.noise > 0 else 0.0)
+            self.history.append(x_hat)
+            if self.lqr is not None:
+                kd = max(0, k - self.delay_k)
+                self.du = -self.lqr.gain(kd) @ (self.history[kd] - self.ref.x[kd])
+            if self.trigger == "state":
+                new_mode = self._state_trigger(t, x_hat)
+        if self.pending is not None and t >= self.pending[0] - 1e-12:
+            new_mode, self.pending = self.pending[1], None
+        u_cmd = np.clip(self.ff(t + 1e-12) + self.du, self.lo, self.hi)
+        if self.d.motor_lag > 0:
+            if self.u_act is None:
+                self.u_act = u_cmd.copy()
+            a = 1.0 - np.exp(-(t - self.t_last) / self.d.motor_lag)
+            self.u_act = self.u_act + a * (u_cmd - self.u_act)
+            u_cmd = self.u_act
+        self.t_last = t
+        if new_mode is not None:
+            self.switched_at.append(t)
+        return u_cmd, new_mode
+
+    def _state_trigger(self, t: float, x_hat: np.ndarray) -> Mode | None:
+        i = self.next_switch
+        if i >= len(self.guards) or self.pending is not None:
+            return None
+        tau, new = self.ref.switches[i]
+        j, planned, sign = self.guards[i]
+        th, ps = self.system.index(f"theta{j + 1}"), self.system.index(f"psi{j + 1}")
+        h = sign * (x_hat[th] - x_hat[ps] - planned)
+        h_last, self.h_last = self.h_last, h
+        late = self.d.clutch_latency + (self.d.clutch_jitter[i] if i < len(self.d.clutch_jitter) else 0.0)
+        if h >= 0 and h_last is not None and h_last < 0:  # crossed since the last sample: now
+            at = t
+        elif h_last is not None and h < 0 and h > h_last and h + (h - h_last) >= 0:
+            at = t + self.ref.dt * (-h) / (h - h_last)  # will cross before the next sample: a timer for then
+        elif t >= tau + self.window:
+            at = t
+        else:
+            return None
+        self.next_switch += 1
+        self.h_last = None
+        if at + late > t + 1e-12:
+            self.pending = (at + late, new)
+            return None
+        return new
+
+    def breakpoints(self) -> np.ndarray:
+        """The samples and the plan's control grid: where the held input may change."""
+        return np.union1d(self.ref.t, self.ff.times)
+
+
+def run(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, *, trigger: str = "time",
+        disturbance: Disturbance | None = None, plant: System | None = None, samples: int = 2) -> Trajectory:
+    """Simulate the plant (default: the planned system) under a SampledController; the Trajectory."""
+    plant = system if plant is None else plant
+    ctrl = SampledController(system, plan, ref, lqr, trigger=trigger, disturbance=disturbance)
+    d = ctrl.d
+    grid = ctrl.breakpoints()
+    schedule = plan.schedule()
+    if trigger == "time" and schedule is not None:
+        late = [d.clutch_latency + (d.clutch_jitter[i] if i < len(d.clutch_jitter) else 0.0)
+                for i in range(len(schedule.entries) - 1)]
+        entries = [schedule.entries[0], *[(min(t + dt, grid[-1]), m) for (t, m), dt in
+                                          zip(schedule.entries[1:], late, strict=True)]]
+        schedule = Schedule(tuple(entries))
+    elif schedule is not None:
+        schedule = Schedule((schedule.entries[0],))
+    if trigger == "state":  # the switch instant lies between samples (a timer): a finer grid near each switch
+        longest = d.clutch_latency + max(d.clutch_jitter, default=0.0)
+        for tau, _ in ref.switches:
+            fine = np.arange(tau - ctrl.window, tau + ctrl.window + longest, ref.dt / FINE)
+            grid = np.union1d(grid, fine[(fine > grid[0]) & (fine < grid[-1])])
+    controls = Controls(grid, np.array([ctrl.ff(0.5 * (a + b)) for a, b in zip(grid[:-1], grid[1:], strict=True)]))
+    x0 = plan.x0.copy()
+    if d.x0_offset is not None:
+        x0 = x0 + np.asarray(d.x0_offset, float)
+    tr = simulate(plant, x0, controls, schedule, samples_per_interval=samples, feedback=ctrl)
+    tr.meta["switched_at"] = [t for t, _ in (schedule.entries[1:] if schedule else ())] + ctrl.switched_at
+    return tr

@@ -1,0 +1,173 @@
+"""Closed loop (issue 13, first part): the hybrid LQR's linearisation through a jump against finite
+differences of the simulator, the saltation matrix against a guard-timed finite difference, the
+controllers' zero-perturbation identity, and what feedback buys against an initial offset."""
+
+import numpy as np
+import pytest
+
+from bistiff.control.closed_loop import Disturbance, guard_of, run
+from bistiff.control.lqr import controllable_directions, hybrid_lqr, jump_matrix, plan_reference
+from bistiff.experiments.config import shipped
+from bistiff.ocp import solve
+from bistiff.simulate import simulate
+from bistiff.simulate.inputs import Controls, Schedule
+
+
+@pytest.fixture(scope="module")
+def sim1():
+    exp = shipped("sim1", intervals=(20, 10))
+    system = exp.system()
+    plan = solve(exp.problem(), exp.method, exp.ipopt)
+    ref = plan_reference(system, plan)
+    return system, plan, ref, hybrid_lqr(system, ref)
+
+
+def _step(system, x, u, a, b, entries):
+    """The simulator's state at b from x at a under a constant input, switching as ``entries`` say."""
+    tr = simulate(system, x, Controls.constant(u, b, a), Schedule(tuple(entries)), rtol=1e-12, atol=1e-12)
+    return np.array([tr.final(n) for n in system.state_names])
+
+
+def test_linearisation_through_the_switch_matches_the_simulator(sim1):
+    """A_k, B_k of the sample interval holding the switch (pre piece, jump, post piece) against central
+    differences of the event-driven simulator over that interval (a different integrator and code path)."""
+    system, plan, ref, lqr = sim1
+    (tau, new), = ref.switches
+    k = int(np.searchsorted(ref.t, tau)) - 1
+    a, b = ref.t[k], ref.t[k + 1]
+    assert a < tau < b
+    old = ref.mode[k]
+    x, u = ref.x[k], ref.u[k]
+    h = 1e-6
+    A = np.zeros((system.nx, system.nx))
+    for j in range(system.nx):
+        e = np.zeros(system.nx)
+        e[j] = h
+        A[:, j] = (_step(system, x + e, u, a, b, [(a, old), (tau, new)])
+                   - _step(system, x - e, u, a, b, [(a, old), (tau, new)])) / (2 * h)
+    Bfd = np.zeros((system.nx, system.nu))
+    for j in range(system.nu):
+        e = np.zeros(system.nu)
+        e[j] = h
+        Bfd[:, j] = (_step(system, x, u + e, a, b, [(a, old), (tau, new)])
+                     - _step(system, x, u - e, a, b, [(a, old), (tau, new)])) / (2 * h)
+    scale = max(1.0, np.abs(A).max())
+    np.testing.assert_allclose(lqr.A[k], A, atol=1e-6 * scale)
+    np.testing.assert_allclose(lqr.B[k], Bfd, atol=1e-6 * max(1.0, np.abs(Bfd).max()))
+    # and an interval without a switch
+    np.testing.assert_allclose(lqr.A[k - 5][:, :], _fd_plain(system, ref, k - 5, h), atol=1e-6 * scale)
+
+
+def _fd_plain(system, ref, k, h):
+    a, b = ref.t[k], ref.t[k + 1]
+    out = np.zeros((system.nx, system.nx))
+    for j in range(system.nx):
+        e = np.zeros(system.nx)
+        e[j] = h
+        out[:, j] = (_step(system, ref.x[k] + e, ref.u[k], a, b, [(a, ref.mode[k])])
+                     - _step(system, ref.x[k] - e, ref.u[k], a, b, [(a, ref.mode[k])])) / (2 * h)
+    return out
+
+
+def test_saltation_matrix_matches_a_guard_timed_difference(sim1):
+    """With the switch made when the released spring's deflection reaches its planned value, a perturbed
+    state switches earlier or later; the saltation matrix predicts the state just after the switch to first
+    order. Finite difference: integrate the pre-switch mode to the guard's crossing (root-found), jump, and
+    compare at a common time after it."""
+    system, plan, ref, lqr = sim1
+    (tau, new), = ref.switches
+    old = plan.stages[0].mode
+    j, planned, sign = guard_of(system, plan, 0)
+    th, ps = system.index(f"theta{j + 1}"), system.index(f"psi{j + 1}")
+    grad = np.zeros(system.nx)
+    grad[th], grad[ps] = 1.0, -1.0
+    u = plan.stages[0].U[:, -1]
+    x_minus = plan.stages[0].X[:, -1]
+    t0, t1 = tau - 2e-3, tau + 2e-3  # around the switch, the input held at the pre-switch value
+    # a state 2 ms before the switch on the pre-switch flow (reverse-time integration of f(x, u))
+    from scipy.integrate import solve_ivp
+
+    f = system.flow(old).f
+    back = solve_ivp(lambda t, x: -np.asarray(f(x, u)).ravel(), (0, 2e-3), x_minus, rtol=1e-12, atol=1e-12)
+    x0 = back.y[:, -1]
+
+    def through(x_start):
+        g = lambda t, x: sign * ((x[th] - x[ps]) - planned)  # noqa: E731
+        g.terminal, g.direction = True, 1
+        pre = solve_ivp(lambda t, x: np.asarray(f(x, u)).ravel(), (t0, t1), x_start, events=g, rtol=1e-12,
+                        atol=1e-12)
+        t_s, x_s = pre.t_events[0][0], pre.y_events[0][0]
+        x_p = np.asarray(system.flow(new).g(x_s)[0]).ravel()
+        post = solve_ivp(lambda t, x: np.asarray(system.flow(new).f(x, u)).ravel(), (t_s, t1), x_p, rtol=1e-12,
+                         atol=1e-12)
+        return post.y[:, -1], t_s
+
+    x_end, t_s = through(x0)
+    assert t_s == pytest.approx(tau, abs=1e-9)
+    Xi = jump_matrix(system, new, x_minus, u, old, guard=grad)
+    # the deviation map over [t0, t1]: post flow, saltation, pre flow (each from the linearised flows)
+    from bistiff.control.lqr import discrete_map
+
+    _, A_pre, _ = (np.asarray(v) for v in discrete_map(system, old)(x0, u, tau - t0))
+    x_plus = np.asarray(system.flow(new).g(x_minus)[0]).ravel()
+    _, A_post, _ = (np.asarray(v) for v in discrete_map(system, new)(x_plus, u, t1 - tau))
+    predicted = A_post @ Xi @ A_pre
+    h = 1e-6
+    for jj in (system.index("theta2"), system.index("q1"), system.index("dq2")):
+        e = np.zeros(system.nx)
+        e[jj] = h
+        fd = (through(x0 + e)[0] - through(x0 - e)[0]) / (2 * h)
+        np.testing.assert_allclose(predicted[:, jj], fd, atol=2e-5 * max(1.0, np.abs(fd).max()))
+    # the plain jump Jacobian (time-triggered) is not the saltation: the guard moves the switch
+    G = jump_matrix(system, new, x_minus, u, old)
+    assert np.abs(Xi - G).max() > 1e-3
+
+
+@pytest.mark.parametrize("trigger", ["time", "state"])
+@pytest.mark.parametrize("feedback", [False, True])
+def test_no_perturbation_reproduces_the_plan(sim1, trigger, feedback):
+    """Every controller, unperturbed, reproduces the plan's speed (goal: 0.1 %)."""
+    system, plan, ref, lqr = sim1
+    tr = run(system, plan, ref, lqr if feedback else None, trigger=trigger)
+    assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-4)
+    (tau,) = plan.switch_times
+    assert tr.meta["switched_at"][0] == pytest.approx(tau, abs=ref.dt / 20 + 1e-9)
+
+
+def test_feedback_corrects_an_initial_offset(sim1):
+    """An initial motor-angle offset: the LQR's final state is closer to the plan's than the open loop's."""
+    system, plan, ref, lqr = sim1
+    offset = np.zeros(system.nx)
+    offset[system.index("theta2")] = 0.05
+    d = Disturbance(x0_offset=tuple(offset))
+    names = system.state_names
+
+    def error(tr):
+        return np.linalg.norm([tr.final(n) - ref.x[-1, i] for i, n in enumerate(names) if not n.startswith("d")])
+
+    open_loop = run(system, plan, ref, None, disturbance=d)
+    closed = run(system, plan, ref, lqr, disturbance=d)
+    assert error(closed) < 0.5 * error(open_loop)
+
+
+def test_seeded_noise_is_reproducible(sim1):
+    system, plan, ref, lqr = sim1
+    a = run(system, plan, ref, lqr, disturbance=Disturbance(noise=1e-3, seed=7))
+    b = run(system, plan, ref, lqr, disturbance=Disturbance(noise=1e-3, seed=7))
+    c = run(system, plan, ref, lqr, disturbance=Disturbance(noise=1e-3, seed=8))
+    assert a.final("v_tcp") == b.final("v_tcp") != c.final("v_tcp")
+
+
+def test_braked_links_are_not_fully_controllable(sim1):
+    """In SEA-DEC joint 2's spring output is braked and its link swings freely: the motors reach fewer
+    directions than there are states, and fewer still in DEC-SEA, where joint 1's spring is braked."""
+    system, plan, ref, lqr = sim1
+    ranks = {r["mode"]: r["rank"] for r in controllable_directions(lqr)}
+    assert set(ranks) == {"SEA-DEC", "DEC-SEA"}
+    assert all(r < system.nx for r in ranks.values())
+
+
+def test_unknown_trigger_refused(sim1):
+    system, plan, ref, lqr = sim1
+    with pytest.raises(ValueError, match="trigger = 'clock': must be one of time, state"):
+        run(system, plan, ref, lqr, trigger="clock")
