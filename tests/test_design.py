@@ -323,3 +323,19 @@ def test_design_command_bad_input(tmp_path, capsys):
     (tmp_path / "mine" / "design" / "thesis.tex").write_text("mine")
     assert main(["design", str(exp_file), "--out", str(tmp_path / "mine")]) == 2
     assert (tmp_path / "mine" / "design" / "thesis.tex").read_text() == "mine"
+
+
+def test_design_on_a_dask_cluster_gives_the_local_result(tmp_path, dask_cluster, capsys):
+    """The same cases on a Dask scheduler and worker on 127.0.0.1 (as discover's test starts them)."""
+    small = DESIGN.replace("horizons = [0.1, 0.2]", "horizons = [0.2]").replace("pareto_points = 3",
+                                                                               "pareto_points = 2")
+    exp_file = tmp_path / "one.toml"
+    exp_file.write_text(ONE_LINK.read_text().split("[simulate]")[0].replace("intervals = [12, 6]",
+                                                                           "intervals = [8, 4]") + small)
+    assert main(["design", str(exp_file), "--out", str(tmp_path / "dask"), "--scheduler", dask_cluster]) == 0
+    assert f"on {dask_cluster}" in capsys.readouterr().err
+    assert main(["design", str(exp_file), "--out", str(tmp_path / "local"), "--workers", "1"]) == 0
+    remote, local = (json.loads((tmp_path / d / "design" / "summary.json").read_text()) for d in ("dask", "local"))
+    assert remote["optimum"]["v_tcp"] == local["optimum"]["v_tcp"]
+    assert [p["value"] for p in remote["actuator_map"]] == [p["value"] for p in local["actuator_map"]]
+    assert [p["v_tcp"] for p in remote["pareto"]] == [p["v_tcp"] for p in local["pareto"]]
