@@ -8,6 +8,7 @@ import pytest
 
 from bistiff.experiments.config import KEYS, parse
 from bistiff.hybrid.modes import Mode
+from bistiff.robustness.spec import RobustnessSpec
 from tests.test_config_cli import BASE
 
 
@@ -52,6 +53,11 @@ def _set(d, table, key, value):
 # (table, key) -> (value, what reaches the object; compared with ``expected``)
 def _problem(exp):
     return exp.problem()
+
+
+def _robustness_field(key):
+    """Reads one field of the experiment's RobustnessSpec (its defaults without the table)."""
+    return lambda e: getattr(e.robustness or RobustnessSpec(), key)
 
 
 CASES = {
@@ -122,6 +128,11 @@ CASES = {
     ("design", "horizons"): ([0.1, 0.3], lambda e: e.design.horizons, (0.1, 0.3)),
     ("design", "target_speed"): (2.5, lambda e: e.design.target_speed, 2.5),
     ("design", "pareto_points"): (5, lambda e: e.design.pareto_points, 5),
+    ("", "robustness"): None,
+    **{("robustness", k): (v, _robustness_field(k), v) for k, v in (
+        ("mass", 0.1), ("inertia", 0.2), ("com", 0.05), ("stiffness", 0.15), ("spring_inertia", 0.25),
+        ("x0_offset", 0.01), ("motor_lag", 0.01), ("noise", 0.001), ("delay", 0.002), ("clutch_latency", 0.003),
+        ("clutch_jitter", 0.005), ("samples", 7), ("seed", 3))},
 }
 
 # keys whose value only makes sense together with another one

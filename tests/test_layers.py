@@ -13,7 +13,7 @@ LAYERS = [
     {"simulate"},
     {"ocp"},
     {"analysis", "plotting", "control"},
-    {"experiments", "discover", "design"},
+    {"experiments", "discover", "design", "robustness"},
     {"cli", "watchdog", "__init__", "__main__"},
 ]
 

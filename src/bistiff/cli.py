@@ -109,6 +109,19 @@ def _design(args) -> int:
     return 0
 
 
+def _robustness(args) -> int:
+    from bistiff.robustness.run import CONTROLLERS, robustness
+
+    exp = _load(args.experiment)  # validates the file first
+    s = robustness(exp.source, Path(args.out), samples=args.samples, seed=args.seed, workers=args.workers,
+                   scheduler=args.scheduler, progress=_progress)
+    parts = ", ".join(f"{c} p5 {s[c]['v_tcp_p5']:.3f} m/s ({100 * s[c]['success_rate']:.0f} % >= 95 %)"
+                      for c in CONTROLLERS)
+    print(f"{exp.name}: nominal {s['open_loop']['v_tcp_nominal']:.4f} m/s; {parts}; wrote "
+          f"{Path(args.out) / 'robustness'}")
+    return 0
+
+
 def _experiments(args) -> int:
     shipped = _configs()
     if args.action == "list":
@@ -186,6 +199,17 @@ def build_parser() -> argparse.ArgumentParser:
     _budget_arg(des)
     des.set_defaults(func=_design)
 
+    rob = sub.add_parser("robustness", help="Monte Carlo of the plan's open loop and LQR controllers over model "
+                                            "and timing errors")
+    rob.add_argument("experiment", help="experiment TOML file with a [robustness] table (or a shipped one)")
+    rob.add_argument("--out", required=True, help="output folder (writes OUT/robustness; reruns resume)")
+    rob.add_argument("--samples", type=int, default=None, help="number of samples (default: the table's)")
+    rob.add_argument("--seed", type=int, default=None, help="seed of the samples (default: the table's)")
+    rob.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    rob.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:PORT")
+    _budget_arg(rob)
+    rob.set_defaults(func=_robustness)
+
     e = sub.add_parser("experiments", help="the experiment files shipped with bistiff")
     e_sub = e.add_subparsers(dest="action", metavar="ACTION", required=True, parser_class=_Parser)
     e_sub.add_parser("list", help="list them")
@@ -237,7 +261,8 @@ def main(argv: list[str] | None = None) -> int:
 
 # commands whose cases are kept on an interruption (a rerun resumes), and where
 _RESUMABLE = {"discover": lambda args: Path(args.out) / "cases",
-              "design": lambda args: Path(args.out) / "design" / "cases"}
+              "design": lambda args: Path(args.out) / "design" / "cases",
+              "robustness": lambda args: Path(args.out) / "robustness" / "cases"}
 
 
 def _dispatch(args) -> int:

@@ -31,6 +31,7 @@ from bistiff.hybrid.modes import Mode
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort
 from bistiff.ocp.problem import MAX_T_F, Limits, check_timing
 from bistiff.params import ENGAGE_READINGS, PAPER_SPRING_INERTIA, PAPER_STIFFNESS, _check
+from bistiff.robustness.spec import RobustnessSpec
 
 __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", "load", "loads", "parse",
            "shipped", "shipped_files"]
@@ -38,7 +39,7 @@ __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", 
 #: Every key the loader accepts, per table ("actuator.bsa": the actuator table when kind = "bsa").
 KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "gravity", "robot", "links", "actuator", "problem", "limits", "method", "solver",
-         "simulate", "design"),
+         "simulate", "design", "robustness"),
     "robot": ("preset",),
     "links": ("mass", "length", "inertia", "com"),
     "actuator.bsa": ("kind", "stiffness", "spring_inertia", "motor_velocity_max"),
@@ -53,6 +54,8 @@ KEYS: dict[str, tuple[str, ...]] = {
     "simulate": ("controls", "constant", "switch_times", "friction"),
     "simulate.friction": ("torque_max", "t_separate", "t_connect", "engage", "advance"),
     "design": ("stiffness", "spring_inertia", "horizons", "target_speed", "pareto_points"),
+    "robustness": ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise",
+                   "delay", "clutch_latency", "clutch_jitter", "samples", "seed"),
 }
 PRESETS = {"paper": b.paper_chain}
 # the owner names the parameter objects use in their messages -> the file's tables and keys
@@ -171,7 +174,8 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
                       method=_method(_table(data, "method", ""), n_stages),
                       ipopt=_solver(_table(data, "solver", "")),
                       simulate=_simulate(_table(data, "simulate", ""), kind, problem, base_dir),
-                      design=_design(_table(data, "design", ""), kind), source=data)
+                      design=_design(_table(data, "design", ""), kind),
+                      robustness=_robustness(_table(data, "robustness", ""), kind), source=data)
 
 
 def _limits(lim: dict, kind: str, n: int) -> Limits | None:
@@ -238,6 +242,16 @@ def _design(des: dict, kind: str) -> DesignStudy | None:
             raise ConfigError(f"design.pareto_points = {_fmt(v)}: must be an integer in 2..{MAX_PARETO_POINTS}")
         kw["pareto_points"] = v
     return DesignStudy(space=space, **kw)
+
+
+def _robustness(rob: dict, kind: str) -> RobustnessSpec | None:
+    """The [robustness] table: the perturbations' distributions (``RobustnessSpec``)."""
+    if not rob:
+        return None
+    _check_keys(rob, "robustness")
+    if kind != "bsa":
+        raise ConfigError(f"robustness: the study runs a bsa's plan and its clutch controllers, not a {kind}")
+    return _build(RobustnessSpec, **_given(rob, *KEYS["robustness"]))
 
 
 def _chain(data: dict) -> b.ChainParams:

@@ -12,6 +12,7 @@ from bistiff.hybrid.modes import Mode
 from bistiff.ocp import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.objectives import Objective
 from bistiff.ocp.problem import MIN_DURATION, Limits
+from bistiff.robustness.spec import RobustnessSpec
 
 __all__ = ["Experiment", "SimulateSpec", "FrictionSpec", "DesignStudy", "ACTUATORS", "ConfigError"]
 
@@ -78,6 +79,7 @@ class Experiment:
     ipopt: IpoptOptions = field(default_factory=IpoptOptions)
     simulate: SimulateSpec = field(default_factory=SimulateSpec)
     design: DesignStudy | None = None
+    robustness: RobustnessSpec | None = None
     source: dict = field(default_factory=dict, compare=False)
 
     @property

@@ -1,0 +1,30 @@
+"""The robustness study's figures."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from bistiff.plotting.style import figure, finish
+
+__all__ = ["fig_histograms"]
+
+LABELS = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered clutches",
+          "lqr_state": "LQR, state-triggered clutches"}
+
+
+def fig_histograms(speeds: dict[str, np.ndarray], nominal: float) -> Figure:
+    """The final speed of every sample, per controller, with the nominal plan and the 95 % line."""
+    fig, axes = figure(1, len(speeds), width=3.6 * len(speeds), height=3.0, sharex=False)
+    lo = min(float(v.min()) for v in speeds.values())
+    hi = max(float(v.max()) for v in speeds.values())
+    bins = np.linspace(min(lo, 0.9 * nominal), max(hi, nominal) + 1e-9, 25)
+    for ax, (name, v) in zip(axes[0], speeds.items(), strict=True):
+        ax.hist(v, bins=bins, color="#1f77b4", alpha=0.8)
+        ax.axvline(nominal, color="k", lw=1, label="nominal plan")
+        ax.axvline(0.95 * nominal, color="#d62728", lw=1, ls="--", label="95 %")
+        ax.axvline(float(np.percentile(v, 5)), color="#ff7f0e", lw=1, ls=":", label="p5")
+        ax.set_title(LABELS.get(name, name), fontsize=9)
+        ax.set_xlabel("$v_{TCP}(t_f)$ [m/s]")
+        finish(ax, "samples", legend=name == "open_loop")
+    return fig

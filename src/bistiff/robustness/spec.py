@@ -1,0 +1,104 @@
+"""The ``[robustness]`` table: what differs between the model and the robot, sample by sample.
+
+Relative parameter errors (``mass``, ``inertia``, ``com``, ``stiffness``, ``spring_inertia``) are uniform
+in [-r, r] per link or joint: the plant's value is the model's times (1 + e). ``x0_offset`` is the
+standard deviation (rad) of a Gaussian offset of the initial motor and link angles; ``clutch_jitter`` the
+half-width (s) of a uniform timing error per switch. ``motor_lag``, ``noise``, ``delay`` and
+``clutch_latency`` are fixed for every sample. Samples are drawn from one seeded generator in a fixed
+order: the same seed gives the same samples, on any machine and in any number of processes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+import bistiff as b
+from bistiff.params import _check
+
+__all__ = ["RobustnessSpec", "RELATIVE", "draw", "plant_of", "Sample"]
+
+RELATIVE = ("mass", "inertia", "com", "stiffness", "spring_inertia")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobustnessSpec:
+    """The distributions of the perturbations (module docstring) and the study's size."""
+
+    mass: float = 0.0
+    inertia: float = 0.0
+    com: float = 0.0
+    stiffness: float = 0.0
+    spring_inertia: float = 0.0
+    x0_offset: float = 0.0  # rad, standard deviation
+    motor_lag: float = 0.0  # s
+    noise: float = 0.0  # standard deviation, state units
+    delay: float = 0.0  # s
+    clutch_latency: float = 0.0  # s
+    clutch_jitter: float = 0.0  # s, half-width
+    samples: int = 100
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("samples", "seed"):
+                if isinstance(v, bool) or not isinstance(v, int) or v < (1 if f.name == "samples" else 0):
+                    raise ValueError(f"robustness.{f.name} = {v!r}: must be an integer >= "
+                                     f"{1 if f.name == 'samples' else 0}")
+                continue
+            _check("robustness", f.name, v, low=0.0, strict=False, high=0.9 if f.name in RELATIVE else 1.0)
+
+    def with_(self, **changes) -> RobustnessSpec:
+        """A copy with some fields changed."""
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One draw: the relative errors per link / joint, the initial offset (nx,) and the clutch jitter."""
+
+    index: int
+    relative: dict[str, tuple[float, ...]]
+    x0_offset: tuple[float, ...]
+    clutch_jitter: tuple[float, ...]
+
+    def row(self) -> dict:
+        """Flat, for samples.csv."""
+        out: dict = {"sample": self.index}
+        for k, v in self.relative.items():
+            out.update({f"{k}{i + 1}": x for i, x in enumerate(v)})
+        out.update({f"x0_{i + 1}": x for i, x in enumerate(self.x0_offset)})
+        out.update({f"clutch_jitter{i + 1}": x for i, x in enumerate(self.clutch_jitter)})
+        return out
+
+
+def draw(spec: RobustnessSpec, system: b.System, n_switches: int) -> list[Sample]:
+    """``spec.samples`` samples, from ``spec.seed`` (in order: a sample's values depend only on its index)."""
+    out = []
+    for k in range(spec.samples):
+        rng = np.random.default_rng([spec.seed, k])
+        rel = {name: tuple(float(x) for x in rng.uniform(-1, 1, system.n) * getattr(spec, name)) for name in RELATIVE}
+        x0 = np.zeros(system.nx)
+        angles = [i for i, s in enumerate(system.state_names) if s.startswith("theta") or
+                  (s.startswith("q") and s[1:].isdigit())]  # the motor and link angles
+        x0[angles] = rng.normal(0.0, 1.0, len(angles)) * spec.x0_offset
+        jitter = tuple(float(x) for x in rng.uniform(-1, 1, n_switches) * spec.clutch_jitter)
+        out.append(Sample(k, rel, tuple(float(x) for x in x0), jitter))
+    return out
+
+
+def plant_of(chain: b.ChainParams, actuator: b.BsaParams, sample: Sample) -> b.BsaSystem:
+    """The perturbed robot of a sample (a BSA built with its numbers)."""
+    r = sample.relative
+    links = tuple(replace(lk, mass=lk.mass * (1 + r["mass"][i]), inertia=lk.inertia * (1 + r["inertia"][i]),
+                          com=lk.com_distance * (1 + r["com"][i]))
+                  for i, lk in enumerate(chain.links))
+    act = replace(actuator, stiffness=_scaled(actuator.stiffness, r["stiffness"]),
+                  spring_inertia=_scaled(actuator.spring_inertia, r["spring_inertia"]))
+    return b.BsaSystem(replace(chain, links=links), act)
+
+
+def _scaled(values: tuple[float, ...], errors: tuple[float, ...]) -> tuple[float, ...]:
+    return tuple(v * (1 + e) for v, e in zip(values, errors, strict=True))

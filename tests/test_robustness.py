@@ -1,0 +1,142 @@
+"""`bistiff robustness` (issue 13, second part): seeded samples, the summary contract, resumption after a
+killed run, the Dask path, and the [robustness] table's refusals."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import bistiff as b
+from bistiff.cli import main
+from bistiff.experiments.config import ConfigError, loads
+from bistiff.robustness.spec import RobustnessSpec, draw, plant_of
+
+SHIPPED = Path(__file__).parents[1] / "src" / "bistiff" / "experiments" / "configs" / "robustness.toml"
+
+
+def _small(tmp_path, samples=4, extra=""):
+    text = SHIPPED.read_text().replace("samples = 100", f"samples = {samples}").replace(
+        "intervals = [40, 20]", "intervals = [8, 4]") + extra
+    path = tmp_path / "rob.toml"
+    path.write_text(text)
+    return path
+
+
+def test_same_seed_same_samples_and_each_sample_its_own():
+    system = b.BsaSystem(b.paper_chain(), b.paper_bsa())
+    spec = RobustnessSpec(mass=0.1, stiffness=0.2, x0_offset=0.01, clutch_jitter=0.005, samples=20, seed=4)
+    a, c = draw(spec, system, 1), draw(spec, system, 1)
+    assert [s.row() for s in a] == [s.row() for s in c]
+    other = draw(spec.with_(seed=5), system, 1)
+    assert all(s.row() != t.row() for s, t in zip(a, other, strict=True))
+    # a sample depends on its index only: a longer draw begins with the same samples
+    longer = draw(spec.with_(samples=30), system, 1)
+    assert [s.row() for s in longer[:20]] == [s.row() for s in a]
+    for s in a:  # within the distributions
+        assert all(abs(e) <= 0.1 for e in s.relative["mass"]) and all(abs(e) <= 0.2 for e in s.relative["stiffness"])
+        assert all(abs(j) <= 0.005 for j in s.clutch_jitter)
+        assert s.relative["inertia"] == (0.0, 0.0)
+    # the plant has the sample's numbers
+    plant = plant_of(system.chain_params, system.params, a[0])
+    for i in range(2):
+        assert plant.chain_params.links[i].mass == pytest.approx(
+            system.chain_params.links[i].mass * (1 + a[0].relative["mass"][i]), rel=1e-15)
+        assert plant.params.stiffness[i] == pytest.approx(100.0 * (1 + a[0].relative["stiffness"][i]), rel=1e-15)
+
+
+def test_robustness_command_contract(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["robustness", str(_small(tmp_path)), "--out", str(out), "--workers", "1"]) == 0
+    s = json.loads((out / "robustness" / "summary.json").read_text())
+    for c in ("open_loop", "lqr_time", "lqr_state"):
+        keys = {"v_tcp_nominal", "v_tcp_mean", "v_tcp_std", "v_tcp_p5", "v_tcp_p50", "v_tcp_p95", "success_rate",
+                "samples"}
+        assert keys <= set(s[c]) and s[c]["samples"] == 4
+        assert s[c]["v_tcp_p5"] <= s[c]["v_tcp_p50"] <= s[c]["v_tcp_p95"]
+        assert 0.0 <= s[c]["success_rate"] <= 1.0
+    rows = (out / "robustness" / "samples.csv").read_text().splitlines()
+    assert len(rows) == 1 + 4 * 3 and rows[0].startswith("sample,mass1,mass2")
+    assert (out / "robustness" / "fig_speed_histograms.png").exists()
+    # the same seed again: the same numbers
+    again = tmp_path / "again"
+    assert main(["robustness", str(_small(tmp_path)), "--out", str(again), "--workers", "2"]) == 0
+    s2 = json.loads((again / "robustness" / "summary.json").read_text())
+    assert all(s2[c] == s[c] for c in ("open_loop", "lqr_time", "lqr_state"))
+
+
+def test_no_perturbation_every_controller_has_the_nominal_speed(tmp_path):
+    path = tmp_path / "none.toml"
+    text = SHIPPED.read_text().replace("intervals = [40, 20]", "intervals = [8, 4]")
+    head, _ = text.split("[robustness]")
+    path.write_text(head + "[robustness]\nsamples = 2\n")
+    out = tmp_path / "o"
+    assert main(["robustness", str(path), "--out", str(out), "--workers", "1"]) == 0
+    s = json.loads((out / "robustness" / "summary.json").read_text())
+    for c in ("open_loop", "lqr_time", "lqr_state"):
+        assert s[c]["v_tcp_mean"] == pytest.approx(s[c]["v_tcp_nominal"], rel=1e-3)
+        assert s[c]["success_rate"] == 1.0
+
+
+def test_a_killed_run_resumes(tmp_path):
+    """kill -9 after the first case file: the rerun solves only the rest and gives the uninterrupted result."""
+    exp = _small(tmp_path, samples=20)
+    out = tmp_path / "k"
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    p = subprocess.Popen([sys.executable, "-m", "bistiff.cli", "robustness", str(exp), "--out", str(out),
+                          "--workers", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((out / "robustness" / "cases").glob("*.json")):
+        time.sleep(0.2)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    kept = list((out / "robustness" / "cases").glob("*.json"))
+    assert kept and not (out / "robustness" / "summary.json").exists()
+    r = subprocess.run([sys.executable, "-m", "bistiff.cli", "robustness", str(exp), "--out", str(out),
+                        "--workers", "1"], capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert f"{len(kept)} on disk, {2 - len(kept)} to solve" in r.stderr
+    resumed = json.loads((out / "robustness" / "summary.json").read_text())
+    fresh = tmp_path / "fresh"
+    assert main(["robustness", str(exp), "--out", str(fresh), "--workers", "2"]) == 0
+    clean = json.loads((fresh / "robustness" / "summary.json").read_text())
+    assert all(resumed[c] == clean[c] for c in ("open_loop", "lqr_time", "lqr_state"))
+
+
+def test_robustness_on_a_dask_cluster(tmp_path, dask_cluster, capsys):
+    out = tmp_path / "d"
+    assert main(["robustness", str(_small(tmp_path, samples=2)), "--out", str(out), "--scheduler",
+                 dask_cluster]) == 0
+    assert f"on {dask_cluster}" in capsys.readouterr().err
+    local = tmp_path / "l"
+    assert main(["robustness", str(_small(tmp_path, samples=2)), "--out", str(local), "--workers", "1"]) == 0
+    a, c = (json.loads((d / "robustness" / "summary.json").read_text()) for d in (out, local))
+    assert a["lqr_state"] == c["lqr_state"] and a["open_loop"] == c["open_loop"]
+
+
+@pytest.mark.parametrize("body,message", [
+    ("mass = -0.1", "robustness.mass = -0.1: must be >= 0"),
+    ("mass = 1.5", "robustness.mass = 1.5: must be <= 0.9"),
+    ("samples = 0", "robustness.samples = 0: must be an integer >= 1"),
+    ("seed = 1.5", "robustness.seed = 1.5: must be an integer >= 0"),
+    ("jiter = 0.1", "robustness.jiter: unknown key"),
+    ("clutch_jitter = 'a'", "robustness.clutch_jitter = 'a': must be a number"),
+])
+def test_robustness_table_refusals(body, message):
+    head = SHIPPED.read_text().split("[robustness]")[0]
+    with pytest.raises(ConfigError) as exc:
+        loads(head + f"[robustness]\n{body}\n")
+    assert str(exc.value).startswith(message), str(exc.value)
+
+
+def test_robustness_command_bad_input(tmp_path, capsys):
+    plain = tmp_path / "plain.toml"
+    plain.write_text(SHIPPED.read_text().split("[robustness]")[0])
+    assert main(["robustness", str(plain), "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.strip().startswith("bistiff: error: robustness: missing; add a [robustness] table")
+    assert main(["robustness", str(_small(tmp_path)), "--out", str(tmp_path / "o"), "--samples", "0"]) == 2
+    assert capsys.readouterr().err.strip() == "bistiff: error: --samples = 0: must be an integer >= 1"
