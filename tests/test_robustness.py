@@ -19,9 +19,21 @@ from bistiff.robustness.spec import RobustnessSpec, draw, plant_of
 SHIPPED = Path(__file__).parents[1] / "src" / "bistiff" / "experiments" / "configs" / "robustness.toml"
 
 
-def _small(tmp_path, samples=4, extra=""):
-    text = SHIPPED.read_text().replace("samples = 100", f"samples = {samples}").replace(
-        "intervals = [40, 20]", "intervals = [8, 4]") + extra
+SMALL = """
+[robustness]
+mass = 0.1
+stiffness = 0.1
+clutch_jitter = 0.005
+motor_lag = 0.01
+samples = {samples}
+one_factor = {one_factor}
+"""
+
+
+def _small(tmp_path, samples=4, extra="", one_factor=False):
+    """The shipped experiment on a coarse grid with four of its perturbations (a test's worth of cases)."""
+    head = SHIPPED.read_text().split("[robustness]")[0].replace("intervals = [40, 20]", "intervals = [8, 4]")
+    text = head + SMALL.format(samples=samples, one_factor=str(one_factor).lower()) + extra
     path = tmp_path / "rob.toml"
     path.write_text(text)
     return path
@@ -51,7 +63,7 @@ def test_same_seed_same_samples_and_each_sample_its_own():
 
 def test_robustness_command_contract(tmp_path, capsys):
     out = tmp_path / "out"
-    assert main(["robustness", str(_small(tmp_path)), "--out", str(out), "--workers", "1"]) == 0
+    assert main(["robustness", str(_small(tmp_path, one_factor=True)), "--out", str(out), "--workers", "2"]) == 0
     s = json.loads((out / "robustness" / "summary.json").read_text())
     for c in ("open_loop", "lqr_time", "lqr_state"):
         keys = {"v_tcp_nominal", "v_tcp_mean", "v_tcp_std", "v_tcp_p5", "v_tcp_p50", "v_tcp_p95", "success_rate",
@@ -62,9 +74,25 @@ def test_robustness_command_contract(tmp_path, capsys):
     rows = (out / "robustness" / "samples.csv").read_text().splitlines()
     assert len(rows) == 1 + 4 * 3 and rows[0].startswith("sample,mass1,mass2")
     assert (out / "robustness" / "fig_speed_histograms.png").exists()
+    assert (out / "robustness" / "fig_one_factor.png").exists()
+    # one factor at a time: every perturbation the table sets, at each size, for every controller
+    sweep = s["one_factor"]
+    set_in_table = {"mass", "stiffness", "clutch_jitter", "motor_lag"}
+    assert {r["factor"] for r in sweep} == set_in_table
+    assert len([r for r in sweep if r["factor"] == "mass"]) == 6 * 3
+    assert len([r for r in sweep if r["factor"] == "motor_lag"]) == 3 * 3  # a lag is not negative
+    # a heavier arm with the same motor limits is slower, in every controller
+    for c in ("open_loop", "lqr_time", "lqr_state"):
+        v = {r["error"]: r["v_tcp"] for r in sweep if r["factor"] == "mass" and r["controller"] == c}
+        assert v[0.2] < v[0.1] < s[c]["v_tcp_nominal"] < v[-0.1] < v[-0.2]
+    from bistiff.experiments.report import write_report
+
+    md, html = write_report(out)
+    assert "## Robustness: the plan in closed loop" in md.read_text()
+    assert 'alt="fig_one_factor"' in html.read_text() and 'alt="fig_speed_histograms"' in html.read_text()
     # the same seed again: the same numbers
     again = tmp_path / "again"
-    assert main(["robustness", str(_small(tmp_path)), "--out", str(again), "--workers", "2"]) == 0
+    assert main(["robustness", str(_small(tmp_path)), "--out", str(again), "--workers", "1"]) == 0
     s2 = json.loads((again / "robustness" / "summary.json").read_text())
     assert all(s2[c] == s[c] for c in ("open_loop", "lqr_time", "lqr_state"))
 
@@ -123,6 +151,7 @@ def test_robustness_on_a_dask_cluster(tmp_path, dask_cluster, capsys):
     ("mass = 1.5", "robustness.mass = 1.5: must be <= 0.9"),
     ("samples = 0", "robustness.samples = 0: must be an integer >= 1"),
     ("seed = 1.5", "robustness.seed = 1.5: must be an integer >= 0"),
+    ("one_factor = 1", "robustness.one_factor = 1: must be true or false"),
     ("jiter = 0.1", "robustness.jiter: unknown key"),
     ("clutch_jitter = 'a'", "robustness.clutch_jitter = 'a': must be a number"),
 ])

@@ -256,6 +256,21 @@ def _claims(pts: list[dict]) -> list[str]:
             "(maximum speed; these clutches):", "", *out, ""]
 
 
+def robustness_section(s: dict) -> list[str]:
+    """The Monte Carlo study (``bistiff robustness``, DIR/robustness)."""
+    spec = s["spec"]
+    set_ = ", ".join(f"{k} {v:g}" for k, v in spec.items() if k not in ("samples", "seed", "one_factor") and v)
+    lines = ["## Robustness: the plan in closed loop over model and timing errors", "",
+             f"`bistiff robustness` on `{s['name']}`: {spec['samples']} samples (seed {spec['seed']}) of {set_}; "
+             f"success: v_TCP(t_f) at least {s['success_threshold']:.0%} of the nominal plan's "
+             f"{s['open_loop']['v_tcp_nominal']:.4f} m/s (ideal clutches).", ""]
+    rows = [[name, _f(s[c]["v_tcp_mean"], 4), _f(s[c]["v_tcp_std"], 4), _f(s[c]["v_tcp_p5"], 4),
+             _f(s[c]["v_tcp_p50"], 4), _f(s[c]["v_tcp_p95"], 4), f"{s[c]['success_rate']:.0%}"]
+            for c, name in (("open_loop", "open loop"), ("lqr_time", "LQR, time-triggered clutches"),
+                            ("lqr_state", "LQR, state-triggered clutches"))]
+    return lines + _table(["controller", "mean [m/s]", "std", "p5", "p50", "p95", "success"], rows)
+
+
 def _pctm(m):
     return "alone" if m is None else f"{m:.0%}"
 
@@ -308,6 +323,10 @@ def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Pa
             figures += [("sim3", f"sweep_heatmap_{plan}_{key}") for key, row in s3["plans"].items() for plan in row
                         if row[plan].get("sweep")]
     lines += discovery_section(out)
+    sr = _load(out, "robustness")
+    if sr:
+        lines += robustness_section(sr)
+        figures += [("robustness", f) for f in ("fig_speed_histograms", "fig_one_factor")]
     sd = _load(out, "design")
     if sd:
         lines += design_section(sd)

@@ -10,7 +10,8 @@ Dask cluster, ``bistiff.experiments.cases``), each kept in DIR/robustness/cases:
 Writes DIR/robustness/summary.json (per controller ``v_tcp_nominal``, ``v_tcp_mean``, ``v_tcp_std``,
 ``v_tcp_p5``, ``v_tcp_p50``, ``v_tcp_p95``, ``success_rate`` (v >= 95 % of the nominal plan's) and
 ``samples``), samples.csv (one row per sample and controller: the perturbation and the outcome) and
-fig_speed_histograms.png/pdf.
+fig_speed_histograms.png/pdf; and per perturbation alone, at -2, -1, -0.5, 0.5, 1 and 2 times its size
+(``one_factor`` in the summary, fig_one_factor.png/pdf: speed against error size).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from bistiff.experiments.cases import check_scheduler, claim, progress_line, run
 from bistiff.experiments.config import ConfigError, parse
 from bistiff.experiments.io import save_figure, write_json
 from bistiff.experiments.provenance import provenance
-from bistiff.robustness.spec import RobustnessSpec, Sample, draw, plant_of
+from bistiff.robustness.spec import RELATIVE, RobustnessSpec, Sample, draw, plant_of
 
 __all__ = ["robustness", "CONTROLLERS", "SUCCESS", "ChunkCase", "solve_chunk"]
 
@@ -82,27 +83,95 @@ def _disturbance(spec: RobustnessSpec, s: Sample) -> Disturbance:
                        clutch_latency=spec.clutch_latency, clutch_jitter=s.clutch_jitter, seed=s.index)
 
 
-def solve_chunk(case: ChunkCase) -> dict:
-    """Every controller on the case's samples; a plain-data row (a failure is a status, never an exception)."""
+def _guarded(row: dict[str, Any], body: Callable[[dict[str, Any]], None]) -> dict:
+    """``body(row)`` fills the row; any failure becomes its status (a worker never raises); timed."""
     t0 = time.perf_counter()
-    row: dict[str, Any] = {"key": case.key(), "first": case.first, "rows": []}
     try:
-        exp, system, plan, ref, lqr = _planned(case.experiment)
-        spec = exp.robustness
-        samples = draw(spec, system, len(ref.switches))[case.first:case.first + case.count]
-        for s in samples:
-            plant = plant_of(exp.chain, exp.actuator, s)
-            d = _disturbance(spec, s)
-            for name, gains, trigger in (("open_loop", None, "time"), ("lqr_time", lqr, "time"),
-                                         ("lqr_state", lqr, "state")):
-                tr = run(system, plan, ref, gains, trigger=trigger, disturbance=d, plant=plant)
-                row["rows"].append({**s.row(), "controller": name, "v_tcp": tr.final("v_tcp"),
-                                    "switched_at": tr.meta["switched_at"][0] if tr.meta["switched_at"] else None})
-        row.update({"status": "done", "success": True, "v_tcp_nominal": plan.v_tcp})
+        body(row)
+        row.update({"status": "done", "success": True})
     except Exception as exc:  # noqa: BLE001 - a worker reports any failure as the case's status
         row.update({"status": f"error: {type(exc).__name__}: {exc}", "success": False})
     row["wall_seconds"] = time.perf_counter() - t0
     return row
+
+
+def _each_controller(row: dict, system, plan, ref, lqr, disturbance: Disturbance, plant, **fields: Any) -> None:
+    for name, gains, trigger in _controllers(lqr):
+        tr = run(system, plan, ref, gains, trigger=trigger, disturbance=disturbance, plant=plant)
+        row["rows"].append({**fields, "controller": name, "v_tcp": tr.final("v_tcp"),
+                            "switched_at": tr.meta["switched_at"][0] if tr.meta["switched_at"] else None})
+
+
+def solve_chunk(case: ChunkCase) -> dict:
+    """Every controller on the case's samples; a plain-data row (a failure is a status, never an exception)."""
+
+    def body(row: dict) -> None:
+        exp, system, plan, ref, lqr = _planned(case.experiment)
+        spec = exp.robustness
+        for s in draw(spec, system, len(ref.switches))[case.first:case.first + case.count]:
+            _each_controller(row, system, plan, ref, lqr, _disturbance(spec, s), plant_of(exp.chain, exp.actuator, s),
+                             **s.row())
+        row["v_tcp_nominal"] = plan.v_tcp
+
+    return _guarded({"key": case.key(), "first": case.first, "rows": []}, body)
+
+
+OFAT_SIZES = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)  # multiples of the table's error size
+
+
+@dataclass(frozen=True)
+class FactorCase:
+    """One perturbation alone, at OFAT_SIZES times its size in the table.
+
+    Relative errors at every link or joint alike, a jitter on every switch, an offset on every motor angle;
+    the lags, delays and noise only at the non-negative sizes. A negative jitter after a state-triggered
+    switch is clipped to zero (a clutch cannot act before its command).
+    """
+
+    experiment: dict
+    factor: str
+
+    def key(self) -> str:
+        """A hash of the inputs: the case file's name."""
+        blob = json.dumps({"experiment": self.experiment, "factor": self.factor}, sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+    def failed(self, message: str) -> dict:
+        """The row of a case whose worker failed."""
+        return {"key": self.key(), "factor": self.factor, "status": message, "success": False, "rows": []}
+
+
+def factors(spec: RobustnessSpec) -> list[str]:
+    """The perturbations the table sets (non-zero), in the table's order."""
+    return [k for k in ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag",
+                        "noise", "delay", "clutch_latency", "clutch_jitter") if getattr(spec, k) > 0]
+
+
+def solve_factor(case: FactorCase) -> dict:
+    """Every controller with one perturbation at each size (the others off); a plain-data row."""
+
+    def body(row: dict) -> None:
+        exp, system, plan, ref, lqr = _planned(case.experiment)
+        size, n_sw = getattr(exp.robustness, case.factor), len(ref.switches)
+        for m in OFAT_SIZES:
+            e = m * size
+            if case.factor in ("motor_lag", "noise", "delay", "clutch_latency") and e < 0:
+                continue
+            rel = {k: (e if k == case.factor else 0.0,) * system.n for k in RELATIVE}
+            x0 = np.zeros(system.nx)
+            if case.factor == "x0_offset":
+                x0[[i for i, n in enumerate(system.state_names) if n.startswith("theta")]] = e
+            sample = Sample(0, rel, tuple(x0), (e,) * n_sw if case.factor == "clutch_jitter" else (0.0,) * n_sw)
+            d = Disturbance(x0_offset=sample.x0_offset, clutch_jitter=sample.clutch_jitter,
+                            **{k: e for k in ("motor_lag", "noise", "delay", "clutch_latency") if k == case.factor})
+            _each_controller(row, system, plan, ref, lqr, d, plant_of(exp.chain, exp.actuator, sample),
+                             factor=case.factor, error=e)
+
+    return _guarded({"key": case.key(), "factor": case.factor, "rows": []}, body)
+
+
+def _controllers(lqr):
+    return (("open_loop", None, "time"), ("lqr_time", lqr, "time"), ("lqr_state", lqr, "state"))
 
 
 def robustness(experiment: dict, out: Path, *, samples: int | None = None, seed: int | None = None,
@@ -131,7 +200,8 @@ def robustness(experiment: dict, out: Path, *, samples: int | None = None, seed:
     claim(final, exp.fingerprint(), "robustness", "written by bistiff robustness\n", name=exp.name)
     cases_dir = final / "cases"
     cases_dir.mkdir(parents=True, exist_ok=True)
-    specs = [ChunkCase(experiment, k, min(CHUNK, spec.samples - k)) for k in range(0, spec.samples, CHUNK)]
+    chunks = [ChunkCase(experiment, k, min(CHUNK, spec.samples - k)) for k in range(0, spec.samples, CHUNK)]
+    specs: list = [*chunks, *(FactorCase(experiment, f) for f in (factors(spec) if spec.one_factor else []))]
     rows: dict[str, dict] = {}
     todo = []
     for s in specs:
@@ -154,15 +224,24 @@ def robustness(experiment: dict, out: Path, *, samples: int | None = None, seed:
         solved += 1
         if progress:
             progress(progress_line(len(rows), len(specs), solved, time.perf_counter() - t0,
-                                   f"samples {row['first']}..: {row['status']}", command="robustness"))
+                                   f"{_label(row)}: {row['status']}", command="robustness"))
 
     if todo:
-        run_cases(todo, solve_chunk, on_result, workers=n_workers, scheduler=scheduler)
+        run_cases(todo, solve_case, on_result, workers=n_workers, scheduler=scheduler)
     ordered = [rows[s.key()] for s in specs]
     failed = [r for r in ordered if not r.get("success")]
     if failed:
         raise ConfigError(f"robustness: {len(failed)} case(s) failed ({failed[0]['status']}); rerun to retry them")
-    return _write(final, exp, spec, ordered, time.perf_counter() - t0)
+    return _write(final, exp, spec, ordered[:len(chunks)], ordered[len(chunks):], time.perf_counter() - t0)
+
+
+def solve_case(case: ChunkCase | FactorCase) -> dict:
+    """A chunk of Monte Carlo samples or a one-factor sweep (the workers' entry point)."""
+    return solve_chunk(case) if isinstance(case, ChunkCase) else solve_factor(case)
+
+
+def _label(row: dict) -> str:
+    return f"samples {row['first']}.." if "first" in row else f"{row['factor']} alone"
 
 
 def _stats(v: np.ndarray, nominal: float) -> dict:
@@ -172,15 +251,17 @@ def _stats(v: np.ndarray, nominal: float) -> dict:
             "samples": int(v.size)}
 
 
-def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], wall: float) -> dict:
-    from bistiff.plotting.robustness import fig_histograms
+def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: list[dict], wall: float) -> dict:
+    from bistiff.plotting.robustness import fig_histograms, fig_one_factor
 
     nominal = chunks[0]["v_tcp_nominal"]
     rows = [r for c in chunks for r in c["rows"]]
     speeds = {c: np.array([r["v_tcp"] for r in rows if r["controller"] == c]) for c in CONTROLLERS}
     summary = {"name": exp.name, "spec": {k: getattr(spec, k) for k in spec.__dataclass_fields__},
                **{c: _stats(v, nominal) for c, v in speeds.items()},
-               "success_threshold": SUCCESS, "case_seconds": sum(c.get("wall_seconds", 0.0) for c in chunks),
+               "one_factor": [r for c in sweeps for r in c["rows"]],
+               "success_threshold": SUCCESS,
+               "case_seconds": sum(c.get("wall_seconds", 0.0) for c in [*chunks, *sweeps]),
                "provenance": provenance(wall)}
     names: list[str] = []
     for r in rows:
@@ -192,6 +273,8 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], wall: flo
         w.writerows(rows)
     tmp.replace(final / "samples.csv")
     save_figure(fig_histograms(speeds, nominal), final / "fig_speed_histograms")
+    if summary["one_factor"]:
+        save_figure(fig_one_factor(summary["one_factor"], nominal), final / "fig_one_factor")
     write_json(final / "summary.json.tmp", summary)
     (final / "summary.json.tmp").replace(final / "summary.json")
     return summary

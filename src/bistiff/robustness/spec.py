@@ -39,9 +39,14 @@ class RobustnessSpec:
     clutch_jitter: float = 0.0  # s, half-width
     samples: int = 100
     seed: int = 0
+    one_factor: bool = True  # also sweep each perturbation alone (``bistiff.robustness.run``)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.one_factor, bool):
+            raise ValueError(f"robustness.one_factor = {self.one_factor!r}: must be true or false")
         for f in fields(self):
+            if f.name == "one_factor":
+                continue
             v = getattr(self, f.name)
             if f.name in ("samples", "seed"):
                 if isinstance(v, bool) or not isinstance(v, int) or v < (1 if f.name == "samples" else 0):
