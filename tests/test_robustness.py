@@ -169,3 +169,18 @@ def test_robustness_command_bad_input(tmp_path, capsys):
     assert capsys.readouterr().err.strip().startswith("bistiff: error: robustness: missing; add a [robustness] table")
     assert main(["robustness", str(_small(tmp_path)), "--out", str(tmp_path / "o"), "--samples", "0"]) == 2
     assert capsys.readouterr().err.strip() == "bistiff: error: --samples = 0: must be an integer >= 1"
+
+
+def test_the_open_loop_is_also_judged_on_friction_clutches(tmp_path):
+    """With a [simulate.friction] table every sample is also run open loop on the friction model; its
+    nominal is the plan on those clutches (Simulation 3's reading: about 2.7 m/s, not the ideal 3.13)."""
+    friction = SHIPPED.read_text().split("[simulate.friction]")[1]
+    path = _small(tmp_path, samples=2, extra="torque_max = 0.1\n\n[simulate.friction]" + friction)
+    out = tmp_path / "f"
+    assert main(["robustness", str(path), "--out", str(out), "--workers", "1"]) == 0
+    s = json.loads((out / "robustness" / "summary.json").read_text())
+    f = s["friction"]["open_loop"]
+    assert f["samples"] + s["friction"]["failed_samples"] == 2
+    assert 2.0 < f["v_tcp_nominal"] < s["open_loop"]["v_tcp_nominal"]
+    rows = [r for r in (out / "robustness" / "samples.csv").read_text().splitlines() if "open_loop_friction" in r]
+    assert len(rows) == 2 and "torque_max1" in (out / "robustness" / "samples.csv").read_text().splitlines()[0]

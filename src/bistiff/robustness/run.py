@@ -22,7 +22,7 @@ import json
 import os
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -102,6 +102,35 @@ def _each_controller(row: dict, system, plan, ref, lqr, disturbance: Disturbance
                             "switched_at": tr.meta["switched_at"][0] if tr.meta["switched_at"] else None})
 
 
+def _on_friction(exp, plan, plant, s: Sample | None) -> float | None:
+    """The plan open loop on the friction model of the plant ([simulate.friction]: ramps, capacity, advance).
+
+    Its clutch commands late by the sample's jitter and its capacity off by its error; None if the friction
+    simulator fails (a Zeno chatter, an integrator failure).
+    """
+    from bistiff.errors import IntegrationError
+    from bistiff.hybrid.friction import FrictionModel
+    from bistiff.simulate.clutch_commands import ClutchCommands
+    from bistiff.simulate.friction import simulate_friction
+    from bistiff.simulate.inputs import Schedule
+
+    fr = exp.simulate.friction
+    schedule = plan.schedule()
+    clutch = fr.clutch
+    if s is not None:
+        late = [*s.clutch_jitter, *([0.0] * len(schedule.entries))]
+        schedule = Schedule((schedule.entries[0],
+                             *[(t + late[i], m) for i, (t, m) in enumerate(schedule.entries[1:])]))
+        clutch = replace(clutch, torque_max=clutch.torque_max * (1 + s.relative["torque_max"][0]))
+    try:
+        x0 = plan.x0 + (np.asarray(s.x0_offset) if s else 0.0)
+        tr = simulate_friction(FrictionModel(plant), x0, plan.controls(),
+                               ClutchCommands.from_schedule(schedule, clutch, advance=fr.advance))
+    except IntegrationError:
+        return None
+    return tr.final("v_tcp")
+
+
 def solve_chunk(case: ChunkCase) -> dict:
     """Every controller on the case's samples; a plain-data row (a failure is a status, never an exception)."""
 
@@ -109,9 +138,14 @@ def solve_chunk(case: ChunkCase) -> dict:
         exp, system, plan, ref, lqr = _planned(case.experiment)
         spec = exp.robustness
         for s in draw(spec, system, len(ref.switches))[case.first:case.first + case.count]:
-            _each_controller(row, system, plan, ref, lqr, _disturbance(spec, s), plant_of(exp.chain, exp.actuator, s),
-                             **s.row())
+            plant = plant_of(exp.chain, exp.actuator, s)
+            _each_controller(row, system, plan, ref, lqr, _disturbance(spec, s), plant, **s.row())
+            if exp.simulate.friction is not None:
+                row["rows"].append({**s.row(), "controller": "open_loop_friction",
+                                    "v_tcp": _on_friction(exp, plan, plant, s)})
         row["v_tcp_nominal"] = plan.v_tcp
+        if exp.simulate.friction is not None:
+            row["v_tcp_nominal_friction"] = _on_friction(exp, plan, system, None)
 
     return _guarded({"key": case.key(), "first": case.first, "rows": []}, body)
 
@@ -260,6 +294,12 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: l
     summary = {"name": exp.name, "spec": {k: getattr(spec, k) for k in spec.__dataclass_fields__},
                **{c: _stats(v, nominal) for c, v in speeds.items()},
                "one_factor": [r for c in sweeps for r in c["rows"]],
+               **({"friction": {"open_loop": _stats(np.array([r["v_tcp"] for r in rows if r["controller"] ==
+                                                              "open_loop_friction" and r["v_tcp"] is not None]),
+                                                    chunks[0]["v_tcp_nominal_friction"]),
+                                "failed_samples": sum(r["v_tcp"] is None for r in rows
+                                                      if r["controller"] == "open_loop_friction")}}
+                  if "v_tcp_nominal_friction" in chunks[0] else {}),
                "success_threshold": SUCCESS,
                "case_seconds": sum(c.get("wall_seconds", 0.0) for c in [*chunks, *sweeps]),
                "provenance": provenance(wall)}

@@ -37,6 +37,7 @@ class RobustnessSpec:
     delay: float = 0.0  # s
     clutch_latency: float = 0.0  # s
     clutch_jitter: float = 0.0  # s, half-width
+    torque_max: float = 0.0  # relative error of the clutch capacity M_max (the friction model), every clutch alike
     samples: int = 100
     seed: int = 0
     one_factor: bool = True  # also sweep each perturbation alone (``bistiff.robustness.run``)
@@ -53,7 +54,8 @@ class RobustnessSpec:
                     raise ValueError(f"robustness.{f.name} = {v!r}: must be an integer >= "
                                      f"{1 if f.name == 'samples' else 0}")
                 continue
-            _check("robustness", f.name, v, low=0.0, strict=False, high=0.9 if f.name in RELATIVE else 1.0)
+            _check("robustness", f.name, v, low=0.0, strict=False,
+                   high=0.9 if f.name in (*RELATIVE, "torque_max") else 1.0)
 
     def with_(self, **changes) -> RobustnessSpec:
         """A copy with some fields changed."""
@@ -90,7 +92,8 @@ def draw(spec: RobustnessSpec, system: b.System, n_switches: int) -> list[Sample
                   (s.startswith("q") and s[1:].isdigit())]  # the motor and link angles
         x0[angles] = rng.normal(0.0, 1.0, len(angles)) * spec.x0_offset
         jitter = tuple(float(x) for x in rng.uniform(-1, 1, n_switches) * spec.clutch_jitter)
-        out.append(Sample(k, rel, tuple(float(x) for x in x0), jitter))
+        rel["torque_max"] = (float(rng.uniform(-1, 1) * spec.torque_max),) * system.n  # drawn last: the rest
+        out.append(Sample(k, rel, tuple(float(x) for x in x0), jitter))  # stays as it was without it
     return out
 
 
