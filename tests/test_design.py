@@ -279,6 +279,8 @@ def test_design_command_writes_the_contract_and_resumes(tmp_path, capsys):
     for key in ("stiffness", "spring_inertia", "v_tcp", "ipopt_status", "controls_csv"):
         assert key in o
     assert o["ipopt_status"] == "Solve_Succeeded" and abs(o["replay_v_tcp"] - o["v_tcp"]) <= 5e-3 * o["v_tcp"]
+    assert o["reported_step"] == "free durations"  # the step whose status and speed are reported
+    assert all("reported_step" in p for p in s["pareto"])
     controls = Path(o["controls_csv"])
     assert controls.parent == d.resolve() and controls.read_text().splitlines()[0] == "t_start,t_end,mode,u1"
     assert {p["front"] for p in s["pareto"]} == {"clutch_torque", "spring_energy", "stiffness"}

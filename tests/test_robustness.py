@@ -71,6 +71,7 @@ def test_robustness_command_contract(tmp_path, capsys):
         assert keys <= set(s[c]) and s[c]["samples"] == 4
         assert s[c]["v_tcp_p5"] <= s[c]["v_tcp_p50"] <= s[c]["v_tcp_p95"]
         assert 0.0 <= s[c]["success_rate"] <= 1.0
+    assert s["plan"]["ipopt_status"] == "Solve_Succeeded" and s["plan"]["reported_step"] == "free durations"
     rows = (out / "robustness" / "samples.csv").read_text().splitlines()
     assert len(rows) == 1 + 4 * 3 and rows[0].startswith("sample,mass1,mass2")
     assert (out / "robustness" / "fig_speed_histograms.png").exists()

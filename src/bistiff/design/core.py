@@ -108,7 +108,8 @@ class DesignOptimum:
     def summary(self) -> dict:
         """The optimum as summary.json has it (without the controls file)."""
         return {**{k: self.design.get(k) for k in ("stiffness", "spring_inertia")},
-                "v_tcp": self.result.v_tcp, "ipopt_status": self.result.status, "objective": self.result.objective,
+                "v_tcp": self.result.v_tcp, "ipopt_status": self.result.status,
+                "reported_step": self.result.reported_step, "objective": self.result.objective,
                 "effort": self.result.effort, "durations": list(self.result.durations),
                 "replay_v_tcp": self.replay_v_tcp, "replay_rel_error": self.replay_rel_error,
                 "iterations": self.result.iterations, "seconds": self.seconds, "starts": self.starts}

@@ -149,6 +149,7 @@ def _pareto(exp: Experiment, front: str, bounds: list[float], start: dict) -> di
         how, r = _warm_or_cold(_front_problem(exp, front, eps), exp.method, exp, prev, design)
         d = design_of(system, r)
         points.append({"front": front, "bound": eps, **d, "v_tcp": r.v_tcp, "ipopt_status": r.status,
+                       "reported_step": r.reported_step,
                        "start": how, "peak": _peak(r, front, d),
                        "replay_v_tcp": replay_speed(exp, r) if r.success else None})
         if r.success:
@@ -311,7 +312,8 @@ def _map(exp: Experiment, actuator: str, horizons: tuple[float, ...] | None = No
                                "start": "none"})
                 continue
             points.append({"actuator": actuator, "task": k, "t_f": t_f, "value": _value(k, r) if r.success else None,
-                           "ipopt_status": r.status, "v_tcp": r.v_tcp, "effort": r.effort, "start": "solved",
+                           "ipopt_status": r.status, "reported_step": r.reported_step, "v_tcp": r.v_tcp,
+                           "effort": r.effort, "start": "solved",
                            "mode_sequence": [m.name if m else "" for m in r.mode_sequence],
                            **({"design": sub.designed_system().design_values(r.x0)}
                               if actuator == "sea_designed" and r.success else {})})

@@ -144,6 +144,7 @@ def solve_chunk(case: ChunkCase) -> dict:
                 row["rows"].append({**s.row(), "controller": "open_loop_friction",
                                     "v_tcp": _on_friction(exp, plan, plant, s)})
         row["v_tcp_nominal"] = plan.v_tcp
+        row["plan"] = {"ipopt_status": plan.status, "reported_step": plan.reported_step, "v_tcp": plan.v_tcp}
         if exp.simulate.friction is not None:
             row["v_tcp_nominal_friction"] = _on_friction(exp, plan, system, None)
 
@@ -300,6 +301,7 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: l
                                 "failed_samples": sum(r["v_tcp"] is None for r in rows
                                                       if r["controller"] == "open_loop_friction")}}
                   if "v_tcp_nominal_friction" in chunks[0] else {}),
+               "plan": chunks[0]["plan"],  # the nominal plan: Ipopt's status and the solve step it reports
                "success_threshold": SUCCESS,
                "case_seconds": sum(c.get("wall_seconds", 0.0) for c in [*chunks, *sweeps]),
                "provenance": provenance(wall)}
