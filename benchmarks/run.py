@@ -78,7 +78,30 @@ def job_benchmarks(work: Path) -> dict:
                    capture_output=True)
     out["reproduce_s"] = time.perf_counter() - t
     print(f"  jobs: reproduce {out['reproduce_s']:.1f} s", flush=True)
+    out.update(friction_samples())
     return out
+
+
+def friction_samples(n: int = 1000, workers: int = 2, chunk: int = 50) -> dict:
+    """Issue 13: ``n`` samples of the shipped robustness study, the plan open loop on each sample's friction
+    clutches (plant, 10 ms motor lag, jittered commands, capacity error), on ``workers`` processes; wall s."""
+    import tomllib
+    from concurrent.futures import ProcessPoolExecutor
+
+    from bistiff.experiments.config import shipped_files
+    from bistiff.robustness.run import friction_speeds
+
+    data = tomllib.loads(shipped_files()["robustness"].read_text())
+    t = time.perf_counter()
+    with ProcessPoolExecutor(workers) as pool:
+        speeds = [v for part in pool.map(friction_speeds, [data] * (n // chunk), range(0, n, chunk),
+                                         [chunk] * (n // chunk)) for v in part]
+    wall = time.perf_counter() - t
+    ok = [v for v in speeds if v is not None]
+    print(f"  jobs: {n} friction samples {wall:.1f} s ({len(ok)} simulated)", flush=True)
+    return {"robustness_friction_1000_s": wall, "robustness_friction_samples": len(speeds),
+            "robustness_friction_failed": len(speeds) - len(ok),
+            "robustness_friction_p5": float(np.percentile(ok, 5)) if ok else None}
 
 
 GROUPS = ("simulator", "ocp", "scaling", "jobs")

@@ -132,7 +132,10 @@ CASES = {
     **{("robustness", k): (v, _robustness_field(k), v) for k, v in (
         ("mass", 0.1), ("inertia", 0.2), ("com", 0.05), ("stiffness", 0.15), ("spring_inertia", 0.25),
         ("x0_offset", 0.01), ("motor_lag", 0.01), ("noise", 0.001), ("delay", 0.002), ("clutch_latency", 0.003),
-        ("clutch_jitter", 0.005), ("torque_max", 0.1), ("samples", 7), ("seed", 3), ("one_factor", False))},
+        ("clutch_jitter", 0.005), ("torque_max", 0.1), ("samples", 7), ("seed", 3), ("one_factor", False),
+        ("oracle", False))},
+    ("robustness", "controllers"): (["lqr_state", "open_loop"], _robustness_field("controllers"),
+                                    ("open_loop", "lqr_state")),
 }
 
 # keys whose value only makes sense together with another one

@@ -171,3 +171,91 @@ def test_unknown_trigger_refused(sim1):
     system, plan, ref, lqr = sim1
     with pytest.raises(ValueError, match="trigger = 'clock': must be one of time, state"):
         run(system, plan, ref, lqr, trigger="clock")
+
+
+# the controllers on friction clutches (Simulation 3's: 30 Nm, 20 ms ramps, commands 10 ms early)
+def _friction_clutch(torque_max=30.0):
+    from bistiff.params import ClutchParams
+
+    return ClutchParams(torque_max=torque_max, t_separate=0.02, t_connect=0.02)
+
+
+def test_friction_feedback_hook_equals_the_plain_simulator(sim1):
+    """A feedback that holds the controls' own values (and once hands back the same commands) gives the
+    friction simulator's plain result: the hook changes nothing by itself."""
+    from bistiff.hybrid.friction import FrictionModel
+    from bistiff.simulate.clutch_commands import ClutchCommands
+    from bistiff.simulate.friction import simulate_friction
+
+    system, plan, _, _ = sim1
+    fm = FrictionModel(system)
+    controls = plan.controls()
+    commands = ClutchCommands.from_schedule(plan.schedule(), _friction_clutch(), advance=0.01)
+    plain = simulate_friction(fm, plan.x0, controls, commands)
+    calls = []
+
+    def feedback(t, x, stick_set):
+        calls.append(t)
+        return controls(t + 1e-12), (commands if len(calls) == 5 else None)
+
+    hooked = simulate_friction(fm, plan.x0, controls, commands, feedback=feedback)
+    assert len(calls) >= controls.times.size - 1  # every grid time (the hook runs at each)
+    for name in ("v_tcp", "theta1", "q2", "dq2", "W_friction"):
+        assert hooked.final(name) == pytest.approx(plain.final(name), rel=1e-8, abs=1e-10)
+
+
+@pytest.mark.parametrize("trigger", ["time", "state"])
+def test_controllers_on_friction_clutches_unperturbed(sim1, trigger):
+    """Unperturbed, the LQR on friction clutches stays within 0.1 % of the plan's open loop there, and a
+    state-triggered command is given when the plan's state says (within 0.01 ms of the clock's time)."""
+    from bistiff.control.closed_loop import run_friction
+
+    system, plan, ref, lqr = sim1
+    clutch = _friction_clutch()
+    ol = run_friction(system, plan, ref, None, clutch, advance=0.01)
+    tr = run_friction(system, plan, ref, lqr, clutch, advance=0.01, trigger=trigger)
+    assert tr.final("v_tcp") == pytest.approx(ol.final("v_tcp"), rel=1e-3)
+    (tau, _), = ref.switches
+    assert ol.meta["switched_at"] == [pytest.approx(tau - 0.01)]  # the command instants: 10 ms early
+    assert tr.meta["switched_at"][0] == pytest.approx(tau - 0.01, abs=1e-5)
+    assert ol.final("v_tcp") < 0.9 * plan.v_tcp  # friction clutches cost speed (Simulation 3)
+
+
+def test_state_trigger_falls_back_to_the_clock_when_a_slipping_brake_stalls_its_spring(sim1):
+    """A 20 Nm brake cannot hold the planned deflection: the guard is never reached. Once the deflection
+    stops growing (the brake slips) the state trigger commands at the plan's instant, as the clock does,
+    not 20 ms later when its window closes (which costs a third of the speed)."""
+    from bistiff.control.closed_loop import run_friction
+
+    system, plan, ref, _ = sim1
+    clutch = _friction_clutch(20.0)
+    (tau, _), = ref.switches
+    tr = run_friction(system, plan, ref, None, clutch, advance=0.01, trigger="state")
+    clock = run_friction(system, plan, ref, None, clutch, advance=0.01)
+    slips = [e.t for e in tr.events if e.kind == "slip" and e.t < tau - 0.01]
+    assert slips, "the weak brake slips before the command"
+    assert tr.meta["switched_at"] == [pytest.approx(tau - 0.01, abs=1e-9)]
+    assert tr.final("v_tcp") == pytest.approx(clock.final("v_tcp"), rel=1e-6)
+    window = run_friction(system, plan, ref, None, clutch, advance=0.01, disturbance=Disturbance(clutch_latency=0.02))
+    assert tr.final("v_tcp") > 1.3 * window.final("v_tcp")
+
+
+@pytest.mark.parametrize("lqr_on", [False, True])
+def test_motor_lag_is_an_exact_first_order_lag(sim1, lqr_on):
+    """Motor 1's command drops from +2 rad/s to 0 at the switch; with a 10 ms lag its velocity decays as
+    2 exp(-(t - tau) / 10 ms), at every output sample (not a staircase at the samples)."""
+    system, plan, ref, lqr = sim1
+    (tau, _), = ref.switches
+    k = int(np.argmax(plan.controls().values[:, 0] < 1.0))  # the first interval whose command is 0
+    t_drop = plan.controls().times[k]
+    tr = run(system, plan, ref, lqr if lqr_on else None, disturbance=Disturbance(motor_lag=0.01), samples=4)
+    after = (tr.t > t_drop + 1e-9) & (tr.t < t_drop + 0.03)
+    assert after.sum() > 20
+    want = 2.0 * np.exp(-(tr.t[after] - t_drop) / 0.01)
+    if lqr_on:  # the correction is added to the command: compare where motor 1 is decoupled (its gain is 0)
+        assert np.abs(tr["dtheta1"][after] - want).max() < 0.05
+    else:
+        np.testing.assert_allclose(tr["dtheta1"][after], want, atol=1e-9)
+    before = tr.t < t_drop - 1e-9
+    # before it, settled at the command (the plan's is 2 - 2.5e-7 on its last interval: lagged, within 1e-6)
+    assert np.abs(tr["dtheta1"][before][tr.t[before] > 0.05] - 2.0).max() < 1e-6

@@ -1,6 +1,7 @@
 """`bistiff robustness` (issue 13, second part): seeded samples, the summary contract, resumption after a
 killed run, the Dask path, and the [robustness] table's refusals."""
 
+import csv
 import json
 import os
 import signal
@@ -27,13 +28,14 @@ clutch_jitter = 0.005
 motor_lag = 0.01
 samples = {samples}
 one_factor = {one_factor}
+oracle = {oracle}
 """
 
 
-def _small(tmp_path, samples=4, extra="", one_factor=False):
+def _small(tmp_path, samples=4, extra="", one_factor=False, oracle=False):
     """The shipped experiment on a coarse grid with four of its perturbations (a test's worth of cases)."""
     head = SHIPPED.read_text().split("[robustness]")[0].replace("intervals = [40, 20]", "intervals = [8, 4]")
-    text = head + SMALL.format(samples=samples, one_factor=str(one_factor).lower()) + extra
+    text = head + SMALL.format(samples=samples, one_factor=str(one_factor).lower(), oracle=str(oracle).lower()) + extra
     path = tmp_path / "rob.toml"
     path.write_text(text)
     return path
@@ -63,7 +65,8 @@ def test_same_seed_same_samples_and_each_sample_its_own():
 
 def test_robustness_command_contract(tmp_path, capsys):
     out = tmp_path / "out"
-    assert main(["robustness", str(_small(tmp_path, one_factor=True)), "--out", str(out), "--workers", "2"]) == 0
+    assert main(["robustness", str(_small(tmp_path, one_factor=True, oracle=True)), "--out", str(out),
+                 "--workers", "2"]) == 0
     s = json.loads((out / "robustness" / "summary.json").read_text())
     for c in ("open_loop", "lqr_time", "lqr_state"):
         keys = {"v_tcp_nominal", "v_tcp_mean", "v_tcp_std", "v_tcp_p5", "v_tcp_p50", "v_tcp_p95", "success_rate",
@@ -73,7 +76,20 @@ def test_robustness_command_contract(tmp_path, capsys):
         assert 0.0 <= s[c]["success_rate"] <= 1.0
     assert s["plan"]["ipopt_status"] == "Solve_Succeeded" and s["plan"]["reported_step"] == "free durations"
     rows = (out / "robustness" / "samples.csv").read_text().splitlines()
-    assert len(rows) == 1 + 4 * 3 and rows[0].startswith("sample,mass1,mass2")
+    assert len(rows) == 1 + 4 * 4 and rows[0].startswith("sample,mass1,mass2")
+    # the re-plan on each sample's true plant bounds every controller on that sample (same modes and bounds;
+    # the controllers' jittered switches and lagged motors are motions it could have chosen)
+    with (out / "robustness" / "samples.csv").open() as fh:
+        table = list(csv.DictReader(fh))
+    best = {r["sample"]: float(r["v_tcp"]) for r in table if r["controller"] == "oracle"}
+    assert len(best) == 4 and s["oracle"]["failed_samples"] == 0
+    for r in table:
+        assert float(r["v_tcp"]) <= best[r["sample"]] * (1 + 1e-6), r
+    assert {r["ipopt_status"] for r in table if r["controller"] == "oracle"} == {"Solve_Succeeded"}
+    for c in ("open_loop", "lqr_time", "lqr_state"):
+        v = s["oracle"]["versus"][c]
+        assert v["ratio_p5"] <= v["ratio_p50"] <= 1 + 1e-6 and 0.0 <= v["success_rate"] <= 1.0
+    assert max(best.values()) - min(best.values()) > 1e-3  # the plants differ: so do their best motions
     assert (out / "robustness" / "fig_speed_histograms.png").exists()
     assert (out / "robustness" / "fig_one_factor.png").exists()
     # one factor at a time: every perturbation the table sets, at each size, for every controller
@@ -91,6 +107,7 @@ def test_robustness_command_contract(tmp_path, capsys):
     md, html = write_report(out)
     assert "## Robustness: the plan in closed loop" in md.read_text()
     assert 'alt="fig_one_factor"' in html.read_text() and 'alt="fig_speed_histograms"' in html.read_text()
+    assert "Re-planned on each sample's true plant" in md.read_text()
     # the same seed again: the same numbers
     again = tmp_path / "again"
     assert main(["robustness", str(_small(tmp_path)), "--out", str(again), "--workers", "1"]) == 0
@@ -153,6 +170,11 @@ def test_robustness_on_a_dask_cluster(tmp_path, dask_cluster, capsys):
     ("samples = 0", "robustness.samples = 0: must be an integer >= 1"),
     ("seed = 1.5", "robustness.seed = 1.5: must be an integer >= 0"),
     ("one_factor = 1", "robustness.one_factor = 1: must be true or false"),
+    ("oracle = 'yes'", "robustness.oracle = 'yes': must be true or false"),
+    ('controllers = ["pid"]', "robustness.controllers = ['pid']: must be a list of distinct names of open_loop, "
+                              "lqr_time, lqr_state"),
+    ("controllers = []", "robustness.controllers = []: must be a list of distinct names of open_loop, lqr_time, "
+                         "lqr_state"),
     ("jiter = 0.1", "robustness.jiter: unknown key"),
     ("clutch_jitter = 'a'", "robustness.clutch_jitter = 'a': must be a number"),
 ])
@@ -172,16 +194,34 @@ def test_robustness_command_bad_input(tmp_path, capsys):
     assert capsys.readouterr().err.strip() == "bistiff: error: --samples = 0: must be an integer >= 1"
 
 
-def test_the_open_loop_is_also_judged_on_friction_clutches(tmp_path):
-    """With a [simulate.friction] table every sample is also run open loop on the friction model; its
+def test_every_controller_is_also_judged_on_friction_clutches(tmp_path):
+    """With a [simulate.friction] table every sample also runs every controller on the friction model; its
     nominal is the plan on those clutches (Simulation 3's reading: about 2.7 m/s, not the ideal 3.13)."""
     friction = SHIPPED.read_text().split("[simulate.friction]")[1]
     path = _small(tmp_path, samples=2, extra="torque_max = 0.1\n\n[simulate.friction]" + friction)
     out = tmp_path / "f"
     assert main(["robustness", str(path), "--out", str(out), "--workers", "1"]) == 0
     s = json.loads((out / "robustness" / "summary.json").read_text())
-    f = s["friction"]["open_loop"]
-    assert f["samples"] + s["friction"]["failed_samples"] == 2
-    assert 2.0 < f["v_tcp_nominal"] < s["open_loop"]["v_tcp_nominal"]
-    rows = [r for r in (out / "robustness" / "samples.csv").read_text().splitlines() if "open_loop_friction" in r]
-    assert len(rows) == 2 and "torque_max1" in (out / "robustness" / "samples.csv").read_text().splitlines()[0]
+    f = s["friction"]
+    for c in ("open_loop", "lqr_time", "lqr_state"):
+        assert f[c]["samples"] + f[c]["failed_samples"] == 2
+        assert f[c]["v_tcp_nominal"] == f["open_loop"]["v_tcp_nominal"]
+    assert 2.0 < f["open_loop"]["v_tcp_nominal"] < s["open_loop"]["v_tcp_nominal"]
+    text = (out / "robustness" / "samples.csv").read_text().splitlines()
+    for c in ("open_loop", "lqr_time", "lqr_state"):
+        assert len([r for r in text if f",{c}_friction," in r]) == 2
+    assert "torque_max1" in text[0]
+    assert (out / "robustness" / "fig_speed_histograms_friction.png").exists()
+    from bistiff.experiments.report import write_report
+
+    md, _ = write_report(out)
+    assert "LQR, state-triggered clutches, friction clutches (of their nominal" in md.read_text()
+
+
+def test_a_subset_of_controllers(tmp_path):
+    path = _small(tmp_path, samples=2, extra='controllers = ["lqr_state", "open_loop"]\n')
+    out = tmp_path / "c"
+    assert main(["robustness", str(path), "--out", str(out), "--workers", "1"]) == 0
+    s = json.loads((out / "robustness" / "summary.json").read_text())
+    assert "open_loop" in s and "lqr_state" in s and "lqr_time" not in s
+    assert s["spec"]["controllers"] == ["open_loop", "lqr_state"]

@@ -115,9 +115,11 @@ def _robustness(args) -> int:
     exp = _load(args.experiment)  # validates the file first
     s = robustness(exp.source, Path(args.out), samples=args.samples, seed=args.seed, workers=args.workers,
                    scheduler=args.scheduler, progress=_progress)
-    parts = ", ".join(f"{c} p5 {s[c]['v_tcp_p5']:.3f} m/s ({100 * s[c]['success_rate']:.0f} % >= 95 %)"
-                      for c in CONTROLLERS)
-    print(f"{exp.name}: nominal {s['open_loop']['v_tcp_nominal']:.4f} m/s; {parts}; wrote "
+    ran = [c for c in CONTROLLERS if c in s]
+    parts = ", ".join(f"{c} p5 {s[c]['v_tcp_p5']:.3f} m/s ({100 * s[c]['success_rate']:.0f} % >= 95 %)" for c in ran)
+    if "oracle" in s:
+        parts += f", re-planned on the true plant p5 {s['oracle']['v_tcp_p5']:.3f} m/s"
+    print(f"{exp.name}: nominal {s[ran[0]]['v_tcp_nominal']:.4f} m/s; {parts}; wrote "
           f"{Path(args.out) / 'robustness'}")
     return 0
 

@@ -5,8 +5,8 @@ trajectory generator would) plus a correction sampled every ``dt`` (1 kHz by def
 hold): du_k = -K_k (x_hat_k - x_ref_k) from the hybrid LQR (``bistiff.control.lqr``), or none (open loop).
 The measurement x_hat_k is the state ``delay`` seconds earlier (whole samples) plus Gaussian noise; the
 command is saturated at the input bounds and passed through a first-order motor lag (time constant
-``motor_lag``, applied at every breakpoint of the held input: an approximation of a continuous lag that
-is exact for a lag much longer than a sample). The plant may be another system than the one planned for
+``motor_lag``; exact: between two commands the velocity relaxes exponentially towards the held one, and
+the simulators integrate that input). The plant may be another system than the one planned for
 (``run(plant=...)``: model errors).
 
 Clutch commands are
@@ -25,21 +25,26 @@ Clutch commands are
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from bistiff.actuators.base import System
+from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.lqr import HybridLqr, Reference
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp.result import OcpResult
+from bistiff.params import ClutchParams
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule
 from bistiff.simulate.trajectory import Trajectory
 
-__all__ = ["Disturbance", "SampledController", "run", "TRIGGERS", "guard_of"]
+__all__ = ["Disturbance", "SampledController", "run", "run_friction", "TRIGGERS", "guard_of"]
 
 TRIGGERS = ("time", "state")
+RESOLUTION = 1e-9  # rad/s: a blind controller's velocity commands are quantised to this (``played``)
 FINE = 20  # breakpoints per sample near a state-triggered switch: it is made within dt / FINE of its instant
 
 
@@ -56,13 +61,15 @@ class Disturbance:
     seed: int = 0  # of the measurement noise
 
 
-def guard_of(system: System, plan: OcpResult, i: int) -> tuple[int, float, float]:
+def guard_of(system: System, plan: OcpResult, i: int, ref: Reference | None = None,
+             advance: float = 0.0) -> tuple[int, float, float]:
     """The state-triggered guard of switch ``i`` (into stage i + 1): (joint, planned value, approach sign).
 
     The spring deflection theta_j - psi_j of the joint whose spring the switch releases from its brake
     (DEC -> SEA; else the first joint whose clutch changes), at the end of the plan's stage before the
     switch; the sign of its rate there says from which side it is approached (the guard fires on crossing
-    it from that side).
+    it from that side). With ``advance`` > 0 (friction clutches commanded that early, ``ref`` needed): its
+    value in the plan ``advance`` s before the switch, where the command is given.
     """
     before, after = plan.stages[i], plan.stages[i + 1]
     old, new = before.mode, after.mode
@@ -71,6 +78,13 @@ def guard_of(system: System, plan: OcpResult, i: int) -> tuple[int, float, float
     # a spring released from its brake into the link (DEC -> SEA): its deflection is the energy stored
     j = next((j for j in changing if old.clutches[j] is Clutch.DEC), changing[0])
     th, ps = system.index(f"theta{j + 1}"), system.index(f"psi{j + 1}")
+    if advance > 0:
+        assert ref is not None
+        at = max(float(ref.t[0]), before.t_start + before.duration - advance)
+        defl = ref.x[:, th] - ref.x[:, ps]
+        k = min(int(np.searchsorted(ref.t, at, side="right")) - 1, len(ref.t) - 2)
+        value = float(np.interp(at, ref.t, defl))
+        return j, value, float(np.sign(defl[k + 1] - defl[k]) or 1.0)
     x_minus, u = before.X[:, -1], before.U[:, -1]
     rate = np.asarray(system.flow(old).f(x_minus, u)).ravel()
     return j, float(x_minus[th] - x_minus[ps]), float(np.sign(rate[th] - rate[ps]) or 1.0)
@@ -80,7 +94,8 @@ class SampledController:
     """The feedback of ``simulate``: feedforward, sampled LQR correction, saturation, lag, clutch trigger."""
 
     def __init__(self, system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, *,
-                 trigger: str = "time", disturbance: Disturbance | None = None, window: float = 0.02):
+                 trigger: str = "time", disturbance: Disturbance | None = None, window: float = 0.02,
+                 advance: float = 0.0):
         if trigger not in TRIGGERS:
             raise ValueError(f"trigger = {trigger!r}: must be one of {', '.join(TRIGGERS)}")
         self.system, self.ref, self.lqr, self.trigger = system, ref, lqr, trigger
@@ -97,7 +112,9 @@ class SampledController:
         self.t_last = float(ref.t[0])
         self.next_switch = 0  # state trigger: the next switch to make
         self.pending: tuple[float, Mode] | None = None  # a triggered switch waiting for its latency
-        self.guards = [guard_of(system, plan, i) for i in range(len(ref.switches))] if trigger == "state" else []
+        self.advance = advance  # friction clutches: commands this early, so the guard is the plan's state then
+        self.guards = ([guard_of(system, plan, i, ref, advance) for i in range(len(ref.switches))]
+                       if trigger == "state" else [])
         self.switched_at: list[float] = []
         self.h_last: float | None = None  # the guard's value at the last sample (a crossing fires it)
 
@@ -106,11 +123,12 @@ class SampledController:
         on_grid = abs(self.ref.t[0] + k * self.ref.dt - t) < 1e-9
         return k if on_grid and k > self.k_last and k < len(self.ref.u) else None
 
-    def __call__(self, t: float, x: np.ndarray, mode: Mode | None) -> tuple[np.ndarray, Mode | None]:
+    def __call__(self, t: float, x: np.ndarray, mode: Mode | None
+                 ) -> tuple[np.ndarray | Callable[[float], np.ndarray], Mode | None]:
         """The input held from t on and a mode to switch to now (``simulate``'s feedback)."""
         new_mode = None
         k = self._sample(t)
-        if k is not None:
+        if k is not None and not self.blind:
             self.k_last = k
             x_hat = x + (self.rng.normal(0.0, self.d.noise, x.size) if self.d.noise > 0 else 0.0)
             self.history.append(x_hat)
@@ -122,16 +140,35 @@ class SampledController:
         if self.pending is not None and t >= self.pending[0] - 1e-12:
             new_mode, self.pending = self.pending[1], None
         u_cmd = np.clip(self.ff(t + 1e-12) + self.du, self.lo, self.hi)
-        if self.d.motor_lag > 0:
+        u: np.ndarray | Callable[[float], np.ndarray] = u_cmd
+        if self.d.motor_lag > 0:  # exact first-order lag: the velocity relaxes to the held command
+            tau = self.d.motor_lag
             if self.u_act is None:
-                self.u_act = u_cmd.copy()
-            a = 1.0 - np.exp(-(t - self.t_last) / self.d.motor_lag)
-            self.u_act = self.u_act + a * (u_cmd - self.u_act)
-            u_cmd = self.u_act
+                self.u_act, self.u_held = u_cmd.copy(), u_cmd.copy()
+            self.u_act = self.u_held + (self.u_act - self.u_held) * np.exp(-(t - self.t_last) / tau)
+            self.u_held = u_cmd
+            u = _relaxing(t, self.u_act.copy(), u_cmd, tau)
         self.t_last = t
         if new_mode is not None:
             self.switched_at.append(t)
-        return u_cmd, new_mode
+        return u, new_mode
+
+    @property
+    def blind(self) -> bool:
+        """True when the commands do not read the state (open loop, clutches by the clock): a function of time."""
+        return self.lqr is None and self.trigger == "time"
+
+    def played(self, times: np.ndarray) -> Controls:
+        """A blind controller's inputs as Controls on ``times`` (every instant a simulator would call it).
+
+        The saturated feedforward held, through the motor lag (``Controls.lag``, exact), and quantised to
+        ``RESOLUTION`` (a plan's "zero" is +-1e-16 and its bounds 2 + 1e-8: no motor resolves that): simulated
+        without feedback, intervals with the same command need no integrator restart (the same motion, faster).
+        """
+        assert self.blind
+        cmd = np.array([np.clip(self.ff(t + 1e-12), self.lo, self.hi) for t in times[:-1]])
+        cmd = np.round(cmd / RESOLUTION) * RESOLUTION
+        return Controls(times, cmd, lag=self.d.motor_lag)
 
     def _state_trigger(self, t: float, x_hat: np.ndarray) -> Mode | None:
         i = self.next_switch
@@ -147,7 +184,11 @@ class SampledController:
             at = t
         elif h_last is not None and h < 0 and h > h_last and h + (h - h_last) >= 0:
             at = t + self.ref.dt * (-h) / (h - h_last)  # will cross before the next sample: a timer for then
-        elif t >= tau + self.window:
+        elif h_last is not None and h < 0 and h <= h_last and t >= tau - self.advance - self.window:
+            at = max(t, tau - self.advance)  # the spring stopped winding short of its planned deflection (a
+            # slipping brake): the guard will not be reached, so the clock decides (releasing at the stall
+            # was slower still on Simulation 3's clutches at 20-25 Nm, docs/control.md)
+        elif t >= tau - self.advance + self.window:
             at = t
         else:
             return None
@@ -163,31 +204,103 @@ class SampledController:
         return np.union1d(self.ref.t, self.ff.times)
 
 
-def run(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, *, trigger: str = "time",
-        disturbance: Disturbance | None = None, plant: System | None = None, samples: int = 2) -> Trajectory:
-    """Simulate the plant (default: the planned system) under a SampledController; the Trajectory."""
-    plant = system if plant is None else plant
-    ctrl = SampledController(system, plan, ref, lqr, trigger=trigger, disturbance=disturbance)
+def _relaxing(t0: float, u0: np.ndarray, u_cmd: np.ndarray, tau: float) -> Callable[[float], np.ndarray]:
+    """u(t) = u_cmd + (u0 - u_cmd) exp(-(t - t0) / tau): a first-order lag from u0 towards the held command."""
+    gap = u0 - u_cmd
+    return lambda t: u_cmd + gap * math.exp((t0 - t) / tau)
+
+
+def _sampled(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, trigger: str,
+             disturbance: Disturbance | None, advance: float = 0.0, fine: bool = True):
+    """The controller, its sample grid (finer near state-triggered switches if ``fine``), feedforward on it, x0."""
+    ctrl = SampledController(system, plan, ref, lqr, trigger=trigger, disturbance=disturbance, advance=advance)
     d = ctrl.d
-    grid = ctrl.breakpoints()
-    schedule = plan.schedule()
-    if trigger == "time" and schedule is not None:
-        late = [d.clutch_latency + (d.clutch_jitter[i] if i < len(d.clutch_jitter) else 0.0)
-                for i in range(len(schedule.entries) - 1)]
-        entries = [schedule.entries[0], *[(min(t + dt, grid[-1]), m) for (t, m), dt in
-                                          zip(schedule.entries[1:], late, strict=True)]]
-        schedule = Schedule(tuple(entries))
-    elif schedule is not None:
-        schedule = Schedule((schedule.entries[0],))
-    if trigger == "state":  # the switch instant lies between samples (a timer): a finer grid near each switch
+    grid = ctrl.ff.times if ctrl.blind else ctrl.breakpoints()  # a blind controller samples nothing
+    if trigger == "state" and fine:  # the switch instant lies between samples (a timer): a finer grid near it
         longest = d.clutch_latency + max(d.clutch_jitter, default=0.0)
         for tau, _ in ref.switches:
-            fine = np.arange(tau - ctrl.window, tau + ctrl.window + longest, ref.dt / FINE)
-            grid = np.union1d(grid, fine[(fine > grid[0]) & (fine < grid[-1])])
+            near = np.arange(tau - advance - ctrl.window, tau - advance + ctrl.window + longest, ref.dt / FINE)
+            grid = np.union1d(grid, near[(near > grid[0]) & (near < grid[-1])])
     controls = Controls(grid, np.array([ctrl.ff(0.5 * (a + b)) for a, b in zip(grid[:-1], grid[1:], strict=True)]))
     x0 = plan.x0.copy()
     if d.x0_offset is not None:
         x0 = x0 + np.asarray(d.x0_offset, float)
-    tr = simulate(plant, x0, controls, schedule, samples_per_interval=samples, feedback=ctrl)
+    return ctrl, controls, x0
+
+
+def _late(schedule: Schedule, d: Disturbance, t_max: float) -> Schedule:
+    """The plan's schedule with every switch late by the latency plus its jitter (no later than t_max)."""
+    late = [d.clutch_latency + (d.clutch_jitter[i] if i < len(d.clutch_jitter) else 0.0)
+            for i in range(len(schedule.entries) - 1)]
+    return Schedule((schedule.entries[0], *[(min(t + dt, t_max), m) for (t, m), dt in
+                                            zip(schedule.entries[1:], late, strict=True)]))
+
+
+def run(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, *, trigger: str = "time",
+        disturbance: Disturbance | None = None, plant: System | None = None, samples: int = 2) -> Trajectory:
+    """Simulate the plant (default: the planned system) under a SampledController; the Trajectory."""
+    plant = system if plant is None else plant
+    ctrl, controls, x0 = _sampled(system, plan, ref, lqr, trigger, disturbance)
+    schedule = plan.schedule()
+    if schedule is not None:
+        schedule = _late(schedule, ctrl.d, float(controls.times[-1])) if trigger == "time" else \
+            Schedule((schedule.entries[0],))
+    if ctrl.blind:  # the same inputs at the same instants, played as controls
+        when = np.union1d(controls.times, [t for t, _ in (schedule.entries[1:] if schedule else ())])
+        tr = simulate(plant, x0, ctrl.played(when[when <= controls.times[-1]]), schedule, samples_per_interval=samples)
+    else:
+        tr = simulate(plant, x0, controls, schedule, samples_per_interval=samples, feedback=ctrl)
     tr.meta["switched_at"] = [t for t, _ in (schedule.entries[1:] if schedule else ())] + ctrl.switched_at
+    return tr
+
+
+def run_friction(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, clutch: ClutchParams, *,
+                 advance: float = 0.0, trigger: str = "time", disturbance: Disturbance | None = None,
+                 plant: System | None = None, samples: int = 2, model=None) -> Trajectory:
+    """The same controllers on friction clutches (``simulate_friction``): the plant's clutches ramp and slip.
+
+    Time-triggered: the plan's clutch commands (``ClutchCommands.from_schedule``, ``advance`` s early), late by
+    the latency and jitter. State-triggered: a switch's commands start when its guard fires (the guard is
+    the plan's state ``advance`` s before the switch), late by the latency and jitter; a predicted crossing
+    between samples starts the ramps at its instant (the clutch driver's timer), so no finer grid is needed.
+    ``meta["switched_at"]``: the command instants (where the ramps start). ``model``: the plant's
+    FrictionModel, when the caller keeps one (its stick sets are built once). ``samples``: output samples per
+    controller sample (0: only where the simulator stops, for a caller that reads the final state).
+    """
+    from bistiff.hybrid.friction import FrictionModel
+    from bistiff.simulate.clutch_commands import ClutchCommands
+    from bistiff.simulate.friction import simulate_friction
+
+    plant = system if plant is None else plant
+    assert isinstance(plant, BsaSystem), "friction clutches: a BSA plant"
+    model = FrictionModel(plant) if model is None else model
+    ctrl, controls, x0 = _sampled(system, plan, ref, lqr, trigger, disturbance, advance, fine=False)
+    schedule = plan.schedule()
+    assert schedule is not None  # friction clutches: a BSA plan
+    t_max = float(controls.times[-1])
+    if trigger == "time":
+        schedule = _late(schedule, ctrl.d, t_max)
+    triggered = [schedule.entries[0]] if trigger == "state" else list(schedule.entries)
+
+    def feedback(t, x, _stick_set):
+        u, new = ctrl(t, x, None)
+        at = t
+        if new is None and ctrl.pending is not None:  # a timer: the clutch's commands start at its instant
+            (at, new), ctrl.pending = ctrl.pending, None
+            ctrl.switched_at.append(at)
+        if new is None:
+            return u, None
+        triggered.append((at + advance, new))  # the commands start at ``at``: ``advance`` before the entry
+        return u, ClutchCommands.from_schedule(Schedule(tuple(triggered)), clutch, advance=advance)
+
+    commands = ClutchCommands.from_schedule(Schedule(tuple(triggered)), clutch, advance=advance)
+    spacing = ref.dt / samples if samples > 0 else math.inf
+    if ctrl.blind:  # the same inputs at the same instants, played as controls
+        when = np.union1d(controls.times, commands.breakpoints())
+        when = when[(when >= controls.times[0]) & (when <= t_max)]
+        tr = simulate_friction(model, x0, ctrl.played(when), commands, sample_dt=spacing)
+    else:
+        tr = simulate_friction(model, x0, controls, commands, sample_dt=spacing,
+                               feedback=feedback)
+    tr.meta["switched_at"] = [t - advance for t, _ in triggered[1:]]
     return tr

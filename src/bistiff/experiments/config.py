@@ -55,7 +55,8 @@ KEYS: dict[str, tuple[str, ...]] = {
     "simulate.friction": ("torque_max", "t_separate", "t_connect", "engage", "advance"),
     "design": ("stiffness", "spring_inertia", "horizons", "target_speed", "pareto_points"),
     "robustness": ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise",
-                   "delay", "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor"),
+                   "delay", "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle",
+                   "controllers"),
 }
 PRESETS = {"paper": b.paper_chain}
 # the owner names the parameter objects use in their messages -> the file's tables and keys

@@ -259,16 +259,39 @@ def _claims(pts: list[dict]) -> list[str]:
 def robustness_section(s: dict) -> list[str]:
     """The Monte Carlo study (``bistiff robustness``, DIR/robustness)."""
     spec = s["spec"]
-    set_ = ", ".join(f"{k} {v:g}" for k, v in spec.items() if k not in ("samples", "seed", "one_factor") and v)
+    set_ = ", ".join(f"{k} {v:g}" for k, v in spec.items()
+                     if k not in ("samples", "seed") and not isinstance(v, (bool, list, tuple)) and v)
     lines = ["## Robustness: the plan in closed loop over model and timing errors", "",
              f"`bistiff robustness` on `{s['name']}`: {spec['samples']} samples (seed {spec['seed']}) of {set_}; "
              f"success: v_TCP(t_f) at least {s['success_threshold']:.0%} of the nominal plan's "
              f"{s['open_loop']['v_tcp_nominal']:.4f} m/s (ideal clutches).", ""]
-    rows = [[name, _f(s[c]["v_tcp_mean"], 4), _f(s[c]["v_tcp_std"], 4), _f(s[c]["v_tcp_p5"], 4),
-             _f(s[c]["v_tcp_p50"], 4), _f(s[c]["v_tcp_p95"], 4), f"{s[c]['success_rate']:.0%}"]
-            for c, name in (("open_loop", "open loop"), ("lqr_time", "LQR, time-triggered clutches"),
-                            ("lqr_state", "LQR, state-triggered clutches"))]
-    return lines + _table(["controller", "mean [m/s]", "std", "p5", "p50", "p95", "success"], rows)
+    names = (("open_loop", "open loop"), ("lqr_time", "LQR, time-triggered clutches"),
+             ("lqr_state", "LQR, state-triggered clutches"))
+    rows = [[name, *_robustness_cells(s[c])] for c, name in names if c in s]
+    if "friction" in s:
+        f = s["friction"]
+        nominal = next(iter(f.values()))["v_tcp_nominal"]
+        rows += [[f"{name}, friction clutches (of their nominal {nominal:.4f})", *_robustness_cells(f[c])]
+                 for c, name in names if c in f]
+    lines += _table(["controller", "mean [m/s]", "std", "p5", "p50", "p95", "success"], rows)
+    if "oracle" in s:
+        o = s["oracle"]
+        lines += [f"Re-planned on each sample's true plant (same modes, bounds and limits; ideal clutches, no timing "
+                  f"error): p5 {o['v_tcp_p5']:.4f} m/s = {o['v_tcp_p5'] / o['v_tcp_nominal']:.1%} of the nominal, "
+                  f"success {o['success_rate']:.0%}. No controller of this plan's modes can beat its sample's "
+                  "re-planned speed, so this bounds the table above. Each controller against it (v / v_re-planned, "
+                  "same sample):", ""]
+        lines += _table(["controller", "p5", "p50", "mean", "within 95 %"],
+                        [[c, f"{v['ratio_p5']:.1%}", f"{v['ratio_p50']:.1%}", f"{v['ratio_mean']:.1%}",
+                          f"{v['success_rate']:.0%}"] for c, v in o["versus"].items()])
+    return lines
+
+
+def _robustness_cells(st: dict) -> list[str]:
+    if not st["samples"]:
+        return ["–"] * 5 + ["no sample"]
+    return [*(_f(st[k], 4) for k in ("v_tcp_mean", "v_tcp_std", "v_tcp_p5", "v_tcp_p50", "v_tcp_p95")),
+            f"{st['success_rate']:.0%}"]
 
 
 def _pctm(m):
@@ -326,7 +349,8 @@ def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Pa
     sr = _load(out, "robustness")
     if sr:
         lines += robustness_section(sr)
-        figures += [("robustness", f) for f in ("fig_speed_histograms", "fig_one_factor")]
+        figures += [("robustness", f) for f in ("fig_speed_histograms", "fig_speed_histograms_friction",
+                                                 "fig_one_factor")]
     sd = _load(out, "design")
     if sd:
         lines += design_section(sd)

@@ -10,10 +10,10 @@ from bistiff.plotting.style import figure, finish
 __all__ = ["fig_histograms", "fig_one_factor"]
 
 LABELS = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered clutches",
-          "lqr_state": "LQR, state-triggered clutches"}
+          "lqr_state": "LQR, state-triggered clutches", "oracle": "re-planned on the true plant (bound)"}
 
 
-def fig_histograms(speeds: dict[str, np.ndarray], nominal: float) -> Figure:
+def fig_histograms(speeds: dict[str, np.ndarray], nominal: float, suffix: str = "") -> Figure:
     """The final speed of every sample, per controller, with the nominal plan and the 95 % line."""
     fig, axes = figure(1, len(speeds), width=3.6 * len(speeds), height=3.0, sharex=False)
     lo = min(float(v.min()) for v in speeds.values())
@@ -24,9 +24,9 @@ def fig_histograms(speeds: dict[str, np.ndarray], nominal: float) -> Figure:
         ax.axvline(nominal, color="k", lw=1, label="nominal plan")
         ax.axvline(0.95 * nominal, color="#d62728", lw=1, ls="--", label="95 %")
         ax.axvline(float(np.percentile(v, 5)), color="#ff7f0e", lw=1, ls=":", label="p5")
-        ax.set_title(LABELS.get(name, name), fontsize=9)
+        ax.set_title(LABELS.get(name, name) + suffix, fontsize=9)
         ax.set_xlabel("$v_{TCP}(t_f)$ [m/s]")
-        finish(ax, "samples", legend=name == "open_loop")
+        finish(ax, "samples", legend=name == next(iter(speeds)))
     return fig
 
 

@@ -28,17 +28,16 @@ from typing import Any
 
 import numpy as np
 
-from bistiff.control.closed_loop import Disturbance, run
+from bistiff.control.closed_loop import Disturbance, run, run_friction
 from bistiff.control.lqr import hybrid_lqr, plan_reference
 from bistiff.experiments.cases import check_scheduler, claim, progress_line, run_cases, store, stored
 from bistiff.experiments.config import ConfigError, parse
 from bistiff.experiments.io import save_figure, write_json
 from bistiff.experiments.provenance import provenance
-from bistiff.robustness.spec import RELATIVE, RobustnessSpec, Sample, draw, plant_of
+from bistiff.robustness.spec import CONTROLLERS, RELATIVE, RobustnessSpec, Sample, draw, plant_of
 
-__all__ = ["robustness", "CONTROLLERS", "SUCCESS", "ChunkCase", "solve_chunk"]
+__all__ = ["robustness", "CONTROLLERS", "SUCCESS", "ChunkCase", "solve_chunk", "friction_speeds"]
 
-CONTROLLERS = ("open_loop", "lqr_time", "lqr_state")
 SUCCESS = 0.95  # a sample succeeds when its speed is at least this fraction of the nominal plan's
 CHUNK = 10  # samples per case
 
@@ -95,40 +94,53 @@ def _guarded(row: dict[str, Any], body: Callable[[dict[str, Any]], None]) -> dic
     return row
 
 
-def _each_controller(row: dict, system, plan, ref, lqr, disturbance: Disturbance, plant, **fields: Any) -> None:
-    for name, gains, trigger in _controllers(lqr):
+def _each_controller(row: dict, exp, system, plan, ref, lqr, disturbance: Disturbance, plant,
+                     drawn: Sample | None = None, friction: bool = False, **fields: Any) -> None:
+    """Every controller of the table on the plant in the ideal simulator, and with ``friction`` on its clutches.
+
+    On friction clutches ([simulate.friction], the capacity off by the sample's error): rows ``<name>_friction``,
+    v_tcp None where the friction simulator fails (a Zeno chatter, an integrator failure).
+    """
+    from bistiff.hybrid.friction import FrictionModel
+
+    model = FrictionModel(plant) if friction else None  # its stick sets built once for every controller
+    for name, gains, trigger in _controllers(lqr, exp.robustness.controllers):
         tr = run(system, plan, ref, gains, trigger=trigger, disturbance=disturbance, plant=plant)
         row["rows"].append({**fields, "controller": name, "v_tcp": tr.final("v_tcp"),
                             "switched_at": tr.meta["switched_at"][0] if tr.meta["switched_at"] else None})
+        if friction:
+            v, at = _on_friction(exp, system, plan, ref, gains, trigger, disturbance, plant, drawn, model)
+            row["rows"].append({**fields, "controller": f"{name}_friction", "v_tcp": v, "switched_at": at})
 
 
-def _on_friction(exp, plan, plant, s: Sample | None) -> float | None:
-    """The plan open loop on the friction model of the plant ([simulate.friction]: ramps, capacity, advance).
-
-    Its clutch commands late by the sample's jitter and its capacity off by its error; None if the friction
-    simulator fails (a Zeno chatter, an integrator failure).
-    """
+def _on_friction(exp, system, plan, ref, gains, trigger: str, disturbance: Disturbance | None, plant,
+                 s: Sample | None, model=None) -> tuple[float | None, float | None]:
+    """One controller on the friction clutches of the plant: (v_TCP(t_f), first switch) or (None, None)."""
     from bistiff.errors import IntegrationError
-    from bistiff.hybrid.friction import FrictionModel
-    from bistiff.simulate.clutch_commands import ClutchCommands
-    from bistiff.simulate.friction import simulate_friction
-    from bistiff.simulate.inputs import Schedule
 
     fr = exp.simulate.friction
-    schedule = plan.schedule()
-    clutch = fr.clutch
-    if s is not None:
-        late = [*s.clutch_jitter, *([0.0] * len(schedule.entries))]
-        schedule = Schedule((schedule.entries[0],
-                             *[(t + late[i], m) for i, (t, m) in enumerate(schedule.entries[1:])]))
-        clutch = replace(clutch, torque_max=clutch.torque_max * (1 + s.relative["torque_max"][0]))
+    clutch = fr.clutch if s is None else replace(fr.clutch, torque_max=fr.clutch.torque_max *
+                                                 (1 + s.relative["torque_max"][0]))
     try:
-        x0 = plan.x0 + (np.asarray(s.x0_offset) if s else 0.0)
-        tr = simulate_friction(FrictionModel(plant), x0, plan.controls(),
-                               ClutchCommands.from_schedule(schedule, clutch, advance=fr.advance))
+        tr = run_friction(system, plan, ref, gains, clutch, advance=fr.advance, trigger=trigger,
+                          disturbance=disturbance, plant=plant, model=model, samples=0)
     except IntegrationError:
-        return None
-    return tr.final("v_tcp")
+        return None, None
+    return tr.final("v_tcp"), (tr.meta["switched_at"][0] if tr.meta["switched_at"] else None)
+
+
+def _oracle(exp, plan, plant, s: Sample) -> dict:
+    """The plan's problem solved again on the sample's plant (from its initial state, warm-started from the plan).
+
+    The fastest motion of the same mode sequence within the same bounds and limits that a controller knowing
+    the plant exactly could make (ideal clutches, no timing error): what bounds every controller's speed on
+    that sample. Its speed (None if Ipopt fails) and Ipopt's status.
+    """
+    from bistiff.ocp import solve
+
+    x0 = plan.x0 + np.asarray(s.x0_offset, float)
+    r = solve(exp.problem(plant, x0=x0), exp.method, exp.ipopt, initial_guess=plan, throw=False)
+    return {"v_tcp": r.v_tcp if r.success else None, "ipopt_status": r.status}
 
 
 def solve_chunk(case: ChunkCase) -> dict:
@@ -139,16 +151,29 @@ def solve_chunk(case: ChunkCase) -> dict:
         spec = exp.robustness
         for s in draw(spec, system, len(ref.switches))[case.first:case.first + case.count]:
             plant = plant_of(exp.chain, exp.actuator, s)
-            _each_controller(row, system, plan, ref, lqr, _disturbance(spec, s), plant, **s.row())
-            if exp.simulate.friction is not None:
-                row["rows"].append({**s.row(), "controller": "open_loop_friction",
-                                    "v_tcp": _on_friction(exp, plan, plant, s)})
+            _each_controller(row, exp, system, plan, ref, lqr, _disturbance(spec, s), plant, s,
+                             friction=exp.simulate.friction is not None, **s.row())
+            if spec.oracle:
+                row["rows"].append({**s.row(), "controller": "oracle", **_oracle(exp, plan, plant, s)})
         row["v_tcp_nominal"] = plan.v_tcp
         row["plan"] = {"ipopt_status": plan.status, "reported_step": plan.reported_step, "v_tcp": plan.v_tcp}
-        if exp.simulate.friction is not None:
-            row["v_tcp_nominal_friction"] = _on_friction(exp, plan, system, None)
+        if exp.simulate.friction is not None:  # the plan open loop on nominal friction clutches
+            row["v_tcp_nominal_friction"] = _on_friction(exp, system, plan, ref, None, "time", None, system, None)[0]
 
     return _guarded({"key": case.key(), "first": case.first, "rows": []}, body)
+
+
+def friction_speeds(experiment: dict, first: int, count: int) -> list[float | None]:
+    """The plan open loop on the friction clutches of samples ``first`` .. ``first + count - 1`` of the study.
+
+    Each sample's plant, commands and capacity as in the study (``open_loop_friction`` rows); the simulator's
+    share of a study, which ``make bench`` times for 1000 samples.
+    """
+    exp, system, plan, ref, _ = _planned(experiment)
+    spec = exp.robustness
+    return [_on_friction(exp, system, plan, ref, None, "time", _disturbance(spec, s),
+                         plant_of(exp.chain, exp.actuator, s), s)[0]
+            for s in draw(spec.with_(samples=first + count), system, len(ref.switches))[first:]]
 
 
 OFAT_SIZES = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)  # multiples of the table's error size
@@ -199,14 +224,16 @@ def solve_factor(case: FactorCase) -> dict:
             sample = Sample(0, rel, tuple(x0), (e,) * n_sw if case.factor == "clutch_jitter" else (0.0,) * n_sw)
             d = Disturbance(x0_offset=sample.x0_offset, clutch_jitter=sample.clutch_jitter,
                             **{k: e for k in ("motor_lag", "noise", "delay", "clutch_latency") if k == case.factor})
-            _each_controller(row, system, plan, ref, lqr, d, plant_of(exp.chain, exp.actuator, sample),
+            _each_controller(row, exp, system, plan, ref, lqr, d, plant_of(exp.chain, exp.actuator, sample),
                              factor=case.factor, error=e)
 
     return _guarded({"key": case.key(), "factor": case.factor, "rows": []}, body)
 
 
-def _controllers(lqr):
-    return (("open_loop", None, "time"), ("lqr_time", lqr, "time"), ("lqr_state", lqr, "state"))
+def _controllers(lqr, names: tuple[str, ...] = CONTROLLERS):
+    """(name, gains, trigger) of the named controllers."""
+    every = (("open_loop", None, "time"), ("lqr_time", lqr, "time"), ("lqr_state", lqr, "state"))
+    return tuple(c for c in every if c[0] in names)
 
 
 def robustness(experiment: dict, out: Path, *, samples: int | None = None, seed: int | None = None,
@@ -280,10 +307,45 @@ def _label(row: dict) -> str:
 
 
 def _stats(v: np.ndarray, nominal: float) -> dict:
-    return {"v_tcp_nominal": nominal, "v_tcp_mean": float(v.mean()), "v_tcp_std": float(v.std(ddof=1)) if v.size > 1
-            else 0.0, "v_tcp_p5": float(np.percentile(v, 5)), "v_tcp_p50": float(np.percentile(v, 50)),
-            "v_tcp_p95": float(np.percentile(v, 95)), "success_rate": float(np.mean(v >= SUCCESS * nominal)),
-            "samples": int(v.size)}
+    if not v.size:  # every sample failed (the friction simulator): nothing to summarise
+        return {"v_tcp_nominal": nominal, **dict.fromkeys(("v_tcp_mean", "v_tcp_std", "v_tcp_p5", "v_tcp_p50",
+                                                            "v_tcp_p95", "success_rate")), "samples": 0}
+    return {"v_tcp_nominal": nominal, "v_tcp_mean": float(v.mean()),
+            "v_tcp_std": float(v.std(ddof=1)) if v.size > 1 else 0.0, "v_tcp_p5": float(np.percentile(v, 5)),
+            "v_tcp_p50": float(np.percentile(v, 50)), "v_tcp_p95": float(np.percentile(v, 95)),
+            "success_rate": float(np.mean(v >= SUCCESS * nominal)), "samples": int(v.size)}
+
+
+def _on_friction_stats(rows: list[dict], controllers: tuple[str, ...], nominal: float) -> dict:
+    """Per controller on friction clutches: the statistics against the plan on nominal friction clutches.
+
+    With ``failed_samples``: where the friction simulator failed (left out of the statistics).
+    """
+    out = {}
+    for c in controllers:
+        v = [r["v_tcp"] for r in rows if r["controller"] == f"{c}_friction"]
+        out[c] = {**_stats(np.array([x for x in v if x is not None]), nominal),
+                  "failed_samples": sum(x is None for x in v)}
+    return out
+
+
+def _versus_oracle(rows: list[dict], nominal: float) -> dict:
+    """The re-planned speeds' statistics, and each controller's speed as a fraction of its sample's oracle.
+
+    ``versus`` per controller: ``ratio_p5``, ``ratio_p50``, ``ratio_mean`` of v / v_oracle, and
+    ``success_rate`` (v >= 95 % of the oracle's speed on the same sample).
+    """
+    best = {r["sample"]: r["v_tcp"] for r in rows if r["controller"] == "oracle" and r["v_tcp"] is not None}
+    out: dict[str, Any] = {**_stats(np.array(list(best.values())), nominal),
+                           "failed_samples": sum(r["v_tcp"] is None for r in rows if r["controller"] == "oracle"),
+                           "versus": {}}
+    for c in CONTROLLERS:
+        ratio = np.array([r["v_tcp"] / best[r["sample"]] for r in rows
+                          if r["controller"] == c and r["sample"] in best])
+        if ratio.size:
+            out["versus"][c] = {"ratio_p5": float(np.percentile(ratio, 5)), "ratio_p50": float(np.median(ratio)),
+                                "ratio_mean": float(ratio.mean()), "success_rate": float(np.mean(ratio >= SUCCESS))}
+    return out
 
 
 def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: list[dict], wall: float) -> dict:
@@ -291,16 +353,13 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: l
 
     nominal = chunks[0]["v_tcp_nominal"]
     rows = [r for c in chunks for r in c["rows"]]
-    speeds = {c: np.array([r["v_tcp"] for r in rows if r["controller"] == c]) for c in CONTROLLERS}
+    speeds = {c: np.array([r["v_tcp"] for r in rows if r["controller"] == c]) for c in spec.controllers}
     summary = {"name": exp.name, "spec": {k: getattr(spec, k) for k in spec.__dataclass_fields__},
                **{c: _stats(v, nominal) for c, v in speeds.items()},
                "one_factor": [r for c in sweeps for r in c["rows"]],
-               **({"friction": {"open_loop": _stats(np.array([r["v_tcp"] for r in rows if r["controller"] ==
-                                                              "open_loop_friction" and r["v_tcp"] is not None]),
-                                                    chunks[0]["v_tcp_nominal_friction"]),
-                                "failed_samples": sum(r["v_tcp"] is None for r in rows
-                                                      if r["controller"] == "open_loop_friction")}}
+               **({"friction": _on_friction_stats(rows, spec.controllers, chunks[0]["v_tcp_nominal_friction"])}
                   if "v_tcp_nominal_friction" in chunks[0] else {}),
+               **({"oracle": _versus_oracle(rows, nominal)} if spec.oracle else {}),
                "plan": chunks[0]["plan"],  # the nominal plan: Ipopt's status and the solve step it reports
                "success_threshold": SUCCESS,
                "case_seconds": sum(c.get("wall_seconds", 0.0) for c in [*chunks, *sweeps]),
@@ -314,7 +373,15 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: l
         w.writeheader()
         w.writerows(rows)
     tmp.replace(final / "samples.csv")
-    save_figure(fig_histograms(speeds, nominal), final / "fig_speed_histograms")
+    oracle = np.array([r["v_tcp"] for r in rows if r["controller"] == "oracle" and r["v_tcp"] is not None])
+    save_figure(fig_histograms({**speeds, **({"oracle": oracle} if oracle.size else {})}, nominal),
+                final / "fig_speed_histograms")
+    if "friction" in summary:
+        on_friction = {c: np.array([r["v_tcp"] for r in rows if r["controller"] == f"{c}_friction"
+                                    and r["v_tcp"] is not None]) for c in spec.controllers}
+        save_figure(fig_histograms({c: v for c, v in on_friction.items() if v.size},
+                                   chunks[0]["v_tcp_nominal_friction"], suffix=" (friction clutches)"),
+                    final / "fig_speed_histograms_friction")
     if summary["one_factor"]:
         save_figure(fig_one_factor(summary["one_factor"], nominal), final / "fig_one_factor")
     write_json(final / "summary.json.tmp", summary)

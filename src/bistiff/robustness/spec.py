@@ -17,9 +17,11 @@ import numpy as np
 import bistiff as b
 from bistiff.params import _check
 
-__all__ = ["RobustnessSpec", "RELATIVE", "draw", "plant_of", "Sample"]
+__all__ = ["RobustnessSpec", "RELATIVE", "CONTROLLERS", "draw", "plant_of", "Sample"]
 
 RELATIVE = ("mass", "inertia", "com", "stiffness", "spring_inertia")
+CONTROLLERS = ("open_loop", "lqr_time", "lqr_state")
+FLAGS = ("one_factor", "oracle")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -41,12 +43,21 @@ class RobustnessSpec:
     samples: int = 100
     seed: int = 0
     one_factor: bool = True  # also sweep each perturbation alone (``bistiff.robustness.run``)
+    oracle: bool = True  # also re-plan on every sample's plant: what any controller could reach at best
+    controllers: tuple[str, ...] = CONTROLLERS  # which of them to run
 
     def __post_init__(self) -> None:
-        if not isinstance(self.one_factor, bool):
-            raise ValueError(f"robustness.one_factor = {self.one_factor!r}: must be true or false")
+        for name in FLAGS:
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"robustness.{name} = {getattr(self, name)!r}: must be true or false")
+        c = self.controllers
+        if (not isinstance(c, (list, tuple)) or not c or any(x not in CONTROLLERS for x in c)
+                or len(set(c)) != len(c)):
+            raise ValueError(f"robustness.controllers = {c!r}: must be a list of distinct names of "
+                             f"{', '.join(CONTROLLERS)}")
+        object.__setattr__(self, "controllers", tuple(x for x in CONTROLLERS if x in c))
         for f in fields(self):
-            if f.name == "one_factor":
+            if f.name in (*FLAGS, "controllers"):
                 continue
             v = getattr(self, f.name)
             if f.name in ("samples", "seed"):

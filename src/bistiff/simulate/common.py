@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import casadi as ca
 import numpy as np
 
@@ -10,7 +12,7 @@ from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
 from bistiff.simulate.fast import FastFunction
 
-__all__ = ["numeric", "columns_for", "DEFAULT_RTOL", "DEFAULT_ATOL"]
+__all__ = ["numeric", "columns_for", "held", "DEFAULT_RTOL", "DEFAULT_ATOL"]
 
 DEFAULT_RTOL = 1e-10
 DEFAULT_ATOL = 1e-11
@@ -91,3 +93,8 @@ def columns_for(system: System, xs: np.ndarray, us: np.ndarray) -> dict[str, np.
         for i in range(n):
             cols[f"{name}{i + 1}"] = arr[:, i]
     return cols
+
+
+def held(u: np.ndarray) -> Callable[[float], np.ndarray]:
+    """The input u held on an interval (a sampled controller's zero-order hold)."""
+    return lambda t: u

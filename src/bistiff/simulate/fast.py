@@ -27,7 +27,9 @@ class FastFunction:
 
     def __call__(self, *args) -> list[np.ndarray]:
         """Evaluate at numeric arguments; returns the outputs as arrays (reused buffers: copy to keep them)."""
-        for dst, src in zip(self._args, args, strict=True):
+        if len(args) != len(self._args):
+            raise TypeError(f"{self.f.name()}: {len(args)} arguments for {len(self._args)} inputs")
+        for dst, src in zip(self._args, args):  # noqa: B905 - counted above (strict=True costs 0.5 us a call)
             dst[:] = src
         self._eval()
         return [r.copy() for r in self._res]

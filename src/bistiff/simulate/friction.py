@@ -21,6 +21,8 @@ events, or ``zeno_events`` events within ``zeno_window`` seconds, raise ``ZenoEr
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
@@ -30,7 +32,7 @@ from bistiff.errors import IntegrationError, ZenoError
 from bistiff.hybrid.friction import FrictionModel
 from bistiff.hybrid.modes import StickSet
 from bistiff.simulate.clutch_commands import ClutchCommands
-from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for
+from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for, held
 from bistiff.simulate.fast import FastFunction
 from bistiff.simulate.inputs import Controls
 from bistiff.simulate.trajectory import Event, Segment, Trajectory
@@ -40,11 +42,23 @@ __all__ = ["simulate_friction", "ZenoError"]
 TOUCH_SAMPLES = 16  # dense-output samples per integrator step searched for zeros the guards cannot see
 
 
+FrictionFeedback = Callable[[float, np.ndarray, StickSet],
+                            "tuple[np.ndarray | Callable[[float], np.ndarray], ClutchCommands | None]"]
+
+
 def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: ClutchCommands, *,
                       t_end: float | None = None, samples_per_interval: int = 8, v_tol: float = 1e-9,
                       torque_tol: float = 1e-9, rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL,
-                      max_events: int = 10_000, zeno_events: int = 200, zeno_window: float = 1e-6) -> Trajectory:
+                      max_events: int = 10_000, zeno_events: int = 200, zeno_window: float = 1e-6,
+                      feedback: FrictionFeedback | None = None, sample_dt: float | None = None) -> Trajectory:
     """Simulate the frictional clutch model from ``x0`` under motor ``controls`` and clutch ``commands``.
+
+    ``feedback``: ``(t, x, stick_set) -> (u, commands)``, called at every grid time of ``controls`` (its sample
+    grid) and every breakpoint of the clutch commands: the input from t on (in place of the controls' value;
+    an array, held, or a callable u(t), smooth until the next call) and, or None, new clutch commands that
+    replace the old ones from t on (they must agree with them before t: a state-triggered switch adds a ramp
+    that starts at t or later). ``sample_dt``: the output's sample spacing (default: the shortest control
+    interval over ``samples_per_interval``; ``math.inf``: only where the pieces start and stop).
 
     Raises ``ZenoError`` on chattering (see the module docstring) and ``IntegrationError`` when the
     integrator fails.
@@ -57,18 +71,34 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
     t0 = float(controls.times[0])
     t_end = float(controls.times[-1]) if t_end is None else float(t_end)
     x = run.start(t0, x)
-    breaks = np.unique(np.concatenate([[t0, t_end], controls.breakpoints(), commands.breakpoints()]))
-    breaks = breaks[(breaks >= t0) & (breaks <= t_end)]
-    rec = _Recorder(t0, float(np.min(np.diff(controls.times))) / samples_per_interval)
+    grid = controls.times if feedback is not None else controls.breakpoints()  # a sampled controller: every sample
+
+    def breaks_after(a: float) -> list[float]:
+        pts = np.unique(np.concatenate([[t0, t_end], grid, commands.breakpoints()]))
+        return [float(t) for t in pts if a < t <= t_end]
+
+    rec = _Recorder(t0, float(np.min(np.diff(controls.times))) / samples_per_interval if sample_dt is None
+                    else float(sample_dt))
     W = np.zeros(2)  # motor work, friction dissipation
     h_last = None  # carried across segments (see the ideal simulator)
-    for a, b in zip(breaks[:-1], breaks[1:], strict=True):
+    a, ahead = t0, breaks_after(t0)
+    while ahead:
+        b = ahead.pop(0)
         seg = _Segment(controls, commands, a, b)
+        if feedback is not None:
+            u_fb, new_commands = feedback(a, x.copy(), StickSet(run.mask, model.n))
+            if new_commands is not None:
+                commands = run.commands = new_commands
+                ahead = breaks_after(a)
+                b = ahead.pop(0)
+                seg = _Segment(controls, commands, a, b)
+            seg.u_of = u_fb if callable(u_fb) else held(np.asarray(u_fb, float).copy())
         x = run.engage(a, x, seg)
         t = a
         while t < b:
             budget.check("simulating the frictional clutches")
             x, W, t, h_last = run.piece(t, b, x, W, seg, rec, rtol=rtol, atol=atol, h_last=h_last)
+        a = b
     return rec.trajectory(model, run, rtol=rtol, atol=atol, v_tol=v_tol)
 
 
@@ -302,8 +332,11 @@ class _Recorder:
         self.segments: list[Segment] = []
 
     def add(self, t, t_stop, z0, z_end, sol, mask, s, label: StickSet, seg: _Segment) -> None:
-        grid = np.arange(np.ceil((t - self.t0) / self.dt - 1e-9), np.floor((t_stop - self.t0) / self.dt + 1e-9) + 1)
-        tt = np.unique(np.concatenate([[t], self.t0 + grid * self.dt, [t_stop]]))
+        if np.isfinite(self.dt):
+            grid = np.arange(np.ceil((t - self.t0) / self.dt - 1e-9), np.floor((t_stop - self.t0) / self.dt + 1e-9) + 1)
+            tt = np.unique(np.concatenate([[t], self.t0 + grid * self.dt, [t_stop]]))
+        else:  # only where the pieces start and stop
+            tt = np.unique([t, t_stop])
         tt = tt[(tt >= t) & (tt <= t_stop)]
         zz = sol.sol(tt).T
         zz[0], zz[-1] = z0, z_end

@@ -20,14 +20,15 @@ import bistiff.budget as budget
 from bistiff.actuators.base import System
 from bistiff.errors import IntegrationError
 from bistiff.hybrid.modes import Mode
-from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for, numeric
+from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for, held, numeric
 from bistiff.simulate.inputs import Controls, Schedule
 from bistiff.simulate.trajectory import Event, Segment, Trajectory
 
 __all__ = ["simulate"]
 
 
-Feedback = Callable[[float, np.ndarray, "Mode | None"], "tuple[np.ndarray, Mode | None]"]
+Feedback = Callable[[float, np.ndarray, "Mode | None"],
+                    "tuple[np.ndarray | Callable[[float], np.ndarray], Mode | None]"]
 
 
 def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedule | None = None, *,
@@ -42,9 +43,10 @@ def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedu
     schedule : [(t, mode), ...] with the first time equal to t_0; required for clutched (BSA) systems.
     samples_per_interval : output samples inside each control interval (plus its ends).
     feedback : ``(t, x, mode) -> (u, new_mode)``, called at the start of every control interval (after a
-        scheduled switch) with the state there: the input held on the interval (in place of the controls'
-        value) and a mode to switch to at once (its jump applied, an event recorded), or None. A sampled
-        controller: the controls' grid is its sample grid (``bistiff.control``).
+        scheduled switch) with the state there: the input on the interval (in place of the controls' value;
+        an array, held, or a callable u(t), smooth on it) and a mode to switch to at once (its jump applied,
+        an event recorded), or None. A sampled controller: the controls' grid is its sample grid
+        (``bistiff.control``).
     """
     t0 = float(controls.times[0])
     t_end = float(controls.times[-1]) if t_end is None else float(t_end)
@@ -75,13 +77,13 @@ def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedu
         u_of = controls.on_interval(k)
         if feedback is not None:
             u_fb, new = feedback(a, x.copy(), mode)
+            u_of = u_fb if callable(u_fb) else held(np.asarray(u_fb, float).copy())
             if new is not None and new != mode:
-                e_before = system.total_energy(x, u_fb)
+                e_before = system.total_energy(x, u_of(a))
                 x = _apply_jump(nm, new, x)
                 events.append(Event(t=a, kind="switch", detail=f"{mode} -> {new} (feedback)",
-                                    energy_jump=system.total_energy(x, u_fb) - e_before))
+                                    energy_jump=system.total_energy(x, u_of(a)) - e_before))
                 mode = new
-            u_of = _held(np.asarray(u_fb, float).copy())
         f = nm.flow_with_work(mode)
         z0 = np.concatenate([x, work])
         sol = solve_ivp(lambda t, z, f=f, u_of=u_of: f(z[:-nq], u_of(t))[0], (a, b), z0, method="DOP853",
@@ -153,11 +155,6 @@ def _trajectory(system: System, nm: Any, ts: list, xs: list, us: list, ws: list,
     cols["E_impacts"] = losses
     return Trajectory(t=t, columns=cols, mode=tuple(modes), segments=tuple(_merge(segments)),
                       events=tuple(events), meta={"system": system.kind, **meta})
-
-
-def _held(u: np.ndarray) -> Callable[[float], np.ndarray]:
-    """The input u held on an interval (a sampled controller's zero-order hold)."""
-    return lambda t: u
 
 
 def _apply_jump(nm: Any, mode: Mode | None, x: np.ndarray) -> np.ndarray:

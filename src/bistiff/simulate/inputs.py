@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,11 +21,15 @@ class Controls:
 
     ``hold="constant"``: ``values`` has shape (N, nu), value k holds on [t_k, t_k+1).
     ``hold="linear"``: ``values`` has shape (N + 1, nu), linear interpolation between grid points.
+    ``lag`` > 0 (constant hold only): the values are commands and the input follows them through an exact
+    first-order lag of that time constant, starting at the first command: on an interval it relaxes
+    exponentially towards its command (smooth across intervals with the same command: no breakpoint).
     """
 
     times: np.ndarray
     values: np.ndarray
     hold: str = "constant"
+    lag: float = 0.0
 
     def __post_init__(self) -> None:
         t = np.asarray(self.times, float).ravel()
@@ -38,8 +43,17 @@ class Controls:
             raise ValueError(f"controls.values has {v.shape[0]} rows: {self.hold} hold on {t.size} times needs {want}")
         if not np.all(np.isfinite(v)) or not np.all(np.isfinite(t)):
             raise ValueError("controls: times and values must be finite")
+        if not (np.isfinite(self.lag) and self.lag >= 0) or (self.lag > 0 and self.hold != "constant"):
+            raise ValueError(f"controls.lag = {self.lag!r}: must be >= 0, and only with constant hold")
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "values", v)
+        if self.lag > 0:  # the lagged input at every grid time: relaxed from the last towards its command
+            start = np.empty_like(v)
+            start[0] = v[0]
+            decay = np.exp(-np.diff(t) / self.lag)
+            for k in range(1, v.shape[0]):
+                start[k] = v[k - 1] + (start[k - 1] - v[k - 1]) * decay[k - 1]
+            object.__setattr__(self, "_start", start)
 
     @classmethod
     def constant(cls, value: ArrayLike, t_end: float, t_start: float = 0.0) -> Controls:
@@ -71,6 +85,10 @@ class Controls:
 
     def on_interval(self, k: int) -> Callable[[float], np.ndarray]:
         """Callable u(t) valid on interval k (no discontinuity inside)."""
+        if self.hold == "constant" and self.lag > 0:
+            t_k, cmd, tau = float(self.times[k]), self.values[k], self.lag
+            gap = self._start[k] - cmd  # type: ignore[attr-defined]  # set in __post_init__
+            return lambda t: cmd + gap * math.exp((t_k - t) / tau)
         if self.hold == "constant":
             val = self.values[k]
             return lambda t: val
