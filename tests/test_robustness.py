@@ -175,6 +175,8 @@ def test_robustness_on_a_dask_cluster(tmp_path, dask_cluster, capsys):
                               "lqr_time, lqr_state"),
     ("controllers = []", "robustness.controllers = []: must be a list of distinct names of open_loop, lqr_time, "
                          "lqr_state"),
+    ("lqr_r = 0", "robustness.lqr_r = 0: must be > 0"),
+    ("lqr_q = [1, -1]", "robustness.lqr_q[1] = -1: must be >= 0"),
     ("jiter = 0.1", "robustness.jiter: unknown key"),
     ("clutch_jitter = 'a'", "robustness.clutch_jitter = 'a': must be a number"),
 ])
@@ -216,6 +218,25 @@ def test_every_controller_is_also_judged_on_friction_clutches(tmp_path):
 
     md, _ = write_report(out)
     assert "LQR, state-triggered clutches, friction clutches (of their nominal" in md.read_text()
+
+
+def test_lqr_weights_from_the_table(tmp_path, capsys):
+    """The table's weights reach the LQR: a wrong length is refused before any case runs; a heavy input
+    weight gives gains near zero, so the LQR's speed approaches the open loop's."""
+    path = _small(tmp_path, samples=2, extra="lqr_q = [1, 1]\n")
+    assert main(["robustness", str(path), "--out", str(tmp_path / "w")]) == 2
+    assert capsys.readouterr().err.strip() == ("bistiff: error: robustness.lqr_q has 2 entries: the bsa system has 10 "
+                                              "states")
+    assert not (tmp_path / "w" / "robustness" / "cases").exists()
+    runs = {}
+    for r in ("1.0", "1e9"):
+        out = tmp_path / f"r{r}"
+        assert main(["robustness", str(_small(tmp_path, samples=2, extra=f"lqr_r = {r}\n")), "--out", str(out),
+                     "--workers", "1"]) == 0
+        runs[r] = json.loads((out / "robustness" / "summary.json").read_text())
+    heavy, light = runs["1e9"], runs["1.0"]
+    assert heavy["lqr_time"]["v_tcp_mean"] == pytest.approx(heavy["open_loop"]["v_tcp_mean"], rel=1e-5)
+    assert light["lqr_time"]["v_tcp_mean"] != pytest.approx(light["open_loop"]["v_tcp_mean"], rel=1e-5)
 
 
 def test_a_subset_of_controllers(tmp_path):

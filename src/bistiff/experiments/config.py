@@ -56,7 +56,7 @@ KEYS: dict[str, tuple[str, ...]] = {
     "design": ("stiffness", "spring_inertia", "horizons", "target_speed", "pareto_points"),
     "robustness": ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise",
                    "delay", "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle",
-                   "controllers"),
+                   "controllers", "lqr_q", "lqr_r", "lqr_q_final"),
 }
 PRESETS = {"paper": b.paper_chain}
 # the owner names the parameter objects use in their messages -> the file's tables and keys

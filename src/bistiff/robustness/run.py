@@ -73,7 +73,8 @@ def _planned(data: dict):
         system = exp.bsa_system()
         plan = solve(exp.problem(system), exp.method, exp.ipopt)
         ref = plan_reference(system, plan)
-        _PLANS[h] = (exp, system, plan, ref, hybrid_lqr(system, ref))
+        weights = exp.robustness.weights() if exp.robustness is not None else None
+        _PLANS[h] = (exp, system, plan, ref, hybrid_lqr(system, ref, weights))
     return _PLANS[h]
 
 
@@ -258,6 +259,10 @@ def robustness(experiment: dict, out: Path, *, samples: int | None = None, seed:
         check_scheduler(scheduler)
     spec = exp.robustness
     assert spec is not None
+    try:
+        spec.weights().matrices(exp.bsa_system())
+    except ValueError as exc:
+        raise ConfigError(str(exc).replace("lqr.q", "robustness.lqr_q")) from None
     final = Path(out) / "robustness"
     claim(final, exp.fingerprint(), "robustness", "written by bistiff robustness\n", name=exp.name)
     cases_dir = final / "cases"

@@ -45,6 +45,9 @@ class RobustnessSpec:
     one_factor: bool = True  # also sweep each perturbation alone (``bistiff.robustness.run``)
     oracle: bool = True  # also re-plan on every sample's plant: what any controller could reach at best
     controllers: tuple[str, ...] = CONTROLLERS  # which of them to run
+    lqr_q: tuple[float, ...] | None = None  # the LQR's state weights, one per state (``LqrWeights``)
+    lqr_r: float = 1.0  # its input weight, relative to the input bound squared
+    lqr_q_final: float = 10.0  # its terminal weight, a multiple of lqr_q
 
     def __post_init__(self) -> None:
         for name in FLAGS:
@@ -56,8 +59,16 @@ class RobustnessSpec:
             raise ValueError(f"robustness.controllers = {c!r}: must be a list of distinct names of "
                              f"{', '.join(CONTROLLERS)}")
         object.__setattr__(self, "controllers", tuple(x for x in CONTROLLERS if x in c))
+        if self.lqr_q is not None:
+            if not isinstance(self.lqr_q, (list, tuple)) or not self.lqr_q:
+                raise ValueError(f"robustness.lqr_q = {self.lqr_q!r}: must be a list of weights, one per state")
+            for i, v in enumerate(self.lqr_q):
+                _check("robustness", f"lqr_q[{i}]", v, low=0.0, strict=False, high=1e12)
+            object.__setattr__(self, "lqr_q", tuple(float(v) for v in self.lqr_q))
+        _check("robustness", "lqr_r", self.lqr_r, low=0.0, high=1e12)
+        _check("robustness", "lqr_q_final", self.lqr_q_final, low=0.0, strict=False, high=1e12)
         for f in fields(self):
-            if f.name in (*FLAGS, "controllers"):
+            if f.name in (*FLAGS, "controllers") or f.name.startswith("lqr_"):
                 continue
             v = getattr(self, f.name)
             if f.name in ("samples", "seed"):
@@ -67,6 +78,12 @@ class RobustnessSpec:
                 continue
             _check("robustness", f.name, v, low=0.0, strict=False,
                    high=0.9 if f.name in (*RELATIVE, "torque_max") else 1.0)
+
+    def weights(self):
+        """The LQR's weights (``bistiff.control.lqr.LqrWeights``)."""
+        from bistiff.control.lqr import LqrWeights
+
+        return LqrWeights(q=self.lqr_q, r=self.lqr_r, q_final=self.lqr_q_final)
 
     def with_(self, **changes) -> RobustnessSpec:
         """A copy with some fields changed."""
