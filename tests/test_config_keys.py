@@ -3,6 +3,7 @@ dropped, as problem.min_duration once was, fails here). The table below must cov
 
 import math
 import tomllib
+from pathlib import Path
 
 import pytest
 
@@ -10,6 +11,8 @@ from bistiff.experiments.config import KEYS, parse
 from bistiff.hybrid.modes import Mode
 from bistiff.robustness.spec import RobustnessSpec
 from tests.test_config_cli import BASE
+
+URDF = Path(__file__).resolve().parents[1] / "examples" / "urdf" / "paper_arm.urdf"
 
 
 def _minimal() -> dict:
@@ -66,6 +69,8 @@ CASES = {
     ("", "gravity"): (3.7, lambda e: e.system().chain_params.gravity, 3.7),
     ("", "robot"): None,  # table; its keys below
     ("robot", "preset"): ("paper", lambda e: e.chain.links[1].mass, 4.6),
+    ("robot", "urdf"): (str(URDF), lambda e: e.chain.links[0].inertia, 0.0453),
+    ("robot", "tcp_frame"): ("tcp", lambda e: e.chain.links[1].length, pytest.approx(0.34)),
     ("", "links"): None,
     ("links", "mass"): (7.5, lambda e: e.system().chain_params.links[1].mass, 7.5),
     ("links", "length"): (0.5, lambda e: e.system().chain_params.links[1].length, 0.5),
@@ -142,6 +147,7 @@ CASES = {
 # keys whose value only makes sense together with another one
 COMPANIONS = {
     ("problem", "target_speed"): [("problem", "objective", "min_effort")],
+    ("robot", "tcp_frame"): [("robot", "urdf", str(URDF))],
     ("problem", "free_durations"): [("problem", "durations", [0.05, 0.15])],
     ("simulate", "constant"): [("simulate", "controls", "constant")],
     ("simulate", "controls"): [("simulate", "constant", [1.0, 1.0])],
@@ -176,7 +182,7 @@ def test_key_reaches_its_object(table, key):
     value, read, expected = CASES[(table, key)]
     kind = table.split(".")[1] if table.startswith("actuator.") else "bsa"
     d = _set(_data(kind), table, key, value)
-    if (table, key) == ("robot", "preset"):
+    if (table, key) in (("robot", "preset"), ("robot", "urdf"), ("robot", "tcp_frame")):
         del d["links"]
     for t, k, v in COMPANIONS.get((table, key), []):
         _set(d, t, k, v)
@@ -189,7 +195,8 @@ def test_key_reaches_its_object(table, key):
     if table == "simulate.friction":
         base_kind_data["simulate"] = {"friction": {}}
     if (table, key) not in {("actuator.bsa", "kind"), ("actuator.sea", "kind"), ("actuator.vsa", "kind"),
-                            ("actuator.rigid", "kind"), ("robot", "preset"), ("", "description"),
+                            ("actuator.rigid", "kind"), ("robot", "preset"), ("robot", "urdf"),
+                            ("robot", "tcp_frame"), ("", "description"),
                             ("simulate", "controls"), ("simulate", "constant"), ("problem", "objective"),
                             ("problem", "target_speed"), ("problem", "free_durations")}:
         assert read(parse(base_kind_data)) != got

@@ -40,7 +40,7 @@ __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", 
 KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "gravity", "robot", "links", "actuator", "problem", "limits", "method", "solver",
          "simulate", "design", "robustness"),
-    "robot": ("preset",),
+    "robot": ("preset", "urdf", "tcp_frame"),
     "links": ("mass", "length", "inertia", "com"),
     "actuator.bsa": ("kind", "stiffness", "spring_inertia", "motor_velocity_max"),
     "actuator.sea": ("kind", "stiffness", "motor_velocity_max"),
@@ -162,6 +162,7 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
     if not isinstance(data, dict):
         raise ConfigError(f"file = {_fmt(data)}: must be a table")
     _check_keys(data, "")
+    data = _absolute_urdf(data, base_dir)
     name = _str(data, "name", "", default="experiment")
     _str(data, "description", "", default="")
     chain = _chain(data)
@@ -255,10 +256,39 @@ def _robustness(rob: dict, kind: str) -> RobustnessSpec | None:
     return _build(RobustnessSpec, **_given(rob, *KEYS["robustness"]))
 
 
+def _absolute_urdf(data: dict, base_dir: Path | None) -> dict:
+    """The data with robot.urdf resolved against the experiment file's folder (workers re-read the source)."""
+    robot = data.get("robot")
+    if not isinstance(robot, dict) or not isinstance(robot.get("urdf"), str) or base_dir is None:
+        return data
+    path = Path(robot["urdf"])
+    return {**data, "robot": {**robot, "urdf": str(path if path.is_absolute() else (base_dir / path).resolve())}}
+
+
+def _urdf_chain(robot: dict, links_raw: Any, extra: dict) -> b.ChainParams:
+    """The chain of [robot] urdf = "...", tcp_frame = "..." (``bistiff.model.urdf``)."""
+    from bistiff.model.urdf import UrdfError, chain_from_urdf
+
+    if links_raw is not None or "preset" in robot:
+        raise ConfigError("robot.urdf: give either robot.urdf, robot.preset or [[links]] tables, not two of them")
+    path = _str(robot, "urdf", "robot")
+    frame = _str(robot, "tcp_frame", "robot", default="tcp")
+    try:
+        links = chain_from_urdf(path, frame).links
+    except UrdfError as exc:
+        msg = str(exc)
+        raise ConfigError(msg if msg.startswith("robot.") else f"robot.urdf: {msg}") from None
+    return _build(b.ChainParams, links=links, **extra)  # gravity: the file's, along the URDF's -z
+
+
 def _chain(data: dict) -> b.ChainParams:
     robot, links_raw = _table(data, "robot", ""), data.get("links")
     _check_keys(robot, "robot")
     extra = _given(data, "gravity")
+    if "urdf" in robot:
+        return _urdf_chain(robot, links_raw, extra)
+    if "tcp_frame" in robot:
+        raise ConfigError("robot.tcp_frame: only with robot.urdf (the TOML chain's TCP is its last link's end)")
     if "preset" in robot:
         if links_raw is not None:
             raise ConfigError("robot.preset: give either robot.preset or [[links]] tables, not both")
