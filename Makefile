@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed-stamp
 OUT ?= runs
 export MPLBACKEND := Agg
 
-.PHONY: reproduce test bench lint docs mutate clean
+.PHONY: reproduce test bench lint docs mutate clean chromium
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -17,8 +17,13 @@ $(STAMP): pyproject.toml requirements.lock
 reproduce: $(STAMP)
 	$(VENV)/bin/bistiff reproduce --out $(OUT)
 
-test: $(STAMP)
+test: $(STAMP) chromium
 	$(PY) -m pytest -q -n 2 -p no:cacheprovider tests
+
+# the report's browser test needs a headless Chromium: Debian's package, installed when missing (as root)
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium >/dev/null; }
 
 bench: $(STAMP)
 	$(PY) -m pip install -q --disable-pip-version-check -r requirements-bench.lock

@@ -18,3 +18,29 @@ def test_report_from_quick_runs(tmp_path_factory):
     assert "Assumptions" in text and "Deviations" in text
     page = html.read_text()
     assert page.startswith("<!DOCTYPE html>") and page.count("data:image/png;base64,") == 5
+
+
+def test_report_in_a_real_browser(tmp_path_factory):
+    """report.html in headless Chromium: no console error, every image (figures and animations) decoded, no
+    request beyond the file itself (everything inline: it works offline), and a screenshot that is not blank."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    from tests.browser import Browser, chromium
+
+    assert chromium(), "no chromium on PATH: `make test` installs Debian's chromium (apt-get install chromium)"
+    d1, _ = reproduce_quick("sim1", tmp_path_factory)
+    _, html = write_report(d1.parent)
+    page = html.read_text()
+    assert page.count("data:image/gif;base64,") == 2  # the BSA and VSA motions of Simulation 1
+    with Browser() as b:
+        b.load(html)
+        images = b.evaluate("Array.from(document.images).map(i => [i.alt, i.complete, i.naturalWidth])")
+        assert b.errors() == []
+        assert {u for u in b.requests() if not u.startswith("data:")} == {html.resolve().as_uri()}
+        shot = np.asarray(Image.open(io.BytesIO(b.screenshot())).convert("L"), float)
+    assert len(images) == 7 and all(ok and width > 0 for _, ok, width in images), images
+    assert {"bsa_animation", "vsa_animation"} <= {alt for alt, _, _ in images}
+    assert shot.std() > 20 and (shot < 128).mean() > 0.005  # text, tables and pictures, not a blank page

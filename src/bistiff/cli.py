@@ -148,6 +148,25 @@ def _describe(args) -> int:
     return 0
 
 
+def _animate(args) -> int:
+    from bistiff.plotting.animate import rerender
+
+    folder = Path(args.folder)
+    if not folder.is_dir():
+        raise UserError(f"{folder}: no such folder")
+    if not 1 <= args.fps <= 240:
+        raise UserError(f"--fps = {args.fps}: must be an integer in 1..240")
+    if not 0.01 <= args.slowdown <= 1000:
+        raise UserError(f"--slowdown = {args.slowdown:g}: must be in 0.01..1000")
+    try:
+        done = rerender(folder, fps=args.fps, slowdown=args.slowdown)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    for e in done:
+        print(f"{folder / e['stem']}: {', '.join(e['files'])}")
+    return 0
+
+
 def _reproduce(args) -> int:
     from bistiff.experiments.reproduce import reproduce
 
@@ -222,6 +241,13 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("describe", help="write the paper model's parameters, modes and constraint matrices")
     d.add_argument("--out", default="runs", help="output folder (default: runs)")
     d.set_defaults(func=_describe)
+
+    a = sub.add_parser("animate", help="re-render the animations of a run's folder from its states CSVs")
+    a.add_argument("folder", help="a folder written by run, simulate, reproduce (runs/sim1, ...) or discover "
+                                  "(its trajectories/)")
+    a.add_argument("--fps", type=int, default=50, help="frames per second (default 50)")
+    a.add_argument("--slowdown", type=float, default=10.0, help="slow motion factor (default 10)")
+    a.set_defaults(func=_animate)
 
     r = sub.add_parser("reproduce", help="reproduce the paper's simulations (and the report)")
     r.add_argument("what", nargs="?", default="all", choices=["all", "sim1", "sim2", "sim3", "design"])

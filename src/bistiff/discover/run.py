@@ -197,6 +197,7 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
         picks.append(paper)
     traj_dir = out / "trajectories"
     traj_dir.mkdir(exist_ok=True)
+    animations: list = []
     fig, axes = figure(1, 2, width=11.0, height=3.6, sharex=False)
     for r in picks:
         rows = r["controls"]
@@ -210,11 +211,19 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
         tr = simulate(system, np.array(r["x0"]), Controls(times, U), Schedule(tuple(entries)), samples_per_interval=6)
         name = "-".join(m.replace("-", "") for m in r["sequence"])
         tr.to_csv(traj_dir / f"{name}.csv")
+        animations.append((f"{name}_animation", f"{name}.csv", system.chain_params, " → ".join(r["sequence"])))
         label = " → ".join(r["sequence"]) + (" (paper)" if r is paper else "")
         axes[0, 0].plot(tr.t, tr["v_tcp"], label=f"{label}: {tr.final('v_tcp'):.3f} m/s")
-    finish(axes[0, 0], "$v_{TCP}$ [m/s]")
+    from bistiff.plotting.animate import write_animations
+
+    write_animations(traj_dir, animations)  # the best sequences' motions (and the paper's)
+    finish(axes[0, 0], "$v_{TCP}$ [m/s]", outside=False)
     axes[0, 0].set_xlabel("time [s]")
-    top = optima[:10]
+    top: list[dict] = []  # a bar per effective sequence, its best optimum (local optima repeated labels)
+    for g in optima:
+        if all(tuple(h["effective_sequence"]) != tuple(g["effective_sequence"]) for h in top):
+            top.append(g)
+    top = top[:10]
     axes[0, 1].barh(range(len(top)), [g["v_tcp"] for g in top],
                     color=["#d62728" if tuple(g["effective_sequence"]) == PAPER_SEQUENCE else "#1f77b4" for g in top])
     axes[0, 1].set_yticks(range(len(top)), [" → ".join(g["effective_sequence"]) for g in top], fontsize=7)

@@ -318,6 +318,9 @@ DEVIATIONS = """## Deviations and their reasons
 """
 
 
+ANIMATIONS = (("sim1", "bsa_animation.gif"), ("sim1", "vsa_animation.gif"), ("sim3", "friction_animation.gif"))
+
+
 def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Path]:
     """Write runs/report.md and a self-contained runs/report.html from the summaries in ``out``."""
     out = Path(out)
@@ -329,6 +332,11 @@ def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Pa
                   f"Ipopt {prov.get('ipopt')} (MUMPS), numpy {prov.get('numpy')}, scipy {prov.get('scipy')}, "
                   f"Python {prov.get('python')}, {prov.get('date')}"
                   + (f"; whole reproduction {wall_seconds:.0f} s." if wall_seconds else "."), ""]
+    motions = [(d, f) for d, f in ANIMATIONS if (out / d / f).exists()]
+    if motions:  # the motions first: what a reader looks at before the tables
+        lines += ["## The motions", "", "Slowed down ten times; clutches coloured by state (coupled green, braked red, "
+                  "slipping orange); the trace is the TCP's (`bistiff animate DIR` re-renders them).", ""]
+        lines += [f"![{Path(f).stem}]({d}/{f})" for d, f in motions] + [""]
     lines += ["## Assumptions (where the paper is silent)", ""]
     lines += _table(["what", "assumption"], [[k, v] for k, v in ASSUMPTIONS.items()])
     figures: list[tuple[str, str]] = []
@@ -361,11 +369,12 @@ def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Pa
     lines += [f"![{f}]({d}/{f}.png)" for d, f in present] + [""]
     md = "\n".join(lines)
     md_path, html_path = out / "report.md", out / "report.html"
+    inlined = [(d, f"{f}.png") for d, f in present] + motions
     tmp = md_path.with_suffix(".md.tmp")
     tmp.write_text(md)
     tmp.replace(md_path)
     tmp = html_path.with_suffix(".html.tmp")
-    tmp.write_text(_html(md, out, present))
+    tmp.write_text(_html(md, out, inlined))
     tmp.replace(html_path)
     return md_path, html_path
 
@@ -373,7 +382,7 @@ def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Pa
 def _html(md: str, out: Path, figures) -> str:
     """A small Markdown subset (headings, tables, lists, paragraphs) to HTML, figures inlined as base64."""
     body, in_table, in_list = [], False, False
-    imgs = {f"![{f}]({d}/{f}.png)": (out / d / f"{f}.png") for d, f in figures}
+    imgs = {f"![{Path(f).stem}]({d}/{f})": (out / d / f) for d, f in figures}
 
     def inline(t: str) -> str:
         t = html.escape(t)
@@ -414,7 +423,10 @@ def _html(md: str, out: Path, figures) -> str:
             body.append(f"<h{level}>{inline(line[level:].strip())}</h{level}>")
         elif line in imgs:
             data = base64.b64encode(imgs[line].read_bytes()).decode()
-            body.append(f'<figure><img alt="{imgs[line].stem}" src="data:image/png;base64,{data}">'
+            gif = imgs[line].suffix == ".gif"  # the motions side by side
+            mime = "image/gif" if gif else "image/png"
+            body.append(f'<figure{" class=motion" if gif else ""}><img alt="{imgs[line].stem}" '
+                        f'src="data:{mime};base64,{data}">'
                         f"<figcaption>{imgs[line].parent.name}/{imgs[line].stem}</figcaption></figure>")
         elif line.strip():
             body.append(f"<p>{inline(line)}</p>")
@@ -424,6 +436,7 @@ def _html(md: str, out: Path, figures) -> str:
         body.append("</ul>")
     style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;line-height:1.4}"
              "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #bbb;padding:2px 8px}"
-             "th{background:#eee}img{max-width:100%}code{background:#f4f4f4}")
+             "th{background:#eee}img{max-width:100%}code{background:#f4f4f4}"
+             "figure.motion{display:inline-block;margin:0 1em 1em 0;vertical-align:top}")
     return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>bistiff report</title>"
             f"<style>{style}</style></head><body>" + "\n".join(body) + "</body></html>\n")

@@ -110,13 +110,22 @@ def _write_results(out: Path, exp: Experiment, command: str, summary: dict, syst
                    t0: float, figures: dict | None = None) -> Path:
     """Everything a run writes, into a staged folder renamed into place when complete.
 
-    The controls (when optimised), the sampled states, the figures, summary.json with provenance, the marker.
+    The controls (when optimised), the sampled states, trajectory.csv / .npz (the ideal model's motion as a
+    joint trajectory, ``bistiff.simulate.export``), the figures, the animation (animation.gif,
+    animation_launch.png, animation.mp4 with ffmpeg; animations.json), summary.json with provenance, the marker.
     """
     with staged_dir(out) as d:
         if res is not None:
             res.write_controls_csv(d / "controls.csv")
         tr.to_csv(d / "states.csv")
+        if tr.meta.get("system") != "bsa-friction":  # the motion as a joint trajectory (simulate.export)
+            from bistiff.simulate.export import write_trajectory
+
+            write_trajectory(tr, system, d)
         _figures(d, system, res, tr)
+        from bistiff.plotting.animate import write_animations
+
+        write_animations(d, [("animation", "states.csv", system.chain_params, exp.name)])
         for stem, make in (figures or {}).items():
             save_figure(make(), d / stem)
         summary["provenance"] = provenance(time.perf_counter() - t0)
@@ -176,6 +185,9 @@ def limits_report(exp: Experiment, res: OcpResult, system) -> dict:
     return out
 
 
+BOUND_RELAX = 1e-8  # Ipopt's default bound_relax_factor (bistiff does not change it)
+
+
 def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule | None, np.ndarray, OcpResult | None]:
     spec = exp.simulate
     if spec.controls == "optimize":
@@ -189,8 +201,11 @@ def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule
         controls = Controls.constant(spec.constant, exp.t_f)
         schedule = None
     else:
+        from bistiff.simulate.export import is_trajectory_file, load_trajectory
+
         try:
-            controls, schedule = load_controls_csv(spec.controls)
+            read = load_trajectory if is_trajectory_file(spec.controls) else load_controls_csv
+            controls, schedule = read(spec.controls)
         except FileNotFoundError:
             raise ConfigError(f"simulate.controls: {spec.controls}: no such file") from None
         except ValueError as exc:
@@ -202,10 +217,11 @@ def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule
         if t_first != 0.0:
             raise ConfigError(f"simulate.controls: {spec.controls} starts at t = {t_first:g} s: it must start at 0")
         lo, hi = system.input_bounds()
+        slack = 2 * BOUND_RELAX  # Ipopt's optima lie within bound_relax_factor of a bound: bistiff's own files pass
         for j in range(controls.nu):
             v = controls.values[:, j]
             worst = int(np.argmax(np.maximum(v - hi[j], lo[j] - v)))
-            if not lo[j] - 1e-9 * max(1.0, abs(lo[j])) <= v[worst] <= hi[j] + 1e-9 * max(1.0, abs(hi[j])):
+            if not lo[j] - slack * max(1.0, abs(lo[j])) <= v[worst] <= hi[j] + slack * max(1.0, abs(hi[j])):
                 raise ConfigError(f"simulate.controls: {spec.controls} row {worst + 1}: {system.input_names[j]} = "
                                   f"{v[worst]:g} is outside the input bounds [{lo[j]:g}, {hi[j]:g}]")
         if abs(t_last - exp.t_f) > 1e-9 * exp.t_f:
@@ -229,7 +245,7 @@ def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
     system = exp.system()
     controls, schedule, x0, res = _controls_for(exp, system, progress)
     fr = exp.simulate.friction
-    from bistiff.plotting.friction import fig_friction
+    from bistiff.plotting.friction import fig_friction, fig_transition_graph
 
     if fr is None:
         tr = simulate(system, x0, controls, schedule, samples_per_interval=10)
@@ -254,5 +270,6 @@ def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
                "motor_work": tr.final("W_motor"), **extra, "experiment": exp.source}
     if res is not None:
         summary["optimised"] = res.to_dict()
-    figures = {} if fr is None else {"fig_friction": lambda: fig_friction(tr, ideal)}
+    figures = {} if fr is None else {"fig_friction": lambda: fig_friction(tr, ideal),
+                                     "fig_transitions": lambda: fig_transition_graph(tr)}
     return _write_results(Path(out), exp, "simulate", summary, system, tr, None, t0, figures)

@@ -189,7 +189,8 @@ def summary(res: Sim1Result) -> dict:
 
 
 def write(res: Sim1Result, out: Path) -> Path:
-    """Write DIR/sim1/: summary.json, controls and states CSVs, figures 7-11 (PNG and PDF)."""
+    """Write DIR/sim1/: summary.json, controls and states CSVs, figures 7-11 (PNG and PDF), the animations."""
+    from bistiff.plotting.animate import write_animations
     from bistiff.plotting.figures import fig_bsa, fig_power, fig_sketch, fig_vsa, fig_work
 
     final = Path(out) / "sim1"
@@ -206,4 +207,6 @@ def write(res: Sim1Result, out: Path) -> Path:
         save_figure(fig_work({"BSA": res.bsa.work.to_dict(), "VSA": res.vsa.work.to_dict()}, n), d / "fig10_work")
         save_figure(fig_sketch({"BSA": (res.bsa.replay, res.bsa.system), "VSA": (res.vsa.replay, res.vsa.system)}),
                     d / "fig11_sketch")
+        write_animations(d, [("bsa_animation", "bsa_states.csv", res.bsa.system.chain_params, "Sim. 1, BSA"),
+                             ("vsa_animation", "vsa_states.csv", res.vsa.system.chain_params, "Sim. 1, VSA")])
     return final

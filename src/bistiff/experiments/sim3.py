@@ -237,12 +237,15 @@ def summary(res: Sim3Result) -> dict:
 
 def write(res: Sim3Result, out: Path) -> Path:
     """Write DIR/sim3/: summary.json, the friction states CSV, Figs. 13 and 14, the sweep heat map."""
+    from bistiff.plotting.animate import write_animations
     from bistiff.plotting.friction import fig_friction, fig_launches, fig_sweep, fig_transition_graph
 
     final = Path(out) / "sim3"
     with staged_dir(final) as d:
         write_json(d / "summary.json", summary(res))
         res.friction.to_csv(d / "friction_states.csv")
+        write_animations(d, [("friction_animation", "friction_states.csv", res.experiment.chain,
+                              "Sim. 3, friction clutches")])
         save_figure(fig_friction(res.friction, res.ideal), d / "fig13_friction")
         save_figure(fig_transition_graph(res.friction), d / "fig14_transitions")
         if res.sweep:

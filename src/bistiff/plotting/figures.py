@@ -16,12 +16,21 @@ __all__ = ["fig_bsa", "fig_vsa", "fig_power", "fig_work", "fig_sketch", "plot_en
 
 
 def _controls(ax: Axes, res: OcpResult, names: list[str], scale: float = 1.0, unit: str = "rad/s",
-              label: str = "motor velocity") -> None:
+              label: str = "motor velocity", bound: float | None = None) -> None:
     c = res.controls()
     for i, nm in enumerate(names):
         ax.step(c.times, np.append(c.values[:, i], c.values[-1, i]) * scale, where="post",
                 color=JOINT_COLORS[i % len(JOINT_COLORS)], label=nm)
-    finish(ax, f"{label} [{unit}]")
+    if bound is not None and np.isfinite(bound):  # the bounds in view: a control at its bound (bang-bang) reads
+        ax.set_ylim(-1.15 * bound * scale, 1.15 * bound * scale)  # as such, not as 1e-9 noise about an offset
+    ax.ticklabel_format(axis="y", useOffset=False)
+    finish(ax, f"{label} [{unit}]", outside=True)
+
+
+def _motor_bound(system: System) -> float:
+    """The largest motor-velocity bound (the inputs named dtheta)."""
+    _, hi = system.input_bounds()
+    return float(max(h for h, nm in zip(hi, system.input_names, strict=True) if nm.startswith("dtheta")))
 
 
 def _switch_lines(axes: np.ndarray, res: OcpResult) -> None:
@@ -38,27 +47,42 @@ def plot_energies(ax: Axes, tr: Trajectory, n: int, *, title_prefix: str = "") -
                 label=f"$E_{{p,{i + 1}}}$ (spring {i + 1})")
     ax.plot(tr.t, tr["E_gravity_potential"] - tr["E_gravity_potential"][0], color="0.5", ls="-.",
             label="gravity potential (rel. start)")
-    finish(ax, "energy [J]")
+    finish(ax, "energy [J]", outside=True)
+
+
+CLUTCH_BAND = {Clutch.SEA: ("#2ca02c", "SEA: coupled"), Clutch.DEC: ("#d62728", "DEC: braked")}
+
+
+def clutch_bands(ax: Axes, tr: Trajectory, n: int) -> None:
+    """One band per joint, coloured by its clutch state over time (one tick label per joint, any n)."""
+    from matplotlib.patches import Patch
+
+    for seg in tr.segments:
+        if not isinstance(seg.mode, Mode):
+            continue
+        for i, c in enumerate(seg.mode.clutches):
+            ax.broken_barh([(seg.t_start, seg.t_end - seg.t_start)], (n - 1 - i - 0.35, 0.7),
+                           facecolors=CLUTCH_BAND[c][0], alpha=0.8)
+    ax.set_yticks(range(n), [f"joint {n - k}" for k in range(n)], fontsize=8)
+    ax.set_ylim(-0.6, n - 0.4)
+    ax.set_ylabel("clutch")
+    ax.grid(True, axis="x", alpha=0.3)
+    ax.legend(handles=[Patch(color=col, label=lab) for col, lab in CLUTCH_BAND.values()], fontsize=8,
+              loc="center left", bbox_to_anchor=(1.01, 0.5), framealpha=0.8)
 
 
 def fig_bsa(res: OcpResult, tr: Trajectory, system: System) -> Figure:
     """Fig. 7: motor velocities, clutch modes, energies."""
     fig, axes = figure(3)
     a0, a1, a2 = axes[:, 0]
-    _controls(a0, res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)])
-    for i in range(system.n):  # joint i's clutch steps between 2 i (DEC) and 2 i + 1 (SEA): evenly spaced ticks
-        state = np.array([1.0 if isinstance(m, Mode) and m.clutches[i] is Clutch.SEA else 0.0 for m in tr.mode])
-        a1.step(tr.t, state + 2 * i, where="post", color=JOINT_COLORS[i % len(JOINT_COLORS)])
-    a1.set_yticks([y + 2 * i for i in range(system.n) for y in (0, 1)],
-                  [f"{lab} {i + 1}" for i in range(system.n) for lab in ("DEC", "SEA")], fontsize=8)
-    a1.set_ylim(-0.5, 2 * system.n - 0.5)
-    finish(a1, "clutch mode", legend=False)
+    _controls(a0, res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)], bound=_motor_bound(system))
+    clutch_bands(a1, tr, system.n)
     plot_energies(a2, tr, system.n)
     a2.set_xlabel("time [s]")
     _switch_lines(axes[:, 0], res)
     switches = ", ".join(f"{t:.4f}" for t in res.switch_times)
-    fig.suptitle(f"BSA, max. end-link velocity: $v_{{TCP}}$ = {res.v_tcp:.3f} m/s, "
-                 f"switches at {switches} s" if res.switch_times else "BSA")
+    fig.suptitle(f"BSA, max. end-link velocity: $v_{{TCP}}$ = {res.v_tcp:.3f} m/s\n"
+                 f"switches at {switches} s" if res.switch_times else "BSA", fontsize=10)
     return fig
 
 
@@ -66,13 +90,13 @@ def fig_vsa(res: OcpResult, tr: Trajectory, system: System) -> Figure:
     """Fig. 8: motor velocities, stiffness, energies."""
     fig, axes = figure(3)
     a0, a1, a2 = axes[:, 0]
-    _controls(a0, res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)])
+    _controls(a0, res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)], bound=_motor_bound(system))
     for i in range(system.n):
         a1.plot(tr.t, tr[f"k{i + 1}"], color=JOINT_COLORS[i % len(JOINT_COLORS)], label=f"$K_{i + 1}$")
-    finish(a1, "stiffness [Nm/rad]")
+    finish(a1, "stiffness [Nm/rad]", outside=True)
     plot_energies(a2, tr, system.n)
     a2.set_xlabel("time [s]")
-    fig.suptitle(f"VSA, max. end-link velocity: $v_{{TCP}}$ = {res.v_tcp:.3f} m/s")
+    fig.suptitle(f"VSA, max. end-link velocity: $v_{{TCP}}$ = {res.v_tcp:.3f} m/s", fontsize=10)
     return fig
 
 
@@ -86,10 +110,13 @@ def fig_power(trajs: dict[str, Trajectory], n: int) -> Figure:
             ax.plot(tr.t, p, color="k", lw=1)
             ax.fill_between(tr.t, p, 0, where=p >= 0, color=POS, alpha=0.5, interpolate=True, label="positive work")
             ax.fill_between(tr.t, p, 0, where=p < 0, color=NEG, alpha=0.5, interpolate=True, label="negative work")
-            finish(ax, f"$P_{{{i + 1},{label}}}$ [W]", legend=(i == 0))
+            finish(ax, f"$P_{{{i + 1},{label}}}$ [W]", legend=False)
             if i == 0:
                 ax.set_title(label)
         axes[-1, c].set_xlabel("time [s]")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    if handles:  # once, above the panels: a legend inside one would cover its data
+        fig.legend(handles[:2], labels[:2], loc="outside upper center", ncols=2, fontsize=8)
     return fig
 
 
@@ -112,9 +139,11 @@ def fig_work(works: dict[str, dict], n: int) -> Figure:
         ax.annotate(f"{v:.2f} J", (xi, max(v, 0)), textcoords="offset points", xytext=(0, 4), ha="center", fontsize=8)
     ax.set_xticks(x, labels)
     ax.axhline(0, color="k", lw=0.8)
+    lo, hi = min(0.0, *neg, *net), max(0.0, *pos, *net)
+    ax.set_ylim(lo - 0.08 * (hi - lo), hi + 0.2 * (hi - lo))  # room for the value labels inside the frame
     totals = ", ".join(f"{k}: {w['energy_injected']:.2f} J" for k, w in works.items())
     ax.set_title(f"work per actuator (total injected {totals})", fontsize=10)
-    finish(ax, "work [J]")
+    finish(ax, "work [J]", outside=True)
     return fig
 
 

@@ -1,0 +1,127 @@
+"""A motion as a joint trajectory that a robot stack reads: ``trajectory.csv`` and ``trajectory.npz``.
+
+One row per sample of the simulator's replay (every control interval's ends and the samples inside it):
+
+- ``t`` [s]; ``mode`` (e.g. ``SEA-DEC``); ``clutch1`` .. ``clutchn`` the clutch command per joint (``SEA``:
+  coupling engaged, the spring drives the link; ``DEC``: brake engaged, the spring held to the frame; empty
+  for actuators without clutches);
+- ``q1..qn`` link angles [rad] (0: hanging, counter-clockwise about the joint axis), ``dq1..dqn`` [rad/s];
+- ``theta1..thetan`` motor angles [rad] and ``dtheta1..dthetan`` motor velocities [rad/s], where the
+  actuator has motors; ``psi``/``dpsi`` the spring output side (BSA);
+- ``u1..um``: the system's inputs (BSA, SEA: the motor velocities; VSA: those and the stiffness rates;
+  rigid: the link velocities), **held from the row's t to the next row's** (a zero-order hold): what the
+  motor drivers are commanded.
+
+At a clutch switch two rows share the time: the state before the jump, then after it (with the new mode).
+The ``.npz`` holds the same columns as arrays (``columns`` lists them; ``mode`` and ``clutchK`` as strings).
+``load_trajectory`` reads either back into piecewise-constant controls and a switching schedule, so
+``[simulate] controls = "trajectory.csv"`` replays it (``bistiff simulate``).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from bistiff.actuators.base import System
+from bistiff.hybrid.modes import Mode
+from bistiff.simulate.inputs import Controls, Schedule
+from bistiff.simulate.trajectory import Trajectory, label_name
+
+__all__ = ["write_trajectory", "load_trajectory", "is_trajectory_file"]
+
+
+def _columns(system: System) -> list[str]:
+    n = system.n
+    names = [f"{p}{i + 1}" for p in ("q", "dq", "theta", "dtheta", "psi", "dpsi") for i in range(n)]
+    return names
+
+
+def write_trajectory(tr: Trajectory, system: System, folder: str | Path, stem: str = "trajectory") -> list[Path]:
+    """Write FOLDER/STEM.csv and FOLDER/STEM.npz of a replayed motion (module docstring); the paths.
+
+    Of the ideal clutch model (``simulate``): a friction replay's stick sets are not clutch commands.
+    """
+    if tr.meta.get("system") == "bsa-friction":
+        raise ValueError("write_trajectory: a friction replay has stick sets, not clutch commands")
+    folder = Path(folder)
+    n, m = system.n, system.nu
+    modes = [label_name(lb) for lb in tr.mode]
+    clutches = [[p for p in md.split("-")] if len(md.split("-")) == n and md else [""] * n for md in modes]
+    numeric = [c for c in _columns(system) if c in tr.columns]
+    u_names = list(system.input_names)
+    header = ["t", "mode", *[f"clutch{i + 1}" for i in range(n)], *numeric, *[f"u{j + 1}" for j in range(m)]]
+    csv_path, npz_path = folder / f"{stem}.csv", folder / f"{stem}.npz"
+    tmp = csv_path.with_name(csv_path.name + ".tmp")
+    with tmp.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for k in range(tr.t.size):
+            w.writerow([repr(float(tr.t[k])), modes[k], *clutches[k], *(repr(float(tr[c][k])) for c in numeric),
+                        *(repr(float(tr[u][k])) for u in u_names)])
+    tmp.replace(csv_path)
+    arrays: dict[str, np.ndarray] = {"t": np.asarray(tr.t, float), "mode": np.array(modes)}
+    arrays.update({f"clutch{i + 1}": np.array([c[i] for c in clutches]) for i in range(n)})
+    arrays.update({c: np.asarray(tr[c], float) for c in numeric})
+    arrays.update({f"u{j + 1}": np.asarray(tr[u], float) for j, u in enumerate(u_names)})
+    arrays["columns"] = np.array(header)
+    tmp = npz_path.with_name(npz_path.name + ".tmp.npz")
+    np.savez(tmp, **arrays)  # type: ignore[arg-type]  # numpy's stub reads a keyword as allow_pickle
+    tmp.replace(npz_path)
+    return [csv_path, npz_path]
+
+
+def is_trajectory_file(path: str | Path) -> bool:
+    """True for a ``.npz`` or a CSV whose header starts with ``t,mode`` (not a controls file's t_start)."""
+    path = Path(path)
+    if path.suffix == ".npz":
+        return True
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            first = fh.readline().strip().split(",")
+    except (OSError, UnicodeDecodeError):
+        return False
+    return first[:2] == ["t", "mode"]
+
+
+def load_trajectory(path: str | Path) -> tuple[Controls, Schedule | None]:
+    """The controls (each row's u held to the next row) and the schedule of a trajectory file; ValueError."""
+    path = Path(path)
+    if path.suffix == ".npz":
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                cols = {k: z[k] for k in z.files}
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"{path}: not a trajectory .npz ({exc})") from None
+    else:
+        with path.open(newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+        if not rows:
+            raise ValueError(f"{path}: no samples")
+        cols = {k: np.array([r[k] for r in rows]) for k in rows[0]}
+    u_names = sorted((k for k in cols if k.startswith("u") and k[1:].isdigit()), key=lambda k: int(k[1:]))
+    if "t" not in cols or not u_names:
+        raise ValueError(f"{path}: a trajectory needs the columns t and u1, u2, ... (bistiff.simulate.export)")
+    try:
+        t = cols["t"].astype(float)
+        U = np.column_stack([cols[u].astype(float) for u in u_names])
+    except ValueError as exc:
+        raise ValueError(f"{path}: malformed trajectory ({exc})") from None
+    if np.any(np.diff(t) < 0):
+        raise ValueError(f"{path}: the times must not decrease")
+    last = np.append(t[1:] != t[:-1], True)  # of rows sharing a time, the last holds from it on
+    times, values = t[last], U[last]
+    if times.size < 2:
+        raise ValueError(f"{path}: needs two sample times or more")
+    schedule = None
+    modes = cols.get("mode")
+    if modes is not None and all(str(md) for md in modes):
+        entries: list[tuple[float, Mode]] = []
+        for tk, md in zip(times, np.asarray(modes)[last], strict=True):
+            mode = Mode.parse(str(md))
+            if not entries or entries[-1][1] != mode:
+                entries.append((float(tk), mode))
+        schedule = Schedule(tuple(entries))
+    return Controls(times, values[:-1]), schedule
