@@ -24,6 +24,16 @@ def test_enumeration_counts():
     assert len(sequences(3, 2)) == 8 + 8 * 7
 
 
+def test_the_figure_has_one_bar_per_sequence():
+    """Two local optima of one effective sequence: the figure's bars keep the faster, in rank order."""
+    from bistiff.discover.run import best_per_sequence
+
+    optima = [{"effective_sequence": ["SEA-DEC", "DEC-SEA"], "v_tcp": 3.1},
+              {"effective_sequence": ["SEA-SEA"], "v_tcp": 2.9},
+              {"effective_sequence": ["SEA-DEC", "DEC-SEA"], "v_tcp": 2.5}]
+    assert [g["v_tcp"] for g in best_per_sequence(optima)] == [3.1, 2.9]
+
+
 def test_collapsed_stages_are_pruned():
     seq = ("SEA-DEC", "DEC-DEC", "SEA-DEC", "DEC-SEA")
     assert effective_sequence(seq, (0.1, 0.001, 0.05, 0.049), 0.002) == ("SEA-DEC", "DEC-SEA")

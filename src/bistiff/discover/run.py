@@ -182,6 +182,18 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
             "provenance": provenance()}
 
 
+def best_per_sequence(optima: list[dict]) -> list[dict]:
+    """The fastest optimum of each effective sequence, in the given (ranked) order: one bar per label.
+
+    Several local optima of one sequence are distinct optima, but plotted alike they repeated its label.
+    """
+    top: list[dict] = []
+    for g in optima:
+        if all(tuple(h["effective_sequence"]) != tuple(g["effective_sequence"]) for h in top):
+            top.append(g)
+    return top
+
+
 def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
     import numpy as np
 
@@ -219,11 +231,7 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
     write_animations(traj_dir, animations)  # the best sequences' motions (and the paper's)
     finish(axes[0, 0], "$v_{TCP}$ [m/s]", outside=False)
     axes[0, 0].set_xlabel("time [s]")
-    top: list[dict] = []  # a bar per effective sequence, its best optimum (local optima repeated labels)
-    for g in optima:
-        if all(tuple(h["effective_sequence"]) != tuple(g["effective_sequence"]) for h in top):
-            top.append(g)
-    top = top[:10]
+    top = best_per_sequence(optima)[:10]
     axes[0, 1].barh(range(len(top)), [g["v_tcp"] for g in top],
                     color=["#d62728" if tuple(g["effective_sequence"]) == PAPER_SEQUENCE else "#1f77b4" for g in top])
     axes[0, 1].set_yticks(range(len(top)), [" → ".join(g["effective_sequence"]) for g in top], fontsize=7)
