@@ -86,6 +86,7 @@ def test_robustness_command_contract(tmp_path, capsys):
     for r in table:
         assert float(r["v_tcp"]) <= best[r["sample"]] * (1 + 1e-6), r
     assert {r["ipopt_status"] for r in table if r["controller"] == "oracle"} == {"Solve_Succeeded"}
+    assert {r["reported_step"] for r in table if r["controller"] == "oracle"} == {"free durations"}
     for c in ("open_loop", "lqr_time", "lqr_state"):
         v = s["oracle"]["versus"][c]
         assert v["ratio_p5"] <= v["ratio_p50"] <= 1 + 1e-6 and 0.0 <= v["success_rate"] <= 1.0

@@ -38,7 +38,7 @@ from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp.result import OcpResult
 from bistiff.params import ClutchParams
 from bistiff.simulate.ideal import simulate
-from bistiff.simulate.inputs import Controls, Schedule
+from bistiff.simulate.inputs import Controls, Schedule, relaxing
 from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Disturbance", "SampledController", "run", "run_friction", "TRIGGERS", "guard_of"]
@@ -108,7 +108,8 @@ class SampledController:
         self.history: list[np.ndarray] = []  # measured states at the samples
         self.k_last = -1
         self.du = np.zeros(system.nu)
-        self.u_act: np.ndarray | None = None
+        self.u_act: np.ndarray | None = None  # the motor velocity (with a lag) at the last call
+        self.u_held = np.zeros(system.nu)  # the command held since then
         self.t_last = float(ref.t[0])
         self.next_switch = 0  # state trigger: the next switch to make
         self.pending: tuple[float, Mode] | None = None  # a triggered switch waiting for its latency
@@ -143,11 +144,11 @@ class SampledController:
         u: np.ndarray | Callable[[float], np.ndarray] = u_cmd
         if self.d.motor_lag > 0:  # exact first-order lag: the velocity relaxes to the held command
             tau = self.d.motor_lag
-            if self.u_act is None:
+            if self.u_act is None:  # the motor starts settled at its first command
                 self.u_act, self.u_held = u_cmd.copy(), u_cmd.copy()
             self.u_act = self.u_held + (self.u_act - self.u_held) * np.exp(-(t - self.t_last) / tau)
             self.u_held = u_cmd
-            u = _relaxing(t, self.u_act.copy(), u_cmd, tau)
+            u = relaxing(t, self.u_act.copy(), u_cmd, tau)
         self.t_last = t
         if new_mode is not None:
             self.switched_at.append(t)
@@ -202,12 +203,6 @@ class SampledController:
     def breakpoints(self) -> np.ndarray:
         """The samples and the plan's control grid: where the held input may change."""
         return np.union1d(self.ref.t, self.ff.times)
-
-
-def _relaxing(t0: float, u0: np.ndarray, u_cmd: np.ndarray, tau: float) -> Callable[[float], np.ndarray]:
-    """u(t) = u_cmd + (u0 - u_cmd) exp(-(t - t0) / tau): a first-order lag from u0 towards the held command."""
-    gap = u0 - u_cmd
-    return lambda t: u_cmd + gap * math.exp((t0 - t) / tau)
 
 
 def _sampled(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, trigger: str,

@@ -101,7 +101,7 @@ def chain_from_urdf(path: str | Path, tcp_frame: str, gravity: float = 9.81) -> 
     model = pinocchio_model(path)
     root = _tree(path)
     parent_of = _check_xml(root)
-    moving = [i for i in range(1, model.njoints)]
+    moving = list(range(1, model.njoints))
     if not moving:
         raise UrdfError(f"robot.urdf = '{path}': no revolute joint (a chain needs at least one)")
     for i in moving:

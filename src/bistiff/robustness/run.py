@@ -135,13 +135,13 @@ def _oracle(exp, plan, plant, s: Sample) -> dict:
 
     The fastest motion of the same mode sequence within the same bounds and limits that a controller knowing
     the plant exactly could make (ideal clutches, no timing error): what bounds every controller's speed on
-    that sample. Its speed (None if Ipopt fails) and Ipopt's status.
+    that sample. Its speed (None if Ipopt fails), Ipopt's status and the solve step it reports.
     """
     from bistiff.ocp import solve
 
     x0 = plan.x0 + np.asarray(s.x0_offset, float)
     r = solve(exp.problem(plant, x0=x0), exp.method, exp.ipopt, initial_guess=plan, throw=False)
-    return {"v_tcp": r.v_tcp if r.success else None, "ipopt_status": r.status}
+    return {"v_tcp": r.v_tcp if r.success else None, "ipopt_status": r.status, "reported_step": r.reported_step}
 
 
 def solve_chunk(case: ChunkCase) -> dict:

@@ -12,7 +12,13 @@ from numpy.typing import ArrayLike
 
 from bistiff.hybrid.modes import Mode
 
-__all__ = ["Controls", "Schedule", "load_controls_csv", "write_controls_csv"]
+__all__ = ["Controls", "Schedule", "load_controls_csv", "write_controls_csv", "relaxing"]
+
+
+def relaxing(t0: float, u0: np.ndarray, u_cmd: np.ndarray, tau: float) -> Callable[[float], np.ndarray]:
+    """u(t) = u_cmd + (u0 - u_cmd) exp(-(t - t0) / tau): a first-order lag from u0 towards a held command."""
+    gap = u0 - u_cmd
+    return lambda t: u_cmd + gap * math.exp((t0 - t) / tau)
 
 
 @dataclass(frozen=True)
@@ -86,9 +92,8 @@ class Controls:
     def on_interval(self, k: int) -> Callable[[float], np.ndarray]:
         """Callable u(t) valid on interval k (no discontinuity inside)."""
         if self.hold == "constant" and self.lag > 0:
-            t_k, cmd, tau = float(self.times[k]), self.values[k], self.lag
-            gap = self._start[k] - cmd  # type: ignore[attr-defined]  # set in __post_init__
-            return lambda t: cmd + gap * math.exp((t_k - t) / tau)
+            return relaxing(float(self.times[k]), self._start[k], self.values[k],  # type: ignore[attr-defined]
+                            self.lag)
         if self.hold == "constant":
             val = self.values[k]
             return lambda t: val
