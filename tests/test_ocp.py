@@ -139,10 +139,13 @@ def test_a_failed_free_step_is_reported_as_such(bsa, monkeypatch):
     import importlib
 
     S = importlib.import_module("bistiff.ocp.solve")  # the module (bistiff.ocp.solve is also the function)
-    monkeypatch.setattr(S, "WINDOW_MAX_ITER", 1)  # every trust-region step stops after one iteration
+    monkeypatch.setattr(S, "WINDOW_MAX_ITER", 1)  # every trust-region step is stopped after its second iteration
     r = solve(OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES), COARSE)
     assert r.reported_step == "fixed durations" and not r.durations_optimised
-    assert r.history[-1]["step"] == "free durations" and r.history[-1]["status"] == "Maximum_Iterations_Exceeded"
+    last = r.history[-1]
+    # the cap stops Ipopt through the iteration callback (one solver serves the pinned step and the windows)
+    assert last["step"] == "free durations" and last["status"] == "User_Requested_Stop"
+    assert last["iteration_cap"] == 1 and last["iterations"] == 2
     d = r.to_dict()
     assert d["durations_optimised"] is False and d["reported_step"] == "fixed durations"
     scan_switches = {h["durations"][0] for h in r.history if h["step"] == "scan"}
@@ -221,3 +224,27 @@ def test_limits_are_validated(bsa, vsa):
                    limits=Limits(link_speed=(1.0, 2.0, 3.0)))
     with pytest.raises(ValueError, match="limits.brake_torque: only for the bsa"):
         OcpProblem(system=vsa, t_f=0.2, objective=MaxTcpSpeed(), limits=Limits(brake_torque=3.0))
+
+
+def test_one_solver_serves_the_pinned_step_and_the_windows():
+    """The trust-region steps' iteration limit is a cap on the call, not other solver options: a fresh system's
+    solve() builds one solver for its grid, and a cap that a call stays within changes nothing."""
+    import importlib
+
+    import bistiff as b
+
+    S = importlib.import_module("bistiff.ocp.solve")
+    fresh = b.BsaSystem(b.paper_chain(), b.paper_bsa())  # nothing cached for it yet
+    pr = OcpProblem(system=fresh, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES)
+    r = solve(pr, COARSE)
+    assert r.success and [h["step"] for h in r.history].count("free durations") >= 1
+    assert len(S._tr(pr, COARSE).solvers) == 1
+    tr = S._tr(pr, COARSE)
+    w0 = S.rollout_guess(tr, pr, (0.16, 0.04))
+    free = S._run(tr, IpoptOptions(), pr, w0)
+    within = S._run(tr, IpoptOptions(), pr, w0, cap=free["iter"])
+    assert within["status"] == free["status"] == "Solve_Succeeded" and "capped" not in within
+    assert np.array_equal(within["w"], free["w"]) and within["iter"] == free["iter"]
+    stopped = S._run(tr, IpoptOptions(), pr, w0, cap=3)
+    assert stopped["status"] == "User_Requested_Stop" and stopped["capped"] == 3 and stopped["iter"] == 4
+    assert len(tr.solvers) == 1

@@ -24,6 +24,8 @@ class IterationCallback(ca.Callback):
         self.sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": npar, "p": npar}
         self.listener: Callable[[int, float], None] | None = None
         self.iteration = 0
+        self.cap: int | None = None  # this call's iteration limit (below the solver's max_iter), or None
+        self.capped = False  # the last call was stopped at ``cap``
         self.interrupted = False
         self.out_of_time = False
         self.construct("iterations", {})
@@ -49,11 +51,18 @@ class IterationCallback(ca.Callback):
         return ca.Sparsity.dense(self.sizes.get(ca.nlpsol_out(i), 0), 1)
 
     def eval(self, arg: list) -> list:
-        """Count the iteration and tell the listener; 0 lets Ipopt go on."""
+        """Count the iteration and tell the listener; 0 lets Ipopt go on.
+
+        With ``cap``, stop once Ipopt starts iteration cap + 1 (this is called before Ipopt's convergence test,
+        so a call that converges within ``cap`` iterations runs exactly as without the cap).
+        """
         try:
             self.iteration += 1
             if self.listener is not None:
                 self.listener(self.iteration, float(arg[ca.nlpsol_out().index("f")]))
+            if self.cap is not None and self.iteration > self.cap + 1:  # the first call is iteration 0
+                self.capped = True
+                return [1]
             if budget.expired():  # the run's wall-clock budget: stop here, the caller raises BudgetExceeded
                 self.out_of_time = True
                 return [1]

@@ -181,8 +181,15 @@ def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] 
 
 
 def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.ndarray, durations=None,
-         window: float = 0.0, pinned: dict[int, float] | None = None, multipliers: tuple | None = None) -> dict:
-    """One Ipopt call; ``multipliers`` = (lam_x, lam_g) of a neighbouring solution, for a warm start."""
+         window: float = 0.0, pinned: dict[int, float] | None = None, multipliers: tuple | None = None,
+         cap: int | None = None) -> dict:
+    """One Ipopt call; ``multipliers`` = (lam_x, lam_g) of a neighbouring solution, for a warm start.
+
+    ``cap``: stop this call after cap + 1 iterations (``IterationCallback``), below ``options.max_iter``, with
+    the solver of ``options`` (building an NLP solver takes longer than most solves: one per transcription and
+    options, whatever the caps of its calls). A capped call reports Ipopt's status, User_Requested_Stop, and
+    ``capped`` = the cap.
+    """
     budget.check("solving")
     progress = PROGRESS.get()
     lbw, ubw = bounds(tr, problem, durations, window, pinned)
@@ -197,13 +204,14 @@ def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.n
         ubg[tr.i_horizon] = problem.t_f_bounds[1] - problem.t_f
     t = time.perf_counter()
     cb = tr.callbacks[repr(options)]
-    cb.iteration, cb.interrupted, cb.out_of_time = 0, False, False
+    cb.iteration, cb.interrupted, cb.out_of_time, cb.capped = 0, False, False, False
+    cb.cap = cap if cap is not None and cap < options.max_iter else None
     cb.listener = None if progress is None else (lambda k, f: progress(k, f, time.perf_counter() - t))
     try:
         warm = {} if multipliers is None else {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
         sol = solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, **warm)
     finally:
-        cb.listener = None
+        cb.listener, cb.cap = None, None
     wall = time.perf_counter() - t
     st = solver.stats()
     if st["return_status"] == INTERRUPTED or cb.interrupted:
@@ -213,13 +221,15 @@ def _run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.n
     if cb.out_of_time:
         budget.check("solving")
     return {"w": np.asarray(sol["x"]).ravel(), "p": p, "f": float(sol["f"]), "status": st["return_status"],
-            "iter": int(st["iter_count"]), "wall": wall, "multipliers": (sol["lam_x"], sol["lam_g"])}
+            "iter": int(st["iter_count"]), "wall": wall, "multipliers": (sol["lam_x"], sol["lam_g"]),
+            **({"capped": cap} if cb.capped else {})}
 
 
 def _record(history: list[dict], step: str, r: dict, **extra) -> None:
     r["step"] = step
+    capped = {"iteration_cap": r["capped"]} if "capped" in r else {}
     history.append({"step": step, "status": r["status"], "iterations": r["iter"], "seconds": r["wall"],
-                    "objective": r["f"], **extra})
+                    "objective": r["f"], **capped, **extra})
 
 
 def _result(tr: Transcription, problem: OcpProblem, run: dict, history: list[dict]) -> OcpResult:
@@ -326,10 +336,10 @@ def _free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProbl
     """
     d = tuple(d0)
     rho = WINDOW
-    # each window starts from a converged neighbour: a window that needs more than this will not converge
-    window_options = replace(options, max_iter=min(options.max_iter, WINDOW_MAX_ITER))
+    # each window starts from a converged neighbour: a window that needs more than WINDOW_MAX_ITER will not
+    # converge (a cap on the calls, not other options: the solver of the pinned step serves the windows too)
     for _ in range(MAX_WINDOWS):
-        r_new = _run(tr, window_options, problem, r["w"], durations=d, window=rho)
+        r_new = _run(tr, options, problem, r["w"], durations=d, window=rho, cap=WINDOW_MAX_ITER)
         _record(history, "free durations", r_new, window=[[x * (1 - rho), x * (1 + rho)] for x in d])
         for shrink in (1.0, RETRY_SHRINK):
             if r_new["status"] in ACCEPTABLE or r["status"] not in ACCEPTABLE:
@@ -339,7 +349,8 @@ def _free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProbl
             # Error_In_Step_Computation, Sim. 2 at t_f = 0.2 s in Restoration_Failed (after a round-off change
             # of the model); with mumps_pivtol = 1e-4 (Ipopt's default 1e-6) both converge in 15-21 iterations
             rho = rho * shrink
-            r_new = _run(tr, _strict_pivoting(window_options), problem, r["w"], durations=d, window=rho)
+            r_new = _run(tr, _strict_pivoting(options), problem, r["w"], durations=d, window=rho,
+                         cap=WINDOW_MAX_ITER)
             _record(history, "free durations", r_new, window=[[x * (1 - rho), x * (1 + rho)] for x in d],
                     retry=True)
         d_new = tuple(s["T"] for s in tr.unpack(r_new["w"]))
