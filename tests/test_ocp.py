@@ -248,3 +248,41 @@ def test_one_solver_serves_the_pinned_step_and_the_windows():
     stopped = S._run(tr, IpoptOptions(), pr, w0, cap=3)
     assert stopped["status"] == "User_Requested_Stop" and stopped["capped"] == 3 and stopped["iter"] == 4
     assert len(tr.solvers) == 1
+
+
+def test_the_scans_integrated_starts_are_the_simulators_rollout(bsa, monkeypatch):
+    """The scan's candidates start from CVODES on the modes' flows, sampled at the nodes and the collocation
+    points: the event-driven simulator's rollout (densely sampled) to the integrators' tolerance; where CVODES
+    fails, the simulator's own coarse rollout is the start."""
+    import importlib
+
+    S = importlib.import_module("bistiff.ocp.solve")
+    pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES)
+    tr = S._tr(pr, COARSE)
+    d = (0.13, 0.07)
+    fast = tr.unpack(S.rollout_guess(tr, pr, d, coarse=True))
+    t0 = 0.0
+    x = S.default_guess_x0(pr)
+    from bistiff.simulate import Controls, Schedule
+
+    for k, (st, mode, L) in enumerate(zip(fast, PAPER_MODES, tr.layouts, strict=True)):
+        grid = t0 + st["T"] * np.arange(L.N + 1) / L.N
+        traj = simulate(bsa, x, Controls(grid, np.tile([2.0, 2.0], (L.N, 1))), Schedule.of((t0, mode)),
+                        samples_per_interval=400)
+        tc = (grid[:-1, None] + st["T"] / L.N * tr.tau[None, :]).ravel()
+        for i, name in enumerate(bsa.state_names):
+            scale = 1.0 + np.abs(traj[name]).max()
+            assert np.abs(st["X"][i] - np.interp(grid, traj.t, traj[name])).max() < 1e-4 * scale
+            assert np.abs(st["Xc"][i] - np.interp(tc, traj.t, traj[name])).max() < 1e-4 * scale
+        assert st["T"] == pytest.approx(d[k])
+        x = st["X"][:, -1]
+        t0 += st["T"]
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("CVODES failed")
+
+    monkeypatch.setattr(tr, "rollout_function", broken)
+    fallback = tr.unpack(S.rollout_guess(tr, pr, d, coarse=True))
+    for st, fb in zip(fast, fallback, strict=True):  # the simulator's rollout: the same stage ends (its samples
+        assert np.abs(fb["X"][:, [0, -1]] - st["X"][:, [0, -1]]).max() < 1e-4  # are interpolated linearly in
+        assert 1e-4 < np.abs(fb["Xc"] - st["Xc"]).max() < 0.05  # between: off by up to 1e-2 in the fast spring)

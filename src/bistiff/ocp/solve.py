@@ -44,10 +44,11 @@ INTERRUPTED = "NonIpopt_Exception_Thrown"  # what CasADi reports when a Keyboard
 SCAN_MAX_ITER = 150  # Ipopt iterations per candidate of the outer switching-time scan
 MULTISTART_POINTS = 32  # points over the durations simplex scanned for three or more stages
 MULTISTART_KEEP = 4  # best scanned candidates freed on the coarse grid (three or more stages)
-# the scan candidates' rollout guesses are starts, not results: integrated to 1e-6 (the simulator's default,
-# 1e-10, made the rollouts 30 % of Sim. 1's solve() in the profile, docs/benchmarks.md). The final start keeps
-# the default: Sim. 2's VSA at t_f = 0.2 s, whose problem has many local optima, did not converge from the
-# 1e-6 one
+# the scan candidates' rollout guesses are starts, not results: integrated to 1e-6 by CVODES at the nodes and
+# collocation points (``Transcription.rollout_function``; the event-driven simulator at its default, 1e-10, made
+# the rollouts 30 % of Sim. 1's solve() in the profile, docs/benchmarks.md). The final start keeps the
+# simulator at its default: Sim. 2's VSA at t_f = 0.2 s, whose problem has many local optima, did not converge
+# from a 1e-6 one
 GUESS_RTOL, GUESS_ATOL = 1e-6, 1e-8
 
 
@@ -94,19 +95,24 @@ def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float
     """A dynamically consistent initial guess.
 
     Simulate the guess controls stage by stage (with the jumps) and sample the states at the interval boundaries
-    and collocation points. ``coarse``: integrate to ``GUESS_RTOL`` only (the scan's candidates).
+    and collocation points. ``coarse``: integrate to ``GUESS_RTOL`` only, with CVODES (the scan's candidates;
+    the event-driven simulator where CVODES fails).
     """
     budget.check("simulating the initial guess")
     system = problem.system
     x = default_guess_x0(problem)
+    if coarse:
+        try:
+            return _integrated_guess(tr, problem, durations, x)
+        except RuntimeError:  # CVODES gave up (a stiff or diverging start): the event-driven simulator decides
+            pass
     t = 0.0
     stages = []
     rtol, atol = (GUESS_RTOL, GUESS_ATOL) if coarse else (DEFAULT_RTOL, DEFAULT_ATOL)
     for mode, L, T in zip(problem.modes, tr.layouts, durations, strict=True):
         grid = t + T * np.arange(L.N + 1) / L.N
         U = np.tile(default_guess_input(system), (L.N, 1))
-        if isinstance(mode, RelaxedClutches):  # guess the relaxed clutches all coupled
-            mode = Mode((Clutch.SEA,) * system.n)
+        mode = _rollout_mode(system, mode)
         traj = simulate(system, x, Controls(grid, U), Schedule.of((t, mode)) if mode is not None else None,
                         samples_per_interval=8, rtol=rtol, atol=atol)
         X = np.array([np.interp(grid, traj.t, traj[n]) for n in system.state_names])
@@ -116,6 +122,28 @@ def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float
         stages.append({"T": T, "X": X, "Xc": Xc, "U": U.T})
         x = X[:, -1]
         t += T
+    return tr.pack(stages)
+
+
+def _rollout_mode(system: System, mode):
+    """The mode a stage's guess is simulated in: relaxed clutches are guessed all coupled."""
+    return Mode((Clutch.SEA,) * system.n) if isinstance(mode, RelaxedClutches) else mode
+
+
+def _integrated_guess(tr: Transcription, problem: OcpProblem, durations, x: np.ndarray) -> np.ndarray:
+    """``rollout_guess`` to ``GUESS_RTOL`` with the transcription's CVODES rollouts (the scan's candidates)."""
+    system = problem.system
+    u = default_guess_input(system)
+    stages = []
+    for k, (mode, L, T) in enumerate(zip(problem.modes, tr.layouts, durations, strict=True)):
+        mode = _rollout_mode(system, mode)
+        x = np.asarray(system.flow(mode).g(x)[0], float).ravel()  # the mode's jump, as the simulator applies it
+        F, nodes, coll = tr.rollout_function(k, mode, GUESS_RTOL, GUESS_ATOL)
+        Y = np.hstack([x[:, None], np.asarray(F(x0=x, p=np.append(u, T))["xf"])])
+        if not np.all(np.isfinite(Y)):
+            raise RuntimeError("the rollout diverged")
+        stages.append({"T": T, "X": Y[:, nodes], "Xc": Y[:, coll], "U": np.tile(u, (L.N, 1)).T})
+        x = Y[:, -1]
     return tr.pack(stages)
 
 

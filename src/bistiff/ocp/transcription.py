@@ -150,6 +150,7 @@ class Transcription:
         self.effort_fn = ca.Function("effort", [W, P], [effort])
         self.solvers: dict[str, ca.Function] = {}  # made by bistiff.ocp.solve, per solver options
         self.callbacks: dict[str, ca.Callback] = {}  # their iteration callbacks (progress)
+        self._rollouts: dict[tuple, tuple] = {}  # (stage, mode) -> (integrator, node columns, collocation columns)
 
     def _limit_rows(self, b: _Builder) -> dict[str, list]:
         """Constrain the kinds in ``limit_kinds`` at the collocation points; return every measure, per kind.
@@ -248,6 +249,31 @@ class Transcription:
         x_end = Z @ ca.DM(self.D)
         effort = h * ca.sumsqr(U / ca.DM(u_scale))
         return ca.Function("interval", [X0, Xc, U, h, *extra], [defects, x_end, effort])
+
+    def rollout_function(self, k: int, mode: Mode | None, rtol: float, atol: float):
+        """Stage k's flow in ``mode`` from a state, the input held, at its nodes and collocation points.
+
+        ``F(x0=x, p=[u; T])["xf"]``: the states at the stage's nodes and collocation points but the first
+        (normalised time, the duration T a parameter); with the column indices of the nodes and of the
+        collocation points in [x, xf].
+
+        CVODES on the mode's own flow Function (the model the simulator integrates): the scan's many starts cost
+        a fraction of the event-driven simulator's (docs/benchmarks.md), and the collocation points are
+        integrated to, not interpolated.
+        """
+        key = (k, mode, rtol, atol)
+        if key not in self._rollouts:
+            N = self.layouts[k].N
+            nodes = np.arange(N + 1) / N
+            coll = ((np.arange(N)[:, None] + self.tau[None, :]) / N).ravel()
+            grid = np.unique(np.concatenate([nodes, coll]))
+            x, u, T = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu), ca.SX.sym("T")
+            f = self.system.flow(mode).f
+            F = ca.integrator(f"rollout{k}", "cvodes", {"x": x, "p": ca.vertcat(u, T), "ode": T * f(x, u)},
+                              0.0, grid[1:].tolist(), {"reltol": rtol, "abstol": atol})
+            where = np.searchsorted(grid, np.concatenate([nodes, coll]))
+            self._rollouts[key] = (F, where[:N + 1], where[N + 1:])
+        return self._rollouts[key]
 
     def unpack(self, w: np.ndarray) -> list[dict]:
         """Per stage: duration T, X (nx, N+1), Xc (nx, N d), U (nu, N) and, for relaxed stages, C (n, N)."""
