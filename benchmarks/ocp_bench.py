@@ -218,6 +218,75 @@ def rockit_bsa(system, modes, grid, repeats: int, start: dict | None = None) -> 
     return _repeat(one, repeats)
 
 
+def fatrop_vsa(system, N: int, repeats: int) -> dict:
+    """bistiff's own VSA NLP (the transcription solve() builds) given to CasADi's fatrop plugin instead of Ipopt.
+
+    The single-stage VSA at a fixed horizon has the stage structure fatrop needs: the decision vector is
+    reordered interval by interval (x_j = [X_j, h_j], u_j = [Xc_j, U_j]; the last node alone) and the
+    constraints with it (continuity and the step chain as the gap-closing rows, the collocation defects, and in
+    interval 0 the horizon row, as path rows; the objective's rows at the end). Same start as ours (the rollout),
+    fatrop's barrier and tolerance set as ours.
+    """
+    from importlib import import_module
+
+    import numpy as np
+
+    S = import_module("bistiff.ocp.solve")
+    pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=(None,))
+    tr = S._tr(pr, Collocation(intervals=N))
+    L, nx, nu, d = tr.layouts[0], tr.nx, tr.nu, tr.d
+    perm: list[int] = []
+    for j in range(N):
+        perm += [*range(L.X.start + j * nx, L.X.start + (j + 1) * nx), L.h.start + j]
+        perm += [*range(L.Xc.start + j * nx * d, L.Xc.start + (j + 1) * nx * d),
+                 *range(L.U.start + j * nu, L.U.start + (j + 1) * nu)]
+    perm += list(range(L.X.start + N * nx, L.X.start + (N + 1) * nx))
+    o_cont, o_chain = nx * d * N, nx * d * N + nx * N
+    rows: list[int] = []
+    nxs, nus, ngs = [], [], []
+    for j in range(N):
+        rows += [*range(o_cont + j * nx, o_cont + (j + 1) * nx), *([o_chain + j] if j < N - 1 else [])]
+        path = [*range(j * nx * d, (j + 1) * nx * d), *([tr.i_horizon] if j == 0 else [])]
+        rows += path
+        nxs.append(nx + 1)
+        nus.append(nx * d + nu)
+        ngs.append(len(path))
+    rest = list(range(tr.i_horizon + 1, tr.lbg.size))
+    rows += rest
+    nxs.append(nx)
+    nus.append(0)
+    ngs.append(len(rest))
+    assert sorted(perm) == list(range(tr.nw)) and sorted(rows) == list(range(tr.lbg.size))
+    inv = np.argsort(perm)
+    F = ca.Function("nlp", [tr.nlp["x"], tr.nlp["p"]], [tr.nlp["f"], tr.nlp["g"]]).expand()
+    w, p = ca.SX.sym("w", tr.nw), ca.SX.sym("p", tr.nlp["p"].numel())
+    f, g = F(w[inv.tolist()], p)
+    lbw, ubw = S.bounds(tr, pr)
+    lbg, ubg = tr.lbg[rows], tr.ubg[rows]
+    opts = IpoptOptions()
+    solver = ca.nlpsol("fatrop", "fatrop", {"x": w, "p": p, "f": f, "g": g[rows]},
+                       {"structure_detection": "manual", "N": N, "nx": nxs, "nu": nus, "ng": ngs,
+                        "equality": list(lbg == ubg), "print_time": False,
+                        "fatrop": {"mu_init": opts.mu_init, "tol": opts.tol, "max_iter": MAX_ITER, "print_level": 0}})
+    w0 = np.clip(S.rollout_guess(tr, pr, (0.2,)), lbw, ubw)[perm]
+    par = tr.parameters(0.2, pr.objective)
+
+    def one():
+        t = time.perf_counter()
+        sol = solver(x0=w0, p=par, lbx=lbw[perm], ubx=ubw[perm], lbg=lbg, ubg=ubg)
+        st = solver.stats()
+        v = float(tr.speed_fn(np.asarray(sol["x"]).ravel()[inv]))
+        # fatrop reports a return flag (0: converged), not an Ipopt status name
+        status = "fatrop converged" if st["success"] else f"fatrop return flag {st['fatrop']['return_flag']}"
+        return {"wall_s": time.perf_counter() - t, "status": status,
+                "iterations": int(st["iter_count"]), "v_tcp": v,
+                "search_direction_s": st["fatrop"]["compute_sd_time"]}
+
+    out = _repeat(one, repeats)
+    out["note"] = "CasADi's fatrop plugin on bistiff's VSA NLP, reordered by interval (no NLP build in the time)"
+    return out
+
+
 def ocp_benchmarks(repeats: int) -> dict:
     chain = b.paper_chain()
     bsa = b.BsaSystem(chain, b.paper_bsa())
@@ -240,9 +309,10 @@ def ocp_benchmarks(repeats: int) -> dict:
     rk = rockit_bsa(bsa, modes, BSA_GRID, repeats, start=start)
     if rk is not None:
         out["sim1_bsa_rockit_fair"] = {**rk, "start": out["sim1_bsa_opti_fair"]["start"]}
+    out["sim1_vsa_fatrop"] = fatrop_vsa(vsa, VSA_GRID, repeats)
     for actuator in ("bsa", "vsa"):
         ref = out[f"sim1_{actuator}_ours"]["median_s"]
-        for peer in ("plain_opti", "plain_opti_same_start", "opti_fair", "rockit", "rockit_fair"):
+        for peer in ("plain_opti", "plain_opti_same_start", "opti_fair", "rockit", "rockit_fair", "fatrop"):
             key = f"sim1_{actuator}_{peer}"
             if key in out:
                 out[key]["ratio_to_ours"] = out[key]["median_s"] / ref
