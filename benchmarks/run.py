@@ -144,7 +144,13 @@ def main() -> None:
             results["jobs"] = job_benchmarks(work)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    results["provenance"] = {"date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "groups": groups}
+    from bistiff.experiments.provenance import provenance  # noqa: PLC0415
+
+    # a partial run keeps the other groups: their own provenance stays with them
+    kept = {g: previous.get("provenance_of", {}).get(g, previous.get("provenance")) for g in results
+            if g in GROUPS and g not in groups}
+    results["provenance"] = {**provenance(), "groups": groups}
+    results["provenance_of"] = {**kept, **{g: results["provenance"] for g in groups}}
     (out / "bench.json").write_text(json.dumps(results, indent=2))
     head = f"{'benchmark':40s} {'median':>12s} {'repeats':>8s}"
     print(head + f" {'status':>28s} {'iter':>6s} {'v_tcp':>8s} {'x ours':>7s}")
