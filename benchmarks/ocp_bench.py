@@ -30,6 +30,7 @@ def _stats(runs: list[dict]) -> dict:
            "iterations": last["iterations"], "v_tcp": last["v_tcp"]}
     if all(r.get("ipopt_s") is not None for r in runs):  # the solver alone, without building the NLP
         out["ipopt_median_s"] = statistics.median(r["ipopt_s"] for r in runs)
+    out.update({k: v for k, v in last.items() if k not in out and k not in ("wall_s", "ipopt_s")})  # the last run's
     return out
 
 
@@ -270,17 +271,21 @@ def fatrop_vsa(system, N: int, repeats: int) -> dict:
                         "fatrop": {"mu_init": opts.mu_init, "tol": opts.tol, "max_iter": MAX_ITER, "print_level": 0}})
     w0 = np.clip(S.rollout_guess(tr, pr, (0.2,)), lbw, ubw)[perm]
     par = tr.parameters(0.2, pr.objective)
+    G = ca.Function("g", [tr.nlp["x"], tr.nlp["p"]], [tr.nlp["g"]])  # bistiff's rows, in bistiff's order
 
     def one():
         t = time.perf_counter()
         sol = solver(x0=w0, p=par, lbx=lbw[perm], ubx=ubw[perm], lbg=lbg, ubg=ubg)
         st = solver.stats()
-        v = float(tr.speed_fn(np.asarray(sol["x"]).ravel()[inv]))
+        w_ours = np.asarray(sol["x"]).ravel()[inv]
+        v = float(tr.speed_fn(w_ours))
+        g_ours = np.asarray(G(w_ours, par)).ravel()
+        violation = float(np.max(np.maximum(tr.lbg - g_ours, 0) + np.maximum(g_ours - tr.ubg, 0)))
         # fatrop reports a return flag (0: converged), not an Ipopt status name
         status = "fatrop converged" if st["success"] else f"fatrop return flag {st['fatrop']['return_flag']}"
         return {"wall_s": time.perf_counter() - t, "status": status,
                 "iterations": int(st["iter_count"]), "v_tcp": v,
-                "search_direction_s": st["fatrop"]["compute_sd_time"]}
+                "search_direction_s": st["fatrop"]["compute_sd_time"], "max_violation": violation}
 
     out = _repeat(one, repeats)
     out["note"] = "CasADi's fatrop plugin on bistiff's VSA NLP, reordered by interval (no NLP build in the time)"
