@@ -286,3 +286,19 @@ def test_the_scans_integrated_starts_are_the_simulators_rollout(bsa, monkeypatch
     for st, fb in zip(fast, fallback, strict=True):  # the simulator's rollout: the same stage ends (its samples
         assert np.abs(fb["X"][:, [0, -1]] - st["X"][:, [0, -1]]).max() < 1e-4  # are interpolated linearly in
         assert 1e-4 < np.abs(fb["Xc"] - st["Xc"]).max() < 0.05  # between: off by up to 1e-2 in the fast spring)
+
+
+def test_a_failing_scan_start_falls_back_silently(bsa, capfd):
+    """CVODES failing on a candidate's start (here: a state it cannot integrate) raises and prints nothing (the
+    caller then takes the simulator's rollout: test_the_scans_integrated_starts_are_the_simulators_rollout)."""
+    import importlib
+
+    S = importlib.import_module("bistiff.ocp.solve")
+    pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES)
+    tr = S._tr(pr, COARSE)
+    F, _, _ = tr.rollout_function(0, PAPER_MODES[0], S.GUESS_RTOL, S.GUESS_ATOL)
+    capfd.readouterr()
+    with pytest.raises(RuntimeError):
+        F(x0=np.full(tr.nx, np.nan), p=[2.0, 2.0, 0.1])
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""

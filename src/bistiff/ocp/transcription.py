@@ -270,7 +270,10 @@ class Transcription:
             x, u, T = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu), ca.SX.sym("T")
             f = self.system.flow(mode).f
             F = ca.integrator(f"rollout{k}", "cvodes", {"x": x, "p": ca.vertcat(u, T), "ode": T * f(x, u)},
-                              0.0, grid[1:].tolist(), {"reltol": rtol, "abstol": atol})
+                              0.0, grid[1:].tolist(), {"reltol": rtol, "abstol": atol,
+                                                        # a failure raises (the caller falls back), silently
+                                                        "show_eval_warnings": False,
+                                                        "disable_internal_warnings": True})
             where = np.searchsorted(grid, np.concatenate([nodes, coll]))
             self._rollouts[key] = (F, where[:N + 1], where[N + 1:])
         return self._rollouts[key]
