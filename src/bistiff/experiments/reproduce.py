@@ -1,8 +1,8 @@
 """`bistiff reproduce`: the paper's experiments, one command, with progress on stderr.
 
-`reproduce all` runs Simulation 2 in a second process beside Simulations 1 and 3 (the machine has two
-cores; the runs share nothing but the output folder), then the design study (``bistiff design`` on the
-shipped ``design`` experiment, on all cores), then writes the report.
+`reproduce all` runs Simulation 2 and the design study (``bistiff design`` on the shipped ``design``
+experiment, in its own processes) beside Simulations 1 and 3 (the runs share nothing but the output folder;
+Simulation 3 reads Simulation 1's), then writes the report.
 """
 
 from __future__ import annotations
@@ -66,17 +66,20 @@ def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     if what == "all":
-        ex = workers.pool(1)
-        try:  # the worker gets what is left of the budget, and dies with this process
+        ex = workers.pool(2)
+        try:  # the workers get what is left of the budget, and die with this process
             job2 = ex.submit(workers.run_with_budget, budget.remaining(), run_sim2, out, quick)
+            # the design study (its own processes) from the start too: after Simulation 2 a core would idle
+            # while Simulations 1 and 3 run here (395 s with the design study after them, docs/benchmarks.md)
+            job_design = ex.submit(workers.run_with_budget, budget.remaining(), run_design, out, quick)
             _progress(f"sim1: wrote {run_sim1(out, quick)}")
             _progress(f"sim3: wrote {run_sim3(out, quick)}")
             _progress(f"sim2: wrote {job2.result()}")
+            _progress(f"design: wrote {job_design.result()}")
         except BaseException:
             workers.stop(ex)
             raise
         ex.shutdown()
-        _progress(f"design: wrote {run_design(out, quick)}")
         write_json(out / "model.json", describe_paper_model())
         from bistiff.experiments.report import write_report
 
