@@ -150,7 +150,8 @@ class Transcription:
         self.effort_fn = ca.Function("effort", [W, P], [effort])
         self.solvers: dict[str, ca.Function] = {}  # made by bistiff.ocp.solve, per solver options
         self.callbacks: dict[str, ca.Callback] = {}  # their iteration callbacks (progress)
-        self._rollouts: dict[tuple, tuple] = {}  # (stage, mode) -> (integrator, node columns, collocation columns)
+        # (stage, mode, rtol, atol) -> (integrator, node columns, collocation columns): rollout_function
+        self._rollouts: dict[tuple, tuple] = {}
 
     def _limit_rows(self, b: _Builder) -> dict[str, list]:
         """Constrain the kinds in ``limit_kinds`` at the collocation points; return every measure, per kind.
