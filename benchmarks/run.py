@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 import bistiff as b
-from bistiff.hybrid.friction import FrictionModel
+from bistiff.actuators.friction import FrictionModel
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.friction import simulate_friction
@@ -59,8 +59,8 @@ def job_benchmarks(work: Path) -> dict:
     import tomllib
 
     from bistiff.discover import discover
-    from bistiff.experiments import sim2
     from bistiff.experiments.config import shipped_files
+    from bistiff.paper import sim2
 
     out = {}
     t = time.perf_counter()
@@ -144,7 +144,7 @@ def main() -> None:
             results["jobs"] = job_benchmarks(work)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    from bistiff.experiments.provenance import provenance  # noqa: PLC0415
+    from bistiff.engine.provenance import provenance  # noqa: PLC0415
 
     # a partial run keeps the other groups: their own provenance stays with them
     kept = {g: previous.get("provenance_of", {}).get(g, previous.get("provenance")) for g in results

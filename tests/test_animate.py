@@ -66,7 +66,7 @@ def test_animate_refusals(tmp_path, capsys):
 def test_friction_clutch_states_include_slipping():
     """Simulation 3's friction replay: the brake slips before the launch (its spring holds more than 30 Nm),
     so some sample is 'slipping'; the start is the plan's first mode, SEA-DEC."""
-    from bistiff.experiments.sim3 import Sim3Config, run
+    from bistiff.paper.sim3 import Sim3Config, run
 
     res = run(Sim3Config(sweep=False, plan_torques=()), progress=lambda _m: None)
     tr = res.friction

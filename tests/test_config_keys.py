@@ -7,9 +7,12 @@ from pathlib import Path
 
 import pytest
 
+from bistiff.design import table as design_table
+from bistiff.design.table import design_study, designed_system
 from bistiff.experiments.config import KEYS, parse
 from bistiff.hybrid.modes import Mode
-from bistiff.robustness.spec import RobustnessSpec
+from bistiff.robustness import spec as robustness_table
+from bistiff.robustness.spec import RobustnessSpec, robustness_spec
 from tests.test_config_cli import BASE
 
 URDF = Path(__file__).resolve().parents[1] / "examples" / "urdf" / "paper_arm.urdf"
@@ -60,7 +63,7 @@ def _problem(exp):
 
 def _robustness_field(key):
     """Reads one field of the experiment's RobustnessSpec (its defaults without the table)."""
-    return lambda e: getattr(e.robustness or RobustnessSpec(), key)
+    return lambda e: getattr(robustness_spec(e) if "robustness" in e.source else RobustnessSpec(), key)
 
 
 CASES = {
@@ -129,10 +132,10 @@ CASES = {
     ("simulate.friction", "engage"): ("after_release", lambda e: e.simulate.friction.clutch.engage, "after_release"),
     ("", "design"): None,
     ("design", "stiffness"): ([30.0, 300.0], lambda e: _design_bound(e, "lnK2"), pytest.approx(math.log(300.0))),
-    ("design", "spring_inertia"): ([1e-4, 1e-2], lambda e: e.designed_system().design.spring_inertia, (1e-4, 1e-2)),
-    ("design", "horizons"): ([0.1, 0.3], lambda e: e.design.horizons, (0.1, 0.3)),
-    ("design", "target_speed"): (2.5, lambda e: e.design.target_speed, 2.5),
-    ("design", "pareto_points"): (5, lambda e: e.design.pareto_points, 5),
+    ("design", "spring_inertia"): ([1e-4, 1e-2], lambda e: designed_system(e).design.spring_inertia, (1e-4, 1e-2)),
+    ("design", "horizons"): ([0.1, 0.3], lambda e: design_study(e).horizons, (0.1, 0.3)),
+    ("design", "target_speed"): (2.5, lambda e: design_study(e).target_speed, 2.5),
+    ("design", "pareto_points"): (5, lambda e: design_study(e).pareto_points, 5),
     ("", "robustness"): None,
     **{("robustness", k): (v, _robustness_field(k), v) for k, v in (
         ("mass", 0.1), ("inertia", 0.2), ("com", 0.05), ("stiffness", 0.15), ("spring_inertia", 0.25),
@@ -163,7 +166,7 @@ COMPANIONS = {
 
 def _design_bound(e, state):
     """The upper bound of a design state of the designed system (None if that parameter is not designed)."""
-    s = e.designed_system()
+    s = designed_system(e)
     return dict(zip(s.state_names, s.state_bounds()[1], strict=True)).get(state)
 
 
@@ -173,7 +176,9 @@ def _lim(e, kind):
 
 
 def test_every_accepted_key_has_a_case():
-    accepted = {(table, key) for table, keys in KEYS.items() for key in keys}
+    """The loader's keys and the studies' tables' keys (each study reads its own table)."""
+    every = {**KEYS, "design": design_table.KEYS, "robustness": robustness_table.KEYS}
+    accepted = {(table, key) for table, keys in every.items() for key in keys}
     assert accepted == set(CASES), accepted ^ set(CASES)
 
 

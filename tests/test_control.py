@@ -183,7 +183,7 @@ def _friction_clutch(torque_max=30.0):
 def test_friction_feedback_hook_equals_the_plain_simulator(sim1):
     """A feedback that holds the controls' own values (and once hands back the same commands) gives the
     friction simulator's plain result: the hook changes nothing by itself."""
-    from bistiff.hybrid.friction import FrictionModel
+    from bistiff.actuators.friction import FrictionModel
     from bistiff.simulate.clutch_commands import ClutchCommands
     from bistiff.simulate.friction import simulate_friction
 

@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 import bistiff as b
 from bistiff.cli import main
 from bistiff.design import co_optimise, grid, replay_speed
+from bistiff.design.table import design_study, designed_system
 from bistiff.experiments.config import ConfigError, loads, parse
 from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
 from bistiff.ocp.problem import Limits
@@ -126,7 +127,7 @@ def test_sea_design_state_is_its_stiffness():
 
 def test_pinned_design_is_the_plain_optimum(one_link):
     """The designed NLP with its design pinned (lo = hi) has the plain system's optimum (the same motion)."""
-    designed = one_link.designed_system()
+    designed = designed_system(one_link)
     K, J = 70.0, 3e-3
     pinned = one_link.problem(designed, state_bounds={"lnK1": (math.log(K),) * 2, "lnJs1": (math.log(J),) * 2})
     r_d = solve(pinned, one_link.method, one_link.ipopt)
@@ -213,8 +214,9 @@ BAD = [
 
 @pytest.mark.parametrize("body,message", BAD)
 def test_design_table_refusals(body, message):
+    """The study reads its own table (``design_study``); the loader leaves it to it."""
     with pytest.raises(ConfigError) as exc:
-        _one_link(f"\n[design]\n{body}\n")
+        design_study(_one_link(f"\n[design]\n{body}\n"))
     assert str(exc.value).startswith(message), str(exc.value)
 
 
@@ -230,14 +232,14 @@ def test_design_table_refuses_what_the_actuator_lacks(kind, body, message):
     data["method"] = {"intervals": 12}
     data["design"] = tomllib.loads(body)
     with pytest.raises(ConfigError, match=message):
-        parse(data)
+        design_study(parse(data))
 
 
 def test_no_design_table_no_designed_system(one_link):
     exp = loads(ONE_LINK.read_text())
     with pytest.raises(ConfigError, match=r"design: missing; add a \[design\] table"):
-        exp.designed_system()
-    assert one_link.designed_system() is one_link.designed_system()
+        designed_system(exp)
+    assert designed_system(one_link) is designed_system(one_link)
 
 
 # --- limits of every elastic actuator; the rigid chain's speed -----------------------------------------------
@@ -341,3 +343,11 @@ def test_design_on_a_dask_cluster_gives_the_local_result(tmp_path, dask_cluster,
     assert remote["optimum"]["v_tcp"] == local["optimum"]["v_tcp"]
     assert [p["value"] for p in remote["actuator_map"]] == [p["value"] for p in local["actuator_map"]]
     assert [p["v_tcp"] for p in remote["pareto"]] == [p["v_tcp"] for p in local["pareto"]]
+
+
+def test_check_reads_the_design_table(tmp_path, capsys):
+    """``bistiff check`` reads every study's table, as the study would."""
+    f = tmp_path / "bad.toml"
+    f.write_text(ONE_LINK.read_text().split("[simulate]")[0] + "\n[design]\nstiffness = [400.0, 20.0]\n")
+    assert main(["check", str(f)]) == 2
+    assert capsys.readouterr().err.strip() == "bistiff: error: design.stiffness = [400, 20]: lo must be <= hi"

@@ -80,7 +80,7 @@ def test_dask_path(tmp_path, dask_cluster):
 
 
 def test_contact_implicit_finds_a_binary_sequence_and_polishes_it(bsa):
-    from bistiff.discover.contact_implicit import contact_implicit
+    from bistiff.homotopy.contact_implicit import contact_implicit
     from bistiff.simulate import simulate
 
     r = contact_implicit(bsa, 0.2, intervals=12, polish_intervals=6)
@@ -196,7 +196,7 @@ def test_discover_honours_the_limits(tmp_path):
     # the summary says under which problem it was ranked, and the report has the row
     assert s["problem"]["limits"] == {"brake_torque": 10.0, "coupling_torque": 10.0}
     assert s["best"]["max_clutch_torque"] <= 10.0 + 1e-6
-    from bistiff.experiments.report import write_report
+    from bistiff.paper.report import write_report
 
     md, _ = write_report(tmp_path)
     table = md.read_text().split("## Mode-sequence discovery")[1]

@@ -98,7 +98,7 @@ def test_vsa_and_simulation_1_pair_figures():
 
 
 def test_friction_figures_read_well_and_fig14_is_the_automaton():
-    from bistiff.experiments.sim3 import Sim3Config, run
+    from bistiff.paper.sim3 import Sim3Config, run
     from bistiff.plotting.friction import fig_friction, fig_transition_graph
 
     res = run(Sim3Config(sweep=False, plan_torques=()), progress=lambda _m: None)

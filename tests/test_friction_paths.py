@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import bistiff as b
+from bistiff.actuators.friction import FrictionModel
 from bistiff.errors import ZenoError
-from bistiff.hybrid.friction import FrictionModel
 from bistiff.simulate import Controls
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.friction import simulate_friction

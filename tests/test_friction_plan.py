@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import bistiff as b
-from bistiff.ocp.friction_plan import SmoothFriction, commanded_rows, phases_of
+from bistiff.homotopy.friction_plan import SmoothFriction, commanded_rows, phases_of
 from bistiff.params import ClutchParams
 from bistiff.simulate.inputs import Controls, Schedule
 
@@ -57,8 +57,8 @@ def test_short_ramps_approach_the_capacity_aware_ideal_optimum():
     from dataclasses import replace
 
     from bistiff.experiments.config import shipped
+    from bistiff.homotopy.friction_plan import plan_on_friction
     from bistiff.ocp import solve
-    from bistiff.ocp.friction_plan import plan_on_friction
     from bistiff.ocp.problem import Limits
 
     exp = shipped("sim3")

@@ -384,7 +384,7 @@ import hashlib, sys
 from pathlib import Path
 import signal
 from bistiff.cli import _sigterm
-from bistiff.experiments.io import staged_dir
+from bistiff.engine.io import staged_dir
 from bistiff.watchdog import Watchdog
 signal.signal(signal.SIGTERM, _sigterm)  # as the CLI does
 budget = None if sys.argv[2] == "none" else float(sys.argv[2])

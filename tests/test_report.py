@@ -1,6 +1,6 @@
 """The report is built from the summary files: every paper number beside ours, figures inlined."""
 
-from bistiff.experiments.report import write_report
+from bistiff.paper.report import write_report
 from tests.conftest import reproduce_quick
 
 

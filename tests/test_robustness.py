@@ -15,7 +15,7 @@ import pytest
 import bistiff as b
 from bistiff.cli import main
 from bistiff.experiments.config import ConfigError, loads
-from bistiff.robustness.spec import RobustnessSpec, draw, plant_of
+from bistiff.robustness.spec import RobustnessSpec, draw, plant_of, robustness_spec
 
 SHIPPED = Path(__file__).parents[1] / "src" / "bistiff" / "experiments" / "configs" / "robustness.toml"
 
@@ -103,7 +103,7 @@ def test_robustness_command_contract(tmp_path, capsys):
     for c in ("open_loop", "lqr_time", "lqr_state"):
         v = {r["error"]: r["v_tcp"] for r in sweep if r["factor"] == "mass" and r["controller"] == c}
         assert v[0.2] < v[0.1] < s[c]["v_tcp_nominal"] < v[-0.1] < v[-0.2]
-    from bistiff.experiments.report import write_report
+    from bistiff.paper.report import write_report
 
     md, html = write_report(out)
     assert "## Robustness: the plan in closed loop" in md.read_text()
@@ -184,7 +184,7 @@ def test_robustness_on_a_dask_cluster(tmp_path, dask_cluster, capsys):
 def test_robustness_table_refusals(body, message):
     head = SHIPPED.read_text().split("[robustness]")[0]
     with pytest.raises(ConfigError) as exc:
-        loads(head + f"[robustness]\n{body}\n")
+        robustness_spec(loads(head + f"[robustness]\n{body}\n"))
     assert str(exc.value).startswith(message), str(exc.value)
 
 
@@ -215,7 +215,7 @@ def test_every_controller_is_also_judged_on_friction_clutches(tmp_path):
         assert len([r for r in text if f",{c}_friction," in r]) == 2
     assert "torque_max1" in text[0]
     assert (out / "robustness" / "fig_speed_histograms_friction.png").exists()
-    from bistiff.experiments.report import write_report
+    from bistiff.paper.report import write_report
 
     md, _ = write_report(out)
     assert "LQR, state-triggered clutches, friction clutches (of their nominal" in md.read_text()
@@ -247,3 +247,11 @@ def test_a_subset_of_controllers(tmp_path):
     s = json.loads((out / "robustness" / "summary.json").read_text())
     assert "open_loop" in s and "lqr_state" in s and "lqr_time" not in s
     assert s["spec"]["controllers"] == ["open_loop", "lqr_state"]
+
+
+def test_check_reads_the_robustness_table(tmp_path, capsys):
+    """``bistiff check`` reads every study's table, as the study would."""
+    f = tmp_path / "bad.toml"
+    f.write_text(SHIPPED.read_text().split("[robustness]")[0] + "[robustness]\nmass = 1.5\n")
+    assert main(["check", str(f)]) == 2
+    assert capsys.readouterr().err.strip().startswith("bistiff: error: robustness.mass = 1.5: must be <= 0.9")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from bistiff.experiments.sim2 import launch_metrics
+from bistiff.paper.sim2 import launch_metrics
 from bistiff.simulate.trajectory import Trajectory
 from tests.conftest import reproduce_quick
 

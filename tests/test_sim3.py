@@ -56,8 +56,8 @@ def test_capacity_aware_and_friction_optimised_plans(sim3_summary):
     beats both the paper's plan and the capacity-aware plan replayed on the same clutches."""
     from dataclasses import replace
 
+    from bistiff.actuators.friction import FrictionModel
     from bistiff.experiments.config import shipped
-    from bistiff.hybrid.friction import FrictionModel
     from bistiff.ocp.solve import ACCEPTABLE
     from bistiff.simulate.clutch_commands import ClutchCommands
     from bistiff.simulate.friction import simulate_friction

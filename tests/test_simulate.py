@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import bistiff as b
-from bistiff.hybrid.friction import FrictionModel
+from bistiff.actuators.friction import FrictionModel
 from bistiff.hybrid.modes import Mode, StickSet
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.clutch_commands import ClutchCommands

@@ -40,10 +40,11 @@ def main() -> None:
     p.add_argument("--out", type=Path, required=True)
     a = p.parse_args()
     from bistiff.design import co_optimise
+    from bistiff.design.table import design_study
     from bistiff.experiments.config import shipped
 
     exp = shipped(a.experiment)
-    space, n = exp.study.space, exp.chain.n
+    space, n = design_study(exp).space, exp.chain.n
     ks = np.geomspace(*space.stiffness, a.k)
     js = np.geomspace(*space.spring_inertia, a.j)
     cells = [(a.experiment, {"stiffness": [float(x) for x in K], "spring_inertia": [float(x) for x in J]})

@@ -238,9 +238,9 @@ ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
     "bistiff.hybrid.constrained.xǁConstraintǁof__mutmut_13": "np.shape(C)[+1] for [-1]: C is two-dimensional",
     "bistiff.hybrid.constrained.x_eliminate__mutmut_14": "the multiplier of a stage without constraints as a 0 x 2 "
         "instead of 0 x 1 matrix: no entries either way, and no caller reads its shape",
-    "bistiff.hybrid.friction.xǁFrictionModelǁ__init____mutmut_17": "the gap row of joint i is row i of a mode's "
+    "bistiff.actuators.friction.xǁFrictionModelǁ__init____mutmut_17": "the gap row of joint i is row i of a mode's "
         "constraint matrix, which depends only on joint i's clutch: the other joints' clutches do not matter",
-    "bistiff.hybrid.friction.xǁFrictionModelǁproject__mutmut_5": "a stick set has bits only below 2n: a range of 3n "
+    "bistiff.actuators.friction.xǁFrictionModelǁproject__mutmut_5": "a stick set has bits only below 2n: a range of 3n "
         "finds the same ones",
     "bistiff.actuators.bsa.xǁBsaSystemǁ_build_flow__mutmut_34": "the tag only names the CasADi functions",
     "bistiff.simulate.fast.xǁFastFunctionǁ__init____mutmut_1": "the attribute is not read: the buffer keeps its own "
@@ -250,7 +250,7 @@ ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
     "bistiff.analysis.power.x_split_work__mutmut_22": "a zero-length sample interval adds zero area either way",
     "bistiff.analysis.power.x_split_work__mutmut_38":
         "pa + pb = 0 with pa pb >= 0 means pa = pb = 0: a zero area, added to either sum",
-    "bistiff.hybrid.friction.xǁFrictionModelǁ_build__mutmut_59":
+    "bistiff.actuators.friction.xǁFrictionModelǁ_build__mutmut_59":
         "with every clutch sticking (D empty) the dot product over no slipping clutch is 0 as well",
 }
 

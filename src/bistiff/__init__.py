@@ -26,15 +26,17 @@ __version__ = "0.1.0"
 
 
 def clear_caches() -> None:
-    """Drop the Ipopt solvers and numeric functions built for systems.
+    """Drop the Ipopt solvers and numeric functions built for systems, and what the studies' workers keep.
 
     They are also freed with their system (weak references); this frees them while the systems live on.
     """
+    from bistiff.engine import cases
     from bistiff.ocp import transcription
     from bistiff.simulate import common
 
     transcription.clear_cache()
     common.clear_cache()
+    cases.clear_worker_cache()
 
 
 __all__ = [

@@ -48,8 +48,14 @@ def _load(path: str):
 
 
 def _check(args) -> int:
+    from bistiff.design.table import design_study
+    from bistiff.robustness.spec import robustness_spec
+
     exp = _load(args.experiment)
     exp.problem()  # cross-checks that need the system (state names of state_bounds)
+    for name, read in (("design", design_study), ("robustness", robustness_spec)):  # the studies' own tables
+        if name in exp.source:
+            read(exp)
     stages = " -> ".join(m.name for m in exp.modes) if exp.modes else "one stage"
     links = "1 link" if exp.chain.n == 1 else f"{exp.chain.n} links"
     print(f"ok: {exp.name}: {exp.kind}, {links}, t_f = {exp.t_f:g} s, {stages}, "
@@ -76,15 +82,10 @@ def _simulate(args) -> int:
 
 
 def _discover(args) -> int:
-    import tomllib
-
     from bistiff.discover import discover
 
-    exp = _load(args.experiment)  # validates the file first
-    shipped = _configs()
-    path = Path(args.experiment) if Path(args.experiment).exists() else shipped[args.experiment]
-    data = tomllib.loads(path.read_text())
-    summary = discover(data, Path(args.out), max_length=args.max_length,
+    exp = _load(args.experiment)
+    summary = discover(exp, Path(args.out), max_length=args.max_length,
                        intervals_per_stage=(15 if args.intervals is None else args.intervals),
                        scheduler=args.scheduler, workers=args.workers,
                        contact_implicit=args.contact_implicit, progress=_progress)
@@ -100,7 +101,7 @@ def _design(args) -> int:
     from bistiff.design.run import design
 
     exp = _load(args.experiment)  # validates the file first
-    summary = design(exp.source, Path(args.out), scheduler=args.scheduler, workers=args.workers, progress=_progress)
+    summary = design(exp, Path(args.out), scheduler=args.scheduler, workers=args.workers, progress=_progress)
     o = summary["optimum"]
     names = {"stiffness": "K", "spring_inertia": "J_s"}
     shown = ", ".join(f"{names[k]} = {'/'.join(f'{x:.4g}' for x in o[k])}" for k in names if o.get(k))
@@ -113,7 +114,7 @@ def _robustness(args) -> int:
     from bistiff.robustness.run import CONTROLLERS, robustness
 
     exp = _load(args.experiment)  # validates the file first
-    s = robustness(exp.source, Path(args.out), samples=args.samples, seed=args.seed, workers=args.workers,
+    s = robustness(exp, Path(args.out), samples=args.samples, seed=args.seed, workers=args.workers,
                    scheduler=args.scheduler, progress=_progress)
     ran = [c for c in CONTROLLERS if c in s]
     parts = ", ".join(f"{c} p5 {s[c]['v_tcp_p5']:.3f} m/s ({100 * s[c]['success_rate']:.0f} % >= 95 %)" for c in ran)
@@ -138,8 +139,8 @@ def _experiments(args) -> int:
 
 
 def _describe(args) -> int:
-    from bistiff.experiments.describe import describe_paper_model
-    from bistiff.experiments.io import write_json
+    from bistiff.engine.io import write_json
+    from bistiff.paper.describe import describe_paper_model
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -168,7 +169,7 @@ def _animate(args) -> int:
 
 
 def _reproduce(args) -> int:
-    from bistiff.experiments.reproduce import reproduce
+    from bistiff.paper.reproduce import reproduce
 
     return reproduce(args.what, Path(args.out), quick=args.quick)
 
@@ -198,38 +199,31 @@ def build_parser() -> argparse.ArgumentParser:
     experiment_cmd("simulate", "simulate a given schedule (controls, switching times, clutch commands)", _simulate)
     experiment_cmd("check", "validate an experiment file without solving", _check, out=False)
 
-    dsc = sub.add_parser("discover", help="enumerate clutch mode sequences, solve each, rank them")
-    dsc.add_argument("experiment", help="experiment TOML file (its problem.modes are ignored)")
+    def study_cmd(name, help_, experiment, out, func):
+        """A study's command: the experiment, and the options every study shares (``bistiff.engine.study``)."""
+        c = sub.add_parser(name, help=help_)
+        c.add_argument("experiment", help=experiment)
+        c.add_argument("--out", required=True, help=f"output folder ({out}; its cases are kept: reruns resume)")
+        c.add_argument("--workers", type=int, default=None, help="local processes, 1..256 (default: all cores)")
+        c.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:PORT")
+        _budget_arg(c)
+        c.set_defaults(func=func)
+        return c
+
+    dsc = study_cmd("discover", "enumerate clutch mode sequences, solve each, rank them",
+                    "experiment TOML file (its problem.modes are ignored)", "writes OUT", _discover)
     dsc.add_argument("--max-length", type=int, required=True, help="longest sequence (stages)")
-    dsc.add_argument("--out", required=True, help="output folder (case results are kept there: reruns resume)")
     dsc.add_argument("--intervals", type=int, default=None, help="collocation intervals per stage (default 15)")
-    dsc.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    dsc.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:PORT")
     dsc.add_argument("--contact-implicit", action="store_true",
                      help="also let the optimiser choose the clutch states (relaxed complementarity), then polish")
-    _budget_arg(dsc)
-    dsc.set_defaults(func=_discover)
-
-    des = sub.add_parser("design", help="co-optimise the actuator's stiffness and spring inertia with the motion; "
-                                        "Pareto fronts and the actuator map")
-    des.add_argument("experiment", help="experiment TOML file with a [design] table (or a shipped one: design)")
-    des.add_argument("--out", required=True, help="output folder (writes OUT/design; its cases are kept: reruns "
-                                                  "resume)")
-    des.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    des.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:PORT")
-    _budget_arg(des)
-    des.set_defaults(func=_design)
-
-    rob = sub.add_parser("robustness", help="Monte Carlo of the plan's open loop and LQR controllers over model "
-                                            "and timing errors")
-    rob.add_argument("experiment", help="experiment TOML file with a [robustness] table (or a shipped one)")
-    rob.add_argument("--out", required=True, help="output folder (writes OUT/robustness; reruns resume)")
+    study_cmd("design", "co-optimise the actuator's stiffness and spring inertia with the motion; Pareto fronts and "
+                        "the actuator map", "experiment TOML file with a [design] table (or a shipped one: design)",
+              "writes OUT/design", _design)
+    rob = study_cmd("robustness", "Monte Carlo of the plan's open loop and LQR controllers over model and timing "
+                                  "errors", "experiment TOML file with a [robustness] table (or a shipped one)",
+                    "writes OUT/robustness", _robustness)
     rob.add_argument("--samples", type=int, default=None, help="number of samples (default: the table's)")
     rob.add_argument("--seed", type=int, default=None, help="seed of the samples (default: the table's)")
-    rob.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
-    rob.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://HOST:PORT")
-    _budget_arg(rob)
-    rob.set_defaults(func=_robustness)
 
     e = sub.add_parser("experiments", help="the experiment files shipped with bistiff")
     e_sub = e.add_subparsers(dest="action", metavar="ACTION", required=True, parser_class=_Parser)
@@ -287,17 +281,16 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, previous)
 
 
-# commands whose cases are kept on an interruption (a rerun resumes), and where
-_RESUMABLE = {"discover": lambda args: Path(args.out) / "cases",
-              "design": lambda args: Path(args.out) / "design" / "cases",
-              "robustness": lambda args: Path(args.out) / "robustness" / "cases"}
+# the studies, whose cases are kept on an interruption (a rerun resumes): their folder under --out
+_STUDY_FOLDER = {"discover": "", "design": "design", "robustness": "robustness"}
+_RESUMABLE = {cmd: (lambda args, sub=sub: Path(args.out) / sub / "cases") for cmd, sub in _STUDY_FOLDER.items()}
 
 
 def _dispatch(args) -> int:
     from bistiff.budget import BudgetExceeded
+    from bistiff.engine.io import OutputRefused
     from bistiff.errors import IntegrationError, SolveFailed, TooLarge
     from bistiff.experiments.config import ConfigError
-    from bistiff.experiments.io import OutputRefused
 
     def fail(code: int, msg: str) -> int:
         if args.debug:

@@ -5,7 +5,8 @@
 - ``IntegrationError``: the simulator could not integrate (a stiff or singular model, a blow-up);
   ``ZenoError``, a subclass, for chattering stick/slip events.
 
-Bad input raises ``ValueError`` subclasses naming the field (the experiment loader's ``ConfigError``).
+Bad input raises ``ValueError`` subclasses naming the field (``ConfigError`` for input the user wrote: an
+experiment file, a command's option).
 Anything else escaping a command is a bug in bistiff, and the CLI says so.
 """
 
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["BistiffError", "SolveFailed", "IntegrationError", "ZenoError", "TooLarge"]
+__all__ = ["BistiffError", "SolveFailed", "IntegrationError", "ZenoError", "TooLarge", "ConfigError"]
 
 
 class BistiffError(Exception):
@@ -41,3 +42,7 @@ class ZenoError(IntegrationError):
 
 class TooLarge(BistiffError, ValueError):
     """A problem whose estimated size is beyond what bistiff builds; refused before any work."""
+
+
+class ConfigError(ValueError):
+    """Input that cannot be used as written (an experiment file's field, a command's option): exit code 2."""

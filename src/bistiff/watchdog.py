@@ -5,7 +5,7 @@ bytecodes; a long call into C++ (CasADi building a large NLP, one Ipopt iteratio
 them until it returns. The watchdog, a thread of the command-line application only (the library installs
 nothing), learns of each signal through ``signal.set_wakeup_fd``. If the main thread has not finished
 ``grace`` seconds after a signal, or after the wall-clock budget ran out, it removes the results folders
-still being written (``bistiff.experiments.io.live_staging``), says why on stderr and exits at once with
+still being written (``bistiff.engine.io.live_staging``), says why on stderr and exits at once with
 the CLI's exit code for the case.
 """
 
@@ -82,7 +82,7 @@ class Watchdog:
 
     def _hard_stop(self, reason: str) -> None:
         from bistiff.budget import current_phase
-        from bistiff.experiments.io import live_staging
+        from bistiff.engine.io import live_staging
 
         for folder in list(live_staging()):
             shutil.rmtree(folder, ignore_errors=True)

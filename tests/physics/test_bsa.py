@@ -170,7 +170,7 @@ def test_three_joint_constraint_and_contact_matrices_by_hand():
         [0, 1, 0, 0, -1, 0],
         [0, 0, 1, 0, 0, -1],
     ])
-    from bistiff.hybrid.friction import FrictionModel
+    from bistiff.actuators.friction import FrictionModel
 
     chain = b.ChainParams(links=tuple(b.LinkParams(mass=1.0, length=0.3, inertia=0.01) for _ in range(3)))
     fm = FrictionModel(b.BsaSystem(chain, b.BsaParams(stiffness=(50.0,) * 3, spring_inertia=(1e-3,) * 3)))

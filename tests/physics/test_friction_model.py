@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import bistiff as b
-from bistiff.hybrid.friction import FrictionModel
+from bistiff.actuators.friction import FrictionModel
 from bistiff.hybrid.modes import clutch_names
 from tests.physics.helpers import draw_bsa
 

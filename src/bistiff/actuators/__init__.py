@@ -1,4 +1,7 @@
-"""Robot + actuator systems: one actuator kind per file, all sharing the chain model and one interface."""
+"""Robot + actuator systems, one actuator kind per file, sharing the chain model and one interface.
+
+The BSA's frictional clutch model (``friction``, Section II-E) sits beside the BSA.
+"""
 
 from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem

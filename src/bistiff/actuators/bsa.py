@@ -62,7 +62,7 @@ class BsaSystem(System):
         self.eta = ca.vertcat(ca.SX.zeros(n), self.chain.h_expr)
         self.spring_torque = self.K * (self.theta - self.psi)  # torque the spring exerts on its output
         self.tau_k = ca.vertcat(-self.spring_torque, ca.SX.zeros(n))  # = dV_s / dxi
-        self._hold = ca.SX.zeros(self.design_x.numel())  # the design states' rates
+        self.design_rates = ca.SX.zeros(self.design_x.numel())  # the design states' rates
 
     def _q_dq(self) -> tuple[ca.SX, ca.SX]:
         return self.chain.q, self.chain.dq
@@ -82,7 +82,7 @@ class BsaSystem(System):
         con = Constraint.of(mode.constraint_matrix())
         ddxi, lam = eliminate(self.Pi, con, -(self.eta + self.tau_k))
         dxi_plus, Lam = impulsive_reset(self.Pi, con, self.dxi)
-        xdot = ca.vertcat(self.u, self.dxi, ddxi, self._hold)
+        xdot = ca.vertcat(self.u, self.dxi, ddxi, self.design_rates)
         x_plus = ca.vertcat(self.theta, self.xi, dxi_plus, self.design_x)
         tag = mode.name.replace("-", "_")
         return Flow(
@@ -116,7 +116,7 @@ class BsaSystem(System):
         dxi_plus, Lam = impulsive_reset(self.Pi, con, self.dxi)
         return Flow(
             mode=None,
-            f=sx_function("f_relaxed", [self.x, self.u, c], [ca.vertcat(self.u, self.dxi, ddxi, self._hold)],
+            f=sx_function("f_relaxed", [self.x, self.u, c], [ca.vertcat(self.u, self.dxi, ddxi, self.design_rates)],
                           ["x", "u", "c"], ["xdot"]),
             g=sx_function("g_relaxed", [self.x, c], [ca.vertcat(self.theta, self.xi, dxi_plus, self.design_x), Lam],
                           ["x", "c"], ["x_plus", "Lam"]),

@@ -262,7 +262,7 @@ def run_friction(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr
     FrictionModel, when the caller keeps one (its stick sets are built once). ``samples``: output samples per
     controller sample (0: only where the simulator stops, for a caller that reads the final state).
     """
-    from bistiff.hybrid.friction import FrictionModel
+    from bistiff.actuators.friction import FrictionModel
     from bistiff.simulate.clutch_commands import ClutchCommands
     from bistiff.simulate.friction import simulate_friction
 

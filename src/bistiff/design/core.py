@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from bistiff.actuators.base import System
+from bistiff.design.table import design_study, designed_system
 from bistiff.experiments.experiment import Experiment
 from bistiff.ocp import Collocation, OcpProblem, solve
 from bistiff.ocp.result import OcpResult
@@ -119,17 +120,17 @@ def co_optimise(exp: Experiment, problem: OcpProblem | None = None, *, method: C
                 starts: int = 6, progress: Callable[[str], None] | None = None) -> DesignOptimum:
     """Co-optimise the motion and the ``[design]`` parameters of ``exp``.
 
-    ``problem``: on the designed system (default ``exp.problem(exp.designed_system())``; pass one to change
+    ``problem``: on the designed system (default ``exp.problem(designed_system(exp))``; pass one to change
     the limits, the horizon, ...). Each of ``starts`` designs is solved on the coarse grid (``solve``'s own
     strategy: the switching-time scan, then free durations); the best is refined once on ``method``'s grid
     (default the experiment's), from the coarse solution. Raises SolveFailed if no start converges.
     """
     t0 = time.perf_counter()
-    system = exp.designed_system()
+    system = designed_system(exp)
     problem = exp.problem(system) if problem is None else problem
     method = exp.method if method is None else method
     coarse = _coarse(method, problem.n_stages)
-    space = exp.study.space
+    space = design_study(exp).space
     nominal = {k: getattr(exp.actuator, k) for k in space.keys}
     rows, best = [], None
     for k, start in enumerate(start_designs(space, system.n, nominal, starts)):
@@ -159,7 +160,7 @@ def replay_speed(exp: Experiment, res: OcpResult) -> float:
     The plain system takes the values as numbers (no design states): an independent check of the design
     states' bookkeeping as much as of the collocation.
     """
-    designed = exp.designed_system()
+    designed = designed_system(exp)
     plain = exp.system_with(design_of(designed, res))
     x0 = res.x0[:plain.nx]
     tr = simulate(plain, x0, res.controls(), res.schedule(), samples_per_interval=4)
@@ -173,7 +174,7 @@ def grid(exp: Experiment, points: int | dict[str, int], problem_changes: dict | 
     ``points``: values per parameter (or per key). Each cell is solved on a plain system built with its values
     (``solve``'s full strategy), independently of the design states. Rows: the design, status, v_tcp, objective.
     """
-    space = exp.study.space
+    space = design_study(exp).space
     keys = space.keys
     per = {k: points if isinstance(points, int) else points[k] for k in keys}
     axes = [np.geomspace(*_bounds(space, k), per[k]) for k in keys]

@@ -10,9 +10,6 @@ a result.
 
 from __future__ import annotations
 
-import csv
-import os
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -26,14 +23,14 @@ from bistiff.design.studies import (
     front_bounds,
     run_case,
 )
-from bistiff.experiments.cases import check_scheduler, claim, progress_line, run_cases, store, stored
-from bistiff.experiments.config import ConfigError, parse
-from bistiff.experiments.io import save_figure, write_json
-from bistiff.experiments.provenance import provenance
+from bistiff.design.table import design_study
+from bistiff.engine.io import save_figure, write_csv, write_json
+from bistiff.engine.provenance import provenance
+from bistiff.engine.study import Study
+from bistiff.errors import ConfigError
+from bistiff.experiments.config import Experiment, parse
 
 __all__ = ["design", "map_cases", "quick"]
-
-MAX_WORKERS = 256
 
 
 def map_cases(data: dict, horizons: tuple[float, ...]) -> list[DesignCase]:
@@ -46,69 +43,37 @@ def map_cases(data: dict, horizons: tuple[float, ...]) -> list[DesignCase]:
     return out + [DesignCase(data, "map", (a,)) for a in ACTUATOR_SERIES if a != "bsa_discovered"]
 
 
-def design(experiment: dict, out: Path, *, scheduler: str | None = None, workers: int | None = None,
+def design(experiment: Experiment | dict, out: Path, *, scheduler: str | None = None, workers: int | None = None,
            progress: Callable[[str], None] | None = None) -> dict:
-    """Run the design studies of an experiment with a [design] table into ``out/design``; the summary."""
-    exp = parse(experiment)
-    study = exp.study  # ConfigError without a [design] table
+    """Run the design studies of an experiment with a [design] table into ``out/design``; the summary.
+
+    ``experiment``: a loaded Experiment (or a file's data, parsed here); the cases carry its source.
+    """
+    exp = experiment if isinstance(experiment, Experiment) else parse(experiment)
+    study = design_study(exp)  # ConfigError without a [design] table
     if exp.kind != "bsa":
         raise ConfigError(f"actuator.kind = {exp.kind!r}: bistiff design compares actuators against a bsa; "
                           "give the bsa to design")
-    if workers is not None and not 1 <= workers <= MAX_WORKERS:
-        raise ConfigError(f"--workers = {workers}: must be an integer in 1..{MAX_WORKERS}")
-    if scheduler:
-        check_scheduler(scheduler)
     final = Path(out) / "design"
-    claim(final, exp.fingerprint(), "design", "written by bistiff design\n")
-    cases_dir = final / "cases"
-    cases_dir.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    n_workers = workers or os.cpu_count() or 1
-    rows: dict[str, dict] = {}
-    counts = {"done": 0, "solved": 0, "total": 0}
+    run = Study("design", final, exp.fingerprint(), workers=workers, scheduler=scheduler, progress=progress)
 
-    def solve_all(specs: list[DesignCase]) -> list[dict]:
-        todo = []
-        for s in specs:
-            row = stored(cases_dir / f"{s.key()}.json", s)
-            if row is None:
-                todo.append(s)
-            else:
-                rows[s.key()] = row
-        counts["total"] += len(specs)
-        counts["done"] += len(specs) - len(todo)
-        if progress:
-            progress(f"design: {len(specs)} cases, {len(specs) - len(todo)} on disk, {len(todo)} to solve"
-                     + (f" on {scheduler}" if scheduler else f" with {n_workers} processes"))
-
-        def on_result(row: dict) -> None:
-            store(cases_dir, row)
-            rows[row["key"]] = row
-            counts["done"] += 1
-            counts["solved"] += 1
-            if progress:
-                progress(progress_line(counts["done"], counts["total"], counts["solved"], time.perf_counter() - t0,
-                                       f"{' '.join([row['kind'], *(a for a in row['args'] if isinstance(a, str))])}: "
-                                       f"{row['status']}",
-                                       command="design"))
-
-        if todo:
-            run_cases(todo, run_case, on_result, workers=n_workers, scheduler=scheduler)
-        return [rows[s.key()] for s in specs]
+    def describe(row: dict) -> str:
+        return " ".join([row["kind"], *(a for a in row["args"] if isinstance(a, str))])
 
     data = exp.source
-    first = solve_all([DesignCase(data, "optimum"), *map_cases(data, study.horizons)])
+    first = run.solve([DesignCase(data, "optimum"), *map_cases(data, study.horizons)], run_case, describe)
     optimum = first[0]
     if not optimum.get("success"):
         raise ConfigError(f"design: the co-design did not converge ({optimum.get('status')}); "
                           "try more intervals or wider bounds")
     start = {k: optimum[k] for k in ("stiffness", "spring_inertia") if optimum.get(k) is not None}
-    fronts = solve_all([DesignCase(data, "pareto", (front, tuple(front_bounds(exp, front, optimum,
+    fronts = run.solve([DesignCase(data, "pareto", (front, tuple(front_bounds(exp, front, optimum,
                                                                               study.pareto_points)), start))
-                        for front in FRONTS if front != "stiffness" or study.space.stiffness is not None])
-    summary = _write(final, exp, optimum, fronts, first[1:], time.perf_counter() - t0)
+                        for front in FRONTS if front != "stiffness" or study.space.stiffness is not None],
+                       run_case, describe)
+    summary = _write(final, exp, optimum, fronts, first[1:], run.seconds)
     if progress:
-        progress(f"design: done in {time.perf_counter() - t0:.0f} s; wrote {final}")
+        progress(f"design: done in {run.seconds:.0f} s; wrote {final}")
     return summary
 
 
@@ -124,19 +89,19 @@ def _write(final: Path, exp, optimum: dict, fronts: list[dict], maps: list[dict]
     for front in FRONTS:
         pts = [p for p in pareto if p["front"] == front]
         if pts:
-            _csv(final / f"pareto_{front}.csv", [_flat(p) for p in pts])
+            write_csv(final / f"pareto_{front}.csv", [_flat(p) for p in pts])
     points = [p for m in maps for p in m.get("points", [])]
     points = _discovered_at_least_paper(bound_by_shorter(points))
-    _csv(final / "actuator_map.csv", [{k: v for k, v in p.items() if k != "design"} | {
+    write_csv(final / "actuator_map.csv", [{k: v for k, v in p.items() if k != "design"} | {
         "mode_sequence": " ".join(p.get("mode_sequence", []))} for p in points])
     best = {k: v for k, v in optimum.items() if k not in ("controls", "x0", "key", "kind", "args")}
     summary = {"name": exp.name, "design_space": {k: list(v) for k in ("stiffness", "spring_inertia")
-                                                  if (v := getattr(exp.study.space, k)) is not None},
+                                                  if (v := getattr(design_study(exp).space, k)) is not None},
                "limits": None if exp.limits is None else {k: getattr(exp.limits, k) for k in exp.limits.kinds},
                "optimum": {**best, "controls_csv": str(controls.resolve())},
                "pareto": pareto, "actuator_map": points,
-               "study": {"horizons": list(exp.study.horizons), "target_speed": exp.study.target_speed,
-                         "pareto_points": exp.study.pareto_points, "series": list(ACTUATOR_SERIES)},
+               "study": {"horizons": list(design_study(exp).horizons), "target_speed": design_study(exp).target_speed,
+                         "pareto_points": design_study(exp).pareto_points, "series": list(ACTUATOR_SERIES)},
                # the cases' own wall times (summed over workers; a resumed run's provenance has only its own)
                "case_seconds": {k: sum(r.get("wall_seconds", 0.0) for r in rows if r["kind"] == k)
                                 for k in ("optimum", "map", "pareto")},
@@ -144,9 +109,8 @@ def _write(final: Path, exp, optimum: dict, fronts: list[dict], maps: list[dict]
                                 for r in [*fronts, *maps] if not r.get("success")],
                "provenance": provenance(wall)}
     save_figure(fig_pareto(pareto, optimum), final / "fig_pareto")
-    save_figure(fig_actuator_map(points, exp.study.target_speed), final / "fig_actuator_map")
-    write_json(final / "summary.json.tmp", summary)
-    (final / "summary.json.tmp").replace(final / "summary.json")
+    save_figure(fig_actuator_map(points, design_study(exp).target_speed), final / "fig_actuator_map")
+    write_json(final / "summary.json", summary)
     return summary
 
 
@@ -173,24 +137,12 @@ def _flat(p: dict) -> dict:
     return out
 
 
-def _csv(path: Path, rows: list[dict]) -> None:
-    names: list[str] = []
-    for r in rows:
-        names += [k for k in r if k not in names]
-    tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=names)
-        w.writeheader()
-        w.writerows(rows)
-    tmp.replace(path)
-
-
 def _replay_csv(path: Path, controls_csv: Path, exp, optimum: dict) -> None:
     """The optimum's controls, read back from their file, replayed on the plain system with its design."""
     from bistiff.simulate import simulate
     from bistiff.simulate.inputs import load_controls_csv
 
-    plain = exp.system_with({k: optimum[k] for k in exp.study.space.keys})
+    plain = exp.system_with({k: optimum[k] for k in design_study(exp).space.keys})
     controls, schedule = load_controls_csv(controls_csv)
     tr = simulate(plain, np.array(optimum["x0"][:plain.nx]), controls, schedule, samples_per_interval=6)
     tr.to_csv(path)

@@ -15,17 +15,15 @@ Each study is a ``DesignCase`` (plain data: the experiment as written, what to r
 
 from __future__ import annotations
 
-import hashlib
-import json
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 
 import bistiff as b
 from bistiff.design.core import co_optimise, design_of, replay_speed, with_design
+from bistiff.design.table import design_study, designed_system
+from bistiff.engine.cases import Case, guarded, worker_cache
 from bistiff.experiments.experiment import Experiment
 from bistiff.hybrid.modes import all_modes
 from bistiff.ocp import Collocation, MaxTcpSpeed, MinEffort, OcpProblem, solve
@@ -43,50 +41,28 @@ MAP_SEQUENCES = 2  # "bsa_discovered": the best sequence of at most this many st
 
 
 @dataclass(frozen=True)
-class DesignCase:
-    """One study: ``kind`` (optimum, pareto, map) and its arguments, on the experiment as written."""
+class DesignCase(Case):
+    """One study: ``kind`` (optimum, pareto, map) and its arguments, on the experiment's data."""
 
-    experiment: dict
+    experiment: dict  # ``Experiment.source`` (paths resolved)
     kind: str
     args: tuple = ()
 
-    def key(self) -> str:
-        """A hash of the inputs: the case file's name."""
-        blob = json.dumps({"experiment": self.experiment, "kind": self.kind, "args": list(self.args)},
-                          sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:20]
-
-
-    def failed(self, message: str) -> dict:
-        """The row of a case whose worker failed."""
-        return {"key": self.key(), "kind": self.kind, "args": list(self.args), "status": message, "success": False}
-
-
-_EXPERIMENTS: dict[str, Experiment] = {}  # per worker process
+    def label(self) -> dict:
+        """The study's kind and arguments."""
+        return {"kind": self.kind, "args": list(self.args)}
 
 
 def _experiment(data: dict) -> Experiment:
     from bistiff.experiments.config import parse
 
-    h = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
-    if h not in _EXPERIMENTS:
-        _EXPERIMENTS[h] = parse(data)
-    return _EXPERIMENTS[h]
+    return worker_cache("design.experiment", data, lambda: parse(data))
 
 
 def run_case(case: DesignCase) -> dict:
     """Solve one case; a plain-data row (a solver failure is a status, never an exception)."""
-    t0 = time.perf_counter()
-    exp = _experiment(case.experiment)
-    row: dict[str, Any] = {"key": case.key(), "kind": case.kind, "args": list(case.args)}
-    try:
-        studies: dict[str, Callable[..., dict]] = {"optimum": _optimum, "pareto": _pareto, "map": _map}
-        run = studies[case.kind]
-        row.update(run(exp, *case.args))
-    except Exception as exc:  # noqa: BLE001 - a worker reports any failure as the case's status
-        row.update({"status": f"error: {type(exc).__name__}: {exc}", "success": False})
-    row["wall_seconds"] = time.perf_counter() - t0
-    return row
+    studies: dict[str, Callable[..., dict]] = {"optimum": _optimum, "pareto": _pareto, "map": _map}
+    return guarded(case, lambda row: row.update(studies[case.kind](_experiment(case.experiment), *case.args)))
 
 
 def _optimum(exp: Experiment) -> dict:
@@ -115,13 +91,13 @@ def front_bounds(exp: Experiment, front: str, optimum: dict, points: int) -> lis
         ref = max(optimum["peaks"]["spring_energy"])
         return [float(x) for x in np.geomspace(ref, ref / 10, points)]
     if front == "stiffness":
-        lo, hi = exp.study.space.stiffness or (np.nan, np.nan)
+        lo, hi = design_study(exp).space.stiffness or (np.nan, np.nan)
         return [float(x) for x in np.geomspace(hi, lo, points)]
     raise ValueError(f"front {front!r}: must be one of {', '.join(FRONTS)}")
 
 
 def _front_problem(exp: Experiment, front: str, eps: float) -> OcpProblem:
-    system = exp.designed_system()
+    system = designed_system(exp)
     limits = exp.limits or Limits()
     if front == "clutch_torque":
         return exp.problem(system, limits=replace(limits, brake_torque=eps, coupling_torque=eps))
@@ -143,7 +119,7 @@ def _warm_or_cold(problem: OcpProblem, method: Collocation, exp: Experiment, pre
 
 
 def _pareto(exp: Experiment, front: str, bounds: list[float], start: dict) -> dict:
-    system = exp.designed_system()
+    system = designed_system(exp)
     prev, design, points = None, start, []
     for eps in bounds:
         how, r = _warm_or_cold(_front_problem(exp, front, eps), exp.method, exp, prev, design)
@@ -189,21 +165,24 @@ def map_experiment(exp: Experiment, actuator: str) -> Experiment:
     limits = Limits(link_speed=lim.link_speed, spring_torque=spring)
     single = replace(exp, modes=None, durations=None, limits=limits if limits.kinds else None,
                      method=replace(exp.method, intervals=sum(exp.intervals())))
+    study = design_study(exp)  # the map's settings hold for every series; the space only for the designed SEA
     if actuator == "sea_fixed":
-        return replace(single, actuator=b.SeaParams(stiffness=a.stiffness, motor_velocity_max=vmax))
-    if actuator == "sea_designed":
-        space = b.DesignSpace(stiffness=exp.study.space.stiffness)
-        return replace(single, actuator=b.SeaParams(stiffness=a.stiffness, motor_velocity_max=vmax),
-                       design=replace(exp.study, space=space))
-    if actuator == "vsa":
-        return replace(single, actuator=b.VsaParams(motor_velocity_max=vmax))
-    if actuator == "rigid":
-        return replace(single, actuator=b.RigidParams(motor_velocity_max=vmax))
-    raise ValueError(f"actuator {actuator!r}: must be one of {', '.join(ACTUATOR_SERIES)}")
+        sub = replace(single, actuator=b.SeaParams(stiffness=a.stiffness, motor_velocity_max=vmax))
+    elif actuator == "sea_designed":
+        sub = replace(single, actuator=b.SeaParams(stiffness=a.stiffness, motor_velocity_max=vmax))
+        study = replace(study, space=b.DesignSpace(stiffness=study.space.stiffness))  # the stiffness alone
+    elif actuator == "vsa":
+        sub = replace(single, actuator=b.VsaParams(motor_velocity_max=vmax))
+    elif actuator == "rigid":
+        sub = replace(single, actuator=b.RigidParams(motor_velocity_max=vmax))
+    else:
+        raise ValueError(f"actuator {actuator!r}: must be one of {', '.join(ACTUATOR_SERIES)}")
+    sub.memo("design_study", lambda: study)
+    return sub
 
 
 def _objective(exp: Experiment, task: str):
-    return MaxTcpSpeed() if task == "max_speed" else MinEffort(target_speed=exp.study.target_speed)
+    return MaxTcpSpeed() if task == "max_speed" else MinEffort(target_speed=design_study(exp).target_speed)
 
 
 def _value(task: str, r: OcpResult) -> float:
@@ -226,14 +205,14 @@ def _solve_series(exp: Experiment, actuator: str, t_f: float, prev: dict[str, Oc
     the shorter horizon's minimum-effort motion and from this horizon's fastest one (which reaches the
     target); fresh only if both fail.
     """
-    system = exp.designed_system() if actuator == "sea_designed" else exp.system()
+    system = designed_system(exp) if actuator == "sea_designed" else exp.system()
     fastest = exp.problem(system, t_f=t_f, objective=MaxTcpSpeed())
     tried = [solve(fastest, exp.method, exp.ipopt, throw=False)]
     if prev["max_speed"] is not None:
         tried.append(solve(fastest, exp.method, exp.ipopt, initial_guess=prev["max_speed"], throw=False))
     fast = _better(tried)
     out: dict[str, OcpResult | None] = {"max_speed": fast, "min_effort": None}
-    if not (fast.success and fast.v_tcp >= exp.study.target_speed):
+    if not (fast.success and fast.v_tcp >= design_study(exp).target_speed):
         return out
     cheapest = exp.problem(system, t_f=t_f, objective=_objective(exp, "min_effort"))
     starts = [r for r in (prev["min_effort"], fast) if r is not None]
@@ -259,7 +238,7 @@ def _discovered(exp: Experiment, t_f: float) -> dict[str, OcpResult | None]:
     """
     system, method = exp.system(), exp.method
     coarse = replace(method, intervals=max(4, min(exp.intervals()) // 2))
-    target = exp.study.target_speed
+    target = design_study(exp).target_speed
     fast = {}
     for seq in _sequences(system.n):
         fast[seq] = solve(exp.problem(system, modes=seq, t_f=t_f, objective=MaxTcpSpeed()), coarse, exp.ipopt,
@@ -290,7 +269,7 @@ def _discovered(exp: Experiment, t_f: float) -> dict[str, OcpResult | None]:
 
 def _unreachable(exp: Experiment, fastest: OcpResult) -> str:
     return (f"not solved: unreachable (the maximum speed at this horizon is {fastest.v_tcp:.4g} m/s < "
-            f"{exp.study.target_speed:g} m/s)" if fastest.success else
+            f"{design_study(exp).target_speed:g} m/s)" if fastest.success else
             f"not solved: the maximum-speed problem failed ({fastest.status})")
 
 
@@ -302,7 +281,7 @@ def _map(exp: Experiment, actuator: str, horizons: tuple[float, ...] | None = No
     sub = map_experiment(exp, actuator)
     prev: dict[str, OcpResult | None] = dict.fromkeys(TASKS)
     points = []
-    for t_f in exp.study.horizons if horizons is None else horizons:
+    for t_f in design_study(exp).horizons if horizons is None else horizons:
         solved = _discovered(sub, t_f) if actuator == "bsa_discovered" else _solve_series(sub, actuator, t_f, prev)
         for k in TASKS:
             r = solved[k]
@@ -315,7 +294,7 @@ def _map(exp: Experiment, actuator: str, horizons: tuple[float, ...] | None = No
                            "ipopt_status": r.status, "reported_step": r.reported_step, "v_tcp": r.v_tcp,
                            "effort": r.effort, "start": "solved",
                            "mode_sequence": [m.name if m else "" for m in r.mode_sequence],
-                           **({"design": sub.designed_system().design_values(r.x0)}
+                           **({"design": designed_system(sub).design_values(r.x0)}
                               if actuator == "sea_designed" and r.success else {})})
             if r.success:
                 prev[k] = r

@@ -9,12 +9,10 @@ so ``effective_sequence`` drops collapsed stages and merges the neighbours that 
 
 from __future__ import annotations
 
-import hashlib
 import itertools
-import json
-import time
 from dataclasses import dataclass
 
+from bistiff.engine.cases import Case, guarded, worker_cache
 from bistiff.hybrid.modes import all_modes
 
 __all__ = ["sequences", "CaseSpec", "solve_case", "effective_sequence", "distinct_optima"]
@@ -32,49 +30,41 @@ def sequences(n_joints: int, max_length: int) -> list[tuple[str, ...]]:
 
 
 @dataclass(frozen=True)
-class CaseSpec:
-    """Everything a worker needs: the experiment as written (TOML data), a sequence, a grid per stage."""
+class CaseSpec(Case):
+    """Everything a worker needs: the experiment's data (its parsed source), a sequence, a grid per stage."""
 
-    experiment: dict  # the experiment file's data (bistiff.experiments.config.parse input)
+    experiment: dict  # the experiment's data (``Experiment.source``: paths resolved)
     sequence: tuple[str, ...]
     intervals_per_stage: int
 
-    def key(self) -> str:
-        """A hash of the inputs: the on-disk name of this case's result (resumable runs)."""
-        blob = json.dumps({"experiment": self.experiment, "sequence": list(self.sequence),
-                           "intervals": self.intervals_per_stage}, sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+    def inputs(self) -> dict:
+        """The experiment, the sequence and the grid (the key of this case's file)."""
+        return {"experiment": self.experiment, "sequence": list(self.sequence), "intervals": self.intervals_per_stage}
 
-    def failed(self, message: str) -> dict:
-        """The row of a case whose worker failed."""
-        return {"key": self.key(), "sequence": list(self.sequence), "length": len(self.sequence),
-                "status": message, "success": False}
-
-
-_SYSTEMS: dict[str, object] = {}  # per worker process: experiment hash -> (Experiment, System)
+    def label(self) -> dict:
+        """The sequence and its length."""
+        return {"sequence": list(self.sequence), "length": len(self.sequence)}
 
 
 def _experiment(data: dict):
     from bistiff.experiments.config import parse
 
-    h = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
-    if h not in _SYSTEMS:
+    def build():
         exp = parse(data)
-        _SYSTEMS[h] = (exp, exp.system())
-    return _SYSTEMS[h]
+        return exp, exp.system()
+
+    return worker_cache("discover.experiment", data, build)
 
 
 def solve_case(spec: CaseSpec) -> dict:
-    """Solve one sequence; returns a plain-data row (never raises for a solver failure)."""
-    from dataclasses import replace
+    """Solve one sequence; returns a plain-data row (a solver failure is a status, never an exception)."""
 
-    from bistiff.ocp import Collocation, solve
+    def body(row: dict) -> None:
+        from dataclasses import replace
 
-    exp, system = _experiment(spec.experiment)
-    t0 = time.perf_counter()
-    row = {"key": spec.key(), "sequence": list(spec.sequence), "length": len(spec.sequence),
-           "intervals_per_stage": spec.intervals_per_stage}
-    try:
+        from bistiff.ocp import Collocation, solve
+
+        exp, system = _experiment(spec.experiment)
         exp = replace(exp, modes=tuple(_parse_modes(spec.sequence, system.n)), durations=None, free_durations=True)
         res = solve(exp.problem(system), Collocation(degree=exp.method.degree, scheme=exp.method.scheme,
                                                      intervals=spec.intervals_per_stage), exp.ipopt, throw=False)
@@ -86,10 +76,8 @@ def solve_case(spec: CaseSpec) -> dict:
                                                                   2 * exp.problem(system).min_duration)),
                     "max_clutch_torque": res.max_clutch_torque,
                     "controls": res.control_rows(), "x0": res.x0.tolist()})
-    except Exception as exc:  # noqa: BLE001 - a worker reports any failure as the case's status
-        row.update({"status": f"error: {type(exc).__name__}: {exc}", "success": False})
-    row["wall_seconds"] = time.perf_counter() - t0
-    return row
+
+    return guarded(spec, body, intervals_per_stage=spec.intervals_per_stage)
 
 
 def _parse_modes(seq, n):

@@ -1,45 +1,28 @@
 """`bistiff discover`: enumerate mode sequences, solve them in parallel, resumably; rank and plot.
 
 Local processes by default (all cores, a progress line); a Dask distributed cluster when a scheduler
-address is given (``bistiff.experiments.cases``). Each case's result is stored as DIR/cases/<key>.json,
+address is given (``bistiff.engine.cases``). Each case's result is stored as DIR/cases/<key>.json,
 the key a hash of its inputs: a rerun computes only what is missing, and a crashed worker loses only its
 own case.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 from bistiff.discover.enumerate import CaseSpec, distinct_optima, sequences, solve_case
-from bistiff.experiments.cases import check_scheduler, claim, progress_line, run_cases, store, stored
-from bistiff.experiments.config import ConfigError, parse
-from bistiff.experiments.io import write_json
+from bistiff.engine.cases import key_of
+from bistiff.engine.io import write_json
+from bistiff.engine.study import Study
+from bistiff.errors import ConfigError
+from bistiff.experiments.config import Experiment, parse
+from bistiff.files import atomic
 from bistiff.hybrid.modes import Mode
 
 __all__ = ["discover"]
 
 PAPER_SEQUENCE = ("SEA-DEC", "DEC-SEA")
-
-
-def _claim(out: Path, exp) -> None:
-    """Claim ``out`` for this experiment's discovery, before any work (``cases.claim``).
-
-    What makes two discoveries the same: everything but the mode sequence the file proposes.
-    """
-    source = {k: v for k, v in exp.source.items() if k != "problem"}
-    source["problem"] = {k: v for k, v in exp.source.get("problem", {}).items() if k != "modes"}
-    fingerprint = hashlib.sha256(json.dumps(source, sort_keys=True, default=str).encode()).hexdigest()[:16]
-    claim(out, fingerprint, "discover", "written by bistiff discover\n", name=exp.name)
-
-
-def _stored_case(path: Path, spec: CaseSpec) -> dict | None:
-    """A case's stored row, or None when absent, unreadable or not this case's (its sequence too)."""
-    return stored(path, spec, lambda row: list(row.get("sequence", [])) == list(spec.sequence))
 
 
 def _check_sizes(exp, max_length: int, intervals: int) -> None:
@@ -56,62 +39,40 @@ def _check_sizes(exp, max_length: int, intervals: int) -> None:
                           "shorter --max-length")
 
 
-def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stage: int = 15,
+def _fingerprint(exp: Experiment) -> str:
+    """What makes two discoveries the same: everything but the mode sequence the file proposes."""
+    source = {k: v for k, v in exp.source.items() if k != "problem"}
+    source["problem"] = {k: v for k, v in exp.source.get("problem", {}).items() if k != "modes"}
+    return key_of(source, 16)
+
+
+def discover(experiment: Experiment | dict, out: Path, *, max_length: int, intervals_per_stage: int = 15,
              scheduler: str | None = None, workers: int | None = None, contact_implicit: bool = False,
              contact_intervals: int = 40, progress: Callable[[str], None] | None = None) -> dict:
-    """Enumerate, solve (what is not on disk yet), rank; write the table, trajectories and a figure."""
-    exp = parse(experiment)
+    """Enumerate, solve (what is not on disk yet), rank; write the table, trajectories and a figure.
+
+    ``experiment``: a loaded Experiment (or a file's data, parsed here); its cases carry its source, with
+    paths resolved, so that workers in any folder read the same files.
+    """
+    exp = experiment if isinstance(experiment, Experiment) else parse(experiment)
     if exp.kind != "bsa":
         raise ConfigError(f"actuator.kind = {exp.kind!r}: mode-sequence discovery needs clutches (bsa)")
     if not 1 <= max_length <= 6:
         raise ConfigError(f"--max-length = {max_length}: must be in 1..6")
     _check_sizes(exp, max_length, intervals_per_stage)
-    if scheduler:
-        check_scheduler(scheduler)
     out = Path(out)
-    _claim(out, exp)
-    cases_dir = out / "cases"
-    cases_dir.mkdir(parents=True, exist_ok=True)
-    seqs = sequences(exp.chain.n, max_length)
-    specs = [CaseSpec(experiment=experiment, sequence=s, intervals_per_stage=intervals_per_stage) for s in seqs]
-    rows: dict[str, dict] = {}
-    todo = []
-    damaged = 0
-    for s in specs:
-        row = _stored_case(cases_dir / f"{s.key()}.json", s)
-        if row is None:
-            damaged += (cases_dir / f"{s.key()}.json").exists()
-            todo.append(s)
-        else:
-            rows[s.key()] = row
-    if damaged and progress:
-        progress(f"discover: {damaged} case file(s) in {cases_dir} were unreadable or not of their case; "
-                 "they are solved again")
-    t0 = time.perf_counter()
-    total = len(specs)
-    if progress:
-        progress(f"discover: {total} sequences up to length {max_length}; {len(rows)} on disk, {len(todo)} to solve"
-                 + (f" on {scheduler}" if scheduler else f" with {workers or os.cpu_count()} processes"))
-
-    solved_now = 0
-
-    def on_result(row):
-        nonlocal solved_now
-        store(cases_dir, row)
-        rows[row["key"]] = row
-        solved_now += 1
-        if progress:
-            progress(progress_line(len(rows), total, solved_now, time.perf_counter() - t0,
-                                   f"{' -> '.join(row['sequence'])} {row['status']}"))
-
-    if todo:
-        run_cases(todo, solve_case, on_result, workers=workers or os.cpu_count() or 1, scheduler=scheduler)
-    ranked = sorted(rows.values(), key=lambda r: (not r.get("success"), r.get("objective", float("inf"))))
+    study = Study("discover", out, _fingerprint(exp), name=exp.name, workers=workers, scheduler=scheduler,
+                  progress=progress)
+    specs = [CaseSpec(experiment=exp.source, sequence=s, intervals_per_stage=intervals_per_stage)
+             for s in sequences(exp.chain.n, max_length)]
+    rows = study.solve(specs, solve_case, lambda row: " -> ".join(row["sequence"]),
+                       what=f"{len(specs)} sequences up to length {max_length}")
+    ranked = sorted(rows, key=lambda r: (not r.get("success"), r.get("objective", float("inf"))))
     optima = distinct_optima(ranked)
-    enum_seconds = time.perf_counter() - t0
+    enum_seconds = study.seconds
     ci = None
     if contact_implicit:
-        from bistiff.discover.contact_implicit import contact_implicit as run_ci
+        from bistiff.homotopy.contact_implicit import contact_implicit as run_ci
 
         if progress:
             progress(f"discover: contact-implicit formulation, {contact_intervals} intervals ...")
@@ -132,12 +93,11 @@ def discover(experiment: dict, out: Path, *, max_length: int, intervals_per_stag
 def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: dict | None = None) -> dict:
     import csv
 
-    from bistiff.experiments.provenance import provenance
+    from bistiff.engine.provenance import provenance
 
     cols = ["rank", "sequence", "effective_sequence", "status", "v_tcp", "objective", "effort", "durations",
             "iterations", "solve_seconds", "max_clutch_torque"]
-    tmp = out / "ranking.csv.tmp"
-    with tmp.open("w", newline="") as fh:
+    with atomic(out / "ranking.csv") as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
         for i, r in enumerate(ranked, 1):
@@ -145,7 +105,6 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
                         r.get("v_tcp"), r.get("objective"), r.get("effort"),
                         " ".join(f"{d:.5f}" for d in r.get("durations", [])), r.get("iterations"),
                         r.get("solve_seconds"), r.get("max_clutch_torque")])
-    tmp.replace(out / "ranking.csv")
     paper = next((r for r in ranked if tuple(r["sequence"]) == PAPER_SEQUENCE), None)
     lines = [f"# Mode-sequence discovery: {exp.name}", "",
              f"{len(ranked)} sequences, {sum(1 for r in ranked if r.get('success'))} solved, "
@@ -169,7 +128,8 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
     if failed:
         lines += ["", f"{len(failed)} sequences did not converge:", ""]
         lines += [f"- {' '.join(r['sequence'])}: {r['status']}" for r in failed[:30]]
-    (out / "ranking.md").write_text("\n".join(lines) + "\n")
+    with atomic(out / "ranking.md") as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
     _trajectories_and_figure(out, exp, ranked, optima, paper)
     return {"n_sequences": len(ranked), "n_solved": sum(1 for r in ranked if r.get("success")),
             "n_distinct_optima": len(optima), "best": optima[0] if optima else None,
@@ -197,7 +157,7 @@ def best_per_sequence(optima: list[dict]) -> list[dict]:
 def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
     import numpy as np
 
-    from bistiff.experiments.io import save_figure
+    from bistiff.engine.io import save_figure
     from bistiff.plotting.style import figure, finish
     from bistiff.simulate import Controls, Schedule, simulate
 

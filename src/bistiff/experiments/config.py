@@ -11,8 +11,6 @@ The file layout, key by key, is in docs/experiment-files.md (and ``bistiff exper
 
 from __future__ import annotations
 
-import difflib
-import math
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -22,19 +20,18 @@ from bistiff.experiments.experiment import (
     ACTUATORS,
     ActuatorParams,
     ConfigError,
-    DesignStudy,
     Experiment,
     FrictionSpec,
     SimulateSpec,
 )
+from bistiff.experiments.fields import as_list, build, check_keys, fmt, given, number, pair, per_joint, string, table
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort
-from bistiff.ocp.problem import MAX_T_F, Limits, check_timing
-from bistiff.params import ENGAGE_READINGS, PAPER_SPRING_INERTIA, PAPER_STIFFNESS, _check
-from bistiff.robustness.spec import RobustnessSpec
+from bistiff.ocp.problem import Limits, check_timing
+from bistiff.params import ENGAGE_READINGS, PAPER_SPRING_INERTIA, PAPER_STIFFNESS
 
-__all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", "load", "loads", "parse",
-           "shipped", "shipped_files"]
+__all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", "STUDY_TABLES", "load", "loads",
+           "parse", "shipped", "shipped_files"]
 
 #: Every key the loader accepts, per table ("actuator.bsa": the actuator table when kind = "bsa").
 KEYS: dict[str, tuple[str, ...]] = {
@@ -53,131 +50,38 @@ KEYS: dict[str, tuple[str, ...]] = {
     "limits": ("clutch_torque", "brake_torque", "coupling_torque", "spring_torque", "spring_energy", "link_speed"),
     "simulate": ("controls", "constant", "switch_times", "friction"),
     "simulate.friction": ("torque_max", "t_separate", "t_connect", "engage", "advance"),
-    "design": ("stiffness", "spring_inertia", "horizons", "target_speed", "pareto_points"),
-    "robustness": ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise",
-                   "delay", "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle",
-                   "controllers", "lqr_q", "lqr_r", "lqr_q_final"),
 }
+#: The studies' own tables: each is read and checked by the study that uses it (``bistiff.design.table``,
+#: ``bistiff.robustness.spec``); ``bistiff check`` checks them all. The loader only requires them to be tables.
+STUDY_TABLES = ("design", "robustness")
 PRESETS = {"paper": b.paper_chain}
-# the owner names the parameter objects use in their messages -> the file's tables and keys
-_RELABEL = {"bsa.": "actuator.", "vsa.": "actuator.", "sea.": "actuator.", "rigid.": "actuator.",
-            "clutch.": "simulate.friction."}
-
-
-def _fmt(v: Any) -> str:
-    if isinstance(v, str):
-        return repr(v)
-    if isinstance(v, float) and math.isfinite(v):
-        return f"{v:g}"
-    return str(v)
-
-
-def _relabel(msg: str) -> str:
-    for owner, table in _RELABEL.items():
-        if msg.startswith(owner):
-            return table + msg[len(owner):]
-    return msg
-
-
-def _build(cls, **kwargs):
-    """``cls(**kwargs)``; its ValueError becomes a ConfigError that names the file's key."""
-    try:
-        return cls(**kwargs)
-    except ConfigError:
-        raise
-    except (ValueError, TypeError) as exc:
-        raise ConfigError(_relabel(str(exc))) from None
-
-
-def _number(owner: str, name: str, value, **bounds) -> None:
-    """A finite number within bounds (``params._check``'s rules and messages), else ConfigError."""
-    try:
-        _check(owner, name, value, **bounds)
-    except ValueError as exc:
-        raise ConfigError(str(exc)) from None
-
-
-def _table(data: dict, key: str, path: str, *, required: str | None = None) -> dict:
-    v = data.get(key)
-    label = f"{path}.{key}" if path else key
-    if v is None:
-        if required:
-            raise ConfigError(f"{label}: missing; {required}")
-        return {}
-    if not isinstance(v, dict):
-        raise ConfigError(f"{label} = {_fmt(v)}: must be a table")
-    return v
 
 
 def _check_keys(d: dict, path: str, schema: str | None = None) -> None:
-    allowed = KEYS[path if schema is None else schema]
-    for k in d:
-        if k not in allowed:
-            near = difflib.get_close_matches(k, allowed, n=1)
-            hint = f"; did you mean '{near[0]}'?" if near else f"; allowed: {', '.join(allowed)}"
-            raise ConfigError(f"{path + '.' if path else ''}{k}: unknown key{hint}")
-
-
-def _given(d: dict, *keys: str, rename: dict[str, str] | None = None) -> dict:
-    """The keys of ``d`` that are present (their defaults belong to the object they configure)."""
-    rename = rename or {}
-    return {rename.get(k, k): d[k] for k in keys if k in d}
-
-
-def _list(d: dict, key: str, path: str) -> list | None:
-    """``d[key]`` if it is a list, None if missing; the callers check the length (against the stages or inputs)."""
-    v = d.get(key)
-    if v is None:
-        return None
-    if not isinstance(v, list):
-        raise ConfigError(f"{path}.{key} = {_fmt(v)}: must be a list")
-    return v
-
-
-def _str(d: dict, key: str, path: str, *, default: str | None = None, choices: tuple[str, ...] = ()) -> str:
-    label = f"{path}.{key}" if path else key
-    v = d.get(key, default)
-    if v is None:
-        raise ConfigError(f"{label}: missing")
-    if not isinstance(v, str):
-        raise ConfigError(f"{label} = {_fmt(v)}: must be a string")
-    if choices and v not in choices:
-        near = difflib.get_close_matches(v, choices, n=1)
-        hint = f"; did you mean '{near[0]}'?" if near else ""
-        raise ConfigError(f"{label} = {_fmt(v)}: must be one of {', '.join(choices)}{hint}")
-    return v
-
-
-def _per_joint(d: dict, key: str, path: str, n: int, default: float) -> tuple:
-    """One value for every joint, or one per joint (the parameter object checks each)."""
-    v = d.get(key, default)
-    vals = v if isinstance(v, list) else [v] * n
-    if len(vals) != n:
-        raise ConfigError(f"{path}.{key} has {len(vals)} entries: must be one number or one per joint ({n})")
-    return tuple(vals)
+    check_keys(d, path, KEYS[path if schema is None else schema])
 
 
 def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
     """Validate a TOML-shaped dict into an Experiment; raises ConfigError naming the first problem."""
     if not isinstance(data, dict):
-        raise ConfigError(f"file = {_fmt(data)}: must be a table")
+        raise ConfigError(f"file = {fmt(data)}: must be a table")
     _check_keys(data, "")
     data = _absolute_urdf(data, base_dir)
-    name = _str(data, "name", "", default="experiment")
-    _str(data, "description", "", default="")
+    name = string(data, "name", "", default="experiment")
+    string(data, "description", "", default="")
     chain = _chain(data)
-    kind, actuator = _actuator(_table(data, "actuator", "", required='e.g. [actuator] kind = "bsa"'), chain.n)
-    prob = _table(data, "problem", "", required="e.g. [problem] t_f = 0.2")
+    kind, actuator = _actuator(table(data, "actuator", "", required='e.g. [actuator] kind = "bsa"'), chain.n)
+    prob = table(data, "problem", "", required="e.g. [problem] t_f = 0.2")
     _check_keys(prob, "problem")
     problem = _problem(prob, kind, chain.n)
     n_stages = len(problem["modes"]) if problem["modes"] else 1
+    for study_table in STUDY_TABLES:  # read by their studies; here only their shape
+        table(data, study_table, "")
     return Experiment(name=name, chain=chain, actuator=actuator, **problem,
-                      limits=_limits(_table(data, "limits", ""), kind, chain.n),
-                      method=_method(_table(data, "method", ""), n_stages),
-                      ipopt=_solver(_table(data, "solver", "")),
-                      simulate=_simulate(_table(data, "simulate", ""), kind, problem, base_dir),
-                      design=_design(_table(data, "design", ""), kind),
-                      robustness=_robustness(_table(data, "robustness", ""), kind), source=data)
+                      limits=_limits(table(data, "limits", ""), kind, chain.n),
+                      method=_method(table(data, "method", ""), n_stages),
+                      ipopt=_solver(table(data, "solver", "")),
+                      simulate=_simulate(table(data, "simulate", ""), kind, problem, base_dir), source=data)
 
 
 def _limits(lim: dict, kind: str, n: int) -> Limits | None:
@@ -189,7 +93,7 @@ def _limits(lim: dict, kind: str, n: int) -> Limits | None:
     for key in KEYS["limits"]:
         if key in lim:
             v = lim[key]
-            kw[key] = tuple(_per_joint(lim, key, "limits", n, 0.0)) if isinstance(v, list) else v
+            kw[key] = tuple(per_joint(lim, key, "limits", n, 0.0)) if isinstance(v, list) else v
     both = kw.pop("clutch_torque", None)
     if both is not None:
         try:
@@ -206,54 +110,7 @@ def _limits(lim: dict, kind: str, n: int) -> Limits | None:
                 raise ConfigError(f"limits.{k}: only for the bsa actuator (the {kind} has no clutches)")
             if kind == "rigid" and k != "link_speed":
                 raise ConfigError(f"limits.{k}: the rigid actuator has no spring")
-    return _build(Limits, **kw)
-
-
-MAX_PARETO_POINTS = 100
-
-
-def _design(des: dict, kind: str) -> DesignStudy | None:
-    """The [design] table: bounds of the designed parameters and the settings of the design studies."""
-    if not des:
-        return None
-    _check_keys(des, "design")
-    bounds = {k: _pair(des[k], f"design.{k}") for k in ("stiffness", "spring_inertia") if k in des}
-    if not bounds:
-        raise ConfigError("design: gives no parameter to design; add stiffness = [lo, hi] or spring_inertia = [lo, hi]")
-    allowed = {"bsa": ("stiffness", "spring_inertia"), "sea": ("stiffness",)}.get(kind, ())
-    for k in bounds:
-        if k not in allowed:
-            raise ConfigError(f"design.{k}: the {kind} actuator has no {k.replace('_', ' ')} to design")
-    space = _build(b.DesignSpace, **bounds)
-    kw: dict[str, Any] = {}
-    horizons = _list(des, "horizons", "design")
-    if horizons is not None:
-        if not horizons:
-            raise ConfigError("design.horizons: is empty; give the actuator map's t_f values, e.g. [0.1, 0.2]")
-        for i, t in enumerate(horizons):
-            _number("design", f"horizons[{i}]", t, low=0.0, high=MAX_T_F, unit="s")
-            if i and not t > horizons[i - 1]:
-                raise ConfigError(f"design.horizons[{i}] = {t:g}: must be > the one before ({horizons[i - 1]:g})")
-        kw["horizons"] = tuple(float(t) for t in horizons)
-    if "target_speed" in des:
-        _number("design", "target_speed", des["target_speed"], low=0.0, unit="m/s")
-        kw["target_speed"] = float(des["target_speed"])
-    if "pareto_points" in des:
-        v = des["pareto_points"]
-        if isinstance(v, bool) or not isinstance(v, int) or not 2 <= v <= MAX_PARETO_POINTS:
-            raise ConfigError(f"design.pareto_points = {_fmt(v)}: must be an integer in 2..{MAX_PARETO_POINTS}")
-        kw["pareto_points"] = v
-    return DesignStudy(space=space, **kw)
-
-
-def _robustness(rob: dict, kind: str) -> RobustnessSpec | None:
-    """The [robustness] table: the perturbations' distributions (``RobustnessSpec``)."""
-    if not rob:
-        return None
-    _check_keys(rob, "robustness")
-    if kind != "bsa":
-        raise ConfigError(f"robustness: the study runs a bsa's plan and its clutch controllers, not a {kind}")
-    return _build(RobustnessSpec, **_given(rob, *KEYS["robustness"]))
+    return build(Limits, **kw)
 
 
 def _absolute_urdf(data: dict, base_dir: Path | None) -> dict:
@@ -271,20 +128,20 @@ def _urdf_chain(robot: dict, links_raw: Any, extra: dict) -> b.ChainParams:
 
     if links_raw is not None or "preset" in robot:
         raise ConfigError("robot.urdf: give either robot.urdf, robot.preset or [[links]] tables, not two of them")
-    path = _str(robot, "urdf", "robot")
-    frame = _str(robot, "tcp_frame", "robot", default="tcp")
+    path = string(robot, "urdf", "robot")
+    frame = string(robot, "tcp_frame", "robot", default="tcp")
     try:
         links = chain_from_urdf(path, frame).links
     except UrdfError as exc:
         msg = str(exc)
         raise ConfigError(msg if msg.startswith("robot.") else f"robot.urdf: {msg}") from None
-    return _build(b.ChainParams, links=links, **extra)  # gravity: the file's, along the URDF's -z
+    return build(b.ChainParams, links=links, **extra)  # gravity: the file's, along the URDF's -z
 
 
 def _chain(data: dict) -> b.ChainParams:
-    robot, links_raw = _table(data, "robot", ""), data.get("links")
+    robot, links_raw = table(data, "robot", ""), data.get("links")
     _check_keys(robot, "robot")
-    extra = _given(data, "gravity")
+    extra = given(data, "gravity")
     if "urdf" in robot:
         return _urdf_chain(robot, links_raw, extra)
     if "tcp_frame" in robot:
@@ -292,36 +149,36 @@ def _chain(data: dict) -> b.ChainParams:
     if "preset" in robot:
         if links_raw is not None:
             raise ConfigError("robot.preset: give either robot.preset or [[links]] tables, not both")
-        preset = _str(robot, "preset", "robot", choices=tuple(PRESETS))
+        preset = string(robot, "preset", "robot", choices=tuple(PRESETS))
         base = PRESETS[preset]()
-        return _build(b.ChainParams, links=base.links, **extra)
+        return build(b.ChainParams, links=base.links, **extra)
     if not isinstance(links_raw, list) or not links_raw:
         raise ConfigError('links: missing or empty; give one [[links]] table per link, or robot.preset = "paper"')
     links = []
     for i, lk in enumerate(links_raw):
         if not isinstance(lk, dict):
-            raise ConfigError(f"links[{i}] = {_fmt(lk)}: must be a table")
+            raise ConfigError(f"links[{i}] = {fmt(lk)}: must be a table")
         _check_keys(lk, f"links[{i}]", "links")
         for key in ("mass", "length", "inertia"):
             if key not in lk:
                 raise ConfigError(f"links[{i}].{key}: missing (a number)")
-        links.append(_build(b.LinkParams, **_given(lk, *KEYS["links"]), label=f"links[{i}]"))
-    return _build(b.ChainParams, links=tuple(links), **extra)
+        links.append(build(b.LinkParams, **given(lk, *KEYS["links"]), label=f"links[{i}]"))
+    return build(b.ChainParams, links=tuple(links), **extra)
 
 
 def _actuator(act: dict, n: int) -> tuple[str, ActuatorParams]:
-    kind = _str(act, "kind", "actuator", choices=tuple(ACTUATORS))
+    kind = string(act, "kind", "actuator", choices=tuple(ACTUATORS))
     _check_keys(act, "actuator", f"actuator.{kind}")
-    kw = _given(act, "motor_velocity_max", "stiffness_min", "stiffness_max", "stiffness_rate_max")
+    kw = given(act, "motor_velocity_max", "stiffness_min", "stiffness_max", "stiffness_rate_max")
     if kind in ("bsa", "sea"):
-        kw["stiffness"] = _per_joint(act, "stiffness", "actuator", n, PAPER_STIFFNESS)
+        kw["stiffness"] = per_joint(act, "stiffness", "actuator", n, PAPER_STIFFNESS)
     if kind == "bsa":
-        kw["spring_inertia"] = _per_joint(act, "spring_inertia", "actuator", n, PAPER_SPRING_INERTIA)
-    return kind, _build(ACTUATORS[kind], **kw)
+        kw["spring_inertia"] = per_joint(act, "spring_inertia", "actuator", n, PAPER_SPRING_INERTIA)
+    return kind, build(ACTUATORS[kind], **kw)
 
 
 def _modes(prob: dict, kind: str, n: int) -> tuple[Mode, ...] | None:
-    names = _list(prob, "modes", "problem")
+    names = as_list(prob, "modes", "problem")
     if kind != "bsa":
         if names is not None:
             raise ConfigError(f"problem.modes: the {kind} actuator has no clutch modes; remove it")
@@ -331,35 +188,25 @@ def _modes(prob: dict, kind: str, n: int) -> tuple[Mode, ...] | None:
     modes: list[Mode] = []
     for i, m in enumerate(names):
         if not isinstance(m, str):
-            raise ConfigError(f"problem.modes[{i}] = {_fmt(m)}: must be a mode name such as 'SEA-DEC'")
+            raise ConfigError(f"problem.modes[{i}] = {fmt(m)}: must be a mode name such as 'SEA-DEC'")
         try:
             modes.append(Mode.parse(m, n))
         except ValueError as exc:
             raise ConfigError(f"problem.modes[{i}]: {exc}") from None
         if i and modes[-1] == modes[-2]:
-            raise ConfigError(f"problem.modes[{i}] = {_fmt(m)}: repeats the mode before it; merge the stages")
+            raise ConfigError(f"problem.modes[{i}] = {fmt(m)}: repeats the mode before it; merge the stages")
     return tuple(modes)
 
 
 def _objective(prob: dict) -> MaxTcpSpeed | MinEffort:
-    name = _str(prob, "objective", "problem", default="max_tcp_speed", choices=("max_tcp_speed", "min_effort"))
+    name = string(prob, "objective", "problem", default="max_tcp_speed", choices=("max_tcp_speed", "min_effort"))
     if name == "min_effort":
         if "target_speed" not in prob:
             raise ConfigError("problem.target_speed: missing (a number in m/s) for objective = \"min_effort\"")
-        return _build(MinEffort, target_speed=prob["target_speed"])
+        return build(MinEffort, target_speed=prob["target_speed"])
     if "target_speed" in prob:
         raise ConfigError("problem.target_speed: only for objective = \"min_effort\"")
     return MaxTcpSpeed()
-
-
-def _pair(v, label: str) -> tuple[float, float]:
-    if not isinstance(v, list) or len(v) != 2:
-        raise ConfigError(f"{label} = {_fmt(v)}: must be [lo, hi]")
-    for i, x in enumerate(v):
-        _number("", f"{label}[{i}]", x)
-    if not v[0] <= v[1]:
-        raise ConfigError(f"{label} = [{v[0]:g}, {v[1]:g}]: lo must be <= hi")
-    return float(v[0]), float(v[1])
 
 
 def _problem(prob: dict, kind: str, n: int) -> dict:
@@ -368,13 +215,13 @@ def _problem(prob: dict, kind: str, n: int) -> dict:
         raise ConfigError("problem.t_f: missing (a number in s)")
     modes = _modes(prob, kind, n)
     out: dict[str, Any] = {"t_f": prob["t_f"], "modes": modes, "objective": _objective(prob),
-                           **_given(prob, "free_durations", "min_duration")}
+                           **given(prob, "free_durations", "min_duration")}
     if not isinstance(out.get("free_durations", True), bool):
-        raise ConfigError(f"problem.free_durations = {_fmt(out['free_durations'])}: must be true or false")
-    durations = _list(prob, "durations", "problem")
+        raise ConfigError(f"problem.free_durations = {fmt(out['free_durations'])}: must be true or false")
+    durations = as_list(prob, "durations", "problem")
     if durations is not None:
         out["durations"] = tuple(durations)
-    bounds = _list(prob, "t_f_bounds", "problem")
+    bounds = as_list(prob, "t_f_bounds", "problem")
     if bounds is not None:
         out["t_f_bounds"] = tuple(bounds)
     try:
@@ -389,37 +236,37 @@ def _problem(prob: dict, kind: str, n: int) -> dict:
     sb = prob.get("state_bounds")
     if sb is not None:
         if not isinstance(sb, dict):
-            raise ConfigError(f"problem.state_bounds = {_fmt(sb)}: must be a table of name = [lo, hi]")
-        out["state_bounds"] = {state: _pair(pair, f"problem.state_bounds.{state}") for state, pair in sb.items()}
+            raise ConfigError(f"problem.state_bounds = {fmt(sb)}: must be a table of name = [lo, hi]")
+        out["state_bounds"] = {state: pair(lo_hi, f"problem.state_bounds.{state}") for state, lo_hi in sb.items()}
     return out
 
 
 def _method(meth: dict, n_stages: int) -> Collocation:
     _check_keys(meth, "method")
-    kw = _given(meth, "degree", "scheme", "intervals")
+    kw = given(meth, "degree", "scheme", "intervals")
     iv = kw.get("intervals", 30 if n_stages == 1 else [40, 20] if n_stages == 2 else 20)
     if isinstance(iv, list) and len(iv) != n_stages:
         raise ConfigError(f"method.intervals has {len(iv)} entries: must be one number or one per stage ({n_stages})")
     kw["intervals"] = tuple(iv) if isinstance(iv, list) else iv
-    return _build(Collocation, **kw)
+    return build(Collocation, **kw)
 
 
 def _solver(solv: dict) -> IpoptOptions:
     _check_keys(solv, "solver")
-    kw = _given(solv, "max_iter", "tol", "max_seconds", rename={"max_seconds": "max_cpu_time"})
-    return _build(IpoptOptions, **kw)
+    kw = given(solv, "max_iter", "tol", "max_seconds", rename={"max_seconds": "max_cpu_time"})
+    return build(IpoptOptions, **kw)
 
 
 def _simulate(sim: dict, kind: str, problem: dict, base_dir: Path | None) -> SimulateSpec:
     _check_keys(sim, "simulate")
-    controls = _str(sim, "controls", "simulate", default="optimize")
+    controls = string(sim, "controls", "simulate", default="optimize")
     constant = None
     if controls == "constant":
-        c = _list(sim, "constant", "simulate")
+        c = as_list(sim, "constant", "simulate")
         if c is None:
             raise ConfigError('simulate.constant: missing (one value per input) for controls = "constant"')
         for i, x in enumerate(c):
-            _number("simulate", f"constant[{i}]", x)
+            number("simulate", f"constant[{i}]", x)
         constant = tuple(float(x) for x in c)
     elif controls != "optimize":
         path = Path(controls)
@@ -428,21 +275,21 @@ def _simulate(sim: dict, kind: str, problem: dict, base_dir: Path | None) -> Sim
     switch_times = _switch_times(sim, kind, len(modes) if modes else 1, t_f)
     friction = None
     if "friction" in sim:
-        fr = _table(sim, "friction", "simulate")
+        fr = table(sim, "friction", "simulate")
         _check_keys(fr, "simulate.friction")
         if kind != "bsa":
             raise ConfigError(f"simulate.friction: the frictional clutch model is for the bsa actuator, not {kind}")
         if "engage" in fr:
-            _str(fr, "engage", "simulate.friction", choices=ENGAGE_READINGS)
-        clutch = _build(b.ClutchParams, **_given(fr, "torque_max", "t_separate", "t_connect", "engage"))
+            string(fr, "engage", "simulate.friction", choices=ENGAGE_READINGS)
+        clutch = build(b.ClutchParams, **given(fr, "torque_max", "t_separate", "t_connect", "engage"))
         advance = fr.get("advance", 0.0)
-        _number("simulate.friction", "advance", advance, low=0.0, strict=False, high=t_f, unit="s")
+        number("simulate.friction", "advance", advance, low=0.0, strict=False, high=t_f, unit="s")
         friction = FrictionSpec(clutch=clutch, advance=float(advance))
     return SimulateSpec(controls=controls, constant=constant, switch_times=switch_times, friction=friction)
 
 
 def _switch_times(sim: dict, kind: str, n_stages: int, t_f: float) -> tuple[float, ...] | None:
-    raw = _list(sim, "switch_times", "simulate")
+    raw = as_list(sim, "switch_times", "simulate")
     if raw is None:
         return None
     if kind != "bsa":
@@ -451,7 +298,7 @@ def _switch_times(sim: dict, kind: str, n_stages: int, t_f: float) -> tuple[floa
         raise ConfigError(f"simulate.switch_times has {len(raw)} entries: must have one per mode ({n_stages}), "
                           "the first 0")
     for i, x in enumerate(raw):
-        _number("simulate", f"switch_times[{i}]", x, low=0.0, strict=False, high=t_f, unit="s")
+        number("simulate", f"switch_times[{i}]", x, low=0.0, strict=False, high=t_f, unit="s")
         if i == 0 and x != 0:
             raise ConfigError(f"simulate.switch_times[0] = {x:g}: must be 0 (the start of the first mode)")
         if i and not x > raw[i - 1]:

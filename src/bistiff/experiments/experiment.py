@@ -4,24 +4,21 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import bistiff as b
+from bistiff.errors import ConfigError
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.objectives import Objective
 from bistiff.ocp.problem import MIN_DURATION, Limits
-from bistiff.robustness.spec import RobustnessSpec
 
-__all__ = ["Experiment", "SimulateSpec", "FrictionSpec", "DesignStudy", "ACTUATORS", "ConfigError"]
+__all__ = ["Experiment", "SimulateSpec", "FrictionSpec", "ACTUATORS", "ConfigError"]
 
 ActuatorParams = b.BsaParams | b.VsaParams | b.SeaParams | b.RigidParams
 ACTUATORS = {"bsa": b.BsaParams, "vsa": b.VsaParams, "sea": b.SeaParams, "rigid": b.RigidParams}
-
-
-class ConfigError(ValueError):
-    """An experiment file that cannot be used as written."""
 
 
 @dataclass(frozen=True)
@@ -40,23 +37,6 @@ class SimulateSpec:
     constant: tuple[float, ...] | None = None
     switch_times: tuple[float, ...] | None = None
     friction: FrictionSpec | None = None
-
-
-DEFAULT_HORIZONS = tuple(round(0.1 * k, 10) for k in range(1, 11))  # s, the actuator map's t_f
-
-
-@dataclass(frozen=True, kw_only=True)
-class DesignStudy:
-    """The ``[design]`` table: what ``bistiff design`` may choose, and its studies' settings.
-
-    ``space``: the designed parameters' bounds; ``horizons``: the actuator map's t_f values; ``target_speed``:
-    the map's minimum-effort task (m/s; the paper's Simulation 2: 3 m/s); ``pareto_points``: points per front.
-    """
-
-    space: b.DesignSpace
-    horizons: tuple[float, ...] = DEFAULT_HORIZONS
-    target_speed: float = 3.0
-    pareto_points: int = 8
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -78,8 +58,6 @@ class Experiment:
     method: Collocation = field(default_factory=Collocation)
     ipopt: IpoptOptions = field(default_factory=IpoptOptions)
     simulate: SimulateSpec = field(default_factory=SimulateSpec)
-    design: DesignStudy | None = None
-    robustness: RobustnessSpec | None = None
     source: dict = field(default_factory=dict, compare=False)
 
     @property
@@ -89,25 +67,14 @@ class Experiment:
 
     def system(self) -> b.System:
         """The robot + actuator system (built once per Experiment object)."""
-        cached = self.__dict__.get("_system")
-        if cached is None:
-            cached = self.__dict__["_system"] = self.system_with()
-        return cached
+        return self.memo("system", self.system_with)
 
-    @property
-    def study(self) -> DesignStudy:
-        """The ``[design]`` table, which must be there, else ConfigError."""
-        if self.design is None:
-            raise ConfigError("design: missing; add a [design] table (stiffness = [lo, hi], spring_inertia = "
-                              "[lo, hi])")
-        return self.design
-
-    def designed_system(self) -> b.System:
-        """The system whose ``[design]`` parameters are decision variables (built once), else ConfigError."""
-        cached = self.__dict__.get("_designed")
-        if cached is None:
-            cached = self.__dict__["_designed"] = self.system_with(design=self.study.space)
-        return cached
+    def memo(self, name: str, build: Callable[[], Any]) -> Any:
+        """``build()``, once per Experiment object and ``name`` (what a study derives from it, e.g. a system)."""
+        key = f"_memo_{name}"
+        if key not in self.__dict__:
+            self.__dict__[key] = build()
+        return self.__dict__[key]
 
     def system_with(self, values: dict[str, list[float]] | None = None, *,
                     design: b.DesignSpace | None = None) -> b.System:

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from bistiff.analysis.power import work_summary
+from bistiff.engine.io import OutputRefused, check_replaceable, save_figure, staged_dir, write_json
+from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import ConfigError, Experiment
-from bistiff.experiments.io import OutputRefused, check_replaceable, save_figure, staged_dir, write_json
-from bistiff.experiments.provenance import provenance
 from bistiff.ocp import OcpResult, SolveFailed, solve
 from bistiff.params import as_dict
 from bistiff.simulate import Controls, Schedule, simulate
@@ -251,7 +251,7 @@ def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
         tr = simulate(system, x0, controls, schedule, samples_per_interval=10)
         extra = {}
     else:
-        from bistiff.hybrid.friction import FrictionModel
+        from bistiff.actuators.friction import FrictionModel
         from bistiff.simulate.clutch_commands import ClutchCommands
         from bistiff.simulate.friction import simulate_friction
 

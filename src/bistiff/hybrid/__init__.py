@@ -1,4 +1,4 @@
-"""Hybrid-system building blocks: clutch modes, constraint-torque elimination, impulsive jumps, friction."""
+"""Hybrid-system building blocks: clutch modes, constraint-torque elimination, impulsive jumps."""
 
 from bistiff.hybrid.modes import Clutch, Mode, all_modes
 

@@ -5,7 +5,7 @@ same samples (``bistiff.robustness.spec.draw``): ``open_loop`` (the plan's motor
 times), ``lqr_time`` (the hybrid LQR, clutches at the plan's times) and ``lqr_state`` (the hybrid LQR,
 clutches when the released spring reaches its planned deflection; ``bistiff.control``), each on the
 perturbed plant in the ideal simulator. The samples are solved in chunks as cases (local processes or a
-Dask cluster, ``bistiff.experiments.cases``), each kept in DIR/robustness/cases: a rerun resumes.
+Dask cluster, ``bistiff.engine.cases``), each kept in DIR/robustness/cases: a rerun resumes.
 
 Writes DIR/robustness/summary.json (per controller ``v_tcp_nominal``, ``v_tcp_mean``, ``v_tcp_std``,
 ``v_tcp_p5``, ``v_tcp_p50``, ``v_tcp_p95``, ``success_rate`` (v >= 95 % of the nominal plan's) and
@@ -16,11 +16,6 @@ fig_speed_histograms.png/pdf; and per perturbation alone, at -2, -1, -0.5, 0.5, 
 
 from __future__ import annotations
 
-import csv
-import hashlib
-import json
-import os
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -30,11 +25,13 @@ import numpy as np
 
 from bistiff.control.closed_loop import Disturbance, run, run_friction
 from bistiff.control.lqr import hybrid_lqr, plan_reference
-from bistiff.experiments.cases import check_scheduler, claim, progress_line, run_cases, store, stored
-from bistiff.experiments.config import ConfigError, parse
-from bistiff.experiments.io import save_figure, write_json
-from bistiff.experiments.provenance import provenance
-from bistiff.robustness.spec import CONTROLLERS, RELATIVE, RobustnessSpec, Sample, draw, plant_of
+from bistiff.engine.cases import Case, guarded, worker_cache
+from bistiff.engine.io import save_figure, write_csv, write_json
+from bistiff.engine.provenance import provenance
+from bistiff.engine.study import Study
+from bistiff.errors import ConfigError
+from bistiff.experiments.config import Experiment, parse
+from bistiff.robustness.spec import CONTROLLERS, RELATIVE, RobustnessSpec, Sample, draw, plant_of, robustness_spec
 
 __all__ = ["robustness", "CONTROLLERS", "SUCCESS", "ChunkCase", "solve_chunk", "friction_speeds"]
 
@@ -43,56 +40,40 @@ CHUNK = 10  # samples per case
 
 
 @dataclass(frozen=True)
-class ChunkCase:
+class ChunkCase(Case):
     """Samples ``first`` .. ``first + count - 1`` of the experiment's [robustness] draw."""
 
-    experiment: dict
+    experiment: dict  # ``Experiment.source`` (paths resolved)
     first: int
     count: int
 
-    def key(self) -> str:
-        """A hash of the inputs: the case file's name."""
-        blob = json.dumps({"experiment": self.experiment, "first": self.first, "count": self.count},
-                          sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+    def label(self) -> dict:
+        """The first sample."""
+        return {"first": self.first}
 
     def failed(self, message: str) -> dict:
-        """The row of a case whose worker failed."""
-        return {"key": self.key(), "first": self.first, "status": message, "success": False, "rows": []}
-
-
-_PLANS: dict[str, Any] = {}  # per worker process: experiment hash -> (exp, system, plan, ref, lqr)
+        """The row of a case whose worker failed (no rows)."""
+        return {**super().failed(message), "rows": []}
 
 
 def _planned(data: dict):
-    h = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()
-    if h not in _PLANS:
+    """(exp, system, plan, ref, lqr) of the experiment's data: solved once per process."""
+
+    def build():
         from bistiff.ocp import solve
 
         exp = parse(data)
         system = exp.bsa_system()
         plan = solve(exp.problem(system), exp.method, exp.ipopt)
         ref = plan_reference(system, plan)
-        weights = exp.robustness.weights() if exp.robustness is not None else None
-        _PLANS[h] = (exp, system, plan, ref, hybrid_lqr(system, ref, weights))
-    return _PLANS[h]
+        return exp, system, plan, ref, hybrid_lqr(system, ref, robustness_spec(exp).weights())
+
+    return worker_cache("robustness.plan", data, build)
 
 
 def _disturbance(spec: RobustnessSpec, s: Sample) -> Disturbance:
     return Disturbance(x0_offset=s.x0_offset, motor_lag=spec.motor_lag, noise=spec.noise, delay=spec.delay,
                        clutch_latency=spec.clutch_latency, clutch_jitter=s.clutch_jitter, seed=s.index)
-
-
-def _guarded(row: dict[str, Any], body: Callable[[dict[str, Any]], None]) -> dict:
-    """``body(row)`` fills the row; any failure becomes its status (a worker never raises); timed."""
-    t0 = time.perf_counter()
-    try:
-        body(row)
-        row.update({"status": "done", "success": True})
-    except Exception as exc:  # noqa: BLE001 - a worker reports any failure as the case's status
-        row.update({"status": f"error: {type(exc).__name__}: {exc}", "success": False})
-    row["wall_seconds"] = time.perf_counter() - t0
-    return row
 
 
 def _each_controller(row: dict, exp, system, plan, ref, lqr, disturbance: Disturbance, plant,
@@ -102,10 +83,10 @@ def _each_controller(row: dict, exp, system, plan, ref, lqr, disturbance: Distur
     On friction clutches ([simulate.friction], the capacity off by the sample's error): rows ``<name>_friction``,
     v_tcp None where the friction simulator fails (a Zeno chatter, an integrator failure).
     """
-    from bistiff.hybrid.friction import FrictionModel
+    from bistiff.actuators.friction import FrictionModel
 
     model = FrictionModel(plant) if friction else None  # its stick sets built once for every controller
-    for name, gains, trigger in _controllers(lqr, exp.robustness.controllers):
+    for name, gains, trigger in _controllers(lqr, robustness_spec(exp).controllers):
         tr = run(system, plan, ref, gains, trigger=trigger, disturbance=disturbance, plant=plant)
         row["rows"].append({**fields, "controller": name, "v_tcp": tr.final("v_tcp"),
                             "switched_at": tr.meta["switched_at"][0] if tr.meta["switched_at"] else None})
@@ -149,7 +130,7 @@ def solve_chunk(case: ChunkCase) -> dict:
 
     def body(row: dict) -> None:
         exp, system, plan, ref, lqr = _planned(case.experiment)
-        spec = exp.robustness
+        spec = robustness_spec(exp)
         for s in draw(spec, system, len(ref.switches))[case.first:case.first + case.count]:
             plant = plant_of(exp.chain, exp.actuator, s)
             _each_controller(row, exp, system, plan, ref, lqr, _disturbance(spec, s), plant, s,
@@ -161,7 +142,7 @@ def solve_chunk(case: ChunkCase) -> dict:
         if exp.simulate.friction is not None:  # the plan open loop on nominal friction clutches
             row["v_tcp_nominal_friction"] = _on_friction(exp, system, plan, ref, None, "time", None, system, None)[0]
 
-    return _guarded({"key": case.key(), "first": case.first, "rows": []}, body)
+    return guarded(case, body, rows=[])
 
 
 def friction_speeds(experiment: dict, first: int, count: int) -> list[float | None]:
@@ -171,7 +152,7 @@ def friction_speeds(experiment: dict, first: int, count: int) -> list[float | No
     share of a study, which ``make bench`` times for 1000 samples.
     """
     exp, system, plan, ref, _ = _planned(experiment)
-    spec = exp.robustness
+    spec = robustness_spec(exp)
     return [_on_friction(exp, system, plan, ref, None, "time", _disturbance(spec, s),
                          plant_of(exp.chain, exp.actuator, s), s)[0]
             for s in draw(spec.with_(samples=first + count), system, len(ref.switches))[first:]]
@@ -181,7 +162,7 @@ OFAT_SIZES = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)  # multiples of the table's error
 
 
 @dataclass(frozen=True)
-class FactorCase:
+class FactorCase(Case):
     """One perturbation alone, at OFAT_SIZES times its size in the table.
 
     Relative errors at every link or joint alike, a jitter on every switch, an offset on every motor angle;
@@ -189,17 +170,16 @@ class FactorCase:
     switch is clipped to zero (a clutch cannot act before its command).
     """
 
-    experiment: dict
+    experiment: dict  # ``Experiment.source`` (paths resolved)
     factor: str
 
-    def key(self) -> str:
-        """A hash of the inputs: the case file's name."""
-        blob = json.dumps({"experiment": self.experiment, "factor": self.factor}, sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+    def label(self) -> dict:
+        """The perturbation swept."""
+        return {"factor": self.factor}
 
     def failed(self, message: str) -> dict:
-        """The row of a case whose worker failed."""
-        return {"key": self.key(), "factor": self.factor, "status": message, "success": False, "rows": []}
+        """The row of a case whose worker failed (no rows)."""
+        return {**super().failed(message), "rows": []}
 
 
 def factors(spec: RobustnessSpec) -> list[str]:
@@ -213,7 +193,7 @@ def solve_factor(case: FactorCase) -> dict:
 
     def body(row: dict) -> None:
         exp, system, plan, ref, lqr = _planned(case.experiment)
-        size, n_sw = getattr(exp.robustness, case.factor), len(ref.switches)
+        size, n_sw = getattr(robustness_spec(exp), case.factor), len(ref.switches)
         for m in OFAT_SIZES:
             e = m * size
             if case.factor in ("motor_lag", "noise", "delay", "clutch_latency") and e < 0:
@@ -228,7 +208,7 @@ def solve_factor(case: FactorCase) -> dict:
             _each_controller(row, exp, system, plan, ref, lqr, d, plant_of(exp.chain, exp.actuator, sample),
                              factor=case.factor, error=e)
 
-    return _guarded({"key": case.key(), "factor": case.factor, "rows": []}, body)
+    return guarded(case, body, rows=[])
 
 
 def _controllers(lqr, names: tuple[str, ...] = CONTROLLERS):
@@ -237,69 +217,39 @@ def _controllers(lqr, names: tuple[str, ...] = CONTROLLERS):
     return tuple(c for c in every if c[0] in names)
 
 
-def robustness(experiment: dict, out: Path, *, samples: int | None = None, seed: int | None = None,
+def robustness(experiment: Experiment | dict, out: Path, *, samples: int | None = None, seed: int | None = None,
                workers: int | None = None, scheduler: str | None = None,
                progress: Callable[[str], None] | None = None) -> dict:
-    """Run the Monte Carlo study of an experiment with a [robustness] table into ``out/robustness``."""
-    exp = parse(experiment)
+    """Run the Monte Carlo study of an experiment with a [robustness] table into ``out/robustness``.
+
+    ``experiment``: a loaded Experiment (or a file's data, parsed here); the cases carry its source.
+    """
+    exp = experiment if isinstance(experiment, Experiment) else parse(experiment)
     exp.bsa_system()
-    if exp.robustness is None:
-        raise ConfigError("robustness: missing; add a [robustness] table (mass = 0.1, clutch_jitter = 0.005, ...)")
+    spec = robustness_spec(exp)  # ConfigError without the table
     changes = {k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None}
     if changes:
         try:
-            exp.robustness.with_(**changes)
+            spec.with_(**changes)
         except ValueError as exc:
             raise ConfigError(str(exc).replace("robustness.", "--")) from None
-        experiment = {**experiment, "robustness": {**experiment.get("robustness", {}), **changes}}
-        exp = parse(experiment)
-    if workers is not None and not 1 <= workers <= 256:
-        raise ConfigError(f"--workers = {workers}: must be an integer in 1..256")
-    if scheduler:
-        check_scheduler(scheduler)
-    spec = exp.robustness
-    assert spec is not None
+        exp = parse({**exp.source, "robustness": {**exp.source.get("robustness", {}), **changes}})
+        spec = robustness_spec(exp)
     try:
         spec.weights().matrices(exp.bsa_system())
     except ValueError as exc:
         raise ConfigError(str(exc).replace("lqr.q", "robustness.lqr_q")) from None
     final = Path(out) / "robustness"
-    claim(final, exp.fingerprint(), "robustness", "written by bistiff robustness\n", name=exp.name)
-    cases_dir = final / "cases"
-    cases_dir.mkdir(parents=True, exist_ok=True)
-    chunks = [ChunkCase(experiment, k, min(CHUNK, spec.samples - k)) for k in range(0, spec.samples, CHUNK)]
-    specs: list = [*chunks, *(FactorCase(experiment, f) for f in (factors(spec) if spec.one_factor else []))]
-    rows: dict[str, dict] = {}
-    todo = []
-    for s in specs:
-        r = stored(cases_dir / f"{s.key()}.json", s)
-        if r is None or not r.get("success"):
-            todo.append(s)
-        else:
-            rows[s.key()] = r
-    n_workers = workers or os.cpu_count() or 1
-    t0 = time.perf_counter()
-    if progress:
-        progress(f"robustness: {spec.samples} samples in {len(specs)} cases, {len(rows)} on disk, {len(todo)} to "
-                 "solve" + (f" on {scheduler}" if scheduler else f" with {n_workers} processes"))
-    solved = 0
-
-    def on_result(row: dict) -> None:
-        nonlocal solved
-        store(cases_dir, row)
-        rows[row["key"]] = row
-        solved += 1
-        if progress:
-            progress(progress_line(len(rows), len(specs), solved, time.perf_counter() - t0,
-                                   f"{_label(row)}: {row['status']}", command="robustness"))
-
-    if todo:
-        run_cases(todo, solve_case, on_result, workers=n_workers, scheduler=scheduler)
-    ordered = [rows[s.key()] for s in specs]
+    study = Study("robustness", final, exp.fingerprint(), name=exp.name, workers=workers, scheduler=scheduler,
+                  progress=progress)
+    data = exp.source
+    chunks = [ChunkCase(data, k, min(CHUNK, spec.samples - k)) for k in range(0, spec.samples, CHUNK)]
+    cases: list = [*chunks, *(FactorCase(data, f) for f in (factors(spec) if spec.one_factor else []))]
+    ordered = study.solve(cases, solve_case, _label, what=f"{spec.samples} samples in {len(cases)} cases")
     failed = [r for r in ordered if not r.get("success")]
     if failed:
         raise ConfigError(f"robustness: {len(failed)} case(s) failed ({failed[0]['status']}); rerun to retry them")
-    return _write(final, exp, spec, ordered[:len(chunks)], ordered[len(chunks):], time.perf_counter() - t0)
+    return _write(final, exp, spec, ordered[:len(chunks)], ordered[len(chunks):], study.seconds)
 
 
 def solve_case(case: ChunkCase | FactorCase) -> dict:
@@ -369,15 +319,7 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: l
                "success_threshold": SUCCESS,
                "case_seconds": sum(c.get("wall_seconds", 0.0) for c in [*chunks, *sweeps]),
                "provenance": provenance(wall)}
-    names: list[str] = []
-    for r in rows:
-        names += [k for k in r if k not in names]
-    tmp = final / "samples.csv.tmp"
-    with tmp.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=names)
-        w.writeheader()
-        w.writerows(rows)
-    tmp.replace(final / "samples.csv")
+    write_csv(final / "samples.csv", rows)
     oracle = np.array([r["v_tcp"] for r in rows if r["controller"] == "oracle" and r["v_tcp"] is not None])
     save_figure(fig_histograms({**speeds, **({"oracle": oracle} if oracle.size else {})}, nominal),
                 final / "fig_speed_histograms")
@@ -389,6 +331,5 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: l
                     final / "fig_speed_histograms_friction")
     if summary["one_factor"]:
         save_figure(fig_one_factor(summary["one_factor"], nominal), final / "fig_one_factor")
-    write_json(final / "summary.json.tmp", summary)
-    (final / "summary.json.tmp").replace(final / "summary.json")
+    write_json(final / "summary.json", summary)
     return summary

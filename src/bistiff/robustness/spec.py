@@ -15,9 +15,16 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 import bistiff as b
+from bistiff.errors import ConfigError
+from bistiff.experiments.experiment import Experiment
+from bistiff.experiments.fields import build, check_keys, given, table
 from bistiff.params import _check
 
-__all__ = ["RobustnessSpec", "RELATIVE", "CONTROLLERS", "draw", "plant_of", "Sample"]
+__all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "draw", "plant_of", "Sample", "robustness_spec"]
+
+KEYS = ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise", "delay",
+        "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle", "controllers",
+        "lqr_q", "lqr_r", "lqr_q_final")
 
 RELATIVE = ("mass", "inertia", "com", "stiffness", "spring_inertia")
 CONTROLLERS = ("open_loop", "lqr_time", "lqr_state")
@@ -88,6 +95,21 @@ class RobustnessSpec:
     def with_(self, **changes) -> RobustnessSpec:
         """A copy with some fields changed."""
         return replace(self, **changes)
+
+
+def robustness_spec(exp: Experiment) -> RobustnessSpec:
+    """The experiment's ``[robustness]`` table, read and checked (once per Experiment); ConfigError if absent or bad."""
+    return exp.memo("robustness_spec", lambda: _read(exp))
+
+
+def _read(exp: Experiment) -> RobustnessSpec:
+    rob = table(exp.source, "robustness", "")
+    if not rob:
+        raise ConfigError("robustness: missing; add a [robustness] table (mass = 0.1, clutch_jitter = 0.005, ...)")
+    check_keys(rob, "robustness", KEYS)
+    if exp.kind != "bsa":
+        raise ConfigError(f"robustness: the study runs a bsa's plan and its clutch controllers, not a {exp.kind}")
+    return build(RobustnessSpec, **given(rob, *KEYS))
 
 
 @dataclass(frozen=True)

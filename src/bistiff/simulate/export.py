@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from bistiff.actuators.base import System
+from bistiff.files import atomic
 from bistiff.hybrid.modes import Mode
 from bistiff.simulate.inputs import Controls, Schedule
 from bistiff.simulate.trajectory import Trajectory, label_name
@@ -54,22 +55,19 @@ def write_trajectory(tr: Trajectory, system: System, folder: str | Path, stem: s
     u_names = list(system.input_names)
     header = ["t", "mode", *[f"clutch{i + 1}" for i in range(n)], *numeric, *[f"u{j + 1}" for j in range(m)]]
     csv_path, npz_path = folder / f"{stem}.csv", folder / f"{stem}.npz"
-    tmp = csv_path.with_name(csv_path.name + ".tmp")
-    with tmp.open("w", newline="") as fh:
+    with atomic(csv_path) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(header)
         for k in range(tr.t.size):
             w.writerow([repr(float(tr.t[k])), modes[k], *clutches[k], *(repr(float(tr[c][k])) for c in numeric),
                         *(repr(float(tr[u][k])) for u in u_names)])
-    tmp.replace(csv_path)
     arrays: dict[str, np.ndarray] = {"t": np.asarray(tr.t, float), "mode": np.array(modes)}
     arrays.update({f"clutch{i + 1}": np.array([c[i] for c in clutches]) for i in range(n)})
     arrays.update({c: np.asarray(tr[c], float) for c in numeric})
     arrays.update({f"u{j + 1}": np.asarray(tr[u], float) for j, u in enumerate(u_names)})
     arrays["columns"] = np.array(header)
-    tmp = npz_path.with_name(npz_path.name + ".tmp.npz")
-    np.savez(tmp, **arrays)  # type: ignore[arg-type]  # numpy's stub reads a keyword as allow_pickle
-    tmp.replace(npz_path)
+    with atomic(npz_path, suffix=".npz") as tmp:
+        np.savez(tmp, **arrays)  # type: ignore[arg-type]  # numpy's stub reads a keyword as allow_pickle
     return [csv_path, npz_path]
 
 

@@ -28,8 +28,8 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
 import bistiff.budget as budget
+from bistiff.actuators.friction import FrictionModel
 from bistiff.errors import IntegrationError, ZenoError
-from bistiff.hybrid.friction import FrictionModel
 from bistiff.hybrid.modes import StickSet
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for, held

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
+from bistiff.files import atomic
 from bistiff.hybrid.modes import Mode
 
 __all__ = ["Controls", "Schedule", "load_controls_csv", "write_controls_csv", "relaxing"]
@@ -148,14 +149,11 @@ def write_controls_csv(path: str | Path, rows: list[dict]) -> None:
     import csv
     from pathlib import Path
 
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as fh:
+    with atomic(Path(path)) as tmp, tmp.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         for r in rows:
             w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
-    tmp.replace(path)
 
 
 def load_controls_csv(path: str | Path) -> tuple[Controls, Schedule | None]:

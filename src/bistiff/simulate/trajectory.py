@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bistiff.hybrid.friction import StickSet
+from bistiff.actuators.friction import StickSet
+from bistiff.files import atomic
 from bistiff.hybrid.modes import Mode
 
 __all__ = ["Trajectory", "Segment", "Event", "Label", "label_name"]
@@ -80,13 +81,10 @@ class Trajectory:
 
     def to_csv(self, path: str | Path) -> None:
         """Write t, mode and every column; written to a temporary name, then renamed."""
-        path = Path(path)
-        tmp = path.with_name(path.name + ".tmp")
-        with tmp.open("w", newline="") as fh:
+        with atomic(Path(path)) as tmp, tmp.open("w", newline="") as fh:
             w = csv.writer(fh)
             names = list(self.columns)
             w.writerow(["t", "mode", *names])
             data = np.column_stack([self.columns[n] for n in names])
             for k in range(self.t.size):
                 w.writerow([repr(float(self.t[k])), label_name(self.mode[k]), *(repr(float(v)) for v in data[k])])
-        tmp.replace(path)

@@ -15,11 +15,11 @@ from typing import Any
 
 import bistiff as b
 from bistiff.analysis.power import WorkSummary, work_summary
+from bistiff.engine.io import save_figure, staged_dir, write_json
+from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import Experiment, shipped
-from bistiff.experiments.describe import ASSUMPTIONS
-from bistiff.experiments.io import save_figure, staged_dir, write_json
-from bistiff.experiments.provenance import provenance
 from bistiff.ocp import OcpResult, solve
+from bistiff.paper.describe import ASSUMPTIONS
 from bistiff.params import as_dict
 from bistiff.simulate import simulate
 from bistiff.simulate.trajectory import Trajectory

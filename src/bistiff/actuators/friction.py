@@ -16,19 +16,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
+from bistiff.actuators.bsa import BsaSystem
 from bistiff.hybrid.constrained import Constraint, eliminate, impulsive_reset
 from bistiff.hybrid.modes import TABLE_II, Clutch, Mode, StickSet, clutch_index, clutch_names
 from bistiff.model.functions import sx_function
 
-if TYPE_CHECKING:  # the model is built from a BsaSystem's expressions; no import upwards at run time
-    from bistiff.actuators.bsa import BsaSystem
-
-__all__ = ["FrictionModel", "StickSet", "clutch_names", "TABLE_II"]  # the last three live in hybrid.modes
+# StickSet, clutch_names and TABLE_II live in hybrid.modes
+__all__ = ["FrictionModel", "StickSet", "clutch_names", "TABLE_II"]
 
 
 @dataclass(frozen=True)
@@ -86,7 +84,7 @@ class FrictionModel:
         for k, j in enumerate(S):
             zeta[j] = zS[k]
         g = G @ b.dxi
-        xdot = ca.vertcat(b.u, b.dxi, ddxi, b._hold)  # a designed system's design states are constant
+        xdot = ca.vertcat(b.u, b.dxi, ddxi, b.design_rates)  # a designed system's design states are constant
         p_motor = ca.sum1(b.spring_torque * b.u)
         p_fric = -ca.dot(zeta[D], g[D]) if D else ca.SX(0)  # = sum M_j |g_j| >= 0 while slipping
         f = sx_function(f"friction_{mask}", [b.x, b.u, self.Mcap, self.s],

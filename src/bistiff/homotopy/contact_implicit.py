@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bistiff.actuators.bsa import BsaSystem
+from bistiff.homotopy.driver import Step, homotopy
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, OcpResult, solve
 from bistiff.ocp.problem import RelaxedClutches
@@ -61,14 +62,18 @@ def contact_implicit(bsa: BsaSystem, t_f: float, *, intervals: int = 40, switch_
     lbw, ubw = bounds(tr, problem, durations=(t_f,))  # one stage of fixed length: N equal intervals
     wk = np.clip(rollout_guess(tr, problem, (t_f,)), lbw, ubw)  # all coupled, clutches half-way (c = 0.5)
     history = []
-    for e in EPS_STEPS:
-        sol = solver(x0=wk, p=tr.parameters(t_f, problem.objective, (e,)), lbx=lbw, ubx=ubw, lbg=tr.lbg,
-                     ubg=tr.ubg)
+
+    def step(e: float, warm: np.ndarray | None) -> Step:  # every step from the last, converged or not
+        sol = solver(x0=wk if warm is None else warm, p=tr.parameters(t_f, problem.objective, (e,)), lbx=lbw,
+                     ubx=ubw, lbg=tr.lbg, ubg=tr.ubg)
         st = solver.stats()
-        wk = np.asarray(sol["x"]).ravel()
-        c_val = tr.unpack(wk)[0]["C"]
+        w = np.asarray(sol["x"]).ravel()
+        c = tr.unpack(w)[0]["C"]
         history.append({"eps": e, "status": st["return_status"], "iterations": int(st["iter_count"]),
-                        "v_tcp": float(tr.speed_fn(wk)), "max_fractional": float(np.max(np.minimum(c_val, 1 - c_val)))})
+                        "v_tcp": float(tr.speed_fn(w)), "max_fractional": float(np.max(np.minimum(c, 1 - c)))})
+        return Step(value=c, warm=w, ok=bool(st["success"]))
+
+    c_val = homotopy(EPS_STEPS, step, retry=False).best.value
     n, h = bsa.n, t_f / intervals
     c_bin = np.round(c_val).astype(int)
     modes = [Mode(tuple(Clutch.SEA if c_bin[i, j] else Clutch.DEC for i in range(n))) for j in range(intervals)]

@@ -11,7 +11,7 @@ import html
 import json
 from pathlib import Path
 
-from bistiff.experiments.describe import ASSUMPTIONS
+from bistiff.paper.describe import ASSUMPTIONS
 
 __all__ = ["write_report"]
 

@@ -1,27 +1,98 @@
-"""Cases solved in parallel, resumably: local worker processes by default, a Dask cluster by address.
+"""Cases solved in parallel: local worker processes by default, a Dask cluster by address.
 
-A case is plain data (picklable) with ``key()`` (the hash of its inputs: its file's name) and
-``failed(message)`` (the row of a case whose worker crashed); a solve function maps it to a plain-data row.
-``bistiff discover`` (mode sequences) and ``bistiff design`` (design studies) run their cases here. CasADi's
-threaded map is not used for this (not safe with MUMPS). Each row is stored as DIR/<key>.json as soon as it
-arrives: a rerun computes only what is missing, and a crashed worker loses only its own case.
+A case is plain data (a frozen dataclass, picklable) deriving from ``Case``: its ``inputs()`` hash to its
+``key()`` (``key_of``, the one key function: its file's name), its ``label()`` names it in its row, and
+``failed(message)`` is the row of a case whose worker crashed. A solve function maps a case to a plain-data
+row; ``guarded`` turns any exception of it into the row's status (flagged ``error``, so a rerun solves it
+again). Per worker process, what a case derives from its inputs (a parsed experiment, a plan) is kept in
+``worker_cache`` (cleared by ``bistiff.clear_caches``). ``bistiff.engine.study`` runs studies of cases
+resumably; CasADi's threaded map is not used for this (not safe with MUMPS).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import json
+import time
 from collections.abc import Callable
 from concurrent.futures import as_completed
 from pathlib import Path
 from typing import Any
 
 import bistiff.budget as budget
-from bistiff.experiments.config import ConfigError
-from bistiff.experiments.io import write_json
-from bistiff.experiments.workers import pool as workers_pool
-from bistiff.experiments.workers import stop as stop_pool
+from bistiff.engine.io import write_json
+from bistiff.engine.workers import pool as workers_pool
+from bistiff.engine.workers import stop as stop_pool
+from bistiff.errors import ConfigError
 
-__all__ = ["progress_line", "store", "stored", "run_cases", "check_scheduler", "SCHEDULER_TIMEOUT"]
+__all__ = ["Case", "key_of", "guarded", "worker_cache", "clear_worker_cache", "progress_line", "store", "stored",
+           "run_cases", "check_scheduler", "SCHEDULER_TIMEOUT"]
+
+
+def key_of(data: Any, length: int = 20) -> str:
+    """The hash of plain data (sorted JSON): a case's key, an experiment's fingerprint, a cache's key."""
+    blob = json.dumps(data, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:length]
+
+
+class Case:
+    """The base of a study's cases (frozen dataclasses of plain data): key, label and the failed row.
+
+    ``inputs()`` is what the key hashes (by default every field); ``label()`` the fields that name the case
+    in its row (they are checked when a stored row is read back).
+    """
+
+    def inputs(self) -> dict:
+        """What makes this case this case (plain data); its key hashes it."""
+        return dataclasses.asdict(self)  # type: ignore[call-overload]
+
+    def label(self) -> dict:
+        """The fields that name this case in its row (plain data)."""
+        return {}
+
+    def key(self) -> str:
+        """The hash of the inputs: the case file's name."""
+        return key_of(self.inputs())
+
+    def failed(self, message: str) -> dict:
+        """The row of a case whose worker failed (flagged ``error``: a rerun solves it again)."""
+        return {"key": self.key(), **self.label(), "status": message, "success": False, "error": True}
+
+
+def guarded(case: Case, body: Callable[[dict[str, Any]], None], **start: Any) -> dict:
+    """The row of ``case``, filled by ``body(row)``; timed, and never raising.
+
+    ``body`` sets the row's ``status`` and ``success`` (``"done"`` / True when it sets neither); an
+    exception becomes the status ``error: ...`` with ``error`` set (a crash is solved again on a rerun, a
+    solver's failure is a result and kept).
+    """
+    row: dict[str, Any] = {"key": case.key(), **case.label(), **start}
+    t0 = time.perf_counter()
+    try:
+        body(row)
+        row.setdefault("status", "done")
+        row.setdefault("success", True)
+    except Exception as exc:  # noqa: BLE001 - a worker reports any failure as the case's status
+        row.update({"status": f"error: {type(exc).__name__}: {exc}", "success": False, "error": True})
+    row["wall_seconds"] = time.perf_counter() - t0
+    return row
+
+
+_WORKER_CACHE: dict[tuple[str, str], Any] = {}  # per process: (what, key of its inputs) -> value
+
+
+def worker_cache(what: str, data: Any, build: Callable[[], Any]) -> Any:
+    """``build()``, once per process for ``what`` of these inputs (a parsed experiment, a solved plan)."""
+    k = (what, key_of(data, 64))
+    if k not in _WORKER_CACHE:
+        _WORKER_CACHE[k] = build()
+    return _WORKER_CACHE[k]
+
+
+def clear_worker_cache() -> None:
+    """Forget what the worker cache holds (``bistiff.clear_caches``)."""
+    _WORKER_CACHE.clear()
 
 
 def progress_line(done: int, total: int, solved_now: int, seconds: float, case: str, command: str = "discover") -> str:
@@ -32,11 +103,8 @@ def progress_line(done: int, total: int, solved_now: int, seconds: float, case: 
 
 
 def store(cases_dir: Path, row: dict) -> None:
-    """Write a case's row as ``cases_dir/<key>.json`` (to a temporary name, then renamed)."""
-    path = cases_dir / f"{row['key']}.json"
-    tmp = path.with_suffix(".json.tmp")
-    write_json(tmp, row)
-    tmp.replace(path)
+    """Write a case's row as ``cases_dir/<key>.json`` (atomically)."""
+    write_json(cases_dir / f"{row['key']}.json", row)
 
 
 def _within_budget(completed, futures):
@@ -46,7 +114,7 @@ def _within_budget(completed, futures):
         yield from completed(futures, timeout=None if left is None else max(left, 0.0))
     except TimeoutError:  # concurrent.futures' and Dask's (both the builtin TimeoutError since 3.11)
         pass
-    budget.check("waiting for discovery cases")
+    budget.check("waiting for a study's cases")
 
 
 def _run_local(specs: list, solve: Callable[[Any], dict], workers: int, on_result: Callable[[dict], None]) -> None:
@@ -132,13 +200,18 @@ def run_cases(specs: list, solve: Callable[[Any], dict], on_result: Callable[[di
         _run_local(specs, solve, workers, on_result)
 
 
-def stored(path: Path, spec: Any, check: Callable[[dict], bool] = lambda row: True) -> dict | None:
-    """A case's stored row, or None when absent, unreadable (a crash, a full disk, an edit) or not this case's."""
+def stored(path: Path, case: Case) -> dict | None:
+    """A case's stored row, or None when absent, unreadable (a crash, a full disk, an edit) or not this case's.
+
+    Its key and its label's fields must be the case's (a file renamed to another case's key is not its row).
+    """
     try:
         row = json.loads(path.read_text())
     except (OSError, ValueError):
         return None
-    if not isinstance(row, dict) or row.get("key") != spec.key() or "status" not in row or not check(row):
+    label = json.loads(json.dumps(case.label(), default=str))  # as JSON stores it (tuples as lists)
+    if (not isinstance(row, dict) or row.get("key") != case.key() or "status" not in row
+            or any(row.get(k) != v for k, v in label.items())):
         return None
     return row
 
@@ -150,7 +223,7 @@ def claim(folder: Path, fingerprint: str, command: str, marker: str, *, name: st
     ``fingerprint``, held in ``folder/<command>.json``); a user's folder, or another experiment's, is refused
     (its results would be overwritten).
     """
-    from bistiff.experiments.io import RESULTS_MARKER, OutputRefused, check_replaceable
+    from bistiff.engine.io import RESULTS_MARKER, OutputRefused, check_replaceable
 
     try:
         check_replaceable(folder)

@@ -13,8 +13,10 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["staged_dir", "write_json", "save_figure", "check_replaceable", "OutputRefused", "RESULTS_MARKER",
-           "live_staging"]
+from bistiff.files import atomic
+
+__all__ = ["staged_dir", "write_json", "write_csv", "atomic", "save_figure", "check_replaceable", "OutputRefused",
+           "RESULTS_MARKER", "live_staging"]
 
 _LIVE: set[Path] = set()  # the temporary folders of staged_dir calls still running
 
@@ -83,8 +85,24 @@ def _clean(o):
 
 
 def write_json(path: Path, data: object) -> None:
-    """Write JSON (NaN and infinities as null, numpy values as plain numbers)."""
-    Path(path).write_text(json.dumps(_clean(data), indent=2, allow_nan=False) + "\n")
+    """Write JSON atomically (NaN and infinities as null, numpy values as plain numbers)."""
+    text = json.dumps(_clean(data), indent=2, allow_nan=False) + "\n"
+    with atomic(path) as tmp:
+        tmp.write_text(text)
+
+
+def write_csv(path: Path, rows: list[dict], names: list[str] | None = None) -> None:
+    """Write dict rows as CSV atomically; the columns are ``names`` or every key in order of appearance."""
+    import csv
+
+    if names is None:
+        names = []
+        for r in rows:
+            names += [k for k in r if k not in names]
+    with atomic(path) as tmp, tmp.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=names)
+        w.writeheader()
+        w.writerows(rows)
 
 
 def save_figure(fig: Figure, stem: Path) -> list[Path]:

@@ -32,7 +32,8 @@ import numpy as np
 
 from bistiff.actuators.base import Flow, System
 from bistiff.actuators.bsa import BsaSystem
-from bistiff.hybrid.friction import FrictionModel
+from bistiff.actuators.friction import FrictionModel
+from bistiff.homotopy.driver import Step, homotopy
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
 from bistiff.ocp.objectives import MaxTcpSpeed
@@ -313,13 +314,12 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
                               samples_per_interval=10)
     pinned = {k: p.ramp for k, p in enumerate(phases) if p.ramp is not None}
     history: list[dict] = []
-    best: tuple | None = None  # (result, eps, system, (w, multipliers)) of the last converged step
 
     # after the first step, Ipopt starts from the last converged step's primal and dual solution with a small
     # barrier parameter (cold starts of eps < 0.04 rad/s did not converge in 300 iterations; warm ones do)
     warm_options = replace(options, mu_init=WARM_MU, extra={**options.extra, **WARM_START})
 
-    def step(e: float, w0: np.ndarray | None, multipliers) -> tuple:
+    def step(e: float, w0: np.ndarray | None, multipliers) -> Step:
         system = SmoothFriction(bsa, e)
         # a Phase is a stage of SmoothFriction (its flow); the transcription only asks system.flow(stage)
         problem = OcpProblem(system=system, t_f=t_f, objective=MaxTcpSpeed(), modes=phases,  # type: ignore[arg-type]
@@ -335,24 +335,10 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
                         "build_seconds": time.perf_counter() - t - r["wall"], "v_tcp": res.v_tcp})
         if progress is not None:
             progress(f"  eps {e:g} rad/s: {r['status']}, {r['iter']} iterations, v_TCP {res.v_tcp:.4f} m/s")
-        return res, e, system, (r["w"], r["multipliers"]), r["status"] in ACCEPTABLE
+        return Step(value=(res, system), warm=(r["w"], r["multipliers"]), ok=r["status"] in ACCEPTABLE)
 
-    targets = list(eps)
-    tries = 0
-    while targets and tries < max_steps:
-        e = targets[0]
-        tries += 1
-        res, e, system, w, ok = step(e, *((None, None) if best is None else best[3]))
-        if ok:
-            best = (res, e, system, w)
-            targets.pop(0)
-        elif best is None:
-            best = (res, e, system, w)
-            break
-        else:  # too large a step from the last converged eps: go half-way (geometrically) first
-            targets.insert(0, float(np.sqrt(best[1] * e)))
-    assert best is not None
-    res, e_best, system, _ = best
+    done = homotopy(eps, lambda e, warm: step(e, *((None, None) if warm is None else warm)), max_calls=max_steps)
+    (res, system), e_best = done.best.value, done.eps
     sched = Schedule(tuple((st.t_start, ph.commanded) for st, ph, prev in
                            zip(res.stages, phases, (None, *phases[:-1]), strict=True)
                            if prev is None or prev.commanded != ph.commanded))

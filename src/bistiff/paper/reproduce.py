@@ -12,9 +12,9 @@ import time
 from pathlib import Path
 
 import bistiff.budget as budget
-from bistiff.experiments import workers
-from bistiff.experiments.describe import describe_paper_model
-from bistiff.experiments.io import check_replaceable, write_json
+from bistiff.engine import workers
+from bistiff.engine.io import check_replaceable, write_json
+from bistiff.paper.describe import describe_paper_model
 
 __all__ = ["reproduce"]
 
@@ -24,14 +24,14 @@ def _progress(msg: str) -> None:
 
 
 def run_sim1(out: Path, quick: bool) -> Path:
-    from bistiff.experiments import sim1
+    from bistiff.paper import sim1
 
     cfg = sim1.Sim1Config.quick() if quick else sim1.Sim1Config()
     return sim1.write(sim1.run(cfg, progress=_progress), out)
 
 
 def run_sim2(out: Path, quick: bool) -> Path:
-    from bistiff.experiments import sim2
+    from bistiff.paper import sim2
 
     cfg = sim2.Sim2Config.quick() if quick else sim2.Sim2Config()
     t0 = time.perf_counter()
@@ -40,7 +40,7 @@ def run_sim2(out: Path, quick: bool) -> Path:
 
 
 def run_sim3(out: Path, quick: bool) -> Path:
-    from bistiff.experiments import sim3
+    from bistiff.paper import sim3
 
     cfg = sim3.Sim3Config.quick() if quick else sim3.Sim3Config()
     return sim3.write(sim3.run(cfg, sim1_dir=out / "sim1", progress=_progress), out)
@@ -81,7 +81,7 @@ def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
             raise
         ex.shutdown()
         write_json(out / "model.json", describe_paper_model())
-        from bistiff.experiments.report import write_report
+        from bistiff.paper.report import write_report
 
         md, html = write_report(out, time.perf_counter() - t0)
         _progress(f"report: wrote {md} and {html}")

@@ -15,13 +15,13 @@ from typing import Any
 
 import numpy as np
 
+from bistiff.actuators.friction import FrictionModel
+from bistiff.engine.io import save_figure, staged_dir, write_json
+from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import ConfigError, Experiment, shipped
-from bistiff.experiments.io import save_figure, staged_dir, write_json
-from bistiff.experiments.provenance import provenance
-from bistiff.hybrid.friction import FrictionModel
+from bistiff.homotopy.friction_plan import commanded_rows, plan_on_friction
 from bistiff.hybrid.modes import StickSet
 from bistiff.ocp import solve
-from bistiff.ocp.friction_plan import commanded_rows, plan_on_friction
 from bistiff.ocp.problem import Limits
 from bistiff.params import ENGAGE_READINGS
 from bistiff.simulate import Controls, Schedule, simulate

@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 from scipy.signal import find_peaks
 
+from bistiff.engine.io import save_figure, staged_dir, write_json
+from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import Experiment, shipped
-from bistiff.experiments.io import save_figure, staged_dir, write_json
-from bistiff.experiments.provenance import provenance
 from bistiff.ocp import OcpResult, solve
 from bistiff.simulate import simulate
 from bistiff.simulate.trajectory import Trajectory

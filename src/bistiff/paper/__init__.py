@@ -1,0 +1,1 @@
+"""The paper's room: Simulations 1-3, the model description, ``bistiff reproduce`` and the report."""
