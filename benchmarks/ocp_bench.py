@@ -15,6 +15,8 @@ import casadi as ca
 
 import bistiff as b
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, solve
+from bistiff.ocp.attempt import transcription
+from bistiff.ocp.scan import scan_durations
 
 BSA_GRID = (40, 20)
 VSA_GRID = 60
@@ -103,8 +105,8 @@ def same_start(system, modes, grid) -> dict:
     pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=modes)
     method = Collocation(intervals=grid)
     t = time.perf_counter()
-    d0 = S._scan_durations(pr, method, dc_replace(IpoptOptions(), max_iter=MAX_ITER), [])
-    tr = S._tr(pr, method)
+    d0 = scan_durations(pr, method, dc_replace(IpoptOptions(), max_iter=MAX_ITER), [])
+    tr = transcription(pr, method)
     stages = tr.unpack(S.rollout_guess(tr, pr, d0))
     return {"durations": d0, "stages": stages, "seconds": time.perf_counter() - t}
 
@@ -234,7 +236,7 @@ def fatrop_vsa(system, N: int, repeats: int) -> dict:
 
     S = import_module("bistiff.ocp.solve")
     pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=(None,))
-    tr = S._tr(pr, Collocation(intervals=N))
+    tr = transcription(pr, Collocation(intervals=N))
     L, nx, nu, d = tr.layouts[0], tr.nx, tr.nu, tr.d
     perm: list[int] = []
     for j in range(N):

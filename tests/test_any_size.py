@@ -11,8 +11,9 @@ from pathlib import Path
 import pytest
 
 from bistiff.cli import main
+from tests.helpers.paths import EXAMPLES
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = EXAMPLES
 FILES = {1: EXAMPLES / "one_link_bsa.toml", 3: EXAMPLES / "three_link_bsa.toml"}
 
 

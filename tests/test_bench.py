@@ -21,7 +21,7 @@ def test_fatrop_row_solves_bistiffs_own_nlp_reordered():
     assert r["max_violation"] < 1e-6  # bistiff's own rows, in bistiff's order, at fatrop's solution
     S = importlib.import_module("bistiff.ocp.solve")
     pr = OcpProblem(system=vsa, t_f=0.2, objective=MaxTcpSpeed(), modes=(None,))
-    ipopt = S._run(S._tr(pr, Collocation(intervals=8)), b.ocp.IpoptOptions(), pr,
-                   S.rollout_guess(S._tr(pr, Collocation(intervals=8)), pr, (0.2,)))
+    ipopt = S.run(S.transcription(pr, Collocation(intervals=8)), b.ocp.IpoptOptions(), pr,
+                  S.rollout_guess(S.transcription(pr, Collocation(intervals=8)), pr, (0.2,)))
     # a local optimum of the same problem: not faster than what Ipopt finds by more than the grid's spread
-    assert 0.9 * np.sqrt(-ipopt["f"]) < r["v_tcp"] < 1.1 * np.sqrt(-ipopt["f"])
+    assert 0.9 * np.sqrt(-ipopt.f) < r["v_tcp"] < 1.1 * np.sqrt(-ipopt.f)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.test_config_cli import BASE, cli, sub
+from tests.helpers.files import BASE, CONTROLS_CASES, cli, sub
 
 CONTROLS = BASE.replace('controls = "constant"\nconstant = [2.0, 2.0]\nswitch_times = [0.0, 0.15]\n',
                         'controls = "c.csv"\n')
@@ -161,24 +161,6 @@ def test_scan_candidates_are_few_for_many_stages():
 
 
 # --- controls files ----------------------------------------------------------------------------------------
-CONTROLS_CASES = [
-    ("t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-DEC,abc,2.0\n0.1,0.2,DEC-SEA,0,0\n", "could not convert string"),
-    ("t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-DEC,nan,2.0\n0.1,0.2,DEC-SEA,0,0\n", "must be finite"),
-    ("t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-XXX,2.0,2.0\n0.1,0.2,DEC-SEA,0,0\n", "mode 'SEA-XXX'"),
-    ("t_start,t_end,mode,u1\n0.0,0.1,SEA-DEC,2.0\n0.1,0.2,DEC-SEA,0\n", "has 1 inputs: the bsa system takes 2"),
-    ("t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-DEC,2.0\n0.1,0.2,DEC-SEA,0,0\n", "row 1 has 4 values, the header 5"),
-    ("t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-DEC,2.0,1,1\n0.1,0.2,DEC-SEA,0,0\n", "row 1 has 6 values"),
-    ("t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-DEC,2.0,2.0\n0.1,0.05,DEC-SEA,0,0\n0.05,0.2,DEC-SEA,0,0\n",
-     "row 2 ends at t = 0.05 s, not after its start 0.1 s"),
-    ("t_start,t_end,mode,u1,u2\n0.05,0.1,SEA-DEC,2.0,2.0\n0.1,0.2,DEC-SEA,0,0\n", "starts at t = 0.05 s"),
-    ("t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-DEC,2.0,2.0\n0.1,0.3,DEC-SEA,0,0\n", "ends at t = 0.3 s"),
-    ("t_start,t_end,mode,u1,u2\n0.0,0.1,SEA-DEC,2.0,2.0\n0.1,0.2,DEC-SEA,0,-200\n",
-     "row 2: dtheta2 = -200 is outside the input bounds [-2, 2]"),
-    ("0.0,0.1,SEA-DEC,2.0,2.0\n0.1,0.2,DEC-SEA,0,0\n", "no column t_start, t_end"),
-    ("t_start,t_end,mode,u1,u2\n", "no control rows"),
-    ("", "no column t_start"),
-    (None, "c.csv: no such file"),
-]
 
 
 @pytest.mark.parametrize("rows, message", CONTROLS_CASES)

@@ -8,7 +8,8 @@ functions, and under ``TYPE_CHECKING`` (an annotation that needs an upper room i
 import ast
 from pathlib import Path
 
-SRC = Path(__file__).resolve().parents[1] / "src" / "bistiff"
+from tests.helpers.paths import SRC
+
 LAYERS = [
     {"params", "errors", "budget", "files"},
     {"model"},
@@ -88,3 +89,28 @@ def test_no_room_holds_over_15_percent_of_the_lines():
     total = sum(lines.values())
     big = {room: f"{100 * n / total:.1f} %" for room, n in lines.items() if n > 0.15 * total}
     assert not big, big
+
+
+def test_no_module_over_400_lines_and_no_function_over_60():
+    """The house's size rules (README, "Reading the code"): a module says one thing, a function does one."""
+    long_modules = {str(p.relative_to(SRC)): n for p in SRC.rglob("*.py")
+                    if (n := len(p.read_text().splitlines())) > 400}
+    long_functions = []
+    for p in SRC.rglob("*.py"):
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno + 1 > 60:
+                long_functions.append(f"{p.relative_to(SRC)}:{node.name} ({node.end_lineno - node.lineno + 1})")
+    assert not long_modules and not long_functions, (long_modules, long_functions)
+
+
+def test_tests_share_code_only_through_helpers():
+    """No test module imports another test module or conftest.py: what they share lives in tests/helpers."""
+    tests = Path(__file__).resolve().parent
+    bad = []
+    for path in tests.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [node.module] if isinstance(node, ast.ImportFrom) and node.module else \
+                [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            bad += [f"{path.relative_to(tests)} imports {n}" for n in names
+                    if n.startswith("tests.") and not n.startswith("tests.helpers")]
+    assert not bad, bad

@@ -37,11 +37,17 @@ MODULES = [  # the physics-critical modules (issue 18): the model, actuators, hy
     "src/bistiff/params.py",
     "src/bistiff/experiments/config.py",
 ]
-# not tests/test_sim3.py: its module fixture runs the quick Simulation 3 (~80 s with the friction plans), and
+# not tests/paper/test_sim3.py: its module fixture runs the quick Simulation 3 (~80 s with the friction plans), and
 # mutmut's time estimate counts only the tests' call phase, not their fixtures: every mutant it reached timed out
 # whether or not the tests would have failed. The friction paths it covered are in test_simulate.py's cases.
-TESTS = ["tests/physics", "tests/test_simulate.py", "tests/test_friction_paths.py", "tests/test_config_keys.py",
-         "tests/test_config_fuzz.py", "tests/test_config_inprocess.py"]
+TESTS = [
+    "tests/physics",
+    "tests/simulate/test_simulate.py",
+    "tests/simulate/test_friction_paths.py",
+    "tests/experiments/test_config_keys.py",
+    "tests/experiments/test_config_fuzz.py",
+    "tests/experiments/test_config_inprocess.py",
+]
 
 
 def set_work(path: Path) -> None:

@@ -150,7 +150,7 @@ def _describe(args) -> int:
 
 
 def _animate(args) -> int:
-    from bistiff.plotting.animate import rerender
+    from bistiff.engine.motion import rerender
 
     folder = Path(args.folder)
     if not folder.is_dir():
@@ -225,6 +225,12 @@ def build_parser() -> argparse.ArgumentParser:
     rob.add_argument("--samples", type=int, default=None, help="number of samples (default: the table's)")
     rob.add_argument("--seed", type=int, default=None, help="seed of the samples (default: the table's)")
 
+    _add_tools(sub)
+    return p
+
+
+def _add_tools(sub) -> None:
+    """The commands that are not experiments: experiments, describe, animate, reproduce."""
     e = sub.add_parser("experiments", help="the experiment files shipped with bistiff")
     e_sub = e.add_subparsers(dest="action", metavar="ACTION", required=True, parser_class=_Parser)
     e_sub.add_parser("list", help="list them")
@@ -249,7 +255,6 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quick", action="store_true", help="coarse grids, for smoke tests")
     _budget_arg(r)
     r.set_defaults(func=_reproduce)
-    return p
 
 
 def _sigterm(signum, frame):

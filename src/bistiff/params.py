@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from enum import StrEnum
 from typing import Any
 
 __all__ = [
+    "ActuatorKind",
     "LinkParams",
     "ChainParams",
     "BsaParams",
@@ -32,6 +34,22 @@ __all__ = [
     "paper_sea",
     "as_dict",
 ]
+
+
+class ActuatorKind(StrEnum):
+    """The actuator kinds, as experiment files and summaries name them (a ``str``: ``kind == "bsa"`` holds).
+
+    ``BSA_FRICTION`` is the BSA on smoothed friction clutches of the friction-model plan.
+    """
+
+    BSA = "bsa"
+    VSA = "vsa"
+    SEA = "sea"
+    RIGID = "rigid"
+    BSA_FRICTION = "bsa_friction"
+
+    def __repr__(self) -> str:
+        return repr(self.value)  # messages show the file's spelling: actuator.kind = 'vsa'
 
 
 PAPER_STIFFNESS = 100.0  # Nm/rad, K per joint: not printed in the paper (assumed; the VSA's upper bound)

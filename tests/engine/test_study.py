@@ -9,13 +9,13 @@ bad worker counts alike and refuses another experiment's folder.
 import json
 import re
 import shutil
-from pathlib import Path
 
 import pytest
 
 from bistiff.cli import main
+from tests.helpers.paths import URDF_EXAMPLES
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples" / "urdf"
+EXAMPLES = URDF_EXAMPLES
 
 EXPERIMENT = """
 name = "urdf-study"

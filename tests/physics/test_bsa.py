@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import bistiff as b
-from tests.physics.helpers import energy_rate, integrate
+from tests.helpers.physics import energy_rate, integrate
 
 MODES = b.all_modes(2)
 angle = st.floats(-math.pi, math.pi)

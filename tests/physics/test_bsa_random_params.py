@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import bistiff as b
-from tests.physics.helpers import clutch_rows, draw_bsa, energy_rate
+from tests.helpers.physics import clutch_rows, draw_bsa, energy_rate
 
 
 @st.composite

@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bistiff.hybrid.constrained import Constraint, eliminate, impulsive_reset, null_basis
-from tests.physics.helpers import clutch_rows
+from tests.helpers.physics import clutch_rows
 
 
 @st.composite

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 import bistiff as b
 from bistiff.actuators.friction import FrictionModel
 from bistiff.hybrid.modes import clutch_names
-from tests.physics.helpers import draw_bsa
+from tests.helpers.physics import draw_bsa
 
 
 @st.composite

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from tests.physics.helpers import energy_rate, integrate
+from tests.helpers.physics import energy_rate, integrate
 
 small = st.floats(-1.0, 1.0)
 

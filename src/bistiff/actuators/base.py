@@ -16,6 +16,7 @@ from __future__ import annotations
 import weakref
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -24,7 +25,7 @@ from numpy.typing import ArrayLike
 from bistiff.hybrid.modes import Mode, all_modes
 from bistiff.model.chain import Chain
 from bistiff.model.functions import sx_function
-from bistiff.params import ChainParams, DesignSpace
+from bistiff.params import ActuatorKind, ChainParams, DesignSpace
 
 __all__ = ["System", "Flow", "DesignParameter", "clear_system_caches"]
 
@@ -65,7 +66,7 @@ class Flow:
 class System:
     """Base class: subclasses set the symbols and expressions in ``__init__`` and call ``_finish``."""
 
-    kind: str = ""
+    kind: ActuatorKind
     x: ca.SX
     u: ca.SX
     state_names: tuple[str, ...]
@@ -113,13 +114,44 @@ class System:
         return {p.key: np.exp(z[i * self.n:(i + 1) * self.n]).tolist() for i, p in enumerate(self.design_parameters)}
 
     # --- to be provided by subclasses -----------------------------------------------------------
-    def _q_dq(self) -> tuple[ca.SX, ca.SX]:
+    def link_motion(self) -> tuple[ca.SX, ca.SX]:
         """Link angles and rates as expressions in (x, u)."""
         raise NotImplementedError
 
-    def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    def spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         """(spring_kinetic, spring_potential per joint, P_out per joint, dE_s per joint) in (x, u)."""
         raise NotImplementedError
+
+    @property
+    def has_spring(self) -> bool:
+        """Whether an elastic element sits between motor and link (every actuator but the rigid chain)."""
+        return getattr(self, "spring_torque", None) is not None
+
+    @property
+    def has_clutches(self) -> bool:
+        """Whether the system has clutches whose torques it measures (the BSA)."""
+        return False
+
+    def measures(self, mode: Any = None) -> dict[str, ca.Function]:
+        """What the system measures in a mode, per limit kind: ``(x, u) -> values`` (n,) that a limit bounds.
+
+        Every system: ``link_speed`` (dq); with a spring (``spring_torque`` set): ``spring_torque`` and
+        ``spring_energy`` (the potential per joint). Systems with clutches add their clutch torques
+        (``BsaSystem.measures``). Built once per mode and kept with the system.
+        """
+        cache = self.cache("measures")
+        if mode not in cache:
+            cache[mode] = self._measures(mode)
+        return cache[mode]
+
+    def _measures(self, mode: Any) -> dict[str, ca.Function]:
+        _, dq = self.link_motion()
+        out = {"link_speed": ca.Function("link_speed", [self.x, self.u], [dq])}
+        spring = getattr(self, "spring_torque", None)  # set by the systems with a spring
+        if spring is not None:
+            out["spring_torque"] = ca.Function("spring_torque", [self.x, self.u], [spring])
+            out["spring_energy"] = ca.Function("spring_energy", [self.x, self.u], [self.spring_terms()[1]])
+        return out
 
     def _motor_power_expr(self) -> ca.SX:
         raise NotImplementedError
@@ -201,9 +233,9 @@ class System:
     @cached_property
     def energy(self) -> ca.Function:
         """``(x, u) -> E`` (n + 3,): link kinetic, spring kinetic, gravity potential, spring potentials (J)."""
-        q, dq = self._q_dq()
+        q, dq = self.link_motion()
         e_kin, e_grav = self.chain.energy(q, dq)
-        s_kin, s_pot, _, _ = self._spring_terms()
+        s_kin, s_pot, _, _ = self.spring_terms()
         return sx_function("energy", [self.x, self.u], [ca.vertcat(e_kin, s_kin, e_grav, s_pot)],
                            ["x", "u"], ["E"])
 
@@ -219,14 +251,14 @@ class System:
     @cached_property
     def spring_power(self) -> ca.Function:
         """``(x, u) -> (P_out, dE_s, P_in)``, each (n,): spring output power, stored-energy rate, input (W)."""
-        _, _, p_out, des = self._spring_terms()
+        _, _, p_out, des = self.spring_terms()
         return sx_function("spring_power", [self.x, self.u], [p_out, des, p_out + des],
                            ["x", "u"], ["P_out", "dE_s", "P_in"])
 
     @cached_property
     def tcp(self) -> ca.Function:
         """``(x, u) -> (p (2,), v (2,), speed)``: TCP position (m), velocity (m/s) and speed (m/s)."""
-        q, dq = self._q_dq()
+        q, dq = self.link_motion()
         p, _ = self.chain.tcp(q)
         v, speed = self.chain.tcp_velocity(q, dq)
         return sx_function("tcp", [self.x, self.u], [p, v, speed], ["x", "u"], ["p", "v", "speed"])
@@ -234,7 +266,7 @@ class System:
     @cached_property
     def link_angles(self) -> ca.Function:
         """``(x, u) -> (q (n,), dq (n,))``: link angles (rad) and rates (rad/s)."""
-        q, dq = self._q_dq()
+        q, dq = self.link_motion()
         return sx_function("link_angles", [self.x, self.u], [q, dq], ["x", "u"], ["q", "dq"])
 
     def tcp_speed(self, x: ArrayLike, u: ArrayLike | None = None) -> float:

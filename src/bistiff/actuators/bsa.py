@@ -14,15 +14,16 @@ physical sign, checked by the energy tests (tests/physics/test_bsa.py::test_spri
 from __future__ import annotations
 
 from functools import cached_property
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from bistiff.actuators.base import Flow, System
 from bistiff.hybrid.constrained import Constraint, eliminate, impulsive_reset
-from bistiff.hybrid.modes import Mode
+from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.model.functions import sx_function
-from bistiff.params import BsaParams, ChainParams, DesignSpace, as_dict
+from bistiff.params import ActuatorKind, BsaParams, ChainParams, DesignSpace, as_dict
 
 __all__ = ["BsaSystem"]
 
@@ -30,7 +31,7 @@ __all__ = ["BsaSystem"]
 class BsaSystem(System):
     """BSA-driven chain. ``flow(mode)`` gives f_p, g_p (jump into p) and lam_p."""
 
-    kind = "bsa"
+    kind = ActuatorKind.BSA
     hybrid = True
 
     def __init__(self, chain: ChainParams, bsa: BsaParams, design: DesignSpace | None = None):
@@ -64,10 +65,12 @@ class BsaSystem(System):
         self.tau_k = ca.vertcat(-self.spring_torque, ca.SX.zeros(n))  # = dV_s / dxi
         self.design_rates = ca.SX.zeros(self.design_x.numel())  # the design states' rates
 
-    def _q_dq(self) -> tuple[ca.SX, ca.SX]:
+    def link_motion(self) -> tuple[ca.SX, ca.SX]:
+        """Link angles and rates (q, dq) as expressions in (x, u)."""
         return self.chain.q, self.chain.dq
 
-    def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    def spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+        """(spring kinetic, spring potential per joint, P_out per joint, dE_s per joint) in (x, u)."""
         s_kin = 0.5 * ca.sum1(self.Js * self.dpsi ** 2)
         s_pot = 0.5 * self.K * (self.theta - self.psi) ** 2
         p_out = self.spring_torque * self.dpsi  # the spring's output end moves with psi (braked: no work)
@@ -76,6 +79,24 @@ class BsaSystem(System):
 
     def _motor_power_expr(self) -> ca.SX:
         return self.spring_torque * self.u
+
+    @property
+    def has_clutches(self) -> bool:
+        """A BSA's clutches: a brake and a coupling per joint."""
+        return True
+
+    def _measures(self, mode: Any) -> dict[str, ca.Function]:
+        """The spring's measures and, in a mode, the clutch torques of eq. (3).
+
+        ``brake_torque``: lam_i at joints whose clutch is DEC (zero elsewhere); ``coupling_torque``: at joints in SEA.
+        """
+        out = super()._measures(mode)
+        if isinstance(mode, Mode):
+            lam = self.flow(mode).extra(self.x, self.u)
+            dec = ca.DM([1.0 if c is Clutch.DEC else 0.0 for c in mode.clutches])
+            out["brake_torque"] = ca.Function("brake_torque", [self.x, self.u], [dec * lam])
+            out["coupling_torque"] = ca.Function("coupling_torque", [self.x, self.u], [(1 - dec) * lam])
+        return out
 
     def _build_flow(self, mode: Mode | None) -> Flow:
         assert mode is not None

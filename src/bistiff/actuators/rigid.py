@@ -14,7 +14,7 @@ import numpy as np
 from bistiff.actuators.base import Flow, System
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
-from bistiff.params import ChainParams
+from bistiff.params import ActuatorKind, ChainParams
 
 __all__ = ["RigidSystem"]
 
@@ -22,7 +22,7 @@ __all__ = ["RigidSystem"]
 class RigidSystem(System):
     """A rigid chain whose link rates are the inputs (velocity sources), the baseline without elasticity."""
 
-    kind = "rigid"
+    kind = ActuatorKind.RIGID
 
     def __init__(self, chain: ChainParams, *, motor_velocity_max: float = 2.0):
         super().__init__(chain)
@@ -35,11 +35,13 @@ class RigidSystem(System):
         self.state_names = tuple(f"q{i}" for i in idx)
         self.input_names = tuple(f"dq{i}" for i in idx)
 
-    def _q_dq(self) -> tuple[ca.SX, ca.SX]:
+    def link_motion(self) -> tuple[ca.SX, ca.SX]:
+        """Link angles and rates (q, dq) as expressions in (x, u)."""
         # dq is the input; substitute it for the chain's dq symbol
         return self.chain.q, self.u
 
-    def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    def spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+        """(spring kinetic, spring potential per joint, P_out per joint, dE_s per joint) in (x, u)."""
         z = ca.SX.zeros(self.n)
         return ca.SX(0), z, z, z
 

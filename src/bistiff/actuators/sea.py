@@ -11,7 +11,7 @@ import numpy as np
 from bistiff.actuators.base import Flow, System
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
-from bistiff.params import ChainParams, DesignSpace, SeaParams, as_dict
+from bistiff.params import ActuatorKind, ChainParams, DesignSpace, SeaParams, as_dict
 
 __all__ = ["SeaSystem"]
 
@@ -19,7 +19,7 @@ __all__ = ["SeaSystem"]
 class SeaSystem(System):
     """A chain driven by series elastic actuators of fixed stiffness, always coupled to the link."""
 
-    kind = "sea"
+    kind = ActuatorKind.SEA
 
     def __init__(self, chain: ChainParams, sea: SeaParams, design: DesignSpace | None = None):
         super().__init__(chain, design)
@@ -38,10 +38,12 @@ class SeaSystem(System):
         self.input_names = tuple(f"dtheta{i}" for i in idx)
         self.spring_torque = self.K * (self.theta - self.chain.q)
 
-    def _q_dq(self) -> tuple[ca.SX, ca.SX]:
+    def link_motion(self) -> tuple[ca.SX, ca.SX]:
+        """Link angles and rates (q, dq) as expressions in (x, u)."""
         return self.chain.q, self.chain.dq
 
-    def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    def spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+        """(spring kinetic, spring potential per joint, P_out per joint, dE_s per joint) in (x, u)."""
         defl = self.theta - self.chain.q
         s_pot = 0.5 * self.K * defl ** 2
         p_out = self.spring_torque * self.chain.dq

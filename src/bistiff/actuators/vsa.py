@@ -17,7 +17,7 @@ import numpy as np
 from bistiff.actuators.base import Flow, System
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
-from bistiff.params import ChainParams, VsaParams, as_dict
+from bistiff.params import ActuatorKind, ChainParams, VsaParams, as_dict
 
 __all__ = ["VsaSystem"]
 
@@ -25,7 +25,7 @@ __all__ = ["VsaSystem"]
 class VsaSystem(System):
     """A chain driven by variable stiffness actuators (eq. 10): motor position and stiffness are inputs."""
 
-    kind = "vsa"
+    kind = ActuatorKind.VSA
 
     def __init__(self, chain: ChainParams, vsa: VsaParams):
         super().__init__(chain)
@@ -44,10 +44,12 @@ class VsaSystem(System):
         self.input_names = tuple([f"dtheta{i}" for i in idx] + [f"dk{i}" for i in idx])
         self.spring_torque = self.k * (self.theta - q)
 
-    def _q_dq(self) -> tuple[ca.SX, ca.SX]:
+    def link_motion(self) -> tuple[ca.SX, ca.SX]:
+        """Link angles and rates (q, dq) as expressions in (x, u)."""
         return self.chain.q, self.chain.dq
 
-    def _spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    def spring_terms(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+        """(spring kinetic, spring potential per joint, P_out per joint, dE_s per joint) in (x, u)."""
         defl = self.theta - self.chain.q
         s_pot = 0.5 * self.k * defl ** 2
         p_out = self.spring_torque * self.chain.dq

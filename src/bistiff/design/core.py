@@ -25,7 +25,6 @@ from bistiff.experiments.experiment import Experiment
 from bistiff.ocp import Collocation, OcpProblem, solve
 from bistiff.ocp.result import OcpResult
 from bistiff.params import DesignSpace
-from bistiff.simulate.ideal import simulate
 
 __all__ = ["DesignOptimum", "start_designs", "with_design", "co_optimise", "replay_speed", "grid", "design_of"]
 
@@ -162,8 +161,7 @@ def replay_speed(exp: Experiment, res: OcpResult) -> float:
     """
     designed = designed_system(exp)
     plain = exp.system_with(design_of(designed, res))
-    x0 = res.x0[:plain.nx]
-    tr = simulate(plain, x0, res.controls(), res.schedule(), samples_per_interval=4)
+    tr = res.replay(plain, x0=res.x0[:plain.nx], samples_per_interval=4)
     return tr.final("v_tcp")
 
 

@@ -29,6 +29,7 @@ from bistiff.engine.provenance import provenance
 from bistiff.engine.study import Study
 from bistiff.errors import ConfigError
 from bistiff.experiments.config import Experiment, parse
+from bistiff.params import ActuatorKind
 
 __all__ = ["design", "map_cases", "quick"]
 
@@ -51,7 +52,7 @@ def design(experiment: Experiment | dict, out: Path, *, scheduler: str | None = 
     """
     exp = experiment if isinstance(experiment, Experiment) else parse(experiment)
     study = design_study(exp)  # ConfigError without a [design] table
-    if exp.kind != "bsa":
+    if exp.kind is not ActuatorKind.BSA:
         raise ConfigError(f"actuator.kind = {exp.kind!r}: bistiff design compares actuators against a bsa; "
                           "give the bsa to design")
     final = Path(out) / "design"

@@ -15,6 +15,7 @@ from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
 from bistiff.experiments.fields import as_list, build, check_keys, fmt, number, pair, table
 from bistiff.ocp.problem import MAX_T_F
+from bistiff.params import ActuatorKind
 
 __all__ = ["DesignStudy", "KEYS", "DEFAULT_HORIZONS", "MAX_PARETO_POINTS", "design_study", "designed_system"]
 
@@ -51,7 +52,7 @@ def _read(exp: Experiment) -> DesignStudy:
     bounds = {k: pair(des[k], f"design.{k}") for k in ("stiffness", "spring_inertia") if k in des}
     if not bounds:
         raise ConfigError("design: gives no parameter to design; add stiffness = [lo, hi] or spring_inertia = [lo, hi]")
-    allowed = {"bsa": ("stiffness", "spring_inertia"), "sea": ("stiffness",)}.get(exp.kind, ())
+    allowed = {ActuatorKind.BSA: ("stiffness", "spring_inertia"), ActuatorKind.SEA: ("stiffness",)}.get(exp.kind, ())
     for k in bounds:
         if k not in allowed:
             raise ConfigError(f"design.{k}: the {exp.kind} actuator has no {k.replace('_', ' ')} to design")

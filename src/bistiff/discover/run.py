@@ -18,7 +18,7 @@ from bistiff.engine.study import Study
 from bistiff.errors import ConfigError
 from bistiff.experiments.config import Experiment, parse
 from bistiff.files import atomic
-from bistiff.hybrid.modes import Mode
+from bistiff.params import ActuatorKind
 
 __all__ = ["discover"]
 
@@ -55,7 +55,7 @@ def discover(experiment: Experiment | dict, out: Path, *, max_length: int, inter
     paths resolved, so that workers in any folder read the same files.
     """
     exp = experiment if isinstance(experiment, Experiment) else parse(experiment)
-    if exp.kind != "bsa":
+    if exp.kind is not ActuatorKind.BSA:
         raise ConfigError(f"actuator.kind = {exp.kind!r}: mode-sequence discovery needs clutches (bsa)")
     if not 1 <= max_length <= 6:
         raise ConfigError(f"--max-length = {max_length}: must be in 1..6")
@@ -159,7 +159,8 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
 
     from bistiff.engine.io import save_figure
     from bistiff.plotting.style import figure, finish
-    from bistiff.simulate import Controls, Schedule, simulate
+    from bistiff.simulate import simulate
+    from bistiff.simulate.inputs import controls_of_rows
 
     system = exp.system()
     picks = []
@@ -172,21 +173,13 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
     animations: list = []
     fig, axes = figure(1, 2, width=11.0, height=3.6, sharex=False)
     for r in picks:
-        rows = r["controls"]
-        times = np.array([rows[0]["t_start"]] + [c["t_end"] for c in rows])
-        U = np.array([[c[f"u{i + 1}"] for i in range(system.nu)] for c in rows])
-        entries: list[tuple[float, Mode]] = []
-        for c in rows:  # the stored case file names its modes
-            mode = Mode.parse(c["mode"])
-            if not entries or entries[-1][1] != mode:
-                entries.append((c["t_start"], mode))
-        tr = simulate(system, np.array(r["x0"]), Controls(times, U), Schedule(tuple(entries)), samples_per_interval=6)
+        tr = simulate(system, np.array(r["x0"]), *controls_of_rows(r["controls"]), samples_per_interval=6)
         name = "-".join(m.replace("-", "") for m in r["sequence"])
         tr.to_csv(traj_dir / f"{name}.csv")
         animations.append((f"{name}_animation", f"{name}.csv", system.chain_params, " → ".join(r["sequence"])))
         label = " → ".join(r["sequence"]) + (" (paper)" if r is paper else "")
         axes[0, 0].plot(tr.t, tr["v_tcp"], label=f"{label}: {tr.final('v_tcp'):.3f} m/s")
-    from bistiff.plotting.animate import write_animations
+    from bistiff.engine.motion import write_animations
 
     write_animations(traj_dir, animations)  # the best sequences' motions (and the paper's)
     finish(axes[0, 0], "$v_{TCP}$ [m/s]", outside=False)

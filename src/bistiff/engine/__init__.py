@@ -1,1 +1,1 @@
-"""The study engine: resumable cases on local processes or Dask, safe output folders, atomic files, provenance."""
+"""The study engine: resumable cases on local processes or Dask, safe folders, result and motion files."""

@@ -1,1 +1,1 @@
-"""The paper's experiments as configs + pure run() functions that write data with provenance."""
+"""The experiment file: load and validate a TOML experiment (config, experiment, fields), run one (runner)."""

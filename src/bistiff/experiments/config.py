@@ -28,7 +28,7 @@ from bistiff.experiments.fields import as_list, build, check_keys, fmt, given, n
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort
 from bistiff.ocp.problem import Limits, check_timing
-from bistiff.params import ENGAGE_READINGS, PAPER_SPRING_INERTIA, PAPER_STIFFNESS
+from bistiff.params import ENGAGE_READINGS, PAPER_SPRING_INERTIA, PAPER_STIFFNESS, ActuatorKind
 
 __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", "STUDY_TABLES", "load", "loads",
            "parse", "shipped", "shipped_files"]
@@ -167,7 +167,7 @@ def _chain(data: dict) -> b.ChainParams:
 
 
 def _actuator(act: dict, n: int) -> tuple[str, ActuatorParams]:
-    kind = string(act, "kind", "actuator", choices=tuple(ACTUATORS))
+    kind = ActuatorKind(string(act, "kind", "actuator", choices=tuple(ACTUATORS)))
     _check_keys(act, "actuator", f"actuator.{kind}")
     kw = given(act, "motor_velocity_max", "stiffness_min", "stiffness_max", "stiffness_rate_max")
     if kind in ("bsa", "sea"):

@@ -14,11 +14,14 @@ from bistiff.hybrid.modes import Mode
 from bistiff.ocp import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.objectives import Objective
 from bistiff.ocp.problem import MIN_DURATION, Limits
+from bistiff.params import ActuatorKind
 
 __all__ = ["Experiment", "SimulateSpec", "FrictionSpec", "ACTUATORS", "ConfigError"]
 
 ActuatorParams = b.BsaParams | b.VsaParams | b.SeaParams | b.RigidParams
-ACTUATORS = {"bsa": b.BsaParams, "vsa": b.VsaParams, "sea": b.SeaParams, "rigid": b.RigidParams}
+# the file's actuator.kind -> its parameter object (the file boundary: strings become kinds here)
+ACTUATORS = {ActuatorKind.BSA: b.BsaParams, ActuatorKind.VSA: b.VsaParams, ActuatorKind.SEA: b.SeaParams,
+             ActuatorKind.RIGID: b.RigidParams}
 
 
 @dataclass(frozen=True)
@@ -61,7 +64,7 @@ class Experiment:
     source: dict = field(default_factory=dict, compare=False)
 
     @property
-    def kind(self) -> str:
+    def kind(self) -> ActuatorKind:
         """The actuator kind: bsa, vsa, sea or rigid."""
         return next(k for k, cls in ACTUATORS.items() if isinstance(self.actuator, cls))
 
@@ -85,7 +88,7 @@ class Experiment:
         if isinstance(a, b.VsaParams):
             return b.VsaSystem(self.chain, a)
         try:
-            return {"bsa": b.BsaSystem, "sea": b.SeaSystem}[self.kind](self.chain, a, design)
+            return {ActuatorKind.BSA: b.BsaSystem, ActuatorKind.SEA: b.SeaSystem}[self.kind](self.chain, a, design)
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
 

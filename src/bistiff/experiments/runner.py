@@ -19,7 +19,7 @@ from bistiff.engine.io import OutputRefused, check_replaceable, save_figure, sta
 from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import ConfigError, Experiment
 from bistiff.ocp import OcpResult, SolveFailed, solve
-from bistiff.params import as_dict
+from bistiff.params import ActuatorKind, as_dict
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.inputs import load_controls_csv
 from bistiff.simulate.trajectory import label_name
@@ -123,7 +123,7 @@ def _write_results(out: Path, exp: Experiment, command: str, summary: dict, syst
 
             write_trajectory(tr, system, d)
         _figures(d, system, res, tr)
-        from bistiff.plotting.animate import write_animations
+        from bistiff.engine.motion import write_animations
 
         write_animations(d, [("animation", "states.csv", system.chain_params, exp.name)])
         for stem, make in (figures or {}).items():
@@ -137,11 +137,11 @@ def _write_results(out: Path, exp: Experiment, command: str, summary: dict, syst
 def _figures(d: Path, system, res: OcpResult | None, tr) -> None:
     from bistiff.plotting.figures import fig_bsa, fig_power, fig_sketch, fig_vsa
 
-    if res is not None and system.kind == "bsa":
+    if res is not None and system.kind is ActuatorKind.BSA:
         save_figure(fig_bsa(res, tr, system), d / "fig_results")
-    elif res is not None and system.kind == "vsa":
+    elif res is not None and system.kind is ActuatorKind.VSA:
         save_figure(fig_vsa(res, tr, system), d / "fig_results")
-    if system.kind != "rigid":
+    if system.has_spring:
         save_figure(fig_power({system.kind.upper(): tr}, system.n), d / "fig_power")
     save_figure(fig_sketch({system.kind.upper(): (tr, system)}), d / "fig_sketch")
 
@@ -153,7 +153,7 @@ def run_experiment(exp: Experiment, out: Path, *, force: bool = False,
     t0 = time.perf_counter()
     system = exp.system()
     res = _solve(exp, system, progress)
-    tr = simulate(system, res.x0, res.controls(), res.schedule(), samples_per_interval=10)
+    tr = res.replay(system)
     replay_error = abs(tr.final("v_tcp") - res.v_tcp) / max(abs(res.v_tcp), 1e-12)
     if replay_error > REPLAY_WARN:
         progress(f"{exp.name}: warning: the simulator's replay gives v_TCP = {tr.final('v_tcp'):.4f} m/s, "

@@ -39,7 +39,7 @@ from bistiff.model.functions import sx_function
 from bistiff.ocp.objectives import MaxTcpSpeed
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
-from bistiff.params import ClutchParams
+from bistiff.params import ActuatorKind, ClutchParams
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.inputs import Controls, Schedule
 from bistiff.simulate.trajectory import Trajectory
@@ -105,16 +105,19 @@ class SmoothFriction(System):
     """The BSA on friction clutches with smoothed Coulomb friction, one flow per ``Phase`` (module docstring).
 
     State: the BSA's and the ramp clock ``ramp``; inputs: the motor velocities. Built from the BSA's own
-    ``FrictionModel`` (no second copy of the dynamics).
+    ``FrictionModel`` (no second copy of the dynamics). Its modes are the ``phases`` of one plan
+    (``phases_of``): a phase holds the capacities of its clutches, so the model is built for them.
     """
 
-    kind = "bsa_friction"
+    kind = ActuatorKind.BSA_FRICTION
     hybrid = True
 
-    def __init__(self, bsa: BsaSystem, eps: float):
+    def __init__(self, bsa: BsaSystem, eps: float, phases: tuple[Phase, ...]):
         if not eps > 0:
             raise ValueError(f"eps = {eps}: must be > 0 rad/s")
-        self.bsa, self.eps = bsa, float(eps)
+        if not phases or not all(isinstance(p, Phase) for p in phases):
+            raise ValueError("phases: give the plan's phases (phases_of)")
+        self.bsa, self.eps, self.phases = bsa, float(eps), tuple(phases)
         self.model = FrictionModel(bsa)
         self.chain_params, self.chain, self.n = bsa.chain_params, bsa.chain, bsa.n
         self.clock = ca.SX.sym("ramp")
@@ -123,11 +126,13 @@ class SmoothFriction(System):
         self.state_names = (*bsa.state_names, "ramp")
         self.input_names = bsa.input_names
 
-    def _q_dq(self):
-        return self.bsa._q_dq()
+    def link_motion(self):
+        """Link angles and rates (q, dq) as expressions in (x, u)."""
+        return self.bsa.link_motion()
 
-    def _spring_terms(self):
-        return self.bsa._spring_terms()
+    def spring_terms(self):
+        """(spring kinetic, spring potential per joint, P_out per joint, dE_s per joint) in (x, u)."""
+        return self.bsa.spring_terms()
 
     def _motor_power_expr(self):
         return self.bsa._motor_power_expr()
@@ -142,14 +147,14 @@ class SmoothFriction(System):
         return np.append(lo, -np.inf), np.append(hi, np.inf)
 
     @property
-    def modes(self):
-        """Not defined: a phase list is problem data, not a property of the system."""
-        raise AttributeError("SmoothFriction: its modes are the phases of a plan (phases_of)")
+    def modes(self) -> tuple[Phase, ...]:  # type: ignore[override]  # a plan's phases, not clutch modes
+        """The phases of the plan the model was built for."""
+        return self.phases
 
     def flow(self, mode=None) -> Flow:
-        """The Flow of a Phase (built on first use and kept)."""
-        if not isinstance(mode, Phase):
-            raise ValueError(f"mode {mode}: SmoothFriction's modes are Phase objects")
+        """The Flow of one of its phases (built on first use and kept)."""
+        if mode not in self.phases:
+            raise ValueError(f"mode {mode}: not a phase of this SmoothFriction (its modes are its phases)")
         if mode not in self._phase_flows:
             self._phase_flows[mode] = self._build_flow(mode)
         return self._phase_flows[mode]
@@ -284,6 +289,18 @@ def _guess(tr, phases, durations, traj: Trajectory, controls: Controls, bsa: Bsa
     return tr.pack(stages)
 
 
+# MUMPS' own scaling on (Ipopt's default, which bistiff turns off elsewhere): the smoothed friction model is
+# stiff and badly scaled, and without it the homotopy stalled at eps = 0.014 rad/s
+DEFAULT_OPTIONS = IpoptOptions(max_iter=STEP_MAX_ITER, tol=STEP_TOL, extra={"mumps_scaling": 77})
+
+
+def _commanded_schedule(res: OcpResult, phases: Sequence[Phase]) -> Schedule:
+    """The clutch commands of a plan: an entry at the start of every phase whose command changes."""
+    return Schedule(tuple((st.t_start, ph.commanded) for st, ph, prev in
+                          zip(res.stages, phases, (None, *phases[:-1]), strict=True)
+                          if prev is None or prev.commanded != ph.commanded))
+
+
 def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Schedule, start_controls: Controls,
                      t_f: float, *, x0=None, eps: Sequence[float] = EPS, options: IpoptOptions | None = None,
                      degree: int = 3, scheme: str = "radau", hold_rate: float = HOLD_RATE,
@@ -297,14 +314,12 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
     within ``max_steps`` Ipopt calls in all; the plan is that of the last step that converged (a failed first
     step is returned with its status). ``judge``: run the event-driven friction simulator on the plan.
     """
-    from bistiff.ocp.solve import ACCEPTABLE, _result, _run
+    from bistiff.ocp.attempt import result, run
     from bistiff.ocp.transcription import transcription_for
     from bistiff.simulate.friction import simulate_friction
 
-    # MUMPS' own scaling on (Ipopt's default, which bistiff turns off elsewhere): the smoothed friction model is
-    # stiff and badly scaled, and without it the homotopy stalled at eps = 0.014 rad/s
     if options is None:
-        options = IpoptOptions(max_iter=STEP_MAX_ITER, tol=STEP_TOL, extra={"mumps_scaling": 77})
+        options = DEFAULT_OPTIONS
     x0 = bsa.rest_state() if x0 is None else np.asarray(x0, float)
     phases, durations = phases_of(start_schedule, clutch, t_f)
     method = Collocation(degree=degree, scheme=scheme,
@@ -320,28 +335,26 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
     warm_options = replace(options, mu_init=WARM_MU, extra={**options.extra, **WARM_START})
 
     def step(e: float, w0: np.ndarray | None, multipliers) -> Step:
-        system = SmoothFriction(bsa, e)
+        system = SmoothFriction(bsa, e, phases)
         # a Phase is a stage of SmoothFriction (its flow); the transcription only asks system.flow(stage)
         problem = OcpProblem(system=system, t_f=t_f, objective=MaxTcpSpeed(), modes=phases,  # type: ignore[arg-type]
                              x0=np.append(x0, 0.0), min_duration=min_duration)
         tr = transcription_for(system, phases, method, problem.objective, min_duration)  # type: ignore[arg-type]
         t = time.perf_counter()
         if w0 is None:
-            r = _run(tr, options, problem, _guess(tr, phases, durations, start, start_controls, bsa), pinned=pinned)
+            r = run(tr, options, problem, _guess(tr, phases, durations, start, start_controls, bsa), pinned=pinned)
         else:
-            r = _run(tr, warm_options, problem, w0, pinned=pinned, multipliers=multipliers)
-        res = _result(tr, problem, {**r, "step": f"eps {e:g}"}, [{"seconds": r["wall"], "iterations": r["iter"]}])
-        history.append({"eps": e, "status": r["status"], "iterations": r["iter"], "seconds": r["wall"],
-                        "build_seconds": time.perf_counter() - t - r["wall"], "v_tcp": res.v_tcp})
+            r = run(tr, warm_options, problem, w0, pinned=pinned, multipliers=multipliers)
+        res = result(tr, problem, replace(r, step=f"eps {e:g}"), [{"seconds": r.wall, "iterations": r.iterations}])
+        history.append({"eps": e, "status": r.status, "iterations": r.iterations, "seconds": r.wall,
+                        "build_seconds": time.perf_counter() - t - r.wall, "v_tcp": res.v_tcp})
         if progress is not None:
-            progress(f"  eps {e:g} rad/s: {r['status']}, {r['iter']} iterations, v_TCP {res.v_tcp:.4f} m/s")
-        return Step(value=(res, system), warm=(r["w"], r["multipliers"]), ok=r["status"] in ACCEPTABLE)
+            progress(f"  eps {e:g} rad/s: {r.status}, {r.iterations} iterations, v_TCP {res.v_tcp:.4f} m/s")
+        return Step(value=(res, system), warm=(r.w, r.multipliers), ok=r.ok)
 
     done = homotopy(eps, lambda e, warm: step(e, *((None, None) if warm is None else warm)), max_calls=max_steps)
     (res, system), e_best = done.best.value, done.eps
-    sched = Schedule(tuple((st.t_start, ph.commanded) for st, ph, prev in
-                           zip(res.stages, phases, (None, *phases[:-1]), strict=True)
-                           if prev is None or prev.commanded != ph.commanded))
+    sched = _commanded_schedule(res, phases)
     plan = FrictionPlan(schedule=sched, controls=res.controls(), clutch=clutch, phases=phases, result=res,
                         eps=e_best, history=history, _system=system)
     if judge:

@@ -124,6 +124,7 @@ class Chain:
         self.h_expr = h
         self.kinetic_expr = kinetic
         self.potential_expr = potential
+        self.points_expr = ca.horzcat(*joints)  # base, joints, TCP: the one forward kinematics
         self.tcp_expr = joint
         self.jacobian_expr = ca.jacobian(joint, q)
         self.tcp_velocity_expr = self.jacobian_expr @ dq
@@ -157,10 +158,9 @@ class Chain:
         return ca.Function("tcp_velocity", [self.q, self.dq], [v, ca.norm_2(v)], ["q", "dq"], ["v", "speed"])
 
     def link_points(self) -> ca.Function:
-        """Joint and TCP positions (2 x (n + 1)), for sketches of the motion."""
-        pts = [ca.SX.zeros(2, 1)]
-        phi = 0
-        for i, link in enumerate(self.params.links):
-            phi = phi + self.q[i]
-            pts.append(pts[-1] + link.length * ca.vertcat(ca.sin(phi), -ca.cos(phi)))
-        return ca.Function("link_points", [self.q], [ca.horzcat(*pts)], ["q"], ["points"])
+        """Base, joint and TCP positions (2 x (n + 1)), m: the kinematics M(q) and the TCP are built on."""
+        fn = self.__dict__.get("_link_points")
+        if fn is None:
+            fn = self.__dict__["_link_points"] = ca.Function("link_points", [self.q], [self.points_expr], ["q"],
+                                                             ["points"])
+        return fn

@@ -104,6 +104,24 @@ def chain_from_urdf(path: str | Path, tcp_frame: str, gravity: float = 9.81) -> 
     moving = list(range(1, model.njoints))
     if not moving:
         raise UrdfError(f"robot.urdf = '{path}': no revolute joint (a chain needs at least one)")
+    _check_joints(model, root, parent_of, moving)
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    pin.updateFramePlacements(model, data)
+    a = _common_axis(model, data, moving)
+    tcp = _tcp(model, data, tcp_frame, moving[-1])
+    origins = [data.oMi[i].translation for i in moving] + [tcp]
+    child_of = {joint: link for link, joint in parent_of.items()}
+    links = []
+    for k, i in enumerate(moving):
+        name = child_of.get(model.names[i], model.names[i])  # the moving link (frames on fixed joints merged in)
+        where = f"joint '{model.names[moving[k + 1]]}'" if k + 1 < len(moving) else f"frame '{tcp_frame}'"
+        links.append(_link(model, data, i, name, where, origins[k + 1] - origins[k], a))
+    return ChainParams(links=tuple(links), gravity=gravity)
+
+
+def _check_joints(model: Any, root: Any, parent_of: dict[str, str], moving: list[int]) -> None:
+    """Revolute joints in a serial chain, every moving link with an <inertial>; else UrdfError."""
     for i in moving:
         short = model.joints[i].shortname()
         if short not in REVOLUTE:
@@ -112,19 +130,18 @@ def chain_from_urdf(path: str | Path, tcp_frame: str, gravity: float = 9.81) -> 
         if model.parents[i] != i - 1:
             raise UrdfError(f"joint '{model.names[i]}' hangs from joint '{model.names[model.parents[i]]}', not from "
                             f"'{model.names[i - 1]}': bistiff models serial chains only")
-    child_of = {joint: link for link, joint in parent_of.items()}
     moving_joints = {j.get("name") for j in root.findall("joint") if j.get("type") in ("revolute", "continuous")}
     for link in root.findall("link"):  # a moving link needs its inertia; a frame on a fixed joint (a TCP) not
         name = link.get("name", "?")
         if parent_of.get(name) in moving_joints and link.find("inertial") is None:
             raise UrdfError(f"link '{name}' has no <inertial>: bistiff needs its mass, centre of mass and inertia")
-    data = model.createData()
-    pin.forwardKinematics(model, data, pin.neutral(model))
-    pin.updateFramePlacements(model, data)
+
+
+def _common_axis(model: Any, data: Any, moving: list[int]) -> np.ndarray:
+    """The joints' common horizontal axis (unit), or UrdfError naming the joint that is not on it."""
     axes = [data.oMi[i].rotation @ _axis(model.joints[i]) for i in moving]
     a = axes[0] / np.linalg.norm(axes[0])
-    z = np.array([0.0, 0.0, 1.0])
-    if abs(a @ z) > TOL:
+    if abs(a @ _Z) > TOL:
         raise UrdfError(f"joint '{model.names[1]}': axis {_vec(a)} is not horizontal (gravity is along the URDF's -z; "
                         "the chain must move in a vertical plane)")
     for i, ax in zip(moving[1:], axes[1:], strict=True):
@@ -135,34 +152,35 @@ def chain_from_urdf(path: str | Path, tcp_frame: str, gravity: float = 9.81) -> 
         if ax @ a < 0:
             raise UrdfError(f"joint '{model.names[i]}': axis {_vec(ax)} points against joint '{model.names[1]}''s "
                             f"{_vec(a)}: flip it (and the sign of its angle)")
-    tcp = _tcp(model, data, tcp_frame, moving[-1])
-    origins = [data.oMi[i].translation for i in moving] + [tcp]
-    links = []
-    for k, i in enumerate(moving):
-        name = child_of.get(model.names[i], model.names[i])  # the moving link (frames on fixed joints merged in)
-        d = _planar(origins[k + 1] - origins[k], a)
-        length = -d @ z
-        where = f"joint '{model.names[moving[k + 1]]}'" if k + 1 < len(moving) else f"frame '{tcp_frame}'"
-        if length <= 0 or np.linalg.norm(d + length * z) > TOL * max(1.0, abs(length)):
-            raise UrdfError(f"link '{name}': at the zero configuration {where} is not straight below joint "
-                            f"'{model.names[i]}' (offset {_vec(d)} m in the plane; bistiff's q = 0 hangs along -z)")
-        inertia = model.inertias[i]
-        if inertia.mass <= 0:
-            raise UrdfError(f"link '{name}': mass {inertia.mass:g} kg (bistiff needs a positive mass)")
-        c = _planar(data.oMi[i].rotation @ inertia.lever, a)
-        com = -c @ z
-        if np.linalg.norm(c + com * z) > TOL * max(1.0, length):
-            raise UrdfError(f"link '{name}': its centre of mass is {np.linalg.norm(c + com * z):.3g} m off the line "
-                            f"from joint '{model.names[i]}' down to {where}")
-        R = data.oMi[i].rotation
-        inertia_axis = float(a @ (R @ inertia.inertia @ R.T) @ a)
-        try:
-            com = 0.0 if abs(com) < TOL else (length if abs(com - length) < TOL else com)  # round-off at the ends
-            links.append(LinkParams(mass=float(inertia.mass), length=float(length), inertia=inertia_axis,
-                                    com=float(com), label=f"link '{name}'"))
-        except ValueError as exc:
-            raise UrdfError(str(exc)) from None
-    return ChainParams(links=tuple(links), gravity=gravity)
+    return a
+
+
+def _link(model: Any, data: Any, i: int, name: str, where: str, reach: np.ndarray, a: np.ndarray) -> LinkParams:
+    """Joint i's link hanging straight down to ``where`` (``reach`` away), its c.o.m. on that line."""
+    d = _planar(reach, a)
+    length = -d @ _Z
+    if length <= 0 or np.linalg.norm(d + length * _Z) > TOL * max(1.0, abs(length)):
+        raise UrdfError(f"link '{name}': at the zero configuration {where} is not straight below joint "
+                        f"'{model.names[i]}' (offset {_vec(d)} m in the plane; bistiff's q = 0 hangs along -z)")
+    inertia = model.inertias[i]
+    if inertia.mass <= 0:
+        raise UrdfError(f"link '{name}': mass {inertia.mass:g} kg (bistiff needs a positive mass)")
+    c = _planar(data.oMi[i].rotation @ inertia.lever, a)
+    com = -c @ _Z
+    if np.linalg.norm(c + com * _Z) > TOL * max(1.0, length):
+        raise UrdfError(f"link '{name}': its centre of mass is {np.linalg.norm(c + com * _Z):.3g} m off the line "
+                        f"from joint '{model.names[i]}' down to {where}")
+    R = data.oMi[i].rotation
+    inertia_axis = float(a @ (R @ inertia.inertia @ R.T) @ a)
+    try:
+        com = 0.0 if abs(com) < TOL else (length if abs(com - length) < TOL else com)  # round-off at the ends
+        return LinkParams(mass=float(inertia.mass), length=float(length), inertia=inertia_axis, com=float(com),
+                          label=f"link '{name}'")
+    except ValueError as exc:
+        raise UrdfError(str(exc)) from None
+
+
+_Z = np.array([0.0, 0.0, 1.0])  # the URDF's up
 
 
 def pinocchio_q(model: Any, q: Any) -> np.ndarray:

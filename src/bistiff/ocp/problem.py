@@ -14,7 +14,7 @@ import numpy as np
 from bistiff.actuators.base import System
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp.objectives import MaxTcpSpeed, MinEffort, Objective
-from bistiff.params import DURATION_RTOL, _check
+from bistiff.params import DURATION_RTOL, ClutchParams, _check
 
 __all__ = ["RelaxedClutches", "Stage", "OcpProblem", "MaxTcpSpeed", "MinEffort", "Collocation", "IpoptOptions",
            "check_timing", "MIN_DURATION", "Limits", "LIMIT_KINDS"]
@@ -143,6 +143,14 @@ class Limits:
                 _check("limits", f"{kind}[{i}]" if isinstance(v, tuple) else kind, x, low=0.0,
                        unit=_LIMIT_UNITS[kind])
 
+    @classmethod
+    def of_clutch(cls, clutch: ClutchParams) -> Limits:
+        """The limits that make an ideal-clutch plan true of the friction model's clutch ``clutch``.
+
+        Each engaged brake and coupling transmits at most the clutch's capacity ``torque_max``.
+        """
+        return cls(brake_torque=clutch.torque_max, coupling_torque=clutch.torque_max)
+
     @property
     def kinds(self) -> tuple[str, ...]:
         """The limits that are set, in ``LIMIT_KINDS`` order."""
@@ -237,10 +245,10 @@ class OcpProblem:
         if self.limits is not None:
             for kind in self.limits.kinds:
                 self.limits.per_joint(kind, self.system.n)  # lengths
-                if kind in ("brake_torque", "coupling_torque") and self.system.kind != "bsa":
+                if kind in ("brake_torque", "coupling_torque") and not self.system.has_clutches:
                     raise ValueError(f"limits.{kind}: only for the bsa actuator (the {self.system.kind} "
                                      "has no clutches)")
-                if kind in ("spring_torque", "spring_energy") and self.system.kind == "rigid":
+                if kind in ("spring_torque", "spring_energy") and not self.system.has_spring:
                     raise ValueError(f"limits.{kind}: the rigid actuator has no spring")
 
     def rest_or_x0(self) -> np.ndarray:

@@ -6,12 +6,17 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from bistiff.actuators.base import System
 from bistiff.errors import SolveFailed
 from bistiff.hybrid.modes import Mode
 from bistiff.simulate.inputs import Controls, Schedule, write_controls_csv
+from bistiff.simulate.trajectory import Trajectory
 
-__all__ = ["OcpResult", "SolveFailed", "StageSolution"]
+__all__ = ["OcpResult", "SolveFailed", "StageSolution", "REPLAY_SAMPLES"]
+
+REPLAY_SAMPLES = 10  # samples per control interval of a replay (what the figures and exports show)
 
 
 @dataclass(frozen=True)
@@ -162,6 +167,18 @@ class OcpResult:
             if m is not None and (not entries or entries[-1][1] != m):
                 entries.append((st.t_start, m))
         return Schedule(tuple(entries))
+
+    def replay(self, system: System, *, x0: ArrayLike | None = None,
+               samples_per_interval: int = REPLAY_SAMPLES) -> Trajectory:
+        """The controls and schedule run in the event-driven simulator: the check of every optimum.
+
+        On ``system`` from ``x0`` (default the solution's initial state), ``samples_per_interval`` samples
+        recorded per control interval.
+        """
+        from bistiff.simulate.ideal import simulate
+
+        start = self.x0 if x0 is None else np.asarray(x0, float)
+        return simulate(system, start, self.controls(), self.schedule(), samples_per_interval=samples_per_interval)
 
     def control_rows(self) -> list[dict]:
         """One row per control interval: t_start, t_end, mode, u1..um (the controls CSV)."""

@@ -35,7 +35,7 @@ import numpy as np
 
 from bistiff.actuators.base import Flow, System, clear_system_caches
 from bistiff.errors import TooLarge
-from bistiff.hybrid.modes import Clutch, Mode
+from bistiff.hybrid.modes import Mode
 from bistiff.ocp.objectives import Measures, Objective
 from bistiff.ocp.problem import Collocation, RelaxedClutches, Stage
 
@@ -162,7 +162,7 @@ class Transcription:
         measures: dict[str, list] = {}
         for stage, L, Xc, U in zip(self.modes, self.layouts, self._Xc, self._U, strict=True):
             Uc = ca.reshape(ca.repmat(U, self.d, 1), self.nu, L.N * self.d)  # column j d + c: interval j's input
-            for kind, fn in limit_measures(self.system, stage).items():
+            for kind, fn in self.system.measures(stage).items():
                 values = fn.map(L.N * self.d)(Xc, Uc)
                 measures.setdefault(kind, []).append(values)
                 if kind in self.limit_kinds:
@@ -328,25 +328,3 @@ def transcription_for(system: System, modes: tuple[Stage, ...], method: Collocat
     if key not in per_system:
         per_system[key] = Transcription(system, modes, method, objective, min_duration, tuple(limit_kinds))
     return per_system[key]
-
-
-def limit_measures(system: System, stage: Stage) -> dict[str, ca.Function]:
-    """Per limit kind, ``(x, u) -> values`` (n,) whose magnitude the limit bounds, for a stage's mode.
-
-    A stage's ``brake_torque`` rows are its constraint torques lam_i at joints whose clutch is DEC (zero
-    elsewhere); ``coupling_torque`` at joints in SEA. Only the BSA has clutch measures; every system but the
-    rigid chain has spring measures.
-    """
-    q, dq = system._q_dq()
-    out = {"link_speed": ca.Function("link_speed", [system.x, system.u], [dq])}
-    spring = getattr(system, "spring_torque", None)
-    if spring is None:  # the rigid chain
-        return out
-    out["spring_torque"] = ca.Function("spring_torque", [system.x, system.u], [spring])
-    out["spring_energy"] = ca.Function("spring_energy", [system.x, system.u], [system._spring_terms()[1]])
-    if isinstance(stage, Mode):
-        lam = system.flow(stage).extra(system.x, system.u)
-        dec = ca.DM([1.0 if c is Clutch.DEC else 0.0 for c in stage.clutches])
-        out["brake_torque"] = ca.Function("brake_torque", [system.x, system.u], [dec * lam])
-        out["coupling_torque"] = ca.Function("coupling_torque", [system.x, system.u], [(1 - dec) * lam])
-    return out

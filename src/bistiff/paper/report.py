@@ -6,12 +6,12 @@ number here is read from a run).
 
 from __future__ import annotations
 
-import base64
-import html
 import json
 from pathlib import Path
 
+from bistiff.files import atomic
 from bistiff.paper.describe import ASSUMPTIONS
+from bistiff.paper.html import markdown_to_html
 
 __all__ = ["write_report"]
 
@@ -339,6 +339,25 @@ def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Pa
         lines += [f"![{Path(f).stem}]({d}/{f})" for d, f in motions] + [""]
     lines += ["## Assumptions (where the paper is silent)", ""]
     lines += _table(["what", "assumption"], [[k, v] for k, v in ASSUMPTIONS.items()])
+    sections, figures = _sections(out, s1, s2, s3)
+    lines += sections
+    lines += DEVIATIONS.splitlines() + [""]
+    lines += ["## Figures", ""]
+    present = [(d, f) for d, f in figures if (out / d / f"{f}.png").exists()]
+    lines += [f"![{f}]({d}/{f}.png)" for d, f in present] + [""]
+    md = "\n".join(lines)
+    md_path, html_path = out / "report.md", out / "report.html"
+    inlined = [(d, f"{f}.png") for d, f in present] + motions
+    with atomic(md_path) as tmp:
+        tmp.write_text(md)
+    with atomic(html_path) as tmp:
+        tmp.write_text(markdown_to_html(md, out, inlined))
+    return md_path, html_path
+
+
+def _sections(out: Path, s1: dict | None, s2: dict | None, s3: dict | None) -> tuple[list[str], list[tuple[str, str]]]:
+    """The report's sections from the summaries there are, and the figures (folder, stem) they show."""
+    lines: list[str] = []
     figures: list[tuple[str, str]] = []
     if s1:
         lines += sim1_section(s1)
@@ -363,80 +382,4 @@ def write_report(out: Path, wall_seconds: float | None = None) -> tuple[Path, Pa
     if sd:
         lines += design_section(sd)
         figures += [("design", f) for f in ("fig_pareto", "fig_actuator_map")]
-    lines += DEVIATIONS.splitlines() + [""]
-    lines += ["## Figures", ""]
-    present = [(d, f) for d, f in figures if (out / d / f"{f}.png").exists()]
-    lines += [f"![{f}]({d}/{f}.png)" for d, f in present] + [""]
-    md = "\n".join(lines)
-    md_path, html_path = out / "report.md", out / "report.html"
-    inlined = [(d, f"{f}.png") for d, f in present] + motions
-    tmp = md_path.with_suffix(".md.tmp")
-    tmp.write_text(md)
-    tmp.replace(md_path)
-    tmp = html_path.with_suffix(".html.tmp")
-    tmp.write_text(_html(md, out, inlined))
-    tmp.replace(html_path)
-    return md_path, html_path
-
-
-def _html(md: str, out: Path, figures) -> str:
-    """A small Markdown subset (headings, tables, lists, paragraphs) to HTML, figures inlined as base64."""
-    body, in_table, in_list = [], False, False
-    imgs = {f"![{Path(f).stem}]({d}/{f})": (out / d / f) for d, f in figures}
-
-    def inline(t: str) -> str:
-        t = html.escape(t)
-        parts = t.split("`")
-        t = "".join(f"<code>{p}</code>" if i % 2 else p for i, p in enumerate(parts))
-        parts = t.split("**")
-        return "".join(f"<b>{p}</b>" if i % 2 else p for i, p in enumerate(parts))
-
-    for line in md.splitlines():
-        if line.startswith("|"):
-            cells = [c.strip() for c in line.strip("|").split("|")]
-            if set("".join(cells)) <= set("-"):
-                continue
-            if not in_table:
-                body.append("<table>")
-                body.append("<tr>" + "".join(f"<th>{inline(c)}</th>" for c in cells) + "</tr>")
-                in_table = True
-            else:
-                body.append("<tr>" + "".join(f"<td>{inline(c)}</td>" for c in cells) + "</tr>")
-            continue
-        if in_table:
-            body.append("</table>")
-            in_table = False
-        if line.startswith("- ") or (in_list and line.startswith("  ")):
-            if not in_list:
-                body.append("<ul>")
-                in_list = True
-            if line.startswith("- "):
-                body.append(f"<li>{inline(line[2:])}")
-            else:
-                body.append(inline(line.strip()))
-            continue
-        if in_list:
-            body.append("</ul>")
-            in_list = False
-        if line.startswith("#"):
-            level = len(line) - len(line.lstrip("#"))
-            body.append(f"<h{level}>{inline(line[level:].strip())}</h{level}>")
-        elif line in imgs:
-            data = base64.b64encode(imgs[line].read_bytes()).decode()
-            gif = imgs[line].suffix == ".gif"  # the motions side by side
-            mime = "image/gif" if gif else "image/png"
-            body.append(f'<figure{" class=motion" if gif else ""}><img alt="{imgs[line].stem}" '
-                        f'src="data:{mime};base64,{data}">'
-                        f"<figcaption>{imgs[line].parent.name}/{imgs[line].stem}</figcaption></figure>")
-        elif line.strip():
-            body.append(f"<p>{inline(line)}</p>")
-    if in_table:
-        body.append("</table>")
-    if in_list:
-        body.append("</ul>")
-    style = ("body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em;line-height:1.4}"
-             "table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #bbb;padding:2px 8px}"
-             "th{background:#eee}img{max-width:100%}code{background:#f4f4f4}"
-             "figure.motion{display:inline-block;margin:0 1em 1em 0;vertical-align:top}")
-    return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>bistiff report</title>"
-            f"<style>{style}</style></head><body>" + "\n".join(body) + "</body></html>\n")
+    return lines, figures

@@ -21,7 +21,6 @@ from bistiff.experiments.config import Experiment, shipped
 from bistiff.ocp import OcpResult, solve
 from bistiff.paper.describe import ASSUMPTIONS
 from bistiff.params import as_dict
-from bistiff.simulate import simulate
 from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Sim1Config", "ActuatorRun", "Sim1Result", "run", "write", "PAPER"]
@@ -112,7 +111,7 @@ def variant(exp: Experiment, *, stiffness: float | None = None, gravity: float |
 
 
 def replay(system: b.System, res: OcpResult) -> ActuatorRun:
-    tr = simulate(system, res.x0, res.controls(), res.schedule(), samples_per_interval=10)
+    tr = res.replay(system)
     return ActuatorRun(system=system, result=res, replay=tr, work=work_summary(tr, system.n))
 
 
@@ -190,7 +189,7 @@ def summary(res: Sim1Result) -> dict:
 
 def write(res: Sim1Result, out: Path) -> Path:
     """Write DIR/sim1/: summary.json, controls and states CSVs, figures 7-11 (PNG and PDF), the animations."""
-    from bistiff.plotting.animate import write_animations
+    from bistiff.engine.motion import write_animations
     from bistiff.plotting.figures import fig_bsa, fig_power, fig_sketch, fig_vsa, fig_work
 
     final = Path(out) / "sim1"

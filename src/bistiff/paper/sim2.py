@@ -24,7 +24,6 @@ from bistiff.engine.io import save_figure, staged_dir, write_json
 from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import Experiment, shipped
 from bistiff.ocp import OcpResult, solve
-from bistiff.simulate import simulate
 from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Sim2Config", "Sim2Case", "run", "write", "launch_metrics"]
@@ -145,7 +144,7 @@ def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) 
                 if not candidates or not candidates[0][1].success or not system.hybrid:
                     candidates.append(("fresh", solve(pr, method, ipopt, throw=False)))
                 start, r = _best(candidates)
-                tr = simulate(system, r.x0, r.controls(), r.schedule(), samples_per_interval=6)
+                tr = r.replay(system, samples_per_interval=6)
                 case = Sim2Case(kind, t_f, r, tr, start=start, wall=time.perf_counter() - t0,
                                 tried={name: {"status": c.status, "effort": c.effort, "iterations": c.iterations}
                                        for name, c in candidates},

@@ -176,7 +176,7 @@ def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionM
         key = f"{M:g}"
         clutch = replace(fr.clutch, torque_max=M)
         progress(f"sim3: capacity-aware ideal plan, clutches <= {M:g} Nm ...")
-        cap = solve(exp.problem().with_(limits=Limits(brake_torque=M, coupling_torque=M)), exp.method, exp.ipopt,
+        cap = solve(exp.problem().with_(limits=Limits.of_clutch(clutch)), exp.method, exp.ipopt,
                     throw=False)
         schedule = cap.schedule()
         assert schedule is not None  # a BSA plan has modes
@@ -237,7 +237,7 @@ def summary(res: Sim3Result) -> dict:
 
 def write(res: Sim3Result, out: Path) -> Path:
     """Write DIR/sim3/: summary.json, the friction states CSV, Figs. 13 and 14, the sweep heat map."""
-    from bistiff.plotting.animate import write_animations
+    from bistiff.engine.motion import write_animations
     from bistiff.plotting.friction import fig_friction, fig_launches, fig_sweep, fig_transition_graph
 
     final = Path(out) / "sim3"

@@ -18,7 +18,7 @@ import bistiff as b
 from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
 from bistiff.experiments.fields import build, check_keys, given, table
-from bistiff.params import _check
+from bistiff.params import ActuatorKind, _check
 
 __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "draw", "plant_of", "Sample", "robustness_spec"]
 
@@ -107,7 +107,7 @@ def _read(exp: Experiment) -> RobustnessSpec:
     if not rob:
         raise ConfigError("robustness: missing; add a [robustness] table (mass = 0.1, clutch_jitter = 0.005, ...)")
     check_keys(rob, "robustness", KEYS)
-    if exp.kind != "bsa":
+    if exp.kind is not ActuatorKind.BSA:
         raise ConfigError(f"robustness: the study runs a bsa's plan and its clutch controllers, not a {exp.kind}")
     return build(RobustnessSpec, **given(rob, *KEYS))
 

@@ -32,10 +32,11 @@ from bistiff.actuators.friction import FrictionModel
 from bistiff.errors import IntegrationError, ZenoError
 from bistiff.hybrid.modes import StickSet
 from bistiff.simulate.clutch_commands import ClutchCommands
-from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for, held
+from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, held
 from bistiff.simulate.fast import FastFunction
 from bistiff.simulate.inputs import Controls
-from bistiff.simulate.trajectory import Event, Segment, Trajectory
+from bistiff.simulate.stick_slip import Evaluator, Recorder, guard
+from bistiff.simulate.trajectory import Event, Trajectory
 
 __all__ = ["simulate_friction", "ZenoError"]
 
@@ -77,7 +78,7 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
         pts = np.unique(np.concatenate([[t0, t_end], grid, commands.breakpoints()]))
         return [float(t) for t in pts if a < t <= t_end]
 
-    rec = _Recorder(t0, float(np.min(np.diff(controls.times))) / samples_per_interval if sample_dt is None
+    rec = Recorder(t0, float(np.min(np.diff(controls.times))) / samples_per_interval if sample_dt is None
                     else float(sample_dt))
     W = np.zeros(2)  # motor work, friction dissipation
     h_last = None  # carried across segments (see the ideal simulator)
@@ -221,23 +222,23 @@ class _StickSlip:
                     self.s[j], self.armed[j] = np.sign(g_now[j]), True
         return x
 
-    def guards(self, ev: _Evaluator, seg: _Segment, s) -> tuple[list, list]:
+    def guards(self, ev: Evaluator, seg: _Segment, s) -> tuple[list, list]:
         """Terminal event functions of the current discrete state, with what each one means."""
         guards, tags = [], []
         v_tol, tol = self.v_tol, self.torque_tol
         for j in range(self.n2):
             if self.sticks(j):  # the holding torque exceeds the capacity (by settle's tolerance), either way
-                guards += [_guard(lambda tt, z, j=j: ev.zeta(tt, z)[j] - ev.cap(tt)[j] - tol, +1),
-                           _guard(lambda tt, z, j=j: -ev.zeta(tt, z)[j] - ev.cap(tt)[j] - tol, +1)]
+                guards += [guard(lambda tt, z, j=j: ev.zeta(tt, z)[j] - ev.cap(tt)[j] - tol, +1),
+                           guard(lambda tt, z, j=j: -ev.zeta(tt, z)[j] - ev.cap(tt)[j] - tol, +1)]
                 tags += [("slip", j), ("slip", j)]
             elif seg.open_[j]:
                 continue
             elif self.armed[j]:  # the slip velocity crosses zero
-                guards.append(_guard(lambda tt, z, j=j: s[j] * ev.gap(tt, z)[j], -1))
+                guards.append(guard(lambda tt, z, j=j: s[j] * ev.gap(tt, z)[j], -1))
                 tags.append(("cross", j))
             else:  # unarmed: arms beyond +v_tol, or crosses below -v_tol
-                guards += [_guard(lambda tt, z, j=j: s[j] * ev.gap(tt, z)[j] - v_tol, +1),
-                           _guard(lambda tt, z, j=j: s[j] * ev.gap(tt, z)[j] + v_tol, -1)]
+                guards += [guard(lambda tt, z, j=j: s[j] * ev.gap(tt, z)[j] - v_tol, +1),
+                           guard(lambda tt, z, j=j: s[j] * ev.gap(tt, z)[j] + v_tol, -1)]
                 tags += [("arm", j), ("cross", j)]
         return guards, tags
 
@@ -275,13 +276,13 @@ class _StickSlip:
                 break
         return best
 
-    def piece(self, t, b, x, W, seg: _Segment, rec: _Recorder, *, rtol, atol, h_last):
+    def piece(self, t, b, x, W, seg: _Segment, rec: Recorder, *, rtol, atol, h_last):
         """Integrate from t towards b in the current discrete state until b or the first guard.
 
         Record the samples; apply the transition. Returns (x, W, t, h_last) where the piece stopped.
         """
         mask, s = self.mask, self.s.copy()
-        ev = _Evaluator(self.F(mask), seg.u_of, seg.cap_of, s)
+        ev = Evaluator(self.F(mask), seg.u_of, seg.cap_of, s)
         guards, tags = self.guards(ev, seg, s)
         z0 = np.concatenate([x, W])
         sol = solve_ivp(ev.rhs, (t, b), z0, method="DOP853", rtol=rtol, atol=atol, dense_output=True,
@@ -314,112 +315,3 @@ class _StickSlip:
             else:
                 raise AssertionError(f"unknown guard {kind!r}")  # an internal bug, not bad input
         return x, W, t_stop, h_last
-
-
-class _Recorder:
-    """Samples on a global grid (plus every piece's ends), segments, and the final Trajectory."""
-
-    def __init__(self, t0: float, dt: float):
-        self.t0, self.dt = t0, dt
-        self.T: list[np.ndarray] = []
-        self.X: list[np.ndarray] = []
-        self.U: list[np.ndarray] = []
-        self.WS: list[np.ndarray] = []
-        self.CAP: list[np.ndarray] = []
-        self.labels: list[StickSet] = []
-        self.masks: list[int] = []
-        self.dirs: list[np.ndarray] = []
-        self.segments: list[Segment] = []
-
-    def add(self, t, t_stop, z0, z_end, sol, mask, s, label: StickSet, seg: _Segment) -> None:
-        if np.isfinite(self.dt):
-            grid = np.arange(np.ceil((t - self.t0) / self.dt - 1e-9), np.floor((t_stop - self.t0) / self.dt + 1e-9) + 1)
-            tt = np.unique(np.concatenate([[t], self.t0 + grid * self.dt, [t_stop]]))
-        else:  # only where the pieces start and stop
-            tt = np.unique([t, t_stop])
-        tt = tt[(tt >= t) & (tt <= t_stop)]
-        zz = sol.sol(tt).T
-        zz[0], zz[-1] = z0, z_end
-        self.T.append(tt)
-        self.CAP.append(np.array([seg.cap_of(t_) for t_ in tt]))
-        self.X.append(zz[:, :-2])
-        self.WS.append(zz[:, -2:])
-        self.U.append(np.array([seg.u_of(t_) for t_ in tt]))
-        self.labels.extend([label] * tt.size)
-        self.masks.extend([mask] * tt.size)
-        self.dirs.extend([s] * tt.size)
-        self.segments.append(Segment(t, t_stop, label))
-
-    def trajectory(self, model: FrictionModel, run: _StickSlip, **meta) -> Trajectory:
-        tA = np.concatenate(self.T)
-        XA, UA = np.vstack(self.X), np.vstack(self.U)
-        cols = columns_for(model.bsa, XA, UA)
-        WA = np.vstack(self.WS)
-        cols["W_motor"], cols["W_friction"] = WA[:, 0], WA[:, 1]
-        cap = np.vstack(self.CAP)
-        zetas = np.array([run.F(m)(xx, uu, cc, ss)[run.F(m).out["zeta"]]
-                          for m, xx, uu, cc, ss in zip(self.masks, XA, UA, cap, self.dirs, strict=True)])
-        gaps = np.array([run.gap(xx)[0] for xx in XA])
-        for j, nm in enumerate(model.names):
-            cols[f"M_{nm}"] = cap[:, j]
-            cols[f"zeta_{nm}"] = zetas[:, j]
-            cols[f"g_{nm}"] = gaps[:, j]
-            cols[f"stick_{nm}"] = np.array([(m >> j) & 1 for m in self.masks], float)
-        losses = np.zeros_like(tA)
-        for ev in run.events:
-            if ev.energy_jump:
-                after = tA >= ev.t
-                after[np.argmax(after)] = False  # the first sample at the event's instant is the one before it
-                losses[after] += ev.energy_jump
-        cols["E_projections"] = losses
-        merged: list[Segment] = []
-        for sg in self.segments:
-            if merged and merged[-1].mode == sg.mode:
-                merged[-1] = Segment(merged[-1].t_start, sg.t_end, sg.mode)
-            elif sg.t_end > sg.t_start or not merged:
-                merged.append(sg)
-        return Trajectory(t=tA, columns=cols, mode=tuple(self.labels), segments=tuple(merged),
-                          events=tuple(run.events),
-                          meta={"system": "bsa-friction", "clutches": list(model.names), **meta})
-
-
-class _Evaluator:
-    """One stick set's dynamics on one sub-interval, with the last evaluation memoised.
-
-    The right-hand side and every guard at the same (t, z) cost one call.
-    """
-
-    def __init__(self, f: FastFunction, u_of, capacity, s):
-        self.f, self.u_of, self.capacity, self.s = f, u_of, capacity, s
-        self._i_rhs, self._i_zeta, self._i_gap = f.out["z_dot"], f.out["zeta"], f.out["g"]
-        self._key: tuple | None = None
-        self._val: list = []
-        self._cap_t: float | None = None
-        self._cap: np.ndarray | None = None
-
-    def cap(self, t):
-        if t != self._cap_t:
-            self._cap_t, self._cap = t, self.capacity(t)
-        return self._cap
-
-    def _eval(self, t, z):
-        key = (t, z.tobytes())
-        if key != self._key:
-            self._key = key
-            self._val = self.f(z[:-2], self.u_of(t), self.cap(t), self.s)
-        return self._val
-
-    def rhs(self, t, z):
-        return self._eval(t, z)[self._i_rhs]
-
-    def zeta(self, t, z):
-        return self._eval(t, z)[self._i_zeta]
-
-    def gap(self, t, z):
-        return self._eval(t, z)[self._i_gap]
-
-
-def _guard(fn, direction):
-    fn.terminal = True
-    fn.direction = direction
-    return fn

@@ -31,6 +31,46 @@ Feedback = Callable[[float, np.ndarray, "Mode | None"],
                     "tuple[np.ndarray | Callable[[float], np.ndarray], Mode | None]"]
 
 
+def _switch(system: System, nm: Any, x: np.ndarray, mode: Mode | None, new: Mode | None, u: np.ndarray, t: float,
+            note: str = "") -> tuple[np.ndarray, Event]:
+    """The jump into ``new`` at t, and its event (with the energy the jump changes, at input u)."""
+    e_before = system.total_energy(x, u)
+    x = _apply_jump(nm, new, x)
+    return x, Event(t=t, kind="switch", detail=f"{mode} -> {new}{note}",
+                    energy_jump=system.total_energy(x, u) - e_before)
+
+
+def _integrate(f: Any, u_of: Callable[[float], np.ndarray], z0: np.ndarray, a: float, b: float, nq: int,
+               mode: Mode | None, *, rtol: float, atol: float, h_last: float | None) -> Any:
+    """One control interval [a, b] in one mode (DOP853, dense output), or IntegrationError."""
+    sol = solve_ivp(lambda t, z, f=f, u_of=u_of: f(z[:-nq], u_of(t))[0], (a, b), z0, method="DOP853",
+                    rtol=rtol, atol=atol, dense_output=True,
+                    first_step=None if h_last is None else min(0.5 * h_last, b - a))
+    if not sol.success:
+        raise IntegrationError(f"integration failed in mode {mode} on [{a:.9g}, {b:.9g}] s: {sol.message}")
+    return sol
+
+
+def _feedback(feedback: Feedback, system: System, nm: Any, t: float, x: np.ndarray, mode: Mode | None,
+              events: list[Event]) -> tuple[Callable[[float], np.ndarray], np.ndarray, Mode | None]:
+    """The controller's input on the interval from t, and the state and mode after the switch it asks for."""
+    u_fb, new = feedback(t, x.copy(), mode)
+    u_of = u_fb if callable(u_fb) else held(np.asarray(u_fb, float).copy())
+    if new is not None and new != mode:
+        x, ev = _switch(system, nm, x, mode, new, u_of(t), t, " (feedback)")
+        events.append(ev)
+        mode = new
+    return u_of, x, mode
+
+
+def _samples(sol: Any, z0: np.ndarray, a: float, b: float, n_s: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n_s`` samples of an interval's dense output, its ends exactly the start and the integrator's end."""
+    tt = np.linspace(a, b, n_s)
+    zz = sol.sol(tt).T
+    zz[0], zz[-1] = z0, sol.y[:, -1]
+    return tt, zz
+
+
 def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedule | None = None, *,
              t_end: float | None = None, samples_per_interval: int = 8,
              rtol: float = DEFAULT_RTOL, atol: float = DEFAULT_ATOL, feedback: Feedback | None = None) -> Trajectory:
@@ -62,39 +102,21 @@ def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedu
     nq = len(nm.work_columns)
     work = np.zeros(nq)
     h_last = None  # carried across intervals: spares the integrator's initial step guess (and its rejections)
-    ts, xs, us, modes, ws = [], [], [], [], []
-    segments, events = [], []
+    ts, xs, us, modes, ws, segments, events = [], [], [], [], [], [], []
     for a, b in zip(breaks[:-1], breaks[1:], strict=True):
         budget.check("simulating")
         if a in switch_at and a != t0:
-            new = switch_at[a]
-            e_before = system.total_energy(x, controls(a))
-            x = _apply_jump(nm, new, x)
-            dE = system.total_energy(x, controls(a)) - e_before
-            events.append(Event(t=a, kind="switch", detail=f"{mode} -> {new}", energy_jump=dE))
-            mode = new
+            x, ev = _switch(system, nm, x, mode, switch_at[a], controls(a), a)
+            events.append(ev)
+            mode = switch_at[a]
         k = controls.interval(0.5 * (a + b))
         u_of = controls.on_interval(k)
         if feedback is not None:
-            u_fb, new = feedback(a, x.copy(), mode)
-            u_of = u_fb if callable(u_fb) else held(np.asarray(u_fb, float).copy())
-            if new is not None and new != mode:
-                e_before = system.total_energy(x, u_of(a))
-                x = _apply_jump(nm, new, x)
-                events.append(Event(t=a, kind="switch", detail=f"{mode} -> {new} (feedback)",
-                                    energy_jump=system.total_energy(x, u_of(a)) - e_before))
-                mode = new
-        f = nm.flow_with_work(mode)
+            u_of, x, mode = _feedback(feedback, system, nm, a, x, mode, events)
         z0 = np.concatenate([x, work])
-        sol = solve_ivp(lambda t, z, f=f, u_of=u_of: f(z[:-nq], u_of(t))[0], (a, b), z0, method="DOP853",
-                        rtol=rtol, atol=atol, dense_output=True,
-                        first_step=None if h_last is None else min(0.5 * h_last, b - a))
-        if not sol.success:
-            raise IntegrationError(f"integration failed in mode {mode} on [{a:.9g}, {b:.9g}] s: {sol.message}")
+        sol = _integrate(nm.flow_with_work(mode), u_of, z0, a, b, nq, mode, rtol=rtol, atol=atol, h_last=h_last)
         n_s = max(2, int(np.ceil(samples_per_interval * (b - a) / _interval_len(controls, k))) + 1)
-        tt = np.linspace(a, b, n_s)
-        zz = sol.sol(tt).T
-        zz[0], zz[-1] = z0, sol.y[:, -1]
+        tt, zz = _samples(sol, z0, a, b, n_s)
         ts.append(tt)
         xs.append(zz[:, :-nq])
         ws.append(zz[:, -nq:])

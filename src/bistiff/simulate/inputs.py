@@ -183,12 +183,11 @@ def load_controls_csv(path: str | Path) -> tuple[Controls, Schedule | None]:
         if None in r or None in r.values():  # DictReader's marks of extra and of missing values
             given = sum(v is not None for key, v in r.items() if key is not None) + len(r.get(None) or [])
             raise ValueError(f"{path}: row {k + 1} has {given} values, the header {len(header)}")
-    ucols = sorted((k for k in rows[0] if k.startswith("u") and k[1:].isdigit()), key=lambda k: int(k[1:]))
-    if not ucols:
+    if not _input_columns(rows[0]):
         raise ValueError(f"{path}: no input columns u1, u2, ...")
     try:
-        times = [float(rows[0]["t_start"])] + [float(r["t_end"]) for r in rows]
-        values = [[float(r[c]) for c in ucols] for r in rows]
+        for r in rows:
+            [float(r[c]) for c in ("t_start", "t_end", *_input_columns(rows[0]))]
     except (KeyError, ValueError, TypeError) as exc:
         raise ValueError(f"{path}: malformed controls file ({exc})") from None
     for k, r in enumerate(rows):
@@ -200,15 +199,31 @@ def load_controls_csv(path: str | Path) -> tuple[Controls, Schedule | None]:
         if abs(t_start - t_end) > 1e-12 * max(1.0, abs(t_end)):
             raise ValueError(f"{path}: row {k + 1} starts at t = {t_start:g} s but row {k} ends at {t_end:g} s; "
                              "the intervals must be contiguous")
+    try:
+        return controls_of_rows(rows)
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+
+
+def _input_columns(row: dict) -> list[str]:
+    return sorted((k for k in row if k.startswith("u") and k[1:].isdigit()), key=lambda k: int(k[1:]))
+
+
+def controls_of_rows(rows: list[dict]) -> tuple[Controls, Schedule | None]:
+    """The controls and schedule of control rows (``t_start, t_end[, mode], u1..um``, numbers or their text).
+
+    The rows of a controls file or of a stored plan (``OcpResult.control_rows``), contiguous; with a mode
+    column, the schedule has an entry wherever the mode changes. ValueError for a mode that is not one.
+    """
+    ucols = _input_columns(rows[0])
+    times = [float(rows[0]["t_start"])] + [float(r["t_end"]) for r in rows]
+    values = [[float(r[c]) for c in ucols] for r in rows]
     schedule = None
     if "mode" in rows[0]:
         entries: list[tuple[float, Mode]] = []
-        try:
-            for r in rows:
-                mode = Mode.parse(r["mode"])
-                if not entries or entries[-1][1] != mode:
-                    entries.append((float(r["t_start"]), mode))
-        except ValueError as exc:
-            raise ValueError(f"{path}: {exc}") from None
+        for r in rows:
+            mode = Mode.parse(r["mode"])
+            if not entries or entries[-1][1] != mode:
+                entries.append((float(r["t_start"]), mode))
         schedule = Schedule(tuple(entries))
     return Controls(np.array(times), np.array(values)), schedule

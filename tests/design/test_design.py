@@ -19,8 +19,9 @@ from bistiff.design.table import design_study, designed_system
 from bistiff.experiments.config import ConfigError, loads, parse
 from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
 from bistiff.ocp.problem import Limits
+from tests.helpers.paths import EXAMPLES
 
-ONE_LINK = Path(__file__).parents[1] / "examples" / "one_link_bsa.toml"
+ONE_LINK = EXAMPLES / "one_link_bsa.toml"
 # one link, a 10 Nm clutch: the stiffness has an interior optimum (a stiffer spring holds less energy at the
 # same torque, M^2 / 2K); the spring inertia goes to its upper bound
 DESIGN = """

@@ -138,8 +138,8 @@ def test_a_failed_free_step_is_reported_as_such(bsa, monkeypatch):
     pass as a free optimum (the durations sit on the scan grid)."""
     import importlib
 
-    S = importlib.import_module("bistiff.ocp.solve")  # the module (bistiff.ocp.solve is also the function)
-    monkeypatch.setattr(S, "WINDOW_MAX_ITER", 1)  # every trust-region step is stopped after its second iteration
+    W = importlib.import_module("bistiff.ocp.windows")  # the free-duration step's module
+    monkeypatch.setattr(W, "WINDOW_MAX_ITER", 1)  # every trust-region step is stopped after its second iteration
     r = solve(OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES), COARSE)
     assert r.reported_step == "fixed durations" and not r.durations_optimised
     last = r.history[-1]
@@ -238,15 +238,15 @@ def test_one_solver_serves_the_pinned_step_and_the_windows():
     pr = OcpProblem(system=fresh, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES)
     r = solve(pr, COARSE)
     assert r.success and [h["step"] for h in r.history].count("free durations") >= 1
-    assert len(S._tr(pr, COARSE).solvers) == 1
-    tr = S._tr(pr, COARSE)
+    assert len(S.transcription(pr, COARSE).solvers) == 1
+    tr = S.transcription(pr, COARSE)
     w0 = S.rollout_guess(tr, pr, (0.16, 0.04))
-    free = S._run(tr, IpoptOptions(), pr, w0)
-    within = S._run(tr, IpoptOptions(), pr, w0, cap=free["iter"])
-    assert within["status"] == free["status"] == "Solve_Succeeded" and "capped" not in within
-    assert np.array_equal(within["w"], free["w"]) and within["iter"] == free["iter"]
-    stopped = S._run(tr, IpoptOptions(), pr, w0, cap=3)
-    assert stopped["status"] == "User_Requested_Stop" and stopped["capped"] == 3 and stopped["iter"] == 4
+    free = S.run(tr, IpoptOptions(), pr, w0)
+    within = S.run(tr, IpoptOptions(), pr, w0, cap=free.iterations)
+    assert within.status == free.status == "Solve_Succeeded" and within.capped is None
+    assert np.array_equal(within.w, free.w) and within.iterations == free.iterations
+    stopped = S.run(tr, IpoptOptions(), pr, w0, cap=3)
+    assert stopped.status == "User_Requested_Stop" and stopped.capped == 3 and stopped.iterations == 4
     assert len(tr.solvers) == 1
 
 
@@ -256,9 +256,9 @@ def test_the_scans_integrated_starts_are_the_simulators_rollout(bsa, monkeypatch
     fails, the simulator's own coarse rollout is the start."""
     import importlib
 
-    S = importlib.import_module("bistiff.ocp.solve")
+    S = importlib.import_module("bistiff.ocp.guesses")
     pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES)
-    tr = S._tr(pr, COARSE)
+    tr = importlib.import_module("bistiff.ocp.attempt").transcription(pr, COARSE)
     d = (0.13, 0.07)
     fast = tr.unpack(S.rollout_guess(tr, pr, d, coarse=True))
     t0 = 0.0
@@ -293,9 +293,9 @@ def test_a_failing_scan_start_falls_back_silently(bsa, capfd):
     caller then takes the simulator's rollout: test_the_scans_integrated_starts_are_the_simulators_rollout)."""
     import importlib
 
-    S = importlib.import_module("bistiff.ocp.solve")
+    S = importlib.import_module("bistiff.ocp.guesses")
     pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES)
-    tr = S._tr(pr, COARSE)
+    tr = importlib.import_module("bistiff.ocp.attempt").transcription(pr, COARSE)
     F, _, _ = tr.rollout_function(0, PAPER_MODES[0], S.GUESS_RTOL, S.GUESS_ATOL)
     capfd.readouterr()
     with pytest.raises(RuntimeError):

@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
@@ -16,8 +15,9 @@ import bistiff as b
 from bistiff.cli import main
 from bistiff.experiments.config import ConfigError, loads
 from bistiff.robustness.spec import RobustnessSpec, draw, plant_of, robustness_spec
+from tests.helpers.paths import CONFIGS
 
-SHIPPED = Path(__file__).parents[1] / "src" / "bistiff" / "experiments" / "configs" / "robustness.toml"
+SHIPPED = CONFIGS / "robustness.toml"
 
 
 SMALL = """

@@ -2,7 +2,6 @@
 (tick labels, titles, legends, value labels; computed from the rendered figure), at full and at 60 % size;
 every switching time in a multi-stage title; Fig. 14 as the automaton with the transitions taken."""
 
-from pathlib import Path
 
 import pytest
 
@@ -11,8 +10,9 @@ from bistiff.ocp import solve
 from bistiff.plotting.figures import fig_bsa, fig_power, fig_sketch, fig_vsa, fig_work
 from bistiff.plotting.style import text_overlaps
 from bistiff.simulate import simulate
+from tests.helpers.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = ROOT
 
 THREE_STAGES = """
 [[links]]

@@ -9,7 +9,7 @@ import pytest
 from bistiff.errors import BistiffError
 from bistiff.experiments.config import load
 from bistiff.experiments.experiment import ConfigError
-from tests.test_config_cli import BAD
+from tests.helpers.files import BAD
 
 CASES = [c for c in BAD if c[2] == "check" and c[1] is not None]
 
@@ -40,7 +40,7 @@ READER_MESSAGES = ("could not convert string", "must be finite", "mode 'SEA-XXX'
 
 
 def _reader_cases():
-    from tests.test_hostile import CONTROLS_CASES
+    from tests.helpers.files import CONTROLS_CASES
 
     return [c for c in CONTROLS_CASES if c[0] is not None and any(m in c[1] for m in READER_MESSAGES)]
 
@@ -150,7 +150,7 @@ def test_controls_reader_orders_inputs_by_number(tmp_path):
     ("q1 = [1.0, -1.0]", "problem.state_bounds.q1 = [1, -1]: lo must be <= hi"),
 ])
 def test_state_bounds_refused(bounds, message, tmp_path):
-    from tests.test_config_cli import sub
+    from tests.helpers.files import sub
 
     (tmp_path / "e.toml").write_text(sub("t_f = 0.2", "t_f = 0.2\nstate_bounds = { " + bounds + " }"))
     with pytest.raises(ConfigError) as info:
@@ -159,7 +159,7 @@ def test_state_bounds_refused(bounds, message, tmp_path):
 
 
 def test_state_bounds_read_and_a_point_allowed(tmp_path):
-    from tests.test_config_cli import sub
+    from tests.helpers.files import sub
 
     bounds = "state_bounds = { q1 = [-0.5, 1.5], q2 = [0.25, 0.25] }"
     (tmp_path / "e.toml").write_text(sub("t_f = 0.2", "t_f = 0.2\n" + bounds))
@@ -181,7 +181,7 @@ def test_shipped_experiments_by_name_and_grid():
 # more refusals of the loader than the CLI table holds, each with its whole one-line message (a file named
 # x.toml); the CLI's own reporting of such messages is tested in test_config_cli
 def _more_cases():
-    from tests.test_config_cli import BASE, VSA, sub
+    from tests.helpers.files import BASE, VSA, sub
 
     vsa_switch = VSA.replace("constant = [2.0, 2.0, 0.0, 0.0]\n",
                              "constant = [2.0, 2.0, 0.0, 0.0]\nswitch_times = [0.0]\n")
@@ -246,7 +246,7 @@ def test_loader_reads_what_it_accepts(tmp_path):
     """Accepted values as typed: horizon bounds, per-joint limits, a controls file relative to the experiment
     file (an absolute one kept), the default grids for one, two and three stages; a nameless text's TOML
     error has no file prefix."""
-    from tests.test_config_cli import BASE, sub
+    from tests.helpers.files import BASE, sub
 
     (tmp_path / "e.toml").write_text(sub("t_f = 0.2", "t_f = 0.2\nt_f_bounds = [0.1, 0.3]").replace(
         "[method]", "[limits]\nclutch_torque = [30.0, 40.0]\nlink_speed = [3.0, 4.0]\n[method]").replace(
@@ -298,7 +298,7 @@ def test_loader_file_errors(tmp_path):
 
 
 def _table_cases():
-    from tests.test_config_cli import BASE, sub
+    from tests.helpers.files import BASE, sub
 
     act = '[actuator]\nkind = "bsa"\nstiffness = 100.0\nspring_inertia = 0.001\nmotor_velocity_max = 2.0\n'
     links = ("[[links]]\nmass = 5.0\nlength = 0.34\ninertia = 0.0453\n"
@@ -356,7 +356,7 @@ def test_loader_defaults_and_conversions(tmp_path):
     as a tuple, a VSA's single-stage durations and link-speed limit, the paper preset with its own gravity, a
     non-table file refused by ``parse``, a path under a file refused as unreadable, a size exactly at 1 MB read."""
     from bistiff.experiments.config import loads, parse
-    from tests.test_config_cli import BASE, VSA, sub
+    from tests.helpers.files import BASE, VSA, sub
 
     bare = loads(BASE.replace('name = "t"\n', "").split("[simulate]")[0])
     assert bare.name == "experiment" and bare.simulate.controls == "optimize"

@@ -3,7 +3,6 @@ dropped, as problem.min_duration once was, fails here). The table below must cov
 
 import math
 import tomllib
-from pathlib import Path
 
 import pytest
 
@@ -13,9 +12,10 @@ from bistiff.experiments.config import KEYS, parse
 from bistiff.hybrid.modes import Mode
 from bistiff.robustness import spec as robustness_table
 from bistiff.robustness.spec import RobustnessSpec, robustness_spec
-from tests.test_config_cli import BASE
+from tests.helpers.files import BASE
+from tests.helpers.paths import URDF_EXAMPLES
 
-URDF = Path(__file__).resolve().parents[1] / "examples" / "urdf" / "paper_arm.urdf"
+URDF = URDF_EXAMPLES / "paper_arm.urdf"
 
 
 def _minimal() -> dict:

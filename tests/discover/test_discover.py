@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from bistiff.discover import discover, distinct_optima, effective_sequence, sequences
-from tests.test_config_cli import BASE
+from tests.helpers.files import BASE
 
 DATA = tomllib.loads(BASE)
 

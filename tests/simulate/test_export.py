@@ -9,7 +9,7 @@ import pytest
 
 from bistiff.cli import main
 from bistiff.simulate.export import is_trajectory_file, load_trajectory
-from tests.conftest import coarse_urdf_run
+from tests.helpers.runs import coarse_urdf_run
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
 """The report is built from the summary files: every paper number beside ours, figures inlined."""
 
 from bistiff.paper.report import write_report
-from tests.conftest import reproduce_quick
+from tests.helpers.runs import reproduce_quick
 
 
 def test_report_from_quick_runs(tmp_path_factory):
@@ -28,7 +28,7 @@ def test_report_in_a_real_browser(tmp_path_factory):
     import numpy as np
     from PIL import Image
 
-    from tests.browser import Browser, chromium
+    from tests.helpers.browser import Browser, chromium
 
     assert chromium(), "no chromium on PATH: `make test` installs Debian's chromium (apt-get install chromium)"
     d1, _ = reproduce_quick("sim1", tmp_path_factory)

@@ -5,7 +5,7 @@ import pytest
 
 from bistiff.paper.sim2 import launch_metrics
 from bistiff.simulate.trajectory import Trajectory
-from tests.conftest import reproduce_quick
+from tests.helpers.runs import reproduce_quick
 
 KEYS = ("actuator", "t_f", "v_tcp", "effort", "ipopt_status", "solve_seconds", "launch_seconds", "oscillations")
 

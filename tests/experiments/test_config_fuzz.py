@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bistiff.experiments.config import ConfigError, Experiment, loads, parse
-from tests.test_config_cli import BASE
+from tests.helpers.files import BASE
 
 VALID = tomllib.loads(BASE)
 

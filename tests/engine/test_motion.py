@@ -9,8 +9,9 @@ from PIL import Image
 
 import bistiff as b
 from bistiff.cli import main
-from bistiff.plotting.animate import COLOURS, animate, clutch_states, find_ffmpeg, read_states
-from tests.conftest import coarse_urdf_run
+from bistiff.engine.motion import animate, find_ffmpeg, read_states
+from bistiff.plotting.animate import COLOURS, clutch_states
+from tests.helpers.runs import coarse_urdf_run
 
 
 @pytest.fixture(scope="module")

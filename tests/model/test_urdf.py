@@ -16,8 +16,9 @@ from bistiff.cli import main
 from bistiff.experiments.config import ConfigError, load, loads
 from bistiff.model.chain import Chain
 from bistiff.model.urdf import UrdfError, chain_from_urdf, pinocchio_model, pinocchio_q
+from tests.helpers.paths import URDF_EXAMPLES
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "urdf"
+EXAMPLES = URDF_EXAMPLES
 PAPER = EXAMPLES / "paper_arm.urdf"
 THREE = EXAMPLES / "three_link_arm.urdf"
 

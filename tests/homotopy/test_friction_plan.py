@@ -5,6 +5,7 @@ import pytest
 
 import bistiff as b
 from bistiff.homotopy.friction_plan import SmoothFriction, commanded_rows, phases_of
+from bistiff.hybrid.modes import Mode
 from bistiff.params import ClutchParams
 from bistiff.simulate.inputs import Controls, Schedule
 
@@ -39,14 +40,17 @@ def test_commanded_rows_split_the_interval_holding_a_command():
 
 def test_smooth_friction_tends_to_coulomb():
     """A slipping clutch (|g| >> eps) transmits M; the smooth torque is -M tanh(g / eps) exactly."""
-    sf = SmoothFriction(b.BsaSystem(b.paper_chain(), b.paper_bsa()), eps=1e-3)
     phases, _ = phases_of(Schedule.of((0.0, "SEA-DEC"), (0.15, "DEC-SEA")), ClutchParams(), 0.2)
+    sf = SmoothFriction(b.BsaSystem(b.paper_chain(), b.paper_bsa()), eps=1e-3, phases=phases)
+    assert sf.modes == phases
     x = np.zeros(11)
     x[6], x[8] = 0.5, -0.2  # dpsi1 = 0.5, dq1 = -0.2: brake A slips at +0.5, coupling B at +0.7
     zeta = np.asarray(sf.flow(phases[0]).extra(x, [0.0, 0.0])).ravel()
     np.testing.assert_allclose(zeta, [-0.0, -30.0, -0.0, 0.0], atol=1e-12)
     with pytest.raises(ValueError, match="eps = 0"):
-        SmoothFriction(sf.bsa, eps=0.0)
+        SmoothFriction(sf.bsa, eps=0.0, phases=phases)
+    with pytest.raises(ValueError, match="not a phase of this SmoothFriction"):
+        sf.flow(Mode.parse("SEA-DEC"))
 
 
 def test_short_ramps_approach_the_capacity_aware_ideal_optimum():

@@ -2,7 +2,7 @@
 
 import pytest
 
-from tests.conftest import reproduce_quick
+from tests.helpers.runs import reproduce_quick
 
 
 @pytest.fixture(scope="module")

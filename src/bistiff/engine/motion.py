@@ -1,0 +1,148 @@
+"""Motion files: the animations of a motion written as files, and the states CSVs they are drawn from.
+
+``animate`` renders a motion's frames (``bistiff.plotting.animate.frames``) and writes ``STEM.gif`` always
+(pillow), ``STEM.mp4`` when an ffmpeg is found (the PATH's or the imageio-ffmpeg wheel's), and
+``STEM_launch.png``, the frame at the launch instant, for papers; each file atomically. ``write_animations``
+animates a folder's motions and lists them in ``animations.json``, from which ``rerender`` (``bistiff
+animate DIR``) draws them again.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import subprocess
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bistiff.engine.io import write_json
+from bistiff.files import atomic
+from bistiff.params import ChainParams, LinkParams
+from bistiff.plotting.animate import Frames, frames
+
+__all__ = ["animate", "read_states", "write_frames", "write_animations", "rerender", "find_ffmpeg", "MANIFEST"]
+
+MANIFEST = "animations.json"
+
+
+def read_states(path: str | Path) -> tuple[dict[str, np.ndarray], list[str]]:
+    """A states CSV (``states.csv``, ``*_states.csv``) as columns of floats and the mode column."""
+    with Path(path).open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        raise ValueError(f"{path}: no samples")
+    modes = [r.get("mode", "") for r in rows]
+    cols: dict[str, np.ndarray] = {}
+    for key in rows[0]:
+        if key == "mode":
+            continue
+        try:
+            cols[key] = np.array([float(r[key]) for r in rows])
+        except ValueError:
+            continue  # a text column
+    return cols, modes
+
+
+def animate(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainParams, stem: str | Path,
+            **options: Any) -> dict[str, Path]:
+    """Write STEM.gif, STEM_launch.png and (with ffmpeg) STEM.mp4 of a motion; returns the paths written.
+
+    ``options``: those of ``plotting.animate.frames`` (fps, slowdown, spring_scale, title, size, dpi).
+    """
+    stem = Path(stem)
+    return write_frames(frames(cols, modes, chain, name=stem.name, **options), stem)
+
+
+def write_frames(fr: Frames, stem: Path) -> dict[str, Path]:
+    """The frames as STEM_launch.png, STEM.gif and (with ffmpeg) STEM.mp4, each written atomically."""
+    from PIL import Image
+
+    images, fps = fr.images, fr.fps
+    written: dict[str, Path] = {}
+    launch_png = stem.with_name(stem.name + "_launch.png")
+    with atomic(launch_png) as tmp:
+        Image.fromarray(images[fr.launch]).save(tmp, format="PNG")
+    written["launch_png"] = launch_png
+    gif = stem.with_suffix(".gif")
+    quantized = [Image.fromarray(im).quantize(colors=64, method=Image.Quantize.FASTOCTREE) for im in images]
+    with atomic(gif) as tmp:
+        quantized[0].save(tmp, format="GIF", save_all=True, append_images=quantized[1:],
+                          duration=int(round(1000 / fps)), loop=0, optimize=False)
+    written["gif"] = gif
+    ffmpeg = find_ffmpeg()
+    if ffmpeg:
+        mp4 = stem.with_suffix(".mp4")
+        h, w = images[0].shape[:2]
+        h2, w2 = h - h % 2, w - w % 2
+        try:
+            with atomic(mp4) as tmp:
+                proc = subprocess.run([ffmpeg, "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "rgb24",
+                                       "-s", f"{w2}x{h2}", "-r", str(fps), "-i", "-", "-pix_fmt", "yuv420p", "-f",
+                                       "mp4", str(tmp)],
+                                      input=b"".join(im[:h2, :w2].tobytes() for im in images), capture_output=True)
+                if proc.returncode != 0:
+                    raise _EncoderFailed
+            written["mp4"] = mp4
+        except _EncoderFailed:
+            pass  # no video: the GIF and the PNG stand
+    return written
+
+
+class _EncoderFailed(Exception):
+    """ffmpeg did not encode the video (its file is not kept)."""
+
+
+def find_ffmpeg() -> str | None:
+    """An ffmpeg executable: the PATH's, else the imageio-ffmpeg wheel's (a static build), else None."""
+    found = shutil.which("ffmpeg")
+    if found:
+        return found
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        return None
+    try:
+        return str(imageio_ffmpeg.get_ffmpeg_exe())
+    except RuntimeError:
+        return None
+
+
+def write_animations(folder: str | Path, entries: Sequence[tuple[str, str, ChainParams, str]],
+                     **options: Any) -> list[dict]:
+    """Animate each (stem, states CSV, chain, title) of ``folder`` and record them in ``animations.json``.
+
+    The manifest (the states file, the chain, the title) is what ``bistiff animate DIR`` re-renders from. The
+    states are read back from the CSV just written, so a re-render draws exactly what the run drew.
+    """
+    folder = Path(folder)
+    done = []
+    for stem, states, chain, title in entries:
+        cols, modes = read_states(folder / states)
+        files = animate(cols, modes, chain, folder / stem, title=title, **options)
+        done.append({"stem": stem, "states": states, "title": title, "chain": asdict(chain),
+                     "files": sorted(p.name for p in files.values())})
+    write_json(folder / MANIFEST, {"animations": done})
+    return done
+
+
+def rerender(folder: str | Path, **options: Any) -> list[dict]:
+    """Re-render every animation a folder's ``animations.json`` lists (``bistiff animate DIR``)."""
+    folder = Path(folder)
+    path = folder / MANIFEST
+    if not path.is_file():
+        raise ValueError(f"{folder}: no {MANIFEST} (run, simulate, reproduce and discover write one beside their "
+                         "states CSVs)")
+    entries = []
+    for e in json.loads(path.read_text())["animations"]:
+        c = e["chain"]
+        chain = ChainParams(links=tuple(LinkParams(**{k: v for k, v in lk.items() if k != "label"})
+                                        for lk in c["links"]), gravity=c["gravity"])
+        if not (folder / e["states"]).is_file():
+            raise ValueError(f"{folder / e['states']}: missing (listed in {MANIFEST})")
+        entries.append((e["stem"], e["states"], chain, e["title"]))
+    return write_animations(folder, entries, **options)
