@@ -28,8 +28,18 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USER, f"bistiff: error: {message} (see bistiff --help)\n")
 
 
+def printable(text: str) -> str:
+    """``text`` with its control characters escaped as Python writes them: a file's names never reach a terminal raw."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(text))
+
+
 def _progress(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+    print(printable(msg), file=sys.stderr, flush=True)
+
+
+def _say(msg: str) -> None:
+    """A result line, on stdout."""
+    print(printable(msg), flush=True)
 
 
 def _configs() -> dict[str, Path]:
@@ -58,7 +68,7 @@ def _check(args) -> int:
             read(exp)
     stages = " -> ".join(m.name for m in exp.modes) if exp.modes else "one stage"
     links = "1 link" if exp.chain.n == 1 else f"{exp.chain.n} links"
-    print(f"ok: {exp.name}: {exp.kind}, {links}, t_f = {exp.t_f:g} s, {stages}, "
+    _say(f"ok: {exp.name}: {exp.kind}, {links}, t_f = {exp.t_f:g} s, {stages}, "
           f"objective {exp.objective.name}")
     return 0
 
@@ -68,7 +78,7 @@ def _run(args) -> int:
 
     exp = _load(args.experiment)
     out = run_experiment(exp, Path(args.out), force=args.force, progress=_progress)
-    print(f"wrote {out}")
+    _say(f"wrote {out}")
     return 0
 
 
@@ -77,7 +87,7 @@ def _simulate(args) -> int:
 
     exp = _load(args.experiment)
     out = simulate_experiment(exp, Path(args.out), force=args.force, progress=_progress)
-    print(f"wrote {out}")
+    _say(f"wrote {out}")
     return 0
 
 
@@ -91,7 +101,7 @@ def _discover(args) -> int:
                        contact_implicit=args.contact_implicit, progress=_progress)
     best = summary["best"]
     if best:
-        print(f"{exp.name}: best {' -> '.join(best['effective_sequence'])} at {best['v_tcp']:.4f} m/s; "
+        _say(f"{exp.name}: best {' -> '.join(best['effective_sequence'])} at {best['v_tcp']:.4f} m/s; "
               f"{summary['n_distinct_optima']} distinct optima of {summary['n_sequences']} sequences; "
               f"wrote {args.out}")
     return 0
@@ -105,7 +115,7 @@ def _design(args) -> int:
     o = summary["optimum"]
     names = {"stiffness": "K", "spring_inertia": "J_s"}
     shown = ", ".join(f"{names[k]} = {'/'.join(f'{x:.4g}' for x in o[k])}" for k in names if o.get(k))
-    print(f"{exp.name}: co-design {o['v_tcp']:.4f} m/s at {shown} ({o['ipopt_status']}); "
+    _say(f"{exp.name}: co-design {o['v_tcp']:.4f} m/s at {shown} ({o['ipopt_status']}); "
           f"wrote {Path(args.out) / 'design'}")
     return 0
 
@@ -120,7 +130,7 @@ def _robustness(args) -> int:
     parts = ", ".join(f"{c} p5 {s[c]['v_tcp_p5']:.3f} m/s ({100 * s[c]['success_rate']:.0f} % >= 95 %)" for c in ran)
     if "oracle" in s:
         parts += f", re-planned on the true plant p5 {s['oracle']['v_tcp_p5']:.3f} m/s"
-    print(f"{exp.name}: nominal {s[ran[0]]['v_tcp_nominal']:.4f} m/s; {parts}; wrote "
+    _say(f"{exp.name}: nominal {s[ran[0]]['v_tcp_nominal']:.4f} m/s; {parts}; wrote "
           f"{Path(args.out) / 'robustness'}")
     return 0
 
@@ -130,7 +140,7 @@ def _experiments(args) -> int:
     if args.action == "list":
         for name, path in sorted(shipped.items()):
             first = next((ln for ln in path.read_text().splitlines() if ln.startswith("#")), "#").lstrip("# ")
-            print(f"{name:10s} {first}")
+            _say(f"{name:10s} {first}")
         return 0
     if args.name not in shipped:
         raise UserError(f"experiment {args.name!r}: not shipped; choose one of {', '.join(sorted(shipped))}")
@@ -145,7 +155,7 @@ def _describe(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "model.json", describe_paper_model())
-    print(f"wrote {out / 'model.json'}")
+    _say(f"wrote {out / 'model.json'}")
     return 0
 
 
@@ -159,12 +169,15 @@ def _animate(args) -> int:
         raise UserError(f"--fps = {args.fps}: must be an integer in 1..240")
     if not 0.01 <= args.slowdown <= 1000:
         raise UserError(f"--slowdown = {args.slowdown:g}: must be in 0.01..1000")
+    from bistiff.engine.io import output_lock
+
     try:
-        done = rerender(folder, fps=args.fps, slowdown=args.slowdown)
+        with output_lock(folder, replaceable=False):  # another run writing the folder: refused, named
+            done = rerender(folder, fps=args.fps, slowdown=args.slowdown, progress=_progress)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     for e in done:
-        print(f"{folder / e['stem']}: {', '.join(e['files'])}")
+        _say(f"{folder / e['stem']}: {', '.join(e['files'])}")
     return 0
 
 
@@ -246,7 +259,9 @@ def _add_tools(sub) -> None:
     a.add_argument("folder", help="a folder written by run, simulate, reproduce (runs/sim1, ...) or discover "
                                   "(its trajectories/)")
     a.add_argument("--fps", type=int, default=50, help="frames per second (default 50)")
-    a.add_argument("--slowdown", type=float, default=10.0, help="slow motion factor (default 10)")
+    a.add_argument("--slowdown", type=float, default=10.0, help="slow motion factor (default 10; raised when an "
+                                                                "animation would exceed 1000 frames)")
+    _budget_arg(a)
     a.set_defaults(func=_animate)
 
     r = sub.add_parser("reproduce", help="reproduce the paper's simulations (and the report)")
@@ -300,7 +315,7 @@ def _dispatch(args) -> int:
     def fail(code: int, msg: str) -> int:
         if args.debug:
             raise
-        print(msg, file=sys.stderr)
+        print(printable(msg), file=sys.stderr)
         return code
 
     try:
@@ -313,7 +328,9 @@ def _dispatch(args) -> int:
             print("bistiff: interrupted; no partial results were kept", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BudgetExceeded as exc:
-        kept = {"reproduce": f"the simulations completed before it are kept in {args.out}, nothing partial"}.get(
+        kept = {"reproduce": f"the simulations completed before it are kept in {getattr(args, 'out', '')}, "
+                             "nothing partial",
+                "animate": "the animations drawn before it are kept; nothing partial"}.get(
             args.command, "no partial results were kept")
         if args.command in _RESUMABLE:
             kept = f"the cases solved so far are kept in {_RESUMABLE[args.command](args)}"

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["BistiffError", "SolveFailed", "IntegrationError", "ZenoError", "TooLarge", "ConfigError"]
+__all__ = ["BistiffError", "SolveFailed", "IntegrationError", "ZenoError", "TooLarge", "ConfigError", "expect"]
 
 
 class BistiffError(Exception):
@@ -46,3 +46,19 @@ class TooLarge(BistiffError, ValueError):
 
 class ConfigError(ValueError):
     """Input that cannot be used as written (an experiment file's field, a command's option): exit code 2."""
+
+
+def expect(name: str, value: Any, types: type | tuple[type, ...], what: str) -> None:
+    """TypeError naming the argument unless ``value`` is one of ``types`` (``what`` says what is expected).
+
+    The public entry points check their arguments with it, so a wrong type fails at the call that made it
+    (``solve(problem="sim1")``: "problem: expected an OcpProblem, got str 'sim1'"), not deep inside.
+    """
+    if isinstance(value, bool) and bool not in (types if isinstance(types, tuple) else (types,)):
+        ok = False
+    else:
+        ok = isinstance(value, types)
+    if not ok:
+        shown = repr(value)
+        shown = shown if len(shown) <= 40 else shown[:37] + "..."
+        raise TypeError(f"{name}: expected {what}, got {type(value).__name__} {shown}")

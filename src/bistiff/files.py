@@ -10,7 +10,39 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic"]
+__all__ = ["atomic", "read_limited", "regular_file"]
+
+
+def regular_file(path: Path, what: str) -> Path:
+    """``path`` if it names a regular file, else ``FileNotFoundError`` / ``ValueError`` saying what it is.
+
+    A folder, a device such as /dev/zero, a FIFO or a socket is refused before anything is read (reading a
+    device with no end grew without bound). ``what`` names the input in the message (``simulate.controls``).
+    """
+    path = Path(path)
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{what}: {path}: no such file") from None
+    except (OSError, RuntimeError) as exc:  # a symlink loop, a name too long, no permission
+        raise ValueError(f"{what}: {path}: cannot read ({getattr(exc, 'strerror', None) or exc})") from None
+    import stat
+
+    if stat.S_ISDIR(mode):
+        raise ValueError(f"{what}: {path}: is a folder, not a file")
+    if not stat.S_ISREG(mode):
+        raise ValueError(f"{what}: {path}: is not a regular file (a device, a pipe or a socket)")
+    return path
+
+
+def read_limited(path: Path, what: str, limit: int) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` of them, else ``ValueError`` naming the size."""
+    path = regular_file(path, what)
+    with path.open("rb") as fh:
+        data = fh.read(limit + 1)
+    if len(data) > limit:
+        raise ValueError(f"{what}: {path}: larger than {limit / 1e6:g} MB, the most bistiff reads of such a file")
+    return data
 
 
 @contextmanager

@@ -113,6 +113,9 @@ class ChainParams:
     gravity: float = 9.81  # m/s^2, in the plane of motion, pointing down (at most 100)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.links, (tuple, list)) or not all(isinstance(lk, LinkParams) for lk in self.links):
+            raise TypeError(f"links: expected a tuple of LinkParams, got {type(self.links).__name__} "
+                            f"{self.links!r:.40}")
         if len(self.links) < 1:
             raise ValueError("links = []: a chain needs at least one link")
         if len(self.links) > MAX_LINKS:

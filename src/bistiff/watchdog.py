@@ -82,10 +82,12 @@ class Watchdog:
 
     def _hard_stop(self, reason: str) -> None:
         from bistiff.budget import current_phase
-        from bistiff.engine.io import live_staging
+        from bistiff.engine.io import held_locks, live_staging
 
         for folder in list(live_staging()):
             shutil.rmtree(folder, ignore_errors=True)
+        for lock in held_locks():  # the kernel drops the locks at exit; their files are only clutter
+            lock.unlink(missing_ok=True)
         what = current_phase()
         if reason == "signal":
             msg = f"bistiff: interrupted while {what}; it did not stop within {self.grace:g} s, so it was ended"

@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from bistiff.errors import expect
 from bistiff.hybrid.modes import Mode, all_modes
 from bistiff.model.chain import Chain
 from bistiff.model.functions import sx_function
@@ -73,6 +74,8 @@ class System:
     input_names: tuple[str, ...]
 
     def __init__(self, chain: ChainParams, design: DesignSpace | None = None):
+        expect("chain", chain, ChainParams, "a ChainParams (bistiff.paper_chain(), or ChainParams(links=...))")
+        expect("design", design, (DesignSpace, type(None)), "a DesignSpace or None")
         self.chain_params = chain
         self.chain = Chain(chain)
         self.n = chain.n

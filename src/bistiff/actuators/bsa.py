@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from bistiff.actuators.base import Flow, System
+from bistiff.errors import expect
 from bistiff.hybrid.constrained import Constraint, eliminate, impulsive_reset
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.model.functions import sx_function
@@ -36,6 +37,7 @@ class BsaSystem(System):
 
     def __init__(self, chain: ChainParams, bsa: BsaParams, design: DesignSpace | None = None):
         super().__init__(chain, design)
+        expect("bsa", bsa, BsaParams, "a BsaParams (bistiff.paper_bsa())")
         n = self.n
         if len(bsa.stiffness) != n:
             raise ValueError(f"bsa.stiffness has {len(bsa.stiffness)} entries: must have one per joint ({n})")

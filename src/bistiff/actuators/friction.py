@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 
 from bistiff.actuators.bsa import BsaSystem
+from bistiff.errors import expect
 from bistiff.hybrid.constrained import Constraint, eliminate, impulsive_reset
 from bistiff.hybrid.modes import TABLE_II, Clutch, Mode, StickSet, clutch_index, clutch_names
 from bistiff.model.functions import sx_function
@@ -41,6 +42,7 @@ class FrictionModel:
     """The BSA system with 2n friction clutches. Uses the BSA's own Pi, eta, tau_k (no second copy)."""
 
     def __init__(self, bsa: BsaSystem):
+        expect("bsa", bsa, BsaSystem, "a BsaSystem (the friction clutches are a BSA's)")
         self.bsa = bsa
         n = bsa.n
         self.n = n

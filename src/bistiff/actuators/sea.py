@@ -9,6 +9,7 @@ import casadi as ca
 import numpy as np
 
 from bistiff.actuators.base import Flow, System
+from bistiff.errors import expect
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
 from bistiff.params import ActuatorKind, ChainParams, DesignSpace, SeaParams, as_dict
@@ -23,6 +24,7 @@ class SeaSystem(System):
 
     def __init__(self, chain: ChainParams, sea: SeaParams, design: DesignSpace | None = None):
         super().__init__(chain, design)
+        expect("sea", sea, SeaParams, "a SeaParams (bistiff.paper_sea())")
         n = self.n
         if len(sea.stiffness) != n:
             raise ValueError(f"sea.stiffness has {len(sea.stiffness)} entries: must have one per joint ({n})")

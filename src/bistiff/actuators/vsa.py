@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from bistiff.actuators.base import Flow, System
+from bistiff.errors import expect
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
 from bistiff.params import ActuatorKind, ChainParams, VsaParams, as_dict
@@ -29,6 +30,7 @@ class VsaSystem(System):
 
     def __init__(self, chain: ChainParams, vsa: VsaParams):
         super().__init__(chain)
+        expect("vsa", vsa, VsaParams, "a VsaParams (bistiff.paper_vsa())")
         n = self.n
         self.params = vsa
         self.theta = ca.SX.sym("theta", n)

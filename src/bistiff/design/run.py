@@ -57,12 +57,21 @@ def design(experiment: Experiment | dict, out: Path, *, scheduler: str | None = 
                           "give the bsa to design")
     final = Path(out) / "design"
     run = Study("design", final, exp.fingerprint(), workers=workers, scheduler=scheduler, progress=progress)
+    with run:
+        summary = _solve_all(run, exp, study, final)
+    if progress:
+        progress(f"design: done in {run.seconds:.0f} s; wrote {final}")
+    return summary
 
-    def describe(row: dict) -> str:
-        return " ".join([row["kind"], *(a for a in row["args"] if isinstance(a, str))])
 
+def _describe(row: dict) -> str:
+    return " ".join([row["kind"], *(a for a in row["args"] if isinstance(a, str))])
+
+
+def _solve_all(run: Study, exp: Experiment, study, final: Path) -> dict:
+    """The optimum and the map, then the fronts from the optimum; the summary."""
     data = exp.source
-    first = run.solve([DesignCase(data, "optimum"), *map_cases(data, study.horizons)], run_case, describe)
+    first = run.solve([DesignCase(data, "optimum"), *map_cases(data, study.horizons)], run_case, _describe)
     optimum = first[0]
     if not optimum.get("success"):
         raise ConfigError(f"design: the co-design did not converge ({optimum.get('status')}); "
@@ -71,11 +80,8 @@ def design(experiment: Experiment | dict, out: Path, *, scheduler: str | None = 
     fronts = run.solve([DesignCase(data, "pareto", (front, tuple(front_bounds(exp, front, optimum,
                                                                               study.pareto_points)), start))
                         for front in FRONTS if front != "stiffness" or study.space.stiffness is not None],
-                       run_case, describe)
-    summary = _write(final, exp, optimum, fronts, first[1:], run.seconds)
-    if progress:
-        progress(f"design: done in {run.seconds:.0f} s; wrote {final}")
-    return summary
+                       run_case, _describe)
+    return _write(final, exp, optimum, fronts, first[1:], run.seconds)
 
 
 def _write(final: Path, exp, optimum: dict, fronts: list[dict], maps: list[dict], wall: float) -> dict:

@@ -65,29 +65,33 @@ def discover(experiment: Experiment | dict, out: Path, *, max_length: int, inter
                   progress=progress)
     specs = [CaseSpec(experiment=exp.source, sequence=s, intervals_per_stage=intervals_per_stage)
              for s in sequences(exp.chain.n, max_length)]
-    rows = study.solve(specs, solve_case, lambda row: " -> ".join(row["sequence"]),
-                       what=f"{len(specs)} sequences up to length {max_length}")
-    ranked = sorted(rows, key=lambda r: (not r.get("success"), r.get("objective", float("inf"))))
-    optima = distinct_optima(ranked)
-    enum_seconds = study.seconds
-    ci = None
-    if contact_implicit:
-        from bistiff.homotopy.contact_implicit import contact_implicit as run_ci
-
-        if progress:
-            progress(f"discover: contact-implicit formulation, {contact_intervals} intervals ...")
-        r = run_ci(exp.bsa_system(), exp.t_f, intervals=contact_intervals, options=exp.ipopt,
-                   polish_intervals=intervals_per_stage)
-        ci = {"sequence": list(r.sequence), "durations": list(r.durations), "relaxed_v_tcp": r.relaxed_v_tcp,
-              "homotopy": list(r.history), "seconds": r.seconds,
-              "polished": None if r.polished is None else {
-                  "status": r.polished.status, "v_tcp": r.polished.v_tcp,
-                  "durations": list(r.polished.durations), "mode_sequence": [str(m) for m in r.polished.mode_sequence]}}
-    summary = _write_outputs(out, exp, ranked, optima, ci)
-    summary["enumeration_wall_seconds"] = enum_seconds
-    summary["contact_implicit"] = ci
-    write_json(out / "summary.json", summary)
+    with study:
+        rows = study.solve(specs, solve_case, lambda row: " -> ".join(row["sequence"]),
+                           what=f"{len(specs)} sequences up to length {max_length}")
+        ranked = sorted(rows, key=lambda r: (not r.get("success"), r.get("objective", float("inf"))))
+        optima = distinct_optima(ranked)
+        enum_seconds = study.seconds
+        ci = _contact_implicit(exp, contact_intervals, intervals_per_stage, progress) if contact_implicit else None
+        summary = _write_outputs(out, exp, ranked, optima, ci)
+        summary["enumeration_wall_seconds"] = enum_seconds
+        summary["contact_implicit"] = ci
+        write_json(out / "summary.json", summary)
     return summary
+
+
+def _contact_implicit(exp: Experiment, intervals: int, polish_intervals: int,
+                      progress: Callable[[str], None] | None) -> dict:
+    """The contact-implicit formulation's sequence, homotopy and polished solve, as plain data."""
+    from bistiff.homotopy.contact_implicit import contact_implicit as run_ci
+
+    if progress:
+        progress(f"discover: contact-implicit formulation, {intervals} intervals ...")
+    r = run_ci(exp.bsa_system(), exp.t_f, intervals=intervals, options=exp.ipopt, polish_intervals=polish_intervals)
+    return {"sequence": list(r.sequence), "durations": list(r.durations), "relaxed_v_tcp": r.relaxed_v_tcp,
+            "homotopy": list(r.history), "seconds": r.seconds,
+            "polished": None if r.polished is None else {
+                "status": r.polished.status, "v_tcp": r.polished.v_tcp, "durations": list(r.polished.durations),
+                "mode_sequence": [str(m) for m in r.polished.mode_sequence]}}
 
 
 def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: dict | None = None) -> dict:

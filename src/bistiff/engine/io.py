@@ -15,8 +15,8 @@ from matplotlib.figure import Figure
 
 from bistiff.files import atomic
 
-__all__ = ["staged_dir", "write_json", "write_csv", "atomic", "save_figure", "check_replaceable", "OutputRefused",
-           "RESULTS_MARKER", "live_staging"]
+__all__ = ["output_lock", "held_locks", "staged_dir", "write_json", "write_csv", "atomic", "save_figure",
+           "check_replaceable", "OutputRefused", "RESULTS_MARKER", "live_staging"]
 
 _LIVE: set[Path] = set()  # the temporary folders of staged_dir calls still running
 
@@ -47,7 +47,13 @@ def check_replaceable(final: Path) -> None:
     Absent, empty, or written by bistiff; never the working folder, one of its parents, or a file.
     """
     final = Path(final)
-    resolved = final.resolve()
+    try:
+        resolved = final.resolve(strict=False)
+    except (RuntimeError, OSError) as exc:  # a symlink loop (RuntimeError in Python 3.11), a name too long
+        raise OutputRefused(f"--out {final}: cannot be resolved ({getattr(exc, 'strerror', None) or exc}); "
+                            "name another folder") from None
+    if final.is_symlink() and not final.exists():
+        raise OutputRefused(f"--out {final}: is a symbolic link to nothing (or a loop of links); name a real folder")
     if resolved == Path.cwd().resolve() or resolved in Path.cwd().resolve().parents:
         raise OutputRefused(f"--out {final}: is the working folder or one of its parents; name a new folder")
     if final.exists() and not final.is_dir():
@@ -115,6 +121,74 @@ def save_figure(fig: Figure, stem: Path) -> list[Path]:
     return paths
 
 
+_HELD: dict[Path, list[int]] = {}  # lock file -> [fd, depth] of the output locks this process holds
+
+
+def held_locks() -> frozenset[Path]:
+    """The lock files of the output folders this process holds (the watchdog removes them on a hard stop)."""
+    return frozenset(_HELD)
+
+
+def _lock_path(final: Path) -> Path:
+    return final.parent / f".{final.name}.bistiff-lock"
+
+
+@contextmanager
+def output_lock(final: Path, *, replaceable: bool = True) -> Iterator[None]:
+    """Hold ``final`` for this run from the check to the rename; OutputRefused if another run holds it.
+
+    An advisory lock (``flock``) on ``.NAME.bistiff-lock`` beside the folder, with the holder's pid in it: a
+    second ``bistiff`` command writing the same folder is refused at once, naming that process; the kernel
+    drops the lock when its process ends, however it ends. Re-entrant within a process (a run that stages
+    the folder it holds); the workers of one study write its cases and take no lock. ``replaceable``: check
+    first that the folder may be replaced (``check_replaceable``; not for a folder of several results,
+    ``reproduce``'s, whose parts are checked one by one).
+    """
+    final = Path(final)
+    if replaceable:
+        check_replaceable(final)
+    lock = _lock_path(final.resolve())
+    if lock in _HELD:
+        _HELD[lock][1] += 1
+        try:
+            yield
+        finally:
+            _HELD[lock][1] -= 1
+        return
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    fd = _acquire(lock, final)
+    _HELD[lock] = [fd, 1]
+    try:
+        yield
+    finally:
+        del _HELD[lock]
+        lock.unlink(missing_ok=True)
+        os.close(fd)
+
+
+def _acquire(lock: Path, final: Path) -> int:
+    import fcntl
+
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 32).decode(errors="replace").strip() or "?"
+            os.close(fd)
+            raise OutputRefused(f"--out {final}: another bistiff run (pid {holder}) is writing it; wait for it to "
+                                "end or choose another --out") from None
+        try:
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino  # not a file its last holder removed meanwhile
+        except FileNotFoundError:
+            same = False
+        if same:
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+            return fd
+        os.close(fd)
+
+
 @contextmanager
 def staged_dir(final: Path) -> Iterator[Path]:
     """Yield a temporary folder beside ``final`` that becomes ``final`` when complete.
@@ -123,6 +197,11 @@ def staged_dir(final: Path) -> Iterator[Path]:
     was.
     """
     final = Path(final)
+    with output_lock(final):
+        yield from _staged(final)
+
+
+def _staged(final: Path) -> Iterator[Path]:
     check_replaceable(final)
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.partial-", dir=final.parent))

@@ -13,7 +13,7 @@ import csv
 import json
 import shutil
 import subprocess
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -23,16 +23,17 @@ import numpy as np
 from bistiff.engine.io import write_json
 from bistiff.files import atomic
 from bistiff.params import ChainParams, LinkParams
-from bistiff.plotting.animate import Frames, frames
+from bistiff.plotting.animate import MAX_FRAMES, Frames, frame_plan, frames
 
 __all__ = ["animate", "read_states", "write_frames", "write_animations", "rerender", "find_ffmpeg", "MANIFEST"]
 
 MANIFEST = "animations.json"
+SECONDS_PER_FRAME = 0.02  # rendering and encoding one 320 x 320 frame (measured: 101 frames in about 1.6 s)
 
 
 def read_states(path: str | Path) -> tuple[dict[str, np.ndarray], list[str]]:
     """A states CSV (``states.csv``, ``*_states.csv``) as columns of floats and the mode column."""
-    with Path(path).open(newline="") as fh:
+    with Path(path).open(newline="", encoding="utf-8-sig") as fh:
         rows = list(csv.DictReader(fh))
     if not rows:
         raise ValueError(f"{path}: no samples")
@@ -112,22 +113,38 @@ def find_ffmpeg() -> str | None:
         return None
 
 
-def write_animations(folder: str | Path, entries: Sequence[tuple[str, str, ChainParams, str]],
-                     **options: Any) -> list[dict]:
+def write_animations(folder: str | Path, entries: Sequence[tuple[str, str, ChainParams, str]], *,
+                     progress: Callable[[str], None] | None = None, **options: Any) -> list[dict]:
     """Animate each (stem, states CSV, chain, title) of ``folder`` and record them in ``animations.json``.
 
-    The manifest (the states file, the chain, the title) is what ``bistiff animate DIR`` re-renders from. The
-    states are read back from the CSV just written, so a re-render draws exactly what the run drew.
+    The manifest (the states file, the chain, the title, the frames drawn and their slowdown) is what
+    ``bistiff animate DIR`` re-renders from. The states are read back from the CSV just written, so a
+    re-render draws exactly what the run drew. ``progress`` gets the estimate of each animation before it is
+    drawn (frames, and the slowdown raised to keep within ``MAX_FRAMES``) and its frame count as it goes.
     """
     folder = Path(folder)
     done = []
     for stem, states, chain, title in entries:
         cols, modes = read_states(folder / states)
-        files = animate(cols, modes, chain, folder / stem, title=title, **options)
+        if progress is not None:
+            t = cols["t"]
+            n, drawn, asked = frame_plan(float(t[-1] - t[0]), options.get("fps", 50), options.get("slowdown", 10.0))
+            capped = f" (of {asked} asked: at most {MAX_FRAMES}, so x{drawn:.3g} slower)" if asked > n else ""
+            progress(f"animate: {stem}: {n} frames{capped}, about {n * SECONDS_PER_FRAME:.0f} s")
+        fr = frames(cols, modes, chain, name=stem, title=title, progress=_frame_progress(progress, stem), **options)
+        files = write_frames(fr, folder / stem)
         done.append({"stem": stem, "states": states, "title": title, "chain": asdict(chain),
-                     "files": sorted(p.name for p in files.values())})
+                     "files": sorted(p.name for p in files.values()), "frames": len(fr.images),
+                     "slowdown": fr.slowdown, "requested_frames": fr.requested})
     write_json(folder / MANIFEST, {"animations": done})
     return done
+
+
+def _frame_progress(progress: Callable[[str], None] | None, stem: str) -> Callable[[int, int], None] | None:
+    if progress is None:
+        return None
+    say = progress
+    return lambda done, total: say(f"animate: {stem}: {done}/{total} frames")
 
 
 def rerender(folder: str | Path, **options: Any) -> list[dict]:

@@ -1,9 +1,10 @@
 """One resumable study: the engine under ``bistiff discover``, ``design`` and ``robustness``.
 
-A ``Study`` owns one output folder (claimed before any work: new, empty, or this experiment's folder of this
-command) and its cases (``FOLDER/cases/<key>.json``, each written as soon as it ends). ``Study.solve``
-reads back what is on disk, solves the rest (local processes or a Dask cluster) and returns every row in
-the cases' order. The policy is the same for every study:
+A ``Study`` owns one output folder while it is entered (``with Study(...) as study``: held against other
+runs and claimed before any work: new, empty, or this experiment's folder of this command) and its cases
+(``FOLDER/cases/<key>.json``, each written as soon as it ends). ``Study.solve`` reads back what is on disk,
+solves the rest (local processes or a Dask cluster) and returns every row in the cases' order. The policy
+is the same for every study:
 
 - a stored row of a solve that ended (converged or not) is a result and kept;
 - a row flagged ``error`` (an exception, a crashed worker) and a damaged or foreign file are solved again,
@@ -17,11 +18,13 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TypeVar
 
 from bistiff.engine.cases import Case, check_scheduler, claim, progress_line, run_cases, store, stored
+from bistiff.engine.io import output_lock
 from bistiff.errors import ConfigError
 
 __all__ = ["Study", "MAX_WORKERS", "check_workers"]
@@ -61,10 +64,24 @@ class Study:
         if self.scheduler:
             check_scheduler(self.scheduler)
         self.folder = Path(self.folder)
-        claim(self.folder, self.fingerprint, self.command, f"written by bistiff {self.command}\n", name=self.name)
         self.cases_dir = self.folder / "cases"
-        self.cases_dir.mkdir(parents=True, exist_ok=True)
+        self._held = ExitStack()
+
+    def __enter__(self) -> Study:
+        """Hold the folder against other runs (``engine.io.output_lock``) and claim it for this study."""
+        self._held.enter_context(output_lock(self.folder))
+        try:
+            claim(self.folder, self.fingerprint, self.command, f"written by bistiff {self.command}\n",
+                  name=self.name)
+            self.cases_dir.mkdir(parents=True, exist_ok=True)
+        except BaseException:
+            self._held.close()
+            raise
         self.t0 = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._held.close()
 
     @property
     def seconds(self) -> float:

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import bistiff as b
+from bistiff.errors import expect
 from bistiff.experiments.experiment import (
     ACTUATORS,
     ActuatorParams,
@@ -25,6 +26,7 @@ from bistiff.experiments.experiment import (
     SimulateSpec,
 )
 from bistiff.experiments.fields import as_list, build, check_keys, fmt, given, number, pair, per_joint, string, table
+from bistiff.files import read_limited, regular_file
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort
 from bistiff.ocp.problem import Limits, check_timing
@@ -311,6 +313,7 @@ def loads(text: str, *, base_dir: Path | None = None, name: str = "") -> Experim
 
     Relative paths are resolved against ``base_dir``; ``name`` (the file) prefixes the messages.
     """
+    expect("text", text, str, "the text of a TOML file (to read a file: load(path))")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -323,21 +326,27 @@ MAX_FILE_BYTES = 1_000_000  # an experiment file (the shipped ones are about 1 k
 
 def load(path: str | Path) -> Experiment:
     """An Experiment from a TOML file."""
+    expect("path", path, (str, Path), "a file name or Path")
     path = Path(path)
     try:
+        if path.is_dir():
+            raise ConfigError(f"{path}: is a folder, not an experiment file")
+        regular_file(path, "experiment")
         size = path.stat().st_size
-        if size > MAX_FILE_BYTES and path.is_file():
+        if size > MAX_FILE_BYTES:
             raise ConfigError(f"{path}: {size / 1e6:.0f} MB; an experiment file is at most "
                               f"{MAX_FILE_BYTES / 1e6:.0f} MB (controls belong in a CSV file)")
-        text = path.read_text(encoding="utf-8")
+        text = read_limited(path, "experiment", MAX_FILE_BYTES).decode("utf-8-sig")  # a byte order mark is fine
         if not any(ln.strip() and not ln.strip().startswith("#") for ln in text.splitlines()):
             raise ConfigError(f"{path}: is empty (comments at most); start from `bistiff experiments show sim1`")
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{path}: is a folder, not an experiment file") from None
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: is not UTF-8 text (byte {exc.start}); TOML files are UTF-8") from None
+    except ConfigError:
+        raise
+    except ValueError as exc:  # not a regular file, larger than the limit
+        raise ConfigError(str(exc).removeprefix("experiment: ")) from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
     return loads(text, base_dir=path.parent, name=str(path))

@@ -15,9 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from bistiff.analysis.power import work_summary
-from bistiff.engine.io import OutputRefused, check_replaceable, save_figure, staged_dir, write_json
+from bistiff.engine.io import OutputRefused, check_replaceable, output_lock, save_figure, staged_dir, write_json
 from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import ConfigError, Experiment
+from bistiff.files import regular_file
 from bistiff.ocp import OcpResult, SolveFailed, solve
 from bistiff.params import ActuatorKind, as_dict
 from bistiff.simulate import Controls, Schedule, simulate
@@ -31,13 +32,28 @@ REPLAY_WARN = 1e-3  # relative difference of replayed and optimised v_TCP above 
 
 
 HINTS = {
-    "Infeasible_Problem_Detected": "the request cannot be met (e.g. a target speed beyond reach in t_f): "
-                                   "lower problem.target_speed or lengthen problem.t_f",
-    "Restoration_Failed": "Ipopt could not find a feasible point: if a target speed is set it may be out of "
-                          "reach in t_f; otherwise try more method.intervals",
     "Maximum_Iterations_Exceeded": "raise solver.max_iter, or try other method.intervals",
     "Maximum_CpuTime_Exceeded": "the solve hit solver.max_seconds (--max-seconds); raise it",
 }
+INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
+
+
+def hint(exp: Experiment, status: str) -> str:
+    """What to change when Ipopt ends in ``status`` on this experiment's problem (the hint fits the problem)."""
+    if status not in INFEASIBLE:
+        return HINTS.get(status, "try more method.intervals or other solver options")
+    causes = []
+    if exp.objective.name == "min_effort":
+        causes.append("lower problem.target_speed or lengthen problem.t_f")
+    if exp.limits is not None:
+        causes.append(f"loosen [limits] ({', '.join(exp.limits.kinds)})")
+    if exp.state_bounds:
+        causes.append(f"widen problem.state_bounds ({', '.join(exp.state_bounds)})")
+    if exp.durations is not None and not exp.free_durations:
+        causes.append("free the stage durations (problem.free_durations) or change problem.durations")
+    found = "Ipopt found the constraints inconsistent" if status == INFEASIBLE[0] else \
+        "Ipopt could not find a point that meets the constraints"
+    return f"{found}: {'; '.join(causes)}" if causes else f"{found}: try more method.intervals"
 
 
 def guard_output(out: Path, exp: Experiment, force: bool) -> None:
@@ -94,7 +110,7 @@ def _solve(exp: Experiment, system, progress) -> OcpResult:
     progress(f"{exp.name}: Ipopt {res.status}, {res.iterations} iterations, {res.solve_seconds:.2f} s, "
              f"v_TCP = {res.v_tcp:.4f} m/s")
     if not res.success:
-        raise SolveFailed(res, HINTS.get(res.status, "try more method.intervals or other solver options"))
+        raise SolveFailed(res, hint(exp, res.status))
     if exp.free_durations and not res.durations_optimised:
         progress(f"{exp.name}: warning: the free-duration step did not converge; the result is the "
                  f"{res.reported_step or 'last'} step's, with durations not optimised ({res.history[-1]['status']})")
@@ -148,7 +164,12 @@ def _figures(d: Path, system, res: OcpResult | None, tr) -> None:
 
 def run_experiment(exp: Experiment, out: Path, *, force: bool = False,
                    progress: Callable[[str], None] = print) -> Path:
-    """Solve, replay, analyse and plot; write ``out`` atomically."""
+    """Solve, replay, analyse and plot; write ``out`` atomically (held against other runs throughout)."""
+    with output_lock(Path(out)):
+        return _run_experiment(exp, out, force=force, progress=progress)
+
+
+def _run_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callable[[str], None]) -> Path:
     guard_output(out, exp, force)
     t0 = time.perf_counter()
     system = exp.system()
@@ -204,12 +225,17 @@ def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule
         from bistiff.simulate.export import is_trajectory_file, load_trajectory
 
         try:
+            regular_file(Path(spec.controls), "simulate.controls")
+            if Path(spec.controls).stat().st_size > MAX_CONTROLS_BYTES:
+                raise ValueError(f"{spec.controls}: larger than {MAX_CONTROLS_BYTES / 1e6:g} MB, the most bistiff "
+                                 "reads of a controls file")
             read = load_trajectory if is_trajectory_file(spec.controls) else load_controls_csv
             controls, schedule = read(spec.controls)
         except FileNotFoundError:
             raise ConfigError(f"simulate.controls: {spec.controls}: no such file") from None
         except ValueError as exc:
-            raise ConfigError(f"simulate.controls: {exc}") from None
+            raise ConfigError(f"simulate.controls: {str(exc).removeprefix('simulate.controls: ')}") from None
+        _check_modes(spec.controls, schedule, system)
         if controls.nu != system.nu:
             raise ConfigError(f"simulate.controls: {spec.controls} has {controls.nu} inputs: the {exp.kind} "
                               f"system takes {system.nu}")
@@ -234,12 +260,34 @@ def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule
     return controls, schedule, system.rest_state(), None
 
 
+MAX_CONTROLS_BYTES = 200_000_000  # a controls or trajectory file (1 kHz for 100 s of 32 joints is about 60 MB)
+
+
+def _check_modes(path: str, schedule: Schedule | None, system) -> None:
+    """ConfigError unless every mode of a controls file's schedule is one of the system's."""
+    if schedule is None:
+        return
+    if not system.hybrid:
+        raise ConfigError(f"simulate.controls: {path} names clutch modes ({schedule.entries[0][1].name}, ...): the "
+                          f"{system.kind} system has none; use a file without a mode column")
+    for t, mode in schedule.entries:
+        if mode.n != system.n:
+            raise ConfigError(f"simulate.controls: {path}: mode {mode.name} at t = {t:g} s has {mode.n} joints: the "
+                              f"robot has {system.n} (e.g. {'-'.join(['SEA'] * system.n)})")
+
+
 def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
                         progress: Callable[[str], None] = print) -> Path:
     """Run a given schedule (controls, switching times, optional friction clutches).
 
-    Without optimising, or after optimising with ``simulate.controls = "optimize"``.
+    Without optimising, or after optimising with ``simulate.controls = "optimize"``; ``out`` is written
+    atomically and held against other runs throughout.
     """
+    with output_lock(Path(out)):
+        return _simulate_experiment(exp, out, force=force, progress=progress)
+
+
+def _simulate_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callable[[str], None]) -> Path:
     guard_output(out, exp, force)
     t0 = time.perf_counter()
     system = exp.system()

@@ -54,7 +54,8 @@ class Mode:
         try:
             clutches = tuple(Clutch[p] for p in parts)
         except KeyError:
-            raise ValueError(f"mode {name!r}: each joint must be DEC or SEA, e.g. 'SEA-DEC'") from None
+            raise ValueError(f"mode {name!r}: each joint must be DEC or SEA, e.g. 'SEA-DEC'{_odd_character(name)}") \
+                from None
         if n is not None and len(clutches) != n:
             raise ValueError(f"mode {name!r} names {len(clutches)} joints: the robot has {n}")
         return cls(clutches)
@@ -68,6 +69,17 @@ class Mode:
             if c is Clutch.SEA:
                 C[i, n + i] = -1.0
         return C
+
+
+def _odd_character(text: object) -> str:
+    """A note naming the first character that is not printable ASCII (a look-alike hyphen, a control code)."""
+    import unicodedata
+
+    for i, ch in enumerate(str(text)):
+        if not (ch.isascii() and ch.isprintable()):
+            what = unicodedata.name(ch, "a control character")
+            return f"; character {i + 1} is U+{ord(ch):04X} ({what}), not an ASCII letter or '-'"
+    return ""
 
 
 def clutch_index(joint: int, clutch: Clutch) -> int:

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from bistiff.files import read_limited
 from bistiff.params import ChainParams, LinkParams
 
 __all__ = ["UrdfError", "chain_from_urdf", "pinocchio_model", "pinocchio_q"]
@@ -42,6 +43,9 @@ _KIND = {"PX": "prismatic", "PY": "prismatic", "PZ": "prismatic", "PrismaticUnal
          "Translation": "translation", "Mimic": "mimic", "Helical": "helical"}
 
 
+MAX_URDF_BYTES = 50_000_000  # a URDF (meshes are separate files; the Panda's is about 30 kB)
+
+
 class UrdfError(ValueError):
     """The URDF is not a chain bistiff models (the message names the element)."""
 
@@ -51,8 +55,12 @@ def pinocchio_model(path: str | Path) -> Any:
     import pinocchio as pin  # the pin wheel: imported only when a URDF is read
 
     path = Path(path)
-    if not path.is_file():
-        raise UrdfError(f"robot.urdf = '{path}': no such file")
+    try:
+        read_limited(path, "robot.urdf", MAX_URDF_BYTES)  # a folder, a device, a huge file: refused unread
+    except FileNotFoundError:
+        raise UrdfError(f"robot.urdf = '{path}': no such file") from None
+    except ValueError as exc:
+        raise UrdfError(f"robot.urdf = '{path}': {str(exc).split(': ', 2)[-1]}") from None
     try:
         ET.parse(path)
     except ET.ParseError as exc:
@@ -117,7 +125,10 @@ def chain_from_urdf(path: str | Path, tcp_frame: str, gravity: float = 9.81) -> 
         name = child_of.get(model.names[i], model.names[i])  # the moving link (frames on fixed joints merged in)
         where = f"joint '{model.names[moving[k + 1]]}'" if k + 1 < len(moving) else f"frame '{tcp_frame}'"
         links.append(_link(model, data, i, name, where, origins[k + 1] - origins[k], a))
-    return ChainParams(links=tuple(links), gravity=gravity)
+    try:
+        return ChainParams(links=tuple(links), gravity=gravity)
+    except ValueError as exc:  # beyond what bistiff builds (MAX_LINKS), a gravity out of range
+        raise UrdfError(f"robot.urdf = '{path}': {exc}") from None
 
 
 def _check_joints(model: Any, root: Any, parent_of: dict[str, str], moving: list[int]) -> None:

@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 import bistiff.budget as budget
+from bistiff.errors import ConfigError
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem, RelaxedClutches
 from bistiff.ocp.progress import PROGRESS, IterationCallback
 from bistiff.ocp.result import OcpResult, StageSolution
@@ -63,8 +64,14 @@ def nlp_solver(tr: Transcription, options: IpoptOptions) -> ca.Function:
     if key not in tr.solvers:
         cb = IterationCallback(tr.nw, tr.lbg.size, tr.n_parameters)
         with budget.phase("building the NLP"):
-            tr.solvers[key] = ca.nlpsol("ocp", "ipopt", tr.nlp, {"expand": tr.expand, "iteration_callback": cb,
-                                                                 **options.as_dict()})
+            try:
+                tr.solvers[key] = ca.nlpsol("ocp", "ipopt", tr.nlp, {"expand": tr.expand, "iteration_callback": cb,
+                                                                     **options.as_dict()})
+            except RuntimeError as exc:
+                if "option" not in str(exc).lower():
+                    raise
+                raise ConfigError(f"solver: Ipopt refused the options {options.describe()} (its message above "
+                                  "names the option and its range)") from None
         tr.callbacks[key] = cb  # CasADi keeps no reference of its own
     return tr.solvers[key]
 

@@ -9,7 +9,7 @@ subject to v_TCP(t_f) = target
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 from bistiff.params import _check
 
@@ -32,6 +32,7 @@ class Formulation:
     constraints: tuple[tuple[Any, float, float], ...] = ()
 
 
+@runtime_checkable
 class Objective(Protocol):
     """What the transcription asks of an objective."""
 

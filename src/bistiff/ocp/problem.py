@@ -6,12 +6,14 @@ result = solve(problem, method=Collocation(degree=3, scheme="legendre", interval
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 from typing import Any, TypeAlias
 
 import numpy as np
 
 from bistiff.actuators.base import System
+from bistiff.errors import expect
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp.objectives import MaxTcpSpeed, MinEffort, Objective
 from bistiff.params import DURATION_RTOL, ClutchParams, _check
@@ -27,6 +29,9 @@ def _integer(label: str, value: object, low: int, high: int | None = None) -> No
         raise ValueError(f"{label} = {value}: must be >= {low}")
     if high is not None and value > high:
         raise ValueError(f"{label} = {value}: must be <= {high}")
+
+
+IPOPT_INT_MAX = 2**31 - 1  # Ipopt's integer options are C ints: a larger max_iter is refused when it is built
 
 
 @dataclass(frozen=True)
@@ -89,11 +94,17 @@ class IpoptOptions:
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        _integer("solver.max_iter", self.max_iter, 1)
+        _integer("solver.max_iter", self.max_iter, 1, IPOPT_INT_MAX)
         _check("solver", "tol", self.tol, low=0.0)
         _check("solver", "max_seconds", self.max_cpu_time, low=0.0, unit="s")
         if self.linear_solver not in ("mumps", "spral", "ma27", "ma57", "ma86", "ma97"):
             raise ValueError(f"solver.linear_solver = {self.linear_solver!r}: must be mumps or spral")
+
+    def describe(self) -> str:
+        """The options as the [solver] table names them, for messages."""
+        extra = "".join(f", {k} = {v!r}" for k, v in self.extra.items())
+        return (f"max_iter = {self.max_iter}, tol = {self.tol:g}, max_seconds = {self.max_cpu_time:g}, "
+                f"linear_solver = {self.linear_solver!r}{extra}")
 
     def as_dict(self) -> dict:
         """The options as CasADi's nlpsol takes them.
@@ -221,6 +232,10 @@ class OcpProblem:
     limits: Limits | None = None
 
     def __post_init__(self) -> None:
+        expect("system", self.system, System, "a System (BsaSystem, VsaSystem, SeaSystem, RigidSystem)")
+        expect("objective", self.objective, Objective, "an Objective (MaxTcpSpeed(), MinEffort(target_speed=...))")
+        expect("t_f", self.t_f, numbers.Real, "a number of seconds")
+        expect("modes", self.modes, (tuple, list), "a tuple of modes ('SEA-DEC', Mode(...), or None)")
         modes = tuple(Mode.parse(m, self.system.n) if isinstance(m, str) else m for m in self.modes)
         if self.system.hybrid:
             if not modes or any(m is None for m in modes):

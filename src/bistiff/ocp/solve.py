@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from bistiff.errors import expect
 from bistiff.ocp.attempt import ACCEPTABLE, INTERRUPTED, Attempt, bounds, nlp_solver, record, result, run, transcription
 from bistiff.ocp.guesses import resample_guess, rollout_guess
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
@@ -47,6 +48,10 @@ def solve(problem: OcpProblem, method: Collocation | None = None, options: Ipopt
         called after every Ipopt iteration of every strategy step as ``progress(iteration, objective,
         seconds)`` (the iteration counts within the current Ipopt call).
     """
+    expect("problem", problem, OcpProblem, "an OcpProblem")
+    expect("method", method, (Collocation, type(None)), "a Collocation or None")
+    expect("options", options, (IpoptOptions, type(None)), "an IpoptOptions or None")
+    expect("initial_guess", initial_guess, (OcpResult, type(None)), "an OcpResult (a neighbouring solution) or None")
     token = PROGRESS.set(progress)
     try:
         return _solve(problem, method, options, initial_guess=initial_guess, strategy=strategy, throw=throw)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import bistiff.budget as budget
 from bistiff.engine import workers
-from bistiff.engine.io import check_replaceable, write_json
+from bistiff.engine.io import check_replaceable, output_lock, write_json
 from bistiff.paper.describe import describe_paper_model
 
 __all__ = ["reproduce"]
@@ -58,9 +58,13 @@ def run_design(out: Path, quick: bool) -> Path:
 def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
     """Run the paper's simulations and the design study (``what``: all, sim1, sim2, sim3, design) into ``out``.
 
-    Returns the exit code.
+    Returns the exit code. ``out`` is held against other runs throughout.
     """
-    out = Path(out)
+    with output_lock(Path(out), replaceable=False):
+        return _reproduce(what, Path(out), quick)
+
+
+def _reproduce(what: str, out: Path, quick: bool) -> int:
     for name in ("sim1", "sim2", "sim3", "design") if what == "all" else (what,):  # before any work
         check_replaceable(out / name)
     out.mkdir(parents=True, exist_ok=True)

@@ -16,7 +16,7 @@ its joint spanning its deflection (the motor side against the link side), scaled
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,10 +25,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Wedge
 
+import bistiff.budget as budget
 from bistiff.model.chain import Chain
 from bistiff.params import ChainParams
 
-__all__ = ["Frames", "frames", "clutch_states", "COLOURS"]
+__all__ = ["Frames", "frames", "frame_plan", "clutch_states", "COLOURS", "MAX_FRAMES"]
 
 COLOURS = {"coupled": "#2ca02c", "braked": "#d62728", "slipping": "#ff7f0e", "open": "#7f7f7f"}
 
@@ -66,13 +67,22 @@ def _deflection(cols: Mapping[str, np.ndarray], j: int) -> np.ndarray | None:
     return None if out is None else theta - out
 
 
+MAX_FRAMES = 1000  # frames of one animation (20 s of video at 50 fps; about 300 MB of RGB at 320 x 320 px)
+
+
 @dataclass(frozen=True)
 class Frames:
-    """The rendered frames of a motion (RGB, equal sizes), the launch frame's index and the frame rate."""
+    """The rendered frames of a motion (RGB, equal sizes), the launch frame's index and the frame rate.
+
+    ``slowdown`` is the one drawn (raised from the one asked when the frames would exceed ``MAX_FRAMES``),
+    ``requested`` the number of frames the asked slowdown would have drawn.
+    """
 
     images: list[np.ndarray]
     launch: int
     fps: int
+    slowdown: float
+    requested: int
 
 
 def _setup(pts: np.ndarray, n: int, reach: float, size: float, dpi: int, title: str) -> tuple[Any, ...]:
@@ -110,10 +120,49 @@ def _setup(pts: np.ndarray, n: int, reach: float, size: float, dpi: int, title: 
     return canvas, ax, canvas.copy_from_bbox(fig.bbox), art, joints, springs, moving
 
 
+def _pose(art: dict[str, Any], joints: list, springs: list, pts: np.ndarray, q: np.ndarray, k: int,
+          states: list[str], deflections: list, spring_scale: float) -> None:
+    """The moving artists at sample k: links, TCP and its trace, joints coloured by clutch, spring wedges."""
+    p = pts[k]
+    art["links"].set_data(p[:, 0], p[:, 1])
+    art["tcp"].set_data([p[-1, 0]], [p[-1, 1]])
+    art["trace"].set_data(pts[:k + 1, -1, 0], pts[:k + 1, -1, 1])
+    phi = np.cumsum(q[k])
+    for j in range(len(joints)):
+        joints[j].center = tuple(p[j])
+        joints[j].set_facecolor(COLOURS[states[j]])
+        d = deflections[j]
+        springs[j].set_center(tuple(p[j]))
+        if d is None:
+            springs[j].set_visible(False)
+            continue
+        along = np.degrees(phi[j]) - 90.0  # the link's direction, degrees from +x
+        span = np.degrees(spring_scale * d[k])
+        springs[j].set_theta1(along + min(0.0, span))
+        springs[j].set_theta2(along + max(0.0, span))
+        springs[j].set_facecolor(COLOURS[states[j]])
+
+
+def frame_plan(duration: float, fps: int, slowdown: float, max_frames: int = MAX_FRAMES) -> tuple[int, float, int]:
+    """(frames drawn, slowdown drawn, frames asked) of a motion of ``duration`` seconds.
+
+    At most ``max_frames``: a longer animation is drawn faster (a higher slowdown would need more frames).
+    """
+    asked = max(2, int(round(duration * slowdown * fps)) + 1)
+    if asked <= max_frames:
+        return asked, slowdown, asked
+    return max_frames, slowdown * (max_frames - 1) / (asked - 1), asked
+
+
 def frames(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainParams, *, fps: int = 50,
            slowdown: float = 10.0, spring_scale: float = 3.0, title: str = "", size: float = 4.0,
-           dpi: int = 80, name: str = "motion") -> Frames:
-    """The frames of a motion (module docstring); ``name`` names it in errors."""
+           dpi: int = 80, name: str = "motion", max_frames: int = MAX_FRAMES,
+           progress: Callable[[int, int], None] | None = None) -> Frames:
+    """The frames of a motion (module docstring); ``name`` names it in errors.
+
+    At most ``max_frames`` (``frame_plan``); ``progress(done, total)`` every 100 frames; the run's budget
+    (``bistiff.budget``) is checked at every frame.
+    """
     t = np.asarray(cols["t"], float)
     n = chain.n
     if t.size < 2 or not all(f"q{j + 1}" in cols for j in range(n)):
@@ -123,7 +172,8 @@ def frames(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainPar
     pts = np.array([np.asarray(points(qk)).T for qk in q])  # (samples, n + 1, 2): base, joints, TCP
     speed = cols.get("v_tcp", np.zeros_like(t))
     reach = sum(lk.length for lk in chain.links)
-    frame_t = np.linspace(t[0], t[-1], max(2, int(round((t[-1] - t[0]) * slowdown * fps)) + 1))
+    n_frames, slowdown, asked = frame_plan(float(t[-1] - t[0]), fps, slowdown, max_frames)
+    frame_t = np.linspace(t[0], t[-1], n_frames)
     launch = int(np.argmax(speed))
     frame_t = np.union1d(frame_t, [t[launch]])
     canvas, ax, background, art, joints, springs, moving = _setup(pts, n, reach, size, dpi, title)
@@ -131,25 +181,7 @@ def frames(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainPar
 
     def draw(tk: float) -> np.ndarray:
         k = max(min(int(np.searchsorted(t, tk, side="right")) - 1, t.size - 1), 0)
-        p = pts[k]
-        art["links"].set_data(p[:, 0], p[:, 1])
-        art["tcp"].set_data([p[-1, 0]], [p[-1, 1]])
-        art["trace"].set_data(pts[:k + 1, -1, 0], pts[:k + 1, -1, 1])
-        states = clutch_states(cols, modes, n, k)
-        phi = np.cumsum(q[k])
-        for j in range(n):
-            joints[j].center = tuple(p[j])
-            joints[j].set_facecolor(COLOURS[states[j]])
-            d = deflections[j]
-            springs[j].set_center(tuple(p[j]))
-            if d is None:
-                springs[j].set_visible(False)
-                continue
-            along = np.degrees(phi[j]) - 90.0  # the link's direction, degrees from +x
-            span = np.degrees(spring_scale * d[k])
-            springs[j].set_theta1(along + min(0.0, span))
-            springs[j].set_theta2(along + max(0.0, span))
-            springs[j].set_facecolor(COLOURS[states[j]])
+        _pose(art, joints, springs, pts, q, k, clutch_states(cols, modes, n, k), deflections, spring_scale)
         art["corner"].set_text(f"t = {t[k]:.3f} s  (x{slowdown:g} slower)\n{modes[k] if modes else ''}\n"
                                f"v_TCP = {speed[k]:.2f} m/s")
         canvas.restore_region(background)
@@ -157,4 +189,11 @@ def frames(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainPar
             ax.draw_artist(a)
         return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
-    return Frames(images=[draw(tk) for tk in frame_t], launch=int(np.searchsorted(frame_t, t[launch])), fps=fps)
+    images = []
+    for i, tk in enumerate(frame_t):
+        budget.check("rendering an animation")
+        images.append(draw(tk))
+        if progress is not None and (i + 1) % 100 == 0:
+            progress(i + 1, frame_t.size)
+    return Frames(images=images, launch=int(np.searchsorted(frame_t, t[launch])), fps=fps, slowdown=slowdown,
+                  requested=asked)

@@ -245,11 +245,13 @@ def robustness(experiment: Experiment | dict, out: Path, *, samples: int | None 
     data = exp.source
     chunks = [ChunkCase(data, k, min(CHUNK, spec.samples - k)) for k in range(0, spec.samples, CHUNK)]
     cases: list = [*chunks, *(FactorCase(data, f) for f in (factors(spec) if spec.one_factor else []))]
-    ordered = study.solve(cases, solve_case, _label, what=f"{spec.samples} samples in {len(cases)} cases")
-    failed = [r for r in ordered if not r.get("success")]
-    if failed:
-        raise ConfigError(f"robustness: {len(failed)} case(s) failed ({failed[0]['status']}); rerun to retry them")
-    return _write(final, exp, spec, ordered[:len(chunks)], ordered[len(chunks):], study.seconds)
+    with study:
+        ordered = study.solve(cases, solve_case, _label, what=f"{spec.samples} samples in {len(cases)} cases")
+        failed = [r for r in ordered if not r.get("success")]
+        if failed:
+            raise ConfigError(f"robustness: {len(failed)} case(s) failed ({failed[0]['status']}); rerun to retry "
+                              "them")
+        return _write(final, exp, spec, ordered[:len(chunks)], ordered[len(chunks):], study.seconds)
 
 
 def solve_case(case: ChunkCase | FactorCase) -> dict:

@@ -109,7 +109,13 @@ def _read(exp: Experiment) -> RobustnessSpec:
     check_keys(rob, "robustness", KEYS)
     if exp.kind is not ActuatorKind.BSA:
         raise ConfigError(f"robustness: the study runs a bsa's plan and its clutch controllers, not a {exp.kind}")
-    return build(RobustnessSpec, **given(rob, *KEYS))
+    spec = build(RobustnessSpec, **given(rob, *KEYS))
+    for key in ("clutch_jitter", "clutch_latency", "delay"):  # timing errors beyond the motion say nothing
+        v = getattr(spec, key)
+        if v >= exp.t_f:
+            raise ConfigError(f"robustness.{key} = {v:g} s: must be < problem.t_f = {exp.t_f:g} s (an error that "
+                              "large moves a switch out of the motion)")
+    return spec
 
 
 @dataclass(frozen=True)

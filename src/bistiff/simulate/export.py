@@ -21,6 +21,7 @@ The ``.npz`` holds the same columns as arrays (``columns`` lists them; ``mode`` 
 from __future__ import annotations
 
 import csv
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -77,7 +78,7 @@ def is_trajectory_file(path: str | Path) -> bool:
     if path.suffix == ".npz":
         return True
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
+        with path.open(newline="", encoding="utf-8-sig") as fh:
             first = fh.readline().strip().split(",")
     except (OSError, UnicodeDecodeError):
         return False
@@ -91,10 +92,10 @@ def load_trajectory(path: str | Path) -> tuple[Controls, Schedule | None]:
         try:
             with np.load(path, allow_pickle=False) as z:
                 cols = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as exc:
-            raise ValueError(f"{path}: not a trajectory .npz ({exc})") from None
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # truncated, not a zip, damaged member
+            raise ValueError(f"{path}: not a trajectory .npz numpy reads ({type(exc).__name__}: {exc})") from None
     else:
-        with path.open(newline="", encoding="utf-8") as fh:
+        with path.open(newline="", encoding="utf-8-sig") as fh:
             rows = list(csv.DictReader(fh))
         if not rows:
             raise ValueError(f"{path}: no samples")

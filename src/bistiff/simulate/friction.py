@@ -29,7 +29,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 import bistiff.budget as budget
 from bistiff.actuators.friction import FrictionModel
-from bistiff.errors import IntegrationError, ZenoError
+from bistiff.errors import IntegrationError, ZenoError, expect
 from bistiff.hybrid.modes import StickSet
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, held
@@ -64,6 +64,9 @@ def simulate_friction(model: FrictionModel, x0, controls: Controls, commands: Cl
     Raises ``ZenoError`` on chattering (see the module docstring) and ``IntegrationError`` when the
     integrator fails.
     """
+    expect("model", model, FrictionModel, "a FrictionModel (FrictionModel(bsa_system))")
+    expect("controls", controls, Controls, "a Controls (times, values)")
+    expect("commands", commands, ClutchCommands, "a ClutchCommands (ClutchCommands.from_schedule(...))")
     x = np.asarray(x0, float).ravel().copy()
     if x.size != model.bsa.nx:
         raise ValueError(f"x0 has {x.size} entries: the BSA system has {model.bsa.nx} states")

@@ -18,7 +18,7 @@ from scipy.integrate import solve_ivp
 
 import bistiff.budget as budget
 from bistiff.actuators.base import System
-from bistiff.errors import IntegrationError
+from bistiff.errors import IntegrationError, expect
 from bistiff.hybrid.modes import Mode
 from bistiff.simulate.common import DEFAULT_ATOL, DEFAULT_RTOL, columns_for, held, numeric
 from bistiff.simulate.inputs import Controls, Schedule
@@ -88,6 +88,9 @@ def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedu
         an event recorded), or None. A sampled controller: the controls' grid is its sample grid
         (``bistiff.control``).
     """
+    expect("system", system, System, "a System (BsaSystem, VsaSystem, SeaSystem, RigidSystem)")
+    expect("controls", controls, Controls, "a Controls (times, values), e.g. an OcpResult's controls()")
+    expect("schedule", schedule, (Schedule, type(None)), "a Schedule or None")
     t0 = float(controls.times[0])
     t_end = float(controls.times[-1]) if t_end is None else float(t_end)
     x, switches = _checked(system, x0, controls, schedule, t0, t_end)

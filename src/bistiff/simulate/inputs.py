@@ -166,7 +166,7 @@ def load_controls_csv(path: str | Path) -> tuple[Controls, Schedule | None]:
     from pathlib import Path
 
     try:
-        with Path(path).open(newline="", encoding="utf-8") as fh:
+        with Path(path).open(newline="", encoding="utf-8-sig") as fh:
             reader = csv.DictReader(fh)
             rows = list(reader)
             header = reader.fieldnames or []
