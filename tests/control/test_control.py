@@ -243,12 +243,14 @@ def test_state_trigger_falls_back_to_the_clock_when_a_slipping_brake_stalls_its_
 @pytest.mark.parametrize("lqr_on", [False, True])
 def test_motor_lag_is_an_exact_first_order_lag(sim1, lqr_on):
     """Motor 1's command drops from +2 rad/s to 0 at the switch; with a 10 ms lag its velocity decays as
-    2 exp(-(t - tau) / 10 ms), at every output sample (not a staircase at the samples)."""
+    2 exp(-(t - tau) / 10 ms), at every output sample (not a staircase at the samples). (The motor settled at
+    its first command, ``motor_start = "settled"``: before the drop it runs at the command.)"""
     system, plan, ref, lqr = sim1
     (tau, _), = ref.switches
     k = int(np.argmax(plan.controls().values[:, 0] < 1.0))  # the first interval whose command is 0
     t_drop = plan.controls().times[k]
-    tr = run(system, plan, ref, lqr if lqr_on else None, disturbance=Disturbance(motor_lag=0.01), samples=4)
+    tr = run(system, plan, ref, lqr if lqr_on else None, disturbance=Disturbance(motor_lag=0.01, motor_start="settled"),
+             samples=4)
     after = (tr.t > t_drop + 1e-9) & (tr.t < t_drop + 0.03)
     assert after.sum() > 20
     want = 2.0 * np.exp(-(tr.t[after] - t_drop) / 0.01)
@@ -259,3 +261,19 @@ def test_motor_lag_is_an_exact_first_order_lag(sim1, lqr_on):
     before = tr.t < t_drop - 1e-9
     # before it, settled at the command (the plan's is 2 - 2.5e-7 on its last interval: lagged, within 1e-6)
     assert np.abs(tr["dtheta1"][before][tr.t[before] > 0.05] - 2.0).max() < 1e-6
+
+
+@pytest.mark.parametrize("lqr_on", [False, True])
+def test_a_lagged_motor_starts_from_rest(sim1, lqr_on):
+    """By default the motor is part of the plant at rest: at t = 0 it turns at 0, not at its first command, and
+    rises as 2 (1 - exp(-t / 10 ms)) towards the plan's +2 rad/s (issue 28: started settled, a 10 ms lag cost
+    nothing). The lag then costs speed: the rest start is slower than the settled one."""
+    system, plan, ref, lqr = sim1
+    gains = lqr if lqr_on else None
+    rest = run(system, plan, ref, gains, disturbance=Disturbance(motor_lag=0.01), samples=4)
+    settled = run(system, plan, ref, gains, disturbance=Disturbance(motor_lag=0.01, motor_start="settled"), samples=4)
+    assert abs(rest["dtheta1"][0]) < 1e-12 and abs(rest["dtheta2"][0]) < 1e-12
+    early = rest.t < 0.03
+    want = 2.0 * (1.0 - np.exp(-rest.t[early] / 0.01))
+    np.testing.assert_allclose(rest["dtheta2"][early], want, atol=1e-6 if not lqr_on else 0.05)
+    assert rest.final("v_tcp") < settled.final("v_tcp") - 1e-3

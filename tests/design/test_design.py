@@ -4,6 +4,7 @@ and its own neighbours, the replay, the [design] table's refusals, and `bistiff 
 import json
 import math
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 
 import casadi as ca
@@ -352,3 +353,30 @@ def test_check_reads_the_design_table(tmp_path, capsys):
     f.write_text(ONE_LINK.read_text().split("[simulate]")[0] + "\n[design]\nstiffness = [400.0, 20.0]\n")
     assert main(["check", str(f)]) == 2
     assert capsys.readouterr().err.strip() == "bistiff: error: design.stiffness = [400, 20]: lo must be <= hi"
+
+
+def test_the_maps_best_bsa_is_the_best_of_its_refined_candidates():
+    """At t_f = 0.7 s on the shipped study's 30 Nm clutches the coarse grid ranked SEA-DEC -> SEA-SEA first;
+    refined alone it gave 6.4795 m/s while the one-stage SEA-SEA it also enumerates reaches 6.5169 on the real
+    grid. The map's best BSA is at least every sequence it refines, solved independently here."""
+    from bistiff.design.studies import _discovered, map_experiment
+    from bistiff.experiments.config import shipped
+
+    exp = map_experiment(shipped("design"), "bsa_discovered")
+    best = _discovered(exp, 0.7)["max_speed"]
+    sea_sea = solve(exp.problem(exp.system(), modes=(b.Mode.parse("SEA-SEA"),), t_f=0.7, objective=MaxTcpSpeed()),
+                    replace(exp.method, intervals=(sum(exp.intervals()),)), exp.ipopt)
+    assert best.success and best.v_tcp >= sea_sea.v_tcp - 1e-6, (best.mode_sequence, best.v_tcp, sea_sea.v_tcp)
+
+
+def test_the_map_says_where_the_sea_beats_the_bsa():
+    from bistiff.design.run import sea_beats_bsa
+
+    pts = [{"actuator": "sea_fixed", "task": "max_speed", "t_f": 0.7, "value": 6.6},
+           {"actuator": "bsa_discovered", "task": "max_speed", "t_f": 0.7, "value": 6.0},
+           {"actuator": "sea_fixed", "task": "min_effort", "t_f": 0.7, "value": 0.2},
+           {"actuator": "bsa_discovered", "task": "min_effort", "t_f": 0.7, "value": 0.1},
+           {"actuator": "sea_fixed", "task": "max_speed", "t_f": 0.2, "value": 2.0},
+           {"actuator": "bsa_discovered", "task": "max_speed", "t_f": 0.2, "value": None}]
+    assert sea_beats_bsa(pts) == [{"task": "max_speed", "t_f": 0.7, "sea_fixed": 6.6, "bsa_discovered": 6.0,
+                                   "by": pytest.approx(0.1)}]

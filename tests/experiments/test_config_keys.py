@@ -143,6 +143,7 @@ CASES = {
         ("clutch_jitter", 0.005), ("torque_max", 0.1), ("samples", 7), ("seed", 3), ("one_factor", False),
         ("oracle", False), ("lqr_r", 0.5), ("lqr_q_final", 3.0))},
     ("robustness", "lqr_q"): ([1.0] * 10, _robustness_field("lqr_q"), (1.0,) * 10),
+    ("robustness", "motor_start"): ("settled", _robustness_field("motor_start"), "settled"),
     ("robustness", "controllers"): (["lqr_state", "open_loop"], _robustness_field("controllers"),
                                     ("open_loop", "lqr_state")),
 }

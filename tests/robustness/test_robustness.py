@@ -230,9 +230,10 @@ def test_lqr_weights_from_the_table(tmp_path, capsys):
                                               "states")
     assert not (tmp_path / "w" / "robustness" / "cases").exists()
     runs = {}
-    for r in ("1.0", "1e9"):
+    for r in ("1.0", "1e9"):  # the motor settled at its first command: from rest, both LQRs saturate alike
         out = tmp_path / f"r{r}"
-        assert main(["robustness", str(_small(tmp_path, samples=2, extra=f"lqr_r = {r}\n")), "--out", str(out),
+        table = f'lqr_r = {r}\nmotor_start = "settled"\n'
+        assert main(["robustness", str(_small(tmp_path, samples=2, extra=table)), "--out", str(out),
                      "--workers", "1"]) == 0
         runs[r] = json.loads((out / "robustness" / "summary.json").read_text())
     heavy, light = runs["1e9"], runs["1.0"]

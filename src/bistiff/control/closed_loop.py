@@ -54,6 +54,7 @@ class Disturbance:
 
     x0_offset: tuple[float, ...] | None = None  # added to the plan's initial state
     motor_lag: float = 0.0  # s, first-order lag of the motor velocity
+    motor_start: str = "rest"  # with a lag: the motor at rest at t = 0 ("rest"), or at its first command ("settled")
     noise: float = 0.0  # standard deviation of the measurement noise (state units), per state
     delay: float = 0.0  # s, measurement-to-command delay (rounded to whole samples)
     clutch_latency: float = 0.0  # s, every clutch command this late
@@ -144,8 +145,9 @@ class SampledController:
         u: np.ndarray | Callable[[float], np.ndarray] = u_cmd
         if self.d.motor_lag > 0:  # exact first-order lag: the velocity relaxes to the held command
             tau = self.d.motor_lag
-            if self.u_act is None:  # the motor starts settled at its first command
-                self.u_act, self.u_held = u_cmd.copy(), u_cmd.copy()
+            if self.u_act is None:  # the motor starts at rest with the robot, or settled at its first command
+                self.u_act = np.zeros_like(u_cmd) if self.d.motor_start == "rest" else u_cmd.copy()
+                self.u_held = self.u_act.copy()
             self.u_act = self.u_held + (self.u_act - self.u_held) * np.exp(-(t - self.t_last) / tau)
             self.u_held = u_cmd
             u = relaxing(t, self.u_act.copy(), u_cmd, tau)
@@ -169,7 +171,7 @@ class SampledController:
         assert self.blind
         cmd = np.array([np.clip(self.ff(t + 1e-12), self.lo, self.hi) for t in times[:-1]])
         cmd = np.round(cmd / RESOLUTION) * RESOLUTION
-        return Controls(times, cmd, lag=self.d.motor_lag)
+        return Controls(times, cmd, lag=self.d.motor_lag, lag_start=self.d.motor_start)
 
     def _state_trigger(self, t: float, x_hat: np.ndarray) -> Mode | None:
         i = self.next_switch

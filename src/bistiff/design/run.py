@@ -31,7 +31,7 @@ from bistiff.errors import ConfigError
 from bistiff.experiments.config import Experiment, parse
 from bistiff.params import ActuatorKind
 
-__all__ = ["design", "map_cases", "quick"]
+__all__ = ["design", "map_cases", "quick", "sea_beats_bsa"]
 
 
 def map_cases(data: dict, horizons: tuple[float, ...]) -> list[DesignCase]:
@@ -106,7 +106,7 @@ def _write(final: Path, exp, optimum: dict, fronts: list[dict], maps: list[dict]
                                                   if (v := getattr(design_study(exp).space, k)) is not None},
                "limits": None if exp.limits is None else {k: getattr(exp.limits, k) for k in exp.limits.kinds},
                "optimum": {**best, "controls_csv": str(controls.resolve())},
-               "pareto": pareto, "actuator_map": points,
+               "pareto": pareto, "actuator_map": points, "sea_beats_bsa": sea_beats_bsa(points),
                "study": {"horizons": list(design_study(exp).horizons), "target_speed": design_study(exp).target_speed,
                          "pareto_points": design_study(exp).pareto_points, "series": list(ACTUATOR_SERIES)},
                # the cases' own wall times (summed over workers; a resumed run's provenance has only its own)
@@ -119,6 +119,28 @@ def _write(final: Path, exp, optimum: dict, fronts: list[dict], maps: list[dict]
     save_figure(fig_actuator_map(points, design_study(exp).target_speed), final / "fig_actuator_map")
     write_json(final / "summary.json", summary)
     return summary
+
+
+def sea_beats_bsa(points: list[dict]) -> list[dict]:
+    """The map's cells where the SEA of the BSA's stiffness (``sea_fixed``) beats the best BSA, and by how much.
+
+    The SEA is the J_s -> 0 limit of a BSA locked in SEA-SEA (no spring inertia to carry), not a special case of
+    the BSA: where the BSA gains nothing from its clutches the SEA can be the faster (or cheaper) of the two.
+    ``by``: the SEA's advantage relative to the BSA's value.
+    """
+    cells: dict[tuple[str, float], dict[str, float]] = {}
+    for p in points:
+        if p["actuator"] in ("sea_fixed", "bsa_discovered") and p["value"] is not None:
+            cells.setdefault((p["task"], p["t_f"]), {})[p["actuator"]] = p["value"]
+    out = []
+    for (task, t_f), v in sorted(cells.items()):
+        if len(v) < 2:
+            continue
+        sea, bsa = v["sea_fixed"], v["bsa_discovered"]
+        gain = (sea - bsa) / bsa if task == "max_speed" else (bsa - sea) / bsa
+        if gain > 0:
+            out.append({"task": task, "t_f": t_f, "sea_fixed": sea, "bsa_discovered": bsa, "by": gain})
+    return out
 
 
 def _discovered_at_least_paper(points: list[dict]) -> list[dict]:

@@ -38,6 +38,9 @@ TASKS = ("max_speed", "min_effort")
 FRONTS = ("clutch_torque", "spring_energy", "stiffness")
 PAPER_SEQUENCE = ("SEA-DEC", "DEC-SEA")
 MAP_SEQUENCES = 2  # "bsa_discovered": the best sequence of at most this many stages, per horizon and task
+# the coarse grid ranks the sequences only roughly: at t_f = 0.7 s its first (SEA-DEC -> SEA-SEA, 6.4795 m/s on
+# the real grid) was beaten by its second (SEA-SEA, 6.5169): the best MAP_REFINE are refined, the best of them kept
+MAP_REFINE = 3
 
 
 @dataclass(frozen=True)
@@ -203,7 +206,8 @@ def _solve_series(exp: Experiment, actuator: str, t_f: float, prev: dict[str, Oc
     Maximum speed: fresh (the rollout guess and, for the BSA, the scan) and warm from the shorter horizon;
     the better. Minimum effort only if that speed reaches the target (else nothing can: ``None``), from
     the shorter horizon's minimum-effort motion and from this horizon's fastest one (which reaches the
-    target); fresh only if both fail.
+    target); fresh only if both fail. (A fresh solve of every cell was tried: it moved three cells down and,
+    through the warm-start chain, one up; a cell still depends on the order of the horizons.)
     """
     system = designed_system(exp) if actuator == "sea_designed" else exp.system()
     fastest = exp.problem(system, t_f=t_f, objective=MaxTcpSpeed())
@@ -232,7 +236,7 @@ def _discovered(exp: Experiment, t_f: float) -> dict[str, OcpResult | None]:
     """Per task, the best BSA motion over every sequence of up to ``MAP_SEQUENCES`` stages at one horizon.
 
     Each sequence's maximum speed on a coarse grid (half the intervals of the shortest stage); the best
-    refined on the real grid.
+    ``MAP_REFINE`` refined on the real grid, the best refined one kept.
     The minimum effort is solved only for the sequences whose maximum speed reaches the target (the others
     are infeasible: nothing to solve), each warm-started from its maximum-speed motion, the best refined.
     """
@@ -258,12 +262,13 @@ def _discovered(exp: Experiment, t_f: float) -> dict[str, OcpResult | None]:
         if not ok:  # no sequence reaches the target (or, for the speed, none converged)
             out[task] = None if task == "min_effort" else _better(list(fast.values()))
             continue
-        seq, best = min(ok.items(), key=lambda kv: kv[1].objective)
         intervals = exp.intervals()
-        grid = intervals if len(seq) == len(intervals) else (sum(intervals) // len(seq),) * len(seq)
-        pr = exp.problem(system, modes=seq, t_f=t_f, objective=_objective(exp, task))
-        out[task] = _better([best, solve(pr, replace(method, intervals=grid), exp.ipopt, initial_guess=best,
-                                         throw=False)])
+        refined = []
+        for seq, coarse_r in sorted(ok.items(), key=lambda kv: kv[1].objective)[:MAP_REFINE]:
+            grid = intervals if len(seq) == len(intervals) else (sum(intervals) // len(seq),) * len(seq)
+            pr = exp.problem(system, modes=seq, t_f=t_f, objective=_objective(exp, task))
+            refined.append(solve(pr, replace(method, intervals=grid), exp.ipopt, initial_guess=coarse_r, throw=False))
+        out[task] = _better(refined) if any(r.success for r in refined) else _better(list(ok.values()))
     return out
 
 

@@ -20,6 +20,7 @@ from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import ConfigError, Experiment
 from bistiff.files import regular_file
 from bistiff.ocp import OcpResult, SolveFailed, solve
+from bistiff.ocp.tighten import Held, hold_on_replay, replay_peaks
 from bistiff.params import ActuatorKind, as_dict
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.inputs import load_controls_csv
@@ -173,8 +174,9 @@ def _run_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callab
     guard_output(out, exp, force)
     t0 = time.perf_counter()
     system = exp.system()
-    res = _solve(exp, system, progress)
-    tr = res.replay(system)
+    held = hold_on_replay(exp.problem(system), exp.method, exp.ipopt, _solve(exp, system, progress),
+                          progress=lambda m: progress(f"{exp.name}: {m}"))
+    res, tr = held.result, held.replay
     replay_error = abs(tr.final("v_tcp") - res.v_tcp) / max(abs(res.v_tcp), 1e-12)
     if replay_error > REPLAY_WARN:
         progress(f"{exp.name}: warning: the simulator's replay gives v_TCP = {tr.final('v_tcp'):.4f} m/s, "
@@ -186,23 +188,35 @@ def _run_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callab
         "t_f_bounds": exp.t_f_bounds,
         **res.to_dict(), "replay_v_tcp": tr.final("v_tcp"), "replay_rel_error": replay_error, "x0": res.x0,
         **work.to_dict(),
-        "max_clutch_torque": res.max_clutch_torque, "limits": limits_report(exp, res, system),
+        "max_clutch_torque": res.max_clutch_torque, "limits": limits_report(exp, res, system, tr, held),
+        "limit_rounds": list(held.rounds),
         "parameters": {"chain": as_dict(exp.chain), "actuator": as_dict(exp.actuator)},
         "experiment": exp.source,
     }
     return _write_results(Path(out), exp, "run", summary, system, tr, res, t0)
 
 
-def limits_report(exp: Experiment, res: OcpResult, system) -> dict:
+def limits_report(exp: Experiment, res: OcpResult, system, tr=None, held: Held | None = None) -> dict:
     """Per limit kind: the limit per joint, the largest magnitude per joint, and the utilisation.
 
-    The largest magnitude is over the collocation points; limit and utilisation are null where unlimited.
+    ``max`` is over the collocation points, ``replay_max`` over the replayed motion ``tr`` (densely sampled,
+    with the system's own measures: what the robot would see), ``solved_with`` the bound the plan was solved
+    with (tighter than the limit when the replay passed it: ``bistiff.ocp.tighten``); limit and utilisation
+    are null where unlimited.
     """
     out = {}
+    replayed = replay_peaks(system, tr) if tr is not None else {}
+    solved = held.solved_with if held is not None else None
     for kind, peak in res.peaks.items():
         cap = exp.limits.per_joint(kind, system.n) if exp.limits is not None else np.full(system.n, np.inf)
         out[kind] = {"limit": [None if not np.isfinite(c) else float(c) for c in cap], "max": list(peak),
                      "utilisation": [None if not np.isfinite(c) else p / c for p, c in zip(peak, cap, strict=True)]}
+        if kind in replayed:
+            rp = replayed[kind]
+            out[kind] |= {"replay_max": rp, "replay_utilisation": [None if not np.isfinite(c) else p / c
+                                                                   for p, c in zip(rp, cap, strict=True)]}
+        if solved is not None and kind in solved.kinds:
+            out[kind]["solved_with"] = list(solved.per_joint(kind, system.n))
     return out
 
 
@@ -211,8 +225,9 @@ BOUND_RELAX = 1e-8  # Ipopt's default bound_relax_factor (bistiff does not chang
 
 def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule | None, np.ndarray, OcpResult | None]:
     spec = exp.simulate
-    if spec.controls == "optimize":
-        res = _solve(exp, system, progress)
+    if spec.controls == "optimize":  # the plan whose replay holds the limits (as ``run``'s)
+        res = hold_on_replay(exp.problem(system), exp.method, exp.ipopt, _solve(exp, system, progress),
+                             progress=lambda m: progress(f"{exp.name}: {m}")).result
         return res.controls(), res.schedule(), res.x0, res
     if spec.controls == "constant":
         assert spec.constant is not None  # the loader requires it with controls = "constant"

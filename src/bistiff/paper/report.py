@@ -260,7 +260,9 @@ def robustness_section(s: dict) -> list[str]:
     """The Monte Carlo study (``bistiff robustness``, DIR/robustness)."""
     spec = s["spec"]
     set_ = ", ".join(f"{k} {v:g}" for k, v in spec.items()
-                     if k not in ("samples", "seed") and not isinstance(v, (bool, list, tuple)) and v)
+                     if k not in ("samples", "seed") and isinstance(v, (int, float)) and not isinstance(v, bool) and v)
+    if spec.get("motor_lag"):
+        set_ += f" (the motor starting {'from rest' if spec.get('motor_start', 'rest') == 'rest' else 'settled'})"
     lines = ["## Robustness: the plan in closed loop over model and timing errors", "",
              f"`bistiff robustness` on `{s['name']}`: {spec['samples']} samples (seed {spec['seed']}) of {set_}; "
              f"success: v_TCP(t_f) at least {s['success_threshold']:.0%} of the nominal plan's "

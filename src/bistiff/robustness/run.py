@@ -72,7 +72,8 @@ def _planned(data: dict):
 
 
 def _disturbance(spec: RobustnessSpec, s: Sample) -> Disturbance:
-    return Disturbance(x0_offset=s.x0_offset, motor_lag=spec.motor_lag, noise=spec.noise, delay=spec.delay,
+    return Disturbance(x0_offset=s.x0_offset, motor_lag=spec.motor_lag, motor_start=spec.motor_start,
+                       noise=spec.noise, delay=spec.delay,
                        clutch_latency=spec.clutch_latency, clutch_jitter=s.clutch_jitter, seed=s.index)
 
 
@@ -204,6 +205,7 @@ def solve_factor(case: FactorCase) -> dict:
                 x0[[i for i, n in enumerate(system.state_names) if n.startswith("theta")]] = e
             sample = Sample(0, rel, tuple(x0), (e,) * n_sw if case.factor == "clutch_jitter" else (0.0,) * n_sw)
             d = Disturbance(x0_offset=sample.x0_offset, clutch_jitter=sample.clutch_jitter,
+                            motor_start=robustness_spec(exp).motor_start,
                             **{k: e for k in ("motor_lag", "noise", "delay", "clutch_latency") if k == case.factor})
             _each_controller(row, exp, system, plan, ref, lqr, d, plant_of(exp.chain, exp.actuator, sample),
                              factor=case.factor, error=e)

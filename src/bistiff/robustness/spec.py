@@ -24,7 +24,7 @@ __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "draw", "plant_o
 
 KEYS = ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise", "delay",
         "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle", "controllers",
-        "lqr_q", "lqr_r", "lqr_q_final")
+        "lqr_q", "lqr_r", "lqr_q_final", "motor_start")
 
 RELATIVE = ("mass", "inertia", "com", "stiffness", "spring_inertia")
 CONTROLLERS = ("open_loop", "lqr_time", "lqr_state")
@@ -42,6 +42,7 @@ class RobustnessSpec:
     spring_inertia: float = 0.0
     x0_offset: float = 0.0  # rad, standard deviation
     motor_lag: float = 0.0  # s
+    motor_start: str = "rest"  # with a lag: the motor at rest at t = 0, or "settled" at its first command
     noise: float = 0.0  # standard deviation, state units
     delay: float = 0.0  # s
     clutch_latency: float = 0.0  # s
@@ -60,6 +61,8 @@ class RobustnessSpec:
         for name in FLAGS:
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"robustness.{name} = {getattr(self, name)!r}: must be true or false")
+        if self.motor_start not in ("rest", "settled"):
+            raise ValueError(f"robustness.motor_start = {self.motor_start!r}: must be 'rest' or 'settled'")
         c = self.controllers
         if (not isinstance(c, (list, tuple)) or not c or any(x not in CONTROLLERS for x in c)
                 or len(set(c)) != len(c)):
@@ -75,7 +78,7 @@ class RobustnessSpec:
         _check("robustness", "lqr_r", self.lqr_r, low=0.0, high=1e12)
         _check("robustness", "lqr_q_final", self.lqr_q_final, low=0.0, strict=False, high=1e12)
         for f in fields(self):
-            if f.name in (*FLAGS, "controllers") or f.name.startswith("lqr_"):
+            if f.name in (*FLAGS, "controllers", "motor_start") or f.name.startswith("lqr_"):
                 continue
             v = getattr(self, f.name)
             if f.name in ("samples", "seed"):

@@ -41,6 +41,7 @@ from bistiff.simulate.trajectory import Event, Trajectory
 __all__ = ["simulate_friction", "ZenoError"]
 
 TOUCH_SAMPLES = 16  # dense-output samples per integrator step searched for zeros the guards cannot see
+SLIP_SAMPLES = 2  # samples per step searched for a sticking clutch past its capacity (the guards' blind spots)
 
 
 FrictionFeedback = Callable[[float, np.ndarray, StickSet],
@@ -279,6 +280,35 @@ class _StickSlip:
                 break
         return best
 
+    def missed_slip(self, sol, ev: Evaluator, per_step: int = SLIP_SAMPLES) -> tuple[float, int] | None:
+        """The first instant a sticking clutch needs more than its capacity where its guard did not fire.
+
+        The stick guards fire on a crossing; a piece that starts past the capacity (the torque the stick set
+        needs jumps at a segment's start) or a crossing and return within one step shows no crossing. Searched
+        on the dense output (``per_step`` samples a step, and the piece's start): the first sample past the
+        capacity (by ``torque_tol``), its crossing located by root finding from the sample before. (t, j) or None.
+        """
+        js = [j for j in range(self.n2) if self.sticks(j)]
+        t_end = float(sol.t[-1])
+        if not js or sol.t.size < 2:
+            return None
+        frac = np.linspace(0.0, 1.0, per_step + 1)[:-1]
+        tt = np.append((sol.t[:-1, None] + np.diff(sol.t)[:, None] * frac[None, :]).ravel(), t_end)
+
+        def excess(t: float, j: int) -> float:
+            return float(abs(ev.zeta(t, sol.sol(t))[j]) - ev.cap(t)[j] - self.torque_tol)
+
+        best: tuple[float, int] | None = None
+        for j in js:
+            over = next((k for k, tk in enumerate(tt[:-1]) if excess(float(tk), j) > 0), None)
+            if over is None:
+                continue
+            t_j = float(tt[0]) if over == 0 else brentq(lambda t, j=j: excess(t, j), float(tt[over - 1]),
+                                                        float(tt[over]), xtol=1e-15, rtol=4 * np.finfo(float).eps)
+            if best is None or t_j < best[0]:
+                best = (t_j, j)
+        return best
+
     def piece(self, t, b, x, W, seg: _Segment, rec: Recorder, *, rtol, atol, h_last):
         """Integrate from t towards b in the current discrete state until b or the first guard.
 
@@ -298,7 +328,11 @@ class _StickSlip:
             fired = [i for i, te in enumerate(sol.t_events) if te.size]
             event = tags[min(fired, key=lambda i: sol.t_events[i][0])]
         touch = self.missed_touch(sol, seg, s)
-        if touch is not None:  # a zero of a slip velocity between the solver's steps comes first
+        over = self.missed_slip(sol, ev)
+        if over is not None and (touch is None or over[0] < touch[0]):
+            t_stop, j = over  # a stuck clutch past its capacity where its guard did not fire comes first
+            z_end, event = sol.sol(t_stop), ("slip", j)
+        elif touch is not None:  # a zero of a slip velocity between the solver's steps comes first
             t_stop, j = touch
             z_end, event = sol.sol(t_stop), ("cross", j)
         rec.add(t, t_stop, z0, z_end, sol, mask, s, StickSet(mask, self.model.n), seg)

@@ -16,6 +16,9 @@ from bistiff.hybrid.modes import Mode
 __all__ = ["Controls", "Schedule", "load_controls_csv", "write_controls_csv", "relaxing"]
 
 
+LAG_STARTS = ("rest", "settled")  # where a lagged motor starts: at rest, or at its first command
+
+
 def relaxing(t0: float, u0: np.ndarray, u_cmd: np.ndarray, tau: float) -> Callable[[float], np.ndarray]:
     """u(t) = u_cmd + (u0 - u_cmd) exp(-(t - t0) / tau): a first-order lag from u0 towards a held command."""
     gap = u0 - u_cmd
@@ -29,14 +32,17 @@ class Controls:
     ``hold="constant"``: ``values`` has shape (N, nu), value k holds on [t_k, t_k+1).
     ``hold="linear"``: ``values`` has shape (N + 1, nu), linear interpolation between grid points.
     ``lag`` > 0 (constant hold only): the values are commands and the input follows them through an exact
-    first-order lag of that time constant, starting at the first command: on an interval it relaxes
-    exponentially towards its command (smooth across intervals with the same command: no breakpoint).
+    first-order lag of that time constant: on an interval it relaxes exponentially towards its command
+    (smooth across intervals with the same command: no breakpoint). ``lag_start``: where the lagged input
+    starts, ``"rest"`` (zero: the motor at rest with the robot, the default) or ``"settled"`` (at the first
+    command, as if it had run before t_0).
     """
 
     times: np.ndarray
     values: np.ndarray
     hold: str = "constant"
     lag: float = 0.0
+    lag_start: str = "rest"
 
     def __post_init__(self) -> None:
         t = np.asarray(self.times, float).ravel()
@@ -54,9 +60,11 @@ class Controls:
             raise ValueError(f"controls.lag = {self.lag!r}: must be >= 0, and only with constant hold")
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "values", v)
+        if self.lag_start not in LAG_STARTS:
+            raise ValueError(f"controls.lag_start = {self.lag_start!r}: must be one of {', '.join(LAG_STARTS)}")
         if self.lag > 0:  # the lagged input at every grid time: relaxed from the last towards its command
             start = np.empty_like(v)
-            start[0] = v[0]
+            start[0] = 0.0 if self.lag_start == "rest" else v[0]
             decay = np.exp(-np.diff(t) / self.lag)
             for k in range(1, v.shape[0]):
                 start[k] = v[k - 1] + (start[k - 1] - v[k - 1]) * decay[k - 1]

@@ -1,0 +1,70 @@
+"""Print docs/control.md's tables of the shipped robustness study from its summary (no number typed by hand).
+
+    .venv/bin/python tools/control_tables.py DIR/robustness/summary.json
+
+The controllers' statistics on ideal and friction clutches, the re-planned bound and each controller against
+it, the one-factor sweep at -2 / +2 times each error's size, and the commit the study ran on.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered"}
+FACTORS = {"mass": "mass", "inertia": "inertia", "com": "centre of mass", "stiffness": "stiffness",
+           "spring_inertia": "spring inertia", "clutch_jitter": "clutch timing", "motor_lag": "motor lag"}
+
+
+def _row(name: str, st: dict, nominal: float) -> str:
+    cells = " | ".join(f"{st[k]:.4f}" for k in ("v_tcp_mean", "v_tcp_std", "v_tcp_p5", "v_tcp_p50", "v_tcp_p95"))
+    return f"| {name} | {cells} | {100 * st['success_rate']:.0f} % |"
+
+
+def tables(s: dict) -> str:
+    nominal = s["open_loop"]["v_tcp_nominal"]
+    ctrl = [c for c in NAMES if c in s]
+    out = [f"Study at git {s['provenance'].get('git_revision')}, {s['spec']['samples']} samples, seed "
+           f"{s['spec']['seed']}, motor start {s['spec'].get('motor_start', 'settled')!r}; nominal "
+           f"{nominal:.4f} m/s.", "",
+           f"| controller | mean [m/s] | std [m/s] | p5 [m/s] | p50 [m/s] | p95 [m/s] | v ≥ 95 % of {nominal:.4f} |",
+           "|---|---|---|---|---|---|---|"]
+    out += [_row(NAMES[c], s[c], nominal) for c in ctrl]
+    if "oracle" in s:
+        out.append(_row("**re-planned on the true plant (bound)**", s["oracle"], nominal))
+    if "friction" in s:
+        nom_f = s["friction"][ctrl[0]]["v_tcp_nominal"]
+        out += [_row(f"{NAMES[c]}, friction clutches (of their nominal {nom_f:.4f})", s["friction"][c], nom_f)
+                for c in ctrl]
+    if "oracle" in s:
+        out += ["", "| controller | p5 | p50 | mean | within 95 % of the bound |", "|---|---|---|---|---|"]
+        for c, v in s["oracle"]["versus"].items():
+            out.append(f"| {NAMES[c]} | {100 * v['ratio_p5']:.1f} % | {100 * v['ratio_p50']:.1f} % | "
+                       f"{100 * v['ratio_mean']:.1f} % | {100 * v['success_rate']:.0f} % |")
+    rows = s.get("one_factor") or []
+    if rows:
+        out += ["", "| perturbation (-2 / +2 times its size; the motor lag 0.5 / 2 times) | "
+                + " | ".join(NAMES[c] for c in ctrl) + " |", "|---|" + "---|" * len(ctrl)]
+        for f, label in FACTORS.items():
+            mine = [r for r in rows if r["factor"] == f]
+            if not mine:
+                continue
+            errs = sorted({r["error"] for r in mine})
+            lo, hi = (errs[len(errs) // 2 - 1] if f == "motor_lag" else errs[0]), errs[-1]
+            cells = []
+            for c in ctrl:
+                v = {r["error"]: r["v_tcp"] for r in mine if r["controller"] == c}
+                cells.append(f"{v[lo]:.3f} / {v[hi]:.3f}")
+            unit = " s" if f in ("clutch_jitter", "motor_lag") else " (relative)"
+            out.append(f"| {label} {lo:g} / {hi:g}{unit} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def main() -> int:
+    print(tables(json.loads(Path(sys.argv[1]).read_text())))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
