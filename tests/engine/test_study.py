@@ -67,6 +67,15 @@ def layout(tmp_path_factory):
     return root
 
 
+def _results(summary):
+    """A summary without what is measured, not computed: wall times and provenance (at any depth)."""
+    if isinstance(summary, dict):
+        return {k: _results(v) for k, v in summary.items() if "seconds" not in k and k != "provenance"}
+    if isinstance(summary, list):
+        return [_results(v) for v in summary]
+    return summary
+
+
 def _to_solve(err: str) -> int:
     """How many cases the study's batches said they would solve."""
     return sum(int(n) for n in re.findall(r" on disk, (\d+) to solve", err))
@@ -97,8 +106,7 @@ def test_every_study_runs_resumes_and_repairs_alike(command, layout, capsys, mon
     assert code == 0 and f"{command}: 1 case file(s) in {folder / 'cases'} were unreadable" in io.err, io.err
     assert _to_solve(io.err) == 1
     again = json.loads((folder / "summary.json").read_text())
-    drop = {"provenance", "case_seconds", "enumeration_wall_seconds"}
-    assert {k: v for k, v in again.items() if k not in drop} == {k: v for k, v in summary.items() if k not in drop}
+    assert _results(again) == _results(summary)
 
 
 @pytest.mark.parametrize("command", sorted(STUDIES))
