@@ -18,7 +18,7 @@ reproduce: $(STAMP)
 	$(VENV)/bin/bistiff reproduce --out $(OUT)
 
 test: $(STAMP) chromium
-	$(PY) -m pytest -q -n 2 -p no:cacheprovider tests
+	$(PY) -m pytest -q -n 2 -p no:cacheprovider tests --summary-json build/test-summary.json
 
 # the report's browser test needs a headless Chromium: Debian's package, installed when missing (as root)
 chromium:

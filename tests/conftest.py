@@ -79,3 +79,37 @@ def dask_cluster():
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
+
+
+# --- the suite's own summary (docs/testing.md's size and time are written from it by tools/docs_numbers.py) ---
+
+_STARTED = pytest.StashKey[float]()
+
+
+def pytest_addoption(parser):
+    parser.addoption("--summary-json", default=None, help="write the suite's size, outcomes and wall time here")
+
+
+def pytest_sessionstart(session):
+    session.config.stash[_STARTED] = time.perf_counter()
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    path = config.getoption("--summary-json")
+    if not path or hasattr(config, "workerinput"):  # the controller writes it, not each xdist worker
+        return
+    import json
+    from pathlib import Path
+
+    from bistiff.engine.provenance import provenance
+
+    kinds = ("passed", "failed", "error", "skipped", "xfailed", "xpassed")
+    outcomes = {k: len([r for r in terminalreporter.stats.get(k, []) if getattr(r, "when", "call") != "teardown"])
+                for k in kinds}
+    wall = time.perf_counter() - config.stash[_STARTED]
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"tests": sum(outcomes.values()), "outcomes": outcomes, "exit_status": int(exitstatus),
+                               "workers": getattr(config.option, "numprocesses", None), "wall_seconds": wall,
+                               "provenance": provenance(wall)}, indent=2) + "\n")
+

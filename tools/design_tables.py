@@ -24,10 +24,15 @@ def tables(s: dict) -> str:
                 out.append(f"| {name} | " + " | ".join("–" if v.get(t) is None else f"{v[t]:.3f}" for t in horizons)
                            + " |")
         out.append("")
-    beats = s.get("sea_beats_bsa", [])
-    out.append("The SEA of the same K beats the best BSA at: " + (", ".join(
-        f"{b['task']} {b['t_f']:g} s by {100 * b['by']:.1f} %" for b in beats) if beats else "no cell") + ".")
+    out.append(sea_beats(s))
     return "\n".join(out)
+
+
+def sea_beats(s: dict) -> str:
+    """Where the SEA of the same K beats the best BSA of the map, and by how much."""
+    beats = s.get("sea_beats_bsa", [])
+    return "The SEA of the same K beats the best BSA at: " + (", ".join(
+        f"{b['task']} {b['t_f']:g} s by {100 * b['by']:.1f} %" for b in beats) if beats else "no cell") + "."
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ from bistiff.design.table import design_study, designed_system
 from bistiff.experiments.config import ConfigError, loads, parse
 from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
 from bistiff.ocp.problem import Limits
+from bistiff.ocp.tighten import RTOL
 from tests.helpers.paths import EXAMPLES
 
 ONE_LINK = EXAMPLES / "one_link_bsa.toml"
@@ -155,6 +156,11 @@ def test_co_design_beats_a_dense_grid_and_replays(one_link, optimum):
     (K,), (J,) = optimum.design["stiffness"], optimum.design["spring_inertia"]
     assert 20.0 * (1 - 1e-7) <= K <= 400.0 * (1 + 1e-7) and 1e-4 * (1 - 1e-7) <= J <= 1e-2 * (1 + 1e-7)
     assert 25.0 < K < 300.0  # interior: the clutch capacity makes K matter
+    # issue 28, item 2: the replay's peaks are reported and hold the 10 Nm clutch (to RTOL) between points too
+    peaks = optimum.replay_peaks
+    assert max(peaks["brake_torque"] + peaks["coupling_torque"]) <= 10.0 * (1 + RTOL)
+    assert max(peaks["brake_torque"] + peaks["coupling_torque"]) > 9.9  # the limit binds
+    assert optimum.summary()["replay_peaks"] == peaks
 
 
 def test_optimum_is_stationary_in_the_stiffness(one_link, optimum):
@@ -380,3 +386,30 @@ def test_the_map_says_where_the_sea_beats_the_bsa():
            {"actuator": "bsa_discovered", "task": "max_speed", "t_f": 0.2, "value": None}]
     assert sea_beats_bsa(pts) == [{"task": "max_speed", "t_f": 0.7, "sea_fixed": 6.6, "bsa_discovered": 6.0,
                                    "by": pytest.approx(0.1)}]
+
+
+def test_a_map_cell_does_not_depend_on_the_order_of_the_horizons():
+    """Issue 28, item 3: on a 20 + 10 grid the paper-sequence BSA at t_f = 1.0 s reached 4.9415 m/s with the
+    horizons given up (0.6, 0.8, 1.0) and 4.8644 given down: each horizon was warm-started from the one listed
+    before. Now each cell is the best of the chains up and down, whatever the order; and at least what either
+    single chain reaches, computed here from the series' own step."""
+    from bistiff.design.studies import _map, _solve_series, map_experiment
+    from bistiff.experiments.config import shipped
+
+    exp = shipped("design", intervals=(20, 10))
+    horizons = (0.6, 0.8, 1.0)
+    up = {(p["task"], p["t_f"]): p["value"] for p in _map(exp, "bsa_paper", horizons)["points"]}
+    down = {(p["task"], p["t_f"]): p["value"] for p in _map(exp, "bsa_paper", horizons[::-1])["points"]}
+    assert up == down
+    sub = map_experiment(exp, "bsa_paper")
+    for order in (horizons, horizons[::-1]):
+        prev: dict = {"max_speed": None, "min_effort": None}
+        for t_f in order:
+            cell = _solve_series(sub, "bsa_paper", t_f, prev)
+            for task, r in cell.items():
+                if r is not None and r.success:
+                    better = (lambda a, c: a >= c - 1e-6 * abs(c)) if task == "max_speed" else \
+                        (lambda a, c: a <= c + 1e-6 * abs(c))
+                    value = r.v_tcp if task == "max_speed" else r.effort
+                    assert better(up[(task, t_f)], value), (order, task, t_f, up[(task, t_f)], value)
+                    prev[task] = r

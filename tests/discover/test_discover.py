@@ -196,6 +196,9 @@ def test_discover_honours_the_limits(tmp_path):
     # the summary says under which problem it was ranked, and the report has the row
     assert s["problem"]["limits"] == {"brake_torque": 10.0, "coupling_torque": 10.0}
     assert s["best"]["max_clutch_torque"] <= 10.0 + 1e-6
+    # issue 28, item 2: the best sequence's replayed peaks beside the collocation peak (dense: what the robot sees)
+    assert s["best"]["replay_max_clutch_torque"] >= s["best"]["max_clutch_torque"] - 1e-9
+    assert set(s["best"]["replay_peaks"]) >= {"link_speed", "spring_energy", "brake_torque", "coupling_torque"}
     from bistiff.paper.report import write_report
 
     md, _ = write_report(tmp_path)

@@ -30,9 +30,10 @@ def test_summary_contract(sim1_dir):
     # achieved on the quick grids: BSA 9.4e-9, VSA 4.4e-7 (about 100x below these)
     assert abs(s["bsa"]["replay_v_tcp"] - s["bsa"]["v_tcp"]) <= 1e-6 * s["bsa"]["v_tcp"]
     assert abs(s["vsa"]["replay_v_tcp"] - s["vsa"]["v_tcp"]) <= 5e-5 * s["vsa"]["v_tcp"]
-    # regression pins of the quick grids (12 + 6 and 16 intervals), not the paper's numbers
+    # regression pins of the quick grids (BSA 12 + 6 intervals; the VSA on its file's 60 since issue 28, the
+    # full run's optimum: it was 3.107553 on 16), not the paper's numbers
     assert s["bsa"]["v_tcp"] == pytest.approx(3.125523, abs=1e-5)
-    assert s["vsa"]["v_tcp"] == pytest.approx(3.107553, abs=1e-5)
+    assert s["vsa"]["v_tcp"] == pytest.approx(3.119457, abs=1e-5)
     assert len(s["bsa"]["positive_work"]) == 2 and len(s["vsa"]["k0"]) == 2
     # positive + negative work adds up to the injected energy (the motor work integrated with the state)
     for a in ("bsa", "vsa"):

@@ -72,6 +72,13 @@ def test_capacity_aware_and_friction_optimised_plans(sim3_summary):
         assert row["ipopt_status"] in ACCEPTABLE
         assert row["torque_max"] == 30.0
     assert cap["max_clutch_torque"] <= 30.0 + 1e-6  # achieved 30.0000003
+    # issue 28, item 2: the peak on the replayed motion beside the collocation peak, and the limit held there
+    # (the capacity-aware ideal replay reached 30.0046 Nm between points: within RTOL, no re-solve needed)
+    assert 30.0 * (1 - 1e-3) < cap["replay_max_clutch_torque"] <= 30.0 * (1 + 1e-3)
+    assert cap["replay_max_clutch_torque"] >= cap["max_clutch_torque"] - 1e-9  # the points are on the replay
+    assert "limit_rounds" in cap
+    # the friction-optimised plan's judged peak: the event-driven simulator's transmitted torques, <= M (item 1)
+    assert 29.0 < fo["replay_max_clutch_torque"] <= 30.0 * (1 + 1e-6)
     assert fo["max_clutch_torque"] <= 30.0 * (1 + 1e-12)  # |M tanh(g / eps)| <= M
     # the judge: within 1 % of the optimiser's prediction (achieved 0.4 %)
     assert abs(fo["v_tcp_friction"] - fo["v_tcp_planned"]) <= 0.01 * fo["v_tcp_planned"]
@@ -105,3 +112,33 @@ def test_plan_sweeps_contain_the_plans(sim3_summary):
         assert cells[(at, 30.0)] == pytest.approx(row["v_tcp_friction"], rel=1e-9)
         assert (d / f"sweep_heatmap_{plan}_30.png").stat().st_size > 5000
         assert all(2.0 < v < row["v_tcp_planned"] * 1.01 for v in cells.values())
+
+
+def test_the_report_shows_the_replayed_clutch_peaks(sim3_summary):
+    """Issue 28, item 2: the plans table has the replay's peak beside the collocation peak, per plan."""
+    from bistiff.paper.report import write_report
+
+    d, s = sim3_summary
+    md, _ = write_report(d.parent)
+    table = md.read_text().split("### Plans for the clutch one has")[1]
+    assert "| max. clutch torque, collocation [Nm] | replayed [Nm] |" in table
+    for plan, name in (("capacity_aware", "capacity-aware ideal"), ("friction_optimized", "friction-optimised")):
+        row = s["plans"]["30"][plan]
+        line = next(x for x in table.splitlines() if x.startswith(f"| 30 | {name} |"))
+        assert f"| {row['max_clutch_torque']:.3f} | {row['replay_max_clutch_torque']:.3f} |" in line
+
+
+def test_the_docs_numbers_of_simulation_3_are_this_runs(sim3_summary):
+    """Issue 28, item 5: what docs/results.md and docs/ocp.md print of Simulation 3 (the friction run, the
+    30 Nm plans, the homotopy, the sweeps around the plans at the quick run's points) is what this run gives.
+    The 30 Nm friction-optimised row and the homotopy table of docs/ocp.md had been typed and were stale."""
+    from tests.helpers.paths import ROOT, docs_numbers
+
+    dn = docs_numbers()
+    d, _ = sim3_summary
+    total = 0
+    for name in ("docs/results.md", "docs/ocp.md", "README.md"):
+        n, drift = dn.check((ROOT / name).read_text(), d.parent, name)
+        assert not drift, drift
+        total += n
+    assert total >= 60  # the homotopy alone has 3 numbers per step

@@ -24,7 +24,9 @@ from bistiff.design.table import design_study, designed_system
 from bistiff.experiments.experiment import Experiment
 from bistiff.ocp import Collocation, OcpProblem, solve
 from bistiff.ocp.result import OcpResult
+from bistiff.ocp.tighten import hold_on_replay, replay_peaks
 from bistiff.params import DesignSpace
+from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["DesignOptimum", "start_designs", "with_design", "co_optimise", "replay_speed", "grid", "design_of"]
 
@@ -99,6 +101,8 @@ class DesignOptimum:
     replay_v_tcp: float
     starts: list[dict] = field(default_factory=list)  # per start: its design, status, v_tcp, objective
     seconds: float = 0.0
+    replay_peaks: dict[str, list[float]] = field(default_factory=dict)  # per measure: the replay's peak per joint
+    limit_rounds: tuple[dict, ...] = ()  # re-solves with tightened bounds until the replay held the limits
 
     @property
     def replay_rel_error(self) -> float:
@@ -112,7 +116,8 @@ class DesignOptimum:
                 "reported_step": self.result.reported_step, "objective": self.result.objective,
                 "effort": self.result.effort, "durations": list(self.result.durations),
                 "replay_v_tcp": self.replay_v_tcp, "replay_rel_error": self.replay_rel_error,
-                "iterations": self.result.iterations, "seconds": self.seconds, "starts": self.starts}
+                "iterations": self.result.iterations, "seconds": self.seconds, "starts": self.starts,
+                "replay_peaks": self.replay_peaks, "limit_rounds": list(self.limit_rounds)}
 
 
 def co_optimise(exp: Experiment, problem: OcpProblem | None = None, *, method: Collocation | None = None,
@@ -143,9 +148,13 @@ def co_optimise(exp: Experiment, problem: OcpProblem | None = None, *, method: C
     fine = solve(problem, method, exp.ipopt, initial_guess=best, throw=best is None)
     if best is not None and not fine.success:  # the refinement failed: from the best start's design, cold
         fine = solve(with_design(problem, design_of(system, best)), method, exp.ipopt)
+    held = hold_on_replay(problem, method, exp.ipopt, fine, progress=progress)  # the limits hold on the replay
+    fine = held.result
     design = design_of(system, fine)
-    return DesignOptimum(result=fine, design=design, replay_v_tcp=replay_speed(exp, fine),
-                         starts=rows, seconds=time.perf_counter() - t0)
+    plain, tr = _replay(exp, fine)
+    return DesignOptimum(result=fine, design=design, replay_v_tcp=tr.final("v_tcp"), starts=rows,
+                         seconds=time.perf_counter() - t0, replay_peaks=replay_peaks(plain, tr),
+                         limit_rounds=held.rounds)
 
 
 def _short(design: dict[str, list[float]]) -> str:
@@ -159,10 +168,13 @@ def replay_speed(exp: Experiment, res: OcpResult) -> float:
     The plain system takes the values as numbers (no design states): an independent check of the design
     states' bookkeeping as much as of the collocation.
     """
-    designed = designed_system(exp)
-    plain = exp.system_with(design_of(designed, res))
-    tr = res.replay(plain, x0=res.x0[:plain.nx], samples_per_interval=4)
-    return tr.final("v_tcp")
+    return _replay(exp, res)[1].final("v_tcp")
+
+
+def _replay(exp: Experiment, res: OcpResult) -> tuple[System, Trajectory]:
+    """The plain system with the design of ``res`` and the replay of its controls on it."""
+    plain = exp.system_with(design_of(designed_system(exp), res))
+    return plain, res.replay(plain, x0=res.x0[:plain.nx], samples_per_interval=4)
 
 
 def grid(exp: Experiment, points: int | dict[str, int], problem_changes: dict | None = None, *,

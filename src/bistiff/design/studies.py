@@ -8,9 +8,10 @@ Each study is a ``DesignCase`` (plain data: the experiment as written, what to r
   clutch torque, the peak spring energy or the largest stiffness), swept from the loosest bound to the
   tightest, each point warm-started from the one before (a failed warm start is solved cold).
 - ``map``: one actuator's best values over the horizons for both tasks (maximum speed; minimum effort at
-  the target speed, solved only where the maximum speed reaches it), each horizon warm-started from the
-  one before; ``bound_by_shorter`` then bounds each by the best shorter horizon with rest first (resting
-  at the start costs nothing and keeps the final speed: ``OcpResult.rest_first``).
+  the target speed, solved only where the maximum speed reaches it), each horizon the best of the chain of
+  warm starts up the horizons and the chain back down; ``bound_by_shorter`` then bounds each by the best
+  shorter horizon with rest first (resting at the start costs nothing and keeps the final speed:
+  ``OcpResult.rest_first``).
 """
 
 from __future__ import annotations
@@ -200,17 +201,21 @@ def _sequences(n: int) -> list[tuple[b.Mode, ...]]:
     return out
 
 
+def _series_problem(exp: Experiment, actuator: str, t_f: float, task: str) -> OcpProblem:
+    system = designed_system(exp) if actuator == "sea_designed" else exp.system()
+    return exp.problem(system, t_f=t_f, objective=_objective(exp, task))
+
+
 def _solve_series(exp: Experiment, actuator: str, t_f: float, prev: dict[str, OcpResult | None]) -> dict:
-    """One horizon of one series, both tasks.
+    """One horizon of one series, both tasks, on the way up the horizons.
 
     Maximum speed: fresh (the rollout guess and, for the BSA, the scan) and warm from the shorter horizon;
     the better. Minimum effort only if that speed reaches the target (else nothing can: ``None``), from
     the shorter horizon's minimum-effort motion and from this horizon's fastest one (which reaches the
-    target); fresh only if both fail. (A fresh solve of every cell was tried: it moved three cells down and,
-    through the warm-start chain, one up; a cell still depends on the order of the horizons.)
+    target); fresh only if both fail. (A fresh solve of every cell alone was tried: it moved three cells
+    down.) ``_both_ways`` then walks back down from the longest horizon.
     """
-    system = designed_system(exp) if actuator == "sea_designed" else exp.system()
-    fastest = exp.problem(system, t_f=t_f, objective=MaxTcpSpeed())
+    fastest = _series_problem(exp, actuator, t_f, "max_speed")
     tried = [solve(fastest, exp.method, exp.ipopt, throw=False)]
     if prev["max_speed"] is not None:
         tried.append(solve(fastest, exp.method, exp.ipopt, initial_guess=prev["max_speed"], throw=False))
@@ -218,13 +223,41 @@ def _solve_series(exp: Experiment, actuator: str, t_f: float, prev: dict[str, Oc
     out: dict[str, OcpResult | None] = {"max_speed": fast, "min_effort": None}
     if not (fast.success and fast.v_tcp >= design_study(exp).target_speed):
         return out
-    cheapest = exp.problem(system, t_f=t_f, objective=_objective(exp, "min_effort"))
+    cheapest = _series_problem(exp, actuator, t_f, "min_effort")
     starts = [r for r in (prev["min_effort"], fast) if r is not None]
     tried = [solve(cheapest, exp.method, exp.ipopt, initial_guess=r, throw=False) for r in starts]
     if not any(r.success for r in tried):
         tried.append(solve(cheapest, exp.method, exp.ipopt, throw=False))
     out["min_effort"] = _better(tried)
     return out
+
+
+def _both_ways(exp: Experiment, actuator: str, horizons: list[float]) -> dict[float, dict]:
+    """Every horizon's cells, the best of the chain up the horizons and the chain back down.
+
+    Up (``_solve_series``): each horizon fresh and warm from the shorter one. Down: each cell warm from the
+    longer horizon's (best) motion, the better kept. A cell is thus the best of both chains, whatever order
+    the horizons were given in (the paper sequence at 1.0 s was 5.048 m/s in one run and 5.114 in one with
+    other horizons before it).
+    """
+    def chain(prev: dict, cell: dict) -> dict:
+        return {k: r if r is not None and r.success else prev[k] for k, r in cell.items()}
+
+    hs = sorted(horizons)
+    cells: dict[float, dict] = {}
+    prev: dict[str, OcpResult | None] = dict.fromkeys(TASKS)
+    for t_f in hs:
+        cells[t_f] = _solve_series(exp, actuator, t_f, prev)
+        prev = chain(prev, cells[t_f])
+    prev = dict.fromkeys(TASKS)
+    for t_f in reversed(hs):
+        for k, r in cells[t_f].items():
+            if r is not None and prev[k] is not None:  # None: the target is out of reach at this horizon
+                warm = solve(_series_problem(exp, actuator, t_f, k), exp.method, exp.ipopt, initial_guess=prev[k],
+                             throw=False)
+                cells[t_f][k] = _better([r, warm])
+        prev = chain(prev, cells[t_f])
+    return cells
 
 
 def _better(tried: list[OcpResult]) -> OcpResult:
@@ -281,13 +314,16 @@ def _unreachable(exp: Experiment, fastest: OcpResult) -> str:
 def _map(exp: Experiment, actuator: str, horizons: tuple[float, ...] | None = None) -> dict:
     """A series of the map over ``horizons`` (default the [design] table's), both tasks.
 
-    Each horizon is warm-started from the one before (``bsa_discovered`` searches the sequences anew at each).
+    Each horizon the best of the chains up and down the horizons (``_both_ways``; ``bsa_discovered`` searches
+    the sequences anew at each).
     """
     sub = map_experiment(exp, actuator)
-    prev: dict[str, OcpResult | None] = dict.fromkeys(TASKS)
+    hs = sorted(design_study(exp).horizons if horizons is None else horizons)
+    cells = ({t_f: _discovered(sub, t_f) for t_f in hs} if actuator == "bsa_discovered"
+             else _both_ways(sub, actuator, hs))
     points = []
-    for t_f in design_study(exp).horizons if horizons is None else horizons:
-        solved = _discovered(sub, t_f) if actuator == "bsa_discovered" else _solve_series(sub, actuator, t_f, prev)
+    for t_f in hs:
+        solved = cells[t_f]
         for k in TASKS:
             r = solved[k]
             if r is None:  # the target is out of reach: nothing to solve
@@ -301,8 +337,6 @@ def _map(exp: Experiment, actuator: str, horizons: tuple[float, ...] | None = No
                            "mode_sequence": [m.name if m else "" for m in r.mode_sequence],
                            **({"design": designed_system(sub).design_values(r.x0)}
                               if actuator == "sea_designed" and r.success else {})})
-            if r.success:
-                prev[k] = r
     return {"status": "done", "success": True, "points": points}
 
 

@@ -134,16 +134,26 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
         lines += [f"- {' '.join(r['sequence'])}: {r['status']}" for r in failed[:30]]
     with atomic(out / "ranking.md") as tmp:
         tmp.write_text("\n".join(lines) + "\n")
-    _trajectories_and_figure(out, exp, ranked, optima, paper)
+    peaks = _trajectories_and_figure(out, exp, ranked, optima, paper)
+    best_row = None if not optima else {**optima[0], **_replayed(peaks.get(tuple(optima[0]["sequence"])))}
     return {"n_sequences": len(ranked), "n_solved": sum(1 for r in ranked if r.get("success")),
-            "n_distinct_optima": len(optima), "best": optima[0] if optima else None,
-            "paper_sequence": None if paper is None else {k: paper.get(k) for k in ("v_tcp", "status", "durations",
-                                                                                     "max_clutch_torque")},
+            "n_distinct_optima": len(optima), "best": best_row,
+            "paper_sequence": None if paper is None else {
+                **{k: paper.get(k) for k in ("v_tcp", "status", "durations", "max_clutch_torque")},
+                **_replayed(peaks.get(PAPER_SEQUENCE))},
             "optima": [{k: v for k, v in g.items() if k != "members"} for g in optima],
             "problem": {"t_f": exp.t_f, "objective": exp.source.get("problem", {}).get("objective"),
                         "limits": None if exp.limits is None else
                         {k: getattr(exp.limits, k) for k in exp.limits.kinds}},
             "provenance": provenance()}
+
+
+def _replayed(peaks: dict[str, list[float]] | None) -> dict:
+    """The replay's peaks of a sequence (dense: what the robot would see) and its largest clutch torque."""
+    if peaks is None:
+        return {}
+    clutch = [max(peaks[k]) for k in ("brake_torque", "coupling_torque") if k in peaks]
+    return {"replay_peaks": peaks, "replay_max_clutch_torque": max(clutch) if clutch else None}
 
 
 def best_per_sequence(optima: list[dict]) -> list[dict]:
@@ -158,10 +168,12 @@ def best_per_sequence(optima: list[dict]) -> list[dict]:
     return top
 
 
-def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
+def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tuple, dict[str, list[float]]]:
+    """Replay, write and plot the best sequences (and the paper's); per sequence the replay's peaks."""
     import numpy as np
 
     from bistiff.engine.io import save_figure
+    from bistiff.ocp.tighten import replay_peaks
     from bistiff.plotting.style import figure, finish
     from bistiff.simulate import simulate
     from bistiff.simulate.inputs import controls_of_rows
@@ -175,11 +187,13 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
     traj_dir = out / "trajectories"
     traj_dir.mkdir(exist_ok=True)
     animations: list = []
+    peaks = {}
     fig, axes = figure(1, 2, width=11.0, height=3.6, sharex=False)
     for r in picks:
         tr = simulate(system, np.array(r["x0"]), *controls_of_rows(r["controls"]), samples_per_interval=6)
         name = "-".join(m.replace("-", "") for m in r["sequence"])
         tr.to_csv(traj_dir / f"{name}.csv")
+        peaks[tuple(r["sequence"])] = replay_peaks(system, tr)
         animations.append((f"{name}_animation", f"{name}.csv", system.chain_params, " → ".join(r["sequence"])))
         label = " → ".join(r["sequence"]) + (" (paper)" if r is paper else "")
         axes[0, 0].plot(tr.t, tr["v_tcp"], label=f"{label}: {tr.final('v_tcp'):.3f} m/s")
@@ -197,3 +211,4 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> None:
     finish(axes[0, 1], "", legend=False)
     fig.suptitle(f"mode-sequence discovery, t_f = {exp.t_f:g} s")
     save_figure(fig, out / "fig_sequences")
+    return peaks

@@ -228,6 +228,13 @@ class FrictionPlan:
         """The largest torque |zeta_j| any clutch transmits at a collocation point of the plan (Nm)."""
         return max(float(np.abs(v).max()) for v in self._zetas())
 
+    @property
+    def judged_max_clutch_torque(self) -> float | None:
+        """The largest torque |zeta_j| any clutch transmits in the event-driven simulation of the plan (Nm)."""
+        if self.judged is None:
+            return None
+        return max(float(np.abs(self.judged[n]).max()) for n in self.judged.names if n.startswith("zeta_"))
+
     def _zetas(self) -> list[np.ndarray]:
         system = self._system
         out = []
@@ -239,7 +246,8 @@ class FrictionPlan:
     def summary(self) -> dict:
         """Plain data for summary.json."""
         return {"v_tcp_planned": self.v_tcp_planned, "v_tcp_friction": self.v_tcp_friction,
-                "max_clutch_torque": self.max_clutch_torque, "ipopt_status": self.result.status,
+                "max_clutch_torque": self.max_clutch_torque, "replay_max_clutch_torque": self.judged_max_clutch_torque,
+                "ipopt_status": self.result.status,
                 "reported_step": self.result.reported_step,
                 "solve_seconds": sum(h["seconds"] for h in self.history), "command_times": list(self.command_times),
                 "eps": self.eps, "homotopy": self.history, "torque_max": self.clutch.torque_max,

@@ -137,7 +137,8 @@ def plans_section(s3: dict) -> list[str]:
              "(sweep row), the capacity-aware ideal plan (every engaged clutch transmits at most M_max, "
              "replayed with its commands 10 ms early) and the plan optimised through the frictional model "
              "(smoothed Coulomb friction, judged by the event-driven simulator). Share: the judged speed over "
-             "the capacity-aware ideal optimum.", ""]
+             "the capacity-aware ideal optimum. Clutch torques: the largest at the collocation points and on the "
+             "replay (the capacity-aware plan's ideal replay, the friction-optimised plan's event-driven one).", ""]
     rows = []
     for key, row in plans.items():
         cap, fo = row["capacity_aware"], row["friction_optimized"]
@@ -145,13 +146,14 @@ def plans_section(s3: dict) -> list[str]:
                  and abs(r["advance_seconds"] - s3["advance_seconds"]) < 1e-12]
         if paper:
             rows.append([key, "paper plan", _f(s3["v_tcp_ideal"], 4), _f(paper[0], 4),
-                         f"{paper[0] / cap['v_tcp_planned']:.1%}", "–", "–"])
+                         f"{paper[0] / cap['v_tcp_planned']:.1%}", "–", "–", "–"])
         for name, r in (("capacity-aware ideal", cap), ("friction-optimised", fo)):
             rows.append([key, name, _f(r["v_tcp_planned"], 4), _f(r["v_tcp_friction"], 4),
-                         f"{r['v_tcp_friction'] / cap['v_tcp_planned']:.1%}", _f(r["max_clutch_torque"], 2),
+                         f"{r['v_tcp_friction'] / cap['v_tcp_planned']:.1%}", _f(r["max_clutch_torque"], 3),
+                         _f(r.get("replay_max_clutch_torque"), 3),
                          f"{r['ipopt_status']}, {r['solve_seconds']:.1f} s"])
     lines += _table(["M_max [Nm]", "plan", "v_TCP planned [m/s]", "v_TCP on friction [m/s]", "share",
-                     "max. clutch torque [Nm]", "Ipopt"], rows)
+                     "max. clutch torque, collocation [Nm]", "replayed [Nm]", "Ipopt"], rows)
     return lines
 
 
@@ -179,9 +181,10 @@ def discovery_section(out: Path) -> list[str]:
         verdict = "paper's" if tuple(best["effective_sequence"]) == ("SEA-DEC", "DEC-SEA") else "discovered"
         rows.append([name, s["problem"]["t_f"], "–" if cap is None else cap, _f(paper.get("v_tcp"), 4),
                      " → ".join(best["effective_sequence"]), _f(best["v_tcp"], 4),
-                     _f(best.get("max_clutch_torque"), 2), verdict, f"{s['n_distinct_optima']} of {s['n_sequences']}"])
+                     _f(best.get("max_clutch_torque"), 3), _f(best.get("replay_max_clutch_torque"), 3), verdict,
+                     f"{s['n_distinct_optima']} of {s['n_sequences']}"])
     lines += _table(["folder", "t_f [s]", "clutch limit [Nm]", "paper's sequence [m/s]", "best sequence",
-                     "best [m/s]", "its max. clutch torque [Nm]", "winner", "distinct optima"], rows)
+                     "best [m/s]", "its max. clutch torque [Nm]", "replayed [Nm]", "winner", "distinct optima"], rows)
     return lines
 
 
@@ -196,10 +199,13 @@ def design_section(s: dict) -> list[str]:
              f"`bistiff design` on `{s['name']}`: per joint K and J_s free within "
              + ", ".join(f"{k} [{lo:g}, {hi:g}]" for k, (lo, hi) in s["design_space"].items())
              + (f", every engaged clutch at most {cap} Nm" if cap is not None else ", ideal clutches") + ".", ""]
-    lines += _table(["", "K [Nm/rad]", "J_s [kg m^2]", "v_TCP(t_f) [m/s]", "replayed [m/s]", "Ipopt"], [[
+    peaks = o.get("replay_peaks") or {}
+    clutch = [max(peaks[k]) for k in ("brake_torque", "coupling_torque") if k in peaks]
+    lines += _table(["", "K [Nm/rad]", "J_s [kg m^2]", "v_TCP(t_f) [m/s]", "replayed [m/s]",
+                     "replayed max. clutch torque [Nm]", "Ipopt"], [[
         "co-design optimum", " / ".join(f"{k:.1f}" for k in o.get("stiffness") or []),
         " / ".join(f"{j:.2g}" for j in o.get("spring_inertia") or []), _f(o["v_tcp"], 4),
-        _f(o["replay_v_tcp"], 4), f"`{o['ipopt_status']}`"]])
+        _f(o["replay_v_tcp"], 4), _f(max(clutch), 3) if clutch else "–", f"`{o['ipopt_status']}`"]])
     fixed = next((p for p in s["actuator_map"] if p["actuator"] == "bsa_paper" and p["task"] == "max_speed"
                   and abs(p["t_f"] - o["durations"][0] - o["durations"][-1]) < 1e-9 and len(o["durations"]) == 2),
                  None)

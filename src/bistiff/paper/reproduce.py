@@ -84,14 +84,18 @@ def _reproduce(what: str, out: Path, quick: bool) -> int:
             workers.stop(ex)
             raise
         ex.shutdown()
-        write_json(out / "model.json", describe_paper_model())
-        from bistiff.paper.report import write_report
-
-        md, html = write_report(out, time.perf_counter() - t0)
-        _progress(f"report: wrote {md} and {html}")
     else:
         path = {"sim1": run_sim1, "sim2": run_sim2, "sim3": run_sim3, "design": run_design}[what](out, quick)
-        write_json(out / "model.json", describe_paper_model())
         _progress(f"{what}: wrote {path}")
-    _progress(f"reproduce {what}: done in {time.perf_counter() - t0:.1f} s")
+    write_json(out / "model.json", describe_paper_model())
+    from bistiff.engine.provenance import provenance
+    from bistiff.paper.report import write_report
+
+    wall = time.perf_counter() - t0
+    md, html = write_report(out, wall if what == "all" else None)  # from every summary in ``out``
+    _progress(f"report: wrote {md} and {html}")
+    # the whole reproduction's wall time, for the README (tools/docs_numbers.py)
+    write_json(out / "reproduce.json", {"what": what, "quick": quick, "wall_seconds": wall,
+                                        "provenance": provenance(wall)})
+    _progress(f"reproduce {what}: done in {wall:.1f} s")
     return 0

@@ -45,8 +45,13 @@ class Sim1Config:
 
     @classmethod
     def quick(cls) -> Sim1Config:
-        """Coarse grids, no refinement or sensitivity study (smoke tests)."""
-        return cls(intervals={"sim1": (12, 6), "sim1-vsa": 16}, refinement=False, sensitivity=False)
+        """No refinement or sensitivity study, the BSA on a coarse grid (smoke tests).
+
+        The BSA's 12 + 6 intervals give the full grid's figures to the printed digits (the refinement study:
+        3e-8 between 10 + 5 and 40 + 20); the VSA keeps its file's grid (16 intervals were 0.4 % off), so the
+        quick run reproduces what docs/results.md prints of Simulation 1 (tests/paper/test_docs_numbers.py).
+        """
+        return cls(intervals={"sim1": (12, 6)}, refinement=False, sensitivity=False)
 
     def experiment(self, name: str) -> Experiment:
         """A shipped experiment on this study's grid."""

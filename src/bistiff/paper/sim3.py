@@ -23,6 +23,7 @@ from bistiff.homotopy.friction_plan import commanded_rows, plan_on_friction
 from bistiff.hybrid.modes import StickSet
 from bistiff.ocp import solve
 from bistiff.ocp.problem import Limits
+from bistiff.ocp.tighten import hold_on_replay, replay_peaks
 from bistiff.params import ENGAGE_READINGS
 from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.clutch_commands import ClutchCommands
@@ -162,10 +163,12 @@ def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionM
     """Per M_max: the capacity-aware ideal plan and the plan optimised through the frictional model from it.
 
     The capacity-aware plan (clutch torques <= M_max) is replayed on friction clutches with the experiment's
-    advance; both are issue 12's rows. With ``sweep``, the plans of every M_max are also swept over its
-    advances and torques (``sweep`` in their rows): the capacity-aware plan's commands ``advance`` before its
-    ideal switches, as the paper's; the friction-optimised plan's shifted by ``advance - experiment advance``
-    from its optimised command times (0: as planned).
+    advance; both are issue 12's rows. Its limits hold on its ideal replay (``hold_on_replay``: the clutch
+    torques within 1e-3 relative between the collocation points too); ``max_clutch_torque`` is the collocation
+    peak, ``replay_max_clutch_torque`` the replay's (dense). With ``sweep``, the plans of every M_max are also
+    swept over its advances and torques (``sweep`` in their rows): the capacity-aware plan's commands
+    ``advance`` before its ideal switches, as the paper's; the friction-optimised plan's shifted by
+    ``advance - experiment advance`` from its optimised command times (0: as planned).
     """
     fr = exp.friction()
     bsa = model.bsa
@@ -176,15 +179,19 @@ def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionM
         key = f"{M:g}"
         clutch = replace(fr.clutch, torque_max=M)
         progress(f"sim3: capacity-aware ideal plan, clutches <= {M:g} Nm ...")
-        cap = solve(exp.problem().with_(limits=Limits.of_clutch(clutch)), exp.method, exp.ipopt,
-                    throw=False)
+        problem = exp.problem().with_(limits=Limits.of_clutch(clutch))
+        held = hold_on_replay(problem, exp.method, exp.ipopt, solve(problem, exp.method, exp.ipopt, throw=False),
+                              progress=progress)
+        cap, peaks = held.result, replay_peaks(problem.system, held.replay)
         schedule = cap.schedule()
         assert schedule is not None  # a BSA plan has modes
         cmd = advanced(schedule, fr.advance)
         replay = simulate_friction(model, x0, cap.controls(), ClutchCommands.from_schedule(cmd, clutch),
                                    samples_per_interval=10)
         row: dict[str, Any] = {"v_tcp_planned": cap.v_tcp, "v_tcp_friction": replay.final("v_tcp"),
-               "max_clutch_torque": cap.max_clutch_torque, "ipopt_status": cap.status,
+               "max_clutch_torque": cap.max_clutch_torque,
+               "replay_max_clutch_torque": max(max(peaks[k]) for k in ("brake_torque", "coupling_torque")),
+               "limit_rounds": list(held.rounds), "ipopt_status": cap.status,
                "reported_step": cap.reported_step, "durations_optimised": cap.durations_optimised,
                "solve_seconds": cap.solve_seconds, "command_times": list(cmd.times[1:]),
                "advance_seconds": fr.advance, "torque_max": M, "t_separate": clutch.t_separate,

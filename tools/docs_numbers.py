@@ -1,0 +1,297 @@
+"""Every measured number in docs/ and the README, written from a run's summary files and checked against them.
+
+A measured number stands between markers that say where it comes from; nothing between them is typed:
+
+    <!-- numbers runs/sim3/summary.json sim3.plans [rtol=1e-6] [skip=Ipopt [s]|seconds] -->
+    ...the table the generator prints, and the commit it was measured on...
+    <!-- /numbers -->
+
+    the BSA reaches <!-- n runs/sim1/summary.json bsa.v_tcp .4f -->3.1255<!-- /n --> m/s
+
+A block's generator is one of ``GENERATORS`` (the tables of ``tools/*_tables.py`` and the sections of the
+report); an inline number is a dotted key into a JSON file (list items by index) or ``tests`` / ``time`` of a
+JUnit XML file, formatted with a format spec. ``check=no`` marks what a rerun cannot reproduce (wall times).
+
+    python tools/docs_numbers.py update [--runs DIR] [FILE ...]   # rewrite every marker whose source exists
+    python tools/docs_numbers.py check  [--runs DIR] [FILE ...]   # exit 1 listing each number that drifted
+
+``--runs DIR`` reads ``runs/...`` sources from DIR instead (the quick runs of the test suite). ``check`` compares
+numbers, not text: a block's tables row by row (rows keyed by their table's header and their first cell, a
+row the run lacks is not compared; the ``skip`` columns and rows, named by their header or first cell: wall
+times, round-off, never); a block without a table and an
+inline number number by number; a number agrees when it is within ``rtol`` (relative; default 1e-6) or one
+unit of its last printed digit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+import xml.etree.ElementTree as ET
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+
+BLOCK = re.compile(r"<!-- numbers (?P<args>.*?) -->\n(?P<body>.*?)<!-- /numbers -->", re.S)
+INLINE = re.compile(r"<!-- n (?P<args>[^>]*?) -->(?P<body>.*?)<!-- /n -->")
+NUMBER = re.compile(r"(?<![\w.])[-+−]?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w.])")
+DOCS = ("README.md", "docs/*.md")
+
+
+def _report_section(heading: str) -> Callable[[Path], str]:
+    """The section of a report.md whose ``## `` heading starts with ``heading`` (up to the next one)."""
+    def gen(path: Path) -> str:
+        text = path.read_text()
+        if f"\n## {heading}" not in text:
+            raise LookupError(f"{path}: no section {heading!r}")
+        start = text.index(f"\n## {heading}")
+        end = text.find("\n## ", start + 1)
+        return text[start + 1:None if end < 0 else end].rstrip()
+    return gen
+
+
+def _json_gen(fn: Callable[[dict], str | list[str]]) -> Callable[[Path], str]:
+    def gen(path: Path) -> str:
+        out = fn(json.loads(path.read_text()))
+        return "\n".join(out) if isinstance(out, list) else out
+    return gen
+
+
+def _generators() -> dict[str, Callable[[Path], str]]:
+    import bench_tables
+    import control_tables
+    import design_tables
+    import sim3_tables
+
+    gens: dict[str, Callable[[Path], str]] = {
+        "sim3.plans": _json_gen(sim3_tables.plans_table), "sim3.homotopy": _json_gen(sim3_tables.homotopy_table),
+        "sim3.plan_sweeps": _json_gen(sim3_tables.plan_sweeps_table),
+        "design.tables": _json_gen(design_tables.tables),
+        "design.sea_beats": _json_gen(design_tables.sea_beats), "control.tables": _json_gen(control_tables.tables),
+        "bench.ocp": _json_gen(lambda d: bench_tables.ocp_table(d["ocp"])),
+        "bench.simulator": _json_gen(lambda d: bench_tables.simulator_table(d["simulator"])),
+        "bench.scaling": _json_gen(lambda d: bench_tables.scaling_table(d["scaling"])),
+        "bench.jobs": _json_gen(lambda d: bench_tables.jobs_table(d["jobs"])),
+    }
+    for key, heading in (("sim1", "Simulation 1"), ("sim2", "Simulation 2"), ("sim3", "Simulation 3"),
+                         ("design", "Design"), ("assumptions", "Assumptions")):
+        gens[f"report.{key}"] = _report_section(heading)
+    return gens
+
+
+GENERATORS = _generators()
+
+
+@dataclass(frozen=True)
+class Marker:
+    """One marker of a document: where its numbers come from and how they are compared."""
+
+    source: str  # a path from the project root, e.g. runs/sim1/summary.json
+    what: str  # a generator (block) or a key (inline)
+    fmt: str = ""
+    rtol: float = 1e-6
+    skip: tuple[str, ...] = ()
+    check: bool = True
+
+    @classmethod
+    def parse(cls, args: str, inline: bool) -> Marker:
+        opts = dict(re.findall(r"(\w+)=(\"[^\"]*\"|\S+)", args))
+        words = re.sub(r"\w+=(\"[^\"]*\"|\S+)", "", args).split()
+        if len(words) != (3 if inline else 2) and not (inline and len(words) == 2):
+            raise ValueError(f"marker {args!r}: expected SOURCE {'KEY [FORMAT]' if inline else 'GENERATOR'}")
+        if not inline and words[1] not in GENERATORS:
+            raise ValueError(f"marker {args!r}: no generator {words[1]!r}; known: {', '.join(GENERATORS)}")
+        skip = tuple(s for s in opts.get("skip", "").strip('"').split("|") if s)
+        return cls(words[0], words[1], words[2] if len(words) > 2 else "", float(opts.get("rtol", 1e-6)), skip,
+                   opts.get("check", "yes") != "no")
+
+    def path(self, runs: Path | None) -> Path:
+        if runs is not None and self.source.startswith("runs/"):
+            return runs / self.source.removeprefix("runs/")
+        return ROOT / self.source
+
+
+def _lookup(path: Path, key: str) -> object:
+    if path.suffix == ".xml":
+        root = ET.parse(path).getroot()
+        suite = root if root.tag == "testsuite" else root.find("testsuite")
+        assert suite is not None, f"{path}: no testsuite"
+        return float(suite.get(key, "nan"))
+    value: object = json.loads(path.read_text())
+    for part in key.split("."):
+        value = value[int(part)] if isinstance(value, list) else value[part]  # type: ignore[index]
+    return value
+
+
+def _commit(path: Path) -> str:
+    """The commit a summary (its provenance) or a report (its first line) was measured at."""
+    if path.suffix == ".md":
+        mo = re.search(r"at git `([0-9a-f]+|unknown)`", path.read_text())
+        return mo[1][:7] if mo else "unknown"
+    try:
+        rev = (json.loads(path.read_text()).get("provenance") or {}).get("git_revision") or "unknown"
+    except (ValueError, AttributeError):
+        rev = "unknown"
+    return rev[:7]
+
+
+def render_inline(m: Marker, runs: Path | None) -> str:
+    path = m.path(runs)
+    if m.what == "commit":
+        return _commit(path)
+    value = _lookup(path, m.what)
+    return format(value, m.fmt) if m.fmt else str(value)
+
+
+def render_block(m: Marker, runs: Path | None) -> str:
+    path = m.path(runs)
+    body = GENERATORS[m.what](path)
+    commit = _commit(path) if path.suffix in (".json", ".md") else "unknown"
+    return f"{body}\n\n<sub>Written by `tools/docs_numbers.py` from `{m.source}` (measured at git {commit}).</sub>\n"
+
+
+def update(text: str, runs: Path | None) -> str:
+    def block(mo: re.Match) -> str:
+        m = Marker.parse(mo["args"], inline=False)
+        if not m.path(runs).exists():
+            return mo[0]
+        try:
+            body = render_block(m, runs)
+        except LookupError:
+            return mo[0]
+        return f"<!-- numbers {mo['args']} -->\n{body}<!-- /numbers -->"
+
+    def inline(mo: re.Match) -> str:
+        m = Marker.parse(mo["args"], inline=True)
+        try:
+            return f"<!-- n {mo['args']} -->{render_inline(m, runs)}<!-- /n -->" if m.path(runs).exists() else mo[0]
+        except LookupError:
+            return mo[0]
+
+    return INLINE.sub(inline, BLOCK.sub(block, text))
+
+
+def _numbers(text: str) -> list[str]:
+    return NUMBER.findall(re.sub(r"<sub>.*?</sub>", "", text))
+
+
+def _close(doc: str, new: str, rtol: float) -> bool:
+    a, b = float(doc.replace("−", "-")), float(new.replace("−", "-"))
+    digits = len(doc.split(".")[1].split("e")[0]) if "." in doc else 0
+    return abs(a - b) <= max(rtol * abs(b), 10.0 ** -digits * 1.000001)
+
+
+def _tables(text: str) -> dict[tuple[str, str], dict[str, str]]:
+    """Per table row, keyed by (the table's header, the row's first two cells): its cells by column.
+
+    A key that repeats in a table gets its occurrence appended (``#2``, ...).
+    """
+    out: dict[tuple[str, str], dict[str, str]] = {}
+    lines = text.splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith("|") and i + 1 < len(lines) and re.fullmatch(r"\|(\s*:?-+:?\s*\|)+", lines[i + 1]):
+            head = [c.strip() for c in line.strip("|").split("|")]
+            for row in lines[i + 2:]:
+                if not row.startswith("|"):
+                    break
+                cells = [c.strip() for c in row.strip("|").split("|")]
+                key, k = " | ".join(cells[:2]), 1
+                while (line, key if k == 1 else f"{key} #{k}") in out:
+                    k += 1
+                out[(line, key if k == 1 else f"{key} #{k}")] = dict(zip(head, cells, strict=False))
+    return out
+
+
+def compare(doc: str, new: str, m: Marker) -> tuple[int, list[str]]:
+    """(how many numbers were compared, what drifted) between a block or an inline number and the run's."""
+    drift: list[str] = []
+    count = 0
+
+    def pair(where: str, a: str, b: str) -> None:
+        nonlocal count
+        pa, pb = re.split(r"\s+[/·]\s+", a), re.split(r"\s+[/·]\s+", b)
+        if len(pa) > 1 and len(pa) == len(pb):  # a cell of several values: part by part, "–" not reproduced
+            for x, y in zip(pa, pb, strict=True):
+                if y.strip() != "–":
+                    pair(where, x, y)
+            return
+        na, nb = _numbers(a), _numbers(b)
+        if len(na) != len(nb):
+            drift.append(f"{where}: {a!r} has {len(na)} numbers, the run gives {b!r}")
+            return
+        for x, y in zip(na, nb, strict=True):
+            count += 1
+            if not _close(x, y, m.rtol):
+                drift.append(f"{where}: {x} in the docs, {y} from the run")
+
+    td, tn = _tables(doc), _tables(new)
+    for key, cells in td.items():
+        if key not in tn or key[1].split(" | ")[0] in m.skip:
+            continue
+        for col, value in cells.items():
+            if col not in m.skip and col in tn[key]:
+                pair(f"{key[1]} / {col}", value, tn[key][col])
+    if not td:
+        pair(m.what, doc, new)
+    return count, drift
+
+
+def check(text: str, runs: Path | None, name: str) -> tuple[int, list[str]]:
+    count, drift = 0, []
+    for mo in BLOCK.finditer(text):
+        m = Marker.parse(mo["args"], inline=False)
+        if m.check and m.path(runs).exists():
+            try:
+                fresh = render_block(m, runs)
+            except LookupError:  # the run has not got what the block shows (a quick run of one simulation)
+                continue
+            c, d = compare(mo["body"], fresh, m)
+            count, drift = count + c, drift + [f"{name}: {m.what}: {x}" for x in d]
+    for mo in INLINE.finditer(BLOCK.sub("", text)):
+        m = Marker.parse(mo["args"], inline=True)
+        if m.check and m.what != "commit" and m.path(runs).exists():
+            try:
+                fresh = render_inline(m, runs)
+            except LookupError:  # a key the run lacks (the quick runs plan for 30 Nm only)
+                continue
+            c, d = compare(mo["body"], fresh, m)
+            count, drift = count + c, drift + [f"{name}: {m.what}: {x}" for x in d]
+    return count, drift
+
+
+def documents(files: list[str]) -> list[Path]:
+    if files:
+        return [Path(f).resolve() for f in files]
+    return sorted({p for pattern in DOCS for p in ROOT.glob(pattern)})
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("command", choices=("update", "check"))
+    ap.add_argument("files", nargs="*")
+    ap.add_argument("--runs", type=Path, default=None, help="read runs/... sources from this folder")
+    args = ap.parse_intermixed_args(argv)
+    total, drift = 0, []
+    for path in documents(args.files):
+        text = path.read_text()
+        if args.command == "update":
+            new = update(text, args.runs)
+            if new != text:
+                path.write_text(new)
+                print(f"updated {path.relative_to(ROOT)}")
+        else:
+            c, d = check(text, args.runs, str(path.relative_to(ROOT)))
+            total, drift = total + c, drift + d
+    if args.command == "check":
+        print("\n".join(drift) if drift else f"{total} numbers agree with their runs")
+        return 1 if drift else 0
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
