@@ -10,6 +10,7 @@ nav:
   - Mode-sequence discovery: discovery.md
   - Design: design.md
   - Closed loop: control.md
+  - MuJoCo, the second opinion: mujoco.md
   - Results against the paper: results.md
   - Benchmarks: benchmarks.md
   - Testing: testing.md
@@ -17,6 +18,7 @@ nav:
       - Parameters and systems: api/systems.md
       - Optimal control: api/ocp.md
       - Simulation: api/simulate.md
+      - MuJoCo: api/mujoco.md
       - Experiments: api/experiments.md
       - Errors and budgets: api/errors.md
 plugins:

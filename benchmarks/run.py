@@ -43,11 +43,21 @@ def simulator_benchmarks(repeats: int) -> dict:
     rand = np.random.default_rng(0).uniform(-2, 2, size=(n, 2))
     sched = Schedule.of((0.0, "SEA-DEC"), (0.157, "DEC-SEA"))
     cmd = ClutchCommands.from_schedule(sched, b.ClutchParams(), advance=0.01)
+    cmd_schedule = Schedule.of((0.0, "SEA-DEC"), (0.147, "DEC-SEA"))  # the commanded modes (10 ms early)
     out = {}
     for label, U in (("sim1_controls", bang), ("random_controls", rand)):
         c = Controls(grid, U)
         out[f"sim_ideal_0.2s_{label}"] = timed(lambda c=c: simulate(bsa, np.zeros(10), c, sched), repeats)
         out[f"sim_friction_0.2s_{label}"] = timed(lambda c=c: simulate_friction(fm, np.zeros(10), c, cmd), repeats)
+    # the same motions in MuJoCo at its default settings (the second opinion, docs/mujoco.md)
+    from bistiff.mujoco import MjcfOptions, replay
+
+    for label, U in (("sim1_controls", bang), ("random_controls", rand)):
+        c = Controls(grid, U)
+        out[f"mujoco_ideal_0.2s_{label}"] = timed(lambda c=c: replay(bsa, np.zeros(10), c, sched), repeats)
+        out[f"mujoco_friction_0.2s_{label}"] = timed(
+            lambda c=c: replay(bsa, np.zeros(10), c, cmd_schedule, MjcfOptions(clutch="friction"), commands=cmd),
+            repeats)
     return out
 
 

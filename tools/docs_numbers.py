@@ -66,6 +66,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     import bench_tables
     import control_tables
     import design_tables
+    import mujoco_convergence
     import sim3_tables
 
     gens: dict[str, Callable[[Path], str]] = {
@@ -77,6 +78,10 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "bench.simulator": _json_gen(lambda d: bench_tables.simulator_table(d["simulator"])),
         "bench.scaling": _json_gen(lambda d: bench_tables.scaling_table(d["scaling"])),
         "bench.jobs": _json_gen(lambda d: bench_tables.jobs_table(d["jobs"])),
+        "mujoco.timesteps": _json_gen(mujoco_convergence.table),
+        "mujoco.solref": _json_gen(lambda d: mujoco_convergence.table(d, tc=10.0)),
+        "mujoco.no_noslip": _json_gen(lambda d: mujoco_convergence.table(d, noslip=0)),
+        "mujoco.wall": _json_gen(mujoco_convergence.wall_table),
     }
     for key, heading in (("sim1", "Simulation 1"), ("sim2", "Simulation 2"), ("sim3", "Simulation 3"),
                          ("design", "Design"), ("assumptions", "Assumptions")):
@@ -131,13 +136,13 @@ def _lookup(path: Path, key: str) -> object:
 def _commit(path: Path) -> str:
     """The commit a summary (its provenance) or a report (its first line) was measured at."""
     if path.suffix == ".md":
-        mo = re.search(r"at git `([0-9a-f]+|unknown)`", path.read_text())
-        return mo[1][:7] if mo else "unknown"
+        mo = re.search(r"at git `([0-9a-f]+(?:\+dirty)?|unknown)`", path.read_text())
+        return (mo[1][:7] + ("+dirty" if mo[1].endswith("+dirty") else "")) if mo else "unknown"
     try:
         rev = (json.loads(path.read_text()).get("provenance") or {}).get("git_revision") or "unknown"
     except (ValueError, AttributeError):
         rev = "unknown"
-    return rev[:7]
+    return rev[:7] + ("+dirty" if rev.endswith("+dirty") else "")  # measured on uncommitted changes: say so
 
 
 def render_inline(m: Marker, runs: Path | None) -> str:
@@ -182,8 +187,10 @@ def _numbers(text: str) -> list[str]:
 
 def _close(doc: str, new: str, rtol: float) -> bool:
     a, b = float(doc.replace("−", "-")), float(new.replace("−", "-"))
-    digits = len(doc.split(".")[1].split("e")[0]) if "." in doc else 0
-    return abs(a - b) <= max(rtol * abs(b), 10.0 ** -digits * 1.000001)
+    mantissa, _, exponent = doc.lower().partition("e")
+    digits = len(mantissa.split(".")[1]) if "." in mantissa else 0
+    ulp = 10.0 ** (int(exponent or 0) - digits)  # one unit of the last printed digit
+    return abs(a - b) <= max(rtol * abs(b), ulp * 1.000001)
 
 
 def _tables(text: str) -> dict[tuple[str, str], dict[str, str]]:

@@ -77,7 +77,7 @@ def _run(args) -> int:
     from bistiff.experiments.runner import run_experiment
 
     exp = _load(args.experiment)
-    out = run_experiment(exp, Path(args.out), force=args.force, progress=_progress)
+    out = run_experiment(exp, Path(args.out), force=args.force, progress=_progress, mujoco=not args.no_mujoco)
     _say(f"wrote {out}")
     return 0
 
@@ -86,7 +86,7 @@ def _simulate(args) -> int:
     from bistiff.experiments.runner import simulate_experiment
 
     exp = _load(args.experiment)
-    out = simulate_experiment(exp, Path(args.out), force=args.force, progress=_progress)
+    out = simulate_experiment(exp, Path(args.out), force=args.force, progress=_progress, mujoco=not args.no_mujoco)
     _say(f"wrote {out}")
     return 0
 
@@ -184,7 +184,17 @@ def _animate(args) -> int:
 def _reproduce(args) -> int:
     from bistiff.paper.reproduce import reproduce
 
-    return reproduce(args.what, Path(args.out), quick=args.quick)
+    return reproduce(args.what, Path(args.out), quick=args.quick, mujoco=not args.no_mujoco)
+
+
+def _mujoco(args) -> int:
+    from bistiff.paper.second_opinion import replay_folder
+
+    for s in replay_folder(Path(args.folder), None if args.out is None else Path(args.out), timestep=args.timestep,
+                           clutch=args.clutch, progress=_progress):
+        _say(f"{s['plan']}: v_TCP(t_f) = {s['v_tcp_mujoco']:.6f} m/s in MuJoCo, {s['v_tcp_bistiff']:.6f} in "
+             f"bistiff (rel_diff {s['rel_diff']:+.2e})")
+    return 0
 
 
 def _budget_arg(c: argparse.ArgumentParser) -> None:
@@ -205,6 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
         if out:
             c.add_argument("--out", required=True, help="output folder")
             c.add_argument("--force", action="store_true", help="replace another experiment's results in --out")
+            c.add_argument("--no-mujoco", action="store_true", help="skip MuJoCo's replay of the plan (OUT/mujoco)")
             _budget_arg(c)
         c.set_defaults(func=func)
 
@@ -268,8 +279,18 @@ def _add_tools(sub) -> None:
     r.add_argument("what", nargs="?", default="all", choices=["all", "sim1", "sim2", "sim3", "design"])
     r.add_argument("--out", default="runs", help="output folder (default: runs)")
     r.add_argument("--quick", action="store_true", help="coarse grids, for smoke tests")
+    r.add_argument("--no-mujoco", action="store_true", help="skip MuJoCo's replays of the plans (simN/mujoco*)")
     _budget_arg(r)
     r.set_defaults(func=_reproduce)
+
+    m = sub.add_parser("mujoco", help="replay every plan of a results folder in MuJoCo (DIR/mujoco*)")
+    m.add_argument("folder", help="a folder of run, simulate, reproduce (runs/sim1, runs/sim3) or design (runs/design)")
+    m.add_argument("--out", default=None, help="where mujoco/ (or mujoco_<plan>/) goes (default: the folder)")
+    m.add_argument("--timestep", type=float, default=None, help="MuJoCo's time step, s (default 1e-4)")
+    m.add_argument("--clutch", choices=["ideal", "friction"], default=None,
+                   help="clutch model (default: each plan's own; Simulation 3's plans run on friction clutches)")
+    _budget_arg(m)
+    m.set_defaults(func=_mujoco)
 
 
 def _sigterm(signum, frame):
@@ -311,6 +332,7 @@ def _dispatch(args) -> int:
     from bistiff.engine.io import OutputRefused
     from bistiff.errors import IntegrationError, SolveFailed, TooLarge
     from bistiff.experiments.config import ConfigError
+    from bistiff.mujoco.replay import MujocoMissing
 
     def fail(code: int, msg: str) -> int:
         if args.debug:
@@ -339,6 +361,8 @@ def _dispatch(args) -> int:
         return fail(EXIT_SOLVER, f"bistiff: {exc}")
     except IntegrationError as exc:
         return fail(EXIT_SOLVER, f"bistiff: simulation failed: {exc}")
+    except MujocoMissing as exc:
+        return fail(EXIT_SOLVER, f"bistiff: {exc} (or skip the replay with --no-mujoco)")
     except (UserError, ConfigError, OutputRefused, TooLarge) as exc:
         return fail(EXIT_USER, f"bistiff: error: {exc}")
     except OSError as exc:

@@ -151,3 +151,12 @@ CONTROLS_CASES = [
     ("", "no column t_start"),
     (None, "c.csv: no such file"),
 ]
+
+
+def paper_experiment(folder, *, name: str = "m", kind: str = "bsa", intervals: str = "[6, 3]", extra: str = ""):
+    """An experiment file on the paper's robot at t_f = 0.2 s (a BSA: SEA-DEC, DEC-SEA) in ``folder``; its path."""
+    modes = 'modes = ["SEA-DEC", "DEC-SEA"]\n' if kind == "bsa" else ""
+    path = folder / f"{name}.toml"
+    path.write_text(f'name = "{name}"\n[robot]\npreset = "paper"\n[actuator]\nkind = "{kind}"\n[problem]\n'
+                    f"t_f = 0.2\n{modes}[method]\nintervals = {intervals}\n{extra}")
+    return path

@@ -11,6 +11,7 @@ from bistiff.cli import main
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, solve
 from bistiff.ocp.problem import Limits
 from bistiff.ocp.tighten import RTOL, hold_on_replay, replay_peaks
+from tests.helpers.files import paper_experiment
 
 MODES = ("SEA-DEC", "DEC-SEA")
 
@@ -52,9 +53,7 @@ def test_the_held_plan_keeps_every_limit_on_its_replay(limited):
 
 
 def test_run_reports_the_replayed_peaks_and_holds_them(tmp_path):
-    exp = tmp_path / "e.toml"
-    exp.write_text('name = "l"\n[robot]\npreset = "paper"\n[actuator]\nkind = "bsa"\n[problem]\nt_f = 0.2\n'
-                   'modes = ["SEA-DEC", "DEC-SEA"]\n[method]\nintervals = [20, 10]\n[limits]\nlink_speed = 8.0\n')
+    exp = paper_experiment(tmp_path, name="l", intervals="[20, 10]", extra="[limits]\nlink_speed = 8.0\n")
     assert main(["run", str(exp), "--out", str(tmp_path / "o")]) == 0
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     lim = s["limits"]["link_speed"]

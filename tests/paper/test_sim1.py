@@ -69,3 +69,16 @@ def test_figures_written(sim1_dir):
             p = sim1_dir / f"{stem}.{ext}"
             assert p.stat().st_size > 5000, p
     assert not list(sim1_dir.parent.glob(".sim1.partial-*"))
+
+
+def test_reproduce_replays_both_plans_in_mujoco(sim1_dir):
+    """Issue 30: Simulation 1's BSA and VSA plans replayed in MuJoCo (mujoco_bsa/, mujoco_vsa/), within the
+    goal of 5e-4 of bistiff's replay at the default settings, recorded in the summary and the report."""
+    s = json.loads((sim1_dir / "summary.json").read_text())
+    for plan in ("bsa", "vsa"):
+        m = json.loads((sim1_dir / f"mujoco_{plan}" / "summary.json").read_text())
+        assert m["clutch_model"] == ("ideal" if plan == "bsa" else None) and abs(m["rel_diff"]) <= 5e-4, m
+        assert m["v_tcp_bistiff"] == pytest.approx(s[plan]["replay_v_tcp"], rel=1e-12)
+        assert s["mujoco"][plan]["rel_diff"] == m["rel_diff"]
+    report = (sim1_dir.parent / "report.md").read_text()
+    assert f"| BSA v_TCP(t_f) replayed in MuJoCo [m/s] | – | {s['mujoco']['bsa']['v_tcp_mujoco']:.4f} |" in report

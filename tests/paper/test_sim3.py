@@ -142,3 +142,16 @@ def test_the_docs_numbers_of_simulation_3_are_this_runs(sim3_summary):
         assert not drift, drift
         total += n
     assert total >= 60  # the homotopy alone has 3 numbers per step
+
+
+def test_every_plan_is_replayed_on_mujocos_friction_clutches(sim3_summary):
+    """Issue 30: the paper's plan and the 30 Nm capacity-aware and friction-optimised plans on MuJoCo's friction
+    clutches (frictionloss with noslip, the same ramps and advance) within the goal of 2e-3 of bistiff's
+    event-driven friction simulator."""
+    d, s = sim3_summary
+    assert set(s["mujoco"]) == {"paper", "capacity_aware_30", "friction_optimized_30"}
+    for plan, m in s["mujoco"].items():
+        assert m["clutch_model"] == "friction" and abs(m["rel_diff"]) <= 2e-3, (plan, m)
+        assert (d / f"mujoco_{plan}" / "model.xml").is_file()
+    assert s["mujoco"]["friction_optimized_30"]["v_tcp_bistiff"] == s["plans"]["30"]["friction_optimized"][
+        "v_tcp_friction"]

@@ -102,8 +102,10 @@ def _write(final: Path, exp, optimum: dict, fronts: list[dict], maps: list[dict]
     write_csv(final / "actuator_map.csv", [{k: v for k, v in p.items() if k != "design"} | {
         "mode_sequence": " ".join(p.get("mode_sequence", []))} for p in points])
     best = {k: v for k, v in optimum.items() if k not in ("controls", "x0", "key", "kind", "args")}
-    summary = {"name": exp.name, "design_space": {k: list(v) for k in ("stiffness", "spring_inertia")
-                                                  if (v := getattr(design_study(exp).space, k)) is not None},
+    space = design_study(exp).space
+    summary = {"name": exp.name, "experiment": exp.source,
+               "design_space": {k: list(v) for k in ("stiffness", "spring_inertia")
+                                if (v := getattr(space, k)) is not None},
                "limits": None if exp.limits is None else {k: getattr(exp.limits, k) for k in exp.limits.kinds},
                "optimum": {**best, "controls_csv": str(controls.resolve())},
                "pareto": pareto, "actuator_map": points, "sea_beats_bsa": sea_beats_bsa(points),

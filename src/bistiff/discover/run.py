@@ -142,6 +142,7 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
                 **{k: paper.get(k) for k in ("v_tcp", "status", "durations", "max_clutch_torque")},
                 **_replayed(peaks.get(PAPER_SEQUENCE))},
             "optima": [{k: v for k, v in g.items() if k != "members"} for g in optima],
+            "experiment": exp.source,
             "problem": {"t_f": exp.t_f, "objective": exp.source.get("problem", {}).get("objective"),
                         "limits": None if exp.limits is None else
                         {k: getattr(exp.limits, k) for k in exp.limits.kinds}},
@@ -176,7 +177,7 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tupl
     from bistiff.ocp.tighten import replay_peaks
     from bistiff.plotting.style import figure, finish
     from bistiff.simulate import simulate
-    from bistiff.simulate.inputs import controls_of_rows
+    from bistiff.simulate.inputs import controls_of_rows, write_controls_csv
 
     system = exp.system()
     picks = []
@@ -193,6 +194,7 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tupl
         tr = simulate(system, np.array(r["x0"]), *controls_of_rows(r["controls"]), samples_per_interval=6)
         name = "-".join(m.replace("-", "") for m in r["sequence"])
         tr.to_csv(traj_dir / f"{name}.csv")
+        write_controls_csv(traj_dir / f"{name}_controls.csv", r["controls"])  # what `bistiff mujoco` replays
         peaks[tuple(r["sequence"])] = replay_peaks(system, tr)
         animations.append((f"{name}_animation", f"{name}.csv", system.chain_params, " → ".join(r["sequence"])))
         label = " → ".join(r["sequence"]) + (" (paper)" if r is paper else "")

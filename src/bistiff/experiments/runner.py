@@ -17,6 +17,7 @@ import numpy as np
 from bistiff.analysis.power import work_summary
 from bistiff.engine.io import OutputRefused, check_replaceable, output_lock, save_figure, staged_dir, write_json
 from bistiff.engine.provenance import provenance
+from bistiff.engine.second_opinion import Plan
 from bistiff.experiments.config import ConfigError, Experiment
 from bistiff.files import regular_file
 from bistiff.ocp import OcpResult, SolveFailed, solve
@@ -124,12 +125,14 @@ def _marker(d: Path, exp: Experiment, command: str) -> None:
 
 
 def _write_results(out: Path, exp: Experiment, command: str, summary: dict, system, tr, res: OcpResult | None,
-                   t0: float, figures: dict | None = None) -> Path:
+                   t0: float, figures: dict | None = None, plan: Plan | None = None,
+                   progress: Callable[[str], None] = print) -> Path:
     """Everything a run writes, into a staged folder renamed into place when complete.
 
     The controls (when optimised), the sampled states, trajectory.csv / .npz (the ideal model's motion as a
     joint trajectory, ``bistiff.simulate.export``), the figures, the animation (animation.gif,
-    animation_launch.png, animation.mp4 with ffmpeg; animations.json), summary.json with provenance, the marker.
+    animation_launch.png, animation.mp4 with ffmpeg; animations.json), with ``plan`` MuJoCo's replay of it
+    (``mujoco/``: ``bistiff.engine.second_opinion``), summary.json with provenance, the marker.
     """
     with staged_dir(out) as d:
         if res is not None:
@@ -145,10 +148,30 @@ def _write_results(out: Path, exp: Experiment, command: str, summary: dict, syst
         write_animations(d, [("animation", "states.csv", system.chain_params, exp.name)])
         for stem, make in (figures or {}).items():
             save_figure(make(), d / stem)
+        if plan is not None:
+            summary["mujoco"] = _second_opinion(d, plan, lambda m: progress(f"{exp.name}: {m}"))
         summary["provenance"] = provenance(time.perf_counter() - t0)
         write_json(d / "summary.json", summary)
         _marker(d, exp, command)
     return out
+
+
+def _second_opinion(d: Path, plan: Plan, progress: Callable[[str], None]) -> dict:
+    """MuJoCo's replay of the plan into ``d/mujoco``; what summary.json says of it.
+
+    A robot the export cannot express (a rigid velocity source) is skipped, with the reason.
+    """
+    from bistiff.engine.second_opinion import write_plan
+    from bistiff.mujoco import ExportError
+
+    try:
+        s = write_plan(d / "mujoco", plan)
+    except ExportError as exc:
+        progress(f"MuJoCo replay skipped: {exc}")
+        return {"skipped": str(exc)}
+    progress(f"MuJoCo ({s['clutch_model'] or 'no'} clutches, {s['timestep']:g} s steps): v_TCP(t_end) = "
+             f"{s['v_tcp_mujoco']:.4f} m/s, {s['rel_diff']:+.1e} from bistiff's {s['v_tcp_bistiff']:.4f}")
+    return {k: s[k] for k in ("v_tcp_bistiff", "v_tcp_mujoco", "rel_diff", "clutch_model", "timestep")}
 
 
 def _figures(d: Path, system, res: OcpResult | None, tr) -> None:
@@ -164,13 +187,14 @@ def _figures(d: Path, system, res: OcpResult | None, tr) -> None:
 
 
 def run_experiment(exp: Experiment, out: Path, *, force: bool = False,
-                   progress: Callable[[str], None] = print) -> Path:
+                   progress: Callable[[str], None] = print, mujoco: bool = True) -> Path:
     """Solve, replay, analyse and plot; write ``out`` atomically (held against other runs throughout)."""
     with output_lock(Path(out)):
-        return _run_experiment(exp, out, force=force, progress=progress)
+        return _run_experiment(exp, out, force=force, progress=progress, mujoco=mujoco)
 
 
-def _run_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callable[[str], None]) -> Path:
+def _run_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callable[[str], None],
+                    mujoco: bool) -> Path:
     guard_output(out, exp, force)
     t0 = time.perf_counter()
     system = exp.system()
@@ -193,7 +217,8 @@ def _run_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callab
         "parameters": {"chain": as_dict(exp.chain), "actuator": as_dict(exp.actuator)},
         "experiment": exp.source,
     }
-    return _write_results(Path(out), exp, "run", summary, system, tr, res, t0)
+    plan = Plan("run", system, res.x0, res.controls(), res.schedule(), tr.final("v_tcp")) if mujoco else None
+    return _write_results(Path(out), exp, "run", summary, system, tr, res, t0, plan=plan, progress=progress)
 
 
 def limits_report(exp: Experiment, res: OcpResult, system, tr=None, held: Held | None = None) -> dict:
@@ -223,7 +248,7 @@ def limits_report(exp: Experiment, res: OcpResult, system, tr=None, held: Held |
 BOUND_RELAX = 1e-8  # Ipopt's default bound_relax_factor (bistiff does not change it)
 
 
-def _controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule | None, np.ndarray, OcpResult | None]:
+def controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule | None, np.ndarray, OcpResult | None]:
     spec = exp.simulate
     if spec.controls == "optimize":  # the plan whose replay holds the limits (as ``run``'s)
         res = hold_on_replay(exp.problem(system), exp.method, exp.ipopt, _solve(exp, system, progress),
@@ -292,24 +317,26 @@ def _check_modes(path: str, schedule: Schedule | None, system) -> None:
 
 
 def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
-                        progress: Callable[[str], None] = print) -> Path:
+                        progress: Callable[[str], None] = print, mujoco: bool = True) -> Path:
     """Run a given schedule (controls, switching times, optional friction clutches).
 
     Without optimising, or after optimising with ``simulate.controls = "optimize"``; ``out`` is written
     atomically and held against other runs throughout.
     """
     with output_lock(Path(out)):
-        return _simulate_experiment(exp, out, force=force, progress=progress)
+        return _simulate_experiment(exp, out, force=force, progress=progress, mujoco=mujoco)
 
 
-def _simulate_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callable[[str], None]) -> Path:
+def _simulate_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callable[[str], None],
+                         mujoco: bool) -> Path:
     guard_output(out, exp, force)
     t0 = time.perf_counter()
     system = exp.system()
-    controls, schedule, x0, res = _controls_for(exp, system, progress)
+    controls, schedule, x0, res = controls_for(exp, system, progress)
     fr = exp.simulate.friction
     from bistiff.plotting.friction import fig_friction, fig_transition_graph
 
+    cmd = None
     if fr is None:
         tr = simulate(system, x0, controls, schedule, samples_per_interval=10)
         extra = {}
@@ -335,4 +362,5 @@ def _simulate_experiment(exp: Experiment, out: Path, *, force: bool, progress: C
         summary["optimised"] = res.to_dict()
     figures = {} if fr is None else {"fig_friction": lambda: fig_friction(tr, ideal),
                                      "fig_transitions": lambda: fig_transition_graph(tr)}
-    return _write_results(Path(out), exp, "simulate", summary, system, tr, None, t0, figures)
+    plan = Plan("simulate", system, x0, controls, schedule, tr.final("v_tcp"), commands=cmd) if mujoco else None
+    return _write_results(Path(out), exp, "simulate", summary, system, tr, None, t0, figures, plan, progress)

@@ -12,26 +12,13 @@ from pathlib import Path
 from bistiff.files import atomic
 from bistiff.paper.describe import ASSUMPTIONS
 from bistiff.paper.html import markdown_to_html
+from bistiff.paper.tables import cell as _f
+from bistiff.paper.tables import discovery_section, plans_section
+from bistiff.paper.tables import mujoco_speed as _mj
+from bistiff.paper.tables import pct as _pct
+from bistiff.paper.tables import table as _table
 
 __all__ = ["write_report"]
-
-
-def _f(v, nd=3, unit=""):
-    if v is None:
-        return "–"
-    if isinstance(v, (int, float)):
-        return f"{v:.{nd}f}{unit}"
-    return str(v)
-
-
-def _pct(a, b):
-    return "–" if a is None or b in (None, 0) else f"{(a - b) / b:+.1%}"
-
-
-def _table(header: list[str], rows: list[list]) -> list[str]:
-    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
-    return out + [""]
 
 
 def _load(out: Path, name: str):
@@ -55,6 +42,8 @@ def sim1_section(s1: dict) -> list[str]:
          _f(v["positive_work_total"], 2), _pct(v["positive_work_total"], paper["vsa_energy"])],
         ["BSA net motor work [J]", "–", _f(b["net_motor_work"], 2), "–"],
         ["VSA net motor work [J]", "–", _f(v["net_motor_work"], 2), "–"],
+        *[[f"{k.upper()} v_TCP(t_f) replayed in MuJoCo [m/s]", "–", _f(m["v_tcp_mujoco"], 4),
+           f"{m['rel_diff']:+.1e} from bistiff's"] for k, m in (s1.get("mujoco") or {}).items()],
     ])
     lines += [
         f"- BSA: mode sequence {' → '.join(b['mode_sequence'])}, Ipopt `{b['ipopt_status']}`, {b['iterations']} "
@@ -127,67 +116,6 @@ def sim3_section(s3: dict) -> list[str]:
     return lines
 
 
-def plans_section(s3: dict) -> list[str]:
-    """Issue 12's rows: per M_max, the paper's plan, the capacity-aware ideal plan and the friction-optimised plan."""
-    plans = s3.get("plans") or {}
-    if not plans:
-        return []
-    lines = ["", "### Plans for the clutch one has", "",
-             "Per clutch capacity M_max: the paper's plan (Simulation 1, ideal clutches) replayed on friction clutches "
-             "(sweep row), the capacity-aware ideal plan (every engaged clutch transmits at most M_max, "
-             "replayed with its commands 10 ms early) and the plan optimised through the frictional model "
-             "(smoothed Coulomb friction, judged by the event-driven simulator). Share: the judged speed over "
-             "the capacity-aware ideal optimum. Clutch torques: the largest at the collocation points and on the "
-             "replay (the capacity-aware plan's ideal replay, the friction-optimised plan's event-driven one).", ""]
-    rows = []
-    for key, row in plans.items():
-        cap, fo = row["capacity_aware"], row["friction_optimized"]
-        paper = [r["v_tcp"] for r in s3.get("sweep", []) if r["torque_max"] == float(key)
-                 and abs(r["advance_seconds"] - s3["advance_seconds"]) < 1e-12]
-        if paper:
-            rows.append([key, "paper plan", _f(s3["v_tcp_ideal"], 4), _f(paper[0], 4),
-                         f"{paper[0] / cap['v_tcp_planned']:.1%}", "–", "–", "–"])
-        for name, r in (("capacity-aware ideal", cap), ("friction-optimised", fo)):
-            rows.append([key, name, _f(r["v_tcp_planned"], 4), _f(r["v_tcp_friction"], 4),
-                         f"{r['v_tcp_friction'] / cap['v_tcp_planned']:.1%}", _f(r["max_clutch_torque"], 3),
-                         _f(r.get("replay_max_clutch_torque"), 3),
-                         f"{r['ipopt_status']}, {r['solve_seconds']:.1f} s"])
-    lines += _table(["M_max [Nm]", "plan", "v_TCP planned [m/s]", "v_TCP on friction [m/s]", "share",
-                     "max. clutch torque, collocation [Nm]", "replayed [Nm]", "Ipopt"], rows)
-    return lines
-
-
-def discovery_section(out: Path) -> list[str]:
-    """One row per ``bistiff discover`` folder under ``out`` (``out/discover*/summary.json``), if any."""
-    import json
-
-    found = []
-    for path in sorted(out.glob("discover*/summary.json")):
-        try:
-            found.append((path.parent.name, json.loads(path.read_text())))
-        except (OSError, ValueError):
-            continue
-    found = [(name, s) for name, s in found if "problem" in s and s.get("best")]
-    if not found:
-        return []
-    lines = ["## Mode-sequence discovery", "",
-             "Every sequence of up to L modes solved and ranked (`bistiff discover`; the folders under this one). "
-             "Clutch limit: the largest torque any engaged clutch may transmit (none: ideal clutches).", ""]
-    rows = []
-    for name, s in sorted(found, key=lambda x: (x[1]["problem"]["t_f"], str(x[1]["problem"].get("limits")))):
-        lim = s["problem"].get("limits") or {}
-        cap = lim.get("brake_torque")
-        paper, best = s.get("paper_sequence") or {}, s["best"]
-        verdict = "paper's" if tuple(best["effective_sequence"]) == ("SEA-DEC", "DEC-SEA") else "discovered"
-        rows.append([name, s["problem"]["t_f"], "–" if cap is None else cap, _f(paper.get("v_tcp"), 4),
-                     " → ".join(best["effective_sequence"]), _f(best["v_tcp"], 4),
-                     _f(best.get("max_clutch_torque"), 3), _f(best.get("replay_max_clutch_torque"), 3), verdict,
-                     f"{s['n_distinct_optima']} of {s['n_sequences']}"])
-    lines += _table(["folder", "t_f [s]", "clutch limit [Nm]", "paper's sequence [m/s]", "best sequence",
-                     "best [m/s]", "its max. clutch torque [Nm]", "replayed [Nm]", "winner", "distinct optima"], rows)
-    return lines
-
-
 def design_section(s: dict) -> list[str]:
     """The co-design optimum, the Pareto fronts and the actuator map (``bistiff design``, DIR/design)."""
     from bistiff.plotting.design import SERIES_STYLE, winners
@@ -201,11 +129,12 @@ def design_section(s: dict) -> list[str]:
              + (f", every engaged clutch at most {cap} Nm" if cap is not None else ", ideal clutches") + ".", ""]
     peaks = o.get("replay_peaks") or {}
     clutch = [max(peaks[k]) for k in ("brake_torque", "coupling_torque") if k in peaks]
-    lines += _table(["", "K [Nm/rad]", "J_s [kg m^2]", "v_TCP(t_f) [m/s]", "replayed [m/s]",
+    lines += _table(["", "K [Nm/rad]", "J_s [kg m^2]", "v_TCP(t_f) [m/s]", "replayed [m/s]", "in MuJoCo [m/s]",
                      "replayed max. clutch torque [Nm]", "Ipopt"], [[
         "co-design optimum", " / ".join(f"{k:.1f}" for k in o.get("stiffness") or []),
         " / ".join(f"{j:.2g}" for j in o.get("spring_inertia") or []), _f(o["v_tcp"], 4),
-        _f(o["replay_v_tcp"], 4), _f(max(clutch), 3) if clutch else "–", f"`{o['ipopt_status']}`"]])
+        _f(o["replay_v_tcp"], 4), _mj(s, "optimum"), _f(max(clutch), 3) if clutch else "–",
+        f"`{o['ipopt_status']}`"]])
     fixed = next((p for p in s["actuator_map"] if p["actuator"] == "bsa_paper" and p["task"] == "max_speed"
                   and abs(p["t_f"] - o["durations"][0] - o["durations"][-1]) < 1e-9 and len(o["durations"]) == 2),
                  None)

@@ -55,16 +55,32 @@ def run_design(out: Path, quick: bool) -> Path:
     return out / "design"
 
 
-def reproduce(what: str, out: Path, *, quick: bool = False) -> int:
+def second_opinions(folder: Path) -> dict:
+    """MuJoCo's replays of a simulation folder's plans (``mujoco_<plan>/``), recorded in its summary.json."""
+    import json
+
+    from bistiff.paper.second_opinion import replay_folder
+
+    found = replay_folder(folder, progress=_progress)
+    path = folder / "summary.json"
+    summary = json.loads(path.read_text())
+    summary["mujoco"] = {s["plan"]: {k: s[k] for k in ("v_tcp_bistiff", "v_tcp_mujoco", "rel_diff", "clutch_model",
+                                                       "timestep")} for s in found}
+    write_json(path, summary)
+    return summary["mujoco"]
+
+
+def reproduce(what: str, out: Path, *, quick: bool = False, mujoco: bool = True) -> int:
     """Run the paper's simulations and the design study (``what``: all, sim1, sim2, sim3, design) into ``out``.
 
-    Returns the exit code. ``out`` is held against other runs throughout.
+    With ``mujoco``, every plan of Simulations 1 and 3 and the design optimum is also replayed in MuJoCo
+    (``second_opinions``). Returns the exit code. ``out`` is held against other runs throughout.
     """
     with output_lock(Path(out), replaceable=False):
-        return _reproduce(what, Path(out), quick)
+        return _reproduce(what, Path(out), quick, mujoco)
 
 
-def _reproduce(what: str, out: Path, quick: bool) -> int:
+def _reproduce(what: str, out: Path, quick: bool, mujoco: bool = True) -> int:
     for name in ("sim1", "sim2", "sim3", "design") if what == "all" else (what,):  # before any work
         check_replaceable(out / name)
     out.mkdir(parents=True, exist_ok=True)
@@ -87,6 +103,11 @@ def _reproduce(what: str, out: Path, quick: bool) -> int:
     else:
         path = {"sim1": run_sim1, "sim2": run_sim2, "sim3": run_sim3, "design": run_design}[what](out, quick)
         _progress(f"{what}: wrote {path}")
+    t_mj = time.perf_counter()
+    if mujoco:
+        for name in ("sim1", "sim3", "design") if what == "all" else (what,) if what != "sim2" else ():
+            second_opinions(out / name)
+    t_mj = time.perf_counter() - t_mj
     write_json(out / "model.json", describe_paper_model())
     from bistiff.engine.provenance import provenance
     from bistiff.paper.report import write_report
@@ -95,7 +116,7 @@ def _reproduce(what: str, out: Path, quick: bool) -> int:
     md, html = write_report(out, wall if what == "all" else None)  # from every summary in ``out``
     _progress(f"report: wrote {md} and {html}")
     # the whole reproduction's wall time, for the README (tools/docs_numbers.py)
-    write_json(out / "reproduce.json", {"what": what, "quick": quick, "wall_seconds": wall,
-                                        "provenance": provenance(wall)})
+    write_json(out / "reproduce.json", {"what": what, "quick": quick, "wall_seconds": wall, "mujoco": mujoco,
+                                        "mujoco_seconds": t_mj, "provenance": provenance(wall)})
     _progress(f"reproduce {what}: done in {wall:.1f} s")
     return 0
