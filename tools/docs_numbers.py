@@ -156,7 +156,8 @@ def render_inline(m: Marker, runs: Path | None) -> str:
 def render_block(m: Marker, runs: Path | None) -> str:
     path = m.path(runs)
     body = GENERATORS[m.what](path)
-    commit = _commit(path) if path.suffix in (".json", ".md") else "unknown"
+    own = path.parent / m.what.removeprefix("report.") / "summary.json"  # a report section's own simulation
+    commit = _commit(own if m.what.startswith("report.") and own.is_file() else path)
     return f"{body}\n\n<sub>Written by `tools/docs_numbers.py` from `{m.source}` (measured at git {commit}).</sub>\n"
 
 

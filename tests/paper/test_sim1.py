@@ -33,7 +33,13 @@ def test_summary_contract(sim1_dir):
     # regression pins of the quick grids (BSA 12 + 6 intervals; the VSA on its file's 60 since issue 28, the
     # full run's optimum: it was 3.107553 on 16), not the paper's numbers
     assert s["bsa"]["v_tcp"] == pytest.approx(3.125523, abs=1e-5)
-    assert s["vsa"]["v_tcp"] == pytest.approx(3.119457, abs=1e-5)
+    assert s["vsa"]["v_tcp"] == pytest.approx(3.714911, abs=1e-5)
+    # the VSA's better optimum is the start from the longer horizon's, warm-started down; the rollout start
+    # ends in the local optimum it found before (3.119457): the reported one is the better of both
+    starts = {r["start"]: r for r in s["vsa"]["starts"]}
+    assert starts["rollout"]["v_tcp"] == pytest.approx(3.119457, abs=1e-5) and not starts["rollout"]["chosen"]
+    assert starts["down from t_f = 0.3 s"]["chosen"]
+    assert s["vsa"]["v_tcp"] == max(r["v_tcp"] for r in s["vsa"]["starts"] if r["ipopt_status"] == "Solve_Succeeded")
     assert len(s["bsa"]["positive_work"]) == 2 and len(s["vsa"]["k0"]) == 2
     # positive + negative work adds up to the injected energy (the motor work integrated with the state)
     for a in ("bsa", "vsa"):

@@ -180,7 +180,8 @@ def replay_folder(folder: Path, out: Path | None = None, *, timestep: float | No
         opts = MjcfOptions(clutch=model, timestep=MjcfOptions.timestep if timestep is None else timestep)
         target = out / ("mujoco" if len(plans) == 1 else f"mujoco_{plan.name}")
         s = write_plan_folder(target, plan, opts)
-        progress(f"mujoco: {plan.name}: v_TCP(t_end) = {s['v_tcp_mujoco']:.4f} m/s ({model} clutches), "
+        clutches = f"{model} clutches" if plan.system.hybrid else "no clutches"
+        progress(f"mujoco: {plan.name}: v_TCP(t_end) = {s['v_tcp_mujoco']:.4f} m/s ({clutches}), "
                  f"{s['rel_diff']:+.1e} from bistiff's {s['v_tcp_bistiff']:.4f}; wrote {target}")
         summaries.append(s)
     return summaries

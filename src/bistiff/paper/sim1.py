@@ -66,6 +66,7 @@ class ActuatorRun:
     result: OcpResult
     replay: Trajectory
     work: WorkSummary
+    starts: tuple[dict, ...] = ()  # per start tried: its name, Ipopt's status, the speed (the best is reported)
 
     def summary(self) -> dict:
         """The figures of summary.json."""
@@ -77,6 +78,7 @@ class ActuatorRun:
             **self.work.to_dict(),
             "intervals": [s.N for s in r.stages], "strategy": list(r.history),
             "reported_step": r.reported_step, "durations_optimised": r.durations_optimised,
+            "starts": list(self.starts),
         }
         if r.stages[0].mode is not None:
             out["mode_sequence"] = [str(m) for m in r.mode_sequence]
@@ -98,10 +100,39 @@ class Sim1Result:
     wall_seconds: float
 
 
-def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True) -> ActuatorRun:
-    """Solve an experiment's problem (on its own grid or ``intervals``) and replay it in the simulator."""
+# The VSA's problem has many local optima (docs/benchmarks.md): from the rollout start Simulation 1's VSA ends
+# in one at 3.1195 m/s, while the optimum of a 1.5 times longer horizon, warm-started down to t_f, reaches a
+# faster one (the design map found it warm-starting down its horizons: issue 28). Both starts are solved and
+# the better reported; the BSA lands in the same optimum from either (measured), so it keeps its one start.
+DOWN_FROM = {"vsa": 1.5}
+
+
+def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True,
+                   coarser: OcpResult | None = None) -> ActuatorRun:
+    """Solve an experiment's problem (on its own grid or ``intervals``) and replay it in the simulator.
+
+    For the kinds in ``DOWN_FROM`` also from the optimum of a longer horizon, warm-started down, and from a
+    ``coarser`` grid's optimum when given; the best (``starts`` records each).
+    """
     method = exp.method if intervals is None else replace(exp.method, intervals=intervals)
-    return replay(exp.system(), solve(exp.problem(), method, exp.ipopt, throw=throw))
+    problem = exp.problem()
+    res = solve(problem, method, exp.ipopt, throw=throw and exp.kind not in DOWN_FROM)
+    factor = DOWN_FROM.get(str(exp.kind))
+    if factor is None:
+        return replay(exp.system(), res)
+    longer = solve(problem.with_(t_f=factor * problem.t_f), method, exp.ipopt, throw=False)
+    down = solve(problem, method, exp.ipopt, initial_guess=longer, throw=False) if longer.success else longer
+    tried = [("rollout", res), (f"down from t_f = {factor * problem.t_f:g} s", down)]
+    if coarser is not None:
+        tried.append(("the coarser grid's optimum", solve(problem, method, exp.ipopt, initial_guess=coarser,
+                                                           throw=False)))
+    ok = [(name, r) for name, r in tried if r.success]
+    if not ok and throw:
+        solve(problem, method, exp.ipopt)  # raises SolveFailed with Ipopt's status
+    name, best = min(ok or tried, key=lambda nr: nr[1].objective)
+    run = replay(exp.system(), best)
+    return replace(run, starts=tuple({"start": n, "ipopt_status": r.status, "v_tcp": r.v_tcp, "chosen": n == name}
+                                     for n, r in tried))
 
 
 def variant(exp: Experiment, *, stiffness: float | None = None, gravity: float | None = None) -> Experiment:
@@ -121,10 +152,11 @@ def replay(system: b.System, res: OcpResult) -> ActuatorRun:
 
 
 def _refinement(exp: Experiment, base, progress) -> list[dict]:
-    rows, prev = [], None
+    rows, prev, coarser = [], None, None
     for level in (1, 2, 4, 8):
         ivs = tuple(n * level for n in base) if isinstance(base, tuple) else base * level
-        r = solve_actuator(exp, intervals=ivs, throw=False).result
+        r = solve_actuator(exp, intervals=ivs, throw=False, coarser=coarser).result
+        coarser = r if r.success else coarser
         row = {"actuator": exp.kind, "intervals": list(ivs) if isinstance(ivs, tuple) else [ivs],
                "v_tcp": r.v_tcp, "T_p": r.switch_times[0] if r.switch_times else None,
                "ipopt_status": r.status, "iterations": r.iterations, "solve_seconds": r.solve_seconds,
