@@ -28,6 +28,19 @@ def tables(s: dict) -> str:
     return "\n".join(out)
 
 
+def starts(s: dict) -> str:
+    """The co-design's starts (coarse grid): each start's design, where it ended and how fast."""
+    lines = ["| start K [Nm/rad] | start J_s [kg m²] | Ipopt | ended at K [Nm/rad] | J_s [kg m²] | v_TCP [m/s] |",
+             "|---|---|---|---|---|---|"]
+    for r in s["optimum"]["starts"]:
+        st, d = r["start"], r.get("design") or {}
+        lines.append(f"| {' / '.join(f'{k:.1f}' for k in st['stiffness'])} | "
+                     f"{' / '.join(f'{j:.2g}' for j in st['spring_inertia'])} | {r['status']} | "
+                     f"{' / '.join(f'{k:.1f}' for k in d.get('stiffness', []))} | "
+                     f"{' / '.join(f'{j:.2g}' for j in d.get('spring_inertia', []))} | {r['v_tcp']:.4f} |")
+    return "\n".join(lines)
+
+
 def sea_beats(s: dict) -> str:
     """Where the SEA of the same K beats the best BSA of the map, and by how much."""
     beats = s.get("sea_beats_bsa", [])

@@ -66,6 +66,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     import bench_tables
     import control_tables
     import design_tables
+    import limits_table
     import mujoco_convergence
     import sim3_tables
 
@@ -73,12 +74,14 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "sim3.plans": _json_gen(sim3_tables.plans_table), "sim3.homotopy": _json_gen(sim3_tables.homotopy_table),
         "sim3.plan_sweeps": _json_gen(sim3_tables.plan_sweeps_table),
         "design.tables": _json_gen(design_tables.tables),
-        "design.sea_beats": _json_gen(design_tables.sea_beats), "control.tables": _json_gen(control_tables.tables),
+        "design.sea_beats": _json_gen(design_tables.sea_beats),
+        "design.starts": _json_gen(design_tables.starts), "control.tables": _json_gen(control_tables.tables),
         "bench.ocp": _json_gen(lambda d: bench_tables.ocp_table(d["ocp"])),
         "bench.simulator": _json_gen(lambda d: bench_tables.simulator_table(d["simulator"])),
         "bench.scaling": _json_gen(lambda d: bench_tables.scaling_table(d["scaling"])),
         "bench.jobs": _json_gen(lambda d: bench_tables.jobs_table(d["jobs"])),
         "mujoco.timesteps": _json_gen(mujoco_convergence.table),
+        "limits.table": _json_gen(limits_table.table),
         "mujoco.solref": _json_gen(lambda d: mujoco_convergence.table(d, tc=10.0)),
         "mujoco.no_noslip": _json_gen(lambda d: mujoco_convergence.table(d, noslip=0)),
         "mujoco.wall": _json_gen(mujoco_convergence.wall_table),
@@ -102,6 +105,7 @@ class Marker:
     rtol: float = 1e-6
     skip: tuple[str, ...] = ()
     check: bool = True
+    key: int = 2  # the leading cells that name a table row (the others are compared)
 
     @classmethod
     def parse(cls, args: str, inline: bool) -> Marker:
@@ -113,7 +117,7 @@ class Marker:
             raise ValueError(f"marker {args!r}: no generator {words[1]!r}; known: {', '.join(GENERATORS)}")
         skip = tuple(s for s in opts.get("skip", "").strip('"').split("|") if s)
         return cls(words[0], words[1], words[2] if len(words) > 2 else "", float(opts.get("rtol", 1e-6)), skip,
-                   opts.get("check", "yes") != "no")
+                   opts.get("check", "yes") != "no", int(opts.get("key", 2)))
 
     def path(self, runs: Path | None) -> Path:
         if runs is not None and self.source.startswith("runs/"):
@@ -194,8 +198,8 @@ def _close(doc: str, new: str, rtol: float) -> bool:
     return abs(a - b) <= max(rtol * abs(b), ulp * 1.000001)
 
 
-def _tables(text: str) -> dict[tuple[str, str], dict[str, str]]:
-    """Per table row, keyed by (the table's header, the row's first two cells): its cells by column.
+def _tables(text: str, key: int = 2) -> dict[tuple[str, str], dict[str, str]]:
+    """Per table row, keyed by (the table's header, the row's first ``key`` cells): its cells by column.
 
     A key that repeats in a table gets its occurrence appended (``#2``, ...).
     """
@@ -208,10 +212,10 @@ def _tables(text: str) -> dict[tuple[str, str], dict[str, str]]:
                 if not row.startswith("|"):
                     break
                 cells = [c.strip() for c in row.strip("|").split("|")]
-                key, k = " | ".join(cells[:2]), 1
-                while (line, key if k == 1 else f"{key} #{k}") in out:
+                name, k = " | ".join(cells[:key]), 1
+                while (line, name if k == 1 else f"{name} #{k}") in out:
                     k += 1
-                out[(line, key if k == 1 else f"{key} #{k}")] = dict(zip(head, cells, strict=False))
+                out[(line, name if k == 1 else f"{name} #{k}")] = dict(zip(head, cells, strict=False))
     return out
 
 
@@ -237,7 +241,10 @@ def compare(doc: str, new: str, m: Marker) -> tuple[int, list[str]]:
             if not _close(x, y, m.rtol):
                 drift.append(f"{where}: {x} in the docs, {y} from the run")
 
-    td, tn = _tables(doc), _tables(new)
+    td, tn = _tables(doc, m.key), _tables(new, m.key)
+    for header in {h for h, _ in td} & {h for h, _ in tn}:  # a table the run has, none of whose rows it has
+        if not any((h, r) in tn for h, r in td if h == header):
+            drift.append(f"{header[:60]}...: no row of the docs' table is in the run's (its key columns moved)")
     for key, cells in td.items():
         if key not in tn or key[1].split(" | ")[0] in m.skip:
             continue

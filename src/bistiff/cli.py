@@ -78,8 +78,21 @@ def _run(args) -> int:
 
     exp = _load(args.experiment)
     out = run_experiment(exp, Path(args.out), force=args.force, progress=_progress, mujoco=not args.no_mujoco)
-    _say(f"wrote {out}")
+    _results(out, lambda s: f"{exp.name}: v_TCP(t_f) = {s['v_tcp']:.4f} m/s (optimiser), "
+                            f"{s['replay_v_tcp']:.4f} replayed")
     return 0
+
+
+def _results(out: Path, headline) -> None:
+    """The headline result, MuJoCo's replay of it and where the summary is: on stdout (progress is on stderr)."""
+    import json
+
+    s = json.loads((Path(out) / "summary.json").read_text())
+    _say(headline(s))
+    m = s.get("mujoco") or {}
+    if "v_tcp_mujoco" in m:
+        _say(f"MuJoCo: v_TCP(t_f) = {m['v_tcp_mujoco']:.4f} m/s ({m['rel_diff']:+.1e} from bistiff's)")
+    _say(f"summary: {Path(out) / 'summary.json'}")
 
 
 def _simulate(args) -> int:
@@ -87,7 +100,7 @@ def _simulate(args) -> int:
 
     exp = _load(args.experiment)
     out = simulate_experiment(exp, Path(args.out), force=args.force, progress=_progress, mujoco=not args.no_mujoco)
-    _say(f"wrote {out}")
+    _results(out, lambda s: f"{exp.name}: v_TCP(t_end) = {s['v_tcp']:.4f} m/s (simulated)")
     return 0
 
 
@@ -135,12 +148,23 @@ def _robustness(args) -> int:
     return 0
 
 
+def _first_sentence(text: str) -> str:
+    """The first sentence of a file's leading comment block (which may run over several lines)."""
+    block = []
+    for line in text.splitlines():
+        if not line.startswith("#"):
+            break
+        block.append(line.lstrip("#").strip())
+    words = " ".join(b for b in block if b)
+    end = words.find(". ")
+    return words if end < 0 else words[:end + 1]
+
+
 def _experiments(args) -> int:
     shipped = _configs()
     if args.action == "list":
         for name, path in sorted(shipped.items()):
-            first = next((ln for ln in path.read_text().splitlines() if ln.startswith("#")), "#").lstrip("# ")
-            _say(f"{name:10s} {first}")
+            _say(f"{name:10s} {_first_sentence(path.read_text())}")
         return 0
     if args.name not in shipped:
         raise UserError(f"experiment {args.name!r}: not shipped; choose one of {', '.join(sorted(shipped))}")

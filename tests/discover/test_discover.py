@@ -206,3 +206,25 @@ def test_discover_honours_the_limits(tmp_path):
     row = next(line for line in table.splitlines() if line.startswith("| discover-10nm |"))
     assert f"| {' → '.join(s['best']['effective_sequence'])} | {s['best']['v_tcp']:.4f} |" in row
     assert "| 10.0 |" in row
+
+
+def test_ranking_md_has_one_row_per_effective_sequence():
+    """Issue 34, item 5: three local optima of SEA-SEA and two of SEA-DEC were five rows under "distinct optima";
+    now one row each (its best), how many local optima it has and how many sequences reached them, the
+    durations of the stages it keeps (a 1 ms stage is not one), and a count line that is true."""
+    from bistiff.discover.run import ranking_markdown
+
+    def g(eff, v, seq, durs, count=1):
+        return {"effective_sequence": list(eff), "v_tcp": v, "objective": -v, "sequence": list(seq),
+                "durations": durs, "count": count}
+
+    optima = [g(["SEA-SEA"], 2.5416, ["SEA-SEA", "SEA-DEC"], [0.199, 0.001], 2),
+              g(["SEA-SEA"], 2.5382, ["SEA-SEA"], [0.2]), g(["SEA-DEC"], 2.53, ["SEA-DEC"], [0.2]),
+              g(["SEA-SEA"], 2.5297, ["DEC-SEA", "SEA-SEA"], [0.001, 0.199]), g(["SEA-DEC"], 2.5, ["SEA-DEC"], [0.2])]
+    ranked = [{"sequence": o["sequence"], "success": True} for o in optima]
+    lines = ranking_markdown("t", ranked, optima, None, None, 0.002)
+    rows = [ln for ln in lines if ln.startswith("| ") and not ln.startswith("| rank")]
+    assert [r.split(" | ")[1] for r in rows] == ["SEA-SEA", "SEA-DEC"]
+    assert rows[0] == "| 1 | SEA-SEA | 2.5416 | -2.5416 | 3 | 4 | 0.1990 |"
+    assert "5 sequences, 5 solved: 2 effective sequences (stages shorter than 2 ms removed), 5 distinct local " \
+           "optima" in lines[2]

@@ -59,3 +59,17 @@ def test_run_reports_the_replayed_peaks_and_holds_them(tmp_path):
     lim = s["limits"]["link_speed"]
     assert max(lim["replay_max"]) <= 8.0 * (1 + RTOL) and lim["limit"] == [8.0, 8.0]
     assert min(lim["solved_with"]) < 8.0 and s["limit_rounds"][0]["ipopt_status"] == "Solve_Succeeded"
+
+
+def test_the_limits_table_of_the_docs_is_what_the_code_gives():
+    """Issue 28, item 5: docs/experiment-files.md's table of Simulation 1 under each limit (written by
+    tools/limits_table.py) against the table a fresh computation gives, number by number."""
+    from tests.helpers.paths import ROOT, docs_numbers, tools_module
+
+    dn, lt = docs_numbers(), tools_module("limits_table")
+    text = (ROOT / "docs/experiment-files.md").read_text()
+    mo = next(m for m in dn.BLOCK.finditer(text) if "limits.table" in m["args"])
+    marker = dn.Marker.parse(mo["args"], inline=False)
+    count, drift = dn.compare(mo["body"], lt.table({"rows": lt.rows()}), marker)
+    assert not drift, drift
+    assert count >= 20  # four cases, five numbers each at least

@@ -110,28 +110,7 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
                         " ".join(f"{d:.5f}" for d in r.get("durations", [])), r.get("iterations"),
                         r.get("solve_seconds"), r.get("max_clutch_torque")])
     paper = next((r for r in ranked if tuple(r["sequence"]) == PAPER_SEQUENCE), None)
-    lines = [f"# Mode-sequence discovery: {exp.name}", "",
-             f"{len(ranked)} sequences, {sum(1 for r in ranked if r.get('success'))} solved, "
-             f"{len(optima)} distinct optima (collapsed stages removed).", ""]
-    if paper is not None and paper.get("success") and optima:
-        best = optima[0]
-        verdict = "is" if tuple(best["effective_sequence"]) == PAPER_SEQUENCE else "is not"
-        lines += [f"The paper's sequence SEA-DEC, DEC-SEA reaches {paper['v_tcp']:.4f} m/s; the best optimum "
-                  f"found is {' -> '.join(best['effective_sequence'])} with {best['v_tcp']:.4f} m/s: the paper's "
-                  f"sequence {verdict} the best among those tried.", ""]
-    if ci is not None and ci["polished"] is not None:
-        lines += [f"Contact-implicit formulation ({ci['seconds']:.0f} s): sequence {' -> '.join(ci['sequence'])}, "
-                  f"relaxed {ci['relaxed_v_tcp']:.4f} m/s, polished as a fixed sequence "
-                  f"{ci['polished']['v_tcp']:.4f} m/s (Ipopt {ci['polished']['status']}).", ""]
-    lines += ["| rank | effective sequence | v_TCP [m/s] | objective | reached by | durations [s] |",
-              "|---|---|---|---|---|---|"]
-    for i, g in enumerate(optima[:20], 1):
-        lines.append(f"| {i} | {' → '.join(g['effective_sequence'])} | {g['v_tcp']:.4f} | {g['objective']:.5g} | "
-                     f"{g['count']} | {', '.join(f'{d:.4f}' for d in g['durations'])} |")
-    failed = [r for r in ranked if not r.get("success")]
-    if failed:
-        lines += ["", f"{len(failed)} sequences did not converge:", ""]
-        lines += [f"- {' '.join(r['sequence'])}: {r['status']}" for r in failed[:30]]
+    lines = ranking_markdown(exp.name, ranked, optima, paper, ci, 2 * exp.problem().min_duration)
     with atomic(out / "ranking.md") as tmp:
         tmp.write_text("\n".join(lines) + "\n")
     peaks = _trajectories_and_figure(out, exp, ranked, optima, paper)
@@ -147,6 +126,57 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
                         "limits": None if exp.limits is None else
                         {k: getattr(exp.limits, k) for k in exp.limits.kinds}},
             "provenance": provenance()}
+
+
+def ranking_markdown(name: str, ranked: list[dict], optima: list[dict], paper: dict | None, ci: dict | None,
+                     collapse: float) -> list[str]:
+    """ranking.md: one row per effective sequence (its best local optimum; every solve is in ranking.csv).
+
+    An effective sequence is the enumerated one without its stages shorter than ``collapse`` (repeats
+    merged); its durations are those of the stages kept.
+    """
+    top = best_per_sequence(optima)
+    lines = [f"# Mode-sequence discovery: {name}", "",
+             f"{len(ranked)} sequences, {sum(1 for r in ranked if r.get('success'))} solved: {len(top)} effective "
+             f"sequences (stages shorter than {1e3 * collapse:g} ms removed), {len(optima)} distinct local optima "
+             "(every solve is in ranking.csv).", ""]
+    if paper is not None and paper.get("success") and optima:
+        best = optima[0]
+        verdict = "is" if tuple(best["effective_sequence"]) == PAPER_SEQUENCE else "is not"
+        lines += [f"The paper's sequence SEA-DEC, DEC-SEA reaches {paper['v_tcp']:.4f} m/s; the best optimum "
+                  f"found is {' -> '.join(best['effective_sequence'])} with {best['v_tcp']:.4f} m/s: the paper's "
+                  f"sequence {verdict} the best among those tried.", ""]
+    if ci is not None and ci["polished"] is not None:
+        lines += [f"Contact-implicit formulation ({ci['seconds']:.0f} s): sequence {' -> '.join(ci['sequence'])}, "
+                  f"relaxed {ci['relaxed_v_tcp']:.4f} m/s, polished as a fixed sequence "
+                  f"{ci['polished']['v_tcp']:.4f} m/s (Ipopt {ci['polished']['status']}).", ""]
+    lines += ["| rank | effective sequence | v_TCP [m/s] | objective | its local optima | reached by | durations of "
+              "its stages [s] |", "|---|---|---|---|---|---|---|"]
+    for i, g in enumerate(top[:20], 1):
+        same = [h for h in optima if h["effective_sequence"] == g["effective_sequence"]]
+        kept = _kept_durations(g["sequence"], g["durations"], collapse)
+        lines.append(f"| {i} | {' → '.join(g['effective_sequence'])} | {g['v_tcp']:.4f} | {g['objective']:.5g} | "
+                     f"{len(same)} | {sum(h['count'] for h in same)} | {', '.join(f'{d:.4f}' for d in kept)} |")
+    failed = [r for r in ranked if not r.get("success")]
+    if failed:
+        lines += ["", f"{len(failed)} sequences did not converge:", ""]
+        lines += [f"- {' '.join(r['sequence'])}: {r['status']}" for r in failed[:30]]
+    return lines
+
+
+def _kept_durations(seq, durations, collapse: float) -> list[float]:
+    """The durations of the stages ``effective_sequence`` keeps (repeats merged: their durations summed)."""
+    out: list[float] = []
+    last = None
+    for m, d in zip(seq, durations, strict=True):
+        if d < collapse:
+            continue
+        if out and m == last:
+            out[-1] += d
+        else:
+            out.append(d)
+            last = m
+    return out or [max(durations)]
 
 
 def _replayed(peaks: dict[str, list[float]] | None) -> dict:
