@@ -19,8 +19,10 @@ nav:
       - Optimal control: api/ocp.md
       - Simulation: api/simulate.md
       - MuJoCo: api/mujoco.md
+      - Analysis and figures: api/analysis.md
       - Experiments: api/experiments.md
-      - Errors and budgets: api/errors.md
+      - The paper: api/paper.md
+      - Errors, files, processes, the CLI: api/errors.md
 plugins:
   - search
   - mkdocstrings:

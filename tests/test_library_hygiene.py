@@ -67,3 +67,16 @@ def test_systems_are_freed_with_their_solvers_and_functions():
           Collocation(intervals=(8, 4)))
     b.clear_caches()
     assert kept.cache("transcriptions") == {} and kept.cache("numeric") == {}
+
+
+def test_every_module_is_in_the_api_reference():
+    """Issue 34, item 8: the API reference rendered 33 of 62 modules; now every module of the package has its
+    ``:::`` entry on one of docs/api's pages (which `make docs` renders, strictly)."""
+    from tests.helpers.paths import ROOT, SRC
+
+    listed = {line.split(":::")[1].strip() for page in (ROOT / "docs" / "api").glob("*.md")
+              for line in page.read_text().splitlines() if line.startswith(":::")}
+    modules = {"bistiff." + ".".join(p.relative_to(SRC).with_suffix("").parts) for p in SRC.rglob("*.py")
+               if p.name != "__init__.py" and "configs" not in p.parts}
+    assert modules - listed == set()
+    assert listed - modules <= {"bistiff"}  # nothing listed that is not a module

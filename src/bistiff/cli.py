@@ -150,12 +150,9 @@ def _robustness(args) -> int:
 
 def _first_sentence(text: str) -> str:
     """The first sentence of a file's leading comment block (which may run over several lines)."""
-    block = []
-    for line in text.splitlines():
-        if not line.startswith("#"):
-            break
-        block.append(line.lstrip("#").strip())
-    words = " ".join(b for b in block if b)
+    lines = text.splitlines()
+    head = lines[:next((i for i, ln in enumerate(lines) if not ln.startswith("#")), len(lines))]
+    words = " ".join(b for b in (ln.lstrip("#").strip() for ln in head) if b)
     end = words.find(". ")
     return words if end < 0 else words[:end + 1]
 
