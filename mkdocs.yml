@@ -5,6 +5,7 @@ site_dir: build/site
 strict: true
 nav:
   - Home: index.md
+  - Where each result is: outputs.md
   - Experiment files: experiment-files.md
   - Optimal control: ocp.md
   - Mode-sequence discovery: discovery.md

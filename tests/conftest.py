@@ -19,6 +19,29 @@ settings.register_profile("dev", max_examples=60, deadline=None,
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _figures_are_read():
+    """Every figure saved in the session is checked as a reader would (tests/helpers/figures.py)."""
+    from tests.helpers import figures
+
+    undo = figures.install()
+    yield
+    undo()
+
+
+@pytest.fixture(autouse=True)
+def _figures_read_well():
+    from tests.helpers import figures
+
+    found = figures.take()  # written by a fixture this test uses
+    if found:
+        pytest.fail("figures that do not read well:\n" + "\n".join(found[:12]))
+    yield
+    found = figures.take()
+    if found:
+        pytest.fail("figures that do not read well:\n" + "\n".join(found[:12]))
+
+
 @pytest.fixture(scope="session")
 def bsa():
     return b.BsaSystem(b.paper_chain(), b.paper_bsa())

@@ -22,7 +22,7 @@ LAYERS = [
     {"experiments"},  # the experiment file: load, validate, run one
     {"discover", "design", "robustness"},  # the studies, thin users of the engine
     {"paper"},  # Simulations 1-3, describe, reproduce, the report
-    {"cli", "watchdog", "__init__", "__main__"},
+    {"cli", "commands", "watchdog", "__init__", "__main__"},
 ]
 ROOMS = set().union(*LAYERS)
 

@@ -282,9 +282,14 @@ def test_design_command_writes_the_contract_and_resumes(tmp_path, capsys):
     exp_file = tmp_path / "one.toml"
     exp_file.write_text(ONE_LINK.read_text().split("[simulate]")[0] + DESIGN)
     out = tmp_path / "out"
+    capsys.readouterr()
     assert main(["design", str(exp_file), "--out", str(out), "--workers", "2"]) == 0
     d = out / "design"
     s = json.loads((d / "summary.json").read_text())
+    assert capsys.readouterr().out.strip().splitlines()[-1] == f"summary: {d / 'summary.json'}"  # issue 34, item 4
+    from tests.helpers.outputs import undocumented
+
+    assert undocumented(d, "design") == []  # docs/outputs.md names every file
     o = s["optimum"]
     for key in ("stiffness", "spring_inertia", "v_tcp", "ipopt_status", "controls_csv"):
         assert key in o

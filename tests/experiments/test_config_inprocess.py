@@ -14,13 +14,21 @@ from tests.helpers.files import BAD
 CASES = [c for c in BAD if c[2] == "check" and c[1] is not None]
 
 
+def checked(exp):
+    """What ``bistiff check`` reads of an experiment: its problem, and its [simulate] table (which only the
+    commands that use it read: issue 34)."""
+    exp.problem()
+    assert exp.simulate is not None
+    return exp
+
+
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
 def test_bad_input_in_process(case, tmp_path):
     _, text, _, message, _ = case
     path = tmp_path / "bad.toml"
     path.write_text(text)
     with pytest.raises((BistiffError, ValueError)) as info:
-        load(path).problem()
+        checked(load(path))
     got = str(info.value)
     if got.startswith(f"{path}: "):  # messages about the file itself name it
         assert message in got
@@ -346,7 +354,7 @@ def test_more_refusals_in_process(text, message):
     from bistiff.experiments.config import loads
 
     with pytest.raises(ConfigError) as info:
-        loads(text, name="x.toml").problem()
+        checked(loads(text, name="x.toml"))
     assert str(info.value) == message
 
 

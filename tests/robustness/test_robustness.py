@@ -65,9 +65,20 @@ def test_same_seed_same_samples_and_each_sample_its_own():
 
 def test_robustness_command_contract(tmp_path, capsys):
     out = tmp_path / "out"
+    capsys.readouterr()
     assert main(["robustness", str(_small(tmp_path, one_factor=True, oracle=True)), "--out", str(out),
                  "--workers", "2"]) == 0
     s = json.loads((out / "robustness" / "summary.json").read_text())
+    from tests.helpers.outputs import undocumented
+
+    assert undocumented(out / "robustness", "robustness") == []  # docs/outputs.md names every file
+    said = capsys.readouterr().out.strip().splitlines()  # issue 34, items 4 and 6: in words, and where
+    assert said[-1] == f"summary: {out / 'robustness' / 'summary.json'}"
+    open_loop = next(ln for ln in said if ln.strip().startswith("open loop:"))
+    assert f"95 % of the samples reach {s['open_loop']['v_tcp_p5']:.3f} m/s or more (p5)" in open_loop
+    assert f"{100 * s['open_loop']['success_rate']:.0f} % of them reach 95 % of the nominal speed" in open_loop
+    assert f"against each sample's bound (re-planned on its true plant): p5 " \
+           f"{100 * s['oracle']['versus']['open_loop']['ratio_p5']:.1f} %" in open_loop
     for c in ("open_loop", "lqr_time", "lqr_state"):
         keys = {"v_tcp_nominal", "v_tcp_mean", "v_tcp_std", "v_tcp_p5", "v_tcp_p50", "v_tcp_p95", "success_rate",
                 "samples"}

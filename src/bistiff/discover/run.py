@@ -240,7 +240,7 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tupl
     axes[0, 1].set_yticks(range(len(top)), [" → ".join(g["effective_sequence"]) for g in top], fontsize=7)
     axes[0, 1].invert_yaxis()
     axes[0, 1].set_xlabel("$v_{TCP}(t_f)$ [m/s] (red: the paper's sequence)")
-    finish(axes[0, 1], "", legend=False)
+    finish(axes[0, 1], "effective sequence (best 10)", legend=False)
     fig.suptitle(f"mode-sequence discovery, t_f = {exp.t_f:g} s")
     save_figure(fig, out / "fig_sequences")
     return peaks

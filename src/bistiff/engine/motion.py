@@ -2,7 +2,8 @@
 
 ``animate`` renders a motion's frames (``bistiff.plotting.animate.frames``) and writes ``STEM.gif`` always
 (pillow), ``STEM.mp4`` when an ffmpeg is found (the PATH's or the imageio-ffmpeg wheel's), and
-``STEM_launch.png``, the frame at the launch instant, for papers; each file atomically. ``write_animations``
+``STEM_launch.png`` (300 dpi) and ``STEM_launch.pdf`` (vector), the launch instant, for papers; each file
+atomically. ``write_animations``
 animates a folder's motions and lists them in ``animations.json``, from which ``rerender`` (``bistiff
 animate DIR``) draws them again.
 """
@@ -23,11 +24,12 @@ import numpy as np
 from bistiff.engine.io import write_json
 from bistiff.files import atomic
 from bistiff.params import ChainParams, LinkParams
-from bistiff.plotting.animate import MAX_FRAMES, Frames, frame_plan, frames
+from bistiff.plotting.animate import MAX_FRAMES, Frames, frame_plan, frames, still
 
 __all__ = ["animate", "read_states", "write_frames", "write_animations", "rerender", "find_ffmpeg", "MANIFEST"]
 
 MANIFEST = "animations.json"
+LAUNCH_DPI = 300  # the launch still, for papers (also as a vector PDF)
 SECONDS_PER_FRAME = 0.02  # rendering and encoding one 320 x 320 frame (measured: 101 frames in about 1.6 s)
 
 
@@ -56,19 +58,38 @@ def animate(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainPa
     ``options``: those of ``plotting.animate.frames`` (fps, slowdown, spring_scale, title, size, dpi).
     """
     stem = Path(stem)
-    return write_frames(frames(cols, modes, chain, name=stem.name, **options), stem)
+    return write_frames(frames(cols, modes, chain, name=stem.name, **options), stem,
+                        _still(cols, modes, chain, stem.name, options))
 
 
-def write_frames(fr: Frames, stem: Path) -> dict[str, Path]:
-    """The frames as STEM_launch.png, STEM.gif and (with ffmpeg) STEM.mp4, each written atomically."""
+def _still(cols, modes, chain: ChainParams, name: str, options: Mapping[str, Any]):
+    """The launch instant as a figure (the options the still shares with the frames)."""
+    shared = {k: options[k] for k in ("spring_scale", "title", "size") if k in options}
+    return still(cols, modes, chain, name=name, **shared)
+
+
+def write_frames(fr: Frames, stem: Path, launch=None) -> dict[str, Path]:
+    """The frames as STEM.gif and (with ffmpeg) STEM.mp4, the launch as STEM_launch.png; each atomically.
+
+    ``launch``: the launch instant as a figure (``plotting.animate.still``), written at LAUNCH_DPI and as
+    STEM_launch.pdf (vector), for papers; without it, the launch frame of the animation.
+    """
     from PIL import Image
 
     images, fps = fr.images, fr.fps
     written: dict[str, Path] = {}
     launch_png = stem.with_name(stem.name + "_launch.png")
     with atomic(launch_png) as tmp:
-        Image.fromarray(images[fr.launch]).save(tmp, format="PNG")
+        if launch is None:
+            Image.fromarray(images[fr.launch]).save(tmp, format="PNG")
+        else:
+            launch.savefig(tmp, format="png", dpi=LAUNCH_DPI)
     written["launch_png"] = launch_png
+    if launch is not None:
+        launch_pdf = launch_png.with_suffix(".pdf")
+        with atomic(launch_pdf) as tmp:
+            launch.savefig(tmp, format="pdf")
+        written["launch_pdf"] = launch_pdf
     gif = stem.with_suffix(".gif")
     quantized = [Image.fromarray(im).quantize(colors=64, method=Image.Quantize.FASTOCTREE) for im in images]
     with atomic(gif) as tmp:
@@ -132,7 +153,7 @@ def write_animations(folder: str | Path, entries: Sequence[tuple[str, str, Chain
             capped = f" (of {asked} asked: at most {MAX_FRAMES}, so x{drawn:.3g} slower)" if asked > n else ""
             progress(f"animate: {stem}: {n} frames{capped}, about {n * SECONDS_PER_FRAME:.0f} s")
         fr = frames(cols, modes, chain, name=stem, title=title, progress=_frame_progress(progress, stem), **options)
-        files = write_frames(fr, folder / stem)
+        files = write_frames(fr, folder / stem, _still(cols, modes, chain, stem, {"title": title, **options}))
         done.append({"stem": stem, "states": states, "title": title, "chain": asdict(chain),
                      "files": sorted(p.name for p in files.values()), "frames": len(fr.images),
                      "slowdown": fr.slowdown, "requested_frames": fr.requested})

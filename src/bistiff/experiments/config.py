@@ -33,7 +33,7 @@ from bistiff.ocp.problem import Limits, check_timing
 from bistiff.params import ENGAGE_READINGS, PAPER_SPRING_INERTIA, PAPER_STIFFNESS, ActuatorKind
 
 __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", "STUDY_TABLES", "load", "loads",
-           "parse", "shipped", "shipped_files"]
+           "simulate_spec", "parse", "shipped", "shipped_files"]
 
 #: Every key the loader accepts, per table ("actuator.bsa": the actuator table when kind = "bsa").
 KEYS: dict[str, tuple[str, ...]] = {
@@ -77,13 +77,18 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
     _check_keys(prob, "problem")
     problem = _problem(prob, kind, chain.n)
     n_stages = len(problem["modes"]) if problem["modes"] else 1
-    for study_table in STUDY_TABLES:  # read by their studies; here only their shape
+    for study_table in (*STUDY_TABLES, "simulate"):  # read by the commands that use them; here only their shape
         table(data, study_table, "")
     return Experiment(name=name, chain=chain, actuator=actuator, **problem,
                       limits=_limits(table(data, "limits", ""), kind, chain.n),
                       method=_method(table(data, "method", ""), n_stages),
-                      ipopt=_solver(table(data, "solver", "")),
-                      simulate=_simulate(table(data, "simulate", ""), kind, problem, base_dir), source=data)
+                      ipopt=_solver(table(data, "solver", "")), source=data, base_dir=base_dir)
+
+
+def simulate_spec(exp: Experiment) -> SimulateSpec:
+    """The experiment's ``[simulate]`` table, validated against its problem (``Experiment.simulate``)."""
+    problem = {"modes": exp.modes, "t_f": exp.t_f}
+    return _simulate(table(exp.source, "simulate", ""), exp.kind, problem, exp.base_dir)
 
 
 def _limits(lim: dict, kind: str, n: int) -> Limits | None:

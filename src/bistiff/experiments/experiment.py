@@ -6,6 +6,7 @@ import hashlib
 import json
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import bistiff as b
@@ -60,8 +61,19 @@ class Experiment:
     limits: Limits | None = None
     method: Collocation = field(default_factory=Collocation)
     ipopt: IpoptOptions = field(default_factory=IpoptOptions)
-    simulate: SimulateSpec = field(default_factory=SimulateSpec)
     source: dict = field(default_factory=dict, compare=False)
+    base_dir: Path | None = field(default=None, compare=False)  # the file's folder: relative paths start there
+
+    @property
+    def simulate(self) -> SimulateSpec:
+        """The ``[simulate]`` table, read and checked when a command uses it.
+
+        Those are ``simulate``, the robustness study (its friction clutches) and ``check``: ``run`` never reads
+        it, so a table written for another horizon does not stop it.
+        """
+        from bistiff.experiments.config import simulate_spec
+
+        return self.memo("simulate", lambda: simulate_spec(self))
 
     @property
     def kind(self) -> ActuatorKind:

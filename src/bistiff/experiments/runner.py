@@ -21,6 +21,7 @@ from bistiff.engine.second_opinion import Plan
 from bistiff.experiments.config import ConfigError, Experiment
 from bistiff.files import regular_file
 from bistiff.ocp import OcpResult, SolveFailed, solve
+from bistiff.ocp.progress import current_step
 from bistiff.ocp.tighten import Held, hold_on_replay, replay_peaks
 from bistiff.params import ActuatorKind, as_dict
 from bistiff.simulate import Controls, Schedule, simulate
@@ -103,7 +104,10 @@ class _IpoptProgress:
         now = time.perf_counter() - self.t0
         if now - self.last >= self.every:
             self.last = now
-            self.progress(f"{self.name}: Ipopt iteration {iteration}, objective {objective:.6g}, {now:.1f} s elapsed")
+            step = current_step()
+            where = f"{step}: " if step else ""
+            self.progress(f"{self.name}: {where}Ipopt iteration {iteration}, objective {objective:.6g}, "
+                          f"{now:.1f} s elapsed")
 
 
 def _solve(exp: Experiment, system, progress) -> OcpResult:
@@ -177,9 +181,10 @@ def _second_opinion(d: Path, plan: Plan, progress: Callable[[str], None]) -> dic
 def _figures(d: Path, system, res: OcpResult | None, tr) -> None:
     from bistiff.plotting.figures import fig_bsa, fig_power, fig_sketch, fig_vsa
 
-    if res is not None and system.kind is ActuatorKind.BSA:
+    ideal = tr.meta.get("system") != "bsa-friction"  # a friction replay has its own (fig_friction)
+    if ideal and system.kind is ActuatorKind.BSA:  # the plan's controls, or a simulated schedule's inputs
         save_figure(fig_bsa(res, tr, system), d / "fig_results")
-    elif res is not None and system.kind is ActuatorKind.VSA:
+    elif ideal and system.kind is ActuatorKind.VSA:
         save_figure(fig_vsa(res, tr, system), d / "fig_results")
     if system.has_spring:
         save_figure(fig_power({system.kind.upper(): tr}, system.n), d / "fig_power")

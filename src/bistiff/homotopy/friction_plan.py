@@ -349,10 +349,10 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
                              x0=np.append(x0, 0.0), min_duration=min_duration)
         tr = transcription_for(system, phases, method, problem.objective, min_duration)  # type: ignore[arg-type]
         t = time.perf_counter()
-        if w0 is None:
-            r = run(tr, options, problem, _guess(tr, phases, durations, start, start_controls, bsa), pinned=pinned)
-        else:
-            r = run(tr, warm_options, problem, w0, pinned=pinned, multipliers=multipliers)
+        cold = w0 is None  # the first step from the guess, the others warm from the last converged one
+        r = run(tr, options if cold else warm_options, problem,
+                _guess(tr, phases, durations, start, start_controls, bsa) if w0 is None else w0, pinned=pinned,
+                multipliers=None if cold else multipliers, step=f"smoothing eps {e:g}")
         res = result(tr, problem, replace(r, step=f"eps {e:g}"), [{"seconds": r.wall, "iterations": r.iterations}])
         history.append({"eps": e, "status": r.status, "iterations": r.iterations, "seconds": r.wall,
                         "build_seconds": time.perf_counter() - t - r.wall, "v_tcp": res.v_tcp})

@@ -17,7 +17,7 @@ import numpy as np
 import bistiff.budget as budget
 from bistiff.errors import ConfigError
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem, RelaxedClutches
-from bistiff.ocp.progress import PROGRESS, IterationCallback
+from bistiff.ocp.progress import PROGRESS, STEP, IterationCallback
 from bistiff.ocp.result import OcpResult, StageSolution
 from bistiff.ocp.transcription import Transcription, transcription_for
 
@@ -118,8 +118,10 @@ def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] 
 
 def run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.ndarray, durations=None,
         window: float = 0.0, pinned: dict[int, float] | None = None, multipliers: tuple | None = None,
-        cap: int | None = None) -> Attempt:
+        cap: int | None = None, step: str = "") -> Attempt:
     """One Ipopt call; ``multipliers`` = (lam_x, lam_g) of a neighbouring solution, for a warm start.
+
+    ``step`` names the strategy step for the progress lines while the call runs (``progress.current_step``).
 
     ``cap``: stop this call after cap + 1 iterations (``IterationCallback``), below ``options.max_iter``, with
     the solver of ``options`` (building an NLP solver takes longer than most solves: one per transcription and
@@ -143,11 +145,13 @@ def run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.nd
     cb.iteration, cb.interrupted, cb.out_of_time, cb.capped = 0, False, False, False
     cb.cap = cap if cap is not None and cap < options.max_iter else None
     cb.listener = None if progress is None else (lambda k, f: progress(k, f, time.perf_counter() - t))
+    named = STEP.set(step)
     try:
         warm = {} if multipliers is None else {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
         sol = solver(x0=np.clip(w0, lbw, ubw), p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg, **warm)
     finally:
         cb.listener, cb.cap = None, None
+        STEP.reset(named)
     wall = time.perf_counter() - t
     st = solver.stats()
     if st["return_status"] == INTERRUPTED or cb.interrupted:

@@ -9,11 +9,18 @@ import casadi as ca
 
 import bistiff.budget as budget
 
-__all__ = ["IterationCallback", "PROGRESS"]
+__all__ = ["IterationCallback", "PROGRESS", "STEP", "current_step"]
 
 # the progress listener of the solve() running in this context: (iteration, objective, seconds) -> None
 PROGRESS: contextvars.ContextVar[Callable[[int, float, float], None] | None] = contextvars.ContextVar(
     "bistiff_solve_progress", default=None)
+# the strategy step whose Ipopt call is running ("scan 3/9", "fixed durations", ...), for the progress lines
+STEP: contextvars.ContextVar[str] = contextvars.ContextVar("bistiff_solve_step", default="")
+
+
+def current_step() -> str:
+    """The name of the strategy step whose Ipopt call is running ("" outside a named step)."""
+    return STEP.get()
 
 
 class IterationCallback(ca.Callback):

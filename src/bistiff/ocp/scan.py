@@ -71,9 +71,9 @@ def scan_durations(problem: OcpProblem, method: Collocation, options: IpoptOptio
     if problem.n_stages >= 3:
         cands += simplex_points(problem.t_f, problem.n_stages, MULTISTART_POINTS, problem.min_duration)
     runs = []
-    for cand in cands:
+    for k, cand in enumerate(cands):
         r = record(history, "scan", run(tr, scan_options, problem, rollout_guess(tr, problem, cand, coarse=True),
-                                        durations=cand), durations=list(cand))
+                                        durations=cand, step=f"scan {k + 1}/{len(cands)}"), durations=list(cand))
         if r.status in ACCEPTABLE:
             runs.append((r.f, cand, r))
     if not runs:

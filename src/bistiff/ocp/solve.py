@@ -78,12 +78,13 @@ def _solve(problem: OcpProblem, method: Collocation | None, options: IpoptOption
         d0 = scan_durations(problem, method, options, history)
     w0 = rollout_guess(tr, problem, d0) if initial_guess is None else resample_guess(tr, problem, initial_guess, d0)
     if not problem.free_durations or staged:
-        r = record(history, "fixed durations", run(tr, options, problem, w0, durations=d0), durations=list(d0))
+        r = record(history, "fixed durations", run(tr, options, problem, w0, durations=d0, step="fixed durations"),
+                   durations=list(d0))
         if staged and problem.free_durations:
             r = (free_in_windows(tr, options, problem, r, d0, history) if r.ok
-                 else record(history, "free durations", run(tr, options, problem, w0)))
+                 else record(history, "free durations", run(tr, options, problem, w0, step="free durations")))
     else:
-        r = record(history, "free durations", run(tr, options, problem, w0))
+        r = record(history, "free durations", run(tr, options, problem, w0, step="free durations"))
     res = result(tr, problem, r, history)
     if not res.success and throw:
         raise SolveFailed(res, hint="try more intervals, a better initial guess (initial_guess=...) or fixed durations")

@@ -36,9 +36,10 @@ def free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProble
     rho = WINDOW
     # each window starts from a converged neighbour: a window that needs more than WINDOW_MAX_ITER will not
     # converge (a cap on the calls, not other options: the solver of the pinned step serves the windows too)
-    for _ in range(MAX_WINDOWS):
+    for k in range(MAX_WINDOWS):
+        name = f"free durations, window {k + 1}"
         r_new = record(history, "free durations", run(tr, options, problem, r.w, durations=d, window=rho,
-                                                      cap=WINDOW_MAX_ITER),
+                                                      cap=WINDOW_MAX_ITER, step=name),
                        window=[[x * (1 - rho), x * (1 + rho)] for x in d])
         for shrink in (1.0, RETRY_SHRINK):
             if r_new.status in ACCEPTABLE or r.status not in ACCEPTABLE:
@@ -49,7 +50,7 @@ def free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProble
             # of the model); with mumps_pivtol = 1e-4 (Ipopt's default 1e-6) both converge in 15-21 iterations
             rho = rho * shrink
             r_new = record(history, "free durations", run(tr, _strict_pivoting(options), problem, r.w, durations=d,
-                                                          window=rho, cap=WINDOW_MAX_ITER),
+                                                          window=rho, cap=WINDOW_MAX_ITER, step=f"{name} (retry)"),
                            window=[[x * (1 - rho), x * (1 + rho)] for x in d], retry=True)
         d_new = tuple(s["T"] for s in tr.unpack(r_new.w))
         if r_new.status not in ACCEPTABLE:

@@ -70,17 +70,19 @@ def second_opinions(folder: Path) -> dict:
     return summary["mujoco"]
 
 
-def reproduce(what: str, out: Path, *, quick: bool = False, mujoco: bool = True) -> int:
+def reproduce(what: str, out: Path, *, quick: bool = False, mujoco: bool = True) -> dict[str, list[Path]]:
     """Run the paper's simulations and the design study (``what``: all, sim1, sim2, sim3, design) into ``out``.
 
     With ``mujoco``, every plan of Simulations 1 and 3 and the design optimum is also replayed in MuJoCo
-    (``second_opinions``). Returns the exit code. ``out`` is held against other runs throughout.
+    (``second_opinions``). Returns the paths written: ``summaries`` (per simulation or study, its
+    ``summary.json``), ``report`` (``report.md``, ``report.html``) and ``reproduce`` (``reproduce.json``).
+    ``out`` is held against other runs throughout.
     """
     with output_lock(Path(out), replaceable=False):
         return _reproduce(what, Path(out), quick, mujoco)
 
 
-def _reproduce(what: str, out: Path, quick: bool, mujoco: bool = True) -> int:
+def _reproduce(what: str, out: Path, quick: bool, mujoco: bool = True) -> dict[str, list[Path]]:
     for name in ("sim1", "sim2", "sim3", "design") if what == "all" else (what,):  # before any work
         check_replaceable(out / name)
     out.mkdir(parents=True, exist_ok=True)
@@ -119,4 +121,6 @@ def _reproduce(what: str, out: Path, quick: bool, mujoco: bool = True) -> int:
     write_json(out / "reproduce.json", {"what": what, "quick": quick, "wall_seconds": wall, "mujoco": mujoco,
                                         "mujoco_seconds": t_mj, "provenance": provenance(wall)})
     _progress(f"reproduce {what}: done in {wall:.1f} s")
-    return 0
+    names = ("sim1", "sim2", "sim3", "design") if what == "all" else (what,)
+    return {"summaries": [out / n / "summary.json" for n in names], "report": [md, html],
+            "reproduce": [out / "reproduce.json"]}

@@ -161,6 +161,8 @@ def replay_folder(folder: Path, out: Path | None = None, *, timestep: float | No
                   clutch: str | None = None, progress=print) -> list[dict]:
     """Replay every plan of ``folder`` in MuJoCo into ``out`` (default ``folder``); their summaries.
 
+    Each summary also names the ``folder`` it was written to.
+
     ``clutch``: ``ideal`` or ``friction`` for every plan (default: each plan's own: Simulation 3's and a
     friction ``simulate`` on friction clutches, the others ideal).
     """
@@ -183,7 +185,7 @@ def replay_folder(folder: Path, out: Path | None = None, *, timestep: float | No
         clutches = f"{model} clutches" if plan.system.hybrid else "no clutches"
         progress(f"mujoco: {plan.name}: v_TCP(t_end) = {s['v_tcp_mujoco']:.4f} m/s ({clutches}), "
                  f"{s['rel_diff']:+.1e} from bistiff's {s['v_tcp_bistiff']:.4f}; wrote {target}")
-        summaries.append(s)
+        summaries.append({**s, "folder": str(target)})
     return summaries
 
 

@@ -29,7 +29,7 @@ import bistiff.budget as budget
 from bistiff.model.chain import Chain
 from bistiff.params import ChainParams
 
-__all__ = ["Frames", "frames", "frame_plan", "clutch_states", "COLOURS", "MAX_FRAMES"]
+__all__ = ["Frames", "frames", "still", "frame_plan", "clutch_states", "COLOURS", "MAX_FRAMES"]
 
 COLOURS = {"coupled": "#2ca02c", "braked": "#d62728", "slipping": "#ff7f0e", "open": "#7f7f7f"}
 
@@ -154,6 +154,36 @@ def frame_plan(duration: float, fps: int, slowdown: float, max_frames: int = MAX
     return max_frames, slowdown * (max_frames - 1) / (asked - 1), asked
 
 
+def _geometry(cols: Mapping[str, np.ndarray], chain: ChainParams, name: str) -> tuple[np.ndarray, ...]:
+    """Times, link angles, the chain's points per sample (base, joints, TCP), TCP speed and reach."""
+    t = np.asarray(cols["t"], float)
+    n = chain.n
+    if t.size < 2 or not all(f"q{j + 1}" in cols for j in range(n)):
+        raise ValueError(f"{name}: the states need t and q1..q{n} with two samples or more")
+    q = np.column_stack([cols[f"q{j + 1}"] for j in range(n)])
+    points = Chain(chain).link_points()
+    pts = np.array([np.asarray(points(qk)).T for qk in q])  # (samples, n + 1, 2): base, joints, TCP
+    speed = np.asarray(cols.get("v_tcp", np.zeros_like(t)), float)
+    return t, q, pts, speed, np.asarray(sum(lk.length for lk in chain.links))
+
+
+def still(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainParams, *, spring_scale: float = 3.0,
+          title: str = "", size: float = 4.0, name: str = "motion") -> Figure:
+    """The launch instant (the fastest TCP sample) as a figure of its own, for papers: vector or any dpi."""
+    t, q, pts, speed, reach = _geometry(cols, chain, name)
+    n = chain.n
+    k = int(np.argmax(speed))
+    canvas, ax, _, art, joints, springs, moving = _setup(pts, n, float(reach), size, 100, title)
+    _pose(art, joints, springs, pts, q, k, clutch_states(cols, modes, n, k),
+          [_deflection(cols, j) for j in range(n)], spring_scale)
+    art["corner"].set_text(f"t = {t[k]:.3f} s\n{modes[k] if modes else ''}\nv_TCP = {speed[k]:.2f} m/s")
+    ax.set_position((0.02, 0.02, 0.96, 0.90))  # room for the title
+    ax.set_title(f"{title + ': ' if title else ''}the launch instant", fontsize=9)
+    for a in moving:  # drawn with the rest: a still is no animation
+        a.set_animated(False)
+    return canvas.figure
+
+
 def frames(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainParams, *, fps: int = 50,
            slowdown: float = 10.0, spring_scale: float = 3.0, title: str = "", size: float = 4.0,
            dpi: int = 80, name: str = "motion", max_frames: int = MAX_FRAMES,
@@ -163,20 +193,13 @@ def frames(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainPar
     At most ``max_frames`` (``frame_plan``); ``progress(done, total)`` every 100 frames; the run's budget
     (``bistiff.budget``) is checked at every frame.
     """
-    t = np.asarray(cols["t"], float)
+    t, q, pts, speed, reach = _geometry(cols, chain, name)
     n = chain.n
-    if t.size < 2 or not all(f"q{j + 1}" in cols for j in range(n)):
-        raise ValueError(f"{name}: the states need t and q1..q{n} with two samples or more")
-    q = np.column_stack([cols[f"q{j + 1}"] for j in range(n)])
-    points = Chain(chain).link_points()
-    pts = np.array([np.asarray(points(qk)).T for qk in q])  # (samples, n + 1, 2): base, joints, TCP
-    speed = cols.get("v_tcp", np.zeros_like(t))
-    reach = sum(lk.length for lk in chain.links)
     n_frames, slowdown, asked = frame_plan(float(t[-1] - t[0]), fps, slowdown, max_frames)
     frame_t = np.linspace(t[0], t[-1], n_frames)
     launch = int(np.argmax(speed))
     frame_t = np.union1d(frame_t, [t[launch]])
-    canvas, ax, background, art, joints, springs, moving = _setup(pts, n, reach, size, dpi, title)
+    canvas, ax, background, art, joints, springs, moving = _setup(pts, n, float(reach), size, dpi, title)
     deflections = [_deflection(cols, j) for j in range(n)]
 
     def draw(tk: float) -> np.ndarray:

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from bistiff.plotting.style import figure, finish
 
-__all__ = ["fig_pareto", "fig_actuator_map", "SERIES_STYLE", "winners"]
+__all__ = ["fig_pareto", "fig_actuator_map", "SERIES_STYLE", "winners", "unreached"]
 
 OK = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 FRONT_LABELS = {"clutch_torque": "peak clutch torque [Nm]", "spring_energy": "peak spring energy [J]",
@@ -32,12 +35,15 @@ def fig_pareto(points: list[dict], optimum: dict) -> Figure:
                   "spring_energy": max(peaks.get("spring_energy", [0.0])),
                   "stiffness": max(optimum.get("stiffness") or [np.nan])}
     for ax, front in zip(axes[0], fronts, strict=False):
-        pts = sorted((p for p in points if p["front"] == front and p["ipopt_status"] in OK), key=lambda p: p["peak"])
-        ax.plot([p["peak"] for p in pts], [p["v_tcp"] for p in pts], "o-", color="#1f77b4", ms=4, label="front")
+        # the optimum is a point of every front (its own peak bounds it), so the front is drawn through it
+        pts = sorted([(p["peak"], p["v_tcp"]) for p in points if p["front"] == front and p["ipopt_status"] in OK]
+                     + [(at_optimum[front], optimum["v_tcp"])])
+        ax.plot(*zip(*pts, strict=True), "o-", color="#1f77b4", ms=4, label=f"front ({len(pts)} points)")
         ax.plot([at_optimum[front]], [optimum["v_tcp"]], "*", color="#d62728", ms=12, label="co-design optimum")
         ax.set_xlabel(FRONT_LABELS[front])
         finish(ax, "$v_{TCP}(t_f)$ [m/s]")
-    fig.suptitle("Pareto fronts of the co-design (each point: motion and design optimised under the bound)")
+    title = "Pareto fronts of the co-design (each point: motion and design optimised under the bound)"
+    fig.suptitle(textwrap.fill(title, int(11 * fig.get_figwidth())), fontsize=10)  # ~11 characters an inch
     return fig
 
 
@@ -56,9 +62,32 @@ def winners(points: list[dict]) -> dict[tuple[str, float], tuple[str, float | No
     return out
 
 
+def unreached(points: list[dict], task: str) -> dict[str, float | None]:
+    """Per series with a horizon where it has no value: the first horizon it reaches (None: none)."""
+    out: dict[str, float | None] = {}
+    for name in SERIES_STYLE:
+        mine = sorted((p["t_f"], p["value"]) for p in points if p["actuator"] == name and p["task"] == task)
+        if mine and any(v is None for _, v in mine):
+            out[name] = next((t for t, v in mine if v is not None), None)
+    return out
+
+
+def _unreached_note(points: list[dict], task: str) -> str:
+    """What a panel leaves out: the series that never reach the task, and those that reach it only later."""
+    miss = unreached(points, task)
+    lines = []
+    never = [SERIES_STYLE[k][0] for k, t in miss.items() if t is None]
+    if never:
+        lines.append(f"out of reach at every $t_f$: {'; '.join(never)}")
+    for t in sorted({t for t in miss.values() if t is not None}):
+        names = "; ".join(SERIES_STYLE[k][0] for k, v in miss.items() if v == t)
+        lines.append(f"reached only from $t_f$ = {t:g} s: {names}")
+    return "\n".join(textwrap.fill(line, 70) for line in lines)
+
+
 def fig_actuator_map(points: list[dict], target_speed: float) -> Figure:
     """Per task, each series' value over the horizons; the strip below says which wins and by how much."""
-    fig = Figure(figsize=(11.0, 4.6), layout="constrained")
+    fig = Figure(figsize=(11.0, 5.2), layout="constrained")
     grid = fig.add_gridspec(2, 2, height_ratios=(5, 1))
     win = winners(points)
     for col, task in enumerate(("max_speed", "min_effort")):
@@ -72,10 +101,13 @@ def fig_actuator_map(points: list[dict], target_speed: float) -> Figure:
                         label=label)
         if task == "min_effort":
             ax.set_yscale("log")
-        ax.set_title(TASK_LABELS[task] if task == "max_speed" else
-                     f"minimum effort for $v_{{TCP}}(t_f)$ = {target_speed:g} m/s")
+        title = (TASK_LABELS[task] if task == "max_speed" else
+                 f"minimum effort for $v_{{TCP}}(t_f)$ = {target_speed:g} m/s")
+        note = _unreached_note(points, task)
+        ax.set_title(title + (f"\n{note}" if note else ""), fontsize=9)
         finish(ax, "$v_{TCP}(t_f)$ [m/s]" if task == "max_speed" else "effort (normalised inputs) [s]",
-               legend=col == 0)
+               legend=False)
+        ax.tick_params(labelbottom=False)  # t_f is read off the strip below
         tfs = sorted(t for (k, t) in win if k == task)
         width = min(np.diff(tfs)) if len(tfs) > 1 else 0.1
         for t_f in tfs:
@@ -85,5 +117,7 @@ def fig_actuator_map(points: list[dict], target_speed: float) -> Figure:
                        fontsize=7, color="white")
         strip.set_yticks([])
         strip.set_ylabel("winner", fontsize=8)
-        strip.set_xlabel("$t_f$ [s] (strip: the winner's colour and its margin over the runner-up)")
+        strip.set_xlabel("$t_f$ [s]; strip: the winner (its colour) and its margin over the runner-up", fontsize=8)
+    handles = [Line2D([], [], color=c, ls=ls, marker="o", ms=3, label=lab) for lab, c, ls in SERIES_STYLE.values()]
+    fig.legend(handles=handles, loc="outside upper center", ncols=3, fontsize=8)
     return fig

@@ -15,16 +15,28 @@ from bistiff.simulate.trajectory import Trajectory
 __all__ = ["fig_bsa", "fig_vsa", "fig_power", "fig_work", "fig_sketch", "plot_energies"]
 
 
-def _controls(ax: Axes, res: OcpResult, names: list[str], scale: float = 1.0, unit: str = "rad/s",
+def _controls(ax: Axes, res: OcpResult | Trajectory, names: list[str], scale: float = 1.0, unit: str = "rad/s",
               label: str = "motor velocity", bound: float | None = None) -> None:
-    c = res.controls()
+    """The motor velocities: the plan's held controls, or (a replay without a plan) the replay's inputs."""
     for i, nm in enumerate(names):
-        ax.step(c.times, np.append(c.values[:, i], c.values[-1, i]) * scale, where="post",
-                color=JOINT_COLORS[i % len(JOINT_COLORS)], label=nm)
+        colour = JOINT_COLORS[i % len(JOINT_COLORS)]
+        if isinstance(res, Trajectory):
+            ax.plot(res.t, res[f"dtheta{i + 1}"] * scale, drawstyle="steps-post", color=colour, label=nm)
+            continue
+        c = res.controls()
+        ax.step(c.times, np.append(c.values[:, i], c.values[-1, i]) * scale, where="post", color=colour, label=nm)
     if bound is not None and np.isfinite(bound):  # the bounds in view: a control at its bound (bang-bang) reads
         ax.set_ylim(-1.15 * bound * scale, 1.15 * bound * scale)  # as such, not as 1e-9 noise about an offset
     ax.ticklabel_format(axis="y", useOffset=False)
     finish(ax, f"{label} [{unit}]", outside=True)
+
+
+def _switch_times(res: OcpResult | None, tr: Trajectory) -> list[float]:
+    """The plan's switching times, or (no plan) the replay's: where its mode changes."""
+    if res is not None:
+        return list(res.switch_times)
+    segs = tr.segments
+    return [b.t_start for a, b in zip(segs[:-1], segs[1:], strict=True) if a.mode != b.mode]
 
 
 def _motor_bound(system: System) -> float:
@@ -33,8 +45,8 @@ def _motor_bound(system: System) -> float:
     return float(max(h for h, nm in zip(hi, system.input_names, strict=True) if nm.startswith("dtheta")))
 
 
-def _switch_lines(axes: np.ndarray, res: OcpResult) -> None:
-    for t in res.switch_times:
+def _switch_lines(axes: np.ndarray, times: list[float]) -> None:
+    for t in times:
         for ax in axes:
             ax.axvline(t, color="k", ls=":", lw=1)
 
@@ -71,38 +83,45 @@ def clutch_bands(ax: Axes, tr: Trajectory, n: int) -> None:
               loc="center left", bbox_to_anchor=(1.01, 0.5), framealpha=0.8)
 
 
-def fig_bsa(res: OcpResult, tr: Trajectory, system: System) -> Figure:
-    """Fig. 7: motor velocities, clutch modes, energies."""
+def fig_bsa(res: OcpResult | None, tr: Trajectory, system: System) -> Figure:
+    """Fig. 7: motor velocities, clutch modes, energies (``res`` None: a replay's own inputs and switches)."""
     fig, axes = figure(3)
     a0, a1, a2 = axes[:, 0]
-    _controls(a0, res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)], bound=_motor_bound(system))
+    _controls(a0, tr if res is None else res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)],
+              bound=_motor_bound(system))
     clutch_bands(a1, tr, system.n)
     plot_energies(a2, tr, system.n)
     a2.set_xlabel("time [s]")
-    _switch_lines(axes[:, 0], res)
-    switches = ", ".join(f"{t:.4f}" for t in res.switch_times)
-    fig.suptitle(f"BSA, max. end-link velocity: $v_{{TCP}}$ = {res.v_tcp:.3f} m/s\n"
-                 f"switches at {switches} s" if res.switch_times else "BSA", fontsize=10)
+    times = _switch_times(res, tr)
+    _switch_lines(axes[:, 0], times)
+    what = "max. end-link velocity" if res is not None else "simulated"
+    v = tr.final("v_tcp") if res is None else res.v_tcp
+    switches = ", ".join(f"{t:.4f}" for t in times)
+    fig.suptitle(f"BSA, {what}: $v_{{TCP}}$ = {v:.3f} m/s" + (f"\nswitches at {switches} s" if times else ""),
+                 fontsize=10)
     return fig
 
 
-def fig_vsa(res: OcpResult, tr: Trajectory, system: System) -> Figure:
-    """Fig. 8: motor velocities, stiffness, energies."""
+def fig_vsa(res: OcpResult | None, tr: Trajectory, system: System) -> Figure:
+    """Fig. 8: motor velocities, stiffness, energies (``res`` None: a replay's own inputs)."""
     fig, axes = figure(3)
     a0, a1, a2 = axes[:, 0]
-    _controls(a0, res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)], bound=_motor_bound(system))
+    _controls(a0, tr if res is None else res, [f"$\\dot\\theta_{i + 1}$" for i in range(system.n)],
+              bound=_motor_bound(system))
     for i in range(system.n):
         a1.plot(tr.t, tr[f"k{i + 1}"], color=JOINT_COLORS[i % len(JOINT_COLORS)], label=f"$K_{i + 1}$")
     finish(a1, "stiffness [Nm/rad]", outside=True)
     plot_energies(a2, tr, system.n)
     a2.set_xlabel("time [s]")
-    fig.suptitle(f"VSA, max. end-link velocity: $v_{{TCP}}$ = {res.v_tcp:.3f} m/s", fontsize=10)
+    what = "max. end-link velocity" if res is not None else "simulated"
+    v = tr.final("v_tcp") if res is None else res.v_tcp
+    fig.suptitle(f"VSA, {what}: $v_{{TCP}}$ = {v:.3f} m/s", fontsize=10)
     return fig
 
 
 def fig_power(trajs: dict[str, Trajectory], n: int) -> Figure:
     """Fig. 9: power into each spring, positive (green) and negative (red) areas shaded."""
-    fig, axes = figure(n, len(trajs), width=4.2 * len(trajs), sharex=False)
+    fig, axes = figure(n, len(trajs), width=4.2 * len(trajs), sharex="col")
     for c, (label, tr) in enumerate(trajs.items()):
         for i in range(n):
             ax = axes[i, c]

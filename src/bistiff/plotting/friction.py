@@ -147,8 +147,8 @@ def fig_launches(launches: dict[str, Trajectory]) -> Figure:
         for i in range(n):
             a_e.plot(tr.t, tr[f"E_spring_potential_{i + 1}"], color=JOINT_COLORS[i % len(JOINT_COLORS)], ls=ls,
                      label=f"$E_{{p,{i + 1}}}$ {name}")
-    finish(a_v, "$v_{TCP}$ [m/s]")
-    finish(a_e, "spring energy [J]")
+    finish(a_v, "$v_{TCP}$ [m/s]", outside=True)
+    finish(a_e, "spring energy [J]", outside=True)
     for m, (name, tr) in enumerate(launches.items()):
         ax = axes[2 + m, 0]
         names = tr.meta["clutches"]
