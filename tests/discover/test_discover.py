@@ -228,3 +228,23 @@ def test_ranking_md_has_one_row_per_effective_sequence():
     assert rows[0] == "| 1 | SEA-SEA | 2.5416 | -2.5416 | 3 | 4 | 0.1990 |"
     assert "5 sequences, 5 solved: 2 effective sequences (stages shorter than 2 ms removed), 5 distinct local " \
            "optima" in lines[2]
+
+
+def test_the_contact_implicit_summary_says_what_its_clutches_hold():
+    """docs/discovery.md quotes the spring energy the polished plan asks of ideal clutches: it is in the summary,
+    measured on the polished plan's replay (issue 28, item 5); here against the replay's own energies."""
+    from bistiff.discover.run import _contact_implicit
+    from bistiff.experiments.config import parse
+    from bistiff.homotopy.contact_implicit import contact_implicit
+
+    exp = parse(DATA)
+    ci = _contact_implicit(exp, 16, 6, None)
+    peaks = ci["polished"]["replay_peaks"]
+    assert set(peaks) >= {"spring_energy", "brake_torque", "coupling_torque", "link_speed"}
+    system = exp.bsa_system()
+    again = contact_implicit(system, exp.t_f, intervals=16, options=exp.ipopt, polish_intervals=6)
+    tr = again.polished.replay(system)
+    assert again.polished.v_tcp == pytest.approx(ci["polished"]["v_tcp"], rel=1e-9)  # deterministic
+    for i in range(system.n):
+        assert peaks["spring_energy"][i] == pytest.approx(float(tr[f"E_spring_potential_{i + 1}"].max()), rel=1e-9)
+    assert max(peaks["spring_energy"]) > 0.1

@@ -86,12 +86,17 @@ def _contact_implicit(exp: Experiment, intervals: int, polish_intervals: int,
 
     if progress:
         progress(f"discover: contact-implicit formulation, {intervals} intervals ...")
-    r = run_ci(exp.bsa_system(), exp.t_f, intervals=intervals, options=exp.ipopt, polish_intervals=polish_intervals)
+    from bistiff.ocp.tighten import replay_peaks
+
+    system = exp.bsa_system()
+    r = run_ci(system, exp.t_f, intervals=intervals, options=exp.ipopt, polish_intervals=polish_intervals)
     return {"sequence": list(r.sequence), "durations": list(r.durations), "relaxed_v_tcp": r.relaxed_v_tcp,
             "homotopy": list(r.history), "seconds": r.seconds,
             "polished": None if r.polished is None else {
                 "status": r.polished.status, "v_tcp": r.polished.v_tcp, "durations": list(r.polished.durations),
-                "mode_sequence": [str(m) for m in r.polished.mode_sequence]}}
+                "mode_sequence": [str(m) for m in r.polished.mode_sequence],
+                # what the ideal clutches are asked to hold, on the polished plan's replay
+                "replay_peaks": replay_peaks(system, r.polished.replay(system))}}
 
 
 def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: dict | None = None) -> dict:
