@@ -24,18 +24,24 @@ HORIZONS = (0.2, 0.4, 0.6)
 FOUR_STAGES = ("DEC-DEC", "SEA-DEC", "SEA-SEA", "DEC-SEA")
 
 
+def ms(t: float) -> str:
+    """A horizon in milliseconds, for names without a dot (docs_numbers' keys are dotted paths)."""
+    return f"{round(1000 * t)}"
+
+
 def studies() -> dict[str, tuple[str, str, str, list[str]]]:
-    """Per study: the command, the [problem] lines and the tables that replace sim1's, the options."""
+    """Per study (``ideal-200``: ideal clutches, t_f = 0.2 s): the command, the [problem] lines and the tables
+    that replace sim1's, the options."""
     out: dict[str, tuple[str, str, str, list[str]]] = {}
     modes = ", ".join(f'"{m}"' for m in FOUR_STAGES)
     for t in HORIZONS:
-        out[f"ideal-{t:g}"] = ("discover", f"t_f = {t}", "", ["--max-length", "3", "--intervals", "12",
+        out[f"ideal-{ms(t)}"] = ("discover", f"t_f = {t}", "", ["--max-length", "3", "--intervals", "12",
                                                                "--contact-implicit"])
-        out[f"30nm-{t:g}"] = ("discover", f"t_f = {t}", "[limits]\nclutch_torque = 30.0",
+        out[f"30nm-{ms(t)}"] = ("discover", f"t_f = {t}", "[limits]\nclutch_torque = 30.0",
                               ["--max-length", "3", "--intervals", "12"])
-        out[f"four-stages-{t:g}"] = ("run", f"t_f = {t}\nmodes = [{modes}]", "[method]\nintervals = 12",
+        out[f"four-stages-{ms(t)}"] = ("run", f"t_f = {t}\nmodes = [{modes}]", "[method]\nintervals = 12",
                                      ["--no-mujoco"])
-    out["grid40-0.2"] = ("discover", "t_f = 0.2", "", ["--max-length", "3", "--intervals", "40"])
+    out["grid40-200"] = ("discover", "t_f = 0.2", "", ["--max-length", "3", "--intervals", "40"])
     return out
 
 
