@@ -66,9 +66,12 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     import bench_tables
     import control_tables
     import design_tables
+    import discovery_tables
     import limits_table
+    import lqr_table
     import mujoco_convergence
     import sim3_tables
+    import strategy_evidence
 
     gens: dict[str, Callable[[Path], str]] = {
         "sim3.plans": _json_gen(sim3_tables.plans_table), "sim3.homotopy": _json_gen(sim3_tables.homotopy_table),
@@ -81,10 +84,12 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "bench.scaling": _json_gen(lambda d: bench_tables.scaling_table(d["scaling"])),
         "bench.jobs": _json_gen(lambda d: bench_tables.jobs_table(d["jobs"])),
         "mujoco.timesteps": _json_gen(mujoco_convergence.table),
-        "limits.table": _json_gen(limits_table.table),
+        "limits.table": _json_gen(limits_table.table), "control.lqr": _json_gen(lqr_table.table),
+        "ocp.scan": _json_gen(strategy_evidence.scan_table),
         "mujoco.solref": _json_gen(lambda d: mujoco_convergence.table(d, tc=10.0)),
         "mujoco.no_noslip": _json_gen(lambda d: mujoco_convergence.table(d, noslip=0)),
         "mujoco.wall": _json_gen(mujoco_convergence.wall_table),
+        **{f"discovery.{k}": _json_gen(fn) for k, fn in discovery_tables.TABLES.items()},
     }
     for key, heading in (("sim1", "Simulation 1"), ("sim2", "Simulation 2"), ("sim3", "Simulation 3"),
                          ("design", "Design"), ("assumptions", "Assumptions")):

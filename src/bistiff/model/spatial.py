@@ -1,0 +1,221 @@
+"""A spatial serial chain of revolute joints with any axes, as CasADi SX expressions (issue 31, first part).
+
+The robot of a URDF: per joint its fixed transform from the parent link's frame (``origin`` xyz and rpy,
+URDF's convention R = Rz(yaw) Ry(pitch) Rx(roll)) and its unit axis in its own frame; per link (the child of
+a joint) its mass, centre of mass and inertia about the centre of mass in the link's frame; the TCP a fixed
+frame on the last link. Gravity is a vector in the base frame (URDF: along -z).
+
+Everything is in the base (world) frame: the joint axes z_i, the joint origins o_i, the centres of mass c_i.
+
+    M(q) = sum_k m_k J_vk^T J_vk + J_wk^T (R_k I_k R_k^T) J_wk     (J_vk column j <= k: z_j x (c_k - o_j))
+    h(q, dq) = the recursive Newton-Euler algorithm with ddq = 0, the base accelerating against gravity
+
+The same attributes as the planar ``Chain`` (``q``, ``dq``, ``M_expr``, ``h_expr``, the energies, the TCP
+position, Jacobian and velocity, the points of the chain), in three dimensions. The tests compare them with
+pinocchio's CRBA, RNEA and frame velocities on random chains, and the planar paper chain written this way
+with ``Chain``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["SpatialJoint", "SpatialLink", "SpatialChainParams", "SpatialChain", "rpy_matrix", "from_planar"]
+
+Vec3 = tuple[float, float, float]
+
+
+def rpy_matrix(rpy: Vec3) -> np.ndarray:
+    """URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+@dataclass(frozen=True, kw_only=True)
+class SpatialJoint:
+    """A revolute joint: its frame from the parent link's (``xyz``, m; ``rpy``, rad) and its axis there."""
+
+    name: str
+    xyz: Vec3 = (0.0, 0.0, 0.0)
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+    axis: Vec3 = (0.0, 0.0, 1.0)
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.axis, float)
+        if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a) < 1e-12:
+            raise ValueError(f"joint {self.name!r}: axis = {self.axis}: must be a non-zero vector of 3 numbers")
+        object.__setattr__(self, "axis", tuple(float(x) for x in a / np.linalg.norm(a)))
+
+
+@dataclass(frozen=True, kw_only=True)
+class SpatialLink:
+    """A rigid link in its joint's frame: mass (kg), centre of mass (m), inertia about it (kg m^2, 3 x 3)."""
+
+    name: str
+    mass: float
+    com: Vec3 = (0.0, 0.0, 0.0)
+    inertia: tuple[Vec3, Vec3, Vec3] = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+    def __post_init__(self) -> None:
+        if not (self.mass > 0 and math.isfinite(self.mass)):
+            raise ValueError(f"link {self.name!r}: mass = {self.mass}: must be > 0 kg")
+        inertia = np.asarray(self.inertia, float)
+        if inertia.shape != (3, 3) or not np.allclose(inertia, inertia.T, atol=1e-12 * max(1.0, abs(inertia).max())):
+            raise ValueError(f"link {self.name!r}: inertia must be a symmetric 3 x 3 matrix")
+        if np.linalg.eigvalsh(inertia).min() < -1e-12 * max(1.0, abs(inertia).max()):
+            raise ValueError(f"link {self.name!r}: inertia must be positive semi-definite")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SpatialChainParams:
+    """A serial chain: joint i carries link i; the TCP is ``tcp_xyz`` / ``tcp_rpy`` in the last link's frame."""
+
+    joints: tuple[SpatialJoint, ...]
+    links: tuple[SpatialLink, ...]
+    tcp_xyz: Vec3 = (0.0, 0.0, 0.0)
+    tcp_rpy: Vec3 = (0.0, 0.0, 0.0)
+    gravity: Vec3 = (0.0, 0.0, -9.81)  # m/s^2, in the base frame
+    names: tuple[str, ...] = field(default=(), compare=False)
+
+    def __post_init__(self) -> None:
+        if not self.joints or len(self.joints) != len(self.links):
+            raise ValueError(f"a chain needs one link per joint and at least one joint "
+                             f"({len(self.joints)} joints, {len(self.links)} links)")
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.joints)
+
+
+def _rotation(axis: np.ndarray, angle: ca.SX) -> ca.SX:
+    """Rodrigues' rotation about the unit ``axis`` by ``angle``."""
+    k = ca.SX(axis)
+    kx = ca.vertcat(ca.horzcat(0, -axis[2], axis[1]), ca.horzcat(axis[2], 0, -axis[0]),
+                    ca.horzcat(-axis[1], axis[0], 0))
+    return ca.SX.eye(3) + ca.sin(angle) * kx + (1 - ca.cos(angle)) * (k @ k.T - ca.SX.eye(3))
+
+
+class SpatialChain:
+    """Symbolic link-side model of a spatial chain; expressions in the symbols ``q`` and ``dq``."""
+
+    def __init__(self, params: SpatialChainParams):
+        self.params = params
+        n = self.n = params.n
+        self.q = ca.SX.sym("q", n)
+        self.dq = ca.SX.sym("dq", n)
+        R, p = ca.SX.eye(3), ca.SX.zeros(3, 1)
+        self.axes, self.origins, self.coms, self.rotations = [], [], [], []
+        for i, (jt, lk) in enumerate(zip(params.joints, params.links, strict=True)):
+            p = p + R @ ca.SX(np.asarray(jt.xyz, float))
+            R = R @ ca.SX(rpy_matrix(jt.rpy)) @ _rotation(np.asarray(jt.axis), self.q[i])
+            self.origins.append(p)
+            self.axes.append(R @ ca.SX(np.asarray(jt.axis)))
+            self.rotations.append(R)
+            self.coms.append(p + R @ ca.SX(np.asarray(lk.com, float)))
+        self.tcp_expr = p + R @ ca.SX(np.asarray(params.tcp_xyz, float))
+        self.tcp_rotation_expr = R @ ca.SX(rpy_matrix(params.tcp_rpy))
+        self.M_expr = self._mass_matrix()
+        self.h_expr = self.inverse_dynamics(ca.SX.zeros(n))
+        self.kinetic_expr = 0.5 * self.dq.T @ self.M_expr @ self.dq
+        g = ca.SX(np.asarray(params.gravity, float))
+        self.potential_expr = sum(-lk.mass * ca.dot(g, c) for lk, c in zip(params.links, self.coms, strict=True))
+        self.points_expr = ca.horzcat(ca.SX.zeros(3, 1), *self.origins[1:], self.tcp_expr) if n > 1 else \
+            ca.horzcat(ca.SX.zeros(3, 1), self.tcp_expr)
+        self.jacobian_expr = ca.jacobian(self.tcp_expr, self.q)
+        self.tcp_velocity_expr = self.jacobian_expr @ self.dq
+
+    def _inertia(self, k: int) -> ca.SX:
+        R = self.rotations[k]
+        return R @ ca.SX(np.asarray(self.params.links[k].inertia, float)) @ R.T
+
+    def _mass_matrix(self) -> ca.SX:
+        n = self.n
+        M = ca.SX.zeros(n, n)
+        for k, lk in enumerate(self.params.links):
+            Jv = ca.horzcat(*[ca.cross(self.axes[j], self.coms[k] - self.origins[j]) for j in range(k + 1)],
+                            ca.SX.zeros(3, n - k - 1))
+            Jw = ca.horzcat(*self.axes[:k + 1], ca.SX.zeros(3, n - k - 1))
+            M += lk.mass * Jv.T @ Jv + Jw.T @ self._inertia(k) @ Jw
+        return M
+
+    def inverse_dynamics(self, ddq: ca.SX) -> ca.SX:
+        """Joint torques M(q) ddq + h(q, dq), by the recursive Newton-Euler algorithm in the base frame."""
+        dq = self.dq
+        w, al = ca.SX.zeros(3, 1), ca.SX.zeros(3, 1)
+        acc = -ca.SX(np.asarray(self.params.gravity, float))  # the base accelerating against gravity
+        prev = ca.SX.zeros(3, 1)
+        frames = []
+        for i in range(self.n):
+            o, z = self.origins[i], self.axes[i]
+            acc = acc + ca.cross(al, o - prev) + ca.cross(w, ca.cross(w, o - prev))  # o_i is fixed on link i - 1
+            al = al + z * ddq[i] + ca.cross(w, z * dq[i])
+            w = w + z * dq[i]
+            r = self.coms[i] - o
+            frames.append((w, al, acc + ca.cross(al, r) + ca.cross(w, ca.cross(w, r))))
+            prev = o
+        tau = [ca.SX(0)] * self.n
+        f_next, n_next = ca.SX.zeros(3, 1), ca.SX.zeros(3, 1)
+        for i in reversed(range(self.n)):
+            w_i, al_i, a_c = frames[i]
+            lk, o, inertia = self.params.links[i], self.origins[i], self._inertia(i)
+            f = lk.mass * a_c
+            moment = inertia @ al_i + ca.cross(w_i, inertia @ w_i) + ca.cross(self.coms[i] - o, f) + n_next
+            if i + 1 < self.n:
+                moment = moment + ca.cross(self.origins[i + 1] - o, f_next)
+            f_next, n_next = f + f_next, moment
+            tau[i] = ca.dot(self.axes[i], moment)
+        return ca.vertcat(*tau)
+
+    @cached_property
+    def M(self) -> ca.Function:
+        """Mass matrix M(q), n x n."""
+        return ca.Function("M", [self.q], [self.M_expr], ["q"], ["M"])
+
+    @cached_property
+    def h(self) -> ca.Function:
+        """Coriolis, centrifugal and gravity torques h(q, dq), Nm."""
+        return ca.Function("h", [self.q, self.dq], [self.h_expr], ["q", "dq"], ["h"])
+
+    @cached_property
+    def tcp(self) -> ca.Function:
+        """TCP position (3,), m, and its Jacobian (3 x n)."""
+        return ca.Function("tcp", [self.q], [self.tcp_expr, self.jacobian_expr], ["q"], ["p", "J"])
+
+    @cached_property
+    def tcp_velocity(self) -> ca.Function:
+        """TCP velocity (3,), m/s, and speed, m/s."""
+        v = self.tcp_velocity_expr
+        return ca.Function("tcp_velocity", [self.q, self.dq], [v, ca.norm_2(v)], ["q", "dq"], ["v", "speed"])
+
+    @cached_property
+    def energy(self) -> ca.Function:
+        """Link kinetic and gravity potential energy, J (potential zero at the base's height)."""
+        return ca.Function("link_energy", [self.q, self.dq], [self.kinetic_expr, self.potential_expr],
+                           ["q", "dq"], ["kinetic", "potential"])
+
+
+def from_planar(chain) -> SpatialChainParams:
+    """The planar ``ChainParams`` as a spatial chain: the plane x-z, joints about -y, q = 0 hanging along -z.
+
+    Planar angle phi (from the downward vertical, counter-clockwise seen with x right and z up) is a rotation
+    about -y in three dimensions; each link's frame has the next joint at (0, 0, -l) and its centre of mass at
+    (0, 0, -c); its inertia about the joint axis is the planar J.
+    """
+    joints, links, z = [], [], 0.0
+    for i, lk in enumerate(chain.links):
+        joints.append(SpatialJoint(name=f"joint{i + 1}", xyz=(0.0, 0.0, z), axis=(0.0, -1.0, 0.0)))
+        inertia = ((lk.inertia, 0.0, 0.0), (0.0, lk.inertia, 0.0), (0.0, 0.0, 0.0))
+        links.append(SpatialLink(name=f"link{i + 1}", mass=lk.mass, com=(0.0, 0.0, -lk.com_distance),
+                                 inertia=inertia))
+        z = -lk.length
+    return SpatialChainParams(joints=tuple(joints), links=tuple(links), tcp_xyz=(0.0, 0.0, z),
+                              gravity=(0.0, 0.0, -chain.gravity))

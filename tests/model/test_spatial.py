@@ -1,0 +1,115 @@
+"""The spatial chain (issue 31's model path) against pinocchio on random chains, and against the planar chain.
+
+pinocchio (the ``pin`` wheel, its CRBA, RNEA and frame velocities) is the numeric reference: a random chain
+is written as URDF and read by pinocchio's URDF parser, so the two share only the file.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import bistiff as b
+from bistiff.model.chain import Chain
+from bistiff.model.spatial import SpatialChain, SpatialChainParams, SpatialJoint, SpatialLink, from_planar
+
+pin = pytest.importorskip("pinocchio")
+
+
+def _v(x) -> str:
+    return " ".join(f"{float(v):.17g}" for v in x)
+
+
+def to_urdf(p: SpatialChainParams) -> str:
+    """The chain as URDF: base, then per joint a revolute joint and its link, then a fixed TCP frame."""
+    parts = ['<robot name="r">', '<link name="base"/>']
+    parent = "base"
+    for jt, lk in zip(p.joints, p.links, strict=True):
+        inertia = np.asarray(lk.inertia)
+        parts += [f'<joint name="{jt.name}" type="revolute"><parent link="{parent}"/><child link="{lk.name}"/>'
+                  f'<origin xyz="{_v(jt.xyz)}" rpy="{_v(jt.rpy)}"/><axis xyz="{_v(jt.axis)}"/>'
+                  '<limit lower="-10" upper="10" effort="100" velocity="100"/></joint>',
+                  f'<link name="{lk.name}"><inertial><origin xyz="{_v(lk.com)}"/><mass value="{lk.mass:.17g}"/>'
+                  f'<inertia ixx="{inertia[0, 0]:.17g}" ixy="{inertia[0, 1]:.17g}" ixz="{inertia[0, 2]:.17g}" '
+                  f'iyy="{inertia[1, 1]:.17g}" iyz="{inertia[1, 2]:.17g}" izz="{inertia[2, 2]:.17g}"/></inertial>'
+                  '</link>']
+        parent = lk.name
+    parts += [f'<joint name="tcp_joint" type="fixed"><parent link="{parent}"/><child link="tcp"/>'
+              f'<origin xyz="{_v(p.tcp_xyz)}" rpy="{_v(p.tcp_rpy)}"/></joint>', '<link name="tcp"/>', "</robot>"]
+    return "\n".join(parts)
+
+
+vec = st.tuples(*[st.floats(-0.4, 0.4)] * 3)
+angles = st.tuples(*[st.floats(-math.pi, math.pi)] * 3)
+
+
+@st.composite
+def chains(draw, n_min=1, n_max=7):
+    n = draw(st.integers(n_min, n_max))
+    joints, links = [], []
+    for i in range(n):
+        axis = draw(st.tuples(*[st.floats(-1, 1)] * 3).filter(lambda a: np.linalg.norm(a) > 0.2))
+        joints.append(SpatialJoint(name=f"j{i}", xyz=draw(vec), rpy=draw(angles), axis=axis))
+        a = np.array(draw(st.tuples(*[st.floats(-1, 1)] * 9))).reshape(3, 3)
+        inertia = 0.05 * (a @ a.T) + 1e-3 * np.eye(3)
+        links.append(SpatialLink(name=f"l{i}", mass=draw(st.floats(0.2, 5.0)), com=draw(vec),
+                                 inertia=tuple(tuple(r) for r in inertia)))
+    return SpatialChainParams(joints=tuple(joints), links=tuple(links), tcp_xyz=draw(vec), tcp_rpy=draw(angles))
+
+
+def _rel(a, b_) -> float:
+    """The largest difference relative to the reference's size (column vectors compared as vectors)."""
+    b_ = np.asarray(b_, float)
+    a = np.asarray(a, float).reshape(b_.shape)
+    return float(np.abs(a - b_).max() / max(1.0, np.abs(b_).max()))
+
+
+@given(chains(), st.data())
+def test_dynamics_and_tcp_equal_pinocchios_on_random_spatial_chains(p, data):
+    chain = SpatialChain(p)
+    model = pin.buildModelFromXML(to_urdf(p))
+    pdata = model.createData()
+    q = np.array(data.draw(st.lists(st.floats(-math.pi, math.pi), min_size=p.n, max_size=p.n)))
+    dq = np.array(data.draw(st.lists(st.floats(-5, 5), min_size=p.n, max_size=p.n)))
+    M_pin = pin.crba(model, pdata, q)
+    M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
+    assert _rel(chain.M(q), M_pin) < 1e-10
+    assert _rel(chain.h(q, dq), pin.rnea(model, pdata, q, dq, np.zeros(p.n))) < 1e-10
+    pin.forwardKinematics(model, pdata, q, dq)
+    pin.updateFramePlacements(model, pdata)
+    frame = model.getFrameId("tcp")
+    p_pin = pdata.oMf[frame].translation
+    v_pin = pin.getFrameVelocity(model, pdata, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
+    pos, _ = chain.tcp(q)
+    v, speed = chain.tcp_velocity(q, dq)
+    assert _rel(pos, p_pin) < 1e-10 and _rel(v, v_pin) < 1e-10
+    assert abs(float(speed) - np.linalg.norm(v_pin)) < 1e-10 * max(1.0, np.linalg.norm(v_pin))
+    M = np.asarray(chain.M(q))
+    assert np.linalg.eigvalsh(M).min() > 0  # SPD
+
+
+@given(st.lists(st.floats(-math.pi, math.pi), min_size=2, max_size=2),
+       st.lists(st.floats(-5, 5), min_size=2, max_size=2))
+def test_the_planar_chain_is_the_spatial_chain_in_a_plane(q, dq):
+    planar_params = b.paper_chain()
+    planar, spatial = Chain(planar_params), SpatialChain(from_planar(planar_params))
+    assert _rel(spatial.M(q), planar.M(q)) < 1e-12
+    assert _rel(spatial.h(q, dq), planar.h(q, dq)) < 1e-12
+    p3, _ = spatial.tcp(q)
+    p2, _ = planar.tcp(q)
+    assert _rel(np.asarray(p3).ravel()[[0, 2]], np.asarray(p2).ravel()) < 1e-12 and abs(float(p3[1])) < 1e-15
+    assert abs(float(spatial.tcp_velocity(q, dq)[1]) - float(planar.tcp_velocity(q, dq)[1])) < 1e-12
+    ek3, ep3 = spatial.energy(q, dq)
+    ek2, ep2 = planar.energy(q, dq)
+    assert abs(float(ek3) - float(ek2)) < 1e-10 and abs(float(ep3) - float(ep2)) < 1e-10
+
+
+def test_bad_joints_and_links_are_named():
+    with pytest.raises(ValueError, match="joint 'j': axis = .*non-zero"):
+        SpatialJoint(name="j", axis=(0.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match="link 'l': mass = -1"):
+        SpatialLink(name="l", mass=-1.0)
+    with pytest.raises(ValueError, match="link 'l': inertia must be symmetric|symmetric"):
+        SpatialLink(name="l", mass=1.0, inertia=((1.0, 0.5, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)))
