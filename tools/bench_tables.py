@@ -72,12 +72,44 @@ def scaling_table(sc: dict) -> list[str]:
     return lines
 
 
+JOB_GOALS = {"sim2_sweep_s": 20.0, "discover_L4_s": 100.0, "design_s": 120.0, "reproduce_s": 150.0,
+             "robustness_friction_1000_s": 60.0}  # issue 32's goals (the last: issue 15's), seconds
+
+
 def jobs_table(jobs: dict) -> list[str]:
-    goals = {"sim2_sweep_s": "< 10 s", "discover_L4_s": "< 120 s", "reproduce_s": "< 60 s",
-             "robustness_friction_1000_s": "< 60 s"}
     lines = ["| job | wall time | goal |", "|---|---|---|"]
-    lines += [f"| `{k}` | {v:.1f} s | {goals[k]} |" for k, v in jobs.items() if k in goals]
+    lines += [f"| `{k}` | {v:.1f} s | <= {JOB_GOALS[k]:g} s |" for k, v in jobs.items() if k in JOB_GOALS]
     return lines
+
+
+def _verdict(ok: bool | None) -> str:
+    return "not measured yet" if ok is None else "met" if ok else "not met"
+
+
+def goals_table(d: dict) -> list[str]:
+    """Issue 32's goals against this run: met, not met, or not measured (a benchmark not written yet)."""
+    ocp, jobs = d.get("ocp", {}), d.get("jobs", {})
+
+    def med(key: str) -> float | None:
+        return (ocp.get(key) or {}).get("median_s")
+
+    bsa, vsa, opti = med("sim1_bsa_ours"), med("sim1_vsa_ours"), (ocp.get("sim1_bsa_opti_fair") or {})
+    rows = [("Sim. 1 BSA `solve()` <= 0.25 s", _s(bsa), None if bsa is None else bsa <= 0.25),
+            ("... and >= 5x faster than plain Opti from the same start",
+             f"{opti['ratio_to_ours']:.1f}x" if "ratio_to_ours" in opti else "",
+             None if "ratio_to_ours" not in opti else opti["ratio_to_ours"] >= 5.0),
+            ("Sim. 1 VSA `solve()` <= 0.5 s", _s(vsa), None if vsa is None else vsa <= 0.5)]
+    for key, label in (("sim2_sweep_s", "Simulation 2 sweep"), ("discover_L4_s", "`discover` L = 4"),
+                       ("design_s", "`bistiff design design`"), ("reproduce_s", "`make reproduce`")):
+        v = jobs.get(key)
+        rows.append((f"{label} <= {JOB_GOALS[key]:g} s", "" if v is None else f"{v:.1f} s",
+                     None if v is None else v <= JOB_GOALS[key]))
+    for key, label, goal in (("sim1_bsa_warm_resolve", "warm re-solve from a shifted neighbour", 5e-3),
+                             ("sim1_bsa_neighbour_tf", "re-solve at another t_f from its neighbour", 20e-3)):
+        v = med(key)
+        rows.append((f"{label} <= {_s(goal)}", _s(v), None if v is None else v <= goal))
+    return ["| goal (issue 32) | measured | |", "|---|---|---|"] + [f"| {g} | {m} | {_verdict(ok)} |"
+                                                                    for g, m, ok in rows]
 
 
 def main() -> None:

@@ -83,6 +83,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "bench.simulator": _json_gen(lambda d: bench_tables.simulator_table(d["simulator"])),
         "bench.scaling": _json_gen(lambda d: bench_tables.scaling_table(d["scaling"])),
         "bench.jobs": _json_gen(lambda d: bench_tables.jobs_table(d["jobs"])),
+        "bench.goals": _json_gen(bench_tables.goals_table),
         "mujoco.timesteps": _json_gen(mujoco_convergence.table),
         "limits.table": _json_gen(limits_table.table), "control.lqr": _json_gen(lqr_table.table),
         "ocp.scan": _json_gen(strategy_evidence.scan_table),

@@ -221,6 +221,7 @@ def animate(args) -> int:
         raise UserError(str(exc)) from None
     for e in done:
         _say(f"{folder / e['stem']}: {', '.join(e['files'])}")
+    _say(f"summary: {folder / 'animations.json'}")
     return 0
 
 

@@ -277,3 +277,18 @@ def test_a_lagged_motor_starts_from_rest(sim1, lqr_on):
     want = 2.0 * (1.0 - np.exp(-rest.t[early] / 0.01))
     np.testing.assert_allclose(rest["dtheta2"][early], want, atol=1e-6 if not lqr_on else 0.05)
     assert rest.final("v_tcp") < settled.final("v_tcp") - 1e-3
+
+
+def test_the_lqr_table_of_the_docs_is_what_the_code_gives(tmp_path):
+    """Issue 28, item 5: docs/control.md's table of Simulation 1 under each controller (tools/lqr_table.py),
+    stale once the motor lag started from rest, against a fresh computation, number by number."""
+    import json
+
+    from tests.helpers.docs import drift
+    from tests.helpers.paths import tools_module
+
+    fresh = tmp_path / "lqr.json"
+    fresh.write_text(json.dumps(tools_module("lqr_table").rows()))
+    count, moved = drift("docs/control.md", "build/lqr/lqr.json", fresh)
+    assert not moved, moved
+    assert count >= 10

@@ -198,6 +198,10 @@ def test_discover_honours_the_limits(tmp_path):
     assert s["best"]["max_clutch_torque"] <= 10.0 + 1e-6
     # issue 28, item 2: the best sequence's replayed peaks beside the collocation peak (dense: what the robot sees)
     assert s["best"]["replay_max_clutch_torque"] >= s["best"]["max_clutch_torque"] - 1e-9
+    # and every solved sequence holds the limit on its replay (to 1e-3 relative), re-solved where it did not
+    for r in solved:
+        assert max(max(r["replay_peaks"][k]) for k in ("brake_torque", "coupling_torque")) <= 10.0 * (1 + 1e-3), r
+    assert s["best"]["replay_max_clutch_torque"] <= 10.0 * (1 + 1e-3)
     assert set(s["best"]["replay_peaks"]) >= {"link_speed", "spring_energy", "brake_torque", "coupling_torque"}
     from bistiff.paper.report import write_report
 

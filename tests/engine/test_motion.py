@@ -49,7 +49,9 @@ def test_animate_rerenders_from_the_states_csv(urdf_run, capsys):
     before = (urdf_run / "animation.gif").read_bytes()
     (urdf_run / "animation.gif").unlink()
     assert main(["animate", str(urdf_run)]) == 0
-    assert "animation.gif" in capsys.readouterr().out
+    said = capsys.readouterr().out.strip().splitlines()
+    assert "animation.gif" in said[0] and "animation_launch.pdf" in said[0]
+    assert said[-1] == f"summary: {urdf_run / 'animations.json'}"  # issue 34, item 4
     assert (urdf_run / "animation.gif").read_bytes() == before  # the same frames, from the CSV
     assert main(["animate", str(urdf_run), "--fps", "10"]) == 0
     assert Image.open(urdf_run / "animation.gif").n_frames == 21

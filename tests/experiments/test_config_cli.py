@@ -139,6 +139,9 @@ def test_user_folder_is_never_replaced(tmp_path):
         r = cli(*cmd, "--out", str(mine))
         assert r.returncode == 2 and "did not write" in r.stderr and "Traceback" not in r.stderr, r.stderr
     r = cli("reproduce", "sim1", "--quick", "--out", str(tmp_path))  # runs into tmp_path/sim1: fine
+    said = r.stdout.strip().splitlines()  # issue 34, item 4: the report and the summary, on stdout, last
+    assert r.returncode == 0 and said[-2:] == [f"report: {tmp_path / 'report.md'} and {tmp_path / 'report.html'}",
+                                               f"summary: {tmp_path / 'sim1' / 'summary.json'}"], said
     (tmp_path / "sim2").mkdir()
     (tmp_path / "sim2" / "notes.txt").write_text("mine")
     r = cli("reproduce", "--quick", "--out", str(tmp_path))

@@ -302,3 +302,21 @@ def test_a_failing_scan_start_falls_back_silently(bsa, capfd):
         F(x0=np.full(tr.nx, np.nan), p=[2.0, 2.0, 0.1])
     out, err = capfd.readouterr()
     assert out == "" and err == ""
+
+
+def test_the_strategy_evidence_of_the_docs_is_what_the_code_gives(tmp_path):
+    """Issue 28, item 5: docs/ocp.md's evidence for the strategy (written by tools/strategy_evidence.py: the
+    scan over the switching time, one direct call, the zero guess, the barrier start, K = 120 without and with
+    the trust region, the four-stage sequence) against a fresh computation, number by number."""
+    import json
+
+    from tests.helpers.docs import drift
+    from tests.helpers.paths import tools_module
+
+    se = tools_module("strategy_evidence")
+    fresh = tmp_path / "strategy.json"
+    fresh.write_text(json.dumps({"sim1": se.two_stage(), "sim1_k120": se.two_stage(120.0),
+                                 "four_stages": se.four_stages()}))
+    count, moved = drift("docs/ocp.md", "build/strategy/strategy.json", fresh)
+    assert not moved, moved
+    assert count >= 30

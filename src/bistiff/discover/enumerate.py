@@ -38,8 +38,13 @@ class CaseSpec(Case):
     intervals_per_stage: int
 
     def inputs(self) -> dict:
-        """The experiment, the sequence and the grid (the key of this case's file)."""
-        return {"experiment": self.experiment, "sequence": list(self.sequence), "intervals": self.intervals_per_stage}
+        """The experiment, the sequence and the grid: the key of this case's file.
+
+        ``held``: the plans of cases solved since the limits hold on their replays (a case solved before that is
+        solved again).
+        """
+        return {"experiment": self.experiment, "sequence": list(self.sequence),
+                "intervals": self.intervals_per_stage, "held": "replay"}
 
     def label(self) -> dict:
         """The sequence and its length."""
@@ -63,12 +68,19 @@ def solve_case(spec: CaseSpec) -> dict:
         from dataclasses import replace
 
         from bistiff.ocp import Collocation, solve
+        from bistiff.ocp.tighten import hold_on_replay, replay_peaks
 
         exp, system = _experiment(spec.experiment)
         exp = replace(exp, modes=tuple(_parse_modes(spec.sequence, system.n)), durations=None, free_durations=True)
-        res = solve(exp.problem(system), Collocation(degree=exp.method.degree, scheme=exp.method.scheme,
-                                                     intervals=spec.intervals_per_stage), exp.ipopt, throw=False)
-        row.update({"status": res.status, "success": res.success, "objective": res.objective,
+        method = Collocation(degree=exp.method.degree, scheme=exp.method.scheme, intervals=spec.intervals_per_stage)
+        problem = exp.problem(system)
+        res = solve(problem, method, exp.ipopt, throw=False)
+        rounds = 0
+        if res.success and problem.limits is not None:  # the limits hold on the replay, not only at the points
+            held = hold_on_replay(problem, method, exp.ipopt, res)
+            res, rounds = held.result, len(held.rounds)
+            row["replay_peaks"] = replay_peaks(system, held.replay)
+        row.update({"status": res.status, "success": res.success, "objective": res.objective, "limit_rounds": rounds,
                     "v_tcp": res.v_tcp, "effort": res.effort, "iterations": res.iterations,
                     "solve_seconds": res.solve_seconds, "durations": list(res.durations),
                     "switch_times": list(res.switch_times),
@@ -111,6 +123,7 @@ def distinct_optima(rows: list[dict], rel_tol: float = 1e-4) -> list[dict]:
         else:
             keep = ("effective_sequence", "objective", "v_tcp", "effort", "durations", "sequence")
             groups.append({**{k: r[k] for k in keep}, "max_clutch_torque": r.get("max_clutch_torque"),
+                           **({"replay_peaks": r["replay_peaks"]} if "replay_peaks" in r else {}),
                            "count": 1, "members": [r["sequence"]]})
     return groups
 

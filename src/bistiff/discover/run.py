@@ -119,12 +119,13 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
     with atomic(out / "ranking.md") as tmp:
         tmp.write_text("\n".join(lines) + "\n")
     peaks = _trajectories_and_figure(out, exp, ranked, optima, paper)
-    best_row = None if not optima else {**optima[0], **_replayed(peaks.get(tuple(optima[0]["sequence"])))}
+    best_row = None if not optima else {**optima[0], **_replayed(optima[0].get("replay_peaks")
+                                                                 or peaks.get(tuple(optima[0]["sequence"])))}
     return {"n_sequences": len(ranked), "n_solved": sum(1 for r in ranked if r.get("success")),
             "n_distinct_optima": len(optima), "best": best_row,
             "paper_sequence": None if paper is None else {
                 **{k: paper.get(k) for k in ("v_tcp", "status", "durations", "max_clutch_torque")},
-                **_replayed(peaks.get(PAPER_SEQUENCE))},
+                **_replayed(paper.get("replay_peaks") or peaks.get(PAPER_SEQUENCE))},
             "optima": [{k: v for k, v in g.items() if k != "members"} for g in optima],
             "experiment": exp.source,
             "problem": {"t_f": exp.t_f, "objective": exp.source.get("problem", {}).get("objective"),

@@ -25,6 +25,8 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from bistiff.params import ChainParams
+
 __all__ = ["SpatialJoint", "SpatialLink", "SpatialChainParams", "SpatialChain", "rpy_matrix", "from_planar"]
 
 Vec3 = tuple[float, float, float]
@@ -203,7 +205,7 @@ class SpatialChain:
                            ["q", "dq"], ["kinetic", "potential"])
 
 
-def from_planar(chain) -> SpatialChainParams:
+def from_planar(chain: ChainParams) -> SpatialChainParams:
     """The planar ``ChainParams`` as a spatial chain: the plane x-z, joints about -y, q = 0 hanging along -z.
 
     Planar angle phi (from the downward vertical, counter-clockwise seen with x right and z up) is a rotation
