@@ -113,3 +113,76 @@ def test_bad_joints_and_links_are_named():
         SpatialLink(name="l", mass=-1.0)
     with pytest.raises(ValueError, match="link 'l': inertia must be symmetric|symmetric"):
         SpatialLink(name="l", mass=1.0, inertia=((1.0, 0.5, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)))
+
+
+@given(chains(n_max=5), st.data())
+def test_a_urdf_reads_back_as_the_chain_it_was_written_from(tmp_path_factory, p, data):
+    from bistiff.model.urdf_spatial import spatial_from_urdf
+
+    path = tmp_path_factory.mktemp("urdf") / "r.urdf"
+    path.write_text(to_urdf(p))
+    read = SpatialChain(spatial_from_urdf(path, "tcp"))
+    chain = SpatialChain(p)
+    q = np.array(data.draw(st.lists(st.floats(-math.pi, math.pi), min_size=p.n, max_size=p.n)))
+    dq = np.array(data.draw(st.lists(st.floats(-5, 5), min_size=p.n, max_size=p.n)))
+    assert _rel(read.M(q), chain.M(q)) < 1e-10 and _rel(read.h(q, dq), chain.h(q, dq)) < 1e-10
+    assert _rel(read.tcp(q)[0], chain.tcp(q)[0]) < 1e-10
+
+
+ARM = """<robot name="arm"><link name="base"/>
+<joint name="j0" type="revolute"><parent link="base"/><child link="l0"/><axis xyz="0 0 1"/>
+  <limit lower="-3" upper="3" effort="10" velocity="2"/></joint>
+<link name="l0"><inertial><origin xyz="0.1 0 0"/><mass value="2"/>
+  <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.03"/></inertial></link>
+{slide}
+<link name="s"><inertial><origin xyz="0.02 0.01 0"/><mass value="0.5"/>
+  <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.001"/></inertial></link>
+<joint name="j1" type="{j1}"><parent link="s"/><child link="l1"/><origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>
+  <limit lower="-3" upper="3" effort="10" velocity="2"/></joint>
+<link name="l1">{inertial1}</link>
+<joint name="tcp_joint" type="fixed"><parent link="l1"/><child link="tcp"/><origin xyz="0 0 -0.4"/></joint>
+<link name="tcp"/></robot>"""
+INERTIAL1 = """<inertial><origin xyz="0 0 -0.2"/><mass value="1"/>
+  <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.001"/></inertial>"""
+SLIDE = """<joint name="slide" type="prismatic"><parent link="l0"/><child link="s"/><origin xyz="0.3 0 0"/>
+  <axis xyz="1 0 0"/><limit lower="0" upper="0.1" effort="10" velocity="1"/></joint>"""
+
+
+def test_a_locked_prismatic_joint_is_a_fixed_joint_at_its_value(tmp_path):
+    """The Panda's fingers: locked at d, a prismatic joint is the same robot as a fixed joint d along its axis."""
+    from bistiff.model.urdf_spatial import spatial_from_urdf
+
+    (tmp_path / "locked.urdf").write_text(ARM.format(slide=SLIDE, j1="revolute", inertial1=INERTIAL1))
+    fixed = SLIDE.replace('type="prismatic"', 'type="fixed"').replace('xyz="0.3 0 0"', 'xyz="0.37 0 0"')
+    (tmp_path / "fixed.urdf").write_text(ARM.format(slide=fixed, j1="revolute", inertial1=INERTIAL1))
+    ours = SpatialChain(spatial_from_urdf(tmp_path / "locked.urdf", "tcp", joints=["j0", "j1"],
+                                          locked={"slide": 0.07}))
+    model = pin.buildModelFromUrdf(str(tmp_path / "fixed.urdf"))  # the reference: pinocchio, no lock involved
+    data = model.createData()
+    for q, dq in (([0.3, -0.7], [1.0, 2.0]), ([2.0, 1.0], [-3.0, 0.5])):
+        q, dq = np.array(q), np.array(dq)
+        M = pin.crba(model, data, q)
+        assert _rel(ours.M(q), np.triu(M) + np.triu(M, 1).T) < 1e-10
+        assert _rel(ours.h(q, dq), pin.rnea(model, data, q, dq, np.zeros(2))) < 1e-10
+
+
+@pytest.mark.parametrize("edit, kw, message", [
+    ({}, {"joints": ["j0", "slide", "j1"]}, "joint 'slide' is PX: an actuated joint must be revolute or continuous"),
+    ({}, {"joints": ["j0", "elbow"]}, "'elbow': no such moving joint in the URDF"),
+    ({}, {"joints": ["j0"], "locked": {"slide": 0.0, "j1": 0.0}},
+     "robot.tcp_frame = 'tcp' moves with 'j0'"),  # all of it locked to j0: the TCP moves with j0, fine
+    ({"inertial1": ""}, {"locked": {"slide": 0.0}, "joints": ["j0", "j1"]},
+     "the link of joint 'j1' has no mass"),
+    ({}, {"joints": ["j0", "j1"], "locked": {"j1": 0.0}}, "'j1' is also an actuated joint"),
+])
+def test_what_a_spatial_urdf_cannot_be_is_named(tmp_path, edit, kw, message):
+    from bistiff.model.urdf import UrdfError
+    from bistiff.model.urdf_spatial import spatial_from_urdf
+
+    fields = {"slide": SLIDE, "j1": "revolute", "inertial1": INERTIAL1, **edit}
+    (tmp_path / "a.urdf").write_text(ARM.format(**fields))
+    if "moves with 'j0'" in message:  # not an error: with j1 locked, the TCP is on j0's link
+        assert spatial_from_urdf(tmp_path / "a.urdf", "tcp", **kw).n == 1
+        return
+    with pytest.raises(UrdfError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        spatial_from_urdf(tmp_path / "a.urdf", "tcp", **kw)

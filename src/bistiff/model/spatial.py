@@ -27,7 +27,7 @@ import numpy as np
 
 from bistiff.params import ChainParams
 
-__all__ = ["SpatialJoint", "SpatialLink", "SpatialChainParams", "SpatialChain", "rpy_matrix", "from_planar"]
+__all__ = ["SpatialJoint", "SpatialLink", "SpatialChainParams", "SpatialChain", "rpy_matrix", "from_planar", "Vec3"]
 
 Vec3 = tuple[float, float, float]
 
