@@ -10,12 +10,8 @@ replay, the re-solves, the replay's speed) with the provenance, for ``tools/docs
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
-import time
 from dataclasses import replace
-from pathlib import Path
 
 CASES = (("unlimited", None, None), ("clutch_torque = 30", "clutch_torque", 30.0),
          ("spring_energy = 3", "spring_energy", 3.0), ("link_speed = 8", "link_speed", 8.0))
@@ -60,20 +56,7 @@ def table(d: dict) -> str:
     return "\n".join(lines)
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("build/limits"))
-    args = ap.parse_args()
-    from bistiff.engine.provenance import provenance
-
-    t0 = time.perf_counter()
-    data = {"rows": rows()}
-    data["provenance"] = provenance(time.perf_counter() - t0)
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "limits.json").write_text(json.dumps(data, indent=2) + "\n")
-    print(f"wrote {args.out / 'limits.json'}")
-    return 0
-
-
 if __name__ == "__main__":
-    sys.exit(main())
+    import measured
+
+    sys.exit(measured.main(__doc__, "build/limits", "limits.json", lambda: {"rows": rows()}))

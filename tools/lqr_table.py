@@ -10,11 +10,7 @@ writes ``lqr.json`` with the provenance, for ``tools/docs_numbers.py`` (``contro
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
-import time
-from pathlib import Path
 
 PERTURBATION = {"mass": 0.1, "motor_lag": 0.01, "clutch_jitter": 0.005}
 CONTROLLERS = (("open loop, time-triggered", False, "time"), ("LQR, time-triggered", True, "time"),
@@ -61,20 +57,7 @@ def table(d: dict) -> str:
     return "\n".join(lines)  # docs_numbers says where and when it was measured
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("build/lqr"))
-    args = ap.parse_args()
-    from bistiff.engine.provenance import provenance
-
-    t0 = time.perf_counter()
-    data = rows()
-    data["provenance"] = provenance(time.perf_counter() - t0)
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "lqr.json").write_text(json.dumps(data, indent=2) + "\n")
-    print(f"wrote {args.out / 'lqr.json'}")
-    return 0
-
-
 if __name__ == "__main__":
-    sys.exit(main())
+    import measured
+
+    sys.exit(measured.main(__doc__, "build/lqr", "lqr.json", rows))

@@ -12,13 +12,10 @@ SEA-DEC -> SEA-SEA -> DEC-SEA solved by ``solve()`` alone on 12 and 40 intervals
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import sys
 import time
 from dataclasses import replace
-from pathlib import Path
 
 FOUR_STAGES = ("DEC-DEC", "SEA-DEC", "SEA-SEA", "DEC-SEA")
 
@@ -91,6 +88,11 @@ def four_stages() -> dict:
     return out
 
 
+def evidence() -> dict:
+    """Every measurement of the module docstring (``strategy.json`` without its provenance)."""
+    return {"sim1": two_stage(), "sim1_k120": two_stage(120.0), "four_stages": four_stages()}
+
+
 def scan_table(d: dict) -> str:
     """The scan's pinned optima over the switching time, indented into docs/ocp.md's numbered list."""
     scan = d["sim1"]["scan"]
@@ -99,20 +101,7 @@ def scan_table(d: dict) -> str:
                       "| v_TCP [m/s] | " + " | ".join(f"{s['v_tcp']:.2f}" for s in scan) + " |"]) + "\n   "
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("build/strategy"))
-    args = ap.parse_args()
-    from bistiff.engine.provenance import provenance
-
-    t0 = time.perf_counter()
-    data = {"sim1": two_stage(), "sim1_k120": two_stage(120.0), "four_stages": four_stages()}
-    data["provenance"] = provenance(time.perf_counter() - t0)
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "strategy.json").write_text(json.dumps(data, indent=2) + "\n")
-    print(f"wrote {args.out / 'strategy.json'}")
-    return 0
-
-
 if __name__ == "__main__":
-    sys.exit(main())
+    import measured
+
+    sys.exit(measured.main(__doc__, "build/strategy", "strategy.json", evidence))

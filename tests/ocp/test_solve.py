@@ -315,8 +315,7 @@ def test_the_strategy_evidence_of_the_docs_is_what_the_code_gives(tmp_path):
 
     se = tools_module("strategy_evidence")
     fresh = tmp_path / "strategy.json"
-    fresh.write_text(json.dumps({"sim1": se.two_stage(), "sim1_k120": se.two_stage(120.0),
-                                 "four_stages": se.four_stages()}))
+    fresh.write_text(json.dumps(se.evidence()))
     count, moved = drift("docs/ocp.md", "build/strategy/strategy.json", fresh)
     assert not moved, moved
     assert count >= 30

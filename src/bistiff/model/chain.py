@@ -15,10 +15,9 @@ with the recursion's columns, and h with Lagrange's equations applied to the ene
 
 from __future__ import annotations
 
-from functools import cached_property
-
 import casadi as ca
 
+from bistiff.model.functions import ChainFunctions
 from bistiff.params import ChainParams
 
 __all__ = ["Chain", "inverse_dynamics", "mass_matrix"]
@@ -94,7 +93,7 @@ def inverse_dynamics(params: ChainParams, q: ca.SX, dq: ca.SX, ddq: ca.SX) -> ca
     return ca.vertcat(*tau)
 
 
-class Chain:
+class Chain(ChainFunctions):
     """Symbolic link-side model. Expressions are in the symbols ``q`` and ``dq``; functions are SX, built once."""
 
     def __init__(self, params: ChainParams):
@@ -129,34 +128,7 @@ class Chain:
         self.jacobian_expr = ca.jacobian(joint, q)
         self.tcp_velocity_expr = self.jacobian_expr @ dq
 
-    # Functions (each an SX Function of (q) or (q, dq)).
-    @cached_property
-    def M(self) -> ca.Function:
-        """Mass matrix M(q), n x n, kg m^2."""
-        return ca.Function("M", [self.q], [self.M_expr], ["q"], ["M"])
-
-    @cached_property
-    def h(self) -> ca.Function:
-        """Coriolis, centrifugal and gravity torques h(q, dq), Nm."""
-        return ca.Function("h", [self.q, self.dq], [self.h_expr], ["q", "dq"], ["h"])
-
-    @cached_property
-    def energy(self) -> ca.Function:
-        """Link kinetic and gravity potential energy (J); potential is zero at the joint-1 height."""
-        return ca.Function("link_energy", [self.q, self.dq], [self.kinetic_expr, self.potential_expr],
-                           ["q", "dq"], ["kinetic", "potential"])
-
-    @cached_property
-    def tcp(self) -> ca.Function:
-        """TCP position (2,), m, and TCP Jacobian (2 x n)."""
-        return ca.Function("tcp", [self.q], [self.tcp_expr, self.jacobian_expr], ["q"], ["p", "J"])
-
-    @cached_property
-    def tcp_velocity(self) -> ca.Function:
-        """TCP velocity (2,), m/s, and TCP speed |J dq|, m/s."""
-        v = self.tcp_velocity_expr
-        return ca.Function("tcp_velocity", [self.q, self.dq], [v, ca.norm_2(v)], ["q", "dq"], ["v", "speed"])
-
+    # M, h, energy, tcp, tcp_velocity: ChainFunctions (model.functions)
     def link_points(self) -> ca.Function:
         """Base, joint and TCP positions (2 x (n + 1)), m: the kinematics M(q) and the TCP are built on."""
         fn = self.__dict__.get("_link_points")

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import casadi as ca
 
-__all__ = ["sx_function"]
+__all__ = ["sx_function", "ChainFunctions"]
 
 _FN_OPTS = {"cse": True}
 
@@ -12,3 +14,48 @@ _FN_OPTS = {"cse": True}
 def sx_function(name: str, inputs: list, outputs: list, in_names: list[str], out_names: list[str]) -> ca.Function:
     """An SX Function with common-subexpression elimination and named inputs and outputs."""
     return ca.Function(name, inputs, outputs, in_names, out_names, _FN_OPTS)
+
+
+class ChainFunctions:
+    """The link-side Functions of a chain model (planar ``Chain``, spatial ``SpatialChain``), built once each.
+
+    From the model's symbols ``q``, ``dq`` and expressions ``M_expr``, ``h_expr``, ``kinetic_expr``,
+    ``potential_expr``, ``tcp_expr``, ``jacobian_expr``, ``tcp_velocity_expr``.
+    """
+
+    q: ca.SX
+    dq: ca.SX
+    M_expr: ca.SX
+    h_expr: ca.SX
+    kinetic_expr: ca.SX
+    potential_expr: ca.SX
+    tcp_expr: ca.SX
+    jacobian_expr: ca.SX
+    tcp_velocity_expr: ca.SX
+
+    @cached_property
+    def M(self) -> ca.Function:
+        """Mass matrix M(q), n x n, kg m^2."""
+        return ca.Function("M", [self.q], [self.M_expr], ["q"], ["M"])
+
+    @cached_property
+    def h(self) -> ca.Function:
+        """Coriolis, centrifugal and gravity torques h(q, dq), Nm."""
+        return ca.Function("h", [self.q, self.dq], [self.h_expr], ["q", "dq"], ["h"])
+
+    @cached_property
+    def energy(self) -> ca.Function:
+        """Link kinetic and gravity potential energy (J); potential is zero at the base's height."""
+        return ca.Function("link_energy", [self.q, self.dq], [self.kinetic_expr, self.potential_expr],
+                           ["q", "dq"], ["kinetic", "potential"])
+
+    @cached_property
+    def tcp(self) -> ca.Function:
+        """TCP position, m, and TCP Jacobian (one row per coordinate, one column per joint)."""
+        return ca.Function("tcp", [self.q], [self.tcp_expr, self.jacobian_expr], ["q"], ["p", "J"])
+
+    @cached_property
+    def tcp_velocity(self) -> ca.Function:
+        """TCP velocity, m/s, and TCP speed |J dq|, m/s."""
+        v = self.tcp_velocity_expr
+        return ca.Function("tcp_velocity", [self.q, self.dq], [v, ca.norm_2(v)], ["q", "dq"], ["v", "speed"])

@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import casadi as ca
 import numpy as np
 
+from bistiff.model.functions import ChainFunctions
 from bistiff.params import ChainParams
 
 __all__ = ["SpatialJoint", "SpatialLink", "SpatialChainParams", "SpatialChain", "rpy_matrix", "from_planar", "Vec3"]
@@ -106,7 +106,7 @@ def _rotation(axis: np.ndarray, angle: ca.SX) -> ca.SX:
     return ca.SX.eye(3) + ca.sin(angle) * kx + (1 - ca.cos(angle)) * (k @ k.T - ca.SX.eye(3))
 
 
-class SpatialChain:
+class SpatialChain(ChainFunctions):
     """Symbolic link-side model of a spatial chain; expressions in the symbols ``q`` and ``dq``."""
 
     def __init__(self, params: SpatialChainParams):
@@ -176,33 +176,6 @@ class SpatialChain:
             f_next, n_next = f + f_next, moment
             tau[i] = ca.dot(self.axes[i], moment)
         return ca.vertcat(*tau)
-
-    @cached_property
-    def M(self) -> ca.Function:
-        """Mass matrix M(q), n x n."""
-        return ca.Function("M", [self.q], [self.M_expr], ["q"], ["M"])
-
-    @cached_property
-    def h(self) -> ca.Function:
-        """Coriolis, centrifugal and gravity torques h(q, dq), Nm."""
-        return ca.Function("h", [self.q, self.dq], [self.h_expr], ["q", "dq"], ["h"])
-
-    @cached_property
-    def tcp(self) -> ca.Function:
-        """TCP position (3,), m, and its Jacobian (3 x n)."""
-        return ca.Function("tcp", [self.q], [self.tcp_expr, self.jacobian_expr], ["q"], ["p", "J"])
-
-    @cached_property
-    def tcp_velocity(self) -> ca.Function:
-        """TCP velocity (3,), m/s, and speed, m/s."""
-        v = self.tcp_velocity_expr
-        return ca.Function("tcp_velocity", [self.q, self.dq], [v, ca.norm_2(v)], ["q", "dq"], ["v", "speed"])
-
-    @cached_property
-    def energy(self) -> ca.Function:
-        """Link kinetic and gravity potential energy, J (potential zero at the base's height)."""
-        return ca.Function("link_energy", [self.q, self.dq], [self.kinetic_expr, self.potential_expr],
-                           ["q", "dq"], ["kinetic", "potential"])
 
 
 def from_planar(chain: ChainParams) -> SpatialChainParams:

@@ -1,0 +1,28 @@
+"""The command line every measuring tool shares: compute, stamp with provenance, write one JSON file.
+
+    sys.exit(measured.main(__doc__, "build/limits", "limits.json", lambda: {"rows": rows()}))
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+
+def main(doc: str | None, default_out: str, name: str, compute: Callable[[], dict]) -> int:
+    """``--out DIR`` (default ``default_out``): ``compute()`` with its provenance and wall time into DIR/name."""
+    ap = argparse.ArgumentParser(description=(doc or "").splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path(default_out))
+    args = ap.parse_args()
+    from bistiff.engine.provenance import provenance
+
+    t0 = time.perf_counter()
+    data = compute()
+    data["provenance"] = provenance(time.perf_counter() - t0)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / name).write_text(json.dumps(data, indent=2) + "\n")
+    print(f"wrote {args.out / name}")
+    return 0
