@@ -12,6 +12,7 @@ nav:
   - Design: design.md
   - Closed loop: control.md
   - MuJoCo, the second opinion: mujoco.md
+  - Spatial arms, the Panda: spatial.md
   - Results against the paper: results.md
   - Benchmarks: benchmarks.md
   - Testing: testing.md

@@ -88,6 +88,12 @@ def job_benchmarks(work: Path) -> dict:
                    capture_output=True)
     out["reproduce_s"] = time.perf_counter() - t
     print(f"  jobs: reproduce {out['reproduce_s']:.1f} s", flush=True)
+    t = time.perf_counter()  # issue 31: the Panda throw, cold, as a user runs it (four starts, MuJoCo's replay)
+    throw = Path(__file__).resolve().parents[1] / "examples" / "panda" / "throw.toml"
+    subprocess.run([sys.executable, "-m", "bistiff.cli", "run", str(throw), "--out", str(work / "panda")], check=True,
+                   capture_output=True)
+    out["panda_throw_s"] = time.perf_counter() - t
+    print(f"  jobs: Panda throw {out['panda_throw_s']:.1f} s", flush=True)
     out.update(friction_samples())
     return out
 

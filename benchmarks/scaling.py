@@ -51,6 +51,35 @@ def _two_stage_modes(n: int) -> tuple[str, str]:
     return ("-".join(["SEA"] * (n - 1) + ["DEC"]), "-".join(["DEC"] + ["SEA"] * (n - 1)))
 
 
+PANDA_JOINTS = ("panda_joint2", "panda_joint4", "panda_joint1", "panda_joint6", "panda_joint3", "panda_joint5",
+                "panda_joint7")  # the order in which the joints growth study actuates them
+PANDA_READY = {"panda_joint1": 0.0, "panda_joint2": -0.7854, "panda_joint3": 0.0, "panda_joint4": -2.3562,
+               "panda_joint5": 0.0, "panda_joint6": 1.5708, "panda_joint7": 0.7854}
+
+
+def joints_scaling(progress=print) -> dict:
+    """Issue 31: the Panda (spatial, from its URDF) with 2..7 BSA joints, the others locked in the ready pose:
+    one all-coupled stage from the equilibrium start, max TCP speed at 0.3 s, 30 intervals."""
+    from bistiff.experiments.config import parse
+
+    rows = []
+    for k in range(2, 8):
+        actuated = list(PANDA_JOINTS[:k])
+        order = [j for j in PANDA_READY if j in actuated]  # the URDF's order
+        locked = {j: v for j, v in PANDA_READY.items() if j not in actuated}
+        exp = parse({"name": f"panda-{k}", "robot": {
+            "urdf": "package://panda_description/urdf/panda.urdf", "tcp_frame": "panda_hand_tcp", "joints": order,
+            "locked": {**locked, "panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+            "q0": [PANDA_READY[j] for j in order], "urdf_limits": ["position", "motor_velocity"]},
+            "actuator": {"kind": "bsa"}, "problem": {"t_f": 0.3, "modes": ["-".join(["SEA"] * k)]},
+            "method": {"intervals": 30}})
+        rows.append({"joints": k, **_timed_solve(exp.problem(), exp.method)})
+        progress(f"  scaling: Panda, {k} joints: {rows[-1]['seconds']:.2f} s")
+    xs = [r["joints"] for r in rows]
+    return {"rows": rows, "exponent_seconds": exponent(xs, [r["seconds"] for r in rows]),
+            "exponent_seconds_per_iteration": exponent(xs, [r["seconds_per_iteration"] for r in rows])}
+
+
 def scaling(progress=print) -> dict:
     bsa = b.BsaSystem(b.paper_chain(), b.paper_bsa())
     out: dict = {}
@@ -78,6 +107,7 @@ def scaling(progress=print) -> dict:
         rows.append({"stages": k, "modes": list(modes), **_timed_solve(pr, Collocation(intervals=STAGE_INTERVALS))})
         progress(f"  scaling: {k} stages: {rows[-1]['seconds']:.2f} s")
     out["stages"] = {"rows": rows, "exponent_seconds": exponent(list(STAGES), [r["seconds"] for r in rows])}
+    out["joints"] = joints_scaling(progress)
     return out
 
 
@@ -103,7 +133,8 @@ def figure(table: dict, path) -> None:
     from matplotlib.figure import Figure
 
     kinds = [("intervals", "intervals in the first stage", lambda r: r["intervals"][0]),
-             ("links", "links", lambda r: r["links"]), ("stages", "stages", lambda r: r["stages"])]
+             ("links", "links", lambda r: r["links"]), ("stages", "stages", lambda r: r["stages"]),
+             ("joints", "Panda joints (spatial)", lambda r: r["joints"])]
     kinds = [k for k in kinds if k[0] in table]
     fig = Figure(figsize=(3.2 * len(kinds), 3.0), layout="constrained")
     for ax, (kind, label, x_of) in zip(fig.subplots(1, len(kinds), squeeze=False)[0], kinds, strict=True):

@@ -54,7 +54,7 @@ def _join(values, fmt: str = "{}") -> str:
 def scaling_table(sc: dict) -> list[str]:
     head = "| study | points | seconds | Ipopt iterations | ms per iteration | slope of seconds | slope per iteration |"
     lines = [head, "|---|---|---|---|---|---|---|"]
-    for kind in ("intervals", "links", "stages"):
+    for kind in ("intervals", "links", "stages", "joints"):
         t = sc.get(kind)
         if t is None:
             continue
@@ -73,7 +73,8 @@ def scaling_table(sc: dict) -> list[str]:
 
 
 JOB_GOALS = {"sim2_sweep_s": 20.0, "discover_L4_s": 100.0, "design_s": 120.0, "reproduce_s": 150.0,
-             "robustness_friction_1000_s": 60.0}  # issue 32's goals (the last: issue 15's), seconds
+             "robustness_friction_1000_s": 60.0, "panda_throw_s": 60.0}  # issue 32's goals (the friction samples:
+# issue 15's; the Panda throw: issue 31's "bistiff run cold in < 60 s"), seconds
 
 
 def jobs_table(jobs: dict) -> list[str]:

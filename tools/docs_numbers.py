@@ -71,6 +71,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     import lqr_table
     import mujoco_convergence
     import sim3_tables
+    import spatial_study
     import strategy_evidence
 
     gens: dict[str, Callable[[Path], str]] = {
@@ -90,6 +91,10 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "mujoco.solref": _json_gen(lambda d: mujoco_convergence.table(d, tc=10.0)),
         "mujoco.no_noslip": _json_gen(lambda d: mujoco_convergence.table(d, noslip=0)),
         "mujoco.wall": _json_gen(mujoco_convergence.wall_table),
+        "spatial.accuracy": _json_gen(spatial_study.accuracy_table),
+        "spatial.functions": _json_gen(spatial_study.functions_table),
+        "spatial.throw": _json_gen(spatial_study.throw_table),
+        "spatial.sim1": _json_gen(spatial_study.sim1_table),
         **{f"discovery.{k}": _json_gen(fn) for k, fn in discovery_tables.TABLES.items()},
     }
     for key, heading in (("sim1", "Simulation 1"), ("sim2", "Simulation 2"), ("sim3", "Simulation 3"),

@@ -74,6 +74,11 @@ CASES = {
     ("robot", "preset"): ("paper", lambda e: e.chain.links[1].mass, 4.6),
     ("robot", "urdf"): (str(URDF), lambda e: e.chain.links[0].inertia, 0.0453),
     ("robot", "tcp_frame"): ("tcp", lambda e: e.chain.links[1].length, pytest.approx(0.34)),
+    ("robot", "joints"): (["shoulder", "elbow"], lambda e: getattr(e.chain, "names", None), ("shoulder", "elbow")),
+    ("robot", "locked"): ({"shoulder": 0.3}, lambda e: e.chain.n, 1),
+    ("robot", "q0"): ([0.1, -0.2], lambda e: e.q0, (0.1, -0.2)),
+    ("robot", "start"): ("equilibrium", lambda e: e.start, "equilibrium"),
+    ("robot", "urdf_limits"): (["effort"], lambda e: _lim(e, "link_speed"), None),
     ("", "links"): None,
     ("links", "mass"): (7.5, lambda e: e.system().chain_params.links[1].mass, 7.5),
     ("links", "length"): (0.5, lambda e: e.system().chain_params.links[1].length, 0.5),
@@ -110,6 +115,9 @@ CASES = {
                            (Mode.parse("DEC-SEA"), Mode.parse("SEA-SEA"))),
     ("problem", "objective"): ("min_effort", lambda e: _problem(e).objective.name, "min_effort"),
     ("problem", "target_speed"): (2.5, lambda e: _problem(e).objective.target_speed, 2.5),
+    ("problem", "direction"): ([0.0, 2.0], lambda e: _problem(e).objective.direction, (0.0, 1.0)),
+    ("problem", "multistart"): (True, lambda e: e.multistart, True),
+    ("problem", "landing_height"): (-0.5, lambda e: _problem(e).objective.landing_height, -0.5),
     ("problem", "durations"): ([0.05, 0.15], lambda e: _problem(e).durations, (0.05, 0.15)),
     ("problem", "free_durations"): (False, lambda e: _problem(e).free_durations, False),
     ("problem", "min_duration"): (0.02, lambda e: _problem(e).min_duration, 0.02),
@@ -152,6 +160,11 @@ CASES = {
 COMPANIONS = {
     ("problem", "target_speed"): [("problem", "objective", "min_effort")],
     ("robot", "tcp_frame"): [("robot", "urdf", str(URDF))],
+    ("robot", "joints"): [("robot", "urdf", str(URDF))],
+    ("robot", "locked"): [("robot", "urdf", str(URDF)), ("problem", "modes", ["SEA", "DEC"])],
+    ("robot", "urdf_limits"): [("robot", "urdf", str(URDF)), ("robot", "joints", ["shoulder", "elbow"])],
+    ("problem", "direction"): [("problem", "objective", "max_tcp_velocity")],
+    ("problem", "landing_height"): [("problem", "objective", "max_throw_distance")],
     ("problem", "free_durations"): [("problem", "durations", [0.05, 0.15])],
     ("simulate", "constant"): [("simulate", "controls", "constant")],
     ("simulate", "controls"): [("simulate", "constant", [1.0, 1.0])],
@@ -176,6 +189,9 @@ def _lim(e, kind):
     return getattr(_problem(e).limits, kind, None)
 
 
+URDF_KEYS = {("robot", k) for k in ("preset", "urdf", "tcp_frame", "joints", "locked", "urdf_limits")}
+
+
 def test_every_accepted_key_has_a_case():
     """The loader's keys and the studies' tables' keys (each study reads its own table)."""
     every = {**KEYS, "design": design_table.KEYS, "robustness": robustness_table.KEYS}
@@ -188,7 +204,7 @@ def test_key_reaches_its_object(table, key):
     value, read, expected = CASES[(table, key)]
     kind = table.split(".")[1] if table.startswith("actuator.") else "bsa"
     d = _set(_data(kind), table, key, value)
-    if (table, key) in (("robot", "preset"), ("robot", "urdf"), ("robot", "tcp_frame")):
+    if (table, key) in URDF_KEYS:
         del d["links"]
     for t, k, v in COMPANIONS.get((table, key), []):
         _set(d, t, k, v)
@@ -196,6 +212,8 @@ def test_key_reaches_its_object(table, key):
     assert got == expected or (hasattr(got, "__len__") and tuple(got) == tuple(expected)), (got, expected)
     # and the default differs, so the value is what made the difference
     base_kind_data = _data(kind)
+    if (table, key) in URDF_KEYS:
+        del base_kind_data["links"]
     for t, k, v in COMPANIONS.get((table, key), []):
         _set(base_kind_data, t, k, v)
     if table == "simulate.friction":
@@ -204,5 +222,6 @@ def test_key_reaches_its_object(table, key):
                             ("actuator.rigid", "kind"), ("robot", "preset"), ("robot", "urdf"),
                             ("robot", "tcp_frame"), ("", "description"),
                             ("simulate", "controls"), ("simulate", "constant"), ("problem", "objective"),
-                            ("problem", "target_speed"), ("problem", "free_durations")}:
+                            ("problem", "target_speed"), ("problem", "free_durations"), ("problem", "direction"),
+                            ("robot", "locked")}:
         assert read(parse(base_kind_data)) != got

@@ -95,7 +95,8 @@ BAD = [
     ("unknown key", sub("mass = 5.0", "mas = 5.0"), "check", "links[0].mas: unknown key; did you mean 'mass'?", 2),
     ("unknown table", sub("[problem]", "[problme]"), "check", "problme: unknown key; did you mean 'problem'?", 2),
     ("unknown objective", sub('objective = "max_tcp_speed"', 'objective = "max_speed"'), "check",
-     "problem.objective = 'max_speed': must be one of max_tcp_speed, min_effort; did you mean 'max_tcp_speed'?", 2),
+     "problem.objective = 'max_speed': must be one of max_tcp_speed, min_effort, max_tcp_velocity, "
+     "max_throw_distance; did you mean 'max_tcp_speed'?", 2),
     ("min effort without target", sub('objective = "max_tcp_speed"', 'objective = "min_effort"'), "check",
      'problem.target_speed: missing (a number in m/s) for objective = "min_effort"', 2),
     ("durations not summing", sub("t_f = 0.2", "t_f = 0.2\ndurations = [0.1, 0.2]"),

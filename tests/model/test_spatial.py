@@ -167,7 +167,7 @@ def test_a_locked_prismatic_joint_is_a_fixed_joint_at_its_value(tmp_path):
 
 
 @pytest.mark.parametrize("edit, kw, message", [
-    ({}, {"joints": ["j0", "slide", "j1"]}, "joint 'slide' is PX: an actuated joint must be revolute or continuous"),
+    ({}, {"joints": ["j0", "slide", "j1"]}, "joint 'slide' is prismatic: bistiff models revolute joints only"),
     ({}, {"joints": ["j0", "elbow"]}, "'elbow': no such moving joint in the URDF"),
     ({}, {"joints": ["j0"], "locked": {"slide": 0.0, "j1": 0.0}},
      "robot.tcp_frame = 'tcp' moves with 'j0'"),  # all of it locked to j0: the TCP moves with j0, fine

@@ -156,14 +156,7 @@ BRANCH = ('<joint name="j3" type="revolute"><parent link="l1"/><child link="l3"/
     (dict(j1_type="planar"), "tcp", "robot.urdf: joint 'j1' is planar: bistiff models revolute joints only"),
     (dict(extra=BRANCH), "tcp", "robot.urdf: link 'l1' has 2 child joints ('j2', 'j3'): bistiff models serial "
                                 "chains only"),
-    (dict(axis2="0 1 0.2"), "tcp", "robot.urdf: joint 'j2': axis (0, 0.9806, 0.1961) is not parallel to joint "
-                                   "'j1''s (0, 1, 0): bistiff models planar chains only"),
-    (dict(axis2="0 -1 0"), "tcp", "robot.urdf: joint 'j2': axis (0, -1, 0) points against joint 'j1''s (0, 1, 0)"),
-    (dict(axis1="0 0 1", axis2="0 0 1"), "tcp", "robot.urdf: joint 'j1': axis (0, 0, 1) is not horizontal"),
     (dict(inertial1=""), "tcp", "robot.urdf: link 'l1' has no <inertial>: bistiff needs its mass"),
-    (dict(origin2="0.1 0 -0.3"), "tcp", "robot.urdf: link 'l1': at the zero configuration joint 'j2' is not "
-                                        "straight below joint 'j1'"),
-    (dict(com2="0.05 0 -0.15"), "tcp", "robot.urdf: link 'l2': its centre of mass is 0.05 m off the line"),
     ({}, "tip", "robot.tcp_frame = 'tip': no such frame in the URDF"),
     ({}, "l1", "robot.tcp_frame = 'l1' moves with joint 'j1', not with the last joint 'j2'"),
 ])
@@ -175,6 +168,39 @@ def test_malformed_urdfs_are_refused(tmp_path, change, frame, message):
               '[problem]\nt_f = 0.2\nmodes = ["SEA-DEC", "DEC-SEA"]\n', base_dir=tmp_path)
     assert str(exc.value).startswith(message), str(exc.value)
     assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("change,message", [
+    (dict(axis2="0 1 0.2"), "joint 'j2': axis (0, 0.9806, 0.1961) is not parallel to joint 'j1''s (0, 1, 0): bistiff "
+                            "models planar chains only"),
+    (dict(axis2="0 -1 0"), "joint 'j2': axis (0, -1, 0) points against joint 'j1''s (0, 1, 0)"),
+    (dict(axis1="0 0 1", axis2="0 0 1"), "joint 'j1': axis (0, 0, 1) is not horizontal"),
+    (dict(origin2="0.1 0 -0.3"), "link 'l1': at the zero configuration joint 'j2' is not straight below joint 'j1'"),
+    (dict(com2="0.05 0 -0.15"), "link 'l2': its centre of mass is 0.05 m off the line"),
+])
+def test_a_non_planar_urdf_is_a_spatial_arm(tmp_path, change, message):
+    """The planar reader refuses what is not planar, naming why; an experiment reads the file as a spatial arm
+    (issue 31), whose dynamics equal pinocchio's for the same file."""
+    import pinocchio as pin
+
+    from bistiff.model.spatial import SpatialChain
+    from bistiff.model.urdf import PlanarGeometryError, pinocchio_model
+
+    path = tmp_path / "arm.urdf"
+    path.write_text(ARM.format(**{**GOOD, **change}))
+    with pytest.raises(PlanarGeometryError) as exc:
+        chain_from_urdf(path, "tcp")
+    assert str(exc.value).startswith(message), str(exc.value)
+    exp = loads(f'[robot]\nurdf = "{path.name}"\ntcp_frame = "tcp"\n[actuator]\nkind = "bsa"\n'
+                '[problem]\nt_f = 0.2\nmodes = ["SEA-DEC", "DEC-SEA"]\n', base_dir=tmp_path)
+    assert exp.system().spatial and exp.chain.names == ("j1", "j2")
+    model = pinocchio_model(path)
+    data = model.createData()
+    q, dq = np.array([0.4, -0.9]), np.array([1.5, -2.0])
+    ours = SpatialChain(exp.chain)
+    np.testing.assert_allclose(np.asarray(ours.M(q)), pin.crba(model, data, q), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(ours.h(q, dq)).ravel(), pin.rnea(model, data, q, dq, np.zeros(2)),
+                               rtol=1e-10, atol=1e-12)
 
 
 @pytest.mark.parametrize("text,message", [

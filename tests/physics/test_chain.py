@@ -121,10 +121,9 @@ def test_newton_euler_h_equals_lagrangian(params, data):
 
 
 def test_newton_euler_mass_matrix_columns():
-    """inverse_dynamics(q, 0, e_k) without gravity is M(q) e_k: the recursion and the Jacobian form agree."""
+    """inverse_dynamics(e_k) at dq = 0 without gravity is M(q) e_k: the recursion and the composite-rigid-body
+    algorithm agree."""
     import casadi as ca
-
-    from bistiff.model.chain import inverse_dynamics
 
     rng = np.random.default_rng(3)
     links = tuple(b.LinkParams(mass=rng.uniform(0.2, 3), length=rng.uniform(0.1, 0.5), inertia=rng.uniform(0, 0.1),
@@ -132,20 +131,11 @@ def test_newton_euler_mass_matrix_columns():
     params = b.ChainParams(links=links, gravity=0.0)
     chain = Chain(params)
     ddq = ca.SX.sym("ddq", 6)
-    tau = ca.Function("id", [chain.q, ddq], [inverse_dynamics(params, chain.q, ca.SX.zeros(6), ddq)])
+    tau = ca.Function("id", [chain.q, chain.dq, ddq], [chain.inverse_dynamics(ddq)])
     q = rng.uniform(-3, 3, 6)
     M = np.asarray(chain.M(q))
-    cols = np.column_stack([np.asarray(tau(q, e)).ravel() for e in np.eye(6)])
+    cols = np.column_stack([np.asarray(tau(q, np.zeros(6), e)).ravel() for e in np.eye(6)])
     np.testing.assert_allclose(cols, M, rtol=1e-12, atol=1e-13)
-
-
-def test_model_size_grows_polynomially():
-    """h by recursion: its expression grows linearly with the links (the Lagrangian form grows with n^4)."""
-    sizes = {}
-    for n in (4, 8, 16):
-        links = tuple(b.LinkParams(mass=1.0, length=0.3, inertia=0.01) for _ in range(n))
-        sizes[n] = Chain(b.ChainParams(links=links)).h.n_instructions()
-    assert sizes[16] < 2.5 * sizes[8] < 2.5 ** 2 * sizes[4]  # measured 541, 261, 126: about 2.1x per doubling
 
 
 @settings(max_examples=30)

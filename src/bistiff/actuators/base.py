@@ -26,10 +26,12 @@ from bistiff.errors import expect
 from bistiff.hybrid.modes import Mode, all_modes
 from bistiff.model.chain import Chain
 from bistiff.model.functions import sx_function
+from bistiff.model.spatial import SpatialChain, SpatialChainParams
 from bistiff.params import ActuatorKind, ChainParams, DesignSpace
 
 __all__ = ["System", "Flow", "DesignParameter", "clear_system_caches"]
 
+LOAD_TOL = 1e-9  # Nm: a gravity torque below this loads no joint (``System.gravity_torques``)
 _CACHED: weakref.WeakSet = weakref.WeakSet()  # the systems that hold caches (``System.cache``)
 
 
@@ -73,14 +75,30 @@ class System:
     state_names: tuple[str, ...]
     input_names: tuple[str, ...]
 
-    def __init__(self, chain: ChainParams, design: DesignSpace | None = None):
-        expect("chain", chain, ChainParams, "a ChainParams (bistiff.paper_chain(), or ChainParams(links=...))")
+    def __init__(self, chain: ChainParams | SpatialChainParams, design: DesignSpace | None = None):
+        expect("chain", chain, (ChainParams, SpatialChainParams),
+               "a ChainParams (bistiff.paper_chain(), or ChainParams(links=...)) or a SpatialChainParams")
         expect("design", design, (DesignSpace, type(None)), "a DesignSpace or None")
         self.chain_params = chain
-        self.chain = Chain(chain)
+        self.chain: Chain | SpatialChain = Chain(chain) if isinstance(chain, ChainParams) else SpatialChain(chain)
         self.n = chain.n
         self.design = design
         self.design_parameters: tuple[DesignParameter, ...] = ()
+
+    @property
+    def spatial(self) -> bool:
+        """Whether the chain is spatial (a URDF arm: 3-D TCP, z up) rather than planar (2-D, y up)."""
+        return isinstance(self.chain_params, SpatialChainParams)
+
+    @property
+    def gravity(self) -> float:
+        """The magnitude of gravity (m/s^2)."""
+        g = self.chain_params.gravity
+        return float(np.linalg.norm(g)) if isinstance(g, tuple) else float(g)
+
+    def gravity_torques(self, q: ArrayLike) -> np.ndarray:
+        """g(q) = h(q, 0): the torque each joint needs to hold the chain at rest at q (Nm)."""
+        return np.asarray(self.chain.h(np.asarray(q, float), np.zeros(self.n)), float).ravel()
 
     def _designed(self, key: str, prefix: str, nominal: tuple[float, ...]) -> ca.SX | ca.DM:
         """A per-joint parameter: its value (DM), or exp of a new design symbol if ``design`` frees it."""
@@ -260,7 +278,7 @@ class System:
 
     @cached_property
     def tcp(self) -> ca.Function:
-        """``(x, u) -> (p (2,), v (2,), speed)``: TCP position (m), velocity (m/s) and speed (m/s)."""
+        """``(x, u) -> (p, v, speed)``: TCP position (m), velocity (m/s) and speed (m/s); 2-D planar, 3-D spatial."""
         q, dq = self.link_motion()
         p, _ = self.chain.tcp(q)
         v, speed = self.chain.tcp_velocity(q, dq)

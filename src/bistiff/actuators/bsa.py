@@ -24,6 +24,7 @@ from bistiff.errors import expect
 from bistiff.hybrid.constrained import Constraint, eliminate, impulsive_reset
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.model.functions import sx_function
+from bistiff.model.spatial import SpatialChainParams
 from bistiff.params import ActuatorKind, BsaParams, ChainParams, DesignSpace, as_dict
 
 __all__ = ["BsaSystem"]
@@ -35,7 +36,7 @@ class BsaSystem(System):
     kind = ActuatorKind.BSA
     hybrid = True
 
-    def __init__(self, chain: ChainParams, bsa: BsaParams, design: DesignSpace | None = None):
+    def __init__(self, chain: ChainParams | SpatialChainParams, bsa: BsaParams, design: DesignSpace | None = None):
         super().__init__(chain, design)
         expect("bsa", bsa, BsaParams, "a BsaParams (bistiff.paper_bsa())")
         n = self.n

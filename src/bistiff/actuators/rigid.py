@@ -14,6 +14,7 @@ import numpy as np
 from bistiff.actuators.base import Flow, System
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
+from bistiff.model.spatial import SpatialChainParams
 from bistiff.params import ActuatorKind, ChainParams
 
 __all__ = ["RigidSystem"]
@@ -24,7 +25,7 @@ class RigidSystem(System):
 
     kind = ActuatorKind.RIGID
 
-    def __init__(self, chain: ChainParams, *, motor_velocity_max: float = 2.0):
+    def __init__(self, chain: ChainParams | SpatialChainParams, *, motor_velocity_max: float = 2.0):
         super().__init__(chain)
         if not motor_velocity_max > 0:
             raise ValueError(f"rigid.motor_velocity_max = {motor_velocity_max}: must be > 0 rad/s")

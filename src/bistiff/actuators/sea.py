@@ -12,6 +12,7 @@ from bistiff.actuators.base import Flow, System
 from bistiff.errors import expect
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
+from bistiff.model.spatial import SpatialChainParams
 from bistiff.params import ActuatorKind, ChainParams, DesignSpace, SeaParams, as_dict
 
 __all__ = ["SeaSystem"]
@@ -22,7 +23,7 @@ class SeaSystem(System):
 
     kind = ActuatorKind.SEA
 
-    def __init__(self, chain: ChainParams, sea: SeaParams, design: DesignSpace | None = None):
+    def __init__(self, chain: ChainParams | SpatialChainParams, sea: SeaParams, design: DesignSpace | None = None):
         super().__init__(chain, design)
         expect("sea", sea, SeaParams, "a SeaParams (bistiff.paper_sea())")
         n = self.n

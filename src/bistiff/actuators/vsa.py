@@ -18,6 +18,7 @@ from bistiff.actuators.base import Flow, System
 from bistiff.errors import expect
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
+from bistiff.model.spatial import SpatialChainParams
 from bistiff.params import ActuatorKind, ChainParams, VsaParams, as_dict
 
 __all__ = ["VsaSystem"]
@@ -28,7 +29,7 @@ class VsaSystem(System):
 
     kind = ActuatorKind.VSA
 
-    def __init__(self, chain: ChainParams, vsa: VsaParams):
+    def __init__(self, chain: ChainParams | SpatialChainParams, vsa: VsaParams):
         super().__init__(chain)
         expect("vsa", vsa, VsaParams, "a VsaParams (bistiff.paper_vsa())")
         n = self.n

@@ -55,6 +55,12 @@ def design(experiment: Experiment | dict, out: Path, *, scheduler: str | None = 
     if exp.kind is not ActuatorKind.BSA:
         raise ConfigError(f"actuator.kind = {exp.kind!r}: bistiff design compares actuators against a bsa; "
                           "give the bsa to design")
+    from bistiff.experiments.start import default_start
+
+    if (exp.start or default_start(exp.system(), exp.q0)) == "equilibrium":
+        raise ConfigError("robot.start = \"equilibrium\": bistiff design chooses the springs, and the deflection "
+                          "that holds gravity at q0 would move with them (and the VSA's with its stiffness); give "
+                          "robot.start = \"rest\", or a q0 that gravity does not load")
     final = Path(out) / "design"
     run = Study("design", final, exp.fingerprint(), workers=workers, scheduler=scheduler, progress=progress)
     with run:

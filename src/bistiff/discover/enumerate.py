@@ -13,6 +13,7 @@ import itertools
 from dataclasses import dataclass
 
 from bistiff.engine.cases import Case, guarded, worker_cache
+from bistiff.errors import ConfigError
 from bistiff.hybrid.modes import all_modes
 
 __all__ = ["sequences", "CaseSpec", "solve_case", "effective_sequence", "distinct_optima"]
@@ -73,8 +74,19 @@ def solve_case(spec: CaseSpec) -> dict:
         exp, system = _experiment(spec.experiment)
         exp = replace(exp, modes=tuple(_parse_modes(spec.sequence, system.n)), durations=None, free_durations=True)
         method = Collocation(degree=exp.method.degree, scheme=exp.method.scheme, intervals=spec.intervals_per_stage)
-        problem = exp.problem(system)
-        res = solve(problem, method, exp.ipopt, throw=False)
+        try:
+            problem = exp.problem(system)
+        except ConfigError as exc:  # a first stage that cannot hold the start (bistiff.experiments.start)
+            if not str(exc).startswith('robot.start = "equilibrium"'):
+                raise
+            row.update({"status": f"refused: {exc}", "success": False})
+            return
+        if exp.multistart:  # from every pattern of motor directions, as ``run``
+            from bistiff.ocp.directions import solve_directions
+
+            res = solve_directions(problem, method, exp.ipopt).best
+        else:
+            res = solve(problem, method, exp.ipopt, throw=False)
         rounds = 0
         if res.success and problem.limits is not None:  # the limits hold on the replay, not only at the points
             held = hold_on_replay(problem, method, exp.ipopt, res)

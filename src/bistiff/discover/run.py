@@ -89,7 +89,12 @@ def _contact_implicit(exp: Experiment, intervals: int, polish_intervals: int,
     from bistiff.ocp.tighten import replay_peaks
 
     system = exp.bsa_system()
-    r = run_ci(system, exp.t_f, intervals=intervals, options=exp.ipopt, polish_intervals=polish_intervals)
+    from bistiff.experiments.start import default_start, start_state
+
+    start = exp.start or default_start(system, exp.q0)  # the experiment's start, task and joint bounds
+    x0 = start_state(system, exp.q0, start, None) if exp.q0 is not None or exp.start is not None else None
+    r = run_ci(system, exp.t_f, intervals=intervals, options=exp.ipopt, polish_intervals=polish_intervals, x0=x0,
+               objective=exp.objective, state_bounds=exp.state_bounds)
     return {"sequence": list(r.sequence), "durations": list(r.durations), "relaxed_v_tcp": r.relaxed_v_tcp,
             "homotopy": list(r.history), "seconds": r.seconds,
             "polished": None if r.polished is None else {

@@ -23,6 +23,7 @@ import numpy as np
 
 from bistiff.engine.io import write_json
 from bistiff.files import atomic
+from bistiff.model.spatial import SpatialChainParams, SpatialJoint, SpatialLink
 from bistiff.params import ChainParams, LinkParams
 from bistiff.plotting.animate import MAX_FRAMES, Frames, frame_plan, frames, still
 
@@ -51,8 +52,8 @@ def read_states(path: str | Path) -> tuple[dict[str, np.ndarray], list[str]]:
     return cols, modes
 
 
-def animate(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainParams, stem: str | Path,
-            **options: Any) -> dict[str, Path]:
+def animate(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainParams | SpatialChainParams,
+            stem: str | Path, **options: Any) -> dict[str, Path]:
     """Write STEM.gif, STEM_launch.png and (with ffmpeg) STEM.mp4 of a motion; returns the paths written.
 
     ``options``: those of ``plotting.animate.frames`` (fps, slowdown, spring_scale, title, size, dpi).
@@ -62,7 +63,7 @@ def animate(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainPa
                         _still(cols, modes, chain, stem.name, options))
 
 
-def _still(cols, modes, chain: ChainParams, name: str, options: Mapping[str, Any]):
+def _still(cols, modes, chain: ChainParams | SpatialChainParams, name: str, options: Mapping[str, Any]):
     """The launch instant as a figure (the options the still shares with the frames)."""
     shared = {k: options[k] for k in ("spring_scale", "title", "size") if k in options}
     return still(cols, modes, chain, name=name, **shared)
@@ -134,7 +135,7 @@ def find_ffmpeg() -> str | None:
         return None
 
 
-def write_animations(folder: str | Path, entries: Sequence[tuple[str, str, ChainParams, str]], *,
+def write_animations(folder: str | Path, entries: Sequence[tuple[str, str, ChainParams | SpatialChainParams, str]], *,
                      progress: Callable[[str], None] | None = None, **options: Any) -> list[dict]:
     """Animate each (stem, states CSV, chain, title) of ``folder`` and record them in ``animations.json``.
 
@@ -168,6 +169,21 @@ def _frame_progress(progress: Callable[[str], None] | None, stem: str) -> Callab
     return lambda done, total: say(f"animate: {stem}: {done}/{total} frames")
 
 
+def chain_of(c: dict) -> ChainParams | SpatialChainParams:
+    """The chain an ``animations.json`` entry records (``asdict`` of a planar or a spatial chain)."""
+    if "joints" in c:
+        return SpatialChainParams(
+            joints=tuple(SpatialJoint(name=j["name"], xyz=tuple(j["xyz"]), rpy=tuple(j["rpy"]), axis=tuple(j["axis"]))
+                         for j in c["joints"]),
+            links=tuple(SpatialLink(name=lk["name"], mass=lk["mass"], com=tuple(lk["com"]),
+                                    inertia=tuple(tuple(r) for r in lk["inertia"]))  # type: ignore[arg-type]
+                        for lk in c["links"]),
+            **{k: tuple(c[k]) for k in ("tcp_xyz", "tcp_rpy", "gravity", "names", "lower", "upper", "velocity",
+                                        "effort") if k in c})
+    return ChainParams(links=tuple(LinkParams(**{k: v for k, v in lk.items() if k != "label"}) for lk in c["links"]),
+                       gravity=c["gravity"])
+
+
 def rerender(folder: str | Path, **options: Any) -> list[dict]:
     """Re-render every animation a folder's ``animations.json`` lists (``bistiff animate DIR``)."""
     folder = Path(folder)
@@ -177,9 +193,7 @@ def rerender(folder: str | Path, **options: Any) -> list[dict]:
                          "states CSVs)")
     entries = []
     for e in json.loads(path.read_text())["animations"]:
-        c = e["chain"]
-        chain = ChainParams(links=tuple(LinkParams(**{k: v for k, v in lk.items() if k != "label"})
-                                        for lk in c["links"]), gravity=c["gravity"])
+        chain = chain_of(e["chain"])
         if not (folder / e["states"]).is_file():
             raise ValueError(f"{folder / e['states']}: missing (listed in {MANIFEST})")
         entries.append((e["stem"], e["states"], chain, e["title"]))

@@ -26,9 +26,12 @@ from bistiff.experiments.experiment import (
     SimulateSpec,
 )
 from bistiff.experiments.fields import as_list, build, check_keys, fmt, given, number, pair, per_joint, string, table
+from bistiff.experiments.robot import LINK_KEYS, ROBOT_KEYS, absolute_urdf, chain_of, start_of
 from bistiff.files import read_limited, regular_file
 from bistiff.hybrid.modes import Mode
+from bistiff.model.spatial import SpatialChainParams
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort
+from bistiff.ocp.objectives import MaxTcpVelocity, MaxThrowDistance
 from bistiff.ocp.problem import Limits, check_timing
 from bistiff.params import ENGAGE_READINGS, PAPER_SPRING_INERTIA, PAPER_STIFFNESS, ActuatorKind
 
@@ -39,14 +42,14 @@ __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", 
 KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "gravity", "robot", "links", "actuator", "problem", "limits", "method", "solver",
          "simulate", "design", "robustness"),
-    "robot": ("preset", "urdf", "tcp_frame"),
-    "links": ("mass", "length", "inertia", "com"),
+    "robot": ROBOT_KEYS,
+    "links": LINK_KEYS,
     "actuator.bsa": ("kind", "stiffness", "spring_inertia", "motor_velocity_max"),
     "actuator.sea": ("kind", "stiffness", "motor_velocity_max"),
     "actuator.vsa": ("kind", "stiffness_min", "stiffness_max", "stiffness_rate_max", "motor_velocity_max"),
     "actuator.rigid": ("kind", "motor_velocity_max"),
-    "problem": ("t_f", "modes", "objective", "target_speed", "durations", "free_durations", "min_duration",
-                "t_f_bounds", "state_bounds"),
+    "problem": ("t_f", "modes", "objective", "target_speed", "direction", "landing_height", "durations",
+                "free_durations", "min_duration", "t_f_bounds", "state_bounds", "multistart"),
     "method": ("degree", "scheme", "intervals"),
     "solver": ("max_iter", "tol", "max_seconds"),
     "limits": ("clutch_torque", "brake_torque", "coupling_torque", "spring_torque", "spring_energy", "link_speed"),
@@ -56,7 +59,6 @@ KEYS: dict[str, tuple[str, ...]] = {
 #: The studies' own tables: each is read and checked by the study that uses it (``bistiff.design.table``,
 #: ``bistiff.robustness.spec``); ``bistiff check`` checks them all. The loader only requires them to be tables.
 STUDY_TABLES = ("design", "robustness")
-PRESETS = {"paper": b.paper_chain}
 
 
 def _check_keys(d: dict, path: str, schema: str | None = None) -> None:
@@ -68,19 +70,26 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
     if not isinstance(data, dict):
         raise ConfigError(f"file = {fmt(data)}: must be a table")
     _check_keys(data, "")
-    data = _absolute_urdf(data, base_dir)
+    data = absolute_urdf(data, base_dir)
     name = string(data, "name", "", default="experiment")
     string(data, "description", "", default="")
-    chain = _chain(data)
-    kind, actuator = _actuator(table(data, "actuator", "", required='e.g. [actuator] kind = "bsa"'), chain.n)
+    chain = chain_of(data)
+    act = table(data, "actuator", "", required='e.g. [actuator] kind = "bsa"')
+    kind, actuator = _actuator(act, chain.n)
     prob = table(data, "problem", "", required="e.g. [problem] t_f = 0.2")
     _check_keys(prob, "problem")
     problem = _problem(prob, kind, chain.n)
     n_stages = len(problem["modes"]) if problem["modes"] else 1
     for study_table in (*STUDY_TABLES, "simulate"):  # read by the commands that use them; here only their shape
         table(data, study_table, "")
-    return Experiment(name=name, chain=chain, actuator=actuator, **problem,
-                      limits=_limits(table(data, "limits", ""), kind, chain.n),
+    limits = _limits(table(data, "limits", ""), kind, chain.n)
+    start = start_of(table(data, "robot", ""), chain)
+    if isinstance(chain, SpatialChainParams):
+        from bistiff.experiments.urdf_limits import apply_urdf_limits
+
+        actuator, problem, limits = apply_urdf_limits(table(data, "robot", ""), chain, kind, act, actuator, problem,
+                                                      limits)
+    return Experiment(name=name, chain=chain, actuator=actuator, **problem, **start, limits=limits,
                       method=_method(table(data, "method", ""), n_stages),
                       ipopt=_solver(table(data, "solver", "")), source=data, base_dir=base_dir)
 
@@ -120,59 +129,6 @@ def _limits(lim: dict, kind: str, n: int) -> Limits | None:
     return build(Limits, **kw)
 
 
-def _absolute_urdf(data: dict, base_dir: Path | None) -> dict:
-    """The data with robot.urdf resolved against the experiment file's folder (workers re-read the source)."""
-    robot = data.get("robot")
-    if not isinstance(robot, dict) or not isinstance(robot.get("urdf"), str) or base_dir is None:
-        return data
-    path = Path(robot["urdf"])
-    return {**data, "robot": {**robot, "urdf": str(path if path.is_absolute() else (base_dir / path).resolve())}}
-
-
-def _urdf_chain(robot: dict, links_raw: Any, extra: dict) -> b.ChainParams:
-    """The chain of [robot] urdf = "...", tcp_frame = "..." (``bistiff.model.urdf``)."""
-    from bistiff.model.urdf import UrdfError, chain_from_urdf
-
-    if links_raw is not None or "preset" in robot:
-        raise ConfigError("robot.urdf: give either robot.urdf, robot.preset or [[links]] tables, not two of them")
-    path = string(robot, "urdf", "robot")
-    frame = string(robot, "tcp_frame", "robot", default="tcp")
-    try:
-        links = chain_from_urdf(path, frame).links
-    except UrdfError as exc:
-        msg = str(exc)
-        raise ConfigError(msg if msg.startswith("robot.") else f"robot.urdf: {msg}") from None
-    return build(b.ChainParams, links=links, **extra)  # gravity: the file's, along the URDF's -z
-
-
-def _chain(data: dict) -> b.ChainParams:
-    robot, links_raw = table(data, "robot", ""), data.get("links")
-    _check_keys(robot, "robot")
-    extra = given(data, "gravity")
-    if "urdf" in robot:
-        return _urdf_chain(robot, links_raw, extra)
-    if "tcp_frame" in robot:
-        raise ConfigError("robot.tcp_frame: only with robot.urdf (the TOML chain's TCP is its last link's end)")
-    if "preset" in robot:
-        if links_raw is not None:
-            raise ConfigError("robot.preset: give either robot.preset or [[links]] tables, not both")
-        preset = string(robot, "preset", "robot", choices=tuple(PRESETS))
-        base = PRESETS[preset]()
-        return build(b.ChainParams, links=base.links, **extra)
-    if not isinstance(links_raw, list) or not links_raw:
-        raise ConfigError('links: missing or empty; give one [[links]] table per link, or robot.preset = "paper"')
-    links = []
-    for i, lk in enumerate(links_raw):
-        if not isinstance(lk, dict):
-            raise ConfigError(f"links[{i}] = {fmt(lk)}: must be a table")
-        _check_keys(lk, f"links[{i}]", "links")
-        for key in ("mass", "length", "inertia"):
-            if key not in lk:
-                raise ConfigError(f"links[{i}].{key}: missing (a number)")
-        links.append(build(b.LinkParams, **given(lk, *KEYS["links"]), label=f"links[{i}]"))
-    return build(b.ChainParams, links=tuple(links), **extra)
-
-
 def _actuator(act: dict, n: int) -> tuple[str, ActuatorParams]:
     kind = ActuatorKind(string(act, "kind", "actuator", choices=tuple(ACTUATORS)))
     _check_keys(act, "actuator", f"actuator.{kind}")
@@ -205,8 +161,24 @@ def _modes(prob: dict, kind: str, n: int) -> tuple[Mode, ...] | None:
     return tuple(modes)
 
 
-def _objective(prob: dict) -> MaxTcpSpeed | MinEffort:
-    name = string(prob, "objective", "problem", default="max_tcp_speed", choices=("max_tcp_speed", "min_effort"))
+OBJECTIVES = ("max_tcp_speed", "min_effort", "max_tcp_velocity", "max_throw_distance")
+
+
+def _objective(prob: dict) -> MaxTcpSpeed | MinEffort | MaxTcpVelocity | MaxThrowDistance:
+    name = string(prob, "objective", "problem", default="max_tcp_speed", choices=OBJECTIVES)
+    for key, owner in (("direction", "max_tcp_velocity"), ("landing_height", "max_throw_distance")):
+        if key in prob and name != owner:
+            raise ConfigError(f"problem.{key}: only for objective = \"{owner}\"")
+    if name == "max_tcp_velocity":
+        direction = as_list(prob, "direction", "problem")
+        if direction is None:
+            raise ConfigError("problem.direction: missing (a vector [x, y] or [x, y, z]) for objective = "
+                              "\"max_tcp_velocity\"")
+        for i, v in enumerate(direction):
+            number("problem", f"direction[{i}]", v)
+        return build(MaxTcpVelocity, direction=tuple(float(v) for v in direction))
+    if name == "max_throw_distance":
+        return build(MaxThrowDistance, **given(prob, "landing_height"))
     if name == "min_effort":
         if "target_speed" not in prob:
             raise ConfigError("problem.target_speed: missing (a number in m/s) for objective = \"min_effort\"")
@@ -223,8 +195,9 @@ def _problem(prob: dict, kind: str, n: int) -> dict:
     modes = _modes(prob, kind, n)
     out: dict[str, Any] = {"t_f": prob["t_f"], "modes": modes, "objective": _objective(prob),
                            **given(prob, "free_durations", "min_duration")}
-    if not isinstance(out.get("free_durations", True), bool):
-        raise ConfigError(f"problem.free_durations = {fmt(out['free_durations'])}: must be true or false")
+    for key in ("free_durations", "multistart"):
+        if not isinstance(prob.get(key, True), bool):
+            raise ConfigError(f"problem.{key} = {fmt(prob[key])}: must be true or false")
     durations = as_list(prob, "durations", "problem")
     if durations is not None:
         out["durations"] = tuple(durations)
@@ -236,6 +209,8 @@ def _problem(prob: dict, kind: str, n: int) -> dict:
                                                              if k not in ("modes", "objective")})
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
+    if "multistart" in prob:
+        out["multistart"] = prob["multistart"]
     if out.get("durations") is not None:
         out["durations"] = tuple(float(v) for v in out["durations"])
     if bounds is not None:

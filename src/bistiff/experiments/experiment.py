@@ -12,6 +12,7 @@ from typing import Any
 import bistiff as b
 from bistiff.errors import ConfigError
 from bistiff.hybrid.modes import Mode
+from bistiff.model.spatial import SpatialChainParams
 from bistiff.ocp import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.objectives import Objective
 from bistiff.ocp.problem import MIN_DURATION, Limits
@@ -48,7 +49,7 @@ class Experiment:
     """A validated experiment: a robot, an actuator, an optimal-control problem, a method, solver options."""
 
     name: str
-    chain: b.ChainParams
+    chain: b.ChainParams | SpatialChainParams
     actuator: ActuatorParams
     t_f: float  # s
     modes: tuple[Mode, ...] | None
@@ -59,6 +60,9 @@ class Experiment:
     t_f_bounds: tuple[float, float] | None = None
     state_bounds: dict[str, tuple[float, float]] | None = None
     limits: Limits | None = None
+    q0: tuple[float, ...] | None = None  # rad, the start configuration (default: 0)
+    start: str | None = None  # "rest" or "equilibrium" (default: equilibrium where gravity loads a joint at q0)
+    multistart: bool = False  # solve from every pattern of motor directions (bistiff.ocp.directions)
     method: Collocation = field(default_factory=Collocation)
     ipopt: IpoptOptions = field(default_factory=IpoptOptions)
     source: dict = field(default_factory=dict, compare=False)
@@ -134,11 +138,21 @@ class Experiment:
                        min_duration=self.min_duration, t_f_bounds=self.t_f_bounds, state_bounds=self.state_bounds,
                        limits=self.limits)
         fields_.update(changes)
+        if "x0" not in fields_ and (self.q0 is not None or self.start is not None):
+            fields_["x0"] = self.start_state(system)
         try:
             return OcpProblem(system=system, **fields_)
         except ValueError as exc:
             msg = str(exc)
             raise ConfigError(msg if msg.startswith(("problem.", "limits.")) else f"problem: {msg}") from None
+
+    def start_state(self, system: b.System | None = None):
+        """The state at t = 0 (``bistiff.experiments.start``): at rest at q0, springs relaxed or holding gravity."""
+        from bistiff.experiments.start import default_start, start_state
+
+        system = self.system() if system is None else system
+        start = self.start or default_start(system, self.q0)
+        return start_state(system, self.q0, start, self.modes[0] if self.modes else None)
 
     def with_intervals(self, intervals: int | tuple[int, ...]) -> Experiment:
         """The same experiment on another grid."""

@@ -10,6 +10,7 @@ import json
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,7 @@ from bistiff.engine.io import OutputRefused, check_replaceable, output_lock, sav
 from bistiff.engine.provenance import provenance
 from bistiff.engine.second_opinion import Plan
 from bistiff.experiments.config import ConfigError, Experiment
+from bistiff.experiments.reports import joint_names, position_report, task_report
 from bistiff.files import regular_file
 from bistiff.ocp import OcpResult, SolveFailed, solve
 from bistiff.ocp.progress import current_step
@@ -112,7 +114,16 @@ class _IpoptProgress:
 
 def _solve(exp: Experiment, system, progress) -> OcpResult:
     progress(f"{exp.name}: solving ({exp.kind}, {exp.objective.name}, t_f = {exp.t_f:g} s) ...")
-    res = solve(exp.problem(system), exp.method, exp.ipopt, throw=False, progress=_IpoptProgress(exp.name, progress))
+    if exp.multistart:  # from every pattern of motor directions (bistiff.ocp.directions)
+        from bistiff.ocp.directions import solve_directions
+
+        found = solve_directions(exp.problem(system), exp.method, exp.ipopt, ipopt_progress=_IpoptProgress(
+            exp.name, progress), progress=lambda m: progress(f"{exp.name}: {m}"))
+        res = replace(found.best, history=({"step": "multistart", "status": found.best.status,
+                                            "starts": list(found.starts)}, *found.best.history))
+    else:
+        res = solve(exp.problem(system), exp.method, exp.ipopt, throw=False,
+                    progress=_IpoptProgress(exp.name, progress))
     progress(f"{exp.name}: Ipopt {res.status}, {res.iterations} iterations, {res.solve_seconds:.2f} s, "
              f"v_TCP = {res.v_tcp:.4f} m/s")
     if not res.success:
@@ -125,7 +136,7 @@ def _solve(exp: Experiment, system, progress) -> OcpResult:
 
 def _marker(d: Path, exp: Experiment, command: str) -> None:
     write_json(d / MARKER, {"name": exp.name, "fingerprint": exp.fingerprint(), "command": command,
-                            "experiment": exp.source})
+                            "joints": joint_names(exp.chain), "experiment": exp.source})
 
 
 def _write_results(out: Path, exp: Experiment, command: str, summary: dict, system, tr, res: OcpResult | None,
@@ -218,7 +229,9 @@ def _run_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callab
         **res.to_dict(), "replay_v_tcp": tr.final("v_tcp"), "replay_rel_error": replay_error, "x0": res.x0,
         **work.to_dict(),
         "max_clutch_torque": res.max_clutch_torque, "limits": limits_report(exp, res, system, tr, held),
-        "limit_rounds": list(held.rounds),
+        "limit_rounds": list(held.rounds), "joints": joint_names(exp.chain),
+        **task_report(exp.objective, system, res, tr),
+        "position_limits": position_report(exp.problem(system).state_bounds, tr, system.n),
         "parameters": {"chain": as_dict(exp.chain), "actuator": as_dict(exp.actuator)},
         "experiment": exp.source,
     }

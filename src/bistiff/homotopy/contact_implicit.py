@@ -18,10 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bistiff.actuators.base import LOAD_TOL
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.homotopy.driver import Step, homotopy
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, OcpResult, solve
+from bistiff.ocp.objectives import Objective
 from bistiff.ocp.problem import RelaxedClutches
 from bistiff.ocp.solve import bounds, nlp_solver, rollout_guess
 from bistiff.ocp.transcription import transcription_for
@@ -44,22 +46,40 @@ class ContactImplicitResult:
     seconds: float
 
 
+def _loaded_stay_coupled(tr, bsa: BsaSystem, x0, lbw: np.ndarray) -> np.ndarray:
+    """The bounds with each joint whose spring holds gravity at t = 0 coupled (c = 1) in the first interval."""
+    lbw = np.array(lbw, float)
+    q = np.asarray(x0, float)[[bsa.index(f"q{i + 1}") for i in range(bsa.n)]]
+    first = tr.layouts[0].C
+    assert first is not None
+    for i in np.flatnonzero(np.abs(bsa.gravity_torques(q)) > LOAD_TOL):
+        lbw[first.start + i] = 1.0
+    return lbw
+
+
 def contact_implicit(bsa: BsaSystem, t_f: float, *, intervals: int = 40, switch_penalty: float = 0.05,
                      options: IpoptOptions | None = None, polish: bool = True,
-                     polish_intervals: int = 20) -> ContactImplicitResult:
+                     polish_intervals: int = 20, x0=None, objective: Objective | None = None,
+                     state_bounds: dict | None = None) -> ContactImplicitResult:
     """Let the optimiser choose the clutch states, then polish the mode sequence it found.
 
     One relaxed stage of the ordinary transcription; the homotopy on eps drives the clutch variables to 0
-    or 1, the mode sequence is read off and polished as a fixed-sequence problem (module docstring).
+    or 1, the mode sequence is read off and polished as a fixed-sequence problem (module docstring). ``x0``
+    (default: rest), ``objective`` (default: the TCP speed) and ``state_bounds`` are the experiment's: the
+    same start, task and joint bounds for the relaxed and the polished problem.
     """
+    objective = MaxTcpSpeed() if objective is None else objective
+    task = {"x0": x0, "objective": objective, "state_bounds": state_bounds}
     t0 = time.perf_counter()
     options = IpoptOptions(max_iter=1000) if options is None else options
     stage = RelaxedClutches(switch_penalty=switch_penalty)
-    problem = OcpProblem(system=bsa, t_f=t_f, objective=MaxTcpSpeed(), modes=(stage,))
+    problem = OcpProblem(system=bsa, t_f=t_f, modes=(stage,), **task)
     tr = transcription_for(bsa, problem.modes, Collocation(degree=3, scheme="legendre", intervals=intervals),
                            problem.objective, problem.min_duration)
     solver = nlp_solver(tr, options)
     lbw, ubw = bounds(tr, problem, durations=(t_f,))  # one stage of fixed length: N equal intervals
+    if x0 is not None:
+        lbw = _loaded_stay_coupled(tr, bsa, x0, lbw)
     wk = np.clip(rollout_guess(tr, problem, (t_f,)), lbw, ubw)  # all coupled, clutches half-way (c = 0.5)
     history = []
 
@@ -88,8 +108,8 @@ def contact_implicit(bsa: BsaSystem, t_f: float, *, intervals: int = 40, switch_
     durations = tuple(k * h for k in counts)
     polished = None
     if polish:
-        pr = OcpProblem(system=bsa, t_f=t_f, objective=MaxTcpSpeed(), modes=tuple(seq),
-                        durations=durations if len(seq) > 1 else None)
+        pr = OcpProblem(system=bsa, t_f=t_f, modes=tuple(seq), durations=durations if len(seq) > 1 else None,
+                        **task)
         polished = solve(pr, Collocation(intervals=polish_intervals), throw=False)
     return ContactImplicitResult(sequence=tuple(m.name for m in seq), durations=durations,
                                  relaxed_v_tcp=history[-1]["v_tcp"],

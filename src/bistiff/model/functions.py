@@ -20,7 +20,7 @@ class ChainFunctions:
     """The link-side Functions of a chain model (planar ``Chain``, spatial ``SpatialChain``), built once each.
 
     From the model's symbols ``q``, ``dq`` and expressions ``M_expr``, ``h_expr``, ``kinetic_expr``,
-    ``potential_expr``, ``tcp_expr``, ``jacobian_expr``, ``tcp_velocity_expr``.
+    ``potential_expr``, ``tcp_expr``, ``jacobian_expr``, ``tcp_velocity_expr``, ``points_expr``.
     """
 
     q: ca.SX
@@ -32,6 +32,7 @@ class ChainFunctions:
     tcp_expr: ca.SX
     jacobian_expr: ca.SX
     tcp_velocity_expr: ca.SX
+    points_expr: ca.SX
 
     @cached_property
     def M(self) -> ca.Function:
@@ -59,3 +60,11 @@ class ChainFunctions:
         """TCP velocity, m/s, and TCP speed |J dq|, m/s."""
         v = self.tcp_velocity_expr
         return ca.Function("tcp_velocity", [self.q, self.dq], [v, ca.norm_2(v)], ["q", "dq"], ["v", "speed"])
+
+    def link_points(self) -> ca.Function:
+        """The joints' and the TCP's positions (d x (n + 1)), m: the kinematics M(q) and the TCP are built on."""
+        fn = self.__dict__.get("_link_points")
+        if fn is None:
+            fn = self.__dict__["_link_points"] = ca.Function("link_points", [self.q], [self.points_expr], ["q"],
+                                                             ["points"])
+        return fn

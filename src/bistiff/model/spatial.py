@@ -7,7 +7,7 @@ frame on the last link. Gravity is a vector in the base frame (URDF: along -z).
 
 Everything is in the base (world) frame: the joint axes z_i, the joint origins o_i, the centres of mass c_i.
 
-    M(q) = sum_k m_k J_vk^T J_vk + J_wk^T (R_k I_k R_k^T) J_wk     (J_vk column j <= k: z_j x (c_k - o_j))
+    M(q) = the composite-rigid-body algorithm in the links' own frames (Featherstone's CRBA)
     h(q, dq) = the recursive Newton-Euler algorithm with ddq = 0, the base accelerating against gravity
 
 The same attributes as the planar ``Chain`` (``q``, ``dq``, ``M_expr``, ``h_expr``, the energies, the TCP
@@ -86,11 +86,21 @@ class SpatialChainParams:
     tcp_rpy: Vec3 = (0.0, 0.0, 0.0)
     gravity: Vec3 = (0.0, 0.0, -9.81)  # m/s^2, in the base frame
     names: tuple[str, ...] = field(default=(), compare=False)
+    # the joints' limits (a URDF's <limit>; inf where none): position (rad), velocity (rad/s), effort (Nm)
+    lower: tuple[float, ...] = ()
+    upper: tuple[float, ...] = ()
+    velocity: tuple[float, ...] = ()
+    effort: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.joints or len(self.joints) != len(self.links):
             raise ValueError(f"a chain needs one link per joint and at least one joint "
                              f"({len(self.joints)} joints, {len(self.links)} links)")
+        for key, default in (("lower", -math.inf), ("upper", math.inf), ("velocity", math.inf), ("effort", math.inf)):
+            values = getattr(self, key) or (default,) * self.n
+            if len(values) != self.n:
+                raise ValueError(f"{key}: {len(values)} limits for {self.n} joints")
+            object.__setattr__(self, key, tuple(float(v) for v in values))
 
     @property
     def n(self) -> int:
@@ -99,11 +109,16 @@ class SpatialChainParams:
 
 
 def _rotation(axis: np.ndarray, angle: ca.SX) -> ca.SX:
-    """Rodrigues' rotation about the unit ``axis`` by ``angle``."""
+    """Rodrigues' rotation about the unit ``axis`` by ``angle``: cos I + sin [k]x + (1 - cos) k k^T."""
     k = ca.SX(axis)
     kx = ca.vertcat(ca.horzcat(0, -axis[2], axis[1]), ca.horzcat(axis[2], 0, -axis[0]),
                     ca.horzcat(-axis[1], axis[0], 0))
-    return ca.SX.eye(3) + ca.sin(angle) * kx + (1 - ca.cos(angle)) * (k @ k.T - ca.SX.eye(3))
+    return ca.cos(angle) * ca.SX.eye(3) + ca.sin(angle) * kx + (1 - ca.cos(angle)) * (k @ k.T)
+
+
+def _spread(v: ca.SX) -> ca.SX:
+    """|v|^2 I - v v^T: the inertia of a unit point mass at v about the origin."""
+    return ca.dot(v, v) * ca.SX.eye(3) - v @ v.T
 
 
 class SpatialChain(ChainFunctions):
@@ -116,37 +131,69 @@ class SpatialChain(ChainFunctions):
         self.dq = ca.SX.sym("dq", n)
         R, p = ca.SX.eye(3), ca.SX.zeros(3, 1)
         self.axes, self.origins, self.coms, self.rotations = [], [], [], []
+        before, angle = ca.SX.eye(3), ca.SX(0)  # the frame before the last joint's rotation, and its angle
         for i, (jt, lk) in enumerate(zip(params.joints, params.links, strict=True)):
             p = p + R @ ca.SX(np.asarray(jt.xyz, float))
-            R = R @ ca.SX(rpy_matrix(jt.rpy)) @ _rotation(np.asarray(jt.axis), self.q[i])
+            if i and jt.rpy == (0.0, 0.0, 0.0) and jt.axis == params.joints[i - 1].axis:
+                angle = angle + self.q[i]  # parallel to the joint before: one rotation by the sum of the angles
+            else:  # (exact, and the planar chain's expressions: sin(q1 + q2), not products of sines)
+                before, angle = R @ ca.SX(rpy_matrix(jt.rpy)), self.q[i]
+            R = before @ _rotation(np.asarray(jt.axis), angle)
             self.origins.append(p)
             self.axes.append(R @ ca.SX(np.asarray(jt.axis)))
             self.rotations.append(R)
             self.coms.append(p + R @ ca.SX(np.asarray(lk.com, float)))
-        self.tcp_expr = p + R @ ca.SX(np.asarray(params.tcp_xyz, float))
+        self.tcp_expr = ca.densify(p + R @ ca.SX(np.asarray(params.tcp_xyz, float)))
         self.tcp_rotation_expr = R @ ca.SX(rpy_matrix(params.tcp_rpy))
         self.M_expr = self._mass_matrix()
         self.h_expr = self.inverse_dynamics(ca.SX.zeros(n))
         self.kinetic_expr = 0.5 * self.dq.T @ self.M_expr @ self.dq
         g = ca.SX(np.asarray(params.gravity, float))
         self.potential_expr = sum(-lk.mass * ca.dot(g, c) for lk, c in zip(params.links, self.coms, strict=True))
-        self.points_expr = ca.horzcat(ca.SX.zeros(3, 1), *self.origins[1:], self.tcp_expr) if n > 1 else \
-            ca.horzcat(ca.SX.zeros(3, 1), self.tcp_expr)
+        self.points_expr = ca.densify(ca.horzcat(*self.origins, self.tcp_expr))  # the joints, then the TCP
         self.jacobian_expr = ca.jacobian(self.tcp_expr, self.q)
-        self.tcp_velocity_expr = self.jacobian_expr @ self.dq
+        self.tcp_velocity_expr = ca.densify(self.jacobian_expr @ self.dq)
 
     def _inertia(self, k: int) -> ca.SX:
         R = self.rotations[k]
         return R @ ca.SX(np.asarray(self.params.links[k].inertia, float)) @ R.T
 
     def _mass_matrix(self) -> ca.SX:
-        n = self.n
+        """M(q) by the composite-rigid-body algorithm in the links' own frames (Featherstone's CRBA).
+
+        In its own frame a link's inertia is constant and a joint's axis too; the composite of links k..n is
+        kept as its mass, first moment and inertia about joint k's origin, carried to the parent's frame by the
+        joint's transform. The planar chain's entries come out as the planar composite formula's (constants
+        for the inertias about the joints), where the base-frame Jacobian form carries cos^2 + sin^2 terms.
+        """
+        n, P = self.n, self.params
+        moves = [(ca.SX(rpy_matrix(jt.rpy)) @ _rotation(np.asarray(jt.axis), self.q[i]),
+                  ca.SX(np.asarray(jt.xyz, float))) for i, jt in enumerate(P.joints)]  # child frame in parent's
+        composite: list = [None] * n
+        mass, first, inertia = 0.0, ca.SX.zeros(3, 1), ca.SX.zeros(3, 3)
+        for k in reversed(range(n)):
+            lk = P.links[k]
+            c = ca.SX(np.asarray(lk.com, float))
+            own = ca.SX(np.asarray(lk.inertia, float)) + lk.mass * _spread(c)
+            if k + 1 < n:  # the composite of links k+1..n, from joint k+1's frame to joint k's
+                E, r = moves[k + 1]
+                h = E @ first
+                inertia = (E @ inertia @ E.T + mass * _spread(r) + 2 * ca.dot(h, r) * ca.SX.eye(3) - h @ r.T
+                           - r @ h.T)
+                first = h + mass * r
+            mass, first, inertia = mass + lk.mass, first + lk.mass * c, inertia + own
+            composite[k] = (first, inertia)
         M = ca.SX.zeros(n, n)
-        for k, lk in enumerate(self.params.links):
-            Jv = ca.horzcat(*[ca.cross(self.axes[j], self.coms[k] - self.origins[j]) for j in range(k + 1)],
-                            ca.SX.zeros(3, n - k - 1))
-            Jw = ca.horzcat(*self.axes[:k + 1], ca.SX.zeros(3, n - k - 1))
-            M += lk.mass * Jv.T @ Jv + Jw.T @ self._inertia(k) @ Jw
+        for j in range(n):
+            z = ca.SX(np.asarray(P.joints[j].axis))
+            first, inertia = composite[j]
+            force, moment = ca.cross(z, first), inertia @ z  # unit acceleration of joint j, at rest
+            M[j, j] = ca.dot(z, moment)
+            for i in reversed(range(j)):
+                E, r = moves[i + 1]
+                force = E @ force
+                moment = E @ moment + ca.cross(r, force)
+                M[i, j] = M[j, i] = ca.dot(ca.SX(np.asarray(P.joints[i].axis)), moment)
         return M
 
     def inverse_dynamics(self, ddq: ca.SX) -> ca.SX:

@@ -32,7 +32,7 @@ import numpy as np
 from bistiff.files import read_limited
 from bistiff.params import ChainParams, LinkParams
 
-__all__ = ["UrdfError", "chain_from_urdf", "pinocchio_model", "pinocchio_q"]
+__all__ = ["UrdfError", "PlanarGeometryError", "chain_from_urdf", "pinocchio_model", "pinocchio_q", "resolve_package"]
 
 TOL = 1e-9  # m (relative to the link's size) and rad: what counts as on the line, parallel, hanging
 
@@ -50,6 +50,36 @@ class UrdfError(ValueError):
     """The URDF is not a chain bistiff models (the message names the element)."""
 
 
+class PlanarGeometryError(UrdfError):
+    """The URDF's chain is not planar (axes, offsets): the planar reader refuses it, the spatial one reads it."""
+
+
+def resolve_package(uri: str) -> Path:
+    """The file of a ``package://name/rest`` URI: in an installed wheel that ships ROS package ``name``.
+
+    Looked up in each site-packages folder's ``cmeel.prefix/share/name`` and ``cmeel.prefix/share/*/robots/name``
+    (the layout of ``example-robot-data`` and the other cmeel wheels), then in ``ROS_PACKAGE_PATH``'s folders.
+    UrdfError naming the package when none ships it.
+    """
+    import os
+    import site
+    import sys
+
+    rest = uri.removeprefix("package://")
+    package, _, inside = rest.partition("/")
+    roots = [Path(p) / "cmeel.prefix" / "share" for p in [*site.getsitepackages(), site.getusersitepackages(),
+                                                            *sys.path] if p]
+    candidates = []
+    for root in dict.fromkeys(roots):
+        candidates += [root / package, *sorted(root.glob(f"*/robots/{package}"))]
+    candidates += [Path(d) / package for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    for folder in candidates:
+        if (folder / inside).is_file():
+            return folder / inside
+    raise UrdfError(f"robot.urdf = '{uri}': no installed package ships '{package}' with '{inside}' (for the robots of "
+                    "example-robot-data: pip install example-robot-data)")
+
+
 def pinocchio_model(path: str | Path) -> Any:
     """The pinocchio Model of a URDF file (fixed base), or UrdfError."""
     import pinocchio as pin  # the pin wheel: imported only when a URDF is read
@@ -62,9 +92,17 @@ def pinocchio_model(path: str | Path) -> Any:
     except ValueError as exc:
         raise UrdfError(f"robot.urdf = '{path}': {str(exc).split(': ', 2)[-1]}") from None
     try:
-        ET.parse(path)
+        root = ET.parse(path).getroot()
     except ET.ParseError as exc:
         raise UrdfError(f"robot.urdf = '{path}': not XML ({exc})") from None
+    parents: dict[str, str] = {}
+    for j in root.findall("joint"):  # a link with two parent joints closes a loop
+        child = j.find("child")
+        link = child.get("link", "?") if child is not None else "?"
+        if link in parents:
+            raise UrdfError(f"robot.urdf: link '{link}' is the child of joints '{parents[link]}' and "
+                            f"'{j.get('name', '?')}': a closed chain (bistiff models serial chains)")
+        parents[link] = j.get("name", "?")
     try:
         return pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as exc:
@@ -86,7 +124,7 @@ def _check_xml(root: ET.Element) -> dict[str, str]:
     for j in root.findall("joint"):
         name, kind = j.get("name", "?"), j.get("type", "?")
         if kind in ("prismatic", "floating", "planar"):
-            raise UrdfError(f"joint '{name}' is {kind}: bistiff models revolute joints only")
+            raise UrdfError(f"joint '{name}' is {kind}: bistiff models revolute joints only (lock it: robot.locked)")
         if kind not in ("revolute", "continuous", "fixed"):
             raise UrdfError(f"joint '{name}' has type '{kind}': bistiff models revolute joints only")
         p, c = j.find("parent"), j.find("child")
@@ -137,7 +175,8 @@ def _check_joints(model: Any, root: Any, parent_of: dict[str, str], moving: list
         short = model.joints[i].shortname()
         if short not in REVOLUTE:
             kind = _KIND.get(short.removeprefix("JointModel"), short)
-            raise UrdfError(f"joint '{model.names[i]}' is {kind}: bistiff models revolute joints only")
+            raise UrdfError(f"joint '{model.names[i]}' is {kind}: bistiff models revolute joints only (lock it: "
+                            "robot.locked)")
         if model.parents[i] != i - 1:
             raise UrdfError(f"joint '{model.names[i]}' hangs from joint '{model.names[model.parents[i]]}', not from "
                             f"'{model.names[i - 1]}': bistiff models serial chains only")
@@ -153,16 +192,16 @@ def _common_axis(model: Any, data: Any, moving: list[int]) -> np.ndarray:
     axes = [data.oMi[i].rotation @ _axis(model.joints[i]) for i in moving]
     a = axes[0] / np.linalg.norm(axes[0])
     if abs(a @ _Z) > TOL:
-        raise UrdfError(f"joint '{model.names[1]}': axis {_vec(a)} is not horizontal (gravity is along the URDF's -z; "
-                        "the chain must move in a vertical plane)")
+        raise PlanarGeometryError(f"joint '{model.names[1]}': axis {_vec(a)} is not horizontal (gravity is along the "
+                                  "URDF's -z; the chain must move in a vertical plane)")
     for i, ax in zip(moving[1:], axes[1:], strict=True):
         ax = ax / np.linalg.norm(ax)
         if np.linalg.norm(np.cross(ax, a)) > TOL:
-            raise UrdfError(f"joint '{model.names[i]}': axis {_vec(ax)} is not parallel to joint "
+            raise PlanarGeometryError(f"joint '{model.names[i]}': axis {_vec(ax)} is not parallel to joint "
                             f"'{model.names[1]}''s {_vec(a)}: bistiff models planar chains only")
         if ax @ a < 0:
-            raise UrdfError(f"joint '{model.names[i]}': axis {_vec(ax)} points against joint '{model.names[1]}''s "
-                            f"{_vec(a)}: flip it (and the sign of its angle)")
+            raise PlanarGeometryError(f"joint '{model.names[i]}': axis {_vec(ax)} points against joint "
+                                      f"'{model.names[1]}''s {_vec(a)}: flip it (and the sign of its angle)")
     return a
 
 
@@ -171,7 +210,7 @@ def _link(model: Any, data: Any, i: int, name: str, where: str, reach: np.ndarra
     d = _planar(reach, a)
     length = -d @ _Z
     if length <= 0 or np.linalg.norm(d + length * _Z) > TOL * max(1.0, abs(length)):
-        raise UrdfError(f"link '{name}': at the zero configuration {where} is not straight below joint "
+        raise PlanarGeometryError(f"link '{name}': at the zero configuration {where} is not straight below joint "
                         f"'{model.names[i]}' (offset {_vec(d)} m in the plane; bistiff's q = 0 hangs along -z)")
     inertia = model.inertias[i]
     if inertia.mass <= 0:
@@ -179,8 +218,8 @@ def _link(model: Any, data: Any, i: int, name: str, where: str, reach: np.ndarra
     c = _planar(data.oMi[i].rotation @ inertia.lever, a)
     com = -c @ _Z
     if np.linalg.norm(c + com * _Z) > TOL * max(1.0, length):
-        raise UrdfError(f"link '{name}': its centre of mass is {np.linalg.norm(c + com * _Z):.3g} m off the line "
-                        f"from joint '{model.names[i]}' down to {where}")
+        raise PlanarGeometryError(f"link '{name}': its centre of mass is {np.linalg.norm(c + com * _Z):.3g} m off "
+                                  f"the line from joint '{model.names[i]}' down to {where}")
     R = data.oMi[i].rotation
     inertia_axis = float(a @ (R @ inertia.inertia @ R.T) @ a)
     try:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from bistiff.model.spatial import SpatialChainParams, SpatialJoint, SpatialLink, Vec3
-from bistiff.model.urdf import REVOLUTE, UrdfError, _axis, pinocchio_model
+from bistiff.model.urdf import _KIND, REVOLUTE, UrdfError, _axis, pinocchio_model
 
 __all__ = ["spatial_from_urdf"]
 
@@ -30,7 +30,7 @@ def _reduced(model: Any, joints: list[str] | None, locked: dict[str, float]) -> 
         if name not in names:
             raise UrdfError(f"robot.joints / locked: '{name}': no such moving joint in the URDF "
                             f"(joints: {', '.join(names)})")
-    keep = names if joints is None else list(joints)
+    keep = [n for n in names if n not in locked] if joints is None else list(joints)
     both = sorted(set(keep) & set(locked))
     if both:
         raise UrdfError(f"robot.locked: '{both[0]}' is also an actuated joint")
@@ -52,6 +52,12 @@ def _rows(m: Any) -> tuple[Vec3, Vec3, Vec3]:
     return (a[0][0], a[0][1], a[0][2]), (a[1][0], a[1][1], a[1][2]), (a[2][0], a[2][1], a[2][2])
 
 
+def _finite(v: float) -> float:
+    """A URDF limit, inf where the file gives none (pinocchio: a huge number or 0 for a missing velocity)."""
+    v = float(v)
+    return v if 0 < v < 1e15 else np.inf
+
+
 def spatial_from_urdf(path: str | Path, tcp_frame: str, *, joints: list[str] | None = None,
                       locked: dict[str, float] | None = None) -> SpatialChainParams:
     """The URDF's chain of actuated joints as ``SpatialChainParams`` (module docstring)."""
@@ -62,8 +68,9 @@ def spatial_from_urdf(path: str | Path, tcp_frame: str, *, joints: list[str] | N
     for i in range(1, model.njoints):
         name, jm = model.names[i], model.joints[i]
         if jm.shortname() not in REVOLUTE:
-            raise UrdfError(f"robot.urdf: joint '{name}' is {jm.shortname().removeprefix('JointModel')}: an "
-                            "actuated joint must be revolute or continuous (lock it with robot.locked)")
+            kind = _KIND.get(jm.shortname().removeprefix("JointModel"), jm.shortname())
+            raise UrdfError(f"robot.urdf: joint '{name}' is {kind}: bistiff models revolute joints only (an actuated "
+                            "joint must be revolute or continuous; lock it: robot.locked)")
         if model.parents[i] != i - 1:
             raise UrdfError(f"robot.urdf: joint '{name}' hangs from '{model.names[model.parents[i]]}', not from the "
                             "actuated joint before it: the actuated joints must form one serial chain")
@@ -84,7 +91,16 @@ def spatial_from_urdf(path: str | Path, tcp_frame: str, *, joints: list[str] | N
     if frame.parentJoint != model.njoints - 1:
         raise UrdfError(f"robot.tcp_frame = '{tcp_frame}' moves with '{model.names[frame.parentJoint]}', not with "
                         f"the last actuated joint '{model.names[model.njoints - 1]}'")
-    return SpatialChainParams(joints=tuple(out_joints), links=tuple(out_links),
+    lower, upper, velocity, effort = [], [], [], []
+    for i in range(1, model.njoints):
+        jm = model.joints[i]
+        bounded = jm.nq == 1  # a continuous joint (cos, sin) has no position limit
+        lower.append(float(model.lowerPositionLimit[jm.idx_q]) if bounded else -np.inf)
+        upper.append(float(model.upperPositionLimit[jm.idx_q]) if bounded else np.inf)
+        velocity.append(_finite(model.velocityLimit[jm.idx_v]))
+        effort.append(_finite(model.effortLimit[jm.idx_v]))
+    return SpatialChainParams(joints=tuple(out_joints), links=tuple(out_links), lower=tuple(lower),
+                              upper=tuple(upper), velocity=tuple(velocity), effort=tuple(effort),
                               tcp_xyz=tuple(frame.placement.translation),
                               tcp_rpy=tuple(pin.rpy.matrixToRpy(frame.placement.rotation)),
                               gravity=tuple(model.gravity.linear), names=tuple(j.name for j in out_joints))

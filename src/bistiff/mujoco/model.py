@@ -37,6 +37,7 @@ import numpy as np
 
 from bistiff.actuators.base import System
 from bistiff.errors import ConfigError
+from bistiff.model.spatial import SpatialChainParams
 from bistiff.params import ActuatorKind
 
 __all__ = ["MjcfOptions", "mjcf", "CLUTCH_MODELS", "ROTOR_MASS", "ExportError"]
@@ -95,8 +96,44 @@ def _values(system: System, name: str) -> np.ndarray:
     return np.asarray(getattr(getattr(system, "params"), name), float)  # noqa: B009 (each kind has its own params)
 
 
+def _quat(rpy: tuple[float, float, float]) -> np.ndarray:
+    """URDF's roll-pitch-yaw as MuJoCo's quaternion (w, x, y, z)."""
+    import mujoco
+    from bistiff.model.spatial import rpy_matrix
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, rpy_matrix(rpy).ravel())
+    return q
+
+
+def _spatial_links(chain: SpatialChainParams) -> list[str]:
+    """A spatial chain's bodies (a joint's frame from its parent's, its axis, the inertia; the TCP site).
+
+    Each body's pos and quat are the URDF origin of its joint; the link's inertia is about its centre of mass
+    (``fullinertia``); the TCP site sits in the last link's frame.
+    """
+    lines: list[str] = []
+    indent = "    "
+    for i, (jt, lk) in enumerate(zip(chain.joints, chain.links, strict=True), 1):
+        inertia = np.asarray(lk.inertia, float)
+        full = _vec(inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2])
+        lines += [f'{indent}<body name="link{i}" pos="{_vec(*jt.xyz)}" quat="{_vec(*_quat(jt.rpy))}">',
+                  f'{indent}  <joint name="q{i}" type="hinge" axis="{_vec(*jt.axis)}"/>',
+                  f'{indent}  <inertial pos="{_vec(*lk.com)}" mass="{_num(lk.mass)}" fullinertia="{full}"/>',
+                  f'{indent}  <geom type="sphere" size="{_num(2 * LINK_RADIUS)}" rgba="0.3 0.4 0.7 1"/>']
+        indent += "  "
+    lines.append(f'{indent}<site name="tcp" pos="{_vec(*chain.tcp_xyz)}" quat="{_vec(*_quat(chain.tcp_rpy))}" '
+                 'size="0.02"/>')
+    for _ in chain.links:
+        indent = indent[:-2]
+        lines.append(f"{indent}</body>")
+    return lines
+
+
 def _links(system: System) -> list[str]:
     chain = system.chain_params
+    if isinstance(chain, SpatialChainParams):
+        return _spatial_links(chain)
     lines: list[str] = []
     indent = "    "
     for i, link in enumerate(chain.links, 1):
@@ -165,6 +202,11 @@ def _actuators(system: System) -> list[str]:
                                for i, (j, k) in enumerate(zip(joints, gains, strict=True), 1)] + ["  </actuator>"]
 
 
+def _gravity(system: System) -> str:
+    g = system.chain_params.gravity
+    return _vec(*g) if isinstance(g, tuple) else _vec(0, 0, -g)
+
+
 def mjcf(system: System, options: MjcfOptions | None = None, *, title: str = "bistiff") -> str:
     """The stand-alone MJCF text of ``system`` (``python -m mujoco.viewer --mjcf model.xml`` opens it)."""
     opts = options or MjcfOptions()
@@ -175,7 +217,7 @@ def mjcf(system: System, options: MjcfOptions | None = None, *, title: str = "bi
     lines = [f"<mujoco model={quoteattr(title)}>",
              "  <!-- written by bistiff.mujoco: the robot of bistiff's equations (docs/mujoco.md) -->",
              '  <compiler angle="radian" autolimits="true"/>',
-             f'  <option timestep="{_num(opts.timestep)}" gravity="{_vec(0, 0, -system.chain_params.gravity)}" '
+             f'  <option timestep="{_num(opts.timestep)}" gravity="{_gravity(system)}" '
              f'integrator="{opts.integrator}" noslip_iterations="{noslip}">',
              '    <flag contact="disable"/>',
              "  </option>",

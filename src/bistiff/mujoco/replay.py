@@ -132,8 +132,13 @@ class _Robot:
         vel = np.zeros(6)
         self.mj.mj_objectVelocity(self.model, self.data, self.mj.mjtObj.mjOBJ_SITE, self.tcp, vel, 0)
         pos = self.data.site_xpos[self.tcp]
-        out |= {"tcp_x": float(pos[0]), "tcp_y": float(pos[2]), "tcp_vx": float(vel[3]), "tcp_vy": float(vel[5]),
-                "v_tcp": float(np.hypot(vel[3], vel[5]))}
+        if self.system.spatial:  # the URDF's frame, z up
+            out |= {f"tcp_{a}": float(pos[j]) for j, a in enumerate("xyz")}
+            out |= {f"tcp_v{a}": float(vel[3 + j]) for j, a in enumerate("xyz")}
+            out["v_tcp"] = float(np.linalg.norm(vel[3:]))
+        else:  # the plane x-z as bistiff's x-y
+            out |= {"tcp_x": float(pos[0]), "tcp_y": float(pos[2]), "tcp_vx": float(vel[3]), "tcp_vy": float(vel[5]),
+                    "v_tcp": float(np.hypot(vel[3], vel[5]))}
         return out
 
 

@@ -37,6 +37,13 @@ def default_guess_input(system: System) -> np.ndarray:
     return u
 
 
+def _guess_input(problem: OcpProblem) -> np.ndarray:
+    """The problem's guess input, or the default (``default_guess_input``)."""
+    if problem.guess_input is not None:
+        return np.asarray(problem.guess_input, float)
+    return default_guess_input(problem.system)
+
+
 def default_guess_x0(problem: OcpProblem) -> np.ndarray:
     """The initial state of the rollout: the problem's, free components (the VSA's k0) mid-range.
 
@@ -71,7 +78,7 @@ def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float
     rtol, atol = (GUESS_RTOL, GUESS_ATOL) if coarse else (DEFAULT_RTOL, DEFAULT_ATOL)
     for mode, L, T in zip(problem.modes, tr.layouts, durations, strict=True):
         grid = t + T * np.arange(L.N + 1) / L.N
-        U = np.tile(default_guess_input(system), (L.N, 1))
+        U = np.tile(_guess_input(problem), (L.N, 1))
         mode = _rollout_mode(system, mode)
         traj = simulate(system, x, Controls(grid, U), Schedule.of((t, mode)) if mode is not None else None,
                         samples_per_interval=8, rtol=rtol, atol=atol)
@@ -93,7 +100,7 @@ def _rollout_mode(system: System, mode):
 def _integrated_guess(tr: Transcription, problem: OcpProblem, durations, x: np.ndarray) -> np.ndarray:
     """``rollout_guess`` to ``GUESS_RTOL`` with the transcription's CVODES rollouts (the scan's candidates)."""
     system = problem.system
-    u = default_guess_input(system)
+    u = _guess_input(problem)
     stages = []
     for k, (mode, L, T) in enumerate(zip(problem.modes, tr.layouts, durations, strict=True)):
         mode = _rollout_mode(system, mode)

@@ -217,6 +217,8 @@ class OcpProblem:
     ``t_f_bounds = (lo, hi)``: the horizon itself is free within [lo, hi] (t_f is then its initial guess).
     ``state_bounds = {"q2": (-2.0, 2.0), ...}``: extra bounds on named states at every grid and
     collocation point (on top of the system's own, e.g. the VSA's stiffness range).
+    ``guess_input``: the constant input the rollout guess is simulated with (default: every motor at its upper
+    velocity bound, other inputs zero; ``bistiff.ocp.guesses``); a multistart varies it.
     """
 
     system: System
@@ -230,6 +232,7 @@ class OcpProblem:
     t_f_bounds: tuple[float, float] | None = None  # s
     state_bounds: dict | None = None  # state name -> (lo, hi)
     limits: Limits | None = None
+    guess_input: tuple[float, ...] | None = None  # the rollout guess's constant input (default: motors at +max)
 
     def __post_init__(self) -> None:
         expect("system", self.system, System, "a System (BsaSystem, VsaSystem, SeaSystem, RigidSystem)")
@@ -252,6 +255,8 @@ class OcpProblem:
         if x0.size != self.system.nx or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must be {self.system.nx} finite numbers")
         object.__setattr__(self, "x0", x0)
+        if self.guess_input is not None and len(self.guess_input) != self.system.nu:
+            raise ValueError(f"guess_input has {len(self.guess_input)} values: the system takes {self.system.nu}")
         for name, (lo, hi) in (self.state_bounds or {}).items():
             if name not in self.system.state_names:
                 raise ValueError(f"state_bounds: no state {name!r}; states are {', '.join(self.system.state_names)}")

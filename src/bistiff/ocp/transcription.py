@@ -130,8 +130,9 @@ class Transcription:
             b.con(ch)
         self.i_horizon = b.con(sum(durations) - p_tf)  # index of sum(durations) - t_f in g
         # the final input: the rigid chain's link rates are its inputs (the other systems' speed ignores u)
-        _, _, speed = system.tcp(x_f, self._U[-1][:, -1])
-        form = objective.formulate(Measures(speed=speed, effort=effort), p_obj)
+        pos, vel, speed = system.tcp(x_f, self._U[-1][:, -1])
+        form = objective.formulate(Measures(speed=speed, effort=effort, position=pos, velocity=vel,
+                                            gravity=system.gravity), p_obj)
         for expr, lo, hi in form.constraints:
             b.con(expr, lo, hi)
         for Cv, eps in relaxed:  # relaxed complementarity c (1 - c) <= eps

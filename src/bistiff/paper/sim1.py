@@ -137,6 +137,7 @@ def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True,
 
 def variant(exp: Experiment, *, stiffness: float | None = None, gravity: float | None = None) -> Experiment:
     """The same experiment with every joint's spring stiffness and/or the gravity changed."""
+    assert isinstance(exp.chain, b.ChainParams)  # the paper's planar chain
     chain = exp.chain if gravity is None else replace(exp.chain, gravity=gravity)
     act = exp.actuator
     if stiffness is not None:
@@ -188,6 +189,7 @@ def run(cfg: Sim1Config | None = None, progress: Callable[[str], None] = print) 
     sensitivity: list[dict] = []
     if cfg.sensitivity:
         progress("sim1: sensitivity of the BSA optimum to K and gravity ...")
+        assert isinstance(bsa_exp.chain, b.ChainParams)  # the paper's planar chain
         for g in (bsa_exp.chain.gravity, 0.0):
             for k in cfg.sensitivity_stiffness:
                 r = solve_actuator(variant(bsa_exp, stiffness=k, gravity=g), throw=False).result

@@ -26,8 +26,12 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Wedge
 
 import bistiff.budget as budget
-from bistiff.model.chain import Chain
+from bistiff.model.spatial import SpatialChainParams
 from bistiff.params import ChainParams
+from bistiff.plotting.view import points_function
+from bistiff.plotting.view import reach as chain_reach
+
+AnyChain = ChainParams | SpatialChainParams
 
 __all__ = ["Frames", "frames", "still", "frame_plan", "clutch_states", "COLOURS", "MAX_FRAMES"]
 
@@ -154,20 +158,20 @@ def frame_plan(duration: float, fps: int, slowdown: float, max_frames: int = MAX
     return max_frames, slowdown * (max_frames - 1) / (asked - 1), asked
 
 
-def _geometry(cols: Mapping[str, np.ndarray], chain: ChainParams, name: str) -> tuple[np.ndarray, ...]:
-    """Times, link angles, the chain's points per sample (base, joints, TCP), TCP speed and reach."""
+def _geometry(cols: Mapping[str, np.ndarray], chain: AnyChain, name: str) -> tuple[np.ndarray, ...]:
+    """Times, link angles, the chain's points per sample (joints, TCP: ``plotting.view``), TCP speed, reach."""
     t = np.asarray(cols["t"], float)
     n = chain.n
     if t.size < 2 or not all(f"q{j + 1}" in cols for j in range(n)):
         raise ValueError(f"{name}: the states need t and q1..q{n} with two samples or more")
     q = np.column_stack([cols[f"q{j + 1}"] for j in range(n)])
-    points = Chain(chain).link_points()
-    pts = np.array([np.asarray(points(qk)).T for qk in q])  # (samples, n + 1, 2): base, joints, TCP
+    points = points_function(chain)
+    pts = np.array([np.asarray(points(qk)).T for qk in q])  # (samples, n + 1, 2): joints, TCP
     speed = np.asarray(cols.get("v_tcp", np.zeros_like(t)), float)
-    return t, q, pts, speed, np.asarray(sum(lk.length for lk in chain.links))
+    return t, q, pts, speed, np.asarray(chain_reach(chain))
 
 
-def still(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainParams, *, spring_scale: float = 3.0,
+def still(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: AnyChain, *, spring_scale: float = 3.0,
           title: str = "", size: float = 4.0, name: str = "motion") -> Figure:
     """The launch instant (the fastest TCP sample) as a figure of its own, for papers: vector or any dpi."""
     t, q, pts, speed, reach = _geometry(cols, chain, name)
@@ -184,7 +188,7 @@ def still(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainPara
     return canvas.figure
 
 
-def frames(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: ChainParams, *, fps: int = 50,
+def frames(cols: Mapping[str, np.ndarray], modes: Sequence[str], chain: AnyChain, *, fps: int = 50,
            slowdown: float = 10.0, spring_scale: float = 3.0, title: str = "", size: float = 4.0,
            dpi: int = 80, name: str = "motion", max_frames: int = MAX_FRAMES,
            progress: Callable[[int, int], None] | None = None) -> Frames:

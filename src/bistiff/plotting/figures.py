@@ -10,6 +10,7 @@ from bistiff.actuators.base import System
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp.result import OcpResult
 from bistiff.plotting.style import JOINT_COLORS, NEG, POS, figure, finish
+from bistiff.plotting.view import axis_labels, points_function, project, reach
 from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["fig_bsa", "fig_vsa", "fig_power", "fig_work", "fig_sketch", "plot_energies"]
@@ -171,23 +172,33 @@ def fig_sketch(items: dict[str, tuple[Trajectory, System]], frames: int = 12) ->
     fig, axes = figure(1, len(items), width=4.0 * len(items), height=4.0, sharex=False)
     for c, (label, (tr, system)) in enumerate(items.items()):
         ax = axes[0, c]
-        pts_fn = system.chain.link_points()
+        pts_fn = points_function(system.chain_params)
         idx = np.unique(np.linspace(0, tr.t.size - 1, frames).astype(int))
         for k, j in enumerate(idx):
             q = [tr[f"q{i + 1}"][j] for i in range(system.n)]
             P = np.asarray(pts_fn(q))
             shade = 0.15 + 0.85 * k / max(1, len(idx) - 1)
             ax.plot(P[0], P[1], "-o", color=(0.1, 0.2, 0.6, shade), ms=3, lw=1.5)
-        ax.plot(tr["tcp_x"], tr["tcp_y"], color="#ff7f0e", lw=1, label="TCP path")
-        vx, vy = tr.final("tcp_vx"), tr.final("tcp_vy")
-        ax.annotate("", xy=(tr.final("tcp_x") + 0.05 * vx, tr.final("tcp_y") + 0.05 * vy),
-                    xytext=(tr.final("tcp_x"), tr.final("tcp_y")),
+        if system.spatial:
+            path = project(np.vstack([tr["tcp_x"], tr["tcp_y"], tr["tcp_z"]]))
+            v = project(np.array([[tr.final(f"tcp_v{a}")] for a in "xyz"])).ravel()
+        else:
+            path, v = np.vstack([tr["tcp_x"], tr["tcp_y"]]), np.array([tr.final("tcp_vx"), tr.final("tcp_vy")])
+        ax.plot(path[0], path[1], color="#ff7f0e", lw=1, label="TCP path")
+        ax.annotate("", xy=(path[0, -1] + 0.05 * v[0], path[1, -1] + 0.05 * v[1]), xytext=(path[0, -1], path[1, -1]),
                     arrowprops={"arrowstyle": "->", "color": "#ff7f0e", "lw": 1.5})
-        reach = sum(link.length for link in system.chain_params.links)
-        ax.set_xlim(-0.6 * reach, 0.6 * reach)
-        ax.set_ylim(-1.1 * reach, 0.1 * reach)
+        r = reach(system.chain_params)
+        if system.spatial:  # a square box around the drawn motion, as the planar chain's
+            drawn = np.hstack([path, *[np.asarray(pts_fn([tr[f"q{i + 1}"][j] for i in range(system.n)])) for j in idx]])
+            mid = 0.5 * (drawn.min(axis=1) + drawn.max(axis=1))
+            ax.set_xlim(mid[0] - 0.6 * r, mid[0] + 0.6 * r)
+            ax.set_ylim(mid[1] - 0.6 * r, mid[1] + 0.6 * r)
+        else:
+            ax.set_xlim(-0.6 * r, 0.6 * r)
+            ax.set_ylim(-1.1 * r, 0.1 * r)
         ax.set_aspect("equal")
-        ax.set_xlabel("x [m]")
+        xlabel, ylabel = axis_labels(system.chain_params)
+        ax.set_xlabel(xlabel)
         ax.set_title(f"{label}: $v_{{TCP}}(t_f)$ = {tr.final('v_tcp'):.2f} m/s (arrow: 0.05 s of it)", fontsize=10)
-        finish(ax, "y [m]")
+        finish(ax, ylabel)
     return fig

@@ -18,6 +18,7 @@ import bistiff as b
 from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
 from bistiff.experiments.fields import build, check_keys, given, table
+from bistiff.model.spatial import SpatialChainParams
 from bistiff.params import ActuatorKind, _check
 
 __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "draw", "plant_of", "Sample", "robustness_spec"]
@@ -156,15 +157,29 @@ def draw(spec: RobustnessSpec, system: b.System, n_switches: int) -> list[Sample
     return out
 
 
-def plant_of(chain: b.ChainParams, actuator: b.BsaParams, sample: Sample) -> b.BsaSystem:
-    """The perturbed robot of a sample (a BSA built with its numbers)."""
+def plant_of(chain: b.ChainParams | SpatialChainParams, actuator: b.BsaParams, sample: Sample) -> b.BsaSystem:
+    """The perturbed robot of a sample (a BSA built with its numbers).
+
+    A spatial link's mass, inertia tensor and centre-of-mass offset (from its joint) are scaled as a planar
+    link's mass, inertia and centre-of-mass distance.
+    """
     r = sample.relative
-    links = tuple(replace(lk, mass=lk.mass * (1 + r["mass"][i]), inertia=lk.inertia * (1 + r["inertia"][i]),
-                          com=lk.com_distance * (1 + r["com"][i]))
-                  for i, lk in enumerate(chain.links))
+    plant: b.ChainParams | SpatialChainParams
+    if isinstance(chain, SpatialChainParams):
+        scaled = []
+        for i, lk in enumerate(chain.links):
+            inertia = np.asarray(lk.inertia, float) * (1 + r["inertia"][i])
+            com = np.asarray(lk.com, float) * (1 + r["com"][i])
+            scaled.append(replace(lk, mass=lk.mass * (1 + r["mass"][i]),
+                                  inertia=tuple(map(tuple, inertia)), com=tuple(com)))  # type: ignore[arg-type]
+        plant = replace(chain, links=tuple(scaled))
+    else:
+        plant = replace(chain, links=tuple(
+            replace(lk, mass=lk.mass * (1 + r["mass"][i]), inertia=lk.inertia * (1 + r["inertia"][i]),
+                    com=lk.com_distance * (1 + r["com"][i])) for i, lk in enumerate(chain.links)))
     act = replace(actuator, stiffness=_scaled(actuator.stiffness, r["stiffness"]),
                   spring_inertia=_scaled(actuator.spring_inertia, r["spring_inertia"]))
-    return b.BsaSystem(replace(chain, links=links), act)
+    return b.BsaSystem(plant, act)
 
 
 def _scaled(values: tuple[float, ...], errors: tuple[float, ...]) -> tuple[float, ...]:

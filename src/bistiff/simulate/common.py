@@ -86,7 +86,10 @@ def columns_for(system: System, xs: np.ndarray, us: np.ndarray) -> dict[str, np.
         cols[f"E_{name}"] = E[:, j]
     cols["E_total"] = E.sum(axis=1)
     tcp = np.array([r[1] for r in rows])
-    cols["tcp_x"], cols["tcp_y"], cols["tcp_vx"], cols["tcp_vy"], cols["v_tcp"] = tcp.T
+    d = (tcp.shape[1] - 1) // 2  # 2 (planar: x right, y up) or 3 (spatial: the URDF's x, y, z, z up)
+    for j, axis in enumerate("xyz"[:d]):
+        cols[f"tcp_{axis}"], cols[f"tcp_v{axis}"] = tcp[:, j], tcp[:, d + j]
+    cols["v_tcp"] = tcp[:, -1]
     n = system.n
     for name, idx in (("P_motor", 2), ("P_out", 3), ("P_in", 4)):
         arr = np.array([r[idx] for r in rows]).reshape(-1, n)
