@@ -148,13 +148,19 @@ def _lookup(path: Path, key: str) -> object:
     return value
 
 
-def _commit(path: Path) -> str:
-    """The commit a summary (its provenance) or a report (its first line) was measured at."""
+def _commit(path: Path, group: str | None = None) -> str:
+    """The commit a summary (its provenance) or a report (its first line) was measured at.
+
+    ``group``: a bench.json group (``bench.ocp`` -> ``ocp``), whose own provenance a partial ``make bench``
+    run keeps (``provenance_of``).
+    """
     if path.suffix == ".md":
         mo = re.search(r"at git `([0-9a-f]+(?:\+dirty)?|unknown)`", path.read_text())
         return (mo[1][:7] + ("+dirty" if mo[1].endswith("+dirty") else "")) if mo else "unknown"
     try:
-        rev = (json.loads(path.read_text()).get("provenance") or {}).get("git_revision") or "unknown"
+        data = json.loads(path.read_text())
+        own = (data.get("provenance_of") or {}).get(group) if group else None
+        rev = (own or data.get("provenance") or {}).get("git_revision") or "unknown"
     except (ValueError, AttributeError):
         rev = "unknown"
     return rev[:7] + ("+dirty" if rev.endswith("+dirty") else "")  # measured on uncommitted changes: say so
@@ -172,7 +178,9 @@ def render_block(m: Marker, runs: Path | None) -> str:
     path = m.path(runs)
     body = GENERATORS[m.what](path)
     own = path.parent / m.what.removeprefix("report.") / "summary.json"  # a report section's own simulation
-    commit = _commit(own if m.what.startswith("report.") and own.is_file() else path)
+    group = m.what.removeprefix("bench.") if m.what.startswith("bench.") else None
+    group = {"goals": "jobs"}.get(group, group) if group else None
+    commit = _commit(own if m.what.startswith("report.") and own.is_file() else path, group)
     return f"{body}\n\n<sub>Written by `tools/docs_numbers.py` from `{m.source}` (measured at git {commit}).</sub>\n"
 
 
