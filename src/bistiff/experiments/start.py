@@ -21,20 +21,15 @@ from bistiff.actuators.base import LOAD_TOL, System
 from bistiff.errors import ConfigError
 from bistiff.hybrid.modes import Clutch, Mode
 
-__all__ = ["START_READINGS", "gravity_torques", "start_state", "default_start"]
+__all__ = ["START_READINGS", "start_state", "default_start"]
 
 START_READINGS = ("rest", "equilibrium")
-
-
-def gravity_torques(system: System, q0: ArrayLike) -> np.ndarray:
-    """g(q0) = h(q0, 0): the torque each joint needs to hold the chain at rest at q0 (Nm)."""
-    return system.gravity_torques(q0)
 
 
 def default_start(system: System, q0: ArrayLike | None) -> str:
     """The default start: "equilibrium" where gravity loads a joint at q0, else "rest"."""
     q = np.zeros(system.n) if q0 is None else np.asarray(q0, float)
-    return "equilibrium" if np.abs(gravity_torques(system, q)).max() > LOAD_TOL else "rest"
+    return "equilibrium" if np.abs(system.gravity_torques(q)).max() > LOAD_TOL else "rest"
 
 
 def _stiffness(system: System) -> np.ndarray:
@@ -62,7 +57,7 @@ def start_state(system: System, q0: ArrayLike | None, start: str, first: Mode | 
                 x[names.index(f"{prefix}{i + 1}")] = q[i]
     if start == "rest" or system.kind == "rigid":
         return x
-    g = gravity_torques(system, q)
+    g = system.gravity_torques(q)
     joint_names = getattr(system.chain_params, "names", ()) or tuple(f"joint {i + 1}" for i in range(n))
     if first is not None:
         for i, c in enumerate(first.clutches):

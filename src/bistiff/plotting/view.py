@@ -9,6 +9,7 @@ spatial arm uses this one view, so the sketch, the animation and the still agree
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -34,11 +35,17 @@ def project(points: np.ndarray) -> np.ndarray:
     return _screen() @ np.asarray(points, float)
 
 
+@lru_cache(maxsize=8)
+def _model(chain: SpatialChainParams) -> SpatialChain:
+    """The symbolic model of a spatial chain, built once per chain (the sketch, the frames, the still, the reach)."""
+    return SpatialChain(chain)
+
+
 def points_function(chain: ChainParams | SpatialChainParams) -> ca.Function:
     """Q -> the chain's points drawn flat (2 x (n + 1): joints, then the TCP), m."""
     if isinstance(chain, ChainParams):
         return Chain(chain).link_points()
-    model = SpatialChain(chain)
+    model = _model(chain)
     return ca.Function("view_points", [model.q], [ca.DM(_screen()) @ model.points_expr], ["q"], ["points"])
 
 
@@ -46,7 +53,7 @@ def reach(chain: ChainParams | SpatialChainParams) -> float:
     """The chain's length from its first joint to the TCP along the links, at q = 0 (m)."""
     if isinstance(chain, ChainParams):
         return float(sum(lk.length for lk in chain.links))
-    pts = np.asarray(SpatialChain(chain).link_points()(np.zeros(chain.n)), float)
+    pts = np.asarray(_model(chain).link_points()(np.zeros(chain.n)), float)
     return float(np.linalg.norm(np.diff(pts, axis=1), axis=0).sum()) + float(np.linalg.norm(pts[:, 0]))
 
 
