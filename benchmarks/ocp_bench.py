@@ -57,6 +57,37 @@ def ours(system, modes, grid, repeats: int) -> dict:
     return _repeat(one, repeats)
 
 
+def warm_resolves(system, modes, grid, repeats: int) -> dict:
+    """Issue 32: re-solves from a neighbouring primal-dual solution (``bistiff.ocp.warm.resolve``).
+
+    ``sim1_bsa_warm_resolve``: what an MPC step does, the remaining problem from the plan's own state 5 ms
+    along (0.195 s left), warm from the plan shifted by 5 ms; ``sim1_bsa_neighbour_tf``: t_f = 0.21 s warm
+    from the 0.2 s optimum (a sweep's next point). Both after a warm-up call (the warm solver built).
+    """
+    import numpy as np
+
+    from bistiff.ocp.warm import resolve
+
+    pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=modes)
+    method = Collocation(intervals=grid)
+    r = solve(pr, method)
+    traj = r.replay(system)
+    shift = 0.005
+    x = np.array([np.interp(shift, traj.t, traj[n]) for n in system.state_names])
+    cases = {"sim1_bsa_warm_resolve": (pr.with_(t_f=0.2 - shift, x0=x), shift),
+             "sim1_bsa_neighbour_tf": (pr.with_(t_f=0.21), 0.0)}
+    out = {}
+    for key, (problem, elapsed) in cases.items():
+        def one(problem=problem, elapsed=elapsed):
+            t = time.perf_counter()
+            s = resolve(problem, r, method, elapsed=elapsed)
+            return {"wall_s": time.perf_counter() - t, "status": s.status, "iterations": s.iterations,
+                    "v_tcp": s.v_tcp, "ipopt_s": s.solve_seconds}
+        one()
+        out[key] = {**_repeat(one, repeats), "elapsed_s": elapsed, "t_f": problem.t_f, "plan_v_tcp": r.v_tcp}
+    return out
+
+
 def _guess_u(system) -> list[float]:
     """The peers' initial control guess: motors at +2 rad/s (zero everywhere is a stationary point of
     -v^2, where Ipopt stops at once with v = 0), stiffness rates 0; states start at zero."""
@@ -317,6 +348,7 @@ def ocp_benchmarks(repeats: int) -> dict:
     if rk is not None:
         out["sim1_bsa_rockit_fair"] = {**rk, "start": out["sim1_bsa_opti_fair"]["start"]}
     out["sim1_vsa_fatrop"] = fatrop_vsa(vsa, VSA_GRID, repeats)
+    out.update(warm_resolves(bsa, modes, BSA_GRID, repeats))
     for actuator in ("bsa", "vsa"):
         ref = out[f"sim1_{actuator}_ours"]["median_s"]
         for peer in ("plain_opti", "plain_opti_same_start", "opti_fair", "rockit", "rockit_fair", "fatrop"):

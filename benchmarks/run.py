@@ -63,7 +63,8 @@ def simulator_benchmarks(repeats: int) -> dict:
 
 def job_benchmarks(work: Path) -> dict:
     """Whole jobs, once each (wall seconds): Simulation 2's sweep (18 solves), discover L = 4 (160 sequences,
-    12 intervals per stage, local processes) and ``bistiff reproduce`` as a user runs it (a subprocess)."""
+    12 intervals per stage, local processes), ``bistiff reproduce`` and ``bistiff design design`` as a user runs
+    them (subprocesses), the Panda throw and 1000 friction samples of the robustness study."""
     import subprocess
     import sys
     import tomllib
@@ -88,6 +89,11 @@ def job_benchmarks(work: Path) -> dict:
                    capture_output=True)
     out["reproduce_s"] = time.perf_counter() - t
     print(f"  jobs: reproduce {out['reproduce_s']:.1f} s", flush=True)
+    t = time.perf_counter()  # issue 32: the shipped design study as a user runs it (two local processes)
+    subprocess.run([sys.executable, "-m", "bistiff.cli", "design", "design", "--out", str(work / "design")],
+                   check=True, capture_output=True)
+    out["design_s"] = time.perf_counter() - t
+    print(f"  jobs: design {out['design_s']:.1f} s", flush=True)
     t = time.perf_counter()  # issue 31: the Panda throw, cold, as a user runs it (four starts, MuJoCo's replay)
     throw = Path(__file__).resolve().parents[1] / "examples" / "panda" / "throw.toml"
     subprocess.run([sys.executable, "-m", "bistiff.cli", "run", str(throw), "--out", str(work / "panda")], check=True,

@@ -18,6 +18,8 @@ OCP_ROWS = [
     ("sim1_bsa_rockit", "Sim. 1 BSA, rockit, naive start"),
     ("sim1_bsa_plain_opti", "Sim. 1 BSA, plain Opti, naive start"),
     ("sim1_vsa_plain_opti", "Sim. 1 VSA, plain Opti, naive start"),
+    ("sim1_bsa_warm_resolve", "Sim. 1 BSA, warm re-solve 5 ms along the plan (`bistiff.ocp.warm.resolve`)"),
+    ("sim1_bsa_neighbour_tf", "Sim. 1 BSA, warm re-solve at t_f = 0.21 s from the 0.2 s optimum"),
 ]
 
 

@@ -72,6 +72,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     import mujoco_convergence
     import sim3_tables
     import spatial_study
+    import speed_study
     import strategy_evidence
 
     gens: dict[str, Callable[[Path], str]] = {
@@ -95,6 +96,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "spatial.functions": _json_gen(spatial_study.functions_table),
         "spatial.throw": _json_gen(spatial_study.throw_table),
         "spatial.sim1": _json_gen(spatial_study.sim1_table),
+        "speed.steps": _json_gen(speed_study.steps_table), "speed.warm": _json_gen(speed_study.warm_table),
         **{f"discovery.{k}": _json_gen(fn) for k, fn in discovery_tables.TABLES.items()},
     }
     for key, heading in (("sim1", "Simulation 1"), ("sim2", "Simulation 2"), ("sim3", "Simulation 3"),
@@ -238,6 +240,12 @@ def _tables(text: str, key: int = 2) -> dict[tuple[str, str], dict[str, str]]:
     return out
 
 
+def _numeric_header(line: str) -> bool:
+    """A header whose columns are values (each after the first starts with a number): a transposed table."""
+    cells = [c.strip() for c in line.strip("|").split("|")][1:]
+    return bool(cells) and all(re.match(r"[-+]?\d", c) for c in cells)
+
+
 def compare(doc: str, new: str, m: Marker) -> tuple[int, list[str]]:
     """(how many numbers were compared, what drifted) between a block or an inline number and the run's."""
     drift: list[str] = []
@@ -261,6 +269,20 @@ def compare(doc: str, new: str, m: Marker) -> tuple[int, list[str]]:
                 drift.append(f"{where}: {x} in the docs, {y} from the run")
 
     td, tn = _tables(doc, m.key), _tables(new, m.key)
+    tabled = bool(td)
+    heads_d, heads_n = list(dict.fromkeys(h for h, _ in td)), list(dict.fromkeys(h for h, _ in tn))
+    lone_d, lone_n = ([h for h in a if h not in b and _numeric_header(h)] for a, b in ((heads_d, heads_n),
+                                                                                        (heads_n, heads_d)))
+    if len(lone_d) == 1 and len(lone_n) == 1:  # a table whose header holds numbers (the homotopy's eps): the
+        hd, hn = lone_d[0], lone_n[0]  # header is a row of numbers too; rows by their first cell, cells in order
+        pair("header", hd, hn)
+        rows_n = {r.split(" | ")[0]: list(cells.values()) for (h, r), cells in tn.items() if h == hn}
+        for (h, r), cells in list(td.items()):
+            if h == hd:
+                del td[(h, r)]
+                first = r.split(" | ")[0]
+                if first in rows_n and first not in m.skip:
+                    pair(first, " | ".join(list(cells.values())[1:]), " | ".join(rows_n[first][1:]))
     for header in {h for h, _ in td} & {h for h, _ in tn}:  # a table the run has, none of whose rows it has
         if not any((h, r) in tn for h, r in td if h == header):
             drift.append(f"{header[:60]}...: no row of the docs' table is in the run's (its key columns moved)")
@@ -270,7 +292,7 @@ def compare(doc: str, new: str, m: Marker) -> tuple[int, list[str]]:
         for col, value in cells.items():
             if col not in m.skip and col in tn[key]:
                 pair(f"{key[1]} / {col}", value, tn[key][col])
-    if not td:
+    if not tabled:
         pair(m.what, doc, new)
     return count, drift
 

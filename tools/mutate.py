@@ -62,6 +62,7 @@ def _config(only: list[str]) -> str:
             'source_paths = ["src/bistiff"]\n'
             f"only_mutate = {q(only)}\n"
             f"pytest_add_cli_args_test_selection = {q(TESTS)}\n"
+            'also_copy = ["examples"]\n'  # the loader's tests read the example files (URDFs)
             'pytest_add_cli_args = ["-p", "no:xdist", "-p", "no:cacheprovider", "-q", "-x"]\n'
             "timeout_multiplier = 2.0\n"
             "timeout_constant = 20.0\n")  # s of CPU for fixtures (a Sim. 1 solve), which the estimate leaves out

@@ -418,3 +418,34 @@ def test_a_map_cell_does_not_depend_on_the_order_of_the_horizons():
                     value = r.v_tcp if task == "max_speed" else r.effort
                     assert better(up[(task, t_f)], value), (order, task, t_f, up[(task, t_f)], value)
                     prev[task] = r
+
+
+def test_the_cases_of_one_series_share_its_solvers():
+    """Issue 32: a worker solves many cases of one series (bsa_discovered has one per horizon); each built
+    its own system, so every NLP solver was built again (17 s of the 40 s of a horizon). The horizon is an NLP
+    parameter: a second horizon on the same experiment builds nothing new, and its cells are those of a fresh
+    experiment (the same numbers, not merely close)."""
+    from bistiff.design.studies import _map
+
+    exp = _one_link()
+    first = _map(exp, "sea_fixed", (0.1,))
+    systems = [v for k, v in exp.__dict__.items() if k.startswith("_memo_map_experiment")]
+    assert len(systems) == 1
+    built = len(systems[0].system().cache("transcriptions"))
+    solvers = sum(len(tr.solvers) for tr in systems[0].system().cache("transcriptions").values())
+    second = _map(exp, "sea_fixed", (0.2,))
+    assert len(systems[0].system().cache("transcriptions")) == built
+    assert sum(len(tr.solvers) for tr in systems[0].system().cache("transcriptions").values()) == solvers
+    fresh = _map(_one_link(), "sea_fixed", (0.2,))
+    assert second == fresh and first != second
+
+
+def test_the_map_cases_come_longest_first_and_cover_every_series():
+    from bistiff.design.run import SERIES_BY_COST, map_cases
+    from bistiff.design.studies import ACTUATOR_SERIES
+
+    assert sorted(SERIES_BY_COST) == sorted(a for a in ACTUATOR_SERIES if a != "bsa_discovered")
+    cases = map_cases({}, (0.1, 0.3, 0.2))
+    assert [c.args for c in cases] == [("vsa",), ("bsa_paper",), ("sea_designed",), ("sea_fixed",),
+                                       ("bsa_discovered", (0.3,)), ("bsa_discovered", (0.2,)),
+                                       ("bsa_discovered", (0.1,)), ("rigid",)]

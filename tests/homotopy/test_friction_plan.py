@@ -45,8 +45,15 @@ def test_smooth_friction_tends_to_coulomb():
     assert sf.modes == phases
     x = np.zeros(11)
     x[6], x[8] = 0.5, -0.2  # dpsi1 = 0.5, dq1 = -0.2: brake A slips at +0.5, coupling B at +0.7
-    zeta = np.asarray(sf.flow(phases[0]).extra(x, [0.0, 0.0])).ravel()
+    zeta = np.asarray(sf.flow(phases[0]).extra(x, [0.0, 0.0], sf.eps)).ravel()
     np.testing.assert_allclose(zeta, [-0.0, -30.0, -0.0, 0.0], atol=1e-12)
+    # at another width the same flows, with that width: -M tanh(g / eps) at g = 0.5, 0.7 rad/s
+    wide = sf.at(0.5)
+    assert wide.flow(phases[0]) is sf.flow(phases[0]) and wide.eps == 0.5 and sf.eps == 1e-3
+    np.testing.assert_allclose(np.asarray(wide.flow(phases[0]).extra(x, [0.0, 0.0], wide.eps)).ravel(),
+                               [-0.0, -30.0 * np.tanh(0.7 / 0.5), -0.0, 0.0], atol=1e-12)
+    with pytest.raises(ValueError, match="eps = -1"):
+        sf.at(-1.0)
     with pytest.raises(ValueError, match="eps = 0"):
         SmoothFriction(sf.bsa, eps=0.0, phases=phases)
     with pytest.raises(ValueError, match="not a phase of this SmoothFriction"):

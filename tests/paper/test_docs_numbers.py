@@ -67,3 +67,19 @@ def test_update_writes_what_check_accepts(dn, sim1_runs):
     n, drift = dn.check(new, sim1_runs, "results.md")
     assert not drift and n >= 20
     assert "(measured at git " in new.split("## Simulation 1")[1].split("<!-- /numbers -->")[0]
+
+
+def test_a_table_whose_header_holds_numbers_is_compared(dn):
+    """docs/ocp.md's homotopy table has the smoothing widths as its header: its rows were keyed by that header,
+    so when the homotopy took other steps no row matched and nothing was compared (the table stayed stale and
+    the check passed). Now the header is compared as numbers and the rows by their first cell."""
+    m = dn.Marker.parse("runs/sim3/summary.json sim3.homotopy", inline=False)
+    doc = ("| eps [rad/s] | 0.1 | 0.05 (failed) | 0.07 |\n|---|---|---|---|\n| Ipopt iterations | 65 | 300 | 10 |\n"
+           "| v_TCP planned [m/s] | 2.7213 | 0.5451 | 2.7313 |\n")
+    same = doc.replace(" (failed)", "")
+    assert dn.compare(doc, doc, m) == (6, [])  # the same header: the rows, keyed by it
+    count, drift = dn.compare(doc, same.replace("| 65 |", "| 63 |"), m)
+    assert count == 9 and drift == ["Ipopt iterations: 65 in the docs, 63 from the run"]
+    _, drift = dn.compare(doc, "| eps [rad/s] | 0.1 |\n|---|---|\n| Ipopt iterations | 65 |\n"
+                               "| v_TCP planned [m/s] | 2.7213 |\n", m)
+    assert [d.split(":")[0] for d in drift] == ["header", "Ipopt iterations", "v_TCP planned [m/s]"]

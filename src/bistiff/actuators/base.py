@@ -165,6 +165,14 @@ class System:
             cache[mode] = self._measures(mode)
         return cache[mode]
 
+    def flow_parameters(self) -> tuple[float, ...]:
+        """The values of the symbolic parameters this system's flows take after (x, u).
+
+        None for the physical systems. A system whose flows take some (``SmoothFriction``'s smoothing width)
+        shares its flows and its transcriptions with its copies at other values: they are NLP parameters.
+        """
+        return ()
+
     def _measures(self, mode: Any) -> dict[str, ca.Function]:
         _, dq = self.link_motion()
         out = {"link_speed": ca.Function("link_speed", [self.x, self.u], [dq])}

@@ -31,17 +31,23 @@ from bistiff.errors import ConfigError
 from bistiff.experiments.config import Experiment, parse
 from bistiff.params import ActuatorKind
 
-__all__ = ["design", "map_cases", "quick", "sea_beats_bsa"]
+__all__ = ["design", "map_cases", "quick", "sea_beats_bsa", "SERIES_BY_COST"]
+
+SERIES_BY_COST = ("vsa", "bsa_paper", "sea_designed", "sea_fixed", "rigid")  # the map's series, costliest first
 
 
 def map_cases(data: dict, horizons: tuple[float, ...]) -> list[DesignCase]:
     """The actuator map's cases: one per series (both tasks, all horizons), ``bsa_discovered`` per horizon.
 
     The discovered series solves every short sequence at each horizon (the costliest): one case per horizon
-    keeps the workers busy alike.
+    keeps the workers busy alike. Longest first (the workers take the cases in order, so a long case last
+    leaves a core idle): the whole series by their cost on the shipped study (vsa 97 s, bsa_paper 83 s,
+    sea_designed 50 s, sea_fixed 31 s of CPU), the discovered horizons longest first, the rigid arm (1 s)
+    last. The order changes no row: each case is independent and the rows are sorted when written.
     """
-    out = [DesignCase(data, "map", ("bsa_discovered", (t,))) for t in horizons]
-    return out + [DesignCase(data, "map", (a,)) for a in ACTUATOR_SERIES if a != "bsa_discovered"]
+    series = [DesignCase(data, "map", (a,)) for a in SERIES_BY_COST if a in ACTUATOR_SERIES]
+    found = [DesignCase(data, "map", ("bsa_discovered", (t,))) for t in sorted(horizons, reverse=True)]
+    return [*series[:-1], *found, series[-1]]
 
 
 def design(experiment: Experiment | dict, out: Path, *, scheduler: str | None = None, workers: int | None = None,

@@ -317,7 +317,9 @@ def _map(exp: Experiment, actuator: str, horizons: tuple[float, ...] | None = No
     Each horizon the best of the chains up and down the horizons (``_both_ways``; ``bsa_discovered`` searches
     the sequences anew at each).
     """
-    sub = map_experiment(exp, actuator)
+    # one series experiment (its system, and so its built NLP solvers) per worker and series: the horizons are
+    # NLP parameters, so the cases of one series (bsa_discovered has one per horizon) share every solver
+    sub = exp.memo(f"map_experiment.{actuator}", lambda: map_experiment(exp, actuator))
     hs = sorted(design_study(exp).horizons if horizons is None else horizons)
     cells = ({t_f: _discovered(sub, t_f) for t_f in hs} if actuator == "bsa_discovered"
              else _both_ways(sub, actuator, hs))

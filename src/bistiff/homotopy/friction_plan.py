@@ -22,6 +22,7 @@ overlap (each hold lasts at least ``min_duration``).
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -39,6 +40,7 @@ from bistiff.model.functions import sx_function
 from bistiff.ocp.objectives import MaxTcpSpeed
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
+from bistiff.ocp.warm import warm_options
 from bistiff.params import ActuatorKind, ClutchParams
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.inputs import Controls, Schedule
@@ -53,8 +55,6 @@ RAMP_INTERVALS = 10  # intervals per ramp phase (2 ms each for the paper's 20 ms
 MAX_STEPS = 16  # Ipopt calls of the homotopy, retries included
 STEP_MAX_ITER = 300  # Ipopt iterations per homotopy step (converged steps take 60-260)
 STEP_TOL = 1e-6  # Ipopt tol per step: the judge, not the optimiser, decides what a plan reaches
-WARM_MU = 1e-6  # Ipopt's initial barrier parameter in the warm-started steps
-WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9}
 
 
 @dataclass(frozen=True)
@@ -118,6 +118,7 @@ class SmoothFriction(System):
         if not phases or not all(isinstance(p, Phase) for p in phases):
             raise ValueError("phases: give the plan's phases (phases_of)")
         self.bsa, self.eps, self.phases = bsa, float(eps), tuple(phases)
+        self.p_eps = ca.SX.sym("eps")  # the width is a parameter of the flows: ``at`` shares them (and the NLPs)
         self.model = FrictionModel(bsa)
         self.chain_params, self.chain, self.n = bsa.chain_params, bsa.chain, bsa.n
         self.clock = ca.SX.sym("ramp")
@@ -125,6 +126,22 @@ class SmoothFriction(System):
         self.u = bsa.u
         self.state_names = (*bsa.state_names, "ramp")
         self.input_names = bsa.input_names
+
+    def at(self, eps: float) -> SmoothFriction:
+        """The same model at another smoothing width, sharing its flows and everything built of them.
+
+        The transcriptions and their solvers too: eps is an NLP parameter (``flow_parameters``).
+        """
+        if not eps > 0:
+            raise ValueError(f"eps = {eps}: must be > 0 rad/s")
+        self.cache("transcriptions"), self._phase_flows, self.direction  # made before the copy, which shares them
+        other = copy.copy(self)  # a shallow copy: the dicts of flows and caches are the same objects
+        other.eps = float(eps)
+        return other
+
+    def flow_parameters(self) -> tuple[float, ...]:
+        """The smoothing width eps (rad/s), the flows' input after (x, u)."""
+        return (self.eps,)
 
     def link_motion(self):
         """Link angles and rates (q, dq) as expressions in (x, u)."""
@@ -165,8 +182,8 @@ class SmoothFriction(System):
 
     @cached_property
     def direction(self) -> ca.SX:
-        """Coulomb's sign made smooth, tanh(g / eps), for every clutch's slip velocity g (2n)."""
-        return ca.tanh(ca.DM(self.model.Gamma) @ self.bsa.dxi / self.eps)
+        """Coulomb's sign made smooth, tanh(g / eps), for every clutch's slip velocity g (2n), eps symbolic."""
+        return ca.tanh(ca.DM(self.model.Gamma) @ self.bsa.dxi / self.p_eps)
 
     def zeta(self, M: ca.SX) -> ca.SX:
         """Every clutch's friction torque at the state, capacities M (2n): -M tanh(g / eps)."""
@@ -184,9 +201,9 @@ class SmoothFriction(System):
         rate = 1.0 / phase.ramp if phase.ramp is not None else 0.0
         xdot = ca.vertcat(z_dot[:b.nx], rate)
         tag = f"phase{phase.index}"
-        f = sx_function(f"f_{tag}", [self.x, self.u], [xdot], ["x", "u"], ["xdot"])
+        f = sx_function(f"f_{tag}", [self.x, self.u, self.p_eps], [xdot], ["x", "u", "eps"], ["xdot"])
         g = sx_function(f"g_{tag}", [self.x], [ca.vertcat(b.x, 0.0), ca.SX.zeros(0, 1)], ["x"], ["x_plus", "Lam"])
-        lam = sx_function(f"lam_{tag}", [self.x, self.u], [self.zeta(M)], ["x", "u"], ["lam"])
+        lam = sx_function(f"lam_{tag}", [self.x, self.u, self.p_eps], [self.zeta(M)], ["x", "u", "eps"], ["lam"])
         return Flow(mode=None, f=f, g=g, extra=lam)
 
     def describe(self) -> dict:
@@ -240,7 +257,7 @@ class FrictionPlan:
         out = []
         for ph, st in zip(self.phases, self.result.stages, strict=True):
             U = np.repeat(st.U, st.Xc.shape[1] // st.N, axis=1)
-            out.append(np.asarray(system.flow(ph).extra.map(st.Xc.shape[1])(st.Xc, U)))
+            out.append(np.asarray(system.flow(ph).extra.map(st.Xc.shape[1])(st.Xc, U, system.eps)))
         return out
 
     def summary(self) -> dict:
@@ -326,8 +343,7 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
     from bistiff.ocp.transcription import transcription_for
     from bistiff.simulate.friction import simulate_friction
 
-    if options is None:
-        options = DEFAULT_OPTIONS
+    options = DEFAULT_OPTIONS if options is None else options
     x0 = bsa.rest_state() if x0 is None else np.asarray(x0, float)
     phases, durations = phases_of(start_schedule, clutch, t_f)
     method = Collocation(degree=degree, scheme=scheme,
@@ -340,17 +356,18 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
 
     # after the first step, Ipopt starts from the last converged step's primal and dual solution with a small
     # barrier parameter (cold starts of eps < 0.04 rad/s did not converge in 300 iterations; warm ones do)
-    warm_options = replace(options, mu_init=WARM_MU, extra={**options.extra, **WARM_START})
+    warm_opts = warm_options(options)
+    family = SmoothFriction(bsa, eps[0], phases)  # one model, one NLP: every step is it at its own eps
 
     def step(e: float, w0: np.ndarray | None, multipliers) -> Step:
-        system = SmoothFriction(bsa, e, phases)
+        system = family.at(e)
         # a Phase is a stage of SmoothFriction (its flow); the transcription only asks system.flow(stage)
         problem = OcpProblem(system=system, t_f=t_f, objective=MaxTcpSpeed(), modes=phases,  # type: ignore[arg-type]
                              x0=np.append(x0, 0.0), min_duration=min_duration)
         tr = transcription_for(system, phases, method, problem.objective, min_duration)  # type: ignore[arg-type]
         t = time.perf_counter()
         cold = w0 is None  # the first step from the guess, the others warm from the last converged one
-        r = run(tr, options if cold else warm_options, problem,
+        r = run(tr, options if cold else warm_opts, problem,
                 _guess(tr, phases, durations, start, start_controls, bsa) if w0 is None else w0, pinned=pinned,
                 multipliers=None if cold else multipliers, step=f"smoothing eps {e:g}")
         res = result(tr, problem, replace(r, step=f"eps {e:g}"), [{"seconds": r.wall, "iterations": r.iterations}])

@@ -131,7 +131,7 @@ def run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.nd
     budget.check("solving")
     progress = PROGRESS.get()
     lbw, ubw = bounds(tr, problem, durations, window, pinned)
-    p = tr.parameters(problem.t_f, problem.objective)
+    p = tr.parameters(problem.t_f, problem.objective, flow=problem.system.flow_parameters())
     solver = nlp_solver(tr, options)
     lbg, ubg = tr.lbg.copy(), tr.ubg.copy()
     if problem.limits is not None:
@@ -192,4 +192,5 @@ def result(tr: Transcription, problem: OcpProblem, run: Attempt, history: list[d
         v_tcp=sys.tcp_speed(stages[-1].X[:, -1], stages[-1].U[:, -1]),
         effort=float(tr.effort_fn(run.w, run.p)), stages=tuple(stages), state_names=sys.state_names,
         input_names=sys.input_names, tau=tr.tau, x0=stages[0].X[:, 0].copy(), history=tuple(history),
-        peaks={k: np.abs(np.asarray(v)).max(axis=1).tolist() for k, v in tr.measure_fn(w=run.w).items()})
+        peaks={k: np.abs(np.asarray(v)).max(axis=1).tolist() for k, v in tr.measure_fn(w=run.w).items()},
+        multipliers=tuple(np.asarray(m, float).ravel() for m in run.multipliers))

@@ -41,6 +41,27 @@ class StageSolution:
         """Times of the interval boundaries (N + 1,), s."""
         return self.t_start + self.duration * np.arange(self.N + 1) / self.N
 
+    def at_normalised(self, s: np.ndarray) -> np.ndarray:
+        """States (nx, K) from the collocation polynomials at normalised stage times ``s`` in [0, 1], exactly.
+
+        A time on an interval's start is that node's state (the polynomial of the interval it starts).
+        """
+        s = np.asarray(s, float)
+        j = np.clip(np.floor(s * self.N + 1e-9).astype(int), 0, self.N - 1)
+        local = s * self.N - j
+        d = self.Xc.shape[1] // self.N
+        pts = np.concatenate([[0.0], self._tau])
+        out = np.empty((self.X.shape[0], s.size))
+        for k in np.unique(j):
+            sel = j == k
+            Z = np.column_stack([self.X[:, k], self.Xc[:, k * d:(k + 1) * d]])
+            out[:, sel] = Z @ _lagrange_basis(pts, local[sel]).T
+            on_node = np.abs(local[sel]) < 1e-12
+            out[:, np.flatnonzero(sel)[on_node]] = self.X[:, [k]]
+        at_end = s >= 1.0 - 1e-12
+        out[:, at_end] = self.X[:, [-1]]
+        return out
+
     def sample_normalised(self, per_interval: int = 8,
                           tau: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """States from the collocation polynomials at normalised stage times s in [0, 1].
@@ -87,6 +108,9 @@ class OcpResult:
     # per limit kind (bistiff.ocp.problem.LIMIT_KINDS), the largest magnitude per joint over the collocation
     # points of the solution (whether or not the problem limits it), e.g. the clutch torques held
     peaks: dict = field(default_factory=dict)
+    # Ipopt's multipliers of the reported call (lam_x, lam_g): a neighbouring problem's dual warm start
+    # (``bistiff.ocp.warm``); None for results made otherwise (e.g. a rest_first padding)
+    multipliers: tuple | None = field(default=None, repr=False, compare=False)
 
     @property
     def max_clutch_torque(self) -> float | None:
@@ -145,7 +169,7 @@ class OcpResult:
             stages = (first, *moved[1:])
         record = {"step": "rest then shorter", "source_t_f": self.t_f, "pad": shift}
         return replace(self, stages=stages, iterations=0, solve_seconds=0.0, history=(record,),
-                       reported_step="rest then shorter", durations_optimised=False)
+                       reported_step="rest then shorter", durations_optimised=False, multipliers=None)
 
     def controls(self) -> Controls:
         """The optimised piecewise-constant controls on their grid, for replay."""

@@ -20,7 +20,9 @@ are the system's ``relaxed`` ones, the state is reset into each interval's const
 c (1 - c) <= eps (a parameter, for a homotopy) and a penalty on switching is added to the cost.
 
 NLP parameters (so one solver serves many values): t_f, then the objective's (e.g. the target speed),
-then each relaxed stage's eps. The objective's formulas are its own (``bistiff.ocp.objectives``).
+then each relaxed stage's eps, then the system's flow parameters (``System.flow_parameters``: e.g. the
+smoothing width of ``SmoothFriction``, whose homotopy so solves one NLP at every width). The objective's
+formulas are its own (``bistiff.ocp.objectives``).
 The NLP is built once per (system, stages, method, objective kind, min_duration) and cached; ``solve``
 creates its solvers.
 """
@@ -121,8 +123,10 @@ class Transcription:
         self.expand = self.expanded_ops <= EXPAND_LIMIT
         n_obj = len(objective.parameter_values())
         n_relaxed = sum(isinstance(m, RelaxedClutches) for m in modes)
+        self.n_flow = len(system.flow_parameters())
         p_tf, p_obj, p_eps = ca.MX.sym("t_f"), ca.MX.sym("objective", n_obj), ca.MX.sym("eps", n_relaxed)
-        self.n_parameters = 1 + n_obj + n_relaxed
+        self._p_flow = ca.MX.sym("flow", self.n_flow)
+        self.n_parameters = 1 + n_obj + n_relaxed + self.n_flow
 
         b = _Builder()
         effort, penalty, x_f, durations, chains, relaxed = self._stages(b, Ns, p_eps)
@@ -141,7 +145,7 @@ class Transcription:
         self.nw = b.offset
         self.lbw, self.ubw = np.concatenate(b.lbw), np.concatenate(b.ubw)
         self.lbg, self.ubg = np.concatenate(b.lbg), np.concatenate(b.ubg)
-        W, P = ca.vertcat(*b.w), ca.vertcat(p_tf, p_obj, p_eps)
+        W, P = ca.vertcat(*b.w), ca.vertcat(p_tf, p_obj, p_eps, self._p_flow)
         cost = form.cost + penalty if relaxed else form.cost
         self.nlp = {"x": W, "p": P, "f": cost, "g": ca.vertcat(*b.g)}
         self.speed_fn = ca.Function("speed", [W], [speed])
@@ -180,9 +184,16 @@ class Transcription:
             cap = np.tile(limits.per_joint(kind, n), points)
             lbg[start:start + cap.size], ubg[start:start + cap.size] = -cap, cap
 
-    def parameters(self, t_f: float, objective: Objective, eps: tuple[float, ...] = ()) -> np.ndarray:
-        """The NLP parameter vector for a horizon, an objective's values and the relaxed stages' eps."""
-        return np.array([t_f, *objective.parameter_values(), *eps], float)
+    def parameters(self, t_f: float, objective: Objective, eps: tuple[float, ...] = (),
+                   flow: tuple[float, ...] = ()) -> np.ndarray:
+        """The NLP parameter vector.
+
+        For a horizon, an objective's values, the relaxed stages' eps and the system's flow parameters
+        (``System.flow_parameters`` of the problem's system).
+        """
+        if len(flow) != self.n_flow:
+            raise ValueError(f"flow parameters: {len(flow)} values for {self.n_flow}")
+        return np.array([t_f, *objective.parameter_values(), *eps, *flow], float)
 
     def _stages(self, b: _Builder, Ns: tuple[int, ...], p_eps):
         s = self.system
@@ -217,7 +228,8 @@ class Transcription:
                 rel = _relaxed_flow(s)
                 Cv = ca.MX.sym(f"C{k}", s.n, N)
                 layouts.append(StageLayout(N=N, h=sh, X=sX, Xc=sXc, U=sU, C=b.var(Cv, 0.0, 1.0)))
-                defects, x_end, q = self._interval_function(mode, u_scale).map(N)(X[:, :N], Xc, U, h, Cv)
+                defects, x_end, q = self._interval_function(mode, u_scale).map(N)(X[:, :N], Xc, U, h, Cv,
+                                                                                  *self._flow_inputs())
                 b.con(defects)
                 # reset into each interval's constraint at its start
                 resets = rel.g.map(N - 1)(x_end[:, :N - 1], Cv[:, 1:])[0] if N > 1 else ca.MX(self.nx, 0)
@@ -227,7 +239,8 @@ class Transcription:
                 jump_in = None if prev_end is None else rel.g(prev_end, Cv[:, 0])[0]
             else:
                 layouts.append(StageLayout(N=N, h=sh, X=sX, Xc=sXc, U=sU))
-                defects, x_end, q = self._interval_function(mode, u_scale).map(N)(X[:, :N], Xc, U, h)
+                defects, x_end, q = self._interval_function(mode, u_scale).map(N)(X[:, :N], Xc, U, h,
+                                                                                  *self._flow_inputs())
                 b.con(defects)
                 b.con(X[:, 1:] - x_end)
                 jump_in = None if prev_end is None else s.flow(mode).g(prev_end)[0]
@@ -238,12 +251,17 @@ class Transcription:
         self.layouts = layouts
         return effort, penalty, prev_end, durations, chains, relaxed
 
+    def _flow_inputs(self) -> list:
+        """The flow parameters as the interval functions take them (none for the physical systems)."""
+        return [self._p_flow] if self.n_flow else []
+
     def _interval_function(self, mode: Stage, u_scale) -> ca.Function:
-        """One interval: (X0, Xc, U, h[, c]) -> (defects (nx x d), X_end, effort)."""
+        """One interval: (X0, Xc, U, h[, c][, flow parameters]) -> (defects (nx x d), X_end, effort)."""
         s, nx, nu, d = self.system, self.nx, self.nu, self.d
         X0, Xc, U, h = ca.SX.sym("X0", nx), ca.SX.sym("Xc", nx, d), ca.SX.sym("U", nu), ca.SX.sym("h")
         relaxed = isinstance(mode, RelaxedClutches)
-        extra = [ca.SX.sym("c", s.n)] if relaxed else []
+        extra = ([ca.SX.sym("c", s.n)] if relaxed else []) + \
+            ([ca.SX.sym("flow", self.n_flow)] if self.n_flow else [])
         f = _relaxed_flow(s).f if relaxed else s.flow(mode).f  # type: ignore[arg-type]
         Z = ca.horzcat(X0, Xc)
         dZ = Z @ ca.DM(self.C)

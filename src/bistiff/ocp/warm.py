@@ -1,0 +1,91 @@
+"""Warm re-solves: a problem solved again from a neighbouring solution's primal and dual values (issue 32).
+
+A model-predictive step (the same mode sequence from a state further along the plan, on the horizon that
+remains) and a sweep's next point (another t_f) are neighbours of a solved problem. ``resolve`` solves such a
+problem in one Ipopt call with the free durations, started from the neighbour's primal solution (shifted by
+the time that has ``elapsed``, mapped by normalised stage time) and, on the same grid, from its multipliers,
+with Ipopt's warm-start options and a small initial barrier parameter (``WARM_MU``). There is no scan: the
+neighbour decides the basin. ``max_iter`` bounds the effort of the call (an MPC step's budget); a capped call
+reports ``User_Requested_Stop`` with ``iteration_cap`` in the history, its iterate usable but not converged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from bistiff.errors import expect
+from bistiff.ocp.attempt import Attempt, record, result, run, transcription
+from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
+from bistiff.ocp.result import OcpResult
+from bistiff.ocp.transcription import Transcription
+
+__all__ = ["resolve", "shifted_guess", "warm_options", "WARM_MU", "WARM_START"]
+
+WARM_MU = 1e-6  # Ipopt's initial barrier parameter from a neighbouring primal-dual solution
+WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9}
+
+
+def warm_options(options: IpoptOptions) -> IpoptOptions:
+    """``options`` with Ipopt's warm start from given multipliers (one more solver per transcription)."""
+    return replace(options, mu_init=WARM_MU, extra={**options.extra, **WARM_START})
+
+
+def shifted_guess(tr: Transcription, problem: OcpProblem, previous: OcpResult, elapsed: float) -> np.ndarray:
+    """The decision vector of ``previous`` from ``elapsed`` seconds on, on ``tr``'s grid.
+
+    The stages that end before ``elapsed`` are dropped (``problem.modes`` are the ones that remain); the first
+    remaining stage starts at ``elapsed``; each stage is mapped onto its intervals by normalised time, the
+    states from the collocation polynomials (exactly: at ``elapsed`` = 0 on the same grid it is ``previous``
+    itself), the inputs piecewise constant (each new interval takes the input at its midpoint).
+    """
+    stages = [st for st in previous.stages if st.t_start + st.duration > elapsed + 1e-12]
+    if len(stages) != len(tr.layouts):
+        raise ValueError(f"previous: {len(stages)} stages remain after {elapsed:g} s; the problem has "
+                         f"{len(tr.layouts)}")
+    out = []
+    for k, (L, src) in enumerate(zip(tr.layouts, stages, strict=True)):
+        s0 = max(0.0, (elapsed - src.t_start) / src.duration) if k == 0 else 0.0
+        X = src.at_normalised(s0 + (1 - s0) * np.arange(L.N + 1) / L.N)
+        Xc = src.at_normalised(s0 + (1 - s0) * ((np.arange(L.N)[:, None] + tr.tau[None, :]) / L.N).ravel())
+        mid = s0 + (1 - s0) * (np.arange(L.N) + 0.5) / L.N
+        j = np.minimum((mid * src.N).astype(int), src.N - 1)
+        out.append({"T": (1 - s0) * src.duration, "X": X, "Xc": Xc, "U": src.U[:, j]})
+    return tr.pack(out)
+
+
+def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None = None,
+            options: IpoptOptions | None = None, *, elapsed: float = 0.0, max_iter: int | None = None,
+            throw: bool = False) -> OcpResult:
+    """Solve ``problem`` warm from ``previous`` (module docstring).
+
+    ``elapsed``: how far along ``previous`` the problem starts (its x0 is the state there, its t_f what remains).
+
+    The multipliers are used when ``previous`` is a solution of the same NLP (the same stages and grid, which
+    an MPC step keeps); otherwise the primal start alone. ``throw``: raise ``SolveFailed`` when Ipopt fails.
+    """
+    from bistiff.ocp.result import SolveFailed
+
+    expect("problem", problem, OcpProblem, "an OcpProblem")
+    expect("previous", previous, OcpResult, "an OcpResult (the neighbouring solution)")
+    method = Collocation() if method is None else method
+    options = IpoptOptions() if options is None else options
+    if not 0.0 <= elapsed < previous.t_f:
+        raise ValueError(f"elapsed = {elapsed:g} s: must be in [0, {previous.t_f:g}) s, the previous horizon")
+    tr = transcription(problem, method)
+    w0 = shifted_guess(tr, problem, previous, elapsed)
+    same = previous.multipliers is not None and previous.multipliers[0].size == tr.nw and \
+        previous.multipliers[1].size == tr.lbg.size and len(previous.stages) == len(tr.layouts)
+    history: list[dict] = []
+    r: Attempt = record(history, "warm re-solve",
+                        run(tr, warm_options(options) if same else options, problem, w0,
+                            durations=None if problem.free_durations else problem.durations,
+                            multipliers=previous.multipliers if same else None, cap=max_iter,
+                            step="warm re-solve"),
+                        dual_start=same, elapsed=elapsed)
+    res = result(tr, problem, replace(r, step="free durations" if problem.free_durations else "fixed durations"),
+                 history)
+    if not res.success and throw:
+        raise SolveFailed(res, hint="solve it cold (bistiff.ocp.solve)")
+    return res
