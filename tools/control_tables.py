@@ -12,7 +12,8 @@ import json
 import sys
 from pathlib import Path
 
-NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered"}
+NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
+         "mpc": "MPC, re-planned every 5 ms"}
 FACTORS = {"mass": "mass", "inertia": "inertia", "com": "centre of mass", "stiffness": "stiffness",
            "spring_inertia": "spring inertia", "clutch_jitter": "clutch timing", "motor_lag": "motor lag"}
 
@@ -39,9 +40,12 @@ def tables(s: dict) -> str:
                 for c in ctrl]
     if "oracle" in s:
         out += ["", "| controller | p5 | p50 | mean | within 95 % of the bound |", "|---|---|---|---|---|"]
-        for c, v in s["oracle"]["versus"].items():
-            out.append(f"| {NAMES[c]} | {100 * v['ratio_p5']:.1f} % | {100 * v['ratio_p50']:.1f} % | "
+        versus = [(NAMES[c], v) for c, v in s["oracle"]["versus"].items()]
+        versus += [(f"{NAMES[c]}, friction clutches", v) for c, v in s.get("friction", {}).get("versus", {}).items()]
+        for name, v in versus:
+            out.append(f"| {name} | {100 * v['ratio_p5']:.1f} % | {100 * v['ratio_p50']:.1f} % | "
                        f"{100 * v['ratio_mean']:.1f} % | {100 * v['success_rate']:.0f} % |")
+    out += _mpc_steps(s)
     rows = s.get("one_factor") or []
     if rows:
         out += ["", "| perturbation (-2 / +2 times its size; the motor lag 0.5 / 2 times) | "
@@ -59,6 +63,22 @@ def tables(s: dict) -> str:
             unit = " s" if f in ("clutch_jitter", "motor_lag") else " (relative)"
             out.append(f"| {label} {lo:g} / {hi:g}{unit} | " + " | ".join(cells) + " |")
     return "\n".join(out)
+
+
+def _mpc_steps(s: dict) -> list[str]:
+    """The MPC's steps: how many, how long each solve took, its iterations and failures (ideal and friction)."""
+    runs = [(label, st) for label, st in (("ideal clutches", s.get("mpc")),
+                                          ("friction clutches", s.get("friction", {}).get("mpc")))
+            if st and st.get("steps")]
+    if not runs:
+        return []
+    out = ["", "| MPC steps | steps | solve per step: median | p99 | max | iterations: median | max | failed |",
+           "|---|---|---|---|---|---|---|---|"]
+    for label, st in runs:
+        ms, it = st["step_solve_ms"], st["step_iterations"]
+        out.append(f"| {label} | {st['steps']} | {ms['median']:.1f} ms | {ms['p99']:.1f} ms | {ms['max']:.1f} ms | "
+                   f"{it['median']:g} | {it['max']} | {st['step_failures']} |")
+    return out
 
 
 def main() -> int:

@@ -97,6 +97,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "spatial.throw": _json_gen(spatial_study.throw_table),
         "spatial.sim1": _json_gen(spatial_study.sim1_table),
         "speed.steps": _json_gen(speed_study.steps_table), "speed.warm": _json_gen(speed_study.warm_table),
+        "speed.anatomy": _json_gen(speed_study.anatomy_table),
         **{f"discovery.{k}": _json_gen(fn) for k, fn in discovery_tables.TABLES.items()},
     }
     for key, heading in (("sim1", "Simulation 1"), ("sim2", "Simulation 2"), ("sim3", "Simulation 3"),

@@ -72,6 +72,22 @@ for key, p, el in (("shifted", pr.with_(t_f=0.195, x0=x), 0.005), ("neighbour_tf
         rows[how] = {"median_s": statistics.median(ts), "iterations": res.iterations, "status": res.status,
                      "v_tcp": res.v_tcp, "ipopt_s": res.solve_seconds}
     out[key] = rows
+from bistiff.ocp import IpoptOptions
+p, el = pr.with_(t_f=0.195, x0=x), 0.005
+orders = {}
+for order, name in ((7, "automatic"), (0, "AMD"), (2, "AMF"), (3, "SCOTCH"), (4, "PORD"), (5, "METIS"), (6, "QAMD")):
+    opts = IpoptOptions(extra={"mumps_pivot_order": order})
+    resolve(p, r, m, opts, elapsed=el)
+    ts = []
+    for _ in range(5):
+        t = time.perf_counter(); s = resolve(p, r, m, opts, elapsed=el); ts.append(time.perf_counter() - t)
+    orders[name] = {"median_s": statistics.median(ts), "iterations": s.iterations}
+out["pivot_orders"] = orders
+import sys
+sys.stdout.flush()
+resolve(p, r, m, IpoptOptions(print_level=5, extra={"print_timing_statistics": "yes"}), elapsed=el)
+resolve(p, r, m, IpoptOptions(print_level=5, extra={"print_timing_statistics": "yes"}), elapsed=el)
+sys.stdout.flush()
 print(json.dumps(out))
 """
 
@@ -83,13 +99,26 @@ def _commit(tree: Path) -> str:
     return out.stdout.strip() + ("+dirty" if dirty else "")
 
 
-def _python(tree: Path, code: str) -> dict:
+def _timing(text: str) -> dict:
+    """The wall seconds of Ipopt's timing statistics (``print_timing_statistics``) of its last call in ``text``."""
+    import re
+
+    last = text.rsplit("Timing Statistics:", 1)[-1]
+    return {m[1]: float(m[2]) for m in re.finditer(r"^\s*([A-Za-z][\w ]*?)\.+:.*wall:\s*([0-9.]+)\)", last, re.M)}
+
+
+def _python(tree: Path, code: str, raw: bool = False):
     env = {**os.environ, "PYTHONPATH": str(tree / "src")}
+    check = subprocess.run([sys.executable, "-c", "import bistiff; print(bistiff.__file__)"], cwd=tree, env=env,
+                           capture_output=True, text=True, check=True).stdout.strip()
+    assert check.startswith(str(tree / "src")), f"{tree}: bistiff imported from {check}"  # not the installed one
     out = subprocess.run([sys.executable, "-c", code], cwd=tree, env=env, capture_output=True, text=True, check=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    data = json.loads(out.stdout.strip().splitlines()[-1])
+    return (data, out.stdout) if raw else data
 
 
 def _design(tree: Path) -> dict:
+    _python(tree, "import json; print(json.dumps({}))")  # the tree's own bistiff, or an AssertionError
     env = {**os.environ, "PYTHONPATH": str(tree / "src")}
     with tempfile.TemporaryDirectory() as tmp:
         before = os.times()
@@ -110,6 +139,7 @@ def main() -> int:
     ap.add_argument("--before", default=BEFORE)
     ap.add_argument("--only", default="sim3,design,warm")
     args = ap.parse_args()
+    args.out = args.out.resolve()  # the trees' processes run in the trees: their PYTHONPATH must be absolute
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "speed.json"
     result = json.loads(path.read_text()) if path.exists() else {}
@@ -118,13 +148,15 @@ def main() -> int:
         subprocess.run(["git", "worktree", "add", "--detach", str(old), args.before], cwd=ROOT, check=True,
                        capture_output=True)
     trees = {"before": old, "after": ROOT}
-    result["commits"] = {k: _commit(t) for k, t in trees.items()}
-    result["provenance"] = {"git_revision": result["commits"]["after"], "date": time.strftime("%Y-%m-%d")}
+    commits = {k: _commit(t) for k, t in trees.items()}
+    result["provenance"] = {"git_revision": commits["after"], "date": time.strftime("%Y-%m-%d")}
     for what in args.only.split(","):
         if what == "warm":
-            result["warm"] = _python(ROOT, WARM)
+            result["warm"], text = _python(ROOT, WARM, raw=True)
+            result["warm"]["ipopt_timing"] = _timing(text)  # a warm call's own statistics
         else:
             result[what] = {k: (_python(t, SIM3) if what == "sim3" else _design(t)) for k, t in trees.items()}
+        result[what]["commits"] = commits  # each measurement with the trees it ran on
         print(f"speed study: {what} done", flush=True)
         path.write_text(json.dumps(result, indent=1) + "\n")
     subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=ROOT, check=False, capture_output=True)
@@ -133,8 +165,9 @@ def main() -> int:
 
 def steps_table(d: dict) -> list[str]:
     """Each step's job before and after, with the numbers that show the results did not move."""
-    c = d["commits"]
+    c = d["sim3"]["commits"]
     lines = [f"| step | measured | before ({c['before']}) | after ({c['after']}) |", "|---|---|---|---|"]
+    assert d["design"]["commits"] == c, "measure both steps on the same trees"
     s = d["sim3"]
     for M in ("30", "60"):
         b, a = s["before"][M], s["after"][M]
@@ -152,6 +185,22 @@ def steps_table(d: dict) -> list[str]:
               f"| wall (CPU) | {b['wall_s']:.1f} s ({b['cpu_s']:.0f} s) | {a['wall_s']:.1f} s ({a['cpu_s']:.0f} s) |",
               f"| | co-design v_TCP [m/s]; map cells equal | {b['optimum_v_tcp']:.10f} | {a['optimum_v_tcp']:.10f}; "
               f"{same} of {len(b['map_cells'])} |"]
+    return lines
+
+
+def anatomy_table(d: dict) -> list[str]:
+    """Where a warm re-solve's time goes (Ipopt's timing statistics), and the MUMPS orderings' medians."""
+    w = d["warm"]
+    t = w["ipopt_timing"]
+    lines = ["| part of one warm re-solve (5 ms along the plan) | wall |", "|---|---|"]
+    for key, label in (("OverallAlgorithm", "Ipopt in all"), ("LinearSystemSymbolicFactorization",
+                                                               "MUMPS' analysis of the KKT structure"),
+                       ("LinearSystemFactorization", "MUMPS' numeric factorisations"),
+                       ("LinearSystemBackSolve", "back-solves"), ("Function Evaluations", "NLP evaluations")):
+        if key in t:
+            lines.append(f"| {label} | {1e3 * t[key]:.1f} ms |")
+    lines += ["", "| MUMPS ordering | median re-solve | iterations |", "|---|---|---|"]
+    lines += [f"| {k} | {1e3 * v['median_s']:.1f} ms | {v['iterations']} |" for k, v in w["pivot_orders"].items()]
     return lines
 
 

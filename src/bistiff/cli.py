@@ -74,11 +74,13 @@ def build_parser() -> argparse.ArgumentParser:
     study_cmd("design", "co-optimise the actuator's stiffness and spring inertia with the motion; Pareto fronts and "
                         "the actuator map", "experiment TOML file with a [design] table (or a shipped one: design)",
               "writes OUT/design", cmd.design)
-    rob = study_cmd("robustness", "Monte Carlo of the plan's open loop and LQR controllers over model and timing "
-                                  "errors", "experiment TOML file with a [robustness] table (or a shipped one)",
+    rob = study_cmd("robustness", "Monte Carlo of the plan's open loop, LQR and MPC controllers over model and "
+                                  "timing errors", "experiment TOML file with a [robustness] table (or a shipped one)",
                     "writes OUT/robustness", cmd.robustness)
     rob.add_argument("--samples", type=int, default=None, help="number of samples (default: the table's)")
     rob.add_argument("--seed", type=int, default=None, help="seed of the samples (default: the table's)")
+    rob.add_argument("--realtime", action="store_true",
+                     help="the mpc controller applies each plan only after its measured solve time")
 
     _add_tools(sub)
     return p

@@ -137,7 +137,7 @@ def robustness(args) -> int:
 
     exp = _load(args.experiment)  # validates the file first
     s = run_robustness(exp, Path(args.out), samples=args.samples, seed=args.seed, workers=args.workers,
-                   scheduler=args.scheduler, progress=_progress)
+                       scheduler=args.scheduler, progress=_progress, realtime=True if args.realtime else None)
     for line in robustness_headline(exp.name, s, [c for c in CONTROLLERS if c in s]):
         _say(line)
     _say(f"summary: {Path(args.out) / 'robustness' / 'summary.json'}")
@@ -162,6 +162,10 @@ def robustness_headline(name: str, s: dict, ran: list[str]) -> list[str]:
             line += (f"; against each sample's bound (re-planned on its true plant): p5 {100 * v['ratio_p5']:.1f} %, "
                      f"median {100 * v['ratio_p50']:.1f} %, {100 * v['success_rate']:.0f} % of samples within 5 %")
         lines.append(line)
+        if r.get("steps"):
+            ms = r["step_solve_ms"]
+            lines.append(f"  {c} steps: {r['steps']} re-plans, {ms['median']:.1f} ms per solve (median; p99 "
+                         f"{ms['p99']:.1f}, max {ms['max']:.1f}), {r['step_failures']} failed (the plan kept)")
     if "oracle" in s:
         lines.append(f"  the bound itself: p5 {s['oracle']['v_tcp_p5']:.3f} m/s (no controller can beat it)")
     return lines

@@ -149,9 +149,11 @@ CASES = {
         ("mass", 0.1), ("inertia", 0.2), ("com", 0.05), ("stiffness", 0.15), ("spring_inertia", 0.25),
         ("x0_offset", 0.01), ("motor_lag", 0.01), ("noise", 0.001), ("delay", 0.002), ("clutch_latency", 0.003),
         ("clutch_jitter", 0.005), ("torque_max", 0.1), ("samples", 7), ("seed", 3), ("one_factor", False),
-        ("oracle", False), ("lqr_r", 0.5), ("lqr_q_final", 3.0))},
+        ("oracle", False), ("lqr_r", 0.5), ("lqr_q_final", 3.0), ("mpc_period", 0.01), ("mpc_max_iter", 5),
+        ("realtime", True))},
     ("robustness", "lqr_q"): ([1.0] * 10, _robustness_field("lqr_q"), (1.0,) * 10),
     ("robustness", "motor_start"): ("settled", _robustness_field("motor_start"), "settled"),
+    ("robustness", "mpc_switch"): ("state", _robustness_field("mpc_switch"), "state"),
     ("robustness", "controllers"): (["lqr_state", "open_loop"], _robustness_field("controllers"),
                                     ("open_loop", "lqr_state")),
 }

@@ -184,9 +184,13 @@ def test_robustness_on_a_dask_cluster(tmp_path, dask_cluster, capsys):
     ("one_factor = 1", "robustness.one_factor = 1: must be true or false"),
     ("oracle = 'yes'", "robustness.oracle = 'yes': must be true or false"),
     ('controllers = ["pid"]', "robustness.controllers = ['pid']: must be a list of distinct names of open_loop, "
-                              "lqr_time, lqr_state"),
+                              "lqr_time, lqr_state, mpc"),
     ("controllers = []", "robustness.controllers = []: must be a list of distinct names of open_loop, lqr_time, "
-                         "lqr_state"),
+                         "lqr_state, mpc"),
+    ("mpc_period = 0", "robustness.mpc_period = 0: must be > 0"),
+    ("mpc_max_iter = 0", "robustness.mpc_max_iter = 0: must be an integer >= 1"),
+    ("realtime = 1", "robustness.realtime = 1: must be true or false"),
+    ("mpc_switch = 'clock'", "robustness.mpc_switch = 'clock': must be 'plan' or 'state'"),
     ("lqr_r = 0", "robustness.lqr_r = 0: must be > 0"),
     ("lqr_q = [1, -1]", "robustness.lqr_q[1] = -1: must be >= 0"),
     ("jiter = 0.1", "robustness.jiter: unknown key"),

@@ -141,9 +141,18 @@ class SampledController:
                 new_mode = self._state_trigger(t, x_hat)
         if self.pending is not None and t >= self.pending[0] - 1e-12:
             new_mode, self.pending = self.pending[1], None
-        u_cmd = np.clip(self.ff(t + 1e-12) + self.du, self.lo, self.hi)
+        u = self._lagged(t, np.clip(self.ff(t + 1e-12) + self.du, self.lo, self.hi))
+        if new_mode is not None:
+            self.switched_at.append(t)
+        return u, new_mode
+
+    def _lagged(self, t: float, u_cmd: np.ndarray) -> np.ndarray | Callable[[float], np.ndarray]:
+        """The input from t on for the command ``u_cmd``: itself, or through the motor lag.
+
+        Exact: the velocity relaxes exponentially towards the held command.
+        """
         u: np.ndarray | Callable[[float], np.ndarray] = u_cmd
-        if self.d.motor_lag > 0:  # exact first-order lag: the velocity relaxes to the held command
+        if self.d.motor_lag > 0:
             tau = self.d.motor_lag
             if self.u_act is None:  # the motor starts at rest with the robot, or settled at its first command
                 self.u_act = np.zeros_like(u_cmd) if self.d.motor_start == "rest" else u_cmd.copy()
@@ -152,9 +161,7 @@ class SampledController:
             self.u_held = u_cmd
             u = relaxing(t, self.u_act.copy(), u_cmd, tau)
         self.t_last = t
-        if new_mode is not None:
-            self.switched_at.append(t)
-        return u, new_mode
+        return u
 
     @property
     def blind(self) -> bool:

@@ -1,11 +1,12 @@
-"""`bistiff robustness`: the plan's open loop and its LQR controllers over seeded perturbations.
+"""`bistiff robustness`: the plan's open loop, its LQR controllers and an MPC over seeded perturbations.
 
-The experiment's plan (its problem, solved once per process) is run under three controllers on the
+The experiment's plan (its problem, solved once per process) is run under the table's controllers on the
 same samples (``bistiff.robustness.spec.draw``): ``open_loop`` (the plan's motor velocities and clutch
-times), ``lqr_time`` (the hybrid LQR, clutches at the plan's times) and ``lqr_state`` (the hybrid LQR,
-clutches when the released spring reaches its planned deflection; ``bistiff.control``), each on the
-perturbed plant in the ideal simulator. The samples are solved in chunks as cases (local processes or a
-Dask cluster, ``bistiff.engine.cases``), each kept in DIR/robustness/cases: a rerun resumes.
+times), ``lqr_time`` (the hybrid LQR, clutches at the plan's times), ``lqr_state`` (the hybrid LQR,
+clutches when the released spring reaches its planned deflection; ``bistiff.control``) and ``mpc``
+(re-planning every 5 ms from the measured state, ``bistiff.control.mpc``), each on the perturbed plant in the
+ideal simulator. The samples are solved in chunks as cases (local processes or a Dask cluster,
+``bistiff.engine.cases``), each kept in DIR/robustness/cases: a rerun resumes.
 
 Writes DIR/robustness/summary.json (per controller ``v_tcp_nominal``, ``v_tcp_mean``, ``v_tcp_std``,
 ``v_tcp_p5``, ``v_tcp_p50``, ``v_tcp_p95``, ``success_rate`` (v >= 95 % of the nominal plan's) and
@@ -31,6 +32,7 @@ from bistiff.engine.provenance import provenance
 from bistiff.engine.study import Study
 from bistiff.errors import ConfigError
 from bistiff.experiments.config import Experiment, parse
+from bistiff.robustness.mpc import mpc_rows, mpc_summary
 from bistiff.robustness.spec import CONTROLLERS, RELATIVE, RobustnessSpec, Sample, draw, plant_of, robustness_spec
 
 __all__ = ["robustness", "CONTROLLERS", "SUCCESS", "ChunkCase", "solve_chunk", "friction_speeds"]
@@ -94,6 +96,8 @@ def _each_controller(row: dict, exp, system, plan, ref, lqr, disturbance: Distur
         if friction:
             v, at = _on_friction(exp, system, plan, ref, gains, trigger, disturbance, plant, drawn, model)
             row["rows"].append({**fields, "controller": f"{name}_friction", "v_tcp": v, "switched_at": at})
+    if "mpc" in robustness_spec(exp).controllers:
+        mpc_rows(row, exp, system, plan, ref, disturbance, plant, drawn, model if friction else None, fields)
 
 
 def _on_friction(exp, system, plan, ref, gains, trigger: str, disturbance: Disturbance | None, plant,
@@ -221,15 +225,16 @@ def _controllers(lqr, names: tuple[str, ...] = CONTROLLERS):
 
 def robustness(experiment: Experiment | dict, out: Path, *, samples: int | None = None, seed: int | None = None,
                workers: int | None = None, scheduler: str | None = None,
-               progress: Callable[[str], None] | None = None) -> dict:
+               progress: Callable[[str], None] | None = None, realtime: bool | None = None) -> dict:
     """Run the Monte Carlo study of an experiment with a [robustness] table into ``out/robustness``.
 
     ``experiment``: a loaded Experiment (or a file's data, parsed here); the cases carry its source.
+    ``samples``, ``seed``, ``realtime``: the table's values replaced (the command line's).
     """
     exp = experiment if isinstance(experiment, Experiment) else parse(experiment)
     exp.bsa_system()
     spec = robustness_spec(exp)  # ConfigError without the table
-    changes = {k: v for k, v in (("samples", samples), ("seed", seed)) if v is not None}
+    changes = {k: v for k, v in (("samples", samples), ("seed", seed), ("realtime", realtime)) if v is not None}
     if changes:
         try:
             spec.with_(**changes)
@@ -298,12 +303,23 @@ def _versus_oracle(rows: list[dict], nominal: float) -> dict:
     out: dict[str, Any] = {**_stats(np.array(list(best.values())), nominal),
                            "failed_samples": sum(r["v_tcp"] is None for r in rows if r["controller"] == "oracle"),
                            "versus": {}}
+    out["versus"] = _ratios(rows, best, "")
+    return out
+
+
+def _ratios(rows: list[dict], best: dict, suffix: str) -> dict:
+    """Per controller (rows ``<name><suffix>``): v / its sample's bound.
+
+    ``ratio_p5``, ``ratio_p50``, ``ratio_mean`` and ``success_rate`` (v >= 95 % of it); a failed simulation
+    (v None) counts as 0.
+    """
+    out = {}
     for c in CONTROLLERS:
-        ratio = np.array([r["v_tcp"] / best[r["sample"]] for r in rows
-                          if r["controller"] == c and r["sample"] in best])
+        ratio = np.array([(r["v_tcp"] or 0.0) / best[r["sample"]] for r in rows
+                          if r["controller"] == c + suffix and r["sample"] in best])
         if ratio.size:
-            out["versus"][c] = {"ratio_p5": float(np.percentile(ratio, 5)), "ratio_p50": float(np.median(ratio)),
-                                "ratio_mean": float(ratio.mean()), "success_rate": float(np.mean(ratio >= SUCCESS))}
+            out[c] = {"ratio_p5": float(np.percentile(ratio, 5)), "ratio_p50": float(np.median(ratio)),
+                      "ratio_mean": float(ratio.mean()), "success_rate": float(np.mean(ratio >= SUCCESS))}
     return out
 
 
@@ -312,9 +328,11 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: l
 
     nominal = chunks[0]["v_tcp_nominal"]
     rows = [r for c in chunks for r in c["rows"]]
-    speeds = {c: np.array([r["v_tcp"] for r in rows if r["controller"] == c]) for c in spec.controllers}
+    speeds = {c: np.array([r["v_tcp"] for r in rows if r["controller"] == c and r["v_tcp"] is not None])
+              for c in spec.controllers}
+    steps = mpc_summary(chunks)
     summary = {"name": exp.name, "spec": {k: getattr(spec, k) for k in spec.__dataclass_fields__},
-               **{c: _stats(v, nominal) for c, v in speeds.items()},
+               **{c: {**_stats(v, nominal), **steps.get(c, {})} for c, v in speeds.items()},
                "one_factor": [r for c in sweeps for r in c["rows"]],
                **({"friction": _on_friction_stats(rows, spec.controllers, chunks[0]["v_tcp_nominal_friction"])}
                   if "v_tcp_nominal_friction" in chunks[0] else {}),
@@ -323,6 +341,12 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: l
                "success_threshold": SUCCESS,
                "case_seconds": sum(c.get("wall_seconds", 0.0) for c in [*chunks, *sweeps]),
                "provenance": provenance(wall)}
+    if "friction" in summary:
+        if "mpc_friction" in steps:
+            summary["friction"]["mpc"].update(steps["mpc_friction"])
+        if spec.oracle:  # each controller on friction clutches against its sample's bound (ideal clutches)
+            best = {r["sample"]: r["v_tcp"] for r in rows if r["controller"] == "oracle" and r["v_tcp"] is not None}
+            summary["friction"]["versus"] = _ratios(rows, best, "_friction")
     write_csv(final / "samples.csv", rows)
     oracle = np.array([r["v_tcp"] for r in rows if r["controller"] == "oracle" and r["v_tcp"] is not None])
     save_figure(fig_histograms({**speeds, **({"oracle": oracle} if oracle.size else {})}, nominal),

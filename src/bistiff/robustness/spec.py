@@ -21,15 +21,17 @@ from bistiff.experiments.fields import build, check_keys, given, table
 from bistiff.model.spatial import SpatialChainParams
 from bistiff.params import ActuatorKind, _check
 
-__all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "draw", "plant_of", "Sample", "robustness_spec"]
+__all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROLLERS", "draw", "plant_of", "Sample",
+           "robustness_spec"]
 
 KEYS = ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise", "delay",
         "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle", "controllers",
-        "lqr_q", "lqr_r", "lqr_q_final", "motor_start")
+        "lqr_q", "lqr_r", "lqr_q_final", "motor_start", "mpc_period", "mpc_max_iter", "mpc_switch", "realtime")
 
 RELATIVE = ("mass", "inertia", "com", "stiffness", "spring_inertia")
-CONTROLLERS = ("open_loop", "lqr_time", "lqr_state")
-FLAGS = ("one_factor", "oracle")
+CONTROLLERS = ("open_loop", "lqr_time", "lqr_state", "mpc")
+DEFAULT_CONTROLLERS = ("open_loop", "lqr_time", "lqr_state")  # the MPC re-plans every 5 ms: asked for by name
+FLAGS = ("one_factor", "oracle", "realtime")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -53,7 +55,11 @@ class RobustnessSpec:
     seed: int = 0
     one_factor: bool = True  # also sweep each perturbation alone (``bistiff.robustness.run``)
     oracle: bool = True  # also re-plan on every sample's plant: what any controller could reach at best
-    controllers: tuple[str, ...] = CONTROLLERS  # which of them to run
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS  # which of them to run
+    mpc_period: float = 0.005  # s between the MPC's re-plans (``bistiff.control.mpc``)
+    mpc_max_iter: int = 20  # Ipopt iterations per MPC step at most
+    mpc_switch: str = "plan"  # the MPC's clutch switch: when its plan's stage ends, or by the state trigger
+    realtime: bool = False  # the MPC's plans apply only after their measured solve time
     lqr_q: tuple[float, ...] | None = None  # the LQR's state weights, one per state (``LqrWeights``)
     lqr_r: float = 1.0  # its input weight, relative to the input bound squared
     lqr_q_final: float = 10.0  # its terminal weight, a multiple of lqr_q
@@ -76,10 +82,15 @@ class RobustnessSpec:
             for i, v in enumerate(self.lqr_q):
                 _check("robustness", f"lqr_q[{i}]", v, low=0.0, strict=False, high=1e12)
             object.__setattr__(self, "lqr_q", tuple(float(v) for v in self.lqr_q))
+        _check("robustness", "mpc_period", self.mpc_period, low=0.0, high=1.0, unit="s")
+        if isinstance(self.mpc_max_iter, bool) or not isinstance(self.mpc_max_iter, int) or self.mpc_max_iter < 1:
+            raise ValueError(f"robustness.mpc_max_iter = {self.mpc_max_iter!r}: must be an integer >= 1")
+        if self.mpc_switch not in ("plan", "state"):
+            raise ValueError(f"robustness.mpc_switch = {self.mpc_switch!r}: must be 'plan' or 'state'")
         _check("robustness", "lqr_r", self.lqr_r, low=0.0, high=1e12)
         _check("robustness", "lqr_q_final", self.lqr_q_final, low=0.0, strict=False, high=1e12)
         for f in fields(self):
-            if f.name in (*FLAGS, "controllers", "motor_start") or f.name.startswith("lqr_"):
+            if f.name in (*FLAGS, "controllers", "motor_start") or f.name.startswith(("lqr_", "mpc_")):
                 continue
             v = getattr(self, f.name)
             if f.name in ("samples", "seed"):
@@ -89,6 +100,13 @@ class RobustnessSpec:
                 continue
             _check("robustness", f.name, v, low=0.0, strict=False,
                    high=0.9 if f.name in (*RELATIVE, "torque_max") else 1.0)
+
+    def mpc(self):
+        """The MPC's options (``bistiff.control.mpc.MpcOptions``)."""
+        from bistiff.control.mpc import MpcOptions
+
+        return MpcOptions(period=self.mpc_period, max_iter=self.mpc_max_iter, realtime=self.realtime,
+                          switch=self.mpc_switch)
 
     def weights(self):
         """The LQR's weights (``bistiff.control.lqr.LqrWeights``)."""

@@ -1,0 +1,295 @@
+"""Shrinking-horizon model-predictive control of a clutched plan (issue 33): re-plan from the measured state.
+
+Every ``period`` (5 ms by default) the controller solves the rest of the plan's problem from the measured
+state: the remaining mode sequence fixed, the current stage's remaining duration and the later stages' free,
+the same objective, bounds and limits, on the nominal model (``bistiff.ocp.warm.resolve``: warm from the last
+plan shifted in time, primal and dual, at most ``max_iter`` Ipopt iterations, MUMPS). Between re-plans the
+1 kHz inner loop plays the latest plan's motor velocities (sampled and held, saturated, through the motor lag
+of the ``Disturbance``). The clutch switch is made when the latest plan's current stage ends (a timer at that
+instant, late by the clutch latency and jitter; on friction clutches commanded ``advance`` earlier): the
+switch moves with the state. A step that does not converge keeps the previous plan and is counted
+(``step_failures``). With ``realtime`` a new plan is applied only once its measured solve time has passed
+(the plant moves on under the previous plan meanwhile), as on a robot.
+
+The first plan is the offline optimum itself (``plan``); the re-plans start at the first MPC sample after
+t = 0. No re-plan is made once less than ``min_remaining`` of the current stage or of the horizon is left
+(the problem then has nothing left to choose): the latest plan finishes the motion.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from bistiff.actuators.base import System
+from bistiff.actuators.bsa import BsaSystem
+from bistiff.control.closed_loop import FINE, Disturbance, SampledController
+from bistiff.control.lqr import Reference
+from bistiff.hybrid.modes import Clutch, Mode
+from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
+from bistiff.ocp.result import OcpResult
+from bistiff.ocp.warm import resolve
+from bistiff.params import ClutchParams
+from bistiff.simulate.ideal import simulate
+from bistiff.simulate.inputs import Controls, Schedule
+from bistiff.simulate.trajectory import Trajectory
+
+__all__ = ["MpcOptions", "MpcController", "run_mpc", "run_mpc_friction", "step_statistics", "SWITCHES"]
+
+SWITCHES = ("plan", "state")
+WINDOW = 0.02  # s: the state trigger waits at most this long past the plan's instant (and looks this early)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MpcOptions:
+    """How the MPC re-plans.
+
+    Every ``period`` s, at most ``max_iter`` Ipopt iterations a step; ``realtime``: a plan applies only after its
+    measured solve time; ``min_remaining``: no re-plan with less than this left of the current stage or the
+    horizon (s).
+    """
+
+    period: float = 0.005
+    max_iter: int = 20
+    realtime: bool = False
+    min_remaining: float = 0.002
+    switch: str = "plan"  # "plan": when the latest plan's stage ends; "state": when its guard is crossed
+
+    def __post_init__(self) -> None:
+        if self.switch not in SWITCHES:
+            raise ValueError(f"mpc switch = {self.switch!r}: must be one of {', '.join(SWITCHES)}")
+        if not (isinstance(self.period, (int, float)) and 0 < self.period <= 1.0):
+            raise ValueError(f"mpc period = {self.period!r}: must be in (0, 1] s")
+        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
+            raise ValueError(f"mpc max_iter = {self.max_iter!r}: must be an integer >= 1")
+
+
+class MpcController(SampledController):
+    """The feedback of ``simulate`` (module docstring): re-plans at the MPC samples, plays the latest plan."""
+
+    def __init__(self, system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
+                 options: IpoptOptions | None = None, mpc: MpcOptions | None = None, *,
+                 disturbance: Disturbance | None = None, advance: float = 0.0):
+        super().__init__(system, plan, ref, None, trigger="time", disturbance=disturbance, advance=advance)
+        self.problem, self.method, self.options = problem, method, options or IpoptOptions()
+        self.mpc = mpc or MpcOptions()
+        self.every = max(1, int(round(self.mpc.period / ref.dt)))  # inner samples per re-plan
+        self.t_end = float(ref.t[-1])
+        self.intervals = method.per_stage(problem.n_stages)
+        self.stage = 0  # the stage of problem.modes the plant is commanded in
+        self.plan, self.t0 = plan, float(ref.t[0])  # the applied plan and the absolute time of its start
+        self.waiting: tuple[float, OcpResult, float] | None = None  # realtime: (apply at, plan, its start)
+        self.commanded = False  # the clutches of the next switch are commanded, the plan's stage not yet over
+        self.steps: list[dict] = []  # per re-plan: t, wall seconds, iterations, status, accepted
+
+    @property
+    def blind(self) -> bool:
+        """Never: the MPC reads the state."""
+        return False
+
+    def switch_time(self) -> float:
+        """When the applied plan ends its current stage (absolute, s): the next switch is commanded then."""
+        return self.t0 + self.plan.stages[0].duration
+
+    def __call__(self, t: float, x: np.ndarray, mode: Mode | None):
+        """The input held from t on and a mode to switch to now (``simulate``'s feedback)."""
+        k = self._sample(t)
+        if k is not None:
+            self.k_last = k
+            x_hat = x + (self.rng.normal(0.0, self.d.noise, x.size) if self.d.noise > 0 else 0.0)
+            self.history.append(x_hat)
+            if k > 0 and k % self.every == 0:
+                self._replan(t, self.history[max(0, k - self.delay_k)])
+        if self.waiting is not None and t >= self.waiting[0] - 1e-12:
+            _, self.plan, self.t0 = self.waiting
+            self.waiting = None
+        new_mode = self._switch(t, self.history[-1] if k is not None else None)
+        ff = self.plan.controls()
+        u = self._lagged(t, np.clip(ff(t - self.t0 + 1e-12), self.lo, self.hi))
+        if new_mode is not None:
+            self.switched_at.append(t)
+        return u, new_mode
+
+    def _switch(self, t: float, x_hat: np.ndarray | None) -> Mode | None:
+        """The next stage's mode when its (late) command instant has come.
+
+        The clutches are commanded ``advance`` before the applied plan's current stage ends (late by the latency
+        and jitter); when it ends, the plan goes on with its next stage (no re-plan in between: the clutches are
+        switching).
+        """
+        last = self.stage + 1 >= self.problem.n_stages
+        at = None if last or self.commanded else self._command_time(t, x_hat)
+        if at is not None:
+            i = self.stage
+            late = self.d.clutch_latency + (self.d.clutch_jitter[i] if i < len(self.d.clutch_jitter) else 0.0)
+            following = self.problem.modes[i + 1]
+            assert isinstance(following, Mode)  # a hybrid plan's stages are modes
+            self.pending = (at + late, following)
+            self.commanded = True
+        if self.commanded and t >= self.switch_time() - 1e-12:
+            self.plan, self.t0 = self._dropped(self.plan, self.t0), self.switch_time()
+            self.stage += 1
+            self.commanded, self.h_last = False, None
+            self.waiting = None  # a plan still being solved planned the stage that has ended
+        if self.pending is not None and t >= self.pending[0] - 1e-12:
+            new, self.pending = self.pending[1], None
+            return new
+        return None
+
+    def _command_time(self, t: float, x_hat: np.ndarray | None) -> float | None:
+        """When the next switch is commanded, if now or by a timer set now; None if not yet.
+
+        ``plan``: ``advance`` before the applied plan's stage ends. ``state``: when the deflection of the spring
+        the switch releases (``guard_of``'s joint) crosses the applied plan's value at that instant, checked at
+        the inner samples and extrapolated to the instant between them; within ``WINDOW`` of the plan's instant,
+        and at its end if the guard is not reached (a stalled spring).
+        """
+        planned = self.switch_time() - self.advance
+        if self.mpc.switch == "plan":
+            return max(t, planned) if t >= planned - 1e-12 else None
+        if t >= planned + WINDOW - 1e-12:
+            return t
+        if x_hat is None or t < planned - WINDOW:
+            return None
+        j, value, sign = self._guard()
+        th, ps = self.system.index(f"theta{j + 1}"), self.system.index(f"psi{j + 1}")
+        h = sign * (x_hat[th] - x_hat[ps] - value)
+        h_last, self.h_last = self.h_last, h
+        if h >= 0:
+            return t
+        if h_last is not None and h > h_last and h + (h - h_last) >= 0:
+            return t + self.ref.dt * (-h) / (h - h_last)
+        return None
+
+    def _guard(self) -> tuple[int, float, float]:
+        """(joint, deflection, approach sign) of the applied plan at its next switch's command instant."""
+        st = self.plan.stages[0]
+        old, new = st.mode, self.problem.modes[self.stage + 1]
+        assert isinstance(old, Mode) and isinstance(new, Mode)
+        changing = [j for j in range(self.system.n) if old.clutches[j] != new.clutches[j]]
+        j = next((j for j in changing if old.clutches[j] is Clutch.DEC), changing[0])
+        th, ps = self.system.index(f"theta{j + 1}"), self.system.index(f"psi{j + 1}")
+        s = max(0.0, 1.0 - self.advance / st.duration)
+        x = st.at_normalised(np.array([max(0.0, s - 1e-3), s]))
+        return j, float(x[th, 1] - x[ps, 1]), float(np.sign((x[th, 1] - x[ps, 1]) - (x[th, 0] - x[ps, 0])) or 1.0)
+
+    def _dropped(self, plan: OcpResult, t0: float) -> OcpResult:
+        """The plan without its first stage (it has ended), timed from that stage's end."""
+        T0 = plan.stages[0].duration
+        stages = tuple(replace(st, t_start=st.t_start - T0) for st in plan.stages[1:])
+        return replace(plan, stages=stages, multipliers=None)
+
+    def _replan(self, t: float, x_hat: np.ndarray) -> None:
+        left = self.t_end - t
+        if left < self.mpc.min_remaining or self.pending is not None or self.commanded or \
+                (self.stage + 1 < self.problem.n_stages and self.switch_time() - t < self.mpc.min_remaining):
+            return
+        rest = self.problem.with_(modes=self.problem.modes[self.stage:], t_f=left, x0=x_hat, durations=None,
+                                  free_durations=True)
+        method = replace(self.method, intervals=tuple(self.intervals[self.stage:]))
+        start = time.perf_counter()
+        r = resolve(rest, self.plan, method, self.options, elapsed=t - self.t0, max_iter=self.mpc.max_iter)
+        wall = time.perf_counter() - start
+        ok = r.success
+        self.steps.append({"t": t, "seconds": wall, "iterations": r.iterations, "status": r.status, "accepted": ok})
+        if not ok:
+            return
+        if self.mpc.realtime:  # the plan from the state at t applies after its solve, on the next inner sample
+            at = t + math.ceil(wall / self.ref.dt - 1e-9) * self.ref.dt
+            self.waiting = (at, r, t)
+        else:
+            self.plan, self.t0 = r, t
+
+    def breakpoints(self) -> np.ndarray:
+        """The inner samples, the plan's grid and a fine grid around the planned switches.
+
+        The timer's instant lies between samples: a switch is made within dt / FINE of it.
+        """
+        grid = super().breakpoints()
+        longest = self.d.clutch_latency + max(self.d.clutch_jitter, default=0.0)
+        for tau, _ in self.ref.switches:
+            near = np.arange(tau - self.advance - 0.02, tau - self.advance + 0.02 + longest, self.ref.dt / FINE)
+            grid = np.union1d(grid, near[(near > grid[0]) & (near < grid[-1])])
+        return grid
+
+
+def _start(ctrl: MpcController, plan: OcpResult) -> tuple[Controls, np.ndarray]:
+    grid = ctrl.breakpoints()
+    ff = plan.controls()
+    controls = Controls(grid, np.array([ff(0.5 * (a + b)) for a, b in zip(grid[:-1], grid[1:], strict=True)]))
+    x0 = plan.x0.copy()
+    if ctrl.d.x0_offset is not None:
+        x0 = x0 + np.asarray(ctrl.d.x0_offset, float)
+    return controls, x0
+
+
+def run_mpc(system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
+            options: IpoptOptions | None = None, mpc: MpcOptions | None = None, *,
+            disturbance: Disturbance | None = None, plant: System | None = None,
+            samples: int = 2) -> Trajectory:
+    """Simulate the plant (default: the planned system) under the MPC in the ideal simulator.
+
+    ``meta["switched_at"]``: the switch instants; ``meta["mpc"]``: the controller's steps (``step_statistics``).
+    """
+    ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance)
+    controls, x0 = _start(ctrl, plan)
+    schedule = plan.schedule()
+    first = None if schedule is None else Schedule((schedule.entries[0],))
+    tr = simulate(system if plant is None else plant, x0, controls, first, samples_per_interval=samples,
+                  feedback=ctrl)
+    tr.meta["switched_at"] = list(ctrl.switched_at)
+    tr.meta["mpc"] = ctrl.steps
+    return tr
+
+
+def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
+                     clutch: ClutchParams, options: IpoptOptions | None = None, mpc: MpcOptions | None = None, *,
+                     advance: float = 0.0, disturbance: Disturbance | None = None, plant: System | None = None,
+                     samples: int = 2, model=None) -> Trajectory:
+    """The MPC on friction clutches (``simulate_friction``).
+
+    A switch's commands start ``advance`` before the latest plan's switch (the ramps of Section II-E), late by
+    the latency and jitter.
+    """
+    from bistiff.actuators.friction import FrictionModel
+    from bistiff.simulate.clutch_commands import ClutchCommands
+    from bistiff.simulate.friction import simulate_friction
+
+    plant = system if plant is None else plant
+    assert isinstance(plant, BsaSystem), "friction clutches: a BSA plant"
+    model = FrictionModel(plant) if model is None else model
+    ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance, advance=advance)
+    controls, x0 = _start(ctrl, plan)
+    schedule = plan.schedule()
+    assert schedule is not None  # friction clutches: a BSA plan
+    triggered = [schedule.entries[0]]
+
+    def feedback(t, x, _stick_set):
+        u, new = ctrl(t, x, None)
+        if new is None:
+            return u, None
+        triggered.append((t + advance, new))  # the commands start now: ``advance`` before the entry
+        return u, ClutchCommands.from_schedule(Schedule(tuple(triggered)), clutch, advance=advance)
+
+    commands = ClutchCommands.from_schedule(Schedule(tuple(triggered)), clutch, advance=advance)
+    spacing = ref.dt / samples if samples > 0 else math.inf
+    tr = simulate_friction(model, x0, controls, commands, sample_dt=spacing, feedback=feedback)
+    tr.meta["switched_at"] = [t - advance for t, _ in triggered[1:]]
+    tr.meta["mpc"] = ctrl.steps
+    return tr
+
+
+def step_statistics(steps: list[dict]) -> dict:
+    """Per MPC step: the solve time (ms: median, p99, max), iterations (median, max), steps and failures."""
+    if not steps:
+        return {"step_solve_ms": {"median": None, "p99": None, "max": None}, "step_iterations": {"median": None,
+                "max": None}, "steps": 0, "step_failures": 0}
+    ms = np.array([s["seconds"] for s in steps]) * 1e3
+    it = np.array([s["iterations"] for s in steps])
+    return {"step_solve_ms": {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)),
+                              "max": float(ms.max())},
+            "step_iterations": {"median": float(np.median(it)), "max": int(it.max())},
+            "steps": len(steps), "step_failures": int(sum(not s["accepted"] for s in steps))}

@@ -1,0 +1,58 @@
+"""The MPC's rows of ``bistiff robustness`` (``bistiff.control.mpc``): its runs on a sample, its steps' summary."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from bistiff.control.closed_loop import Disturbance
+from bistiff.robustness.spec import Sample, robustness_spec
+
+__all__ = ["mpc_rows", "mpc_summary"]
+
+
+def mpc_rows(row: dict, exp, system, plan, ref, disturbance: Disturbance, plant, drawn: Sample | None, model,
+              fields: dict) -> None:
+    """The MPC (``bistiff.control.mpc``) on the plant, and with ``model`` on its friction clutches.
+
+    Rows ``mpc`` and ``mpc_friction`` with the steps' statistics; every step's time and status in
+    ``row["mpc_steps"]``.
+    """
+    from bistiff.control.mpc import run_mpc, run_mpc_friction, step_statistics
+    from bistiff.errors import IntegrationError
+
+    opts, problem = robustness_spec(exp).mpc(), exp.problem(system)
+    runs = [("mpc", lambda: run_mpc(system, problem, plan, ref, exp.method, exp.ipopt, opts,
+                                    disturbance=disturbance, plant=plant))]
+    if model is not None:
+        fr = exp.simulate.friction
+        clutch = fr.clutch if drawn is None else replace(fr.clutch, torque_max=fr.clutch.torque_max *
+                                                         (1 + drawn.relative["torque_max"][0]))
+        runs.append(("mpc_friction", lambda: run_mpc_friction(
+            system, problem, plan, ref, exp.method, clutch, exp.ipopt, opts, advance=fr.advance,
+            disturbance=disturbance, plant=plant, model=model, samples=0)))
+    for name, go in runs:
+        try:
+            tr = go()
+        except IntegrationError:
+            row["rows"].append({**fields, "controller": name, "v_tcp": None, "switched_at": None})
+            continue
+        st = step_statistics(tr.meta["mpc"])
+        row["rows"].append({**fields, "controller": name, "v_tcp": tr.final("v_tcp"),
+                            "switched_at": tr.meta["switched_at"][0] if tr.meta["switched_at"] else None,
+                            "mpc_steps": st["steps"], "mpc_step_failures": st["step_failures"],
+                            "mpc_step_ms_max": st["step_solve_ms"]["max"]})
+        row.setdefault("mpc_steps", {}).setdefault(name, []).extend(
+            {"seconds": s["seconds"], "iterations": s["iterations"], "accepted": s["accepted"]}
+            for s in tr.meta["mpc"])
+
+
+def mpc_summary(chunks: list[dict]) -> dict:
+    """Per MPC row kind (``mpc``, ``mpc_friction``): every step of every sample's statistics."""
+    from bistiff.control.mpc import step_statistics
+
+    steps: dict[str, list] = {}
+    for c in chunks:
+        for name, st in c.get("mpc_steps", {}).items():
+            steps.setdefault(name, []).extend(st)
+    return {name: step_statistics(st) for name, st in steps.items()}
+

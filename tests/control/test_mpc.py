@@ -1,0 +1,147 @@
+"""The shrinking-horizon MPC (issue 33): the zero-perturbation identity, warm steps, the moving switch,
+failures kept, real-time accounting, friction clutches, and its rows in `bistiff robustness`."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from bistiff.cli import main
+from bistiff.control.closed_loop import Disturbance, run, run_friction
+from bistiff.control.lqr import plan_reference
+from bistiff.control.mpc import MpcOptions, run_mpc, run_mpc_friction, step_statistics
+from bistiff.experiments.config import shipped
+from bistiff.ocp import Collocation, solve
+from bistiff.ocp.warm import resolve
+from bistiff.robustness.spec import RELATIVE, Sample, plant_of
+from tests.helpers.paths import CONFIGS
+
+METHOD = Collocation(degree=3, scheme="legendre", intervals=(20, 10))
+
+
+@pytest.fixture(scope="module")
+def study():
+    exp = shipped("robustness")
+    system = exp.bsa_system()
+    problem = exp.problem(system)
+    plan = solve(problem, METHOD, exp.ipopt)
+    return exp, system, problem, plan, plan_reference(system, plan)
+
+
+def _plant(exp, system, name, e):
+    rel = {k: ((e if k == name else 0.0),) * system.n for k in RELATIVE}
+    return plant_of(exp.chain, exp.actuator, Sample(0, rel, (0.0,) * system.nx, (0.0,)))
+
+
+def test_zero_perturbation_reproduces_the_plan(study):
+    """On the nominal plant the MPC re-plans every 5 ms and lands where the plan does (within 0.1 %; measured
+    2e-8 on 40 + 20 intervals), switching at the plan's instant; its first plan is the offline optimum itself,
+    which a re-solve from it confirms in at most two iterations; every step is warm: a few iterations."""
+    exp, system, problem, plan, ref = study
+    first = resolve(problem, plan, METHOD, exp.ipopt)
+    assert first.iterations <= 2 and first.v_tcp == pytest.approx(plan.v_tcp, rel=1e-9)
+    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt)
+    assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
+    assert tr.meta["switched_at"] == [pytest.approx(plan.switch_times[0], abs=1e-4)]
+    steps = tr.meta["mpc"]
+    assert len(steps) == 39 and steps[0]["t"] == pytest.approx(0.005)
+    st = step_statistics(steps)
+    assert st["step_failures"] == 0 and st["step_iterations"]["median"] <= 5 and st["step_iterations"]["max"] <= 15
+
+
+def test_the_state_triggered_switch_on_the_nominal_plant(study):
+    """``switch = "state"``: the released spring reaches the latest plan's deflection at the plan's instant, so on
+    the nominal plant the switch and the speed are the plan's; an unknown switch rule is refused."""
+    exp, system, problem, plan, ref = study
+    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(switch="state"))
+    assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
+    assert tr.meta["switched_at"] == [pytest.approx(plan.switch_times[0], abs=2e-4)]
+    with pytest.raises(ValueError, match="switch"):
+        MpcOptions(switch="clock")
+
+
+def test_the_switch_moves_with_the_plant(study):
+    """The switch is made when the re-planned first stage ends: a softer spring (-10 %) switches later than the
+    plan, a stiffer one (+10 %) earlier, while the open loop switches at the plan's instant."""
+    exp, system, problem, plan, ref = study
+    at = {}
+    for e in (-0.1, 0.1):
+        tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, plant=_plant(exp, system, "stiffness", e))
+        at[e] = tr.meta["switched_at"][0]
+    assert at[-0.1] > plan.switch_times[0] + 5e-4 and at[0.1] < plan.switch_times[0] - 5e-4
+
+
+def test_a_failed_step_keeps_the_previous_plan(study):
+    """One Ipopt iteration per step: no step converges, each is counted and the plan in force is kept, so the
+    motion is the plan's own (the open loop's, within the inner loop's sampling)."""
+    exp, system, problem, plan, ref = study
+    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(max_iter=1))
+    st = step_statistics(tr.meta["mpc"])
+    assert st["steps"] > 30 and st["step_failures"] == st["steps"]
+    assert all(s["status"] == "User_Requested_Stop" for s in tr.meta["mpc"])
+    assert tr.final("v_tcp") == pytest.approx(run(system, plan, ref, None).final("v_tcp"), rel=1e-3)
+    with pytest.raises(ValueError, match="max_iter"):
+        MpcOptions(max_iter=0)
+
+
+def test_realtime_applies_a_plan_after_its_solve(study):
+    """With ``realtime`` a plan applies at the first inner sample after its measured solve: the motion is then
+    no longer the plan's exactly, but on the nominal plant hardly moves (each new plan is the old one's tail)."""
+    exp, system, problem, plan, ref = study
+    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(realtime=True))
+    assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=5e-3)
+    assert step_statistics(tr.meta["mpc"])["step_failures"] == 0
+
+
+def test_on_friction_clutches_with_the_disturbances(study):
+    """On the shipped friction clutches (30 Nm, 20 ms ramps, commanded 10 ms early) with a 10 ms motor lag the MPC
+    runs to the end, its switch commanded before the plan's by the advance."""
+    exp, system, problem, plan, ref = study
+    fr = exp.simulate.friction
+    d = Disturbance(motor_lag=0.01)
+    tr = run_mpc_friction(system, problem, plan, ref, METHOD, fr.clutch, exp.ipopt, advance=fr.advance,
+                          disturbance=d)
+    ol = run_friction(system, plan, ref, None, fr.clutch, advance=fr.advance, disturbance=d)
+    assert np.isfinite(tr.final("v_tcp")) and tr.final("v_tcp") > 0.9 * ol.final("v_tcp")
+    assert tr.meta["switched_at"][0] < plan.switch_times[0]
+
+
+def _small(tmp_path, extra=""):
+    """The shipped study on a coarse grid: two samples, the open loop and the MPC, ideal and friction clutches."""
+    text = (CONFIGS / "robustness.toml").read_text().replace("intervals = [40, 20]", "intervals = [8, 4]")
+    head, friction = text.split("[robustness]")[0], text.split("[simulate.friction]")[1]
+    path = tmp_path / "mpc.toml"
+    path.write_text(head + "[robustness]\nmass = 0.1\nmotor_lag = 0.01\nsamples = 2\none_factor = false\n"
+                    'oracle = true\ncontrollers = ["open_loop", "mpc"]\n' + extra + "\n[simulate.friction]" + friction)
+    return path
+
+
+def test_the_study_writes_the_mpcs_contract(tmp_path, capsys):
+    """`controllers = [..., "mpc"]`: summary.json's ``mpc`` (the others' keys and the steps' statistics),
+    ``oracle.versus.mpc``, ``friction.mpc`` and ``friction.versus.mpc``; samples.csv rows with controller mpc."""
+    out = tmp_path / "o"
+    assert main(["robustness", str(_small(tmp_path)), "--out", str(out), "--workers", "1"]) == 0
+    s = json.loads((out / "robustness" / "summary.json").read_text())
+    for key in ("v_tcp_mean", "v_tcp_p5", "v_tcp_p50", "success_rate", "samples"):
+        assert key in s["mpc"] and key in s["friction"]["mpc"]
+    assert set(s["mpc"]["step_solve_ms"]) == {"median", "p99", "max"} and s["mpc"]["step_failures"] >= 0
+    assert s["mpc"]["steps"] > 0 and s["friction"]["mpc"]["steps"] > 0
+    for table in (s["oracle"]["versus"], s["friction"]["versus"]):
+        assert set(table["mpc"]) == {"ratio_p5", "ratio_p50", "ratio_mean", "success_rate"}
+    rows = list(csv.DictReader((out / "robustness" / "samples.csv").open()))
+    assert sum(r["controller"] == "mpc" for r in rows) == 2 and sum(r["controller"] == "mpc_friction"
+                                                                    for r in rows) == 2
+    said = capsys.readouterr().out
+    assert "  mpc: 95 % of the samples reach" in said and "  mpc steps: " in said
+
+
+def test_the_mpc_study_on_a_dask_cluster(tmp_path, dask_cluster):
+    """The same speeds on a Dask cluster as on local processes (the solve times are the machine's)."""
+    path = _small(tmp_path)
+    a, c = tmp_path / "d", tmp_path / "l"
+    assert main(["robustness", str(path), "--out", str(a), "--scheduler", dask_cluster]) == 0
+    assert main(["robustness", str(path), "--out", str(c), "--workers", "1"]) == 0
+    sa, sc = (json.loads((d / "robustness" / "summary.json").read_text()) for d in (a, c))
+    for key in ("v_tcp_mean", "v_tcp_p5", "steps", "step_failures"):
+        assert sa["mpc"][key] == sc["mpc"][key]
