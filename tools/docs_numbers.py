@@ -69,6 +69,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     import discovery_tables
     import limits_table
     import lqr_table
+    import mpc_study
     import mujoco_convergence
     import sim3_tables
     import spatial_study
@@ -98,6 +99,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "spatial.sim1": _json_gen(spatial_study.sim1_table),
         "speed.steps": _json_gen(speed_study.steps_table), "speed.warm": _json_gen(speed_study.warm_table),
         "speed.anatomy": _json_gen(speed_study.anatomy_table),
+        "mpc.versus": _json_gen(mpc_study.versus_table), "mpc.steps": _json_gen(mpc_study.steps_table),
         **{f"discovery.{k}": _json_gen(fn) for k, fn in discovery_tables.TABLES.items()},
     }
     for key, heading in (("sim1", "Simulation 1"), ("sim2", "Simulation 2"), ("sim3", "Simulation 3"),

@@ -84,6 +84,21 @@ class MpcController(SampledController):
         self.waiting: tuple[float, OcpResult, float] | None = None  # realtime: (apply at, plan, its start)
         self.commanded = False  # the clutches of the next switch are commanded, the plan's stage not yet over
         self.steps: list[dict] = []  # per re-plan: t, wall seconds, iterations, status, accepted
+        self._build()
+
+    def _build(self) -> None:
+        """Every NLP solver the re-plans will use, built before the motion: one per number of remaining stages.
+
+        A controller is built before it runs, so the step times are the solves'; cached with the system.
+        """
+        from bistiff.ocp.attempt import nlp_solver, transcription
+        from bistiff.ocp.warm import warm_options
+
+        for k in range(self.problem.n_stages):
+            rest = self.problem.with_(modes=self.problem.modes[k:], t_f=self.t_end - self.t0, durations=None,
+                                      free_durations=True)
+            nlp_solver(transcription(rest, replace(self.method, intervals=tuple(self.intervals[k:]))),
+                       warm_options(self.options))
 
     @property
     def blind(self) -> bool:

@@ -1,0 +1,100 @@
+"""docs/control.md's MPC measurements: the shipped robustness study with the MPC, and two variants that say why.
+
+    .venv/bin/python tools/mpc_study.py --out build/mpc [--samples 48] [--seed 7]
+
+Runs ``bistiff robustness`` (the library call, two local processes) on
+
+- ``shipped``: the shipped `robustness` experiment as it is (every controller, the MPC among them, ideal and
+  friction clutches, the re-planned bound, the one-factor sweeps);
+- ``no_lag``: the same without the 10 ms motor lag (which the bound, re-planned with ideal motors, does not
+  have), no one-factor sweeps;
+- ``state``: the MPC alone with its clutch switch by the state trigger (``mpc_switch = "state"``), no sweeps;
+
+each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
+controllers against the bound, the MPC's steps and the wall time, for ``tools/docs_numbers.py`` (``mpc.*``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+VARIANTS = {
+    "shipped": {},
+    "no_lag": {"motor_lag": 0.0, "one_factor": False},
+    "state": {"controllers": ["mpc"], "mpc_switch": "state", "one_factor": False},
+}
+NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
+         "mpc": "MPC"}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "build" / "mpc")
+    ap.add_argument("--samples", type=int, default=48)
+    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--only", default=",".join(VARIANTS))
+    args = ap.parse_args()
+    from bistiff.engine.provenance import provenance
+    from bistiff.experiments.config import shipped_files
+    from bistiff.robustness.run import robustness
+
+    base = tomllib.loads(shipped_files()["robustness"].read_text())
+    path = args.out / "mpc.json"
+    result = json.loads(path.read_text()) if path.exists() else {}
+    for name in args.only.split(","):
+        data = {**base, "name": base["name"] if name == "shipped" else f"{base['name']}-{name}",
+                "robustness": {**base["robustness"], **VARIANTS[name], "samples": args.samples, "seed": args.seed}}
+        t = time.perf_counter()
+        s = robustness(data, args.out / name, progress=lambda m: print(m, file=sys.stderr, flush=True))
+        result[name] = {"wall_s": time.perf_counter() - t, "case_seconds": s["case_seconds"],
+                        "samples": args.samples, "seed": args.seed, "changes": VARIANTS[name],
+                        **{k: s[k] for k in ("oracle", "friction", *NAMES) if k in s}}
+        result["provenance"] = provenance(0.0)
+        args.out.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(result, indent=1) + "\n")
+    return 0
+
+
+def versus_table(d: dict) -> list[str]:
+    """Each controller against its sample's bound, per variant (ideal clutches; friction clutches)."""
+    lines = ["| study | controller | p5 | p50 | mean | p5 on friction clutches | mean on friction clutches |",
+             "|---|---|---|---|---|---|---|"]
+    labels = {"shipped": "shipped", "no_lag": "without the motor lag", "state": "MPC, state-triggered switch"}
+    for v, label in labels.items():
+        if v not in d:
+            continue
+        ideal, fr = d[v]["oracle"]["versus"], d[v].get("friction", {}).get("versus", {})
+        for c, name in NAMES.items():
+            if c in ideal:
+                f = fr.get(c)
+                lines.append(f"| {label} | {name} | {100 * ideal[c]['ratio_p5']:.1f} % | "
+                             f"{100 * ideal[c]['ratio_p50']:.1f} % | {100 * ideal[c]['ratio_mean']:.1f} % | "
+                             + (f"{100 * f['ratio_p5']:.1f} % | {100 * f['ratio_mean']:.1f} % |" if f else "| |"))
+    return lines
+
+
+def steps_table(d: dict) -> list[str]:
+    """The MPC's steps per variant: re-plans, solve time per step, iterations, failures; the study's time."""
+    lines = ["| study | clutches | re-plans | solve per step: median | p99 | max | iterations: median / max | failed "
+             "| study wall (CPU of its cases) |", "|---|---|---|---|---|---|---|---|---|"]
+    for v in ("shipped", "no_lag", "state"):
+        if v not in d:
+            continue
+        for where, st in (("ideal", d[v].get("mpc")), ("friction", d[v].get("friction", {}).get("mpc"))):
+            if not st or not st.get("steps"):
+                continue
+            ms, it = st["step_solve_ms"], st["step_iterations"]
+            lines.append(f"| {v} ({d[v]['samples']} samples) | {where} | {st['steps']} | {ms['median']:.1f} ms | "
+                         f"{ms['p99']:.1f} ms | {ms['max']:.1f} ms | {it['median']:g} / {it['max']} | "
+                         f"{st['step_failures']} | {d[v]['wall_s']:.0f} s ({d[v]['case_seconds']:.0f} s) |")
+    return lines
+
+
+if __name__ == "__main__":
+    sys.exit(main())
