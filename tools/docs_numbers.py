@@ -183,8 +183,8 @@ def render_block(m: Marker, runs: Path | None) -> str:
     path = m.path(runs)
     body = GENERATORS[m.what](path)
     own = path.parent / m.what.removeprefix("report.") / "summary.json"  # a report section's own simulation
-    group = m.what.removeprefix("bench.") if m.what.startswith("bench.") else None
-    group = {"goals": "jobs"}.get(group, group) if group else None
+    group = m.what.removeprefix("bench.") if m.what.startswith("bench.") else m.what.rsplit(".", 1)[-1]
+    group = {"goals": "jobs"}.get(group, group)  # a block's own provenance (``provenance_of``) where its file has one
     commit = _commit(own if m.what.startswith("report.") and own.is_file() else path, group)
     return f"{body}\n\n<sub>Written by `tools/docs_numbers.py` from `{m.source}` (measured at git {commit}).</sub>\n"
 

@@ -157,6 +157,9 @@ def main() -> int:
         else:
             result[what] = {k: (_python(t, SIM3) if what == "sim3" else _design(t)) for k, t in trees.items()}
         result[what]["commits"] = commits  # each measurement with the trees it ran on
+        own = {"git_revision": commits["after"]}
+        result.setdefault("provenance_of", {}).update(
+            {"warm": own, "anatomy": own} if what == "warm" else {"steps": own})  # per docs block
         print(f"speed study: {what} done", flush=True)
         path.write_text(json.dumps(result, indent=1) + "\n")
     subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=ROOT, check=False, capture_output=True)
@@ -192,13 +195,11 @@ def anatomy_table(d: dict) -> list[str]:
     """Where a warm re-solve's time goes (Ipopt's timing statistics), and the MUMPS orderings' medians."""
     w = d["warm"]
     t = w["ipopt_timing"]
-    lines = ["| part of one warm re-solve (5 ms along the plan) | wall |", "|---|---|"]
-    for key, label in (("OverallAlgorithm", "Ipopt in all"), ("LinearSystemSymbolicFactorization",
-                                                               "MUMPS' analysis of the KKT structure"),
-                       ("LinearSystemFactorization", "MUMPS' numeric factorisations"),
-                       ("LinearSystemBackSolve", "back-solves"), ("Function Evaluations", "NLP evaluations")):
+    lines = ["| one warm re-solve (5 ms along the plan), Ipopt's timing statistics | wall |", "|---|---|"]
+    for key in ("OverallAlgorithm", "LinearSystemSymbolicFactorization", "LinearSystemFactorization",
+                "LinearSystemBackSolve", "Function Evaluations"):
         if key in t:
-            lines.append(f"| {label} | {1e3 * t[key]:.1f} ms |")
+            lines.append(f"| `{key}` | {1e3 * t[key]:.1f} ms |")
     lines += ["", "| MUMPS ordering | median re-solve | iterations |", "|---|---|---|"]
     lines += [f"| {k} | {1e3 * v['median_s']:.1f} ms | {v['iterations']} |" for k, v in w["pivot_orders"].items()]
     return lines
