@@ -41,7 +41,8 @@ from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule, relaxing
 from bistiff.simulate.trajectory import Trajectory
 
-__all__ = ["Disturbance", "SampledController", "run", "run_friction", "TRIGGERS", "guard_of"]
+__all__ = ["Disturbance", "SampledController", "run", "run_friction", "TRIGGERS", "guard_of", "released_joint",
+           "started"]
 
 TRIGGERS = ("time", "state")
 RESOLUTION = 1e-9  # rad/s: a blind controller's velocity commands are quantised to this (``played``)
@@ -62,6 +63,24 @@ class Disturbance:
     seed: int = 0  # of the measurement noise
 
 
+def released_joint(system: System, old: Mode, new: Mode) -> int:
+    """The joint a switch from ``old`` to ``new`` releases: its spring from its brake into the link.
+
+    DEC -> SEA (its deflection is the energy stored); else the first joint whose clutch changes.
+    """
+    changing = [j for j in range(system.n) if old.clutches[j] != new.clutches[j]]
+    return next((j for j in changing if old.clutches[j] is Clutch.DEC), changing[0])
+
+
+def started(plan: OcpResult, d: Disturbance, grid: np.ndarray, ff: Controls) -> tuple[Controls, np.ndarray]:
+    """The feedforward ``ff`` on a controller's breakpoints ``grid`` and the initial state (offset by ``d``)."""
+    controls = Controls(grid, np.array([ff(0.5 * (a + b)) for a, b in zip(grid[:-1], grid[1:], strict=True)]))
+    x0 = plan.x0.copy()
+    if d.x0_offset is not None:
+        x0 = x0 + np.asarray(d.x0_offset, float)
+    return controls, x0
+
+
 def guard_of(system: System, plan: OcpResult, i: int, ref: Reference | None = None,
              advance: float = 0.0) -> tuple[int, float, float]:
     """The state-triggered guard of switch ``i`` (into stage i + 1): (joint, planned value, approach sign).
@@ -75,9 +94,7 @@ def guard_of(system: System, plan: OcpResult, i: int, ref: Reference | None = No
     before, after = plan.stages[i], plan.stages[i + 1]
     old, new = before.mode, after.mode
     assert isinstance(old, Mode) and isinstance(new, Mode)
-    changing = [j for j in range(system.n) if old.clutches[j] != new.clutches[j]]
-    # a spring released from its brake into the link (DEC -> SEA): its deflection is the energy stored
-    j = next((j for j in changing if old.clutches[j] is Clutch.DEC), changing[0])
+    j = released_joint(system, old, new)
     th, ps = system.index(f"theta{j + 1}"), system.index(f"psi{j + 1}")
     if advance > 0:
         assert ref is not None
@@ -225,10 +242,7 @@ def _sampled(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | N
         for tau, _ in ref.switches:
             near = np.arange(tau - advance - ctrl.window, tau - advance + ctrl.window + longest, ref.dt / FINE)
             grid = np.union1d(grid, near[(near > grid[0]) & (near < grid[-1])])
-    controls = Controls(grid, np.array([ctrl.ff(0.5 * (a + b)) for a, b in zip(grid[:-1], grid[1:], strict=True)]))
-    x0 = plan.x0.copy()
-    if d.x0_offset is not None:
-        x0 = x0 + np.asarray(d.x0_offset, float)
+    controls, x0 = started(plan, d, grid, ctrl.ff)
     return ctrl, controls, x0
 
 

@@ -26,9 +26,9 @@ import numpy as np
 
 from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
-from bistiff.control.closed_loop import FINE, Disturbance, SampledController
+from bistiff.control.closed_loop import FINE, Disturbance, SampledController, released_joint, started
 from bistiff.control.lqr import Reference
-from bistiff.hybrid.modes import Clutch, Mode
+from bistiff.hybrid.modes import Mode
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.warm import resolve
@@ -184,8 +184,7 @@ class MpcController(SampledController):
         st = self.plan.stages[0]
         old, new = st.mode, self.problem.modes[self.stage + 1]
         assert isinstance(old, Mode) and isinstance(new, Mode)
-        changing = [j for j in range(self.system.n) if old.clutches[j] != new.clutches[j]]
-        j = next((j for j in changing if old.clutches[j] is Clutch.DEC), changing[0])
+        j = released_joint(self.system, old, new)
         th, ps = self.system.index(f"theta{j + 1}"), self.system.index(f"psi{j + 1}")
         s = max(0.0, 1.0 - self.advance / st.duration)
         x = st.at_normalised(np.array([max(0.0, s - 1e-3), s]))
@@ -232,13 +231,7 @@ class MpcController(SampledController):
 
 
 def _start(ctrl: MpcController, plan: OcpResult) -> tuple[Controls, np.ndarray]:
-    grid = ctrl.breakpoints()
-    ff = plan.controls()
-    controls = Controls(grid, np.array([ff(0.5 * (a + b)) for a, b in zip(grid[:-1], grid[1:], strict=True)]))
-    x0 = plan.x0.copy()
-    if ctrl.d.x0_offset is not None:
-        x0 = x0 + np.asarray(ctrl.d.x0_offset, float)
-    return controls, x0
+    return started(plan, ctrl.d, ctrl.breakpoints(), plan.controls())
 
 
 def run_mpc(system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
