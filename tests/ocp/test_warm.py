@@ -67,3 +67,42 @@ def test_another_horizon_from_its_neighbour_and_a_cap(sim1):
     assert capped.status == "User_Requested_Stop" and capped.history[0]["iteration_cap"] == 1
     with pytest.raises(ValueError, match="elapsed"):
         resolve(longer, r, METHOD, elapsed=0.3)
+
+
+def test_at_normalised_is_each_intervals_collocation_polynomial():
+    """The shift's states: at a node the node, at a collocation point that point, and between them the degree-d
+    polynomial through the interval's start and collocation points (here fitted independently by numpy)."""
+    from bistiff.ocp.result import StageSolution
+
+    rng = np.random.default_rng(3)
+    N, d, nx = 5, 3, 4
+    tau = np.array([0.155051025721682, 0.644948974278318, 1.0])
+    st = StageSolution(mode=None, t_start=0.0, duration=0.3, X=rng.normal(size=(nx, N + 1)),
+                       Xc=rng.normal(size=(nx, N * d)), U=np.zeros((2, N)), _tau=tau)
+    st.X[:, 1:] = st.Xc[:, d - 1::d]  # continuous, as a solution is: Radau's last point is the next node
+    nodes = np.arange(N + 1) / N
+    assert np.array_equal(st.at_normalised(nodes), st.X)
+    colloc = ((np.arange(N)[:, None] + tau[None, :]) / N).ravel()
+    assert np.allclose(st.at_normalised(colloc), st.Xc, rtol=0, atol=1e-12)
+    s = rng.uniform(0.0, 1.0, 200)
+    got = st.at_normalised(s)
+    for i, si in enumerate(s):
+        k = min(int(si * N), N - 1)
+        pts = np.concatenate([[0.0], tau])
+        vals = np.column_stack([st.X[:, k], st.Xc[:, k * d:(k + 1) * d]])
+        want = [np.polyval(np.polyfit(pts, v, d), si * N - k) for v in vals]
+        assert np.allclose(got[:, i], want, rtol=0, atol=1e-10)
+
+
+def test_a_sweep_neighbour_is_resolved_primal_dual_or_solved_from_its_guess(sim1):
+    """``from_neighbour``: a solution of the same stages with its multipliers is re-solved warm (one Ipopt call,
+    the dual start); a motion padded with rest (a stage more, no multipliers) is an initial guess for solve()."""
+    from bistiff.ocp.warm import from_neighbour
+
+    problem, r = sim1
+    near = from_neighbour(problem.with_(t_f=0.21), r, METHOD)
+    assert near.success and [h["step"] for h in near.history] == ["warm re-solve"]
+    assert near.history[0]["dual_start"]
+    assert near.v_tcp == pytest.approx(solve(problem.with_(t_f=0.21), METHOD).v_tcp, rel=1e-7)
+    padded = from_neighbour(problem.with_(t_f=0.25), r.rest_first(0.05), METHOD)
+    assert padded.success and "warm re-solve" not in [h["step"] for h in padded.history]

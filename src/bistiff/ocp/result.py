@@ -50,16 +50,13 @@ class StageSolution:
         j = np.clip(np.floor(s * self.N + 1e-9).astype(int), 0, self.N - 1)
         local = s * self.N - j
         d = self.Xc.shape[1] // self.N
-        pts = np.concatenate([[0.0], self._tau])
-        out = np.empty((self.X.shape[0], s.size))
-        for k in np.unique(j):
-            sel = j == k
-            Z = np.column_stack([self.X[:, k], self.Xc[:, k * d:(k + 1) * d]])
-            out[:, sel] = Z @ _lagrange_basis(pts, local[sel]).T
-            on_node = np.abs(local[sel]) < 1e-12
-            out[:, np.flatnonzero(sel)[on_node]] = self.X[:, [k]]
-        at_end = s >= 1.0 - 1e-12
-        out[:, at_end] = self.X[:, [-1]]
+        nx = self.X.shape[0]
+        # every interval's polynomial values (nx, N, d + 1): its start node, then its collocation points
+        Z = np.concatenate([self.X[:, :-1, None], self.Xc.reshape(nx, self.N, d)], axis=2)
+        out = np.einsum("xkd,kd->xk", Z[:, j, :], _lagrange_basis(np.concatenate([[0.0], self._tau]), local))
+        on_node = np.abs(local) < 1e-12
+        out[:, on_node] = self.X[:, j[on_node]]
+        out[:, s >= 1.0 - 1e-12] = self.X[:, [-1]]
         return out
 
     def sample_normalised(self, per_interval: int = 8,

@@ -21,7 +21,7 @@ from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.transcription import Transcription
 
-__all__ = ["resolve", "shifted_guess", "warm_options", "WARM_MU", "WARM_START"]
+__all__ = ["resolve", "from_neighbour", "shifted_guess", "warm_options", "WARM_MU", "WARM_START"]
 
 WARM_MU = 1e-6  # Ipopt's initial barrier parameter from a neighbouring primal-dual solution
 WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9}
@@ -89,3 +89,18 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
     if not res.success and throw:
         raise SolveFailed(res, hint="solve it cold (bistiff.ocp.solve)")
     return res
+
+
+def from_neighbour(problem: OcpProblem, neighbour: OcpResult, method: Collocation | None = None,
+                   options: IpoptOptions | None = None) -> OcpResult:
+    """A sweep's next point from its solved neighbour (another t_f, bound or design; the same objective).
+
+    ``resolve`` (one Ipopt call, primal and dual) when the neighbour is a solution of this problem's stages with
+    its multipliers; else ``solve`` from it as the initial guess (e.g. a motion padded with rest, which has a
+    stage more). Never raises on Ipopt's failure: the result carries its status.
+    """
+    from bistiff.ocp.solve import solve
+
+    if neighbour.multipliers is not None and len(neighbour.stages) == problem.n_stages:
+        return resolve(problem, neighbour, method, options)
+    return solve(problem, method, options, initial_guess=neighbour, throw=False)

@@ -24,6 +24,7 @@ from bistiff.engine.io import save_figure, staged_dir, write_json
 from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import Experiment, shipped
 from bistiff.ocp import OcpResult, solve
+from bistiff.ocp.warm import from_neighbour
 from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Sim2Config", "Sim2Case", "run", "write", "launch_metrics"]
@@ -124,24 +125,25 @@ def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) 
             pr = exp.problem(t_f=t_f)
             t0 = time.perf_counter()
             try:
-                # Starts: warm from the neighbour; the cheapest shorter solution with rest prepended, as it is
-                # (an exact solution of this horizon on its own grid) and as a start on ours; and fresh
-                # (rollout guess; for the BSA with the switching-time scan). The best is kept. Resting first
-                # costs nothing (at rest, springs relaxed, zero input), so the minimum effort cannot grow with
-                # t_f, and the cheapest shorter effort is the case's upper bound. The fresh BSA start costs a
-                # scan and lost to the warm start at every t_f > 0.4 s in our runs, so it is tried only when
-                # the warm one fails; the single-stage VSA has many local optima and a cheap fresh start.
+                # Starts: warm from the neighbour (its primal and dual solution: ``from_neighbour``); the
+                # cheapest shorter solution with rest prepended, as it is (an exact solution of this horizon on
+                # its own grid) and as a start on ours; and fresh (rollout guess; for the BSA with the
+                # switching-time scan) only when the warm one fails. The best is kept. Resting first costs
+                # nothing (at rest, springs relaxed, zero input), so the minimum effort cannot grow with t_f,
+                # and the cheapest shorter effort is the case's upper bound. A fresh start never won by more
+                # than round-off where a warm one succeeded (the BSA's at every t_f > 0.4 s, the VSA's at
+                # every t_f > 0.2 s in the runs at 81cde17): it is no longer tried beside them.
                 candidates = []
                 warm_opts = replace(ipopt, max_iter=min(ipopt.max_iter, cfg.warm_max_iter))
                 if prev is not None:
-                    candidates.append(("warm", solve(pr, method, warm_opts, initial_guess=prev, throw=False)))
+                    candidates.append(("warm", from_neighbour(pr, prev, method, warm_opts)))
                 if cheapest is not None:
                     # as it is (an exact solution for this horizon, on its own grid), and re-optimised on ours
                     pad = t_f - cheapest.t_f
                     candidates.append(("rest_then_shorter", cheapest.rest_first(pad)))
                     candidates.append(("padded", solve(pr, method, warm_opts, throw=False,
                                                        initial_guess=cheapest.rest_first(pad, exact=False))))
-                if not candidates or not candidates[0][1].success or not system.hybrid:
+                if not candidates or not candidates[0][1].success:
                     candidates.append(("fresh", solve(pr, method, ipopt, throw=False)))
                 start, r = _best(candidates)
                 tr = r.replay(system, samples_per_interval=6)
