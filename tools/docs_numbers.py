@@ -71,6 +71,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     import lqr_table
     import mpc_study
     import mujoco_convergence
+    import mutate
     import sim3_tables
     import spatial_study
     import speed_study
@@ -100,6 +101,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "speed.steps": _json_gen(speed_study.steps_table), "speed.warm": _json_gen(speed_study.warm_table),
         "speed.anatomy": _json_gen(speed_study.anatomy_table),
         "mpc.versus": _json_gen(mpc_study.versus_table), "mpc.steps": _json_gen(mpc_study.steps_table),
+        "mutate.scores": _json_gen(mutate.score_table), "mutate.classes": _json_gen(mutate.classes_table),
         **{f"discovery.{k}": _json_gen(fn) for k, fn in discovery_tables.TABLES.items()},
     }
     for key, heading in (("sim1", "Simulation 1"), ("sim2", "Simulation 2"), ("sim3", "Simulation 3"),

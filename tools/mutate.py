@@ -23,6 +23,7 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -74,6 +75,8 @@ def prepare(only: list[str]) -> None:
         WORK.mkdir(parents=True, exist_ok=True)
         archive = subprocess.run(["git", "archive", "HEAD"], cwd=ROOT, capture_output=True, check=True).stdout
         subprocess.run(["tar", "-x", "-C", str(WORK)], input=archive, check=True)
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True)
+        (WORK / "COMMIT").write_text(head.stdout)  # the provenance of every score this copy gives
     py = WORK / "pyproject.toml"
     text = py.read_text().split("\n[tool.mutmut]\n")[0]
     py.write_text(text + _config(only))
@@ -319,17 +322,14 @@ def report(merge: list[Path]) -> dict:
     for module, c in sorted(per.items()):
         total.update(c)
         rows.append({"module": module, **c, **_scores(c)})
+    commit = WORK / "COMMIT"
     summary = {"modules": rows, "total": dict(total), **_scores(total), "merged": [str(m) for m in merge],
                "equivalent_classes": {cls: why for cls, _, _, why in EQUIVALENT}, "argued": ARGUED,
-               "classes": dict(Counter(k or "open" for k in classes.values()))}
+               "classes": dict(Counter(k or "open" for k in classes.values())),
+               "tests": TESTS, "provenance": {"git_revision": commit.read_text().strip() if commit.exists()
+                                              else "unknown", "date": time.strftime("%Y-%m-%d")}}
     (WORK / "score.json").write_text(json.dumps(summary, indent=2) + "\n")
-    lines = ["| module | killed | survived | of them equivalent | timeout | no tests | not checked | score | "
-             "without the equivalent | and timeouts as killed |", "|---|---|---|---|---|---|---|---|---|---|"]
-    pct = lambda v: "–" if v is None else f"{100 * v:.1f} %"  # noqa: E731
-    for r in [*rows, {"module": "all", **total, **_scores(total)}]:
-        lines.append(f"| {r['module']} | {r.get('killed', 0)} | {r.get('survived', 0)} | {r.get('equivalent', 0)} | "
-                     f"{r.get('timeout', 0)} | {r.get('no tests', 0)} | {r.get('not checked', 0)} | "
-                     f"{pct(r['score'])} | {pct(r['score_without_equivalent'])} | {pct(r['with_timeouts'])} |")
+    lines = score_table(summary)
     (WORK / "score.md").write_text("\n".join(lines) + "\n")
     surv = ["# Surviving mutants", ""]
     for name in sorted(diffs):
@@ -338,6 +338,28 @@ def report(merge: list[Path]) -> dict:
     (WORK / "survivors.md").write_text("\n".join(surv))
     print("\n".join(lines))
     return summary
+
+
+def score_table(d: dict) -> list[str]:
+    """The per-module table of a score.json (score.md, and docs/testing.md through tools/docs_numbers.py)."""
+    lines = ["| module | killed | survived | of them equivalent | timeout | no tests | not checked | score | "
+             "without the equivalent | and timeouts as killed |", "|---|---|---|---|---|---|---|---|---|---|"]
+    pct = lambda v: "–" if v is None else f"{100 * v:.1f} %"  # noqa: E731
+    for r in [*d["modules"], {"module": "all", **d["total"], **{k: d[k] for k in _scores(Counter())}}]:
+        name = r["module"].removeprefix("bistiff.").replace(".", "/") + ".py" if r["module"] != "all" else "all"
+        lines.append(f"| {name} | {r.get('killed', 0)} | {r.get('survived', 0)} | {r.get('equivalent', 0)} | "
+                     f"{r.get('timeout', 0)} | {r.get('no tests', 0)} | {r.get('not checked', 0)} | "
+                     f"{pct(r['score'])} | {pct(r['score_without_equivalent'])} | {pct(r['with_timeouts'])} |")
+    return lines
+
+
+def classes_table(d: dict) -> list[str]:
+    """The survivors by class (an equivalence class, ``argued`` one by one, or ``open``) with the argument."""
+    why = {**d["equivalent_classes"], "argued": "listed in `ARGUED` (tools/mutate.py), each with its reason",
+           "open": "none: a test must kill it"}
+    return ["| class | survivors | argument |", "|---|---|---|",
+            *(f"| `{cls}` | {n} | {why.get(cls, '')} |" for cls, n in sorted(d["classes"].items(),
+                                                                          key=lambda kv: (-kv[1], kv[0])))]
 
 
 def _scores(c: Counter) -> dict:
