@@ -84,9 +84,10 @@ def sim2_section(s2: dict) -> list[str]:
               "zero input: free) makes reachable, so the minimum effort cannot grow with t_f. "
               "Launch: from the peak of total potential energy to t_f. Oscillations: local maxima of the total "
               "potential energy before its peak with a prominence of at least 10 % of the peak. "
-              "Start: warm (from the neighbouring t_f), padded (the cheapest shorter solution with rest "
-              "prepended, re-optimised), rest_then_shorter (that solution as it is: an exact solution of this "
-              "horizon, replayed in the simulator) or fresh (rollout guess and switching-time scan).", ""]
+              "Start: warm (re-solved from the neighbouring t_f's primal and dual solution), padded (the "
+              "cheapest shorter solution with rest prepended, re-optimised), rest_then_shorter (that solution as "
+              "it is: an exact solution of this horizon, replayed in the simulator) or fresh (rollout guess and, "
+              "for the BSA, the switching-time scan; tried only where no warm start succeeds).", ""]
     return lines
 
 
