@@ -99,7 +99,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "spatial.throw": _json_gen(spatial_study.throw_table),
         "spatial.sim1": _json_gen(spatial_study.sim1_table),
         "speed.steps": _json_gen(speed_study.steps_table), "speed.warm": _json_gen(speed_study.warm_table),
-        "speed.anatomy": _json_gen(speed_study.anatomy_table),
+        "speed.anatomy": _json_gen(speed_study.anatomy_table), "speed.sim2": _json_gen(speed_study.sim2_table),
         "mpc.versus": _json_gen(mpc_study.versus_table), "mpc.steps": _json_gen(mpc_study.steps_table),
         "mutate.scores": _json_gen(mutate.score_table), "mutate.classes": _json_gen(mutate.classes_table),
         **{f"discovery.{k}": _json_gen(fn) for k, fn in discovery_tables.TABLES.items()},

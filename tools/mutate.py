@@ -45,6 +45,10 @@ TESTS = [
     "tests/physics",
     "tests/simulate/test_simulate.py",
     "tests/simulate/test_friction_paths.py",
+    "tests/simulate/test_stick_guard.py",  # the stick guard's dense search (missed_slip, issue 28)
+    "tests/simulate/test_export.py",
+    "tests/model/test_urdf.py",
+    "tests/model/test_spatial.py",
     "tests/experiments/test_config_keys.py",
     "tests/experiments/test_config_fuzz.py",
     "tests/experiments/test_config_inprocess.py",
@@ -357,9 +361,9 @@ def classes_table(d: dict) -> list[str]:
     """The survivors by class (an equivalence class, ``argued`` one by one, or ``open``) with the argument."""
     why = {**d["equivalent_classes"], "argued": "listed in `ARGUED` (tools/mutate.py), each with its reason",
            "open": "none: a test must kill it"}
-    return ["| class | survivors | argument |", "|---|---|---|",
-            *(f"| `{cls}` | {n} | {why.get(cls, '')} |" for cls, n in sorted(d["classes"].items(),
-                                                                          key=lambda kv: (-kv[1], kv[0])))]
+    cells = {cls: why.get(cls, "").replace("|", "\\|") for cls in d["classes"]}  # a bar would split the cell
+    ranked = sorted(d["classes"].items(), key=lambda kv: (-kv[1], kv[0]))
+    return ["| class | survivors | argument |", "|---|---|---|", *(f"| `{c}` | {n} | {cells[c]} |" for c, n in ranked)]
 
 
 def _scores(c: Counter) -> dict:

@@ -10,6 +10,8 @@ own processes, one after the other:
   judged speeds (the smoothing width an NLP parameter: one NLP for every width);
 - ``design``: ``bistiff design design`` (two local processes) from an empty folder: wall and CPU seconds and
   the summary's numbers (the series' solvers shared between the cases of a worker, the longest cases first);
+- ``sim2``: Simulation 2's sweep (``sim2.run``, both actuators, nine horizons): wall seconds and every case's
+  effort and start (the neighbour re-solved primal-dual, the fresh start only where the warm one fails);
 - ``warm`` (this tree only): ``bistiff.ocp.warm.resolve`` of Simulation 1 5 ms along the plan and at
   t_f = 0.21 s, median of 7 after a warm-up, beside a cold ``solve()`` of the same problems.
 
@@ -47,6 +49,16 @@ for k, p in plans.items():
               "steps": len(h), "failed_steps": sum(x["status"] != "Solve_Succeeded" for x in h),
               "build_s": sum(x["build_seconds"] for x in h), "ipopt_s": sum(x["seconds"] for x in h)}
 print(json.dumps(out))
+"""
+
+SIM2 = r"""
+import json, time
+from bistiff.paper import sim2
+t = time.perf_counter()
+cases = sim2.run(sim2.Sim2Config(), progress=lambda m: None)
+print(json.dumps({"wall_s": time.perf_counter() - t, "cases": {
+    f"{c.actuator} {c.t_f:g}": {"effort": None if c.result is None else c.result.effort, "start": c.start,
+                                "iterations": sum(v["iterations"] for v in c.tried.values())} for c in cases}}))
 """
 
 WARM = r"""
@@ -155,11 +167,13 @@ def main() -> int:
             result["warm"], text = _python(ROOT, WARM, raw=True)
             result["warm"]["ipopt_timing"] = _timing(text)  # a warm call's own statistics
         else:
-            result[what] = {k: (_python(t, SIM3) if what == "sim3" else _design(t)) for k, t in trees.items()}
+            code = {"sim3": SIM3, "sim2": SIM2}
+            result[what] = {k: (_python(t, code[what]) if what in code else _design(t)) for k, t in trees.items()}
         result[what]["commits"] = commits  # each measurement with the trees it ran on
         own = {"git_revision": commits["after"]}
         result.setdefault("provenance_of", {}).update(
-            {"warm": own, "anatomy": own} if what == "warm" else {"steps": own})  # per docs block
+            {"warm": own, "anatomy": own} if what == "warm" else {what: own} if what == "sim2" else
+            {"steps": own})  # per docs block
         print(f"speed study: {what} done", flush=True)
         path.write_text(json.dumps(result, indent=1) + "\n")
     subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=ROOT, check=False, capture_output=True)
@@ -188,6 +202,21 @@ def steps_table(d: dict) -> list[str]:
               f"| wall (CPU) | {b['wall_s']:.1f} s ({b['cpu_s']:.0f} s) | {a['wall_s']:.1f} s ({a['cpu_s']:.0f} s) |",
               f"| | co-design v_TCP [m/s]; map cells equal | {b['optimum_v_tcp']:.10f} | {a['optimum_v_tcp']:.10f}; "
               f"{same} of {len(b['map_cells'])} |"]
+    return lines
+
+
+def sim2_table(d: dict) -> list[str]:
+    """Simulation 2's sweep before and after its warm starts became primal-dual re-solves: each case's effort."""
+    g = d["sim2"]
+    c, b, a = g["commits"], g["before"], g["after"]
+    lines = [f"| case | effort before ({c['before']}), start | after ({c['after']}), start | relative change | "
+             "Ipopt iterations (all starts) before / after |", "|---|---|---|---|---|"]
+    for key, x in b["cases"].items():
+        y = a["cases"][key]
+        rel = "–" if x["effort"] is None or y["effort"] is None else f"{(y['effort'] - x['effort']) / x['effort']:.1e}"
+        lines.append(f"| {key} s | {x['effort']:.10f}, {x['start']} | {y['effort']:.10f}, {y['start']} | {rel} | "
+                     f"{x['iterations']} / {y['iterations']} |")
+    lines.append(f"| the sweep, wall | {b['wall_s']:.1f} s | {a['wall_s']:.1f} s | | |")
     return lines
 
 

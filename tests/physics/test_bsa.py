@@ -211,3 +211,16 @@ def test_python_api_validates_on_construction(make, message):
 def test_per_joint_values_are_stored_as_float_tuples():
     assert b.SeaParams(stiffness=[100, 50]).stiffness == (100.0, 50.0)
     assert b.BsaParams(stiffness=[100, 50], spring_inertia=[1e-3, 2e-3]).stiffness == (100.0, 50.0)
+
+
+@pytest.mark.parametrize("name, note", [
+    ("SEA\u2010DEC", "; character 4 is U+2010 (HYPHEN), not an ASCII letter or '-'"),  # a look-alike hyphen
+    ("SEA-D\x07C", "; character 6 is U+0007 (a control character), not an ASCII letter or '-'"),
+    ("\u00e9EA-DEC", "; character 1 is U+00E9 (LATIN SMALL LETTER E WITH ACUTE), not an ASCII letter or '-'"),
+    ("SEA-XYZ", ""),  # plain ASCII: nothing to point at
+])
+def test_a_mode_name_with_an_odd_character_names_it(name, note):
+    """The message names the first character that is not printable ASCII, by its position and Unicode name."""
+    with pytest.raises(ValueError) as err:
+        b.Mode.parse(name)
+    assert str(err.value) == f"mode {name!r}: each joint must be DEC or SEA, e.g. 'SEA-DEC'{note}"
