@@ -9,6 +9,8 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 - ``no_lag``: the same without the 10 ms motor lag (which the bound, re-planned with ideal motors, does not
   have), no one-factor sweeps;
 - ``state``: the MPC alone with its clutch switch by the state trigger (``mpc_switch = "state"``), no sweeps;
+- ``realtime``: the MPC alone, each plan applied only after its measured solve time (``--realtime``), no sweeps;
+  ``realtime_cost`` in mpc.json is its loss of speed against the shipped study's MPC on the same samples;
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
 controllers against the bound, the MPC's steps and the wall time, for ``tools/docs_numbers.py`` (``mpc.*``).
@@ -28,6 +30,7 @@ VARIANTS = {
     "shipped": {},
     "no_lag": {"motor_lag": 0.0, "one_factor": False},
     "state": {"controllers": ["mpc"], "mpc_switch": "state", "one_factor": False},
+    "realtime": {"controllers": ["mpc"], "realtime": True, "one_factor": False},
 }
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
@@ -54,18 +57,27 @@ def main() -> int:
         s = robustness(data, args.out / name, progress=lambda m: print(m, file=sys.stderr, flush=True))
         result[name] = {"wall_s": time.perf_counter() - t, "case_seconds": s["case_seconds"],
                         "samples": args.samples, "seed": args.seed, "changes": VARIANTS[name],
-                        **{k: s[k] for k in ("oracle", "friction", *NAMES) if k in s}}
+                        **{k: s[k] for k in ("oracle", "friction", *NAMES) if k in s},
+                        "commit": _short(provenance(0.0)["git_revision"])}  # each variant its own (tables)
+        if "realtime" in result and "shipped" in result:  # the same samples (seed), the MPC with and without
+            rt, sh = result["realtime"]["mpc"], result["shipped"]["mpc"]
+            result["realtime_cost"] = {k: 1.0 - rt[k] / sh[k] for k in ("v_tcp_mean", "v_tcp_p5", "v_tcp_p50")}
         result["provenance"] = provenance(0.0)
         args.out.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(result, indent=1) + "\n")
     return 0
 
 
+def _short(rev: str) -> str:
+    return rev[:7] + ("+dirty" if rev.endswith("+dirty") else "")
+
+
 def versus_table(d: dict) -> list[str]:
     """Each controller against its sample's bound, per variant (ideal clutches; friction clutches)."""
-    lines = ["| study | controller | p5 | p50 | mean | p5 on friction clutches | mean on friction clutches |",
-             "|---|---|---|---|---|---|---|"]
-    labels = {"shipped": "shipped", "no_lag": "without the motor lag", "state": "MPC, state-triggered switch"}
+    lines = ["| study | controller | p5 | p50 | mean | p5 on friction clutches | mean on friction clutches | git |",
+             "|---|---|---|---|---|---|---|---|"]
+    labels = {"shipped": "shipped", "no_lag": "without the motor lag", "state": "MPC, state-triggered switch",
+              "realtime": "MPC, `--realtime`"}
     for v, label in labels.items():
         if v not in d:
             continue
@@ -75,15 +87,16 @@ def versus_table(d: dict) -> list[str]:
                 f = fr.get(c)
                 lines.append(f"| {label} | {name} | {100 * ideal[c]['ratio_p5']:.1f} % | "
                              f"{100 * ideal[c]['ratio_p50']:.1f} % | {100 * ideal[c]['ratio_mean']:.1f} % | "
-                             + (f"{100 * f['ratio_p5']:.1f} % | {100 * f['ratio_mean']:.1f} % |" if f else "| |"))
+                             + (f"{100 * f['ratio_p5']:.1f} % | {100 * f['ratio_mean']:.1f} % |" if f else "| |")
+                             + f" {d[v].get('commit', '')} |")
     return lines
 
 
 def steps_table(d: dict) -> list[str]:
     """The MPC's steps per variant: re-plans, solve time per step, iterations, failures; the study's time."""
     lines = ["| study | clutches | re-plans | solve per step: median | p99 | max | iterations: median / max | failed "
-             "| study wall (CPU of its cases) |", "|---|---|---|---|---|---|---|---|---|"]
-    for v in ("shipped", "no_lag", "state"):
+             "| study wall (CPU of its cases) | git |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for v in ("shipped", "no_lag", "state", "realtime"):
         if v not in d:
             continue
         for where, st in (("ideal", d[v].get("mpc")), ("friction", d[v].get("friction", {}).get("mpc"))):
@@ -92,7 +105,8 @@ def steps_table(d: dict) -> list[str]:
             ms, it = st["step_solve_ms"], st["step_iterations"]
             lines.append(f"| {v} ({d[v]['samples']} samples) | {where} | {st['steps']} | {ms['median']:.1f} ms | "
                          f"{ms['p99']:.1f} ms | {ms['max']:.1f} ms | {it['median']:g} / {it['max']} | "
-                         f"{st['step_failures']} | {d[v]['wall_s']:.0f} s ({d[v]['case_seconds']:.0f} s) |")
+                         f"{st['step_failures']} | {d[v]['wall_s']:.0f} s ({d[v]['case_seconds']:.0f} s) | "
+                         f"{d[v].get('commit', '')} |")
     return lines
 
 
