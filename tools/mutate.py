@@ -326,12 +326,12 @@ def report(merge: list[Path]) -> dict:
     for module, c in sorted(per.items()):
         total.update(c)
         rows.append({"module": module, **c, **_scores(c)})
-    commit = WORK / "COMMIT"
-    summary = {"modules": rows, "total": dict(total), **_scores(total), "merged": [str(m) for m in merge],
+    summary = {"modules": rows, "total": dict(total), **_scores(total),
+               "merged": [{"path": str(m), "git_revision": _commit_of(m)} for m in merge],
                "equivalent_classes": {cls: why for cls, _, _, why in EQUIVALENT}, "argued": ARGUED,
                "classes": dict(Counter(k or "open" for k in classes.values())),
-               "tests": TESTS, "provenance": {"git_revision": commit.read_text().strip() if commit.exists()
-                                              else "unknown", "date": time.strftime("%Y-%m-%d")}}
+               "tests": TESTS,
+               "provenance": {"git_revision": _commit_of(WORK), "date": time.strftime("%Y-%m-%d")}}
     (WORK / "score.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = score_table(summary)
     (WORK / "score.md").write_text("\n".join(lines) + "\n")
@@ -342,6 +342,12 @@ def report(merge: list[Path]) -> dict:
     (WORK / "survivors.md").write_text("\n".join(surv))
     print("\n".join(lines))
     return summary
+
+
+def _commit_of(work: Path) -> str:
+    """The commit a copy was made from (``prepare`` writes it)."""
+    f = work / "COMMIT"
+    return f.read_text().strip() if f.exists() else "unknown"
 
 
 def score_table(d: dict) -> list[str]:
