@@ -143,3 +143,19 @@ def test_the_robustness_headline_says_it_in_words():
         "speed; against each sample's bound (re-planned on its true plant): p5 91.5 %, median 97.0 %, 60 % of "
         "samples within 5 %",
         "  the bound itself: p5 3.050 m/s (no controller can beat it)"]
+
+
+def test_run_of_the_vsa_tries_simulation_ones_two_starts(tmp_path, capsys):
+    """`bistiff run sim1-vsa` solves from the rollout and from a longer horizon's optimum warm-started down, as
+    `bistiff reproduce`'s Simulation 1 does, and keeps the better: both rooms report the same optimum."""
+    from bistiff.cli import main
+    from bistiff.experiments.config import shipped
+    from bistiff.paper.sim1 import solve_actuator
+
+    assert main(["run", "sim1-vsa", "--out", str(tmp_path / "o")]) == 0
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    starts = s["history"][0]["starts"]
+    assert [x["start"] for x in starts] == ["rollout", "down from t_f = 0.3 s"]
+    assert sum(x["chosen"] for x in starts) == 1
+    assert s["v_tcp"] == max(x["v_tcp"] for x in starts if x["ipopt_status"] == "Solve_Succeeded")
+    assert s["v_tcp"] == solve_actuator(shipped("sim1-vsa")).result.v_tcp

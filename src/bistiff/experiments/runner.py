@@ -124,6 +124,7 @@ def _solve(exp: Experiment, system, progress) -> OcpResult:
     else:
         res = solve(exp.problem(system), exp.method, exp.ipopt, throw=False,
                     progress=_IpoptProgress(exp.name, progress))
+        res = _down_from(exp, system, res, progress)
     progress(f"{exp.name}: Ipopt {res.status}, {res.iterations} iterations, {res.solve_seconds:.2f} s, "
              f"v_TCP = {res.v_tcp:.4f} m/s")
     if not res.success:
@@ -132,6 +133,21 @@ def _solve(exp: Experiment, system, progress) -> OcpResult:
         progress(f"{exp.name}: warning: the free-duration step did not converge; the result is the "
                  f"{res.reported_step or 'last'} step's, with durations not optimised ({res.history[-1]['status']})")
     return res
+
+
+def _down_from(exp: Experiment, system, res: OcpResult, progress) -> OcpResult:
+    """For ``DOWN_FROM``'s kinds (the VSA) also from a longer horizon's optimum, warm-started down; the better."""
+    from bistiff.ocp.warm import DOWN_FROM, down_from
+
+    factor = DOWN_FROM.get(str(exp.kind))
+    if factor is None:
+        return res
+    progress(f"{exp.name}: solving again from the optimum of t_f = {factor * exp.t_f:g} s, warm-started down ...")
+    down = down_from(exp.problem(system), factor, exp.method, exp.ipopt)
+    tried = [("rollout", res), (f"down from t_f = {factor * exp.t_f:g} s", down)]
+    name, best = min([t for t in tried if t[1].success] or tried, key=lambda t: t[1].objective)
+    starts = [{"start": n, "ipopt_status": r.status, "v_tcp": r.v_tcp, "chosen": n == name} for n, r in tried]
+    return replace(best, history=({"step": "starts", "status": best.status, "starts": starts}, *best.history))
 
 
 def _marker(d: Path, exp: Experiment, command: str) -> None:

@@ -19,6 +19,7 @@ from bistiff.engine.io import save_figure, staged_dir, write_json
 from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import Experiment, shipped
 from bistiff.ocp import OcpResult, solve
+from bistiff.ocp.warm import DOWN_FROM, down_from
 from bistiff.paper.describe import ASSUMPTIONS
 from bistiff.params import as_dict
 from bistiff.simulate.trajectory import Trajectory
@@ -100,11 +101,6 @@ class Sim1Result:
     wall_seconds: float
 
 
-# The VSA's problem has many local optima (docs/benchmarks.md): from the rollout start Simulation 1's VSA ends
-# in one at 3.1195 m/s, while the optimum of a 1.5 times longer horizon, warm-started down to t_f, reaches a
-# faster one (the design map found it warm-starting down its horizons: issue 28). Both starts are solved and
-# the better reported; the BSA lands in the same optimum from either (measured), so it keeps its one start.
-DOWN_FROM = {"vsa": 1.5}
 
 
 def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True,
@@ -120,9 +116,8 @@ def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True,
     factor = DOWN_FROM.get(str(exp.kind))
     if factor is None:
         return replay(exp.system(), res)
-    longer = solve(problem.with_(t_f=factor * problem.t_f), method, exp.ipopt, throw=False)
-    down = solve(problem, method, exp.ipopt, initial_guess=longer, throw=False) if longer.success else longer
-    tried = [("rollout", res), (f"down from t_f = {factor * problem.t_f:g} s", down)]
+    tried = [("rollout", res), (f"down from t_f = {factor * problem.t_f:g} s",
+                                down_from(problem, factor, method, exp.ipopt))]
     if coarser is not None:
         tried.append(("the coarser grid's optimum", solve(problem, method, exp.ipopt, initial_guess=coarser,
                                                            throw=False)))
