@@ -137,17 +137,15 @@ def _solve(exp: Experiment, system, progress) -> OcpResult:
 
 def _down_from(exp: Experiment, system, res: OcpResult, progress) -> OcpResult:
     """For ``DOWN_FROM``'s kinds (the VSA) also from a longer horizon's optimum, warm-started down; the better."""
-    from bistiff.ocp.warm import DOWN_FROM, down_from
+    from bistiff.ocp.warm import DOWN_FROM, best_start, down_from
 
     factor = DOWN_FROM.get(str(exp.kind))
     if factor is None:
         return res
     progress(f"{exp.name}: solving again from the optimum of t_f = {factor * exp.t_f:g} s, warm-started down ...")
     down = down_from(exp.problem(system), factor, exp.method, exp.ipopt)
-    tried = [("rollout", res), (f"down from t_f = {factor * exp.t_f:g} s", down)]
-    name, best = min([t for t in tried if t[1].success] or tried, key=lambda t: t[1].objective)
-    starts = [{"start": n, "ipopt_status": r.status, "v_tcp": r.v_tcp, "chosen": n == name} for n, r in tried]
-    return replace(best, history=({"step": "starts", "status": best.status, "starts": starts}, *best.history))
+    best, starts = best_start([("rollout", res), (f"down from t_f = {factor * exp.t_f:g} s", down)])
+    return replace(best, history=({"step": "starts", "status": best.status, "starts": list(starts)}, *best.history))
 
 
 def _marker(d: Path, exp: Experiment, command: str) -> None:

@@ -21,8 +21,8 @@ from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.transcription import Transcription
 
-__all__ = ["resolve", "from_neighbour", "down_from", "DOWN_FROM", "shifted_guess", "warm_options", "WARM_MU",
-           "WARM_START"]
+__all__ = ["resolve", "from_neighbour", "down_from", "best_start", "DOWN_FROM", "shifted_guess", "warm_options",
+           "WARM_MU", "WARM_START"]
 
 WARM_MU = 1e-6  # Ipopt's initial barrier parameter from a neighbouring primal-dual solution
 # The VSA's problem has many local optima (docs/benchmarks.md): from the rollout start Simulation 1's VSA ends
@@ -123,3 +123,13 @@ def down_from(problem: OcpProblem, factor: float, method: Collocation | None = N
 
     longer = solve(problem.with_(t_f=factor * problem.t_f), method, options, throw=False)
     return solve(problem, method, options, initial_guess=longer, throw=False) if longer.success else longer
+
+
+def best_start(tried: list[tuple[str, OcpResult]]) -> tuple[OcpResult, tuple[dict, ...]]:
+    """The best of named results (the lowest objective of the successful ones, else of all), a record per start.
+
+    Each record: the start's name, Ipopt's status, v_TCP and whether it was chosen.
+    """
+    name, best = min([t for t in tried if t[1].success] or tried, key=lambda t: t[1].objective)
+    return best, tuple({"start": n, "ipopt_status": r.status, "v_tcp": r.v_tcp, "chosen": n == name}
+                       for n, r in tried)

@@ -19,7 +19,7 @@ from bistiff.engine.io import save_figure, staged_dir, write_json
 from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import Experiment, shipped
 from bistiff.ocp import OcpResult, solve
-from bistiff.ocp.warm import DOWN_FROM, down_from
+from bistiff.ocp.warm import DOWN_FROM, best_start, down_from
 from bistiff.paper.describe import ASSUMPTIONS
 from bistiff.params import as_dict
 from bistiff.simulate.trajectory import Trajectory
@@ -101,8 +101,6 @@ class Sim1Result:
     wall_seconds: float
 
 
-
-
 def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True,
                    coarser: OcpResult | None = None) -> ActuatorRun:
     """Solve an experiment's problem (on its own grid or ``intervals``) and replay it in the simulator.
@@ -121,13 +119,10 @@ def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True,
     if coarser is not None:
         tried.append(("the coarser grid's optimum", solve(problem, method, exp.ipopt, initial_guess=coarser,
                                                            throw=False)))
-    ok = [(name, r) for name, r in tried if r.success]
-    if not ok and throw:
+    if throw and not any(r.success for _, r in tried):
         solve(problem, method, exp.ipopt)  # raises SolveFailed with Ipopt's status
-    name, best = min(ok or tried, key=lambda nr: nr[1].objective)
-    run = replay(exp.system(), best)
-    return replace(run, starts=tuple({"start": n, "ipopt_status": r.status, "v_tcp": r.v_tcp, "chosen": n == name}
-                                     for n, r in tried))
+    best, starts = best_start(tried)
+    return replace(replay(exp.system(), best), starts=starts)
 
 
 def variant(exp: Experiment, *, stiffness: float | None = None, gravity: float | None = None) -> Experiment:
