@@ -98,6 +98,7 @@ def test_robustness_command_contract(tmp_path, capsys):
         assert float(r["v_tcp"]) <= best[r["sample"]] * (1 + 1e-6), r
     assert {r["ipopt_status"] for r in table if r["controller"] == "oracle"} == {"Solve_Succeeded"}
     assert {r["reported_step"] for r in table if r["controller"] == "oracle"} == {"free durations"}
+    assert s["oracle"]["motor_lag_modelled"] is True  # the 10 ms lag from rest is the plant's: the bound has it
     for c in ("open_loop", "lqr_time", "lqr_state"):
         v = s["oracle"]["versus"][c]
         assert v["ratio_p5"] <= v["ratio_p50"] <= 1 + 1e-6 and 0.0 <= v["success_rate"] <= 1.0
@@ -138,6 +139,40 @@ def test_no_perturbation_every_controller_has_the_nominal_speed(tmp_path):
     for c in ("open_loop", "lqr_time", "lqr_state"):
         assert s[c]["v_tcp_mean"] == pytest.approx(s[c]["v_tcp_nominal"], rel=1e-3)
         assert s[c]["success_rate"] == 1.0
+
+
+@pytest.mark.parametrize("start", ["rest", "settled"])
+def test_the_bound_has_the_motor_lag_from_rest(tmp_path, start):
+    """Re-planned with the lag as a state, the bound of an unperturbed plant with a 10 ms lag from rest is the
+    plan through the lag (nothing left to re-plan: within 0.1 %), below the plan's own speed (the lag costs
+    speed); its commands through the exact lag replay its speed. A lag settled at the first command is not
+    modelled (the bound is the plant's with ideal motors: the plan).
+    """
+    from bistiff.ocp import solve
+    from bistiff.robustness.run import _oracle
+    from bistiff.simulate.ideal import simulate
+    from bistiff.simulate.inputs import Controls
+
+    exp = loads(_small(tmp_path).read_text())
+    system = exp.system()
+    plan = solve(exp.problem(system), exp.method, exp.ipopt)
+    spec = RobustnessSpec(motor_lag=0.01, motor_start=start, samples=1)
+    s = draw(spec, system, 1)[0]
+    got = _oracle(exp, plan, plant_of(exp.chain, exp.actuator, s), s, spec)
+    assert got["ipopt_status"] == "Solve_Succeeded" and got["lag_modelled"] is (start == "rest")
+    if start == "settled":
+        assert got["v_tcp"] == pytest.approx(plan.v_tcp, rel=1e-6)
+        return
+    c = plan.controls()
+    through = simulate(system, plan.x0, Controls(c.times, c.values, lag=0.01), plan.schedule()).final("v_tcp")
+    assert through < got["v_tcp"] < 0.97 * plan.v_tcp and got["v_tcp"] == pytest.approx(through, rel=1e-3)
+    lagged = system.with_motor_lag(0.01)
+    r = solve(exp.problem(lagged, x0=lagged.with_motor_velocity(plan.x0, [0, 0])), exp.method, exp.ipopt,
+                initial_guess=plan.with_motor_velocity(lagged))
+    assert r.v_tcp == pytest.approx(got["v_tcp"], rel=1e-9)
+    c = r.controls()
+    replay = simulate(system, plan.x0, Controls(c.times, c.values, lag=0.01), r.schedule()).final("v_tcp")
+    assert replay == pytest.approx(r.v_tcp, rel=1e-6)  # the 8 + 4 intervals' collocation error
 
 
 def test_a_killed_run_resumes(tmp_path):

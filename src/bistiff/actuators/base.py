@@ -75,7 +75,8 @@ class System:
     state_names: tuple[str, ...]
     input_names: tuple[str, ...]
 
-    def __init__(self, chain: ChainParams | SpatialChainParams, design: DesignSpace | None = None):
+    def __init__(self, chain: ChainParams | SpatialChainParams, design: DesignSpace | None = None, *,
+                 motor_lag: float = 0.0):
         expect("chain", chain, (ChainParams, SpatialChainParams),
                "a ChainParams (bistiff.paper_chain(), or ChainParams(links=...)) or a SpatialChainParams")
         expect("design", design, (DesignSpace, type(None)), "a DesignSpace or None")
@@ -84,6 +85,42 @@ class System:
         self.n = chain.n
         self.design = design
         self.design_parameters: tuple[DesignParameter, ...] = ()
+        if isinstance(motor_lag, bool) or not isinstance(motor_lag, (int, float)) or not 0 <= motor_lag <= 1:
+            raise ValueError(f"motor_lag = {motor_lag!r}: must be a number of seconds in [0, 1]")
+        self.motor_lag = float(motor_lag)
+
+    def _motor_states(self, u: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """(omega, dtheta, omega's rate) for the motor velocity input ``u`` (n,).
+
+        Without a motor lag the motors are ideal velocity sources: dtheta = u, no state. With ``motor_lag`` tau
+        > 0 the motor velocity is a state omega following its command u by d omega / dt = (u - omega) / tau
+        (the first-order lag of ``Controls(lag=...)`` as a state: an optimiser then plans the commands of a
+        lagged motor), kept by every jump; it sits before the design states.
+        """
+        if self.motor_lag == 0:
+            return ca.SX(0, 1), u, ca.SX(0, 1)
+        omega = ca.SX.sym("omega", self.n)
+        return omega, omega, (u - omega) / self.motor_lag
+
+    def lag_names(self) -> tuple[str, ...]:
+        """Names of the motor-velocity states (``omega1, ...``; none without a motor lag)."""
+        return tuple(f"omega{i + 1}" for i in range(self.n)) if self.motor_lag > 0 else ()
+
+    def lag_slice(self) -> slice:
+        """Where the motor-velocity states sit in x (just before the design states; empty without a lag)."""
+        end = self.design_slice().start
+        return slice(end - len(self.lag_names()), end)
+
+    def with_motor_velocity(self, x: ArrayLike, omega: ArrayLike) -> np.ndarray:
+        """A state of the same system without the lag (its design states last) with the motor velocities inserted.
+
+        ``x`` without a motor lag is returned as is (``omega`` unused).
+        """
+        x = np.asarray(x, float).ravel()
+        if self.motor_lag == 0:
+            return x.copy()
+        sl = self.lag_slice()
+        return np.concatenate([x[:sl.start], np.asarray(omega, float).ravel(), x[sl.start:]])
 
     @property
     def spatial(self) -> bool:
@@ -334,5 +371,18 @@ class System:
         """Parameters, for provenance."""
         from bistiff.params import as_dict
 
-        out = {"kind": self.kind, "chain": as_dict(self.chain_params)}
+        out: dict[str, Any] = {"kind": self.kind, "chain": as_dict(self.chain_params)}
+        if self.motor_lag > 0:
+            out["motor_lag"] = self.motor_lag
         return out if self.design is None else {**out, "design": as_dict(self.design)}
+
+    def with_motor_lag(self, tau: float) -> System:
+        """The same system whose motors follow their commands through a first-order lag ``tau`` (s) as a state.
+
+        BSA and SEA (velocity-source motors); ``tau`` = 0 is the system without the lag.
+        """
+        params = getattr(self, "params", None)
+        if self.kind not in (ActuatorKind.BSA, ActuatorKind.SEA) or params is None:
+            raise ValueError(f"motor_lag: the {self.kind} system has no motor-lag state (BSA and SEA only)")
+        build: Any = type(self)  # BsaSystem / SeaSystem: (chain, params, design, *, motor_lag)
+        return build(self.chain_params, params, self.design, motor_lag=tau)

@@ -1,7 +1,9 @@
 """A chain of n links driven by bi-stiffness actuators (Section II-A/B).
 
 State x = [theta, psi, q, dpsi, dq] in R^(5n)  (= [theta, xi, dxi], xi = [psi, q]); input u = dtheta in
-R^n (rad/s, ideal motor velocity source). Mode p fixes each clutch (DEC/SEA), constraint C_p dxi = 0.
+R^n (rad/s, ideal motor velocity source). With ``motor_lag`` the motor velocity is a state omega (after dq)
+following its command u through a first-order lag (``System._motor_states``). Mode p fixes each clutch
+(DEC/SEA), constraint C_p dxi = 0.
 
     Pi(xi) ddxi + eta(xi, dxi) + tau_k = C_p^T lam,   Pi = blkdiag(B, M(q)),  eta = [0; h(q, dq)]
 
@@ -36,8 +38,9 @@ class BsaSystem(System):
     kind = ActuatorKind.BSA
     hybrid = True
 
-    def __init__(self, chain: ChainParams | SpatialChainParams, bsa: BsaParams, design: DesignSpace | None = None):
-        super().__init__(chain, design)
+    def __init__(self, chain: ChainParams | SpatialChainParams, bsa: BsaParams, design: DesignSpace | None = None,
+                 *, motor_lag: float = 0.0):
+        super().__init__(chain, design, motor_lag=motor_lag)
         expect("bsa", bsa, BsaParams, "a BsaParams (bistiff.paper_bsa())")
         n = self.n
         if len(bsa.stiffness) != n:
@@ -52,12 +55,13 @@ class BsaSystem(System):
         # K_i and J_s,i: numbers, or (with ``design``) exp of constant states appended to x
         self.K = self._designed("stiffness", "lnK", bsa.stiffness)
         self.Js = self._designed("spring_inertia", "lnJs", bsa.spring_inertia)
-        self.x = ca.vertcat(self.theta, self.xi, self.dxi, self.design_x)
         self.u = ca.SX.sym("dtheta", n)
+        self.omega, self.dtheta, self.omega_rate = self._motor_states(self.u)
+        self.x = ca.vertcat(self.theta, self.xi, self.dxi, self.omega, self.design_x)
         idx = [f"{i + 1}" for i in range(n)]
         self.state_names = tuple(
             [f"theta{i}" for i in idx] + [f"psi{i}" for i in idx] + [f"q{i}" for i in idx]
-            + [f"dpsi{i}" for i in idx] + [f"dq{i}" for i in idx]) + self.design_names()
+            + [f"dpsi{i}" for i in idx] + [f"dq{i}" for i in idx]) + self.lag_names() + self.design_names()
         self.input_names = tuple(f"dtheta{i}" for i in idx)
 
         B = ca.diag(self.Js)
@@ -77,11 +81,11 @@ class BsaSystem(System):
         s_kin = 0.5 * ca.sum1(self.Js * self.dpsi ** 2)
         s_pot = 0.5 * self.K * (self.theta - self.psi) ** 2
         p_out = self.spring_torque * self.dpsi  # the spring's output end moves with psi (braked: no work)
-        des = self.spring_torque * (self.u - self.dpsi)
+        des = self.spring_torque * (self.dtheta - self.dpsi)
         return s_kin, s_pot, p_out, des
 
     def _motor_power_expr(self) -> ca.SX:
-        return self.spring_torque * self.u
+        return self.spring_torque * self.dtheta
 
     @property
     def has_clutches(self) -> bool:
@@ -106,8 +110,8 @@ class BsaSystem(System):
         con = Constraint.of(mode.constraint_matrix())
         ddxi, lam = eliminate(self.Pi, con, -(self.eta + self.tau_k))
         dxi_plus, Lam = impulsive_reset(self.Pi, con, self.dxi)
-        xdot = ca.vertcat(self.u, self.dxi, ddxi, self.design_rates)
-        x_plus = ca.vertcat(self.theta, self.xi, dxi_plus, self.design_x)
+        xdot = ca.vertcat(self.dtheta, self.dxi, ddxi, self.omega_rate, self.design_rates)
+        x_plus = ca.vertcat(self.theta, self.xi, dxi_plus, self.omega, self.design_x)
         tag = mode.name.replace("-", "_")
         return Flow(
             mode=mode,
@@ -140,9 +144,11 @@ class BsaSystem(System):
         dxi_plus, Lam = impulsive_reset(self.Pi, con, self.dxi)
         return Flow(
             mode=None,
-            f=sx_function("f_relaxed", [self.x, self.u, c], [ca.vertcat(self.u, self.dxi, ddxi, self.design_rates)],
+            f=sx_function("f_relaxed", [self.x, self.u, c],
+                          [ca.vertcat(self.dtheta, self.dxi, ddxi, self.omega_rate, self.design_rates)],
                           ["x", "u", "c"], ["xdot"]),
-            g=sx_function("g_relaxed", [self.x, c], [ca.vertcat(self.theta, self.xi, dxi_plus, self.design_x), Lam],
+            g=sx_function("g_relaxed", [self.x, c],
+                          [ca.vertcat(self.theta, self.xi, dxi_plus, self.omega, self.design_x), Lam],
                           ["x", "c"], ["x_plus", "Lam"]),
             extra=sx_function("lam_relaxed", [self.x, self.u, c], [lam], ["x", "u", "c"], ["lam"]),
         )

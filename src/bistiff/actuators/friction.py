@@ -43,6 +43,9 @@ class FrictionModel:
 
     def __init__(self, bsa: BsaSystem):
         expect("bsa", bsa, BsaSystem, "a BsaSystem (the friction clutches are a BSA's)")
+        if bsa.motor_lag > 0:
+            raise ValueError("FrictionModel: a BSA with a motor-lag state; the friction simulator takes the lag as "
+                             "Controls(lag=...)")
         self.bsa = bsa
         n = bsa.n
         self.n = n

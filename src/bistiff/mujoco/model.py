@@ -93,6 +93,9 @@ def _values(system: System, name: str) -> np.ndarray:
     if system.design_parameters:
         raise ExportError(f"a {system.kind} with design states: export the plain system with the design's values "
                           "(Experiment.system_with)")
+    if system.motor_lag > 0:
+        raise ExportError(f"a {system.kind} with a motor-lag state: export the system without it (its motors are "
+                          "velocity servos)")
     return np.asarray(getattr(getattr(system, "params"), name), float)  # noqa: B009 (each kind has its own params)
 
 

@@ -168,6 +168,29 @@ class OcpResult:
         return replace(self, stages=stages, iterations=0, solve_seconds=0.0, history=(record,),
                        reported_step="rest then shorter", durations_optimised=False, multipliers=None)
 
+    def with_motor_velocity(self, system: System, omega0: ArrayLike | None = None) -> OcpResult:
+        """The result of a system without a motor-lag state as a start for ``system``, the same with one.
+
+        The motor velocities omega (``System.lag_slice``) are the commands held (each interval's on its nodes
+        and collocation points, the last one's at the stage end); the initial state's are ``omega0`` (default
+        zero: the motor at rest). No multipliers (the problem is another); a result with a lag state is
+        returned as is.
+        """
+        sl = system.lag_slice()
+        if self.x0.size == system.nx:
+            return self
+        if self.x0.size + (sl.stop - sl.start) != system.nx:
+            raise ValueError(f"with_motor_velocity: a result of {self.x0.size} states is no start for the "
+                             f"{system.nx}-state system")
+        stages = []
+        for st in self.stages:
+            d = st.Xc.shape[1] // st.N
+            nodes = np.hstack([st.U, st.U[:, -1:]])
+            stages.append(replace(st, X=np.insert(st.X, [sl.start] * st.U.shape[0], nodes, axis=0),
+                                  Xc=np.insert(st.Xc, [sl.start] * st.U.shape[0], np.repeat(st.U, d, axis=1), axis=0)))
+        omega = np.zeros(system.nu) if omega0 is None else np.asarray(omega0, float)
+        return replace(self, stages=tuple(stages), x0=system.with_motor_velocity(self.x0, omega), multipliers=None)
+
     def controls(self) -> Controls:
         """The optimised piecewise-constant controls on their grid, for replay."""
         times = [self.stages[0].t_start]
