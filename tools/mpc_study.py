@@ -6,11 +6,11 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 
 - ``shipped``: the shipped `robustness` experiment as it is (every controller, the MPC among them, ideal and
   friction clutches, the re-planned bound, the one-factor sweeps);
-- ``no_lag``: the same without the 10 ms motor lag (which the bound, re-planned with ideal motors, does not
-  have), no one-factor sweeps;
+- ``no_lag``: the same without the 10 ms motor lag (the model errors alone), no one-factor sweeps;
 - ``state``: the MPC alone with its clutch switch by the state trigger (``mpc_switch = "state"``), no sweeps;
 - ``realtime``: the MPC alone, each plan applied only after its measured solve time (``--realtime``), no sweeps;
   ``realtime_cost`` in mpc.json is its loss of speed against the shipped study's MPC on the same samples;
+- ``samples200`` (only with ``--only``): the MPC alone on 200 samples, no sweeps: issue 33's 200-sample time;
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
 controllers against the bound, the MPC's steps and the wall time, for ``tools/docs_numbers.py`` (``mpc.*``).
@@ -31,7 +31,9 @@ VARIANTS = {
     "no_lag": {"motor_lag": 0.0, "one_factor": False},
     "state": {"controllers": ["mpc"], "mpc_switch": "state", "one_factor": False},
     "realtime": {"controllers": ["mpc"], "realtime": True, "one_factor": False},
+    "samples200": {"controllers": ["mpc"], "one_factor": False, "samples": 200},
 }
+DEFAULT = ("shipped", "no_lag", "state", "realtime")  # samples200 (about 20 min) on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
 
@@ -41,7 +43,7 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "build" / "mpc")
     ap.add_argument("--samples", type=int, default=48)
     ap.add_argument("--seed", type=int, default=7)
-    ap.add_argument("--only", default=",".join(VARIANTS))
+    ap.add_argument("--only", default=",".join(DEFAULT))
     args = ap.parse_args()
     from bistiff.engine.provenance import provenance
     from bistiff.experiments.config import shipped_files
@@ -52,11 +54,11 @@ def main() -> int:
     result = json.loads(path.read_text()) if path.exists() else {}
     for name in args.only.split(","):
         data = {**base, "name": base["name"] if name == "shipped" else f"{base['name']}-{name}",
-                "robustness": {**base["robustness"], **VARIANTS[name], "samples": args.samples, "seed": args.seed}}
+                "robustness": {**base["robustness"], "samples": args.samples, "seed": args.seed, **VARIANTS[name]}}
         t = time.perf_counter()
         s = robustness(data, args.out / name, progress=lambda m: print(m, file=sys.stderr, flush=True))
         result[name] = {"wall_s": time.perf_counter() - t, "case_seconds": s["case_seconds"],
-                        "samples": args.samples, "seed": args.seed, "changes": VARIANTS[name],
+                        "samples": data["robustness"]["samples"], "seed": args.seed, "changes": VARIANTS[name],
                         **{k: s[k] for k in ("oracle", "friction", *NAMES) if k in s},
                         "commit": _short(provenance(0.0)["git_revision"])}  # each variant its own (tables)
         if "realtime" in result and "shipped" in result:  # the same samples (seed), the MPC with and without
@@ -77,7 +79,7 @@ def versus_table(d: dict) -> list[str]:
     lines = ["| study | controller | p5 | p50 | mean | p5 on friction clutches | mean on friction clutches | git |",
              "|---|---|---|---|---|---|---|---|"]
     labels = {"shipped": "shipped", "no_lag": "without the motor lag", "state": "MPC, state-triggered switch",
-              "realtime": "MPC, `--realtime`"}
+              "realtime": "MPC, `--realtime`", "samples200": "MPC, 200 samples"}
     for v, label in labels.items():
         if v not in d:
             continue
@@ -96,7 +98,7 @@ def steps_table(d: dict) -> list[str]:
     """The MPC's steps per variant: re-plans, solve time per step, iterations, failures; the study's time."""
     lines = ["| study | clutches | re-plans | solve per step: median | p99 | max | iterations: median / max | failed "
              "| study wall (CPU of its cases) | git |", "|---|---|---|---|---|---|---|---|---|---|"]
-    for v in ("shipped", "no_lag", "state", "realtime"):
+    for v in VARIANTS:
         if v not in d:
             continue
         for where, st in (("ideal", d[v].get("mpc")), ("friction", d[v].get("friction", {}).get("mpc"))):
