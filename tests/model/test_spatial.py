@@ -168,7 +168,7 @@ def test_a_locked_prismatic_joint_is_a_fixed_joint_at_its_value(tmp_path):
 
 @pytest.mark.parametrize("edit, kw, message", [
     ({}, {"joints": ["j0", "slide", "j1"]}, "joint 'slide' is prismatic: bistiff models revolute joints only"),
-    ({}, {"joints": ["j0", "elbow"]}, "'elbow': no such moving joint in the URDF"),
+    ({}, {"joints": ["j0", "elbow"]}, "'elbow': no such moving joint in the URDF (joints: j0, slide, j1)"),
     ({}, {"joints": ["j0"], "locked": {"slide": 0.0, "j1": 0.0}},
      "robot.tcp_frame = 'tcp' moves with 'j0'"),  # all of it locked to j0: the TCP moves with j0, fine
     ({"inertial1": ""}, {"locked": {"slide": 0.0}, "joints": ["j0", "j1"]},
@@ -186,3 +186,56 @@ def test_what_a_spatial_urdf_cannot_be_is_named(tmp_path, edit, kw, message):
         return
     with pytest.raises(UrdfError, match=message.replace("(", r"\(").replace(")", r"\)")):
         spatial_from_urdf(tmp_path / "a.urdf", "tcp", **kw)
+
+
+CONTINUOUS = ARM.replace('type="{j1}"', 'type="continuous"').replace(
+    '<origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>\n  <limit lower="-3" upper="3" effort="10" velocity="2"/>',
+    '<origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>')
+
+
+def _fixed_reference(tmp_path, slide: float, angle: float):
+    """The ARM with the slide and j1 as fixed joints at their values: pinocchio's model, no lock involved."""
+    fixed = SLIDE.replace('type="prismatic"', 'type="fixed"').replace('xyz="0.3 0 0"', f'xyz="{0.3 + slide} 0 0"')
+    text = ARM.format(slide=fixed, j1="fixed", inertial1=INERTIAL1).replace(
+        '<origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>', f'<origin xyz="0 0 0.1" rpy="0 {angle} 0"/><axis xyz="0 1 0"/>')
+    (tmp_path / "ref.urdf").write_text(text)
+    model = pin.buildModelFromUrdf(str(tmp_path / "ref.urdf"))
+    return model, model.createData()
+
+
+@pytest.mark.parametrize("j1, locked, angle", [
+    ("continuous", {"slide": 0.05, "j1": 0.6}, 0.6),  # a locked continuous joint: (cos, sin) of its value
+    ("revolute", {"slide": 0.05, "j1": -0.4}, -0.4),
+    ("revolute", {"slide": 0.05}, 0.0),  # neither actuated nor given: locked at zero
+])
+def test_locked_revolute_and_continuous_joints_are_fixed_at_their_values(tmp_path, j1, locked, angle):
+    from bistiff.model.urdf_spatial import spatial_from_urdf
+
+    text = (CONTINUOUS if j1 == "continuous" else ARM).format(slide=SLIDE, j1=j1, inertial1=INERTIAL1)
+    (tmp_path / "a.urdf").write_text(text)
+    ours = SpatialChain(spatial_from_urdf(tmp_path / "a.urdf", "tcp", joints=["j0"], locked=locked))
+    model, data = _fixed_reference(tmp_path, 0.05, angle)
+    tcp = model.getFrameId("tcp")
+    for q, dq in (([0.3], [1.0]), ([2.0], [-3.0])):
+        q, dq = np.array(q), np.array(dq)
+        assert _rel(ours.M(q), pin.crba(model, data, q)) < 1e-10
+        assert _rel(ours.h(q, dq), pin.rnea(model, data, q, dq, np.zeros(1))) < 1e-10
+        pin.framesForwardKinematics(model, data, q)
+        assert _rel(ours.tcp(q)[0], data.oMf[tcp].translation) < 1e-10
+
+
+def test_limits_read_from_the_urdf_and_inf_where_it_gives_none(tmp_path):
+    """velocity / effort as written (0.5 < 1 included); a continuous joint without <limit>, or with zeros: inf."""
+    from bistiff.model.urdf_spatial import spatial_from_urdf
+
+    text = CONTINUOUS.format(slide=SLIDE, j1="continuous", inertial1=INERTIAL1).replace(
+        'effort="10" velocity="2"', 'effort="0.75" velocity="0.5"', 1)
+    (tmp_path / "a.urdf").write_text(text)
+    p = spatial_from_urdf(tmp_path / "a.urdf", "tcp", joints=["j0", "j1"], locked={"slide": 0.0})
+    assert p.velocity == (0.5, math.inf) and p.effort == (0.75, math.inf)
+    assert p.lower == (-3.0, -math.inf) and p.upper == (3.0, math.inf)
+    zero = text.replace('<origin xyz="0 0 0.1"/><axis xyz="0 1 0"/>',
+                        '<origin xyz="0 0 0.1"/><axis xyz="0 1 0"/><limit effort="0" velocity="0"/>')
+    (tmp_path / "z.urdf").write_text(zero)  # zero written for "none", as exporters do
+    p = spatial_from_urdf(tmp_path / "z.urdf", "tcp", joints=["j0", "j1"], locked={"slide": 0.0})
+    assert p.velocity == (0.5, math.inf) and p.effort == (0.75, math.inf)
