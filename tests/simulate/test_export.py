@@ -56,3 +56,52 @@ def test_a_malformed_trajectory_is_refused(tmp_path):
     bad.write_text("t,mode,u1\n0.1,SEA,0\n0.0,SEA,0\n")
     with pytest.raises(ValueError, match="the times must not decrease"):
         load_trajectory(bad)
+
+
+def test_a_trajectory_file_read_column_by_column(tmp_path):
+    """What a hand-written or spreadsheet file may hold: a byte-order mark, inputs u1 ... u10 ordered by number,
+    two sample times (the least), rows sharing a time (the last holds), a schedule from the mode column."""
+    path = tmp_path / "t.csv"
+    head = ",".join(["t", "mode"] + [f"u{i}" for i in (10, 2, 1, 3, 4, 5, 6, 7, 8, 9)])
+    rows = ["0,SEA-DEC," + ",".join(str(i) for i in (10, 2, 1, 3, 4, 5, 6, 7, 8, 9)),
+            "0.1,SEA-DEC," + ",".join("0" for _ in range(10)),
+            "0.1,DEC-SEA," + ",".join("-1" for _ in range(10)),
+            "0.3,DEC-SEA," + ",".join("-1" for _ in range(10))]
+    path.write_bytes(("\ufeff" + head + "\r\n" + "\r\n".join(rows) + "\r\n").encode("utf-8"))
+    controls, schedule = load_trajectory(path)
+    np.testing.assert_array_equal(controls.times, [0.0, 0.1, 0.3])
+    np.testing.assert_array_equal(controls.values[0], np.arange(1.0, 11.0))  # u1 ... u10, by number
+    np.testing.assert_array_equal(controls.values[1], -np.ones(10))  # the last row at t = 0.1
+    assert [(t, m.name) for t, m in schedule.entries] == [(0.0, "SEA-DEC"), (0.1, "DEC-SEA")]
+    path.write_text("t,u1\n0,1\n0.2,1\n")  # two times: one interval, no mode column: no schedule
+    controls, schedule = load_trajectory(path)
+    assert controls.values.shape == (1, 1) and schedule is None
+
+
+@pytest.mark.parametrize("text, message", [
+    ("t,u1\n", "t.csv: no samples"),
+    ("t,u1\n0,1\n", "t.csv: needs two sample times or more"),
+    ("t,u1\n0,1\n0,2\n", "t.csv: needs two sample times or more"),
+    ("t,u1\n0,1\n0.1,fast\n", "t.csv: malformed trajectory: column u1, row 2: 'fast' is not a number"),
+    ("t,u1\nnow,1\n0.1,1\n", "t.csv: malformed trajectory: column t, row 1: 'now' is not a number"),
+])
+def test_what_a_trajectory_file_cannot_be_is_named(tmp_path, text, message):
+    path = tmp_path / "t.csv"
+    path.write_text(text)
+    with pytest.raises(ValueError) as info:
+        load_trajectory(path)
+    assert str(info.value) == f"{path}: {message.split(': ', 1)[1]}"
+
+
+def test_an_npz_is_read_without_pickles(tmp_path):
+    good, bad = tmp_path / "t.npz", tmp_path / "p.npz"
+    np.savez(good, t=np.array([0.0, 0.1, 0.2]), u1=np.array([1.0, 2.0, 2.0]))
+    controls, schedule = load_trajectory(good)
+    np.testing.assert_array_equal(controls.values.ravel(), [1.0, 2.0]) and schedule is None
+    np.savez(bad, t=np.array([0.0, 0.1]), u1=np.array([{"a": 1}, {"b": 2}], dtype=object))
+    with pytest.raises(ValueError) as info:
+        load_trajectory(bad)
+    assert str(info.value).startswith(f"{bad}: not a trajectory .npz numpy reads (ValueError: ")
+    (tmp_path / "z.npz").write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(ValueError, match=r"z.npz: not a trajectory .npz numpy reads \(BadZipFile: "):
+        load_trajectory(tmp_path / "z.npz")

@@ -85,6 +85,24 @@ def is_trajectory_file(path: str | Path) -> bool:
     return first[:2] == ["t", "mode"]
 
 
+def _numbers(path: Path, cols: dict, name: str) -> np.ndarray:
+    """A column as floats; ValueError naming the column, the row (1 is the first after the header) and value."""
+    try:
+        return cols[name].astype(float)
+    except (ValueError, TypeError):
+        k, v = next((k, v) for k, v in enumerate(cols[name].ravel()) if not _is_number(v))
+        raise ValueError(f"{path}: malformed trajectory: column {name}, row {k + 1}: {str(v)!r} is not a "
+                         "number") from None
+
+
+def _is_number(v) -> bool:
+    try:
+        float(v)
+    except (ValueError, TypeError):
+        return False
+    return True
+
+
 def load_trajectory(path: str | Path) -> tuple[Controls, Schedule | None]:
     """The controls (each row's u held to the next row) and the schedule of a trajectory file; ValueError."""
     path = Path(path)
@@ -103,11 +121,8 @@ def load_trajectory(path: str | Path) -> tuple[Controls, Schedule | None]:
     u_names = sorted((k for k in cols if k.startswith("u") and k[1:].isdigit()), key=lambda k: int(k[1:]))
     if "t" not in cols or not u_names:
         raise ValueError(f"{path}: a trajectory needs the columns t and u1, u2, ... (bistiff.simulate.export)")
-    try:
-        t = cols["t"].astype(float)
-        U = np.column_stack([cols[u].astype(float) for u in u_names])
-    except ValueError as exc:
-        raise ValueError(f"{path}: malformed trajectory ({exc})") from None
+    t = _numbers(path, cols, "t")
+    U = np.column_stack([_numbers(path, cols, u) for u in u_names])
     if np.any(np.diff(t) < 0):
         raise ValueError(f"{path}: the times must not decrease")
     last = np.append(t[1:] != t[:-1], True)  # of rows sharing a time, the last holds from it on
