@@ -13,11 +13,12 @@ from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.windows import free_in_windows
 
 __all__ = ["scan_candidates", "simplex_points", "scan_durations", "SCAN_MAX_ITER", "MULTISTART_POINTS",
-           "MULTISTART_KEEP"]
+           "MULTISTART_KEEP", "SCAN"]
 
 SCAN_MAX_ITER = 150  # Ipopt iterations per candidate of the outer switching-time scan
 MULTISTART_POINTS = 32  # points over the durations simplex scanned for three or more stages
 MULTISTART_KEEP = 4  # best scanned candidates freed on the coarse grid (three or more stages)
+SCAN = "grid"  # two stages: "grid" (nine switching fractions) or "refine" (four, then the best's two neighbours)
 
 
 def scan_candidates(t_f: float, n_stages: int, min_duration: float, points: int = 9) -> list[tuple[float, ...]]:
@@ -54,6 +55,27 @@ def simplex_points(t_f: float, n_stages: int, count: int, min_duration: float) -
     return [tuple(float(x) for x in row) for row in d if row.min() > min_duration]
 
 
+def _two_stage_scan(problem: OcpProblem, pinned, runs: list) -> None:
+    """The two-stage scan over the switching fraction (``SCAN``).
+
+    ``"grid"``: the nine fractions 0.1 ... 0.9 (``scan_candidates``). ``"refine"``: the even fractions 0.2 ...
+    0.8, then the two odd ones beside the best of them (0.1 apart, as the grid's), and the rest of the grid
+    only if none of the first four was solved: six solves where the best lies in one basin of the grid's.
+    """
+    grid = scan_candidates(problem.t_f, 2, problem.min_duration)
+    if SCAN == "grid":
+        pinned(grid, "")
+        return
+    key = [round(10 * c[0] / problem.t_f) for c in grid]  # each candidate's fraction in tenths
+    even = [c for c, k in zip(grid, key, strict=True) if k % 2 == 0]
+    pinned(even, "coarse ")
+    if runs:
+        best = round(10 * min(runs, key=lambda x: x[0])[1][0] / problem.t_f)
+        pinned([c for c, k in zip(grid, key, strict=True) if abs(k - best) == 1], "refine ")
+    else:
+        pinned([c for c, k in zip(grid, key, strict=True) if k % 2 == 1], "rest ")
+
+
 def scan_durations(problem: OcpProblem, method: Collocation, options: IpoptOptions, history: list[dict]):
     """Outer search on a coarse grid (a quarter of the intervals).
 
@@ -67,15 +89,21 @@ def scan_durations(problem: OcpProblem, method: Collocation, options: IpoptOptio
     # infeasible candidates (a target speed out of reach with that switch) need not be proven so
     tr = transcription(problem, coarse)
     scan_options = replace(options, max_iter=min(options.max_iter, SCAN_MAX_ITER))
-    cands = scan_candidates(problem.t_f, problem.n_stages, problem.min_duration)
-    if problem.n_stages >= 3:
-        cands += simplex_points(problem.t_f, problem.n_stages, MULTISTART_POINTS, problem.min_duration)
     runs = []
-    for k, cand in enumerate(cands):
-        r = record(history, "scan", run(tr, scan_options, problem, rollout_guess(tr, problem, cand, coarse=True),
-                                        durations=cand, step=f"scan {k + 1}/{len(cands)}"), durations=list(cand))
-        if r.status in ACCEPTABLE:
-            runs.append((r.f, cand, r))
+
+    def pinned(cands: list[tuple[float, ...]], label: str) -> None:
+        for k, cand in enumerate(cands):
+            r = record(history, "scan", run(tr, scan_options, problem, rollout_guess(tr, problem, cand, coarse=True),
+                                            durations=cand, step=f"scan {label}{k + 1}/{len(cands)}"),
+                       durations=list(cand))
+            if r.status in ACCEPTABLE:
+                runs.append((r.f, cand, r))
+
+    if problem.n_stages == 2:
+        _two_stage_scan(problem, pinned, runs)
+    else:
+        pinned(scan_candidates(problem.t_f, problem.n_stages, problem.min_duration)
+               + simplex_points(problem.t_f, problem.n_stages, MULTISTART_POINTS, problem.min_duration), "")
     if not runs:
         return (problem.t_f / problem.n_stages,) * problem.n_stages
     runs.sort(key=lambda x: x[0])
