@@ -48,3 +48,34 @@ def test_a_torque_that_passes_the_capacity_within_one_step_is_found():
     assert j == 0 and t_j == pytest.approx(1 / 6, abs=1e-9)
     ev_below = SimpleNamespace(zeta=lambda t, z: np.array([29.0, 0.0]), cap=ev.cap)
     assert run.missed_slip(sol, ev_below) is None  # below its capacity throughout: no event
+
+
+def _run(sticking=(0, 1)):
+    run = _StickSlip.__new__(_StickSlip)
+    run.n2, run.torque_tol, run.mask = 2, TOL, 0b11
+    run.sticks = lambda j: j in sticking
+    return run
+
+
+TOL = 2.0 ** -30  # exact in binary: 30 + TOL - 30 - TOL is 0
+CAP = SimpleNamespace(cap=lambda t: np.array([30.0, 30.0]))
+
+
+def _ev(*zetas):
+    return SimpleNamespace(zeta=lambda t, z: np.array([f(t) for f in zetas]), cap=CAP.cap)
+
+
+def test_the_missed_slip_search_in_detail():
+    """The crossing to the root finder's full accuracy, in a later step of a piece; a piece that starts past the
+    capacity slips at its start; of two clutches the earlier, and of two at once the first; a torque that only
+    touches capacity + tolerance is no event; a clutch that does not stick is not searched."""
+    sol = SimpleNamespace(t=np.array([0.25, 0.5, 1.0]), sol=lambda t: np.zeros(3))
+    t_j, j = _run().missed_slip(sol, _ev(lambda t: 30.0 + TOL + (t - 0.6), lambda t: 0.0))  # capacity + tol at 0.6
+    assert j == 0 and t_j == pytest.approx(0.6, abs=1e-13)
+    assert _run().missed_slip(sol, _ev(lambda t: 31.0, lambda t: 0.0)) == (0.25, 0)  # past it at the start
+    early, late = (lambda t: 30.0 + (t - 0.55)), (lambda t: 30.0 + (t - 0.7))
+    assert _run().missed_slip(sol, _ev(late, early))[1] == 1
+    assert _run().missed_slip(sol, _ev(early, early))[1] == 0
+    assert _run(sticking=(1,)).missed_slip(sol, _ev(early, late))[1] == 1  # clutch 0 slips: not searched
+    touch = SimpleNamespace(zeta=lambda t, z: np.array([30.0 + TOL, 0.0]), cap=CAP.cap)
+    assert _run().missed_slip(sol, touch) is None
