@@ -319,3 +319,35 @@ def test_the_strategy_evidence_of_the_docs_is_what_the_code_gives(tmp_path):
     count, moved = drift("docs/ocp.md", "build/strategy/strategy.json", fresh)
     assert not moved, moved
     assert count >= 30
+
+
+def test_the_refined_two_stage_scan(bsa, monkeypatch):
+    """SCAN = "refine": the four even switching fractions, then the best one's two neighbours (six pinned solves,
+    not nine), landing where the nine-point grid does on Simulation 1; with none of the four solved, the rest of
+    the grid."""
+    from dataclasses import replace
+
+    import bistiff.ocp.scan as S
+
+    pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=PAPER_MODES)
+    grid = solve(pr, COARSE)
+    assert [round(50 * h["durations"][0]) for h in grid.history if h["step"] == "scan"] == list(range(1, 10))
+    monkeypatch.setattr(S, "SCAN", "refine")
+    r = solve(pr, COARSE)
+    scans = [h for h in r.history if h["step"] == "scan"]
+    tenths = [round(50 * h["durations"][0]) for h in scans]
+    assert tenths[:4] == [2, 4, 6, 8] and len(tenths) == 6
+    best = tenths[min(range(4), key=lambda k: scans[k]["objective"])]
+    assert sorted(tenths[4:]) == [best - 1, best + 1]
+    assert r.objective == pytest.approx(grid.objective, rel=1e-10) and r.durations == pytest.approx(grid.durations)
+    real = S.run
+
+    def even_fail(tr, options, problem, w0, *, durations=None, step=""):
+        out = real(tr, options, problem, w0, durations=durations, step=step)
+        even = durations is not None and step.startswith("scan") and round(50 * durations[0]) % 2 == 0
+        return replace(out, status="Infeasible_Problem_Detected") if even else out
+
+    monkeypatch.setattr(S, "run", even_fail)
+    r = solve(pr, COARSE)
+    assert [round(50 * h["durations"][0]) for h in r.history if h["step"] == "scan"] == [2, 4, 6, 8, 1, 3, 5, 7, 9]
+    assert r.success
