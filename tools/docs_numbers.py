@@ -72,6 +72,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     import mpc_study
     import mujoco_convergence
     import mutate
+    import scan_study
     import sim3_tables
     import spatial_study
     import speed_study
@@ -101,6 +102,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "speed.steps": _json_gen(speed_study.steps_table), "speed.warm": _json_gen(speed_study.warm_table),
         "speed.anatomy": _json_gen(speed_study.anatomy_table), "speed.sim2": _json_gen(speed_study.sim2_table),
         "mpc.versus": _json_gen(mpc_study.versus_table), "mpc.steps": _json_gen(mpc_study.steps_table),
+        "scan.summary": _json_gen(scan_study.summary_table), "scan.moved": _json_gen(scan_study.moved_table),
         "mutate.scores": _json_gen(mutate.score_table), "mutate.classes": _json_gen(mutate.classes_table),
         **{f"discovery.{k}": _json_gen(fn) for k, fn in discovery_tables.TABLES.items()},
     }
