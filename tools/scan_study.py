@@ -95,7 +95,7 @@ def summary_table(d: dict) -> list[str]:
         solves = sum(r[how]["scan_solves"] for r in p.values())
         total = sum(r[how]["median_s"] for r in p.values())
         lines.append(f"| {how} | {len(p)} | {solves} | {total:.2f} s | "
-                     + ("|" if how == "grid" else f"{len(moved)} | {worst:.1e} |"))
+                     + ("| |" if how == "grid" else f"{len(moved)} | {worst:.1e} |"))
     return lines
 
 
