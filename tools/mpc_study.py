@@ -10,6 +10,7 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 - ``state``: the MPC alone with its clutch switch by the state trigger (``mpc_switch = "state"``), no sweeps;
 - ``realtime``: the MPC alone, each plan applied only after its measured solve time (``--realtime``), no sweeps;
   ``realtime_cost`` in mpc.json is its loss of speed against the shipped study's MPC on the same samples;
+- ``hold_ramps`` (only with ``--only``): the MPC alone, no re-plan while a switch's clutch ramps are under way;
 - ``samples200`` (only with ``--only``): the MPC alone on 200 samples, no sweeps: issue 33's 200-sample time;
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
@@ -32,6 +33,7 @@ VARIANTS = {
     "state": {"controllers": ["mpc"], "mpc_switch": "state", "one_factor": False},
     "realtime": {"controllers": ["mpc"], "realtime": True, "one_factor": False},
     "samples200": {"controllers": ["mpc"], "one_factor": False, "samples": 200},
+    "hold_ramps": {"controllers": ["mpc"], "one_factor": False, "mpc_replan_in_ramps": False},
 }
 DEFAULT = ("shipped", "no_lag", "state", "realtime")  # samples200 (about 20 min) on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
@@ -79,7 +81,8 @@ def versus_table(d: dict) -> list[str]:
     lines = ["| study | controller | p5 | p50 | mean | p5 on friction clutches | mean on friction clutches | git |",
              "|---|---|---|---|---|---|---|---|"]
     labels = {"shipped": "shipped", "no_lag": "without the motor lag", "state": "MPC, state-triggered switch",
-              "realtime": "MPC, `--realtime`", "samples200": "MPC, 200 samples"}
+              "realtime": "MPC, `--realtime`", "samples200": "MPC, 200 samples",
+              "hold_ramps": "MPC, no re-plan during the ramps"}
     for v, label in labels.items():
         if v not in d:
             continue

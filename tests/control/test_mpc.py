@@ -107,6 +107,23 @@ def test_on_friction_clutches_with_the_disturbances(study):
     assert tr.meta["switched_at"][0] < plan.switch_times[0]
 
 
+def test_no_replan_while_the_clutch_ramps_run(study):
+    """``replan_in_ramps = False``: from the switch's command until its 20 ms ramps end the MPC makes no re-plan
+    (it does, by default); before and after it does."""
+    exp, system, problem, plan, ref = study
+    fr = exp.simulate.friction
+    held = run_mpc_friction(system, problem, plan, ref, METHOD, fr.clutch, exp.ipopt, MpcOptions(replan_in_ramps=False),
+                            advance=fr.advance)
+    t_cmd = held.meta["switched_at"][0]  # when the switch's commands start (advance before the plan's switch)
+    ramps_end = t_cmd + max(fr.clutch.t_separate, fr.clutch.t_connect)
+    steps = [s["t"] for s in held.meta["mpc"]]
+    assert not any(t_cmd - 1e-9 <= t < ramps_end - 1e-9 for t in steps)
+    assert any(t < t_cmd for t in steps) and any(t >= ramps_end - 1e-9 for t in steps)
+    free = run_mpc_friction(system, problem, plan, ref, METHOD, fr.clutch, exp.ipopt, advance=fr.advance)
+    t_free = free.meta["switched_at"][0]
+    assert any(t_free <= s["t"] < t_free + fr.clutch.t_connect for s in free.meta["mpc"])
+
+
 def _small(tmp_path, extra=""):
     """The shipped study on a coarse grid: two samples, the open loop and the MPC, ideal and friction clutches."""
     text = (CONFIGS / "robustness.toml").read_text().replace("intervals = [40, 20]", "intervals = [8, 4]")

@@ -9,7 +9,8 @@ of the ``Disturbance``). The clutch switch is made when the latest plan's curren
 instant, late by the clutch latency and jitter; on friction clutches commanded ``advance`` earlier): the
 switch moves with the state. A step that does not converge keeps the previous plan and is counted
 (``step_failures``). With ``realtime`` a new plan is applied only once its measured solve time has passed
-(the plant moves on under the previous plan meanwhile), as on a robot.
+(the plant moves on under the previous plan meanwhile), as on a robot. On friction clutches
+``replan_in_ramps = False`` makes no re-plan while a switch's ramps are under way.
 
 The first plan is the offline optimum itself (``plan``); the re-plans start at the first MPC sample after
 t = 0. No re-plan is made once less than ``min_remaining`` of the current stage or of the horizon is left
@@ -57,6 +58,9 @@ class MpcOptions:
     realtime: bool = False
     min_remaining: float = 0.002
     switch: str = "plan"  # "plan": when the latest plan's stage ends; "state": when its guard is crossed
+    # friction clutches: re-plan while a switch's ramps are under way (the model's clutches are ideal: it plans
+    # from a slipping state as if the new mode held), or not until they have ended
+    replan_in_ramps: bool = True
 
     def __post_init__(self) -> None:
         if self.switch not in SWITCHES:
@@ -72,8 +76,10 @@ class MpcController(SampledController):
 
     def __init__(self, system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
                  options: IpoptOptions | None = None, mpc: MpcOptions | None = None, *,
-                 disturbance: Disturbance | None = None, advance: float = 0.0):
+                 disturbance: Disturbance | None = None, advance: float = 0.0, ramp: float = 0.0):
         super().__init__(system, plan, ref, None, trigger="time", disturbance=disturbance, advance=advance)
+        self.ramp = ramp  # s: how long a switch's clutch ramps last from its command (0: ideal clutches)
+        self.ramps_end = -math.inf  # when the ramps of the last commanded switch end
         self.problem, self.method, self.options = problem, method, options or IpoptOptions()
         self.mpc = mpc or MpcOptions()
         self.every = max(1, int(round(self.mpc.period / ref.dt)))  # inner samples per re-plan
@@ -126,6 +132,7 @@ class MpcController(SampledController):
         u = self._lagged(t, np.clip(ff(t - self.t0 + 1e-12), self.lo, self.hi))
         if new_mode is not None:
             self.switched_at.append(t)
+            self.ramps_end = t + self.ramp
         return u, new_mode
 
     def _switch(self, t: float, x_hat: np.ndarray | None) -> Mode | None:
@@ -199,7 +206,8 @@ class MpcController(SampledController):
     def _replan(self, t: float, x_hat: np.ndarray) -> None:
         left = self.t_end - t
         if left < self.mpc.min_remaining or self.pending is not None or self.commanded or \
-                (self.stage + 1 < self.problem.n_stages and self.switch_time() - t < self.mpc.min_remaining):
+                (self.stage + 1 < self.problem.n_stages and self.switch_time() - t < self.mpc.min_remaining) or \
+                (not self.mpc.replan_in_ramps and t < self.ramps_end - 1e-12):
             return
         rest = self.problem.with_(modes=self.problem.modes[self.stage:], t_f=left, x0=x_hat, durations=None,
                                   free_durations=True)
@@ -269,7 +277,10 @@ def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: 
     plant = system if plant is None else plant
     assert isinstance(plant, BsaSystem), "friction clutches: a BSA plant"
     model = FrictionModel(plant) if model is None else model
-    ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance, advance=advance)
+    ramp = clutch.t_separate + clutch.t_connect if clutch.engage == "after_release" else \
+        max(clutch.t_separate, clutch.t_connect)
+    ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance, advance=advance,
+                         ramp=ramp)
     controls, x0 = _start(ctrl, plan)
     schedule = plan.schedule()
     assert schedule is not None  # friction clutches: a BSA plan

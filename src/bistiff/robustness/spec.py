@@ -26,12 +26,13 @@ __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROL
 
 KEYS = ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise", "delay",
         "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle", "controllers",
-        "lqr_q", "lqr_r", "lqr_q_final", "motor_start", "mpc_period", "mpc_max_iter", "mpc_switch", "realtime")
+        "lqr_q", "lqr_r", "lqr_q_final", "motor_start", "mpc_period", "mpc_max_iter", "mpc_switch", "realtime",
+        "mpc_replan_in_ramps")
 
 RELATIVE = ("mass", "inertia", "com", "stiffness", "spring_inertia")
 CONTROLLERS = ("open_loop", "lqr_time", "lqr_state", "mpc")
 DEFAULT_CONTROLLERS = ("open_loop", "lqr_time", "lqr_state")  # the MPC re-plans every 5 ms: asked for by name
-FLAGS = ("one_factor", "oracle", "realtime")
+FLAGS = ("one_factor", "oracle", "realtime", "mpc_replan_in_ramps")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -60,6 +61,7 @@ class RobustnessSpec:
     mpc_max_iter: int = 20  # Ipopt iterations per MPC step at most
     mpc_switch: str = "plan"  # the MPC's clutch switch: when its plan's stage ends, or by the state trigger
     realtime: bool = False  # the MPC's plans apply only after their measured solve time
+    mpc_replan_in_ramps: bool = True  # friction clutches: the MPC re-plans while a switch's ramps are under way
     lqr_q: tuple[float, ...] | None = None  # the LQR's state weights, one per state (``LqrWeights``)
     lqr_r: float = 1.0  # its input weight, relative to the input bound squared
     lqr_q_final: float = 10.0  # its terminal weight, a multiple of lqr_q
@@ -106,7 +108,7 @@ class RobustnessSpec:
         from bistiff.control.mpc import MpcOptions
 
         return MpcOptions(period=self.mpc_period, max_iter=self.mpc_max_iter, realtime=self.realtime,
-                          switch=self.mpc_switch)
+                          switch=self.mpc_switch, replan_in_ramps=self.mpc_replan_in_ramps)
 
     def weights(self):
         """The LQR's weights (``bistiff.control.lqr.LqrWeights``)."""
