@@ -10,7 +10,8 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 - ``state``: the MPC alone with its clutch switch by the state trigger (``mpc_switch = "state"``), no sweeps;
 - ``realtime``: the MPC alone, each plan applied only after its measured solve time (``--realtime``), no sweeps;
   ``realtime_cost`` in mpc.json is its loss of speed against the shipped study's MPC on the same samples;
-- ``hold_ramps`` (only with ``--only``): the MPC alone, no re-plan while a switch's clutch ramps are under way;
+- ``hold_ramps`` (only with ``--only``): the MPC alone, no re-plan while a switch's clutch ramps are under way
+  (``hold_ramps_change``: the largest change of a sample's speed on friction clutches against ``shipped``);
 - ``samples200`` (only with ``--only``): the MPC alone on 200 samples, no sweeps: issue 33's 200-sample time;
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
@@ -66,10 +67,24 @@ def main() -> int:
         if "realtime" in result and "shipped" in result:  # the same samples (seed), the MPC with and without
             rt, sh = result["realtime"]["mpc"], result["shipped"]["mpc"]
             result["realtime_cost"] = {k: 1.0 - rt[k] / sh[k] for k in ("v_tcp_mean", "v_tcp_p5", "v_tcp_p50")}
+        if "hold_ramps" in result and "shipped" in result:  # sample by sample, on friction clutches
+            result["hold_ramps_change"] = _largest_change(args.out / "shipped", args.out / "hold_ramps", "mpc_friction")
         result["provenance"] = provenance(0.0)
         args.out.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(result, indent=1) + "\n")
     return 0
+
+
+def _largest_change(a: Path, b: Path, controller: str) -> float:
+    """The largest relative difference of a controller's speed between two studies' samples.csv, per sample."""
+    import csv
+
+    def speeds(d: Path) -> dict:
+        with (d / "robustness" / "samples.csv").open() as fh:
+            return {r["sample"]: float(r["v_tcp"]) for r in csv.DictReader(fh) if r["controller"] == controller}
+
+    x, y = speeds(a), speeds(b)
+    return max(abs(y[k] - x[k]) / abs(x[k]) for k in x.keys() & y.keys())
 
 
 def _short(rev: str) -> str:
