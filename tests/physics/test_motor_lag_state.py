@@ -92,6 +92,9 @@ def test_with_motor_velocity_inserts_before_the_design_states():
     np.testing.assert_array_equal(lifted[sys.lag_slice()], [0.5, -0.5])
     np.testing.assert_array_equal(np.delete(lifted, range(10, 12)), x)
     assert sys.describe()["motor_lag"] == TAU and "motor_lag" not in plain.describe()
+    with pytest.raises(ValueError, match="a state of 12 values and 2 motor velocities, not 14 and 2"):
+        sys.with_motor_velocity(lifted, [0.0, 0.0])  # already has its motor velocities
+    np.testing.assert_array_equal(plain.with_motor_velocity(x, [9.0, 9.0]), x)  # no lag: the state as it is
 
 
 @pytest.mark.parametrize("bad", [-0.1, 2.0, float("nan"), True, "0.01"])

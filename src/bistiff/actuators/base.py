@@ -120,7 +120,11 @@ class System:
         if self.motor_lag == 0:
             return x.copy()
         sl = self.lag_slice()
-        return np.concatenate([x[:sl.start], np.asarray(omega, float).ravel(), x[sl.start:]])
+        w = np.asarray(omega, float).ravel()
+        if x.size != self.nx - self.n or w.size != self.n:
+            raise ValueError(f"with_motor_velocity: a state of {self.nx - self.n} values and {self.n} motor "
+                             f"velocities, not {x.size} and {w.size}")
+        return np.concatenate([x[:sl.start], w, x[sl.start:]])
 
     @property
     def spatial(self) -> bool:
