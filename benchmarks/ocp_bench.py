@@ -62,7 +62,8 @@ def warm_resolves(system, modes, grid, repeats: int) -> dict:
 
     ``sim1_bsa_warm_resolve``: what an MPC step does, the remaining problem from the plan's own state 5 ms
     along (0.195 s left), warm from the plan shifted by 5 ms; ``sim1_bsa_neighbour_tf``: t_f = 0.21 s warm
-    from the 0.2 s optimum (a sweep's next point). Both after a warm-up call (the warm solver built).
+    from the 0.2 s optimum (a sweep's next point). Both after a warm-up call (the warm solver built), each with
+    Ipopt (those keys) and with ``bistiff.ocp.sqp`` (``..._sqp``; ``solver``: the one whose result it is).
     """
     import numpy as np
 
@@ -78,13 +79,15 @@ def warm_resolves(system, modes, grid, repeats: int) -> dict:
              "sim1_bsa_neighbour_tf": (pr.with_(t_f=0.21), 0.0)}
     out = {}
     for key, (problem, elapsed) in cases.items():
-        def one(problem=problem, elapsed=elapsed):
-            t = time.perf_counter()
-            s = resolve(problem, r, method, elapsed=elapsed)
-            return {"wall_s": time.perf_counter() - t, "status": s.status, "iterations": s.iterations,
-                    "v_tcp": s.v_tcp, "ipopt_s": s.solve_seconds}
-        one()
-        out[key] = {**_repeat(one, repeats), "elapsed_s": elapsed, "t_f": problem.t_f, "plan_v_tcp": r.v_tcp}
+        for solver, suffix in (("ipopt", ""), ("sqp", "_sqp")):
+            def one(problem=problem, elapsed=elapsed, solver=solver):
+                t = time.perf_counter()
+                s = resolve(problem, r, method, elapsed=elapsed, solver=solver)
+                return {"wall_s": time.perf_counter() - t, "status": s.status, "iterations": s.iterations,
+                        "v_tcp": s.v_tcp, "ipopt_s": s.solve_seconds, "solver": s.history[-1].get("solver", "ipopt")}
+            one()
+            out[key + suffix] = {**_repeat(one, repeats), "elapsed_s": elapsed, "t_f": problem.t_f,
+                                 "plan_v_tcp": r.v_tcp}
     return out
 
 

@@ -20,6 +20,8 @@ OCP_ROWS = [
     ("sim1_vsa_plain_opti", "Sim. 1 VSA, plain Opti, naive start"),
     ("sim1_bsa_warm_resolve", "Sim. 1 BSA, warm re-solve 5 ms along the plan (`bistiff.ocp.warm.resolve`)"),
     ("sim1_bsa_neighbour_tf", "Sim. 1 BSA, warm re-solve at t_f = 0.21 s from the 0.2 s optimum"),
+    ("sim1_bsa_warm_resolve_sqp", "Sim. 1 BSA, the same 5 ms along, SQP steps (`resolve(..., solver=\"sqp\")`)"),
+    ("sim1_bsa_neighbour_tf_sqp", "Sim. 1 BSA, the same at t_f = 0.21 s, SQP steps"),
 ]
 
 
@@ -108,7 +110,9 @@ def goals_table(d: dict) -> list[str]:
         rows.append((f"{label} <= {JOB_GOALS[key]:g} s", "" if v is None else f"{v:.1f} s",
                      None if v is None else v <= JOB_GOALS[key]))
     for key, label, goal in (("sim1_bsa_warm_resolve", "warm re-solve from a shifted neighbour", 5e-3),
-                             ("sim1_bsa_neighbour_tf", "re-solve at another t_f from its neighbour", 20e-3)):
+                             ("sim1_bsa_warm_resolve_sqp", "... with SQP steps", 5e-3),
+                             ("sim1_bsa_neighbour_tf", "re-solve at another t_f from its neighbour", 20e-3),
+                             ("sim1_bsa_neighbour_tf_sqp", "... with SQP steps", 20e-3)):
         v = med(key)
         rows.append((f"{label} <= {_s(goal)}", _s(v), None if v is None else v <= goal))
     return ["| goal (issue 32) | measured | |", "|---|---|---|"] + [f"| {g} | {m} | {_verdict(ok)} |"

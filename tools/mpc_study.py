@@ -1,4 +1,4 @@
-"""docs/control.md's MPC measurements: the shipped robustness study with the MPC, and two variants that say why.
+"""docs/control.md's MPC measurements: the shipped robustness study with the MPC, and variants that say why.
 
     .venv/bin/python tools/mpc_study.py --out build/mpc [--samples 48] [--seed 7]
 
@@ -13,6 +13,9 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 - ``hold_ramps`` (only with ``--only``): the MPC alone, no re-plan while a switch's clutch ramps are under way
   (``hold_ramps_change``: the largest change of a sample's speed on friction clutches against ``shipped``);
 - ``samples200`` (only with ``--only``): the MPC alone on 200 samples, no sweeps: issue 33's 200-sample time;
+- ``sqp``: the MPC alone stepped by ``bistiff.ocp.sqp`` (``mpc_solver = "sqp"``), no sweeps; ``sqp_change``: the
+  largest change of a sample's MPC speed against ``shipped`` (ideal, friction clutches);
+- ``sqp_realtime``: the same with ``--realtime``; ``sqp_realtime_cost`` its loss of speed against ``sqp``;
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
 controllers against the bound, the MPC's steps and the wall time, for ``tools/docs_numbers.py`` (``mpc.*``).
@@ -35,8 +38,10 @@ VARIANTS = {
     "realtime": {"controllers": ["mpc"], "realtime": True, "one_factor": False},
     "samples200": {"controllers": ["mpc"], "one_factor": False, "samples": 200},
     "hold_ramps": {"controllers": ["mpc"], "one_factor": False, "mpc_replan_in_ramps": False},
+    "sqp": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "sqp"},
+    "sqp_realtime": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "sqp", "realtime": True},
 }
-DEFAULT = ("shipped", "no_lag", "state", "realtime")  # samples200 (about 20 min) on request
+DEFAULT = ("shipped", "no_lag", "state", "realtime", "sqp", "sqp_realtime")  # samples200 (20 min) on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
 
@@ -69,6 +74,12 @@ def main() -> int:
             result["realtime_cost"] = {k: 1.0 - rt[k] / sh[k] for k in ("v_tcp_mean", "v_tcp_p5", "v_tcp_p50")}
         if "hold_ramps" in result and "shipped" in result:  # sample by sample, on friction clutches
             result["hold_ramps_change"] = _largest_change(args.out / "shipped", args.out / "hold_ramps", "mpc_friction")
+        if "sqp" in result and "shipped" in result:  # the SQP-stepped MPC against Ipopt's, sample by sample
+            result["sqp_change"] = {c: _largest_change(args.out / "shipped", args.out / "sqp", c)
+                                    for c in ("mpc", "mpc_friction")}
+        if "sqp_realtime" in result and "sqp" in result:
+            rt, sq = result["sqp_realtime"]["mpc"], result["sqp"]["mpc"]
+            result["sqp_realtime_cost"] = {k: 1.0 - rt[k] / sq[k] for k in ("v_tcp_mean", "v_tcp_p5", "v_tcp_p50")}
         result["provenance"] = provenance(0.0)
         args.out.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(result, indent=1) + "\n")
@@ -97,7 +108,8 @@ def versus_table(d: dict) -> list[str]:
              "|---|---|---|---|---|---|---|---|"]
     labels = {"shipped": "shipped", "no_lag": "without the motor lag", "state": "MPC, state-triggered switch",
               "realtime": "MPC, `--realtime`", "samples200": "MPC, 200 samples",
-              "hold_ramps": "MPC, no re-plan during the ramps"}
+              "hold_ramps": "MPC, no re-plan during the ramps", "sqp": "MPC, SQP steps",
+              "sqp_realtime": "MPC, SQP steps, `--realtime`"}
     for v, label in labels.items():
         if v not in d:
             continue

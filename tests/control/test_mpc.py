@@ -50,6 +50,24 @@ def test_zero_perturbation_reproduces_the_plan(study):
     assert st["step_failures"] == 0 and st["step_iterations"]["median"] <= 5 and st["step_iterations"]["max"] <= 15
 
 
+def test_the_sqp_steps_land_where_ipopts_do(study):
+    """``solver = "sqp"`` (``bistiff.ocp.sqp``): on the nominal plant the plan is reproduced (0.1 %) with every step
+    converged in a few SQP steps; on a plant with a 10 % softer spring
+    the speed and the switch are the Ipopt-stepped MPC's (1e-6: the two meet the bounds differently by 1e-8)."""
+    exp, system, problem, plan, ref = study
+    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"))
+    assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
+    st = step_statistics(tr.meta["mpc"])
+    assert st["step_failures"] == 0 and st["step_iterations"]["median"] <= 3
+    plant = _plant(exp, system, "stiffness", -0.1)
+    a = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, plant=plant)
+    b = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"), plant=plant)
+    assert b.final("v_tcp") == pytest.approx(a.final("v_tcp"), rel=1e-6)
+    assert b.meta["switched_at"] == pytest.approx(a.meta["switched_at"], abs=1e-9)
+    with pytest.raises(ValueError, match="solver"):
+        MpcOptions(solver="newton")
+
+
 def test_the_state_triggered_switch_on_the_nominal_plant(study):
     """``switch = "state"``: the released spring reaches the latest plan's deflection at the plan's instant, so on
     the nominal plant the switch and the speed are the plan's; an unknown switch rule is refused."""

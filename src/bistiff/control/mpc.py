@@ -32,7 +32,7 @@ from bistiff.control.lqr import Reference
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
-from bistiff.ocp.warm import resolve
+from bistiff.ocp.warm import SOLVERS, resolve
 from bistiff.params import ClutchParams
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule
@@ -61,10 +61,15 @@ class MpcOptions:
     # friction clutches: re-plan while a switch's ramps are under way (the model's clutches are ideal: it plans
     # from a slipping state as if the new mode held), or not until they have ended
     replan_in_ramps: bool = True
+    # the re-solves: one warm Ipopt call, or "sqp" (``bistiff.ocp.sqp``: Newton steps on a KKT pattern factorised
+    # once; max_iter caps its steps)
+    solver: str = "ipopt"
 
     def __post_init__(self) -> None:
         if self.switch not in SWITCHES:
             raise ValueError(f"mpc switch = {self.switch!r}: must be one of {', '.join(SWITCHES)}")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"mpc solver = {self.solver!r}: must be one of {', '.join(SOLVERS)}")
         if not (isinstance(self.period, (int, float)) and 0 < self.period <= 1.0):
             raise ValueError(f"mpc period = {self.period!r}: must be in (0, 1] s")
         if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
@@ -98,13 +103,16 @@ class MpcController(SampledController):
         A controller is built before it runs, so the step times are the solves'; cached with the system.
         """
         from bistiff.ocp.attempt import nlp_solver, transcription
+        from bistiff.ocp.sqp import prepare
         from bistiff.ocp.warm import warm_options
 
         for k in range(self.problem.n_stages):
             rest = self.problem.with_(modes=self.problem.modes[k:], t_f=self.t_end - self.t0, durations=None,
                                       free_durations=True)
-            nlp_solver(transcription(rest, replace(self.method, intervals=tuple(self.intervals[k:]))),
-                       warm_options(self.options))
+            tr = transcription(rest, replace(self.method, intervals=tuple(self.intervals[k:])))
+            nlp_solver(tr, warm_options(self.options))
+            if self.mpc.solver == "sqp":
+                prepare(tr)
 
     @property
     def blind(self) -> bool:
@@ -213,7 +221,8 @@ class MpcController(SampledController):
                                   free_durations=True)
         method = replace(self.method, intervals=tuple(self.intervals[self.stage:]))
         start = time.perf_counter()
-        r = resolve(rest, self.plan, method, self.options, elapsed=t - self.t0, max_iter=self.mpc.max_iter)
+        r = resolve(rest, self.plan, method, self.options, elapsed=t - self.t0, max_iter=self.mpc.max_iter,
+                    solver=self.mpc.solver)
         wall = time.perf_counter() - start
         ok = r.success
         self.steps.append({"t": t, "seconds": wall, "iterations": r.iterations, "status": r.status, "accepted": ok})

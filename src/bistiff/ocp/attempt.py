@@ -21,7 +21,8 @@ from bistiff.ocp.progress import PROGRESS, STEP, IterationCallback
 from bistiff.ocp.result import OcpResult, StageSolution
 from bistiff.ocp.transcription import Transcription, transcription_for
 
-__all__ = ["Attempt", "ACCEPTABLE", "INTERRUPTED", "transcription", "nlp_solver", "bounds", "run", "record", "result"]
+__all__ = ["Attempt", "ACCEPTABLE", "INTERRUPTED", "transcription", "nlp_solver", "bounds", "row_bounds", "run",
+           "record", "result"]
 
 ACCEPTABLE = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 INTERRUPTED = "NonIpopt_Exception_Thrown"  # what CasADi reports when a KeyboardInterrupt stops Ipopt
@@ -116,6 +117,18 @@ def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] 
     return lbw, ubw
 
 
+def row_bounds(tr: Transcription, problem: OcpProblem, free_horizon: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """The rows' bounds: the problem's limits, and with ``free_horizon`` its horizon's bounds (``t_f_bounds``)."""
+    lbg, ubg = tr.lbg.copy(), tr.ubg.copy()
+    if problem.limits is not None:
+        tr.limit_bounds(problem.limits, lbg, ubg)
+    if problem.t_f_bounds is not None and free_horizon:
+        # a free horizon: sum(durations) - t_f within [lo - t_f, hi - t_f]
+        lbg[tr.i_horizon] = problem.t_f_bounds[0] - problem.t_f
+        ubg[tr.i_horizon] = problem.t_f_bounds[1] - problem.t_f
+    return lbg, ubg
+
+
 def run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.ndarray, durations=None,
         window: float = 0.0, pinned: dict[int, float] | None = None, multipliers: tuple | None = None,
         cap: int | None = None, step: str = "") -> Attempt:
@@ -133,13 +146,7 @@ def run(tr: Transcription, options: IpoptOptions, problem: OcpProblem, w0: np.nd
     lbw, ubw = bounds(tr, problem, durations, window, pinned)
     p = tr.parameters(problem.t_f, problem.objective, flow=problem.system.flow_parameters())
     solver = nlp_solver(tr, options)
-    lbg, ubg = tr.lbg.copy(), tr.ubg.copy()
-    if problem.limits is not None:
-        tr.limit_bounds(problem.limits, lbg, ubg)
-    if problem.t_f_bounds is not None and (durations is None or window > 0):
-        # a free horizon: sum(durations) - t_f within [lo - t_f, hi - t_f]
-        lbg[tr.i_horizon] = problem.t_f_bounds[0] - problem.t_f
-        ubg[tr.i_horizon] = problem.t_f_bounds[1] - problem.t_f
+    lbg, ubg = row_bounds(tr, problem, free_horizon=durations is None or window > 0)
     t = time.perf_counter()
     cb = tr.callbacks[repr(options)]
     cb.iteration, cb.interrupted, cb.out_of_time, cb.capped = 0, False, False, False

@@ -16,13 +16,16 @@ from dataclasses import replace
 import numpy as np
 
 from bistiff.errors import expect
-from bistiff.ocp.attempt import Attempt, record, result, run, transcription
+from bistiff.ocp.attempt import Attempt, bounds, record, result, row_bounds, run, transcription
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
+from bistiff.ocp.sqp import SqpOptions, solve_sqp
 from bistiff.ocp.transcription import Transcription
 
 __all__ = ["resolve", "from_neighbour", "down_from", "best_start", "DOWN_FROM", "shifted_guess", "warm_options",
-           "WARM_MU", "WARM_START"]
+           "WARM_MU", "WARM_START", "SOLVERS"]
+
+SOLVERS = ("ipopt", "sqp")  # resolve's solvers
 
 WARM_MU = 1e-6  # Ipopt's initial barrier parameter from a neighbouring primal-dual solution
 # The VSA's problem has many local optima (docs/benchmarks.md): from the rollout start Simulation 1's VSA ends
@@ -64,18 +67,26 @@ def shifted_guess(tr: Transcription, problem: OcpProblem, previous: OcpResult, e
 
 def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None = None,
             options: IpoptOptions | None = None, *, elapsed: float = 0.0, max_iter: int | None = None,
-            throw: bool = False) -> OcpResult:
+            throw: bool = False, solver: str = "ipopt", sqp: SqpOptions | None = None) -> OcpResult:
     """Solve ``problem`` warm from ``previous`` (module docstring).
 
     ``elapsed``: how far along ``previous`` the problem starts (its x0 is the state there, its t_f what remains).
 
     The multipliers are used when ``previous`` is a solution of the same NLP (the same stages and grid, which
     an MPC step keeps); otherwise the primal start alone. ``throw``: raise ``SolveFailed`` when Ipopt fails.
+
+    ``solver``: ``"ipopt"`` (one warm Ipopt call) or ``"sqp"`` (``bistiff.ocp.sqp``: exact-Hessian SQP steps on
+    a KKT pattern factorised once per transcription, with ``sqp``'s options; ``max_iter`` caps its steps), which
+    needs the multipliers: without them the call is Ipopt's, and where the SQP does not converge a warm Ipopt call
+    follows from the same start (both in ``history``; the result is Ipopt's). SQP meets the bounds exactly where
+    Ipopt relaxes them by its ``bound_relax_factor`` (1e-8), so their optima differ at that level.
     """
     from bistiff.ocp.result import SolveFailed
 
     expect("problem", problem, OcpProblem, "an OcpProblem")
     expect("previous", previous, OcpResult, "an OcpResult (the neighbouring solution)")
+    if solver not in SOLVERS:
+        raise ValueError(f"solver = {solver!r}: must be one of {', '.join(SOLVERS)}")
     method = Collocation() if method is None else method
     options = IpoptOptions() if options is None else options
     if not 0.0 <= elapsed < previous.t_f:
@@ -85,12 +96,21 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
     same = previous.multipliers is not None and previous.multipliers[0].size == tr.nw and \
         previous.multipliers[1].size == tr.lbg.size and len(previous.stages) == len(tr.layouts)
     history: list[dict] = []
-    r: Attempt = record(history, "warm re-solve",
-                        run(tr, warm_options(options) if same else options, problem, w0,
-                            durations=None if problem.free_durations else problem.durations,
-                            multipliers=previous.multipliers if same else None, cap=max_iter,
-                            step="warm re-solve"),
-                        dual_start=same, elapsed=elapsed)
+    durations = None if problem.free_durations else problem.durations
+    r: Attempt | None = None
+    if solver == "sqp" and same:
+        assert previous.multipliers is not None
+        lbw, ubw = bounds(tr, problem, durations)
+        p = tr.parameters(problem.t_f, problem.objective, flow=problem.system.flow_parameters())
+        opts = sqp if max_iter is None else replace(sqp or SqpOptions(), max_iter=max_iter)
+        a = solve_sqp(tr, w0, p, (lbw, ubw, *row_bounds(tr, problem, free_horizon=durations is None)),
+                      previous.multipliers, opts)
+        r = record(history, "warm re-solve", a, dual_start=True, elapsed=elapsed, solver="sqp")
+    if r is None or not r.ok:  # Ipopt's call (after a failed SQP: from the same start)
+        r = record(history, "warm re-solve",
+                   run(tr, warm_options(options) if same else options, problem, w0, durations=durations,
+                       multipliers=previous.multipliers if same else None, cap=max_iter, step="warm re-solve"),
+                   dual_start=same, elapsed=elapsed)
     res = result(tr, problem, replace(r, step="free durations" if problem.free_durations else "fixed durations"),
                  history)
     if not res.success and throw:

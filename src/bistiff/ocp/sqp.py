@@ -1,0 +1,352 @@
+"""A structure-keeping SQP for warm re-solves (issues 32 and 33): Newton steps on one factorised KKT pattern.
+
+An Ipopt call analyses the structure of its KKT matrix anew every time (MUMPS' symbolic factorisation: half of a
+warm re-solve, docs/benchmarks.md), though a model-predictive step or a sweep's next point never changes it.
+``solve_sqp`` keeps it: exact-Hessian SQP steps on a transcription's NLP, each the Newton step of the KKT
+conditions, with the active set of the variable bounds and of the inequality rows found by a primal-dual
+active-set loop, all on one fixed sparsity pattern (QDLDL: its ordering and symbolic factorisation made once
+per transcription, a numeric refactorisation per active set, kept with the transcription).
+
+Notation: w the decision vector (n), g(w) its rows (m), lam_g, lam_x CasADi's multipliers (positive at an upper
+bound, negative at a lower one), H the Hessian of f + lam_g' g, J = dg/dw. A step solves
+
+    [H + d_w I   J'     ] [dw ]   [-grad f]      with the active bounds' dw_i = bound - w_i (their rows and
+    [J          -d_c I  ] [lam] = [ rhs   ]      columns replaced by the identity) and the inactive rows'
+                                                  lam_i = 0 (likewise), so the pattern never changes.
+
+The regularisations d_w (``DELTA_W``, raised while the inertia is wrong, as Ipopt does: the factor must have m
+negative pivots; a call starts from the last one that worked, one level lower when it was above 1e-6) and
+d_c = ``DELTA_C`` keep it factorisable where the NLP is degenerate (e.g. a decoupled motor's command, which
+moves nothing); iterative refinement against the unregularised matrix (until its residual is ``REFINED`` of the
+right-hand side; the best of its steps) removes their effect on the step and QDLDL's error (it does not
+pivot). Steps are full (no line search): the start is a neighbouring solution, which the MPC's and the sweeps'
+problems have; ``bistiff.ocp.warm.resolve`` falls back to a warm Ipopt call where the SQP fails. It stops
+when the rows are met to ``tol`` and the Lagrangian's gradient (scaled as Ipopt scales it, by the multipliers'
+mean over 100) is below ``tol``; statuses as Ipopt names them
+(``Solve_Succeeded``, ``Maximum_Iterations_Exceeded``), or ``Diverging_Iterates`` / ``Factorization_Failed`` /
+``Active_Set_Not_Settled`` (the QP's active sets cycled or stayed dependent).
+"""
+
+from __future__ import annotations
+
+import time
+import weakref
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as ssp
+
+import bistiff.budget as budget
+from bistiff.ocp.attempt import Attempt
+from bistiff.ocp.transcription import Transcription
+
+__all__ = ["SqpOptions", "solve_sqp", "prepare", "SQP_STATUSES", "DELTA_C"]
+
+REFINED = 1e-12  # iterative refinement stops at this residual, relative to the right-hand side's largest entry
+DEPENDENT = 1e-6  # a KKT system left with this residual (relative) has a dependent active set
+DELTA_C = 1e-9  # the rows' regularisation (a degenerate row, e.g. one of pinned variables only, stays solvable)
+DELTA_W = (1e-9, 1e-6, 1e-4, 1e-2, 1.0, 1e2)  # the Hessian's, tried in turn until the inertia is right
+SQP_STATUSES = ("Solve_Succeeded", "Maximum_Iterations_Exceeded", "Diverging_Iterates", "Factorization_Failed",
+                "Active_Set_Not_Settled")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SqpOptions:
+    """How the SQP steps.
+
+    ``max_iter`` SQP steps at most; ``tol`` on the rows and the scaled stationarity (Ipopt's ``tol``);
+    ``max_active``: active-set changes per step at most; ``refine``: iterative-refinement steps per solve at most (QDLDL
+    does not pivot: its solves of an ill-conditioned KKT matrix need them).
+    """
+
+    max_iter: int = 20
+    tol: float = 1e-8
+    max_active: int = 25
+    refine: int = 30
+
+    def __post_init__(self) -> None:
+        for name in ("max_iter", "max_active"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"sqp {name} = {v!r}: must be an integer >= 1")
+        if isinstance(self.refine, bool) or not isinstance(self.refine, int) or self.refine < 0:
+            raise ValueError(f"sqp refine = {self.refine!r}: must be an integer >= 0")
+        if not (isinstance(self.tol, (int, float)) and self.tol > 0):
+            raise ValueError(f"sqp tol = {self.tol!r}: must be > 0")
+
+
+class _Kkt:
+    """A transcription's KKT function and fixed pattern (upper triangle, full diagonal) with its QDLDL factor."""
+
+    def __init__(self, tr: Transcription):
+        nlp = tr.nlp
+        w, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+        lam = type(w).sym("lam_g", g.shape[0])
+        self.n, self.m = w.shape[0], g.shape[0]
+        H = ca.hessian(f + ca.dot(lam, g), w)[0]
+        J = ca.jacobian(g, w)
+        zero = type(w)
+        K = ca.triu(ca.blockcat([[H, J.T], [zero(self.m, self.n), zero(self.m, self.m)]]))
+        sp = K.sparsity() + ca.Sparsity.diag(self.n + self.m)
+        K = ca.project(K, sp)
+        fn = ca.Function("kkt", [w, p, lam], [K.nz[:], ca.gradient(f, w), g, f])
+        self.fn = fn.expand() if tr.expand else fn
+        # evaluated into numpy arrays through a function buffer (no DM conversions: a third of a step otherwise)
+        self.args = [np.zeros(self.n), np.zeros(p.shape[0]), np.zeros(self.m)]
+        self.outs = [np.zeros(sp.nnz()), np.zeros(self.n), np.zeros(self.m), np.zeros(1)]
+        self._buffer, self._eval = self.fn.buffer()
+        for i, a in enumerate(self.args):
+            self._buffer.set_arg(i, a.data)
+        for i, a in enumerate(self.outs):
+            self._buffer.set_res(i, a.data)
+        self.indices = np.asarray(sp.row(), np.int32)
+        self.indptr = np.asarray(sp.colind(), np.int32)
+        self.rows = self.indices.astype(np.int64)
+        self.cols = np.repeat(np.arange(self.n + self.m), np.diff(self.indptr))
+        self.diag = np.flatnonzero(self.rows == self.cols)  # the position of each diagonal entry, in order
+        self.factor: Any = None  # qdldl.Solver, made at the first factorisation (its ordering and symbolic part)
+        self.dw = DELTA_W[0]  # the last regularisation that gave the right inertia: where the next step starts
+
+    def __call__(self, w: np.ndarray, p: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, ...]:
+        """(the KKT's upper-triangle nonzeros, grad f, g, f) at (w, p, lam_g): copies."""
+        for a, v in zip(self.args, (w, p, lam), strict=True):
+            a[:] = v
+        self._eval()
+        return tuple(o.copy() for o in self.outs)
+
+    def matrix(self, data: np.ndarray) -> ssp.csc_matrix:
+        size = self.n + self.m
+        return ssp.csc_matrix((data, self.indices, self.indptr), shape=(size, size))
+
+    def factorise(self, data: np.ndarray) -> np.ndarray:
+        """Factorise the upper triangle ``data``; the pivots (QDLDL's D), to count the inertia."""
+        import qdldl
+
+        A = self.matrix(data)
+        if self.factor is None:
+            self.factor = qdldl.Solver(A, upper=True)
+        else:
+            self.factor.update(A, upper=True)
+        return self.factor.factors()[1]
+
+
+_CACHE: weakref.WeakKeyDictionary[Transcription, _Kkt] = weakref.WeakKeyDictionary()
+
+
+def _kkt(tr: Transcription) -> _Kkt:
+    if tr not in _CACHE:
+        with budget.phase("building the NLP"):
+            k = _Kkt(tr)
+            unit = np.zeros(k.rows.size)  # the ordering and symbolic factorisation, on a matrix of the pattern
+            unit[k.diag] = np.r_[np.ones(k.n), -np.ones(k.m)]
+            k.factorise(unit)
+            _CACHE[tr] = k
+    return _CACHE[tr]
+
+
+def prepare(tr: Transcription) -> None:
+    """Build ``tr``'s KKT function and factor before the first solve (an MPC builds its solvers before it runs)."""
+    _kkt(tr)
+
+
+def _symmetric_product(K: ssp.csc_matrix, diag: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(U + U' - diag(U)) v for the upper triangle U."""
+    return K @ v + K.T @ v - diag * v
+
+
+class _Qp:
+    """One SQP step's QP, solved by primal-dual active sets on the fixed pattern."""
+
+    def __init__(self, kkt: _Kkt, data: np.ndarray, grad: np.ndarray, w: np.ndarray, g: np.ndarray,
+                 bounds: tuple[np.ndarray, ...], opts: SqpOptions):
+        self.k, self.data, self.grad, self.w, self.g, self.opts = kkt, data, grad, w, g, opts
+        self.lbw, self.ubw, self.lbg, self.ubg = bounds
+        self.K = kkt.matrix(data)
+        self.Kdiag = data[kkt.diag]
+
+    def solve(self, var: np.ndarray, row: np.ndarray, dw0: float) -> tuple | str:
+        """(step, lam_x, lam_g, var, row, d_w) of the QP from active sets ``var`` / ``row``, or why not.
+
+        -1 at the lower bound, +1 at the upper, 0 inactive; 2 a pinned variable or an equality row. All the
+        changes at once (primal-dual active sets); once a set repeats or is dependent (its KKT system cannot be
+        met: more active rows than a direction allows), one change at a time: an addition that makes the set
+        dependent stays while the weakest multiplier's bound or row leaves, and if that does not help it is
+        undone and not tried again. ``Factorization_Failed`` or ``Active_Set_Not_Settled`` when no step is found.
+        """
+        seen: set[bytes] = set()
+        single, last, lam_last = False, None, np.zeros(self.k.n + self.k.m)
+        blocked, swapped = np.zeros(self.k.n + self.k.m, bool), np.zeros(self.k.n + self.k.m, bool)
+        for _ in range(self.opts.max_active):
+            out = self._newton(var, row, dw0)
+            if out is None:
+                return "Factorization_Failed"
+            step, lam_x, lam_g, dw0, met = out
+            if not met and last is not None:  # a dependent active set
+                added = np.r_[(var != 0) & (last[0] == 0), (row != 0) & (last[1] == 0)]
+                before = np.r_[last[0], last[1]]
+                weak = np.where(np.isin(before, (-1, 1)), np.abs(lam_last), np.inf)
+                if single and not (added & swapped).any() and np.isfinite(weak).any():
+                    # one addition made it dependent: it stays, the last set's weakest bound or row leaves
+                    state = np.r_[var, row]
+                    state[int(np.argmin(weak))] = 0
+                    swapped |= added
+                    var, row = state[:self.k.n], state[self.k.n:]
+                    continue
+                if single:  # swapped already: undone, and not tried again
+                    blocked |= added
+                var, row, last, single = last[0], last[1], None, True  # back to the last set, one change at a time
+                continue
+            lam_last = np.r_[lam_x, lam_g]
+            seen.add(var.tobytes() + row.tobytes())
+            var2, row2 = self._update(var, row, step, lam_x, lam_g, single, blocked)
+            if np.array_equal(var2, var) and np.array_equal(row2, row):
+                return (step[:self.k.n], lam_x, lam_g, var, row, dw0) if met else "Active_Set_Not_Settled"
+            if var2.tobytes() + row2.tobytes() in seen:
+                single = True
+                var2, row2 = self._update(var, row, step, lam_x, lam_g, single, blocked)
+            last, var, row = (var, row), var2, row2
+        return "Active_Set_Not_Settled"
+
+    def _newton(self, var: np.ndarray, row: np.ndarray, dw0: float):
+        k, n, m = self.k, self.k.n, self.k.m
+        fixed = np.r_[var != 0, row == 0]  # a fixed variable's step, an inactive row's multiplier: given
+        target = np.zeros(n + m)
+        at = np.where(var < 0, self.lbw, self.ubw)
+        target[:n][var != 0] = (at - self.w)[var != 0]
+        rhs = np.r_[-self.grad, np.where(row > 0, self.ubg, self.lbg) - self.g]
+        rhs -= _symmetric_product(self.K, self.Kdiag, target)  # the given values' terms moved to the right
+        rhs[fixed] = target[fixed]
+        keep = ~fixed
+        masked = self.data * (keep[k.rows] & keep[k.cols])
+        masked[k.diag] += np.where(keep, 0.0, np.r_[np.ones(n), -np.ones(m)])
+        base = masked.copy()
+        for dw in [d for d in DELTA_W if d >= dw0]:
+            reg = masked.copy()
+            reg[k.diag] += np.where(keep, np.r_[np.full(n, dw), np.full(m, -DELTA_C)], 0.0)
+            try:
+                pivots = k.factorise(reg)
+            except (RuntimeError, ValueError):
+                continue
+            if np.count_nonzero(pivots < 0) != m or not np.all(np.isfinite(pivots)):
+                continue
+            A = k.matrix(base)
+            Ad = base[k.diag]
+            s, met = self._refined(A, Ad, rhs)
+            if not np.all(np.isfinite(s)):
+                continue
+            z = -(_symmetric_product(self.K, self.Kdiag, s)[:n] + self.grad)  # H dw + J' lam + grad f + z = 0
+            lam_x = np.where(var != 0, z, 0.0)
+            lam_g = np.where(row != 0, s[n:], 0.0)
+            return s, lam_x, lam_g, dw, met
+        return None
+
+    def _refined(self, A: ssp.csc_matrix, Ad: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The factor's solution of A s = rhs refined against A (the unregularised matrix), and whether it meets it.
+
+        The best of at most ``refine`` steps, stopping at a residual of ``REFINED`` of the right-hand side or when
+        it grows tenfold; met: to ``DEPENDENT`` of the right-hand side (else the active set is dependent).
+        """
+        k = self.k
+        s = k.factor.solve(rhs)
+        res = rhs - _symmetric_product(A, Ad, s)
+        size = REFINED * max(1.0, float(np.max(np.abs(rhs))))
+        best, best_err = s, float(np.max(np.abs(res)))
+        for _ in range(self.opts.refine):
+            err = float(np.max(np.abs(res)))
+            if not err > size or err > 10 * best_err:
+                break
+            s = s + k.factor.solve(res)
+            res = rhs - _symmetric_product(A, Ad, s)
+            if float(np.max(np.abs(res))) < best_err:
+                best, best_err = s, float(np.max(np.abs(res)))
+        return best, best_err <= DEPENDENT * max(1.0, float(np.max(np.abs(rhs))))
+
+    def _update(self, var, row, step, lam_x, lam_g, single: bool, blocked: np.ndarray):
+        """The next active sets: bounds and rows the step crosses join, multipliers of the wrong sign leave.
+
+        ``single``: only the largest violation joins, or else the largest wrong multiplier leaves; ``blocked``
+        (variables, then rows) never join.
+        """
+        n, tol = self.k.n, self.opts.tol
+        w1 = self.w + step[:n]
+        g1 = self.g + (_symmetric_product(self.K, self.Kdiag, np.r_[step[:n], np.zeros(self.k.m)]))[n:]
+        free_w, free_g = (var == 0) & ~blocked[:n], (row == 0) & ~blocked[n:]
+        join = np.r_[np.where(free_w, np.maximum(self.lbw - w1, w1 - self.ubw), 0.0),
+                     np.where(free_g, np.maximum(self.lbg - g1, g1 - self.ubg), 0.0)]
+        side = np.r_[np.where(w1 < self.lbw, -1, 1), np.where(g1 < self.lbg, -1, 1)]
+        wrong = np.r_[np.where(var == -1, lam_x, 0.0) - np.where(var == 1, lam_x, 0.0),
+                      np.where(row == -1, lam_g, 0.0) - np.where(row == 1, lam_g, 0.0)]
+        state = np.r_[var, row]
+        if single:
+            if np.max(join, initial=0.0) > tol:
+                i = int(np.argmax(join))
+                state[i] = side[i]
+            elif np.max(wrong, initial=0.0) > tol:
+                state[int(np.argmax(wrong))] = 0
+        else:
+            state[join > tol] = side[join > tol]
+            state[wrong > tol] = 0
+        return state[:n], state[n:]
+
+
+def _active(lo: np.ndarray, hi: np.ndarray, x: np.ndarray, lam: np.ndarray) -> np.ndarray:
+    """The starting active set.
+
+    2 where lo = hi, else the side whose multiplier is larger than the distance to its bound (-1 / +1: an
+    interior point's multipliers are small, not zero, at the inactive bounds), else 0.
+    """
+    out = np.where((lam < 0) & (x - lo <= -lam), -1, np.where((lam > 0) & (hi - x <= lam), 1, 0))
+    out[lo == hi] = 2
+    return out
+
+
+def solve_sqp(tr: Transcription, w0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarray, ...],
+              multipliers: tuple, options: SqpOptions | None = None) -> Attempt:
+    """SQP steps from (w0, multipliers) on ``tr``'s NLP with ``bounds`` = (lbw, ubw, lbg, ubg) (module docstring).
+
+    Returns the ``Attempt`` of the last iterate with its status (``SQP_STATUSES``) and the multipliers.
+    """
+    budget.check("solving")
+    opts = SqpOptions() if options is None else options
+    k = _kkt(tr)
+    lbw, ubw, lbg, ubg = (np.asarray(b, float) for b in bounds)
+    w = np.clip(np.asarray(w0, float), lbw, ubw)
+    lam_x, lam_g = (np.asarray(v, float).ravel() for v in multipliers)
+    var, row = _active(lbw, ubw, w, lam_x), None
+    p = np.asarray(p, float)
+    t = time.perf_counter()
+    level = DELTA_W.index(k.dw)
+    dw = DELTA_W[level - 1] if level > 1 else k.dw
+    status, first, it = "Maximum_Iterations_Exceeded", None, 0
+    while True:
+        data, grad, g, fw = k(w, p, lam_g)
+        f = float(fw[0])
+        if row is None:
+            row = _active(lbg, ubg, g, lam_g)
+        primal = max(float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)),
+                     float(np.max(np.maximum(lbw - w, w - ubw), initial=0.0)))
+        scale = max(1.0, (np.abs(lam_g).sum() + np.abs(lam_x).sum()) / max(1, k.n + k.m) / 100.0)
+        K = k.matrix(data)
+        stat = grad + _symmetric_product(K, data[k.diag], np.r_[np.zeros(k.n), lam_g])[:k.n] + lam_x
+        error = max(primal, float(np.max(np.abs(stat))) / scale)
+        first = error if first is None else first
+        if not np.isfinite(error) or error > 1e6 * max(first, 1.0):
+            status = "Diverging_Iterates"
+            break
+        if error <= opts.tol:
+            status = "Solve_Succeeded"
+            break
+        if it >= opts.max_iter:
+            break
+        out = _Qp(k, data, grad, w, g, (lbw, ubw, lbg, ubg), opts).solve(var, row, dw)
+        if isinstance(out, str):
+            status = out
+            break
+        step, lam_x, lam_g, var, row, dw = out
+        k.dw = dw
+        w = np.clip(w + step, lbw, ubw)
+        it += 1
+    return Attempt(w=w, p=p, f=f, status=status, iterations=it, wall=time.perf_counter() - t,
+                   multipliers=(lam_x, lam_g))
