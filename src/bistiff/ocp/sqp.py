@@ -77,58 +77,87 @@ class SqpOptions:
             raise ValueError(f"sqp tol = {self.tol!r}: must be > 0")
 
 
+class _Buffered:
+    """A CasADi function evaluated into numpy arrays through its function buffer (no DM conversions)."""
+
+    def __init__(self, fn: ca.Function):
+        self.fn = fn
+        self.args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self.outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        self._buffer, self._eval = fn.buffer()
+        for i, a in enumerate(self.args):
+            self._buffer.set_arg(i, a.data)
+        for i, a in enumerate(self.outs):
+            self._buffer.set_res(i, a.data)
+
+    def __call__(self, *args: np.ndarray) -> tuple[np.ndarray, ...]:
+        for a, v in zip(self.args, args, strict=True):
+            a[:] = v
+        self._eval()
+        return tuple(o.copy() for o in self.outs)
+
+
+class _Symmetric:
+    """The full symmetric matrix of an upper triangle's values on the KKT pattern (one csc, values replaced)."""
+
+    def __init__(self, rows: np.ndarray, cols: np.ndarray, size: int):
+        off = np.flatnonzero(rows != cols)
+        self.source = np.r_[np.arange(rows.size), off]  # full entry -> upper entry
+        full = ssp.csc_matrix((np.arange(self.source.size, dtype=float), (np.r_[rows, cols[off]],
+                               np.r_[cols, rows[off]])), shape=(size, size))
+        self.order = full.data.astype(np.int64)  # csc position -> entry, as built
+        self.matrix = full
+
+    def set(self, upper: np.ndarray) -> _Symmetric:
+        self.matrix.data[:] = upper[self.source[self.order]]
+        return self
+
+    def dot(self, v: np.ndarray) -> np.ndarray:
+        return self.matrix @ v
+
+
 class _Kkt:
-    """A transcription's KKT function and fixed pattern (upper triangle, full diagonal) with its QDLDL factor."""
+    """A transcription's KKT function and fixed pattern (upper triangle, full diagonal) with its QDLDL factor.
+
+    ``check`` (w, p, lam_g) -> (grad f, g, f, grad of the Lagrangian), cheap; ``values`` (w, p, lam_g) -> the KKT
+    matrix's upper-triangle nonzeros (the Hessian of the Lagrangian and J'), only where a step is taken.
+    """
 
     def __init__(self, tr: Transcription):
         nlp = tr.nlp
         w, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
         lam = type(w).sym("lam_g", g.shape[0])
         self.n, self.m = w.shape[0], g.shape[0]
-        H = ca.hessian(f + ca.dot(lam, g), w)[0]
+        lag = f + ca.dot(lam, g)
+        H = ca.hessian(lag, w)[0]
         J = ca.jacobian(g, w)
         zero = type(w)
         K = ca.triu(ca.blockcat([[H, J.T], [zero(self.m, self.n), zero(self.m, self.m)]]))
         sp = K.sparsity() + ca.Sparsity.diag(self.n + self.m)
         K = ca.project(K, sp)
-        fn = ca.Function("kkt", [w, p, lam], [K.nz[:], ca.gradient(f, w), g, f])
-        self.fn = fn.expand() if tr.expand else fn
-        # evaluated into numpy arrays through a function buffer (no DM conversions: a third of a step otherwise)
-        self.args = [np.zeros(self.n), np.zeros(p.shape[0]), np.zeros(self.m)]
-        self.outs = [np.zeros(sp.nnz()), np.zeros(self.n), np.zeros(self.m), np.zeros(1)]
-        self._buffer, self._eval = self.fn.buffer()
-        for i, a in enumerate(self.args):
-            self._buffer.set_arg(i, a.data)
-        for i, a in enumerate(self.outs):
-            self._buffer.set_res(i, a.data)
+        fns = (ca.Function("kkt_check", [w, p, lam], [ca.gradient(f, w), g, f, ca.gradient(lag, w)]),
+               ca.Function("kkt", [w, p, lam], [K.nz[:]]))
+        self.check, self.values = (_Buffered(fn.expand() if tr.expand else fn) for fn in fns)
         self.indices = np.asarray(sp.row(), np.int32)
         self.indptr = np.asarray(sp.colind(), np.int32)
         self.rows = self.indices.astype(np.int64)
         self.cols = np.repeat(np.arange(self.n + self.m), np.diff(self.indptr))
         self.diag = np.flatnonzero(self.rows == self.cols)  # the position of each diagonal entry, in order
+        self.upper = ssp.csc_matrix((np.zeros(self.rows.size), self.indices, self.indptr),
+                                    shape=(self.n + self.m,) * 2)
+        self.sym_k, self.sym_a = (_Symmetric(self.rows, self.cols, self.n + self.m) for _ in range(2))
         self.factor: Any = None  # qdldl.Solver, made at the first factorisation (its ordering and symbolic part)
         self.dw = DELTA_W[0]  # the last regularisation that gave the right inertia: where the next step starts
-
-    def __call__(self, w: np.ndarray, p: np.ndarray, lam: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(the KKT's upper-triangle nonzeros, grad f, g, f) at (w, p, lam_g): copies."""
-        for a, v in zip(self.args, (w, p, lam), strict=True):
-            a[:] = v
-        self._eval()
-        return tuple(o.copy() for o in self.outs)
-
-    def matrix(self, data: np.ndarray) -> ssp.csc_matrix:
-        size = self.n + self.m
-        return ssp.csc_matrix((data, self.indices, self.indptr), shape=(size, size))
 
     def factorise(self, data: np.ndarray) -> np.ndarray:
         """Factorise the upper triangle ``data``; the pivots (QDLDL's D), to count the inertia."""
         import qdldl
 
-        A = self.matrix(data)
+        self.upper.data[:] = data
         if self.factor is None:
-            self.factor = qdldl.Solver(A, upper=True)
+            self.factor = qdldl.Solver(self.upper, upper=True)
         else:
-            self.factor.update(A, upper=True)
+            self.factor.update(self.upper, upper=True)
         return self.factor.factors()[1]
 
 
@@ -151,11 +180,6 @@ def prepare(tr: Transcription) -> None:
     _kkt(tr)
 
 
-def _symmetric_product(K: ssp.csc_matrix, diag: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(U + U' - diag(U)) v for the upper triangle U."""
-    return K @ v + K.T @ v - diag * v
-
-
 class _Qp:
     """One SQP step's QP, solved by primal-dual active sets on the fixed pattern."""
 
@@ -163,8 +187,7 @@ class _Qp:
                  bounds: tuple[np.ndarray, ...], opts: SqpOptions):
         self.k, self.data, self.grad, self.w, self.g, self.opts = kkt, data, grad, w, g, opts
         self.lbw, self.ubw, self.lbg, self.ubg = bounds
-        self.K = kkt.matrix(data)
-        self.Kdiag = data[kkt.diag]
+        self.K = kkt.sym_k.set(data)
 
     def solve(self, var: np.ndarray, row: np.ndarray, dw0: float) -> tuple | str:
         """(step, lam_x, lam_g, var, row, d_w) of the QP from active sets ``var`` / ``row``, or why not.
@@ -216,7 +239,7 @@ class _Qp:
         at = np.where(var < 0, self.lbw, self.ubw)
         target[:n][var != 0] = (at - self.w)[var != 0]
         rhs = np.r_[-self.grad, np.where(row > 0, self.ubg, self.lbg) - self.g]
-        rhs -= _symmetric_product(self.K, self.Kdiag, target)  # the given values' terms moved to the right
+        rhs -= self.K.dot(target)  # the given values' terms moved to the right
         rhs[fixed] = target[fixed]
         keep = ~fixed
         masked = self.data * (keep[k.rows] & keep[k.cols])
@@ -231,18 +254,16 @@ class _Qp:
                 continue
             if np.count_nonzero(pivots < 0) != m or not np.all(np.isfinite(pivots)):
                 continue
-            A = k.matrix(base)
-            Ad = base[k.diag]
-            s, met = self._refined(A, Ad, rhs)
+            s, met = self._refined(k.sym_a.set(base), rhs)
             if not np.all(np.isfinite(s)):
                 continue
-            z = -(_symmetric_product(self.K, self.Kdiag, s)[:n] + self.grad)  # H dw + J' lam + grad f + z = 0
+            z = -(self.K.dot(s)[:n] + self.grad)  # H dw + J' lam + grad f + z = 0
             lam_x = np.where(var != 0, z, 0.0)
             lam_g = np.where(row != 0, s[n:], 0.0)
             return s, lam_x, lam_g, dw, met
         return None
 
-    def _refined(self, A: ssp.csc_matrix, Ad: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, bool]:
+    def _refined(self, A: _Symmetric, rhs: np.ndarray) -> tuple[np.ndarray, bool]:
         """The factor's solution of A s = rhs refined against A (the unregularised matrix), and whether it meets it.
 
         The best of at most ``refine`` steps, stopping at a residual of ``REFINED`` of the right-hand side or when
@@ -250,7 +271,7 @@ class _Qp:
         """
         k = self.k
         s = k.factor.solve(rhs)
-        res = rhs - _symmetric_product(A, Ad, s)
+        res = rhs - A.dot(s)
         size = REFINED * max(1.0, float(np.max(np.abs(rhs))))
         best, best_err = s, float(np.max(np.abs(res)))
         for _ in range(self.opts.refine):
@@ -258,7 +279,7 @@ class _Qp:
             if not err > size or err > 10 * best_err:
                 break
             s = s + k.factor.solve(res)
-            res = rhs - _symmetric_product(A, Ad, s)
+            res = rhs - A.dot(s)
             if float(np.max(np.abs(res))) < best_err:
                 best, best_err = s, float(np.max(np.abs(res)))
         return best, best_err <= DEPENDENT * max(1.0, float(np.max(np.abs(rhs))))
@@ -271,7 +292,7 @@ class _Qp:
         """
         n, tol = self.k.n, self.opts.tol
         w1 = self.w + step[:n]
-        g1 = self.g + (_symmetric_product(self.K, self.Kdiag, np.r_[step[:n], np.zeros(self.k.m)]))[n:]
+        g1 = self.g + self.K.dot(np.r_[step[:n], np.zeros(self.k.m)])[n:]
         free_w, free_g = (var == 0) & ~blocked[:n], (row == 0) & ~blocked[n:]
         join = np.r_[np.where(free_w, np.maximum(self.lbw - w1, w1 - self.ubw), 0.0),
                      np.where(free_g, np.maximum(self.lbg - g1, g1 - self.ubg), 0.0)]
@@ -321,15 +342,14 @@ def solve_sqp(tr: Transcription, w0: np.ndarray, p: np.ndarray, bounds: tuple[np
     dw = DELTA_W[level - 1] if level > 1 else k.dw
     status, first, it = "Maximum_Iterations_Exceeded", None, 0
     while True:
-        data, grad, g, fw = k(w, p, lam_g)
+        grad, g, fw, grad_lag = k.check(w, p, lam_g)
         f = float(fw[0])
         if row is None:
             row = _active(lbg, ubg, g, lam_g)
         primal = max(float(np.max(np.maximum(lbg - g, g - ubg), initial=0.0)),
                      float(np.max(np.maximum(lbw - w, w - ubw), initial=0.0)))
         scale = max(1.0, (np.abs(lam_g).sum() + np.abs(lam_x).sum()) / max(1, k.n + k.m) / 100.0)
-        K = k.matrix(data)
-        stat = grad + _symmetric_product(K, data[k.diag], np.r_[np.zeros(k.n), lam_g])[:k.n] + lam_x
+        stat = grad_lag + lam_x
         error = max(primal, float(np.max(np.abs(stat))) / scale)
         first = error if first is None else first
         if not np.isfinite(error) or error > 1e6 * max(first, 1.0):
@@ -340,6 +360,7 @@ def solve_sqp(tr: Transcription, w0: np.ndarray, p: np.ndarray, bounds: tuple[np
             break
         if it >= opts.max_iter:
             break
+        (data,) = k.values(w, p, lam_g)
         out = _Qp(k, data, grad, w, g, (lbw, ubw, lbg, ubg), opts).solve(var, row, dw)
         if isinstance(out, str):
             status = out
