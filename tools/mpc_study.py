@@ -16,6 +16,7 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 - ``sqp``: the MPC alone stepped by ``bistiff.ocp.sqp`` (``mpc_solver = "sqp"``), no sweeps; ``sqp_change``: the
   largest change of a sample's MPC speed against ``shipped`` (ideal, friction clutches);
 - ``sqp_realtime``: the same with ``--realtime``; ``sqp_realtime_cost`` its loss of speed against ``sqp``;
+- ``rti``, ``rti_realtime``: the same with real-time iterations (``mpc_solver = "rti"``: one SQP step a re-plan);
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
 controllers against the bound, the MPC's steps and the wall time, for ``tools/docs_numbers.py`` (``mpc.*``).
@@ -40,8 +41,12 @@ VARIANTS = {
     "hold_ramps": {"controllers": ["mpc"], "one_factor": False, "mpc_replan_in_ramps": False},
     "sqp": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "sqp"},
     "sqp_realtime": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "sqp", "realtime": True},
+    "rti": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "rti"},
+    "rti_realtime": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "rti", "realtime": True},
 }
-DEFAULT = ("shipped", "no_lag", "state", "realtime", "sqp", "sqp_realtime")  # samples200 (20 min) on request
+CHANGES = {"sqp": "shipped", "rti": "shipped"}  # variant -> the study its MPC's speeds are compared with, per sample
+COSTS = {"realtime": "shipped", "sqp_realtime": "sqp", "rti_realtime": "rti"}  # --realtime's loss against
+DEFAULT = ("shipped", "no_lag", "state", "realtime", "sqp", "sqp_realtime", "rti", "rti_realtime")  # and others
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
 
@@ -69,17 +74,16 @@ def main() -> int:
                         "samples": data["robustness"]["samples"], "seed": args.seed, "changes": VARIANTS[name],
                         **{k: s[k] for k in ("oracle", "friction", *NAMES) if k in s},
                         "commit": _short(provenance(0.0)["git_revision"])}  # each variant its own (tables)
-        if "realtime" in result and "shipped" in result:  # the same samples (seed), the MPC with and without
-            rt, sh = result["realtime"]["mpc"], result["shipped"]["mpc"]
-            result["realtime_cost"] = {k: 1.0 - rt[k] / sh[k] for k in ("v_tcp_mean", "v_tcp_p5", "v_tcp_p50")}
+        for v, against in COSTS.items():  # the same samples (seed), the MPC with and without --realtime
+            if v in result and against in result:
+                rt, sh = result[v]["mpc"], result[against]["mpc"]
+                result[f"{v}_cost"] = {k: 1.0 - rt[k] / sh[k] for k in ("v_tcp_mean", "v_tcp_p5", "v_tcp_p50")}
         if "hold_ramps" in result and "shipped" in result:  # sample by sample, on friction clutches
             result["hold_ramps_change"] = _largest_change(args.out / "shipped", args.out / "hold_ramps", "mpc_friction")
-        if "sqp" in result and "shipped" in result:  # the SQP-stepped MPC against Ipopt's, sample by sample
-            result["sqp_change"] = {c: _largest_change(args.out / "shipped", args.out / "sqp", c)
-                                    for c in ("mpc", "mpc_friction")}
-        if "sqp_realtime" in result and "sqp" in result:
-            rt, sq = result["sqp_realtime"]["mpc"], result["sqp"]["mpc"]
-            result["sqp_realtime_cost"] = {k: 1.0 - rt[k] / sq[k] for k in ("v_tcp_mean", "v_tcp_p5", "v_tcp_p50")}
+        for v, against in CHANGES.items():  # another solver's MPC against Ipopt's, sample by sample
+            if v in result and against in result:
+                result[f"{v}_change"] = {c: _largest_change(args.out / against, args.out / v, c)
+                                         for c in ("mpc", "mpc_friction")}
         result["provenance"] = provenance(0.0)
         args.out.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(result, indent=1) + "\n")
@@ -109,7 +113,8 @@ def versus_table(d: dict) -> list[str]:
     labels = {"shipped": "shipped", "no_lag": "without the motor lag", "state": "MPC, state-triggered switch",
               "realtime": "MPC, `--realtime`", "samples200": "MPC, 200 samples",
               "hold_ramps": "MPC, no re-plan during the ramps", "sqp": "MPC, SQP steps",
-              "sqp_realtime": "MPC, SQP steps, `--realtime`"}
+              "sqp_realtime": "MPC, SQP steps, `--realtime`", "rti": "MPC, real-time iterations",
+              "rti_realtime": "MPC, real-time iterations, `--realtime`"}
     for v, label in labels.items():
         if v not in d:
             continue

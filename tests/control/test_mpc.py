@@ -68,6 +68,20 @@ def test_the_sqp_steps_land_where_ipopts_do(study):
         MpcOptions(solver="newton")
 
 
+def test_real_time_iterations_apply_one_step_a_re_plan(study):
+    """``solver = "rti"``: one SQP step a re-plan, its iterate applied (no step counted failed): on the nominal
+    plant the plan (0.1 %), on the softer spring within 1e-4 of the converged MPC's speed."""
+    exp, system, problem, plan, ref = study
+    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="rti"))
+    assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
+    st = step_statistics(tr.meta["mpc"])
+    assert st["step_failures"] == 0 and st["step_iterations"]["median"] == 1
+    plant = _plant(exp, system, "stiffness", -0.1)
+    a = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"), plant=plant)
+    b = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="rti"), plant=plant)
+    assert b.final("v_tcp") == pytest.approx(a.final("v_tcp"), rel=1e-4)
+
+
 def test_the_state_triggered_switch_on_the_nominal_plant(study):
     """``switch = "state"``: the released spring reaches the latest plan's deflection at the plan's instant, so on
     the nominal plant the switch and the speed are the plan's; an unknown switch rule is refused."""

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 import bistiff as b
 from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
 from bistiff.ocp.attempt import bounds, row_bounds, transcription
-from bistiff.ocp.sqp import SQP_STATUSES, SqpOptions, solve_sqp
+from bistiff.ocp.sqp import REAL_TIME, SQP_STATUSES, SqpOptions, solve_sqp
 from bistiff.ocp.warm import resolve, shifted_guess
 
 METHOD = Collocation(degree=3, scheme="legendre", intervals=(20, 10))
@@ -94,6 +94,18 @@ def test_a_neighbouring_horizon_and_the_one_stage_tail(sim1):
     ip, sq = resolve(nxt, first, m1, elapsed=t2), resolve(nxt, first, m1, elapsed=t2, solver="sqp")
     assert sq.success and sq.iterations <= 3
     assert sq.v_tcp == pytest.approx(ip.v_tcp, rel=1e-7)
+
+
+def test_a_real_time_iteration_is_one_step_and_says_so(sim1):
+    """``solver = "rti"``: one SQP step from the shifted plan, its iterate the result (not converged: status
+    Real_Time_Iteration, no success, no Ipopt call after it), already within 1e-6 of the converged speed."""
+    problem, r, rest, t = sim1
+    one = resolve(rest, r, METHOD, elapsed=t, solver="rti", max_iter=5)
+    assert one.status == REAL_TIME and not one.success and one.iterations == 1 and len(one.history) == 1
+    done = resolve(rest, r, METHOD, elapsed=t, solver="sqp")
+    assert done.iterations > 1 and one.v_tcp == pytest.approx(done.v_tcp, rel=1e-6)
+    with pytest.raises(ValueError, match="real_time"):
+        SqpOptions(real_time=1)
 
 
 def test_the_cap_and_bad_options(sim1):

@@ -3,7 +3,8 @@
 Every ``period`` (5 ms by default) the controller solves the rest of the plan's problem from the measured
 state: the remaining mode sequence fixed, the current stage's remaining duration and the later stages' free,
 the same objective, bounds and limits, on the nominal model (``bistiff.ocp.warm.resolve``: warm from the last
-plan shifted in time, primal and dual, at most ``max_iter`` Ipopt iterations, MUMPS). Between re-plans the
+plan shifted in time, primal and dual, at most ``max_iter`` Ipopt iterations, MUMPS; or ``solver`` "sqp":
+``bistiff.ocp.sqp``'s Newton steps, or "rti": one such step per re-plan, its iterate applied). Between re-plans the
 1 kHz inner loop plays the latest plan's motor velocities (sampled and held, saturated, through the motor lag
 of the ``Disturbance``). The clutch switch is made when the latest plan's current stage ends (a timer at that
 instant, late by the clutch latency and jitter; on friction clutches commanded ``advance`` earlier): the
@@ -32,6 +33,7 @@ from bistiff.control.lqr import Reference
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
+from bistiff.ocp.sqp import REAL_TIME
 from bistiff.ocp.warm import SOLVERS, resolve
 from bistiff.params import ClutchParams
 from bistiff.simulate.ideal import simulate
@@ -61,8 +63,8 @@ class MpcOptions:
     # friction clutches: re-plan while a switch's ramps are under way (the model's clutches are ideal: it plans
     # from a slipping state as if the new mode held), or not until they have ended
     replan_in_ramps: bool = True
-    # the re-solves: one warm Ipopt call, or "sqp" (``bistiff.ocp.sqp``: Newton steps on a KKT pattern factorised
-    # once; max_iter caps its steps)
+    # the re-solves: one warm Ipopt call, "sqp" (``bistiff.ocp.sqp``: Newton steps on a KKT pattern factorised
+    # once; max_iter caps its steps) or "rti" (a real-time iteration: one such step per re-plan, its iterate applied)
     solver: str = "ipopt"
 
     def __post_init__(self) -> None:
@@ -111,7 +113,7 @@ class MpcController(SampledController):
                                       free_durations=True)
             tr = transcription(rest, replace(self.method, intervals=tuple(self.intervals[k:])))
             nlp_solver(tr, warm_options(self.options))
-            if self.mpc.solver == "sqp":
+            if self.mpc.solver in ("sqp", "rti"):
                 prepare(tr)
 
     @property
@@ -224,7 +226,7 @@ class MpcController(SampledController):
         r = resolve(rest, self.plan, method, self.options, elapsed=t - self.t0, max_iter=self.mpc.max_iter,
                     solver=self.mpc.solver)
         wall = time.perf_counter() - start
-        ok = r.success
+        ok = r.success or r.status == REAL_TIME  # a real-time iteration's iterate is applied, converged or not
         self.steps.append({"t": t, "seconds": wall, "iterations": r.iterations, "status": r.status, "accepted": ok})
         if not ok:
             return

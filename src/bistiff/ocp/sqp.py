@@ -24,7 +24,8 @@ problems have; ``bistiff.ocp.warm.resolve`` falls back to a warm Ipopt call wher
 when the rows are met to ``tol`` and the Lagrangian's gradient (scaled as Ipopt scales it, by the multipliers'
 mean over 100) is below ``tol``; statuses as Ipopt names them
 (``Solve_Succeeded``, ``Maximum_Iterations_Exceeded``), or ``Diverging_Iterates`` / ``Factorization_Failed`` /
-``Active_Set_Not_Settled`` (the QP's active sets cycled or stayed dependent).
+``Active_Set_Not_Settled`` (the QP's active sets cycled or stayed dependent); with ``real_time``, the iterate
+after its steps is ``Real_Time_Iteration``.
 """
 
 from __future__ import annotations
@@ -42,14 +43,15 @@ import bistiff.budget as budget
 from bistiff.ocp.attempt import Attempt
 from bistiff.ocp.transcription import Transcription
 
-__all__ = ["SqpOptions", "solve_sqp", "prepare", "SQP_STATUSES", "DELTA_C"]
+__all__ = ["SqpOptions", "solve_sqp", "prepare", "SQP_STATUSES", "REAL_TIME", "DELTA_C"]
 
 REFINED = 1e-12  # iterative refinement stops at this residual, relative to the right-hand side's largest entry
 DEPENDENT = 1e-6  # a KKT system left with this residual (relative) has a dependent active set
 DELTA_C = 1e-9  # the rows' regularisation (a degenerate row, e.g. one of pinned variables only, stays solvable)
 DELTA_W = (1e-9, 1e-6, 1e-4, 1e-2, 1.0, 1e2)  # the Hessian's, tried in turn until the inertia is right
+REAL_TIME = "Real_Time_Iteration"  # the iterate after a real-time iteration's steps (``SqpOptions.real_time``)
 SQP_STATUSES = ("Solve_Succeeded", "Maximum_Iterations_Exceeded", "Diverging_Iterates", "Factorization_Failed",
-                "Active_Set_Not_Settled")
+                "Active_Set_Not_Settled", REAL_TIME)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -57,11 +59,14 @@ class SqpOptions:
     """How the SQP steps.
 
     ``max_iter`` SQP steps at most; ``tol`` on the rows and the scaled stationarity (Ipopt's ``tol``);
-    ``max_active``: active-set changes per step at most; ``refine``: iterative-refinement steps per solve at most (QDLDL
-    does not pivot: its solves of an ill-conditioned KKT matrix need them).
+    ``real_time``: the iterate after ``max_iter`` steps is reported as ``REAL_TIME`` (not converged, but what a
+    real-time iteration scheme applies); ``max_active``: active-set changes per step at most; ``refine``:
+    iterative-refinement steps per solve at most (QDLDL does not pivot: its solves of an ill-conditioned KKT
+    matrix need them).
     """
 
     max_iter: int = 20
+    real_time: bool = False  # a real-time iteration: after max_iter steps the iterate is ``REAL_TIME``, not a failure
     tol: float = 1e-8
     max_active: int = 25
     refine: int = 30
@@ -71,6 +76,8 @@ class SqpOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"sqp {name} = {v!r}: must be an integer >= 1")
+        if not isinstance(self.real_time, bool):
+            raise ValueError(f"sqp real_time = {self.real_time!r}: must be true or false")
         if isinstance(self.refine, bool) or not isinstance(self.refine, int) or self.refine < 0:
             raise ValueError(f"sqp refine = {self.refine!r}: must be an integer >= 0")
         if not (isinstance(self.tol, (int, float)) and self.tol > 0):
@@ -359,6 +366,7 @@ def solve_sqp(tr: Transcription, w0: np.ndarray, p: np.ndarray, bounds: tuple[np
             status = "Solve_Succeeded"
             break
         if it >= opts.max_iter:
+            status = REAL_TIME if opts.real_time else status
             break
         (data,) = k.values(w, p, lam_g)
         out = _Qp(k, data, grad, w, g, (lbw, ubw, lbg, ubg), opts).solve(var, row, dw)

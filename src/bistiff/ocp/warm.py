@@ -19,13 +19,13 @@ from bistiff.errors import expect
 from bistiff.ocp.attempt import Attempt, bounds, record, result, row_bounds, run, transcription
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
-from bistiff.ocp.sqp import SqpOptions, solve_sqp
+from bistiff.ocp.sqp import REAL_TIME, SqpOptions, solve_sqp
 from bistiff.ocp.transcription import Transcription
 
 __all__ = ["resolve", "from_neighbour", "down_from", "best_start", "DOWN_FROM", "shifted_guess", "warm_options",
            "WARM_MU", "WARM_START", "SOLVERS"]
 
-SOLVERS = ("ipopt", "sqp")  # resolve's solvers
+SOLVERS = ("ipopt", "sqp", "rti")  # resolve's solvers
 
 WARM_MU = 1e-6  # Ipopt's initial barrier parameter from a neighbouring primal-dual solution
 # The VSA's problem has many local optima (docs/benchmarks.md): from the rollout start Simulation 1's VSA ends
@@ -78,7 +78,9 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
     ``solver``: ``"ipopt"`` (one warm Ipopt call) or ``"sqp"`` (``bistiff.ocp.sqp``: exact-Hessian SQP steps on
     a KKT pattern factorised once per transcription, with ``sqp``'s options; ``max_iter`` caps its steps), which
     needs the multipliers: without them the call is Ipopt's, and where the SQP does not converge a warm Ipopt call
-    follows from the same start (both in ``history``; the result is Ipopt's). SQP meets the bounds exactly where
+    follows from the same start (both in ``history``; the result is Ipopt's). ``"rti"``: a real-time iteration,
+    one SQP step whatever ``max_iter``, its iterate the result (status ``Real_Time_Iteration``, not a success:
+    not converged); Ipopt's call only where the step itself fails. SQP meets the bounds exactly where
     Ipopt relaxes them by its ``bound_relax_factor`` (1e-8), so their optima differ at that level.
     """
     from bistiff.ocp.result import SolveFailed
@@ -98,15 +100,17 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
     history: list[dict] = []
     durations = None if problem.free_durations else problem.durations
     r: Attempt | None = None
-    if solver == "sqp" and same:
+    if solver in ("sqp", "rti") and same:
         assert previous.multipliers is not None
         lbw, ubw = bounds(tr, problem, durations)
         p = tr.parameters(problem.t_f, problem.objective, flow=problem.system.flow_parameters())
-        opts = sqp if max_iter is None else replace(sqp or SqpOptions(), max_iter=max_iter)
+        opts = sqp or SqpOptions()
+        opts = replace(opts, max_iter=1, real_time=True) if solver == "rti" else \
+            opts if max_iter is None else replace(opts, max_iter=max_iter)
         a = solve_sqp(tr, w0, p, (lbw, ubw, *row_bounds(tr, problem, free_horizon=durations is None)),
                       previous.multipliers, opts)
-        r = record(history, "warm re-solve", a, dual_start=True, elapsed=elapsed, solver="sqp")
-    if r is None or not r.ok:  # Ipopt's call (after a failed SQP: from the same start)
+        r = record(history, "warm re-solve", a, dual_start=True, elapsed=elapsed, solver=solver)
+    if r is None or not (r.ok or r.status == REAL_TIME):  # Ipopt's call (after a failed SQP: the same start)
         r = record(history, "warm re-solve",
                    run(tr, warm_options(options) if same else options, problem, w0, durations=durations,
                        multipliers=previous.multipliers if same else None, cap=max_iter, step="warm re-solve"),

@@ -62,7 +62,7 @@ class RobustnessSpec:
     mpc_switch: str = "plan"  # the MPC's clutch switch: when its plan's stage ends, or by the state trigger
     realtime: bool = False  # the MPC's plans apply only after their measured solve time
     mpc_replan_in_ramps: bool = True  # friction clutches: the MPC re-plans while a switch's ramps are under way
-    mpc_solver: str = "ipopt"  # the MPC's re-solves: a warm Ipopt call, or "sqp" (``bistiff.ocp.sqp``)
+    mpc_solver: str = "ipopt"  # the MPC's re-solves: a warm Ipopt call, "sqp" (``bistiff.ocp.sqp``) or "rti"
     lqr_q: tuple[float, ...] | None = None  # the LQR's state weights, one per state (``LqrWeights``)
     lqr_r: float = 1.0  # its input weight, relative to the input bound squared
     lqr_q_final: float = 10.0  # its terminal weight, a multiple of lqr_q
@@ -90,8 +90,8 @@ class RobustnessSpec:
             raise ValueError(f"robustness.mpc_max_iter = {self.mpc_max_iter!r}: must be an integer >= 1")
         if self.mpc_switch not in ("plan", "state"):
             raise ValueError(f"robustness.mpc_switch = {self.mpc_switch!r}: must be 'plan' or 'state'")
-        if self.mpc_solver not in ("ipopt", "sqp"):
-            raise ValueError(f"robustness.mpc_solver = {self.mpc_solver!r}: must be 'ipopt' or 'sqp'")
+        if self.mpc_solver not in ("ipopt", "sqp", "rti"):
+            raise ValueError(f"robustness.mpc_solver = {self.mpc_solver!r}: must be 'ipopt', 'sqp' or 'rti'")
         _check("robustness", "lqr_r", self.lqr_r, low=0.0, high=1e12)
         _check("robustness", "lqr_q_final", self.lqr_q_final, low=0.0, strict=False, high=1e12)
         for f in fields(self):
