@@ -16,6 +16,7 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 - ``sqp``: the MPC alone stepped by ``bistiff.ocp.sqp`` (``mpc_solver = "sqp"``), no sweeps; ``sqp_change``: the
   largest change of a sample's MPC speed against ``shipped`` (ideal, friction clutches);
 - ``sqp_realtime``: the same with ``--realtime``; ``sqp_realtime_cost`` its loss of speed against ``sqp``;
+- ``samples200_sqp`` (only with ``--only``): ``samples200`` with ``mpc_solver = "sqp"``;
 - ``rti``, ``rti_realtime``: the same with real-time iterations (``mpc_solver = "rti"``: one SQP step a re-plan);
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
@@ -41,6 +42,7 @@ VARIANTS = {
     "hold_ramps": {"controllers": ["mpc"], "one_factor": False, "mpc_replan_in_ramps": False},
     "sqp": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "sqp"},
     "sqp_realtime": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "sqp", "realtime": True},
+    "samples200_sqp": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "sqp"},
     "rti": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "rti"},
     "rti_realtime": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "rti", "realtime": True},
 }
@@ -112,6 +114,7 @@ def versus_table(d: dict) -> list[str]:
              "|---|---|---|---|---|---|---|---|"]
     labels = {"shipped": "shipped", "no_lag": "without the motor lag", "state": "MPC, state-triggered switch",
               "realtime": "MPC, `--realtime`", "samples200": "MPC, 200 samples",
+              "samples200_sqp": "MPC, 200 samples, SQP steps",
               "hold_ramps": "MPC, no re-plan during the ramps", "sqp": "MPC, SQP steps",
               "sqp_realtime": "MPC, SQP steps, `--realtime`", "rti": "MPC, real-time iterations",
               "rti_realtime": "MPC, real-time iterations, `--realtime`"}
