@@ -13,11 +13,11 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 - ``hold_ramps`` (only with ``--only``): the MPC alone, no re-plan while a switch's clutch ramps are under way
   (``hold_ramps_change``: the largest change of a sample's speed on friction clutches against ``shipped``);
 - ``samples200`` (only with ``--only``): the MPC alone on 200 samples, no sweeps: issue 33's 200-sample time;
-- ``sqp``: the MPC alone stepped by ``bistiff.ocp.sqp`` (``mpc_solver = "sqp"``), no sweeps; ``sqp_change``: the
-  largest change of a sample's MPC speed against ``shipped`` (ideal, friction clutches);
-- ``sqp_realtime``: the same with ``--realtime``; ``sqp_realtime_cost`` its loss of speed against ``sqp``;
+- ``ipopt``: the MPC alone stepped by Ipopt (``mpc_solver = "ipopt"``; the shipped default is ``bistiff.ocp.sqp``),
+  no sweeps; ``ipopt_change``: the largest change of a sample's MPC speed against ``shipped`` (ideal, friction);
 - ``samples200_sqp`` (only with ``--only``): ``samples200`` with ``mpc_solver = "sqp"``;
-- ``rti``, ``rti_realtime``: the same with real-time iterations (``mpc_solver = "rti"``: one SQP step a re-plan);
+- ``rti``, ``rti_realtime``: the MPC alone with real-time iterations (``mpc_solver = "rti"``: one SQP step a
+  re-plan), without and with ``--realtime`` (``rti_realtime_cost``), and ``rti_change`` against ``shipped``;
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
 controllers against the bound, the MPC's steps and the wall time, for ``tools/docs_numbers.py`` (``mpc.*``).
@@ -40,15 +40,14 @@ VARIANTS = {
     "realtime": {"controllers": ["mpc"], "realtime": True, "one_factor": False},
     "samples200": {"controllers": ["mpc"], "one_factor": False, "samples": 200},
     "hold_ramps": {"controllers": ["mpc"], "one_factor": False, "mpc_replan_in_ramps": False},
-    "sqp": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "sqp"},
-    "sqp_realtime": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "sqp", "realtime": True},
+    "ipopt": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "ipopt"},
     "samples200_sqp": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "sqp"},
     "rti": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "rti"},
     "rti_realtime": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "rti", "realtime": True},
 }
-CHANGES = {"sqp": "shipped", "rti": "shipped"}  # variant -> the study its MPC's speeds are compared with, per sample
-COSTS = {"realtime": "shipped", "sqp_realtime": "sqp", "rti_realtime": "rti"}  # --realtime's loss against
-DEFAULT = ("shipped", "no_lag", "state", "realtime", "sqp", "sqp_realtime", "rti", "rti_realtime")  # and others
+CHANGES = {"ipopt": "shipped", "rti": "shipped"}  # variant -> the study its MPC's speeds are compared with, per sample
+COSTS = {"realtime": "shipped", "rti_realtime": "rti"}  # --realtime's loss against
+DEFAULT = ("shipped", "no_lag", "state", "realtime", "ipopt", "rti", "rti_realtime")  # the others on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
 
@@ -63,6 +62,7 @@ def main() -> int:
     from bistiff.engine.provenance import provenance
     from bistiff.experiments.config import shipped_files
     from bistiff.robustness.run import robustness
+    from bistiff.robustness.spec import RobustnessSpec
 
     base = tomllib.loads(shipped_files()["robustness"].read_text())
     path = args.out / "mpc.json"
@@ -75,6 +75,7 @@ def main() -> int:
         result[name] = {"wall_s": time.perf_counter() - t, "case_seconds": s["case_seconds"],
                         "samples": data["robustness"]["samples"], "seed": args.seed, "changes": VARIANTS[name],
                         **{k: s[k] for k in ("oracle", "friction", *NAMES) if k in s},
+                        "solver": data["robustness"].get("mpc_solver", RobustnessSpec().mpc_solver),
                         "commit": _short(provenance(0.0)["git_revision"])}  # each variant its own (tables)
         for v, against in COSTS.items():  # the same samples (seed), the MPC with and without --realtime
             if v in result and against in result:
@@ -115,8 +116,8 @@ def versus_table(d: dict) -> list[str]:
     labels = {"shipped": "shipped", "no_lag": "without the motor lag", "state": "MPC, state-triggered switch",
               "realtime": "MPC, `--realtime`", "samples200": "MPC, 200 samples",
               "samples200_sqp": "MPC, 200 samples, SQP steps",
-              "hold_ramps": "MPC, no re-plan during the ramps", "sqp": "MPC, SQP steps",
-              "sqp_realtime": "MPC, SQP steps, `--realtime`", "rti": "MPC, real-time iterations",
+              "hold_ramps": "MPC, no re-plan during the ramps", "ipopt": "MPC, Ipopt steps",
+              "rti": "MPC, real-time iterations",
               "rti_realtime": "MPC, real-time iterations, `--realtime`"}
     for v, label in labels.items():
         if v not in d:
@@ -134,8 +135,8 @@ def versus_table(d: dict) -> list[str]:
 
 def steps_table(d: dict) -> list[str]:
     """The MPC's steps per variant: re-plans, solve time per step, iterations, failures; the study's time."""
-    lines = ["| study | clutches | re-plans | solve per step: median | p99 | max | iterations: median / max | failed "
-             "| study wall (CPU of its cases) | git |", "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| study | solver | clutches | re-plans | solve per step: median | p99 | max | iterations: median / max "
+             "| failed | study wall (CPU of its cases) | git |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for v in VARIANTS:
         if v not in d:
             continue
@@ -143,8 +144,10 @@ def steps_table(d: dict) -> list[str]:
             if not st or not st.get("steps"):
                 continue
             ms, it = st["step_solve_ms"], st["step_iterations"]
-            lines.append(f"| {v} ({d[v]['samples']} samples) | {where} | {st['steps']} | {ms['median']:.1f} ms | "
-                         f"{ms['p99']:.1f} ms | {ms['max']:.1f} ms | {it['median']:g} / {it['max']} | "
+            solver = d[v].get("solver", "ipopt")  # recorded since the SQP came; Ipopt was the only one before
+            lines.append(f"| {v} ({d[v]['samples']} samples) | {solver} | {where} | {st['steps']} | "
+                         f"{ms['median']:.1f} ms | {ms['p99']:.1f} ms | {ms['max']:.1f} ms | "
+                         f"{it['median']:g} / {it['max']} | "
                          f"{st['step_failures']} | {d[v]['wall_s']:.0f} s ({d[v]['case_seconds']:.0f} s) | "
                          f"{d[v].get('commit', '')} |")
     return lines

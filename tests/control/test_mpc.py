@@ -53,14 +53,16 @@ def test_zero_perturbation_reproduces_the_plan(study):
 def test_the_sqp_steps_land_where_ipopts_do(study):
     """``solver = "sqp"`` (``bistiff.ocp.sqp``): on the nominal plant the plan is reproduced (0.1 %) with every step
     converged in a few SQP steps; on a plant with a 10 % softer spring
-    the speed and the switch are the Ipopt-stepped MPC's (1e-6: the two meet the bounds differently by 1e-8)."""
+    the speed and the switch are the Ipopt-stepped MPC's (1e-6: the two meet the bounds differently by 1e-8);
+    the SQP is the default."""
     exp, system, problem, plan, ref = study
+    assert MpcOptions().solver == "sqp"
     tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"))
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     st = step_statistics(tr.meta["mpc"])
     assert st["step_failures"] == 0 and st["step_iterations"]["median"] <= 3
     plant = _plant(exp, system, "stiffness", -0.1)
-    a = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, plant=plant)
+    a = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="ipopt"), plant=plant)
     b = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"), plant=plant)
     assert b.final("v_tcp") == pytest.approx(a.final("v_tcp"), rel=1e-6)
     assert b.meta["switched_at"] == pytest.approx(a.meta["switched_at"], abs=1e-9)
@@ -104,14 +106,18 @@ def test_the_switch_moves_with_the_plant(study):
     assert at[-0.1] > plan.switch_times[0] + 5e-4 and at[0.1] < plan.switch_times[0] - 5e-4
 
 
-def test_a_failed_step_keeps_the_previous_plan(study):
-    """One Ipopt iteration per step: no step converges, each is counted and the plan in force is kept, so the
-    motion is the plan's own (the open loop's, within the inner loop's sampling)."""
+@pytest.mark.parametrize(("solver", "statuses"), [("ipopt", {"User_Requested_Stop"}),
+                                                 ("sqp", {"Maximum_Iterations_Exceeded", "User_Requested_Stop"})])
+def test_a_failed_step_keeps_the_previous_plan(study, solver, statuses):
+    """One Ipopt iteration (one SQP step) per re-plan: no step converges, each is counted and the plan in force
+    is kept, so the motion is the plan's own (the open loop's, within the inner loop's sampling). The SQP's cap
+    is the step's budget (no Ipopt call after it); where an SQP fails otherwise (the first re-plan after the
+    switch starts from zero multipliers), Ipopt's capped call follows."""
     exp, system, problem, plan, ref = study
-    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(max_iter=1))
+    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(max_iter=1, solver=solver))
     st = step_statistics(tr.meta["mpc"])
     assert st["steps"] > 30 and st["step_failures"] == st["steps"]
-    assert all(s["status"] == "User_Requested_Stop" for s in tr.meta["mpc"])
+    assert {s["status"] for s in tr.meta["mpc"]} <= statuses
     assert tr.final("v_tcp") == pytest.approx(run(system, plan, ref, None).final("v_tcp"), rel=1e-3)
     with pytest.raises(ValueError, match="max_iter"):
         MpcOptions(max_iter=0)

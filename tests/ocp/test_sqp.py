@@ -113,14 +113,13 @@ def test_a_real_time_iteration_is_one_step_and_says_so(sim1):
 
 
 def test_the_cap_and_bad_options(sim1):
-    """One step from the shifted plan is not converged: reported as Ipopt names it, then Ipopt's call (capped
-    alike) from the same start follows; bad options are refused."""
+    """One step from the shifted plan is not converged: reported as Ipopt names it, and no Ipopt call follows
+    (the cap is the caller's budget); bad options are refused."""
     problem, r, rest, t = sim1
     capped = resolve(rest, r, METHOD, elapsed=t, solver="sqp", max_iter=1)
-    first, then = capped.history  # the SQP's step, then Ipopt's capped call from the same start
-    assert first["solver"] == "sqp" and first["status"] == "Maximum_Iterations_Exceeded" and first["iterations"] == 1
-    assert "solver" not in then and then["iteration_cap"] == 1 and capped.status == "User_Requested_Stop"
-    assert not capped.success
+    (only,) = capped.history  # the cap is the caller's budget: no Ipopt call after it
+    assert only["solver"] == "sqp" and only["status"] == "Maximum_Iterations_Exceeded" and only["iterations"] == 1
+    assert not capped.success and capped.status == "Maximum_Iterations_Exceeded"
     with pytest.raises(ValueError, match="solver"):
         resolve(rest, r, METHOD, elapsed=t, solver="newton")
     for bad in ({"max_iter": 0}, {"max_active": 1.5}, {"refine": -1}, {"tol": 0.0}):

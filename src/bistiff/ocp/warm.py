@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 
 from bistiff.errors import expect
-from bistiff.ocp.attempt import Attempt, bounds, record, result, row_bounds, run, transcription
+from bistiff.ocp.attempt import ACCEPTABLE, Attempt, bounds, record, result, row_bounds, run, transcription
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.sqp import REAL_TIME, SqpOptions, solve_sqp
@@ -26,6 +26,7 @@ __all__ = ["resolve", "from_neighbour", "down_from", "best_start", "DOWN_FROM", 
            "WARM_MU", "WARM_START", "SOLVERS"]
 
 SOLVERS = ("ipopt", "sqp", "rti")  # resolve's solvers
+CAPPED = "Maximum_Iterations_Exceeded"  # an SQP stopped by its step cap: the caller's budget, no Ipopt call after it
 
 WARM_MU = 1e-6  # Ipopt's initial barrier parameter from a neighbouring primal-dual solution
 # The VSA's problem has many local optima (docs/benchmarks.md): from the rollout start Simulation 1's VSA ends
@@ -77,8 +78,9 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
 
     ``solver``: ``"ipopt"`` (one warm Ipopt call) or ``"sqp"`` (``bistiff.ocp.sqp``: exact-Hessian SQP steps on
     a KKT pattern factorised once per transcription, with ``sqp``'s options; ``max_iter`` caps its steps), which
-    starts from the multipliers (without them from zero ones, run to convergence), and where it does not
-    converge a warm Ipopt call follows from the same start (both in ``history``; the result is Ipopt's).
+    starts from the multipliers (without them from zero ones, run to convergence), and where it fails (not where
+    its step cap stops it: the caller's budget) a warm Ipopt call follows from the same start (both in
+    ``history``; the result is Ipopt's).
     ``"rti"``: a real-time iteration, one SQP step whatever ``max_iter``, its iterate the result (status
     ``Real_Time_Iteration``, not a success: not converged), where the multipliers are given (else as ``"sqp"``);
     Ipopt's call only where the step fails. SQP meets the bounds exactly where Ipopt relaxes them by its
@@ -104,7 +106,8 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
     if solver in ("sqp", "rti"):
         # without the neighbour's multipliers (e.g. an MPC's plan after a switch, a stage fewer) the SQP starts
         # from zero ones and is run to convergence: its first step finds them
-        mult = previous.multipliers if same else (np.zeros(tr.nw), np.zeros(tr.lbg.size))
+        mult = previous.multipliers if same and previous.multipliers is not None else \
+            (np.zeros(tr.nw), np.zeros(tr.lbg.size))
         lbw, ubw = bounds(tr, problem, durations)
         p = tr.parameters(problem.t_f, problem.objective, flow=problem.system.flow_parameters())
         opts = sqp or SqpOptions()
@@ -112,7 +115,7 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
             opts if max_iter is None else replace(opts, max_iter=max_iter)
         a = solve_sqp(tr, w0, p, (lbw, ubw, *row_bounds(tr, problem, free_horizon=durations is None)), mult, opts)
         r = record(history, "warm re-solve", a, dual_start=same, elapsed=elapsed, solver=solver)
-    if r is None or not (r.ok or r.status == REAL_TIME):  # Ipopt's call (after a failed SQP: the same start)
+    if r is None or r.status not in (*ACCEPTABLE, REAL_TIME, CAPPED):  # Ipopt's (after a failed SQP: the same start)
         r = record(history, "warm re-solve",
                    run(tr, warm_options(options) if same else options, problem, w0, durations=durations,
                        multipliers=previous.multipliers if same else None, cap=max_iter, step="warm re-solve"),

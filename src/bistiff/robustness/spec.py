@@ -58,11 +58,11 @@ class RobustnessSpec:
     oracle: bool = True  # also re-plan on every sample's plant: what any controller could reach at best
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS  # which of them to run
     mpc_period: float = 0.005  # s between the MPC's re-plans (``bistiff.control.mpc``)
-    mpc_max_iter: int = 20  # Ipopt iterations per MPC step at most
+    mpc_max_iter: int = 20  # SQP steps (Ipopt iterations) per MPC step at most
     mpc_switch: str = "plan"  # the MPC's clutch switch: when its plan's stage ends, or by the state trigger
     realtime: bool = False  # the MPC's plans apply only after their measured solve time
     mpc_replan_in_ramps: bool = True  # friction clutches: the MPC re-plans while a switch's ramps are under way
-    mpc_solver: str = "ipopt"  # the MPC's re-solves: a warm Ipopt call, "sqp" (``bistiff.ocp.sqp``) or "rti"
+    mpc_solver: str = "sqp"  # the MPC's re-solves: SQP steps (``bistiff.ocp.sqp``), "ipopt" (a warm call) or "rti"
     lqr_q: tuple[float, ...] | None = None  # the LQR's state weights, one per state (``LqrWeights``)
     lqr_r: float = 1.0  # its input weight, relative to the input bound squared
     lqr_q_final: float = 10.0  # its terminal weight, a multiple of lqr_q
