@@ -71,8 +71,8 @@ def test_the_shifted_step_meets_the_kkt_conditions_and_ipopts_optimum(sim1):
 
 def test_a_neighbouring_horizon_and_the_one_stage_tail(sim1):
     """At t_f = 0.21 s from the 0.2 s optimum, and on the last stage alone (the decoupled motor's command moves
-    nothing there: a singular KKT matrix, regularised), from the plan's tail without multipliers and then warm,
-    the SQP lands where Ipopt does."""
+    nothing there: a singular KKT matrix, regularised; the plan's tail has no multipliers of it: Ipopt's call
+    first), the SQP lands where Ipopt does."""
     problem, r, _, _ = sim1
     wide = problem.with_(t_f=0.21)
     ip, sq = resolve(wide, r, METHOD), resolve(wide, r, METHOD, solver="sqp")
@@ -87,11 +87,11 @@ def test_a_neighbouring_horizon_and_the_one_stage_tail(sim1):
     one = problem.with_(modes=problem.modes[1:], t_f=0.2 - t1, durations=None, free_durations=True,
                         x0=np.array([np.interp(t1, x.t, x[n]) for n in problem.system.state_names]))
     m1 = replace(METHOD, intervals=(10,))
-    first = resolve(one, tail, m1, elapsed=0.004)  # no multipliers: the SQP starts from zero ones
-    for solver in ("sqp", "rti"):  # converged either way (a real-time iteration needs the multipliers)
+    first = resolve(one, tail, m1, elapsed=0.004)
+    for solver in ("sqp", "rti"):  # no multipliers: Ipopt's call, whatever the solver asked
         cold = resolve(one, tail, m1, elapsed=0.004, solver=solver)
-        assert cold.success and len(cold.history) == 1 and not cold.history[0]["dual_start"]
-        assert cold.v_tcp == pytest.approx(first.v_tcp, rel=1e-7)
+        assert cold.success and len(cold.history) == 1 and "solver" not in cold.history[0]
+        assert cold.v_tcp == first.v_tcp
     t2 = 0.005
     x2 = np.array([np.interp(t1 + t2, x.t, x[n]) for n in problem.system.state_names])
     nxt = one.with_(t_f=one.t_f - t2, x0=x2)

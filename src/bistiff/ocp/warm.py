@@ -78,13 +78,12 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
 
     ``solver``: ``"ipopt"`` (one warm Ipopt call) or ``"sqp"`` (``bistiff.ocp.sqp``: exact-Hessian SQP steps on
     a KKT pattern factorised once per transcription, with ``sqp``'s options; ``max_iter`` caps its steps), which
-    starts from the multipliers (without them from zero ones, run to convergence), and where it fails (not where
-    its step cap stops it: the caller's budget) a warm Ipopt call follows from the same start (both in
-    ``history``; the result is Ipopt's).
-    ``"rti"``: a real-time iteration, one SQP step whatever ``max_iter``, its iterate the result (status
-    ``Real_Time_Iteration``, not a success: not converged), where the multipliers are given (else as ``"sqp"``);
-    Ipopt's call only where the step fails. SQP meets the bounds exactly where Ipopt relaxes them by its
-    ``bound_relax_factor`` (1e-8), so their optima differ at that level.
+    needs the multipliers (without them the call is Ipopt's), and where it fails (not where its step cap stops
+    it: the caller's budget) a warm Ipopt call follows from the same start (both in ``history``; the result is
+    Ipopt's). ``"rti"``: a real-time iteration, one SQP step whatever ``max_iter``, its iterate the result
+    (status ``Real_Time_Iteration``, not a success: not converged); Ipopt's call where the step fails. SQP meets
+    the bounds exactly where Ipopt relaxes them by its ``bound_relax_factor`` (1e-8), so their optima differ at
+    that level.
     """
     from bistiff.ocp.result import SolveFailed
 
@@ -103,18 +102,18 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
     history: list[dict] = []
     durations = None if problem.free_durations else problem.durations
     r: Attempt | None = None
-    if solver in ("sqp", "rti"):
-        # without the neighbour's multipliers (e.g. an MPC's plan after a switch, a stage fewer) the SQP starts
-        # from zero ones and is run to convergence: its first step finds them
-        mult = previous.multipliers if same and previous.multipliers is not None else \
-            (np.zeros(tr.nw), np.zeros(tr.lbg.size))
+    if solver in ("sqp", "rti") and same and previous.multipliers is not None:
+        # without the neighbour's multipliers (e.g. an MPC's plan after a switch, a stage fewer) Ipopt's call: an
+        # SQP from zero multipliers failed there in the MPC study (its active sets did not settle, or had the
+        # wrong inertia) and cost more than Ipopt's call alone
+        mult = previous.multipliers
         lbw, ubw = bounds(tr, problem, durations)
         p = tr.parameters(problem.t_f, problem.objective, flow=problem.system.flow_parameters())
         opts = sqp or SqpOptions()
-        opts = replace(opts, max_iter=1, real_time=True) if solver == "rti" and same else \
+        opts = replace(opts, max_iter=1, real_time=True) if solver == "rti" else \
             opts if max_iter is None else replace(opts, max_iter=max_iter)
         a = solve_sqp(tr, w0, p, (lbw, ubw, *row_bounds(tr, problem, free_horizon=durations is None)), mult, opts)
-        r = record(history, "warm re-solve", a, dual_start=same, elapsed=elapsed, solver=solver)
+        r = record(history, "warm re-solve", a, dual_start=True, elapsed=elapsed, solver=solver)
     if r is None or r.status not in (*ACCEPTABLE, REAL_TIME, CAPPED):  # Ipopt's (after a failed SQP: the same start)
         r = record(history, "warm re-solve",
                    run(tr, warm_options(options) if same else options, problem, w0, durations=durations,
