@@ -65,7 +65,7 @@ class MpcOptions:
     # from a slipping state as if the new mode held), or not until they have ended
     replan_in_ramps: bool = True
     # the re-solves: "sqp" (``bistiff.ocp.sqp``: Newton steps on a KKT pattern factorised once; max_iter caps its
-    # steps; four times faster than Ipopt at the same speeds, docs/control.md), one warm Ipopt call, or "rti" (a
+    # steps; several times faster than Ipopt at the same speeds, docs/control.md), one warm Ipopt call, or "rti" (a
     # real-time iteration: one SQP step per re-plan, its iterate applied)
     solver: str = "sqp"
 
