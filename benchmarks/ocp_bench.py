@@ -63,7 +63,7 @@ def warm_resolves(system, modes, grid, repeats: int) -> dict:
     ``sim1_bsa_warm_resolve``: what an MPC step does, the remaining problem from the plan's own state 5 ms
     along (0.195 s left), warm from the plan shifted by 5 ms; ``sim1_bsa_neighbour_tf``: t_f = 0.21 s warm
     from the 0.2 s optimum (a sweep's next point). Both after a warm-up call (the warm solver built), each with
-    Ipopt (those keys) and with ``bistiff.ocp.sqp`` (``..._sqp``; ``solver``: the one whose result it is).
+    Ipopt (those keys) and with ``bistiff.nlp.sqp`` (``..._sqp``; ``solver``: the one whose result it is).
     """
     import numpy as np
 

@@ -15,7 +15,7 @@ LAYERS = [
     {"model"},
     {"hybrid"},
     {"actuators"},
-    {"simulate", "mujoco"},  # mujoco: the second opinion, bistiff's robots replayed in MuJoCo
+    {"simulate", "mujoco", "nlp"},  # mujoco: the second opinion, bistiff's robots replayed in MuJoCo; nlp: solvers
     {"ocp"},
     {"analysis", "plotting", "control", "homotopy"},  # homotopy: friction plans, contact-implicit modes
     {"engine"},  # the study engine: cases, workers, output folders, files, provenance

@@ -13,7 +13,7 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 - ``hold_ramps`` (only with ``--only``): the MPC alone, no re-plan while a switch's clutch ramps are under way
   (``hold_ramps_change``: the largest change of a sample's speed on friction clutches against ``shipped``);
 - ``samples200`` (only with ``--only``): the MPC alone on 200 samples, no sweeps: issue 33's 200-sample time;
-- ``ipopt``: the MPC alone stepped by Ipopt (``mpc_solver = "ipopt"``; the shipped default is ``bistiff.ocp.sqp``),
+- ``ipopt``: the MPC alone stepped by Ipopt (``mpc_solver = "ipopt"``; the shipped default is ``bistiff.nlp.sqp``),
   no sweeps; ``ipopt_change``: the largest change of a sample's MPC speed against ``shipped`` (ideal, friction);
 - ``samples200_sqp`` (only with ``--only``): ``samples200`` with ``mpc_solver = "sqp"``;
 - ``rti``, ``rti_realtime``: the MPC alone with real-time iterations (``mpc_solver = "rti"``: one SQP step a

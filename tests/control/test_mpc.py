@@ -51,7 +51,7 @@ def test_zero_perturbation_reproduces_the_plan(study):
 
 
 def test_the_sqp_steps_land_where_ipopts_do(study):
-    """``solver = "sqp"`` (``bistiff.ocp.sqp``): on the nominal plant the plan is reproduced (0.1 %) with every step
+    """``solver = "sqp"`` (``bistiff.nlp.sqp``): on the nominal plant the plan is reproduced (0.1 %) with every step
     converged in a few SQP steps; on a plant with a 10 % softer spring
     the speed and the switch are the Ipopt-stepped MPC's (1e-6: the two meet the bounds differently by 1e-8);
     the SQP is the default."""

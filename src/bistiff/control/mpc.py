@@ -4,7 +4,7 @@ Every ``period`` (5 ms by default) the controller solves the rest of the plan's 
 state: the remaining mode sequence fixed, the current stage's remaining duration and the later stages' free,
 the same objective, bounds and limits, on the nominal model (``bistiff.ocp.warm.resolve``: warm from the last
 plan shifted in time, primal and dual; ``solver`` "sqp", the default: at most ``max_iter`` of
-``bistiff.ocp.sqp``'s Newton steps on a KKT pattern factorised once; "ipopt": a warm Ipopt call of at most
+``bistiff.nlp.sqp``'s Newton steps on a KKT pattern factorised once; "ipopt": a warm Ipopt call of at most
 ``max_iter`` iterations; "rti": one SQP step per re-plan, its iterate applied). Between re-plans the 1 kHz
 inner loop plays the latest plan's motor velocities (sampled and held, saturated, through the motor lag
 of the ``Disturbance``). The clutch switch is made when the latest plan's current stage ends (a timer at that
@@ -32,9 +32,9 @@ from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.closed_loop import FINE, Disturbance, SampledController, released_joint, started
 from bistiff.control.lqr import Reference
 from bistiff.hybrid.modes import Mode
+from bistiff.nlp.sqp import REAL_TIME
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
-from bistiff.ocp.sqp import REAL_TIME
 from bistiff.ocp.warm import SOLVERS, resolve
 from bistiff.params import ClutchParams
 from bistiff.simulate.ideal import simulate
@@ -64,7 +64,7 @@ class MpcOptions:
     # friction clutches: re-plan while a switch's ramps are under way (the model's clutches are ideal: it plans
     # from a slipping state as if the new mode held), or not until they have ended
     replan_in_ramps: bool = True
-    # the re-solves: "sqp" (``bistiff.ocp.sqp``: Newton steps on a KKT pattern factorised once; max_iter caps its
+    # the re-solves: "sqp" (``bistiff.nlp.sqp``: Newton steps on a KKT pattern factorised once; max_iter caps its
     # steps; several times faster than Ipopt at the same speeds, docs/control.md), one warm Ipopt call, or "rti" (a
     # real-time iteration: one SQP step per re-plan, its iterate applied)
     solver: str = "sqp"
@@ -106,8 +106,8 @@ class MpcController(SampledController):
 
         A controller is built before it runs, so the step times are the solves'; cached with the system.
         """
+        from bistiff.nlp.sqp import prepare
         from bistiff.ocp.attempt import nlp_solver, transcription
-        from bistiff.ocp.sqp import prepare
         from bistiff.ocp.warm import warm_options
 
         for k in range(self.problem.n_stages):

@@ -16,10 +16,10 @@ from dataclasses import replace
 import numpy as np
 
 from bistiff.errors import expect
+from bistiff.nlp.sqp import REAL_TIME, SqpOptions, solve_sqp
 from bistiff.ocp.attempt import ACCEPTABLE, Attempt, bounds, record, result, row_bounds, run, transcription
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
-from bistiff.ocp.sqp import REAL_TIME, SqpOptions, solve_sqp
 from bistiff.ocp.transcription import Transcription
 
 __all__ = ["resolve", "from_neighbour", "down_from", "best_start", "DOWN_FROM", "shifted_guess", "warm_options",
@@ -76,7 +76,7 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
     The multipliers are used when ``previous`` is a solution of the same NLP (the same stages and grid, which
     an MPC step keeps); otherwise the primal start alone. ``throw``: raise ``SolveFailed`` when Ipopt fails.
 
-    ``solver``: ``"ipopt"`` (one warm Ipopt call) or ``"sqp"`` (``bistiff.ocp.sqp``: exact-Hessian SQP steps on
+    ``solver``: ``"ipopt"`` (one warm Ipopt call) or ``"sqp"`` (``bistiff.nlp.sqp``: exact-Hessian SQP steps on
     a KKT pattern factorised once per transcription, with ``sqp``'s options; ``max_iter`` caps its steps), which
     needs the multipliers (without them the call is Ipopt's), and where it fails (not where its step cap stops
     it: the caller's budget) a warm Ipopt call follows from the same start (both in ``history``; the result is
@@ -113,7 +113,9 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
         opts = replace(opts, max_iter=1, real_time=True) if solver == "rti" else \
             opts if max_iter is None else replace(opts, max_iter=max_iter)
         a = solve_sqp(tr, w0, p, (lbw, ubw, *row_bounds(tr, problem, free_horizon=durations is None)), mult, opts)
-        r = record(history, "warm re-solve", a, dual_start=True, elapsed=elapsed, solver=solver)
+        r = record(history, "warm re-solve", Attempt(w=a.w, p=p, f=a.f, status=a.status, iterations=a.iterations,
+                                                     wall=a.wall, multipliers=a.multipliers),
+                   dual_start=True, elapsed=elapsed, solver=solver)
     if r is None or r.status not in (*ACCEPTABLE, REAL_TIME, CAPPED):  # Ipopt's (after a failed SQP: the same start)
         r = record(history, "warm re-solve",
                    run(tr, warm_options(options) if same else options, problem, w0, durations=durations,

@@ -31,24 +31,18 @@ after its steps is ``Real_Time_Iteration``.
 from __future__ import annotations
 
 import time
-import weakref
 from dataclasses import dataclass
-from typing import Any
 
-import casadi as ca
 import numpy as np
-import scipy.sparse as ssp
 
 import bistiff.budget as budget
-from bistiff.ocp.attempt import Attempt
-from bistiff.ocp.transcription import Transcription
+from bistiff.nlp.kkt import DELTA_W, HasNlp, Kkt, Symmetric, kkt, prepare
 
-__all__ = ["SqpOptions", "solve_sqp", "prepare", "SQP_STATUSES", "REAL_TIME", "DELTA_C"]
+__all__ = ["SqpOptions", "SqpResult", "HasNlp", "solve_sqp", "prepare", "SQP_STATUSES", "REAL_TIME", "DELTA_C"]
 
 REFINED = 1e-12  # iterative refinement stops at this residual, relative to the right-hand side's largest entry
 DEPENDENT = 1e-6  # a KKT system left with this residual (relative) has a dependent active set
 DELTA_C = 1e-9  # the rows' regularisation (a degenerate row, e.g. one of pinned variables only, stays solvable)
-DELTA_W = (1e-9, 1e-6, 1e-4, 1e-2, 1.0, 1e2)  # the Hessian's, tried in turn until the inertia is right
 REAL_TIME = "Real_Time_Iteration"  # the iterate after a real-time iteration's steps (``SqpOptions.real_time``)
 SQP_STATUSES = ("Solve_Succeeded", "Maximum_Iterations_Exceeded", "Diverging_Iterates", "Factorization_Failed",
                 "Active_Set_Not_Settled", REAL_TIME)
@@ -84,113 +78,26 @@ class SqpOptions:
             raise ValueError(f"sqp tol = {self.tol!r}: must be > 0")
 
 
-class _Buffered:
-    """A CasADi function evaluated into numpy arrays through its function buffer (no DM conversions)."""
+@dataclass(frozen=True)
+class SqpResult:
+    """What ``solve_sqp`` gives.
 
-    def __init__(self, fn: ca.Function):
-        self.fn = fn
-        self.args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
-        self.outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
-        self._buffer, self._eval = fn.buffer()
-        for i, a in enumerate(self.args):
-            self._buffer.set_arg(i, a.data)
-        for i, a in enumerate(self.outs):
-            self._buffer.set_res(i, a.data)
-
-    def __call__(self, *args: np.ndarray) -> tuple[np.ndarray, ...]:
-        for a, v in zip(self.args, args, strict=True):
-            a[:] = v
-        self._eval()
-        return tuple(o.copy() for o in self.outs)
-
-
-class _Symmetric:
-    """The full symmetric matrix of an upper triangle's values on the KKT pattern (one csc, values replaced)."""
-
-    def __init__(self, rows: np.ndarray, cols: np.ndarray, size: int):
-        off = np.flatnonzero(rows != cols)
-        self.source = np.r_[np.arange(rows.size), off]  # full entry -> upper entry
-        full = ssp.csc_matrix((np.arange(self.source.size, dtype=float), (np.r_[rows, cols[off]],
-                               np.r_[cols, rows[off]])), shape=(size, size))
-        self.order = full.data.astype(np.int64)  # csc position -> entry, as built
-        self.matrix = full
-
-    def set(self, upper: np.ndarray) -> _Symmetric:
-        self.matrix.data[:] = upper[self.source[self.order]]
-        return self
-
-    def dot(self, v: np.ndarray) -> np.ndarray:
-        return self.matrix @ v
-
-
-class _Kkt:
-    """A transcription's KKT function and fixed pattern (upper triangle, full diagonal) with its QDLDL factor.
-
-    ``check`` (w, p, lam_g) -> (grad f, g, f, grad of the Lagrangian), cheap; ``values`` (w, p, lam_g) -> the KKT
-    matrix's upper-triangle nonzeros (the Hessian of the Lagrangian and J'), only where a step is taken.
+    The last iterate ``w``, its objective ``f``, the status (``SQP_STATUSES``), the steps taken, the wall time
+    (s) and the multipliers (lam_x, lam_g) in CasADi's signs.
     """
 
-    def __init__(self, tr: Transcription):
-        nlp = tr.nlp
-        w, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
-        lam = type(w).sym("lam_g", g.shape[0])
-        self.n, self.m = w.shape[0], g.shape[0]
-        lag = f + ca.dot(lam, g)
-        H = ca.hessian(lag, w)[0]
-        J = ca.jacobian(g, w)
-        zero = type(w)
-        K = ca.triu(ca.blockcat([[H, J.T], [zero(self.m, self.n), zero(self.m, self.m)]]))
-        sp = K.sparsity() + ca.Sparsity.diag(self.n + self.m)
-        K = ca.project(K, sp)
-        fns = (ca.Function("kkt_check", [w, p, lam], [ca.gradient(f, w), g, f, ca.gradient(lag, w)]),
-               ca.Function("kkt", [w, p, lam], [K.nz[:]]))
-        self.check, self.values = (_Buffered(fn.expand() if tr.expand else fn) for fn in fns)
-        self.indices = np.asarray(sp.row(), np.int32)
-        self.indptr = np.asarray(sp.colind(), np.int32)
-        self.rows = self.indices.astype(np.int64)
-        self.cols = np.repeat(np.arange(self.n + self.m), np.diff(self.indptr))
-        self.diag = np.flatnonzero(self.rows == self.cols)  # the position of each diagonal entry, in order
-        self.upper = ssp.csc_matrix((np.zeros(self.rows.size), self.indices, self.indptr),
-                                    shape=(self.n + self.m,) * 2)
-        self.sym_k, self.sym_a = (_Symmetric(self.rows, self.cols, self.n + self.m) for _ in range(2))
-        self.factor: Any = None  # qdldl.Solver, made at the first factorisation (its ordering and symbolic part)
-        self.dw = DELTA_W[0]  # the last regularisation that gave the right inertia: where the next step starts
-
-    def factorise(self, data: np.ndarray) -> np.ndarray:
-        """Factorise the upper triangle ``data``; the pivots (QDLDL's D), to count the inertia."""
-        import qdldl
-
-        self.upper.data[:] = data
-        if self.factor is None:
-            self.factor = qdldl.Solver(self.upper, upper=True)
-        else:
-            self.factor.update(self.upper, upper=True)
-        return self.factor.factors()[1]
-
-
-_CACHE: weakref.WeakKeyDictionary[Transcription, _Kkt] = weakref.WeakKeyDictionary()
-
-
-def _kkt(tr: Transcription) -> _Kkt:
-    if tr not in _CACHE:
-        with budget.phase("building the NLP"):
-            k = _Kkt(tr)
-            unit = np.zeros(k.rows.size)  # the ordering and symbolic factorisation, on a matrix of the pattern
-            unit[k.diag] = np.r_[np.ones(k.n), -np.ones(k.m)]
-            k.factorise(unit)
-            _CACHE[tr] = k
-    return _CACHE[tr]
-
-
-def prepare(tr: Transcription) -> None:
-    """Build ``tr``'s KKT function and factor before the first solve (an MPC builds its solvers before it runs)."""
-    _kkt(tr)
+    w: np.ndarray
+    f: float
+    status: str
+    iterations: int
+    wall: float
+    multipliers: tuple
 
 
 class _Qp:
     """One SQP step's QP, solved by primal-dual active sets on the fixed pattern."""
 
-    def __init__(self, kkt: _Kkt, data: np.ndarray, grad: np.ndarray, w: np.ndarray, g: np.ndarray,
+    def __init__(self, kkt: Kkt, data: np.ndarray, grad: np.ndarray, w: np.ndarray, g: np.ndarray,
                  bounds: tuple[np.ndarray, ...], opts: SqpOptions):
         self.k, self.data, self.grad, self.w, self.g, self.opts = kkt, data, grad, w, g, opts
         self.lbw, self.ubw, self.lbg, self.ubg = bounds
@@ -270,7 +177,7 @@ class _Qp:
             return s, lam_x, lam_g, dw, met
         return None
 
-    def _refined(self, A: _Symmetric, rhs: np.ndarray) -> tuple[np.ndarray, bool]:
+    def _refined(self, A: Symmetric, rhs: np.ndarray) -> tuple[np.ndarray, bool]:
         """The factor's solution of A s = rhs refined against A (the unregularised matrix), and whether it meets it.
 
         The best of at most ``refine`` steps, stopping at a residual of ``REFINED`` of the right-hand side or when
@@ -330,15 +237,15 @@ def _active(lo: np.ndarray, hi: np.ndarray, x: np.ndarray, lam: np.ndarray) -> n
     return out
 
 
-def solve_sqp(tr: Transcription, w0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarray, ...],
-              multipliers: tuple, options: SqpOptions | None = None) -> Attempt:
+def solve_sqp(tr: HasNlp, w0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarray, ...],
+              multipliers: tuple, options: SqpOptions | None = None) -> SqpResult:
     """SQP steps from (w0, multipliers) on ``tr``'s NLP with ``bounds`` = (lbw, ubw, lbg, ubg) (module docstring).
 
-    Returns the ``Attempt`` of the last iterate with its status (``SQP_STATUSES``) and the multipliers.
+    Returns the ``SqpResult`` of the last iterate with its status (``SQP_STATUSES``) and the multipliers.
     """
     budget.check("solving")
     opts = SqpOptions() if options is None else options
-    k = _kkt(tr)
+    k = kkt(tr)
     lbw, ubw, lbg, ubg = (np.asarray(b, float) for b in bounds)
     w = np.clip(np.asarray(w0, float), lbw, ubw)
     lam_x, lam_g = (np.asarray(v, float).ravel() for v in multipliers)
@@ -377,5 +284,5 @@ def solve_sqp(tr: Transcription, w0: np.ndarray, p: np.ndarray, bounds: tuple[np
         k.dw = dw
         w = np.clip(w + step, lbw, ubw)
         it += 1
-    return Attempt(w=w, p=p, f=f, status=status, iterations=it, wall=time.perf_counter() - t,
+    return SqpResult(w=w, f=f, status=status, iterations=it, wall=time.perf_counter() - t,
                    multipliers=(lam_x, lam_g))

@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import bistiff as b
+from bistiff.nlp.sqp import REAL_TIME, SQP_STATUSES, SqpOptions, solve_sqp
 from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
 from bistiff.ocp.attempt import bounds, row_bounds, transcription
-from bistiff.ocp.sqp import REAL_TIME, SQP_STATUSES, SqpOptions, solve_sqp
 from bistiff.ocp.warm import resolve, shifted_guess
 
 METHOD = Collocation(degree=3, scheme="legendre", intervals=(20, 10))
