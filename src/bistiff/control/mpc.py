@@ -35,7 +35,7 @@ from bistiff.hybrid.modes import Mode
 from bistiff.nlp.sqp import REAL_TIME
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
-from bistiff.ocp.warm import SOLVERS, resolve
+from bistiff.ocp.warm import SOLVERS, SQP_SOLVERS, resolve
 from bistiff.params import ClutchParams
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule
@@ -115,7 +115,7 @@ class MpcController(SampledController):
                                       free_durations=True)
             tr = transcription(rest, replace(self.method, intervals=tuple(self.intervals[k:])))
             nlp_solver(tr, warm_options(self.options))
-            if self.mpc.solver in ("sqp", "rti"):
+            if self.mpc.solver in SQP_SOLVERS:
                 prepare(tr)
 
     @property

@@ -38,14 +38,16 @@ import numpy as np
 import bistiff.budget as budget
 from bistiff.nlp.kkt import DELTA_W, HasNlp, Kkt, Symmetric, kkt, prepare
 
-__all__ = ["SqpOptions", "SqpResult", "HasNlp", "solve_sqp", "prepare", "SQP_STATUSES", "REAL_TIME", "DELTA_C"]
+__all__ = ["SqpOptions", "SqpResult", "HasNlp", "solve_sqp", "prepare", "SQP_STATUSES", "REAL_TIME", "CAPPED",
+           "DELTA_C"]
 
 REFINED = 1e-12  # iterative refinement stops at this residual, relative to the right-hand side's largest entry
 DEPENDENT = 1e-6  # a KKT system left with this residual (relative) has a dependent active set
 DELTA_C = 1e-9  # the rows' regularisation (a degenerate row, e.g. one of pinned variables only, stays solvable)
 REAL_TIME = "Real_Time_Iteration"  # the iterate after a real-time iteration's steps (``SqpOptions.real_time``)
-SQP_STATUSES = ("Solve_Succeeded", "Maximum_Iterations_Exceeded", "Diverging_Iterates", "Factorization_Failed",
-                "Active_Set_Not_Settled", REAL_TIME)
+CAPPED = "Maximum_Iterations_Exceeded"  # stopped by ``max_iter`` (not converged, not failed otherwise)
+SQP_STATUSES = ("Solve_Succeeded", CAPPED, "Diverging_Iterates", "Factorization_Failed", "Active_Set_Not_Settled",
+                REAL_TIME)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -254,7 +256,7 @@ def solve_sqp(tr: HasNlp, w0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarra
     t = time.perf_counter()
     level = DELTA_W.index(k.dw)
     dw = DELTA_W[level - 1] if level > 1 else k.dw
-    status, first, it = "Maximum_Iterations_Exceeded", None, 0
+    status, first, it = CAPPED, None, 0
     while True:
         grad, g, fw, grad_lag = k.check(w, p, lam_g)
         f = float(fw[0])
@@ -285,4 +287,4 @@ def solve_sqp(tr: HasNlp, w0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarra
         w = np.clip(w + step, lbw, ubw)
         it += 1
     return SqpResult(w=w, f=f, status=status, iterations=it, wall=time.perf_counter() - t,
-                   multipliers=(lam_x, lam_g))
+                     multipliers=(lam_x, lam_g))

@@ -16,17 +16,17 @@ from dataclasses import replace
 import numpy as np
 
 from bistiff.errors import expect
-from bistiff.nlp.sqp import REAL_TIME, SqpOptions, solve_sqp
+from bistiff.nlp.sqp import CAPPED, REAL_TIME, SqpOptions, solve_sqp
 from bistiff.ocp.attempt import ACCEPTABLE, Attempt, bounds, record, result, row_bounds, run, transcription
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.transcription import Transcription
 
 __all__ = ["resolve", "from_neighbour", "down_from", "best_start", "DOWN_FROM", "shifted_guess", "warm_options",
-           "WARM_MU", "WARM_START", "SOLVERS"]
+           "WARM_MU", "WARM_START", "SOLVERS", "SQP_SOLVERS"]
 
 SOLVERS = ("ipopt", "sqp", "rti")  # resolve's solvers
-CAPPED = "Maximum_Iterations_Exceeded"  # an SQP stopped by its step cap: the caller's budget, no Ipopt call after it
+SQP_SOLVERS = ("sqp", "rti")  # those that step with bistiff.nlp.sqp
 
 WARM_MU = 1e-6  # Ipopt's initial barrier parameter from a neighbouring primal-dual solution
 # The VSA's problem has many local optima (docs/benchmarks.md): from the rollout start Simulation 1's VSA ends
@@ -102,21 +102,14 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
     history: list[dict] = []
     durations = None if problem.free_durations else problem.durations
     r: Attempt | None = None
-    if solver in ("sqp", "rti") and same and previous.multipliers is not None:
+    if solver in SQP_SOLVERS and same and previous.multipliers is not None:
         # without the neighbour's multipliers (e.g. an MPC's plan after a switch, a stage fewer) Ipopt's call: an
         # SQP from zero multipliers failed there in the MPC study (its active sets did not settle, or had the
         # wrong inertia) and cost more than Ipopt's call alone
-        mult = previous.multipliers
-        lbw, ubw = bounds(tr, problem, durations)
-        p = tr.parameters(problem.t_f, problem.objective, flow=problem.system.flow_parameters())
-        opts = sqp or SqpOptions()
-        opts = replace(opts, max_iter=1, real_time=True) if solver == "rti" else \
-            opts if max_iter is None else replace(opts, max_iter=max_iter)
-        a = solve_sqp(tr, w0, p, (lbw, ubw, *row_bounds(tr, problem, free_horizon=durations is None)), mult, opts)
-        r = record(history, "warm re-solve", Attempt(w=a.w, p=p, f=a.f, status=a.status, iterations=a.iterations,
-                                                     wall=a.wall, multipliers=a.multipliers),
-                   dual_start=True, elapsed=elapsed, solver=solver)
-    if r is None or r.status not in (*ACCEPTABLE, REAL_TIME, CAPPED):  # Ipopt's (after a failed SQP: the same start)
+        r = record(history, "warm re-solve", _sqp(tr, problem, w0, durations, previous.multipliers, solver, sqp,
+                                                  max_iter), dual_start=True, elapsed=elapsed, solver=solver)
+    # Ipopt's call; after an SQP that failed (not one its cap stopped: the caller's budget), from the same start
+    if r is None or r.status not in (*ACCEPTABLE, REAL_TIME, CAPPED):
         r = record(history, "warm re-solve",
                    run(tr, warm_options(options) if same else options, problem, w0, durations=durations,
                        multipliers=previous.multipliers if same else None, cap=max_iter, step="warm re-solve"),
@@ -126,6 +119,19 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
     if not res.success and throw:
         raise SolveFailed(res, hint="solve it cold (bistiff.ocp.solve)")
     return res
+
+
+def _sqp(tr: Transcription, problem: OcpProblem, w0: np.ndarray, durations, multipliers: tuple, solver: str,
+         sqp: SqpOptions | None, max_iter: int | None) -> Attempt:
+    """``bistiff.nlp.sqp``'s steps on ``tr`` from (w0, multipliers), as an Attempt (``resolve``'s "sqp" / "rti")."""
+    lbw, ubw = bounds(tr, problem, durations)
+    p = tr.parameters(problem.t_f, problem.objective, flow=problem.system.flow_parameters())
+    opts = sqp or SqpOptions()
+    opts = replace(opts, max_iter=1, real_time=True) if solver == "rti" else \
+        opts if max_iter is None else replace(opts, max_iter=max_iter)
+    a = solve_sqp(tr, w0, p, (lbw, ubw, *row_bounds(tr, problem, free_horizon=durations is None)), multipliers, opts)
+    return Attempt(w=a.w, p=p, f=a.f, status=a.status, iterations=a.iterations, wall=a.wall,
+                   multipliers=a.multipliers)
 
 
 def from_neighbour(problem: OcpProblem, neighbour: OcpResult, method: Collocation | None = None,

@@ -19,6 +19,7 @@ from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
 from bistiff.experiments.fields import build, check_keys, given, table
 from bistiff.model.spatial import SpatialChainParams
+from bistiff.ocp.warm import SOLVERS
 from bistiff.params import ActuatorKind, _check
 
 __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROLLERS", "draw", "plant_of", "Sample",
@@ -90,8 +91,8 @@ class RobustnessSpec:
             raise ValueError(f"robustness.mpc_max_iter = {self.mpc_max_iter!r}: must be an integer >= 1")
         if self.mpc_switch not in ("plan", "state"):
             raise ValueError(f"robustness.mpc_switch = {self.mpc_switch!r}: must be 'plan' or 'state'")
-        if self.mpc_solver not in ("ipopt", "sqp", "rti"):
-            raise ValueError(f"robustness.mpc_solver = {self.mpc_solver!r}: must be 'ipopt', 'sqp' or 'rti'")
+        if self.mpc_solver not in SOLVERS:
+            raise ValueError(f"robustness.mpc_solver = {self.mpc_solver!r}: must be one of {', '.join(SOLVERS)}")
         _check("robustness", "lqr_r", self.lqr_r, low=0.0, high=1e12)
         _check("robustness", "lqr_q_final", self.lqr_q_final, low=0.0, strict=False, high=1e12)
         for f in fields(self):
