@@ -52,15 +52,16 @@ def test_zero_perturbation_reproduces_the_plan(study):
 
 def test_the_sqp_steps_land_where_ipopts_do(study):
     """``solver = "sqp"`` (``bistiff.nlp.sqp``): on the nominal plant the plan is reproduced (0.1 %) with every step
-    converged in a few SQP steps; on a plant with a 10 % softer spring
-    the speed and the switch are the Ipopt-stepped MPC's (1e-6: the two meet the bounds differently by 1e-8);
-    the SQP is the default."""
+    converged in a few SQP steps, the first after the switch too (the plan's multipliers carried across it); on a
+    plant with a 10 % softer spring the speed and the switch are the Ipopt-stepped MPC's (1e-6: the two meet the
+    bounds differently by 1e-8); the SQP is the default."""
     exp, system, problem, plan, ref = study
     assert MpcOptions().solver == "sqp"
     tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"))
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     st = step_statistics(tr.meta["mpc"])
     assert st["step_failures"] == 0 and st["step_iterations"]["median"] <= 3
+    assert st["step_solvers"] == {"sqp": st["steps"]} and st["step_iterations"]["max"] <= 4
     plant = _plant(exp, system, "stiffness", -0.1)
     a = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="ipopt"), plant=plant)
     b = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"), plant=plant)
@@ -77,7 +78,7 @@ def test_real_time_iterations_apply_one_step_a_re_plan(study):
     tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="rti"))
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     st = step_statistics(tr.meta["mpc"])
-    assert st["step_failures"] == 0 and st["step_iterations"]["median"] == 1
+    assert st["step_failures"] == 0 and st["step_iterations"]["max"] == 1 and st["step_solvers"] == {"rti": st["steps"]}
     plant = _plant(exp, system, "stiffness", -0.1)
     a = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"), plant=plant)
     b = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="rti"), plant=plant)

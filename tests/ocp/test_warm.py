@@ -6,7 +6,7 @@ import pytest
 import bistiff as b
 from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
 from bistiff.ocp.attempt import transcription
-from bistiff.ocp.warm import resolve, shifted_guess
+from bistiff.ocp.warm import carried_multipliers, resolve, shifted_guess
 
 METHOD = Collocation(degree=3, scheme="legendre", intervals=(20, 10))
 
@@ -41,6 +41,60 @@ def test_a_shifted_step_is_the_tail_of_the_plan(sim1):
     assert step.iterations <= 10
     assert step.v_tcp == pytest.approx(r.v_tcp, rel=2e-3)
     assert step.switch_times[0] == pytest.approx(r.switch_times[0] - t, abs=2e-3)
+
+
+def _tail(problem, r):
+    """The problem that remains after the plan's switch (an MPC's after its first stage), its NLP and method."""
+    from dataclasses import replace
+
+    rest = problem.with_(modes=problem.modes[1:], t_f=problem.t_f - r.durations[0], x0=r.stages[1].X[:, 0],
+                         durations=None, free_durations=True)
+    method = replace(METHOD, intervals=METHOD.intervals[1:])
+    stage = replace(r.stages[1], t_start=0.0)
+    return rest, method, transcription(rest, method), stage
+
+
+def test_multipliers_carried_across_the_switch_are_the_tails(sim1):
+    """Bellman in the dual: the optimum's multipliers carried onto the one-stage problem after the switch
+    (``carried_multipliers``: row by row, the jump into the stage as its initial state's bound) with the plan's
+    tail meet that problem's KKT conditions, so the SQP re-solve from them is done in at most one step and
+    Ipopt's in at most two; a start of another grid or no stage dropped is refused."""
+    from dataclasses import replace
+
+    from bistiff.nlp.kkt import kkt
+
+    problem, r = sim1
+    rest, method, tail, stage = _tail(problem, r)
+    lam_x, lam_g = carried_multipliers(transcription(problem, METHOD), tail, 1, r.multipliers)
+    w = shifted_guess(tail, rest, replace(r, stages=(stage,)), 0.0)
+    p = tail.parameters(rest.t_f, rest.objective, flow=rest.system.flow_parameters())
+    grad, g, _, grad_lag = kkt(tail).check(w, p, lam_g)
+    assert np.max(np.abs(grad_lag + lam_x)) <= 1e-8 * max(1.0, np.max(np.abs(grad)))  # measured 4e-11 (35 without
+    # the jump's multiplier on the initial state)
+    plan = replace(r, stages=(stage,), multipliers=(lam_x, lam_g))
+    for solver, most in (("sqp", 1), ("ipopt", 2)):
+        again = resolve(rest, plan, method, solver=solver)
+        assert again.success and again.history[0]["dual_start"] and again.iterations <= most, solver
+        assert again.v_tcp == pytest.approx(r.v_tcp, rel=1e-7)
+    with pytest.raises(ValueError, match="same grid"):
+        carried_multipliers(transcription(problem, METHOD), tail, 0, r.multipliers)
+    other = transcription(problem, Collocation(intervals=(20, 12)))
+    with pytest.raises(ValueError, match="same grid"):
+        carried_multipliers(other, tail, 1, (np.zeros(other.nw), np.zeros(other.lbg.size)))
+    with pytest.raises(ValueError, match="multipliers"):
+        carried_multipliers(transcription(problem, METHOD), tail, 1, (lam_x, lam_g))
+
+
+def test_every_row_is_tagged_once_in_order(sim1):
+    """``Transcription.row_tags`` (what ``carried_multipliers`` maps by) covers g block by block, in order: each
+    stage's defects and continuity, the jumps into the later stages, the equal steps, the horizon."""
+    problem, _ = sim1
+    tr = transcription(problem, METHOD)
+    ends = [0] + [start + size for _, _, start, size in tr.row_tags]
+    assert [start for _, _, start, _ in tr.row_tags] == ends[:-1] and ends[-1] == tr.lbg.size
+    kinds = {(stage, kind) for stage, kind, _, _ in tr.row_tags}
+    assert {(0, "defects"), (1, "defects"), (0, "continuity"), (1, "jump"), (None, "horizon")} <= kinds
+    assert (0, "jump") not in kinds
 
 
 def test_shifted_guess_starts_where_the_plan_is(sim1):

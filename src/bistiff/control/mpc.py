@@ -98,7 +98,7 @@ class MpcController(SampledController):
         self.plan, self.t0 = plan, float(ref.t[0])  # the applied plan and the absolute time of its start
         self.waiting: tuple[float, OcpResult, float] | None = None  # realtime: (apply at, plan, its start)
         self.commanded = False  # the clutches of the next switch are commanded, the plan's stage not yet over
-        self.steps: list[dict] = []  # per re-plan: t, wall seconds, iterations, status, accepted
+        self.steps: list[dict] = []  # per re-plan: t, wall seconds, iterations, status, accepted, solver
         self._build()
 
     def _build(self) -> None:
@@ -107,16 +107,22 @@ class MpcController(SampledController):
         A controller is built before it runs, so the step times are the solves'; cached with the system.
         """
         from bistiff.nlp.sqp import prepare
-        from bistiff.ocp.attempt import nlp_solver, transcription
+        from bistiff.ocp.attempt import nlp_solver
         from bistiff.ocp.warm import warm_options
 
         for k in range(self.problem.n_stages):
-            rest = self.problem.with_(modes=self.problem.modes[k:], t_f=self.t_end - self.t0, durations=None,
-                                      free_durations=True)
-            tr = transcription(rest, replace(self.method, intervals=tuple(self.intervals[k:])))
+            tr = self._transcription(k)
             nlp_solver(tr, warm_options(self.options))
             if self.mpc.solver in SQP_SOLVERS:
                 prepare(tr)
+
+    def _transcription(self, k: int):
+        """The NLP of the problem that remains from stage ``k`` on (cached with the system)."""
+        from bistiff.ocp.attempt import transcription
+
+        rest = self.problem.with_(modes=self.problem.modes[k:], t_f=self.t_end - self.t0, durations=None,
+                                  free_durations=True)
+        return transcription(rest, replace(self.method, intervals=tuple(self.intervals[k:])))
 
     @property
     def blind(self) -> bool:
@@ -210,10 +216,19 @@ class MpcController(SampledController):
         return j, float(x[th, 1] - x[ps, 1]), float(np.sign((x[th, 1] - x[ps, 1]) - (x[th, 0] - x[ps, 0])) or 1.0)
 
     def _dropped(self, plan: OcpResult, t0: float) -> OcpResult:
-        """The plan without its first stage (it has ended), timed from that stage's end."""
+        """The plan without its first stage (it has ended), timed from that stage's end.
+
+        Its multipliers carried onto the NLP of the stages that remain (``carried_multipliers``), so the first
+        re-plan after the switch is warm in the dual too.
+        """
+        from bistiff.ocp.warm import carried_multipliers
+
         T0 = plan.stages[0].duration
         stages = tuple(replace(st, t_start=st.t_start - T0) for st in plan.stages[1:])
-        return replace(plan, stages=stages, multipliers=None)
+        old, new = self._transcription(self.stage), self._transcription(self.stage + 1)
+        carried = None if plan.multipliers is None or plan.multipliers[0].size != old.nw else \
+            carried_multipliers(old, new, 1, plan.multipliers)
+        return replace(plan, stages=stages, multipliers=carried)
 
     def _replan(self, t: float, x_hat: np.ndarray) -> None:
         left = self.t_end - t
@@ -229,7 +244,8 @@ class MpcController(SampledController):
                     solver=self.mpc.solver)
         wall = time.perf_counter() - start
         ok = r.success or r.status == REAL_TIME  # a real-time iteration's iterate is applied, converged or not
-        self.steps.append({"t": t, "seconds": wall, "iterations": r.iterations, "status": r.status, "accepted": ok})
+        self.steps.append({"t": t, "seconds": wall, "iterations": r.iterations, "status": r.status, "accepted": ok,
+                           "solver": r.history[-1].get("solver", "ipopt")})
         if not ok:
             return
         if self.mpc.realtime:  # the plan from the state at t applies after its solve, on the next inner sample
@@ -315,13 +331,19 @@ def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: 
 
 
 def step_statistics(steps: list[dict]) -> dict:
-    """Per MPC step: the solve time (ms: median, p99, max), iterations (median, max), steps and failures."""
+    """Per MPC step: the solve time (ms: median, p99, max), iterations (median, max), steps and failures.
+
+    ``step_solvers``: how many steps each solver's result made (``"ipopt"`` where an SQP step fell back to Ipopt;
+    ``"unrecorded"`` for steps kept by a version before the solver was recorded).
+    """
     if not steps:
         return {"step_solve_ms": {"median": None, "p99": None, "max": None}, "step_iterations": {"median": None,
-                "max": None}, "steps": 0, "step_failures": 0}
+                "max": None}, "steps": 0, "step_failures": 0, "step_solvers": {}}
     ms = np.array([s["seconds"] for s in steps]) * 1e3
     it = np.array([s["iterations"] for s in steps])
     return {"step_solve_ms": {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)),
                               "max": float(ms.max())},
             "step_iterations": {"median": float(np.median(it)), "max": int(it.max())},
-            "steps": len(steps), "step_failures": int(sum(not s["accepted"] for s in steps))}
+            "steps": len(steps), "step_failures": int(sum(not s["accepted"] for s in steps)),
+            "step_solvers": {k: sum(s.get("solver", "unrecorded") == k for s in steps)
+                             for k in sorted({s.get("solver", "unrecorded") for s in steps})}}

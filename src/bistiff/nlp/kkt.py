@@ -17,7 +17,7 @@ import scipy.sparse as ssp
 
 import bistiff.budget as budget
 
-__all__ = ["HasNlp", "Kkt", "Symmetric", "kkt", "prepare", "DELTA_W"]
+__all__ = ["HasNlp", "Kkt", "Symmetric", "Buffered", "kkt", "prepare", "DELTA_W"]
 
 DELTA_W = (1e-9, 1e-6, 1e-4, 1e-2, 1.0, 1e2)  # the Hessian's regularisations, tried in turn until the inertia is right
 
@@ -33,7 +33,7 @@ class HasNlp(Protocol):
     expand: bool
 
 
-class _Buffered:
+class Buffered:
     """A CasADi function evaluated into numpy arrays through its function buffer (no DM conversions)."""
 
     def __init__(self, fn: ca.Function):
@@ -47,6 +47,7 @@ class _Buffered:
             self._buffer.set_res(i, a.data)
 
     def __call__(self, *args: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The outputs' nonzeros (copies) at these inputs' nonzeros."""
         for a, v in zip(self.args, args, strict=True):
             a[:] = v
         self._eval()
@@ -95,7 +96,7 @@ class Kkt:
         K = ca.project(K, sp)
         fns = (ca.Function("kkt_check", [w, p, lam], [ca.gradient(f, w), g, f, ca.gradient(lag, w)]),
                ca.Function("kkt", [w, p, lam], [K.nz[:]]))
-        self.check, self.values = (_Buffered(fn.expand() if tr.expand else fn) for fn in fns)
+        self.check, self.values = (Buffered(fn.expand() if tr.expand else fn) for fn in fns)
         self.indices = np.asarray(sp.row(), np.int32)
         self.indptr = np.asarray(sp.colind(), np.int32)
         self.rows = self.indices.astype(np.int64)

@@ -41,7 +41,7 @@ from bistiff.nlp.kkt import DELTA_W, HasNlp, Kkt, Symmetric, kkt, prepare
 __all__ = ["SqpOptions", "SqpResult", "HasNlp", "solve_sqp", "prepare", "SQP_STATUSES", "REAL_TIME", "CAPPED",
            "DELTA_C"]
 
-REFINED = 1e-12  # iterative refinement stops at this residual, relative to the right-hand side's largest entry
+REFINED = 1e-11  # iterative refinement stops at this residual, relative to the right-hand side's largest entry
 DEPENDENT = 1e-6  # a KKT system left with this residual (relative) has a dependent active set
 DELTA_C = 1e-9  # the rows' regularisation (a degenerate row, e.g. one of pinned variables only, stays solvable)
 REAL_TIME = "Real_Time_Iteration"  # the iterate after a real-time iteration's steps (``SqpOptions.real_time``)

@@ -197,7 +197,7 @@ def result(tr: Transcription, problem: OcpProblem, run: Attempt, history: list[d
         status=status, success=status in ACCEPTABLE, iterations=sum(h["iterations"] for h in history),
         solve_seconds=sum(h["seconds"] for h in history), objective=run.f,
         v_tcp=sys.tcp_speed(stages[-1].X[:, -1], stages[-1].U[:, -1]),
-        effort=float(tr.effort_fn(run.w, run.p)), stages=tuple(stages), state_names=sys.state_names,
+        effort=tr.effort(run.w, run.p), stages=tuple(stages), state_names=sys.state_names,
         input_names=sys.input_names, tau=tr.tau, x0=stages[0].X[:, 0].copy(), history=tuple(history),
-        peaks={k: np.abs(np.asarray(v)).max(axis=1).tolist() for k, v in tr.measure_fn(w=run.w).items()},
+        peaks=tr.peaks(run.w),
         multipliers=tuple(np.asarray(m, float).ravel() for m in run.multipliers))

@@ -29,6 +29,7 @@ creates its solvers.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -75,6 +76,7 @@ class _Builder:
     def __init__(self):
         self.w, self.lbw, self.ubw, self.g, self.lbg, self.ubg = [], [], [], [], [], []
         self.offset = 0
+        self.tags: list[tuple[int | None, str, int, int]] = []  # per con: (stage or None, kind, first row, rows)
 
     def var(self, sym, lo, hi) -> slice:
         self.w.append(ca.vec(sym))
@@ -85,12 +87,13 @@ class _Builder:
         self.offset += n
         return sl
 
-    def con(self, expr, lo=0.0, hi=0.0) -> int:
-        """Add constraints lo <= expr <= hi; returns the index of the first."""
+    def con(self, expr, lo=0.0, hi=0.0, *, kind: str, stage: int | None = None) -> int:
+        """Add constraints lo <= expr <= hi of a ``kind`` (of a ``stage``, or global); the index of the first."""
         start = sum(e.numel() for e in self.g)
         self.g.append(ca.vec(expr))
         self.lbg.append(np.full(expr.numel(), lo))
         self.ubg.append(np.full(expr.numel(), hi))
+        self.tags.append((stage, kind, start, expr.numel()))
         return start
 
 
@@ -130,21 +133,22 @@ class Transcription:
 
         b = _Builder()
         effort, penalty, x_f, durations, chains, relaxed = self._stages(b, Ns, p_eps)
-        for ch in chains:
-            b.con(ch)
-        self.i_horizon = b.con(sum(durations) - p_tf)  # index of sum(durations) - t_f in g
+        for k, ch in chains:
+            b.con(ch, kind="equal steps", stage=k)
+        self.i_horizon = b.con(sum(durations) - p_tf, kind="horizon")  # index of sum(durations) - t_f in g
         # the final input: the rigid chain's link rates are its inputs (the other systems' speed ignores u)
         pos, vel, speed = system.tcp(x_f, self._U[-1][:, -1])
         form = objective.formulate(Measures(speed=speed, effort=effort, position=pos, velocity=vel,
                                             gravity=system.gravity), p_obj)
         for expr, lo, hi in form.constraints:
-            b.con(expr, lo, hi)
-        for Cv, eps in relaxed:  # relaxed complementarity c (1 - c) <= eps
-            b.con(ca.vec(Cv * (1 - Cv)) - eps, -np.inf, 0.0)
+            b.con(expr, lo, hi, kind="objective")
+        for k, Cv, eps in relaxed:  # relaxed complementarity c (1 - c) <= eps
+            b.con(ca.vec(Cv * (1 - Cv)) - eps, -np.inf, 0.0, kind="complementarity", stage=k)
         measures = self._limit_rows(b)
         self.nw = b.offset
         self.lbw, self.ubw = np.concatenate(b.lbw), np.concatenate(b.ubw)
         self.lbg, self.ubg = np.concatenate(b.lbg), np.concatenate(b.ubg)
+        self.row_tags = tuple(b.tags)  # (stage or None, kind, first row, rows) of every block of g, in order
         W, P = ca.vertcat(*b.w), ca.vertcat(p_tf, p_obj, p_eps, self._p_flow)
         cost = form.cost + penalty if relaxed else form.cost
         self.nlp = {"x": W, "p": P, "f": cost, "g": ca.vertcat(*b.g)}
@@ -158,6 +162,26 @@ class Transcription:
         # (stage, mode, rtol, atol) -> (integrator, node columns, collocation columns): rollout_function
         self._rollouts: dict[tuple, tuple] = {}
 
+    def _fast(self) -> tuple:
+        """The effort and measure functions evaluated through their buffers (expanded with the NLP), made once."""
+        from bistiff.nlp.kkt import Buffered
+
+        if self not in _FAST:
+            _FAST[self] = tuple(Buffered(fn.expand() if self.expand else fn)
+                                for fn in (self.effort_fn, self.measure_fn))
+        return _FAST[self]
+
+    def effort(self, w: np.ndarray, p: np.ndarray) -> float:
+        """``effort_fn`` at (w, p), fast (a result's effort)."""
+        return float(self._fast()[0](w, p)[0][0])
+
+    def peaks(self, w: np.ndarray) -> dict[str, list[float]]:
+        """Every limit measure's largest magnitude per joint over the collocation points (a result's peaks)."""
+        fn = self.measure_fn
+        values = self._fast()[1](w)
+        return {fn.name_out(i): np.abs(v.reshape(fn.size_out(i), order="F")).max(axis=1).tolist()
+                for i, v in enumerate(values)}
+
     def _limit_rows(self, b: _Builder) -> dict[str, list]:
         """Constrain the kinds in ``limit_kinds`` at the collocation points; return every measure, per kind.
 
@@ -165,13 +189,14 @@ class Transcription:
         """
         self.limit_rows: list[tuple[str, int, int]] = []  # (kind, first row in g, number of points)
         measures: dict[str, list] = {}
-        for stage, L, Xc, U in zip(self.modes, self.layouts, self._Xc, self._U, strict=True):
+        for k, (stage, L, Xc, U) in enumerate(zip(self.modes, self.layouts, self._Xc, self._U, strict=True)):
             Uc = ca.reshape(ca.repmat(U, self.d, 1), self.nu, L.N * self.d)  # column j d + c: interval j's input
             for kind, fn in self.system.measures(stage).items():
                 values = fn.map(L.N * self.d)(Xc, Uc)
                 measures.setdefault(kind, []).append(values)
                 if kind in self.limit_kinds:
-                    self.limit_rows.append((kind, b.con(values, -np.inf, np.inf), L.N * self.d))
+                    self.limit_rows.append((kind, b.con(values, -np.inf, np.inf, kind=f"limit {kind}", stage=k),
+                                             L.N * self.d))
         for kind in self.limit_kinds:
             if kind not in measures:
                 raise ValueError(f"limits.{kind}: not a measure of the {self.system.kind} system")
@@ -207,8 +232,8 @@ class Transcription:
         self._Xc: list[Any] = []
         self._U: list[Any] = []
         durations: list[Any] = []
-        chains: list[Any] = []
-        relaxed: list[tuple[Any, Any]] = []
+        chains: list[tuple[int, Any]] = []
+        relaxed: list[tuple[int, Any, Any]] = []
         effort: Any = 0
         penalty: Any = 0
         prev_end: Any = None
@@ -217,7 +242,7 @@ class Transcription:
             sh = b.var(h, self.min_duration / N, np.inf)
             durations.append(N * h[0])
             if N > 1:
-                chains.append(h[1:] - h[:-1])
+                chains.append((k, h[1:] - h[:-1]))
             X, Xc, U = ca.MX.sym(f"X{k}", self.nx, N + 1), ca.MX.sym(f"Xc{k}", self.nx, N * self.d), \
                 ca.MX.sym(f"U{k}", self.nu, N)
             self._Xc.append(Xc)
@@ -230,23 +255,23 @@ class Transcription:
                 layouts.append(StageLayout(N=N, h=sh, X=sX, Xc=sXc, U=sU, C=b.var(Cv, 0.0, 1.0)))
                 defects, x_end, q = self._interval_function(mode, u_scale).map(N)(X[:, :N], Xc, U, h, Cv,
                                                                                   *self._flow_inputs())
-                b.con(defects)
+                b.con(defects, kind="defects", stage=k)
                 # reset into each interval's constraint at its start
                 resets = rel.g.map(N - 1)(x_end[:, :N - 1], Cv[:, 1:])[0] if N > 1 else ca.MX(self.nx, 0)
-                b.con(ca.horzcat(X[:, 1:N] - resets, X[:, N] - x_end[:, N - 1]))
+                b.con(ca.horzcat(X[:, 1:N] - resets, X[:, N] - x_end[:, N - 1]), kind="continuity", stage=k)
                 penalty = penalty + mode.switch_penalty * ca.sumsqr(Cv[:, 1:] - Cv[:, :-1])
-                relaxed.append((Cv, p_eps[len(relaxed)]))
+                relaxed.append((k, Cv, p_eps[len(relaxed)]))
                 jump_in = None if prev_end is None else rel.g(prev_end, Cv[:, 0])[0]
             else:
                 layouts.append(StageLayout(N=N, h=sh, X=sX, Xc=sXc, U=sU))
                 defects, x_end, q = self._interval_function(mode, u_scale).map(N)(X[:, :N], Xc, U, h,
                                                                                   *self._flow_inputs())
-                b.con(defects)
-                b.con(X[:, 1:] - x_end)
+                b.con(defects, kind="defects", stage=k)
+                b.con(X[:, 1:] - x_end, kind="continuity", stage=k)
                 jump_in = None if prev_end is None else s.flow(mode).g(prev_end)[0]
             effort = effort + ca.sum2(q)
             if jump_in is not None:
-                b.con(X[:, 0] - jump_in)
+                b.con(X[:, 0] - jump_in, kind="jump", stage=k)
             prev_end = X[:, N]
         self.layouts = layouts
         return effort, penalty, prev_end, durations, chains, relaxed
@@ -321,6 +346,9 @@ class Transcription:
             if L.C is not None:
                 w[L.C] = np.asarray(st.get("C", np.full((self.system.n, L.N), 0.5))).ravel(order="F")
         return w
+
+
+_FAST: weakref.WeakKeyDictionary[Transcription, tuple] = weakref.WeakKeyDictionary()  # Transcription._fast
 
 
 def _relaxed_flow(system: System):

@@ -23,7 +23,7 @@ from bistiff.ocp.result import OcpResult
 from bistiff.ocp.transcription import Transcription
 
 __all__ = ["resolve", "from_neighbour", "down_from", "best_start", "DOWN_FROM", "shifted_guess", "warm_options",
-           "WARM_MU", "WARM_START", "SOLVERS", "SQP_SOLVERS"]
+           "carried_multipliers", "WARM_MU", "WARM_START", "SOLVERS", "SQP_SOLVERS"]
 
 SOLVERS = ("ipopt", "sqp", "rti")  # resolve's solvers
 SQP_SOLVERS = ("sqp", "rti")  # those that step with bistiff.nlp.sqp
@@ -66,6 +66,45 @@ def shifted_guess(tr: Transcription, problem: OcpProblem, previous: OcpResult, e
     return tr.pack(out)
 
 
+def carried_multipliers(old: Transcription, new: Transcription, dropped: int, multipliers: tuple) -> tuple:
+    """``old``'s multipliers (lam_x, lam_g) on ``new``'s NLP, whose stages are ``old``'s from ``dropped`` on.
+
+    What an MPC's plan carries across a switch: stage k of ``new`` is stage k + ``dropped`` of ``old`` on the same
+    grid, each of its rows and variables takes the multiplier of the same row (by kind and place: defects,
+    continuity, limits, ...) and variable there, the global rows (the horizon, the objective's) theirs. The
+    first remaining stage's initial state, pinned by bounds in ``new``, takes the multiplier of the jump row into
+    it in ``old``: the same term of the Lagrangian (lam' x). ValueError when the stages or grids differ.
+    """
+    lam_x, lam_g = (np.asarray(v, float).ravel() for v in multipliers)
+    if lam_x.size != old.nw or lam_g.size != old.lbg.size:
+        raise ValueError(f"multipliers: {lam_x.size} / {lam_g.size} values for old's {old.nw} variables and "
+                         f"{old.lbg.size} rows")
+    tail = old.layouts[dropped:]
+    if not 0 < dropped < len(old.layouts) or new.modes != old.modes[dropped:] or \
+            [L.N for L in new.layouts] != [L.N for L in tail]:
+        raise ValueError(f"new: not old's stages from {dropped} on, on the same grid")
+    x, g = np.zeros(new.nw), np.zeros(new.lbg.size)
+    for Ln, Lo in zip(new.layouts, tail, strict=True):
+        for name in ("h", "X", "Xc", "U", "C"):
+            a, b = getattr(Ln, name), getattr(Lo, name)
+            if a is not None:
+                x[a] = lam_x[b]
+    rows: dict[tuple, list[tuple[int, int]]] = {}
+    for stage, kind, start, size in old.row_tags:
+        rows.setdefault((stage, kind), []).append((start, size))
+    seen: dict[tuple, int] = {}
+    for stage, kind, start, size in new.row_tags:
+        key = (None if stage is None else stage + dropped, kind)
+        i = seen[key] = seen.get(key, -1) + 1
+        o, n = rows[key][i]
+        if n != size:
+            raise ValueError(f"new: its {kind} rows of stage {stage} are not old's ({size} rows, old {n})")
+        g[start:start + size] = lam_g[o:o + n]
+    (o, n), = rows[(dropped, "jump")]
+    x[new.layouts[0].X.start:new.layouts[0].X.start + n] = lam_g[o:o + n]
+    return x, g
+
+
 def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None = None,
             options: IpoptOptions | None = None, *, elapsed: float = 0.0, max_iter: int | None = None,
             throw: bool = False, solver: str = "ipopt", sqp: SqpOptions | None = None) -> OcpResult:
@@ -103,9 +142,9 @@ def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None
     durations = None if problem.free_durations else problem.durations
     r: Attempt | None = None
     if solver in SQP_SOLVERS and same and previous.multipliers is not None:
-        # without the neighbour's multipliers (e.g. an MPC's plan after a switch, a stage fewer) Ipopt's call: an
-        # SQP from zero multipliers failed there in the MPC study (its active sets did not settle, or had the
-        # wrong inertia) and cost more than Ipopt's call alone
+        # without the neighbour's multipliers Ipopt's call: an SQP from zero multipliers failed after an MPC's
+        # switch in its study (its active sets did not settle, or had the wrong inertia) and cost more than Ipopt's
+        # call alone; the MPC carries its plan's multipliers across the switch instead (carried_multipliers)
         r = record(history, "warm re-solve", _sqp(tr, problem, w0, durations, previous.multipliers, solver, sqp,
                                                   max_iter), dual_start=True, elapsed=elapsed, solver=solver)
     # Ipopt's call; after an SQP that failed (not one its cap stopped: the caller's budget), from the same start
