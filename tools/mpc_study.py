@@ -136,7 +136,8 @@ def versus_table(d: dict) -> list[str]:
 def steps_table(d: dict) -> list[str]:
     """The MPC's steps per variant: re-plans, solve time per step, iterations, failures; the study's time."""
     lines = ["| study | solver | clutches | re-plans | solve per step: median | p99 | max | iterations: median / max "
-             "| failed | study wall (CPU of its cases) | git |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| failed | made by Ipopt | study wall (CPU of its cases) | git |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for v in VARIANTS:
         if v not in d:
             continue
@@ -145,10 +146,14 @@ def steps_table(d: dict) -> list[str]:
                 continue
             ms, it = st["step_solve_ms"], st["step_iterations"]
             solver = d[v].get("solver", "ipopt")  # recorded since the SQP came; Ipopt was the only one before
+            # the steps whose plan is Ipopt's (an SQP's fallback, or every step of an Ipopt-stepped MPC); not
+            # recorded before 52858b7
+            by = st.get("step_solvers")
+            ipopt = "" if by is None else str(by.get("ipopt", 0))
             lines.append(f"| {v} ({d[v]['samples']} samples) | {solver} | {where} | {st['steps']} | "
                          f"{ms['median']:.1f} ms | {ms['p99']:.1f} ms | {ms['max']:.1f} ms | "
                          f"{it['median']:g} / {it['max']} | "
-                         f"{st['step_failures']} | {d[v]['wall_s']:.0f} s ({d[v]['case_seconds']:.0f} s) | "
+                         f"{st['step_failures']} | {ipopt} | {d[v]['wall_s']:.0f} s ({d[v]['case_seconds']:.0f} s) | "
                          f"{d[v].get('commit', '')} |")
     return lines
 
