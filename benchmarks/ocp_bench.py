@@ -63,7 +63,9 @@ def warm_resolves(system, modes, grid, repeats: int) -> dict:
     ``sim1_bsa_warm_resolve``: what an MPC step does, the remaining problem from the plan's own state 5 ms
     along (0.195 s left), warm from the plan shifted by 5 ms; ``sim1_bsa_neighbour_tf``: t_f = 0.21 s warm
     from the 0.2 s optimum (a sweep's next point). Both after a warm-up call (the warm solver built), each with
-    Ipopt (those keys) and with ``bistiff.nlp.sqp`` (``..._sqp``; ``solver``: the one whose result it is).
+    Ipopt (those keys), with ``bistiff.nlp.sqp`` (``..._sqp``; ``solver``: the one whose result it is) and as a
+    real-time iteration (``..._rti``: one SQP step, what an RTI-stepped MPC's re-plan does). ``sqp_anatomy``: the
+    parts of one SQP step on the same KKT matrix.
     """
     import numpy as np
 
@@ -78,8 +80,9 @@ def warm_resolves(system, modes, grid, repeats: int) -> dict:
     cases = {"sim1_bsa_warm_resolve": (pr.with_(t_f=0.2 - shift, x0=x), shift),
              "sim1_bsa_neighbour_tf": (pr.with_(t_f=0.21), 0.0)}
     out = {}
+    out["sqp_anatomy"] = sqp_anatomy(cases["sim1_bsa_warm_resolve"][0], r, method, repeats)
     for key, (problem, elapsed) in cases.items():
-        for solver, suffix in (("ipopt", ""), ("sqp", "_sqp")):
+        for solver, suffix in (("ipopt", ""), ("sqp", "_sqp"), ("rti", "_rti")):
             def one(problem=problem, elapsed=elapsed, solver=solver):
                 t = time.perf_counter()
                 s = resolve(problem, r, method, elapsed=elapsed, solver=solver)
@@ -89,6 +92,45 @@ def warm_resolves(system, modes, grid, repeats: int) -> dict:
             out[key + suffix] = {**_repeat(one, repeats), "elapsed_s": elapsed, "t_f": problem.t_f,
                                  "plan_v_tcp": r.v_tcp}
     return out
+
+
+def sqp_anatomy(problem, plan, method, repeats: int, calls: int = 20) -> dict:
+    """One SQP step's parts on a warm re-solve's KKT matrix (``bistiff.nlp.kkt``), at the plan's solution.
+
+    Medians over ``repeats`` of the mean of ``calls`` calls, in s: ``check_s`` (the objective's and the
+    Lagrangian's gradients, the rows), ``values_s`` (the KKT matrix's nonzeros: the Lagrangian's Hessian and the
+    Jacobian), ``factorise_s`` (QDLDL's numeric LDL' on the kept ordering), ``solve_s`` (one solve with the factor;
+    a step refines with a few); and the matrix's size (``rows``, ``nonzeros`` of its upper triangle, ``factor_nonzeros``
+    of L).
+    """
+    import numpy as np
+
+    from bistiff.nlp.kkt import DELTA_W, kkt
+    from bistiff.nlp.sqp import DELTA_C
+    from bistiff.ocp.warm import shifted_guess
+
+    tr = transcription(problem, method)
+    k = kkt(tr)
+    w = shifted_guess(tr, problem, plan, 0.005)
+    p = tr.parameters(problem.t_f, problem.objective, flow=problem.system.flow_parameters())
+    lam_g = plan.multipliers[1]
+    (data,) = k.values(w, p, lam_g)
+    data = data.copy()
+    data[k.diag] += np.r_[np.full(k.n, DELTA_W[0]), np.full(k.m, -DELTA_C)]
+    rhs = np.ones(k.n + k.m)
+
+    def timed(fn) -> float:
+        means = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            for _ in range(calls):
+                fn()
+            means.append((time.perf_counter() - t) / calls)
+        return statistics.median(means)
+
+    out = {"check_s": timed(lambda: k.check(w, p, lam_g)), "values_s": timed(lambda: k.values(w, p, lam_g)),
+           "factorise_s": timed(lambda: k.factorise(data)), "solve_s": timed(lambda: k.factor.solve(rhs))}
+    return {**out, "rows": k.n + k.m, "nonzeros": int(k.rows.size), "factor_nonzeros": int(k.factor.factors()[0].nnz)}
 
 
 def _guess_u(system) -> list[float]:

@@ -22,6 +22,7 @@ OCP_ROWS = [
     ("sim1_bsa_neighbour_tf", "Sim. 1 BSA, warm re-solve at t_f = 0.21 s from the 0.2 s optimum"),
     ("sim1_bsa_warm_resolve_sqp", "Sim. 1 BSA, the same 5 ms along, SQP steps (`resolve(..., solver=\"sqp\")`)"),
     ("sim1_bsa_neighbour_tf_sqp", "Sim. 1 BSA, the same at t_f = 0.21 s, SQP steps"),
+    ("sim1_bsa_warm_resolve_rti", "Sim. 1 BSA, the same 5 ms along, one real-time iteration (`solver=\"rti\"`)"),
 ]
 
 
@@ -111,12 +112,27 @@ def goals_table(d: dict) -> list[str]:
                      None if v is None else v <= JOB_GOALS[key]))
     for key, label, goal in (("sim1_bsa_warm_resolve", "warm re-solve from a shifted neighbour", 5e-3),
                              ("sim1_bsa_warm_resolve_sqp", "... with SQP steps", 5e-3),
+                             ("sim1_bsa_warm_resolve_rti", "... as one real-time iteration", 5e-3),
                              ("sim1_bsa_neighbour_tf", "re-solve at another t_f from its neighbour", 20e-3),
                              ("sim1_bsa_neighbour_tf_sqp", "... with SQP steps", 20e-3)):
         v = med(key)
         rows.append((f"{label} <= {_s(goal)}", _s(v), None if v is None else v <= goal))
     return ["| goal (issue 32) | measured | |", "|---|---|---|"] + [f"| {g} | {m} | {_verdict(ok)} |"
                                                                     for g, m, ok in rows]
+
+
+def anatomy_table(ocp: dict) -> list[str]:
+    """The parts of one SQP step on the warm re-solve's KKT matrix (``benchmarks.ocp_bench.sqp_anatomy``)."""
+    a = ocp.get("sqp_anatomy")
+    if not a:
+        return []
+    rows = [("the check: objective and Lagrangian gradients, rows (`Kkt.check`)", a["check_s"]),
+            ("the KKT values: Lagrangian Hessian and Jacobian (`Kkt.values`)", a["values_s"]),
+            ("the numeric LDL' factorisation (QDLDL, ordering kept)", a["factorise_s"]),
+            ("one solve with the factor", a["solve_s"])]
+    return ([f"| one SQP step's part ({a['rows']} rows, {a['nonzeros']} nonzeros, L {a['factor_nonzeros']}) "
+             "| median |", "|---|---|"] + [f"| {label} | {v * 1e3:.2f} ms |" for label, v in rows]
+            + [f"| check + values + factorisation + one solve | {sum(v for _, v in rows) * 1e3:.2f} ms |"])
 
 
 def main() -> None:
