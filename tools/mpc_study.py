@@ -81,10 +81,11 @@ def main() -> int:
             if v in result and against in result:
                 rt, sh = result[v]["mpc"], result[against]["mpc"]
                 result[f"{v}_cost"] = {k: 1.0 - rt[k] / sh[k] for k in ("v_tcp_mean", "v_tcp_p5", "v_tcp_p50")}
-        if "hold_ramps" in result and "shipped" in result:  # sample by sample, on friction clutches
+        on_disk = {v for v in result if (args.out / v / "robustness" / "samples.csv").is_file()}
+        if {"hold_ramps", "shipped"} <= on_disk:  # sample by sample, on friction clutches
             result["hold_ramps_change"] = _largest_change(args.out / "shipped", args.out / "hold_ramps", "mpc_friction")
-        for v, against in CHANGES.items():  # another solver's MPC against Ipopt's, sample by sample
-            if v in result and against in result:
+        for v, against in CHANGES.items():  # another solver's MPC against the shipped one's, sample by sample
+            if {v, against} <= on_disk:
                 result[f"{v}_change"] = {c: _largest_change(args.out / against, args.out / v, c)
                                          for c in ("mpc", "mpc_friction")}
         result["provenance"] = provenance(0.0)
