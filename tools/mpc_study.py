@@ -13,11 +13,12 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 - ``hold_ramps`` (only with ``--only``): the MPC alone, no re-plan while a switch's clutch ramps are under way
   (``hold_ramps_change``: the largest change of a sample's speed on friction clutches against ``shipped``);
 - ``samples200`` (only with ``--only``): the MPC alone on 200 samples, no sweeps: issue 33's 200-sample time;
-- ``ipopt``: the MPC alone stepped by Ipopt (``mpc_solver = "ipopt"``; the shipped default is ``bistiff.nlp.sqp``),
-  no sweeps; ``ipopt_change``: the largest change of a sample's MPC speed against ``shipped`` (ideal, friction);
-- ``samples200_sqp`` (only with ``--only``): ``samples200`` with ``mpc_solver = "sqp"``;
-- ``rti``, ``rti_realtime``: the MPC alone with real-time iterations (``mpc_solver = "rti"``: one SQP step a
-  re-plan), without and with ``--realtime`` (``rti_realtime_cost``), and ``rti_change`` against ``shipped``;
+- ``ipopt``: the MPC alone stepped by Ipopt (``mpc_solver = "ipopt"``; the shipped default is a real-time
+  iteration of ``bistiff.nlp.sqp``), no sweeps; ``ipopt_change``: the largest change of a sample's MPC speed
+  against ``shipped`` (ideal, friction);
+- ``sqp``: the MPC alone with SQP steps to convergence (``mpc_solver = "sqp"``), ``sqp_change`` likewise;
+- ``samples200`` is Ipopt's (a record), ``samples200_sqp`` (only with ``--only``) the same with
+  ``mpc_solver = "sqp"``, ``samples200_rti`` with the default;
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
 controllers against the bound, the MPC's steps and the wall time, for ``tools/docs_numbers.py`` (``mpc.*``).
@@ -38,16 +39,16 @@ VARIANTS = {
     "no_lag": {"motor_lag": 0.0, "one_factor": False},
     "state": {"controllers": ["mpc"], "mpc_switch": "state", "one_factor": False},
     "realtime": {"controllers": ["mpc"], "realtime": True, "one_factor": False},
-    "samples200": {"controllers": ["mpc"], "one_factor": False, "samples": 200},
+    "samples200": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "ipopt"},
     "hold_ramps": {"controllers": ["mpc"], "one_factor": False, "mpc_replan_in_ramps": False},
     "ipopt": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "ipopt"},
     "samples200_sqp": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "sqp"},
-    "rti": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "rti"},
-    "rti_realtime": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "rti", "realtime": True},
+    "samples200_rti": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "rti"},
+    "sqp": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "sqp"},
 }
-CHANGES = {"ipopt": "shipped", "rti": "shipped"}  # variant -> the study its MPC's speeds are compared with, per sample
-COSTS = {"realtime": "shipped", "rti_realtime": "rti"}  # --realtime's loss against
-DEFAULT = ("shipped", "no_lag", "state", "realtime", "ipopt", "rti", "rti_realtime")  # the others on request
+CHANGES = {"ipopt": "shipped", "sqp": "shipped"}  # variant -> the study its MPC's speeds are compared with, per sample
+COSTS = {"realtime": "shipped"}  # --realtime's loss against
+DEFAULT = ("shipped", "no_lag", "state", "realtime", "ipopt", "sqp")  # the others on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
 
@@ -115,11 +116,11 @@ def versus_table(d: dict) -> list[str]:
     lines = ["| study | controller | p5 | p50 | mean | p5 on friction clutches | mean on friction clutches | git |",
              "|---|---|---|---|---|---|---|---|"]
     labels = {"shipped": "shipped", "no_lag": "without the motor lag", "state": "MPC, state-triggered switch",
-              "realtime": "MPC, `--realtime`", "samples200": "MPC, 200 samples",
+              "realtime": "MPC, `--realtime`", "samples200": "MPC, 200 samples, Ipopt steps",
               "samples200_sqp": "MPC, 200 samples, SQP steps",
-              "hold_ramps": "MPC, no re-plan during the ramps", "ipopt": "MPC, Ipopt steps",
-              "rti": "MPC, real-time iterations",
-              "rti_realtime": "MPC, real-time iterations, `--realtime`"}
+              "samples200_rti": "MPC, 200 samples, real-time iterations",
+              "sqp": "MPC, SQP steps to convergence",
+              "hold_ramps": "MPC, no re-plan during the ramps", "ipopt": "MPC, Ipopt steps"}
     for v, label in labels.items():
         if v not in d:
             continue

@@ -54,9 +54,8 @@ def test_the_sqp_steps_land_where_ipopts_do(study):
     """``solver = "sqp"`` (``bistiff.nlp.sqp``): on the nominal plant the plan is reproduced (0.1 %) with every step
     converged in a few SQP steps, the first after the switch too (the plan's multipliers carried across it); on a
     plant with a 10 % softer spring the speed and the switch are the Ipopt-stepped MPC's (1e-6: the two meet the
-    bounds differently by 1e-8); the SQP is the default."""
+    bounds differently by 1e-8)."""
     exp, system, problem, plan, ref = study
-    assert MpcOptions().solver == "sqp"
     tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"))
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     st = step_statistics(tr.meta["mpc"])
@@ -72,9 +71,10 @@ def test_the_sqp_steps_land_where_ipopts_do(study):
 
 
 def test_real_time_iterations_apply_one_step_a_re_plan(study):
-    """``solver = "rti"``: one SQP step a re-plan, its iterate applied (no step counted failed): on the nominal
-    plant the plan (0.1 %), on the softer spring within 1e-4 of the converged MPC's speed."""
+    """``solver = "rti"``, the default: one SQP step a re-plan, its iterate applied (no step counted failed): on
+    the nominal plant the plan (0.1 %), on the softer spring within 1e-4 of the converged MPC's speed."""
     exp, system, problem, plan, ref = study
+    assert MpcOptions().solver == "rti"
     tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="rti"))
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     st = step_statistics(tr.meta["mpc"])

@@ -154,7 +154,7 @@ CASES = {
     ("robustness", "lqr_q"): ([1.0] * 10, _robustness_field("lqr_q"), (1.0,) * 10),
     ("robustness", "motor_start"): ("settled", _robustness_field("motor_start"), "settled"),
     ("robustness", "mpc_switch"): ("state", _robustness_field("mpc_switch"), "state"),
-    ("robustness", "mpc_solver"): ("rti", _robustness_field("mpc_solver"), "rti"),
+    ("robustness", "mpc_solver"): ("sqp", _robustness_field("mpc_solver"), "sqp"),
     ("robustness", "controllers"): (["lqr_state", "open_loop"], _robustness_field("controllers"),
                                     ("open_loop", "lqr_state")),
 }

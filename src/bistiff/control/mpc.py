@@ -3,9 +3,10 @@
 Every ``period`` (5 ms by default) the controller solves the rest of the plan's problem from the measured
 state: the remaining mode sequence fixed, the current stage's remaining duration and the later stages' free,
 the same objective, bounds and limits, on the nominal model (``bistiff.ocp.warm.resolve``: warm from the last
-plan shifted in time, primal and dual; ``solver`` "sqp", the default: at most ``max_iter`` of
-``bistiff.nlp.sqp``'s Newton steps on a KKT pattern factorised once; "ipopt": a warm Ipopt call of at most
-``max_iter`` iterations; "rti": one SQP step per re-plan, its iterate applied). Between re-plans the 1 kHz
+plan shifted in time, primal and dual; ``solver`` "rti", the default: a real-time iteration, one of
+``bistiff.nlp.sqp``'s Newton steps on a KKT pattern factorised once, its iterate applied; "sqp": at most
+``max_iter`` of those steps, to convergence; "ipopt": a warm Ipopt call of at most ``max_iter`` iterations).
+Between re-plans the 1 kHz
 inner loop plays the latest plan's motor velocities (sampled and held, saturated, through the motor lag
 of the ``Disturbance``). The clutch switch is made when the latest plan's current stage ends (a timer at that
 instant, late by the clutch latency and jitter; on friction clutches commanded ``advance`` earlier): the
@@ -51,7 +52,8 @@ WINDOW = 0.02  # s: the state trigger waits at most this long past the plan's in
 class MpcOptions:
     """How the MPC re-plans.
 
-    Every ``period`` s, at most ``max_iter`` SQP steps (or Ipopt iterations) a re-plan; ``realtime``: a plan
+    Every ``period`` s a re-plan (``solver``; ``max_iter`` SQP steps or Ipopt iterations at most where it
+    converges: "sqp", "ipopt"); ``realtime``: a plan
     applies only after its measured solve time; ``min_remaining``: no re-plan with less than this left of the
     current stage or the horizon (s).
     """
@@ -64,10 +66,10 @@ class MpcOptions:
     # friction clutches: re-plan while a switch's ramps are under way (the model's clutches are ideal: it plans
     # from a slipping state as if the new mode held), or not until they have ended
     replan_in_ramps: bool = True
-    # the re-solves: "sqp" (``bistiff.nlp.sqp``: Newton steps on a KKT pattern factorised once; max_iter caps its
-    # steps; several times faster than Ipopt at the same speeds, docs/control.md), one warm Ipopt call, or "rti" (a
-    # real-time iteration: one SQP step per re-plan, its iterate applied)
-    solver: str = "sqp"
+    # the re-solves: "rti" (a real-time iteration: one ``bistiff.nlp.sqp`` Newton step on a KKT pattern factorised
+    # once, its iterate applied; the converged MPC's speeds in less time, docs/control.md), "sqp" (those steps to
+    # convergence, at most max_iter) or one warm Ipopt call
+    solver: str = "rti"
 
     def __post_init__(self) -> None:
         if self.switch not in SWITCHES:
