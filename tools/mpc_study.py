@@ -17,6 +17,10 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
   iteration of ``bistiff.nlp.sqp``), no sweeps; ``ipopt_change``: the largest change of a sample's MPC speed
   against ``shipped`` (ideal, friction);
 - ``sqp``: the MPC alone with SQP steps to convergence (``mpc_solver = "sqp"``), ``sqp_change`` likewise;
+- ``estimate``: the MPC alone re-planning on the uncertain model with its errors estimated on line
+  (``mpc_estimate = true``, ``bistiff.control.estimate``); ``samples200_estimate`` (only with ``--only``) on 200;
+- ``no_jitter``, ``no_jitter_no_lag``: the open loop and the MPC without the clutch jitter (and without the
+  motor lag): what the timing errors cost against the bound (which has none);
 - ``samples200`` is Ipopt's (a record), ``samples200_sqp`` (only with ``--only``) the same with
   ``mpc_solver = "sqp"``, ``samples200_rti`` with the default;
 
@@ -45,10 +49,16 @@ VARIANTS = {
     "samples200_sqp": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "sqp"},
     "samples200_rti": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "rti"},
     "sqp": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "sqp"},
+    "estimate": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True},
+    "no_jitter": {"controllers": ["open_loop", "mpc"], "one_factor": False, "clutch_jitter": 0.0},
+    "no_jitter_no_lag": {"controllers": ["open_loop", "mpc"], "one_factor": False, "clutch_jitter": 0.0,
+                         "motor_lag": 0.0},
+    "samples200_estimate": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_estimate": True},
 }
 CHANGES = {"ipopt": "shipped", "sqp": "shipped"}  # variant -> the study its MPC's speeds are compared with, per sample
 COSTS = {"realtime": "shipped"}  # --realtime's loss against
-DEFAULT = ("shipped", "no_lag", "state", "realtime", "ipopt", "sqp")  # the others on request
+DEFAULT = ("shipped", "no_lag", "state", "realtime", "ipopt", "sqp", "estimate", "no_jitter",
+           "no_jitter_no_lag")  # the others on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
 
@@ -119,7 +129,9 @@ def versus_table(d: dict) -> list[str]:
               "realtime": "MPC, `--realtime`", "samples200": "MPC, 200 samples, Ipopt steps",
               "samples200_sqp": "MPC, 200 samples, SQP steps",
               "samples200_rti": "MPC, 200 samples, real-time iterations",
-              "sqp": "MPC, SQP steps to convergence",
+              "sqp": "MPC, SQP steps to convergence", "estimate": "MPC estimating the model errors",
+              "samples200_estimate": "MPC estimating the model errors, 200 samples",
+              "no_jitter": "without the clutch jitter", "no_jitter_no_lag": "without the jitter and the motor lag",
               "hold_ramps": "MPC, no re-plan during the ramps", "ipopt": "MPC, Ipopt steps"}
     for v, label in labels.items():
         if v not in d:

@@ -9,24 +9,11 @@ import pytest
 
 from bistiff.cli import main
 from bistiff.control.closed_loop import Disturbance, run, run_friction
-from bistiff.control.lqr import plan_reference
 from bistiff.control.mpc import MpcOptions, run_mpc, run_mpc_friction, step_statistics
-from bistiff.experiments.config import shipped
-from bistiff.ocp import Collocation, solve
 from bistiff.ocp.warm import resolve
 from bistiff.robustness.spec import RELATIVE, Sample, plant_of
+from tests.control.conftest import METHOD
 from tests.helpers.paths import CONFIGS
-
-METHOD = Collocation(degree=3, scheme="legendre", intervals=(20, 10))
-
-
-@pytest.fixture(scope="module")
-def study():
-    exp = shipped("robustness")
-    system = exp.bsa_system()
-    problem = exp.problem(system)
-    plan = solve(problem, METHOD, exp.ipopt)
-    return exp, system, problem, plan, plan_reference(system, plan)
 
 
 def _plant(exp, system, name, e):

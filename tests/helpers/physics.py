@@ -47,3 +47,17 @@ def draw_bsa(draw, st, max_links: int = 3):
     bsa = b.BsaParams(stiffness=tuple(draw(st.floats(1.0, 500.0)) for _ in range(n)),
                       spring_inertia=tuple(draw(st.floats(1e-4, 0.05)) for _ in range(n)))
     return b.BsaSystem(chain, bsa)
+
+
+def draw_bsa_case(draw, st):
+    """A random BSA (``draw_bsa``) with a mode, a state (angles in [-1.5, 1.5], rates in [-6, 6]) and an input."""
+    import numpy as np
+
+    import bistiff as b
+
+    system = draw_bsa(draw, st)
+    n = system.n
+    mode = draw(st.sampled_from(b.all_modes(n)))
+    x = np.array([draw(st.floats(-1.5, 1.5)) for _ in range(3 * n)] + [draw(st.floats(-6, 6)) for _ in range(2 * n)])
+    u = np.array([draw(st.floats(-2, 2)) for _ in range(n)])
+    return system, mode, x, u

@@ -5,18 +5,12 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import bistiff as b
-from tests.helpers.physics import clutch_rows, draw_bsa, energy_rate
+from tests.helpers.physics import clutch_rows, draw_bsa_case, energy_rate
 
 
 @st.composite
 def robots(draw):
-    system = draw_bsa(draw, st)
-    n = system.n
-    mode = draw(st.sampled_from(b.all_modes(n)))
-    x = np.array([draw(st.floats(-1.5, 1.5)) for _ in range(3 * n)] + [draw(st.floats(-6, 6)) for _ in range(2 * n)])
-    u = np.array([draw(st.floats(-2, 2)) for _ in range(n)])
-    return system, mode, x, u
+    return draw_bsa_case(draw, st)
 
 
 @settings(max_examples=20)

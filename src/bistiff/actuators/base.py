@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from bistiff.actuators.constants import ConstantStates, DesignParameter
 from bistiff.errors import expect
 from bistiff.hybrid.modes import Mode, all_modes
 from bistiff.model.chain import Chain
@@ -42,21 +43,6 @@ def clear_system_caches(name: str) -> None:
 
 
 @dataclass(frozen=True)
-class DesignParameter:
-    """An actuator parameter the optimiser chooses: per joint, its logarithm is a constant state.
-
-    A constant state (zero rate, kept by every jump) is the same in every stage and at every collocation
-    point, so the flows, jumps, limits and the transcription need nothing of their own: the optimiser frees
-    its initial value within ``bounds`` as it does the VSA's initial stiffness.
-    """
-
-    key: str  # DesignSpace's field: stiffness, spring_inertia
-    prefix: str  # of the state names: lnK1, lnK2, ... (the natural logarithm of the value in SI units)
-    symbol: ca.SX  # (n,)
-    bounds: tuple[float, float]  # of the value
-    nominal: tuple[float, ...]  # the actuator's value per joint (the rest state holds it)
-
-@dataclass(frozen=True)
 class Flow:
     """A mode of a system: its flow map and the jump map applied on entering it."""
 
@@ -66,7 +52,7 @@ class Flow:
     extra: ca.Function  # (x, u) -> constraint torques lam (n_c) or empty
 
 
-class System:
+class System(ConstantStates):
     """Base class: subclasses set the symbols and expressions in ``__init__`` and call ``_finish``."""
 
     kind: ActuatorKind
@@ -76,13 +62,18 @@ class System:
     input_names: tuple[str, ...]
 
     def __init__(self, chain: ChainParams | SpatialChainParams, design: DesignSpace | None = None, *,
-                 motor_lag: float = 0.0):
+                 motor_lag: float = 0.0, uncertain: bool = False):
         expect("chain", chain, (ChainParams, SpatialChainParams),
                "a ChainParams (bistiff.paper_chain(), or ChainParams(links=...)) or a SpatialChainParams")
         expect("design", design, (DesignSpace, type(None)), "a DesignSpace or None")
+        if uncertain and design is not None:
+            raise ValueError("uncertain = true with a design: a model has design states or error states, not both")
         self.chain_params = chain
-        self.chain: Chain | SpatialChain = Chain(chain) if isinstance(chain, ChainParams) else SpatialChain(chain)
         self.n = chain.n
+        self.uncertain = bool(uncertain)
+        links = ca.vertcat(*(self._error(k) for k in ("mass", "inertia", "com"))) if uncertain else None
+        self.chain: Chain | SpatialChain = Chain(chain, links) if isinstance(chain, ChainParams) else \
+            SpatialChain(chain, links)
         self.design = design
         self.design_parameters: tuple[DesignParameter, ...] = ()
         if isinstance(motor_lag, bool) or not isinstance(motor_lag, (int, float)) or not 0 <= motor_lag <= 1:
@@ -139,41 +130,8 @@ class System:
 
     def gravity_torques(self, q: ArrayLike) -> np.ndarray:
         """g(q) = h(q, 0): the torque each joint needs to hold the chain at rest at q (Nm)."""
-        return np.asarray(self.chain.h(np.asarray(q, float), np.zeros(self.n)), float).ravel()
-
-    def _designed(self, key: str, prefix: str, nominal: tuple[float, ...]) -> ca.SX | ca.DM:
-        """A per-joint parameter: its value (DM), or exp of a new design symbol if ``design`` frees it."""
-        bounds = None if self.design is None else getattr(self.design, key)
-        if bounds is None:
-            return ca.DM(nominal)
-        sym = ca.SX.sym(prefix, self.n)
-        self.design_parameters += (DesignParameter(key, prefix, sym, bounds, tuple(nominal)),)
-        return ca.exp(sym)
-
-    def _design_check(self, kinds: tuple[str, ...]) -> None:
-        for key in () if self.design is None else self.design.keys:
-            if key not in kinds:
-                raise ValueError(f"design.{key}: the {self.kind} actuator has no {key.replace('_', ' ')}")
-
-    @property
-    def design_x(self) -> ca.SX:
-        """The design states (the logarithms of the designed parameters), empty without a design."""
-        return ca.vertcat(*[p.symbol for p in self.design_parameters]) if self.design_parameters else \
-            ca.SX(0, 1)
-
-    def design_names(self) -> tuple[str, ...]:
-        """Names of the design states (``lnK1, lnK2, lnJs1, ...``)."""
-        return tuple(f"{p.prefix}{i + 1}" for p in self.design_parameters for i in range(self.n))
-
-    def design_slice(self) -> slice:
-        """Where the design states sit in x (always last)."""
-        m = len(self.design_parameters) * self.n
-        return slice(self.nx - m, self.nx)
-
-    def design_values(self, x: ArrayLike) -> dict[str, list[float]]:
-        """The designed parameters' values (SI units) at a state, by DesignSpace key."""
-        z = np.asarray(x, float).ravel()[self.design_slice()]
-        return {p.key: np.exp(z[i * self.n:(i + 1) * self.n]).tolist() for i, p in enumerate(self.design_parameters)}
+        e = [np.zeros(self.chain.parameters.numel())] if self.uncertain else []  # the nominal model's
+        return np.asarray(self.chain.h(np.asarray(q, float), np.zeros(self.n), *e), float).ravel()
 
     # --- to be provided by subclasses -----------------------------------------------------------
     def link_motion(self) -> tuple[ca.SX, ca.SX]:
@@ -304,7 +262,7 @@ class System:
     def energy(self) -> ca.Function:
         """``(x, u) -> E`` (n + 3,): link kinetic, spring kinetic, gravity potential, spring potentials (J)."""
         q, dq = self.link_motion()
-        e_kin, e_grav = self.chain.energy(q, dq)
+        e_kin, e_grav = self.chain.energy(q, dq, *([self.chain.parameters] if self.uncertain else []))
         s_kin, s_pot, _, _ = self.spring_terms()
         return sx_function("energy", [self.x, self.u], [ca.vertcat(e_kin, s_kin, e_grav, s_pot)],
                            ["x", "u"], ["E"])
@@ -363,13 +321,19 @@ class System:
         """Lower and upper state bounds, each (nx,) (infinite where unbounded; the design states' bounds)."""
         lo, hi = np.full(self.nx, -np.inf), np.full(self.nx, np.inf)
         sl = self.design_slice()
-        lo[sl] = [np.log(p.bounds[0]) for p in self.design_parameters for _ in range(self.n)]
-        hi[sl] = [np.log(p.bounds[1]) for p in self.design_parameters for _ in range(self.n)]
+        # an error state: a relative error, the parameter between 0.1 and 10 times its model's value
+        lo[sl] = [np.log(p.bounds[0]) for p in self.design_parameters for _ in range(self.n)] + \
+            [-0.9] * (len(self._errors) * self.n)
+        hi[sl] = [np.log(p.bounds[1]) for p in self.design_parameters for _ in range(self.n)] + \
+            [9.0] * (len(self._errors) * self.n)
         return lo, hi
 
     def free_initial_states(self) -> tuple[int, ...]:
-        """Indices of initial-state components that the optimiser may choose (VSA: the stiffness; a design)."""
-        return tuple(range(self.nx)[self.design_slice()])
+        """Indices of initial-state components that the optimiser may choose (VSA: the stiffness; a design).
+
+        Not an uncertain model's error states: they are the problem's (its x0, e.g. an estimate), pinned.
+        """
+        return tuple(range(self.nx)[self.design_slice()])[:len(self.design_parameters) * self.n]
 
     def describe(self) -> dict:
         """Parameters, for provenance."""
@@ -378,6 +342,8 @@ class System:
         out: dict[str, Any] = {"kind": self.kind, "chain": as_dict(self.chain_params)}
         if self.motor_lag > 0:
             out["motor_lag"] = self.motor_lag
+        if self.uncertain:
+            out["error_states"] = list(self.error_keys)
         return out if self.design is None else {**out, "design": as_dict(self.design)}
 
     def with_motor_lag(self, tau: float) -> System:
@@ -388,5 +354,6 @@ class System:
         params = getattr(self, "params", None)
         if self.kind not in (ActuatorKind.BSA, ActuatorKind.SEA) or params is None:
             raise ValueError(f"motor_lag: the {self.kind} system has no motor-lag state (BSA and SEA only)")
-        build: Any = type(self)  # BsaSystem / SeaSystem: (chain, params, design, *, motor_lag)
-        return build(self.chain_params, params, self.design, motor_lag=tau)
+        build: Any = type(self)  # BsaSystem / SeaSystem: (chain, params, design, *, motor_lag[, uncertain])
+        return build(self.chain_params, params, self.design, motor_lag=tau,
+                     **({"uncertain": True} if self.uncertain else {}))

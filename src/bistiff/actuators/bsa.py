@@ -39,8 +39,14 @@ class BsaSystem(System):
     hybrid = True
 
     def __init__(self, chain: ChainParams | SpatialChainParams, bsa: BsaParams, design: DesignSpace | None = None,
-                 *, motor_lag: float = 0.0):
-        super().__init__(chain, design, motor_lag=motor_lag)
+                 *, motor_lag: float = 0.0, uncertain: bool = False):
+        """The BSA chain; ``uncertain``: with the relative errors of its parameters as constant states.
+
+        Every link's mass, inertia and centre of mass and every joint's stiffness and spring inertia
+        (``e_mass1``, ..., after the others: a problem's x0 gives their values), the robustness samples' errors
+        (``bistiff.robustness.spec``).
+        """
+        super().__init__(chain, design, motor_lag=motor_lag, uncertain=uncertain)
         expect("bsa", bsa, BsaParams, "a BsaParams (bistiff.paper_bsa())")
         n = self.n
         if len(bsa.stiffness) != n:
@@ -53,8 +59,10 @@ class BsaSystem(System):
         self.xi = ca.vertcat(self.psi, self.chain.q)
         self.dxi = ca.vertcat(self.dpsi, self.chain.dq)
         # K_i and J_s,i: numbers, or (with ``design``) exp of constant states appended to x
-        self.K = self._designed("stiffness", "lnK", bsa.stiffness)
-        self.Js = self._designed("spring_inertia", "lnJs", bsa.spring_inertia)
+        self.K = self._uncertain_value("stiffness", bsa.stiffness) if uncertain else \
+            self._designed("stiffness", "lnK", bsa.stiffness)
+        self.Js = self._uncertain_value("spring_inertia", bsa.spring_inertia) if uncertain else \
+            self._designed("spring_inertia", "lnJs", bsa.spring_inertia)
         self.u = ca.SX.sym("dtheta", n)
         self.omega, self.dtheta, self.omega_rate = self._motor_states(self.u)
         self.x = ca.vertcat(self.theta, self.xi, self.dxi, self.omega, self.design_x)

@@ -70,6 +70,11 @@ class MpcOptions:
     # once, its iterate applied; the converged MPC's speeds in less time, docs/control.md), "sqp" (those steps to
     # convergence, at most max_iter) or one warm Ipopt call
     solver: str = "rti"
+    # re-plan on the uncertain model with its errors estimated on line from the measured motion
+    # (``bistiff.control.estimate``), their prior standard deviations per kind (mass, inertia, com, stiffness,
+    # spring inertia; relative), or on the nominal model
+    estimate: bool = False
+    estimate_prior: tuple[float, ...] = (0.1, 0.1, 0.1, 0.1, 0.1)
 
     def __post_init__(self) -> None:
         if self.switch not in SWITCHES:
@@ -80,6 +85,13 @@ class MpcOptions:
             raise ValueError(f"mpc period = {self.period!r}: must be in (0, 1] s")
         if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
             raise ValueError(f"mpc max_iter = {self.max_iter!r}: must be an integer >= 1")
+        if not isinstance(self.estimate, bool):
+            raise ValueError(f"mpc estimate = {self.estimate!r}: must be true or false")
+        prior = self.estimate_prior
+        if not isinstance(prior, tuple) or len(prior) != 5 or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in prior):
+            raise ValueError(f"mpc estimate_prior = {prior!r}: five standard deviations > 0 (mass, inertia, com, "
+                             "stiffness, spring inertia)")
 
 
 class MpcController(SampledController):
@@ -101,6 +113,14 @@ class MpcController(SampledController):
         self.waiting: tuple[float, OcpResult, float] | None = None  # realtime: (apply at, plan, its start)
         self.commanded = False  # the clutches of the next switch are commanded, the plan's stage not yet over
         self.steps: list[dict] = []  # per re-plan: t, wall seconds, iterations, status, accepted, solver
+        self.adapt = None
+        if self.mpc.estimate:  # the uncertain model's problem and plan, and the estimator
+            from bistiff.control.estimate import Adaptation
+
+            assert isinstance(system, BsaSystem)  # Adaptation names the requirement
+            self.adapt = Adaptation(system, problem, plan, method, self.options, ref.dt, self.mpc.estimate_prior,
+                                    self.d.noise)
+            self.problem, self.plan = self.adapt.problem, self.adapt.plan
         self._build()
 
     def _build(self) -> None:
@@ -142,6 +162,9 @@ class MpcController(SampledController):
             self.k_last = k
             x_hat = x + (self.rng.normal(0.0, self.d.noise, x.size) if self.d.noise > 0 else 0.0)
             self.history.append(x_hat)
+            if self.adapt is not None and k >= self.delay_k:  # the measurements as the re-plans see them
+                self.adapt.observe(self.history[k - self.delay_k], mode if mode is not None else
+                                   self.problem.modes[self.stage], t > self.ramps_end + self.ref.dt)
             if k > 0 and k % self.every == 0:
                 self._replan(t, self.history[max(0, k - self.delay_k)])
         if self.waiting is not None and t >= self.waiting[0] - 1e-12:
@@ -238,10 +261,12 @@ class MpcController(SampledController):
                 (self.stage + 1 < self.problem.n_stages and self.switch_time() - t < self.mpc.min_remaining) or \
                 (not self.mpc.replan_in_ramps and t < self.ramps_end - 1e-12):
             return
+        start = time.perf_counter()
+        if self.adapt is not None:  # the model's state: the estimate appended (its time is the step's)
+            x_hat = self.adapt.state(x_hat)
         rest = self.problem.with_(modes=self.problem.modes[self.stage:], t_f=left, x0=x_hat, durations=None,
                                   free_durations=True)
         method = replace(self.method, intervals=tuple(self.intervals[self.stage:]))
-        start = time.perf_counter()
         r = resolve(rest, self.plan, method, self.options, elapsed=t - self.t0, max_iter=self.mpc.max_iter,
                     solver=self.mpc.solver)
         wall = time.perf_counter() - start
@@ -289,6 +314,8 @@ def run_mpc(system: System, problem: OcpProblem, plan: OcpResult, ref: Reference
                   feedback=ctrl)
     tr.meta["switched_at"] = list(ctrl.switched_at)
     tr.meta["mpc"] = ctrl.steps
+    if ctrl.adapt is not None:
+        tr.meta["estimate"] = ctrl.adapt.summary()
     return tr
 
 
@@ -329,6 +356,8 @@ def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: 
     tr = simulate_friction(model, x0, controls, commands, sample_dt=spacing, feedback=feedback)
     tr.meta["switched_at"] = [t - advance for t, _ in triggered[1:]]
     tr.meta["mpc"] = ctrl.steps
+    if ctrl.adapt is not None:
+        tr.meta["estimate"] = ctrl.adapt.summary()
     return tr
 
 

@@ -18,6 +18,8 @@ and with pinocchio.
 
 from __future__ import annotations
 
+import casadi as ca
+
 from bistiff.model.spatial import SpatialChain, from_planar
 from bistiff.params import ChainParams
 
@@ -29,8 +31,8 @@ _PLANE = [0, 2]  # the spatial chain's x and z: the plane's horizontal and verti
 class Chain(SpatialChain):
     """Symbolic link-side model of a planar chain (expressions in ``q`` and ``dq``; functions built once)."""
 
-    def __init__(self, params: ChainParams):
-        super().__init__(from_planar(params))
+    def __init__(self, params: ChainParams, uncertain: ca.SX | None = None):
+        super().__init__(from_planar(params), uncertain)
         self.planar_params = params
         self.tcp_expr = self.tcp_expr[_PLANE]
         self.jacobian_expr = self.jacobian_expr[_PLANE, :]

@@ -25,6 +25,7 @@ class ChainFunctions:
 
     q: ca.SX
     dq: ca.SX
+    parameters: ca.SX  # symbols the expressions hold beside q and dq (an uncertain model's errors), else empty
     M_expr: ca.SX
     h_expr: ca.SX
     kinetic_expr: ca.SX
@@ -34,21 +35,30 @@ class ChainFunctions:
     tcp_velocity_expr: ca.SX
     points_expr: ca.SX
 
+    def _with_parameters(self, inputs: list, names: list[str]) -> tuple[list, list[str]]:
+        """The inputs and their names, the ``parameters`` (``e``) after them where the model has any."""
+        if self.parameters.numel() == 0:
+            return inputs, names
+        return [*inputs, self.parameters], [*names, "e"]
+
     @cached_property
     def M(self) -> ca.Function:
-        """Mass matrix M(q), n x n, kg m^2."""
-        return ca.Function("M", [self.q], [self.M_expr], ["q"], ["M"])
+        """Mass matrix M(q), n x n, kg m^2 (M(q, e) for an uncertain model)."""
+        inputs, names = self._with_parameters([self.q], ["q"])
+        return ca.Function("M", inputs, [self.M_expr], names, ["M"])
 
     @cached_property
     def h(self) -> ca.Function:
-        """Coriolis, centrifugal and gravity torques h(q, dq), Nm."""
-        return ca.Function("h", [self.q, self.dq], [self.h_expr], ["q", "dq"], ["h"])
+        """Coriolis, centrifugal and gravity torques h(q, dq), Nm (h(q, dq, e) for an uncertain model)."""
+        inputs, names = self._with_parameters([self.q, self.dq], ["q", "dq"])
+        return ca.Function("h", inputs, [self.h_expr], names, ["h"])
 
     @cached_property
     def energy(self) -> ca.Function:
         """Link kinetic and gravity potential energy (J); potential is zero at the base's height."""
-        return ca.Function("link_energy", [self.q, self.dq], [self.kinetic_expr, self.potential_expr],
-                           ["q", "dq"], ["kinetic", "potential"])
+        inputs, names = self._with_parameters([self.q, self.dq], ["q", "dq"])
+        return ca.Function("link_energy", inputs, [self.kinetic_expr, self.potential_expr], names,
+                           ["kinetic", "potential"])
 
     @cached_property
     def tcp(self) -> ca.Function:

@@ -124,15 +124,25 @@ def _spread(v: ca.SX) -> ca.SX:
 class SpatialChain(ChainFunctions):
     """Symbolic link-side model of a spatial chain; expressions in the symbols ``q`` and ``dq``."""
 
-    def __init__(self, params: SpatialChainParams):
+    def __init__(self, params: SpatialChainParams, uncertain: ca.SX | None = None):
+        """The chain's model; ``uncertain``: symbols of relative errors (3n) it is built with.
+
+        Mass, inertia and com per link: each link's mass, inertia tensor and centre-of-mass offset times (1 + e)
+        (a robustness sample's errors: ``bistiff.robustness.spec.plant_of``); its Functions then take them after
+        (q, dq) as ``e``.
+        """
         self.params = params
         n = self.n = params.n
+        if uncertain is not None and uncertain.numel() != 3 * n:
+            raise ValueError(f"uncertain: {uncertain.numel()} symbols for {n} links: must be 3 per link")
+        self._e = uncertain
+        self.parameters = ca.SX(0, 1) if uncertain is None else uncertain
         self.q = ca.SX.sym("q", n)
         self.dq = ca.SX.sym("dq", n)
         R, p = ca.SX.eye(3), ca.SX.zeros(3, 1)
         self.axes, self.origins, self.coms, self.rotations = [], [], [], []
         before, angle = ca.SX.eye(3), ca.SX(0)  # the frame before the last joint's rotation, and its angle
-        for i, (jt, lk) in enumerate(zip(params.joints, params.links, strict=True)):
+        for i, jt in enumerate(params.joints):
             p = p + R @ ca.SX(np.asarray(jt.xyz, float))
             if i and jt.rpy == (0.0, 0.0, 0.0) and jt.axis == params.joints[i - 1].axis:
                 angle = angle + self.q[i]  # parallel to the joint before: one rotation by the sum of the angles
@@ -142,21 +152,36 @@ class SpatialChain(ChainFunctions):
             self.origins.append(p)
             self.axes.append(R @ ca.SX(np.asarray(jt.axis)))
             self.rotations.append(R)
-            self.coms.append(p + R @ ca.SX(np.asarray(lk.com, float)))
+            self.coms.append(p + R @ self._com(i))
         self.tcp_expr = ca.densify(p + R @ ca.SX(np.asarray(params.tcp_xyz, float)))
         self.tcp_rotation_expr = R @ ca.SX(rpy_matrix(params.tcp_rpy))
         self.M_expr = self._mass_matrix()
         self.h_expr = self.inverse_dynamics(ca.SX.zeros(n))
         self.kinetic_expr = 0.5 * self.dq.T @ self.M_expr @ self.dq
         g = ca.SX(np.asarray(params.gravity, float))
-        self.potential_expr = sum(-lk.mass * ca.dot(g, c) for lk, c in zip(params.links, self.coms, strict=True))
+        self.potential_expr = sum(-self._mass(k) * ca.dot(g, c) for k, c in enumerate(self.coms))
         self.points_expr = ca.densify(ca.horzcat(*self.origins, self.tcp_expr))  # the joints, then the TCP
         self.jacobian_expr = ca.jacobian(self.tcp_expr, self.q)
         self.tcp_velocity_expr = ca.densify(self.jacobian_expr @ self.dq)
 
+    def _mass(self, k: int) -> float | ca.SX:
+        """Link k's mass (kg), times (1 + its error) when uncertain."""
+        m = self.params.links[k].mass
+        return m if self._e is None else m * (1 + self._e[k])
+
+    def _own_inertia(self, k: int) -> ca.SX:
+        """Link k's inertia about its centre of mass in its own frame, times (1 + its error) when uncertain."""
+        inertia = ca.SX(np.asarray(self.params.links[k].inertia, float))
+        return inertia if self._e is None else inertia * (1 + self._e[self.n + k])
+
+    def _com(self, k: int) -> ca.SX:
+        """Link k's centre of mass in its own frame, times (1 + its error) when uncertain."""
+        c = ca.SX(np.asarray(self.params.links[k].com, float))
+        return c if self._e is None else c * (1 + self._e[2 * self.n + k])
+
     def _inertia(self, k: int) -> ca.SX:
         R = self.rotations[k]
-        return R @ ca.SX(np.asarray(self.params.links[k].inertia, float)) @ R.T
+        return R @ self._own_inertia(k) @ R.T
 
     def _mass_matrix(self) -> ca.SX:
         """M(q) by the composite-rigid-body algorithm in the links' own frames (Featherstone's CRBA).
@@ -172,16 +197,15 @@ class SpatialChain(ChainFunctions):
         composite: list = [None] * n
         mass, first, inertia = 0.0, ca.SX.zeros(3, 1), ca.SX.zeros(3, 3)
         for k in reversed(range(n)):
-            lk = P.links[k]
-            c = ca.SX(np.asarray(lk.com, float))
-            own = ca.SX(np.asarray(lk.inertia, float)) + lk.mass * _spread(c)
+            c, m = self._com(k), self._mass(k)
+            own = self._own_inertia(k) + m * _spread(c)
             if k + 1 < n:  # the composite of links k+1..n, from joint k+1's frame to joint k's
                 E, r = moves[k + 1]
                 h = E @ first
                 inertia = (E @ inertia @ E.T + mass * _spread(r) + 2 * ca.dot(h, r) * ca.SX.eye(3) - h @ r.T
                            - r @ h.T)
                 first = h + mass * r
-            mass, first, inertia = mass + lk.mass, first + lk.mass * c, inertia + own
+            mass, first, inertia = mass + m, first + m * c, inertia + own
             composite[k] = (first, inertia)
         M = ca.SX.zeros(n, n)
         for j in range(n):
@@ -215,8 +239,8 @@ class SpatialChain(ChainFunctions):
         f_next, n_next = ca.SX.zeros(3, 1), ca.SX.zeros(3, 1)
         for i in reversed(range(self.n)):
             w_i, al_i, a_c = frames[i]
-            lk, o, inertia = self.params.links[i], self.origins[i], self._inertia(i)
-            f = lk.mass * a_c
+            o, inertia = self.origins[i], self._inertia(i)
+            f = self._mass(i) * a_c
             moment = inertia @ al_i + ca.cross(w_i, inertia @ w_i) + ca.cross(self.coms[i] - o, f) + n_next
             if i + 1 < self.n:
                 moment = moment + ca.cross(self.origins[i + 1] - o, f_next)

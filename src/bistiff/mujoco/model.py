@@ -90,8 +90,8 @@ def _vec(*xs: float) -> str:
 
 def _values(system: System, name: str) -> np.ndarray:
     """A plain system's actuator parameter per joint (a designed one has symbols: export a plain one)."""
-    if system.design_parameters:
-        raise ExportError(f"a {system.kind} with design states: export the plain system with the design's values "
+    if system.design_parameters or system.uncertain:
+        raise ExportError(f"a {system.kind} with design or error states: export the plain system with their values "
                           "(Experiment.system_with)")
     if system.motor_lag > 0:
         raise ExportError(f"a {system.kind} with a motor-lag state: export the system without it (its motors are "

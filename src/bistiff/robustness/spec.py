@@ -28,12 +28,13 @@ __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROL
 KEYS = ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise", "delay",
         "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle", "controllers",
         "lqr_q", "lqr_r", "lqr_q_final", "motor_start", "mpc_period", "mpc_max_iter", "mpc_switch", "realtime",
-        "mpc_replan_in_ramps", "mpc_solver")
+        "mpc_replan_in_ramps", "mpc_solver", "mpc_estimate")
 
 RELATIVE = ("mass", "inertia", "com", "stiffness", "spring_inertia")
 CONTROLLERS = ("open_loop", "lqr_time", "lqr_state", "mpc")
 DEFAULT_CONTROLLERS = ("open_loop", "lqr_time", "lqr_state")  # the MPC re-plans every 5 ms: asked for by name
-FLAGS = ("one_factor", "oracle", "realtime", "mpc_replan_in_ramps")
+FLAGS = ("one_factor", "oracle", "realtime", "mpc_replan_in_ramps", "mpc_estimate")
+PRIOR_FLOOR = 1e-3  # the estimating MPC's prior std of a parameter the table does not perturb (relative)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -64,6 +65,7 @@ class RobustnessSpec:
     realtime: bool = False  # the MPC's plans apply only after their measured solve time
     mpc_replan_in_ramps: bool = True  # friction clutches: the MPC re-plans while a switch's ramps are under way
     mpc_solver: str = "rti"  # the MPC's re-solves: one SQP step (``bistiff.nlp.sqp``), "sqp" (to convergence), "ipopt"
+    mpc_estimate: bool = False  # the MPC estimates the model errors on line (``bistiff.control.estimate``)
     lqr_q: tuple[float, ...] | None = None  # the LQR's state weights, one per state (``LqrWeights``)
     lqr_r: float = 1.0  # its input weight, relative to the input bound squared
     lqr_q_final: float = 10.0  # its terminal weight, a multiple of lqr_q
@@ -111,8 +113,11 @@ class RobustnessSpec:
         """The MPC's options (``bistiff.control.mpc.MpcOptions``)."""
         from bistiff.control.mpc import MpcOptions
 
+        # the estimate's prior: the table's uniform errors' standard deviations, r / sqrt(3)
+        prior = tuple(max(getattr(self, k) / np.sqrt(3.0), PRIOR_FLOOR) for k in RELATIVE)
         return MpcOptions(period=self.mpc_period, max_iter=self.mpc_max_iter, realtime=self.realtime,
-                          switch=self.mpc_switch, replan_in_ramps=self.mpc_replan_in_ramps, solver=self.mpc_solver)
+                          switch=self.mpc_switch, replan_in_ramps=self.mpc_replan_in_ramps, solver=self.mpc_solver,
+                          estimate=self.mpc_estimate, estimate_prior=prior)
 
     def weights(self):
         """The LQR's weights (``bistiff.control.lqr.LqrWeights``)."""

@@ -1,0 +1,165 @@
+"""On-line estimation of a plant's parameter errors from its measured motion (issue 33): an adaptive MPC's model.
+
+The model is the uncertain BSA (``BsaSystem(..., uncertain=True)``: the relative errors e of every link's mass,
+inertia and centre of mass and every joint's stiffness and spring inertia as constant states). Between two
+inner samples k, k + 1 (dt apart, in one clutch mode, no switch between them) the measured states predict each
+other through one RK4 step of the model's own flow, the motors moving at the velocity their measured angles
+show, (theta_k+1 - theta_k) / dt (so a lagged motor needs no model of its lag):
+
+    x_k+1 = Phi_p(x_k, e) + noise,    J_k = dPhi_p / de
+
+over the states the motion shows (the spring and link angles and rates; the motor angles are the input). The
+estimate is the maximum a posteriori one of these measurements with the prior e ~ N(0, diag(prior_std^2)) and
+the measurement noise ``noise_std`` (at least ``RESIDUAL_FLOOR``: the one-step prediction's own error), found
+by Gauss-Newton steps over every pair so far, each re-linearising them all at the last estimate, one per
+``update`` (one per MPC re-plan), clipped to ``LIMIT``. Directions the motion has not excited keep the prior's
+value (zero).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+
+from bistiff.actuators.bsa import BsaSystem
+from bistiff.hybrid.modes import Mode
+from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
+from bistiff.ocp.result import OcpResult
+
+__all__ = ["ErrorEstimator", "Adaptation", "padded", "RESIDUAL_FLOOR", "LIMIT", "CHUNK"]
+
+RESIDUAL_FLOOR = 2e-5  # rad, rad/s: above the one-step prediction's largest error at the true errors (a lagged
+# motor's velocity varies within a step; with the shipped study's 10 ms lag: tests/control/test_estimate.py)
+CHUNK = 64  # pairs per evaluation of the mapped prediction
+LIMIT = 0.5  # |e| at most: an estimate is clipped to a parameter between half and 1.5 times its model's value
+
+
+class ErrorEstimator:
+    """The MAP estimate of an uncertain model's error states from measured pairs (module docstring)."""
+
+    def __init__(self, model: BsaSystem, dt: float, prior_std: np.ndarray, noise_std: float = 0.0):
+        if not model.uncertain:
+            raise ValueError("model: an uncertain BsaSystem (uncertain=True), whose error states are estimated")
+        self.model, self.dt = model, float(dt)
+        self.n_e = model.design_slice().stop - model.design_slice().start
+        prior = np.asarray(prior_std, float).ravel()
+        if prior.size != self.n_e or not np.all(prior > 0):
+            raise ValueError(f"prior_std: {prior.size} values for {self.n_e} error states, each > 0")
+        self.nx = model.design_slice().start  # the plant's states (the model's without its error states)
+        names = model.state_names
+        self.rows = np.array([i for i in range(self.nx) if not names[i].startswith("theta")])  # what is measured
+        self.theta = np.array([names.index(f"theta{i + 1}") for i in range(model.n)])
+        self.prior = np.diag(1.0 / prior ** 2)  # the prior's information
+        self.w = 1.0 / max(float(noise_std), RESIDUAL_FLOOR) ** 2
+        self.e = np.zeros(self.n_e)
+        self._pairs: dict[Mode, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+        self._maps: dict[Mode, ca.Function] = {}
+
+    @property
+    def pairs(self) -> int:
+        """Measurement pairs so far."""
+        return sum(len(v) for v in self._pairs.values())
+
+    def _step(self, mode: Mode) -> ca.Function:
+        """(x, e, u) -> (the RK4 step's state, its Jacobian in e) over dt in ``mode``."""
+        f = self.model.flow(mode).f
+        x, e, u = ca.SX.sym("x", self.nx), ca.SX.sym("e", self.n_e), ca.SX.sym("u", self.model.nu)
+        z, h = ca.vertcat(x, e), self.dt
+        k1 = f(z, u)
+        k2 = f(z + h / 2 * k1, u)
+        k3 = f(z + h / 2 * k2, u)
+        k4 = f(z + h * k3, u)
+        x1 = (z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))[:self.nx]
+        return ca.Function("estimate_step_" + mode.name.replace("-", "_"), [x, e, u], [x1, ca.jacobian(x1, e)])
+
+    def _mapped(self, mode: Mode) -> ca.Function:
+        """``_step`` mapped over ``CHUNK`` pairs (one e for all), built once per mode."""
+        if mode not in self._maps:
+            self._maps[mode] = self._step(mode).map(CHUNK)
+        return self._maps[mode]
+
+    def add(self, x0: np.ndarray, x1: np.ndarray, mode: Mode) -> None:
+        """One pair of measured states dt apart in ``mode`` (no switch between them)."""
+        x0, x1 = np.asarray(x0, float).ravel()[:self.nx], np.asarray(x1, float).ravel()[:self.nx]
+        self._pairs.setdefault(mode, []).append((x0, x1, (x1[self.theta] - x0[self.theta]) / self.dt))
+
+    def update(self) -> np.ndarray:
+        """One Gauss-Newton step of the MAP estimate over every pair so far, from the last estimate.
+
+        Clipped to ``LIMIT``; each call (each re-plan) refines it as the pairs grow.
+        """
+        A, g = self.prior.copy(), self.prior @ self.e  # the prior's information and gradient at e
+        for mode, pairs in self._pairs.items():
+            F = self._mapped(mode)
+            for i in range(0, len(pairs), CHUNK):
+                chunk = pairs[i:i + CHUNK]
+                pad = chunk + [chunk[-1]] * (CHUNK - len(chunk))
+                x0, x1, u = (np.array([p[j] for p in pad]).T for j in range(3))
+                pred, J = F(x0, self.e, u)
+                r = (x1 - np.asarray(pred))[self.rows, :len(chunk)]  # (rows, pairs)
+                # CHUNK Jacobians side by side: pair p's column i at p * n_e + i
+                J = np.asarray(J).reshape(self.nx, CHUNK, self.n_e)[self.rows, :len(chunk)]
+                A += self.w * np.einsum("rpi,rpj->ij", J, J)
+                g -= self.w * np.einsum("rpi,rp->i", J, r)
+        self.e = np.clip(self.e - np.linalg.solve(A, g), -LIMIT, LIMIT)
+        return self.e.copy()
+
+
+def padded(plan: OcpResult, model: BsaSystem, e: np.ndarray) -> OcpResult:
+    """A plan of the plain model as a start for its uncertain model: the error states ``e`` appended, constant."""
+    def grow(X: np.ndarray) -> np.ndarray:
+        return np.vstack([X, np.repeat(np.asarray(e, float)[:, None], X.shape[1], axis=1)])
+
+    stages = tuple(replace(st, X=grow(st.X), Xc=grow(st.Xc)) for st in plan.stages)
+    return replace(plan, stages=stages, x0=np.concatenate([plan.x0, e]), state_names=model.state_names,
+                   multipliers=None)
+
+
+class Adaptation:
+    """What an estimating MPC adds (``MpcOptions.estimate``): the uncertain model, its plan, the estimator.
+
+    ``problem`` and ``plan`` are the MPC's problem and plan on the uncertain model (errors zero: the same
+    optimum, ``tests/physics/test_uncertain.py``; the plan re-solved warm there once, before the motion, for its
+    multipliers); ``observe`` feeds each measured state, ``state`` gives the model's state of a measurement
+    (the current estimate appended: a re-plan's x0).
+    """
+
+    def __init__(self, system: BsaSystem, problem: OcpProblem, plan: OcpResult, method: Collocation,
+                 options: IpoptOptions, dt: float, prior: tuple[float, ...], noise_std: float):
+        from bistiff.ocp.warm import resolve
+
+        if not isinstance(system, BsaSystem) or system.design is not None or system.motor_lag > 0:
+            raise ValueError("mpc estimate: a plain BsaSystem's plan (no design or motor-lag states)")
+        self.model = BsaSystem(system.chain_params, system.params, uncertain=True)
+        n = system.n
+        self.estimator = ErrorEstimator(self.model, dt, np.repeat(np.asarray(prior, float), n), noise_std)
+        e0 = np.zeros(self.estimator.n_e)
+        self.problem = problem.with_(system=self.model, x0=np.concatenate([problem.rest_or_x0(), e0]))
+        self.plan = resolve(self.problem, padded(plan, self.model, e0), method, options, throw=True)
+        self.last: tuple[np.ndarray, object] | None = None  # the last measurement and its mode
+        self.observe_seconds = 0.0  # the inner loop's time in ``observe`` (not a re-plan's: not in its step time)
+
+    def observe(self, x_hat: np.ndarray, mode: object, usable: bool) -> None:
+        """A measured state at an inner sample.
+
+        The pair with the last one is used if both are ``usable`` (the same mode, no switch or clutch ramp
+        between them).
+        """
+        start = time.perf_counter()
+        if usable and self.last is not None and self.last[1] == mode and isinstance(mode, Mode):
+            self.estimator.add(self.last[0], x_hat, mode)
+        self.last = (x_hat, mode) if usable else None
+        self.observe_seconds += time.perf_counter() - start
+
+    def summary(self) -> dict:
+        """The final estimate per error state, the pairs used and the inner loop's time per observation (s)."""
+        e = self.estimator.e
+        return {"estimate": dict(zip(self.model.design_names(), e.tolist(), strict=True)),
+                "pairs": self.estimator.pairs, "observe_seconds": self.observe_seconds}
+
+    def state(self, x_hat: np.ndarray) -> np.ndarray:
+        """The model's state of a measurement: the estimate from every pair so far appended."""
+        return np.concatenate([x_hat, self.estimator.update()])

@@ -1,0 +1,133 @@
+"""On-line estimation of the model errors (``bistiff.control.estimate``) and the MPC that re-plans with it."""
+
+import numpy as np
+import pytest
+
+import bistiff as b
+from bistiff.control.estimate import LIMIT, RESIDUAL_FLOOR, ErrorEstimator
+from bistiff.control.mpc import MpcOptions, run_mpc, step_statistics
+from bistiff.ocp import solve
+from bistiff.robustness.spec import RELATIVE, Sample, plant_of
+from tests.control.conftest import METHOD
+
+PRIOR = 0.1 / np.sqrt(3.0)
+
+
+def _rel(n: int, **errors) -> dict:
+    return {k: errors.get(k, (0.0,) * n) for k in RELATIVE}
+
+
+def _measured(system, plan, plant):
+    """The plant under the plan's controls held on a 1 kHz grid, its exact states at the grid with the modes."""
+    from bistiff.simulate.ideal import simulate
+    from bistiff.simulate.inputs import Controls
+
+    times = np.arange(0.0, plan.t_f + 1e-12, 1e-3)
+    u = plan.controls()
+    held = Controls(times, np.array([u(0.5 * (a + c)) for a, c in zip(times[:-1], times[1:], strict=True)]))
+    seen = []
+
+    def record(t, x, mode):
+        seen.append((t, x.copy(), mode))
+        return held(t + 1e-12), None
+
+    simulate(plant, plan.x0, held, plan.schedule(), feedback=record, samples_per_interval=2)
+    return np.array([t for t, _, _ in seen]), np.array([x for _, x, _ in seen]), [m for _, _, m in seen]
+
+
+def _fed(system, plan, plant, stop: float):
+    unc = b.BsaSystem(system.chain_params, system.params, uncertain=True)
+    est = ErrorEstimator(unc, 1e-3, np.full(10, PRIOR))
+    t, X, modes = _measured(system, plan, plant)
+    for k in range(1, t.size):
+        # a pair 1 ms apart in one mode (a scheduled switch is a sample of its own, between the grid's)
+        if t[k] <= stop and modes[k] == modes[k - 1] and abs(t[k] - t[k - 1] - 1e-3) < 1e-9:
+            est.add(X[k - 1], X[k], modes[k - 1])
+        if k % 5 == 0:  # as the MPC does: the estimate at every re-plan linearises the pairs after it
+            est.update()
+    return unc, est
+
+
+def test_the_noise_floor_is_above_the_one_step_error_of_a_lagged_motor(study):
+    """``RESIDUAL_FLOOR``: on the nominal plant with the shipped study's 10 ms motor lag (the motor's velocity
+    relaxing within each 1 ms step, the estimate's input its mean), the one-step prediction at the true errors
+    (zero) misses the measured states by less than the floor; without the lag by far less."""
+    from bistiff.simulate.ideal import simulate
+    from bistiff.simulate.inputs import Controls
+
+    exp, system, problem, plan, ref = study
+    unc = b.BsaSystem(system.chain_params, system.params, uncertain=True)
+    est = ErrorEstimator(unc, 1e-3, np.full(10, PRIOR))
+    times = np.arange(0.0, plan.t_f + 1e-12, 1e-3)
+    u = plan.controls()
+    values = np.array([u(0.5 * (a + c)) for a, c in zip(times[:-1], times[1:], strict=True)])
+    worst = {}
+    for lag in (0.0, 0.01):
+        held, seen = Controls(times, values, lag=lag), []
+
+        def record(t, x, mode, held=held, seen=seen):  # the exact state at every grid point (and the switch)
+            seen.append((t, x.copy()))
+            return held, None
+
+        simulate(system, plan.x0, held, plan.schedule(), feedback=record, samples_per_interval=2)
+        on_grid = {round(t * 1e3): x for t, x in seen if abs(t * 1e3 - round(t * 1e3)) < 1e-6}
+        X = np.array([on_grid[k] for k in range(times.size - 1)])  # not at the end: no interval starts there
+        errors = []
+        for k in range(1, times.size - 1):
+            if any(times[k - 1] < s < times[k] + 1e-12 for s in plan.switch_times):
+                continue  # a switch in the step (its instant a sample of its own)
+            mode = plan.stages[int(times[k - 1] >= plan.switch_times[0])].mode
+            pred, _ = est._step(mode)(X[k - 1], np.zeros(10), (X[k][est.theta] - X[k - 1][est.theta]) / 1e-3)
+            errors.append(np.abs(X[k][est.rows] - np.asarray(pred).ravel()[est.rows]).max())
+        worst[lag] = max(errors)
+    assert worst[0.01] < RESIDUAL_FLOOR and worst[0.0] < 1e-2 * RESIDUAL_FLOOR
+
+
+def test_the_estimate_finds_the_plants_errors(study):
+    """From the plan's motion on a plant with a softer spring 1 and a heavier link 2, the estimate after the
+    first stage has the spring's error (to 0.01) and the link mass's (to 0.02); on the nominal plant every error
+    stays near zero (1e-3); each is within its clip."""
+    exp, system, problem, plan, ref = study
+    rel = _rel(2, stiffness=(-0.08, 0.0), mass=(0.0, 0.06))
+    plant = plant_of(exp.chain, exp.actuator, Sample(0, rel, (0.0,) * system.nx, (0.0,)))
+    unc, est = _fed(system, plan, plant, plan.t_f)
+    e = dict(zip(unc.design_names(), est.update(), strict=True))
+    assert est.pairs > 150
+    assert e["e_stiffness1"] == pytest.approx(-0.08, abs=0.01)
+    assert e["e_mass2"] == pytest.approx(0.06, abs=0.02)
+    assert all(abs(v) <= LIMIT for v in e.values())
+    _, nominal = _fed(system, plan, system, plan.t_f)
+    assert np.abs(nominal.update()).max() <= 1e-3
+    with pytest.raises(ValueError, match="uncertain"):
+        ErrorEstimator(system, 1e-3, np.full(10, PRIOR))
+    with pytest.raises(ValueError, match="prior_std"):
+        ErrorEstimator(unc, 1e-3, np.full(3, PRIOR))
+
+
+def test_the_estimating_mpc_on_the_nominal_plant_is_the_plan(study):
+    """``estimate = True``: on the nominal plant the estimate stays near zero, so the MPC reproduces the plan
+    (0.1 %) in one real-time iteration a step; bad options are refused."""
+    exp, system, problem, plan, ref = study
+    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(estimate=True))
+    assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
+    st = step_statistics(tr.meta["mpc"])
+    assert st["step_failures"] == 0 and st["step_iterations"]["max"] == 1
+    with pytest.raises(ValueError, match="estimate_prior"):
+        MpcOptions(estimate=True, estimate_prior=(0.1, 0.1))
+    with pytest.raises(ValueError, match="estimate ="):
+        MpcOptions(estimate=1)
+
+
+def test_the_estimating_mpc_on_a_plant_with_model_errors(study):
+    """A plant with a 15 % softer spring 1 and a 10 % further centre of mass of link 2 (no timing error, no lag):
+    the MPC that estimates the errors has link 2's centre of mass to 0.02 by the end of the motion and reaches
+    the speed of the plan re-optimised on the true plant (the bound) within 0.1 %, as the nominal MPC does
+    (measured: 99.93 % and 99.94 %: model errors alone cost an MPC little; docs/control.md)."""
+    exp, system, problem, plan, ref = study
+    rel = _rel(2, stiffness=(-0.15, 0.0), com=(0.0, 0.1))
+    plant = plant_of(exp.chain, exp.actuator, Sample(0, rel, (0.0,) * system.nx, (0.0,)))
+    bound = solve(exp.problem(plant), METHOD, exp.ipopt, initial_guess=plan).v_tcp
+    adaptive = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(estimate=True), plant=plant)
+    assert adaptive.meta["estimate"]["estimate"]["e_com2"] == pytest.approx(0.1, abs=0.02)
+    assert adaptive.meta["estimate"]["pairs"] > 150
+    assert adaptive.final("v_tcp") == pytest.approx(bound, rel=1e-3)
