@@ -64,8 +64,7 @@ def warm_resolves(system, modes, grid, repeats: int) -> dict:
     along (0.195 s left), warm from the plan shifted by 5 ms; ``sim1_bsa_neighbour_tf``: t_f = 0.21 s warm
     from the 0.2 s optimum (a sweep's next point). Both after a warm-up call (the warm solver built), each with
     Ipopt (those keys), with ``bistiff.nlp.sqp`` (``..._sqp``; ``solver``: the one whose result it is) and as a
-    real-time iteration (``..._rti``: one SQP step, what an RTI-stepped MPC's re-plan does). ``sqp_anatomy``: the
-    parts of one SQP step on the same KKT matrix.
+    real-time iteration (``..._rti``: one SQP step, what an RTI-stepped MPC's re-plan does).
     """
     import numpy as np
 
@@ -80,7 +79,6 @@ def warm_resolves(system, modes, grid, repeats: int) -> dict:
     cases = {"sim1_bsa_warm_resolve": (pr.with_(t_f=0.2 - shift, x0=x), shift),
              "sim1_bsa_neighbour_tf": (pr.with_(t_f=0.21), 0.0)}
     out = {}
-    out["sqp_anatomy"] = sqp_anatomy(cases["sim1_bsa_warm_resolve"][0], r, method, repeats)
     for key, (problem, elapsed) in cases.items():
         for solver, suffix in (("ipopt", ""), ("sqp", "_sqp"), ("rti", "_rti")):
             def one(problem=problem, elapsed=elapsed, solver=solver):
@@ -95,13 +93,14 @@ def warm_resolves(system, modes, grid, repeats: int) -> dict:
 
 
 def sqp_anatomy(problem, plan, method, repeats: int, calls: int = 20) -> dict:
-    """One SQP step's parts on a warm re-solve's KKT matrix (``bistiff.nlp.kkt``), at the plan's solution.
+    """One SQP step's parts on a warm re-solve's KKT matrix (``bistiff.nlp.kkt``), at its shifted start.
 
     Medians over ``repeats`` of the mean of ``calls`` calls, in s: ``check_s`` (the objective's and the
     Lagrangian's gradients, the rows), ``values_s`` (the KKT matrix's nonzeros: the Lagrangian's Hessian and the
-    Jacobian), ``factorise_s`` (QDLDL's numeric LDL' on the kept ordering), ``solve_s`` (one solve with the factor;
-    a step refines with a few); and the matrix's size (``rows``, ``nonzeros`` of its upper triangle, ``factor_nonzeros``
-    of L).
+    Jacobian), ``factorise_s`` (QDLDL's numeric LDL' on the kept ordering, of the matrix regularised as the SQP
+    does until its inertia is right: ``delta_w``; a factorisation that meets a zero pivot stops there, so it is
+    checked complete), ``solve_s`` (one solve with the factor; a step refines with a few); and the matrix's size
+    (``rows``, ``nonzeros`` of its upper triangle, ``factor_nonzeros`` of L).
     """
     import numpy as np
 
@@ -114,9 +113,15 @@ def sqp_anatomy(problem, plan, method, repeats: int, calls: int = 20) -> dict:
     w = shifted_guess(tr, problem, plan, 0.005)
     p = tr.parameters(problem.t_f, problem.objective, flow=problem.system.flow_parameters())
     lam_g = plan.multipliers[1]
-    (data,) = k.values(w, p, lam_g)
-    data = data.copy()
-    data[k.diag] += np.r_[np.full(k.n, DELTA_W[0]), np.full(k.m, -DELTA_C)]
+    (values,) = k.values(w, p, lam_g)
+    for dw in DELTA_W:  # as the SQP: the smallest regularisation with m negative pivots and none zero
+        data = values.copy()
+        data[k.diag] += np.r_[np.full(k.n, dw), np.full(k.m, -DELTA_C)]
+        pivots = k.factorise(data)
+        if np.count_nonzero(pivots < 0) == k.m and np.all(pivots != 0) and np.all(np.isfinite(pivots)):
+            break
+    else:
+        raise RuntimeError("sqp_anatomy: no regularisation of DELTA_W factorises the KKT matrix")
     rhs = np.ones(k.n + k.m)
 
     def timed(fn) -> float:
@@ -130,7 +135,23 @@ def sqp_anatomy(problem, plan, method, repeats: int, calls: int = 20) -> dict:
 
     out = {"check_s": timed(lambda: k.check(w, p, lam_g)), "values_s": timed(lambda: k.values(w, p, lam_g)),
            "factorise_s": timed(lambda: k.factorise(data)), "solve_s": timed(lambda: k.factor.solve(rhs))}
-    return {**out, "rows": k.n + k.m, "nonzeros": int(k.rows.size), "factor_nonzeros": int(k.factor.factors()[0].nnz)}
+    return {**out, "rows": k.n + k.m, "nonzeros": int(k.rows.size), "factor_nonzeros": int(k.factor.factors()[0].nnz),
+            "delta_w": dw}
+
+
+def sqp_benchmarks(repeats: int) -> dict:
+    """Group ``sqp``: the parts of one SQP step (``sqp_anatomy``) on Simulation 1's 5 ms-shifted re-solve."""
+    import numpy as np
+
+    chain = b.paper_chain()
+    bsa = b.BsaSystem(chain, b.paper_bsa())
+    pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=(b.Mode.parse("SEA-DEC"),
+                                                                         b.Mode.parse("DEC-SEA")))
+    method = Collocation(intervals=BSA_GRID)
+    r = solve(pr, method)
+    traj = r.replay(bsa)
+    x = np.array([np.interp(0.005, traj.t, traj[n]) for n in bsa.state_names])
+    return {"sqp_anatomy": sqp_anatomy(pr.with_(t_f=0.195, x0=x), r, method, repeats)}
 
 
 def _guess_u(system) -> list[float]:

@@ -126,7 +126,7 @@ def friction_samples(n: int = 1000, workers: int = 2, chunk: int = 50) -> dict:
             "robustness_friction_p5": float(np.percentile(ok, 5)) if ok else None}
 
 
-GROUPS = ("simulator", "ocp", "scaling", "jobs")
+GROUPS = ("simulator", "ocp", "sqp", "scaling", "jobs")
 
 
 def main() -> None:
@@ -157,6 +157,10 @@ def main() -> None:
                 ocp_benchmarks = None
             if ocp_benchmarks is not None:
                 results["ocp"] = ocp_benchmarks(args.repeats)
+        if "sqp" in groups:
+            from benchmarks.ocp_bench import sqp_benchmarks  # noqa: PLC0415
+
+            results["sqp"] = sqp_benchmarks(args.repeats)
         if "scaling" in groups:
             from benchmarks.scaling import discover_scaling, figure, scaling  # noqa: PLC0415
 

@@ -121,14 +121,15 @@ def goals_table(d: dict) -> list[str]:
                                                                     for g, m, ok in rows]
 
 
-def anatomy_table(ocp: dict) -> list[str]:
+def anatomy_table(sqp: dict) -> list[str]:
     """The parts of one SQP step on the warm re-solve's KKT matrix (``benchmarks.ocp_bench.sqp_anatomy``)."""
-    a = ocp.get("sqp_anatomy")
+    a = sqp.get("sqp_anatomy")
     if not a:
         return []
     rows = [("the check: objective and Lagrangian gradients, rows (`Kkt.check`)", a["check_s"]),
             ("the KKT values: Lagrangian Hessian and Jacobian (`Kkt.values`)", a["values_s"]),
-            ("the numeric LDL' factorisation (QDLDL, ordering kept)", a["factorise_s"]),
+            (f"the numeric LDL' factorisation (QDLDL, ordering kept; regularised by {a['delta_w']:g})",
+             a["factorise_s"]),
             ("one solve with the factor", a["solve_s"])]
     return ([f"| one SQP step's part ({a['rows']} rows, {a['nonzeros']} nonzeros, L {a['factor_nonzeros']}) "
              "| median |", "|---|---|"] + [f"| {label} | {v * 1e3:.2f} ms |" for label, v in rows]

@@ -89,7 +89,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "bench.scaling": _json_gen(lambda d: bench_tables.scaling_table(d["scaling"])),
         "bench.jobs": _json_gen(lambda d: bench_tables.jobs_table(d["jobs"])),
         "bench.goals": _json_gen(bench_tables.goals_table),
-        "bench.anatomy": _json_gen(lambda d: bench_tables.anatomy_table(d["ocp"])),
+        "bench.anatomy": _json_gen(lambda d: bench_tables.anatomy_table(d["sqp"])),
         "mujoco.timesteps": _json_gen(mujoco_convergence.table),
         "limits.table": _json_gen(limits_table.table), "control.lqr": _json_gen(lqr_table.table),
         "ocp.scan": _json_gen(strategy_evidence.scan_table),
@@ -190,7 +190,7 @@ def render_block(m: Marker, runs: Path | None) -> str:
     own = path.parent / m.what.removeprefix("report.") / "summary.json"  # a report section's own simulation
     group = m.what.removeprefix("bench.") if m.what.startswith("bench.") else m.what.rsplit(".", 1)[-1]
     # a block's own provenance (``provenance_of``) where its file has one
-    group = {"goals": "jobs", "anatomy": "ocp"}.get(group, group)
+    group = {"goals": "jobs", "anatomy": "sqp"}.get(group, group)
     commit = _commit(own if m.what.startswith("report.") and own.is_file() else path, group)
     return f"{body}\n\n<sub>Written by `tools/docs_numbers.py` from `{m.source}` (measured at git {commit}).</sub>\n"
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import bistiff as b
-from bistiff.control.estimate import LIMIT, RESIDUAL_FLOOR, ErrorEstimator
+from bistiff.control.estimate import LIMIT, RESIDUAL_FLOOR, Adaptation, ErrorEstimator
 from bistiff.control.mpc import MpcOptions, run_mpc, step_statistics
 from bistiff.ocp import solve
 from bistiff.robustness.spec import RELATIVE, Sample, plant_of
@@ -116,6 +116,9 @@ def test_the_estimating_mpc_on_the_nominal_plant_is_the_plan(study):
         MpcOptions(estimate=True, estimate_prior=(0.1, 0.1))
     with pytest.raises(ValueError, match="estimate ="):
         MpcOptions(estimate=1)
+    with pytest.raises(ValueError, match="plain BsaSystem"):
+        Adaptation(b.VsaSystem(b.paper_chain(), b.paper_vsa()), problem, plan, METHOD, exp.ipopt, 1e-3, (0.1,) * 5,
+                   0.0)
 
 
 def test_the_estimating_mpc_on_a_plant_with_model_errors(study):

@@ -24,6 +24,7 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
+from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
@@ -127,18 +128,25 @@ class Adaptation:
     (the current estimate appended: a re-plan's x0).
     """
 
-    def __init__(self, system: BsaSystem, problem: OcpProblem, plan: OcpResult, method: Collocation,
+    def __init__(self, system: System, problem: OcpProblem, plan: OcpResult, method: Collocation,
                  options: IpoptOptions, dt: float, prior: tuple[float, ...], noise_std: float):
         from bistiff.ocp.warm import resolve
 
         if not isinstance(system, BsaSystem) or system.design is not None or system.motor_lag > 0:
             raise ValueError("mpc estimate: a plain BsaSystem's plan (no design or motor-lag states)")
-        self.model = BsaSystem(system.chain_params, system.params, uncertain=True)
+        cache = system.cache("uncertain model")  # one per system: its NLPs and solvers are built once
+        if "model" not in cache:
+            cache["model"] = BsaSystem(system.chain_params, system.params, uncertain=True)
+        self.model = cache["model"]
         n = system.n
         self.estimator = ErrorEstimator(self.model, dt, np.repeat(np.asarray(prior, float), n), noise_std)
         e0 = np.zeros(self.estimator.n_e)
         self.problem = problem.with_(system=self.model, x0=np.concatenate([problem.rest_or_x0(), e0]))
-        self.plan = resolve(self.problem, padded(plan, self.model, e0), method, options, throw=True)
+        plans = cache.setdefault("plans", {})  # the plan's re-solve, kept: a study's runs share one plan
+        key = (id(plan), repr(problem), repr(method), repr(options))
+        if key not in plans or plans[key][0] is not plan:
+            plans[key] = (plan, resolve(self.problem, padded(plan, self.model, e0), method, options, throw=True))
+        self.plan = plans[key][1]
         self.last: tuple[np.ndarray, object] | None = None  # the last measurement and its mode
         self.observe_seconds = 0.0  # the inner loop's time in ``observe`` (not a re-plan's: not in its step time)
 
@@ -155,7 +163,7 @@ class Adaptation:
         self.observe_seconds += time.perf_counter() - start
 
     def summary(self) -> dict:
-        """The final estimate per error state, the pairs used and the inner loop's time per observation (s)."""
+        """The final estimate per error state, the pairs used and the inner loop's time in ``observe`` (s, in all)."""
         e = self.estimator.e
         return {"estimate": dict(zip(self.model.design_names(), e.tolist(), strict=True)),
                 "pairs": self.estimator.pairs, "observe_seconds": self.observe_seconds}

@@ -117,7 +117,6 @@ class MpcController(SampledController):
         if self.mpc.estimate:  # the uncertain model's problem and plan, and the estimator
             from bistiff.control.estimate import Adaptation
 
-            assert isinstance(system, BsaSystem)  # Adaptation names the requirement
             self.adapt = Adaptation(system, problem, plan, method, self.options, ref.dt, self.mpc.estimate_prior,
                                     self.d.noise)
             self.problem, self.plan = self.adapt.problem, self.adapt.plan
