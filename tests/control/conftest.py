@@ -4,9 +4,8 @@ import pytest
 
 from bistiff.control.lqr import plan_reference
 from bistiff.experiments.config import shipped
-from bistiff.ocp import Collocation, solve
-
-METHOD = Collocation(degree=3, scheme="legendre", intervals=(20, 10))
+from bistiff.ocp import solve
+from tests.helpers.control import METHOD
 
 
 @pytest.fixture(scope="module")

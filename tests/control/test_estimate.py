@@ -8,7 +8,7 @@ from bistiff.control.estimate import LIMIT, RESIDUAL_FLOOR, Adaptation, ErrorEst
 from bistiff.control.mpc import MpcOptions, run_mpc, step_statistics
 from bistiff.ocp import solve
 from bistiff.robustness.spec import RELATIVE, Sample, plant_of
-from tests.control.conftest import METHOD
+from tests.helpers.control import METHOD
 
 PRIOR = 0.1 / np.sqrt(3.0)
 

@@ -12,7 +12,7 @@ from bistiff.control.closed_loop import Disturbance, run, run_friction
 from bistiff.control.mpc import MpcOptions, run_mpc, run_mpc_friction, step_statistics
 from bistiff.ocp.warm import resolve
 from bistiff.robustness.spec import RELATIVE, Sample, plant_of
-from tests.control.conftest import METHOD
+from tests.helpers.control import METHOD
 from tests.helpers.paths import CONFIGS
 
 
