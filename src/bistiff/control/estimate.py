@@ -26,6 +26,7 @@ import numpy as np
 
 from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
+from bistiff.control.lqr import rk4
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
@@ -66,14 +67,8 @@ class ErrorEstimator:
 
     def _step(self, mode: Mode) -> ca.Function:
         """(x, e, u) -> (the RK4 step's state, its Jacobian in e) over dt in ``mode``."""
-        f = self.model.flow(mode).f
         x, e, u = ca.SX.sym("x", self.nx), ca.SX.sym("e", self.n_e), ca.SX.sym("u", self.model.nu)
-        z, h = ca.vertcat(x, e), self.dt
-        k1 = f(z, u)
-        k2 = f(z + h / 2 * k1, u)
-        k3 = f(z + h / 2 * k2, u)
-        k4 = f(z + h * k3, u)
-        x1 = (z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))[:self.nx]
+        x1 = rk4(self.model.flow(mode).f, ca.vertcat(x, e), u, self.dt, 1)[:self.nx]
         return ca.Function("estimate_step_" + mode.name.replace("-", "_"), [x, e, u], [x1, ca.jacobian(x1, e)])
 
     def _mapped(self, mode: Mode) -> ca.Function:

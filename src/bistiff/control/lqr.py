@@ -113,20 +113,24 @@ def _mode_at(entries, t: float):
     return mode
 
 
+def rk4(f: ca.Function, z, u, h, steps: int):
+    """``steps`` classic Runge-Kutta steps of ``f(z, u)`` over ``h`` (u held), as an expression in z, u, h."""
+    step = h / steps
+    for _ in range(steps):
+        k1 = f(z, u)
+        k2 = f(z + 0.5 * step * k1, u)
+        k3 = f(z + 0.5 * step * k2, u)
+        k4 = f(z + step * k3, u)
+        z = z + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return z
+
+
 def discrete_map(system: System, mode: Mode | None) -> ca.Function:
     """``(x, u, h) -> (x_next, A, B)``: SUBSTEPS RK4 steps of f_p over h, and its Jacobians in x and u."""
     cache = system.cache("lqr")
     if mode not in cache:
-        f = system.flow(mode).f
         x, u, h = system.x, system.u, ca.SX.sym("h")
-        z = x
-        step = h / SUBSTEPS
-        for _ in range(SUBSTEPS):
-            k1 = f(z, u)
-            k2 = f(z + 0.5 * step * k1, u)
-            k3 = f(z + 0.5 * step * k2, u)
-            k4 = f(z + step * k3, u)
-            z = z + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        z = rk4(system.flow(mode).f, x, u, h, SUBSTEPS)
         name = "phi_" + (mode.name.replace("-", "_") if mode else "flow")
         cache[mode] = sx_function(name, [x, u, h], [z, ca.jacobian(z, x), ca.jacobian(z, u)],
                                   ["x", "u", "h"], ["x_next", "A", "B"])

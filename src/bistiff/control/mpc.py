@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -375,5 +376,4 @@ def step_statistics(steps: list[dict]) -> dict:
                               "max": float(ms.max())},
             "step_iterations": {"median": float(np.median(it)), "max": int(it.max())},
             "steps": len(steps), "step_failures": int(sum(not s["accepted"] for s in steps)),
-            "step_solvers": {k: sum(s.get("solver", "unrecorded") == k for s in steps)
-                             for k in sorted({s.get("solver", "unrecorded") for s in steps})}}
+            "step_solvers": dict(sorted(Counter(s.get("solver", "unrecorded") for s in steps).items()))}
