@@ -21,6 +21,8 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
   (``mpc_estimate = true``, ``bistiff.control.estimate``); ``samples200_estimate`` (only with ``--only``) on 200;
 - ``no_jitter``, ``no_jitter_no_lag``: the open loop and the MPC without the clutch jitter (and without the
   motor lag): what the timing errors cost against the bound (which has none);
+- ``no_lead``: the time-triggered controllers (open loop, time-triggered LQR, MPC) commanding each switch at the
+  plan's instant (``switch_lead = 0``; the shipped "auto" leads by the middle of the clutch's lateness range);
 - ``samples200`` is Ipopt's (a record), ``samples200_sqp`` (only with ``--only``) the same with
   ``mpc_solver = "sqp"``, ``samples200_rti`` with the default;
 
@@ -54,10 +56,11 @@ VARIANTS = {
     "no_jitter_no_lag": {"controllers": ["open_loop", "mpc"], "one_factor": False, "clutch_jitter": 0.0,
                          "motor_lag": 0.0},
     "samples200_estimate": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_estimate": True},
+    "no_lead": {"controllers": ["open_loop", "lqr_time", "mpc"], "one_factor": False, "switch_lead": 0.0},
 }
 CHANGES = {"ipopt": "shipped", "sqp": "shipped"}  # variant -> the study its MPC's speeds are compared with, per sample
 COSTS = {"realtime": "shipped"}  # --realtime's loss against
-DEFAULT = ("shipped", "no_lag", "state", "realtime", "ipopt", "sqp", "estimate", "no_jitter",
+DEFAULT = ("shipped", "no_lead", "no_lag", "state", "realtime", "ipopt", "sqp", "estimate", "no_jitter",
            "no_jitter_no_lag")  # the others on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
@@ -132,7 +135,8 @@ def versus_table(d: dict) -> list[str]:
               "sqp": "MPC, SQP steps to convergence", "estimate": "MPC estimating the model errors",
               "samples200_estimate": "MPC estimating the model errors, 200 samples",
               "no_jitter": "without the clutch jitter", "no_jitter_no_lag": "without the jitter and the motor lag",
-              "hold_ramps": "MPC, no re-plan during the ramps", "ipopt": "MPC, Ipopt steps"}
+              "hold_ramps": "MPC, no re-plan during the ramps", "ipopt": "MPC, Ipopt steps",
+              "no_lead": "switches commanded at the plan's instant (no lead)"}
     for v, label in labels.items():
         if v not in d:
             continue

@@ -4,8 +4,10 @@ controllers' zero-perturbation identity, and what feedback buys against an initi
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
-from bistiff.control.closed_loop import Disturbance, guard_of, run
+from bistiff.control.closed_loop import Disturbance, guard_of, lead_of, run
 from bistiff.control.lqr import controllable_directions, hybrid_lqr, jump_matrix, plan_reference
 from bistiff.experiments.config import shipped
 from bistiff.ocp import solve
@@ -292,3 +294,30 @@ def test_the_lqr_table_of_the_docs_is_what_the_code_gives(tmp_path):
     count, moved = drift("docs/control.md", "build/lqr/lqr.json", fresh)
     assert not moved, moved
     assert count >= 10
+
+
+@pytest.mark.parametrize("feedback", [False, True])
+def test_a_clutch_never_acts_before_its_command(sim1, feedback):
+    """A negative jitter beyond the latency acts at the command instant (it used to switch a scheduled plan
+    early), a positive one that much after it; a ``lead`` commands the switch that much before the plan's."""
+    system, plan, ref, lqr = sim1
+    (tau,) = plan.switch_times
+    gains = lqr if feedback else None
+    for jitter, lead, at in ((-0.003, 0.0, tau), (0.004, 0.0, tau + 0.004), (0.004, 0.002, tau + 0.002),
+                             (-0.003, 0.002, tau - 0.002)):
+        tr = run(system, plan, ref, gains, disturbance=Disturbance(clutch_jitter=(jitter,)), lead=lead)
+        assert tr.meta["switched_at"] == [pytest.approx(at, abs=1e-9)], (jitter, lead)
+    with pytest.raises(ValueError, match="lead"):
+        run(system, plan, ref, None, lead=-0.001)
+
+
+@given(latency=st.floats(0.0, 0.05), jitter=st.floats(0.0, 0.05))
+def test_the_lead_centres_the_lateness(latency, jitter):
+    """``lead_of``: commanded that early, a clutch acting within [max(0, L - J), L + J] of its command acts within
+    half that range of the planned instant, on either side (the least worst-case timing error)."""
+    lo, hi = max(0.0, latency - jitter), latency + jitter
+    lead = lead_of(latency, jitter)
+    assert lo - lead == pytest.approx(-(hi - lead), abs=1e-15)
+    assert max(abs(lo - lead), abs(hi - lead)) == pytest.approx((hi - lo) / 2, abs=1e-15)
+    d = Disturbance(clutch_latency=latency, clutch_jitter=(-jitter, jitter))
+    assert (d.late(0), d.late(1), d.late(2)) == (pytest.approx(lo), pytest.approx(hi), pytest.approx(latency))

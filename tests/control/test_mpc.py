@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bistiff.cli import main
-from bistiff.control.closed_loop import Disturbance, run, run_friction
+from bistiff.control.closed_loop import Disturbance, lead_of, run, run_friction
 from bistiff.control.mpc import MpcOptions, run_mpc, run_mpc_friction, step_statistics
 from bistiff.ocp.warm import resolve
 from bistiff.robustness.spec import RELATIVE, Sample, plant_of
@@ -188,3 +188,21 @@ def test_the_mpc_study_on_a_dask_cluster(tmp_path, dask_cluster):
     sa, sc = (json.loads((d / "robustness" / "summary.json").read_text()) for d in (a, c))
     for key in ("v_tcp_mean", "v_tcp_p5", "steps", "step_failures"):
         assert sa["mpc"][key] == sc["mpc"][key]
+
+
+def test_the_lead_centres_the_switch_on_the_plan(study):
+    """A 5 ms jitter about no latency makes a switch act 0 ... 5 ms after its command (never before it): the MPC
+    commanding it 2.5 ms early (``lead_of``) acts within 2.5 ms of the plan either way, and its worse case is
+    faster than the un-led MPC's late one (the loss grows with the timing error on either side)."""
+    exp, system, problem, plan, ref = study
+    tau = plan.switch_times[0]
+    lead = lead_of(0.0, 0.005)
+    runs = {(j, a): run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, lead=a,
+                            disturbance=Disturbance(clutch_jitter=(j,)))
+            for j, a in ((0.005, 0.0), (-0.005, lead), (0.005, lead))}
+    v = {k: tr.final("v_tcp") for k, tr in runs.items()}
+    at = {k: tr.meta["switched_at"][0] for k, tr in runs.items()}
+    assert at[(0.005, 0.0)] == pytest.approx(tau + 0.005, abs=5e-4)
+    assert at[(-0.005, lead)] == pytest.approx(tau - 0.0025, abs=5e-4)
+    assert at[(0.005, lead)] == pytest.approx(tau + 0.0025, abs=5e-4)
+    assert min(v[(-0.005, lead)], v[(0.005, lead)]) > v[(0.005, 0.0)] + 0.03  # measured 0.054 m/s

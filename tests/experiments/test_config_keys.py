@@ -155,6 +155,8 @@ CASES = {
     ("robustness", "motor_start"): ("settled", _robustness_field("motor_start"), "settled"),
     ("robustness", "mpc_switch"): ("state", _robustness_field("mpc_switch"), "state"),
     ("robustness", "mpc_solver"): ("sqp", _robustness_field("mpc_solver"), "sqp"),
+    ("robustness", "switch_lead"): (0.001, lambda e: (robustness_spec(e) if "robustness" in e.source
+                                                      else RobustnessSpec()).lead(), 0.001),
     ("robustness", "controllers"): (["lqr_state", "open_loop"], _robustness_field("controllers"),
                                     ("open_loop", "lqr_state")),
 }

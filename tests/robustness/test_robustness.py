@@ -230,6 +230,8 @@ def test_robustness_on_a_dask_cluster(tmp_path, dask_cluster, capsys):
     ("lqr_q = [1, -1]", "robustness.lqr_q[1] = -1: must be >= 0"),
     ("jiter = 0.1", "robustness.jiter: unknown key"),
     ("clutch_jitter = 'a'", "robustness.clutch_jitter = 'a': must be a number"),
+    ("switch_lead = 'early'", "robustness.switch_lead = 'early': must be 'auto' or a time >= 0 (s)"),
+    ("switch_lead = -0.001", "robustness.switch_lead = -0.001: must be >= 0 s"),
 ])
 def test_robustness_table_refusals(body, message):
     head = SHIPPED.read_text().split("[robustness]")[0]

@@ -11,7 +11,8 @@ the simulators integrate that input). The plant may be another system than the o
 
 Clutch commands are
 
-- time-triggered: at the plan's switching times, late by ``clutch_latency`` plus a per-switch jitter;
+- time-triggered: at the plan's switching times (``lead`` s before them: a known lateness compensated), late by
+  ``clutch_latency`` plus a per-switch jitter;
 - state-triggered: when a guard on the measured state is crossed, checked at the samples: the spring
   deflection theta_i - psi_i of the joint whose spring the switch releases from its brake reaches its
   value in the plan at the switch (crossed from the side the plan approaches it). At each sample the
@@ -21,6 +22,10 @@ Clutch commands are
   the measured deflection, not the clock, says the planned energy is stored is what makes the switch
   robust to a plant that winds faster or slower than the model. If the guard is not reached within
   ``window`` of the planned time, the switch is made then. Latency and jitter apply after the trigger.
+
+A clutch acts ``Disturbance.late`` after its command: the latency plus the switch's jitter, never before the
+command (a negative sum acts at once), for every controller alike. ``lead_of`` gives the lead that puts the
+planned instant in the middle of that lateness range.
 """
 
 from __future__ import annotations
@@ -42,7 +47,7 @@ from bistiff.simulate.inputs import Controls, Schedule, relaxing
 from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Disturbance", "SampledController", "run", "run_friction", "TRIGGERS", "guard_of", "released_joint",
-           "started"]
+           "started", "lead_of"]
 
 TRIGGERS = ("time", "state")
 RESOLUTION = 1e-9  # rad/s: a blind controller's velocity commands are quantised to this (``played``)
@@ -61,6 +66,20 @@ class Disturbance:
     clutch_latency: float = 0.0  # s, every clutch command this late
     clutch_jitter: tuple[float, ...] = ()  # s, per switch, added to the latency
     seed: int = 0  # of the measurement noise
+
+    def late(self, i: int) -> float:
+        """How long after its command switch ``i``'s clutches act: the latency plus its jitter, at least 0 (s)."""
+        return max(0.0, self.clutch_latency + (self.clutch_jitter[i] if i < len(self.clutch_jitter) else 0.0))
+
+
+def lead_of(latency: float, jitter: float) -> float:
+    """The lead (s) that centres a switch on its planned instant: the middle of its lateness range.
+
+    A clutch commanded at c acts in [c + max(0, latency - jitter), c + latency + jitter] (``Disturbance.late``
+    for a jitter uniform in [-jitter, jitter]); commanded this much before the planned instant, it acts within
+    half that range of it: the least worst-case timing error.
+    """
+    return 0.5 * (max(0.0, latency - jitter) + latency + jitter)
 
 
 def released_joint(system: System, old: Mode, new: Mode) -> int:
@@ -113,7 +132,7 @@ class SampledController:
 
     def __init__(self, system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, *,
                  trigger: str = "time", disturbance: Disturbance | None = None, window: float = 0.02,
-                 advance: float = 0.0):
+                 advance: float = 0.0, lead: float = 0.0):
         if trigger not in TRIGGERS:
             raise ValueError(f"trigger = {trigger!r}: must be one of {', '.join(TRIGGERS)}")
         self.system, self.ref, self.lqr, self.trigger = system, ref, lqr, trigger
@@ -132,6 +151,9 @@ class SampledController:
         self.next_switch = 0  # state trigger: the next switch to make
         self.pending: tuple[float, Mode] | None = None  # a triggered switch waiting for its latency
         self.advance = advance  # friction clutches: commands this early, so the guard is the plan's state then
+        if not (isinstance(lead, (int, float)) and math.isfinite(lead) and lead >= 0):
+            raise ValueError(f"lead = {lead!r}: must be a time >= 0 (s)")
+        self.lead = float(lead)  # time-triggered switches are commanded this much before the plan's instant
         self.guards = ([guard_of(system, plan, i, ref, advance) for i in range(len(ref.switches))]
                        if trigger == "state" else [])
         self.switched_at: list[float] = []
@@ -206,7 +228,7 @@ class SampledController:
         th, ps = self.system.index(f"theta{j + 1}"), self.system.index(f"psi{j + 1}")
         h = sign * (x_hat[th] - x_hat[ps] - planned)
         h_last, self.h_last = self.h_last, h
-        late = self.d.clutch_latency + (self.d.clutch_jitter[i] if i < len(self.d.clutch_jitter) else 0.0)
+        late = self.d.late(i)
         if h >= 0 and h_last is not None and h_last < 0:  # crossed since the last sample: now
             at = t
         elif h_last is not None and h < 0 and h > h_last and h + (h - h_last) >= 0:
@@ -232,9 +254,10 @@ class SampledController:
 
 
 def _sampled(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, trigger: str,
-             disturbance: Disturbance | None, advance: float = 0.0, fine: bool = True):
+             disturbance: Disturbance | None, advance: float = 0.0, fine: bool = True, lead: float = 0.0):
     """The controller, its sample grid (finer near state-triggered switches if ``fine``), feedforward on it, x0."""
-    ctrl = SampledController(system, plan, ref, lqr, trigger=trigger, disturbance=disturbance, advance=advance)
+    ctrl = SampledController(system, plan, ref, lqr, trigger=trigger, disturbance=disturbance, advance=advance,
+                             lead=lead)
     d = ctrl.d
     grid = ctrl.ff.times if ctrl.blind else ctrl.breakpoints()  # a blind controller samples nothing
     if trigger == "state" and fine:  # the switch instant lies between samples (a timer): a finer grid near it
@@ -246,22 +269,26 @@ def _sampled(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | N
     return ctrl, controls, x0
 
 
-def _late(schedule: Schedule, d: Disturbance, t_max: float) -> Schedule:
-    """The plan's schedule with every switch late by the latency plus its jitter (no later than t_max)."""
-    late = [d.clutch_latency + (d.clutch_jitter[i] if i < len(d.clutch_jitter) else 0.0)
-            for i in range(len(schedule.entries) - 1)]
-    return Schedule((schedule.entries[0], *[(min(t + dt, t_max), m) for (t, m), dt in
+def _late(schedule: Schedule, d: Disturbance, t_max: float, lead: float = 0.0) -> Schedule:
+    """The plan's schedule with every switch commanded ``lead`` early, acting ``d.late`` after it (<= t_max)."""
+    late = [d.late(i) for i in range(len(schedule.entries) - 1)]
+    return Schedule((schedule.entries[0], *[(min(max(t - lead, 0.0) + dt, t_max), m) for (t, m), dt in
                                             zip(schedule.entries[1:], late, strict=True)]))
 
 
 def run(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, *, trigger: str = "time",
-        disturbance: Disturbance | None = None, plant: System | None = None, samples: int = 2) -> Trajectory:
-    """Simulate the plant (default: the planned system) under a SampledController; the Trajectory."""
+        disturbance: Disturbance | None = None, plant: System | None = None, samples: int = 2,
+        lead: float = 0.0) -> Trajectory:
+    """Simulate the plant (default: the planned system) under a SampledController; the Trajectory.
+
+    ``lead``: time-triggered switches are commanded this much before the plan's (the state trigger's instant is
+    its guard's).
+    """
     plant = system if plant is None else plant
-    ctrl, controls, x0 = _sampled(system, plan, ref, lqr, trigger, disturbance)
+    ctrl, controls, x0 = _sampled(system, plan, ref, lqr, trigger, disturbance, lead=lead)
     schedule = plan.schedule()
     if schedule is not None:
-        schedule = _late(schedule, ctrl.d, float(controls.times[-1])) if trigger == "time" else \
+        schedule = _late(schedule, ctrl.d, float(controls.times[-1]), ctrl.lead) if trigger == "time" else \
             Schedule((schedule.entries[0],))
     if ctrl.blind:  # the same inputs at the same instants, played as controls
         when = np.union1d(controls.times, [t for t, _ in (schedule.entries[1:] if schedule else ())])
@@ -274,11 +301,11 @@ def run(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, 
 
 def run_friction(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, clutch: ClutchParams, *,
                  advance: float = 0.0, trigger: str = "time", disturbance: Disturbance | None = None,
-                 plant: System | None = None, samples: int = 2, model=None) -> Trajectory:
+                 plant: System | None = None, samples: int = 2, model=None, lead: float = 0.0) -> Trajectory:
     """The same controllers on friction clutches (``simulate_friction``): the plant's clutches ramp and slip.
 
-    Time-triggered: the plan's clutch commands (``ClutchCommands.from_schedule``, ``advance`` s early), late by
-    the latency and jitter. State-triggered: a switch's commands start when its guard fires (the guard is
+    Time-triggered: the plan's clutch commands (``ClutchCommands.from_schedule``, ``advance`` + ``lead`` s early),
+    late by the latency and jitter. State-triggered: a switch's commands start when its guard fires (the guard is
     the plan's state ``advance`` s before the switch), late by the latency and jitter; a predicted crossing
     between samples starts the ramps at its instant (the clutch driver's timer), so no finer grid is needed.
     ``meta["switched_at"]``: the command instants (where the ramps start). ``model``: the plant's
@@ -292,12 +319,12 @@ def run_friction(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr
     plant = system if plant is None else plant
     assert isinstance(plant, BsaSystem), "friction clutches: a BSA plant"
     model = FrictionModel(plant) if model is None else model
-    ctrl, controls, x0 = _sampled(system, plan, ref, lqr, trigger, disturbance, advance, fine=False)
+    ctrl, controls, x0 = _sampled(system, plan, ref, lqr, trigger, disturbance, advance, fine=False, lead=lead)
     schedule = plan.schedule()
     assert schedule is not None  # friction clutches: a BSA plan
     t_max = float(controls.times[-1])
     if trigger == "time":
-        schedule = _late(schedule, ctrl.d, t_max)
+        schedule = _late(schedule, ctrl.d, t_max, ctrl.lead)
     triggered = [schedule.entries[0]] if trigger == "state" else list(schedule.entries)
 
     def feedback(t, x, _stick_set):

@@ -9,8 +9,9 @@ plan shifted in time, primal and dual; ``solver`` "rti", the default: a real-tim
 Between re-plans the 1 kHz
 inner loop plays the latest plan's motor velocities (sampled and held, saturated, through the motor lag
 of the ``Disturbance``). The clutch switch is made when the latest plan's current stage ends (a timer at that
-instant, late by the clutch latency and jitter; on friction clutches commanded ``advance`` earlier): the
-switch moves with the state. A step that does not converge keeps the previous plan and is counted
+instant, late by the clutch latency and jitter; on friction clutches commanded ``advance`` earlier; ``lead``
+earlier still, to centre a known lateness on the plan's instant, ``closed_loop.lead_of``): the switch moves
+with the state. A step that does not converge keeps the previous plan and is counted
 (``step_failures``). With ``realtime`` a new plan is applied only once its measured solve time has passed
 (the plant moves on under the previous plan meanwhile), as on a robot. On friction clutches
 ``replan_in_ramps = False`` makes no re-plan while a switch's ramps are under way.
@@ -100,8 +101,10 @@ class MpcController(SampledController):
 
     def __init__(self, system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
                  options: IpoptOptions | None = None, mpc: MpcOptions | None = None, *,
-                 disturbance: Disturbance | None = None, advance: float = 0.0, ramp: float = 0.0):
-        super().__init__(system, plan, ref, None, trigger="time", disturbance=disturbance, advance=advance)
+                 disturbance: Disturbance | None = None, advance: float = 0.0, ramp: float = 0.0,
+                 lead: float = 0.0):
+        super().__init__(system, plan, ref, None, trigger="time", disturbance=disturbance, advance=advance,
+                         lead=lead)
         self.ramp = ramp  # s: how long a switch's clutch ramps last from its command (0: ideal clutches)
         self.ramps_end = -math.inf  # when the ramps of the last commanded switch end
         self.problem, self.method, self.options = problem, method, options or IpoptOptions()
@@ -189,7 +192,7 @@ class MpcController(SampledController):
         at = None if last or self.commanded else self._command_time(t, x_hat)
         if at is not None:
             i = self.stage
-            late = self.d.clutch_latency + (self.d.clutch_jitter[i] if i < len(self.d.clutch_jitter) else 0.0)
+            late = self.d.late(i)
             following = self.problem.modes[i + 1]
             assert isinstance(following, Mode)  # a hybrid plan's stages are modes
             self.pending = (at + late, following)
@@ -207,13 +210,14 @@ class MpcController(SampledController):
     def _command_time(self, t: float, x_hat: np.ndarray | None) -> float | None:
         """When the next switch is commanded, if now or by a timer set now; None if not yet.
 
-        ``plan``: ``advance`` before the applied plan's stage ends. ``state``: when the deflection of the spring
-        the switch releases (``guard_of``'s joint) crosses the applied plan's value at that instant, checked at
-        the inner samples and extrapolated to the instant between them; within ``WINDOW`` of the plan's instant,
+        ``plan``: ``advance`` + ``lead`` before the applied plan's stage ends. ``state``: when the deflection of the
+        spring the switch releases (``guard_of``'s joint) crosses the applied plan's value at that instant, checked
+        at the inner samples and extrapolated to the instant between them; within ``WINDOW`` of the plan's instant,
         and at its end if the guard is not reached (a stalled spring).
         """
         planned = self.switch_time() - self.advance
         if self.mpc.switch == "plan":
+            planned -= self.lead
             return max(t, planned) if t >= planned - 1e-12 else None
         if t >= planned + WINDOW - 1e-12:
             return t
@@ -289,7 +293,8 @@ class MpcController(SampledController):
         grid = super().breakpoints()
         longest = self.d.clutch_latency + max(self.d.clutch_jitter, default=0.0)
         for tau, _ in self.ref.switches:
-            near = np.arange(tau - self.advance - 0.02, tau - self.advance + 0.02 + longest, self.ref.dt / FINE)
+            early = tau - self.advance - self.lead
+            near = np.arange(early - 0.02, early + 0.02 + longest, self.ref.dt / FINE)
             grid = np.union1d(grid, near[(near > grid[0]) & (near < grid[-1])])
         return grid
 
@@ -301,12 +306,13 @@ def _start(ctrl: MpcController, plan: OcpResult) -> tuple[Controls, np.ndarray]:
 def run_mpc(system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
             options: IpoptOptions | None = None, mpc: MpcOptions | None = None, *,
             disturbance: Disturbance | None = None, plant: System | None = None,
-            samples: int = 2) -> Trajectory:
+            samples: int = 2, lead: float = 0.0) -> Trajectory:
     """Simulate the plant (default: the planned system) under the MPC in the ideal simulator.
 
     ``meta["switched_at"]``: the switch instants; ``meta["mpc"]``: the controller's steps (``step_statistics``).
+    ``lead``: each switch commanded this much before the plan's stage ends (with ``switch = "plan"``).
     """
-    ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance)
+    ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance, lead=lead)
     controls, x0 = _start(ctrl, plan)
     schedule = plan.schedule()
     first = None if schedule is None else Schedule((schedule.entries[0],))
@@ -322,11 +328,11 @@ def run_mpc(system: System, problem: OcpProblem, plan: OcpResult, ref: Reference
 def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
                      clutch: ClutchParams, options: IpoptOptions | None = None, mpc: MpcOptions | None = None, *,
                      advance: float = 0.0, disturbance: Disturbance | None = None, plant: System | None = None,
-                     samples: int = 2, model=None) -> Trajectory:
+                     samples: int = 2, model=None, lead: float = 0.0) -> Trajectory:
     """The MPC on friction clutches (``simulate_friction``).
 
-    A switch's commands start ``advance`` before the latest plan's switch (the ramps of Section II-E), late by
-    the latency and jitter.
+    A switch's commands start ``advance`` (+ ``lead``) before the latest plan's switch (the ramps of Section
+    II-E), late by the latency and jitter.
     """
     from bistiff.actuators.friction import FrictionModel
     from bistiff.simulate.clutch_commands import ClutchCommands
@@ -338,7 +344,7 @@ def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: 
     ramp = clutch.t_separate + clutch.t_connect if clutch.engage == "after_release" else \
         max(clutch.t_separate, clutch.t_connect)
     ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance, advance=advance,
-                         ramp=ramp)
+                         ramp=ramp, lead=lead)
     controls, x0 = _start(ctrl, plan)
     schedule = plan.schedule()
     assert schedule is not None  # friction clutches: a BSA plan

@@ -20,16 +20,17 @@ def mpc_rows(row: dict, exp, system, plan, ref, disturbance: Disturbance, plant,
     from bistiff.control.mpc import run_mpc, run_mpc_friction, step_statistics
     from bistiff.errors import IntegrationError
 
-    opts, problem = robustness_spec(exp).mpc(), exp.problem(system)
+    spec = robustness_spec(exp)
+    opts, problem, lead = spec.mpc(), exp.problem(system), spec.lead()
     runs = [("mpc", lambda: run_mpc(system, problem, plan, ref, exp.method, exp.ipopt, opts,
-                                    disturbance=disturbance, plant=plant))]
+                                    disturbance=disturbance, plant=plant, lead=lead))]
     if model is not None:
         fr = exp.simulate.friction
         clutch = fr.clutch if drawn is None else replace(fr.clutch, torque_max=fr.clutch.torque_max *
                                                          (1 + drawn.relative["torque_max"][0]))
         runs.append(("mpc_friction", lambda: run_mpc_friction(
             system, problem, plan, ref, exp.method, clutch, exp.ipopt, opts, advance=fr.advance,
-            disturbance=disturbance, plant=plant, model=model, samples=0)))
+            disturbance=disturbance, plant=plant, model=model, samples=0, lead=lead)))
     for name, go in runs:
         try:
             tr = go()

@@ -90,7 +90,8 @@ def _each_controller(row: dict, exp, system, plan, ref, lqr, disturbance: Distur
 
     model = FrictionModel(plant) if friction else None  # its stick sets built once for every controller
     for name, gains, trigger in _controllers(lqr, robustness_spec(exp).controllers):
-        tr = run(system, plan, ref, gains, trigger=trigger, disturbance=disturbance, plant=plant)
+        tr = run(system, plan, ref, gains, trigger=trigger, disturbance=disturbance, plant=plant,
+                 lead=robustness_spec(exp).lead())
         row["rows"].append({**fields, "controller": name, "v_tcp": tr.final("v_tcp"),
                             "switched_at": tr.meta["switched_at"][0] if tr.meta["switched_at"] else None})
         if friction:
@@ -110,6 +111,7 @@ def _on_friction(exp, system, plan, ref, gains, trigger: str, disturbance: Distu
                                                  (1 + s.relative["torque_max"][0]))
     try:
         tr = run_friction(system, plan, ref, gains, clutch, advance=fr.advance, trigger=trigger,
+                          lead=robustness_spec(exp).lead(),
                           disturbance=disturbance, plant=plant, model=model, samples=0)
     except IntegrationError:
         return None, None
@@ -181,8 +183,8 @@ class FactorCase(Case):
     """One perturbation alone, at OFAT_SIZES times its size in the table.
 
     Relative errors at every link or joint alike, a jitter on every switch, an offset on every motor angle;
-    the lags, delays and noise only at the non-negative sizes. A negative jitter after a state-triggered
-    switch is clipped to zero (a clutch cannot act before its command).
+    the lags, delays and noise only at the non-negative sizes. A negative jitter is clipped to zero (a clutch
+    cannot act before its command: ``Disturbance.late``).
     """
 
     experiment: dict  # ``Experiment.source`` (paths resolved)
@@ -346,6 +348,7 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: l
               for c in spec.controllers}
     steps = mpc_summary(chunks)
     summary = {"name": exp.name, "spec": {k: getattr(spec, k) for k in spec.__dataclass_fields__},
+               "switch_lead_s": spec.lead(),  # the time-triggered controllers' (``switch_lead``, resolved)
                **{c: {**_stats(v, nominal), **steps.get(c, {})} for c, v in speeds.items()},
                "one_factor": [r for c in sweeps for r in c["rows"]],
                **({"friction": _on_friction_stats(rows, spec.controllers, chunks[0]["v_tcp_nominal_friction"])}

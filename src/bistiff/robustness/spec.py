@@ -3,9 +3,13 @@
 Relative parameter errors (``mass``, ``inertia``, ``com``, ``stiffness``, ``spring_inertia``) are uniform
 in [-r, r] per link or joint: the plant's value is the model's times (1 + e). ``x0_offset`` is the
 standard deviation (rad) of a Gaussian offset of the initial motor and link angles; ``clutch_jitter`` the
-half-width (s) of a uniform timing error per switch. ``motor_lag``, ``noise``, ``delay`` and
-``clutch_latency`` are fixed for every sample. Samples are drawn from one seeded generator in a fixed
-order: the same seed gives the same samples, on any machine and in any number of processes.
+half-width (s) of a uniform timing error per switch (a clutch acts that much after its command plus
+``clutch_latency``, never before it). ``motor_lag``, ``noise``, ``delay`` and ``clutch_latency`` are fixed for
+every sample. ``switch_lead``: how long before the plan's instant the time-triggered controllers (open loop,
+time-triggered LQR, MPC) command a switch: "auto" (the middle of the clutch's lateness range, so a switch acts
+within half of it of the plan, ``bistiff.control.closed_loop.lead_of``) or a time in s (0: at the instant).
+Samples are drawn from one seeded generator in a fixed order: the same seed gives the same samples, on any
+machine and in any number of processes.
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROL
 KEYS = ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise", "delay",
         "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle", "controllers",
         "lqr_q", "lqr_r", "lqr_q_final", "motor_start", "mpc_period", "mpc_max_iter", "mpc_switch", "realtime",
-        "mpc_replan_in_ramps", "mpc_solver", "mpc_estimate")
+        "mpc_replan_in_ramps", "mpc_solver", "mpc_estimate", "switch_lead")
 
 RELATIVE = ("mass", "inertia", "com", "stiffness", "spring_inertia")
 CONTROLLERS = ("open_loop", "lqr_time", "lqr_state", "mpc")
@@ -53,6 +57,7 @@ class RobustnessSpec:
     delay: float = 0.0  # s
     clutch_latency: float = 0.0  # s
     clutch_jitter: float = 0.0  # s, half-width
+    switch_lead: float | str = "auto"  # s before the plan's instant a time-triggered switch is commanded, or "auto"
     torque_max: float = 0.0  # relative error of the clutch capacity M_max (the friction model), every clutch alike
     samples: int = 100
     seed: int = 0
@@ -97,8 +102,12 @@ class RobustnessSpec:
             raise ValueError(f"robustness.mpc_solver = {self.mpc_solver!r}: must be one of {', '.join(SOLVERS)}")
         _check("robustness", "lqr_r", self.lqr_r, low=0.0, high=1e12)
         _check("robustness", "lqr_q_final", self.lqr_q_final, low=0.0, strict=False, high=1e12)
+        if isinstance(self.switch_lead, str) and self.switch_lead != "auto":
+            raise ValueError(f"robustness.switch_lead = {self.switch_lead!r}: must be 'auto' or a time >= 0 (s)")
+        if not isinstance(self.switch_lead, str):
+            _check("robustness", "switch_lead", self.switch_lead, low=0.0, strict=False, high=1.0, unit="s")
         for f in fields(self):
-            if f.name in (*FLAGS, "controllers", "motor_start") or f.name.startswith(("lqr_", "mpc_")):
+            if f.name in (*FLAGS, "controllers", "motor_start", "switch_lead") or f.name.startswith(("lqr_", "mpc_")):
                 continue
             v = getattr(self, f.name)
             if f.name in ("samples", "seed"):
@@ -118,6 +127,13 @@ class RobustnessSpec:
         return MpcOptions(period=self.mpc_period, max_iter=self.mpc_max_iter, realtime=self.realtime,
                           switch=self.mpc_switch, replan_in_ramps=self.mpc_replan_in_ramps, solver=self.mpc_solver,
                           estimate=self.mpc_estimate, estimate_prior=prior)
+
+    def lead(self) -> float:
+        """The time-triggered controllers' switch lead (s): ``switch_lead``, "auto" the middle of the lateness range."""
+        from bistiff.control.closed_loop import lead_of
+
+        return lead_of(self.clutch_latency, self.clutch_jitter) if self.switch_lead == "auto" else \
+            float(self.switch_lead)
 
     def weights(self):
         """The LQR's weights (``bistiff.control.lqr.LqrWeights``)."""
