@@ -77,6 +77,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     import spatial_study
     import speed_study
     import strategy_evidence
+    import switch_timing
 
     gens: dict[str, Callable[[Path], str]] = {
         "sim3.plans": _json_gen(sim3_tables.plans_table), "sim3.homotopy": _json_gen(sim3_tables.homotopy_table),
@@ -103,6 +104,8 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "speed.steps": _json_gen(speed_study.steps_table), "speed.warm": _json_gen(speed_study.warm_table),
         "speed.anatomy": _json_gen(speed_study.anatomy_table), "speed.sim2": _json_gen(speed_study.sim2_table),
         "mpc.versus": _json_gen(mpc_study.versus_table), "mpc.steps": _json_gen(mpc_study.steps_table),
+        "switch.curves": _json_gen(switch_timing.table), "switch.known": _json_gen(switch_timing.known_table),
+        "switch.sensitivity": _json_gen(switch_timing.sensitivity_table),
         "scan.summary": _json_gen(scan_study.summary_table), "scan.moved": _json_gen(scan_study.moved_table),
         "mutate.scores": _json_gen(mutate.score_table), "mutate.classes": _json_gen(mutate.classes_table),
         **{f"discovery.{k}": _json_gen(fn) for k, fn in discovery_tables.TABLES.items()},

@@ -120,6 +120,30 @@ def test_realtime_applies_a_plan_after_its_solve(study):
     assert step_statistics(tr.meta["mpc"])["step_failures"] == 0
 
 
+def test_realtime_solves_one_problem_at_a_time(study):
+    """Re-planning every inner sample (1 ms), shorter than a solve: no re-plan starts before the last one's plan
+    has applied, and each plan applies at the first inner sample after its measured solve, so every accepted
+    plan takes over but those whose solve outlasts their stage (dropped with it) or the motion (up to b877c2c
+    each re-plan superseded the one being solved: hardly a plan applied)."""
+    exp, system, problem, plan, ref = study
+    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(realtime=True, period=0.001),
+                 plant=_plant(exp, system, "stiffness", -0.1))
+    steps = tr.meta["mpc"]
+    applied = [s for s in steps if s["applied_at"] is not None]
+    (switch,) = tr.meta["switched_at"]
+    for s in steps:
+        if s["applied_at"] is None:
+            done = s["t"] + s["seconds"] + ref.dt
+            assert s["accepted"] and (s["t"] <= switch <= done or done > float(ref.t[-1])), s
+    assert len(applied) >= len(steps) - 3 and len(steps) >= 5  # as many as the solve times allow
+    for s in applied:
+        assert s["applied_at"] >= s["t"] + s["seconds"] - 1e-12
+        assert s["applied_at"] - s["t"] < s["seconds"] + ref.dt + 1e-9
+    for a, b in zip(steps[:-1], steps[1:], strict=True):  # the next solve starts once the last one's plan applied
+        assert a["applied_at"] is None or b["t"] >= a["applied_at"] - 1e-12
+    assert step_statistics(steps)["steps_applied"] == len(applied)
+
+
 def test_on_friction_clutches_with_the_disturbances(study):
     """On the shipped friction clutches (30 Nm, 20 ms ramps, commanded 10 ms early) with a 10 ms motor lag the MPC
     runs to the end, its switch commanded before the plan's by the advance."""

@@ -98,6 +98,7 @@ def test_robustness_command_contract(tmp_path, capsys):
         assert float(r["v_tcp"]) <= best[r["sample"]] * (1 + 1e-6), r
     assert {r["ipopt_status"] for r in table if r["controller"] == "oracle"} == {"Solve_Succeeded"}
     assert {r["reported_step"] for r in table if r["controller"] == "oracle"} == {"free durations"}
+    assert all(0.0 < float(r["switched_at"]) < 0.2 for r in table if r["controller"] == "oracle")
     assert s["oracle"]["motor_lag_modelled"] is True  # the 10 ms lag from rest is the plant's: the bound has it
     for c in ("open_loop", "lqr_time", "lqr_state"):
         v = s["oracle"]["versus"][c]
@@ -170,6 +171,7 @@ def test_the_bound_has_the_motor_lag_from_rest(tmp_path, start):
     r = solve(exp.problem(lagged, x0=lagged.with_motor_velocity(plan.x0, [0, 0])), exp.method, exp.ipopt,
                 initial_guess=plan.with_motor_velocity(lagged))
     assert r.v_tcp == pytest.approx(got["v_tcp"], rel=1e-9)
+    assert got["switched_at"] == pytest.approx(r.switch_times[0], rel=1e-6)  # the bound's own switch instant
     c = r.controls()
     replay = simulate(system, plan.x0, Controls(c.times, c.values, lag=0.01), r.schedule()).final("v_tcp")
     assert replay == pytest.approx(r.v_tcp, rel=1e-6)  # the 8 + 4 intervals' collocation error

@@ -13,7 +13,9 @@ instant, late by the clutch latency and jitter; on friction clutches commanded `
 earlier still, to centre a known lateness on the plan's instant, ``closed_loop.lead_of``): the switch moves
 with the state. A step that does not converge keeps the previous plan and is counted
 (``step_failures``). With ``realtime`` a new plan is applied only once its measured solve time has passed
-(the plant moves on under the previous plan meanwhile), as on a robot. On friction clutches
+(the plant moves on under the previous plan meanwhile) and no re-plan starts before it has, as on a robot that
+solves one problem at a time (up to b877c2c a re-plan started every period and superseded a plan still being
+solved, so with solves longer than the period hardly a plan applied). On friction clutches
 ``replan_in_ramps = False`` makes no re-plan while a switch's ramps are under way.
 
 The first plan is the offline optimum itself (``plan``); the re-plans start at the first MPC sample after
@@ -114,7 +116,8 @@ class MpcController(SampledController):
         self.intervals = method.per_stage(problem.n_stages)
         self.stage = 0  # the stage of problem.modes the plant is commanded in
         self.plan, self.t0 = plan, float(ref.t[0])  # the applied plan and the absolute time of its start
-        self.waiting: tuple[float, OcpResult, float] | None = None  # realtime: (apply at, plan, its start)
+        # realtime: (apply at, plan, its start, its step's record): the solve still under way, no re-plan meanwhile
+        self.waiting: tuple[float, OcpResult, float, dict] | None = None
         self.commanded = False  # the clutches of the next switch are commanded, the plan's stage not yet over
         self.steps: list[dict] = []  # per re-plan: t, wall seconds, iterations, status, accepted, solver
         self.adapt = None
@@ -160,6 +163,9 @@ class MpcController(SampledController):
 
     def __call__(self, t: float, x: np.ndarray, mode: Mode | None):
         """The input held from t on and a mode to switch to now (``simulate``'s feedback)."""
+        if self.waiting is not None and t >= self.waiting[0] - 1e-12:  # realtime: its solve has ended
+            _, self.plan, self.t0, step = self.waiting
+            step["applied_at"], self.waiting = t, None
         k = self._sample(t)
         if k is not None:
             self.k_last = k
@@ -170,9 +176,6 @@ class MpcController(SampledController):
                                    self.problem.modes[self.stage], t > self.ramps_end + self.ref.dt)
             if k > 0 and k % self.every == 0:
                 self._replan(t, self.history[max(0, k - self.delay_k)])
-        if self.waiting is not None and t >= self.waiting[0] - 1e-12:
-            _, self.plan, self.t0 = self.waiting
-            self.waiting = None
         new_mode = self._switch(t, self.history[-1] if k is not None else None)
         ff = self.plan.controls()
         u = self._lagged(t, np.clip(ff(t - self.t0 + 1e-12), self.lo, self.hi))
@@ -260,7 +263,15 @@ class MpcController(SampledController):
         return replace(plan, stages=stages, multipliers=carried)
 
     def _replan(self, t: float, x_hat: np.ndarray) -> None:
+        """Re-plan from ``x_hat`` at t, unless too little is left, a switch is under way or the last solve is.
+
+        ``realtime``: a controller that solves one problem at a time starts the next at the first MPC sample after
+        its plan has applied. Each solve's record (``steps``): t, seconds, iterations, status, accepted, solver,
+        ``applied_at`` (when its plan took over; None if rejected, or dropped with the stage it planned).
+        """
         left = self.t_end - t
+        if self.waiting is not None:  # realtime: still solving
+            return
         if left < self.mpc.min_remaining or self.pending is not None or self.commanded or \
                 (self.stage + 1 < self.problem.n_stages and self.switch_time() - t < self.mpc.min_remaining) or \
                 (not self.mpc.replan_in_ramps and t < self.ramps_end - 1e-12):
@@ -275,15 +286,17 @@ class MpcController(SampledController):
                     solver=self.mpc.solver)
         wall = time.perf_counter() - start
         ok = r.success or r.status == REAL_TIME  # a real-time iteration's iterate is applied, converged or not
-        self.steps.append({"t": t, "seconds": wall, "iterations": r.iterations, "status": r.status, "accepted": ok,
-                           "solver": r.history[-1].get("solver", "ipopt")})
+        step = {"t": t, "seconds": wall, "iterations": r.iterations, "status": r.status, "accepted": ok,
+                "solver": r.history[-1].get("solver", "ipopt"), "applied_at": None}
+        self.steps.append(step)
         if not ok:
             return
         if self.mpc.realtime:  # the plan from the state at t applies after its solve, on the next inner sample
             at = t + math.ceil(wall / self.ref.dt - 1e-9) * self.ref.dt
-            self.waiting = (at, r, t)
+            self.waiting = (at, r, t, step)
         else:
             self.plan, self.t0 = r, t
+            step["applied_at"] = t
 
     def breakpoints(self) -> np.ndarray:
         """The inner samples, the plan's grid and a fine grid around the planned switches.
@@ -371,15 +384,17 @@ def step_statistics(steps: list[dict]) -> dict:
     """Per MPC step: the solve time (ms: median, p99, max), iterations (median, max), steps and failures.
 
     ``step_solvers``: how many steps each solver's result made (``"ipopt"`` where an SQP step fell back to Ipopt;
-    ``"unrecorded"`` for steps kept by a version before the solver was recorded).
+    ``"unrecorded"`` for steps kept by a version before the solver was recorded); ``steps_applied``: how many
+    steps' plans took over (all accepted ones but those dropped with their stage; with ``realtime``, once solved).
     """
     if not steps:
         return {"step_solve_ms": {"median": None, "p99": None, "max": None}, "step_iterations": {"median": None,
-                "max": None}, "steps": 0, "step_failures": 0, "step_solvers": {}}
+                "max": None}, "steps": 0, "step_failures": 0, "step_solvers": {}, "steps_applied": 0}
     ms = np.array([s["seconds"] for s in steps]) * 1e3
     it = np.array([s["iterations"] for s in steps])
     return {"step_solve_ms": {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)),
                               "max": float(ms.max())},
             "step_iterations": {"median": float(np.median(it)), "max": int(it.max())},
             "steps": len(steps), "step_failures": int(sum(not s["accepted"] for s in steps)),
-            "step_solvers": dict(sorted(Counter(s.get("solver", "unrecorded") for s in steps).items()))}
+            "step_solvers": dict(sorted(Counter(s.get("solver", "unrecorded") for s in steps).items())),
+            "steps_applied": sum(s.get("applied_at") is not None for s in steps)}

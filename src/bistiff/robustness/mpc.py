@@ -43,7 +43,8 @@ def mpc_rows(row: dict, exp, system, plan, ref, disturbance: Disturbance, plant,
                             "mpc_steps": st["steps"], "mpc_step_failures": st["step_failures"],
                             "mpc_step_ms_max": st["step_solve_ms"]["max"]})
         row.setdefault("mpc_steps", {}).setdefault(name, []).extend(
-            {"seconds": s["seconds"], "iterations": s["iterations"], "accepted": s["accepted"], "solver": s["solver"]}
+            {"seconds": s["seconds"], "iterations": s["iterations"], "accepted": s["accepted"], "solver": s["solver"],
+             "applied_at": s["applied_at"]}
             for s in tr.meta["mpc"])
 
 

@@ -127,8 +127,8 @@ def _oracle(exp, plan, plant, s: Sample, spec: RobustnessSpec) -> dict:
     the lag as a state (``System.with_motor_lag``), its motors at rest at t = 0, so it plans the commands of
     the lagged motors; a lag "settled" at the first command (whose start the plant leaves to the controller)
     is not modelled, the bound then the plant's with ideal motors (higher: every lagged motion is one of the
-    ideal motors'). Its speed (None if Ipopt fails), Ipopt's status, the solve step it reports and whether
-    the lag was modelled.
+    ideal motors'). Its speed and first switch instant (None if Ipopt fails), Ipopt's status, the solve step it
+    reports and whether the lag was modelled.
     """
     from bistiff.ocp import solve
 
@@ -139,7 +139,7 @@ def _oracle(exp, plan, plant, s: Sample, spec: RobustnessSpec) -> dict:
         x0, plan = plant.with_motor_velocity(x0, np.zeros(plant.nu)), plan.with_motor_velocity(plant)
     r = solve(exp.problem(plant, x0=x0), exp.method, exp.ipopt, initial_guess=plan, throw=False)
     return {"v_tcp": r.v_tcp if r.success else None, "ipopt_status": r.status, "reported_step": r.reported_step,
-            "lag_modelled": lagged}
+            "lag_modelled": lagged, "switched_at": r.switch_times[0] if r.success and r.switch_times else None}
 
 
 def solve_chunk(case: ChunkCase) -> dict:
