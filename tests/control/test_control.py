@@ -221,6 +221,11 @@ def test_controllers_on_friction_clutches_unperturbed(sim1, trigger):
     assert ol.meta["switched_at"] == [pytest.approx(tau - 0.01)]  # the command instants: 10 ms early
     assert tr.meta["switched_at"][0] == pytest.approx(tau - 0.01, abs=1e-5)
     assert ol.final("v_tcp") < 0.9 * plan.v_tcp  # friction clutches cost speed (Simulation 3)
+    # a lead commands the ramps that much earlier still; a negative jitter then acts at that command
+    for lqr_on in (False, True):
+        led = run_friction(system, plan, ref, lqr if lqr_on else None, clutch, advance=0.01, lead=0.002,
+                           disturbance=Disturbance(clutch_jitter=(-0.004,)))
+        assert led.meta["switched_at"] == [pytest.approx(tau - 0.012, abs=1e-9)]
 
 
 def test_state_trigger_falls_back_to_the_clock_when_a_slipping_brake_stalls_its_spring(sim1):
