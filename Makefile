@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed-stamp
 OUT ?= runs
 export MPLBACKEND := Agg
 
-.PHONY: reproduce test bench lint docs mutate clean chromium
+.PHONY: reproduce test bench lint docs mutate clean chromium cc
 
 $(STAMP): pyproject.toml requirements.lock
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml requirements.lock
 reproduce: $(STAMP)
 	$(VENV)/bin/bistiff reproduce --out $(OUT)
 
-test: $(STAMP) chromium
+test: $(STAMP) chromium cc
 	$(PY) -m pytest -q -n 2 -p no:cacheprovider tests --summary-json build/test-summary.json
 
 # the report's browser test needs a headless Chromium: Debian's package, installed when missing (as root)
@@ -25,7 +25,12 @@ chromium:
 	@command -v chromium >/dev/null 2>&1 || { apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium >/dev/null; }
 
-bench: $(STAMP)
+# compiled CasADi functions (bistiff.nlp.compiled; their tests, the compiled MPC) need a C compiler: Debian's gcc
+cc:
+	@command -v cc >/dev/null 2>&1 || { apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends gcc libc6-dev >/dev/null; }
+
+bench: $(STAMP) cc
 	$(PY) -m pip install -q --disable-pip-version-check -r requirements-bench.lock
 	$(PY) -m benchmarks.run --out $(OUT)/bench
 

@@ -64,10 +64,13 @@ def warm_resolves(system, modes, grid, repeats: int) -> dict:
     along (0.195 s left), warm from the plan shifted by 5 ms; ``sim1_bsa_neighbour_tf``: t_f = 0.21 s warm
     from the 0.2 s optimum (a sweep's next point). Both after a warm-up call (the warm solver built), each with
     Ipopt (those keys), with ``bistiff.nlp.sqp`` (``..._sqp``; ``solver``: the one whose result it is) and as a
-    real-time iteration (``..._rti``: one SQP step, what an RTI-stepped MPC's re-plan does).
+    real-time iteration (``..._rti``: one SQP step, what an RTI-stepped MPC's re-plan does); the SQP's with its
+    KKT functions compiled too (``..._sqp_compiled``, ``..._rti_compiled``; compiled at the warm-up call, or
+    found in ``bistiff.nlp.compiled``'s cache).
     """
     import numpy as np
 
+    from bistiff.nlp.sqp import SqpOptions
     from bistiff.ocp.warm import resolve
 
     pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=modes)
@@ -80,10 +83,11 @@ def warm_resolves(system, modes, grid, repeats: int) -> dict:
              "sim1_bsa_neighbour_tf": (pr.with_(t_f=0.21), 0.0)}
     out = {}
     for key, (problem, elapsed) in cases.items():
-        for solver, suffix in (("ipopt", ""), ("sqp", "_sqp"), ("rti", "_rti")):
-            def one(problem=problem, elapsed=elapsed, solver=solver):
+        for solver, suffix, compiled in (("ipopt", "", False), ("sqp", "_sqp", False), ("rti", "_rti", False),
+                                         ("sqp", "_sqp_compiled", True), ("rti", "_rti_compiled", True)):
+            def one(problem=problem, elapsed=elapsed, solver=solver, compiled=compiled):
                 t = time.perf_counter()
-                s = resolve(problem, r, method, elapsed=elapsed, solver=solver)
+                s = resolve(problem, r, method, elapsed=elapsed, solver=solver, sqp=SqpOptions(compiled=compiled))
                 return {"wall_s": time.perf_counter() - t, "status": s.status, "iterations": s.iterations,
                         "v_tcp": s.v_tcp, "ipopt_s": s.solve_seconds, "solver": s.history[-1].get("solver", "ipopt")}
             one()
@@ -100,7 +104,8 @@ def sqp_anatomy(problem, plan, method, repeats: int, calls: int = 20) -> dict:
     Jacobian), ``factorise_s`` (QDLDL's numeric LDL' on the kept ordering, of the matrix regularised as the SQP
     does until its inertia is right: ``delta_w``; a factorisation that meets a zero pivot stops there, so it is
     checked complete), ``solve_s`` (one solve with the factor; a step refines with a few); and the matrix's size
-    (``rows``, ``nonzeros`` of its upper triangle, ``factor_nonzeros`` of L).
+    (``rows``, ``nonzeros`` of its upper triangle, ``factor_nonzeros`` of L); ``check_compiled_s`` and
+    ``values_compiled_s`` the first two compiled (``bistiff.nlp.compiled``).
     """
     import numpy as np
 
@@ -135,6 +140,9 @@ def sqp_anatomy(problem, plan, method, repeats: int, calls: int = 20) -> dict:
 
     out = {"check_s": timed(lambda: k.check(w, p, lam_g)), "values_s": timed(lambda: k.values(w, p, lam_g)),
            "factorise_s": timed(lambda: k.factorise(data)), "solve_s": timed(lambda: k.factor.solve(rhs))}
+    k.compile()
+    out.update(check_compiled_s=timed(lambda: k.check(w, p, lam_g)), values_compiled_s=timed(lambda: k.values(w, p,
+                                                                                                            lam_g)))
     return {**out, "rows": k.n + k.m, "nonzeros": int(k.rows.size), "factor_nonzeros": int(k.factor.factors()[0].nnz),
             "delta_w": dw}
 

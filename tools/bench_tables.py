@@ -23,6 +23,9 @@ OCP_ROWS = [
     ("sim1_bsa_warm_resolve_sqp", "Sim. 1 BSA, the same 5 ms along, SQP steps (`resolve(..., solver=\"sqp\")`)"),
     ("sim1_bsa_neighbour_tf_sqp", "Sim. 1 BSA, the same at t_f = 0.21 s, SQP steps"),
     ("sim1_bsa_warm_resolve_rti", "Sim. 1 BSA, the same 5 ms along, one real-time iteration (`solver=\"rti\"`)"),
+    ("sim1_bsa_warm_resolve_sqp_compiled", "Sim. 1 BSA, the same 5 ms along, SQP steps, KKT functions compiled"),
+    ("sim1_bsa_neighbour_tf_sqp_compiled", "Sim. 1 BSA, the same at t_f = 0.21 s, SQP steps, compiled"),
+    ("sim1_bsa_warm_resolve_rti_compiled", "Sim. 1 BSA, the same 5 ms along, one real-time iteration, compiled"),
 ]
 
 
@@ -113,8 +116,11 @@ def goals_table(d: dict) -> list[str]:
     for key, label, goal in (("sim1_bsa_warm_resolve", "warm re-solve from a shifted neighbour", 5e-3),
                              ("sim1_bsa_warm_resolve_sqp", "... with SQP steps", 5e-3),
                              ("sim1_bsa_warm_resolve_rti", "... as one real-time iteration", 5e-3),
+                             ("sim1_bsa_warm_resolve_sqp_compiled", "... with SQP steps, compiled", 5e-3),
+                             ("sim1_bsa_warm_resolve_rti_compiled", "... as one real-time iteration, compiled", 5e-3),
                              ("sim1_bsa_neighbour_tf", "re-solve at another t_f from its neighbour", 20e-3),
-                             ("sim1_bsa_neighbour_tf_sqp", "... with SQP steps", 20e-3)):
+                             ("sim1_bsa_neighbour_tf_sqp", "... with SQP steps", 20e-3),
+                             ("sim1_bsa_neighbour_tf_sqp_compiled", "... with SQP steps, compiled", 20e-3)):
         v = med(key)
         rows.append((f"{label} <= {_s(goal)}", _s(v), None if v is None else v <= goal))
     return ["| goal (issue 32) | measured | |", "|---|---|---|"] + [f"| {g} | {m} | {_verdict(ok)} |"
@@ -131,9 +137,15 @@ def anatomy_table(sqp: dict) -> list[str]:
             (f"the numeric LDL' factorisation (QDLDL, ordering kept; regularised by {a['delta_w']:g})",
              a["factorise_s"]),
             ("one solve with the factor", a["solve_s"])]
-    return ([f"| one SQP step's part ({a['rows']} rows, {a['nonzeros']} nonzeros, L {a['factor_nonzeros']}) "
-             "| median |", "|---|---|"] + [f"| {label} | {v * 1e3:.2f} ms |" for label, v in rows]
-            + [f"| check + values + factorisation + one solve | {sum(v for _, v in rows) * 1e3:.2f} ms |"])
+    lines = ([f"| one SQP step's part ({a['rows']} rows, {a['nonzeros']} nonzeros, L {a['factor_nonzeros']}) "
+              "| median |", "|---|---|"] + [f"| {label} | {v * 1e3:.2f} ms |" for label, v in rows]
+             + [f"| check + values + factorisation + one solve | {sum(v for _, v in rows) * 1e3:.2f} ms |"])
+    if "check_compiled_s" in a:  # runs before the compiled KKT functions have none
+        fast = [a["check_compiled_s"], a["values_compiled_s"], a["factorise_s"], a["solve_s"]]
+        lines += [f"| the check, compiled (`bistiff.nlp.compiled`) | {fast[0] * 1e3:.2f} ms |",
+                  f"| the KKT values, compiled | {fast[1] * 1e3:.2f} ms |",
+                  f"| the same four, check and values compiled | {sum(fast) * 1e3:.2f} ms |"]
+    return lines
 
 
 def main() -> None:

@@ -23,6 +23,10 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
   motor lag): what the timing errors cost against the bound (which has none);
 - ``no_lead``: the time-triggered controllers (open loop, time-triggered LQR, MPC) commanding each switch at the
   plan's instant (``switch_lead = 0``; the shipped "auto" leads by the middle of the clutch's lateness range);
+- ``alone``: the MPC alone as shipped (real-time iterations), no sweeps; ``compiled``: the same with its KKT
+  functions compiled to machine code (``mpc_compiled = true``; ``compiled_change``: the largest change of a
+  sample's speed against ``alone``, zero when the compiled code computes what the VM does); run one after the
+  other, their step times compare;
 - ``samples200`` is Ipopt's (a record), ``samples200_sqp`` (only with ``--only``) the same with
   ``mpc_solver = "sqp"``, ``samples200_rti`` with the default;
 
@@ -57,11 +61,14 @@ VARIANTS = {
                          "motor_lag": 0.0},
     "samples200_estimate": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_estimate": True},
     "no_lead": {"controllers": ["open_loop", "lqr_time", "mpc"], "one_factor": False, "switch_lead": 0.0},
+    "alone": {"controllers": ["mpc"], "one_factor": False},
+    "compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_compiled": True},
 }
-CHANGES = {"ipopt": "shipped", "sqp": "shipped"}  # variant -> the study its MPC's speeds are compared with, per sample
+# variant -> the study its MPC's speeds are compared with, per sample
+CHANGES = {"ipopt": "shipped", "sqp": "shipped", "compiled": "alone"}
 COSTS = {"realtime": "shipped"}  # --realtime's loss against
 DEFAULT = ("shipped", "no_lead", "no_lag", "state", "realtime", "ipopt", "sqp", "estimate", "no_jitter",
-           "no_jitter_no_lag")  # the others on request
+           "no_jitter_no_lag", "alone", "compiled")  # the others on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
 
@@ -136,7 +143,8 @@ def versus_table(d: dict) -> list[str]:
               "samples200_estimate": "MPC estimating the model errors, 200 samples",
               "no_jitter": "without the clutch jitter", "no_jitter_no_lag": "without the jitter and the motor lag",
               "hold_ramps": "MPC, no re-plan during the ramps", "ipopt": "MPC, Ipopt steps",
-              "no_lead": "switches commanded at the plan's instant (no lead)"}
+              "no_lead": "switches commanded at the plan's instant (no lead)", "alone": "MPC alone",
+              "compiled": "MPC alone, KKT functions compiled"}
     for v, label in labels.items():
         if v not in d:
             continue

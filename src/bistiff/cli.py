@@ -176,7 +176,7 @@ def _silence_stdout() -> None:
 def _dispatch(args) -> int:
     from bistiff.budget import BudgetExceeded
     from bistiff.engine.io import OutputRefused
-    from bistiff.errors import IntegrationError, SolveFailed, TooLarge
+    from bistiff.errors import CompilerMissing, IntegrationError, SolveFailed, TooLarge
     from bistiff.experiments.config import ConfigError
     from bistiff.mujoco.replay import MujocoMissing
 
@@ -212,7 +212,7 @@ def _dispatch(args) -> int:
         return fail(EXIT_SOLVER, f"bistiff: simulation failed: {exc}")
     except MujocoMissing as exc:
         return fail(EXIT_SOLVER, f"bistiff: {exc} (or skip the replay with --no-mujoco)")
-    except (UserError, ConfigError, OutputRefused, TooLarge) as exc:
+    except (UserError, ConfigError, OutputRefused, TooLarge, CompilerMissing) as exc:
         return fail(EXIT_USER, f"bistiff: error: {exc}")
     except OSError as exc:
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""

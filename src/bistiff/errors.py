@@ -1,6 +1,7 @@
 """The exceptions bistiff raises on purpose (the bottom layer: every module may import it).
 
 - ``SolveFailed``: Ipopt did not deliver; carries Ipopt's status and the best iterate (``result``).
+- ``CompilerMissing``: compiled functions were asked for and there is no C compiler (``bistiff.nlp.compiled``).
 - ``TooLarge``: a problem bigger than bistiff builds (refused before building; bad input, a ValueError).
 - ``IntegrationError``: the simulator could not integrate (a stiff or singular model, a blow-up);
   ``ZenoError``, a subclass, for chattering stick/slip events.
@@ -14,7 +15,8 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["BistiffError", "SolveFailed", "IntegrationError", "ZenoError", "TooLarge", "ConfigError", "expect"]
+__all__ = ["BistiffError", "SolveFailed", "IntegrationError", "ZenoError", "TooLarge", "ConfigError", "CompilerMissing",
+           "expect"]
 
 
 class BistiffError(Exception):
@@ -38,6 +40,10 @@ class IntegrationError(BistiffError, RuntimeError):
 
 class ZenoError(IntegrationError):
     """Too many stick/slip events in too short a time (chattering)."""
+
+
+class CompilerMissing(BistiffError, RuntimeError):
+    """Compiled functions (``bistiff.nlp.compiled``) were asked for and no C compiler is on this machine."""
 
 
 class TooLarge(BistiffError, ValueError):

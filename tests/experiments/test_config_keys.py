@@ -150,7 +150,7 @@ CASES = {
         ("x0_offset", 0.01), ("motor_lag", 0.01), ("noise", 0.001), ("delay", 0.002), ("clutch_latency", 0.003),
         ("clutch_jitter", 0.005), ("torque_max", 0.1), ("samples", 7), ("seed", 3), ("one_factor", False),
         ("oracle", False), ("lqr_r", 0.5), ("lqr_q_final", 3.0), ("mpc_period", 0.01), ("mpc_max_iter", 5),
-        ("realtime", True), ("mpc_replan_in_ramps", False), ("mpc_estimate", True))},
+        ("realtime", True), ("mpc_replan_in_ramps", False), ("mpc_estimate", True), ("mpc_compiled", True))},
     ("robustness", "lqr_q"): ([1.0] * 10, _robustness_field("lqr_q"), (1.0,) * 10),
     ("robustness", "motor_start"): ("settled", _robustness_field("motor_start"), "settled"),
     ("robustness", "mpc_switch"): ("state", _robustness_field("mpc_switch"), "state"),

@@ -7,24 +7,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import bistiff as b
 from bistiff.nlp.sqp import REAL_TIME, SQP_STATUSES, SqpOptions, solve_sqp
-from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
+from bistiff.ocp import Collocation
 from bistiff.ocp.attempt import bounds, row_bounds, transcription
 from bistiff.ocp.warm import resolve, shifted_guess
+from tests.helpers.control import sim1_shifted
 
 METHOD = Collocation(degree=3, scheme="legendre", intervals=(20, 10))
 
 
 @pytest.fixture(scope="module")
 def sim1():
-    system = b.BsaSystem(b.paper_chain(), b.paper_bsa())
-    problem = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=("SEA-DEC", "DEC-SEA"))
-    r = solve(problem, METHOD)
-    x = r.replay(system)
-    t = 0.005
-    rest = problem.with_(t_f=0.2 - t, x0=np.array([np.interp(t, x.t, x[n]) for n in system.state_names]))
-    return problem, r, rest, t
+    return sim1_shifted(METHOD)
 
 
 def _kkt_error(nlp, w, p, lam_x, lam_g, lbw, ubw, lbg, ubg) -> dict:

@@ -251,6 +251,15 @@ def test_robustness_command_bad_input(tmp_path, capsys):
     assert capsys.readouterr().err.strip() == "bistiff: error: --samples = 0: must be an integer >= 1"
 
 
+def test_a_compiled_mpc_without_a_c_compiler_stops_before_any_case(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("CC", "no-such-compiler-bistiff")
+    path = _small(tmp_path, samples=2, extra='controllers = ["mpc"]\nmpc_compiled = true\n')
+    assert main(["robustness", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("bistiff: error: compiled functions need a C compiler") and "\n" not in err
+    assert not (tmp_path / "o" / "robustness").exists()
+
+
 def test_every_controller_is_also_judged_on_friction_clutches(tmp_path):
     """With a [simulate.friction] table every sample also runs every controller on the friction model; its
     nominal is the plan on those clutches (Simulation 3's reading: about 2.7 m/s, not the ideal 3.13)."""

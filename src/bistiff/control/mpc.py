@@ -1,22 +1,21 @@
 """Shrinking-horizon model-predictive control of a clutched plan (issue 33): re-plan from the measured state.
 
-Every ``period`` (5 ms by default) the controller solves the rest of the plan's problem from the measured
-state: the remaining mode sequence fixed, the current stage's remaining duration and the later stages' free,
-the same objective, bounds and limits, on the nominal model (``bistiff.ocp.warm.resolve``: warm from the last
-plan shifted in time, primal and dual; ``solver`` "rti", the default: a real-time iteration, one of
-``bistiff.nlp.sqp``'s Newton steps on a KKT pattern factorised once, its iterate applied; "sqp": at most
-``max_iter`` of those steps, to convergence; "ipopt": a warm Ipopt call of at most ``max_iter`` iterations).
-Between re-plans the 1 kHz
-inner loop plays the latest plan's motor velocities (sampled and held, saturated, through the motor lag
-of the ``Disturbance``). The clutch switch is made when the latest plan's current stage ends (a timer at that
-instant, late by the clutch latency and jitter; on friction clutches commanded ``advance`` earlier; ``lead``
-earlier still, to centre a known lateness on the plan's instant, ``closed_loop.lead_of``): the switch moves
-with the state. A step that does not converge keeps the previous plan and is counted
-(``step_failures``). With ``realtime`` a new plan is applied only once its measured solve time has passed
-(the plant moves on under the previous plan meanwhile) and no re-plan starts before it has, as on a robot that
-solves one problem at a time (up to b877c2c a re-plan started every period and superseded a plan still being
-solved, so with solves longer than the period hardly a plan applied). On friction clutches
-``replan_in_ramps = False`` makes no re-plan while a switch's ramps are under way.
+Every ``period`` (5 ms by default) the controller solves the rest of the plan's problem from the measured state:
+the remaining mode sequence fixed, the current stage's remaining duration and the later stages' free, the same
+objective, bounds and limits, on the nominal model (``bistiff.ocp.warm.resolve``: warm from the last plan shifted
+in time, primal and dual; ``solver`` "rti", the default: a real-time iteration, one of ``bistiff.nlp.sqp``'s Newton
+steps on a KKT pattern factorised once, its iterate applied; "sqp": at most ``max_iter`` of those steps, to
+convergence; "ipopt": a warm Ipopt call of at most ``max_iter`` iterations; ``compiled``: the SQP's KKT functions
+as machine code). Between re-plans the 1 kHz inner loop plays the latest plan's motor velocities (sampled and held,
+saturated, through the motor lag of the ``Disturbance``). The clutch switch is made when the latest plan's current
+stage ends (a timer at that instant, late by the clutch latency and jitter; on friction clutches commanded
+``advance`` earlier; ``lead`` earlier still, to centre a known lateness on the plan's instant,
+``closed_loop.lead_of``): the switch moves with the state. A step that does not converge keeps the previous plan
+and is counted (``step_failures``). With ``realtime`` a new plan is applied only once its measured solve time has
+passed (the plant moves on under the previous plan meanwhile) and no re-plan starts before it has, as on a robot
+that solves one problem at a time (up to b877c2c a re-plan started every period and superseded a plan still being
+solved, so with solves longer than the period hardly a plan applied). On friction clutches ``replan_in_ramps =
+False`` makes no re-plan while a switch's ramps are under way.
 
 The first plan is the offline optimum itself (``plan``); the re-plans start at the first MPC sample after
 t = 0. No re-plan is made once less than ``min_remaining`` of the current stage or of the horizon is left
@@ -37,7 +36,7 @@ from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.closed_loop import FINE, Disturbance, SampledController, released_joint, started
 from bistiff.control.lqr import Reference
 from bistiff.hybrid.modes import Mode
-from bistiff.nlp.sqp import REAL_TIME
+from bistiff.nlp.sqp import REAL_TIME, SqpOptions
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.warm import SOLVERS, SQP_SOLVERS, resolve
@@ -70,14 +69,14 @@ class MpcOptions:
     # friction clutches: re-plan while a switch's ramps are under way (the model's clutches are ideal: it plans
     # from a slipping state as if the new mode held), or not until they have ended
     replan_in_ramps: bool = True
-    # the re-solves: "rti" (a real-time iteration: one ``bistiff.nlp.sqp`` Newton step on a KKT pattern factorised
-    # once, its iterate applied; the converged MPC's speeds in less time, docs/control.md), "sqp" (those steps to
-    # convergence, at most max_iter) or one warm Ipopt call
+    # the re-solves: "rti" (one ``bistiff.nlp.sqp`` Newton step, its iterate applied; the converged MPC's speeds
+    # in less time, docs/control.md), "sqp" (those steps to convergence, at most max_iter) or one warm Ipopt call
     solver: str = "rti"
     # re-plan on the uncertain model with its errors estimated on line from the measured motion
     # (``bistiff.control.estimate``), their prior standard deviations per kind (mass, inertia, com, stiffness,
     # spring inertia; relative), or on the nominal model
     estimate: bool = False
+    compiled: bool = False  # the SQP's KKT functions as machine code (``bistiff.nlp.compiled``): the same plans
     estimate_prior: tuple[float, ...] = (0.1, 0.1, 0.1, 0.1, 0.1)
 
     def __post_init__(self) -> None:
@@ -89,8 +88,9 @@ class MpcOptions:
             raise ValueError(f"mpc period = {self.period!r}: must be in (0, 1] s")
         if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
             raise ValueError(f"mpc max_iter = {self.max_iter!r}: must be an integer >= 1")
-        if not isinstance(self.estimate, bool):
-            raise ValueError(f"mpc estimate = {self.estimate!r}: must be true or false")
+        for name in ("estimate", "compiled"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"mpc {name} = {getattr(self, name)!r}: must be true or false")
         prior = self.estimate_prior
         if not isinstance(prior, tuple) or len(prior) != 5 or not all(
                 isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in prior):
@@ -142,7 +142,7 @@ class MpcController(SampledController):
             tr = self._transcription(k)
             nlp_solver(tr, warm_options(self.options))
             if self.mpc.solver in SQP_SOLVERS:
-                prepare(tr)
+                prepare(tr, self.mpc.compiled)
 
     def _transcription(self, k: int):
         """The NLP of the problem that remains from stage ``k`` on (cached with the system)."""
@@ -283,7 +283,7 @@ class MpcController(SampledController):
                                   free_durations=True)
         method = replace(self.method, intervals=tuple(self.intervals[self.stage:]))
         r = resolve(rest, self.plan, method, self.options, elapsed=t - self.t0, max_iter=self.mpc.max_iter,
-                    solver=self.mpc.solver)
+                    solver=self.mpc.solver, sqp=SqpOptions(compiled=self.mpc.compiled))
         wall = time.perf_counter() - start
         ok = r.success or r.status == REAL_TIME  # a real-time iteration's iterate is applied, converged or not
         step = {"t": t, "seconds": wall, "iterations": r.iterations, "status": r.status, "accepted": ok,

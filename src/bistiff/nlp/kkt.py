@@ -104,9 +104,19 @@ class Kkt:
         self.diag = np.flatnonzero(self.rows == self.cols)  # the position of each diagonal entry, in order
         self.upper = ssp.csc_matrix((np.zeros(self.rows.size), self.indices, self.indptr),
                                     shape=(self.n + self.m,) * 2)
-        self.sym_k, self.sym_a = (Symmetric(self.rows, self.cols, self.n + self.m) for _ in range(2))
+        self.sym_k = Symmetric(self.rows, self.cols, self.n + self.m)
+        self.compiled = False  # check and values compiled to machine code (``compile``)
         self.factor: Any = None  # qdldl.Solver, made at the first factorisation (its ordering and symbolic part)
         self.dw = DELTA_W[0]  # the last regularisation that gave the right inertia: where the next step starts
+
+    def compile(self) -> None:
+        """``check`` and ``values`` as compiled machine code from now on (``bistiff.nlp.compiled``; the same values)."""
+        from bistiff.nlp.compiled import compiled
+
+        if not self.compiled:
+            with budget.phase("compiling the KKT functions"):
+                self.check, self.values = (Buffered(compiled(b.fn)) for b in (self.check, self.values))
+            self.compiled = True
 
     def factorise(self, data: np.ndarray) -> np.ndarray:
         """Factorise the upper triangle ``data``; the pivots (QDLDL's D), to count the inertia."""
@@ -123,8 +133,11 @@ class Kkt:
 _CACHE: weakref.WeakKeyDictionary[HasNlp, Kkt] = weakref.WeakKeyDictionary()
 
 
-def kkt(tr: HasNlp) -> Kkt:
-    """``tr``'s KKT function, pattern and factor, built at the first call and kept with ``tr``."""
+def kkt(tr: HasNlp, compiled: bool = False) -> Kkt:
+    """``tr``'s KKT function, pattern and factor, built at the first call and kept with ``tr``.
+
+    ``compiled``: its functions compiled to machine code (at the first call that asks; kept so).
+    """
     if tr not in _CACHE:
         with budget.phase("building the NLP"):
             k = Kkt(tr)
@@ -132,9 +145,14 @@ def kkt(tr: HasNlp) -> Kkt:
             unit[k.diag] = np.r_[np.ones(k.n), -np.ones(k.m)]
             k.factorise(unit)
             _CACHE[tr] = k
+    if compiled:
+        _CACHE[tr].compile()
     return _CACHE[tr]
 
 
-def prepare(tr: HasNlp) -> None:
-    """Build ``tr``'s KKT function and factor before the first solve (an MPC builds its solvers before it runs)."""
-    kkt(tr)
+def prepare(tr: HasNlp, compiled: bool = False) -> None:
+    """Build ``tr``'s KKT function and factor before the first solve (an MPC builds its solvers before it runs).
+
+    ``compiled``: compile its functions too (``Kkt.compile``).
+    """
+    kkt(tr, compiled)

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import bistiff.budget as budget
-from bistiff.nlp.kkt import DELTA_W, HasNlp, Kkt, Symmetric, kkt, prepare
+from bistiff.nlp.kkt import DELTA_W, HasNlp, Kkt, kkt, prepare
 
 __all__ = ["SqpOptions", "SqpResult", "HasNlp", "solve_sqp", "prepare", "SQP_STATUSES", "REAL_TIME", "CAPPED",
            "DELTA_C"]
@@ -58,7 +58,8 @@ class SqpOptions:
     ``real_time``: the iterate after ``max_iter`` steps is reported as ``REAL_TIME`` (not converged, but what a
     real-time iteration scheme applies); ``max_active``: active-set changes per step at most; ``refine``:
     iterative-refinement steps per solve at most (QDLDL does not pivot: its solves of an ill-conditioned KKT
-    matrix need them).
+    matrix need them); ``compiled``: the KKT functions compiled to machine code (``bistiff.nlp.compiled``: the
+    same steps, faster; the first solve on a transcription compiles them, once per machine).
     """
 
     max_iter: int = 20
@@ -66,14 +67,16 @@ class SqpOptions:
     tol: float = 1e-8
     max_active: int = 25
     refine: int = 30
+    compiled: bool = False
 
     def __post_init__(self) -> None:
         for name in ("max_iter", "max_active"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"sqp {name} = {v!r}: must be an integer >= 1")
-        if not isinstance(self.real_time, bool):
-            raise ValueError(f"sqp real_time = {self.real_time!r}: must be true or false")
+        for name in ("real_time", "compiled"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"sqp {name} = {getattr(self, name)!r}: must be true or false")
         if isinstance(self.refine, bool) or not isinstance(self.refine, int) or self.refine < 0:
             raise ValueError(f"sqp refine = {self.refine!r}: must be an integer >= 0")
         if not (isinstance(self.tol, (int, float)) and self.tol > 0):
@@ -158,9 +161,9 @@ class _Qp:
         rhs -= self.K.dot(target)  # the given values' terms moved to the right
         rhs[fixed] = target[fixed]
         keep = ~fixed
+        sign = np.r_[np.ones(n), -np.ones(m)]
         masked = self.data * (keep[k.rows] & keep[k.cols])
-        masked[k.diag] += np.where(keep, 0.0, np.r_[np.ones(n), -np.ones(m)])
-        base = masked.copy()
+        masked[k.diag] += np.where(keep, 0.0, sign)
         for dw in [d for d in DELTA_W if d >= dw0]:
             reg = masked.copy()
             reg[k.diag] += np.where(keep, np.r_[np.full(n, dw), np.full(m, -DELTA_C)], 0.0)
@@ -170,7 +173,7 @@ class _Qp:
                 continue
             if np.count_nonzero(pivots < 0) != m or not np.all(np.isfinite(pivots)):
                 continue
-            s, met = self._refined(k.sym_a.set(base), rhs)
+            s, met = self._refined(keep, np.where(keep, 0.0, sign), rhs)
             if not np.all(np.isfinite(s)):
                 continue
             z = -(self.K.dot(s)[:n] + self.grad)  # H dw + J' lam + grad f + z = 0
@@ -179,15 +182,21 @@ class _Qp:
             return s, lam_x, lam_g, dw, met
         return None
 
-    def _refined(self, A: Symmetric, rhs: np.ndarray) -> tuple[np.ndarray, bool]:
+    def _refined(self, keep: np.ndarray, fixed: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, bool]:
         """The factor's solution of A s = rhs refined against A (the unregularised matrix), and whether it meets it.
 
-        The best of at most ``refine`` steps, stopping at a residual of ``REFINED`` of the right-hand side or when
-        it grows tenfold; met: to ``DEPENDENT`` of the right-hand side (else the active set is dependent).
+        A: the KKT matrix with the rows and columns not kept replaced by the identity's (``fixed``: +1 for a
+        variable's, -1 for a row's, 0 where kept), applied as keep (K (keep s)) + fixed s. The best of at most
+        ``refine`` steps, stopping at a residual of ``REFINED`` of the right-hand side or when it grows tenfold;
+        met: to ``DEPENDENT`` of the right-hand side (else the active set is dependent).
         """
         k = self.k
+
+        def A(v: np.ndarray) -> np.ndarray:
+            return np.where(keep, self.K.dot(np.where(keep, v, 0.0)), 0.0) + fixed * v
+
         s = k.factor.solve(rhs)
-        res = rhs - A.dot(s)
+        res = rhs - A(s)
         size = REFINED * max(1.0, float(np.max(np.abs(rhs))))
         best, best_err = s, float(np.max(np.abs(res)))
         for _ in range(self.opts.refine):
@@ -195,7 +204,7 @@ class _Qp:
             if not err > size or err > 10 * best_err:
                 break
             s = s + k.factor.solve(res)
-            res = rhs - A.dot(s)
+            res = rhs - A(s)
             if float(np.max(np.abs(res))) < best_err:
                 best, best_err = s, float(np.max(np.abs(res)))
         return best, best_err <= DEPENDENT * max(1.0, float(np.max(np.abs(rhs))))
@@ -247,7 +256,7 @@ def solve_sqp(tr: HasNlp, w0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarra
     """
     budget.check("solving")
     opts = SqpOptions() if options is None else options
-    k = kkt(tr)
+    k = kkt(tr, opts.compiled)
     lbw, ubw, lbg, ubg = (np.asarray(b, float) for b in bounds)
     w = np.clip(np.asarray(w0, float), lbw, ubw)
     lam_x, lam_g = (np.asarray(v, float).ravel() for v in multipliers)

@@ -258,6 +258,10 @@ def robustness(experiment: Experiment | dict, out: Path, *, samples: int | None 
         spec.weights().matrices(exp.bsa_system())
     except ValueError as exc:
         raise ConfigError(str(exc).replace("lqr.q", "robustness.lqr_q")) from None
+    if spec.mpc_compiled and "mpc" in spec.controllers:
+        from bistiff.nlp.compiled import compiler
+
+        compiler()  # CompilerMissing before any case runs
     final = Path(out) / "robustness"
     study = Study("robustness", final, exp.fingerprint(), name=exp.name, workers=workers, scheduler=scheduler,
                   progress=progress)

@@ -32,12 +32,12 @@ __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROL
 KEYS = ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise", "delay",
         "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle", "controllers",
         "lqr_q", "lqr_r", "lqr_q_final", "motor_start", "mpc_period", "mpc_max_iter", "mpc_switch", "realtime",
-        "mpc_replan_in_ramps", "mpc_solver", "mpc_estimate", "switch_lead")
+        "mpc_replan_in_ramps", "mpc_solver", "mpc_estimate", "mpc_compiled", "switch_lead")
 
 RELATIVE = ("mass", "inertia", "com", "stiffness", "spring_inertia")
 CONTROLLERS = ("open_loop", "lqr_time", "lqr_state", "mpc")
 DEFAULT_CONTROLLERS = ("open_loop", "lqr_time", "lqr_state")  # the MPC re-plans every 5 ms: asked for by name
-FLAGS = ("one_factor", "oracle", "realtime", "mpc_replan_in_ramps", "mpc_estimate")
+FLAGS = ("one_factor", "oracle", "realtime", "mpc_replan_in_ramps", "mpc_estimate", "mpc_compiled")
 PRIOR_FLOOR = 1e-3  # the estimating MPC's prior std of a parameter the table does not perturb (relative)
 
 
@@ -71,6 +71,7 @@ class RobustnessSpec:
     mpc_replan_in_ramps: bool = True  # friction clutches: the MPC re-plans while a switch's ramps are under way
     mpc_solver: str = "rti"  # the MPC's re-solves: one SQP step (``bistiff.nlp.sqp``), "sqp" (to convergence), "ipopt"
     mpc_estimate: bool = False  # the MPC estimates the model errors on line (``bistiff.control.estimate``)
+    mpc_compiled: bool = False  # its SQP's KKT functions compiled to machine code (``bistiff.nlp.compiled``)
     lqr_q: tuple[float, ...] | None = None  # the LQR's state weights, one per state (``LqrWeights``)
     lqr_r: float = 1.0  # its input weight, relative to the input bound squared
     lqr_q_final: float = 10.0  # its terminal weight, a multiple of lqr_q
@@ -126,7 +127,7 @@ class RobustnessSpec:
         prior = tuple(max(getattr(self, k) / np.sqrt(3.0), PRIOR_FLOOR) for k in RELATIVE)
         return MpcOptions(period=self.mpc_period, max_iter=self.mpc_max_iter, realtime=self.realtime,
                           switch=self.mpc_switch, replan_in_ramps=self.mpc_replan_in_ramps, solver=self.mpc_solver,
-                          estimate=self.mpc_estimate, estimate_prior=prior)
+                          estimate=self.mpc_estimate, estimate_prior=prior, compiled=self.mpc_compiled)
 
     def lead(self) -> float:
         """The time-triggered controllers' switch lead (s): ``switch_lead``, "auto" the middle of the lateness range."""
