@@ -29,6 +29,19 @@ def test_cases_contract(sim2):
     assert (d / "bsa_energies_tf0.2.csv").exists()
 
 
+def test_the_two_sweeps_in_two_processes_are_the_sweeps_one_after_the_other(sim2):
+    """``reproduce sim2`` runs the BSA's and the VSA's sweeps in two processes: the same cases, in the same
+    order, to the last digit, as one process running them in turn (``workers = 1``, as ``reproduce all`` does)."""
+    from bistiff.paper.sim2 import Sim2Config, run
+
+    lines: list[str] = []
+    serial = [c.row() for c in run(Sim2Config.quick(), progress=lines.append, workers=1)]
+    keys = ("actuator", "t_f", "v_tcp", "effort", "ipopt_status", "iterations", "switch_times", "start", "tried",
+            "launch_seconds", "oscillations")
+    assert [{k: c[k] for k in keys} for c in sim2[1]["cases"]] == [{k: c[k] for k in keys} for c in serial]
+    assert len(lines) == len(serial) and lines[0].startswith("sim2: bsa t_f = 0.2 s: Solve_Succeeded")
+
+
 def _traj(t, Ep):
     z = np.zeros_like(t)
     return Trajectory(t=t, columns={"E_gravity_potential": z, "E_spring_potential_1": Ep}, mode=("x",) * t.size,

@@ -30,12 +30,12 @@ def run_sim1(out: Path, quick: bool) -> Path:
     return sim1.write(sim1.run(cfg, progress=_progress), out)
 
 
-def run_sim2(out: Path, quick: bool) -> Path:
+def run_sim2(out: Path, quick: bool, workers: int = 2) -> Path:
     from bistiff.paper import sim2
 
     cfg = sim2.Sim2Config.quick() if quick else sim2.Sim2Config()
     t0 = time.perf_counter()
-    cases = sim2.run(cfg, progress=_progress)
+    cases = sim2.run(cfg, progress=_progress, workers=workers)  # its two sweeps in two processes, when alone
     return sim2.write(cases, cfg, out, time.perf_counter() - t0)
 
 
@@ -90,7 +90,7 @@ def _reproduce(what: str, out: Path, quick: bool, mujoco: bool = True) -> dict[s
     if what == "all":
         ex = workers.pool(2)
         try:  # the workers get what is left of the budget, and die with this process
-            job2 = ex.submit(workers.run_with_budget, budget.remaining(), run_sim2, out, quick)
+            job2 = ex.submit(workers.run_with_budget, budget.remaining(), run_sim2, out, quick, 1)
             # the design study (its own processes) from the start too: after Simulation 2 a core would idle
             # while Simulations 1 and 3 run here (395 s with the design study after them, docs/benchmarks.md)
             job_design = ex.submit(workers.run_with_budget, budget.remaining(), run_design, out, quick)

@@ -27,7 +27,7 @@ from bistiff.ocp import OcpResult, solve
 from bistiff.ocp.warm import from_neighbour
 from bistiff.simulate.trajectory import Trajectory
 
-__all__ = ["Sim2Config", "Sim2Case", "run", "write", "launch_metrics"]
+__all__ = ["Sim2Config", "Sim2Case", "run", "sweep", "write", "launch_metrics"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -113,55 +113,89 @@ def _best(candidates: list[tuple[str, OcpResult]]) -> tuple[str, OcpResult]:
     return min(ok or candidates, key=lambda c: c[1].objective)
 
 
-def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print) -> list[Sim2Case]:
-    """The minimum-effort sweep over the horizons, each warm-started from its neighbour."""
+def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print, workers: int = 2) -> list[Sim2Case]:
+    """The minimum-effort sweep over the horizons, each warm-started from its neighbour.
+
+    Each experiment's sweep (the BSA's, the VSA's: independent, each sequential in its horizons) in its own
+    local process when ``workers`` > 1, the same cases as one after the other (a sweep's lines are reported
+    when it has ended); in this process with ``workers`` = 1 (``reproduce all`` runs it beside other work).
+    """
     cfg = Sim2Config() if cfg is None else cfg
+    if workers <= 1 or len(cfg.experiments) < 2:
+        return [c for name in cfg.experiments for c in sweep(cfg, name, progress)]
+    from bistiff import budget
+    from bistiff.engine import workers as pools
+
+    ex = pools.pool(min(workers, len(cfg.experiments)))
+    try:
+        jobs = [ex.submit(pools.run_with_budget, budget.remaining(), sweep, cfg, name, None)
+                for name in cfg.experiments]
+        cases = []
+        for job in jobs:
+            done = job.result()
+            for c in done:
+                progress(_line(c))
+            cases += done
+    except BaseException:
+        pools.stop(ex)
+        raise
+    ex.shutdown()
+    return cases
+
+
+def _line(case: Sim2Case) -> str:
+    row = case.row()
+    return (f"sim2: {case.actuator} t_f = {case.t_f:.1f} s: {row['ipopt_status']}, effort = "
+            f"{row['effort'] if row['effort'] is None else round(row['effort'], 4)}, "
+            f"oscillations = {row['oscillations']} ({case.wall:.1f} s)")
+
+
+def sweep(cfg: Sim2Config, experiment: str, progress: Callable[[str], None] | None = print) -> list[Sim2Case]:
+    """One experiment's sweep over ``cfg.horizons`` (``run``), each horizon's line to ``progress`` (None: none)."""
     cases: list[Sim2Case] = []
-    for exp in (cfg.experiment(n) for n in cfg.experiments):
-        kind, system, method, ipopt = exp.kind, exp.system(), exp.method, exp.ipopt
-        prev: OcpResult | None = None
-        cheapest: OcpResult | None = None  # the lowest-effort solution of a shorter horizon
-        for t_f in cfg.horizons:
-            pr = exp.problem(t_f=t_f)
-            t0 = time.perf_counter()
-            try:
-                # Starts: warm from the neighbour (its primal and dual solution: ``from_neighbour``); the
-                # cheapest shorter solution with rest prepended, as it is (an exact solution of this horizon on
-                # its own grid) and as a start on ours; and fresh (rollout guess; for the BSA with the
-                # switching-time scan) only when the warm one fails. The best is kept. Resting first costs
-                # nothing (at rest, springs relaxed, zero input), so the minimum effort cannot grow with t_f,
-                # and the cheapest shorter effort is the case's upper bound. A fresh start never won by more
-                # than round-off where a warm one succeeded (the BSA's at every t_f > 0.4 s, the VSA's at
-                # every t_f > 0.2 s in the runs at 81cde17): it is no longer tried beside them.
-                candidates = []
-                warm_opts = replace(ipopt, max_iter=min(ipopt.max_iter, cfg.warm_max_iter))
-                if prev is not None:
-                    candidates.append(("warm", from_neighbour(pr, prev, method, warm_opts)))
-                if cheapest is not None:
-                    # as it is (an exact solution for this horizon, on its own grid), and re-optimised on ours
-                    pad = t_f - cheapest.t_f
-                    candidates.append(("rest_then_shorter", cheapest.rest_first(pad)))
-                    candidates.append(("padded", solve(pr, method, warm_opts, throw=False,
-                                                       initial_guess=cheapest.rest_first(pad, exact=False))))
-                if not candidates or not candidates[0][1].success:
-                    candidates.append(("fresh", solve(pr, method, ipopt, throw=False)))
-                start, r = _best(candidates)
-                tr = r.replay(system, samples_per_interval=6)
-                case = Sim2Case(kind, t_f, r, tr, start=start, wall=time.perf_counter() - t0,
-                                tried={name: {"status": c.status, "effort": c.effort, "iterations": c.iterations}
-                                       for name, c in candidates},
-                                upper_bound=None if cheapest is None else cheapest.effort)
-                if r.success:
-                    prev = r
-                    if cheapest is None or r.effort < cheapest.effort:
-                        cheapest = r
-            except RuntimeError as exc:  # a solver or integrator error is a reported case, not a crash
-                case = Sim2Case(kind, t_f, None, None, error=f"error: {exc}")
-            cases.append(case)
-            row = case.row()
-            progress(f"sim2: {kind} t_f = {t_f:.1f} s: {row['ipopt_status']}, effort = "
-                     f"{row['effort'] if row['effort'] is None else round(row['effort'], 4)}, "
-                     f"oscillations = {row['oscillations']} ({time.perf_counter() - t0:.1f} s)")
+    exp = cfg.experiment(experiment)
+    kind, system, method, ipopt = exp.kind, exp.system(), exp.method, exp.ipopt
+    prev: OcpResult | None = None
+    cheapest: OcpResult | None = None  # the lowest-effort solution of a shorter horizon
+    for t_f in cfg.horizons:
+        pr = exp.problem(t_f=t_f)
+        t0 = time.perf_counter()
+        try:
+            # Starts: warm from the neighbour (its primal and dual solution: ``from_neighbour``); the
+            # cheapest shorter solution with rest prepended, as it is (an exact solution of this horizon on
+            # its own grid) and as a start on ours; and fresh (rollout guess; for the BSA with the
+            # switching-time scan) only when the warm one fails. The best is kept. Resting first costs
+            # nothing (at rest, springs relaxed, zero input), so the minimum effort cannot grow with t_f,
+            # and the cheapest shorter effort is the case's upper bound. A fresh start never won by more
+            # than round-off where a warm one succeeded (the BSA's at every t_f > 0.4 s, the VSA's at
+            # every t_f > 0.2 s in the runs at 81cde17): it is no longer tried beside them.
+            candidates = []
+            warm_opts = replace(ipopt, max_iter=min(ipopt.max_iter, cfg.warm_max_iter))
+            if prev is not None:
+                candidates.append(("warm", from_neighbour(pr, prev, method, warm_opts)))
+            if cheapest is not None:
+                # as it is (an exact solution for this horizon, on its own grid), and re-optimised on ours
+                pad = t_f - cheapest.t_f
+                candidates.append(("rest_then_shorter", cheapest.rest_first(pad)))
+                candidates.append(("padded", solve(pr, method, warm_opts, throw=False,
+                                                   initial_guess=cheapest.rest_first(pad, exact=False))))
+            if not candidates or not candidates[0][1].success:
+                candidates.append(("fresh", solve(pr, method, ipopt, throw=False)))
+            start, r = _best(candidates)
+            tr = r.replay(system, samples_per_interval=6)
+            case = Sim2Case(kind, t_f, r, tr, start=start, wall=time.perf_counter() - t0,
+                            tried={name: {"status": c.status, "effort": c.effort, "iterations": c.iterations}
+                                   for name, c in candidates},
+                            upper_bound=None if cheapest is None else cheapest.effort)
+            if r.success:
+                prev = r
+                if cheapest is None or r.effort < cheapest.effort:
+                    cheapest = r
+        except RuntimeError as exc:  # a solver or integrator error is a reported case, not a crash
+            case = Sim2Case(kind, t_f, None, None, error=f"error: {exc}", wall=time.perf_counter() - t0)
+        cases.append(case)
+        if progress is not None:
+            progress(_line(case))
     return cases
 
 
