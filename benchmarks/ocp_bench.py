@@ -140,9 +140,8 @@ def sqp_anatomy(problem, plan, method, repeats: int, calls: int = 20) -> dict:
 
     out = {"check_s": timed(lambda: k.check(w, p, lam_g)), "values_s": timed(lambda: k.values(w, p, lam_g)),
            "factorise_s": timed(lambda: k.factorise(data)), "solve_s": timed(lambda: k.factor.solve(rhs))}
-    k.compile()
-    out.update(check_compiled_s=timed(lambda: k.check(w, p, lam_g)), values_compiled_s=timed(lambda: k.values(w, p,
-                                                                                                            lam_g)))
+    check, values = k.functions(compiled=True)
+    out.update(check_compiled_s=timed(lambda: check(w, p, lam_g)), values_compiled_s=timed(lambda: values(w, p, lam_g)))
     return {**out, "rows": k.n + k.m, "nonzeros": int(k.rows.size), "factor_nonzeros": int(k.factor.factors()[0].nnz),
             "delta_w": dw}
 

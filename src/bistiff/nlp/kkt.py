@@ -105,18 +105,29 @@ class Kkt:
         self.upper = ssp.csc_matrix((np.zeros(self.rows.size), self.indices, self.indptr),
                                     shape=(self.n + self.m,) * 2)
         self.sym_k = Symmetric(self.rows, self.cols, self.n + self.m)
-        self.compiled = False  # check and values compiled to machine code (``compile``)
+        self._compiled: tuple[Buffered, Buffered] | None = None  # check and values as machine code (``functions``)
         self.factor: Any = None  # qdldl.Solver, made at the first factorisation (its ordering and symbolic part)
         self.dw = DELTA_W[0]  # the last regularisation that gave the right inertia: where the next step starts
 
-    def compile(self) -> None:
-        """``check`` and ``values`` as compiled machine code from now on (``bistiff.nlp.compiled``; the same values)."""
-        from bistiff.nlp.compiled import compiled
+    @property
+    def compiled(self) -> bool:
+        """Whether ``check`` and ``values`` have been compiled (``functions(compiled=True)``)."""
+        return self._compiled is not None
 
-        if not self.compiled:
+    def functions(self, compiled: bool = False) -> tuple[Buffered, Buffered]:
+        """(check, values): CasADi's, or ``compiled`` as machine code (``bistiff.nlp.compiled``; the same values).
+
+        The machine code is made at the first call that asks for it, and kept.
+        """
+        if not compiled:
+            return self.check, self.values
+        if self._compiled is None:
+            from bistiff.nlp.compiled import compiled as machine_code
+
             with budget.phase("compiling the KKT functions"):
-                self.check, self.values = (Buffered(compiled(b.fn)) for b in (self.check, self.values))
-            self.compiled = True
+                c, v = (Buffered(machine_code(b.fn)) for b in (self.check, self.values))
+            self._compiled = (c, v)
+        return self._compiled
 
     def factorise(self, data: np.ndarray) -> np.ndarray:
         """Factorise the upper triangle ``data``; the pivots (QDLDL's D), to count the inertia."""
@@ -133,11 +144,8 @@ class Kkt:
 _CACHE: weakref.WeakKeyDictionary[HasNlp, Kkt] = weakref.WeakKeyDictionary()
 
 
-def kkt(tr: HasNlp, compiled: bool = False) -> Kkt:
-    """``tr``'s KKT function, pattern and factor, built at the first call and kept with ``tr``.
-
-    ``compiled``: its functions compiled to machine code (at the first call that asks; kept so).
-    """
+def kkt(tr: HasNlp) -> Kkt:
+    """``tr``'s KKT function, pattern and factor, built at the first call and kept with ``tr``."""
     if tr not in _CACHE:
         with budget.phase("building the NLP"):
             k = Kkt(tr)
@@ -145,14 +153,12 @@ def kkt(tr: HasNlp, compiled: bool = False) -> Kkt:
             unit[k.diag] = np.r_[np.ones(k.n), -np.ones(k.m)]
             k.factorise(unit)
             _CACHE[tr] = k
-    if compiled:
-        _CACHE[tr].compile()
     return _CACHE[tr]
 
 
 def prepare(tr: HasNlp, compiled: bool = False) -> None:
     """Build ``tr``'s KKT function and factor before the first solve (an MPC builds its solvers before it runs).
 
-    ``compiled``: compile its functions too (``Kkt.compile``).
+    ``compiled``: compile its functions too (``Kkt.functions``).
     """
-    kkt(tr, compiled)
+    kkt(tr).functions(compiled)

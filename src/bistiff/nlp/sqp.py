@@ -256,7 +256,8 @@ def solve_sqp(tr: HasNlp, w0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarra
     """
     budget.check("solving")
     opts = SqpOptions() if options is None else options
-    k = kkt(tr, opts.compiled)
+    k = kkt(tr)
+    check, values = k.functions(opts.compiled)
     lbw, ubw, lbg, ubg = (np.asarray(b, float) for b in bounds)
     w = np.clip(np.asarray(w0, float), lbw, ubw)
     lam_x, lam_g = (np.asarray(v, float).ravel() for v in multipliers)
@@ -267,7 +268,7 @@ def solve_sqp(tr: HasNlp, w0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarra
     dw = DELTA_W[level - 1] if level > 1 else k.dw
     status, first, it = CAPPED, None, 0
     while True:
-        grad, g, fw, grad_lag = k.check(w, p, lam_g)
+        grad, g, fw, grad_lag = check(w, p, lam_g)
         f = float(fw[0])
         if row is None:
             row = _active(lbg, ubg, g, lam_g)
@@ -286,7 +287,7 @@ def solve_sqp(tr: HasNlp, w0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarra
         if it >= opts.max_iter:
             status = REAL_TIME if opts.real_time else status
             break
-        (data,) = k.values(w, p, lam_g)
+        (data,) = values(w, p, lam_g)
         out = _Qp(k, data, grad, w, g, (lbw, ubw, lbg, ubg), opts).solve(var, row, dw)
         if isinstance(out, str):
             status = out
