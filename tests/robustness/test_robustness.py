@@ -260,6 +260,21 @@ def test_a_compiled_mpc_without_a_c_compiler_stops_before_any_case(tmp_path, cap
     assert not (tmp_path / "o" / "robustness").exists()
 
 
+def test_a_compiled_mpc_compiles_before_the_cases_and_says_so(tmp_path, capsys, monkeypatch):
+    """``mpc_compiled = true``: the MPC's KKT functions (two stage counts, check and values each) are compiled in
+    the command's process before any case, with a progress line; the cases load them from the cache."""
+    monkeypatch.setenv("BISTIFF_CACHE", str(tmp_path / "cache"))
+    path = _small(tmp_path, samples=1, extra='controllers = ["mpc"]\nmpc_compiled = true\n')
+    out = tmp_path / "o"
+    assert main(["robustness", str(path), "--out", str(out), "--workers", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "robustness: compiling the MPC's KKT functions (once per machine" in err
+    assert err.index("KKT functions ready") < err.index("1 samples in")
+    assert len(list((tmp_path / "cache").glob("*.so"))) == 4
+    s = json.loads((out / "robustness" / "summary.json").read_text())
+    assert s["mpc"]["samples"] == 1 and s["mpc"]["step_failures"] == 0
+
+
 def test_every_controller_is_also_judged_on_friction_clutches(tmp_path):
     """With a [simulate.friction] table every sample also runs every controller on the friction model; its
     nominal is the plan on those clutches (Simulation 3's reading: about 2.7 m/s, not the ideal 3.13)."""

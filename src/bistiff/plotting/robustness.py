@@ -41,7 +41,8 @@ def fig_histograms(speeds: dict[str, np.ndarray], nominal: float, suffix: str = 
     """The final speed of every sample, per controller, with the nominal plan, 95 % of it and the p5."""
     from matplotlib.ticker import MaxNLocator
 
-    fig, axes = figure(1, len(speeds), width=3.6 * len(speeds), height=3.3, sharex=False)
+    # at least two panels' width: the title and the one-row legend below are as wide whatever the panels
+    fig, axes = figure(1, len(speeds), width=3.6 * max(2, len(speeds)), height=3.3, sharex=False)
     lo = min(float(v.min()) for v in speeds.values())
     hi = max(float(v.max()) for v in speeds.values())
     bins = np.linspace(min(lo, 0.9 * nominal), max(hi, nominal) + 1e-9, 25)
@@ -55,7 +56,8 @@ def fig_histograms(speeds: dict[str, np.ndarray], nominal: float, suffix: str = 
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         finish(ax, "number of samples", legend=False)
     _legend_below(fig, list(axes[0]))
-    fig.suptitle(f"Final TCP speed of each of {len(next(iter(speeds.values())))} samples, per controller{suffix}",
+    n = len(next(iter(speeds.values())))
+    fig.suptitle(f"Final TCP speed of each of {n} sample{'' if n == 1 else 's'}, per controller{suffix}",
                  fontsize=10)
     return fig
 

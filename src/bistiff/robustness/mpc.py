@@ -7,7 +7,7 @@ from dataclasses import replace
 from bistiff.control.closed_loop import Disturbance
 from bistiff.robustness.spec import Sample, robustness_spec
 
-__all__ = ["mpc_rows", "mpc_summary"]
+__all__ = ["mpc_rows", "mpc_summary", "compile_ahead"]
 
 
 def mpc_rows(row: dict, exp, system, plan, ref, disturbance: Disturbance, plant, drawn: Sample | None, model,
@@ -58,3 +58,24 @@ def mpc_summary(chunks: list[dict]) -> dict:
             steps.setdefault(name, []).extend(st)
     return {name: step_statistics(st) for name, st in steps.items()}
 
+
+
+def compile_ahead(data: dict, progress=None) -> None:
+    """The MPC's compiled KKT functions (``mpc_compiled``) made in this process before any case runs.
+
+    The workers then load them from ``bistiff.nlp.compiled``'s cache instead of compiling them in a case (one
+    worker compiling, the others waiting on its lock, and no word of it); ``progress`` says so.
+    """
+    import time
+
+    from bistiff.control.mpc import MpcController
+    from bistiff.nlp.compiled import cache_dir
+    from bistiff.robustness.run import _planned
+
+    exp, system, plan, ref, _ = _planned(data)
+    if progress:
+        progress(f"robustness: compiling the MPC's KKT functions (once per machine, kept in {cache_dir()}) ...")
+    t = time.perf_counter()
+    MpcController(system, exp.problem(system), plan, ref, exp.method, exp.ipopt, robustness_spec(exp).mpc())
+    if progress:
+        progress(f"robustness: the MPC's KKT functions ready ({time.perf_counter() - t:.0f} s)")

@@ -32,6 +32,7 @@ from bistiff.engine.provenance import provenance
 from bistiff.engine.study import Study
 from bistiff.errors import ConfigError
 from bistiff.experiments.config import Experiment, parse
+from bistiff.ocp.warm import SQP_SOLVERS
 from bistiff.robustness.mpc import mpc_rows, mpc_summary
 from bistiff.robustness.spec import CONTROLLERS, RELATIVE, RobustnessSpec, Sample, draw, plant_of, robustness_spec
 
@@ -258,10 +259,12 @@ def robustness(experiment: Experiment | dict, out: Path, *, samples: int | None 
         spec.weights().matrices(exp.bsa_system())
     except ValueError as exc:
         raise ConfigError(str(exc).replace("lqr.q", "robustness.lqr_q")) from None
-    if spec.mpc_compiled and "mpc" in spec.controllers:
+    if spec.mpc_compiled and "mpc" in spec.controllers and spec.mpc_solver in SQP_SOLVERS:
         from bistiff.nlp.compiled import compiler
+        from bistiff.robustness.mpc import compile_ahead
 
         compiler()  # CompilerMissing before any case runs
+        compile_ahead(exp.source, progress)
     final = Path(out) / "robustness"
     study = Study("robustness", final, exp.fingerprint(), name=exp.name, workers=workers, scheduler=scheduler,
                   progress=progress)
