@@ -116,9 +116,11 @@ def _best(candidates: list[tuple[str, OcpResult]]) -> tuple[str, OcpResult]:
 def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print, workers: int = 2) -> list[Sim2Case]:
     """The minimum-effort sweep over the horizons, each warm-started from its neighbour.
 
-    Each experiment's sweep (the BSA's, the VSA's: independent, each sequential in its horizons) in its own
-    local process when ``workers`` > 1, the same cases as one after the other (a sweep's lines are reported
-    when it has ended); in this process with ``workers`` = 1 (``reproduce all`` runs it beside other work).
+    Each experiment's sweep (the BSA's, the VSA's: independent, each sequential in its horizons) at once when
+    ``workers`` > 1: the last experiment's (the VSA's, the longest) in this process, which has its imports and
+    needs no start, the others in local processes (their lines reported when they have ended); the same cases
+    as one after the other. All in this process with ``workers`` = 1 (``reproduce all`` runs it beside other
+    work).
     """
     cfg = Sim2Config() if cfg is None else cfg
     if workers <= 1 or len(cfg.experiments) < 2:
@@ -126,10 +128,11 @@ def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print, 
     from bistiff import budget
     from bistiff.engine import workers as pools
 
-    ex = pools.pool(min(workers, len(cfg.experiments)))
+    *others, here = cfg.experiments
+    ex = pools.pool(min(workers - 1, len(others)))
     try:
-        jobs = [ex.submit(pools.run_with_budget, budget.remaining(), sweep, cfg, name, None)
-                for name in cfg.experiments]
+        jobs = [ex.submit(pools.run_with_budget, budget.remaining(), sweep, cfg, name, None) for name in others]
+        last = sweep(cfg, here, progress)
         cases = []
         for job in jobs:
             done = job.result()
@@ -140,7 +143,7 @@ def run(cfg: Sim2Config | None = None, progress: Callable[[str], None] = print, 
         pools.stop(ex)
         raise
     ex.shutdown()
-    return cases
+    return cases + last
 
 
 def _line(case: Sim2Case) -> str:
