@@ -4,12 +4,12 @@ CasADi evaluates an expanded (SX) function in its virtual machine, one instructi
 function's generated C, compiled, runs its KKT matrix and gradients several times faster (docs/benchmarks.md)
 and gives the same values to the last bit: the C does the VM's operations in the VM's order, and ``FLAGS`` keep
 the compiler from fusing or reordering them (``-ffp-contract=off``; no fast-math). What it costs is the compile
-(a minute or so per KKT function of Simulation 1's 40 + 20 intervals at ``-O1``), made once per function and
-machine: the library is kept in ``cache_dir()`` under the hash of its source, flags and compiler, and the
-processes of a study that need it at once compile it once (a file lock).
+(long for the KKT functions of a fine grid: the MPC study's wall with and without it, docs/control.md), made once
+per function and machine: the library is kept in ``cache_dir()`` under the hash of its source, flags and
+compiler, and the processes of a study that need it at once compile it once (a file lock).
 
 ``compiled(fn)`` is the compiled ``fn`` (``CompilerMissing`` when there is no C compiler); the SQP uses it
-for a transcription's KKT functions when asked (``bistiff.nlp.kkt.kkt(tr, compiled=True)``, the MPC's
+for a transcription's KKT functions when asked (``Kkt.functions(compiled=True)``: ``SqpOptions`` and the MPC's
 ``compiled`` option).
 """
 

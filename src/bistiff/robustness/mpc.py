@@ -59,7 +59,6 @@ def mpc_summary(chunks: list[dict]) -> dict:
     return {name: step_statistics(st) for name, st in steps.items()}
 
 
-
 def compile_ahead(data: dict, progress=None) -> None:
     """The MPC's compiled KKT functions (``mpc_compiled``) made in this process before any case runs.
 
