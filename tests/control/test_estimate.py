@@ -5,7 +5,7 @@ import pytest
 
 import bistiff as b
 from bistiff.control.estimate import LIMIT, RESIDUAL_FLOOR, Adaptation, ErrorEstimator
-from bistiff.control.mpc import MpcOptions, run_mpc, step_statistics
+from bistiff.control.mpc import MpcController, MpcOptions, run_mpc, step_statistics
 from bistiff.ocp import solve
 from bistiff.robustness.spec import RELATIVE, Sample, plant_of
 from tests.helpers.control import METHOD
@@ -106,8 +106,13 @@ def test_the_estimate_finds_the_plants_errors(study):
 
 def test_the_estimating_mpc_on_the_nominal_plant_is_the_plan(study):
     """``estimate = True``: on the nominal plant the estimate stays near zero, so the MPC reproduces the plan
-    (0.1 %) in one real-time iteration a step; bad options are refused."""
+    (0.1 %) in one real-time iteration a step, its re-plans on NLPs of the nominal's size (the errors are their
+    parameters, ``ErrorParameters``); bad options are refused."""
     exp, system, problem, plan, ref = study
+    sizes = [[(tr.nw, tr.lbg.size) for tr in map(c._transcription, range(problem.n_stages))]
+             for c in (MpcController(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(estimate=e))
+                       for e in (False, True))]
+    assert sizes[0] == sizes[1]
     tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(estimate=True))
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     st = step_statistics(tr.meta["mpc"])

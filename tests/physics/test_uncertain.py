@@ -1,7 +1,8 @@
 """The uncertain BSA (``BsaSystem(..., uncertain=True)``): the relative errors of every link's mass, inertia and
 centre of mass and every joint's stiffness and spring inertia as constant states. At any value of them it is
 the robot built with those numbers (``robustness.spec.plant_of``), flow, jump, constraint torques, energies
-and measures, for random robots, errors, modes and states; and one NLP of it solves every value."""
+and measures, for random robots, errors, modes and states; and one NLP of it solves every value. The same with
+the errors as NLP parameters (``ErrorParameters``: the estimating MPC's model)."""
 
 import numpy as np
 import pytest
@@ -9,9 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import bistiff as b
+from bistiff.actuators.parametric import ErrorParameters
 from bistiff.model.spatial import SpatialChainParams, SpatialJoint, SpatialLink
 from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
 from bistiff.ocp.attempt import transcription
+from bistiff.ocp.warm import resolve
 from bistiff.robustness.spec import RELATIVE, Sample, plant_of
 from tests.helpers.physics import draw_bsa_case
 
@@ -43,6 +46,16 @@ def _same_model(chain, params, rel, mode, x, u) -> None:
     for kind, fn in plant.measures(mode).items():
         np.testing.assert_allclose(np.asarray(unc.measures(mode)[kind](xe, u)).ravel(),
                                    np.asarray(fn(x, u)).ravel(), err_msg=kind, **tol)
+    par = ErrorParameters(unc).at(e)  # the errors as the flows' parameter
+    fe = par.flow(mode)
+    np.testing.assert_allclose(np.asarray(fe.f(x, u, e)).ravel(), np.asarray(fp.f(x, u)).ravel(), **tol)
+    np.testing.assert_allclose(np.asarray(fe.g(x, e)[0]).ravel(), np.asarray(fp.g(x)[0]).ravel(), **tol)
+    np.testing.assert_allclose(np.asarray(fe.extra(x, u, e)).ravel(), np.asarray(fp.extra(x, u)).ravel(), **tol)
+    for kind, fn in plant.measures(mode).items():
+        np.testing.assert_allclose(np.asarray(par.measures(mode)[kind](x, u, e)).ravel(),
+                                   np.asarray(fn(x, u)).ravel(), err_msg=kind, **tol)
+    assert par.tcp_speed(x, u) == pytest.approx(plant.tcp_speed(x, u), rel=1e-12)
+    assert par.flow_parameters() == tuple(e) and par.nx == plant.nx
     M_u = np.asarray(unc.chain.M(x[2 * plant.n:3 * plant.n], e[:3 * plant.n]))
     assert np.allclose(M_u, M_u.T) and np.linalg.eigvalsh(M_u).min() > 0
 
@@ -105,6 +118,37 @@ def test_one_nlp_solves_every_value_of_the_errors():
         results[name] = (ru, transcription(pu, method))
     assert results["nominal"][1] is results["sample"][1]  # one NLP
     assert results["sample"][0].v_tcp != pytest.approx(results["nominal"][0].v_tcp, rel=1e-3)
+
+
+def test_the_errors_as_parameters_solve_every_value_at_the_plants_size():
+    """``ErrorParameters``: re-solved warm from the nominal optimum at a sample's errors (Ipopt's call and the
+    SQP's steps), the optimum of the robot built with them; one transcription for every value, with the nominal
+    NLP's variables and rows (the uncertain model's carries the errors at every point)."""
+    chain, params = b.paper_chain(), b.paper_bsa()
+    unc, nominal = b.BsaSystem(chain, params, uncertain=True), b.BsaSystem(chain, params)
+    method = Collocation(degree=3, scheme="legendre", intervals=(20, 10))
+    rel = {"mass": (0.08, -0.05), "inertia": (-0.1, 0.04), "com": (0.06, 0.09), "stiffness": (-0.07, 0.1),
+           "spring_inertia": (0.1, -0.1)}
+    plant = plant_of(chain, params, Sample(0, rel, (0.0,) * 10, (0.0,)))
+    problem = OcpProblem(system=nominal, t_f=0.2, objective=MaxTcpSpeed(), modes=("SEA-DEC", "DEC-SEA"))
+    plan, bound = solve(problem, method), solve(problem.with_(system=plant), method)
+    model = ErrorParameters(unc)
+    at = model.at(unc.error_state(rel))
+    for solver in ("ipopt", "sqp"):
+        r = resolve(problem.with_(system=at), plan, method, solver=solver)
+        assert r.success and r.v_tcp == pytest.approx(bound.v_tcp, rel=1e-7), solver
+        np.testing.assert_allclose(r.durations, bound.durations, atol=1e-6)
+    tr, tr_nominal = transcription(problem.with_(system=at), method), transcription(problem, method)
+    assert tr is transcription(problem.with_(system=model), method)  # one NLP, the errors its parameters
+    assert (tr.nw, tr.lbg.size) == (tr_nominal.nw, tr_nominal.lbg.size)
+    assert tr.nw < transcription(problem.with_(system=unc, x0=np.zeros(unc.nx)), method).nw
+    assert at.describe()["error_parameters"]["e_stiffness2"] == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="uncertain BsaSystem"):
+        ErrorParameters(nominal)
+    with pytest.raises(ValueError, match="10 finite"):
+        model.at(np.zeros(3))
+    with pytest.raises(NotImplementedError, match="uncertain model"):
+        model.energy  # noqa: B018  # energies depend on the errors: the uncertain model's
 
 
 def test_what_the_uncertain_model_refuses_and_keeps():

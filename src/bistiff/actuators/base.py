@@ -30,7 +30,7 @@ from bistiff.model.functions import sx_function
 from bistiff.model.spatial import SpatialChain, SpatialChainParams
 from bistiff.params import ActuatorKind, ChainParams, DesignSpace
 
-__all__ = ["System", "Flow", "DesignParameter", "clear_system_caches"]
+__all__ = ["System", "Flow", "DesignParameter", "clear_system_caches", "flow_call"]
 
 LOAD_TOL = 1e-9  # Nm: a gravity torque below this loads no joint (``System.gravity_torques``)
 _CACHED: weakref.WeakSet = weakref.WeakSet()  # the systems that hold caches (``System.cache``)
@@ -40,6 +40,15 @@ def clear_system_caches(name: str) -> None:
     """Drop the cache ``name`` of every live system (``bistiff.clear_caches``)."""
     for system in list(_CACHED):
         system.__dict__.get("_caches", {}).pop(name, None)
+
+
+def flow_call(fn: ca.Function, flow: Any, *args: Any) -> Any:
+    """``fn(*args)``, with the flow parameters ``flow`` after them where ``fn`` takes them.
+
+    ``flow`` is one vector (an NLP's symbol or a system's values): the jumps and measures of ``ErrorParameters``
+    take it, ``SmoothFriction``'s do not.
+    """
+    return fn(*args, flow) if fn.n_in() > len(args) else fn(*args)
 
 
 @dataclass(frozen=True)

@@ -19,19 +19,19 @@ value (zero).
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 
 import casadi as ca
 import numpy as np
 
 from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
+from bistiff.actuators.parametric import ErrorParameters
 from bistiff.control.lqr import rk4
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 
-__all__ = ["ErrorEstimator", "Adaptation", "padded", "RESIDUAL_FLOOR", "LIMIT", "CHUNK"]
+__all__ = ["ErrorEstimator", "Adaptation", "RESIDUAL_FLOOR", "LIMIT", "CHUNK"]
 
 RESIDUAL_FLOOR = 2e-5  # rad, rad/s: above the one-step prediction's largest error at the true errors (a lagged
 # motor's velocity varies within a step; with the shipped study's 10 ms lag: tests/control/test_estimate.py)
@@ -104,43 +104,33 @@ class ErrorEstimator:
         return self.e.copy()
 
 
-def padded(plan: OcpResult, model: BsaSystem, e: np.ndarray) -> OcpResult:
-    """A plan of the plain model as a start for its uncertain model: the error states ``e`` appended, constant."""
-    def grow(X: np.ndarray) -> np.ndarray:
-        return np.vstack([X, np.repeat(np.asarray(e, float)[:, None], X.shape[1], axis=1)])
-
-    stages = tuple(replace(st, X=grow(st.X), Xc=grow(st.Xc)) for st in plan.stages)
-    return replace(plan, stages=stages, x0=np.concatenate([plan.x0, e]), state_names=model.state_names,
-                   multipliers=None)
-
-
 class Adaptation:
-    """What an estimating MPC adds (``MpcOptions.estimate``): the uncertain model, its plan, the estimator.
+    """What an estimating MPC adds (``MpcOptions.estimate``): the model with its errors as parameters, the estimator.
 
-    ``problem`` and ``plan`` are the MPC's problem and plan on the uncertain model (errors zero: the same
-    optimum, ``tests/physics/test_uncertain.py``; the plan re-solved warm there once, before the motion, for its
-    multipliers); ``observe`` feeds each measured state, ``state`` gives the model's state of a measurement
-    (the current estimate appended: a re-plan's x0).
+    ``problem`` and ``plan`` are the MPC's problem and plan on ``ErrorParameters`` of the uncertain model (errors
+    zero: the nominal optimum, its NLP the nominal's size; the plan re-solved warm there once, before the motion,
+    for its multipliers); ``observe`` feeds each measured state, ``updated`` gives the model at the estimate from
+    every pair so far (a re-plan's system).
     """
 
     def __init__(self, system: System, problem: OcpProblem, plan: OcpResult, method: Collocation,
                  options: IpoptOptions, dt: float, prior: tuple[float, ...], noise_std: float):
         from bistiff.ocp.warm import resolve
 
-        if not isinstance(system, BsaSystem) or system.design is not None or system.motor_lag > 0:
-            raise ValueError("mpc estimate: a plain BsaSystem's plan (no design or motor-lag states)")
+        if not isinstance(system, BsaSystem) or system.design is not None or system.motor_lag > 0 or \
+                system.uncertain:
+            raise ValueError("mpc estimate: a plain BsaSystem's plan (no design, error or motor-lag states)")
         cache = system.cache("uncertain model")  # one per system: its NLPs and solvers are built once
         if "model" not in cache:
-            cache["model"] = BsaSystem(system.chain_params, system.params, uncertain=True)
-        self.model = cache["model"]
+            cache["model"] = ErrorParameters(BsaSystem(system.chain_params, system.params, uncertain=True))
+        self.model: ErrorParameters = cache["model"]
         n = system.n
-        self.estimator = ErrorEstimator(self.model, dt, np.repeat(np.asarray(prior, float), n), noise_std)
-        e0 = np.zeros(self.estimator.n_e)
-        self.problem = problem.with_(system=self.model, x0=np.concatenate([problem.rest_or_x0(), e0]))
+        self.estimator = ErrorEstimator(self.model.model, dt, np.repeat(np.asarray(prior, float), n), noise_std)
+        self.problem = problem.with_(system=self.model, x0=problem.rest_or_x0())
         plans = cache.setdefault("plans", {})  # the plan's re-solve, kept: a study's runs share one plan
         key = (id(plan), repr(problem), repr(method), repr(options))
         if key not in plans or plans[key][0] is not plan:
-            plans[key] = (plan, resolve(self.problem, padded(plan, self.model, e0), method, options, throw=True))
+            plans[key] = (plan, resolve(self.problem, plan, method, options, throw=True))
         self.plan = plans[key][1]
         self.last: tuple[np.ndarray, object] | None = None  # the last measurement and its mode
         self.observe_seconds = 0.0  # the inner loop's time in ``observe`` (not a re-plan's: not in its step time)
@@ -160,9 +150,9 @@ class Adaptation:
     def summary(self) -> dict:
         """The final estimate per error state, the pairs used and the inner loop's time in ``observe`` (s, in all)."""
         e = self.estimator.e
-        return {"estimate": dict(zip(self.model.design_names(), e.tolist(), strict=True)),
+        return {"estimate": dict(zip(self.model.error_names, e.tolist(), strict=True)),
                 "pairs": self.estimator.pairs, "observe_seconds": self.observe_seconds}
 
-    def state(self, x_hat: np.ndarray) -> np.ndarray:
-        """The model's state of a measurement: the estimate from every pair so far appended."""
-        return np.concatenate([x_hat, self.estimator.update()])
+    def updated(self) -> ErrorParameters:
+        """The model at the estimate from every pair so far (one Gauss-Newton step further: ``update``)."""
+        return self.model.at(self.estimator.update())

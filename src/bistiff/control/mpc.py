@@ -277,10 +277,10 @@ class MpcController(SampledController):
                 (not self.mpc.replan_in_ramps and t < self.ramps_end - 1e-12):
             return
         start = time.perf_counter()
-        if self.adapt is not None:  # the model's state: the estimate appended (its time is the step's)
-            x_hat = self.adapt.state(x_hat)
-        rest = self.problem.with_(modes=self.problem.modes[self.stage:], t_f=left, x0=x_hat, durations=None,
-                                  free_durations=True)
+        # the estimating MPC's model at the latest estimate (its time is the step's)
+        system = self.problem.system if self.adapt is None else self.adapt.updated()
+        rest = self.problem.with_(system=system, modes=self.problem.modes[self.stage:], t_f=left, x0=x_hat,
+                                  durations=None, free_durations=True)
         method = replace(self.method, intervals=tuple(self.intervals[self.stage:]))
         r = resolve(rest, self.plan, method, self.options, elapsed=t - self.t0, max_iter=self.mpc.max_iter,
                     solver=self.mpc.solver, sqp=SqpOptions(compiled=self.mpc.compiled))

@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 import bistiff.budget as budget
+from bistiff.actuators.base import flow_call
 from bistiff.errors import ConfigError
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem, RelaxedClutches
 from bistiff.ocp.progress import PROGRESS, STEP, IterationCallback
@@ -88,7 +89,8 @@ def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] 
     lbw, ubw = tr.lbw.copy(), tr.ubw.copy()
     first_mode = problem.modes[0]
     x0 = problem.rest_or_x0() if isinstance(first_mode, RelaxedClutches) else \
-        np.asarray(problem.system.flow(first_mode).g(problem.rest_or_x0())[0], float).ravel()
+        np.asarray(flow_call(problem.system.flow(first_mode).g, np.array(problem.system.flow_parameters()),
+                             problem.rest_or_x0())[0], float).ravel()
     first = tr.layouts[0].X.start
     free = set(problem.system.free_initial_states())
     design = set(range(tr.nx)[problem.system.design_slice()])
@@ -199,5 +201,5 @@ def result(tr: Transcription, problem: OcpProblem, run: Attempt, history: list[d
         v_tcp=sys.tcp_speed(stages[-1].X[:, -1], stages[-1].U[:, -1]),
         effort=tr.effort(run.w, run.p), stages=tuple(stages), state_names=sys.state_names,
         input_names=sys.input_names, tau=tr.tau, x0=stages[0].X[:, 0].copy(), history=tuple(history),
-        peaks=tr.peaks(run.w),
+        peaks=tr.peaks(run.w, run.p),
         multipliers=tuple(np.asarray(m, float).ravel() for m in run.multipliers))

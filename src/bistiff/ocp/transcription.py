@@ -36,7 +36,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import Flow, System, clear_system_caches
+from bistiff.actuators.base import Flow, System, clear_system_caches, flow_call
 from bistiff.errors import TooLarge
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp.objectives import Measures, Objective
@@ -154,8 +154,8 @@ class Transcription:
         self.nlp = {"x": W, "p": P, "f": cost, "g": ca.vertcat(*b.g)}
         self.speed_fn = ca.Function("speed", [W], [speed])
         # every limit measure at every collocation point of every stage, (n, points) each (for the report)
-        self.measure_fn = ca.Function("measures", [W], [ca.horzcat(*v) for v in measures.values()],
-                                      ["w"], list(measures))
+        self.measure_fn = ca.Function("measures", [W, P], [ca.horzcat(*v) for v in measures.values()],
+                                      ["w", "p"], list(measures))
         self.effort_fn = ca.Function("effort", [W, P], [effort])
         self.solvers: dict[str, ca.Function] = {}  # made by bistiff.ocp.solve, per solver options
         self.callbacks: dict[str, ca.Callback] = {}  # their iteration callbacks (progress)
@@ -175,10 +175,10 @@ class Transcription:
         """``effort_fn`` at (w, p), fast (a result's effort)."""
         return float(self._fast()[0](w, p)[0][0])
 
-    def peaks(self, w: np.ndarray) -> dict[str, list[float]]:
+    def peaks(self, w: np.ndarray, p: np.ndarray) -> dict[str, list[float]]:
         """Every limit measure's largest magnitude per joint over the collocation points (a result's peaks)."""
         fn = self.measure_fn
-        values = self._fast()[1](w)
+        values = self._fast()[1](w, p)
         return {fn.name_out(i): np.abs(v.reshape(fn.size_out(i), order="F")).max(axis=1).tolist()
                 for i, v in enumerate(values)}
 
@@ -192,7 +192,7 @@ class Transcription:
         for k, (stage, L, Xc, U) in enumerate(zip(self.modes, self.layouts, self._Xc, self._U, strict=True)):
             Uc = ca.reshape(ca.repmat(U, self.d, 1), self.nu, L.N * self.d)  # column j d + c: interval j's input
             for kind, fn in self.system.measures(stage).items():
-                values = fn.map(L.N * self.d)(Xc, Uc)
+                values = flow_call(fn.map(L.N * self.d), self._p_flow, Xc, Uc)
                 measures.setdefault(kind, []).append(values)
                 if kind in self.limit_kinds:
                     self.limit_rows.append((kind, b.con(values, -np.inf, np.inf, kind=f"limit {kind}", stage=k),
@@ -268,7 +268,7 @@ class Transcription:
                                                                                   *self._flow_inputs())
                 b.con(defects, kind="defects", stage=k)
                 b.con(X[:, 1:] - x_end, kind="continuity", stage=k)
-                jump_in = None if prev_end is None else s.flow(mode).g(prev_end)[0]
+                jump_in = None if prev_end is None else flow_call(s.flow(mode).g, self._p_flow, prev_end)[0]
             effort = effort + ca.sum2(q)
             if jump_in is not None:
                 b.con(X[:, 0] - jump_in, kind="jump", stage=k)
