@@ -19,6 +19,8 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 - ``sqp``: the MPC alone with SQP steps to convergence (``mpc_solver = "sqp"``), ``sqp_change`` likewise;
 - ``estimate``: the MPC alone re-planning on the uncertain model with its errors estimated on line
   (``mpc_estimate = true``, ``bistiff.control.estimate``); ``samples200_estimate`` (only with ``--only``) on 200;
+  ``estimate_compiled``: the same with its KKT functions and predictions compiled (``estimate_compiled_change``
+  against ``estimate``);
 - ``no_jitter``, ``no_jitter_no_lag``: the open loop and the MPC without the clutch jitter (and without the
   motor lag): what the timing errors cost against the bound (which has none);
 - ``no_lead``: the time-triggered controllers (open loop, time-triggered LQR, MPC) commanding each switch at the
@@ -63,12 +65,13 @@ VARIANTS = {
     "no_lead": {"controllers": ["open_loop", "lqr_time", "mpc"], "one_factor": False, "switch_lead": 0.0},
     "alone": {"controllers": ["mpc"], "one_factor": False},
     "compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_compiled": True},
+    "estimate_compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True, "mpc_compiled": True},
 }
 # variant -> the study its MPC's speeds are compared with, per sample
-CHANGES = {"ipopt": "shipped", "sqp": "shipped", "compiled": "alone"}
+CHANGES = {"ipopt": "shipped", "sqp": "shipped", "compiled": "alone", "estimate_compiled": "estimate"}
 COSTS = {"realtime": "shipped"}  # --realtime's loss against
 DEFAULT = ("shipped", "no_lead", "no_lag", "state", "realtime", "ipopt", "sqp", "estimate", "no_jitter",
-           "no_jitter_no_lag", "alone", "compiled")  # the others on request
+           "no_jitter_no_lag", "alone", "compiled", "estimate_compiled")  # the others on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
 
@@ -144,7 +147,8 @@ def versus_table(d: dict) -> list[str]:
               "no_jitter": "without the clutch jitter", "no_jitter_no_lag": "without the jitter and the motor lag",
               "hold_ramps": "MPC, no re-plan during the ramps", "ipopt": "MPC, Ipopt steps",
               "no_lead": "switches commanded at the plan's instant (no lead)", "alone": "MPC alone",
-              "compiled": "MPC alone, KKT functions compiled"}
+              "compiled": "MPC alone, KKT functions compiled",
+              "estimate_compiled": "MPC estimating the model errors, compiled"}
     for v, label in labels.items():
         if v not in d:
             continue

@@ -103,3 +103,30 @@ def test_the_mpc_compiled_plays_the_same_motion(cache):
     assert np.array_equal(a.t, c.t) and all(np.array_equal(a[n], c[n]) for n in a.names)
     with pytest.raises(ValueError, match="compiled"):
         MpcOptions(compiled="yes")
+
+
+def test_the_estimator_compiled_gives_the_same_estimates(cache):
+    """``ErrorEstimator(compiled=True)``: its mapped one-step predictions compiled when built (one per mode), its
+    Gauss-Newton steps on a perturbed plant's measured motion the uncompiled estimator's to the last bit."""
+    import bistiff as b
+    from bistiff.control.estimate import ErrorEstimator
+    from bistiff.ocp import MaxTcpSpeed, OcpProblem
+    from bistiff.robustness.spec import RELATIVE, Sample, plant_of
+    from tests.control.test_estimate import _measured
+
+    system = b.BsaSystem(b.paper_chain(), b.paper_bsa())
+    plan = solve(OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=("SEA-DEC", "DEC-SEA")), TINY)
+    rel = {k: ((0.08, -0.05) if k in ("stiffness", "mass") else (0.0, 0.0)) for k in RELATIVE}
+    t, X, modes = _measured(system, plan, plant_of(system.chain_params, system.params,
+                                                   Sample(0, rel, (0.0,) * system.nx, (0.0,))))
+    unc = b.BsaSystem(system.chain_params, system.params, uncertain=True)
+    a, c = (ErrorEstimator(unc, 1e-3, np.full(10, 0.05), compiled=f) for f in (False, True))
+    c.build([st.mode for st in plan.stages])
+    assert cache[1]() == 2
+    for k in range(1, len(t)):
+        if modes[k] == modes[k - 1]:
+            for est in (a, c):
+                est.add(X[k - 1], X[k], modes[k])
+        if k % 40 == 0:
+            assert np.array_equal(a.update(), c.update())
+    assert np.abs(a.e).max() > 0.01 and cache[1]() == 2

@@ -28,6 +28,7 @@ from bistiff.actuators.bsa import BsaSystem
 from bistiff.actuators.parametric import ErrorParameters
 from bistiff.control.lqr import rk4
 from bistiff.hybrid.modes import Mode
+from bistiff.nlp.kkt import Buffered
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 
@@ -42,7 +43,8 @@ LIMIT = 0.5  # |e| at most: an estimate is clipped to a parameter between half a
 class ErrorEstimator:
     """The MAP estimate of an uncertain model's error states from measured pairs (module docstring)."""
 
-    def __init__(self, model: BsaSystem, dt: float, prior_std: np.ndarray, noise_std: float = 0.0):
+    def __init__(self, model: BsaSystem, dt: float, prior_std: np.ndarray, noise_std: float = 0.0,
+                 compiled: bool = False):
         if not model.uncertain:
             raise ValueError("model: an uncertain BsaSystem (uncertain=True), whose error states are estimated")
         self.model, self.dt = model, float(dt)
@@ -58,7 +60,9 @@ class ErrorEstimator:
         self.w = 1.0 / max(float(noise_std), RESIDUAL_FLOOR) ** 2
         self.e = np.zeros(self.n_e)
         self._pairs: dict[Mode, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
-        self._maps: dict[Mode, ca.Function] = {}
+        self._stacked: dict[Mode, tuple[np.ndarray, ...]] = {}  # the pairs as arrays (x0, x1, u), one row a pair
+        self._maps: dict[Mode, Buffered] = {}
+        self.compiled = bool(compiled)  # the mapped prediction as machine code (``bistiff.nlp.compiled``)
 
     @property
     def pairs(self) -> int:
@@ -69,18 +73,41 @@ class ErrorEstimator:
         """(x, e, u) -> (the RK4 step's state, its Jacobian in e) over dt in ``mode``."""
         x, e, u = ca.SX.sym("x", self.nx), ca.SX.sym("e", self.n_e), ca.SX.sym("u", self.model.nu)
         x1 = rk4(self.model.flow(mode).f, ca.vertcat(x, e), u, self.dt, 1)[:self.nx]
-        return ca.Function("estimate_step_" + mode.name.replace("-", "_"), [x, e, u], [x1, ca.jacobian(x1, e)])
+        return ca.Function("estimate_step_" + mode.name.replace("-", "_"), [x, e, u],
+                           [x1, ca.densify(ca.jacobian(x1, e))])
 
-    def _mapped(self, mode: Mode) -> ca.Function:
-        """``_step`` mapped over ``CHUNK`` pairs (one e for all), built once per mode."""
+    def _mapped(self, mode: Mode) -> Buffered:
+        """``_step`` mapped over ``CHUNK`` pairs (one e for all), built once per mode, through its buffers.
+
+        Compiled (``bistiff.nlp.compiled``) if the estimator is: the same values to the last bit.
+        """
         if mode not in self._maps:
-            self._maps[mode] = self._step(mode).map(CHUNK)
+            from bistiff.nlp.compiled import compiled
+
+            fn = self._step(mode).map(CHUNK)
+            self._maps[mode] = Buffered(compiled(fn) if self.compiled else fn)
         return self._maps[mode]
+
+    def build(self, modes) -> None:
+        """The predictions of these modes built now (compiled or loaded), not at the first ``update``."""
+        for mode in modes:
+            if isinstance(mode, Mode):
+                self._mapped(mode)
 
     def add(self, x0: np.ndarray, x1: np.ndarray, mode: Mode) -> None:
         """One pair of measured states dt apart in ``mode`` (no switch between them)."""
         x0, x1 = np.asarray(x0, float).ravel()[:self.nx], np.asarray(x1, float).ravel()[:self.nx]
         self._pairs.setdefault(mode, []).append((x0, x1, (x1[self.theta] - x0[self.theta]) / self.dt))
+
+    def _rows(self, mode: Mode) -> tuple[np.ndarray, ...]:
+        """The pairs in ``mode`` as arrays (x0, x1, u), one row a pair (the new ones stacked on)."""
+        pairs, have = self._pairs[mode], self._stacked.get(mode)
+        done = 0 if have is None else have[0].shape[0]
+        if done < len(pairs):
+            new = [np.array([p[j] for p in pairs[done:]]) for j in range(3)]
+            self._stacked[mode] = tuple(new) if have is None else \
+                tuple(np.concatenate([a, b]) for a, b in zip(have, new, strict=True))
+        return self._stacked[mode]
 
     def update(self) -> np.ndarray:
         """One Gauss-Newton step of the MAP estimate over every pair so far, from the last estimate.
@@ -88,16 +115,18 @@ class ErrorEstimator:
         Clipped to ``LIMIT``; each call (each re-plan) refines it as the pairs grow.
         """
         A, g = self.prior.copy(), self.prior @ self.e  # the prior's information and gradient at e
+        nx, n_e = self.nx, self.n_e
         for mode, pairs in self._pairs.items():
             F = self._mapped(mode)
+            x0s, x1s, us = self._rows(mode)
             for i in range(0, len(pairs), CHUNK):
-                chunk = pairs[i:i + CHUNK]
-                pad = chunk + [chunk[-1]] * (CHUNK - len(chunk))
-                x0, x1, u = (np.array([p[j] for p in pad]).T for j in range(3))
-                pred, J = F(x0, self.e, u)
-                r = (x1 - np.asarray(pred))[self.rows, :len(chunk)]  # (rows, pairs)
+                m = min(CHUNK, len(pairs) - i)
+                take = np.minimum(np.arange(i, i + CHUNK), i + m - 1)  # the last pair repeated to fill the chunk
+                # the inputs' nonzeros column by column: pair after pair
+                pred, J = F(x0s[take].ravel(), np.tile(self.e, CHUNK), us[take].ravel())
+                r = (x1s[i:i + m] - pred.reshape(CHUNK, nx)[:m]).T[self.rows]  # (rows, pairs)
                 # CHUNK Jacobians side by side: pair p's column i at p * n_e + i
-                J = np.asarray(J).reshape(self.nx, CHUNK, self.n_e)[self.rows, :len(chunk)]
+                J = J.reshape(CHUNK, n_e, nx).transpose(2, 0, 1)[self.rows, :m]
                 A += self.w * np.einsum("rpi,rpj->ij", J, J)
                 g -= self.w * np.einsum("rpi,rp->i", J, r)
         self.e = np.clip(self.e - np.linalg.solve(A, g), -LIMIT, LIMIT)
@@ -114,7 +143,8 @@ class Adaptation:
     """
 
     def __init__(self, system: System, problem: OcpProblem, plan: OcpResult, method: Collocation,
-                 options: IpoptOptions, dt: float, prior: tuple[float, ...], noise_std: float):
+                 options: IpoptOptions, dt: float, prior: tuple[float, ...], noise_std: float,
+                 compiled: bool = False):
         from bistiff.ocp.warm import resolve
 
         if not isinstance(system, BsaSystem) or system.design is not None or system.motor_lag > 0 or \
@@ -125,7 +155,9 @@ class Adaptation:
             cache["model"] = ErrorParameters(BsaSystem(system.chain_params, system.params, uncertain=True))
         self.model: ErrorParameters = cache["model"]
         n = system.n
-        self.estimator = ErrorEstimator(self.model.model, dt, np.repeat(np.asarray(prior, float), n), noise_std)
+        self.estimator = ErrorEstimator(self.model.model, dt, np.repeat(np.asarray(prior, float), n), noise_std,
+                                        compiled)
+        self.estimator.build(problem.modes)  # before the motion: a re-plan's time is its solve's
         self.problem = problem.with_(system=self.model, x0=problem.rest_or_x0())
         plans = cache.setdefault("plans", {})  # the plan's re-solve, kept: a study's runs share one plan
         key = (id(plan), repr(problem), repr(method), repr(options))

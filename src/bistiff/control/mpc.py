@@ -6,7 +6,7 @@ objective, bounds and limits, on the nominal model (``bistiff.ocp.warm.resolve``
 in time, primal and dual; ``solver`` "rti", the default: a real-time iteration, one of ``bistiff.nlp.sqp``'s Newton
 steps on a KKT pattern factorised once, its iterate applied; "sqp": at most ``max_iter`` of those steps, to
 convergence; "ipopt": a warm Ipopt call of at most ``max_iter`` iterations; ``compiled``: the SQP's KKT functions
-as machine code). Between re-plans the 1 kHz inner loop plays the latest plan's motor velocities (sampled and held,
+and estimator as machine code). Between re-plans the 1 kHz inner loop plays the latest plan's motor velocities (held,
 saturated, through the motor lag of the ``Disturbance``). The clutch switch is made when the latest plan's current
 stage ends (a timer at that instant, late by the clutch latency and jitter; on friction clutches commanded
 ``advance`` earlier; ``lead`` earlier still, to centre a known lateness on the plan's instant,
@@ -76,7 +76,7 @@ class MpcOptions:
     # (``bistiff.control.estimate``), their prior standard deviations per kind (mass, inertia, com, stiffness,
     # spring inertia; relative), or on the nominal model
     estimate: bool = False
-    compiled: bool = False  # the SQP's KKT functions as machine code (``bistiff.nlp.compiled``): the same plans
+    compiled: bool = False  # KKT functions, estimator as machine code (``bistiff.nlp.compiled``): the same plans
     estimate_prior: tuple[float, ...] = (0.1, 0.1, 0.1, 0.1, 0.1)
 
     def __post_init__(self) -> None:
@@ -125,7 +125,7 @@ class MpcController(SampledController):
             from bistiff.control.estimate import Adaptation
 
             self.adapt = Adaptation(system, problem, plan, method, self.options, ref.dt, self.mpc.estimate_prior,
-                                    self.d.noise)
+                                    self.d.noise, self.mpc.compiled)
             self.problem, self.plan = self.adapt.problem, self.adapt.plan
         self._build()
 
