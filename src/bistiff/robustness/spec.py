@@ -71,7 +71,7 @@ class RobustnessSpec:
     mpc_replan_in_ramps: bool = True  # friction clutches: the MPC re-plans while a switch's ramps are under way
     mpc_solver: str = "rti"  # the MPC's re-solves: one SQP step (``bistiff.nlp.sqp``), "sqp" (to convergence), "ipopt"
     mpc_estimate: bool = False  # the MPC estimates the model errors on line (``bistiff.control.estimate``)
-    mpc_compiled: bool = False  # its SQP's KKT functions compiled to machine code (``bistiff.nlp.compiled``)
+    mpc_compiled: bool = False  # its KKT functions and estimator compiled to machine code (``bistiff.nlp.compiled``)
     lqr_q: tuple[float, ...] | None = None  # the LQR's state weights, one per state (``LqrWeights``)
     lqr_r: float = 1.0  # its input weight, relative to the input bound squared
     lqr_q_final: float = 10.0  # its terminal weight, a multiple of lqr_q
