@@ -20,7 +20,8 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
 - ``estimate``: the MPC alone re-planning on the uncertain model with its errors estimated on line
   (``mpc_estimate = true``, ``bistiff.control.estimate``); ``samples200_estimate`` (only with ``--only``) on 200;
   ``estimate_compiled``: the same with its KKT functions and predictions compiled (``estimate_compiled_change``
-  against ``estimate``);
+  against ``estimate``); ``estimate_torque``: the estimate also reading a spring-torque sensor with 0.5 Nm of
+  noise (``mpc_torque_noise``);
 - ``no_jitter``, ``no_jitter_no_lag``: the open loop and the MPC without the clutch jitter (and without the
   motor lag): what the timing errors cost against the bound (which has none);
 - ``no_lead``: the time-triggered controllers (open loop, time-triggered LQR, MPC) commanding each switch at the
@@ -66,12 +67,13 @@ VARIANTS = {
     "alone": {"controllers": ["mpc"], "one_factor": False},
     "compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_compiled": True},
     "estimate_compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True, "mpc_compiled": True},
+    "estimate_torque": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True, "mpc_torque_noise": 0.5},
 }
 # variant -> the study its MPC's speeds are compared with, per sample
 CHANGES = {"ipopt": "shipped", "sqp": "shipped", "compiled": "alone", "estimate_compiled": "estimate"}
 COSTS = {"realtime": "shipped"}  # --realtime's loss against
 DEFAULT = ("shipped", "no_lead", "no_lag", "state", "realtime", "ipopt", "sqp", "estimate", "no_jitter",
-           "no_jitter_no_lag", "alone", "compiled", "estimate_compiled")  # the others on request
+           "no_jitter_no_lag", "alone", "compiled", "estimate_compiled", "estimate_torque")  # the others on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
 
@@ -148,7 +150,8 @@ def versus_table(d: dict) -> list[str]:
               "hold_ramps": "MPC, no re-plan during the ramps", "ipopt": "MPC, Ipopt steps",
               "no_lead": "switches commanded at the plan's instant (no lead)", "alone": "MPC alone",
               "compiled": "MPC alone, KKT functions compiled",
-              "estimate_compiled": "MPC estimating the model errors, compiled"}
+              "estimate_compiled": "MPC estimating the model errors, compiled",
+              "estimate_torque": "MPC estimating the model errors with a spring-torque sensor"}
     for v, label in labels.items():
         if v not in d:
             continue

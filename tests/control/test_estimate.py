@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 import bistiff as b
-from bistiff.control.estimate import LIMIT, RESIDUAL_FLOOR, Adaptation, ErrorEstimator
+from bistiff.control.estimate import LIMIT, RESIDUAL_FLOOR, Adaptation, ErrorEstimator, torque_sensor
 from bistiff.control.mpc import MpcController, MpcOptions, run_mpc, step_statistics
 from bistiff.ocp import solve
 from bistiff.robustness.spec import RELATIVE, Sample, plant_of
-from tests.helpers.control import METHOD
+from tests.helpers.control import METHOD, measured
 
 PRIOR = 0.1 / np.sqrt(3.0)
 
@@ -17,28 +17,10 @@ def _rel(n: int, **errors) -> dict:
     return {k: errors.get(k, (0.0,) * n) for k in RELATIVE}
 
 
-def _measured(system, plan, plant):
-    """The plant under the plan's controls held on a 1 kHz grid, its exact states at the grid with the modes."""
-    from bistiff.simulate.ideal import simulate
-    from bistiff.simulate.inputs import Controls
-
-    times = np.arange(0.0, plan.t_f + 1e-12, 1e-3)
-    u = plan.controls()
-    held = Controls(times, np.array([u(0.5 * (a + c)) for a, c in zip(times[:-1], times[1:], strict=True)]))
-    seen = []
-
-    def record(t, x, mode):
-        seen.append((t, x.copy(), mode))
-        return held(t + 1e-12), None
-
-    simulate(plant, plan.x0, held, plan.schedule(), feedback=record, samples_per_interval=2)
-    return np.array([t for t, _, _ in seen]), np.array([x for _, x, _ in seen]), [m for _, _, m in seen]
-
-
 def _fed(system, plan, plant, stop: float):
     unc = b.BsaSystem(system.chain_params, system.params, uncertain=True)
     est = ErrorEstimator(unc, 1e-3, np.full(10, PRIOR))
-    t, X, modes = _measured(system, plan, plant)
+    t, X, modes = measured(system, plan, plant)
     for k in range(1, t.size):
         # a pair 1 ms apart in one mode (a scheduled switch is a sample of its own, between the grid's)
         if t[k] <= stop and modes[k] == modes[k - 1] and abs(t[k] - t[k - 1] - 1e-3) < 1e-9:
@@ -104,6 +86,28 @@ def test_the_estimate_finds_the_plants_errors(study):
         ErrorEstimator(unc, 1e-3, np.full(3, PRIOR))
 
 
+def test_a_torque_sensor_shows_the_wound_springs_stiffness(study):
+    """Joint 2's spring is wound against its brake in the first stage: its stiffness moves no measured state, so
+    from that stage's pairs alone its estimate stays near the prior's zero; spring-torque readings at the same
+    samples (``add_torque``, noise 0.1 Nm) give it to 0.005."""
+    exp, system, problem, plan, ref = study
+    plant = plant_of(exp.chain, exp.actuator, Sample(0, _rel(2, stiffness=(0.0, 0.08)), (0.0,) * system.nx, (0.0,)))
+    stop = plan.switch_times[0]
+    unc, blind = _fed(system, plan, plant, stop)
+    sensed, read, rng = ErrorEstimator(unc, 1e-3, np.full(10, PRIOR), torque_std=0.1), torque_sensor(plant), \
+        np.random.default_rng(0)
+    t, X, modes = measured(system, plan, plant)
+    for k in range(1, t.size):
+        if t[k] <= stop and modes[k] == modes[k - 1] and abs(t[k] - t[k - 1] - 1e-3) < 1e-9:
+            sensed.add(X[k - 1], X[k], modes[k - 1])
+            sensed.add_torque(X[k], read(X[k]) + rng.normal(0.0, 0.1, 2))
+        if k % 5 == 0:
+            sensed.update()
+    e_blind, e_sensed = (dict(zip(unc.design_names(), est.update(), strict=True)) for est in (blind, sensed))
+    assert abs(e_blind["e_stiffness2"]) < 0.01
+    assert e_sensed["e_stiffness2"] == pytest.approx(0.08, abs=0.005)
+
+
 def test_the_estimating_mpc_on_the_nominal_plant_is_the_plan(study):
     """``estimate = True``: on the nominal plant the estimate stays near zero, so the MPC reproduces the plan
     (0.1 %) in one real-time iteration a step, its re-plans on NLPs of the nominal's size (the errors are their
@@ -139,3 +143,24 @@ def test_the_estimating_mpc_on_a_plant_with_model_errors(study):
     assert adaptive.meta["estimate"]["estimate"]["e_com2"] == pytest.approx(0.1, abs=0.02)
     assert adaptive.meta["estimate"]["pairs"] > 150
     assert adaptive.final("v_tcp") == pytest.approx(bound, rel=1e-3)
+
+
+def test_with_a_torque_sensor_the_switch_moves_to_the_bounds(study):
+    """A plant whose joint-2 spring is 8 % stiffer (no other error, no timing error): the estimating MPC alone
+    cannot see it before the switch (measured: 99.73 % of the bound); with a spring-torque sensor (0.1 Nm noise)
+    it has the error to 0.005, switches later than the plan and reaches the bound to 1e-5 (measured: 1 - 5e-7);
+    a sensor needs the estimate."""
+    exp, system, problem, plan, ref = study
+    plant = plant_of(exp.chain, exp.actuator, Sample(0, _rel(2, stiffness=(0.0, 0.08)), (0.0,) * system.nx, (0.0,)))
+    bound = solve(exp.problem(plant), METHOD, exp.ipopt, initial_guess=plan).v_tcp
+    blind, sensed = (run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(estimate=True, torque_noise=n),
+                             plant=plant) for n in (None, 0.1))
+    assert blind.final("v_tcp") < (1 - 1e-3) * bound
+    assert sensed.final("v_tcp") == pytest.approx(bound, rel=1e-5)
+    assert sensed.meta["estimate"]["estimate"]["e_stiffness2"] == pytest.approx(0.08, abs=0.005)
+    assert sensed.meta["estimate"]["torque_readings"] > 150 and blind.meta["estimate"]["torque_readings"] == 0
+    assert sensed.meta["switched_at"][0] > plan.switch_times[0] + 1e-3
+    with pytest.raises(ValueError, match="torque_noise"):
+        MpcOptions(torque_noise=0.1)
+    with pytest.raises(ValueError, match="torque_noise"):
+        MpcOptions(estimate=True, torque_noise=-1.0)

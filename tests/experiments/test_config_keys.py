@@ -155,6 +155,7 @@ CASES = {
     ("robustness", "motor_start"): ("settled", _robustness_field("motor_start"), "settled"),
     ("robustness", "mpc_switch"): ("state", _robustness_field("mpc_switch"), "state"),
     ("robustness", "mpc_solver"): ("sqp", _robustness_field("mpc_solver"), "sqp"),
+    ("robustness", "mpc_torque_noise"): (0.5, _robustness_field("mpc_torque_noise"), 0.5),
     ("robustness", "switch_lead"): (0.001, lambda e: (robustness_spec(e) if "robustness" in e.source
                                                       else RobustnessSpec()).lead(), 0.001),
     ("robustness", "controllers"): (["lqr_state", "open_loop"], _robustness_field("controllers"),
@@ -171,6 +172,7 @@ COMPANIONS = {
     ("problem", "direction"): [("problem", "objective", "max_tcp_velocity")],
     ("problem", "landing_height"): [("problem", "objective", "max_throw_distance")],
     ("problem", "free_durations"): [("problem", "durations", [0.05, 0.15])],
+    ("robustness", "mpc_torque_noise"): [("robustness", "mpc_estimate", True)],
     ("simulate", "constant"): [("simulate", "controls", "constant")],
     ("simulate", "controls"): [("simulate", "constant", [1.0, 1.0])],
     ("problem", "objective"): [("problem", "target_speed", 2.5)],

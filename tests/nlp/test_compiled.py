@@ -15,7 +15,7 @@ from bistiff.nlp.sqp import SqpOptions
 from bistiff.ocp import Collocation, solve
 from bistiff.ocp.attempt import transcription
 from bistiff.ocp.warm import resolve
-from tests.helpers.control import sim1_shifted
+from tests.helpers.control import measured, sim1_shifted
 
 TINY = Collocation(degree=3, scheme="legendre", intervals=(3, 2))  # a KKT function small enough to compile fast
 
@@ -112,12 +112,11 @@ def test_the_estimator_compiled_gives_the_same_estimates(cache):
     from bistiff.control.estimate import ErrorEstimator
     from bistiff.ocp import MaxTcpSpeed, OcpProblem
     from bistiff.robustness.spec import RELATIVE, Sample, plant_of
-    from tests.control.test_estimate import _measured
 
     system = b.BsaSystem(b.paper_chain(), b.paper_bsa())
     plan = solve(OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=("SEA-DEC", "DEC-SEA")), TINY)
     rel = {k: ((0.08, -0.05) if k in ("stiffness", "mass") else (0.0, 0.0)) for k in RELATIVE}
-    t, X, modes = _measured(system, plan, plant_of(system.chain_params, system.params,
+    t, X, modes = measured(system, plan, plant_of(system.chain_params, system.params,
                                                    Sample(0, rel, (0.0,) * system.nx, (0.0,))))
     unc = b.BsaSystem(system.chain_params, system.params, uncertain=True)
     a, c = (ErrorEstimator(unc, 1e-3, np.full(10, 0.05), compiled=f) for f in (False, True))

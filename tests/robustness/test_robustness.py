@@ -234,6 +234,8 @@ def test_robustness_on_a_dask_cluster(tmp_path, dask_cluster, capsys):
     ("clutch_jitter = 'a'", "robustness.clutch_jitter = 'a': must be a number"),
     ("switch_lead = 'early'", "robustness.switch_lead = 'early': must be 'auto' or a time >= 0 (s)"),
     ("switch_lead = -0.001", "robustness.switch_lead = -0.001: must be >= 0 s"),
+    ("mpc_torque_noise = 0.1", "robustness.mpc_torque_noise: a sensor of the estimating MPC (mpc_estimate = true)"),
+    ("mpc_estimate = true\nmpc_torque_noise = -1", "robustness.mpc_torque_noise = -1: must be >= 0 Nm"),
 ])
 def test_robustness_table_refusals(body, message):
     head = SHIPPED.read_text().split("[robustness]")[0]

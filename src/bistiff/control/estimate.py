@@ -13,7 +13,10 @@ estimate is the maximum a posteriori one of these measurements with the prior e 
 the measurement noise ``noise_std`` (at least ``RESIDUAL_FLOOR``: the one-step prediction's own error), found
 by Gauss-Newton steps over every pair so far, each re-linearising them all at the last estimate, one per
 ``update`` (one per MPC re-plan), clipped to ``LIMIT``. Directions the motion has not excited keep the prior's
-value (zero).
+value (zero). A spring-torque sensor (``add_torque``: a torque sensor at each spring, or the motor current with
+the rotor's inertia and friction compensated) adds the readings tau = K (1 + e_stiffness) (theta - psi) + noise
+(``torque_std``, at least ``TORQUE_FLOOR``), the model's own spring-torque measure at the measured state: what
+shows a spring's stiffness while it is wound against its brake, when no state depends on it.
 """
 
 from __future__ import annotations
@@ -32,10 +35,11 @@ from bistiff.nlp.kkt import Buffered
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 
-__all__ = ["ErrorEstimator", "Adaptation", "RESIDUAL_FLOOR", "LIMIT", "CHUNK"]
+__all__ = ["ErrorEstimator", "Adaptation", "torque_sensor", "RESIDUAL_FLOOR", "TORQUE_FLOOR", "LIMIT", "CHUNK"]
 
 RESIDUAL_FLOOR = 2e-5  # rad, rad/s: above the one-step prediction's largest error at the true errors (a lagged
 # motor's velocity varies within a step; with the shipped study's 10 ms lag: tests/control/test_estimate.py)
+TORQUE_FLOOR = 1e-3  # Nm: a spring-torque reading's noise at least this (a noiseless sensor, a finite weight)
 CHUNK = 64  # pairs per evaluation of the mapped prediction
 LIMIT = 0.5  # |e| at most: an estimate is clipped to a parameter between half and 1.5 times its model's value
 
@@ -44,7 +48,7 @@ class ErrorEstimator:
     """The MAP estimate of an uncertain model's error states from measured pairs (module docstring)."""
 
     def __init__(self, model: BsaSystem, dt: float, prior_std: np.ndarray, noise_std: float = 0.0,
-                 compiled: bool = False):
+                 compiled: bool = False, torque_std: float = 0.0):
         if not model.uncertain:
             raise ValueError("model: an uncertain BsaSystem (uncertain=True), whose error states are estimated")
         self.model, self.dt = model, float(dt)
@@ -58,10 +62,12 @@ class ErrorEstimator:
         self.theta = np.array([names.index(f"theta{i + 1}") for i in range(model.n)])
         self.prior = np.diag(1.0 / prior ** 2)  # the prior's information
         self.w = 1.0 / max(float(noise_std), RESIDUAL_FLOOR) ** 2
+        self.w_torque = 1.0 / max(float(torque_std), TORQUE_FLOOR) ** 2
+        self._torques: list[tuple[np.ndarray, np.ndarray]] = []  # (measured state, spring-torque reading)
         self.e = np.zeros(self.n_e)
         self._pairs: dict[Mode, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
         self._stacked: dict[Mode, tuple[np.ndarray, ...]] = {}  # the pairs as arrays (x0, x1, u), one row a pair
-        self._maps: dict[Mode, Buffered] = {}
+        self._maps: dict[Mode | None, Buffered] = {}  # None: the torque readings'
         self.compiled = bool(compiled)  # the mapped prediction as machine code (``bistiff.nlp.compiled``)
 
     @property
@@ -76,7 +82,13 @@ class ErrorEstimator:
         return ca.Function("estimate_step_" + mode.name.replace("-", "_"), [x, e, u],
                            [x1, ca.densify(ca.jacobian(x1, e))])
 
-    def _mapped(self, mode: Mode) -> Buffered:
+    def _torque(self) -> ca.Function:
+        """(x, e) -> (the model's spring torques, their Jacobian in e)."""
+        x, e = ca.SX.sym("x", self.nx), ca.SX.sym("e", self.n_e)
+        tau = self.model.measures(None)["spring_torque"](ca.vertcat(x, e), ca.DM.zeros(self.model.nu))
+        return ca.Function("estimate_torque", [x, e], [tau, ca.densify(ca.jacobian(tau, e))])
+
+    def _mapped(self, mode: Mode | None) -> Buffered:
         """``_step`` mapped over ``CHUNK`` pairs (one e for all), built once per mode, through its buffers.
 
         Compiled (``bistiff.nlp.compiled``) if the estimator is: the same values to the last bit.
@@ -84,15 +96,19 @@ class ErrorEstimator:
         if mode not in self._maps:
             from bistiff.nlp.compiled import compiled
 
-            fn = self._step(mode).map(CHUNK)
+            fn = (self._torque() if mode is None else self._step(mode)).map(CHUNK)  # None: the torque readings'
             self._maps[mode] = Buffered(compiled(fn) if self.compiled else fn)
         return self._maps[mode]
 
-    def build(self, modes) -> None:
-        """The predictions of these modes built now (compiled or loaded), not at the first ``update``."""
-        for mode in modes:
-            if isinstance(mode, Mode):
+    def build(self, modes, torque: bool = False) -> None:
+        """The predictions of these modes (and with ``torque`` the torque readings') built now, not when used."""
+        for mode in [*modes, *([None] if torque else [])]:
+            if mode is None or isinstance(mode, Mode):
                 self._mapped(mode)
+
+    def add_torque(self, x: np.ndarray, tau: np.ndarray) -> None:
+        """One spring-torque reading ``tau`` (Nm, per joint) at the measured state ``x``."""
+        self._torques.append((np.asarray(x, float).ravel()[:self.nx], np.asarray(tau, float).ravel()))
 
     def add(self, x0: np.ndarray, x1: np.ndarray, mode: Mode) -> None:
         """One pair of measured states dt apart in ``mode`` (no switch between them)."""
@@ -115,22 +131,41 @@ class ErrorEstimator:
         Clipped to ``LIMIT``; each call (each re-plan) refines it as the pairs grow.
         """
         A, g = self.prior.copy(), self.prior @ self.e  # the prior's information and gradient at e
-        nx, n_e = self.nx, self.n_e
-        for mode, pairs in self._pairs.items():
-            F = self._mapped(mode)
+        for mode in self._pairs:
             x0s, x1s, us = self._rows(mode)
-            for i in range(0, len(pairs), CHUNK):
-                m = min(CHUNK, len(pairs) - i)
-                take = np.minimum(np.arange(i, i + CHUNK), i + m - 1)  # the last pair repeated to fill the chunk
-                # the inputs' nonzeros column by column: pair after pair
-                pred, J = F(x0s[take].ravel(), np.tile(self.e, CHUNK), us[take].ravel())
-                r = (x1s[i:i + m] - pred.reshape(CHUNK, nx)[:m]).T[self.rows]  # (rows, pairs)
-                # CHUNK Jacobians side by side: pair p's column i at p * n_e + i
-                J = J.reshape(CHUNK, n_e, nx).transpose(2, 0, 1)[self.rows, :m]
-                A += self.w * np.einsum("rpi,rpj->ij", J, J)
-                g -= self.w * np.einsum("rpi,rp->i", J, r)
+            self._information(A, g, self._mapped(mode), x0s, us, x1s, self.rows, self.w)
+        if self._torques:
+            xs, taus = (np.array([t[j] for t in self._torques]) for j in range(2))
+            self._information(A, g, self._mapped(None), xs, None, taus, np.arange(self.model.n), self.w_torque)
         self.e = np.clip(self.e - np.linalg.solve(A, g), -LIMIT, LIMIT)
         return self.e.copy()
+
+
+    def _information(self, A: np.ndarray, g: np.ndarray, F: Buffered, xs: np.ndarray, us: np.ndarray | None,
+                     measured: np.ndarray, rows: np.ndarray, w: float) -> None:
+        """Add to A, g the Gauss-Newton terms (weight w) of ``measured`` (one row a reading) against F at e.
+
+        F(x, e[, u]) -> (prediction, its Jacobian in e), mapped over ``CHUNK`` readings; ``rows``: its outputs
+        that are measured.
+        """
+        n_e, P = self.n_e, len(xs)
+        for i in range(0, P, CHUNK):
+            m = min(CHUNK, P - i)
+            take = np.minimum(np.arange(i, i + CHUNK), i + m - 1)  # the last reading repeated to fill the chunk
+            # the inputs' nonzeros column by column: reading after reading
+            pred, J = F(xs[take].ravel(), np.tile(self.e, CHUNK), *([] if us is None else [us[take].ravel()]))
+            ny = pred.size // CHUNK
+            r = (measured[i:i + m] - pred.reshape(CHUNK, ny)[:m]).T[rows]  # (rows, readings)
+            # CHUNK Jacobians side by side: reading p's column i at p * n_e + i
+            J = J.reshape(CHUNK, n_e, ny).transpose(2, 0, 1)[rows, :m]
+            A += w * np.einsum("rpi,rpj->ij", J, J)
+            g -= w * np.einsum("rpi,rp->i", J, r)
+
+
+def torque_sensor(plant: System):
+    """The plant's true spring torques at its state, x -> (n,) Nm (what a spring-torque sensor reads, noiseless)."""
+    fn, u0 = plant.measures(None)["spring_torque"], np.zeros(plant.nu)
+    return lambda x: np.asarray(fn(x, u0), float).ravel()
 
 
 class Adaptation:
@@ -144,7 +179,7 @@ class Adaptation:
 
     def __init__(self, system: System, problem: OcpProblem, plan: OcpResult, method: Collocation,
                  options: IpoptOptions, dt: float, prior: tuple[float, ...], noise_std: float,
-                 compiled: bool = False):
+                 compiled: bool = False, sensor=None, torque_std: float = 0.0, seed: int = 0):
         from bistiff.ocp.warm import resolve
 
         if not isinstance(system, BsaSystem) or system.design is not None or system.motor_lag > 0 or \
@@ -156,8 +191,12 @@ class Adaptation:
         self.model: ErrorParameters = cache["model"]
         n = system.n
         self.estimator = ErrorEstimator(self.model.model, dt, np.repeat(np.asarray(prior, float), n), noise_std,
-                                        compiled)
-        self.estimator.build(problem.modes)  # before the motion: a re-plan's time is its solve's
+                                        compiled, torque_std)
+        self.estimator.build(problem.modes, sensor is not None)  # before the motion: a re-plan's time is its solve's
+        # a spring-torque sensor: the plant's torques at its state (``torque_sensor``), its noise, the readings
+        self.sensor, self.torque_std = sensor, float(torque_std)
+        self.rng = np.random.default_rng([seed, 1])  # the readings' noise, apart from the states'
+        self.readings: list[np.ndarray] = []
         self.problem = problem.with_(system=self.model, x0=problem.rest_or_x0())
         plans = cache.setdefault("plans", {})  # the plan's re-solve, kept: a study's runs share one plan
         key = (id(plan), repr(problem), repr(method), repr(options))
@@ -167,15 +206,26 @@ class Adaptation:
         self.last: tuple[np.ndarray, object] | None = None  # the last measurement and its mode
         self.observe_seconds = 0.0  # the inner loop's time in ``observe`` (not a re-plan's: not in its step time)
 
-    def observe(self, x_hat: np.ndarray, mode: object, usable: bool) -> None:
-        """A measured state at an inner sample.
+    def sense(self, x: np.ndarray) -> None:
+        """The torque sensor's reading of the plant's state at an inner sample (none without a sensor)."""
+        if self.sensor is not None:
+            start = time.perf_counter()
+            tau = self.sensor(x)
+            self.readings.append(tau + self.rng.normal(0.0, self.torque_std, tau.size) if self.torque_std > 0
+                                 else tau)
+            self.observe_seconds += time.perf_counter() - start
+
+    def observe(self, x_hat: np.ndarray, mode: object, usable: bool, k: int | None = None) -> None:
+        """A measured state at an inner sample (``k``: its index, for the torque reading of that sample).
 
         The pair with the last one is used if both are ``usable`` (the same mode, no switch or clutch ramp
-        between them).
+        between them); a torque reading in any case.
         """
         start = time.perf_counter()
         if usable and self.last is not None and self.last[1] == mode and isinstance(mode, Mode):
             self.estimator.add(self.last[0], x_hat, mode)
+        if self.sensor is not None and k is not None:
+            self.estimator.add_torque(x_hat, self.readings[k])
         self.last = (x_hat, mode) if usable else None
         self.observe_seconds += time.perf_counter() - start
 
@@ -183,7 +233,8 @@ class Adaptation:
         """The final estimate per error state, the pairs used and the inner loop's time in ``observe`` (s, in all)."""
         e = self.estimator.e
         return {"estimate": dict(zip(self.model.error_names, e.tolist(), strict=True)),
-                "pairs": self.estimator.pairs, "observe_seconds": self.observe_seconds}
+                "pairs": self.estimator.pairs, "torque_readings": len(self.estimator._torques),
+                "observe_seconds": self.observe_seconds}
 
     def updated(self) -> ErrorParameters:
         """The model at the estimate from every pair so far (one Gauss-Newton step further: ``update``)."""

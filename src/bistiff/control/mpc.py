@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import Counter
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -35,6 +34,7 @@ from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.closed_loop import FINE, Disturbance, SampledController, released_joint, started
 from bistiff.control.lqr import Reference
+from bistiff.control.steps import step_statistics
 from bistiff.hybrid.modes import Mode
 from bistiff.nlp.sqp import REAL_TIME, SqpOptions
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
@@ -78,6 +78,8 @@ class MpcOptions:
     estimate: bool = False
     compiled: bool = False  # KKT functions, estimator as machine code (``bistiff.nlp.compiled``): the same plans
     estimate_prior: tuple[float, ...] = (0.1, 0.1, 0.1, 0.1, 0.1)
+    # the estimate also reads a spring-torque sensor with this noise (Nm, standard deviation); None: no sensor
+    torque_noise: float | None = None
 
     def __post_init__(self) -> None:
         if self.switch not in SWITCHES:
@@ -96,6 +98,10 @@ class MpcOptions:
                 isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in prior):
             raise ValueError(f"mpc estimate_prior = {prior!r}: five standard deviations > 0 (mass, inertia, com, "
                              "stiffness, spring inertia)")
+        tn = self.torque_noise
+        if tn is not None and (isinstance(tn, bool) or not isinstance(tn, (int, float)) or not tn >= 0
+                               or not self.estimate):
+            raise ValueError(f"mpc torque_noise = {tn!r}: a standard deviation >= 0 (Nm), with estimate = true")
 
 
 class MpcController(SampledController):
@@ -104,7 +110,8 @@ class MpcController(SampledController):
     def __init__(self, system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
                  options: IpoptOptions | None = None, mpc: MpcOptions | None = None, *,
                  disturbance: Disturbance | None = None, advance: float = 0.0, ramp: float = 0.0,
-                 lead: float = 0.0):
+                 lead: float = 0.0, plant: System | None = None):
+        """``plant``: what a torque sensor reads (``MpcOptions.torque_noise``; default the planned system)."""
         super().__init__(system, plan, ref, None, trigger="time", disturbance=disturbance, advance=advance,
                          lead=lead)
         self.ramp = ramp  # s: how long a switch's clutch ramps last from its command (0: ideal clutches)
@@ -122,10 +129,12 @@ class MpcController(SampledController):
         self.steps: list[dict] = []  # per re-plan: t, wall seconds, iterations, status, accepted, solver
         self.adapt = None
         if self.mpc.estimate:  # the uncertain model's problem and plan, and the estimator
-            from bistiff.control.estimate import Adaptation
+            from bistiff.control.estimate import Adaptation, torque_sensor
 
+            sensor = None if self.mpc.torque_noise is None else torque_sensor(plant or system)
             self.adapt = Adaptation(system, problem, plan, method, self.options, ref.dt, self.mpc.estimate_prior,
-                                    self.d.noise, self.mpc.compiled)
+                                    self.d.noise, self.mpc.compiled, sensor, self.mpc.torque_noise or 0.0,
+                                    self.d.seed)
             self.problem, self.plan = self.adapt.problem, self.adapt.plan
         self._build()
 
@@ -171,9 +180,12 @@ class MpcController(SampledController):
             self.k_last = k
             x_hat = x + (self.rng.normal(0.0, self.d.noise, x.size) if self.d.noise > 0 else 0.0)
             self.history.append(x_hat)
-            if self.adapt is not None and k >= self.delay_k:  # the measurements as the re-plans see them
-                self.adapt.observe(self.history[k - self.delay_k], mode if mode is not None else
-                                   self.problem.modes[self.stage], t > self.ramps_end + self.ref.dt)
+            if self.adapt is not None:  # the measurements as the re-plans see them
+                self.adapt.sense(x)
+                if k >= self.delay_k:
+                    self.adapt.observe(self.history[k - self.delay_k], mode if mode is not None else
+                                       self.problem.modes[self.stage], t > self.ramps_end + self.ref.dt,
+                                       k - self.delay_k)
             if k > 0 and k % self.every == 0:
                 self._replan(t, self.history[max(0, k - self.delay_k)])
         new_mode = self._switch(t, self.history[-1] if k is not None else None)
@@ -325,7 +337,8 @@ def run_mpc(system: System, problem: OcpProblem, plan: OcpResult, ref: Reference
     ``meta["switched_at"]``: the switch instants; ``meta["mpc"]``: the controller's steps (``step_statistics``).
     ``lead``: each switch commanded this much before the plan's stage ends (with ``switch = "plan"``).
     """
-    ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance, lead=lead)
+    ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance, lead=lead,
+                         plant=plant)
     controls, x0 = _start(ctrl, plan)
     schedule = plan.schedule()
     first = None if schedule is None else Schedule((schedule.entries[0],))
@@ -357,7 +370,7 @@ def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: 
     ramp = clutch.t_separate + clutch.t_connect if clutch.engage == "after_release" else \
         max(clutch.t_separate, clutch.t_connect)
     ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance, advance=advance,
-                         ramp=ramp, lead=lead)
+                         ramp=ramp, lead=lead, plant=plant)
     controls, x0 = _start(ctrl, plan)
     schedule = plan.schedule()
     assert schedule is not None  # friction clutches: a BSA plan
@@ -378,23 +391,3 @@ def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: 
     if ctrl.adapt is not None:
         tr.meta["estimate"] = ctrl.adapt.summary()
     return tr
-
-
-def step_statistics(steps: list[dict]) -> dict:
-    """Per MPC step: the solve time (ms: median, p99, max), iterations (median, max), steps and failures.
-
-    ``step_solvers``: how many steps each solver's result made (``"ipopt"`` where an SQP step fell back to Ipopt;
-    ``"unrecorded"`` for steps kept by a version before the solver was recorded); ``steps_applied``: how many
-    steps' plans took over (all accepted ones but those dropped with their stage; with ``realtime``, once solved).
-    """
-    if not steps:
-        return {"step_solve_ms": {"median": None, "p99": None, "max": None}, "step_iterations": {"median": None,
-                "max": None}, "steps": 0, "step_failures": 0, "step_solvers": {}, "steps_applied": 0}
-    ms = np.array([s["seconds"] for s in steps]) * 1e3
-    it = np.array([s["iterations"] for s in steps])
-    return {"step_solve_ms": {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)),
-                              "max": float(ms.max())},
-            "step_iterations": {"median": float(np.median(it)), "max": int(it.max())},
-            "steps": len(steps), "step_failures": int(sum(not s["accepted"] for s in steps)),
-            "step_solvers": dict(sorted(Counter(s.get("solver", "unrecorded") for s in steps).items())),
-            "steps_applied": sum(s.get("applied_at") is not None for s in steps)}

@@ -32,7 +32,7 @@ __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROL
 KEYS = ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise", "delay",
         "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle", "controllers",
         "lqr_q", "lqr_r", "lqr_q_final", "motor_start", "mpc_period", "mpc_max_iter", "mpc_switch", "realtime",
-        "mpc_replan_in_ramps", "mpc_solver", "mpc_estimate", "mpc_compiled", "switch_lead")
+        "mpc_replan_in_ramps", "mpc_solver", "mpc_estimate", "mpc_compiled", "mpc_torque_noise", "switch_lead")
 
 RELATIVE = ("mass", "inertia", "com", "stiffness", "spring_inertia")
 CONTROLLERS = ("open_loop", "lqr_time", "lqr_state", "mpc")
@@ -72,6 +72,7 @@ class RobustnessSpec:
     mpc_solver: str = "rti"  # the MPC's re-solves: one SQP step (``bistiff.nlp.sqp``), "sqp" (to convergence), "ipopt"
     mpc_estimate: bool = False  # the MPC estimates the model errors on line (``bistiff.control.estimate``)
     mpc_compiled: bool = False  # its KKT functions and estimator compiled to machine code (``bistiff.nlp.compiled``)
+    mpc_torque_noise: float | None = None  # Nm: the estimate also reads a spring-torque sensor this noisy (or none)
     lqr_q: tuple[float, ...] | None = None  # the LQR's state weights, one per state (``LqrWeights``)
     lqr_r: float = 1.0  # its input weight, relative to the input bound squared
     lqr_q_final: float = 10.0  # its terminal weight, a multiple of lqr_q
@@ -101,6 +102,11 @@ class RobustnessSpec:
             raise ValueError(f"robustness.mpc_switch = {self.mpc_switch!r}: must be 'plan' or 'state'")
         if self.mpc_solver not in SOLVERS:
             raise ValueError(f"robustness.mpc_solver = {self.mpc_solver!r}: must be one of {', '.join(SOLVERS)}")
+        if self.mpc_torque_noise is not None:
+            _check("robustness", "mpc_torque_noise", self.mpc_torque_noise, low=0.0, strict=False, high=1e3,
+                   unit="Nm")
+            if not self.mpc_estimate:
+                raise ValueError("robustness.mpc_torque_noise: a sensor of the estimating MPC (mpc_estimate = true)")
         _check("robustness", "lqr_r", self.lqr_r, low=0.0, high=1e12)
         _check("robustness", "lqr_q_final", self.lqr_q_final, low=0.0, strict=False, high=1e12)
         if isinstance(self.switch_lead, str) and self.switch_lead != "auto":
@@ -127,7 +133,8 @@ class RobustnessSpec:
         prior = tuple(max(getattr(self, k) / np.sqrt(3.0), PRIOR_FLOOR) for k in RELATIVE)
         return MpcOptions(period=self.mpc_period, max_iter=self.mpc_max_iter, realtime=self.realtime,
                           switch=self.mpc_switch, replan_in_ramps=self.mpc_replan_in_ramps, solver=self.mpc_solver,
-                          estimate=self.mpc_estimate, estimate_prior=prior, compiled=self.mpc_compiled)
+                          estimate=self.mpc_estimate, estimate_prior=prior, compiled=self.mpc_compiled,
+                          torque_noise=self.mpc_torque_noise)
 
     def lead(self) -> float:
         """The time-triggered controllers' switch lead (s): ``switch_lead``, "auto" the middle of the lateness range."""

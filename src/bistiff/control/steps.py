@@ -1,0 +1,29 @@
+"""The statistics of an MPC's re-plans (``bistiff.control.mpc``'s steps): solve times, iterations, failures."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+__all__ = ["step_statistics"]
+
+
+def step_statistics(steps: list[dict]) -> dict:
+    """Per MPC step: the solve time (ms: median, p99, max), iterations (median, max), steps and failures.
+
+    ``step_solvers``: how many steps each solver's result made (``"ipopt"`` where an SQP step fell back to Ipopt;
+    ``"unrecorded"`` for steps kept by a version before the solver was recorded); ``steps_applied``: how many
+    steps' plans took over (all accepted ones but those dropped with their stage; with ``realtime``, once solved).
+    """
+    if not steps:
+        return {"step_solve_ms": {"median": None, "p99": None, "max": None}, "step_iterations": {"median": None,
+                "max": None}, "steps": 0, "step_failures": 0, "step_solvers": {}, "steps_applied": 0}
+    ms = np.array([s["seconds"] for s in steps]) * 1e3
+    it = np.array([s["iterations"] for s in steps])
+    return {"step_solve_ms": {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)),
+                              "max": float(ms.max())},
+            "step_iterations": {"median": float(np.median(it)), "max": int(it.max())},
+            "steps": len(steps), "step_failures": int(sum(not s["accepted"] for s in steps)),
+            "step_solvers": dict(sorted(Counter(s.get("solver", "unrecorded") for s in steps).items())),
+            "steps_applied": sum(s.get("applied_at") is not None for s in steps)}
