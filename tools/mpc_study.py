@@ -21,7 +21,7 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
   (``mpc_estimate = true``, ``bistiff.control.estimate``); ``samples200_estimate`` (only with ``--only``) on 200;
   ``estimate_compiled``: the same with its KKT functions and predictions compiled (``estimate_compiled_change``
   against ``estimate``); ``estimate_torque``: the estimate also reading a spring-torque sensor with 0.5 Nm of
-  noise (``mpc_torque_noise``);
+  noise (``mpc_torque_noise``), ``samples200_torque`` (only with ``--only``) on 200;
 - ``no_jitter``, ``no_jitter_no_lag``: the open loop and the MPC without the clutch jitter (and without the
   motor lag): what the timing errors cost against the bound (which has none);
 - ``no_lead``: the time-triggered controllers (open loop, time-triggered LQR, MPC) commanding each switch at the
@@ -68,6 +68,8 @@ VARIANTS = {
     "compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_compiled": True},
     "estimate_compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True, "mpc_compiled": True},
     "estimate_torque": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True, "mpc_torque_noise": 0.5},
+    "samples200_torque": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_estimate": True,
+                          "mpc_torque_noise": 0.5},
 }
 # variant -> the study its MPC's speeds are compared with, per sample
 CHANGES = {"ipopt": "shipped", "sqp": "shipped", "compiled": "alone", "estimate_compiled": "estimate"}
@@ -151,7 +153,8 @@ def versus_table(d: dict) -> list[str]:
               "no_lead": "switches commanded at the plan's instant (no lead)", "alone": "MPC alone",
               "compiled": "MPC alone, KKT functions compiled",
               "estimate_compiled": "MPC estimating the model errors, compiled",
-              "estimate_torque": "MPC estimating the model errors with a spring-torque sensor"}
+              "estimate_torque": "MPC estimating the model errors with a spring-torque sensor",
+              "samples200_torque": "MPC estimating the model errors with a spring-torque sensor, 200 samples"}
     for v, label in labels.items():
         if v not in d:
             continue
