@@ -21,7 +21,8 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
   (``mpc_estimate = true``, ``bistiff.control.estimate``); ``samples200_estimate`` (only with ``--only``) on 200;
   ``estimate_compiled``: the same with its KKT functions and predictions compiled (``estimate_compiled_change``
   against ``estimate``); ``estimate_torque``: the estimate also reading a spring-torque sensor with 0.5 Nm of
-  noise (``mpc_torque_noise``), ``samples200_torque`` (only with ``--only``) on 200;
+  noise (``mpc_torque_noise``), ``samples200_torque`` (only with ``--only``) on 200; ``estimate_torque_01``,
+  ``estimate_torque_2``, ``estimate_torque_5``: the same with 0.1, 2 and 5 Nm (what the sensor's quality buys);
 - ``no_jitter``, ``no_jitter_no_lag``: the open loop and the MPC without the clutch jitter (and without the
   motor lag): what the timing errors cost against the bound (which has none);
 - ``no_lead``: the time-triggered controllers (open loop, time-triggered LQR, MPC) commanding each switch at the
@@ -68,6 +69,8 @@ VARIANTS = {
     "compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_compiled": True},
     "estimate_compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True, "mpc_compiled": True},
     "estimate_torque": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True, "mpc_torque_noise": 0.5},
+    **{f"estimate_torque_{tag}": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True,
+                                   "mpc_torque_noise": noise} for tag, noise in (("01", 0.1), ("2", 2.0), ("5", 5.0))},
     "samples200_torque": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_estimate": True,
                           "mpc_torque_noise": 0.5},
 }
@@ -75,7 +78,8 @@ VARIANTS = {
 CHANGES = {"ipopt": "shipped", "sqp": "shipped", "compiled": "alone", "estimate_compiled": "estimate"}
 COSTS = {"realtime": "shipped"}  # --realtime's loss against
 DEFAULT = ("shipped", "no_lead", "no_lag", "state", "realtime", "ipopt", "sqp", "estimate", "no_jitter",
-           "no_jitter_no_lag", "alone", "compiled", "estimate_compiled", "estimate_torque")  # the others on request
+           "no_jitter_no_lag", "alone", "compiled", "estimate_compiled", "estimate_torque", "estimate_torque_01",
+           "estimate_torque_2", "estimate_torque_5")  # the others on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
 
@@ -153,8 +157,10 @@ def versus_table(d: dict) -> list[str]:
               "no_lead": "switches commanded at the plan's instant (no lead)", "alone": "MPC alone",
               "compiled": "MPC alone, KKT functions compiled",
               "estimate_compiled": "MPC estimating the model errors, compiled",
-              "estimate_torque": "MPC estimating the model errors with a spring-torque sensor",
-              "samples200_torque": "MPC estimating the model errors with a spring-torque sensor, 200 samples"}
+              "estimate_torque": "MPC estimating the model errors with a spring-torque sensor, 0.5 Nm",
+              "samples200_torque": "MPC estimating the model errors with a spring-torque sensor, 200 samples",
+              **{f"estimate_torque_{tag}": f"MPC estimating the model errors with a spring-torque sensor, {n} Nm"
+                 for tag, n in (("01", "0.1"), ("2", "2"), ("5", "5"))}}
     for v, label in labels.items():
         if v not in d:
             continue
