@@ -203,6 +203,17 @@ def test_the_study_writes_the_mpcs_contract(tmp_path, capsys):
     assert "  mpc: 95 % of the samples reach" in said and "  mpc steps: " in said
 
 
+def test_the_study_of_an_mpc_with_a_torque_sensor(tmp_path):
+    """``mpc_estimate = true`` with ``mpc_torque_noise``: the study runs the sensing MPC on ideal and friction
+    clutches and records the sensor's noise with the table."""
+    out = tmp_path / "o"
+    path = _small(tmp_path, extra="mpc_estimate = true\nmpc_torque_noise = 0.5\n")
+    assert main(["robustness", str(path), "--out", str(out), "--workers", "1"]) == 0
+    s = json.loads((out / "robustness" / "summary.json").read_text())
+    assert s["spec"]["mpc_torque_noise"] == 0.5 and s["spec"]["mpc_estimate"] is True
+    assert s["mpc"]["steps"] > 0 and s["friction"]["mpc"]["steps"] > 0 and s["mpc"]["step_failures"] == 0
+
+
 def test_the_mpc_study_on_a_dask_cluster(tmp_path, dask_cluster):
     """The same speeds on a Dask cluster as on local processes (the solve times are the machine's)."""
     path = _small(tmp_path)

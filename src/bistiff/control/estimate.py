@@ -75,6 +75,11 @@ class ErrorEstimator:
         """Measurement pairs so far."""
         return sum(len(v) for v in self._pairs.values())
 
+    @property
+    def torques(self) -> int:
+        """Spring-torque readings so far (``add_torque``)."""
+        return len(self._torques)
+
     def _step(self, mode: Mode) -> ca.Function:
         """(x, e, u) -> (the RK4 step's state, its Jacobian in e) over dt in ``mode``."""
         x, e, u = ca.SX.sym("x", self.nx), ca.SX.sym("e", self.n_e), ca.SX.sym("u", self.model.nu)
@@ -233,7 +238,7 @@ class Adaptation:
         """The final estimate per error state, the pairs used and the inner loop's time in ``observe`` (s, in all)."""
         e = self.estimator.e
         return {"estimate": dict(zip(self.model.error_names, e.tolist(), strict=True)),
-                "pairs": self.estimator.pairs, "torque_readings": len(self.estimator._torques),
+                "pairs": self.estimator.pairs, "torque_readings": self.estimator.torques,
                 "observe_seconds": self.observe_seconds}
 
     def updated(self) -> ErrorParameters:
