@@ -162,5 +162,6 @@ def test_with_a_torque_sensor_the_switch_moves_to_the_bounds(study):
     assert sensed.meta["switched_at"][0] > plan.switch_times[0] + 1e-3
     with pytest.raises(ValueError, match="torque_noise"):
         MpcOptions(torque_noise=0.1)
-    with pytest.raises(ValueError, match="torque_noise"):
-        MpcOptions(estimate=True, torque_noise=-1.0)
+    for bad in (-1.0, float("inf"), float("nan"), "0.1"):
+        with pytest.raises(ValueError, match="torque_noise"):
+            MpcOptions(estimate=True, torque_noise=bad)

@@ -99,7 +99,7 @@ class MpcOptions:
             raise ValueError(f"mpc estimate_prior = {prior!r}: five standard deviations > 0 (mass, inertia, com, "
                              "stiffness, spring inertia)")
         tn = self.torque_noise
-        if tn is not None and (isinstance(tn, bool) or not isinstance(tn, (int, float)) or not tn >= 0
+        if tn is not None and (isinstance(tn, bool) or not isinstance(tn, (int, float)) or not 0 <= tn < math.inf
                                or not self.estimate):
             raise ValueError(f"mpc torque_noise = {tn!r}: a standard deviation >= 0 (Nm), with estimate = true")
 
