@@ -66,7 +66,7 @@ class ErrorEstimator:
         self._torques: list[tuple[np.ndarray, np.ndarray]] = []  # (measured state, spring-torque reading)
         self.e = np.zeros(self.n_e)
         self._pairs: dict[Mode, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
-        self._stacked: dict[Mode, tuple[np.ndarray, ...]] = {}  # the pairs as arrays (x0, x1, u), one row a pair
+        self._stacked: dict[Mode | None, tuple[np.ndarray, ...]] = {}  # ``_rows``: the readings as arrays
         self._maps: dict[Mode | None, Buffered] = {}  # None: the torque readings'
         self.compiled = bool(compiled)  # the mapped prediction as machine code (``bistiff.nlp.compiled``)
 
@@ -120,12 +120,16 @@ class ErrorEstimator:
         x0, x1 = np.asarray(x0, float).ravel()[:self.nx], np.asarray(x1, float).ravel()[:self.nx]
         self._pairs.setdefault(mode, []).append((x0, x1, (x1[self.theta] - x0[self.theta]) / self.dt))
 
-    def _rows(self, mode: Mode) -> tuple[np.ndarray, ...]:
-        """The pairs in ``mode`` as arrays (x0, x1, u), one row a pair (the new ones stacked on)."""
-        pairs, have = self._pairs[mode], self._stacked.get(mode)
+    def _rows(self, mode: Mode | None) -> tuple[np.ndarray, ...]:
+        """The readings of ``mode`` as arrays, one row a reading, the new ones stacked on.
+
+        A mode's pairs (x0, x1, u); None's: the torque readings (x, tau).
+        """
+        items = self._torques if mode is None else self._pairs[mode]
+        have = self._stacked.get(mode)
         done = 0 if have is None else have[0].shape[0]
-        if done < len(pairs):
-            new = [np.array([p[j] for p in pairs[done:]]) for j in range(3)]
+        if done < len(items):
+            new = [np.array([p[j] for p in items[done:]]) for j in range(len(items[0]))]
             self._stacked[mode] = tuple(new) if have is None else \
                 tuple(np.concatenate([a, b]) for a, b in zip(have, new, strict=True))
         return self._stacked[mode]
@@ -140,7 +144,7 @@ class ErrorEstimator:
             x0s, x1s, us = self._rows(mode)
             self._information(A, g, self._mapped(mode), x0s, us, x1s, self.rows, self.w)
         if self._torques:
-            xs, taus = (np.array([t[j] for t in self._torques]) for j in range(2))
+            xs, taus = self._rows(None)
             self._information(A, g, self._mapped(None), xs, None, taus, np.arange(self.model.n), self.w_torque)
         self.e = np.clip(self.e - np.linalg.solve(A, g), -LIMIT, LIMIT)
         return self.e.copy()
