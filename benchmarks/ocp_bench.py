@@ -15,7 +15,7 @@ import casadi as ca
 
 import bistiff as b
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, solve
-from bistiff.ocp.attempt import transcription
+from bistiff.ocp.attempt import ACCEPTABLE, transcription
 from bistiff.ocp.scan import scan_durations
 
 BSA_GRID = (40, 20)
@@ -325,77 +325,87 @@ def rockit_bsa(system, modes, grid, repeats: int, start: dict | None = None) -> 
     return _repeat(one, repeats)
 
 
-def fatrop_vsa(system, N: int, repeats: int) -> dict:
-    """bistiff's own VSA NLP (the transcription solve() builds) given to CasADi's fatrop plugin instead of Ipopt.
+def fatrop_row(system, modes, grid, durations: tuple[float, ...], repeats: int) -> dict:
+    """bistiff's own NLP (the transcription solve() builds, durations free) given to CasADi's fatrop plugin.
 
-    The single-stage VSA at a fixed horizon has the stage structure fatrop needs: the decision vector is
-    reordered interval by interval (x_j = [X_j, h_j], u_j = [Xc_j, U_j]; the last node alone) and the
-    constraints with it (continuity and the step chain as the gap-closing rows, the collocation defects, and in
-    interval 0 the horizon row, as path rows; the objective's rows at the end). Same start as ours (the rollout),
-    fatrop's barrier and tolerance set as ours.
+    Reordered node by node (``benchmarks.fatrop_bench.stagewise``: one stage as it is, several with the
+    elapsed time as a state); the start is the rollout at ``durations`` (the VSA's horizon, or the BSA's scan:
+    the "fair" start), fatrop's barrier and tolerance set as ours; no NLP build in the time.
     """
     from importlib import import_module
 
-    import numpy as np
+    from benchmarks.fatrop_bench import fatrop_run, fatrop_solver, stagewise
 
     S = import_module("bistiff.ocp.solve")
-    pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=(None,))
-    tr = transcription(pr, Collocation(intervals=N))
-    L, nx, nu, d = tr.layouts[0], tr.nx, tr.nu, tr.d
-    perm: list[int] = []
-    for j in range(N):
-        perm += [*range(L.X.start + j * nx, L.X.start + (j + 1) * nx), L.h.start + j]
-        perm += [*range(L.Xc.start + j * nx * d, L.Xc.start + (j + 1) * nx * d),
-                 *range(L.U.start + j * nu, L.U.start + (j + 1) * nu)]
-    perm += list(range(L.X.start + N * nx, L.X.start + (N + 1) * nx))
-    o_cont, o_chain = nx * d * N, nx * d * N + nx * N
-    rows: list[int] = []
-    nxs, nus, ngs = [], [], []
-    for j in range(N):
-        rows += [*range(o_cont + j * nx, o_cont + (j + 1) * nx), *([o_chain + j] if j < N - 1 else [])]
-        path = [*range(j * nx * d, (j + 1) * nx * d), *([tr.i_horizon] if j == 0 else [])]
-        rows += path
-        nxs.append(nx + 1)
-        nus.append(nx * d + nu)
-        ngs.append(len(path))
-    rest = list(range(tr.i_horizon + 1, tr.lbg.size))
-    rows += rest
-    nxs.append(nx)
-    nus.append(0)
-    ngs.append(len(rest))
-    assert sorted(perm) == list(range(tr.nw)) and sorted(rows) == list(range(tr.lbg.size))
-    inv = np.argsort(perm)
-    F = ca.Function("nlp", [tr.nlp["x"], tr.nlp["p"]], [tr.nlp["f"], tr.nlp["g"]]).expand()
-    w, p = ca.SX.sym("w", tr.nw), ca.SX.sym("p", tr.nlp["p"].numel())
-    f, g = F(w[inv.tolist()], p)
-    lbw, ubw = S.bounds(tr, pr)
-    lbg, ubg = tr.lbg[rows], tr.ubg[rows]
-    opts = IpoptOptions()
-    solver = ca.nlpsol("fatrop", "fatrop", {"x": w, "p": p, "f": f, "g": g[rows]},
-                       {"structure_detection": "manual", "N": N, "nx": nxs, "nu": nus, "ng": ngs,
-                        "equality": list(lbg == ubg), "print_time": False,
-                        "fatrop": {"mu_init": opts.mu_init, "tol": opts.tol, "max_iter": MAX_ITER, "print_level": 0}})
-    w0 = np.clip(S.rollout_guess(tr, pr, (0.2,)), lbw, ubw)[perm]
-    par = tr.parameters(0.2, pr.objective)
-    G = ca.Function("g", [tr.nlp["x"], tr.nlp["p"]], [tr.nlp["g"]])  # bistiff's rows, in bistiff's order
+    pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=modes)
+    tr = transcription(pr, Collocation(intervals=grid))
+    sw = stagewise(tr, pr)
+    solver = fatrop_solver(sw, MAX_ITER)
+    w0 = S.rollout_guess(tr, pr, durations)
+    par = tr.parameters(0.2, pr.objective, flow=system.flow_parameters())
+    out = _repeat(lambda: fatrop_run(sw, solver, w0, par), repeats)
+    out["note"] = ("CasADi's fatrop plugin on bistiff's NLP reordered by node" +
+                   (", the elapsed time a state" if sw.elapsed else "") + " (no NLP build in the time)")
+    out["structure"] = {"nodes": len(sw.nx), "nx": max(sw.nx), "nu": max(sw.nu), "ng": max(sw.ng)}
+    return out
+
+
+def fatrop_vsa(system, N: int, repeats: int) -> dict:
+    """The VSA's row of ``fatrop_row``: one stage at the fixed horizon, from the rollout."""
+    return fatrop_row(system, (None,), N, (0.2,), repeats)
+
+
+def scan_rows(system, modes, grid, repeats: int) -> dict:
+    """solve()'s two-stage scan (nine pinned-duration candidates on the coarse grid) by Ipopt, as solve() runs
+    it (``scan_durations``), and by fatrop on the same NLP reordered (``fatrop_bench.fatrop_scan``)."""
+    from dataclasses import replace as dc_replace
+
+    from benchmarks.fatrop_bench import fatrop_scan, fatrop_solver, stagewise
+    from bistiff.ocp.scan import SCAN_MAX_ITER, scan_candidates
+
+    pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=modes)
+    method = Collocation(intervals=grid)
+    options = dc_replace(IpoptOptions(), max_iter=MAX_ITER)
+    scan_durations(pr, method, options, [])  # build and warm up
+
+    def ipopt():
+        history: list[dict] = []
+        t = time.perf_counter()
+        best = scan_durations(pr, method, options, history)
+        return {"wall_s": time.perf_counter() - t, "iterations": sum(h["iterations"] for h in history),
+                "status": f"{sum(h['status'] in ACCEPTABLE for h in history)}"
+                          f" of {len(history)} converged", "v_tcp": float("nan"), "best": list(best),
+                "per_candidate_iterations": [h["iterations"] for h in history]}
+
+    coarse = transcription(pr, Collocation(intervals=tuple(max(4, n // 4) for n in grid)))
+    sw = stagewise(coarse, pr)
+    solver = fatrop_solver(sw, SCAN_MAX_ITER)
+    par = coarse.parameters(0.2, pr.objective, flow=system.flow_parameters())
+    cands = scan_candidates(0.2, 2, pr.min_duration)
+    return {"sim1_bsa_scan_ipopt": _repeat(ipopt, repeats),
+            "sim1_bsa_scan_fatrop": _repeat(lambda: fatrop_scan(sw, solver, cands, par), repeats)}
+
+
+def ipopt_free_row(system, modes, grid, durations: tuple[float, ...], repeats: int) -> dict:
+    """Ipopt on bistiff's own NLP from the rollout at ``durations``, the durations free at once: the same start
+    and NLP as ``fatrop_row``'s, so the two differ only in the solver (solve() instead pins the durations
+    first and frees them in windows)."""
+    from importlib import import_module
+
+    S = import_module("bistiff.ocp.solve")
+    pr = OcpProblem(system=system, t_f=0.2, objective=MaxTcpSpeed(), modes=modes)
+    tr = transcription(pr, Collocation(intervals=grid))
+    w0 = S.rollout_guess(tr, pr, durations)
+    options = IpoptOptions(max_iter=MAX_ITER)
+    S.run(tr, options, pr, w0)  # build and warm up
 
     def one():
         t = time.perf_counter()
-        sol = solver(x0=w0, p=par, lbx=lbw[perm], ubx=ubw[perm], lbg=lbg, ubg=ubg)
-        st = solver.stats()
-        w_ours = np.asarray(sol["x"]).ravel()[inv]
-        v = float(tr.speed_fn(w_ours))
-        g_ours = np.asarray(G(w_ours, par)).ravel()
-        violation = float(np.max(np.maximum(tr.lbg - g_ours, 0) + np.maximum(g_ours - tr.ubg, 0)))
-        # fatrop reports a return flag (0: converged), not an Ipopt status name
-        status = "fatrop converged" if st["success"] else f"fatrop return flag {st['fatrop']['return_flag']}"
-        return {"wall_s": time.perf_counter() - t, "status": status,
-                "iterations": int(st["iter_count"]), "v_tcp": v,
-                "search_direction_s": st["fatrop"]["compute_sd_time"], "max_violation": violation}
+        r = S.run(tr, options, pr, w0)
+        return {"wall_s": time.perf_counter() - t, "status": r.status, "iterations": r.iterations,
+                "v_tcp": float(tr.speed_fn(r.w)), "ipopt_s": r.wall}
 
-    out = _repeat(one, repeats)
-    out["note"] = "CasADi's fatrop plugin on bistiff's VSA NLP, reordered by interval (no NLP build in the time)"
-    return out
+    return _repeat(one, repeats)
 
 
 def ocp_benchmarks(repeats: int) -> dict:
@@ -436,3 +446,18 @@ def ocp_benchmarks(repeats: int) -> dict:
 
 
 
+
+
+def structured_benchmarks(repeats: int) -> dict:
+    """fatrop beside Ipopt on bistiff's own Sim. 1 BSA NLP (issue 32: the durations as states, measured).
+
+    The free-duration NLP from the scan's start (``same_start``), by each; and the scan itself by each.
+    """
+    bsa = b.BsaSystem(b.paper_chain(), b.paper_bsa())
+    modes = (b.Mode.parse("SEA-DEC"), b.Mode.parse("DEC-SEA"))
+    start = same_start(bsa, modes, BSA_GRID)
+    given = {"durations": list(start["durations"])}
+    return {"sim1_bsa_ipopt_free_fair": {**ipopt_free_row(bsa, modes, BSA_GRID, start["durations"], repeats),
+                                         "start": given},
+            "sim1_bsa_fatrop_fair": {**fatrop_row(bsa, modes, BSA_GRID, start["durations"], repeats), "start": given},
+            **scan_rows(bsa, modes, BSA_GRID, repeats), "grid": {"bsa": list(BSA_GRID)}}

@@ -126,7 +126,7 @@ def friction_samples(n: int = 1000, workers: int = 2, chunk: int = 50) -> dict:
             "robustness_friction_p5": float(np.percentile(ok, 5)) if ok else None}
 
 
-GROUPS = ("simulator", "ocp", "sqp", "scaling", "jobs")
+GROUPS = ("simulator", "ocp", "structured", "sqp", "scaling", "jobs")
 
 
 def main() -> None:
@@ -157,6 +157,10 @@ def main() -> None:
                 ocp_benchmarks = None
             if ocp_benchmarks is not None:
                 results["ocp"] = ocp_benchmarks(args.repeats)
+        if "structured" in groups:
+            from benchmarks.ocp_bench import structured_benchmarks  # noqa: PLC0415
+
+            results["structured"] = structured_benchmarks(args.repeats)
         if "sqp" in groups:
             from benchmarks.ocp_bench import sqp_benchmarks  # noqa: PLC0415
 
@@ -180,7 +184,7 @@ def main() -> None:
     (out / "bench.json").write_text(json.dumps(results, indent=2))
     head = f"{'benchmark':40s} {'median':>12s} {'repeats':>8s}"
     print(head + f" {'status':>28s} {'iter':>6s} {'v_tcp':>8s} {'x ours':>7s}")
-    for group in (results[g] for g in ("simulator", "ocp") if g in results):
+    for group in (results[g] for g in ("simulator", "ocp", "structured") if g in results):
         for name, r in group.items():
             if isinstance(r, dict) and "median_s" in r:
                 extra = ""

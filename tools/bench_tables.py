@@ -127,6 +127,27 @@ def goals_table(d: dict) -> list[str]:
                                                                     for g, m, ok in rows]
 
 
+def structured_table(group: dict) -> list[str]:
+    """fatrop beside Ipopt on bistiff's BSA NLP: the free durations from the scan's start, and the scan itself."""
+    lines = ["| Sim. 1 BSA, bistiff's NLP | solver | median | status | iterations | ms per iteration | "
+             "fatrop's search direction, per iteration | per-candidate iterations | best candidate | v_TCP [m/s] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for key, what, solver in (("sim1_bsa_ipopt_free_fair", "free durations, the scan's start", "Ipopt"),
+                              ("sim1_bsa_fatrop_fair", "free durations, the scan's start", "fatrop"),
+                              ("sim1_bsa_scan_ipopt", "the scan (nine pinned, coarse)", "Ipopt"),
+                              ("sim1_bsa_scan_fatrop", "the scan (nine pinned, coarse)", "fatrop")):
+        r = group.get(key)
+        if r is None:
+            continue
+        sd = f"{1e3 * r['search_direction_s'] / max(r['iterations'], 1):.1f} ms" if "search_direction_s" in r else ""
+        per = _join(r.get("per_candidate_iterations", []))
+        best = _join(r["best"], "{:.3f}") if r.get("best") else ""
+        v = "" if r["v_tcp"] != r["v_tcp"] else f"{r['v_tcp']:.10f}"  # nan: a scan's (coarse) speed is not one
+        lines.append(f"| {what} | {solver} | {_s(r['median_s'])} | {r['status']} | {r['iterations']} | "
+                     f"{1e3 * r['median_s'] / max(r['iterations'], 1):.1f} | {sd} | {per} | {best} | {v} |")
+    return lines
+
+
 def anatomy_table(sqp: dict) -> list[str]:
     """The parts of one SQP step on the warm re-solve's KKT matrix (``benchmarks.ocp_bench.sqp_anatomy``)."""
     a = sqp.get("sqp_anatomy")

@@ -91,6 +91,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "bench.jobs": _json_gen(lambda d: bench_tables.jobs_table(d["jobs"])),
         "bench.goals": _json_gen(bench_tables.goals_table),
         "bench.anatomy": _json_gen(lambda d: bench_tables.anatomy_table(d["sqp"])),
+        "bench.structured": _json_gen(lambda d: bench_tables.structured_table(d["structured"])),
         "mujoco.timesteps": _json_gen(mujoco_convergence.table),
         "limits.table": _json_gen(limits_table.table), "control.lqr": _json_gen(lqr_table.table),
         "ocp.scan": _json_gen(strategy_evidence.scan_table),
