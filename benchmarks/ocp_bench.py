@@ -451,13 +451,15 @@ def ocp_benchmarks(repeats: int) -> dict:
 def structured_benchmarks(repeats: int) -> dict:
     """fatrop beside Ipopt on bistiff's own Sim. 1 BSA NLP (issue 32: the durations as states, measured).
 
-    The free-duration NLP from the scan's start (``same_start``), by each; and the scan itself by each.
+    The free-duration NLP from the scan's start (``same_start``), by each; the scan itself by each; and
+    ``solve()`` in the same run (what the scan is part of).
     """
     bsa = b.BsaSystem(b.paper_chain(), b.paper_bsa())
     modes = (b.Mode.parse("SEA-DEC"), b.Mode.parse("DEC-SEA"))
     start = same_start(bsa, modes, BSA_GRID)
     given = {"durations": list(start["durations"])}
-    return {"sim1_bsa_ipopt_free_fair": {**ipopt_free_row(bsa, modes, BSA_GRID, start["durations"], repeats),
+    return {"sim1_bsa_ours": ours(bsa, modes, BSA_GRID, repeats),
+            "sim1_bsa_ipopt_free_fair": {**ipopt_free_row(bsa, modes, BSA_GRID, start["durations"], repeats),
                                          "start": given},
             "sim1_bsa_fatrop_fair": {**fatrop_row(bsa, modes, BSA_GRID, start["durations"], repeats), "start": given},
             **scan_rows(bsa, modes, BSA_GRID, repeats), "grid": {"bsa": list(BSA_GRID)}}

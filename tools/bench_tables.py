@@ -132,7 +132,8 @@ def structured_table(group: dict) -> list[str]:
     lines = ["| Sim. 1 BSA, bistiff's NLP | solver | median | status | iterations | ms per iteration | "
              "fatrop's search direction, per iteration | per-candidate iterations | best candidate | v_TCP [m/s] |",
              "|---|---|---|---|---|---|---|---|---|---|"]
-    for key, what, solver in (("sim1_bsa_ipopt_free_fair", "free durations, the scan's start", "Ipopt"),
+    for key, what, solver in (("sim1_bsa_ours", "`solve()` (scan, pinned, free)", "Ipopt"),
+                              ("sim1_bsa_ipopt_free_fair", "free durations, the scan's start", "Ipopt"),
                               ("sim1_bsa_fatrop_fair", "free durations, the scan's start", "fatrop"),
                               ("sim1_bsa_scan_ipopt", "the scan (nine pinned, coarse)", "Ipopt"),
                               ("sim1_bsa_scan_fatrop", "the scan (nine pinned, coarse)", "fatrop")):
