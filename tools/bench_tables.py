@@ -96,7 +96,13 @@ def _verdict(ok: bool | None) -> str:
 
 
 def goals_table(d: dict) -> list[str]:
-    """Issue 32's goals against this run: met, not met, or not measured (a benchmark not written yet)."""
+    """Issue 32's goals against this run: met, not met, or not measured (a benchmark not written yet).
+
+    A bench.json without the optimal-control and jobs groups (another group's run alone) has none of them:
+    KeyError, so that ``docs_numbers.py update`` keeps the table it has.
+    """
+    if "ocp" not in d and "jobs" not in d:
+        raise KeyError("ocp, jobs")
     ocp, jobs = d.get("ocp", {}), d.get("jobs", {})
 
     def med(key: str) -> float | None:
