@@ -6,7 +6,7 @@ On the shipped robustness experiment's samples (48, seed 7: ``tools/mpc_study.py
 and the samples where the study's MPC kept the least of its bound (``--study``'s samples.csv), the MPC runs with
 no jitter and its switch moved by a fixed offset (earlier: commanded that much early, ``lead``; later: a clutch
 latency of that much), every other error of the sample as drawn. Each speed is divided by the sample's bound
-(``bistiff.robustness.run._oracle``: the plan re-optimised on the sample's plant). Then the same samples as
+(``bistiff.robustness.bound.oracle``: the plan re-optimised on the sample's plant). Then the same samples as
 drawn (their jitter, the lead of the study) under the study's MPC and under an MPC whose model knows the
 sample's joint stiffnesses (planned and re-planning on it; every other error still unknown): what knowing the
 one parameter the switch's timing depends on most would buy. And how far the bound's switch moves (its first
@@ -72,7 +72,7 @@ def curves(chosen: list[int], samples: int, seed: int) -> list[dict]:
     """Per plant (the nominal, then each chosen sample): its jitter as drawn and v / bound at every offset."""
     from bistiff.control.closed_loop import Disturbance
     from bistiff.control.mpc import run_mpc
-    from bistiff.robustness.run import _oracle
+    from bistiff.robustness.bound import oracle as _oracle
     from bistiff.robustness.spec import RELATIVE, Sample, plant_of
 
     exp, system, problem, plan, ref, spec, drawn = _study(samples, seed)
@@ -102,7 +102,8 @@ def known(chosen: list[int], samples: int, seed: int) -> list[dict]:
     from bistiff.control.lqr import plan_reference
     from bistiff.control.mpc import run_mpc
     from bistiff.ocp import solve
-    from bistiff.robustness.run import _disturbance, _oracle
+    from bistiff.robustness.bound import oracle as _oracle
+    from bistiff.robustness.run import _disturbance
     from bistiff.robustness.spec import RELATIVE, plant_of
 
     exp, system, problem, plan, ref, spec, drawn = _study(samples, seed)
@@ -129,7 +130,7 @@ def known(chosen: list[int], samples: int, seed: int) -> list[dict]:
 def sensitivity(size: float = 0.1) -> list[dict]:
     """The bound's first switch instant with each relative error alone at -size and +size, in ms
     from the nominal bound's, and the bound's speed; the nominal plant otherwise, its motor lag from rest."""
-    from bistiff.robustness.run import _oracle
+    from bistiff.robustness.bound import oracle as _oracle
     from bistiff.robustness.spec import RELATIVE, Sample, plant_of
 
     exp, system, problem, plan, ref, spec, _ = _study(1, 0)

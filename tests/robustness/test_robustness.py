@@ -150,7 +150,7 @@ def test_the_bound_has_the_motor_lag_from_rest(tmp_path, start):
     modelled (the bound is the plant's with ideal motors: the plan).
     """
     from bistiff.ocp import solve
-    from bistiff.robustness.run import _oracle
+    from bistiff.robustness.bound import oracle as _oracle
     from bistiff.simulate.ideal import simulate
     from bistiff.simulate.inputs import Controls
 
@@ -175,6 +175,36 @@ def test_the_bound_has_the_motor_lag_from_rest(tmp_path, start):
     c = r.controls()
     replay = simulate(system, plan.x0, Controls(c.times, c.values, lag=0.01), r.schedule()).final("v_tcp")
     assert replay == pytest.approx(r.v_tcp, rel=1e-6)  # the 8 + 4 intervals' collocation error
+
+
+@pytest.mark.parametrize("lag", [0.0, 0.01])
+def test_the_bound_on_one_shared_nlp_is_the_plants(tmp_path, lag):
+    """Each sample's bound re-planned on the uncertain model at its errors (``bound.shared_plant``: the errors
+    as NLP parameters, one NLP for every sample) equals the bound re-planned on the sample's plant as built
+    (its own NLP): speed and switch instant at rounding, with and without the motor lag from rest; the
+    samples share one transcription."""
+    from bistiff.ocp import solve
+    from bistiff.robustness import bound
+
+    exp = loads(_small(tmp_path).read_text())
+    system = exp.system()
+    plan = solve(exp.problem(system), exp.method, exp.ipopt)
+    spec = RobustnessSpec(mass=0.1, inertia=0.1, com=0.1, stiffness=0.1, spring_inertia=0.1, x0_offset=0.01,
+                          motor_lag=lag, samples=3, seed=2)
+    shared = []
+    for s in draw(spec, system, 1):
+        plant = plant_of(exp.chain, exp.actuator, s)
+        got = bound.oracle(exp, plan, plant, s, spec)
+        x0, start = plan.x0 + s.x0_offset, plan
+        if lag:
+            plant = plant.with_motor_lag(lag)
+            x0, start = plant.with_motor_velocity(x0, [0, 0]), plan.with_motor_velocity(plant)
+        built = solve(exp.problem(plant, x0=x0), exp.method, exp.ipopt, initial_guess=start)
+        assert got["ipopt_status"] == "Solve_Succeeded" and got["v_tcp"] == pytest.approx(built.v_tcp, rel=1e-10)
+        assert got["switched_at"] == pytest.approx(built.switch_times[0], rel=1e-9)
+        shared.append(bound.shared_plant(exp, spec, s, lag))
+    assert all(m is not None for m in shared) and len({id(m.cache("transcriptions")) for m in shared}) == 1
+    assert len(shared[0].cache("transcriptions")) == 1  # one NLP (the fine grid's) for the three samples
 
 
 def test_a_killed_run_resumes(tmp_path):

@@ -33,6 +33,7 @@ from bistiff.engine.study import Study
 from bistiff.errors import ConfigError
 from bistiff.experiments.config import Experiment, parse
 from bistiff.ocp.warm import SQP_SOLVERS
+from bistiff.robustness import bound
 from bistiff.robustness.mpc import mpc_rows, mpc_summary
 from bistiff.robustness.spec import CONTROLLERS, RELATIVE, RobustnessSpec, Sample, draw, plant_of, robustness_spec
 
@@ -119,30 +120,6 @@ def _on_friction(exp, system, plan, ref, gains, trigger: str, disturbance: Distu
     return tr.final("v_tcp"), (tr.meta["switched_at"][0] if tr.meta["switched_at"] else None)
 
 
-def _oracle(exp, plan, plant, s: Sample, spec: RobustnessSpec) -> dict:
-    """The plan's problem solved again on the sample's plant (from its initial state, warm-started from the plan).
-
-    The fastest motion of the same mode sequence within the same bounds and limits that a controller knowing
-    the plant exactly could make (ideal clutches, no timing error): what bounds every controller's speed on
-    that sample. A motor lag starting from rest is part of the plant: the re-plan is made on the plant with
-    the lag as a state (``System.with_motor_lag``), its motors at rest at t = 0, so it plans the commands of
-    the lagged motors; a lag "settled" at the first command (whose start the plant leaves to the controller)
-    is not modelled, the bound then the plant's with ideal motors (higher: every lagged motion is one of the
-    ideal motors'). Its speed and first switch instant (None if Ipopt fails), Ipopt's status, the solve step it
-    reports and whether the lag was modelled.
-    """
-    from bistiff.ocp import solve
-
-    x0 = plan.x0 + np.asarray(s.x0_offset, float)
-    lagged = spec.motor_lag > 0 and spec.motor_start == "rest"
-    if lagged:
-        plant = plant.with_motor_lag(spec.motor_lag)
-        x0, plan = plant.with_motor_velocity(x0, np.zeros(plant.nu)), plan.with_motor_velocity(plant)
-    r = solve(exp.problem(plant, x0=x0), exp.method, exp.ipopt, initial_guess=plan, throw=False)
-    return {"v_tcp": r.v_tcp if r.success else None, "ipopt_status": r.status, "reported_step": r.reported_step,
-            "lag_modelled": lagged, "switched_at": r.switch_times[0] if r.success and r.switch_times else None}
-
-
 def solve_chunk(case: ChunkCase) -> dict:
     """Every controller on the case's samples; a plain-data row (a failure is a status, never an exception)."""
 
@@ -154,7 +131,7 @@ def solve_chunk(case: ChunkCase) -> dict:
             _each_controller(row, exp, system, plan, ref, lqr, _disturbance(spec, s), plant, s,
                              friction=exp.simulate.friction is not None, **s.row())
             if spec.oracle:
-                row["rows"].append({**s.row(), "controller": "oracle", **_oracle(exp, plan, plant, s, spec)})
+                row["rows"].append({**s.row(), "controller": "oracle", **bound.oracle(exp, plan, plant, s, spec)})
         row["v_tcp_nominal"] = plan.v_tcp
         row["plan"] = {"ipopt_status": plan.status, "reported_step": plan.reported_step, "v_tcp": plan.v_tcp}
         if exp.simulate.friction is not None:  # the plan open loop on nominal friction clutches
@@ -315,7 +292,7 @@ def _on_friction_stats(rows: list[dict], controllers: tuple[str, ...], nominal: 
 def _versus_oracle(rows: list[dict], nominal: float) -> dict:
     """The re-planned speeds' statistics, and each controller's speed as a fraction of its sample's oracle.
 
-    ``motor_lag_modelled``: whether the re-plans had the motor lag as a state (``_oracle``).
+    ``motor_lag_modelled``: whether the re-plans had the motor lag as a state (``bound.oracle``).
 
     ``versus`` per controller: ``ratio_p5``, ``ratio_p50``, ``ratio_mean`` of v / v_oracle, and
     ``success_rate`` (v >= 95 % of the oracle's speed on the same sample).
