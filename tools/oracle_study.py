@@ -1,5 +1,5 @@
 """Issue 32 on the robustness bound: each sample's re-plan on its plant built as a robot of its own (a new NLP
-per sample, as up to this study's commit), on one shared NLP with the errors as parameters
+per sample, as before it), on one shared NLP with the errors as parameters
 (``bistiff.robustness.bound``, what ``bistiff robustness`` does now), and from the plan's primal-dual solution
 (``bistiff.ocp.warm.resolve`` on the plant's own NLP: one warm Ipopt call, durations free).
 
@@ -99,7 +99,7 @@ def table(d: dict) -> list[str]:
     lines = [f"| the bound's re-plans ({d['samples']} samples, seed {d['seed']}) | wall, all samples | median a "
              "sample | median Ipopt iterations | failed | speeds moved (> 1e-8) | largest change |",
              "|---|---|---|---|---|---|---|"]
-    for key, label in (("built", "each plant its own NLP, primal start (up to this study)"),
+    for key, label in (("built", "each plant its own NLP, primal start (as before the shared NLP)"),
                        ("shared", "one NLP, the errors its parameters (`bistiff.robustness.bound`)"),
                        ("primal_dual", "each plant its own NLP, primal-dual start (`resolve` from the plan)")):
         r = s[key]
