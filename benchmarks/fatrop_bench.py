@@ -114,6 +114,7 @@ class Stagewise:
             return tau(len(self.nx) - 1) - p[0]  # ("end",): the elapsed time is t_f
 
         self.where = where
+        self.rows_of = ca.Function("g", [tr.nlp["x"], tr.nlp["p"]], [tr.nlp["g"]])  # bistiff's rows, its order
         self.nlp = {"x": z, "p": p, "f": f, "g": ca.vertcat(*[row(r) for r in self.rows])}
         lbg, ubg = row_bounds(self.tr, self.problem)
         self.lbg = np.array([lbg[r[1]] if r[0] == "g" else (lbg[tr.i_horizon] if r[0] == "end" else 0.0)
@@ -176,7 +177,7 @@ def fatrop_run(sw: Stagewise, solver: ca.Function, w0: np.ndarray, par: np.ndarr
     wall = time.perf_counter() - t
     st = solver.stats()
     w = sw.bistiff(np.asarray(sol["x"]).ravel())
-    g = np.asarray(ca.Function("g", [tr.nlp["x"], tr.nlp["p"]], [tr.nlp["g"]])(w, par)).ravel()
+    g = np.asarray(sw.rows_of(w, par)).ravel()
     lbg, ubg = row_bounds(tr, sw.problem)
     violation = float(np.max(np.maximum(lbg - g, 0) + np.maximum(g - ubg, 0)))
     # fatrop reports a return flag (0: converged), not an Ipopt status name

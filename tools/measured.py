@@ -12,15 +12,21 @@ from collections.abc import Callable
 from pathlib import Path
 
 
-def main(doc: str | None, default_out: str, name: str, compute: Callable[[], dict]) -> int:
-    """``--out DIR`` (default ``default_out``): ``compute()`` with its provenance and wall time into DIR/name."""
+def main(doc: str | None, default_out: str, name: str, compute: Callable[..., dict],
+         options: dict[str, int] | None = None) -> int:
+    """``--out DIR`` (default ``default_out``): ``compute()`` with its provenance and wall time into DIR/name.
+
+    ``options``: integer flags (name -> default, ``--name N``) passed to ``compute`` as keywords.
+    """
     ap = argparse.ArgumentParser(description=(doc or "").splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path(default_out))
+    for flag, default in (options or {}).items():
+        ap.add_argument(f"--{flag}", type=int, default=default)
     args = ap.parse_args()
     from bistiff.engine.provenance import provenance
 
     t0 = time.perf_counter()
-    data = compute()
+    data = compute(**{flag: getattr(args, flag) for flag in options or {}})
     data["provenance"] = provenance(time.perf_counter() - t0)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / name).write_text(json.dumps(data, indent=2) + "\n")

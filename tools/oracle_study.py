@@ -14,17 +14,12 @@ Writes ``oracle.json``; docs/benchmarks.md's table is ``tools/docs_numbers.py``'
 
 from __future__ import annotations
 
-import argparse
-import json
 import statistics
 import sys
 import time
 import tomllib
-from pathlib import Path
 
 import numpy as np
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _problem(exp, plan, plant, s, spec):
@@ -111,20 +106,7 @@ def table(d: dict) -> list[str]:
     return lines
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "build" / "oracle")
-    ap.add_argument("--samples", type=int, default=48)
-    ap.add_argument("--seed", type=int, default=7)
-    args = ap.parse_args()
-    from bistiff.engine.provenance import provenance
-
-    result = {**study(args.samples, args.seed), "provenance": provenance(0.0)}
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "oracle.json").write_text(json.dumps(result, indent=1) + "\n")
-    print("\n".join(table(result)))
-    return 0
-
-
 if __name__ == "__main__":
-    raise SystemExit(main())
+    import measured
+
+    sys.exit(measured.main(__doc__, "build/oracle", "oracle.json", study, {"samples": 48, "seed": 7}))

@@ -12,15 +12,10 @@ docs/benchmarks.md's table is ``tools/docs_numbers.py``'s ``pareto.table``.
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 import time
 import tomllib
-from pathlib import Path
 from unittest import mock
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def study() -> dict:
@@ -78,18 +73,7 @@ def table(d: dict) -> list[str]:
     return lines
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "build" / "pareto")
-    args = ap.parse_args()
-    from bistiff.engine.provenance import provenance
-
-    result = {**study(), "provenance": provenance(0.0)}
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "pareto.json").write_text(json.dumps(result, indent=1) + "\n")
-    print("\n".join(table(result)))
-    return 0
-
-
 if __name__ == "__main__":
-    raise SystemExit(main())
+    import measured
+
+    sys.exit(measured.main(__doc__, "build/pareto", "pareto.json", study))
