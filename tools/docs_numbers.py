@@ -74,6 +74,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     import mutate
     import oracle_study
     import pareto_study
+    import qp_study
     import scan_study
     import sim3_tables
     import spatial_study
@@ -96,6 +97,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "bench.structured": _json_gen(lambda d: bench_tables.structured_table(d["structured"])),
         "oracle.table": _json_gen(oracle_study.table),
         "pareto.table": _json_gen(pareto_study.table),
+        "qp.table": _json_gen(qp_study.table),
         "mujoco.timesteps": _json_gen(mujoco_convergence.table),
         "limits.table": _json_gen(limits_table.table), "control.lqr": _json_gen(lqr_table.table),
         "ocp.scan": _json_gen(strategy_evidence.scan_table),
