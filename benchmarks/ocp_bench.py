@@ -146,19 +146,23 @@ def sqp_anatomy(problem, plan, method, repeats: int, calls: int = 20) -> dict:
             "delta_w": dw}
 
 
-def sqp_benchmarks(repeats: int) -> dict:
-    """Group ``sqp``: the parts of one SQP step (``sqp_anatomy``) on Simulation 1's 5 ms-shifted re-solve."""
+def sim1_shifted() -> tuple:
+    """(problem, plan, method): Simulation 1's BSA re-plan 5 ms along its plan (the MPC's step; 40 + 20 intervals)."""
     import numpy as np
 
-    chain = b.paper_chain()
-    bsa = b.BsaSystem(chain, b.paper_bsa())
+    bsa = b.BsaSystem(b.paper_chain(), b.paper_bsa())
     pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=(b.Mode.parse("SEA-DEC"),
                                                                          b.Mode.parse("DEC-SEA")))
     method = Collocation(intervals=BSA_GRID)
     r = solve(pr, method)
     traj = r.replay(bsa)
     x = np.array([np.interp(0.005, traj.t, traj[n]) for n in bsa.state_names])
-    return {"sqp_anatomy": sqp_anatomy(pr.with_(t_f=0.195, x0=x), r, method, repeats)}
+    return pr.with_(t_f=0.195, x0=x), r, method
+
+
+def sqp_benchmarks(repeats: int) -> dict:
+    """Group ``sqp``: the parts of one SQP step (``sqp_anatomy``) on Simulation 1's 5 ms-shifted re-solve."""
+    return {"sqp_anatomy": sqp_anatomy(*sim1_shifted(), repeats)}
 
 
 def _guess_u(system) -> list[float]:

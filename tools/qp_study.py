@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # the benchmarks' problem and node order
 NWSR = 1000  # qpOASES' cap on working-set changes
 CAP_ITER = 1000  # daqp's iteration cap
 PROXQP_ITER = 1  # proxqp's: its tenth iteration on this QP ended a minute after the start
@@ -36,22 +37,17 @@ HPIPM_STATUS = {0: "converged", 1: "maximum iterations", 2: "minimum step length
 
 def _step_problem():
     """(transcription, problem, plan, shifted start w, parameters, bounds) of the re-plan 5 ms along the plan."""
-    import bistiff as b
-    from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
+    from benchmarks.ocp_bench import sim1_shifted
+
     from bistiff.ocp.attempt import bounds, row_bounds, transcription
     from bistiff.ocp.warm import shifted_guess
 
-    bsa = b.BsaSystem(b.paper_chain(), b.paper_bsa())
-    pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=("SEA-DEC", "DEC-SEA"))
-    method = Collocation(intervals=(40, 20))
-    plan = solve(pr, method)
-    traj = plan.replay(bsa)
-    x = np.array([np.interp(0.005, traj.t, traj[n]) for n in bsa.state_names])
-    rest = pr.with_(t_f=0.195, x0=x, durations=None, free_durations=True)
+    shifted, plan, method = sim1_shifted()
+    rest = shifted.with_(durations=None, free_durations=True)
     tr = transcription(rest, method)
     lbw, ubw = bounds(tr, rest)
     w = np.clip(shifted_guess(tr, rest, plan, 0.005), lbw, ubw)
-    p = tr.parameters(rest.t_f, rest.objective, flow=bsa.flow_parameters())
+    p = tr.parameters(rest.t_f, rest.objective, flow=rest.system.flow_parameters())
     return tr, rest, plan, w, p, (lbw, ubw, *row_bounds(tr, rest))
 
 
@@ -102,8 +98,6 @@ def _sqp_row(tr, plan, w, p, bnds, repeats: int) -> tuple[dict, np.ndarray, floa
 def _qp(tr, problem, w, p, lam_g, delta_w: float):
     """The step's QP in the node order (``benchmarks.fatrop_bench.Stagewise``) at w: its data and the order."""
     import casadi as ca
-
-    sys.path.insert(0, str(ROOT))
     from benchmarks.fatrop_bench import stagewise
 
     sw = stagewise(tr, problem)
