@@ -201,6 +201,11 @@ def test_the_study_writes_the_mpcs_contract(tmp_path, capsys):
                                                                     for r in rows) == 2
     said = capsys.readouterr().out
     assert "  mpc: 95 % of the samples reach" in said and "  mpc steps: " in said
+    from bistiff.paper.report import write_report
+
+    md = write_report(out)[0].read_text()  # the report's tables have the MPC's rows as the others'
+    assert "| MPC, re-planning the switch |" in md and "| MPC, re-planning the switch, friction clutches" in md
+    assert md.count("| MPC, re-planning the switch |") == 2  # its speeds, and against the bound
 
 
 def test_the_study_of_an_mpc_with_a_torque_sensor(tmp_path):

@@ -115,6 +115,25 @@ def test_the_one_factor_axes_carry_units():
     assert figure_problems(fig) == []
 
 
+def test_the_robustness_figures_draw_and_name_every_controller():
+    """The MPC's rows are drawn and named as the other controllers' are (its one-factor sweep was computed but
+    not drawn, and its histogram was titled by its key)."""
+    from bistiff.control.steps import NAMES
+    from bistiff.plotting.robustness import fig_histograms, fig_one_factor
+
+    rows = [{"factor": "mass", "controller": c, "error": e, "v_tcp": 3.0 + e + 0.01 * i}
+            for i, c in enumerate(NAMES) for e in (-0.1, 0.1)]
+    fig = fig_one_factor(rows, 3.1)
+    assert [line.get_label() for line in fig.axes[0].lines][:len(NAMES)] == list(NAMES.values())
+    assert set(NAMES.values()) <= {t.get_text() for t in fig.legends[0].get_texts()}
+    assert figure_problems(fig) == []
+    speeds = {c: np.linspace(2.9, 3.1, 5) for c in (*NAMES, "oracle")}
+    fig = fig_histograms(speeds, 3.1)
+    assert [ax.get_title() for ax in fig.axes][:len(speeds)] == [*NAMES.values(),
+                                                                 "re-planned on the true plant (bound)"]
+    assert figure_problems(fig) == []
+
+
 def test_the_launch_still_is_for_papers(tmp_path):
     """animation_launch.png was a 320 x 320 frame of the GIF; now 300 dpi, and a vector PDF beside it."""
     from PIL import Image

@@ -1,4 +1,8 @@
-"""The statistics of an MPC's re-plans (``bistiff.control.mpc``'s steps): solve times, iterations, failures."""
+"""The closed-loop controllers' names, and the statistics of an MPC's re-plans (``bistiff.control.mpc``'s steps).
+
+``NAMES``: what the figures and the report call each controller of ``bistiff robustness`` (its key in
+``summary.json`` -> a label); ``step_statistics``: solve times, iterations, failures.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,10 @@ from collections import Counter
 
 import numpy as np
 
-__all__ = ["step_statistics"]
+__all__ = ["step_statistics", "NAMES"]
+
+NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered clutches",
+         "lqr_state": "LQR, state-triggered clutches", "mpc": "MPC, re-planning the switch"}
 
 
 def step_statistics(steps: list[dict]) -> dict:

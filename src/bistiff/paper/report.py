@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from bistiff.control.steps import NAMES
 from bistiff.files import atomic
 from bistiff.paper.describe import ASSUMPTIONS
 from bistiff.paper.html import markdown_to_html
@@ -203,8 +204,7 @@ def robustness_section(s: dict) -> list[str]:
              f"`bistiff robustness` on `{s['name']}`: {spec['samples']} samples (seed {spec['seed']}) of {set_}; "
              f"success: v_TCP(t_f) at least {s['success_threshold']:.0%} of the nominal plan's "
              f"{s['open_loop']['v_tcp_nominal']:.4f} m/s (ideal clutches).", ""]
-    names = (("open_loop", "open loop"), ("lqr_time", "LQR, time-triggered clutches"),
-             ("lqr_state", "LQR, state-triggered clutches"))
+    names = NAMES.items()
     rows = [[name, *_robustness_cells(s[c])] for c, name in names if c in s]
     if "friction" in s:
         f = s["friction"]
@@ -220,7 +220,7 @@ def robustness_section(s: dict) -> list[str]:
                   "re-planned speed, so this bounds the table above. Each controller against it (v / v_re-planned, "
                   "same sample):", ""]
         lines += _table(["controller", "p5", "p50", "mean", "within 95 %"],
-                        [[c, f"{v['ratio_p5']:.1%}", f"{v['ratio_p50']:.1%}", f"{v['ratio_mean']:.1%}",
+                        [[NAMES.get(c, c), f"{v['ratio_p5']:.1%}", f"{v['ratio_p50']:.1%}", f"{v['ratio_mean']:.1%}",
                           f"{v['success_rate']:.0%}"] for c, v in o["versus"].items()])
     return lines
 

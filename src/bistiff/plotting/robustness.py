@@ -9,12 +9,13 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from bistiff.control.steps import NAMES
 from bistiff.plotting.style import figure, finish
 
 __all__ = ["fig_histograms", "fig_one_factor", "FACTORS"]
 
-LABELS = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered clutches",
-          "lqr_state": "LQR, state-triggered clutches", "oracle": "re-planned on the true plant (bound)"}
+LABELS = {**NAMES, "oracle": "re-planned on the true plant (bound)"}
+COLOURS = {"open_loop": "#7f7f7f", "lqr_time": "#1f77b4", "lqr_state": "#d62728", "mpc": "#2ca02c"}
 
 
 # each perturbation's axis: its name, its unit and the factor from the study's numbers (relative errors in
@@ -67,11 +68,11 @@ def fig_one_factor(rows: list[dict], nominal: float) -> Figure:
     names = list(dict.fromkeys(r["factor"] for r in rows))
     cols = min(4, len(names))
     n_rows = -(-len(names) // cols)
-    fig, axes = figure(n_rows, cols, width=3.2 * cols, height=2.6, sharex=False)
-    colours = {"open_loop": "#7f7f7f", "lqr_time": "#1f77b4", "lqr_state": "#d62728"}
+    # at least three panels' width: the title and the legend below (every controller) are as wide whatever the panels
+    fig, axes = figure(n_rows, cols, width=3.2 * max(3, cols), height=2.6, sharex=False)
     for ax, name in zip(axes.ravel(), names, strict=False):
         label, unit, scale = FACTORS.get(name, (f"{name} error", "-", 1.0))
-        for c, colour in colours.items():
+        for c, colour in COLOURS.items():
             pts = sorted((r["error"] * scale, r["v_tcp"]) for r in rows if r["factor"] == name and r["controller"] == c)
             if pts:
                 ax.plot(*zip(*pts, strict=True), "o-", ms=3, color=colour, label=LABELS[c])
