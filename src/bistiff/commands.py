@@ -9,6 +9,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from bistiff.files import not_a_folder
+
 __all__ = ["UserError", "printable", "robustness_headline", "check", "run", "simulate", "discover", "design",
            "robustness", "experiments", "describe", "animate", "reproduce", "mujoco"]
 
@@ -210,8 +212,8 @@ def animate(args) -> int:
     from bistiff.engine.motion import rerender
 
     folder = Path(args.folder)
-    if not folder.is_dir():
-        raise UserError(f"{folder}: no such folder")
+    if (why := not_a_folder(folder)) is not None:
+        raise UserError(why)
     if not 1 <= args.fps <= 240:
         raise UserError(f"--fps = {args.fps}: must be an integer in 1..240")
     if not 0.01 <= args.slowdown <= 1000:

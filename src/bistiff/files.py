@@ -10,7 +10,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic", "read_limited", "regular_file"]
+__all__ = ["atomic", "read_limited", "regular_file", "not_a_folder"]
 
 
 def regular_file(path: Path, what: str) -> Path:
@@ -33,6 +33,14 @@ def regular_file(path: Path, what: str) -> Path:
     if not stat.S_ISREG(mode):
         raise ValueError(f"{what}: {path}: is not a regular file (a device, a pipe or a socket)")
     return path
+
+
+def not_a_folder(path: Path) -> str | None:
+    """Why ``path`` is not a folder to read (no such folder, or a file), or None if it is one."""
+    path = Path(path)
+    if path.is_dir():
+        return None
+    return f"{path}: is a file, not a folder" if path.exists() else f"{path}: no such folder"
 
 
 def read_limited(path: Path, what: str, limit: int) -> bytes:

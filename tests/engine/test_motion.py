@@ -60,6 +60,9 @@ def test_animate_rerenders_from_the_states_csv(urdf_run, capsys):
 def test_animate_refusals(tmp_path, capsys):
     assert main(["animate", str(tmp_path / "none")]) == 2
     assert capsys.readouterr().err.strip() == f"bistiff: error: {tmp_path / 'none'}: no such folder"
+    (tmp_path / "a.csv").write_text("t\n")
+    assert main(["animate", str(tmp_path / "a.csv")]) == 2
+    assert capsys.readouterr().err.strip() == f"bistiff: error: {tmp_path / 'a.csv'}: is a file, not a folder"
     assert main(["animate", str(tmp_path)]) == 2
     assert "no animations.json" in capsys.readouterr().err
     assert main(["animate", str(tmp_path), "--fps", "0"]) == 2

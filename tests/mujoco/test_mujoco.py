@@ -209,6 +209,9 @@ def test_bad_folders_are_one_line_errors(tmp_path, capsys):
 
     assert main(["mujoco", str(tmp_path / "absent")]) == 2
     assert capsys.readouterr().err.strip() == f"bistiff: error: {tmp_path / 'absent'}: no such folder"
+    (tmp_path / "summary.json").write_text("{}")
+    assert main(["mujoco", str(tmp_path / "summary.json")]) == 2
+    assert capsys.readouterr().err.strip() == f"bistiff: error: {tmp_path / 'summary.json'}: is a file, not a folder"
     (tmp_path / "empty").mkdir()
     assert main(["mujoco", str(tmp_path / "empty")]) == 2
     assert "no summary.json" in capsys.readouterr().err

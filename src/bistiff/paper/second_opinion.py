@@ -20,6 +20,7 @@ from bistiff.engine.second_opinion import Plan, write_plan_folder
 from bistiff.errors import ConfigError
 from bistiff.experiments.config import parse, shipped
 from bistiff.experiments.experiment import Experiment
+from bistiff.files import not_a_folder
 from bistiff.mujoco import MjcfOptions
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.inputs import load_controls_csv
@@ -136,8 +137,8 @@ def _discover_plans(folder: Path, s: dict) -> list[Plan]:
 def plans_of(folder: Path) -> list[Plan]:
     """Every plan of a results folder, with bistiff's own prediction of its final speed."""
     folder = Path(folder)
-    if not folder.is_dir():
-        raise ConfigError(f"{folder}: no such folder")
+    if (why := not_a_folder(folder)) is not None:
+        raise ConfigError(why)
     s = _summary(folder)
     marker = folder / "experiment.json"
     command = json.loads(marker.read_text()).get("command") if marker.is_file() else None
