@@ -120,11 +120,11 @@ def _limits(lim: dict, kind: str, n: int) -> Limits | None:
             if k in kw:
                 raise ConfigError(f"limits.clutch_torque: sets brake_torque and coupling_torque; give it or {k}")
             kw[k] = both
-    if kind != "bsa":
+    if kind != ActuatorKind.BSA:
         for k in lim:  # as the file names them (clutch_torque, not the two kinds it sets)
             if k in ("clutch_torque", "brake_torque", "coupling_torque"):
                 raise ConfigError(f"limits.{k}: only for the bsa actuator (the {kind} has no clutches)")
-            if kind == "rigid" and k != "link_speed":
+            if kind == ActuatorKind.RIGID and k != "link_speed":
                 raise ConfigError(f"limits.{k}: the rigid actuator has no spring")
     return build(Limits, **kw)
 
@@ -133,16 +133,16 @@ def _actuator(act: dict, n: int) -> tuple[str, ActuatorParams]:
     kind = ActuatorKind(string(act, "kind", "actuator", choices=tuple(ACTUATORS)))
     _check_keys(act, "actuator", f"actuator.{kind}")
     kw = given(act, "motor_velocity_max", "stiffness_min", "stiffness_max", "stiffness_rate_max")
-    if kind in ("bsa", "sea"):
+    if kind in (ActuatorKind.BSA, ActuatorKind.SEA):
         kw["stiffness"] = per_joint(act, "stiffness", "actuator", n, PAPER_STIFFNESS)
-    if kind == "bsa":
+    if kind == ActuatorKind.BSA:
         kw["spring_inertia"] = per_joint(act, "spring_inertia", "actuator", n, PAPER_SPRING_INERTIA)
     return kind, build(ACTUATORS[kind], **kw)
 
 
 def _modes(prob: dict, kind: str, n: int) -> tuple[Mode, ...] | None:
     names = as_list(prob, "modes", "problem")
-    if kind != "bsa":
+    if kind != ActuatorKind.BSA:
         if names is not None:
             raise ConfigError(f"problem.modes: the {kind} actuator has no clutch modes; remove it")
         return None
@@ -259,7 +259,7 @@ def _simulate(sim: dict, kind: str, problem: dict, base_dir: Path | None) -> Sim
     if "friction" in sim:
         fr = table(sim, "friction", "simulate")
         _check_keys(fr, "simulate.friction")
-        if kind != "bsa":
+        if kind != ActuatorKind.BSA:
             raise ConfigError(f"simulate.friction: the frictional clutch model is for the bsa actuator, not {kind}")
         if "engage" in fr:
             string(fr, "engage", "simulate.friction", choices=ENGAGE_READINGS)
@@ -274,7 +274,7 @@ def _switch_times(sim: dict, kind: str, n_stages: int, t_f: float) -> tuple[floa
     raw = as_list(sim, "switch_times", "simulate")
     if raw is None:
         return None
-    if kind != "bsa":
+    if kind != ActuatorKind.BSA:
         raise ConfigError(f"simulate.switch_times: the {kind} actuator has no clutches to switch")
     if len(raw) != n_stages:
         raise ConfigError(f"simulate.switch_times has {len(raw)} entries: must have one per mode ({n_stages}), "

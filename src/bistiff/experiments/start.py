@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 from bistiff.actuators.base import LOAD_TOL, System
 from bistiff.errors import ConfigError
 from bistiff.hybrid.modes import Clutch, Mode
+from bistiff.params import ActuatorKind
 
 __all__ = ["START_READINGS", "start_state", "default_start"]
 
@@ -36,7 +37,7 @@ def _stiffness(system: System) -> np.ndarray:
     import casadi as ca
 
     k = getattr(system, "K", None)
-    if system.kind == "vsa":
+    if system.kind == ActuatorKind.VSA:
         raise ConfigError("robot.start = \"equilibrium\": the vsa's initial stiffness is the optimiser's choice, so "
                           "its spring's deflection is not fixed; give robot.start = \"rest\"")
     if not isinstance(k, ca.DM):
@@ -55,7 +56,7 @@ def start_state(system: System, q0: ArrayLike | None, start: str, first: Mode | 
         for i in range(n):
             if f"{prefix}{i + 1}" in names:
                 x[names.index(f"{prefix}{i + 1}")] = q[i]
-    if start == "rest" or system.kind == "rigid":
+    if start == "rest" or system.kind == ActuatorKind.RIGID:
         return x
     g = system.gravity_torques(q)
     joint_names = getattr(system.chain_params, "names", ()) or tuple(f"joint {i + 1}" for i in range(n))

@@ -26,6 +26,7 @@ from bistiff.errors import ConfigError
 from bistiff.experiments.fields import as_list, fmt
 from bistiff.model.spatial import SpatialChainParams
 from bistiff.ocp.problem import Limits
+from bistiff.params import ActuatorKind
 
 __all__ = ["URDF_LIMITS", "DEFAULT_URDF_LIMITS", "apply_urdf_limits"]
 
@@ -69,7 +70,7 @@ def apply_urdf_limits(robot: dict, chain: SpatialChainParams, kind: str, act: di
             raise ConfigError("actuator.motor_velocity_max: robot.urdf_limits has \"motor_velocity\" (the file's); "
                               "remove one of them")
         actuator = replace(actuator, motor_velocity_max=float(velocity[np.isfinite(velocity)].min()))
-    if "effort" in chosen and kind != "rigid":
+    if "effort" in chosen and kind != ActuatorKind.RIGID:
         kw["spring_torque"] = _merged(getattr(limits, "spring_torque", None), np.asarray(chain.effort, float), n)
     kw = {k: v for k, v in kw.items() if v is not None}
     if kw:
