@@ -148,7 +148,7 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
     ("root-tolerance", "bistiff.simulate.friction.*missed_touch__*", r"t_j = brentq\(f, tt\[k - 1\], float\(m\.x\)",
      "brentq's tolerances (1e-15 s and 4 eps) loosened to its defaults or 5 eps: the missed touch is still located "
      "to 2e-12 s or better, below every event-time tolerance downstream (1e-10 s in the tests)"),
-    ("falsy-strict", "bistiff.*", r"_check\(.*strict=None|_number\(.*strict=None",
+    ("falsy-strict", "bistiff.*", r"check_number\(.*strict=None|_number\(.*strict=None",
      "strict=None for strict=False in a bound check: both falsy (the default is strict=True)"),
     ("falsy-path", "bistiff.experiments.config.*", r"_(table|str|number)\((data|None), (\"\w+\", )?None\b|"
      r"_number\(None, ",

@@ -33,6 +33,7 @@ __all__ = [
     "paper_vsa",
     "paper_sea",
     "as_dict",
+    "check_number",
 ]
 
 
@@ -59,8 +60,8 @@ MAX_LINKS = 32  # links of a chain (README: what bistiff builds)
 DURATION_RTOL = 1e-9  # relative tolerance of "stage durations sum to t_f", everywhere
 
 
-def _check(owner: str, name: str, value: float, *, low: float | None = None, strict: bool = True,
-           high: float | None = None, unit: str = "") -> None:
+def check_number(owner: str, name: str, value: float, *, low: float | None = None, strict: bool = True,
+                 high: float | None = None, unit: str = "") -> None:
     """Raise ValueError naming ``owner.name`` unless ``value`` is a finite real within the bounds."""
     label = f"{owner}.{name}" if owner else name
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -90,11 +91,11 @@ class LinkParams:
 
     def __post_init__(self) -> None:
         # upper bounds: what a robot link can be (far beyond them the integrator and Ipopt only see round-off)
-        _check(self.label, "mass", self.mass, low=0.0, high=1e4, unit="kg")
-        _check(self.label, "length", self.length, low=0.0, high=100.0, unit="m")
-        _check(self.label, "inertia", self.inertia, low=0.0, strict=False, high=1e4, unit="kg m^2")
+        check_number(self.label, "mass", self.mass, low=0.0, high=1e4, unit="kg")
+        check_number(self.label, "length", self.length, low=0.0, high=100.0, unit="m")
+        check_number(self.label, "inertia", self.inertia, low=0.0, strict=False, high=1e4, unit="kg m^2")
         if self.com is not None:
-            _check(self.label, "com", self.com, low=0.0, strict=False, high=self.length, unit="m")
+            check_number(self.label, "com", self.com, low=0.0, strict=False, high=self.length, unit="m")
         if self.inertia == 0 and self.com_distance == 0:
             raise ValueError(f"{self.label}.inertia = 0 with com = 0: the joint would carry no inertia (M(q) "
                              "singular); give inertia > 0 or com > 0")
@@ -126,7 +127,7 @@ class ChainParams:
                 mass=link.mass, length=link.length, inertia=link.inertia, com=link.com, label=f"links[{i}]")
             for i, link in enumerate(self.links))
         object.__setattr__(self, "links", relabelled)
-        _check("", "gravity", self.gravity, low=0.0, strict=False, high=100.0, unit="m/s^2")
+        check_number("", "gravity", self.gravity, low=0.0, strict=False, high=100.0, unit="m/s^2")
 
     @property
     def n(self) -> int:
@@ -141,7 +142,7 @@ def _per_joint(owner: str, name: str, values: tuple[float, ...], n: int | None, 
     if n is not None and len(vals) != n:
         raise ValueError(f"{owner}.{name} has {len(vals)} entries: must have one per joint ({n})")
     for i, v in enumerate(vals):
-        _check(owner, f"{name}[{i}]", v, **bounds)
+        check_number(owner, f"{name}[{i}]", v, **bounds)
     return tuple(float(v) for v in vals)
 
 
@@ -160,7 +161,7 @@ class BsaParams:
         object.__setattr__(self, "spring_inertia",
                            _per_joint("bsa", "spring_inertia", self.spring_inertia, n, low=0.0, high=1e3,
                                       unit="kg m^2"))
-        _check("bsa", "motor_velocity_max", self.motor_velocity_max, low=0.0, high=1e4, unit="rad/s")
+        check_number("bsa", "motor_velocity_max", self.motor_velocity_max, low=0.0, high=1e4, unit="rad/s")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -173,7 +174,7 @@ class SeaParams:
     def __post_init__(self) -> None:
         object.__setattr__(self, "stiffness",
                            _per_joint("sea", "stiffness", self.stiffness, None, low=0.0, high=1e7, unit="Nm/rad"))
-        _check("sea", "motor_velocity_max", self.motor_velocity_max, low=0.0, high=1e4, unit="rad/s")
+        check_number("sea", "motor_velocity_max", self.motor_velocity_max, low=0.0, high=1e4, unit="rad/s")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -186,10 +187,10 @@ class VsaParams:
     motor_velocity_max: float = 2.0  # rad/s
 
     def __post_init__(self) -> None:
-        _check("vsa", "stiffness_min", self.stiffness_min, low=0.0, strict=False, unit="Nm/rad")
-        _check("vsa", "stiffness_max", self.stiffness_max, low=self.stiffness_min, unit="Nm/rad")
-        _check("vsa", "stiffness_rate_max", self.stiffness_rate_max, low=0.0, unit="Nm/(rad s)")
-        _check("vsa", "motor_velocity_max", self.motor_velocity_max, low=0.0, unit="rad/s")
+        check_number("vsa", "stiffness_min", self.stiffness_min, low=0.0, strict=False, unit="Nm/rad")
+        check_number("vsa", "stiffness_max", self.stiffness_max, low=self.stiffness_min, unit="Nm/rad")
+        check_number("vsa", "stiffness_rate_max", self.stiffness_rate_max, low=0.0, unit="Nm/(rad s)")
+        check_number("vsa", "motor_velocity_max", self.motor_velocity_max, low=0.0, unit="rad/s")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -199,7 +200,7 @@ class RigidParams:
     motor_velocity_max: float = 2.0  # rad/s, |dq_i| bound
 
     def __post_init__(self) -> None:
-        _check("rigid", "motor_velocity_max", self.motor_velocity_max, low=0.0, unit="rad/s")
+        check_number("rigid", "motor_velocity_max", self.motor_velocity_max, low=0.0, unit="rad/s")
 
 
 DESIGN_KEYS = ("stiffness", "spring_inertia")  # DesignSpace's fields, the [design] table's keys
@@ -227,7 +228,7 @@ class DesignSpace:
             if not isinstance(v, (tuple, list)) or len(v) != 2:
                 raise ValueError(f"design.{key} = {v!r}: must be [lo, hi]")
             for i, x in enumerate(v):
-                _check("design", f"{key}[{i}]", x, low=0.0, high=_DESIGN_HIGH[key], unit=_DESIGN_UNITS[key])
+                check_number("design", f"{key}[{i}]", x, low=0.0, high=_DESIGN_HIGH[key], unit=_DESIGN_UNITS[key])
             if not v[0] <= v[1]:
                 raise ValueError(f"design.{key} = [{v[0]:g}, {v[1]:g}]: lo must be <= hi")
             object.__setattr__(self, key, (float(v[0]), float(v[1])))
@@ -252,9 +253,9 @@ class ClutchParams:
     def __post_init__(self) -> None:
         if self.engage not in ENGAGE_READINGS:
             raise ValueError(f"clutch.engage = {self.engage!r}: must be one of {', '.join(ENGAGE_READINGS)}")
-        _check("clutch", "torque_max", self.torque_max, low=0.0, unit="Nm")
-        _check("clutch", "t_separate", self.t_separate, low=0.0, strict=False, unit="s")
-        _check("clutch", "t_connect", self.t_connect, low=0.0, strict=False, unit="s")
+        check_number("clutch", "torque_max", self.torque_max, low=0.0, unit="Nm")
+        check_number("clutch", "t_separate", self.t_separate, low=0.0, strict=False, unit="s")
+        check_number("clutch", "t_connect", self.t_connect, low=0.0, strict=False, unit="s")
 
 
 def paper_chain(*, gravity: float | None = None) -> ChainParams:

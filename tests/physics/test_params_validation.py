@@ -94,12 +94,12 @@ def test_vsa_stiffness_range_is_ordered():
 def test_messages_without_a_unit_and_the_singular_link():
     """A bound without a unit ends at the number (no stray space); a link with neither inertia nor an offset
     centre of mass is refused with the reason."""
-    from bistiff.params import _check
+    from bistiff.params import check_number
 
     with pytest.raises(ValueError, match=r"^solver.tol = -1: must be > 0$"):
-        _check("solver", "tol", -1.0, low=0.0)
+        check_number("solver", "tol", -1.0, low=0.0)
     with pytest.raises(ValueError, match=r"^tol = -1: must be > 0$"):
-        _check("", "tol", -1.0, low=0.0)
+        check_number("", "tol", -1.0, low=0.0)
     with pytest.raises(ValueError) as info:
         b.LinkParams(mass=1.0, length=0.3, inertia=0.0, com=0.0)
     assert str(info.value) == ("link.inertia = 0 with com = 0: the joint would carry no inertia (M(q) singular); "

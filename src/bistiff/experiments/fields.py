@@ -10,7 +10,7 @@ import math
 from typing import Any
 
 from bistiff.errors import ConfigError
-from bistiff.params import _check
+from bistiff.params import check_number
 
 __all__ = ["fmt", "relabel", "build", "number", "table", "check_keys", "given", "as_list", "string", "per_joint",
            "pair"]
@@ -48,9 +48,9 @@ def build(cls, **kwargs):
 
 
 def number(owner: str, name: str, value, **bounds) -> None:
-    """A finite number within bounds (``params._check``'s rules and messages), else ConfigError."""
+    """A finite number within bounds (``params.check_number``'s rules and messages), else ConfigError."""
     try:
-        _check(owner, name, value, **bounds)
+        check_number(owner, name, value, **bounds)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
 

@@ -22,7 +22,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
-from bistiff.params import _check
+from bistiff.params import check_number
 
 __all__ = ["Measures", "Formulation", "Objective", "MaxTcpSpeed", "MinEffort", "MaxTcpVelocity", "MaxThrowDistance",
            "throw_distance"]
@@ -89,7 +89,7 @@ class MinEffort:
     name: ClassVar[str] = "min_effort"
 
     def __post_init__(self) -> None:
-        _check("problem", "target_speed", self.target_speed, low=0.0, unit="m/s")
+        check_number("problem", "target_speed", self.target_speed, low=0.0, unit="m/s")
 
     def parameter_values(self) -> tuple[float, ...]:
         """The target speed (m/s)."""
@@ -158,7 +158,7 @@ class MaxThrowDistance:
     name: ClassVar[str] = "max_throw_distance"
 
     def __post_init__(self) -> None:
-        _check("problem", "landing_height", self.landing_height, low=-1e3, high=1e3, unit="m")
+        check_number("problem", "landing_height", self.landing_height, low=-1e3, high=1e3, unit="m")
 
     def parameter_values(self) -> tuple[float, ...]:
         """The landing height (m)."""

@@ -16,7 +16,7 @@ from bistiff.actuators.base import System
 from bistiff.errors import expect
 from bistiff.hybrid.modes import Mode
 from bistiff.ocp.objectives import MaxTcpSpeed, MinEffort, Objective
-from bistiff.params import DURATION_RTOL, ClutchParams, _check
+from bistiff.params import DURATION_RTOL, ClutchParams, check_number
 
 __all__ = ["RelaxedClutches", "Stage", "OcpProblem", "MaxTcpSpeed", "MinEffort", "Collocation", "IpoptOptions",
            "check_timing", "MIN_DURATION", "Limits", "LIMIT_KINDS"]
@@ -95,8 +95,8 @@ class IpoptOptions:
 
     def __post_init__(self) -> None:
         _integer("solver.max_iter", self.max_iter, 1, IPOPT_INT_MAX)
-        _check("solver", "tol", self.tol, low=0.0)
-        _check("solver", "max_seconds", self.max_cpu_time, low=0.0, unit="s")
+        check_number("solver", "tol", self.tol, low=0.0)
+        check_number("solver", "max_seconds", self.max_cpu_time, low=0.0, unit="s")
         if self.linear_solver not in ("mumps", "spral", "ma27", "ma57", "ma86", "ma97"):
             raise ValueError(f"solver.linear_solver = {self.linear_solver!r}: must be mumps or spral")
 
@@ -151,7 +151,7 @@ class Limits:
                 continue
             values = v if isinstance(v, tuple) else (v,)
             for i, x in enumerate(values):
-                _check("limits", f"{kind}[{i}]" if isinstance(v, tuple) else kind, x, low=0.0,
+                check_number("limits", f"{kind}[{i}]" if isinstance(v, tuple) else kind, x, low=0.0,
                        unit=_LIMIT_UNITS[kind])
 
     @classmethod
@@ -185,15 +185,15 @@ def check_timing(*, t_f: float, n_stages: int, durations: tuple[float, ...] | No
 
     Raises ValueError naming the field as the experiment file's ``[problem]`` table does.
     """
-    _check("problem", "t_f", t_f, low=0.0, high=MAX_T_F, unit="s")
-    _check("problem", "min_duration", min_duration, low=0.0, unit="s")
+    check_number("problem", "t_f", t_f, low=0.0, high=MAX_T_F, unit="s")
+    check_number("problem", "min_duration", min_duration, low=0.0, unit="s")
     if min_duration * n_stages >= t_f:
         raise ValueError(f"problem.min_duration = {min_duration:g}: {n_stages} stages do not fit in t_f = {t_f:g} s")
     if durations is not None:
         if len(durations) != n_stages:
             raise ValueError(f"problem.durations has {len(durations)} entries: must have one per stage ({n_stages})")
         for i, v in enumerate(durations):
-            _check("problem", f"durations[{i}]", v, low=0.0, unit="s")
+            check_number("problem", f"durations[{i}]", v, low=0.0, unit="s")
         if abs(sum(durations) - t_f) > DURATION_RTOL * t_f:
             raise ValueError(f"problem.durations sum to {sum(durations):g} s: must sum to t_f = {t_f:g} s")
     elif not free_durations and n_stages > 1:
@@ -202,8 +202,8 @@ def check_timing(*, t_f: float, n_stages: int, durations: tuple[float, ...] | No
         if len(t_f_bounds) != 2:
             raise ValueError(f"problem.t_f_bounds has {len(t_f_bounds)} entries: must be [lo, hi]")
         lo, hi = t_f_bounds
-        _check("problem", "t_f_bounds[0]", lo, low=0.0, high=t_f, unit="s")
-        _check("problem", "t_f_bounds[1]", hi, low=t_f, strict=False, unit="s")
+        check_number("problem", "t_f_bounds[0]", lo, low=0.0, high=t_f, unit="s")
+        check_number("problem", "t_f_bounds[1]", hi, low=t_f, strict=False, unit="s")
         if not free_durations:
             raise ValueError("problem.t_f_bounds: a free horizon needs free_durations = true")
 

@@ -24,7 +24,7 @@ from bistiff.experiments.experiment import Experiment
 from bistiff.experiments.fields import build, check_keys, given, table
 from bistiff.model.spatial import SpatialChainParams
 from bistiff.ocp.warm import SOLVERS
-from bistiff.params import ActuatorKind, _check
+from bistiff.params import ActuatorKind, check_number
 
 __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROLLERS", "draw", "plant_of", "Sample",
            "robustness_spec"]
@@ -93,9 +93,9 @@ class RobustnessSpec:
             if not isinstance(self.lqr_q, (list, tuple)) or not self.lqr_q:
                 raise ValueError(f"robustness.lqr_q = {self.lqr_q!r}: must be a list of weights, one per state")
             for i, v in enumerate(self.lqr_q):
-                _check("robustness", f"lqr_q[{i}]", v, low=0.0, strict=False, high=1e12)
+                check_number("robustness", f"lqr_q[{i}]", v, low=0.0, strict=False, high=1e12)
             object.__setattr__(self, "lqr_q", tuple(float(v) for v in self.lqr_q))
-        _check("robustness", "mpc_period", self.mpc_period, low=0.0, high=1.0, unit="s")
+        check_number("robustness", "mpc_period", self.mpc_period, low=0.0, high=1.0, unit="s")
         if isinstance(self.mpc_max_iter, bool) or not isinstance(self.mpc_max_iter, int) or self.mpc_max_iter < 1:
             raise ValueError(f"robustness.mpc_max_iter = {self.mpc_max_iter!r}: must be an integer >= 1")
         if self.mpc_switch not in ("plan", "state"):
@@ -103,16 +103,16 @@ class RobustnessSpec:
         if self.mpc_solver not in SOLVERS:
             raise ValueError(f"robustness.mpc_solver = {self.mpc_solver!r}: must be one of {', '.join(SOLVERS)}")
         if self.mpc_torque_noise is not None:
-            _check("robustness", "mpc_torque_noise", self.mpc_torque_noise, low=0.0, strict=False, high=1e3,
-                   unit="Nm")
+            check_number("robustness", "mpc_torque_noise", self.mpc_torque_noise, low=0.0, strict=False,
+                         high=1e3, unit="Nm")
             if not self.mpc_estimate:
                 raise ValueError("robustness.mpc_torque_noise: a sensor of the estimating MPC (mpc_estimate = true)")
-        _check("robustness", "lqr_r", self.lqr_r, low=0.0, high=1e12)
-        _check("robustness", "lqr_q_final", self.lqr_q_final, low=0.0, strict=False, high=1e12)
+        check_number("robustness", "lqr_r", self.lqr_r, low=0.0, high=1e12)
+        check_number("robustness", "lqr_q_final", self.lqr_q_final, low=0.0, strict=False, high=1e12)
         if isinstance(self.switch_lead, str) and self.switch_lead != "auto":
             raise ValueError(f"robustness.switch_lead = {self.switch_lead!r}: must be 'auto' or a time >= 0 (s)")
         if not isinstance(self.switch_lead, str):
-            _check("robustness", "switch_lead", self.switch_lead, low=0.0, strict=False, high=1.0, unit="s")
+            check_number("robustness", "switch_lead", self.switch_lead, low=0.0, strict=False, high=1.0, unit="s")
         for f in fields(self):
             if f.name in (*FLAGS, "controllers", "motor_start", "switch_lead") or f.name.startswith(("lqr_", "mpc_")):
                 continue
@@ -122,8 +122,8 @@ class RobustnessSpec:
                     raise ValueError(f"robustness.{f.name} = {v!r}: must be an integer >= "
                                      f"{1 if f.name == 'samples' else 0}")
                 continue
-            _check("robustness", f.name, v, low=0.0, strict=False,
-                   high=0.9 if f.name in (*RELATIVE, "torque_max") else 1.0)
+            check_number("robustness", f.name, v, low=0.0, strict=False,
+                         high=0.9 if f.name in (*RELATIVE, "torque_max") else 1.0)
 
     def mpc(self):
         """The MPC's options (``bistiff.control.mpc.MpcOptions``)."""
