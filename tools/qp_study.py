@@ -95,7 +95,7 @@ def _sqp_row(tr, plan, w, p, bnds, repeats: int) -> tuple[dict, np.ndarray, floa
     return row, r.w, dw
 
 
-def _qp(tr, problem, w, p, lam_g, delta_w: float):
+def _qp(tr, problem, w, p, lam_g):
     """The step's QP in the node order (``benchmarks.fatrop_bench.Stagewise``) at w: its data and the order."""
     import casadi as ca
     from benchmarks.fatrop_bench import stagewise
@@ -152,7 +152,7 @@ def _conic_row(name: str, mode: str, qp: dict, delta_w: float, opts: dict, sw, z
 def study(repeats: int) -> dict:
     tr, problem, plan, w, p, bnds = _step_problem()
     sqp, w_sqp, dw = _sqp_row(tr, plan, w, p, bnds, repeats)
-    sw, z0, qp = _qp(tr, problem, w, p, plan.multipliers[1], dw)
+    sw, z0, qp = _qp(tr, problem, w, p, plan.multipliers[1])
     rows = [sqp]
     for delta_w in (dw, 1.0):
         for mode in ("speed", "robust"):

@@ -152,7 +152,7 @@ class Limits:
             values = v if isinstance(v, tuple) else (v,)
             for i, x in enumerate(values):
                 check_number("limits", f"{kind}[{i}]" if isinstance(v, tuple) else kind, x, low=0.0,
-                       unit=_LIMIT_UNITS[kind])
+                             unit=_LIMIT_UNITS[kind])
 
     @classmethod
     def of_clutch(cls, clutch: ClutchParams) -> Limits:
