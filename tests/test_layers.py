@@ -8,10 +8,10 @@ functions, and under ``TYPE_CHECKING`` (an annotation that needs an upper room i
 import ast
 from pathlib import Path
 
-from tests.helpers.paths import SRC
+from tests.helpers.paths import ROOT, SRC
 
 LAYERS = [
-    {"params", "errors", "budget", "files"},
+    {"params", "errors", "budget", "files", "version"},
     {"model"},
     {"hybrid"},
     {"actuators"},
@@ -113,4 +113,153 @@ def test_tests_share_code_only_through_helpers():
                 [a.name for a in node.names] if isinstance(node, ast.Import) else []
             bad += [f"{path.relative_to(tests)} imports {n}" for n in names
                     if n.startswith("tests.") and not n.startswith("tests.helpers")]
+    assert not bad, bad
+
+
+# The rules below read the library, tools/ and benchmarks/ alike: every file that ships or measures.
+CODE_ROOTS = {"bistiff": SRC, "tools": ROOT / "tools", "benchmarks": ROOT / "benchmarks"}
+
+
+def module_name(path: Path) -> str:
+    """``bistiff.simulate.friction`` of src/bistiff/simulate/friction.py (``tools.x`` of tools/x.py)."""
+    for top, root in CODE_ROOTS.items():
+        if path.is_relative_to(root):
+            parts = [top, *path.relative_to(root).with_suffix("").parts]
+            return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+    raise ValueError(path)
+
+
+def code_files() -> list[Path]:
+    return sorted(p for root in CODE_ROOTS.values() for p in root.rglob("*.py"))
+
+
+def module_imports(path: Path, known: set[str]):
+    """(line, imported module, imported name or None) of every import of ``path`` at any depth, relative ones
+    resolved; a name that is itself a module counts as that module."""
+    me = module_name(path)
+    package = me if path.name == "__init__.py" else me.rpartition(".")[0]
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            mod = node.module or ""
+            if node.level:
+                base = package.split(".")[:len(package.split(".")) - node.level + 1]
+                mod = ".".join([*base, *([mod] if mod else [])])
+            for a in node.names:
+                full = f"{mod}.{a.name}"
+                yield (node.lineno, full, None) if full in known else (node.lineno, mod, a.name)
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                yield node.lineno, a.name, None
+
+
+def module_graph() -> dict[str, set[str]]:
+    files = {module_name(p): p for p in code_files()}
+    known = set(files)
+    graph: dict[str, set[str]] = {}
+    for me, path in files.items():
+        graph[me] = {mod for _, mod, _ in module_imports(path, known) if mod in known and mod != me}
+    return graph
+
+
+def import_circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan's algorithm, iteratively)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[list[str]] = []
+    for root in graph:
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = len(index)
+        stack.append(root)
+        on.add(root)
+        while work:
+            v, it = work[-1]
+            w = next(it, None)
+            if w is not None:
+                if w not in index:
+                    index[w] = low[w] = len(index)
+                    stack.append(w)
+                    on.add(w)
+                    work.append((w, iter(sorted(graph.get(w, ())))))
+                elif w in on:
+                    low[v] = min(low[v], index[w])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[v])
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on.discard(w)
+                    comp.append(w)
+                    if w == v:
+                        break
+                if len(comp) > 1:
+                    out.append(sorted(comp))
+    return out
+
+
+def test_no_import_circle_between_files():
+    """No two modules import each other, directly or round a longer circle (a split by size, not by concept)."""
+    assert not import_circles(module_graph())
+
+
+def test_the_circle_rule_sees_a_circle():
+    assert import_circles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert import_circles({"a": {"b"}, "b": set()}) == []
+
+
+def private_uses(path: Path, known: set[str]) -> list[str]:
+    """``from m import _name`` and ``m._name`` of another module ``m`` of the library, tools/ or benchmarks/."""
+    me = module_name(path)
+    ours = tuple(f"{top}." for top in CODE_ROOTS) + tuple(CODE_ROOTS)
+    where = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
+    bad = []
+    aliases: dict[str, str] = {}  # a local name bound to one of our modules
+    for line, mod, name in module_imports(path, known):
+        if not mod.startswith(ours) or mod == me:
+            continue
+        if name is not None and name.startswith("_") and not name.startswith("__"):
+            bad.append(f"{where}:{line} imports {name} from {mod}")
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            for a in node.names:
+                if f"{node.module}.{a.name}" in known:
+                    aliases[a.asname or a.name] = f"{node.module}.{a.name}"
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                if a.asname and a.name in known:
+                    aliases[a.asname] = a.name
+    for node in ast.walk(ast.parse(path.read_text())):
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in aliases
+                and node.attr.startswith("_") and not node.attr.startswith("__") and aliases[node.value.id] != me):
+            bad.append(f"{where}:{node.lineno} uses {aliases[node.value.id]}.{node.attr}")
+    return bad
+
+
+def test_no_private_name_crosses_a_module():
+    """Nothing outside a module uses its ``_private`` names (a tool that needs one makes it public API)."""
+    known = set(module_graph())
+    assert not [b for p in code_files() for b in private_uses(p, known)]
+
+
+def test_the_private_rule_sees_both_ways(tmp_path, monkeypatch):
+    monkeypatch.setitem(CODE_ROOTS, "tools", tmp_path)
+    f = tmp_path / "probe.py"
+    f.write_text("from bistiff.robustness.run import _label\nfrom bistiff.design import studies as S\n"
+                 "S._pareto(1)\nfrom bistiff.robustness.run import robustness\n")
+    known = set(module_graph()) | {"bistiff.design.studies"}
+    found = private_uses(f, known)
+    assert len(found) == 2 and "_label" in found[0] and "bistiff.design.studies._pareto" in found[1], found
+
+
+def test_no_assert_guards_anything_in_the_library():
+    """``assert`` is gone under ``python -O``: input is checked with ``ConfigError`` (or ``expect``'s TypeError),
+    an internal invariant with an explicit ``raise AssertionError``."""
+    bad = [f"{p.relative_to(SRC)}:{node.lineno}" for p in SRC.rglob("*.py")
+           for node in ast.walk(ast.parse(p.read_text())) if isinstance(node, ast.Assert)]
     assert not bad, bad

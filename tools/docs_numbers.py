@@ -72,13 +72,8 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     import mpc_study
     import mujoco_convergence
     import mutate
-    import oracle_study
-    import pareto_study
-    import qp_study
-    import scan_study
     import sim3_tables
     import spatial_study
-    import speed_study
     import strategy_evidence
     import switch_timing
 
@@ -95,9 +90,6 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "bench.goals": _json_gen(bench_tables.goals_table),
         "bench.anatomy": _json_gen(lambda d: bench_tables.anatomy_table(d["sqp"])),
         "bench.structured": _json_gen(lambda d: bench_tables.structured_table(d["structured"])),
-        "oracle.table": _json_gen(oracle_study.table),
-        "pareto.table": _json_gen(pareto_study.table),
-        "qp.table": _json_gen(qp_study.table),
         "mujoco.timesteps": _json_gen(mujoco_convergence.table),
         "limits.table": _json_gen(limits_table.table), "control.lqr": _json_gen(lqr_table.table),
         "ocp.scan": _json_gen(strategy_evidence.scan_table),
@@ -108,12 +100,9 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "spatial.functions": _json_gen(spatial_study.functions_table),
         "spatial.throw": _json_gen(spatial_study.throw_table),
         "spatial.sim1": _json_gen(spatial_study.sim1_table),
-        "speed.steps": _json_gen(speed_study.steps_table), "speed.warm": _json_gen(speed_study.warm_table),
-        "speed.anatomy": _json_gen(speed_study.anatomy_table), "speed.sim2": _json_gen(speed_study.sim2_table),
         "mpc.versus": _json_gen(mpc_study.versus_table), "mpc.steps": _json_gen(mpc_study.steps_table),
         "switch.curves": _json_gen(switch_timing.table), "switch.known": _json_gen(switch_timing.known_table),
         "switch.sensitivity": _json_gen(switch_timing.sensitivity_table),
-        "scan.summary": _json_gen(scan_study.summary_table), "scan.moved": _json_gen(scan_study.moved_table),
         "mutate.scores": _json_gen(mutate.score_table), "mutate.classes": _json_gen(mutate.classes_table),
         **{f"discovery.{k}": _json_gen(fn) for k, fn in discovery_tables.TABLES.items()},
     }

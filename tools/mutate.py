@@ -121,17 +121,17 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
      _FIRST_STEP),
     ("first-step", "bistiff.simulate.ideal.x_simulate__*", r"if sol\.t\.size >=? [23]:",
      _FIRST_STEP),
-    ("first-step", "bistiff.simulate.friction.*piece__*", r"if sol\.t\.size >=? [34]:",
+    ("first-step", "bistiff.simulate.stick_slip.*piece__*", r"if sol\.t\.size >=? [34]:",
      _FIRST_STEP),
     ("integration-method", "bistiff.simulate.*", r"solve_ivp\((?!.*method=)",
      "DOP853 dropped for scipy's default RK45 at the same rtol/atol: the same solution within those tolerances "
      "(the simulators' tests compare to closed forms at 1e-9 to 1e-12 and still pass), only slower"),
-    ("event-direction", "bistiff.simulate.friction.*guards__*", r"_guard\(.*, [+-]2\)",
+    ("event-direction", "bistiff.simulate.stick_slip.*guards__*", r"_guard\(.*, [+-]2\)",
      "an event direction of +-2 for +-1: scipy uses only its sign"),
-    ("guard-tolerance-sign", "bistiff.simulate.friction.*guards__*", r"ev\.cap\(tt\)\[j\] \+ tol",
+    ("guard-tolerance-sign", "bistiff.simulate.stick_slip.*guards__*", r"ev\.cap\(tt\)\[j\] \+ tol",
      "the release threshold of a sticking clutch moves from M + 1e-9 Nm to M - 1e-9 Nm: the release moves by "
      "2e-9 Nm / (d|zeta|/dt), below the event location's tolerance"),
-    ("touch-search", "bistiff.simulate.friction.*missed_touch__*", r"linspace\(|v\[1:-1\] <?=? ?v|"
+    ("touch-search", "bistiff.simulate.stick_slip.*missed_touch__*", r"linspace\(|v\[1:-1\] <?=? ?v|"
      r"method=(None|\"BOUNDED\")|minimize_scalar\(f, bounds=\(tt\[k - 1\], tt\[k \+ 1\]\), options",
      "how the local-minimum search of missed_touch samples the dense output (samples per step, plateaus, extra "
      "candidates) or scipy's bounded minimiser's name (chosen anyway when bounds are given, case-insensitive): "
@@ -139,13 +139,13 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
     ("dtype", "bistiff.simulate.*", r"np\.asarray\((x0|value), (None)?\)|np\.zeros\(self\.n2, (None)?\)",
      "the dtype dropped where the values are made float at once (Controls, the first CasADi call) or only used "
      "as truth values (the armed flags)"),
-    ("recorder-grid", "bistiff.simulate.friction.*_Recorderǁadd__*", r"grid = np\.arange\(",
+    ("recorder-grid", "bistiff.simulate.recorder.*Recorderǁadd__*", r"grid = np\.arange\(",
      "the index range of the output grid in a piece: the samples are then cut to [t, t_stop] and made unique, so "
      "any range that covers the piece gives the same samples"),
-    ("memo", "bistiff.simulate.friction.*_Evaluatorǁ*", r"self\._key = None|self\._cap_t, self\._cap = |"
+    ("memo", "bistiff.simulate.stick_slip.*Evaluatorǁ*", r"self\._key = None|self\._cap_t, self\._cap = |"
      r"self\._(key|val|cap_t|cap): [^=]+= (None|\"\")$",
      "the memo of the last evaluation (or capacity) not kept: the same values are computed again, only slower"),
-    ("root-tolerance", "bistiff.simulate.friction.*missed_touch__*", r"t_j = brentq\(f, tt\[k - 1\], float\(m\.x\)",
+    ("root-tolerance", "bistiff.simulate.stick_slip.*missed_touch__*", r"t_j = brentq\(f, tt\[k - 1\], float\(m\.x\)",
      "brentq's tolerances (1e-15 s and 4 eps) loosened to its defaults or 5 eps: the missed touch is still located "
      "to 2e-12 s or better, below every event-time tolerance downstream (1e-10 s in the tests)"),
     ("falsy-strict", "bistiff.*", r"check_number\(.*strict=None|_number\(.*strict=None",
@@ -165,7 +165,7 @@ EQUIVALENT: list[tuple[str, str, str, str]] = [  # (class, mutant-name glob, reg
 ]
 
 
-_F = "bistiff.simulate.friction.xǁ_StickSlipǁ"  # the friction simulator's state machine
+_F = "bistiff.simulate.stick_slip.xǁStickSlipǁ"  # the friction simulator's state machine
 ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
     "bistiff.simulate.ideal.x_simulate__mutmut_30": "t0 is in the set of breaks already",
     "bistiff.simulate.ideal.x_simulate__mutmut_31": "t_end is in the set of breaks already",
@@ -236,7 +236,7 @@ ARGUED: dict[str, str] = {  # single survivors, by name, argued equivalent
     _F + "piece__mutmut_71": "as piece__mutmut_69", _F + "piece__mutmut_72": "as piece__mutmut_69",
     _F + "try_stick__mutmut_50": "the reverse event's energy_jump=0.0 omitted: Event's default is 0.0",
     "bistiff.simulate.ideal.x__trajectory__mutmut_21": "None assigned into a boolean array is False",
-    "bistiff.simulate.friction.xǁ_Recorderǁtrajectory__mutmut_73": "None assigned into a boolean array is False",
+    "bistiff.simulate.recorder.xǁRecorderǁtrajectory__mutmut_73": "None assigned into a boolean array is False",
     "bistiff.params.xǁClutchParamsǁ__post_init____mutmut_27": "strict=None for strict=False: both falsy",
     "bistiff.params.xǁClutchParamsǁ__post_init____mutmut_47": "strict=None for strict=False: both falsy",
     "bistiff.hybrid.constrained.x_eliminate__mutmut_1": "a constraint matrix always has 2n > 0 columns: the test "

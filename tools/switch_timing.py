@@ -103,7 +103,7 @@ def known(chosen: list[int], samples: int, seed: int) -> list[dict]:
     from bistiff.control.mpc import run_mpc
     from bistiff.ocp import solve
     from bistiff.robustness.bound import oracle as _oracle
-    from bistiff.robustness.run import _disturbance
+    from bistiff.robustness.planned import disturbance_of
     from bistiff.robustness.spec import RELATIVE, plant_of
 
     exp, system, problem, plan, ref, spec, drawn = _study(samples, seed)
@@ -120,7 +120,7 @@ def known(chosen: list[int], samples: int, seed: int) -> list[dict]:
         for key, (m, pr, pl) in {"nominal_model": (system, problem, plan),
                                  "known_stiffness": (model, model_problem, model_plan)}.items():
             tr = run_mpc(m, pr, pl, plan_reference(m, pl), exp.method, exp.ipopt, spec.mpc(),
-                         disturbance=_disturbance(spec, s), plant=plant, lead=spec.lead())
+                         disturbance=disturbance_of(spec, s), plant=plant, lead=spec.lead())
             row[key] = tr.final("v_tcp") / best
         print(f"sample {i}: {row}", file=sys.stderr, flush=True)
         out.append(row)

@@ -68,7 +68,8 @@ def check(what: str | None = None) -> None:
     """Raise BudgetExceeded if the budget has run out, naming the phase."""
     if expired():
         b = _BUDGET.get()
-        assert b is not None
+        if b is None:  # an internal invariant, not bad input
+            raise AssertionError("expected b is not None")
         raise BudgetExceeded(f"the run exceeded its budget of {b.seconds:g} s (--max-seconds) while "
                              f"{what or _PHASE[0]}")
 

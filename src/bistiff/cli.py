@@ -13,9 +13,9 @@ import signal
 import sys
 from pathlib import Path
 
-import bistiff
 import bistiff.commands as cmd
 from bistiff.commands import UserError, printable
+from bistiff.version import SUMMARY, __version__
 
 __all__ = ["main", "build_parser", "UserError", "printable"]
 
@@ -35,8 +35,8 @@ def _budget_arg(c: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``bistiff`` command's argument parser, its subcommands bound to ``bistiff.commands``."""
-    p = _Parser(prog="bistiff", description=bistiff.__doc__.splitlines()[0])
-    p.add_argument("--version", action="version", version=f"bistiff {bistiff.__version__}")
+    p = _Parser(prog="bistiff", description=SUMMARY)
+    p.add_argument("--version", action="version", version=f"bistiff {__version__}")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 

@@ -101,7 +101,7 @@ def simulate(args) -> int:
 
 def discover(args) -> int:
     """``bistiff discover``: enumerate, solve and rank mode sequences; the best and the summary's path."""
-    from bistiff.discover import discover as run_discover
+    from bistiff.discover.run import discover as run_discover
 
     exp = _load(args.experiment)
     summary = run_discover(exp, Path(args.out), max_length=args.max_length,
@@ -244,7 +244,7 @@ def reproduce(args) -> int:
 
 def mujoco(args) -> int:
     """``bistiff mujoco``: replay a folder's plans in MuJoCo; per plan the speeds and its summary's path."""
-    from bistiff.paper.second_opinion import replay_folder
+    from bistiff.experiments.plans import replay_folder
 
     for s in replay_folder(Path(args.folder), None if args.out is None else Path(args.out), timestep=args.timestep,
                            clutch=args.clutch, progress=_progress):

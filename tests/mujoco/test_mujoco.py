@@ -214,7 +214,7 @@ def test_bad_folders_are_one_line_errors(tmp_path, capsys):
     assert capsys.readouterr().err.strip() == f"bistiff: error: {tmp_path / 'summary.json'}: is a file, not a folder"
     (tmp_path / "empty").mkdir()
     assert main(["mujoco", str(tmp_path / "empty")]) == 2
-    assert "no summary.json" in capsys.readouterr().err
+    assert "no plans.json" in capsys.readouterr().err  # the manifest of the plans a command wrote
     run = tmp_path / "run"
     exp = paper_experiment(tmp_path)
     assert main(["run", str(exp), "--out", str(run), "--no-mujoco"]) == 0

@@ -212,7 +212,7 @@ def test_missed_touch_finds_the_first_zero_between_steps(joint):
     search returns B's first zero (found by bisection here), not A's, and not the dip that stays above zero."""
     from types import SimpleNamespace
 
-    from bistiff.simulate.friction import _StickSlip
+    from bistiff.simulate.stick_slip import StickSlip
 
     def g_a(t):
         return 0.52 + 0.5 * np.cos(4 * np.pi * t) - 0.04 * t  # minima 0.01 at t ~ 0.25, -0.01 at t ~ 0.75
@@ -231,7 +231,7 @@ def test_missed_touch_finds_the_first_zero_between_steps(joint):
             lo, hi = (mid, hi) if f(mid) > 0 else (lo, mid)
         return lo
 
-    run = _StickSlip(joint, held(1.0), brake_only(30.0), v_tol=1e-9, torque_tol=1e-9, max_events=10, zeno_events=10,
+    run = StickSlip(joint, held(1.0), brake_only(30.0), v_tol=1e-9, torque_tol=1e-9, max_events=10, zeno_events=10,
                      zeno_window=1e-6)
     run.armed[:] = True
     seg = SimpleNamespace(open_=np.array([False, False]))

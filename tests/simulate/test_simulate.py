@@ -405,7 +405,8 @@ def test_integrator_failures_are_reported(bsa, friction, monkeypatch, which):
 
     from bistiff.errors import IntegrationError
 
-    mod = importlib.import_module(f"bistiff.simulate.{which}")
+    where = {"ideal": "ideal", "friction": "stick_slip"}  # the modules that call solve_ivp
+    mod = importlib.import_module(f"bistiff.simulate.{where[which]}")
 
     def failing(*args, **kwargs):
         return SimpleNamespace(success=False, status=-1, message="Required step size is less than spacing",

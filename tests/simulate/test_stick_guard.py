@@ -11,8 +11,9 @@ import bistiff as b
 from bistiff.actuators.friction import FrictionModel
 from bistiff.hybrid.modes import clutch_names
 from bistiff.simulate.clutch_commands import ClutchCommands
-from bistiff.simulate.friction import _StickSlip, simulate_friction
+from bistiff.simulate.friction import simulate_friction
 from bistiff.simulate.inputs import load_controls_csv
+from bistiff.simulate.stick_slip import StickSlip
 from tests.helpers.paths import ROOT
 
 PLAN = ROOT / "tests" / "data" / "sim3_friction_optimized_30_controls.csv"
@@ -37,7 +38,7 @@ def test_on_simulation_3s_friction_optimised_plan_no_stuck_clutch_exceeds_its_ca
 def test_a_torque_that_passes_the_capacity_within_one_step_is_found():
     """A synthetic piece of one step: the stuck clutch's torque rises above its capacity and falls back before
     the step ends, so its guard sees no crossing; the search finds the crossing, to the root finder's accuracy."""
-    run = _StickSlip.__new__(_StickSlip)
+    run = StickSlip.__new__(StickSlip)
     run.n2, run.torque_tol, run.mask = 2, 1e-9, 0b01  # clutch 0 sticks
     run.sticks = lambda j: j == 0
     sol = SimpleNamespace(t=np.array([0.0, 1.0]), sol=lambda t: np.zeros(3))
@@ -51,7 +52,7 @@ def test_a_torque_that_passes_the_capacity_within_one_step_is_found():
 
 
 def _run(sticking=(0, 1)):
-    run = _StickSlip.__new__(_StickSlip)
+    run = StickSlip.__new__(StickSlip)
     run.n2, run.torque_tol, run.mask = 2, TOL, 0b11
     run.sticks = lambda j: j in sticking
     return run

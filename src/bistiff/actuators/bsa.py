@@ -114,7 +114,8 @@ class BsaSystem(System):
         return out
 
     def _build_flow(self, mode: Mode | None) -> Flow:
-        assert mode is not None
+        if mode is None:  # an internal invariant, not bad input
+            raise AssertionError("expected mode is not None")
         con = Constraint.of(mode.constraint_matrix())
         ddxi, lam = eliminate(self.Pi, con, -(self.eta + self.tau_k))
         dxi_plus, Lam = impulsive_reset(self.Pi, con, self.dxi)

@@ -33,12 +33,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 
 from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.lqr import HybridLqr, Reference
+from bistiff.errors import ConfigError
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp.result import OcpResult
 from bistiff.params import ClutchParams
@@ -46,10 +48,11 @@ from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule, relaxing
 from bistiff.simulate.trajectory import Trajectory
 
-__all__ = ["Disturbance", "SampledController", "run", "run_friction", "TRIGGERS", "guard_of", "released_joint",
-           "started", "lead_of"]
+__all__ = ["Disturbance", "SampledController", "run", "run_friction", "Trigger", "TRIGGERS", "guard_of",
+           "released_joint", "started", "lead_of"]
 
-TRIGGERS = ("time", "state")
+Trigger = Literal["time", "state"]  # when a clutch switches: at the plan's times, or on the measured state
+TRIGGERS: tuple[Trigger, ...] = get_args(Trigger)
 RESOLUTION = 1e-9  # rad/s: a blind controller's velocity commands are quantised to this (``played``)
 FINE = 20  # breakpoints per sample near a state-triggered switch: it is made within dt / FINE of its instant
 
@@ -112,11 +115,13 @@ def guard_of(system: System, plan: OcpResult, i: int, ref: Reference | None = No
     """
     before, after = plan.stages[i], plan.stages[i + 1]
     old, new = before.mode, after.mode
-    assert isinstance(old, Mode) and isinstance(new, Mode)
+    if not (isinstance(old, Mode) and isinstance(new, Mode)):
+        raise ConfigError("the plan's stages must be clutch modes (a BSA plan)")
     j = released_joint(system, old, new)
     th, ps = system.index(f"theta{j + 1}"), system.index(f"psi{j + 1}")
     if advance > 0:
-        assert ref is not None
+        if ref is None:
+            raise ConfigError("guard_of: advance > 0 needs the plan's reference (ref)")
         at = max(float(ref.t[0]), before.t_start + before.duration - advance)
         defl = ref.x[:, th] - ref.x[:, ps]
         k = min(int(np.searchsorted(ref.t, at, side="right")) - 1, len(ref.t) - 2)
@@ -131,7 +136,7 @@ class SampledController:
     """The feedback of ``simulate``: feedforward, sampled LQR correction, saturation, lag, clutch trigger."""
 
     def __init__(self, system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, *,
-                 trigger: str = "time", disturbance: Disturbance | None = None, window: float = 0.02,
+                 trigger: Trigger = "time", disturbance: Disturbance | None = None, window: float = 0.02,
                  advance: float = 0.0, lead: float = 0.0):
         if trigger not in TRIGGERS:
             raise ValueError(f"trigger = {trigger!r}: must be one of {', '.join(TRIGGERS)}")
@@ -214,7 +219,8 @@ class SampledController:
         ``RESOLUTION`` (a plan's "zero" is +-1e-16 and its bounds 2 + 1e-8: no motor resolves that): simulated
         without feedback, intervals with the same command need no integrator restart (the same motion, faster).
         """
-        assert self.blind
+        if not self.blind:  # an internal invariant, not bad input
+            raise AssertionError("expected self.blind")
         cmd = np.array([np.clip(self.ff(t + 1e-12), self.lo, self.hi) for t in times[:-1]])
         cmd = np.round(cmd / RESOLUTION) * RESOLUTION
         return Controls(times, cmd, lag=self.d.motor_lag, lag_start=self.d.motor_start)
@@ -253,7 +259,7 @@ class SampledController:
         return np.union1d(self.ref.t, self.ff.times)
 
 
-def _sampled(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, trigger: str,
+def _sampled(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, trigger: Trigger,
              disturbance: Disturbance | None, advance: float = 0.0, fine: bool = True, lead: float = 0.0):
     """The controller, its sample grid (finer near state-triggered switches if ``fine``), feedforward on it, x0."""
     ctrl = SampledController(system, plan, ref, lqr, trigger=trigger, disturbance=disturbance, advance=advance,
@@ -276,7 +282,7 @@ def _late(schedule: Schedule, d: Disturbance, t_max: float, lead: float = 0.0) -
                                             zip(schedule.entries[1:], late, strict=True)]))
 
 
-def run(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, *, trigger: str = "time",
+def run(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, *, trigger: Trigger = "time",
         disturbance: Disturbance | None = None, plant: System | None = None, samples: int = 2,
         lead: float = 0.0) -> Trajectory:
     """Simulate the plant (default: the planned system) under a SampledController; the Trajectory.
@@ -300,7 +306,7 @@ def run(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, 
 
 
 def run_friction(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, clutch: ClutchParams, *,
-                 advance: float = 0.0, trigger: str = "time", disturbance: Disturbance | None = None,
+                 advance: float = 0.0, trigger: Trigger = "time", disturbance: Disturbance | None = None,
                  plant: System | None = None, samples: int = 2, model=None, lead: float = 0.0) -> Trajectory:
     """The same controllers on friction clutches (``simulate_friction``): the plant's clutches ramp and slip.
 
@@ -317,11 +323,13 @@ def run_friction(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr
     from bistiff.simulate.friction import simulate_friction
 
     plant = system if plant is None else plant
-    assert isinstance(plant, BsaSystem), "friction clutches: a BSA plant"
+    if not isinstance(plant, BsaSystem):
+        raise ConfigError("friction clutches need a BSA plant (a system with clutches)")
     model = FrictionModel(plant) if model is None else model
     ctrl, controls, x0 = _sampled(system, plan, ref, lqr, trigger, disturbance, advance, fine=False, lead=lead)
     schedule = plan.schedule()
-    assert schedule is not None  # friction clutches: a BSA plan
+    if schedule is None:
+        raise ConfigError("friction clutches need a BSA plan (its stages are clutch modes)")
     t_max = float(controls.times[-1])
     if trigger == "time":
         schedule = _late(schedule, ctrl.d, t_max, ctrl.lead)

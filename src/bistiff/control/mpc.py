@@ -35,6 +35,7 @@ from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.closed_loop import FINE, Disturbance, SampledController, released_joint, started
 from bistiff.control.lqr import Reference
 from bistiff.control.steps import step_statistics
+from bistiff.errors import ConfigError
 from bistiff.hybrid.modes import Mode
 from bistiff.nlp.sqp import REAL_TIME, SqpOptions
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
@@ -209,7 +210,8 @@ class MpcController(SampledController):
             i = self.stage
             late = self.d.late(i)
             following = self.problem.modes[i + 1]
-            assert isinstance(following, Mode)  # a hybrid plan's stages are modes
+            if not isinstance(following, Mode):
+                raise ConfigError("the problem's stages must be clutch modes (a BSA problem)")
             self.pending = (at + late, following)
             self.commanded = True
         if self.commanded and t >= self.switch_time() - 1e-12:
@@ -252,7 +254,8 @@ class MpcController(SampledController):
         """(joint, deflection, approach sign) of the applied plan at its next switch's command instant."""
         st = self.plan.stages[0]
         old, new = st.mode, self.problem.modes[self.stage + 1]
-        assert isinstance(old, Mode) and isinstance(new, Mode)
+        if not (isinstance(old, Mode) and isinstance(new, Mode)):
+            raise ConfigError("the plan's stages must be clutch modes (a BSA plan)")
         j = released_joint(self.system, old, new)
         th, ps = self.system.index(f"theta{j + 1}"), self.system.index(f"psi{j + 1}")
         s = max(0.0, 1.0 - self.advance / st.duration)
@@ -365,7 +368,8 @@ def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: 
     from bistiff.simulate.friction import simulate_friction
 
     plant = system if plant is None else plant
-    assert isinstance(plant, BsaSystem), "friction clutches: a BSA plant"
+    if not isinstance(plant, BsaSystem):
+        raise ConfigError("friction clutches need a BSA plant (a system with clutches)")
     model = FrictionModel(plant) if model is None else model
     ramp = clutch.t_separate + clutch.t_connect if clutch.engage == "after_release" else \
         max(clutch.t_separate, clutch.t_connect)
@@ -373,7 +377,8 @@ def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: 
                          ramp=ramp, lead=lead, plant=plant)
     controls, x0 = _start(ctrl, plan)
     schedule = plan.schedule()
-    assert schedule is not None  # friction clutches: a BSA plan
+    if schedule is None:
+        raise ConfigError("friction clutches need a BSA plan (its stages are clutch modes)")
     triggered = [schedule.entries[0]]
 
     def feedback(t, x, _stick_set):

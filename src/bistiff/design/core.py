@@ -22,8 +22,9 @@ import numpy as np
 from bistiff.actuators.base import System
 from bistiff.design.table import design_study, designed_system
 from bistiff.experiments.experiment import Experiment
-from bistiff.ocp import Collocation, OcpProblem, solve
+from bistiff.ocp.problem import Collocation, OcpProblem
 from bistiff.ocp.result import OcpResult
+from bistiff.ocp.solve import solve
 from bistiff.ocp.tighten import hold_on_replay, replay_peaks
 from bistiff.params import DesignSpace
 from bistiff.simulate.trajectory import Trajectory
@@ -33,7 +34,8 @@ __all__ = ["DesignOptimum", "start_designs", "with_design", "co_optimise", "repl
 
 def _bounds(space: DesignSpace, key: str) -> tuple[float, float]:
     v = getattr(space, key)
-    assert v is not None, key  # keys come from space.keys
+    if v is None:  # an internal invariant, not bad input
+        raise AssertionError("keys come from space.keys")
     return v
 
 

@@ -98,11 +98,16 @@ def _solve_all(run: Study, exp: Experiment, study, final: Path) -> dict:
 
 def _write(final: Path, exp, optimum: dict, fronts: list[dict], maps: list[dict], wall: float) -> dict:
     rows = [optimum, *fronts, *maps]
+    from bistiff.engine.plans import PlanEntry, write_plans
     from bistiff.plotting.design import fig_actuator_map, fig_pareto
-    from bistiff.simulate.inputs import write_controls_csv
+    from bistiff.simulate.inputs import controls_of_rows, write_controls_csv
 
     controls = final / "optimum_controls.csv"
     write_controls_csv(controls, optimum["controls"])
+    values = {k: optimum[k] for k in ("stiffness", "spring_inertia") if optimum.get(k) is not None}
+    write_plans(final, [PlanEntry.of("optimum", experiment=exp.source, values=values, controls_csv=controls.name,
+                                     x0=optimum["x0"], schedule=controls_of_rows(optimum["controls"])[1],
+                                     v_tcp_bistiff=optimum["replay_v_tcp"])])
     _replay_csv(final / "optimum_trajectory.csv", controls, exp, optimum)
     pareto = [p for f in fronts for p in f.get("points", [])]
     for front in FRONTS:
@@ -182,7 +187,7 @@ def _flat(p: dict) -> dict:
 
 def _replay_csv(path: Path, controls_csv: Path, exp, optimum: dict) -> None:
     """The optimum's controls, read back from their file, replayed on the plain system with its design."""
-    from bistiff.simulate import simulate
+    from bistiff.simulate.ideal import simulate
     from bistiff.simulate.inputs import load_controls_csv
 
     plain = exp.system_with({k: optimum[k] for k in design_study(exp).space.keys})

@@ -21,15 +21,17 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-import bistiff as b
 from bistiff.design.core import co_optimise, design_of, replay_speed, with_design
 from bistiff.design.table import design_study, designed_system
 from bistiff.engine.cases import Case, guarded, worker_cache
+from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
-from bistiff.hybrid.modes import all_modes
-from bistiff.ocp import Collocation, MaxTcpSpeed, MinEffort, OcpProblem, solve
-from bistiff.ocp.problem import Limits
+from bistiff.hybrid.modes import Mode, all_modes
+from bistiff.ocp.objectives import MaxTcpSpeed, MinEffort
+from bistiff.ocp.problem import Collocation, Limits, OcpProblem
 from bistiff.ocp.result import OcpResult
+from bistiff.ocp.solve import solve
+from bistiff.params import BsaParams, DesignSpace, RigidParams, SeaParams, VsaParams
 
 __all__ = ["DesignCase", "run_case", "ACTUATOR_SERIES", "TASKS", "FRONTS", "front_bounds", "map_experiment",
            "MAP_SEQUENCES", "bound_by_shorter"]
@@ -157,9 +159,10 @@ def map_experiment(exp: Experiment, actuator: str) -> Experiment:
     single-stage actuators are solved on as many intervals as all the BSA's stages together.
     """
     a = exp.actuator
-    assert isinstance(a, b.BsaParams), "bistiff design compares actuators against a bsa"
+    if not isinstance(a, BsaParams):
+        raise ConfigError("bistiff design compares actuators against a bsa: the experiment's actuator must be one")
     if actuator in ("bsa_paper", "bsa_discovered"):
-        return replace(exp, modes=tuple(b.Mode.parse(m, exp.chain.n) for m in PAPER_SEQUENCE)
+        return replace(exp, modes=tuple(Mode.parse(m, exp.chain.n) for m in PAPER_SEQUENCE)
                        if exp.chain.n == 2 else exp.modes)
     vmax = a.motor_velocity_max
     lim = exp.limits or Limits()
@@ -171,14 +174,14 @@ def map_experiment(exp: Experiment, actuator: str) -> Experiment:
                      method=replace(exp.method, intervals=sum(exp.intervals())))
     study = design_study(exp)  # the map's settings hold for every series; the space only for the designed SEA
     if actuator == "sea_fixed":
-        sub = replace(single, actuator=b.SeaParams(stiffness=a.stiffness, motor_velocity_max=vmax))
+        sub = replace(single, actuator=SeaParams(stiffness=a.stiffness, motor_velocity_max=vmax))
     elif actuator == "sea_designed":
-        sub = replace(single, actuator=b.SeaParams(stiffness=a.stiffness, motor_velocity_max=vmax))
-        study = replace(study, space=b.DesignSpace(stiffness=study.space.stiffness))  # the stiffness alone
+        sub = replace(single, actuator=SeaParams(stiffness=a.stiffness, motor_velocity_max=vmax))
+        study = replace(study, space=DesignSpace(stiffness=study.space.stiffness))  # the stiffness alone
     elif actuator == "vsa":
-        sub = replace(single, actuator=b.VsaParams(motor_velocity_max=vmax))
+        sub = replace(single, actuator=VsaParams(motor_velocity_max=vmax))
     elif actuator == "rigid":
-        sub = replace(single, actuator=b.RigidParams(motor_velocity_max=vmax))
+        sub = replace(single, actuator=RigidParams(motor_velocity_max=vmax))
     else:
         raise ValueError(f"actuator {actuator!r}: must be one of {', '.join(ACTUATOR_SERIES)}")
     sub.memo("design_study", lambda: study)
@@ -193,9 +196,9 @@ def _value(task: str, r: OcpResult) -> float:
     return r.v_tcp if task == "max_speed" else r.effort
 
 
-def _sequences(n: int) -> list[tuple[b.Mode, ...]]:
+def _sequences(n: int) -> list[tuple[Mode, ...]]:
     modes = all_modes(n)
-    out: list[tuple[b.Mode, ...]] = [(m,) for m in modes]
+    out: list[tuple[Mode, ...]] = [(m,) for m in modes]
     if MAP_SEQUENCES >= 2:
         out += [(m, p) for m in modes for p in modes if m != p]
     return out

@@ -10,12 +10,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import bistiff as b
+from bistiff.actuators.base import System
 from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
 from bistiff.experiments.fields import as_list, build, check_keys, fmt, number, pair, table
 from bistiff.ocp.problem import MAX_T_F
-from bistiff.params import ActuatorKind
+from bistiff.params import ActuatorKind, DesignSpace
 
 __all__ = ["DesignStudy", "KEYS", "DEFAULT_HORIZONS", "MAX_PARETO_POINTS", "design_study", "designed_system"]
 
@@ -32,7 +32,7 @@ class DesignStudy:
     the map's minimum-effort task (m/s; the paper's Simulation 2: 3 m/s); ``pareto_points``: points per front.
     """
 
-    space: b.DesignSpace
+    space: DesignSpace
     horizons: tuple[float, ...] = DEFAULT_HORIZONS
     target_speed: float = 3.0
     pareto_points: int = 8
@@ -56,7 +56,7 @@ def _read(exp: Experiment) -> DesignStudy:
     for k in bounds:
         if k not in allowed:
             raise ConfigError(f"design.{k}: the {exp.kind} actuator has no {k.replace('_', ' ')} to design")
-    space = build(b.DesignSpace, **bounds)
+    space = build(DesignSpace, **bounds)
     kw: dict[str, Any] = {}
     horizons = as_list(des, "horizons", "design")
     if horizons is not None:
@@ -78,6 +78,6 @@ def _read(exp: Experiment) -> DesignStudy:
     return DesignStudy(space=space, **kw)
 
 
-def designed_system(exp: Experiment) -> b.System:
+def designed_system(exp: Experiment) -> System:
     """The system whose ``[design]`` parameters are decision variables (built once per Experiment)."""
     return exp.memo("designed_system", lambda: exp.system_with(design=design_study(exp).space))

@@ -68,7 +68,8 @@ def solve_case(spec: CaseSpec) -> dict:
     def body(row: dict) -> None:
         from dataclasses import replace
 
-        from bistiff.ocp import Collocation, solve
+        from bistiff.ocp.problem import Collocation
+        from bistiff.ocp.solve import solve
         from bistiff.ocp.tighten import hold_on_replay, replay_peaks
 
         exp, system = _experiment(spec.experiment)

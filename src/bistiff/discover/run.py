@@ -215,9 +215,10 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tupl
     import numpy as np
 
     from bistiff.engine.io import save_figure
+    from bistiff.engine.plans import PlanEntry, write_plans
     from bistiff.ocp.tighten import replay_peaks
     from bistiff.plotting.style import figure, finish
-    from bistiff.simulate import simulate
+    from bistiff.simulate.ideal import simulate
     from bistiff.simulate.inputs import controls_of_rows, write_controls_csv
 
     system = exp.system()
@@ -235,7 +236,12 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tupl
         tr = simulate(system, np.array(r["x0"]), *controls_of_rows(r["controls"]), samples_per_interval=6)
         name = "-".join(m.replace("-", "") for m in r["sequence"])
         tr.to_csv(traj_dir / f"{name}.csv")
-        write_controls_csv(traj_dir / f"{name}_controls.csv", r["controls"])  # what `bistiff mujoco` replays
+        write_controls_csv(traj_dir / f"{name}_controls.csv", r["controls"])
+        if r is picks[0]:  # the best sequence, as `bistiff mujoco` replays it
+            csv_name = f"trajectories/{name}_controls.csv"
+            write_plans(out, [PlanEntry.of("best", experiment=exp.source, controls_csv=csv_name, x0=r["x0"],
+                                           schedule=controls_of_rows(r["controls"])[1],
+                                           v_tcp_bistiff=tr.final("v_tcp"))])
         peaks[tuple(r["sequence"])] = replay_peaks(system, tr)
         animations.append((f"{name}_animation", f"{name}.csv", system.chain_params, " → ".join(r["sequence"])))
         label = " → ".join(r["sequence"]) + (" (paper)" if r is paper else "")

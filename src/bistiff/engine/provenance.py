@@ -11,7 +11,7 @@ import casadi
 import numpy
 import scipy
 
-import bistiff
+from bistiff.version import __version__
 
 __all__ = ["provenance", "ipopt_version"]
 
@@ -45,7 +45,7 @@ def git_revision() -> str:
 def provenance(wall_seconds: float | None = None) -> dict:
     """Versions, git revision, machine and date of a run, for summary.json."""
     return {
-        "bistiff": bistiff.__version__,
+        "bistiff": __version__,
         "git_revision": git_revision(),
         "casadi": casadi.__version__,
         "ipopt": ipopt_version(),

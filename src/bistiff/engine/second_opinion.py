@@ -22,7 +22,8 @@ from bistiff.actuators.base import System
 from bistiff.engine.io import RESULTS_MARKER, staged_dir, write_json
 from bistiff.engine.provenance import provenance
 from bistiff.files import atomic
-from bistiff.mujoco import MjcfOptions, replay
+from bistiff.mujoco import replay
+from bistiff.mujoco.model import MjcfOptions
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.inputs import Controls, Schedule
 

@@ -15,25 +15,18 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-import bistiff as b
 from bistiff.errors import expect
-from bistiff.experiments.experiment import (
-    ACTUATORS,
-    ActuatorParams,
-    ConfigError,
-    Experiment,
-    FrictionSpec,
-    SimulateSpec,
-)
+from bistiff.experiments.experiment import ACTUATORS, ActuatorParams, ConfigError, Experiment
 from bistiff.experiments.fields import as_list, build, check_keys, fmt, given, number, pair, per_joint, string, table
 from bistiff.experiments.robot import LINK_KEYS, ROBOT_KEYS, absolute_urdf, chain_of, start_of
+from bistiff.experiments.simulate_table import KEYS as SIMULATE_KEYS
+from bistiff.experiments.simulate_table import FrictionSpec, SimulateSpec, simulate_spec
 from bistiff.files import read_limited, regular_file
 from bistiff.hybrid.modes import Mode
 from bistiff.model.spatial import SpatialChainParams
-from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, MinEffort
-from bistiff.ocp.objectives import MaxTcpVelocity, MaxThrowDistance
-from bistiff.ocp.problem import Limits, check_timing
-from bistiff.params import ENGAGE_READINGS, PAPER_SPRING_INERTIA, PAPER_STIFFNESS, ActuatorKind
+from bistiff.ocp.objectives import MaxTcpSpeed, MaxTcpVelocity, MaxThrowDistance, MinEffort
+from bistiff.ocp.problem import Collocation, IpoptOptions, Limits, check_timing
+from bistiff.params import PAPER_SPRING_INERTIA, PAPER_STIFFNESS, ActuatorKind
 
 __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", "STUDY_TABLES", "load", "loads",
            "simulate_spec", "parse", "shipped", "shipped_files"]
@@ -53,8 +46,7 @@ KEYS: dict[str, tuple[str, ...]] = {
     "method": ("degree", "scheme", "intervals"),
     "solver": ("max_iter", "tol", "max_seconds"),
     "limits": ("clutch_torque", "brake_torque", "coupling_torque", "spring_torque", "spring_energy", "link_speed"),
-    "simulate": ("controls", "constant", "switch_times", "friction"),
-    "simulate.friction": ("torque_max", "t_separate", "t_connect", "engage", "advance"),
+    **SIMULATE_KEYS,
 }
 #: The studies' own tables: each is read and checked by the study that uses it (``bistiff.design.table``,
 #: ``bistiff.robustness.spec``); ``bistiff check`` checks them all. The loader only requires them to be tables.
@@ -92,12 +84,6 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
     return Experiment(name=name, chain=chain, actuator=actuator, **problem, **start, limits=limits,
                       method=_method(table(data, "method", ""), n_stages),
                       ipopt=_solver(table(data, "solver", "")), source=data, base_dir=base_dir)
-
-
-def simulate_spec(exp: Experiment) -> SimulateSpec:
-    """The experiment's ``[simulate]`` table, validated against its problem (``Experiment.simulate``)."""
-    problem = {"modes": exp.modes, "t_f": exp.t_f}
-    return _simulate(table(exp.source, "simulate", ""), exp.kind, problem, exp.base_dir)
 
 
 def _limits(lim: dict, kind: str, n: int) -> Limits | None:
@@ -237,55 +223,6 @@ def _solver(solv: dict) -> IpoptOptions:
     _check_keys(solv, "solver")
     kw = given(solv, "max_iter", "tol", "max_seconds", rename={"max_seconds": "max_cpu_time"})
     return build(IpoptOptions, **kw)
-
-
-def _simulate(sim: dict, kind: str, problem: dict, base_dir: Path | None) -> SimulateSpec:
-    _check_keys(sim, "simulate")
-    controls = string(sim, "controls", "simulate", default="optimize")
-    constant = None
-    if controls == "constant":
-        c = as_list(sim, "constant", "simulate")
-        if c is None:
-            raise ConfigError('simulate.constant: missing (one value per input) for controls = "constant"')
-        for i, x in enumerate(c):
-            number("simulate", f"constant[{i}]", x)
-        constant = tuple(float(x) for x in c)
-    elif controls != "optimize":
-        path = Path(controls)
-        controls = str(base_dir / path if not path.is_absolute() and base_dir is not None else path)
-    modes, t_f = problem["modes"], problem["t_f"]
-    switch_times = _switch_times(sim, kind, len(modes) if modes else 1, t_f)
-    friction = None
-    if "friction" in sim:
-        fr = table(sim, "friction", "simulate")
-        _check_keys(fr, "simulate.friction")
-        if kind != ActuatorKind.BSA:
-            raise ConfigError(f"simulate.friction: the frictional clutch model is for the bsa actuator, not {kind}")
-        if "engage" in fr:
-            string(fr, "engage", "simulate.friction", choices=ENGAGE_READINGS)
-        clutch = build(b.ClutchParams, **given(fr, "torque_max", "t_separate", "t_connect", "engage"))
-        advance = fr.get("advance", 0.0)
-        number("simulate.friction", "advance", advance, low=0.0, strict=False, high=t_f, unit="s")
-        friction = FrictionSpec(clutch=clutch, advance=float(advance))
-    return SimulateSpec(controls=controls, constant=constant, switch_times=switch_times, friction=friction)
-
-
-def _switch_times(sim: dict, kind: str, n_stages: int, t_f: float) -> tuple[float, ...] | None:
-    raw = as_list(sim, "switch_times", "simulate")
-    if raw is None:
-        return None
-    if kind != ActuatorKind.BSA:
-        raise ConfigError(f"simulate.switch_times: the {kind} actuator has no clutches to switch")
-    if len(raw) != n_stages:
-        raise ConfigError(f"simulate.switch_times has {len(raw)} entries: must have one per mode ({n_stages}), "
-                          "the first 0")
-    for i, x in enumerate(raw):
-        number("simulate", f"switch_times[{i}]", x, low=0.0, strict=False, high=t_f, unit="s")
-        if i == 0 and x != 0:
-            raise ConfigError(f"simulate.switch_times[0] = {x:g}: must be 0 (the start of the first mode)")
-        if i and not x > raw[i - 1]:
-            raise ConfigError(f"simulate.switch_times[{i}] = {x:g}: must be > the one before ({raw[i - 1]:g})")
-    return tuple(float(x) for x in raw)
 
 
 def loads(text: str, *, base_dir: Path | None = None, name: str = "") -> Experiment:

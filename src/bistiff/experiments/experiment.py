@@ -9,39 +9,25 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import bistiff as b
+from bistiff.actuators.base import System
+from bistiff.actuators.bsa import BsaSystem
+from bistiff.actuators.rigid import RigidSystem
+from bistiff.actuators.sea import SeaSystem
+from bistiff.actuators.vsa import VsaSystem
 from bistiff.errors import ConfigError
+from bistiff.experiments.simulate_table import FrictionSpec, SimulateSpec, simulate_spec
 from bistiff.hybrid.modes import Mode
 from bistiff.model.spatial import SpatialChainParams
-from bistiff.ocp import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.objectives import Objective
-from bistiff.ocp.problem import MIN_DURATION, Limits
-from bistiff.params import ActuatorKind
+from bistiff.ocp.problem import MIN_DURATION, Collocation, IpoptOptions, Limits, OcpProblem
+from bistiff.params import ActuatorKind, BsaParams, ChainParams, DesignSpace, RigidParams, SeaParams, VsaParams
 
 __all__ = ["Experiment", "SimulateSpec", "FrictionSpec", "ACTUATORS", "ConfigError"]
 
-ActuatorParams = b.BsaParams | b.VsaParams | b.SeaParams | b.RigidParams
+ActuatorParams = BsaParams | VsaParams | SeaParams | RigidParams
 # the file's actuator.kind -> its parameter object (the file boundary: strings become kinds here)
-ACTUATORS = {ActuatorKind.BSA: b.BsaParams, ActuatorKind.VSA: b.VsaParams, ActuatorKind.SEA: b.SeaParams,
-             ActuatorKind.RIGID: b.RigidParams}
-
-
-@dataclass(frozen=True)
-class FrictionSpec:
-    """The frictional clutch model of ``bistiff simulate``: clutch parameters and the command advance."""
-
-    clutch: b.ClutchParams = field(default_factory=b.ClutchParams)
-    advance: float = 0.0  # s, clutch commands this much before the ideal switching times
-
-
-@dataclass(frozen=True)
-class SimulateSpec:
-    """What ``bistiff simulate`` runs: the controls, the switching times and optional friction clutches."""
-
-    controls: str = "optimize"  # "optimize", "constant" or a CSV path (resolved)
-    constant: tuple[float, ...] | None = None
-    switch_times: tuple[float, ...] | None = None
-    friction: FrictionSpec | None = None
+ACTUATORS = {ActuatorKind.BSA: BsaParams, ActuatorKind.VSA: VsaParams, ActuatorKind.SEA: SeaParams,
+             ActuatorKind.RIGID: RigidParams}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -49,7 +35,7 @@ class Experiment:
     """A validated experiment: a robot, an actuator, an optimal-control problem, a method, solver options."""
 
     name: str
-    chain: b.ChainParams | SpatialChainParams
+    chain: ChainParams | SpatialChainParams
     actuator: ActuatorParams
     t_f: float  # s
     modes: tuple[Mode, ...] | None
@@ -75,16 +61,15 @@ class Experiment:
         Those are ``simulate``, the robustness study (its friction clutches) and ``check``: ``run`` never reads
         it, so a table written for another horizon does not stop it.
         """
-        from bistiff.experiments.config import simulate_spec
-
-        return self.memo("simulate", lambda: simulate_spec(self))
+        return self.memo("simulate", lambda: simulate_spec(self.source, self.kind, modes=self.modes, t_f=self.t_f,
+                                                           base_dir=self.base_dir))
 
     @property
     def kind(self) -> ActuatorKind:
         """The actuator kind: bsa, vsa, sea or rigid."""
         return next(k for k, cls in ACTUATORS.items() if isinstance(self.actuator, cls))
 
-    def system(self) -> b.System:
+    def system(self) -> System:
         """The robot + actuator system (built once per Experiment object)."""
         return self.memo("system", self.system_with)
 
@@ -96,15 +81,15 @@ class Experiment:
         return self.__dict__[key]
 
     def system_with(self, values: dict[str, list[float]] | None = None, *,
-                    design: b.DesignSpace | None = None) -> b.System:
+                    design: DesignSpace | None = None) -> System:
         """A new system with actuator parameters replaced (``{"stiffness": [...], ...}``) or designed."""
         a = replace(self.actuator, **{k: tuple(v) for k, v in (values or {}).items()})  # type: ignore[arg-type]
-        if isinstance(a, b.RigidParams):
-            return b.RigidSystem(self.chain, motor_velocity_max=a.motor_velocity_max)
-        if isinstance(a, b.VsaParams):
-            return b.VsaSystem(self.chain, a)
+        if isinstance(a, RigidParams):
+            return RigidSystem(self.chain, motor_velocity_max=a.motor_velocity_max)
+        if isinstance(a, VsaParams):
+            return VsaSystem(self.chain, a)
         try:
-            return {ActuatorKind.BSA: b.BsaSystem, ActuatorKind.SEA: b.SeaSystem}[self.kind](self.chain, a, design)
+            return {ActuatorKind.BSA: BsaSystem, ActuatorKind.SEA: SeaSystem}[self.kind](self.chain, a, design)
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
 
@@ -117,10 +102,10 @@ class Experiment:
         """Collocation intervals of each stage."""
         return self.method.per_stage(self.n_stages)
 
-    def bsa_system(self) -> b.BsaSystem:
+    def bsa_system(self) -> BsaSystem:
         """The system, which must be a BSA (clutches), else ConfigError."""
         system = self.system()
-        if not isinstance(system, b.BsaSystem):
+        if not isinstance(system, BsaSystem):
             raise ConfigError(f"actuator.kind = {self.kind!r}: this needs clutches (the bsa actuator)")
         return system
 
@@ -130,7 +115,7 @@ class Experiment:
             raise ConfigError("simulate.friction: missing; add a [simulate.friction] table (torque_max, ...)")
         return self.simulate.friction
 
-    def problem(self, system: b.System | None = None, **changes: Any) -> OcpProblem:
+    def problem(self, system: System | None = None, **changes: Any) -> OcpProblem:
         """The OcpProblem of this experiment (``changes`` override fields, e.g. ``t_f=0.4``)."""
         system = self.system() if system is None else system
         fields_: dict[str, Any] = dict(t_f=self.t_f, objective=self.objective, modes=self.modes or (None,),
@@ -146,7 +131,7 @@ class Experiment:
             msg = str(exc)
             raise ConfigError(msg if msg.startswith(("problem.", "limits.")) else f"problem: {msg}") from None
 
-    def start_state(self, system: b.System | None = None):
+    def start_state(self, system: System | None = None):
         """The state at t = 0 (``bistiff.experiments.start``): at rest at q0, springs relaxed or holding gravity."""
         from bistiff.experiments.start import default_start, start_state
 

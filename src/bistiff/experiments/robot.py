@@ -12,19 +12,19 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import bistiff as b
 from bistiff.errors import ConfigError
 from bistiff.experiments.fields import as_list, build, check_keys, fmt, given, number, per_joint, string, table
 from bistiff.model.spatial import SpatialChainParams
+from bistiff.params import ChainParams, LinkParams, paper_chain
 
 __all__ = ["PRESETS", "SPATIAL_KEYS", "ROBOT_KEYS", "LINK_KEYS", "chain_of", "start_of", "absolute_urdf"]
 
-PRESETS = {"paper": b.paper_chain}
+PRESETS = {"paper": paper_chain}
 ROBOT_KEYS = ("preset", "urdf", "tcp_frame", "joints", "locked", "q0", "start", "urdf_limits")
 LINK_KEYS = ("mass", "length", "inertia", "com")
 
 
-def start_of(robot: dict, chain: b.ChainParams | SpatialChainParams) -> dict:
+def start_of(robot: dict, chain: ChainParams | SpatialChainParams) -> dict:
     """robot.q0 (one angle per actuated joint, rad) and robot.start ("rest" or "equilibrium")."""
     from bistiff.experiments.start import START_READINGS
 
@@ -53,7 +53,7 @@ def absolute_urdf(data: dict, base_dir: Path | None) -> dict:
 SPATIAL_KEYS = ("joints", "locked")
 
 
-def _urdf_chain(robot: dict, links_raw: Any, extra: dict) -> b.ChainParams | SpatialChainParams:
+def _urdf_chain(robot: dict, links_raw: Any, extra: dict) -> ChainParams | SpatialChainParams:
     """The chain of [robot] urdf = "...", tcp_frame = "..." (``bistiff.model.urdf``, ``bistiff.model.urdf_spatial``).
 
     Planar when the file's moving joints are parallel, horizontal and hang at q = 0 and no joint is chosen or
@@ -72,7 +72,7 @@ def _urdf_chain(robot: dict, links_raw: Any, extra: dict) -> b.ChainParams | Spa
         if not any(k in robot for k in SPATIAL_KEYS):
             try:
                 links = chain_from_urdf(path, frame).links
-                return build(b.ChainParams, links=links, **extra)  # gravity: the file's, along the URDF's -z
+                return build(ChainParams, links=links, **extra)  # gravity: the file's, along the URDF's -z
             except PlanarGeometryError:
                 pass  # not planar: the spatial reader's
         if "gravity" in extra:
@@ -92,7 +92,7 @@ def _urdf_chain(robot: dict, links_raw: Any, extra: dict) -> b.ChainParams | Spa
         raise ConfigError(msg if msg.startswith("robot.") else f"robot.urdf: {msg}") from None
 
 
-def chain_of(data: dict) -> b.ChainParams | SpatialChainParams:
+def chain_of(data: dict) -> ChainParams | SpatialChainParams:
     """The experiment's chain: robot.preset, robot.urdf or [[links]] (module docstring)."""
     robot, links_raw = table(data, "robot", ""), data.get("links")
     check_keys(robot, "robot", ROBOT_KEYS)
@@ -107,7 +107,7 @@ def chain_of(data: dict) -> b.ChainParams | SpatialChainParams:
             raise ConfigError("robot.preset: give either robot.preset or [[links]] tables, not both")
         preset = string(robot, "preset", "robot", choices=tuple(PRESETS))
         base = PRESETS[preset]()
-        return build(b.ChainParams, links=base.links, **extra)
+        return build(ChainParams, links=base.links, **extra)
     if not isinstance(links_raw, list) or not links_raw:
         raise ConfigError('links: missing or empty; give one [[links]] table per link, or robot.preset = "paper"')
     links = []
@@ -118,5 +118,5 @@ def chain_of(data: dict) -> b.ChainParams | SpatialChainParams:
         for key in ("mass", "length", "inertia"):
             if key not in lk:
                 raise ConfigError(f"links[{i}].{key}: missing (a number)")
-        links.append(build(b.LinkParams, **given(lk, *LINK_KEYS), label=f"links[{i}]"))
-    return build(b.ChainParams, links=tuple(links), **extra)
+        links.append(build(LinkParams, **given(lk, *LINK_KEYS), label=f"links[{i}]"))
+    return build(ChainParams, links=tuple(links), **extra)

@@ -17,17 +17,20 @@ import numpy as np
 
 from bistiff.analysis.power import work_summary
 from bistiff.engine.io import OutputRefused, check_replaceable, output_lock, save_figure, staged_dir, write_json
+from bistiff.engine.plans import PlanEntry, write_plans
 from bistiff.engine.provenance import provenance
-from bistiff.engine.second_opinion import Plan
+from bistiff.errors import SolveFailed
 from bistiff.experiments.config import ConfigError, Experiment
+from bistiff.experiments.plans import plan_of, second_opinion
 from bistiff.experiments.reports import joint_names, position_report, task_report
 from bistiff.files import regular_file
-from bistiff.ocp import OcpResult, SolveFailed, solve
 from bistiff.ocp.progress import current_step
+from bistiff.ocp.result import OcpResult
+from bistiff.ocp.solve import solve
 from bistiff.ocp.tighten import Held, hold_on_replay, replay_peaks
 from bistiff.params import ActuatorKind, as_dict
-from bistiff.simulate import Controls, Schedule, simulate
-from bistiff.simulate.inputs import load_controls_csv
+from bistiff.simulate.ideal import simulate
+from bistiff.simulate.inputs import Controls, Schedule, control_rows, load_controls_csv, write_controls_csv
 from bistiff.simulate.trajectory import label_name
 
 __all__ = ["run_experiment", "simulate_experiment", "guard_output"]
@@ -153,54 +156,40 @@ def _marker(d: Path, exp: Experiment, command: str) -> None:
                             "joints": joint_names(exp.chain), "experiment": exp.source})
 
 
-def _write_results(out: Path, exp: Experiment, command: str, summary: dict, system, tr, res: OcpResult | None,
-                   t0: float, figures: dict | None = None, plan: Plan | None = None,
+def _write_results(out: Path, exp: Experiment, command: str, summary: dict, system, tr, res: OcpResult | Controls,
+                   t0: float, *, figures: dict | None = None, entry: PlanEntry, mujoco: bool,
                    progress: Callable[[str], None] = print) -> Path:
     """Everything a run writes, into a staged folder renamed into place when complete.
 
-    The controls (when optimised), the sampled states, trajectory.csv / .npz (the ideal model's motion as a
-    joint trajectory, ``bistiff.simulate.export``), the figures, the animation (animation.gif,
-    animation_launch.png, animation.mp4 with ffmpeg; animations.json), with ``plan`` MuJoCo's replay of it
-    (``mujoco/``: ``bistiff.engine.second_opinion``), summary.json with provenance, the marker.
+    The controls (``res``: the plan, or the controls simulated), the sampled states, trajectory.csv / .npz (the
+    ideal model's motion as a joint trajectory, ``bistiff.simulate.export``), the figures, the animation (animation.gif,
+    animation_launch.png, animation.mp4 with ffmpeg; animations.json), the plan in plans.json (``entry``,
+    ``bistiff.engine.plans``) and with ``mujoco`` MuJoCo's replay of it (``mujoco/``:
+    ``bistiff.engine.second_opinion``), summary.json with provenance, the marker.
     """
     with staged_dir(out) as d:
-        if res is not None:
+        if isinstance(res, OcpResult):
             res.write_controls_csv(d / "controls.csv")
+        else:  # the controls simulated, as a file ``simulate`` takes back
+            write_controls_csv(d / "controls.csv", control_rows(res, entry.schedule_of()))
+        write_plans(d, [entry])
         tr.to_csv(d / "states.csv")
         if tr.meta.get("system") != "bsa-friction":  # the motion as a joint trajectory (simulate.export)
             from bistiff.simulate.export import write_trajectory
 
             write_trajectory(tr, system, d)
-        _figures(d, system, res, tr)
+        _figures(d, system, res if isinstance(res, OcpResult) else None, tr)
         from bistiff.engine.motion import write_animations
 
         write_animations(d, [("animation", "states.csv", system.chain_params, exp.name)])
         for stem, make in (figures or {}).items():
             save_figure(make(), d / stem)
-        if plan is not None:
-            summary["mujoco"] = _second_opinion(d, plan, lambda m: progress(f"{exp.name}: {m}"))
+        if mujoco:
+            summary["mujoco"] = second_opinion(d, plan_of(d, entry, system), lambda m: progress(f"{exp.name}: {m}"))
         summary["provenance"] = provenance(time.perf_counter() - t0)
         write_json(d / "summary.json", summary)
         _marker(d, exp, command)
     return out
-
-
-def _second_opinion(d: Path, plan: Plan, progress: Callable[[str], None]) -> dict:
-    """MuJoCo's replay of the plan into ``d/mujoco``; what summary.json says of it.
-
-    A robot the export cannot express (a rigid velocity source) is skipped, with the reason.
-    """
-    from bistiff.engine.second_opinion import write_plan
-    from bistiff.mujoco import ExportError
-
-    try:
-        s = write_plan(d / "mujoco", plan)
-    except ExportError as exc:
-        progress(f"MuJoCo replay skipped: {exc}")
-        return {"skipped": str(exc)}
-    progress(f"MuJoCo ({s['clutch_model'] or 'no'} clutches, {s['timestep']:g} s steps): v_TCP(t_end) = "
-             f"{s['v_tcp_mujoco']:.4f} m/s, {s['rel_diff']:+.1e} from bistiff's {s['v_tcp_bistiff']:.4f}")
-    return {k: s[k] for k in ("v_tcp_bistiff", "v_tcp_mujoco", "rel_diff", "clutch_model", "timestep")}
 
 
 def _figures(d: Path, system, res: OcpResult | None, tr) -> None:
@@ -249,8 +238,10 @@ def _run_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callab
         "parameters": {"chain": as_dict(exp.chain), "actuator": as_dict(exp.actuator)},
         "experiment": exp.source,
     }
-    plan = Plan("run", system, res.x0, res.controls(), res.schedule(), tr.final("v_tcp")) if mujoco else None
-    return _write_results(Path(out), exp, "run", summary, system, tr, res, t0, plan=plan, progress=progress)
+    entry = PlanEntry.of("run", experiment=exp.source, controls_csv="controls.csv", x0=res.x0,
+                         schedule=res.schedule(), v_tcp_bistiff=tr.final("v_tcp"))
+    return _write_results(Path(out), exp, "run", summary, system, tr, res, t0, entry=entry, mujoco=mujoco,
+                          progress=progress)
 
 
 def limits_report(exp: Experiment, res: OcpResult, system, tr=None, held: Held | None = None) -> dict:
@@ -287,11 +278,11 @@ def controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule 
                              progress=lambda m: progress(f"{exp.name}: {m}")).result
         return res.controls(), res.schedule(), res.x0, res
     if spec.controls == "constant":
-        assert spec.constant is not None  # the loader requires it with controls = "constant"
-        if len(spec.constant) != system.nu:
-            raise ConfigError(f"simulate.constant has {len(spec.constant)} values: the {exp.kind} system takes "
+        constant = spec.constant or ()  # the loader requires it with controls = "constant"
+        if len(constant) != system.nu:
+            raise ConfigError(f"simulate.constant has {len(constant)} values: the {exp.kind} system takes "
                               f"{system.nu} inputs")
-        controls = Controls.constant(spec.constant, exp.t_f)
+        controls = Controls.constant(constant, exp.t_f)
         schedule = None
     else:
         from bistiff.simulate.export import is_trajectory_file, load_trajectory
@@ -394,5 +385,8 @@ def _simulate_experiment(exp: Experiment, out: Path, *, force: bool, progress: C
         summary["optimised"] = res.to_dict()
     figures = {} if fr is None else {"fig_friction": lambda: fig_friction(tr, ideal),
                                      "fig_transitions": lambda: fig_transition_graph(tr)}
-    plan = Plan("simulate", system, x0, controls, schedule, tr.final("v_tcp"), commands=cmd) if mujoco else None
-    return _write_results(Path(out), exp, "simulate", summary, system, tr, None, t0, figures, plan, progress)
+    entry = PlanEntry.of("simulate", experiment=exp.source, controls_csv="controls.csv", x0=x0, schedule=schedule,
+                         v_tcp_bistiff=tr.final("v_tcp"), clutch=None if fr is None else fr.clutch,
+                         advance=0.0 if fr is None else fr.advance)
+    return _write_results(Path(out), exp, "simulate", summary, system, tr, controls, t0, figures=figures,
+                          entry=entry, mujoco=mujoco, progress=progress)

@@ -22,10 +22,10 @@ from bistiff.actuators.base import LOAD_TOL
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.homotopy.driver import Step, homotopy
 from bistiff.hybrid.modes import Clutch, Mode
-from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, OcpResult, solve
-from bistiff.ocp.objectives import Objective
-from bistiff.ocp.problem import RelaxedClutches
-from bistiff.ocp.solve import bounds, nlp_solver, rollout_guess
+from bistiff.ocp.objectives import MaxTcpSpeed, Objective
+from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem, RelaxedClutches
+from bistiff.ocp.result import OcpResult
+from bistiff.ocp.solve import bounds, nlp_solver, rollout_guess, solve
 from bistiff.ocp.transcription import transcription_for
 
 __all__ = ["ContactImplicitResult", "contact_implicit"]
@@ -51,7 +51,8 @@ def _loaded_stay_coupled(tr, bsa: BsaSystem, x0, lbw: np.ndarray) -> np.ndarray:
     lbw = np.array(lbw, float)
     q = np.asarray(x0, float)[[bsa.index(f"q{i + 1}") for i in range(bsa.n)]]
     first = tr.layouts[0].C
-    assert first is not None
+    if first is None:  # an internal invariant, not bad input
+        raise AssertionError("expected first is not None")
     for i in np.flatnonzero(np.abs(bsa.gravity_torques(q)) > LOAD_TOL):
         lbw[first.start + i] = 1.0
     return lbw

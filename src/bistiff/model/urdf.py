@@ -32,7 +32,8 @@ import numpy as np
 from bistiff.files import read_limited
 from bistiff.params import ChainParams, LinkParams
 
-__all__ = ["UrdfError", "PlanarGeometryError", "chain_from_urdf", "pinocchio_model", "pinocchio_q", "resolve_package"]
+__all__ = ["UrdfError", "PlanarGeometryError", "chain_from_urdf", "pinocchio_model", "pinocchio_q", "resolve_package",
+           "joint_kind", "joint_axis", "REVOLUTE"]
 
 TOL = 1e-9  # m (relative to the link's size) and rad: what counts as on the line, parallel, hanging
 
@@ -41,6 +42,12 @@ REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteU
 _KIND = {"PX": "prismatic", "PY": "prismatic", "PZ": "prismatic", "PrismaticUnaligned": "prismatic",
          "FreeFlyer": "floating", "Planar": "planar", "Spherical": "spherical", "SphericalZYX": "spherical",
          "Translation": "translation", "Mimic": "mimic", "Helical": "helical"}
+
+
+def joint_kind(joint: Any) -> str:
+    """A pinocchio joint model's kind as URDF names it ("prismatic", "floating", ...; its own name otherwise)."""
+    short = joint.shortname()
+    return _KIND.get(short.removeprefix("JointModel"), short)
 
 
 MAX_URDF_BYTES = 50_000_000  # a URDF (meshes are separate files; the Panda's is about 30 kB)
@@ -172,11 +179,9 @@ def chain_from_urdf(path: str | Path, tcp_frame: str, gravity: float = 9.81) -> 
 def _check_joints(model: Any, root: Any, parent_of: dict[str, str], moving: list[int]) -> None:
     """Revolute joints in a serial chain, every moving link with an <inertial>; else UrdfError."""
     for i in moving:
-        short = model.joints[i].shortname()
-        if short not in REVOLUTE:
-            kind = _KIND.get(short.removeprefix("JointModel"), short)
-            raise UrdfError(f"joint '{model.names[i]}' is {kind}: bistiff models revolute joints only (lock it: "
-                            "robot.locked)")
+        if model.joints[i].shortname() not in REVOLUTE:
+            raise UrdfError(f"joint '{model.names[i]}' is {joint_kind(model.joints[i])}: bistiff models revolute "
+                            "joints only (lock it: robot.locked)")
         if model.parents[i] != i - 1:
             raise UrdfError(f"joint '{model.names[i]}' hangs from joint '{model.names[model.parents[i]]}', not from "
                             f"'{model.names[i - 1]}': bistiff models serial chains only")
@@ -189,7 +194,7 @@ def _check_joints(model: Any, root: Any, parent_of: dict[str, str], moving: list
 
 def _common_axis(model: Any, data: Any, moving: list[int]) -> np.ndarray:
     """The joints' common horizontal axis (unit), or UrdfError naming the joint that is not on it."""
-    axes = [data.oMi[i].rotation @ _axis(model.joints[i]) for i in moving]
+    axes = [data.oMi[i].rotation @ joint_axis(model.joints[i]) for i in moving]
     a = axes[0] / np.linalg.norm(axes[0])
     if abs(a @ _Z) > TOL:
         raise PlanarGeometryError(f"joint '{model.names[1]}': axis {_vec(a)} is not horizontal (gravity is along the "
@@ -241,7 +246,7 @@ def pinocchio_q(model: Any, q: Any) -> np.ndarray:
     return np.array(out)
 
 
-def _axis(joint: Any) -> np.ndarray:
+def joint_axis(joint: Any) -> np.ndarray:
     """A joint model's axis in its own frame."""
     short = joint.shortname()
     if short.endswith(("RX", "RUBX")):

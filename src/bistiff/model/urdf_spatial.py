@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from bistiff.model.spatial import SpatialChainParams, SpatialJoint, SpatialLink, Vec3
-from bistiff.model.urdf import _KIND, REVOLUTE, UrdfError, _axis, pinocchio_model
+from bistiff.model.urdf import REVOLUTE, UrdfError, joint_axis, joint_kind, pinocchio_model
 
 __all__ = ["spatial_from_urdf"]
 
@@ -68,9 +68,8 @@ def spatial_from_urdf(path: str | Path, tcp_frame: str, *, joints: list[str] | N
     for i in range(1, model.njoints):
         name, jm = model.names[i], model.joints[i]
         if jm.shortname() not in REVOLUTE:
-            kind = _KIND.get(jm.shortname().removeprefix("JointModel"), jm.shortname())
-            raise UrdfError(f"robot.urdf: joint '{name}' is {kind}: bistiff models revolute joints only (an actuated "
-                            "joint must be revolute or continuous; lock it: robot.locked)")
+            raise UrdfError(f"robot.urdf: joint '{name}' is {joint_kind(jm)}: bistiff models revolute joints only "
+                            "(an actuated joint must be revolute or continuous; lock it: robot.locked)")
         if model.parents[i] != i - 1:
             raise UrdfError(f"robot.urdf: joint '{name}' hangs from '{model.names[model.parents[i]]}', not from the "
                             "actuated joint before it: the actuated joints must form one serial chain")
@@ -80,7 +79,7 @@ def spatial_from_urdf(path: str | Path, tcp_frame: str, *, joints: list[str] | N
         placement = model.jointPlacements[i]
         out_joints.append(SpatialJoint(name=name, xyz=tuple(placement.translation),
                                        rpy=tuple(pin.rpy.matrixToRpy(placement.rotation)),
-                                       axis=tuple(_axis(jm))))
+                                       axis=tuple(joint_axis(jm))))
         out_links.append(SpatialLink(name=f"{name} link", mass=float(inertia.mass), com=tuple(inertia.lever),
                                      inertia=_rows(inertia.inertia)))
     if not out_joints:

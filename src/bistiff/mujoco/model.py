@@ -71,7 +71,8 @@ class MjcfOptions:
             object.__setattr__(self, "solref", (2.0 * self.timestep, 1.0))
         if self.clutch not in CLUTCH_MODELS:
             raise ExportError(f"clutch = {self.clutch!r}: must be one of {', '.join(CLUTCH_MODELS)}")
-        assert self.solref is not None
+        if self.solref is None:  # an internal invariant, not bad input
+            raise AssertionError("expected self.solref is not None")
         tc, ratio = self.solref
         if not (np.isfinite(tc) and tc >= 2 * self.timestep and np.isfinite(ratio) and ratio > 0):
             raise ExportError(f"solref = {self.solref!r}: the time constant must be >= 2 timesteps "
@@ -158,7 +159,8 @@ def _links(system: System) -> list[str]:
 
 def _friction(opts: MjcfOptions) -> str:
     """The friction constraints' softness: the same time constant as the equalities, impedance near 1."""
-    assert opts.solref is not None
+    if opts.solref is None:  # an internal invariant, not bad input
+        raise AssertionError("expected opts.solref is not None")
     return f'solreffriction="{_vec(*opts.solref)}" solimpfriction="{_vec(*SOLIMP)}"'
 
 
@@ -179,7 +181,8 @@ def _clutches(system: System, opts: MjcfOptions) -> list[str]:
         return ["  <tendon>"] + [f'    <fixed name="coupling{i}" {_friction(opts)}><joint joint="q{i}" coef="1"/>'
                                  f'<joint joint="psi{i}" coef="-1"/></fixed>' for i in range(1, n + 1)] + \
             ["  </tendon>"]
-    assert opts.solref is not None
+    if opts.solref is None:  # an internal invariant, not bad input
+        raise AssertionError("expected opts.solref is not None")
     solref, solimp = _vec(*opts.solref), _vec(*SOLIMP)
     lines = ["  <equality>"]
     for i in range(1, n + 1):

@@ -120,7 +120,8 @@ class _Robot:
         idx = range(1, self.n + 1)
         out |= {f"theta{i}": float(self.theta[i - 1]) for i in idx}
         if self.vsa:
-            assert self.k is not None
+            if self.k is None:  # an internal invariant, not bad input
+                raise AssertionError("expected self.k is not None")
             out |= {f"k{i}": float(self.k[i - 1]) for i in idx}
         if self.bsa:
             out |= {f"psi{i}": self.value(f"psi{i}") for i in idx}

@@ -57,5 +57,6 @@ def solve_directions(problem: OcpProblem, method: Collocation, options: IpoptOpt
                      f"Ipopt {res.status}, objective {res.objective:.6g}")
         if best is None or (res.success and (not best.success or res.objective < best.objective)):
             best = res
-    assert best is not None
+    if best is None:  # an internal invariant, not bad input
+        raise AssertionError("expected best is not None")
     return Directions(best=best, starts=tuple(starts))

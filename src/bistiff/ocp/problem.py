@@ -273,7 +273,8 @@ class OcpProblem:
 
     def rest_or_x0(self) -> np.ndarray:
         """The initial state (``x0``, which ``__post_init__`` sets to the rest state when not given)."""
-        assert self.x0 is not None  # set in __post_init__
+        if self.x0 is None:  # an internal invariant, not bad input
+            raise AssertionError("set in __post_init__")
         return self.x0
 
     @property

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import bistiff as b
-from bistiff.params import as_dict
+from bistiff.hybrid.modes import all_modes
+from bistiff.params import as_dict, paper_bsa, paper_chain, paper_vsa
+from bistiff.version import __version__
 
 ASSUMPTIONS = {
     "bsa_stiffness": "K = 100 Nm/rad per joint (not printed in the paper; the VSA's upper bound)",
@@ -17,12 +18,12 @@ ASSUMPTIONS = {
 
 def describe_paper_model() -> dict:
     """The paper model's parameters, assumptions, modes and constraint matrices, as plain data."""
-    chain = b.paper_chain()
+    chain = paper_chain()
     return {
-        "bistiff_version": b.__version__,
+        "bistiff_version": __version__,
         "chain": as_dict(chain),
-        "bsa": as_dict(b.paper_bsa()),
-        "vsa": as_dict(b.paper_vsa()),
+        "bsa": as_dict(paper_bsa()),
+        "vsa": as_dict(paper_vsa()),
         "assumptions": ASSUMPTIONS,
-        "modes": {m.name: m.constraint_matrix().tolist() for m in b.all_modes(chain.n)},
+        "modes": {m.name: m.constraint_matrix().tolist() for m in all_modes(chain.n)},
     }

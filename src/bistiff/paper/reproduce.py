@@ -59,7 +59,7 @@ def second_opinions(folder: Path) -> dict:
     """MuJoCo's replays of a simulation folder's plans (``mujoco_<plan>/``), recorded in its summary.json."""
     import json
 
-    from bistiff.paper.second_opinion import replay_folder
+    from bistiff.experiments.plans import replay_folder
 
     found = replay_folder(folder, progress=_progress)
     path = folder / "summary.json"

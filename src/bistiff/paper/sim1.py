@@ -13,15 +13,17 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import bistiff as b
+from bistiff.actuators.base import System
 from bistiff.analysis.power import WorkSummary, work_summary
 from bistiff.engine.io import save_figure, staged_dir, write_json
+from bistiff.engine.plans import PlanEntry, write_plans
 from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import Experiment, shipped
-from bistiff.ocp import OcpResult, solve
+from bistiff.ocp.result import OcpResult
+from bistiff.ocp.solve import solve
 from bistiff.ocp.warm import DOWN_FROM, best_start, down_from
 from bistiff.paper.describe import ASSUMPTIONS
-from bistiff.params import as_dict
+from bistiff.params import BsaParams, ChainParams, SeaParams, as_dict
 from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Sim1Config", "ActuatorRun", "Sim1Result", "run", "write", "PAPER"]
@@ -63,7 +65,7 @@ class Sim1Config:
 class ActuatorRun:
     """One actuator's optimum, its replay in the simulator and its work."""
 
-    system: b.System
+    system: System
     result: OcpResult
     replay: Trajectory
     work: WorkSummary
@@ -127,17 +129,18 @@ def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True,
 
 def variant(exp: Experiment, *, stiffness: float | None = None, gravity: float | None = None) -> Experiment:
     """The same experiment with every joint's spring stiffness and/or the gravity changed."""
-    assert isinstance(exp.chain, b.ChainParams)  # the paper's planar chain
+    if not isinstance(exp.chain, ChainParams):  # an internal invariant, not bad input
+        raise AssertionError("the paper's planar chain")
     chain = exp.chain if gravity is None else replace(exp.chain, gravity=gravity)
     act = exp.actuator
     if stiffness is not None:
-        if not isinstance(act, b.BsaParams | b.SeaParams):
+        if not isinstance(act, BsaParams | SeaParams):
             raise ValueError(f"variant: the {exp.kind} actuator has no fixed spring stiffness")
         act = replace(act, stiffness=(stiffness,) * exp.chain.n)
     return replace(exp, chain=chain, actuator=act)
 
 
-def replay(system: b.System, res: OcpResult) -> ActuatorRun:
+def replay(system: System, res: OcpResult) -> ActuatorRun:
     tr = res.replay(system)
     return ActuatorRun(system=system, result=res, replay=tr, work=work_summary(tr, system.n))
 
@@ -179,7 +182,8 @@ def run(cfg: Sim1Config | None = None, progress: Callable[[str], None] = print) 
     sensitivity: list[dict] = []
     if cfg.sensitivity:
         progress("sim1: sensitivity of the BSA optimum to K and gravity ...")
-        assert isinstance(bsa_exp.chain, b.ChainParams)  # the paper's planar chain
+        if not isinstance(bsa_exp.chain, ChainParams):  # an internal invariant, not bad input
+            raise AssertionError("the paper's planar chain")
         for g in (bsa_exp.chain.gravity, 0.0):
             for k in cfg.sensitivity_stiffness:
                 r = solve_actuator(variant(bsa_exp, stiffness=k, gravity=g), throw=False).result
@@ -228,6 +232,10 @@ def write(res: Sim1Result, out: Path) -> Path:
         res.vsa.result.write_controls_csv(d / "vsa_controls.csv")
         res.bsa.replay.to_csv(d / "bsa_states.csv")
         res.vsa.replay.to_csv(d / "vsa_states.csv")
+        runs = (("bsa", res.experiments[0], res.bsa), ("vsa", res.experiments[1], res.vsa))
+        write_plans(d, [PlanEntry.of(key, experiment=exp.source, controls_csv=f"{key}_controls.csv", x0=run.result.x0,
+                                     schedule=run.result.schedule(), v_tcp_bistiff=run.replay.final("v_tcp"))
+                        for key, exp, run in runs])
         n = res.bsa.system.n
         save_figure(fig_bsa(res.bsa.result, res.bsa.replay, res.bsa.system), d / "fig7_bsa")
         save_figure(fig_vsa(res.vsa.result, res.vsa.replay, res.vsa.system), d / "fig8_vsa")

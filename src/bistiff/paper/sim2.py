@@ -23,7 +23,8 @@ from scipy.signal import find_peaks
 from bistiff.engine.io import save_figure, staged_dir, write_json
 from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import Experiment, shipped
-from bistiff.ocp import OcpResult, solve
+from bistiff.ocp.result import OcpResult
+from bistiff.ocp.solve import solve
 from bistiff.ocp.warm import from_neighbour
 from bistiff.simulate.trajectory import Trajectory
 

@@ -17,18 +17,26 @@ import numpy as np
 
 from bistiff.actuators.friction import FrictionModel
 from bistiff.engine.io import save_figure, staged_dir, write_json
+from bistiff.engine.plans import PlanEntry, write_plans
 from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import ConfigError, Experiment, shipped
 from bistiff.homotopy.friction_plan import commanded_rows, plan_on_friction
 from bistiff.hybrid.modes import StickSet
-from bistiff.ocp import solve
 from bistiff.ocp.problem import Limits
+from bistiff.ocp.solve import solve
 from bistiff.ocp.tighten import hold_on_replay, replay_peaks
 from bistiff.params import ENGAGE_READINGS
-from bistiff.simulate import Controls, Schedule, simulate
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.friction import simulate_friction
-from bistiff.simulate.inputs import load_controls_csv, write_controls_csv
+from bistiff.simulate.ideal import simulate
+from bistiff.simulate.inputs import (
+    Controls,
+    Schedule,
+    control_rows,
+    controls_of_rows,
+    load_controls_csv,
+    write_controls_csv,
+)
 from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Sim3Config", "Sim3Result", "run", "write", "PAPER"]
@@ -79,6 +87,10 @@ class Sim3Result:
     plans: dict[str, dict] = field(default_factory=dict)  # M_max -> plan name -> summary row (the contract)
     plan_controls: dict[str, list[dict]] = field(default_factory=dict)  # "<plan>_<M_max>" -> commanded rows
     launches: dict[str, Trajectory] = field(default_factory=dict)  # at the first plan torque: the three replays
+    # the paper's plan (Simulation 1's controls) as simulated: its controls, ideal schedule and start
+    controls: Controls | None = None
+    schedule: Schedule | None = None
+    x0: np.ndarray | None = None
 
 
 def bsa_controls(exp: Experiment, sim1_dir: Path | None,
@@ -131,7 +143,7 @@ def run(cfg: Sim3Config | None = None, *, sim1_dir: Path | None = None,
         launches = {"paper plan": fric(fr.advance, cfg.plan_torques[0]), **launches}
     return Sim3Result(config=cfg, experiment=exp, ideal=ideal, friction=tr, sweep=sweep, source=source,
                       engage_readings=readings, wall_seconds=time.perf_counter() - t0, plans=plans,
-                      plan_controls=plan_controls, launches=launches)
+                      plan_controls=plan_controls, launches=launches, controls=controls, schedule=schedule, x0=x0)
 
 
 def sweep_of(model: FrictionModel, x0: np.ndarray, controls: Controls, schedule: Schedule, clutch,
@@ -184,7 +196,8 @@ def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionM
                               progress=progress)
         cap, peaks = held.result, replay_peaks(problem.system, held.replay)
         schedule = cap.schedule()
-        assert schedule is not None  # a BSA plan has modes
+        if schedule is None:  # an internal invariant, not bad input
+            raise AssertionError("a BSA plan has modes")
         cmd = advanced(schedule, fr.advance)
         replay = simulate_friction(model, x0, cap.controls(), ClutchCommands.from_schedule(cmd, clutch),
                                    samples_per_interval=10)
@@ -206,7 +219,8 @@ def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionM
         progress(f"sim3: {M:g} Nm: friction-optimised {plan.v_tcp_planned:.4f} m/s planned, "
                  f"{plan.v_tcp_friction:.4f} in the event-driven simulator")
         if not launches:
-            assert plan.judged is not None
+            if plan.judged is None:  # an internal invariant, not bad input
+                raise AssertionError("expected plan.judged is not None")
             launches = {"capacity-aware plan": replay, "friction-optimised plan": plan.judged}
         if sweep is not None:
             progress(f"sim3: sweeping the {M:g} Nm plans over advance and M_max ...")
@@ -222,6 +236,29 @@ def modes_visited(tr: Trajectory) -> list[dict]:
     return [{"mode": str(s.mode), "table_ii": s.mode.table_ii if isinstance(s.mode, StickSet) else None,
              "t_start": s.t_start, "t_end": s.t_end}
             for s in tr.segments]
+
+
+def plan_entries(res: Sim3Result, d: Path) -> list[PlanEntry]:
+    """The plans of DIR/sim3 (``plans.json``), each on friction clutches.
+
+    The paper's (its controls written to ``paper_controls.csv``, commanded ``advance`` early) and per M_max the
+    capacity-aware and the friction-optimised plans (their commanded modes in their controls files).
+    """
+    exp, fr = res.experiment, res.experiment.friction()
+    entries = []
+    if res.controls is not None and res.schedule is not None:
+        write_controls_csv(d / "paper_controls.csv", control_rows(res.controls, res.schedule))
+        entries.append(PlanEntry.of("paper", experiment=exp.source, controls_csv="paper_controls.csv", x0=res.x0,
+                                    schedule=advanced(res.schedule, fr.advance), clutch=fr.clutch,
+                                    v_tcp_bistiff=res.friction.final("v_tcp")))
+    for m, row in res.plans.items():
+        for plan in ("capacity_aware", "friction_optimized"):
+            _, schedule = controls_of_rows(res.plan_controls[f"{plan}_{m}"])  # the commanded modes
+            entries.append(PlanEntry.of(f"{plan}_{m}", experiment=exp.source, controls_csv=f"{plan}_{m}_controls.csv",
+                                        x0=res.x0 if res.x0 is not None else exp.bsa_system().rest_state(),
+                                        schedule=schedule, clutch=replace(fr.clutch, torque_max=float(m)),
+                                        v_tcp_bistiff=row[plan]["v_tcp_friction"]))
+    return entries
 
 
 def summary(res: Sim3Result) -> dict:
@@ -259,6 +296,7 @@ def write(res: Sim3Result, out: Path) -> Path:
             save_figure(fig_sweep(res.sweep), d / "sweep_heatmap")
         for name, rows in res.plan_controls.items():
             write_controls_csv(d / f"{name}_controls.csv", rows)
+        write_plans(d, plan_entries(res, d))
         for key, row in res.plans.items():
             for plan, r in row.items():
                 if r.get("sweep"):

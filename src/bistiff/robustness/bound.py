@@ -56,7 +56,7 @@ def oracle(exp, plan, plant, s: Sample, spec: RobustnessSpec) -> dict:
     reports and whether the lag was modelled. The plant is the shared uncertain model at the sample's errors
     where there is one (``shared_plant``).
     """
-    from bistiff.ocp import solve
+    from bistiff.ocp.solve import solve
 
     x0 = plan.x0 + np.asarray(s.x0_offset, float)
     lagged = spec.motor_lag > 0 and spec.motor_start == "rest"

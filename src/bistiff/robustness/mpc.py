@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 from bistiff.control.closed_loop import Disturbance
+from bistiff.robustness.planned import Planned, planned, sample_clutch
 from bistiff.robustness.spec import Sample, robustness_spec
 
 __all__ = ["mpc_rows", "mpc_summary", "compile_ahead"]
 
 
-def mpc_rows(row: dict, exp, system, plan, ref, disturbance: Disturbance, plant, drawn: Sample | None, model,
-              fields: dict) -> None:
+def mpc_rows(row: dict, p: Planned, *, disturbance: Disturbance, plant, drawn: Sample | None, model,
+             fields: dict) -> None:
     """The MPC (``bistiff.control.mpc``) on the plant, and with ``model`` on its friction clutches.
 
     Rows ``mpc`` and ``mpc_friction`` with the steps' statistics; every step's time and status in
@@ -20,14 +19,14 @@ def mpc_rows(row: dict, exp, system, plan, ref, disturbance: Disturbance, plant,
     from bistiff.control.mpc import run_mpc, run_mpc_friction, step_statistics
     from bistiff.errors import IntegrationError
 
+    exp, system, plan, ref = p.experiment, p.system, p.plan, p.reference
     spec = robustness_spec(exp)
     opts, problem, lead = spec.mpc(), exp.problem(system), spec.lead()
     runs = [("mpc", lambda: run_mpc(system, problem, plan, ref, exp.method, exp.ipopt, opts,
                                     disturbance=disturbance, plant=plant, lead=lead))]
     if model is not None:
-        fr = exp.simulate.friction
-        clutch = fr.clutch if drawn is None else replace(fr.clutch, torque_max=fr.clutch.torque_max *
-                                                         (1 + drawn.relative["torque_max"][0]))
+        fr = p.friction
+        clutch = sample_clutch(fr.clutch, drawn)
         runs.append(("mpc_friction", lambda: run_mpc_friction(
             system, problem, plan, ref, exp.method, clutch, exp.ipopt, opts, advance=fr.advance,
             disturbance=disturbance, plant=plant, model=model, samples=0, lead=lead)))
@@ -69,9 +68,8 @@ def compile_ahead(data: dict, progress=None) -> None:
 
     from bistiff.control.mpc import MpcController
     from bistiff.nlp.compiled import cache_dir
-    from bistiff.robustness.run import _planned
-
-    exp, system, plan, ref, _ = _planned(data)
+    p = planned(data)
+    exp, system, plan, ref = p.experiment, p.system, p.plan, p.reference
     if progress:
         progress(f"robustness: compiling the MPC's KKT functions (once per machine, kept in {cache_dir()}) ...")
     t = time.perf_counter()

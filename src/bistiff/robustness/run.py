@@ -18,15 +18,15 @@ fig_speed_histograms.png/pdf; and per perturbation alone, at -2, -1, -0.5, 0.5, 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bistiff.control.closed_loop import Disturbance, run, run_friction
-from bistiff.control.lqr import hybrid_lqr, plan_reference
-from bistiff.engine.cases import Case, guarded, worker_cache
+from bistiff.control.closed_loop import Disturbance, Trigger, run, run_friction
+from bistiff.control.lqr import HybridLqr
+from bistiff.engine.cases import Case, guarded
 from bistiff.engine.io import save_figure, write_csv, write_json
 from bistiff.engine.provenance import provenance
 from bistiff.engine.study import Study
@@ -35,7 +35,8 @@ from bistiff.experiments.config import Experiment, parse
 from bistiff.ocp.warm import SQP_SOLVERS
 from bistiff.robustness import bound
 from bistiff.robustness.mpc import mpc_rows, mpc_summary
-from bistiff.robustness.spec import CONTROLLERS, RELATIVE, RobustnessSpec, Sample, draw, plant_of, robustness_spec
+from bistiff.robustness.planned import Planned, disturbance_of, planned, sample_clutch
+from bistiff.robustness.spec import CONTROLLERS, RELATIVE, RobustnessSpec, Sample, draw, robustness_spec
 
 __all__ = ["robustness", "CONTROLLERS", "SUCCESS", "ChunkCase", "solve_chunk", "friction_speeds"]
 
@@ -60,61 +61,46 @@ class ChunkCase(Case):
         return {**super().failed(message), "rows": []}
 
 
-def _planned(data: dict):
-    """(exp, system, plan, ref, lqr) of the experiment's data: solved once per process."""
-
-    def build():
-        from bistiff.ocp import solve
-
-        exp = parse(data)
-        system = exp.bsa_system()
-        plan = solve(exp.problem(system), exp.method, exp.ipopt)
-        ref = plan_reference(system, plan)
-        return exp, system, plan, ref, hybrid_lqr(system, ref, robustness_spec(exp).weights())
-
-    return worker_cache("robustness.plan", data, build)
-
-
-def _disturbance(spec: RobustnessSpec, s: Sample) -> Disturbance:
-    return Disturbance(x0_offset=s.x0_offset, motor_lag=spec.motor_lag, motor_start=spec.motor_start,
-                       noise=spec.noise, delay=spec.delay,
-                       clutch_latency=spec.clutch_latency, clutch_jitter=s.clutch_jitter, seed=s.index)
-
-
-def _each_controller(row: dict, exp, system, plan, ref, lqr, disturbance: Disturbance, plant,
-                     drawn: Sample | None = None, friction: bool = False, **fields: Any) -> None:
+def _each_controller(row: dict, p: Planned, *, disturbance: Disturbance, plant, drawn: Sample | None = None,
+                     friction: bool = False, fields: dict[str, Any]) -> None:
     """Every controller of the table on the plant in the ideal simulator, and with ``friction`` on its clutches.
 
     On friction clutches ([simulate.friction], the capacity off by the sample's error): rows ``<name>_friction``,
-    v_tcp None where the friction simulator fails (a Zeno chatter, an integrator failure).
+    v_tcp None where the friction simulator fails (a Zeno chatter, an integrator failure). ``fields``: the
+    columns every row of this sample carries (its errors, or the swept factor and its size).
     """
     from bistiff.actuators.friction import FrictionModel
 
+    spec = robustness_spec(p.experiment)
     model = FrictionModel(plant) if friction else None  # its stick sets built once for every controller
-    for name, gains, trigger in _controllers(lqr, robustness_spec(exp).controllers):
-        tr = run(system, plan, ref, gains, trigger=trigger, disturbance=disturbance, plant=plant,
-                 lead=robustness_spec(exp).lead())
+    for name, gains, trigger in _controllers(p.lqr, spec.controllers):
+        tr = run(p.system, p.plan, p.reference, gains, trigger=trigger, disturbance=disturbance, plant=plant,
+                 lead=spec.lead())
         row["rows"].append({**fields, "controller": name, "v_tcp": tr.final("v_tcp"),
                             "switched_at": tr.meta["switched_at"][0] if tr.meta["switched_at"] else None})
         if friction:
-            v, at = _on_friction(exp, system, plan, ref, gains, trigger, disturbance, plant, drawn, model)
+            v, at = _on_friction(p, gains=gains, trigger=trigger, disturbance=disturbance, plant=plant,
+                                 sample=drawn, model=model)
             row["rows"].append({**fields, "controller": f"{name}_friction", "v_tcp": v, "switched_at": at})
-    if "mpc" in robustness_spec(exp).controllers:
-        mpc_rows(row, exp, system, plan, ref, disturbance, plant, drawn, model if friction else None, fields)
+    if "mpc" in spec.controllers:
+        mpc_rows(row, p, disturbance=disturbance, plant=plant, drawn=drawn, model=model, fields=fields)
 
 
-def _on_friction(exp, system, plan, ref, gains, trigger: str, disturbance: Disturbance | None, plant,
-                 s: Sample | None, model=None) -> tuple[float | None, float | None]:
-    """One controller on the friction clutches of the plant: (v_TCP(t_f), first switch) or (None, None)."""
+def _on_friction(p: Planned, *, gains: HybridLqr | None = None, trigger: Trigger = "time",
+                 disturbance: Disturbance | None = None, plant=None, sample: Sample | None = None,
+                 model=None) -> tuple[float | None, float | None]:
+    """One controller on the friction clutches of the plant: (v_TCP(t_f), first switch) or (None, None).
+
+    ``plant``: the perturbed system (default: the nominal one); ``sample``: whose capacity error applies.
+    """
     from bistiff.errors import IntegrationError
 
-    fr = exp.simulate.friction
-    clutch = fr.clutch if s is None else replace(fr.clutch, torque_max=fr.clutch.torque_max *
-                                                 (1 + s.relative["torque_max"][0]))
+    fr = p.friction
     try:
-        tr = run_friction(system, plan, ref, gains, clutch, advance=fr.advance, trigger=trigger,
-                          lead=robustness_spec(exp).lead(),
-                          disturbance=disturbance, plant=plant, model=model, samples=0)
+        tr = run_friction(p.system, p.plan, p.reference, gains, sample_clutch(fr.clutch, sample),
+                          advance=fr.advance, trigger=trigger, lead=robustness_spec(p.experiment).lead(),
+                          disturbance=disturbance, plant=p.system if plant is None else plant, model=model,
+                          samples=0)
     except IntegrationError:
         return None, None
     return tr.final("v_tcp"), (tr.meta["switched_at"][0] if tr.meta["switched_at"] else None)
@@ -124,18 +110,19 @@ def solve_chunk(case: ChunkCase) -> dict:
     """Every controller on the case's samples; a plain-data row (a failure is a status, never an exception)."""
 
     def body(row: dict) -> None:
-        exp, system, plan, ref, lqr = _planned(case.experiment)
+        p = planned(case.experiment)
+        exp, plan = p.experiment, p.plan
         spec = robustness_spec(exp)
-        for s in draw(spec, system, len(ref.switches))[case.first:case.first + case.count]:
-            plant = plant_of(exp.chain, exp.actuator, s)
-            _each_controller(row, exp, system, plan, ref, lqr, _disturbance(spec, s), plant, s,
-                             friction=exp.simulate.friction is not None, **s.row())
+        for s in draw(spec, p.system, len(p.reference.switches))[case.first:case.first + case.count]:
+            plant = p.plant(s)
+            _each_controller(row, p, disturbance=disturbance_of(spec, s), plant=plant, drawn=s,
+                             friction=exp.simulate.friction is not None, fields=s.row())
             if spec.oracle:
                 row["rows"].append({**s.row(), "controller": "oracle", **bound.oracle(exp, plan, plant, s, spec)})
         row["v_tcp_nominal"] = plan.v_tcp
         row["plan"] = {"ipopt_status": plan.status, "reported_step": plan.reported_step, "v_tcp": plan.v_tcp}
         if exp.simulate.friction is not None:  # the plan open loop on nominal friction clutches
-            row["v_tcp_nominal_friction"] = _on_friction(exp, system, plan, ref, None, "time", None, system, None)[0]
+            row["v_tcp_nominal_friction"] = _on_friction(p)[0]
 
     return guarded(case, body, rows=[])
 
@@ -146,11 +133,12 @@ def friction_speeds(experiment: dict, first: int, count: int) -> list[float | No
     Each sample's plant, commands and capacity as in the study (``open_loop_friction`` rows); the simulator's
     share of a study, which ``make bench`` times for 1000 samples.
     """
-    exp, system, plan, ref, _ = _planned(experiment)
+    p = planned(experiment)
+    exp = p.experiment
     spec = robustness_spec(exp)
-    return [_on_friction(exp, system, plan, ref, None, "time", _disturbance(spec, s),
-                         plant_of(exp.chain, exp.actuator, s), s)[0]
-            for s in draw(spec.with_(samples=first + count), system, len(ref.switches))[first:]]
+    return [_on_friction(p, disturbance=disturbance_of(spec, s), plant=p.plant(s),
+                         sample=s)[0]
+            for s in draw(spec.with_(samples=first + count), p.system, len(p.reference.switches))[first:]]
 
 
 OFAT_SIZES = (-2.0, -1.0, -0.5, 0.5, 1.0, 2.0)  # multiples of the table's error size
@@ -187,8 +175,9 @@ def solve_factor(case: FactorCase) -> dict:
     """Every controller with one perturbation at each size (the others off); a plain-data row."""
 
     def body(row: dict) -> None:
-        exp, system, plan, ref, lqr = _planned(case.experiment)
-        size, n_sw = getattr(robustness_spec(exp), case.factor), len(ref.switches)
+        p = planned(case.experiment)
+        exp, system = p.experiment, p.system
+        size, n_sw = getattr(robustness_spec(exp), case.factor), len(p.reference.switches)
         for m in OFAT_SIZES:
             e = m * size
             if case.factor in ("motor_lag", "noise", "delay", "clutch_latency") and e < 0:
@@ -201,15 +190,17 @@ def solve_factor(case: FactorCase) -> dict:
             d = Disturbance(x0_offset=sample.x0_offset, clutch_jitter=sample.clutch_jitter,
                             motor_start=robustness_spec(exp).motor_start,
                             **{k: e for k in ("motor_lag", "noise", "delay", "clutch_latency") if k == case.factor})
-            _each_controller(row, exp, system, plan, ref, lqr, d, plant_of(exp.chain, exp.actuator, sample),
-                             factor=case.factor, error=e)
+            _each_controller(row, p, disturbance=d, plant=p.plant(sample),
+                             fields={"factor": case.factor, "error": e})
 
     return guarded(case, body, rows=[])
 
 
-def _controllers(lqr, names: tuple[str, ...] = CONTROLLERS):
+def _controllers(lqr: HybridLqr, names: tuple[str, ...] = CONTROLLERS
+                 ) -> tuple[tuple[str, HybridLqr | None, Trigger], ...]:
     """(name, gains, trigger) of the named controllers."""
-    every = (("open_loop", None, "time"), ("lqr_time", lqr, "time"), ("lqr_state", lqr, "state"))
+    every: tuple[tuple[str, HybridLqr | None, Trigger], ...] = (
+        ("open_loop", None, "time"), ("lqr_time", lqr, "time"), ("lqr_state", lqr, "state"))
     return tuple(c for c in every if c[0] in names)
 
 

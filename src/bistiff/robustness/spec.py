@@ -18,13 +18,14 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-import bistiff as b
+from bistiff.actuators.base import System
+from bistiff.actuators.bsa import BsaSystem
 from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
 from bistiff.experiments.fields import build, check_keys, given, table
 from bistiff.model.spatial import SpatialChainParams
 from bistiff.ocp.warm import SOLVERS
-from bistiff.params import ActuatorKind, check_number
+from bistiff.params import ActuatorKind, BsaParams, ChainParams, check_number
 
 __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROLLERS", "draw", "plant_of", "Sample",
            "robustness_spec"]
@@ -194,7 +195,7 @@ class Sample:
         return out
 
 
-def draw(spec: RobustnessSpec, system: b.System, n_switches: int) -> list[Sample]:
+def draw(spec: RobustnessSpec, system: System, n_switches: int) -> list[Sample]:
     """``spec.samples`` samples, from ``spec.seed`` (in order: a sample's values depend only on its index)."""
     out = []
     for k in range(spec.samples):
@@ -210,14 +211,14 @@ def draw(spec: RobustnessSpec, system: b.System, n_switches: int) -> list[Sample
     return out
 
 
-def plant_of(chain: b.ChainParams | SpatialChainParams, actuator: b.BsaParams, sample: Sample) -> b.BsaSystem:
+def plant_of(chain: ChainParams | SpatialChainParams, actuator: BsaParams, sample: Sample) -> BsaSystem:
     """The perturbed robot of a sample (a BSA built with its numbers).
 
     A spatial link's mass, inertia tensor and centre-of-mass offset (from its joint) are scaled as a planar
     link's mass, inertia and centre-of-mass distance.
     """
     r = sample.relative
-    plant: b.ChainParams | SpatialChainParams
+    plant: ChainParams | SpatialChainParams
     if isinstance(chain, SpatialChainParams):
         scaled = []
         for i, lk in enumerate(chain.links):
@@ -232,7 +233,7 @@ def plant_of(chain: b.ChainParams | SpatialChainParams, actuator: b.BsaParams, s
                     com=lk.com_distance * (1 + r["com"][i])) for i, lk in enumerate(chain.links)))
     act = replace(actuator, stiffness=_scaled(actuator.stiffness, r["stiffness"]),
                   spring_inertia=_scaled(actuator.spring_inertia, r["spring_inertia"]))
-    return b.BsaSystem(plant, act)
+    return BsaSystem(plant, act)
 
 
 def _scaled(values: tuple[float, ...], errors: tuple[float, ...]) -> tuple[float, ...]:

@@ -13,7 +13,8 @@ from numpy.typing import ArrayLike
 from bistiff.files import atomic
 from bistiff.hybrid.modes import Mode
 
-__all__ = ["Controls", "Schedule", "load_controls_csv", "write_controls_csv", "relaxing"]
+__all__ = ["Controls", "Schedule", "load_controls_csv", "write_controls_csv", "control_rows", "controls_of_rows",
+           "relaxing"]
 
 
 LAG_STARTS = ("rest", "settled")  # where a lagged motor starts: at rest, or at its first command
@@ -211,6 +212,27 @@ def load_controls_csv(path: str | Path) -> tuple[Controls, Schedule | None]:
         return controls_of_rows(rows)
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from None
+
+
+def control_rows(controls: Controls, schedule: Schedule | None = None) -> list[dict]:
+    """The rows of a controls file (``t_start, t_end[, mode], u1..um``) of piecewise-constant ``controls``.
+
+    An interval that a switch of ``schedule`` falls inside is split there, so ``controls_of_rows`` gives back
+    the same controls and the same schedule. ValueError for controls that are not held constant.
+    """
+    if controls.hold != "constant":
+        raise ValueError("control_rows: only piecewise-constant controls make a controls file")
+    cuts = np.union1d(controls.times, [] if schedule is None else
+                      [t for t in schedule.times if controls.times[0] < t < controls.times[-1]])
+    rows = []
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        u = controls.values[controls.interval(0.5 * (a + b))]
+        row: dict = {"t_start": float(a), "t_end": float(b)}
+        if schedule is not None:
+            entries = schedule.entries
+            row["mode"] = next((m for s, m in reversed(entries) if s <= a + 1e-12), entries[0][1]).name
+        rows.append(row | {f"u{i + 1}": float(v) for i, v in enumerate(u)})
+    return rows
 
 
 def _input_columns(row: dict) -> list[str]:

@@ -1,0 +1,76 @@
+"""The robustness study's reference: the experiment's plan and what its controllers are built on.
+
+``planned(data)`` solves an experiment's problem once per process (``bistiff.engine.cases.worker_cache``) and
+returns a ``Planned``: the experiment, its BSA system, the plan, the plan's reference trajectory and its hybrid
+LQR. The study's chunks and sweeps, the MPC's rows and the re-planned bound all read the same record;
+``disturbance_of`` is a sample's disturbance of the plant loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from bistiff.actuators.bsa import BsaSystem
+from bistiff.control.closed_loop import Disturbance
+from bistiff.control.lqr import HybridLqr, Reference, hybrid_lqr, plan_reference
+from bistiff.engine.cases import worker_cache
+from bistiff.errors import ConfigError
+from bistiff.experiments.config import Experiment, parse
+from bistiff.experiments.simulate_table import FrictionSpec
+from bistiff.ocp.result import OcpResult
+from bistiff.params import ClutchParams
+from bistiff.robustness.spec import RobustnessSpec, Sample, plant_of, robustness_spec
+
+__all__ = ["Planned", "planned", "disturbance_of", "sample_clutch"]
+
+
+@dataclass(frozen=True)
+class Planned:
+    """An experiment's nominal plan with its reference and LQR (the study's common ground)."""
+
+    experiment: Experiment
+    system: BsaSystem
+    plan: OcpResult
+    reference: Reference  # the plan sampled for the controllers (``bistiff.control.lqr.plan_reference``)
+    lqr: HybridLqr  # the hybrid LQR on the reference, with the [robustness] table's weights
+
+    def plant(self, s: Sample) -> BsaSystem:
+        """Sample ``s``'s perturbed plant (``bistiff.robustness.spec.plant_of``)."""
+        return plant_of(self.experiment.chain, self.system.params, s)
+
+    @property
+    def friction(self) -> FrictionSpec:
+        """The experiment's friction clutches ([simulate.friction]); ConfigError when it has none."""
+        fr = self.experiment.simulate.friction
+        if fr is None:
+            raise ConfigError(f"{self.experiment.name}: no [simulate.friction] table (the friction clutches)")
+        return fr
+
+
+def planned(data: dict) -> Planned:
+    """The ``Planned`` of an experiment file's data (``Experiment.source``): solved once per process."""
+
+    def build() -> Planned:
+        from bistiff.ocp.solve import solve
+
+        exp = parse(data)
+        system = exp.bsa_system()
+        plan = solve(exp.problem(system), exp.method, exp.ipopt)
+        ref = plan_reference(system, plan)
+        return Planned(exp, system, plan, ref, hybrid_lqr(system, ref, robustness_spec(exp).weights()))
+
+    return worker_cache("robustness.plan", data, build)
+
+
+def disturbance_of(spec: RobustnessSpec, s: Sample) -> Disturbance:
+    """Sample ``s``'s disturbance of the plant loop: its offsets and jitter, the table's lags, noise and delays."""
+    return Disturbance(x0_offset=s.x0_offset, motor_lag=spec.motor_lag, motor_start=spec.motor_start,
+                       noise=spec.noise, delay=spec.delay,
+                       clutch_latency=spec.clutch_latency, clutch_jitter=s.clutch_jitter, seed=s.index)
+
+
+def sample_clutch(clutch: ClutchParams, s: Sample | None) -> ClutchParams:
+    """The friction clutches of sample ``s``'s plant: the capacity off by its ``torque_max`` error (None: nominal)."""
+    if s is None:
+        return clutch
+    return replace(clutch, torque_max=clutch.torque_max * (1 + s.relative["torque_max"][0]))
