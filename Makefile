@@ -32,7 +32,7 @@ cc:
 
 bench: $(STAMP) cc
 	$(PY) -m pip install -q --disable-pip-version-check -r requirements-bench.lock
-	$(PY) -m benchmarks.run --out $(OUT)/bench
+	$(PY) -m benchmarks.run --out $(OUT)/bench $(if $(ONLY),--only $(ONLY))
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks examples tools
@@ -44,7 +44,7 @@ docs: $(STAMP)
 
 mutate: $(STAMP)  # not in CI: hours on two cores; resumable (build/mutate); scores in docs/testing.md
 	$(PY) -m pip install -q --disable-pip-version-check -r requirements-mutate.lock
-	$(PY) tools/mutate.py $(MUTATE_ARGS)
+	$(PY) -m tools.mutate $(MUTATE_ARGS)
 
 clean:
 	rm -rf $(VENV) $(OUT) build src/*.egg-info

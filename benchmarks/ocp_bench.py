@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from typing import Any
 
 import casadi as ca
 
@@ -140,13 +141,14 @@ def sqp_anatomy(problem, plan, method, repeats: int, calls: int = 20) -> dict:
 
     out = {"check_s": timed(lambda: k.check(w, p, lam_g)), "values_s": timed(lambda: k.values(w, p, lam_g)),
            "factorise_s": timed(lambda: k.factorise(data)), "solve_s": timed(lambda: k.factor.solve(rhs))}
-    check, values = k.functions(compiled=True)
-    out.update(check_compiled_s=timed(lambda: check(w, p, lam_g)), values_compiled_s=timed(lambda: values(w, p, lam_g)))
+    check_c, values_c = k.functions(compiled=True)
+    out.update(check_compiled_s=timed(lambda: check_c(w, p, lam_g)),
+               values_compiled_s=timed(lambda: values_c(w, p, lam_g)))
     return {**out, "rows": k.n + k.m, "nonzeros": int(k.rows.size), "factor_nonzeros": int(k.factor.factors()[0].nnz),
             "delta_w": dw}
 
 
-def sim1_shifted() -> tuple:
+def sim1_shifted() -> tuple[OcpProblem, Any, Collocation]:
     """(problem, plan, method): Simulation 1's BSA re-plan 5 ms along its plan (the MPC's step; 40 + 20 intervals)."""
     import numpy as np
 
@@ -283,7 +285,8 @@ def rockit_bsa(system, modes, grid, repeats: int, start: dict | None = None) -> 
 
     def one():
         ocp = Ocp()
-        stages, xs = [], []
+        stages: list[Any] = []
+        xs: list[Any] = []
         lo, hi = system.input_bounds()
         t_start = 0.0
         for k, (mode, N) in enumerate(zip(modes, grid, strict=True)):

@@ -127,6 +127,10 @@ def friction_samples(n: int = 1000, workers: int = 2, chunk: int = 50) -> dict:
 
 
 GROUPS = ("simulator", "ocp", "structured", "sqp", "scaling", "jobs")
+# the docs' studies (``benchmarks.studies``): each writes its own JSON under build/ (the docs' sources), run by name
+# (``--only limits,lqr``); minutes to an hour each, so not in the default run
+STUDIES = ("limits", "lqr", "strategy", "spatial", "mujoco_convergence", "mpc", "switch_timing", "design_grid",
+           "discovery")
 
 
 def main() -> None:
@@ -136,12 +140,22 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default="runs/bench")
     ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--only", default=",".join(GROUPS), help=f"comma-separated groups of {', '.join(GROUPS)}")
+    ap.add_argument("--only", default=",".join(GROUPS),
+                    help=f"comma-separated groups of {', '.join(GROUPS)}, or studies of {', '.join(STUDIES)}")
     args = ap.parse_args()
     groups = [g for g in args.only.split(",") if g]
-    unknown = sorted(set(groups) - set(GROUPS))
+    unknown = sorted(set(groups) - set(GROUPS) - set(STUDIES))
     if unknown:
-        raise SystemExit(f"--only: unknown group {', '.join(unknown)}; groups are {', '.join(GROUPS)}")
+        raise SystemExit(f"--only: unknown group {', '.join(unknown)}; groups are {', '.join(GROUPS)}, studies "
+                         f"{', '.join(STUDIES)}")
+    for name in (g for g in groups if g in STUDIES):  # each writes its own file, with its provenance
+        import importlib  # noqa: PLC0415
+
+        print(f"study {name} ...", flush=True)
+        importlib.import_module(f"benchmarks.studies.{name}").main([])
+    groups = [g for g in groups if g in GROUPS]
+    if not groups:
+        return
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     previous = json.loads((out / "bench.json").read_text()) if (out / "bench.json").exists() else {}
@@ -151,12 +165,9 @@ def main() -> None:
         if "simulator" in groups:
             results["simulator"] = simulator_benchmarks(args.repeats)
         if "ocp" in groups:
-            try:
-                from benchmarks.ocp_bench import ocp_benchmarks  # noqa: PLC0415
-            except ImportError:
-                ocp_benchmarks = None
-            if ocp_benchmarks is not None:
-                results["ocp"] = ocp_benchmarks(args.repeats)
+            from benchmarks.ocp_bench import ocp_benchmarks  # noqa: PLC0415
+
+            results["ocp"] = ocp_benchmarks(args.repeats)
         if "structured" in groups:
             from benchmarks.ocp_bench import structured_benchmarks  # noqa: PLC0415
 

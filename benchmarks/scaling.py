@@ -8,6 +8,7 @@ point is what a sweep of many solves pays per solve. Written into bench.json und
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
@@ -16,7 +17,7 @@ from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
 
 INTERVALS = (10, 20, 40, 80, 160)  # first stage; the second has half
 LINKS = (1, 2, 3, 4)
-STAGES = {1: ("SEA-SEA",), 2: ("SEA-DEC", "DEC-SEA"), 3: ("DEC-DEC", "SEA-DEC", "DEC-SEA"),
+STAGES: dict[int, tuple[Any, ...]] = {1: ("SEA-SEA",), 2: ("SEA-DEC", "DEC-SEA"), 3: ("DEC-DEC", "SEA-DEC", "DEC-SEA"),
           4: ("DEC-DEC", "SEA-DEC", "SEA-SEA", "DEC-SEA")}
 STAGE_INTERVALS = 12  # per stage in the stage study (discover's default grid)
 DISCOVER_LENGTHS = (1, 2, 3)
@@ -43,7 +44,7 @@ def _chain(n: int) -> b.ChainParams:
                                      for _ in range(n)))
 
 
-def _two_stage_modes(n: int) -> tuple[str, str]:
+def _two_stage_modes(n: int) -> tuple[Any, ...]:
     """The paper's pattern on n joints: every spring but the last coupled, the last braked; then the first
     braked and the others coupled (one joint: braked, then coupled)."""
     if n == 1:

@@ -104,7 +104,7 @@ def dask_cluster():
                 p.kill()
 
 
-# --- the suite's own summary (docs/testing.md's size and time are written from it by tools/docs_numbers.py) ---
+# --- the suite's own summary (docs/testing.md's size and time are written from it by tools/docs/numbers.py) ---
 
 _STARTED = pytest.StashKey[float]()
 

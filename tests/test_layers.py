@@ -263,3 +263,15 @@ def test_no_assert_guards_anything_in_the_library():
     bad = [f"{p.relative_to(SRC)}:{node.lineno}" for p in SRC.rglob("*.py")
            for node in ast.walk(ast.parse(p.read_text())) if isinstance(node, ast.Assert)]
     assert not bad, bad
+
+
+def test_no_history_in_the_library():
+    """Issue numbers and commit hashes are history: the CHANGELOG keeps it, not the docstrings and comments."""
+    import re
+
+    issue = re.compile(r"\b[Ii]ssues? \d+")
+    commit = re.compile(r"\b(?=[0-9a-f]*\d)(?=[0-9a-f]*[a-f])[0-9a-f]{7,40}\b")
+    bad = [f"{p.relative_to(SRC)}:{k}: {line.strip()[:80]}" for p in SRC.rglob("*.py")
+           for k, line in enumerate(p.read_text().splitlines(), 1)
+           if issue.search(line) or commit.search(line.replace("0x", ""))]
+    assert not bad, bad

@@ -1,6 +1,6 @@
 """Compare every summary.json of two run folders number by number (the reproduced numbers must not move).
 
-    python tools/compare_runs.py BEFORE AFTER [--rtol 1e-9]
+    python -m tools.compare_runs BEFORE AFTER [--rtol 1e-9]
 
 Keys that are timings or provenance (wall / solve seconds, iterations of timing, versions, paths) are
 skipped; every other number must agree to ``rtol`` (relative, with an absolute floor of rtol), every string,

@@ -351,7 +351,7 @@ def _commit_of(work: Path) -> str:
 
 
 def score_table(d: dict) -> list[str]:
-    """The per-module table of a score.json (score.md, and docs/testing.md through tools/docs_numbers.py)."""
+    """The per-module table of a score.json (score.md, and docs/testing.md through tools/docs/numbers.py)."""
     lines = ["| module | killed | survived | of them equivalent | timeout | no tests | not checked | score | "
              "without the equivalent | and timeouts as killed |", "|---|---|---|---|---|---|---|---|---|---|"]
     pct = lambda v: "–" if v is None else f"{100 * v:.1f} %"  # noqa: E731

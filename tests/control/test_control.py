@@ -287,15 +287,16 @@ def test_a_lagged_motor_starts_from_rest(sim1, lqr_on):
 
 
 def test_the_lqr_table_of_the_docs_is_what_the_code_gives(tmp_path):
-    """Issue 28, item 5: docs/control.md's table of Simulation 1 under each controller (tools/lqr_table.py),
+    """Issue 28, item 5: docs/control.md's table of Simulation 1 under each controller (benchmarks/studies/lqr.py),
     stale once the motor lag started from rest, against a fresh computation, number by number."""
     import json
 
+    from benchmarks.studies import lqr as lqr_study
+
     from tests.helpers.docs import drift
-    from tests.helpers.paths import tools_module
 
     fresh = tmp_path / "lqr.json"
-    fresh.write_text(json.dumps(tools_module("lqr_table").rows()))
+    fresh.write_text(json.dumps(lqr_study.rows()))
     count, moved = drift("docs/control.md", "build/lqr/lqr.json", fresh)
     assert not moved, moved
     assert count >= 10

@@ -1,4 +1,4 @@
-"""A page's numbers against a fresh computation of the file they were written from (``tools/docs_numbers.py``)."""
+"""A page's numbers against a fresh computation of the file they were written from (``tools/docs/numbers.py``)."""
 
 from pathlib import Path
 

@@ -305,15 +305,15 @@ def test_a_failing_scan_start_falls_back_silently(bsa, capfd):
 
 
 def test_the_strategy_evidence_of_the_docs_is_what_the_code_gives(tmp_path):
-    """Issue 28, item 5: docs/ocp.md's evidence for the strategy (written by tools/strategy_evidence.py: the
+    """Issue 28, item 5: docs/ocp.md's evidence for the strategy (written by benchmarks/studies/strategy.py: the
     scan over the switching time, one direct call, the zero guess, the barrier start, K = 120 without and with
     the trust region, the four-stage sequence) against a fresh computation, number by number."""
     import json
 
-    from tests.helpers.docs import drift
-    from tests.helpers.paths import tools_module
+    from benchmarks.studies import strategy as se
 
-    se = tools_module("strategy_evidence")
+    from tests.helpers.docs import drift
+
     fresh = tmp_path / "strategy.json"
     fresh.write_text(json.dumps(se.evidence()))
     count, moved = drift("docs/ocp.md", "build/strategy/strategy.json", fresh)

@@ -63,10 +63,12 @@ def test_run_reports_the_replayed_peaks_and_holds_them(tmp_path):
 
 def test_the_limits_table_of_the_docs_is_what_the_code_gives():
     """Issue 28, item 5: docs/experiment-files.md's table of Simulation 1 under each limit (written by
-    tools/limits_table.py) against the table a fresh computation gives, number by number."""
-    from tests.helpers.paths import ROOT, docs_numbers, tools_module
+    benchmarks/studies/limits.py) against the table a fresh computation gives, number by number."""
+    from benchmarks.studies import limits as lt
 
-    dn, lt = docs_numbers(), tools_module("limits_table")
+    from tests.helpers.paths import ROOT, docs_numbers
+
+    dn = docs_numbers()
     text = (ROOT / "docs/experiment-files.md").read_text()
     mo = next(m for m in dn.BLOCK.finditer(text) if "limits.table" in m["args"])
     marker = dn.Marker.parse(mo["args"], inline=False)

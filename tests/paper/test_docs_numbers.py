@@ -1,5 +1,5 @@
 """No stale number in the docs (issue 28, item 5): every measured number of docs/ and the README stands between
-markers naming the summary it was written from (``tools/docs_numbers.py``), and the numbers that the quick runs
+markers naming the summary it was written from (``tools/docs/numbers.py``), and the numbers that the quick runs
 reproduce are checked against a fresh run here (Simulation 3's in tests/paper/test_sim3.py, on its run)."""
 
 import re
@@ -29,7 +29,7 @@ def test_every_marker_is_well_formed(dn):
         for mo in dn.BLOCK.finditer(text):
             m = dn.Marker.parse(mo["args"], inline=False)
             assert m.source.startswith(("runs/", "build/")), (path, m.source)
-            assert "Written by `tools/docs_numbers.py`" in mo["body"], (path, mo["args"])
+            assert "Written by `tools/docs/numbers.py`" in mo["body"], (path, mo["args"])
             count += 1
         for mo in dn.INLINE.finditer(text):
             dn.Marker.parse(mo["args"], inline=True)

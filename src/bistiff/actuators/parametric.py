@@ -1,4 +1,4 @@
-"""An uncertain BSA's error states as NLP parameters (issue 33): an estimating MPC's re-plans at the nominal size.
+"""An uncertain BSA's error states as NLP parameters: an estimating MPC's re-plans at the nominal size.
 
 ``BsaSystem(..., uncertain=True)`` carries the relative errors e of its parameters as constant states, pinned at
 a problem's x0: one NLP serves every value, but it carries them at every node and collocation point (a state

@@ -1,4 +1,4 @@
-"""On-line estimation of a plant's parameter errors from its measured motion (issue 33): an adaptive MPC's model.
+"""On-line estimation of a plant's parameter errors from its measured motion: an adaptive MPC's model.
 
 The model is the uncertain BSA (``BsaSystem(..., uncertain=True)``: the relative errors e of every link's mass,
 inertia and centre of mass and every joint's stiffness and spring inertia as constant states). Between two

@@ -1,4 +1,4 @@
-"""Shrinking-horizon model-predictive control of a clutched plan (issue 33): re-plan from the measured state.
+"""Shrinking-horizon model-predictive control of a clutched plan: re-plan from the measured state.
 
 Every ``period`` (5 ms by default) the controller solves the rest of the plan's problem from the measured state:
 the remaining mode sequence fixed, the current stage's remaining duration and the later stages' free, the same
@@ -13,8 +13,7 @@ stage ends (a timer at that instant, late by the clutch latency and jitter; on f
 ``closed_loop.lead_of``): the switch moves with the state. A step that does not converge keeps the previous plan
 and is counted (``step_failures``). With ``realtime`` a new plan is applied only once its measured solve time has
 passed (the plant moves on under the previous plan meanwhile) and no re-plan starts before it has, as on a robot
-that solves one problem at a time (up to b877c2c a re-plan started every period and superseded a plan still being
-solved, so with solves longer than the period hardly a plan applied). On friction clutches ``replan_in_ramps =
+that solves one problem at a time. On friction clutches ``replan_in_ramps =
 False`` makes no re-plan while a switch's ramps are under way.
 
 The first plan is the offline optimum itself (``plan``); the re-plans start at the first MPC sample after

@@ -1,4 +1,4 @@
-"""The start of an experiment's motion: at rest at ``q0``, springs relaxed or holding gravity (issue 31).
+"""The start of an experiment's motion: at rest at ``q0``, springs relaxed or holding gravity.
 
 ``start = "rest"``: at rest at q0 with every spring relaxed (theta = psi = q0); the paper's start (q0 = 0,
 hanging, where gravity loads no joint). ``start = "equilibrium"``: at rest at q0 with the springs of the first

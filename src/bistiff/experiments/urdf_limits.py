@@ -1,4 +1,4 @@
-"""A spatial arm's URDF ``<limit>``s as the experiment's bounds (``[robot] urdf_limits``, issue 31).
+"""A spatial arm's URDF ``<limit>``s as the experiment's bounds (``[robot] urdf_limits``).
 
 ``urdf_limits`` lists which of the file's limits bound the plan (default ``["position", "velocity", "effort"]``):
 

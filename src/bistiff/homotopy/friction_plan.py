@@ -1,4 +1,4 @@
-"""Optimisation through the frictional clutch model (issue 12): the best motion on the clutch one has.
+"""Optimisation through the frictional clutch model: the best motion on the clutch one has.
 
 The plan is a commanded mode sequence with one command time per switch. From the commands, each clutch's
 capacity M_j(t) is the ramp of Section II-E (``ClutchCommands.from_schedule``, the judge's own): between

@@ -1,4 +1,4 @@
-"""A spatial serial chain of revolute joints with any axes, as CasADi SX expressions (issue 31, first part).
+"""A spatial serial chain of revolute joints with any axes, as CasADi SX expressions.
 
 The robot of a URDF: per joint its fixed transform from the parent link's frame (``origin`` xyz and rpy,
 URDF's convention R = Rz(yaw) Ry(pitch) Rx(roll)) and its unit axis in its own frame; per link (the child of

@@ -1,4 +1,4 @@
-"""A spatial chain read from a URDF file: the actuated joints of any axes, every other joint locked (issue 31).
+"""A spatial chain read from a URDF file: the actuated joints of any axes, every other joint locked.
 
 Parsed with pinocchio's URDF reader (``bistiff.model.urdf.pinocchio_model``). ``joints`` names the actuated
 joints (default: every moving joint); every other joint is locked at ``locked[name]`` (default 0; a joint of

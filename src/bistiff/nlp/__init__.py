@@ -1,1 +1,1 @@
-"""Solvers of CasADi NLPs beside Ipopt: ``sqp``, a structure-keeping SQP for warm re-solves (issues 32 and 33)."""
+"""Solvers of CasADi NLPs beside Ipopt: ``sqp``, a structure-keeping SQP for warm re-solves."""

@@ -1,4 +1,4 @@
-"""A structure-keeping SQP for warm re-solves (issues 32 and 33): Newton steps on one factorised KKT pattern.
+"""A structure-keeping SQP for warm re-solves: Newton steps on one factorised KKT pattern.
 
 An Ipopt call analyses the structure of its KKT matrix anew every time (MUMPS' symbolic factorisation: half of a
 warm re-solve, docs/benchmarks.md), though a model-predictive step or a sweep's next point never changes it.

@@ -1,4 +1,4 @@
-"""A multistart over the motors' directions: the same problem from each pattern of motor signs (issue 31).
+"""A multistart over the motors' directions: the same problem from each pattern of motor signs.
 
 The default rollout guess turns every motor forward at its velocity bound (``bistiff.ocp.guesses``): the
 paper's throw swings that way. A spatial arm's best throw may turn a joint backwards (a Panda's shoulder

@@ -1,4 +1,4 @@
-"""Warm re-solves: a problem solved again from a neighbouring solution's primal and dual values (issue 32).
+"""Warm re-solves: a problem solved again from a neighbouring solution's primal and dual values.
 
 A model-predictive step (the same mode sequence from a state further along the plan, on the horizon that
 remains) and a sweep's next point (another t_f) are neighbours of a solved problem. ``resolve`` solves such a
@@ -31,7 +31,7 @@ SQP_SOLVERS = ("sqp", "rti")  # those that step with bistiff.nlp.sqp
 WARM_MU = 1e-6  # Ipopt's initial barrier parameter from a neighbouring primal-dual solution
 # The VSA's problem has many local optima (docs/benchmarks.md): from the rollout start Simulation 1's VSA ends
 # in one at 3.1195 m/s, while the optimum of a 1.5 times longer horizon, warm-started down to t_f, reaches a
-# faster one (the design map found it warm-starting down its horizons: issue 28). Both starts are solved and
+# faster one (the design map found it warm-starting down its horizons). Both starts are solved and
 # the better kept (Simulation 1 and ``bistiff run``); the BSA lands in the same optimum from either
 # (measured), so it keeps its one start.
 DOWN_FROM = {"vsa": 1.5}  # actuator kind -> how much longer the horizon the start comes down from

@@ -117,7 +117,7 @@ def _reproduce(what: str, out: Path, quick: bool, mujoco: bool = True) -> dict[s
     wall = time.perf_counter() - t0
     md, html = write_report(out, wall if what == "all" else None)  # from every summary in ``out``
     _progress(f"report: wrote {md} and {html}")
-    # the whole reproduction's wall time, for the README (tools/docs_numbers.py)
+    # the whole reproduction's wall time, for the README (tools/docs/numbers.py)
     write_json(out / "reproduce.json", {"what": what, "quick": quick, "wall_seconds": wall, "mujoco": mujoco,
                                         "mujoco_seconds": t_mj, "provenance": provenance(wall)})
     _progress(f"reproduce {what}: done in {wall:.1f} s")

@@ -172,7 +172,7 @@ def sweep(cfg: Sim2Config, experiment: str, progress: Callable[[str], None] | No
             # nothing (at rest, springs relaxed, zero input), so the minimum effort cannot grow with t_f,
             # and the cheapest shorter effort is the case's upper bound. A fresh start never won by more
             # than round-off where a warm one succeeded (the BSA's at every t_f > 0.4 s, the VSA's at
-            # every t_f > 0.2 s in the runs at 81cde17): it is no longer tried beside them.
+            # every t_f > 0.2 s in the measured runs): it is no longer tried beside them.
             candidates = []
             warm_opts = replace(ipopt, max_iter=min(ipopt.max_iter, cfg.warm_max_iter))
             if prev is not None:

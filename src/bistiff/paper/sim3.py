@@ -175,7 +175,7 @@ def capacity_plans(exp: Experiment, torques: tuple[float, ...], model: FrictionM
     """Per M_max: the capacity-aware ideal plan and the plan optimised through the frictional model from it.
 
     The capacity-aware plan (clutch torques <= M_max) is replayed on friction clutches with the experiment's
-    advance; both are issue 12's rows. Its limits hold on its ideal replay (``hold_on_replay``: the clutch
+    advance; both are rows of the plans table. Its limits hold on its ideal replay (``hold_on_replay``: the clutch
     torques within 1e-3 relative between the collocation points too); ``max_clutch_torque`` is the collocation
     peak, ``replay_max_clutch_torque`` the replay's (dense). With ``sweep``, the plans of every M_max are also
     swept over its advances and torques (``sweep`` in their rows): the capacity-aware plan's commands

@@ -1,4 +1,4 @@
-"""The report's tables: cells, the plans of Simulation 3 (issue 12's rows), the discovery folders."""
+"""The report's tables: cells, the plans of Simulation 3 (paper, capacity-aware, friction-optimised), discovery."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def table(header: list[str], rows: list[list]) -> list[str]:
 
 
 def plans_section(s3: dict) -> list[str]:
-    """Issue 12's rows: per M_max, the paper's plan, the capacity-aware ideal plan and the friction-optimised plan."""
+    """The plans table's rows: per M_max, the paper's, the capacity-aware ideal and the friction-optimised plan."""
     plans = s3.get("plans") or {}
     if not plans:
         return []

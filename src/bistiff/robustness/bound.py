@@ -2,7 +2,7 @@
 
 A sample's plant is the nominal robot with relative errors of its links' masses, inertias and centres of mass
 and of its springs' stiffnesses and inertias (``spec.plant_of``). Built as a robot of its own, every sample is
-a new NLP (its transcription and Ipopt solvers: most of a re-plan's time, issue 32); the same plant is the
+a new NLP (its transcription and Ipopt solvers: most of a re-plan's time); the same plant is the
 uncertain model at the sample's errors, whose errors are the NLP's parameters
 (``bistiff.actuators.parametric.ErrorParameters``): one NLP per process serves every sample of a planar BSA
 (the same Functions: the bound equal to the plant's at rounding, a test). Spatial chains, whose plants scale

@@ -1,8 +1,8 @@
 """docs/control.md's switch-timing curves: what a switch off the MPC's own instant costs, sample by sample.
 
-    .venv/bin/python tools/switch_timing.py --out build/switch [--study build/mpc/shipped] [--worst 4]
+    .venv/bin/python -m benchmarks.studies.switch_timing --out build/switch [--study build/mpc/shipped] [--worst 4]
 
-On the shipped robustness experiment's samples (48, seed 7: ``tools/mpc_study.py``'s), for the nominal plant
+On the shipped robustness experiment's samples (48, seed 7: ``benchmarks/studies/mpc.py``'s), for the nominal plant
 and the samples where the study's MPC kept the least of its bound (``--study``'s samples.csv), the MPC runs with
 no jitter and its switch moved by a fixed offset (earlier: commanded that much early, ``lead``; later: a clutch
 latency of that much), every other error of the sample as drawn. Each speed is divided by the sample's bound
@@ -11,7 +11,7 @@ drawn (their jitter, the lead of the study) under the study's MPC and under an M
 sample's joint stiffnesses (planned and re-planning on it; every other error still unknown): what knowing the
 one parameter the switch's timing depends on most would buy. And how far the bound's switch moves (its first
 stage's duration) with each error alone at -10 % and +10 % (``switch.sensitivity``). Writes ``OUT/switch.json`` for
-``tools/docs_numbers.py`` (``switch.curves``, ``switch.known``, ``switch.sensitivity``).
+``tools/docs/numbers.py`` (``switch.curves``, ``switch.known``, ``switch.sensitivity``).
 """
 
 from __future__ import annotations
@@ -22,18 +22,18 @@ import json
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 OFFSETS = (-0.005, -0.0025, -0.001, 0.0, 0.001, 0.0025, 0.005)  # s: the switch's offset from the MPC's instant
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "build" / "switch")
     ap.add_argument("--study", type=Path, default=ROOT / "build" / "mpc" / "shipped")
     ap.add_argument("--samples", type=int, default=48)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--worst", type=int, default=4)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     from bistiff.engine.provenance import provenance
 
     with (args.study / "robustness" / "samples.csv").open() as fh:

@@ -1,6 +1,6 @@
 """Print docs/control.md's tables of the shipped robustness study from its summary (no number typed by hand).
 
-    .venv/bin/python tools/control_tables.py DIR/robustness/summary.json
+    .venv/bin/python -m tools.docs.control DIR/robustness/summary.json
 
 The controllers' statistics on ideal and friction clutches, the re-planned bound and each controller against
 it, the one-factor sweep at -2 / +2 times each error's size, and the commit the study ran on.

@@ -1,6 +1,6 @@
 """docs/control.md's MPC measurements: the shipped robustness study with the MPC, and variants that say why.
 
-    .venv/bin/python tools/mpc_study.py --out build/mpc [--samples 48] [--seed 7]
+    .venv/bin/python -m benchmarks.studies.mpc --out build/mpc [--samples 48] [--seed 7]
 
 Runs ``bistiff robustness`` (the library call, two local processes) on
 
@@ -35,7 +35,7 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
   ``mpc_solver = "sqp"``, ``samples200_rti`` with the default;
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
-controllers against the bound, the MPC's steps and the wall time, for ``tools/docs_numbers.py`` (``mpc.*``).
+controllers against the bound, the MPC's steps and the wall time, for ``tools/docs/numbers.py`` (``mpc.*``).
 """
 
 from __future__ import annotations
@@ -46,9 +46,10 @@ import sys
 import time
 import tomllib
 from pathlib import Path
+from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
-VARIANTS = {
+ROOT = Path(__file__).resolve().parents[2]
+VARIANTS: dict[str, dict[str, Any]] = {
     "shipped": {},
     "no_lag": {"motor_lag": 0.0, "one_factor": False},
     "state": {"controllers": ["mpc"], "mpc_switch": "state", "one_factor": False},
@@ -84,13 +85,13 @@ NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state
          "mpc": "MPC"}
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "build" / "mpc")
     ap.add_argument("--samples", type=int, default=48)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--only", default=",".join(DEFAULT))
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     from bistiff.engine.provenance import provenance
     from bistiff.experiments.config import shipped_files
     from bistiff.robustness.run import robustness

@@ -1,6 +1,6 @@
 """docs/spatial.md's measurements: the spatial model against pinocchio (and adam-robotics), and the Panda throw.
 
-    .venv/bin/python tools/spatial_study.py --out build/spatial   # (PYTHONPATH with adam-robotics: its rows too)
+    .venv/bin/python -m benchmarks.studies.spatial --out build/spatial   # (PYTHONPATH with adam-robotics: its rows too)
 
 - ``accuracy``: the largest relative error of M(q), h(q, dq) and the TCP velocity against pinocchio's CRBA,
   RNEA and frame velocity, over random states of seeded random spatial chains of 3 to 7 revolute joints (any
@@ -13,7 +13,7 @@
 - ``throw``: examples/panda/throw.toml (BSA) and throw_rigid.toml (rigid joints) through ``bistiff run``: Ipopt's
   status, the throw distance and TCP speed on the replay, MuJoCo's deviation, the solve's and the run's seconds.
 
-Writes ``spatial.json`` with the provenance, for ``tools/docs_numbers.py`` (``spatial.*``).
+Writes ``spatial.json`` with the provenance, for ``tools/docs/numbers.py`` (``spatial.*``).
 """
 
 from __future__ import annotations
@@ -25,10 +25,11 @@ import tempfile
 import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PANDA = "package://panda_description/urdf/panda.urdf"
 FINGERS = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
 ARM_JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
@@ -48,7 +49,7 @@ def _random_chain(rng, n: int):
                                    axis=tuple(rng.normal(size=3))))
         A = rng.normal(size=(3, 3)) * 0.05
         links.append(SpatialLink(name=f"l{i}", mass=float(rng.uniform(0.5, 4)), com=tuple(rng.uniform(-0.1, 0.1, 3)),
-                                 inertia=tuple(map(tuple, A @ A.T + 1e-3 * np.eye(3)))))
+                                 inertia=cast(Any, tuple(map(tuple, A @ A.T + 1e-3 * np.eye(3))))))
     return SpatialChainParams(joints=tuple(joints), links=tuple(links), tcp_xyz=tuple(rng.uniform(-0.2, 0.2, 3)))
 
 
@@ -200,7 +201,8 @@ def functions() -> list[dict]:
     import bistiff as b
     from bistiff.model.chain import Chain
 
-    chains = [("the paper's chain (Table III), planar", Chain(b.paper_chain()))]
+    chains: list[tuple[str, Chain | SpatialChain]] = [("the paper's chain (Table III), planar",
+                                                       Chain(b.paper_chain()))]
     chains += [(f"random, {n} joints", SpatialChain(_random_chain(rng, n))) for n in range(2, 8)]
     chains.append(("Franka Panda, 7 joints (fingers locked)", _panda_ours()))
     for name, c in chains:
@@ -267,7 +269,7 @@ def sim1(rounds: int = 3) -> dict:
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", tmp + "/before"],
                            capture_output=True)
-    out = {k: {"median_s": statistics.median(r["median_s"] for r in v), "v_tcp": v[-1]["v_tcp"],
+    out: dict[str, Any] = {k: {"median_s": statistics.median(r["median_s"] for r in v), "v_tcp": v[-1]["v_tcp"],
                "iterations": v[-1]["iterations"]} for k, v in runs.items()}
     out["ratio"] = out["spatial"]["median_s"] / out["before"]["median_s"]
     out["before_commit"] = BEFORE
@@ -314,9 +316,14 @@ def throw_table(d: dict) -> list[str]:
     return lines
 
 
-if __name__ == "__main__":
-    sys.path.insert(0, str(ROOT / "tools"))
-    import measured
+def main(argv: list[str] | None = None) -> int:
+    """The study from the command line (``--out DIR``, default build/spatial)."""
+    from benchmarks.studies import measured
 
-    out = Path(sys.argv[sys.argv.index("--out") + 1]) if "--out" in sys.argv else Path("build/spatial")
-    sys.exit(measured.main(__doc__, "build/spatial", "spatial.json", lambda: study(out)))
+    args = sys.argv[1:] if argv is None else argv
+    out = Path(args[args.index("--out") + 1]) if "--out" in args else Path("build/spatial")
+    return measured.main(__doc__, "build/spatial", "spatial.json", lambda: study(out), argv=args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

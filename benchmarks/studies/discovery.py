@@ -1,6 +1,6 @@
 """docs/discovery.md's studies, run and collected (no number of that page is typed).
 
-    .venv/bin/python tools/discovery_study.py --out build/discovery     # about half an hour on two cores
+    .venv/bin/python -m benchmarks.studies.discovery --out build/discovery     # about half an hour on two cores
 
 Runs, through the command line, Simulation 1's robot and objective (the shipped ``sim1``) at t_f = 0.2, 0.4
 and 0.6 s: ``discover --max-length 3 --intervals 12 --contact-implicit`` on ideal clutches; the same without
@@ -8,7 +8,7 @@ the contact-implicit step under ``[limits] clutch_torque = 30``; at 0.2 s the en
 intervals per stage (does the ranking depend on the grid?); and ``run`` of the four-stage sequence the
 contact-implicit step finds, 12 intervals per stage (does the multi-start alone find it?). Each study keeps
 its folder (a rerun resumes the enumerations from their cases) and ``discovery.json`` collects the summaries
-with the provenance, for ``tools/docs_numbers.py`` (``discovery.*`` tables, ``tools/discovery_tables.py``).
+with the provenance, for ``tools/docs/numbers.py`` (``discovery.*`` tables, ``tools/docs/discovery.py``).
 """
 
 from __future__ import annotations
@@ -87,11 +87,11 @@ def run(out: Path, only: list[str] | None = None) -> dict:
     return collected
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("build/discovery"))
     ap.add_argument("--only", nargs="*", default=None, help="run only these studies (by name)")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     from bistiff.engine.provenance import provenance
 
     t0 = time.perf_counter()

@@ -1,11 +1,11 @@
 """Simulation 1 under each kind of limit (docs/experiment-files.md): the plan, its peaks and its replay.
 
-    .venv/bin/python tools/limits_table.py --out build/limits
+    .venv/bin/python -m benchmarks.studies.limits --out build/limits
 
 Solves the shipped ``sim1`` experiment unlimited and with each of ``[limits] clutch_torque = 30``,
 ``spring_energy = 3`` and ``link_speed = 8``, each held on its replay (``bistiff.ocp.tighten``), and writes
 ``limits.json`` (one row per case: the speed, the bounded measure's peak at the collocation points and on the
-replay, the re-solves, the replay's speed) with the provenance, for ``tools/docs_numbers.py``.
+replay, the re-solves, the replay's speed) with the provenance, for ``tools/docs/numbers.py``.
 """
 
 from __future__ import annotations
@@ -56,7 +56,12 @@ def table(d: dict) -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":
-    import measured
+def main(argv: list[str] | None = None) -> int:
+    """The study from the command line (``--out DIR``)."""
+    from benchmarks.studies import measured
 
-    sys.exit(measured.main(__doc__, "build/limits", "limits.json", lambda: {"rows": rows()}))
+    return measured.main(__doc__, "build/limits", "limits.json", lambda: {"rows": rows()}, argv=argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,4 +1,4 @@
-"""Print docs/benchmarks.md's tables from a bench.json: ``python tools/bench_tables.py [runs/bench/bench.json]``.
+"""Print docs/benchmarks.md's tables from a bench.json: ``python -m tools.docs.bench [runs/bench/bench.json]``.
 
 The tables in the docs are pasted from this output, so every number there is one that `make bench` measured.
 """
@@ -99,7 +99,7 @@ def goals_table(d: dict) -> list[str]:
     """Issue 32's goals against this run: met, not met, or not measured (a benchmark not written yet).
 
     A bench.json without the optimal-control and jobs groups (another group's run alone) has none of them:
-    KeyError, so that ``docs_numbers.py update`` keeps the table it has.
+    KeyError, so that ``python -m tools.docs.numbers update`` keeps the table it has.
     """
     if "ocp" not in d and "jobs" not in d:
         raise KeyError("ocp, jobs")

@@ -1,6 +1,6 @@
 """Print docs/results.md's and docs/ocp.md's Simulation 3 plan tables from its summary (no number typed).
 
-    .venv/bin/python tools/sim3_tables.py DIR/sim3/summary.json
+    .venv/bin/python -m tools.docs.sim3 DIR/sim3/summary.json
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
-"""docs/discovery.md's tables from ``tools/discovery_study.py``'s ``discovery.json`` (no number typed).
+"""docs/discovery.md's tables from ``benchmarks/studies/discovery.py``'s ``discovery.json`` (no number typed).
 
-    .venv/bin/python tools/discovery_tables.py build/discovery/discovery.json
+    .venv/bin/python -m tools.docs.discovery build/discovery/discovery.json
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import json
 import sys
 from pathlib import Path
 
-from discovery_study import HORIZONS, ms
+from benchmarks.studies.discovery import HORIZONS, ms
 
 ARROW = " → "
 

@@ -1,13 +1,13 @@
 """docs/ocp.md's evidence for the strategy of ``solve()``, measured again (no number of that section typed).
 
-    .venv/bin/python tools/strategy_evidence.py --out build/strategy     # a few minutes
+    .venv/bin/python -m benchmarks.studies.strategy --out build/strategy     # a few minutes
 
 On Simulation 1 (the shipped ``sim1``): the scan's pinned-duration optima over the switching time (from a
 solve's history), one Ipopt call with free durations from an equal split (``strategy="direct"``), the zero
 guess, the free step from the pinned optimum with Ipopt's default barrier start and with bistiff's, the
 free step with K = 120 Nm/rad without and with the trust region; and the four-stage sequence DEC-DEC ->
 SEA-DEC -> SEA-SEA -> DEC-SEA solved by ``solve()`` alone on 12 and 40 intervals per stage. Writes
-``strategy.json`` with the provenance, for ``tools/docs_numbers.py`` (``ocp.*`` tables and keys).
+``strategy.json`` with the provenance, for ``tools/docs/numbers.py`` (``ocp.*`` tables and keys).
 """
 
 from __future__ import annotations
@@ -40,7 +40,8 @@ def two_stage(stiffness: float | None = None) -> dict:
 
     exp = shipped("sim1")
     if stiffness is not None:
-        exp = replace(exp, actuator=replace(exp.actuator, stiffness=(stiffness,) * exp.chain.n))
+        bsa = exp.bsa_system().params
+        exp = replace(exp, actuator=replace(bsa, stiffness=(stiffness,) * exp.chain.n))
     problem = exp.problem(exp.system())
     res = solve(problem, exp.method, exp.ipopt)
     out: dict = {"v_tcp": res.v_tcp, "durations": list(res.durations),
@@ -101,7 +102,12 @@ def scan_table(d: dict) -> str:
                       "| v_TCP [m/s] | " + " | ".join(f"{s['v_tcp']:.2f}" for s in scan) + " |"]) + "\n   "
 
 
-if __name__ == "__main__":
-    import measured
+def main(argv: list[str] | None = None) -> int:
+    """The study from the command line (``--out DIR``)."""
+    from benchmarks.studies import measured
 
-    sys.exit(measured.main(__doc__, "build/strategy", "strategy.json", evidence))
+    return measured.main(__doc__, "build/strategy", "strategy.json", evidence, argv=argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,19 +1,23 @@
 """docs/control.md's "Measured" table: Simulation 1's plan under each controller, unperturbed and perturbed.
 
-    .venv/bin/python tools/lqr_table.py --out build/lqr
+    .venv/bin/python -m benchmarks.studies.lqr --out build/lqr
 
 Solves the shipped ``sim1`` (40 + 20 intervals), builds the hybrid LQR with the shipped robustness study's
 weights, and runs the open loop and the LQR, each with time- and state-triggered clutches, on the planned
 robot and on one perturbed robot (link masses +10 %, a 10 ms motor lag from rest, the switch 5 ms late);
-writes ``lqr.json`` with the provenance, for ``tools/docs_numbers.py`` (``control.lqr``).
+writes ``lqr.json`` with the provenance, for ``tools/docs/numbers.py`` (``control.lqr``).
 """
 
 from __future__ import annotations
 
 import sys
+from typing import Any
+
+from bistiff.control.closed_loop import Trigger
 
 PERTURBATION = {"mass": 0.1, "motor_lag": 0.01, "clutch_jitter": 0.005}
-CONTROLLERS = (("open loop, time-triggered", False, "time"), ("LQR, time-triggered", True, "time"),
+CONTROLLERS: tuple[tuple[str, bool, Trigger], ...] = (
+    ("open loop, time-triggered", False, "time"), ("LQR, time-triggered", True, "time"),
                ("open loop, state-triggered", False, "state"), ("LQR, state-triggered", True, "state"))
 
 
@@ -32,10 +36,10 @@ def rows() -> dict:
     lqr = hybrid_lqr(system, ref, robustness_spec(shipped("robustness")).weights())
     zero = dict.fromkeys(("inertia", "com", "stiffness", "spring_inertia", "torque_max"), (0.0,) * system.n)
     sample = Sample(0, {**zero, "mass": (PERTURBATION["mass"],) * system.n}, (0.0,) * system.nx, ())
-    plant = plant_of(exp.chain, exp.actuator, sample)
+    plant = plant_of(exp.chain, system.params, sample)
     assert isinstance(plant, b.BsaSystem)
     disturbed = Disturbance(motor_lag=PERTURBATION["motor_lag"], clutch_jitter=(PERTURBATION["clutch_jitter"],))
-    out = [{"controller": "plan", "v_tcp": plan.v_tcp, "v_tcp_perturbed": None}]
+    out: list[dict[str, Any]] = [{"controller": "plan", "v_tcp": plan.v_tcp, "v_tcp_perturbed": None}]
     for name, feedback, trigger in CONTROLLERS:
         gains = lqr if feedback else None
         v = run(system, plan, ref, gains, trigger=trigger).final("v_tcp")
@@ -57,7 +61,12 @@ def table(d: dict) -> str:
     return "\n".join(lines)  # docs_numbers says where and when it was measured
 
 
-if __name__ == "__main__":
-    import measured
+def main(argv: list[str] | None = None) -> int:
+    """The study from the command line (``--out DIR``)."""
+    from benchmarks.studies import measured
 
-    sys.exit(measured.main(__doc__, "build/lqr", "lqr.json", rows))
+    return measured.main(__doc__, "build/lqr", "lqr.json", rows, argv=argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

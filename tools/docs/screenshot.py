@@ -1,7 +1,7 @@
 """The docs' pictures from a reproduction: the top of report.html in headless Chromium (docs/report_top.png)
 and Simulation 1's launch frame (docs/sim1_launch.png).
 
-    .venv/bin/bistiff reproduce --out runs && .venv/bin/python tools/report_screenshot.py runs
+    .venv/bin/bistiff reproduce --out runs && .venv/bin/python -m tools.docs.screenshot runs
 """
 
 from __future__ import annotations
@@ -11,11 +11,10 @@ import shutil
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from PIL import Image
+from tests.helpers.browser import Browser
 
-from PIL import Image  # noqa: E402
-from tests.browser import Browser  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def main(runs: Path) -> None:

@@ -1,6 +1,7 @@
 """The co-design optimum against a dense grid of fixed designs, at full size (docs/design.md).
 
-    .venv/bin/python tools/design_grid.py [--experiment design] [--k 7] [--j 3] [--workers 2] --out build/design-grid
+    .venv/bin/python -m benchmarks.studies.design_grid [--experiment design] [--k 7] [--j 3] [--workers 2] \
+        --out build/design-grid
 
 Every cell (K_1, K_2, J_s,1, J_s,2 on log grids over the [design] bounds) is the motion-only optimum of a
 plain system with those numbers (``bistiff.design.grid``, one cell per task, in local processes); the
@@ -31,20 +32,22 @@ def _cell(args):
     return {**values, "status": r.status, "success": r.success, "v_tcp": r.v_tcp}
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--experiment", default="design")
     p.add_argument("--k", type=int, default=7, help="stiffness values per joint")
     p.add_argument("--j", type=int, default=3, help="spring inertia values per joint")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", type=Path, required=True)
-    a = p.parse_args()
+    a = p.parse_args(argv)
     from bistiff.design import co_optimise
     from bistiff.design.table import design_study
     from bistiff.experiments.config import shipped
 
     exp = shipped(a.experiment)
     space, n = design_study(exp).space, exp.chain.n
+    if space.stiffness is None or space.spring_inertia is None:
+        raise SystemExit(f"{a.experiment}: its [design] table must bound both stiffness and spring_inertia")
     ks = np.geomspace(*space.stiffness, a.k)
     js = np.geomspace(*space.spring_inertia, a.j)
     cells = [(a.experiment, {"stiffness": [float(x) for x in K], "spring_inertia": [float(x) for x in J]})

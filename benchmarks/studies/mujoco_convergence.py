@@ -1,11 +1,11 @@
 """MuJoCo against bistiff: rel_diff over the time step, the constraints' time constant and noslip (docs/mujoco.md).
 
-    .venv/bin/python tools/mujoco_convergence.py --runs runs --out build/mujoco-convergence
+    .venv/bin/python -m benchmarks.studies.mujoco_convergence --runs runs --out build/mujoco-convergence
 
 Replays every plan of ``RUNS/sim1`` (BSA, VSA: ideal clutches) and ``RUNS/sim3`` (the paper's plan and the
 capacity-aware and friction-optimised plans, friction clutches) at each setting and writes
 ``convergence.json`` (one row per plan and setting, with the provenance of the run) for
-``tools/docs_numbers.py``'s tables.
+``tools/docs/numbers.py``'s tables.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ NOSLIP = (0, 20)
 
 
 def rows(runs: Path) -> list[dict]:
+    from bistiff.experiments.plans import plans_of
     from bistiff.mujoco import MjcfOptions, replay
-    from bistiff.paper.second_opinion import plans_of
 
     out = []
     for folder in ("sim1", "sim3"):
@@ -45,11 +45,11 @@ def rows(runs: Path) -> list[dict]:
     return out
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=Path, default=Path("runs"))
     ap.add_argument("--out", type=Path, default=Path("build/mujoco-convergence"))
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     from bistiff.engine.provenance import provenance
 
     t0 = time.perf_counter()

@@ -1,6 +1,6 @@
 """Print docs/testing.md's table of the round-three hostile suite: cases per category, counted from the tests.
 
-    .venv/bin/python tools/hostile_table.py
+    .venv/bin/python -m tools.docs.hostile
 
 Collects tests/test_hostile_round3.py and tests/test_api_types.py (``pytest --collect-only``) and counts the
 collected cases of each test function; the category of each function is in CATEGORIES below (a function not

@@ -8,12 +8,12 @@ A measured number stands between markers that say where it comes from; nothing b
 
     the BSA reaches <!-- n runs/sim1/summary.json bsa.v_tcp .4f -->3.1255<!-- /n --> m/s
 
-A block's generator is one of ``GENERATORS`` (the tables of ``tools/*_tables.py`` and the sections of the
+A block's generator is one of ``GENERATORS`` (the tables of ``tools/docs/`` and the sections of the
 report); an inline number is a dotted key into a JSON file (list items by index) or ``tests`` / ``time`` of a
 JUnit XML file, formatted with a format spec. ``check=no`` marks what a rerun cannot reproduce (wall times).
 
-    python tools/docs_numbers.py update [--runs DIR] [FILE ...]   # rewrite every marker whose source exists
-    python tools/docs_numbers.py check  [--runs DIR] [FILE ...]   # exit 1 listing each number that drifted
+    python -m tools.docs.numbers update [--runs DIR] [FILE ...]   # rewrite every marker whose source exists
+    python -m tools.docs.numbers check  [--runs DIR] [FILE ...]   # exit 1 listing each number that drifted
 
 ``--runs DIR`` reads ``runs/...`` sources from DIR instead (the quick runs of the test suite). ``check`` compares
 numbers, not text: a block's tables row by row (rows keyed by their table's header and their first cell, a
@@ -34,8 +34,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
+ROOT = Path(__file__).resolve().parents[2]
 
 BLOCK = re.compile(r"<!-- numbers (?P<args>.*?) -->\n(?P<body>.*?)<!-- /numbers -->", re.S)
 INLINE = re.compile(r"<!-- n (?P<args>[^>]*?) -->(?P<body>.*?)<!-- /n -->")
@@ -63,19 +62,19 @@ def _json_gen(fn: Callable[[dict], str | list[str]]) -> Callable[[Path], str]:
 
 
 def _generators() -> dict[str, Callable[[Path], str]]:
-    import bench_tables
-    import control_tables
-    import design_tables
-    import discovery_tables
-    import limits_table
-    import lqr_table
-    import mpc_study
-    import mujoco_convergence
-    import mutate
-    import sim3_tables
-    import spatial_study
-    import strategy_evidence
-    import switch_timing
+    from benchmarks.studies import limits as limits_table
+    from benchmarks.studies import lqr as lqr_table
+    from benchmarks.studies import mpc as mpc_study
+    from benchmarks.studies import mujoco_convergence, switch_timing
+    from benchmarks.studies import spatial as spatial_study
+    from benchmarks.studies import strategy as strategy_evidence
+
+    from tools import mutate
+    from tools.docs import bench as bench_tables
+    from tools.docs import control as control_tables
+    from tools.docs import design as design_tables
+    from tools.docs import discovery as discovery_tables
+    from tools.docs import sim3 as sim3_tables
 
     gens: dict[str, Callable[[Path], str]] = {
         "sim3.plans": _json_gen(sim3_tables.plans_table), "sim3.homotopy": _json_gen(sim3_tables.homotopy_table),
@@ -191,7 +190,7 @@ def render_block(m: Marker, runs: Path | None) -> str:
     # a block's own provenance (``provenance_of``) where its file has one
     group = {"goals": "jobs", "anatomy": "sqp"}.get(group, group)
     commit = _commit(own if m.what.startswith("report.") and own.is_file() else path, group)
-    return f"{body}\n\n<sub>Written by `tools/docs_numbers.py` from `{m.source}` (measured at git {commit}).</sub>\n"
+    return f"{body}\n\n<sub>Written by `tools/docs/numbers.py` from `{m.source}` (measured at git {commit}).</sub>\n"
 
 
 def update(text: str, runs: Path | None) -> str:
@@ -306,7 +305,7 @@ def compare(doc: str, new: str, m: Marker) -> tuple[int, list[str]]:
 
 
 def check(text: str, runs: Path | None, name: str) -> tuple[int, list[str]]:
-    count, drift = 0, []
+    count, drift = 0, list[str]()
     for mo in BLOCK.finditer(text):
         m = Marker.parse(mo["args"], inline=False)
         if m.check and m.path(runs).exists():
@@ -340,7 +339,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("files", nargs="*")
     ap.add_argument("--runs", type=Path, default=None, help="read runs/... sources from this folder")
     args = ap.parse_intermixed_args(argv)
-    total, drift = 0, []
+    total, drift = 0, list[str]()
     for path in documents(args.files):
         text = path.read_text()
         if args.command == "update":

@@ -1,6 +1,6 @@
 """Print docs/design.md's actuator-map tables from a design summary (no number typed by hand).
 
-    .venv/bin/python tools/design_tables.py DIR/design/summary.json
+    .venv/bin/python -m tools.docs.design DIR/design/summary.json
 """
 
 from __future__ import annotations

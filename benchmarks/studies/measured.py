@@ -1,6 +1,9 @@
 """The command line every measuring tool shares: compute, stamp with provenance, write one JSON file.
 
     sys.exit(measured.main(__doc__, "build/limits", "limits.json", lambda: {"rows": rows()}))
+
+Each study module has ``main(argv)``; ``make bench ONLY=NAME`` (``benchmarks.run --only NAME``) calls it with its
+defaults.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from pathlib import Path
 
 
 def main(doc: str | None, default_out: str, name: str, compute: Callable[..., dict],
-         options: dict[str, int] | None = None) -> int:
+         options: dict[str, int] | None = None, argv: list[str] | None = None) -> int:
     """``--out DIR`` (default ``default_out``): ``compute()`` with its provenance and wall time into DIR/name.
 
     ``options``: integer flags (name -> default, ``--name N``) passed to ``compute`` as keywords.
@@ -22,7 +25,7 @@ def main(doc: str | None, default_out: str, name: str, compute: Callable[..., di
     ap.add_argument("--out", type=Path, default=Path(default_out))
     for flag, default in (options or {}).items():
         ap.add_argument(f"--{flag}", type=int, default=default)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     from bistiff.engine.provenance import provenance
 
     t0 = time.perf_counter()
