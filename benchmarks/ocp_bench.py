@@ -15,8 +15,9 @@ from typing import Any
 import casadi as ca
 
 import bistiff as b
+from bistiff.nlp.attempt import ACCEPTABLE
 from bistiff.ocp import Collocation, IpoptOptions, MaxTcpSpeed, OcpProblem, solve
-from bistiff.ocp.attempt import ACCEPTABLE, transcription
+from bistiff.ocp.attempt import transcription
 from bistiff.ocp.scan import scan_durations
 
 BSA_GRID = (40, 20)

@@ -58,7 +58,7 @@ def test_capacity_aware_and_friction_optimised_plans(sim3_summary):
 
     from bistiff.actuators.friction import FrictionModel
     from bistiff.experiments.config import shipped
-    from bistiff.ocp.solve import ACCEPTABLE
+    from bistiff.nlp.attempt import ACCEPTABLE
     from bistiff.simulate.clutch_commands import ClutchCommands
     from bistiff.simulate.friction import simulate_friction
     from bistiff.simulate.inputs import load_controls_csv

@@ -22,10 +22,11 @@ from bistiff.actuators.base import LOAD_TOL
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.homotopy.driver import Step, homotopy
 from bistiff.hybrid.modes import Clutch, Mode
+from bistiff.ocp.attempt import bounds, nlp_solver
 from bistiff.ocp.objectives import MaxTcpSpeed, Objective
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem, RelaxedClutches
 from bistiff.ocp.result import OcpResult
-from bistiff.ocp.solve import bounds, nlp_solver, rollout_guess, solve
+from bistiff.ocp.solve import rollout_guess, solve
 from bistiff.ocp.transcription import transcription_for
 
 __all__ = ["ContactImplicitResult", "contact_implicit"]

@@ -36,9 +36,10 @@ from dataclasses import dataclass
 import numpy as np
 
 import bistiff.budget as budget
+from bistiff.nlp.attempt import Attempt
 from bistiff.nlp.kkt import DELTA_W, HasNlp, Kkt, kkt, prepare
 
-__all__ = ["SqpOptions", "SqpResult", "HasNlp", "solve_sqp", "prepare", "SQP_STATUSES", "REAL_TIME", "CAPPED",
+__all__ = ["SqpOptions", "QpStep", "QpFailed", "HasNlp", "solve_sqp", "prepare", "SQP_STATUSES", "REAL_TIME", "CAPPED",
            "DELTA_C"]
 
 REFINED = 1e-11  # iterative refinement stops at this residual, relative to the right-hand side's largest entry
@@ -84,19 +85,23 @@ class SqpOptions:
 
 
 @dataclass(frozen=True)
-class SqpResult:
-    """What ``solve_sqp`` gives.
+class QpStep:
+    """One SQP step's QP solved: the primal step, the multipliers, the active sets it settled on, the d_w used."""
 
-    The last iterate ``w``, its objective ``f``, the status (``SQP_STATUSES``), the steps taken, the wall time
-    (s) and the multipliers (lam_x, lam_g) in CasADi's signs.
-    """
+    step: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    var: np.ndarray
+    row: np.ndarray
+    dw: float
 
-    w: np.ndarray
-    f: float
-    status: str
-    iterations: int
-    wall: float
-    multipliers: tuple
+
+class QpFailed(Exception):
+    """No step from this QP: ``status`` says why (``Factorization_Failed``, ``Active_Set_Not_Settled``)."""
+
+    def __init__(self, status: str):
+        super().__init__(status)
+        self.status = status
 
 
 class _Qp:
@@ -108,8 +113,8 @@ class _Qp:
         self.lbw, self.ubw, self.lbg, self.ubg = bounds
         self.K = kkt.sym_k.set(data)
 
-    def solve(self, var: np.ndarray, row: np.ndarray, dw0: float) -> tuple | str:
-        """(step, lam_x, lam_g, var, row, d_w) of the QP from active sets ``var`` / ``row``, or why not.
+    def solve(self, var: np.ndarray, row: np.ndarray, dw0: float) -> QpStep:
+        """The QP's step from active sets ``var`` / ``row``; ``QpFailed`` with the status when there is none.
 
         -1 at the lower bound, +1 at the upper, 0 inactive; 2 a pinned variable or an equality row. All the
         changes at once (primal-dual active sets); once a set repeats or is dependent (its KKT system cannot be
@@ -123,7 +128,7 @@ class _Qp:
         for _ in range(self.opts.max_active):
             out = self._newton(var, row, dw0)
             if out is None:
-                return "Factorization_Failed"
+                raise QpFailed("Factorization_Failed")
             step, lam_x, lam_g, dw0, met = out
             if not met and last is not None:  # a dependent active set
                 added = np.r_[(var != 0) & (last[0] == 0), (row != 0) & (last[1] == 0)]
@@ -144,12 +149,14 @@ class _Qp:
             seen.add(var.tobytes() + row.tobytes())
             var2, row2 = self._update(var, row, step, lam_x, lam_g, single, blocked)
             if np.array_equal(var2, var) and np.array_equal(row2, row):
-                return (step[:self.k.n], lam_x, lam_g, var, row, dw0) if met else "Active_Set_Not_Settled"
+                if not met:
+                    raise QpFailed("Active_Set_Not_Settled")
+                return QpStep(step[:self.k.n], lam_x, lam_g, var, row, dw0)
             if var2.tobytes() + row2.tobytes() in seen:
                 single = True
                 var2, row2 = self._update(var, row, step, lam_x, lam_g, single, blocked)
             last, var, row = (var, row), var2, row2
-        return "Active_Set_Not_Settled"
+        raise QpFailed("Active_Set_Not_Settled")
 
     def _newton(self, var: np.ndarray, row: np.ndarray, dw0: float):
         k, n, m = self.k, self.k.n, self.k.m
@@ -249,10 +256,11 @@ def _active(lo: np.ndarray, hi: np.ndarray, x: np.ndarray, lam: np.ndarray) -> n
 
 
 def solve_sqp(tr: HasNlp, w0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarray, ...],
-              multipliers: tuple, options: SqpOptions | None = None) -> SqpResult:
+              multipliers: tuple, options: SqpOptions | None = None) -> Attempt:
     """SQP steps from (w0, multipliers) on ``tr``'s NLP with ``bounds`` = (lbw, ubw, lbg, ubg) (module docstring).
 
-    Returns the ``SqpResult`` of the last iterate with its status (``SQP_STATUSES``) and the multipliers.
+    Returns the ``Attempt`` (``bistiff.nlp.attempt``) of the last iterate with its status (``SQP_STATUSES``), the
+    parameters and the multipliers.
     """
     budget.check("solving")
     opts = SqpOptions() if options is None else options
@@ -288,13 +296,14 @@ def solve_sqp(tr: HasNlp, w0: np.ndarray, p: np.ndarray, bounds: tuple[np.ndarra
             status = REAL_TIME if opts.real_time else status
             break
         (data,) = values(w, p, lam_g)
-        out = _Qp(k, data, grad, w, g, (lbw, ubw, lbg, ubg), opts).solve(var, row, dw)
-        if isinstance(out, str):
-            status = out
+        try:
+            qp = _Qp(k, data, grad, w, g, (lbw, ubw, lbg, ubg), opts).solve(var, row, dw)
+        except QpFailed as failed:
+            status = failed.status
             break
-        step, lam_x, lam_g, var, row, dw = out
+        lam_x, lam_g, var, row, dw = qp.lam_x, qp.lam_g, qp.var, qp.row, qp.dw
         k.dw = dw
-        w = np.clip(w + step, lbw, ubw)
+        w = np.clip(w + qp.step, lbw, ubw)
         it += 1
-    return SqpResult(w=w, f=f, status=status, iterations=it, wall=time.perf_counter() - t,
-                     multipliers=(lam_x, lam_g))
+    return Attempt(w=w, p=p, f=f, status=status, iterations=it, wall=time.perf_counter() - t,
+                   multipliers=(lam_x, lam_g))

@@ -1,4 +1,4 @@
-"""One Ipopt call on a transcription, as a typed record (``Attempt``), and what turns it into a result.
+"""One Ipopt call on a transcription as an ``Attempt`` (``bistiff.nlp.attempt``), and what turns it into a result.
 
 ``run`` makes the call (the bounds of ``bounds``: pinned, windowed or free durations; a warm start from
 multipliers; an iteration cap), ``record`` names it as a strategy step in the history, ``result`` makes the
@@ -9,7 +9,7 @@ options, whatever the caps of its calls.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
@@ -17,41 +17,16 @@ import numpy as np
 import bistiff.budget as budget
 from bistiff.actuators.base import flow_call
 from bistiff.errors import ConfigError
+from bistiff.nlp.attempt import ACCEPTABLE, Attempt
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem, RelaxedClutches
 from bistiff.ocp.progress import PROGRESS, STEP, IterationCallback
 from bistiff.ocp.result import OcpResult, StageSolution
 from bistiff.ocp.transcription import Transcription, transcription_for
 
-__all__ = ["Attempt", "ACCEPTABLE", "INTERRUPTED", "transcription", "nlp_solver", "bounds", "row_bounds", "run",
+__all__ = ["INTERRUPTED", "transcription", "nlp_solver", "bounds", "row_bounds", "run",
            "record", "result"]
 
-ACCEPTABLE = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 INTERRUPTED = "NonIpopt_Exception_Thrown"  # what CasADi reports when a KeyboardInterrupt stops Ipopt
-
-
-@dataclass(frozen=True)
-class Attempt:
-    """One Ipopt call and what it gave.
-
-    The primal solution ``w``, the parameters ``p``, the objective ``f``, Ipopt's status, its iterations and
-    wall time (s), the multipliers (lam_x, lam_g) for a warm start, the iteration cap it stopped at (None if
-    it did not) and the strategy step it was (``record``).
-    """
-
-    w: np.ndarray
-    p: np.ndarray
-    f: float
-    status: str
-    iterations: int
-    wall: float
-    multipliers: tuple
-    capped: int | None = None
-    step: str = ""
-
-    @property
-    def ok(self) -> bool:
-        """Whether Ipopt converged (``ACCEPTABLE``)."""
-        return self.status in ACCEPTABLE
 
 
 def transcription(problem: OcpProblem, method: Collocation) -> Transcription:

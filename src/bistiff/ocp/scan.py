@@ -7,7 +7,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from bistiff.ocp.attempt import ACCEPTABLE, record, run, transcription
+from bistiff.nlp.attempt import ACCEPTABLE
+from bistiff.ocp.attempt import record, run, transcription
 from bistiff.ocp.guesses import rollout_guess
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.windows import free_in_windows

@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from bistiff.errors import expect
-from bistiff.ocp.attempt import ACCEPTABLE, INTERRUPTED, Attempt, bounds, nlp_solver, record, result, run, transcription
+from bistiff.ocp.attempt import record, result, run, transcription
 from bistiff.ocp.guesses import resample_guess, rollout_guess
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.progress import PROGRESS
@@ -30,8 +30,7 @@ from bistiff.ocp.scan import scan_candidates, scan_durations
 from bistiff.ocp.windows import free_in_windows
 
 # the strategy's steps live in their own modules: attempt (one Ipopt call), guesses, scan, windows
-__all__ = ["solve", "rollout_guess", "scan_candidates", "nlp_solver", "bounds", "ACCEPTABLE", "INTERRUPTED",
-           "Attempt", "run", "record", "result"]
+__all__ = ["solve", "rollout_guess", "scan_candidates"]
 
 
 def solve(problem: OcpProblem, method: Collocation | None = None, options: IpoptOptions | None = None, *,

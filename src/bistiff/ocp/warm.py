@@ -16,8 +16,9 @@ from dataclasses import replace
 import numpy as np
 
 from bistiff.errors import expect
+from bistiff.nlp.attempt import ACCEPTABLE, Attempt
 from bistiff.nlp.sqp import CAPPED, REAL_TIME, SqpOptions, solve_sqp
-from bistiff.ocp.attempt import ACCEPTABLE, Attempt, bounds, record, result, row_bounds, run, transcription
+from bistiff.ocp.attempt import bounds, record, result, row_bounds, run, transcription
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.transcription import Transcription
@@ -168,9 +169,8 @@ def _sqp(tr: Transcription, problem: OcpProblem, w0: np.ndarray, durations, mult
     opts = sqp or SqpOptions()
     opts = replace(opts, max_iter=1, real_time=True) if solver == "rti" else \
         opts if max_iter is None else replace(opts, max_iter=max_iter)
-    a = solve_sqp(tr, w0, p, (lbw, ubw, *row_bounds(tr, problem, free_horizon=durations is None)), multipliers, opts)
-    return Attempt(w=a.w, p=p, f=a.f, status=a.status, iterations=a.iterations, wall=a.wall,
-                   multipliers=a.multipliers)
+    return solve_sqp(tr, w0, p, (lbw, ubw, *row_bounds(tr, problem, free_horizon=durations is None)), multipliers,
+                     opts)
 
 
 def from_neighbour(problem: OcpProblem, neighbour: OcpResult, method: Collocation | None = None,

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from bistiff.ocp.attempt import ACCEPTABLE, Attempt, record, run
+from bistiff.nlp.attempt import ACCEPTABLE, Attempt
+from bistiff.ocp.attempt import record, run
 from bistiff.ocp.problem import IpoptOptions, OcpProblem
 from bistiff.ocp.transcription import Transcription
 
