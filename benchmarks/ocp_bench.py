@@ -175,11 +175,14 @@ def _guess_u(system) -> list[float]:
     return [float(hi[i]) if i < system.n else 0.0 for i in range(system.nu)]
 
 
-def _collocate(opti, f, x0, N, d, T, nx, nu, lo, hi, guess_u, start=None):
-    """Plain Legendre collocation of one stage in Opti; returns the end state.
+def _collocate(opti, f, x0, N: int, T, bounds: tuple, guess_u, start=None, d: int = 3):
+    """Plain Legendre collocation (degree ``d``) of one stage of N intervals in Opti; returns the end state.
 
-    ``start``: a stage of bistiff's rollout guess (``X``, ``Xc``, ``U``) to start every variable from.
+    ``bounds``: the inputs' (lo, hi); ``start``: a stage of bistiff's rollout guess (``X``, ``Xc``, ``U``) to start
+    every variable from (interval j's end state from its column j + 1).
     """
+    lo, hi = bounds
+    nx, nu = x0.shape[0], len(lo)
     tau = ca.collocation_points(d, "legendre")
     C, D, _ = ca.collocation_coeff(tau)
     h = T / N
@@ -193,8 +196,8 @@ def _collocate(opti, f, x0, N, d, T, nx, nu, lo, hi, guess_u, start=None):
             opti.set_initial(Xc, start["Xc"][:, j * d:(j + 1) * d])
         Z = ca.horzcat(x, Xc)
         dZ = Z @ C
-        for j in range(d):
-            opti.subject_to(dZ[:, j] == h * f(Xc[:, j], U))
+        for c in range(d):
+            opti.subject_to(dZ[:, c] == h * f(Xc[:, c], U))
         x_next = opti.variable(nx)
         if start is not None:
             opti.set_initial(x_next, start["X"][:, j + 1])
@@ -241,7 +244,7 @@ def plain_opti(system, modes, grid, repeats: int, start: dict | None = None) -> 
                 opti.subject_to(x0[[0, 1, 4, 5, 6, 7]] == 0)
                 opti.subject_to(opti.bounded(0, x0[2:4], 100))
                 x = x0
-            x = _collocate(opti, fl.f, x, N, 3, T, system.nx, system.nu, lo, hi, _guess_u(system),
+            x = _collocate(opti, fl.f, x, N, T, (lo, hi), _guess_u(system),
                            None if start is None else start["stages"][k])
         opti.subject_to(sum(Ts) == 0.2)
         speed = system.tcp(x, ca.DM.zeros(system.nu))[2]

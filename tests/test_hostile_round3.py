@@ -246,7 +246,7 @@ def test_control_characters_from_a_file_are_escaped(tmp_path):
 def test_the_hint_of_an_infeasible_problem_fits_it(tmp_path):
     """Fixed durations and a link-speed limit no motion can meet: the hint names those, not a target speed."""
     from bistiff.experiments.config import loads
-    from bistiff.experiments.runner import hint
+    from bistiff.experiments.hints import hint
 
     exp = loads(BASE.replace("[method]", "[limits]\nlink_speed = 0.001\n[method]").replace(
         'modes = ["SEA-DEC", "DEC-SEA"]', 'modes = ["SEA-DEC", "DEC-SEA"]\ndurations = [0.1, 0.1]\n'

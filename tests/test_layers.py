@@ -275,3 +275,30 @@ def test_no_history_in_the_library():
            for k, line in enumerate(p.read_text().splitlines(), 1)
            if issue.search(line) or commit.search(line.replace("0x", ""))]
     assert not bad, bad
+
+
+def parameter_count(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """How many parameters a caller can pass (``self`` and ``cls`` not counted; ``*args``, ``**kw`` one each)."""
+    a = node.args
+    named = [x.arg for x in (*a.posonlyargs, *a.args)]
+    n = len(named) + len(a.kwonlyargs) + (a.vararg is not None) + (a.kwarg is not None)
+    return n - (1 if named and named[0] in ("self", "cls") else 0)
+
+
+def many_parameter_functions() -> list[str]:
+    return [f"{module_name(p)}.{node.name} ({parameter_count(node)})" for p in code_files()
+            for node in ast.walk(ast.parse(p.read_text()))
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and parameter_count(node) >= 10]
+
+
+def test_fewer_than_8_functions_take_10_or_more_parameters():
+    """A function of ten parameters wants a record (``Loop``, ``Replanner``, ``Outcome``): fewer than 8 of them in
+    the library, tools and benchmarks."""
+    many = many_parameter_functions()
+    assert len(many) < 8, many
+
+
+def test_the_parameter_count_counts_what_a_caller_passes():
+    tree = ast.parse("class C:\n    def m(self, a, /, b, *c, d, **e): pass\ndef f(a, b=1, *, c): pass\n")
+    counts = {n.name: parameter_count(n) for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)}
+    assert counts == {"m": 5, "f": 3}

@@ -23,7 +23,7 @@ CONTROLLERS: tuple[tuple[str, bool, Trigger], ...] = (
 
 def rows() -> dict:
     import bistiff as b
-    from bistiff.control.closed_loop import Disturbance, run
+    from bistiff.control.closed_loop import Disturbance, Loop, run
     from bistiff.control.lqr import hybrid_lqr, plan_reference
     from bistiff.experiments.config import shipped
     from bistiff.ocp import solve
@@ -43,7 +43,8 @@ def rows() -> dict:
     for name, feedback, trigger in CONTROLLERS:
         gains = lqr if feedback else None
         v = run(system, plan, ref, gains, trigger=trigger).final("v_tcp")
-        vp = run(system, plan, ref, gains, trigger=trigger, disturbance=disturbed, plant=plant).final("v_tcp")
+        vp = run(system, plan, ref, gains, trigger=trigger,
+                 loop=Loop(disturbance=disturbed, plant=plant)).final("v_tcp")
         out.append({"controller": name, "v_tcp": v, "v_tcp_perturbed": vp})
         print(f"{name}: {v:.6f} / {vp:.4f} m/s", file=sys.stderr, flush=True)
     worst = max(abs(r["v_tcp"] - plan.v_tcp) / plan.v_tcp for r in out)

@@ -70,8 +70,9 @@ def _study(samples: int, seed: int):
 
 def curves(chosen: list[int], samples: int, seed: int) -> list[dict]:
     """Per plant (the nominal, then each chosen sample): its jitter as drawn and v / bound at every offset."""
-    from bistiff.control.closed_loop import Disturbance
+    from bistiff.control.closed_loop import Disturbance, Loop
     from bistiff.control.mpc import run_mpc
+    from bistiff.control.replan import Replanner
     from bistiff.robustness.bound import oracle as _oracle
     from bistiff.robustness.spec import RELATIVE, Sample, plant_of
 
@@ -85,8 +86,8 @@ def curves(chosen: list[int], samples: int, seed: int) -> list[dict]:
         for e in OFFSETS:
             d = Disturbance(x0_offset=s.x0_offset, motor_lag=spec.motor_lag, motor_start=spec.motor_start,
                             clutch_latency=max(e, 0.0))
-            tr = run_mpc(system, problem, plan, ref, exp.method, exp.ipopt, spec.mpc(), disturbance=d, plant=plant,
-                         lead=max(-e, 0.0))
+            tr = run_mpc(Replanner(problem, exp.method, exp.ipopt, spec.mpc()), plan, ref,
+                         Loop(disturbance=d, plant=plant, lead=max(-e, 0.0)))
             ratios.append(tr.final("v_tcp") / best)
         print(f"sample {s.index}: " + " ".join(f"{1e3 * e:+.1f} ms {r:.4f}" for e, r in zip(OFFSETS, ratios,
                                                                                              strict=True)),
@@ -99,8 +100,10 @@ def known(chosen: list[int], samples: int, seed: int) -> list[dict]:
     """Per chosen sample as drawn: v / bound of the study's MPC and of one whose model has its joint stiffnesses."""
     from dataclasses import replace
 
+    from bistiff.control.closed_loop import Loop
     from bistiff.control.lqr import plan_reference
     from bistiff.control.mpc import run_mpc
+    from bistiff.control.replan import Replanner
     from bistiff.ocp import solve
     from bistiff.robustness.bound import oracle as _oracle
     from bistiff.robustness.planned import disturbance_of
@@ -119,8 +122,8 @@ def known(chosen: list[int], samples: int, seed: int) -> list[dict]:
         row = {"sample": i, "stiffness": list(s.relative["stiffness"]), "jitter_ms": [1e3 * j for j in s.clutch_jitter]}
         for key, (m, pr, pl) in {"nominal_model": (system, problem, plan),
                                  "known_stiffness": (model, model_problem, model_plan)}.items():
-            tr = run_mpc(m, pr, pl, plan_reference(m, pl), exp.method, exp.ipopt, spec.mpc(),
-                         disturbance=disturbance_of(spec, s), plant=plant, lead=spec.lead())
+            tr = run_mpc(Replanner(pr, exp.method, exp.ipopt, spec.mpc()), pl, plan_reference(m, pl),
+                         Loop(disturbance=disturbance_of(spec, s), plant=plant, lead=spec.lead()))
             row[key] = tr.final("v_tcp") / best
         print(f"sample {i}: {row}", file=sys.stderr, flush=True)
         out.append(row)

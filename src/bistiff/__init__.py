@@ -46,9 +46,10 @@ from bistiff.version import __version__
 
 if TYPE_CHECKING:  # the lazy names below, for type checkers and editors
     from bistiff.actuators.friction import FrictionModel
-    from bistiff.control.closed_loop import Disturbance
+    from bistiff.control.closed_loop import Disturbance, Loop
     from bistiff.control.lqr import LqrWeights, hybrid_lqr, plan_reference
-    from bistiff.control.mpc import MpcController, MpcOptions, run_mpc
+    from bistiff.control.mpc import MpcController, run_mpc
+    from bistiff.control.replan import MpcOptions, Replanner
     from bistiff.errors import ConfigError, IntegrationError, SolveFailed
     from bistiff.experiments.config import load as load_experiment
     from bistiff.experiments.config import shipped as shipped_experiment
@@ -86,8 +87,9 @@ _LAZY: dict[str, tuple[str, str]] = {
     "mjcf": ("bistiff.mujoco.model", "mjcf"), "MjcfOptions": ("bistiff.mujoco.model", "MjcfOptions"),
     "mujoco_replay": ("bistiff.mujoco.replay", "replay"),
     **{n: ("bistiff.control.lqr", n) for n in ("hybrid_lqr", "plan_reference", "LqrWeights")},
-    **{n: ("bistiff.control.mpc", n) for n in ("MpcController", "MpcOptions", "run_mpc")},
-    "Disturbance": ("bistiff.control.closed_loop", "Disturbance"),
+    **{n: ("bistiff.control.mpc", n) for n in ("MpcController", "run_mpc")},
+    **{n: ("bistiff.control.replan", n) for n in ("MpcOptions", "Replanner")},
+    **{n: ("bistiff.control.closed_loop", n) for n in ("Disturbance", "Loop")},
 }
 
 
@@ -130,6 +132,7 @@ __all__ = [
     "simulate", "simulate_friction", "Controls", "Schedule", "ClutchCommands", "Trajectory", "FrictionModel",
     "SpatialChainParams", "load_experiment", "shipped_experiment", "Experiment",
     "mjcf", "MjcfOptions", "mujoco_replay",
-    "hybrid_lqr", "plan_reference", "LqrWeights", "MpcController", "MpcOptions", "run_mpc", "Disturbance",
+    "hybrid_lqr", "plan_reference", "LqrWeights", "MpcController", "MpcOptions", "Replanner", "run_mpc", "Disturbance",
+    "Loop",
     "clear_caches", "__version__",
 ]

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from bistiff.control.closed_loop import Disturbance, guard_of, lead_of, run
+from bistiff.control.closed_loop import Disturbance, Loop, guard_of, lead_of, run
 from bistiff.control.lqr import controllable_directions, hybrid_lqr, jump_matrix, plan_reference
 from bistiff.experiments.config import shipped
 from bistiff.ocp import solve
@@ -147,16 +147,16 @@ def test_feedback_corrects_an_initial_offset(sim1):
     def error(tr):
         return np.linalg.norm([tr.final(n) - ref.x[-1, i] for i, n in enumerate(names) if not n.startswith("d")])
 
-    open_loop = run(system, plan, ref, None, disturbance=d)
-    closed = run(system, plan, ref, lqr, disturbance=d)
+    open_loop = run(system, plan, ref, None, loop=Loop(disturbance=d))
+    closed = run(system, plan, ref, lqr, loop=Loop(disturbance=d))
     assert error(closed) < 0.5 * error(open_loop)
 
 
 def test_seeded_noise_is_reproducible(sim1):
     system, plan, ref, lqr = sim1
-    a = run(system, plan, ref, lqr, disturbance=Disturbance(noise=1e-3, seed=7))
-    b = run(system, plan, ref, lqr, disturbance=Disturbance(noise=1e-3, seed=7))
-    c = run(system, plan, ref, lqr, disturbance=Disturbance(noise=1e-3, seed=8))
+    a = run(system, plan, ref, lqr, loop=Loop(disturbance=Disturbance(noise=1e-3, seed=7)))
+    b = run(system, plan, ref, lqr, loop=Loop(disturbance=Disturbance(noise=1e-3, seed=7)))
+    c = run(system, plan, ref, lqr, loop=Loop(disturbance=Disturbance(noise=1e-3, seed=8)))
     assert a.final("v_tcp") == b.final("v_tcp") != c.final("v_tcp")
 
 
@@ -214,8 +214,8 @@ def test_controllers_on_friction_clutches_unperturbed(sim1, trigger):
 
     system, plan, ref, lqr = sim1
     clutch = _friction_clutch()
-    ol = run_friction(system, plan, ref, None, clutch, advance=0.01)
-    tr = run_friction(system, plan, ref, lqr, clutch, advance=0.01, trigger=trigger)
+    ol = run_friction(system, plan, ref, None, clutch, loop=Loop(advance=0.01))
+    tr = run_friction(system, plan, ref, lqr, clutch, trigger=trigger, loop=Loop(advance=0.01))
     assert tr.final("v_tcp") == pytest.approx(ol.final("v_tcp"), rel=1e-3)
     (tau, _), = ref.switches
     assert ol.meta["switched_at"] == [pytest.approx(tau - 0.01)]  # the command instants: 10 ms early
@@ -223,8 +223,8 @@ def test_controllers_on_friction_clutches_unperturbed(sim1, trigger):
     assert ol.final("v_tcp") < 0.9 * plan.v_tcp  # friction clutches cost speed (Simulation 3)
     # a lead commands the ramps that much earlier still; a negative jitter then acts at that command
     for lqr_on in (False, True):
-        led = run_friction(system, plan, ref, lqr if lqr_on else None, clutch, advance=0.01, lead=0.002,
-                           disturbance=Disturbance(clutch_jitter=(-0.004,)))
+        led = run_friction(system, plan, ref, lqr if lqr_on else None, clutch,
+                           loop=Loop(advance=0.01, lead=0.002, disturbance=Disturbance(clutch_jitter=(-0.004,))))
         assert led.meta["switched_at"] == [pytest.approx(tau - 0.012, abs=1e-9)]
 
 
@@ -237,13 +237,14 @@ def test_state_trigger_falls_back_to_the_clock_when_a_slipping_brake_stalls_its_
     system, plan, ref, _ = sim1
     clutch = _friction_clutch(20.0)
     (tau, _), = ref.switches
-    tr = run_friction(system, plan, ref, None, clutch, advance=0.01, trigger="state")
-    clock = run_friction(system, plan, ref, None, clutch, advance=0.01)
+    tr = run_friction(system, plan, ref, None, clutch, trigger="state", loop=Loop(advance=0.01))
+    clock = run_friction(system, plan, ref, None, clutch, loop=Loop(advance=0.01))
     slips = [e.t for e in tr.events if e.kind == "slip" and e.t < tau - 0.01]
     assert slips, "the weak brake slips before the command"
     assert tr.meta["switched_at"] == [pytest.approx(tau - 0.01, abs=1e-9)]
     assert tr.final("v_tcp") == pytest.approx(clock.final("v_tcp"), rel=1e-6)
-    window = run_friction(system, plan, ref, None, clutch, advance=0.01, disturbance=Disturbance(clutch_latency=0.02))
+    window = run_friction(system, plan, ref, None, clutch,
+                          loop=Loop(advance=0.01, disturbance=Disturbance(clutch_latency=0.02)))
     assert tr.final("v_tcp") > 1.3 * window.final("v_tcp")
 
 
@@ -256,8 +257,8 @@ def test_motor_lag_is_an_exact_first_order_lag(sim1, lqr_on):
     (tau, _), = ref.switches
     k = int(np.argmax(plan.controls().values[:, 0] < 1.0))  # the first interval whose command is 0
     t_drop = plan.controls().times[k]
-    tr = run(system, plan, ref, lqr if lqr_on else None, disturbance=Disturbance(motor_lag=0.01, motor_start="settled"),
-             samples=4)
+    tr = run(system, plan, ref, lqr if lqr_on else None,
+             loop=Loop(disturbance=Disturbance(motor_lag=0.01, motor_start="settled"), samples=4))
     after = (tr.t > t_drop + 1e-9) & (tr.t < t_drop + 0.03)
     assert after.sum() > 20
     want = 2.0 * np.exp(-(tr.t[after] - t_drop) / 0.01)
@@ -277,8 +278,9 @@ def test_a_lagged_motor_starts_from_rest(sim1, lqr_on):
     nothing). The lag then costs speed: the rest start is slower than the settled one."""
     system, plan, ref, lqr = sim1
     gains = lqr if lqr_on else None
-    rest = run(system, plan, ref, gains, disturbance=Disturbance(motor_lag=0.01), samples=4)
-    settled = run(system, plan, ref, gains, disturbance=Disturbance(motor_lag=0.01, motor_start="settled"), samples=4)
+    rest = run(system, plan, ref, gains, loop=Loop(disturbance=Disturbance(motor_lag=0.01), samples=4))
+    settled = run(system, plan, ref, gains,
+                  loop=Loop(disturbance=Disturbance(motor_lag=0.01, motor_start="settled"), samples=4))
     assert abs(rest["dtheta1"][0]) < 1e-12 and abs(rest["dtheta2"][0]) < 1e-12
     early = rest.t < 0.03
     want = 2.0 * (1.0 - np.exp(-rest.t[early] / 0.01))
@@ -311,10 +313,10 @@ def test_a_clutch_never_acts_before_its_command(sim1, feedback):
     gains = lqr if feedback else None
     for jitter, lead, at in ((-0.003, 0.0, tau), (0.004, 0.0, tau + 0.004), (0.004, 0.002, tau + 0.002),
                              (-0.003, 0.002, tau - 0.002)):
-        tr = run(system, plan, ref, gains, disturbance=Disturbance(clutch_jitter=(jitter,)), lead=lead)
+        tr = run(system, plan, ref, gains, loop=Loop(disturbance=Disturbance(clutch_jitter=(jitter,)), lead=lead))
         assert tr.meta["switched_at"] == [pytest.approx(at, abs=1e-9)], (jitter, lead)
     with pytest.raises(ValueError, match="lead"):
-        run(system, plan, ref, None, lead=-0.001)
+        run(system, plan, ref, None, loop=Loop(lead=-0.001))
 
 
 @given(latency=st.floats(0.0, 0.05), jitter=st.floats(0.0, 0.05))

@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 import bistiff as b
+from bistiff.control.closed_loop import Loop
 from bistiff.control.estimate import LIMIT, RESIDUAL_FLOOR, Adaptation, ErrorEstimator, torque_sensor
-from bistiff.control.mpc import MpcController, MpcOptions, run_mpc, step_statistics
+from bistiff.control.mpc import MpcController, run_mpc, step_statistics
+from bistiff.control.replan import MpcOptions, Replanner
 from bistiff.ocp import solve
 from bistiff.robustness.spec import RELATIVE, Sample, plant_of
 from tests.helpers.control import METHOD, measured
@@ -113,11 +115,11 @@ def test_the_estimating_mpc_on_the_nominal_plant_is_the_plan(study):
     (0.1 %) in one real-time iteration a step, its re-plans on NLPs of the nominal's size (the errors are their
     parameters, ``ErrorParameters``); bad options are refused."""
     exp, system, problem, plan, ref = study
-    sizes = [[(tr.nw, tr.lbg.size) for tr in map(c._transcription, range(problem.n_stages))]
-             for c in (MpcController(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(estimate=e))
+    sizes = [[(tr.nw, tr.lbg.size) for tr in map(c.replanner.transcription, range(problem.n_stages))]
+             for c in (MpcController(Replanner(problem, METHOD, exp.ipopt, MpcOptions(estimate=e)), plan, ref)
                        for e in (False, True))]
     assert sizes[0] == sizes[1]
-    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(estimate=True))
+    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(estimate=True)), plan, ref)
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     st = step_statistics(tr.meta["mpc"])
     assert st["step_failures"] == 0 and st["step_iterations"]["max"] == 1
@@ -126,8 +128,7 @@ def test_the_estimating_mpc_on_the_nominal_plant_is_the_plan(study):
     with pytest.raises(ValueError, match="estimate ="):
         MpcOptions(estimate=1)
     with pytest.raises(ValueError, match="plain BsaSystem"):
-        Adaptation(b.VsaSystem(b.paper_chain(), b.paper_vsa()), problem, plan, METHOD, exp.ipopt, 1e-3, (0.1,) * 5,
-                   0.0)
+        Adaptation(Replanner(b.shipped_experiment("sim1-vsa").problem(), METHOD, exp.ipopt), plan, 1e-3, noise_std=0.0)
 
 
 def test_the_estimating_mpc_on_a_plant_with_model_errors(study):
@@ -139,7 +140,7 @@ def test_the_estimating_mpc_on_a_plant_with_model_errors(study):
     rel = _rel(2, stiffness=(-0.15, 0.0), com=(0.0, 0.1))
     plant = plant_of(exp.chain, exp.actuator, Sample(0, rel, (0.0,) * system.nx, (0.0,)))
     bound = solve(exp.problem(plant), METHOD, exp.ipopt, initial_guess=plan).v_tcp
-    adaptive = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(estimate=True), plant=plant)
+    adaptive = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(estimate=True)), plan, ref, Loop(plant=plant))
     assert adaptive.meta["estimate"]["estimate"]["e_com2"] == pytest.approx(0.1, abs=0.02)
     assert adaptive.meta["estimate"]["pairs"] > 150
     assert adaptive.final("v_tcp") == pytest.approx(bound, rel=1e-3)
@@ -153,8 +154,8 @@ def test_with_a_torque_sensor_the_switch_moves_to_the_bounds(study):
     exp, system, problem, plan, ref = study
     plant = plant_of(exp.chain, exp.actuator, Sample(0, _rel(2, stiffness=(0.0, 0.08)), (0.0,) * system.nx, (0.0,)))
     bound = solve(exp.problem(plant), METHOD, exp.ipopt, initial_guess=plan).v_tcp
-    blind, sensed = (run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(estimate=True, torque_noise=n),
-                             plant=plant) for n in (None, 0.1))
+    blind, sensed = (run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(estimate=True, torque_noise=n)), plan,
+                             ref, Loop(plant=plant)) for n in (None, 0.1))
     assert blind.final("v_tcp") < (1 - 1e-3) * bound
     assert sensed.final("v_tcp") == pytest.approx(bound, rel=1e-5)
     assert sensed.meta["estimate"]["estimate"]["e_stiffness2"] == pytest.approx(0.08, abs=0.005)

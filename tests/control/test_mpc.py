@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from bistiff.cli import main
-from bistiff.control.closed_loop import Disturbance, lead_of, run, run_friction
-from bistiff.control.mpc import MpcOptions, run_mpc, run_mpc_friction, step_statistics
+from bistiff.control.closed_loop import Disturbance, Loop, lead_of, run, run_friction
+from bistiff.control.mpc import run_mpc, run_mpc_friction, step_statistics
+from bistiff.control.replan import MpcOptions, Replanner
 from bistiff.ocp.warm import resolve
 from bistiff.robustness.spec import RELATIVE, Sample, plant_of
 from tests.helpers.control import METHOD
@@ -28,7 +29,7 @@ def test_zero_perturbation_reproduces_the_plan(study):
     exp, system, problem, plan, ref = study
     first = resolve(problem, plan, METHOD, exp.ipopt)
     assert first.iterations <= 2 and first.v_tcp == pytest.approx(plan.v_tcp, rel=1e-9)
-    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt)
+    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt), plan, ref)
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     assert tr.meta["switched_at"] == [pytest.approx(plan.switch_times[0], abs=1e-4)]
     steps = tr.meta["mpc"]
@@ -43,14 +44,14 @@ def test_the_sqp_steps_land_where_ipopts_do(study):
     plant with a 10 % softer spring the speed and the switch are the Ipopt-stepped MPC's (1e-6: the two meet the
     bounds differently by 1e-8)."""
     exp, system, problem, plan, ref = study
-    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"))
+    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="sqp")), plan, ref)
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     st = step_statistics(tr.meta["mpc"])
     assert st["step_failures"] == 0 and st["step_iterations"]["median"] <= 3
     assert st["step_solvers"] == {"sqp": st["steps"]} and st["step_iterations"]["max"] <= 4
     plant = _plant(exp, system, "stiffness", -0.1)
-    a = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="ipopt"), plant=plant)
-    b = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"), plant=plant)
+    a = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="ipopt")), plan, ref, Loop(plant=plant))
+    b = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="sqp")), plan, ref, Loop(plant=plant))
     assert b.final("v_tcp") == pytest.approx(a.final("v_tcp"), rel=1e-6)
     assert b.meta["switched_at"] == pytest.approx(a.meta["switched_at"], abs=1e-9)
     with pytest.raises(ValueError, match="solver"):
@@ -62,13 +63,13 @@ def test_real_time_iterations_apply_one_step_a_re_plan(study):
     the nominal plant the plan (0.1 %), on the softer spring within 1e-4 of the converged MPC's speed."""
     exp, system, problem, plan, ref = study
     assert MpcOptions().solver == "rti"
-    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="rti"))
+    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="rti")), plan, ref)
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     st = step_statistics(tr.meta["mpc"])
     assert st["step_failures"] == 0 and st["step_iterations"]["max"] == 1 and st["step_solvers"] == {"rti": st["steps"]}
     plant = _plant(exp, system, "stiffness", -0.1)
-    a = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="sqp"), plant=plant)
-    b = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(solver="rti"), plant=plant)
+    a = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="sqp")), plan, ref, Loop(plant=plant))
+    b = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="rti")), plan, ref, Loop(plant=plant))
     assert b.final("v_tcp") == pytest.approx(a.final("v_tcp"), rel=1e-4)
 
 
@@ -76,7 +77,7 @@ def test_the_state_triggered_switch_on_the_nominal_plant(study):
     """``switch = "state"``: the released spring reaches the latest plan's deflection at the plan's instant, so on
     the nominal plant the switch and the speed are the plan's; an unknown switch rule is refused."""
     exp, system, problem, plan, ref = study
-    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(switch="state"))
+    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(switch="state")), plan, ref)
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     assert tr.meta["switched_at"] == [pytest.approx(plan.switch_times[0], abs=2e-4)]
     with pytest.raises(ValueError, match="switch"):
@@ -89,7 +90,8 @@ def test_the_switch_moves_with_the_plant(study):
     exp, system, problem, plan, ref = study
     at = {}
     for e in (-0.1, 0.1):
-        tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, plant=_plant(exp, system, "stiffness", e))
+        tr = run_mpc(Replanner(problem, METHOD, exp.ipopt), plan, ref,
+                     Loop(plant=_plant(exp, system, "stiffness", e)))
         at[e] = tr.meta["switched_at"][0]
     assert at[-0.1] > plan.switch_times[0] + 5e-4 and at[0.1] < plan.switch_times[0] - 5e-4
 
@@ -102,7 +104,7 @@ def test_a_failed_step_keeps_the_previous_plan(study, solver, statuses):
     is the step's budget (no Ipopt call after it); where an SQP fails otherwise (the first re-plan after the
     switch starts from zero multipliers), Ipopt's capped call follows."""
     exp, system, problem, plan, ref = study
-    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(max_iter=1, solver=solver))
+    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(max_iter=1, solver=solver)), plan, ref)
     st = step_statistics(tr.meta["mpc"])
     assert st["steps"] > 30 and st["step_failures"] == st["steps"]
     assert {s["status"] for s in tr.meta["mpc"]} <= statuses
@@ -115,7 +117,7 @@ def test_realtime_applies_a_plan_after_its_solve(study):
     """With ``realtime`` a plan applies at the first inner sample after its measured solve: the motion is then
     no longer the plan's exactly, but on the nominal plant hardly moves (each new plan is the old one's tail)."""
     exp, system, problem, plan, ref = study
-    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(realtime=True))
+    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(realtime=True)), plan, ref)
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=5e-3)
     assert step_statistics(tr.meta["mpc"])["step_failures"] == 0
 
@@ -126,8 +128,8 @@ def test_realtime_solves_one_problem_at_a_time(study):
     plan takes over but those whose solve outlasts their stage (dropped with it) or the motion (up to b877c2c
     each re-plan superseded the one being solved: hardly a plan applied)."""
     exp, system, problem, plan, ref = study
-    tr = run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, MpcOptions(realtime=True, period=0.001),
-                 plant=_plant(exp, system, "stiffness", -0.1))
+    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(realtime=True, period=0.001)), plan, ref,
+                 Loop(plant=_plant(exp, system, "stiffness", -0.1)))
     steps = tr.meta["mpc"]
     applied = [s for s in steps if s["applied_at"] is not None]
     (switch,) = tr.meta["switched_at"]
@@ -150,9 +152,9 @@ def test_on_friction_clutches_with_the_disturbances(study):
     exp, system, problem, plan, ref = study
     fr = exp.simulate.friction
     d = Disturbance(motor_lag=0.01)
-    tr = run_mpc_friction(system, problem, plan, ref, METHOD, fr.clutch, exp.ipopt, advance=fr.advance,
-                          disturbance=d)
-    ol = run_friction(system, plan, ref, None, fr.clutch, advance=fr.advance, disturbance=d)
+    tr = run_mpc_friction(Replanner(problem, METHOD, exp.ipopt), plan, ref, fr.clutch,
+                          Loop(advance=fr.advance, disturbance=d))
+    ol = run_friction(system, plan, ref, None, fr.clutch, loop=Loop(advance=fr.advance, disturbance=d))
     assert np.isfinite(tr.final("v_tcp")) and tr.final("v_tcp") > 0.9 * ol.final("v_tcp")
     assert tr.meta["switched_at"][0] < plan.switch_times[0]
 
@@ -162,14 +164,14 @@ def test_no_replan_while_the_clutch_ramps_run(study):
     (it does, by default); before and after it does."""
     exp, system, problem, plan, ref = study
     fr = exp.simulate.friction
-    held = run_mpc_friction(system, problem, plan, ref, METHOD, fr.clutch, exp.ipopt, MpcOptions(replan_in_ramps=False),
-                            advance=fr.advance)
+    held = run_mpc_friction(Replanner(problem, METHOD, exp.ipopt, MpcOptions(replan_in_ramps=False)), plan, ref,
+                            fr.clutch, Loop(advance=fr.advance))
     t_cmd = held.meta["switched_at"][0]  # when the switch's commands start (advance before the plan's switch)
     ramps_end = t_cmd + max(fr.clutch.t_separate, fr.clutch.t_connect)
     steps = [s["t"] for s in held.meta["mpc"]]
     assert not any(t_cmd - 1e-9 <= t < ramps_end - 1e-9 for t in steps)
     assert any(t < t_cmd for t in steps) and any(t >= ramps_end - 1e-9 for t in steps)
-    free = run_mpc_friction(system, problem, plan, ref, METHOD, fr.clutch, exp.ipopt, advance=fr.advance)
+    free = run_mpc_friction(Replanner(problem, METHOD, exp.ipopt), plan, ref, fr.clutch, Loop(advance=fr.advance))
     t_free = free.meta["switched_at"][0]
     assert any(t_free <= s["t"] < t_free + fr.clutch.t_connect for s in free.meta["mpc"])
 
@@ -237,8 +239,8 @@ def test_the_lead_centres_the_switch_on_the_plan(study):
     exp, system, problem, plan, ref = study
     tau = plan.switch_times[0]
     lead = lead_of(0.0, 0.005)
-    runs = {(j, a): run_mpc(system, problem, plan, ref, METHOD, exp.ipopt, lead=a,
-                            disturbance=Disturbance(clutch_jitter=(j,)))
+    runs = {(j, a): run_mpc(Replanner(problem, METHOD, exp.ipopt), plan, ref,
+                            Loop(lead=a, disturbance=Disturbance(clutch_jitter=(j,))))
             for j, a in ((0.005, 0.0), (-0.005, lead), (0.005, lead))}
     v = {k: tr.final("v_tcp") for k, tr in runs.items()}
     at = {k: tr.meta["switched_at"][0] for k, tr in runs.items()}

@@ -82,8 +82,10 @@ def test_the_sqp_steps_are_the_same_compiled(cache):
 def test_the_mpc_compiled_plays_the_same_motion(cache):
     """``MpcOptions(compiled=True)``: the MPC's transcriptions (both stage counts) are compiled before the
     motion, and a perturbed plant's closed loop is the uncompiled one's to the last bit."""
+    from bistiff.control.closed_loop import Loop
     from bistiff.control.lqr import plan_reference
-    from bistiff.control.mpc import MpcController, MpcOptions, run_mpc
+    from bistiff.control.mpc import MpcController, run_mpc
+    from bistiff.control.replan import MpcOptions, Replanner
     from bistiff.experiments.config import shipped
     from bistiff.robustness.spec import RELATIVE, Sample, plant_of
 
@@ -94,10 +96,10 @@ def test_the_mpc_compiled_plays_the_same_motion(cache):
     ref = plan_reference(system, plan)
     rel = {k: ((-0.1 if k == "stiffness" else 0.0),) * system.n for k in RELATIVE}
     plant = plant_of(exp.chain, exp.actuator, Sample(0, rel, (0.0,) * system.nx, (0.0,)))
-    a, c = (run_mpc(system, problem, plan, ref, TINY, exp.ipopt, MpcOptions(compiled=f), plant=plant)
+    a, c = (run_mpc(Replanner(problem, TINY, exp.ipopt, MpcOptions(compiled=f)), plan, ref, Loop(plant=plant))
             for f in (False, True))
-    ctrl = MpcController(system, problem, plan, ref, TINY, exp.ipopt, MpcOptions(compiled=True))
-    assert all(kkt(ctrl._transcription(k)).compiled for k in range(problem.n_stages)) and cache[1]() == 4
+    ctrl = MpcController(Replanner(problem, TINY, exp.ipopt, MpcOptions(compiled=True)), plan, ref)
+    assert all(kkt(ctrl.replanner.transcription(k)).compiled for k in range(problem.n_stages)) and cache[1]() == 4
     assert a.final("v_tcp") == c.final("v_tcp") and a.meta["switched_at"] == c.meta["switched_at"]
     assert [s["iterations"] for s in a.meta["mpc"]] == [s["iterations"] for s in c.meta["mpc"]]
     assert np.array_equal(a.t, c.t) and all(np.array_equal(a[n], c[n]) for n in a.names)

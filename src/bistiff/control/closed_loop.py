@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal, get_args
 
 import numpy as np
@@ -48,7 +48,8 @@ from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule, relaxing
 from bistiff.simulate.trajectory import Trajectory
 
-__all__ = ["Disturbance", "SampledController", "run", "run_friction", "Trigger", "TRIGGERS", "guard_of",
+__all__ = ["Disturbance", "Loop", "PendingSwitch", "SampledController",
+           "run", "run_friction", "Trigger", "TRIGGERS", "guard_of",
            "released_joint", "started", "lead_of"]
 
 Trigger = Literal["time", "state"]  # when a clutch switches: at the plan's times, or on the measured state
@@ -73,6 +74,30 @@ class Disturbance:
     def late(self, i: int) -> float:
         """How long after its command switch ``i``'s clutches act: the latency plus its jitter, at least 0 (s)."""
         return max(0.0, self.clutch_latency + (self.clutch_jitter[i] if i < len(self.clutch_jitter) else 0.0))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Loop:
+    """How a controller meets the plant.
+
+    The ``disturbance``, the ``plant`` (None: the planned system), output ``samples`` per controller sample (0: only
+    where the simulator stops), the ``lead`` of time-triggered switches and, on friction clutches, how far ahead
+    (``advance``, s) a switch's ramps are commanded.
+    """
+
+    disturbance: Disturbance = field(default_factory=Disturbance)
+    plant: System | None = None
+    samples: int = 2
+    lead: float = 0.0
+    advance: float = 0.0
+
+
+@dataclass(frozen=True)
+class PendingSwitch:
+    """A commanded switch waiting for its latency: the clutches act at ``at`` (absolute, s), into ``mode``."""
+
+    at: float
+    mode: Mode
 
 
 def lead_of(latency: float, jitter: float) -> float:
@@ -154,7 +179,7 @@ class SampledController:
         self.u_held = np.zeros(system.nu)  # the command held since then
         self.t_last = float(ref.t[0])
         self.next_switch = 0  # state trigger: the next switch to make
-        self.pending: tuple[float, Mode] | None = None  # a triggered switch waiting for its latency
+        self.pending: PendingSwitch | None = None  # a triggered switch waiting for its latency
         self.advance = advance  # friction clutches: commands this early, so the guard is the plan's state then
         if not (isinstance(lead, (int, float)) and math.isfinite(lead) and lead >= 0):
             raise ValueError(f"lead = {lead!r}: must be a time >= 0 (s)")
@@ -183,8 +208,8 @@ class SampledController:
                 self.du = -self.lqr.gain(kd) @ (self.history[kd] - self.ref.x[kd])
             if self.trigger == "state":
                 new_mode = self._state_trigger(t, x_hat)
-        if self.pending is not None and t >= self.pending[0] - 1e-12:
-            new_mode, self.pending = self.pending[1], None
+        if self.pending is not None and t >= self.pending.at - 1e-12:
+            new_mode, self.pending = self.pending.mode, None
         u = self._lagged(t, np.clip(self.ff(t + 1e-12) + self.du, self.lo, self.hi))
         if new_mode is not None:
             self.switched_at.append(t)
@@ -250,7 +275,7 @@ class SampledController:
         self.next_switch += 1
         self.h_last = None
         if at + late > t + 1e-12:
-            self.pending = (at + late, new)
+            self.pending = PendingSwitch(at + late, new)
             return None
         return new
 
@@ -283,15 +308,16 @@ def _late(schedule: Schedule, d: Disturbance, t_max: float, lead: float = 0.0) -
 
 
 def run(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, *, trigger: Trigger = "time",
-        disturbance: Disturbance | None = None, plant: System | None = None, samples: int = 2,
-        lead: float = 0.0) -> Trajectory:
-    """Simulate the plant (default: the planned system) under a SampledController; the Trajectory.
+        loop: Loop | None = None) -> Trajectory:
+    """Simulate the plant (``loop.plant``, default the planned system) under a SampledController; the Trajectory.
 
-    ``lead``: time-triggered switches are commanded this much before the plan's (the state trigger's instant is
+    ``loop.lead``: time-triggered switches are commanded this much before the plan's (the state trigger's instant is
     its guard's).
     """
-    plant = system if plant is None else plant
-    ctrl, controls, x0 = _sampled(system, plan, ref, lqr, trigger, disturbance, lead=lead)
+    loop = loop or Loop()
+    plant = system if loop.plant is None else loop.plant
+    samples = loop.samples
+    ctrl, controls, x0 = _sampled(system, plan, ref, lqr, trigger, loop.disturbance, lead=loop.lead)
     schedule = plan.schedule()
     if schedule is not None:
         schedule = _late(schedule, ctrl.d, float(controls.times[-1]), ctrl.lead) if trigger == "time" else \
@@ -306,27 +332,29 @@ def run(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, 
 
 
 def run_friction(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, clutch: ClutchParams, *,
-                 advance: float = 0.0, trigger: Trigger = "time", disturbance: Disturbance | None = None,
-                 plant: System | None = None, samples: int = 2, model=None, lead: float = 0.0) -> Trajectory:
+                 trigger: Trigger = "time", loop: Loop | None = None, model=None) -> Trajectory:
     """The same controllers on friction clutches (``simulate_friction``): the plant's clutches ramp and slip.
 
-    Time-triggered: the plan's clutch commands (``ClutchCommands.from_schedule``, ``advance`` + ``lead`` s early),
+    Time-triggered: the plan's clutch commands (``ClutchCommands.from_schedule``, ``loop.advance`` + ``lead`` s early),
     late by the latency and jitter. State-triggered: a switch's commands start when its guard fires (the guard is
     the plan's state ``advance`` s before the switch), late by the latency and jitter; a predicted crossing
     between samples starts the ramps at its instant (the clutch driver's timer), so no finer grid is needed.
     ``meta["switched_at"]``: the command instants (where the ramps start). ``model``: the plant's
-    FrictionModel, when the caller keeps one (its stick sets are built once). ``samples``: output samples per
+    FrictionModel, when the caller keeps one (its stick sets are built once). ``loop.samples``: output samples per
     controller sample (0: only where the simulator stops, for a caller that reads the final state).
     """
     from bistiff.actuators.friction import FrictionModel
     from bistiff.simulate.clutch_commands import ClutchCommands
     from bistiff.simulate.friction import simulate_friction
 
-    plant = system if plant is None else plant
+    loop = loop or Loop()
+    plant = system if loop.plant is None else loop.plant
+    advance, samples = loop.advance, loop.samples
     if not isinstance(plant, BsaSystem):
         raise ConfigError("friction clutches need a BSA plant (a system with clutches)")
     model = FrictionModel(plant) if model is None else model
-    ctrl, controls, x0 = _sampled(system, plan, ref, lqr, trigger, disturbance, advance, fine=False, lead=lead)
+    ctrl, controls, x0 = _sampled(system, plan, ref, lqr, trigger, loop.disturbance, advance, fine=False,
+                                  lead=loop.lead)
     schedule = plan.schedule()
     if schedule is None:
         raise ConfigError("friction clutches need a BSA plan (its stages are clutch modes)")
@@ -339,7 +367,7 @@ def run_friction(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr
         u, new = ctrl(t, x, None)
         at = t
         if new is None and ctrl.pending is not None:  # a timer: the clutch's commands start at its instant
-            (at, new), ctrl.pending = ctrl.pending, None
+            at, new, ctrl.pending = ctrl.pending.at, ctrl.pending.mode, None
             ctrl.switched_at.append(at)
         if new is None:
             return u, None

@@ -30,9 +30,9 @@ from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.actuators.parametric import ErrorParameters
 from bistiff.control.lqr import rk4
+from bistiff.control.replan import Replanner
 from bistiff.hybrid.modes import Mode
 from bistiff.nlp.kkt import Buffered
-from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 
 __all__ = ["ErrorEstimator", "Adaptation", "torque_sensor", "RESIDUAL_FLOOR", "TORQUE_FLOOR", "LIMIT", "CHUNK"]
@@ -186,14 +186,22 @@ class Adaptation:
     every pair so far (a re-plan's system).
     """
 
-    def __init__(self, system: System, problem: OcpProblem, plan: OcpResult, method: Collocation,
-                 options: IpoptOptions, dt: float, prior: tuple[float, ...], noise_std: float,
-                 compiled: bool = False, sensor=None, torque_std: float = 0.0, seed: int = 0):
+    def __init__(self, replanner: Replanner, plan: OcpResult, dt: float, *, noise_std: float, sensor=None,
+                 seed: int = 0):
+        """The estimator of the nominal MPC's ``replanner``.
+
+        Its problem, method and options; ``MpcOptions``' prior, ``compiled`` and ``torque_noise``. ``dt``: the inner
+        samples' spacing; ``noise_std``: the states' measurement noise; ``sensor``: the plant's torques at its state
+        (``torque_sensor``) or None.
+        """
         from bistiff.ocp.warm import resolve
 
+        problem, method, options, mpc = replanner.problem, replanner.method, replanner.options, replanner.mpc
+        system = problem.system
         if not isinstance(system, BsaSystem) or system.design is not None or system.motor_lag > 0 or \
                 system.uncertain:
             raise ValueError("mpc estimate: a plain BsaSystem's plan (no design, error or motor-lag states)")
+        prior, compiled, torque_std = mpc.estimate_prior, mpc.compiled, mpc.torque_noise or 0.0
         cache = system.cache("uncertain model")  # one per system: its NLPs and solvers are built once
         if "model" not in cache:
             cache["model"] = ErrorParameters(BsaSystem(system.chain_params, system.params, uncertain=True))

@@ -25,156 +25,82 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
-from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
-from bistiff.control.closed_loop import FINE, Disturbance, SampledController, released_joint, started
+from bistiff.control.closed_loop import FINE, Loop, PendingSwitch, SampledController, released_joint, started
 from bistiff.control.lqr import Reference
+from bistiff.control.replan import SWITCHES, Applied, MpcOptions, MpcStep, PendingPlan, Replanner
 from bistiff.control.steps import step_statistics
 from bistiff.errors import ConfigError
 from bistiff.hybrid.modes import Mode
-from bistiff.nlp.sqp import REAL_TIME, SqpOptions
-from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
-from bistiff.ocp.warm import SOLVERS, SQP_SOLVERS, resolve
 from bistiff.params import ClutchParams
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule
 from bistiff.simulate.trajectory import Trajectory
 
-__all__ = ["MpcOptions", "MpcController", "run_mpc", "run_mpc_friction", "step_statistics", "SWITCHES"]
+__all__ = ["MpcOptions", "MpcController", "Replanner", "run_mpc", "run_mpc_friction", "step_statistics", "SWITCHES"]
 
-SWITCHES = ("plan", "state")
 WINDOW = 0.02  # s: the state trigger waits at most this long past the plan's instant (and looks this early)
 
 
-@dataclass(frozen=True, kw_only=True)
-class MpcOptions:
-    """How the MPC re-plans.
+class MpcController(SampledController):
+    """The feedback of ``simulate`` (module docstring): re-plans at the MPC samples, plays the latest plan.
 
-    Every ``period`` s a re-plan (``solver``; ``max_iter`` SQP steps or Ipopt iterations at most where it
-    converges: "sqp", "ipopt"); ``realtime``: a plan
-    applies only after its measured solve time; ``min_remaining``: no re-plan with less than this left of the
-    current stage or the horizon (s).
+    The re-planning is the ``Replanner``'s; the controller keeps the plant loop's side (samples, noise, delay,
+    motor lag: ``SampledController``), the plan the plant plays (``applied``), a re-plan waiting for its solve time
+    (``waiting``) and every re-plan's record (``steps``).
     """
 
-    period: float = 0.005
-    max_iter: int = 20
-    realtime: bool = False
-    min_remaining: float = 0.002
-    switch: str = "plan"  # "plan": when the latest plan's stage ends; "state": when its guard is crossed
-    # friction clutches: re-plan while a switch's ramps are under way (the model's clutches are ideal: it plans
-    # from a slipping state as if the new mode held), or not until they have ended
-    replan_in_ramps: bool = True
-    # the re-solves: "rti" (one ``bistiff.nlp.sqp`` Newton step, its iterate applied; the converged MPC's speeds
-    # in less time, docs/control.md), "sqp" (those steps to convergence, at most max_iter) or one warm Ipopt call
-    solver: str = "rti"
-    # re-plan on the uncertain model with its errors estimated on line from the measured motion
-    # (``bistiff.control.estimate``), their prior standard deviations per kind (mass, inertia, com, stiffness,
-    # spring inertia; relative), or on the nominal model
-    estimate: bool = False
-    compiled: bool = False  # KKT functions, estimator as machine code (``bistiff.nlp.compiled``): the same plans
-    estimate_prior: tuple[float, ...] = (0.1, 0.1, 0.1, 0.1, 0.1)
-    # the estimate also reads a spring-torque sensor with this noise (Nm, standard deviation); None: no sensor
-    torque_noise: float | None = None
+    def __init__(self, replanner: Replanner, plan: OcpResult, ref: Reference, loop: Loop | None = None, *,
+                 ramp: float = 0.0):
+        """The MPC of ``replanner`` from ``plan``, on ``ref``'s samples.
 
-    def __post_init__(self) -> None:
-        if self.switch not in SWITCHES:
-            raise ValueError(f"mpc switch = {self.switch!r}: must be one of {', '.join(SWITCHES)}")
-        if self.solver not in SOLVERS:
-            raise ValueError(f"mpc solver = {self.solver!r}: must be one of {', '.join(SOLVERS)}")
-        if not (isinstance(self.period, (int, float)) and 0 < self.period <= 1.0):
-            raise ValueError(f"mpc period = {self.period!r}: must be in (0, 1] s")
-        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
-            raise ValueError(f"mpc max_iter = {self.max_iter!r}: must be an integer >= 1")
-        for name in ("estimate", "compiled"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"mpc {name} = {getattr(self, name)!r}: must be true or false")
-        prior = self.estimate_prior
-        if not isinstance(prior, tuple) or len(prior) != 5 or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in prior):
-            raise ValueError(f"mpc estimate_prior = {prior!r}: five standard deviations > 0 (mass, inertia, com, "
-                             "stiffness, spring inertia)")
-        tn = self.torque_noise
-        if tn is not None and (isinstance(tn, bool) or not isinstance(tn, (int, float)) or not 0 <= tn < math.inf
-                               or not self.estimate):
-            raise ValueError(f"mpc torque_noise = {tn!r}: a standard deviation >= 0 (Nm), with estimate = true")
-
-
-class MpcController(SampledController):
-    """The feedback of ``simulate`` (module docstring): re-plans at the MPC samples, plays the latest plan."""
-
-    def __init__(self, system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
-                 options: IpoptOptions | None = None, mpc: MpcOptions | None = None, *,
-                 disturbance: Disturbance | None = None, advance: float = 0.0, ramp: float = 0.0,
-                 lead: float = 0.0, plant: System | None = None):
-        """``plant``: what a torque sensor reads (``MpcOptions.torque_noise``; default the planned system)."""
-        super().__init__(system, plan, ref, None, trigger="time", disturbance=disturbance, advance=advance,
-                         lead=lead)
-        self.ramp = ramp  # s: how long a switch's clutch ramps last from its command (0: ideal clutches)
+        ``loop``: the disturbance, the plant a torque sensor reads (default the planned system), the switches'
+        ``lead`` and, on friction clutches, ``advance``; ``ramp``: how long a switch's clutch ramps last from its
+        command (0: ideal clutches).
+        """
+        loop = loop or Loop()
+        system = replanner.problem.system
+        super().__init__(system, plan, ref, None, trigger="time", disturbance=loop.disturbance,
+                         advance=loop.advance, lead=loop.lead)
+        self.ramp = ramp
         self.ramps_end = -math.inf  # when the ramps of the last commanded switch end
-        self.problem, self.method, self.options = problem, method, options or IpoptOptions()
-        self.mpc = mpc or MpcOptions()
+        self.replanner = replace(replanner, t_end=float(ref.t[-1]))
+        self.mpc = replanner.mpc
         self.every = max(1, int(round(self.mpc.period / ref.dt)))  # inner samples per re-plan
         self.t_end = float(ref.t[-1])
-        self.intervals = method.per_stage(problem.n_stages)
-        self.stage = 0  # the stage of problem.modes the plant is commanded in
-        self.plan, self.t0 = plan, float(ref.t[0])  # the applied plan and the absolute time of its start
-        # realtime: (apply at, plan, its start, its step's record): the solve still under way, no re-plan meanwhile
-        self.waiting: tuple[float, OcpResult, float, dict] | None = None
+        self.applied = Applied(plan, float(ref.t[0]))  # the plan played, its start (absolute), its stage
+        self.waiting: PendingPlan | None = None  # realtime: the solve still under way, no re-plan meanwhile
         self.commanded = False  # the clutches of the next switch are commanded, the plan's stage not yet over
-        self.steps: list[dict] = []  # per re-plan: t, wall seconds, iterations, status, accepted, solver
+        self.steps: list[MpcStep] = []  # per re-plan
         self.adapt = None
         if self.mpc.estimate:  # the uncertain model's problem and plan, and the estimator
             from bistiff.control.estimate import Adaptation, torque_sensor
 
-            sensor = None if self.mpc.torque_noise is None else torque_sensor(plant or system)
-            self.adapt = Adaptation(system, problem, plan, method, self.options, ref.dt, self.mpc.estimate_prior,
-                                    self.d.noise, self.mpc.compiled, sensor, self.mpc.torque_noise or 0.0,
-                                    self.d.seed)
-            self.problem, self.plan = self.adapt.problem, self.adapt.plan
-        self._build()
-
-    def _build(self) -> None:
-        """Every NLP solver the re-plans will use, built before the motion: one per number of remaining stages.
-
-        A controller is built before it runs, so the step times are the solves'; cached with the system.
-        """
-        from bistiff.nlp.sqp import prepare
-        from bistiff.ocp.attempt import nlp_solver
-        from bistiff.ocp.warm import warm_options
-
-        for k in range(self.problem.n_stages):
-            tr = self._transcription(k)
-            nlp_solver(tr, warm_options(self.options))
-            if self.mpc.solver in SQP_SOLVERS:
-                prepare(tr, self.mpc.compiled)
-
-    def _transcription(self, k: int):
-        """The NLP of the problem that remains from stage ``k`` on (cached with the system)."""
-        from bistiff.ocp.attempt import transcription
-
-        rest = self.problem.with_(modes=self.problem.modes[k:], t_f=self.t_end - self.t0, durations=None,
-                                  free_durations=True)
-        return transcription(rest, replace(self.method, intervals=tuple(self.intervals[k:])))
+            plant = system if loop.plant is None else loop.plant
+            sensor = None if self.mpc.torque_noise is None else torque_sensor(plant)
+            self.adapt = Adaptation(self.replanner, plan, ref.dt, noise_std=self.d.noise, sensor=sensor,
+                                    seed=self.d.seed)
+            self.replanner = replace(self.replanner, problem=self.adapt.problem)
+            self.applied = Applied(self.adapt.plan, self.applied.t0)
+        self.problem = self.replanner.problem
+        self.replanner.build()
 
     @property
     def blind(self) -> bool:
         """Never: the MPC reads the state."""
         return False
 
-    def switch_time(self) -> float:
-        """When the applied plan ends its current stage (absolute, s): the next switch is commanded then."""
-        return self.t0 + self.plan.stages[0].duration
-
     def __call__(self, t: float, x: np.ndarray, mode: Mode | None):
         """The input held from t on and a mode to switch to now (``simulate``'s feedback)."""
-        if self.waiting is not None and t >= self.waiting[0] - 1e-12:  # realtime: its solve has ended
-            _, self.plan, self.t0, step = self.waiting
-            step["applied_at"], self.waiting = t, None
+        if self.waiting is not None and t >= self.waiting.at - 1e-12:  # realtime: its solve has ended
+            self.applied = self.waiting.applied
+            self.steps[self.waiting.step] = replace(self.steps[self.waiting.step], applied_at=t)
+            self.waiting = None
         k = self._sample(t)
         if k is not None:
             self.k_last = k
@@ -184,13 +110,13 @@ class MpcController(SampledController):
                 self.adapt.sense(x)
                 if k >= self.delay_k:
                     self.adapt.observe(self.history[k - self.delay_k], mode if mode is not None else
-                                       self.problem.modes[self.stage], t > self.ramps_end + self.ref.dt,
+                                       self.problem.modes[self.applied.stage], t > self.ramps_end + self.ref.dt,
                                        k - self.delay_k)
             if k > 0 and k % self.every == 0:
                 self._replan(t, self.history[max(0, k - self.delay_k)])
         new_mode = self._switch(t, self.history[-1] if k is not None else None)
-        ff = self.plan.controls()
-        u = self._lagged(t, np.clip(ff(t - self.t0 + 1e-12), self.lo, self.hi))
+        ff = self.applied.plan.controls()
+        u = self._lagged(t, np.clip(ff(t - self.applied.t0 + 1e-12), self.lo, self.hi))
         if new_mode is not None:
             self.switched_at.append(t)
             self.ramps_end = t + self.ramp
@@ -203,23 +129,21 @@ class MpcController(SampledController):
         and jitter); when it ends, the plan goes on with its next stage (no re-plan in between: the clutches are
         switching).
         """
-        last = self.stage + 1 >= self.problem.n_stages
+        stage = self.applied.stage
+        last = stage + 1 >= self.problem.n_stages
         at = None if last or self.commanded else self._command_time(t, x_hat)
         if at is not None:
-            i = self.stage
-            late = self.d.late(i)
-            following = self.problem.modes[i + 1]
+            following = self.problem.modes[stage + 1]
             if not isinstance(following, Mode):
                 raise ConfigError("the problem's stages must be clutch modes (a BSA problem)")
-            self.pending = (at + late, following)
+            self.pending = PendingSwitch(at + self.d.late(stage), following)
             self.commanded = True
-        if self.commanded and t >= self.switch_time() - 1e-12:
-            self.plan, self.t0 = self._dropped(self.plan, self.t0), self.switch_time()
-            self.stage += 1
+        if self.commanded and t >= self.applied.stage_end - 1e-12:
+            self.applied = self.replanner.dropped(self.applied)
             self.commanded, self.h_last = False, None
             self.waiting = None  # a plan still being solved planned the stage that has ended
-        if self.pending is not None and t >= self.pending[0] - 1e-12:
-            new, self.pending = self.pending[1], None
+        if self.pending is not None and t >= self.pending.at - 1e-12:
+            new, self.pending = self.pending.mode, None
             return new
         return None
 
@@ -231,7 +155,7 @@ class MpcController(SampledController):
         at the inner samples and extrapolated to the instant between them; within ``WINDOW`` of the plan's instant,
         and at its end if the guard is not reached (a stalled spring).
         """
-        planned = self.switch_time() - self.advance
+        planned = self.applied.stage_end - self.advance
         if self.mpc.switch == "plan":
             planned -= self.lead
             return max(t, planned) if t >= planned - 1e-12 else None
@@ -251,8 +175,8 @@ class MpcController(SampledController):
 
     def _guard(self) -> tuple[int, float, float]:
         """(joint, deflection, approach sign) of the applied plan at its next switch's command instant."""
-        st = self.plan.stages[0]
-        old, new = st.mode, self.problem.modes[self.stage + 1]
+        st = self.applied.plan.stages[0]
+        old, new = st.mode, self.problem.modes[self.applied.stage + 1]
         if not (isinstance(old, Mode) and isinstance(new, Mode)):
             raise ConfigError("the plan's stages must be clutch modes (a BSA plan)")
         j = released_joint(self.system, old, new)
@@ -261,56 +185,35 @@ class MpcController(SampledController):
         x = st.at_normalised(np.array([max(0.0, s - 1e-3), s]))
         return j, float(x[th, 1] - x[ps, 1]), float(np.sign((x[th, 1] - x[ps, 1]) - (x[th, 0] - x[ps, 0])) or 1.0)
 
-    def _dropped(self, plan: OcpResult, t0: float) -> OcpResult:
-        """The plan without its first stage (it has ended), timed from that stage's end.
-
-        Its multipliers carried onto the NLP of the stages that remain (``carried_multipliers``), so the first
-        re-plan after the switch is warm in the dual too.
-        """
-        from bistiff.ocp.warm import carried_multipliers
-
-        T0 = plan.stages[0].duration
-        stages = tuple(replace(st, t_start=st.t_start - T0) for st in plan.stages[1:])
-        old, new = self._transcription(self.stage), self._transcription(self.stage + 1)
-        carried = None if plan.multipliers is None or plan.multipliers[0].size != old.nw else \
-            carried_multipliers(old, new, 1, plan.multipliers)
-        return replace(plan, stages=stages, multipliers=carried)
-
     def _replan(self, t: float, x_hat: np.ndarray) -> None:
         """Re-plan from ``x_hat`` at t, unless too little is left, a switch is under way or the last solve is.
 
         ``realtime``: a controller that solves one problem at a time starts the next at the first MPC sample after
-        its plan has applied. Each solve's record (``steps``): t, seconds, iterations, status, accepted, solver,
-        ``applied_at`` (when its plan took over; None if rejected, or dropped with the stage it planned).
+        its plan has applied. Each solve's ``MpcStep`` in ``steps``, its ``applied_at`` set when its plan takes over.
         """
-        left = self.t_end - t
         if self.waiting is not None:  # realtime: still solving
             return
-        if left < self.mpc.min_remaining or self.pending is not None or self.commanded or \
-                (self.stage + 1 < self.problem.n_stages and self.switch_time() - t < self.mpc.min_remaining) or \
+        stage_left = self.applied.stage_end - t
+        if self.t_end - t < self.mpc.min_remaining or self.pending is not None or self.commanded or \
+                (self.applied.stage + 1 < self.problem.n_stages and stage_left < self.mpc.min_remaining) or \
                 (not self.mpc.replan_in_ramps and t < self.ramps_end - 1e-12):
             return
         start = time.perf_counter()
         # the estimating MPC's model at the latest estimate (its time is the step's)
-        system = self.problem.system if self.adapt is None else self.adapt.updated()
-        rest = self.problem.with_(system=system, modes=self.problem.modes[self.stage:], t_f=left, x0=x_hat,
-                                  durations=None, free_durations=True)
-        method = replace(self.method, intervals=tuple(self.intervals[self.stage:]))
-        r = resolve(rest, self.plan, method, self.options, elapsed=t - self.t0, max_iter=self.mpc.max_iter,
-                    solver=self.mpc.solver, sqp=SqpOptions(compiled=self.mpc.compiled))
-        wall = time.perf_counter() - start
-        ok = r.success or r.status == REAL_TIME  # a real-time iteration's iterate is applied, converged or not
-        step = {"t": t, "seconds": wall, "iterations": r.iterations, "status": r.status, "accepted": ok,
-                "solver": r.history[-1].get("solver", "ipopt"), "applied_at": None}
-        self.steps.append(step)
-        if not ok:
+        system = None if self.adapt is None else self.adapt.updated()
+        updating = time.perf_counter() - start
+        step, plan = self.replanner.replan(t, x_hat, self.applied, system)
+        step = replace(step, seconds=step.seconds + updating)
+        if plan is None:
+            self.steps.append(step)
             return
         if self.mpc.realtime:  # the plan from the state at t applies after its solve, on the next inner sample
-            at = t + math.ceil(wall / self.ref.dt - 1e-9) * self.ref.dt
-            self.waiting = (at, r, t, step)
+            at = t + math.ceil(step.seconds / self.ref.dt - 1e-9) * self.ref.dt
+            self.steps.append(step)
+            self.waiting = PendingPlan(at, plan, len(self.steps) - 1)
         else:
-            self.plan, self.t0 = r, t
-            step["applied_at"] = t
+            self.applied = plan
+            self.steps.append(replace(step, applied_at=t))
 
     def breakpoints(self) -> np.ndarray:
         """The inner samples, the plan's grid and a fine grid around the planned switches.
@@ -330,55 +233,57 @@ def _start(ctrl: MpcController, plan: OcpResult) -> tuple[Controls, np.ndarray]:
     return started(plan, ctrl.d, ctrl.breakpoints(), plan.controls())
 
 
-def run_mpc(system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
-            options: IpoptOptions | None = None, mpc: MpcOptions | None = None, *,
-            disturbance: Disturbance | None = None, plant: System | None = None,
-            samples: int = 2, lead: float = 0.0) -> Trajectory:
-    """Simulate the plant (default: the planned system) under the MPC in the ideal simulator.
-
-    ``meta["switched_at"]``: the switch instants; ``meta["mpc"]``: the controller's steps (``step_statistics``).
-    ``lead``: each switch commanded this much before the plan's stage ends (with ``switch = "plan"``).
-    """
-    ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance, lead=lead,
-                         plant=plant)
-    controls, x0 = _start(ctrl, plan)
-    schedule = plan.schedule()
-    first = None if schedule is None else Schedule((schedule.entries[0],))
-    tr = simulate(system if plant is None else plant, x0, controls, first, samples_per_interval=samples,
-                  feedback=ctrl)
-    tr.meta["switched_at"] = list(ctrl.switched_at)
-    tr.meta["mpc"] = ctrl.steps
+def _finished(tr: Trajectory, ctrl: MpcController, switched_at: list[float]) -> Trajectory:
+    """The run's trajectory with its switches, the steps (``MpcStep.as_dict``) and the estimate in ``meta``."""
+    tr.meta["switched_at"] = switched_at
+    tr.meta["mpc"] = [s.as_dict() for s in ctrl.steps]
     if ctrl.adapt is not None:
         tr.meta["estimate"] = ctrl.adapt.summary()
     return tr
 
 
-def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: Reference, method: Collocation,
-                     clutch: ClutchParams, options: IpoptOptions | None = None, mpc: MpcOptions | None = None, *,
-                     advance: float = 0.0, disturbance: Disturbance | None = None, plant: System | None = None,
-                     samples: int = 2, model=None, lead: float = 0.0) -> Trajectory:
-    """The MPC on friction clutches (``simulate_friction``).
+def run_mpc(replanner: Replanner, plan: OcpResult, ref: Reference, loop: Loop | None = None) -> Trajectory:
+    """Simulate the plant (``loop.plant``, default the planned system) under the MPC in the ideal simulator.
 
-    A switch's commands start ``advance`` (+ ``lead``) before the latest plan's switch (the ramps of Section
-    II-E), late by the latency and jitter.
+    ``meta["switched_at"]``: the switch instants; ``meta["mpc"]``: the controller's steps (``step_statistics``).
+    ``loop.lead``: each switch commanded this much before the plan's stage ends (with ``switch = "plan"``).
+    """
+    loop = loop or Loop()
+    ctrl = MpcController(replanner, plan, ref, loop)
+    controls, x0 = _start(ctrl, plan)
+    schedule = plan.schedule()
+    first = None if schedule is None else Schedule((schedule.entries[0],))
+    plant = ctrl.system if loop.plant is None else loop.plant
+    tr = simulate(plant, x0, controls, first, samples_per_interval=loop.samples, feedback=ctrl)
+    return _finished(tr, ctrl, list(ctrl.switched_at))
+
+
+def run_mpc_friction(replanner: Replanner, plan: OcpResult, ref: Reference, clutch: ClutchParams,
+                     loop: Loop | None = None, *, model=None) -> Trajectory:
+    """The MPC on friction clutches (``simulate_friction``; ``model``: the plant's FrictionModel, when kept).
+
+    A switch's commands start ``loop.advance`` (+ ``lead``) before the latest plan's switch (the ramps of Section
+    II-E), late by the latency and jitter. ``loop.samples`` output samples per controller sample (0: only where the
+    simulator stops).
     """
     from bistiff.actuators.friction import FrictionModel
     from bistiff.simulate.clutch_commands import ClutchCommands
     from bistiff.simulate.friction import simulate_friction
 
-    plant = system if plant is None else plant
+    loop = loop or Loop()
+    plant = replanner.problem.system if loop.plant is None else loop.plant
     if not isinstance(plant, BsaSystem):
         raise ConfigError("friction clutches need a BSA plant (a system with clutches)")
     model = FrictionModel(plant) if model is None else model
     ramp = clutch.t_separate + clutch.t_connect if clutch.engage == "after_release" else \
         max(clutch.t_separate, clutch.t_connect)
-    ctrl = MpcController(system, problem, plan, ref, method, options, mpc, disturbance=disturbance, advance=advance,
-                         ramp=ramp, lead=lead, plant=plant)
+    ctrl = MpcController(replanner, plan, ref, replace(loop, plant=plant), ramp=ramp)
     controls, x0 = _start(ctrl, plan)
     schedule = plan.schedule()
     if schedule is None:
         raise ConfigError("friction clutches need a BSA plan (its stages are clutch modes)")
     triggered = [schedule.entries[0]]
+    advance = loop.advance
 
     def feedback(t, x, _stick_set):
         u, new = ctrl(t, x, None)
@@ -388,10 +293,6 @@ def run_mpc_friction(system: System, problem: OcpProblem, plan: OcpResult, ref: 
         return u, ClutchCommands.from_schedule(Schedule(tuple(triggered)), clutch, advance=advance)
 
     commands = ClutchCommands.from_schedule(Schedule(tuple(triggered)), clutch, advance=advance)
-    spacing = ref.dt / samples if samples > 0 else math.inf
+    spacing = ref.dt / loop.samples if loop.samples > 0 else math.inf
     tr = simulate_friction(model, x0, controls, commands, sample_dt=spacing, feedback=feedback)
-    tr.meta["switched_at"] = [t - advance for t, _ in triggered[1:]]
-    tr.meta["mpc"] = ctrl.steps
-    if ctrl.adapt is not None:
-        tr.meta["estimate"] = ctrl.adapt.summary()
-    return tr
+    return _finished(tr, ctrl, [t - advance for t, _ in triggered[1:]])

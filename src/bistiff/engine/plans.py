@@ -58,13 +58,13 @@ class PlanEntry:
     @classmethod
     def of(cls, name: str, *, experiment: dict, controls_csv: str, x0, schedule: Schedule | None,
            v_tcp_bistiff: float, values: dict | None = None, clutch: ClutchParams | None = None,
-           commanded: Schedule | None = None, advance: float = 0.0) -> PlanEntry:
+           advance: float = 0.0) -> PlanEntry:
         """An entry from the plan's objects.
 
-        ``clutch``: friction clutches, commanded by ``commanded`` (default: ``schedule``) ``advance`` s early.
+        ``clutch``: friction clutches, commanded by ``schedule`` ``advance`` s early.
         """
         friction = None if clutch is None else {
-            "clutch": asdict(clutch), "schedule": schedule_entries(commanded or schedule), "advance": float(advance)}
+            "clutch": asdict(clutch), "schedule": schedule_entries(schedule), "advance": float(advance)}
         return cls(name=name, experiment=experiment, controls_csv=controls_csv,
                    x0=[float(v) for v in np.asarray(x0, float).ravel()], schedule=schedule_entries(schedule),
                    v_tcp_bistiff=float(v_tcp_bistiff), values=values, friction=friction)

@@ -10,17 +10,19 @@ import json
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from bistiff.actuators.base import System
 from bistiff.analysis.power import work_summary
 from bistiff.engine.io import OutputRefused, check_replaceable, output_lock, save_figure, staged_dir, write_json
 from bistiff.engine.plans import PlanEntry, write_plans
 from bistiff.engine.provenance import provenance
 from bistiff.errors import SolveFailed
 from bistiff.experiments.config import ConfigError, Experiment
+from bistiff.experiments.hints import hint
 from bistiff.experiments.plans import plan_of, second_opinion
 from bistiff.experiments.reports import joint_names, position_report, task_report
 from bistiff.files import regular_file
@@ -31,37 +33,12 @@ from bistiff.ocp.tighten import Held, hold_on_replay, replay_peaks
 from bistiff.params import ActuatorKind, as_dict
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule, control_rows, load_controls_csv, write_controls_csv
-from bistiff.simulate.trajectory import label_name
+from bistiff.simulate.trajectory import Trajectory, label_name
 
 __all__ = ["run_experiment", "simulate_experiment", "guard_output"]
 
 MARKER = "experiment.json"
 REPLAY_WARN = 1e-3  # relative difference of replayed and optimised v_TCP above which `run` warns
-
-
-HINTS = {
-    "Maximum_Iterations_Exceeded": "raise solver.max_iter, or try other method.intervals",
-    "Maximum_CpuTime_Exceeded": "the solve hit solver.max_seconds (--max-seconds); raise it",
-}
-INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed")
-
-
-def hint(exp: Experiment, status: str) -> str:
-    """What to change when Ipopt ends in ``status`` on this experiment's problem (the hint fits the problem)."""
-    if status not in INFEASIBLE:
-        return HINTS.get(status, "try more method.intervals or other solver options")
-    causes = []
-    if exp.objective.name == "min_effort":
-        causes.append("lower problem.target_speed or lengthen problem.t_f")
-    if exp.limits is not None:
-        causes.append(f"loosen [limits] ({', '.join(exp.limits.kinds)})")
-    if exp.state_bounds:
-        causes.append(f"widen problem.state_bounds ({', '.join(exp.state_bounds)})")
-    if exp.durations is not None and not exp.free_durations:
-        causes.append("free the stage durations (problem.free_durations) or change problem.durations")
-    found = "Ipopt found the constraints inconsistent" if status == INFEASIBLE[0] else \
-        "Ipopt could not find a point that meets the constraints"
-    return f"{found}: {'; '.join(causes)}" if causes else f"{found}: try more method.intervals"
 
 
 def guard_output(out: Path, exp: Experiment, force: bool) -> None:
@@ -156,17 +133,27 @@ def _marker(d: Path, exp: Experiment, command: str) -> None:
                             "joints": joint_names(exp.chain), "experiment": exp.source})
 
 
-def _write_results(out: Path, exp: Experiment, command: str, summary: dict, system, tr, res: OcpResult | Controls,
-                   t0: float, *, figures: dict | None = None, entry: PlanEntry, mujoco: bool,
-                   progress: Callable[[str], None] = print) -> Path:
+@dataclass(frozen=True)
+class Outcome:
+    """What a run or simulation gave, to be written: system, replay, plan (or controls), manifest entry."""
+
+    system: System
+    tr: Trajectory
+    res: OcpResult | Controls
+    entry: PlanEntry
+
+
+def _write_results(out: Path, exp: Experiment, command: str, summary: dict, outcome: Outcome, t0: float, *,
+                   figures: dict | None = None, mujoco: bool, progress: Callable[[str], None] = print) -> Path:
     """Everything a run writes, into a staged folder renamed into place when complete.
 
-    The controls (``res``: the plan, or the controls simulated), the sampled states, trajectory.csv / .npz (the
+    The controls (``outcome.res``: the plan, or the controls simulated), the sampled states, trajectory.csv / .npz (the
     ideal model's motion as a joint trajectory, ``bistiff.simulate.export``), the figures, the animation (animation.gif,
     animation_launch.png, animation.mp4 with ffmpeg; animations.json), the plan in plans.json (``entry``,
     ``bistiff.engine.plans``) and with ``mujoco`` MuJoCo's replay of it (``mujoco/``:
     ``bistiff.engine.second_opinion``), summary.json with provenance, the marker.
     """
+    system, tr, res, entry = outcome.system, outcome.tr, outcome.res, outcome.entry
     with staged_dir(out) as d:
         if isinstance(res, OcpResult):
             res.write_controls_csv(d / "controls.csv")
@@ -240,7 +227,7 @@ def _run_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callab
     }
     entry = PlanEntry.of("run", experiment=exp.source, controls_csv="controls.csv", x0=res.x0,
                          schedule=res.schedule(), v_tcp_bistiff=tr.final("v_tcp"))
-    return _write_results(Path(out), exp, "run", summary, system, tr, res, t0, entry=entry, mujoco=mujoco,
+    return _write_results(Path(out), exp, "run", summary, Outcome(system, tr, res, entry), t0, mujoco=mujoco,
                           progress=progress)
 
 
@@ -388,5 +375,5 @@ def _simulate_experiment(exp: Experiment, out: Path, *, force: bool, progress: C
     entry = PlanEntry.of("simulate", experiment=exp.source, controls_csv="controls.csv", x0=x0, schedule=schedule,
                          v_tcp_bistiff=tr.final("v_tcp"), clutch=None if fr is None else fr.clutch,
                          advance=0.0 if fr is None else fr.advance)
-    return _write_results(Path(out), exp, "simulate", summary, system, tr, controls, t0, figures=figures,
-                          entry=entry, mujoco=mujoco, progress=progress)
+    return _write_results(Path(out), exp, "simulate", summary, Outcome(system, tr, controls, entry), t0,
+                          figures=figures, mujoco=mujoco, progress=progress)

@@ -12,6 +12,7 @@ reports ``User_Requested_Stop`` with ``iteration_cap`` in the history, its itera
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -24,10 +25,11 @@ from bistiff.ocp.result import OcpResult
 from bistiff.ocp.transcription import Transcription
 
 __all__ = ["resolve", "from_neighbour", "down_from", "best_start", "DOWN_FROM", "shifted_guess", "warm_options",
-           "carried_multipliers", "WARM_MU", "WARM_START", "SOLVERS", "SQP_SOLVERS"]
+           "carried_multipliers", "WARM_MU", "WARM_START", "Solver", "SOLVERS", "SQP_SOLVERS"]
 
-SOLVERS = ("ipopt", "sqp", "rti")  # resolve's solvers
-SQP_SOLVERS = ("sqp", "rti")  # those that step with bistiff.nlp.sqp
+Solver = Literal["ipopt", "sqp", "rti"]  # resolve's solvers
+SOLVERS: tuple[Solver, ...] = get_args(Solver)
+SQP_SOLVERS: tuple[Solver, ...] = ("sqp", "rti")  # those that step with bistiff.nlp.sqp
 
 WARM_MU = 1e-6  # Ipopt's initial barrier parameter from a neighbouring primal-dual solution
 # The VSA's problem has many local optima (docs/benchmarks.md): from the rollout start Simulation 1's VSA ends
@@ -108,7 +110,7 @@ def carried_multipliers(old: Transcription, new: Transcription, dropped: int, mu
 
 def resolve(problem: OcpProblem, previous: OcpResult, method: Collocation | None = None,
             options: IpoptOptions | None = None, *, elapsed: float = 0.0, max_iter: int | None = None,
-            throw: bool = False, solver: str = "ipopt", sqp: SqpOptions | None = None) -> OcpResult:
+            throw: bool = False, solver: Solver = "ipopt", sqp: SqpOptions | None = None) -> OcpResult:
     """Solve ``problem`` warm from ``previous`` (module docstring).
 
     ``elapsed``: how far along ``previous`` the problem starts (its x0 is the state there, its t_f what remains).

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from bistiff.control.closed_loop import Disturbance
+from dataclasses import replace
+
+from bistiff.control.closed_loop import Disturbance, Loop
 from bistiff.robustness.planned import Planned, planned, sample_clutch
 from bistiff.robustness.spec import Sample, robustness_spec
 
@@ -19,17 +21,15 @@ def mpc_rows(row: dict, p: Planned, *, disturbance: Disturbance, plant, drawn: S
     from bistiff.control.mpc import run_mpc, run_mpc_friction, step_statistics
     from bistiff.errors import IntegrationError
 
-    exp, system, plan, ref = p.experiment, p.system, p.plan, p.reference
-    spec = robustness_spec(exp)
-    opts, problem, lead = spec.mpc(), exp.problem(system), spec.lead()
-    runs = [("mpc", lambda: run_mpc(system, problem, plan, ref, exp.method, exp.ipopt, opts,
-                                    disturbance=disturbance, plant=plant, lead=lead))]
+    exp, plan, ref = p.experiment, p.plan, p.reference
+    replanner = p.replanner()
+    loop = Loop(disturbance=disturbance, plant=plant, lead=robustness_spec(exp).lead())
+    runs = [("mpc", lambda: run_mpc(replanner, plan, ref, loop))]
     if model is not None:
         fr = p.friction
         clutch = sample_clutch(fr.clutch, drawn)
         runs.append(("mpc_friction", lambda: run_mpc_friction(
-            system, problem, plan, ref, exp.method, clutch, exp.ipopt, opts, advance=fr.advance,
-            disturbance=disturbance, plant=plant, model=model, samples=0, lead=lead)))
+            replanner, plan, ref, clutch, replace(loop, advance=fr.advance, samples=0), model=model)))
     for name, go in runs:
         try:
             tr = go()
@@ -69,10 +69,9 @@ def compile_ahead(data: dict, progress=None) -> None:
     from bistiff.control.mpc import MpcController
     from bistiff.nlp.compiled import cache_dir
     p = planned(data)
-    exp, system, plan, ref = p.experiment, p.system, p.plan, p.reference
     if progress:
         progress(f"robustness: compiling the MPC's KKT functions (once per machine, kept in {cache_dir()}) ...")
     t = time.perf_counter()
-    MpcController(system, exp.problem(system), plan, ref, exp.method, exp.ipopt, robustness_spec(exp).mpc())
+    MpcController(p.replanner(), p.plan, p.reference)
     if progress:
         progress(f"robustness: the MPC's KKT functions ready ({time.perf_counter() - t:.0f} s)")

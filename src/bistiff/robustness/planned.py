@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.closed_loop import Disturbance
 from bistiff.control.lqr import HybridLqr, Reference, hybrid_lqr, plan_reference
+from bistiff.control.replan import Replanner
 from bistiff.engine.cases import worker_cache
 from bistiff.errors import ConfigError
 from bistiff.experiments.config import Experiment, parse
@@ -37,6 +38,11 @@ class Planned:
     def plant(self, s: Sample) -> BsaSystem:
         """Sample ``s``'s perturbed plant (``bistiff.robustness.spec.plant_of``)."""
         return plant_of(self.experiment.chain, self.system.params, s)
+
+    def replanner(self) -> Replanner:
+        """The MPC's re-planner of the plan: the experiment's problem, method and Ipopt options, the table's MPC."""
+        exp = self.experiment
+        return Replanner(exp.problem(self.system), exp.method, exp.ipopt, robustness_spec(exp).mpc())
 
     @property
     def friction(self) -> FrictionSpec:

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from bistiff.control.closed_loop import Disturbance, Trigger, run, run_friction
+from bistiff.control.closed_loop import Disturbance, Loop, Trigger, run, run_friction
 from bistiff.control.lqr import HybridLqr
 from bistiff.engine.cases import Case, guarded
 from bistiff.engine.io import save_figure, write_csv, write_json
@@ -74,8 +74,8 @@ def _each_controller(row: dict, p: Planned, *, disturbance: Disturbance, plant, 
     spec = robustness_spec(p.experiment)
     model = FrictionModel(plant) if friction else None  # its stick sets built once for every controller
     for name, gains, trigger in _controllers(p.lqr, spec.controllers):
-        tr = run(p.system, p.plan, p.reference, gains, trigger=trigger, disturbance=disturbance, plant=plant,
-                 lead=spec.lead())
+        tr = run(p.system, p.plan, p.reference, gains, trigger=trigger,
+                 loop=Loop(disturbance=disturbance, plant=plant, lead=spec.lead()))
         row["rows"].append({**fields, "controller": name, "v_tcp": tr.final("v_tcp"),
                             "switched_at": tr.meta["switched_at"][0] if tr.meta["switched_at"] else None})
         if friction:
@@ -97,10 +97,10 @@ def _on_friction(p: Planned, *, gains: HybridLqr | None = None, trigger: Trigger
 
     fr = p.friction
     try:
-        tr = run_friction(p.system, p.plan, p.reference, gains, sample_clutch(fr.clutch, sample),
-                          advance=fr.advance, trigger=trigger, lead=robustness_spec(p.experiment).lead(),
-                          disturbance=disturbance, plant=p.system if plant is None else plant, model=model,
-                          samples=0)
+        loop = Loop(disturbance=disturbance or Disturbance(), plant=plant, lead=robustness_spec(p.experiment).lead(),
+                    advance=fr.advance, samples=0)
+        tr = run_friction(p.system, p.plan, p.reference, gains, sample_clutch(fr.clutch, sample), trigger=trigger,
+                          loop=loop, model=model)
     except IntegrationError:
         return None, None
     return tr.final("v_tcp"), (tr.meta["switched_at"][0] if tr.meta["switched_at"] else None)

@@ -20,11 +20,12 @@ import numpy as np
 
 from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
+from bistiff.control.replan import SWITCHES, Switch
 from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
 from bistiff.experiments.fields import build, check_keys, given, table
 from bistiff.model.spatial import SpatialChainParams
-from bistiff.ocp.warm import SOLVERS
+from bistiff.ocp.warm import SOLVERS, Solver
 from bistiff.params import ActuatorKind, BsaParams, ChainParams, check_number
 
 __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROLLERS", "draw", "plant_of", "Sample",
@@ -67,10 +68,10 @@ class RobustnessSpec:
     controllers: tuple[str, ...] = DEFAULT_CONTROLLERS  # which of them to run
     mpc_period: float = 0.005  # s between the MPC's re-plans (``bistiff.control.mpc``)
     mpc_max_iter: int = 20  # SQP steps (Ipopt iterations) per MPC step at most
-    mpc_switch: str = "plan"  # the MPC's clutch switch: when its plan's stage ends, or by the state trigger
+    mpc_switch: Switch = "plan"  # the MPC's clutch switch: when its plan's stage ends, or by the state trigger
     realtime: bool = False  # the MPC's plans apply only after their measured solve time
     mpc_replan_in_ramps: bool = True  # friction clutches: the MPC re-plans while a switch's ramps are under way
-    mpc_solver: str = "rti"  # the MPC's re-solves: one SQP step (``bistiff.nlp.sqp``), "sqp" (to convergence), "ipopt"
+    mpc_solver: Solver = "rti"  # the re-solves: one SQP step (``bistiff.nlp.sqp``), "sqp" (to convergence), "ipopt"
     mpc_estimate: bool = False  # the MPC estimates the model errors on line (``bistiff.control.estimate``)
     mpc_compiled: bool = False  # its KKT functions and estimator compiled to machine code (``bistiff.nlp.compiled``)
     mpc_torque_noise: float | None = None  # Nm: the estimate also reads a spring-torque sensor this noisy (or none)
@@ -99,7 +100,7 @@ class RobustnessSpec:
         check_number("robustness", "mpc_period", self.mpc_period, low=0.0, high=1.0, unit="s")
         if isinstance(self.mpc_max_iter, bool) or not isinstance(self.mpc_max_iter, int) or self.mpc_max_iter < 1:
             raise ValueError(f"robustness.mpc_max_iter = {self.mpc_max_iter!r}: must be an integer >= 1")
-        if self.mpc_switch not in ("plan", "state"):
+        if self.mpc_switch not in SWITCHES:
             raise ValueError(f"robustness.mpc_switch = {self.mpc_switch!r}: must be 'plan' or 'state'")
         if self.mpc_solver not in SOLVERS:
             raise ValueError(f"robustness.mpc_solver = {self.mpc_solver!r}: must be one of {', '.join(SOLVERS)}")
@@ -128,7 +129,7 @@ class RobustnessSpec:
 
     def mpc(self):
         """The MPC's options (``bistiff.control.mpc.MpcOptions``)."""
-        from bistiff.control.mpc import MpcOptions
+        from bistiff.control.replan import MpcOptions
 
         # the estimate's prior: the table's uniform errors' standard deviations, r / sqrt(3)
         prior = tuple(max(getattr(self, k) / np.sqrt(3.0), PRIOR_FLOOR) for k in RELATIVE)
