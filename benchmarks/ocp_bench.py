@@ -225,30 +225,36 @@ def same_start(system, modes, grid) -> dict:
     return {"durations": d0, "stages": stages, "seconds": time.perf_counter() - t}
 
 
+def plain_opti_problem(system, modes, grid, start: dict | None = None) -> tuple[ca.Opti, ca.MX]:
+    """Simulation 1 in plain CasADi Opti (Legendre collocation, free durations summing to 0.2 s), with its
+    initial values set (``start``: ``same_start``'s durations and rollout; else the naive start): (opti, v_TCP)."""
+    opti = ca.Opti()
+    lo, hi = system.input_bounds()
+    x = ca.DM(system.rest_state())
+    Ts = []
+    for k, (mode, N) in enumerate(zip(modes, grid if isinstance(grid, tuple) else (grid,), strict=True)):
+        T = opti.variable()
+        opti.subject_to(T >= 1e-3)
+        opti.set_initial(T, 0.2 / len(modes) if start is None else start["durations"][k])
+        Ts.append(T)
+        fl = system.flow(mode)
+        if k > 0:
+            x = fl.g(x)[0]
+        if system.kind == "vsa" and k == 0:
+            x0 = opti.variable(system.nx)
+            opti.subject_to(x0[[0, 1, 4, 5, 6, 7]] == 0)
+            opti.subject_to(opti.bounded(0, x0[2:4], 100))
+            x = x0
+        x = _collocate(opti, fl.f, x, N, T, (lo, hi), _guess_u(system), None if start is None else start["stages"][k])
+    opti.subject_to(sum(Ts) == 0.2)
+    speed = system.tcp(x, ca.DM.zeros(system.nu))[2]
+    opti.minimize(-speed**2)
+    return opti, speed
+
+
 def plain_opti(system, modes, grid, repeats: int, start: dict | None = None) -> dict:
     def one():
-        opti = ca.Opti()
-        lo, hi = system.input_bounds()
-        x = ca.DM(system.rest_state())
-        Ts = []
-        for k, (mode, N) in enumerate(zip(modes, grid if isinstance(grid, tuple) else (grid,), strict=True)):
-            T = opti.variable()
-            opti.subject_to(T >= 1e-3)
-            opti.set_initial(T, 0.2 / len(modes) if start is None else start["durations"][k])
-            Ts.append(T)
-            fl = system.flow(mode)
-            if k > 0:
-                x = fl.g(x)[0]
-            if system.kind == "vsa" and k == 0:
-                x0 = opti.variable(system.nx)
-                opti.subject_to(x0[[0, 1, 4, 5, 6, 7]] == 0)
-                opti.subject_to(opti.bounded(0, x0[2:4], 100))
-                x = x0
-            x = _collocate(opti, fl.f, x, N, T, (lo, hi), _guess_u(system),
-                           None if start is None else start["stages"][k])
-        opti.subject_to(sum(Ts) == 0.2)
-        speed = system.tcp(x, ca.DM.zeros(system.nu))[2]
-        opti.minimize(-speed**2)
+        opti, speed = plain_opti_problem(system, modes, grid, start)
         opti.solver("ipopt", {"expand": True, "print_time": False, "record_time": True},
                     {"max_iter": MAX_ITER, "max_cpu_time": PEER_CPU_LIMIT_S, "print_level": 0, "sb": "yes"})
         t = time.perf_counter()

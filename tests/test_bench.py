@@ -69,3 +69,41 @@ def test_stagewise_nlp_is_bistiffs_with_the_elapsed_time_as_a_state():
     assert r["status"] == "fatrop converged" and r["max_violation"] < 1e-6
     ipopt = run(tr, b.ocp.IpoptOptions(), pr, rollout_guess(tr, pr, (0.15, 0.05)))
     assert abs(r["v_tcp"] - float(tr.speed_fn(ipopt.w))) < 1e-6
+
+
+def test_the_fair_peer_starts_where_bistiff_starts():
+    """``plain_opti`` from ``same_start``: at its initial point the peer's objective (-v^2) and the largest
+    violation of its collocation rows are bistiff's at the rollout start, so a "fair" row times the formulation
+    and the implementation from one start (an interval's end state from the wrong rollout column broke this)."""
+    import casadi as ca
+
+    from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem
+    from bistiff.ocp.attempt import bounds, row_bounds, transcription
+    from bistiff.ocp.guesses import rollout_guess
+
+    ob = pytest.importorskip("benchmarks.ocp_bench")
+    bsa = b.BsaSystem(b.paper_chain(), b.paper_bsa())
+    modes = (b.Mode.parse("SEA-DEC"), b.Mode.parse("DEC-SEA"))
+    grid = (8, 4)
+    start = ob.same_start(bsa, modes, grid)
+    opti, speed = ob.plain_opti_problem(bsa, modes, grid, start)
+    at = opti.initial()
+    f_peer = float(opti.debug.value(opti.f, at))
+    g = np.asarray(opti.debug.value(opti.g, at)).ravel()
+    lbg, ubg = (np.asarray(opti.debug.value(v, at)).ravel() for v in (opti.lbg, opti.ubg))
+    peer_violation = float(np.max(np.maximum(lbg - g, g - ubg)))
+
+    pr = OcpProblem(system=bsa, t_f=0.2, objective=MaxTcpSpeed(), modes=modes)
+    tr = transcription(pr, Collocation(intervals=grid))
+    w0 = rollout_guess(tr, pr, start["durations"])
+    par = tr.parameters(0.2, pr.objective, flow=bsa.flow_parameters())
+    ours = ca.Function("ours", [tr.nlp["x"], tr.nlp["p"]], [tr.nlp["f"], tr.nlp["g"]])
+    f0, g0 = ours(w0, par)
+    g0 = np.asarray(g0).ravel()
+    lo, hi = row_bounds(tr, pr, free_horizon=True)
+    lbw, ubw = bounds(tr, pr, None)
+    assert np.all((lbw <= w0) & (w0 <= ubw))
+    our_violation = float(np.max(np.maximum(lo - g0, g0 - hi)))
+    assert f_peer == pytest.approx(float(f0), rel=1e-9)
+    assert peer_violation == pytest.approx(our_violation, rel=1e-6)
+    assert peer_violation > 1e-6  # a rollout is not a collocation solution: the check compares something
