@@ -401,3 +401,28 @@ def test_watchdog_ends_what_cannot_be_interrupted(budget, sig, code, message, tm
     assert p.returncode == code and message in err and "no partial results were kept" in err, err[-2000:]
     assert took < (3 if sig else 1 + 3 - 0.5) + 3  # the grace (3 s), plus the budget when that is the reason
     assert sorted(q.name for q in tmp_path.iterdir()) == ["w.py"]
+
+
+def test_an_interrupt_that_a_c_extension_wraps_is_an_interrupt(tmp_path, monkeypatch, capsys):
+    """A signal's KeyboardInterrupt raised while a C extension returns reaches Python as a SystemError whose cause
+    is the interrupt ("returned a result with an exception set"): exit 130 and "interrupted", not an internal
+    error; a SystemError of its own is still a bug."""
+    import bistiff.commands as cmd
+    from bistiff.cli import main
+
+    def wrapped(_args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as k:
+            raise SystemError("<method 'get' of 'dict' objects> returned a result with an exception set") from k
+
+    monkeypatch.setattr(cmd, "describe", wrapped)
+    assert main(["describe", "--out", str(tmp_path / "d")]) == 130
+    assert "interrupted" in capsys.readouterr().err
+
+    def broken(_args):
+        raise SystemError("a bug")
+
+    monkeypatch.setattr(cmd, "describe", broken)
+    assert main(["describe", "--out", str(tmp_path / "d")]) == 1
+    assert "internal error" in capsys.readouterr().err

@@ -186,18 +186,21 @@ def _dispatch(args) -> int:
         print(printable(msg), file=sys.stderr)
         return code
 
-    try:
-        return args.func(args)
-    except BrokenPipeError:  # stdout's reader went away (``bistiff experiments list | head``): stop quietly
-        _silence_stdout()
-        return EXIT_PIPE
-    except KeyboardInterrupt:
+    def interrupted() -> int:
         if args.command in _RESUMABLE:  # their case files are kept by design: a rerun resumes from them
             print(f"bistiff: interrupted; the cases solved so far are kept in {_RESUMABLE[args.command](args)} "
                   "(a rerun computes only the rest); no summary was written", file=sys.stderr)
         else:
             print("bistiff: interrupted; no partial results were kept", file=sys.stderr)
         return EXIT_INTERRUPTED
+
+    try:
+        return args.func(args)
+    except BrokenPipeError:  # stdout's reader went away (``bistiff experiments list | head``): stop quietly
+        _silence_stdout()
+        return EXIT_PIPE
+    except KeyboardInterrupt:
+        return interrupted()
     except BudgetExceeded as exc:
         kept = {"reproduce": f"the simulations completed before it are kept in {getattr(args, 'out', '')}, "
                              "nothing partial",
@@ -218,6 +221,10 @@ def _dispatch(args) -> int:
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         return fail(EXIT_USER, f"bistiff: error: {where}{exc.strerror or exc}")
     except Exception as exc:  # not bad input: a bug in bistiff, and said so
+        if isinstance(exc, SystemError) and isinstance(exc.__cause__, KeyboardInterrupt):
+            # the signal's KeyboardInterrupt raised while a C extension (CasADi's wrapper) was returning: CPython
+            # reports that as "returned a result with an exception set", the interrupt its cause
+            return interrupted()
         return fail(EXIT_BUG, f"bistiff: internal error ({type(exc).__name__}: {exc}); this is a bug in "
                               "bistiff, please report it (--debug shows the traceback)")
 
