@@ -322,6 +322,9 @@ def test_design_command_writes_the_contract_and_resumes(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "0 to solve" in err and "to solve with" in err
     assert json.loads((d / "summary.json").read_text())["optimum"]["v_tcp"] == o["v_tcp"]
+    from tests.helpers.round_trip import assert_round_trip
+
+    assert_round_trip(d, tmp_path / "back", rel=1e-5)  # the optimum's controls, on its designed actuator
 
 
 def test_design_command_bad_input(tmp_path, capsys):

@@ -12,6 +12,7 @@ from bistiff.experiments.plans import plan_of
 from bistiff.params import ClutchParams
 from bistiff.simulate.inputs import Controls, Schedule, control_rows, controls_of_rows, load_controls_csv
 from tests.helpers.files import paper_experiment
+from tests.helpers.round_trip import assert_round_trip
 
 
 def test_an_entry_round_trips_through_the_manifest(tmp_path):
@@ -64,3 +65,24 @@ def test_run_and_simulate_record_their_plan_and_it_replays_from_the_manifest(tmp
         assert plan.schedule == entry.schedule_of() and plan.system.n == 2
     _, schedule = load_controls_csv(tmp_path / "simulate" / "controls.csv")  # the switch at 0.123 s, off the grid
     assert schedule == Schedule.of((0.0, "SEA-DEC"), (0.123, "DEC-SEA"))
+    for command in ("run", "simulate"):  # each plan goes back into `bistiff simulate` as it is
+        assert_round_trip(tmp_path / command, tmp_path / f"{command}-back")
+
+
+def test_a_plan_of_a_fixed_horizon_ends_at_it_and_a_file_may_end_within_the_tolerance(tmp_path):
+    """A plan's rows end at the horizon to the solver's tolerance: written with ``t_f`` they end at it exactly;
+    `simulate` takes a file that ends within ``END_TOLERANCE`` and refuses one further off, with the gap."""
+    from bistiff.cli import main
+    from bistiff.simulate.inputs import END_TOLERANCE, write_controls_csv
+
+    rows = [{"t_start": 0.0, "t_end": 0.1, "mode": "SEA-DEC", "u1": 1.0, "u2": 0.5},
+            {"t_start": 0.1, "t_end": 0.19999999118, "mode": "DEC-SEA", "u1": 2.0, "u2": 0.5}]
+    write_controls_csv(tmp_path / "exact.csv", rows, t_f=0.2)
+    controls, _ = load_controls_csv(tmp_path / "exact.csv")
+    assert controls.times[-1] == 0.2
+    with pytest.raises(ValueError, match="from the horizon"):
+        write_controls_csv(tmp_path / "x.csv", rows, t_f=0.3)
+    for name, end, code in (("near", 0.2 - 0.5 * END_TOLERANCE, 0), ("far", 0.2 - 1e-5, 2)):
+        write_controls_csv(tmp_path / f"{name}.csv", [rows[0], {**rows[1], "t_end": end}])
+        exp = paper_experiment(tmp_path, extra=f'[simulate]\ncontrols = "{tmp_path / name}.csv"\n', name=name)
+        assert main(["simulate", str(exp), "--out", str(tmp_path / f"out-{name}"), "--no-mujoco"]) == code

@@ -132,6 +132,7 @@ CASES = {
     ("simulate", "controls"): ("constant", lambda e: e.simulate.controls, "constant"),
     ("simulate", "constant"): ([1.0, 1.5], lambda e: e.simulate.constant, (1.0, 1.5)),
     ("simulate", "switch_times"): ([0.0, 0.1], lambda e: e.simulate.switch_times, (0.0, 0.1)),
+    ("simulate", "x0"): ([0.1] * 8, lambda e: e.simulate.x0, (0.1,) * 8),
     ("simulate", "friction"): None,
     ("simulate.friction", "torque_max"): (25.0, lambda e: e.simulate.friction.clutch.torque_max, 25.0),
     ("simulate.friction", "t_separate"): (0.01, lambda e: e.simulate.friction.clutch.t_separate, 0.01),

@@ -262,6 +262,9 @@ def test_discovers_best_is_replayed(tmp_path, capsys):
     m = json.loads((tmp_path / "d" / "mujoco" / "summary.json").read_text())
     assert m["plan"] == "best" and abs(m["rel_diff"]) <= 5e-4
     assert "best: v_TCP(t_f)" in capsys.readouterr().out  # the result on stdout
+    from tests.helpers.round_trip import assert_round_trip
+
+    assert_round_trip(tmp_path / "d", tmp_path / "back")  # and its controls go back into `bistiff simulate`
 
 
 def test_a_model_mujoco_refuses_is_a_one_line_error(tmp_path, capsys, monkeypatch):

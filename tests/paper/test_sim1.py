@@ -88,3 +88,11 @@ def test_reproduce_replays_both_plans_in_mujoco(sim1_dir):
         assert s["mujoco"][plan]["rel_diff"] == m["rel_diff"]
     report = (sim1_dir.parent / "report.md").read_text()
     assert f"| BSA v_TCP(t_f) replayed in MuJoCo [m/s] | – | {s['mujoco']['bsa']['v_tcp_mujoco']:.4f} |" in report
+
+
+def test_every_plan_goes_back_into_simulate(sim1_dir, tmp_path):
+    """The BSA's and the VSA's controls files, from their starts (the VSA's optimised stiffness), give
+    `bistiff simulate` the speeds the command reported."""
+    from tests.helpers.round_trip import assert_round_trip
+
+    assert_round_trip(sim1_dir, tmp_path)

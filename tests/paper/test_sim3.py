@@ -155,3 +155,12 @@ def test_every_plan_is_replayed_on_mujocos_friction_clutches(sim3_summary):
         assert (d / f"mujoco_{plan}" / "model.xml").is_file()
     assert s["mujoco"]["friction_optimized_30"]["v_tcp_bistiff"] == s["plans"]["30"]["friction_optimized"][
         "v_tcp_friction"]
+
+
+def test_every_plan_goes_back_into_simulate(sim3_summary, tmp_path):
+    """The paper's, the capacity-aware and the friction-optimised plans: their controls files (ending at t_f
+    exactly), on their friction clutches, give `bistiff simulate` the friction replay's speeds."""
+    from tests.helpers.round_trip import assert_round_trip
+
+    folder, _ = sim3_summary
+    assert_round_trip(folder, tmp_path)

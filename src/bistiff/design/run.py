@@ -103,10 +103,11 @@ def _write(final: Path, exp, optimum: dict, fronts: list[dict], maps: list[dict]
     from bistiff.simulate.inputs import controls_of_rows, write_controls_csv
 
     controls = final / "optimum_controls.csv"
-    write_controls_csv(controls, optimum["controls"])
+    write_controls_csv(controls, optimum["controls"], t_f=None if exp.t_f_bounds else exp.t_f)
     values = {k: optimum[k] for k in ("stiffness", "spring_inertia") if optimum.get(k) is not None}
+    n_states = exp.system_with(values).nx  # the designed system's start (the design's own states dropped)
     write_plans(final, [PlanEntry.of("optimum", experiment=exp.source, values=values, controls_csv=controls.name,
-                                     x0=optimum["x0"], schedule=controls_of_rows(optimum["controls"])[1],
+                                     x0=optimum["x0"][:n_states], schedule=controls_of_rows(optimum["controls"])[1],
                                      v_tcp_bistiff=optimum["replay_v_tcp"])])
     _replay_csv(final / "optimum_trajectory.csv", controls, exp, optimum)
     pareto = [p for f in fronts for p in f.get("points", [])]

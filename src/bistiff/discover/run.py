@@ -236,7 +236,7 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tupl
         tr = simulate(system, np.array(r["x0"]), *controls_of_rows(r["controls"]), samples_per_interval=6)
         name = "-".join(m.replace("-", "") for m in r["sequence"])
         tr.to_csv(traj_dir / f"{name}.csv")
-        write_controls_csv(traj_dir / f"{name}_controls.csv", r["controls"])
+        write_controls_csv(traj_dir / f"{name}_controls.csv", r["controls"], t_f=None if exp.t_f_bounds else exp.t_f)
         if r is picks[0]:  # the best sequence, as `bistiff mujoco` replays it
             csv_name = f"trajectories/{name}_controls.csv"
             write_plans(out, [PlanEntry.of("best", experiment=exp.source, controls_csv=csv_name, x0=r["x0"],

@@ -32,7 +32,14 @@ from bistiff.ocp.solve import solve
 from bistiff.ocp.tighten import Held, hold_on_replay, replay_peaks
 from bistiff.params import ActuatorKind, as_dict
 from bistiff.simulate.ideal import simulate
-from bistiff.simulate.inputs import Controls, Schedule, control_rows, load_controls_csv, write_controls_csv
+from bistiff.simulate.inputs import (
+    END_TOLERANCE,
+    Controls,
+    Schedule,
+    control_rows,
+    load_controls_csv,
+    write_controls_csv,
+)
 from bistiff.simulate.trajectory import Trajectory, label_name
 
 __all__ = ["run_experiment", "simulate_experiment", "guard_output"]
@@ -155,10 +162,11 @@ def _write_results(out: Path, exp: Experiment, command: str, summary: dict, outc
     """
     system, tr, res, entry = outcome.system, outcome.tr, outcome.res, outcome.entry
     with staged_dir(out) as d:
+        t_f = None if exp.t_f_bounds else exp.t_f  # a fixed horizon: the file ends at it exactly
         if isinstance(res, OcpResult):
-            res.write_controls_csv(d / "controls.csv")
+            res.write_controls_csv(d / "controls.csv", t_f=t_f)
         else:  # the controls simulated, as a file ``simulate`` takes back
-            write_controls_csv(d / "controls.csv", control_rows(res, entry.schedule_of()))
+            write_controls_csv(d / "controls.csv", control_rows(res, entry.schedule_of()), t_f=t_f)
         write_plans(d, [entry])
         tr.to_csv(d / "states.csv")
         if tr.meta.get("system") != "bsa-friction":  # the motion as a joint trajectory (simulate.export)
@@ -300,14 +308,21 @@ def controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule 
             if not lo[j] - slack * max(1.0, abs(lo[j])) <= v[worst] <= hi[j] + slack * max(1.0, abs(hi[j])):
                 raise ConfigError(f"simulate.controls: {spec.controls} row {worst + 1}: {system.input_names[j]} = "
                                   f"{v[worst]:g} is outside the input bounds [{lo[j]:g}, {hi[j]:g}]")
-        if abs(t_last - exp.t_f) > 1e-9 * exp.t_f:
-            raise ConfigError(f"simulate.controls: {spec.controls} ends at t = {t_last:g} s: problem.t_f is "
-                              f"{exp.t_f:g} s (make the file cover the horizon, or set problem.t_f)")
+        if abs(t_last - exp.t_f) > END_TOLERANCE:
+            raise ConfigError(f"simulate.controls: {spec.controls} ends at t = {t_last:.12g} s, "
+                              f"{t_last - exp.t_f:+.2e} s from problem.t_f = {exp.t_f:.12g} s (a file may end within "
+                              f"{END_TOLERANCE:g} s of it): make the file cover the horizon, or set problem.t_f")
     if system.hybrid and (spec.switch_times is not None or schedule is None):
         if spec.switch_times is None:
             raise ConfigError("simulate.switch_times: needed with problem.modes when the controls have no modes")
         schedule = Schedule(tuple(zip(spec.switch_times, exp.modes or (), strict=True)))
-    return controls, schedule, system.rest_state(), None
+    x0 = system.rest_state()
+    if spec.x0 is not None:
+        if len(spec.x0) != system.nx:
+            raise ConfigError(f"simulate.x0 has {len(spec.x0)} values: the {exp.kind} system has {system.nx} states "
+                              f"({', '.join(system.state_names)})")
+        x0 = np.array(spec.x0, float)
+    return controls, schedule, x0, None
 
 
 MAX_CONTROLS_BYTES = 200_000_000  # a controls or trajectory file (1 kHz for 100 s of 32 joints is about 60 MB)

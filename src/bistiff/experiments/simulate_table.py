@@ -17,7 +17,7 @@ __all__ = ["SimulateSpec", "FrictionSpec", "simulate_spec", "KEYS"]
 
 #: The keys of the ``[simulate]`` table and its ``[simulate.friction]`` sub-table.
 KEYS: dict[str, tuple[str, ...]] = {
-    "simulate": ("controls", "constant", "switch_times", "friction"),
+    "simulate": ("controls", "constant", "switch_times", "x0", "friction"),
     "simulate.friction": ("torque_max", "t_separate", "t_connect", "engage", "advance"),
 }
 
@@ -37,6 +37,7 @@ class SimulateSpec:
     controls: str = "optimize"  # "optimize", "constant" or a CSV path (resolved)
     constant: tuple[float, ...] | None = None
     switch_times: tuple[float, ...] | None = None
+    x0: tuple[float, ...] | None = None  # the start state (None: at rest, springs relaxed)
     friction: FrictionSpec | None = None
 
 
@@ -61,6 +62,9 @@ def simulate_spec(source: dict, kind: ActuatorKind, *, modes: tuple | None, t_f:
         path = Path(controls)
         controls = str(base_dir / path if not path.is_absolute() and base_dir is not None else path)
     switch_times = _switch_times(sim, kind, len(modes) if modes else 1, t_f)
+    x0 = as_list(sim, "x0", "simulate")
+    for i, x in enumerate(x0 or ()):
+        number("simulate", f"x0[{i}]", x)
     friction = None
     if "friction" in sim:
         fr = table(sim, "friction", "simulate")
@@ -73,7 +77,8 @@ def simulate_spec(source: dict, kind: ActuatorKind, *, modes: tuple | None, t_f:
         advance = fr.get("advance", 0.0)
         number("simulate.friction", "advance", advance, low=0.0, strict=False, high=t_f, unit="s")
         friction = FrictionSpec(clutch=clutch, advance=float(advance))
-    return SimulateSpec(controls=controls, constant=constant, switch_times=switch_times, friction=friction)
+    return SimulateSpec(controls=controls, constant=constant, switch_times=switch_times,
+                        x0=None if x0 is None else tuple(float(x) for x in x0), friction=friction)
 
 
 def _switch_times(sim: dict, kind: str, n_stages: int, t_f: float) -> tuple[float, ...] | None:

@@ -238,9 +238,12 @@ class OcpResult:
                 rows.append(row)
         return rows
 
-    def write_controls_csv(self, path: str | Path) -> None:
-        """Write the controls CSV (t_start,t_end[,mode],u1..um); written to a temporary name, then renamed."""
-        write_controls_csv(path, self.control_rows())
+    def write_controls_csv(self, path: str | Path, *, t_f: float | None = None) -> None:
+        """Write the controls CSV (t_start,t_end[,mode],u1..um); written to a temporary name, then renamed.
+
+        ``t_f``: the problem's fixed horizon, where the last interval ends exactly (``simulate.inputs``).
+        """
+        write_controls_csv(path, self.control_rows(), t_f=t_f)
 
     def sample(self, name: str, *, grid: str = "dense", per_interval: int = 8) -> tuple[np.ndarray, np.ndarray]:
         """One state or input by name, as (t (K,), values (K,)), in the spirit of rockit's ``sol.sample``.

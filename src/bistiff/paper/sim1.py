@@ -228,8 +228,8 @@ def write(res: Sim1Result, out: Path) -> Path:
     final = Path(out) / "sim1"
     with staged_dir(final) as d:
         write_json(d / "summary.json", summary(res))
-        res.bsa.result.write_controls_csv(d / "bsa_controls.csv")
-        res.vsa.result.write_controls_csv(d / "vsa_controls.csv")
+        for kind, run, e in (("bsa", res.bsa, res.experiments[0]), ("vsa", res.vsa, res.experiments[1])):
+            run.result.write_controls_csv(d / f"{kind}_controls.csv", t_f=None if e.t_f_bounds else e.t_f)
         res.bsa.replay.to_csv(d / "bsa_states.csv")
         res.vsa.replay.to_csv(d / "vsa_states.csv")
         runs = (("bsa", res.experiments[0], res.bsa), ("vsa", res.experiments[1], res.vsa))

@@ -247,9 +247,9 @@ def plan_entries(res: Sim3Result, d: Path) -> list[PlanEntry]:
     exp, fr = res.experiment, res.experiment.friction()
     entries = []
     if res.controls is not None and res.schedule is not None:
-        write_controls_csv(d / "paper_controls.csv", control_rows(res.controls, res.schedule))
+        write_controls_csv(d / "paper_controls.csv", control_rows(res.controls, res.schedule), t_f=exp.t_f)
         entries.append(PlanEntry.of("paper", experiment=exp.source, controls_csv="paper_controls.csv", x0=res.x0,
-                                    schedule=advanced(res.schedule, fr.advance), clutch=fr.clutch,
+                                    schedule=res.schedule, clutch=fr.clutch, advance=fr.advance,
                                     v_tcp_bistiff=res.friction.final("v_tcp")))
     for m, row in res.plans.items():
         for plan in ("capacity_aware", "friction_optimized"):
@@ -295,7 +295,7 @@ def write(res: Sim3Result, out: Path) -> Path:
         if res.sweep:
             save_figure(fig_sweep(res.sweep), d / "sweep_heatmap")
         for name, rows in res.plan_controls.items():
-            write_controls_csv(d / f"{name}_controls.csv", rows)
+            write_controls_csv(d / f"{name}_controls.csv", rows, t_f=res.experiment.t_f)
         write_plans(d, plan_entries(res, d))
         for key, row in res.plans.items():
             for plan, r in row.items():

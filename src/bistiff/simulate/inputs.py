@@ -150,19 +150,32 @@ class Schedule:
         return tuple(t for t, _ in self.entries)
 
 
-def write_controls_csv(path: str | Path, rows: list[dict]) -> None:
+def write_controls_csv(path: str | Path, rows: list[dict], *, t_f: float | None = None) -> None:
     """Write controls rows (t_start, t_end[, mode], u1..um) as ``load_controls_csv`` reads them.
 
-    Floats in full precision; written to a temporary name, then renamed.
+    Floats in full precision; written to a temporary name, then renamed. ``t_f``: the horizon the rows cover (a
+    plan of a fixed horizon, whose last interval ends there to the solver's tolerance): the last row ends at it
+    exactly, so the file goes back into ``bistiff simulate`` as it is; ValueError if it ends more than
+    ``END_TOLERANCE`` away.
     """
     import csv
     from pathlib import Path
+
+    if t_f is not None:
+        end = float(rows[-1]["t_end"])
+        if abs(end - t_f) > END_TOLERANCE:
+            raise ValueError(f"controls rows end at t = {end:.12g} s, {end - t_f:+.2e} s from the horizon "
+                             f"t_f = {t_f:.12g} s: not a plan of that horizon")
+        rows = [*rows[:-1], {**rows[-1], "t_end": float(t_f)}]
 
     with atomic(Path(path)) as tmp, tmp.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
         for r in rows:
             w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+
+
+END_TOLERANCE = 1e-6  # s: a controls file may end this far from the horizon it is simulated on (solvers: ~1e-8)
 
 
 def load_controls_csv(path: str | Path) -> tuple[Controls, Schedule | None]:
