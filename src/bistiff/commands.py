@@ -85,7 +85,8 @@ def _results(out: Path, headline) -> None:
     _say(headline(s))
     m = s.get("mujoco") or {}
     if "v_tcp_mujoco" in m:
-        _say(f"MuJoCo: v_TCP(t_f) = {m['v_tcp_mujoco']:.4f} m/s ({m['rel_diff']:+.1e} from bistiff's)")
+        verdict = "" if m.get("agrees", True) else f"; disagrees, beyond {m['tolerance']:g}"
+        _say(f"MuJoCo: v_TCP(t_f) = {m['v_tcp_mujoco']:.4f} m/s ({m['rel_diff']:+.1e} from bistiff's{verdict})")
     _say(f"summary: {Path(out) / 'summary.json'}")
 
 
@@ -248,8 +249,9 @@ def mujoco(args) -> int:
 
     for s in replay_folder(Path(args.folder), None if args.out is None else Path(args.out), timestep=args.timestep,
                            clutch=args.clutch, progress=_progress):
+        verdict = "" if s["agrees"] else f"; disagrees, beyond {s['tolerance']:g}"
         _say(f"{s['plan']}: v_TCP(t_f) = {s['v_tcp_mujoco']:.6f} m/s in MuJoCo, {s['v_tcp_bistiff']:.6f} in "
-             f"bistiff (rel_diff {s['rel_diff']:+.2e})")
+             f"bistiff (rel_diff {s['rel_diff']:+.2e}{verdict})")
         _say(f"summary: {s['folder']}/summary.json")
     return 0
 

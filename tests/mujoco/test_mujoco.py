@@ -283,3 +283,30 @@ def test_a_model_mujoco_refuses_is_a_one_line_error(tmp_path, capsys, monkeypatc
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("bistiff: MuJoCo refused the exported model (XML Error: invalid keyword: 'nope'")
     assert not (tmp_path / "o").exists()
+
+
+def test_a_replay_that_disagrees_says_so(tmp_path, capsys, monkeypatch):
+    """Beyond its tolerance (5e-4 on ideal clutches) MuJoCo's replay prints a warning with the likely cause and
+    the remedy and writes ``agrees: false``: `bistiff mujoco` with a step too coarse for the motion, and a
+    command whose summary records it (the tolerance tightened here, so the default step disagrees)."""
+    from bistiff.cli import main
+    from bistiff.engine.second_opinion import AGREEMENT
+
+    exp = paper_experiment(tmp_path, extra='[simulate]\ncontrols = "constant"\nconstant = [2.0, 2.0]\n'
+                                            'switch_times = [0.0, 0.1]\n')
+    assert main(["simulate", str(exp), "--out", str(tmp_path / "o"), "--no-mujoco"]) == 0
+    capsys.readouterr()
+    assert main(["mujoco", str(tmp_path / "o"), "--timestep", "0.01", "--out", str(tmp_path / "coarse")]) == 0
+    out, err = capsys.readouterr()
+    s = json.loads((tmp_path / "coarse" / "mujoco" / "summary.json").read_text())
+    assert s["agrees"] is False and s["tolerance"] == 5e-4 and abs(s["rel_diff"]) > 5e-4
+    (warning,) = [ln for ln in err.splitlines() if ln.startswith("warning: MuJoCo disagrees")]
+    assert "0.01 s step" in warning and "--timestep 0.001" in warning
+    assert "disagrees, beyond 0.0005" in out
+    assert main(["mujoco", str(tmp_path / "o"), "--out", str(tmp_path / "fine")]) == 0
+    assert json.loads((tmp_path / "fine" / "mujoco" / "summary.json").read_text())["agrees"] is True
+    assert "warning" not in capsys.readouterr().err
+    monkeypatch.setitem(AGREEMENT, "ideal", 1e-12)
+    assert main(["simulate", str(exp), "--out", str(tmp_path / "strict"), "--force"]) == 0
+    assert json.loads((tmp_path / "strict" / "summary.json").read_text())["mujoco"]["agrees"] is False
+    assert "warning: MuJoCo disagrees" in capsys.readouterr().err

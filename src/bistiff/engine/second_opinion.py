@@ -8,7 +8,11 @@ final TCP speed (the ideal simulator's, or the friction simulator's). ``write_pl
 - ``model.xml``: the stand-alone MJCF model (``python -m mujoco.viewer --mjcf model.xml`` opens it);
 - ``trajectory.csv``: MuJoCo's motion, with the columns of bistiff's ``states.csv`` that MuJoCo has;
 - ``summary.json``: ``v_tcp_bistiff``, ``v_tcp_mujoco``, ``rel_diff`` ((mujoco - bistiff) / bistiff),
-  ``clutch_model``, ``timestep``, ``solref``, ``noslip_iterations``, ``mujoco_version``, ``wall_seconds``.
+  ``agrees`` (|rel_diff| within ``AGREEMENT``: 5e-4 on ideal clutches or none, 2e-3 on friction clutches, the
+  agreement docs/mujoco.md measures at the defaults), ``tolerance``, ``clutch_model``, ``timestep``, ``solref``,
+  ``noslip_iterations``, ``mujoco_version``, ``wall_seconds``.
+
+A replay that disagrees says so (``disagreement``): a warning line with the likely cause and the remedy.
 """
 
 from __future__ import annotations
@@ -27,7 +31,10 @@ from bistiff.mujoco.model import MjcfOptions
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.inputs import Controls, Schedule
 
-__all__ = ["Plan", "write_plan", "write_plan_folder", "summary_of"]
+__all__ = ["Plan", "write_plan", "write_plan_folder", "summary_of", "AGREEMENT", "disagreement", "KEPT"]
+
+AGREEMENT = {"ideal": 5e-4, "friction": 2e-3}  # |rel_diff| within which MuJoCo's replay agrees with bistiff's
+KEPT = ("v_tcp_bistiff", "v_tcp_mujoco", "rel_diff", "agrees", "tolerance", "clutch_model", "timestep")  # commands'
 
 
 @dataclass(frozen=True)
@@ -47,12 +54,28 @@ def summary_of(plan: Plan, rep) -> dict:
     """The contract of ``DIR/mujoco/summary.json`` for one replay."""
     o = rep.options
     v_b, v_m = float(plan.v_tcp_bistiff), rep.v_tcp
-    return {"plan": plan.name, "v_tcp_bistiff": v_b, "v_tcp_mujoco": v_m,
-            "rel_diff": (v_m - v_b) / abs(v_b) if v_b else None, "clutch_model": o.clutch if plan.system.hybrid
-            else None, "timestep": o.timestep, "solref": list(o.solref),
+    rel = (v_m - v_b) / abs(v_b) if v_b else None
+    tolerance = AGREEMENT["friction" if plan.system.hybrid and o.clutch == "friction" else "ideal"]
+    agrees = abs(v_m - v_b) <= tolerance * max(abs(v_b), 1e-9) if np.isfinite(v_m) else False
+    return {"plan": plan.name, "v_tcp_bistiff": v_b, "v_tcp_mujoco": v_m, "rel_diff": rel, "agrees": bool(agrees),
+            "tolerance": tolerance, "clutch_model": o.clutch if plan.system.hybrid else None, "timestep": o.timestep,
+            "solref": list(o.solref),
             "noslip_iterations": o.noslip_iterations if o.clutch == "friction" else 0, "integrator": o.integrator,
             "mujoco_version": rep.mujoco_version, "steps": rep.steps, "wall_seconds": rep.wall_seconds,
             "provenance": provenance(rep.wall_seconds)}
+
+
+def disagreement(summary: dict) -> str | None:
+    """The warning line of a replay that disagrees with bistiff beyond its tolerance (None if it agrees)."""
+    if summary.get("agrees", True):
+        return None
+    step = summary["timestep"]
+    rel = summary["rel_diff"]
+    off = "not finite" if rel is None or not np.isfinite(rel) else f"{rel:+.1e} from bistiff's"
+    return (f"warning: MuJoCo disagrees with bistiff on {summary['plan']} ({off}, beyond the "
+            f"{summary['tolerance']:g} it agrees within on {summary['clutch_model'] or 'no'} clutches): the likely "
+            f"cause is MuJoCo's fixed {step:g} s step, too coarse for this motion's speeds; replay with a smaller one "
+            f"(bistiff mujoco DIR --timestep {step / 10:g})")
 
 
 def write_plan(folder: Path, plan: Plan, options: MjcfOptions | None = None) -> dict:

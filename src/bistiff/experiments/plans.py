@@ -16,7 +16,7 @@ import numpy as np
 
 from bistiff.actuators.base import System
 from bistiff.engine.plans import PlanEntry, read_plans
-from bistiff.engine.second_opinion import Plan, write_plan, write_plan_folder
+from bistiff.engine.second_opinion import KEPT, Plan, disagreement, write_plan, write_plan_folder
 from bistiff.errors import ConfigError
 from bistiff.experiments.config import parse
 from bistiff.files import not_a_folder
@@ -93,6 +93,8 @@ def replay_folder(folder: Path, out: Path | None = None, *, timestep: float | No
         clutches = f"{model} clutches" if plan.system.hybrid else "no clutches"
         progress(f"mujoco: {plan.name}: v_TCP(t_end) = {s['v_tcp_mujoco']:.4f} m/s ({clutches}), "
                  f"{s['rel_diff']:+.1e} from bistiff's {s['v_tcp_bistiff']:.4f}; wrote {target}")
+        if (warning := disagreement(s)) is not None:
+            progress(warning)
         summaries.append({**s, "folder": str(target)})
     return summaries
 
@@ -111,4 +113,6 @@ def second_opinion(d: Path, plan: Plan, progress: Callable[[str], None]) -> dict
         return {"skipped": str(exc)}
     progress(f"MuJoCo ({s['clutch_model'] or 'no'} clutches, {s['timestep']:g} s steps): v_TCP(t_end) = "
              f"{s['v_tcp_mujoco']:.4f} m/s, {s['rel_diff']:+.1e} from bistiff's {s['v_tcp_bistiff']:.4f}")
-    return {k: s[k] for k in ("v_tcp_bistiff", "v_tcp_mujoco", "rel_diff", "clutch_model", "timestep")}
+    if (warning := disagreement(s)) is not None:
+        progress(warning)
+    return {k: s[k] for k in KEPT}

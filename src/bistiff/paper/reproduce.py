@@ -59,13 +59,13 @@ def second_opinions(folder: Path) -> dict:
     """MuJoCo's replays of a simulation folder's plans (``mujoco_<plan>/``), recorded in its summary.json."""
     import json
 
+    from bistiff.engine.second_opinion import KEPT
     from bistiff.experiments.plans import replay_folder
 
     found = replay_folder(folder, progress=_progress)
     path = folder / "summary.json"
     summary = json.loads(path.read_text())
-    summary["mujoco"] = {s["plan"]: {k: s[k] for k in ("v_tcp_bistiff", "v_tcp_mujoco", "rel_diff", "clutch_model",
-                                                       "timestep")} for s in found}
+    summary["mujoco"] = {s["plan"]: {k: s[k] for k in KEPT} for s in found}
     write_json(path, summary)
     return summary["mujoco"]
 
