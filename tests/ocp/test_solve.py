@@ -50,7 +50,10 @@ def test_legendre_and_radau_agree(bsa, bsa_result):
 
 def test_vsa_single_stage_with_free_initial_stiffness(vsa):
     r = solve(OcpProblem(system=vsa, t_f=0.2, objective=MaxTcpSpeed()), Collocation(intervals=16))
-    assert r.success and r.v_tcp == pytest.approx(3.107553, abs=1e-5)  # regression pin of 16 intervals
+    # regression pins of 16 intervals: the rollout's optimum, and the better one solve() reports (DOWN_FROM)
+    (starts,) = [h["starts"] for h in r.history if h.get("step") == "starts"]
+    assert starts[0]["start"] == "rollout" and starts[0]["v_tcp"] == pytest.approx(3.107553, abs=1e-5)
+    assert r.success and r.v_tcp == pytest.approx(3.715226, abs=1e-5)
     k = np.concatenate([r.stages[0].X[2:4].ravel(), r.stages[0].Xc[2:4].ravel()])
     assert k.min() >= -1e-5 and k.max() <= 100 + 1e-5  # Ipopt relaxes bounds by 1e-8 relative
     assert 0 <= r.x0[2] <= 100 and r.x0[3] <= 100
@@ -351,3 +354,20 @@ def test_the_refined_two_stage_scan(bsa, monkeypatch):
     r = solve(pr, COARSE)
     assert [round(50 * h["durations"][0]) for h in r.history if h["step"] == "scan"] == [2, 4, 6, 8, 1, 3, 5, 7, 9]
     assert r.success
+
+
+def test_solve_finds_the_vsas_better_optimum_from_the_longer_horizon():
+    """``solve()`` of Simulation 1's VSA problem, as a user's script calls it: both starts (the rollout, and the
+    0.3 s optimum warm-started down), the better reported: >= 3.7149 m/s (the rollout alone: 3.1195), with a
+    ``starts`` row that names both; a BSA keeps its one start."""
+    from bistiff.experiments.config import shipped
+
+    exp = shipped("sim1-vsa")
+    res = solve(exp.problem(), exp.method, exp.ipopt)
+    assert res.success and res.v_tcp >= 3.7149
+    (row,) = [h for h in res.history if h.get("step") == "starts"]
+    starts = {s["start"]: s for s in row["starts"]}
+    assert starts["down from t_f = 0.3 s"]["chosen"] and not starts["rollout"]["chosen"]
+    assert starts["rollout"]["v_tcp"] < res.v_tcp - 0.5
+    bsa = shipped("sim1")
+    assert not any(h.get("step") == "starts" for h in solve(bsa.problem(), bsa.method, bsa.ipopt).history)

@@ -28,7 +28,7 @@ from bistiff.experiments.reports import joint_names, position_report, task_repor
 from bistiff.files import regular_file
 from bistiff.ocp.progress import current_step
 from bistiff.ocp.result import OcpResult
-from bistiff.ocp.solve import solve
+from bistiff.ocp.solve import DOWN_FROM, solve
 from bistiff.ocp.tighten import Held, hold_on_replay, replay_peaks
 from bistiff.params import ActuatorKind, as_dict
 from bistiff.simulate.ideal import simulate
@@ -100,7 +100,9 @@ class _IpoptProgress:
 
 
 def _solve(exp: Experiment, system, progress) -> OcpResult:
-    progress(f"{exp.name}: solving ({exp.kind}, {exp.objective.name}, t_f = {exp.t_f:g} s) ...")
+    down = DOWN_FROM.get(str(exp.kind))  # solve() also starts from a longer horizon's optimum for these kinds
+    starts = "" if down is None or exp.multistart else f"; from the rollout and from t_f = {down * exp.t_f:g} s"
+    progress(f"{exp.name}: solving ({exp.kind}, {exp.objective.name}, t_f = {exp.t_f:g} s{starts}) ...")
     if exp.multistart:  # from every pattern of motor directions (bistiff.ocp.directions)
         from bistiff.ocp.directions import solve_directions
 
@@ -111,7 +113,6 @@ def _solve(exp: Experiment, system, progress) -> OcpResult:
     else:
         res = solve(exp.problem(system), exp.method, exp.ipopt, throw=False,
                     progress=_IpoptProgress(exp.name, progress))
-        res = _down_from(exp, system, res, progress)
     progress(f"{exp.name}: Ipopt {res.status}, {res.iterations} iterations, {res.solve_seconds:.2f} s, "
              f"v_TCP = {res.v_tcp:.4f} m/s")
     if not res.success:
@@ -120,19 +121,6 @@ def _solve(exp: Experiment, system, progress) -> OcpResult:
         progress(f"{exp.name}: warning: the free-duration step did not converge; the result is the "
                  f"{res.reported_step or 'last'} step's, with durations not optimised ({res.history[-1]['status']})")
     return res
-
-
-def _down_from(exp: Experiment, system, res: OcpResult, progress) -> OcpResult:
-    """For ``DOWN_FROM``'s kinds (the VSA) also from a longer horizon's optimum, warm-started down; the better."""
-    from bistiff.ocp.warm import DOWN_FROM, best_start, down_from
-
-    factor = DOWN_FROM.get(str(exp.kind))
-    if factor is None:
-        return res
-    progress(f"{exp.name}: solving again from the optimum of t_f = {factor * exp.t_f:g} s, warm-started down ...")
-    down = down_from(exp.problem(system), factor, exp.method, exp.ipopt)
-    best, starts = best_start([("rollout", res), (f"down from t_f = {factor * exp.t_f:g} s", down)])
-    return replace(best, history=({"step": "starts", "status": best.status, "starts": list(starts)}, *best.history))
 
 
 def _marker(d: Path, exp: Experiment, command: str) -> None:

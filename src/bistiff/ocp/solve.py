@@ -14,6 +14,13 @@ Strategy "auto" for a multi-stage problem with free durations (docs/ocp.md has t
 
 With ``initial_guess`` (a neighbouring solution, e.g. another t_f) the scan is skipped and its durations,
 scaled to t_f, are used in step 2.
+
+Without ``initial_guess``, the kinds of ``DOWN_FROM`` (the VSA) are also solved from the optimum of a longer
+horizon, warm-started down, and the better kept (its ``history`` starts with a ``starts`` row naming each
+start): Simulation 1's VSA from the rollout ends at 3.1195 m/s, from the 0.3 s optimum at 3.7149 m/s, whose
+controls an independent model replays to 3.71491061 within its bounds. A longer horizon can rest first, so its
+optimum is a start no worse than the rollout's (docs/ocp.md); the BSA lands in the same optimum from either
+(measured), so it keeps its one start.
 """
 
 from __future__ import annotations
@@ -30,7 +37,9 @@ from bistiff.ocp.scan import scan_candidates, scan_durations
 from bistiff.ocp.windows import free_in_windows
 
 # the strategy's steps live in their own modules: attempt (one Ipopt call), guesses, scan, windows
-__all__ = ["solve", "rollout_guess", "scan_candidates"]
+__all__ = ["solve", "rollout_guess", "scan_candidates", "DOWN_FROM", "best_start"]
+
+DOWN_FROM = {"vsa": 1.5}  # actuator kind -> how much longer the horizon the second start comes down from
 
 
 def solve(problem: OcpProblem, method: Collocation | None = None, options: IpoptOptions | None = None, *,
@@ -53,9 +62,40 @@ def solve(problem: OcpProblem, method: Collocation | None = None, options: Ipopt
     expect("initial_guess", initial_guess, (OcpResult, type(None)), "an OcpResult (a neighbouring solution) or None")
     token = PROGRESS.set(progress)
     try:
-        return _solve(problem, method, options, initial_guess=initial_guess, strategy=strategy, throw=throw)
+        factor = DOWN_FROM.get(str(problem.system.kind))
+        if factor is None or initial_guess is not None or strategy != "auto":
+            return _solve(problem, method, options, initial_guess=initial_guess, strategy=strategy, throw=throw)
+        return _down_too(problem, method, options, factor, throw)
     finally:
         PROGRESS.reset(token)
+
+
+def _down_too(problem: OcpProblem, method: Collocation | None, options: IpoptOptions | None, factor: float,
+              throw: bool) -> OcpResult:
+    """The better of the rollout's optimum and the one warm-started down from a ``factor`` times longer horizon."""
+    from dataclasses import replace
+
+    rollout = _solve(problem, method, options, initial_guess=None, strategy="auto", throw=False)
+    longer = _solve(problem.with_(t_f=factor * problem.t_f), method, options, initial_guess=None, strategy="auto",
+                    throw=False)
+    down = _solve(problem, method, options, initial_guess=longer, strategy="auto", throw=False) \
+        if longer.success else longer
+    best, starts = best_start([("rollout", rollout), (f"down from t_f = {factor * problem.t_f:g} s", down)])
+    best = replace(best, history=({"step": "starts", "status": best.status, "starts": list(starts)}, *best.history))
+    if not best.success and throw:
+        raise SolveFailed(best, hint="try more intervals, a better initial guess (initial_guess=...) or fixed "
+                                     "durations")
+    return best
+
+
+def best_start(tried: list[tuple[str, OcpResult]]) -> tuple[OcpResult, tuple[dict, ...]]:
+    """The best of named results (the lowest objective of the successful ones, else of all), a record per start.
+
+    Each record: the start's name, Ipopt's status, v_TCP and whether it was chosen.
+    """
+    name, best = min([t for t in tried if t[1].success] or tried, key=lambda t: t[1].objective)
+    return best, tuple({"start": n, "ipopt_status": r.status, "v_tcp": r.v_tcp, "chosen": n == name}
+                       for n, r in tried)
 
 
 def _solve(problem: OcpProblem, method: Collocation | None, options: IpoptOptions | None, *,

@@ -24,7 +24,7 @@ from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.transcription import Transcription
 
-__all__ = ["resolve", "from_neighbour", "down_from", "best_start", "DOWN_FROM", "shifted_guess", "warm_options",
+__all__ = ["resolve", "from_neighbour", "shifted_guess", "warm_options",
            "carried_multipliers", "WARM_MU", "WARM_START", "Solver", "SOLVERS", "SQP_SOLVERS"]
 
 Solver = Literal["ipopt", "sqp", "rti"]  # resolve's solvers
@@ -32,12 +32,6 @@ SOLVERS: tuple[Solver, ...] = get_args(Solver)
 SQP_SOLVERS: tuple[Solver, ...] = ("sqp", "rti")  # those that step with bistiff.nlp.sqp
 
 WARM_MU = 1e-6  # Ipopt's initial barrier parameter from a neighbouring primal-dual solution
-# The VSA's problem has many local optima (docs/benchmarks.md): from the rollout start Simulation 1's VSA ends
-# in one at 3.1195 m/s, while the optimum of a 1.5 times longer horizon, warm-started down to t_f, reaches a
-# faster one (the design map found it warm-starting down its horizons). Both starts are solved and
-# the better kept (Simulation 1 and ``bistiff run``); the BSA lands in the same optimum from either
-# (measured), so it keeps its one start.
-DOWN_FROM = {"vsa": 1.5}  # actuator kind -> how much longer the horizon the start comes down from
 WARM_START = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9, "warm_start_mult_bound_push": 1e-9}
 
 
@@ -188,25 +182,3 @@ def from_neighbour(problem: OcpProblem, neighbour: OcpResult, method: Collocatio
     if neighbour.multipliers is not None and len(neighbour.stages) == problem.n_stages:
         return resolve(problem, neighbour, method, options)
     return solve(problem, method, options, initial_guess=neighbour, throw=False)
-
-
-def down_from(problem: OcpProblem, factor: float, method: Collocation | None = None,
-              options: IpoptOptions | None = None) -> OcpResult:
-    """``problem`` solved from the optimum of a ``factor`` times longer horizon (``DOWN_FROM``), warm-started down.
-
-    The longer problem's result itself (with its status) when that one fails. Never raises on Ipopt's failure.
-    """
-    from bistiff.ocp.solve import solve
-
-    longer = solve(problem.with_(t_f=factor * problem.t_f), method, options, throw=False)
-    return solve(problem, method, options, initial_guess=longer, throw=False) if longer.success else longer
-
-
-def best_start(tried: list[tuple[str, OcpResult]]) -> tuple[OcpResult, tuple[dict, ...]]:
-    """The best of named results (the lowest objective of the successful ones, else of all), a record per start.
-
-    Each record: the start's name, Ipopt's status, v_TCP and whether it was chosen.
-    """
-    name, best = min([t for t in tried if t[1].success] or tried, key=lambda t: t[1].objective)
-    return best, tuple({"start": n, "ipopt_status": r.status, "v_tcp": r.v_tcp, "chosen": n == name}
-                       for n, r in tried)

@@ -20,8 +20,7 @@ from bistiff.engine.plans import PlanEntry, write_plans
 from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import Experiment, shipped
 from bistiff.ocp.result import OcpResult
-from bistiff.ocp.solve import solve
-from bistiff.ocp.warm import DOWN_FROM, best_start, down_from
+from bistiff.ocp.solve import best_start, solve
 from bistiff.paper.describe import ASSUMPTIONS
 from bistiff.params import BsaParams, ChainParams, SeaParams, as_dict
 from bistiff.simulate.trajectory import Trajectory
@@ -107,24 +106,28 @@ def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True,
                    coarser: OcpResult | None = None) -> ActuatorRun:
     """Solve an experiment's problem (on its own grid or ``intervals``) and replay it in the simulator.
 
-    For the kinds in ``DOWN_FROM`` also from the optimum of a longer horizon, warm-started down, and from a
-    ``coarser`` grid's optimum when given; the best (``starts`` records each).
+    ``solve`` tries both of its starts for the kinds in ``DOWN_FROM`` (the rollout, and the optimum of a longer
+    horizon warm-started down); from a ``coarser`` grid's optimum too when given; the best (``starts`` records
+    each, ``chosen`` the one reported).
     """
     method = exp.method if intervals is None else replace(exp.method, intervals=intervals)
     problem = exp.problem()
-    res = solve(problem, method, exp.ipopt, throw=throw and exp.kind not in DOWN_FROM)
-    factor = DOWN_FROM.get(str(exp.kind))
-    if factor is None:
-        return replay(exp.system(), res)
-    tried = [("rollout", res), (f"down from t_f = {factor * problem.t_f:g} s",
-                                down_from(problem, factor, method, exp.ipopt))]
-    if coarser is not None:
-        tried.append(("the coarser grid's optimum", solve(problem, method, exp.ipopt, initial_guess=coarser,
-                                                           throw=False)))
+    res = solve(problem, method, exp.ipopt, throw=throw and coarser is None)  # DOWN_FROM's kinds: both starts
+    if coarser is None:
+        return replace(replay(exp.system(), res), starts=_starts(res))
+    tried = [("solve()", res), ("the coarser grid's optimum", solve(problem, method, exp.ipopt,
+                                                                    initial_guess=coarser, throw=False))]
     if throw and not any(r.success for _, r in tried):
         solve(problem, method, exp.ipopt)  # raises SolveFailed with Ipopt's status
-    best, starts = best_start(tried)
-    return replace(replay(exp.system(), best), starts=starts)
+    best, (first, second) = best_start(tried)
+    inner = tuple({**r, "chosen": r["chosen"] and first["chosen"]} for r in _starts(res)) or (first,)
+    return replace(replay(exp.system(), best), starts=(*inner, second))
+
+
+def _starts(res: OcpResult) -> tuple[dict, ...]:
+    """The starts ``solve`` tried (its history's ``starts`` row; none for a kind with one start)."""
+    row = next((h for h in res.history if h.get("step") == "starts"), None)
+    return () if row is None else tuple(row["starts"])
 
 
 def variant(exp: Experiment, *, stiffness: float | None = None, gravity: float | None = None) -> Experiment:

@@ -57,7 +57,7 @@ def fig_transition_graph(tr: Trajectory) -> Figure:
 
     Nodes: the stick sets I_s of Table II (and any other the run visited, red), in rows by how many clutches
     stick; thin edges: the transitions between them (one clutch starts or stops sticking); arrows: the ones
-    taken, numbered in order with their times; filled: the visited ones.
+    taken, numbered in order with their times (an edge taken again lists each); filled: the visited ones.
     """
     from bistiff.hybrid.modes import TABLE_II
 
@@ -92,13 +92,16 @@ def fig_transition_graph(tr: Trajectory) -> Figure:
         fc = ("#cfe2ff" if idx else "#f8d7da") if node in seen else "white"
         ax.text(*pos[node], label, ha="center", va="center", fontsize=8, zorder=3,
                 bbox={"boxstyle": "round", "fc": fc, "ec": "k" if node in seen else "0.6"})
+    edges: dict[tuple[frozenset, frozenset], list[str]] = {}  # an edge taken again: one arrow, its labels stacked
     for k, (src, dst, t) in enumerate(taken):
-        pa, pb = np.asarray(pos[key_of[src]], float), np.asarray(pos[key_of[dst]], float)
+        edges.setdefault((key_of[src], key_of[dst]), []).append(f"{k + 1}: {t:.4f} s")
+    for (src_key, dst_key), labels in edges.items():
+        pa, pb = np.asarray(pos[src_key], float), np.asarray(pos[dst_key], float)
         ax.annotate("", xy=pa + 0.82 * (pb - pa), xytext=pa + 0.18 * (pb - pa), zorder=2,
                     arrowprops={"arrowstyle": "-|>", "color": "#d62728", "lw": 1.6,
                                 "connectionstyle": "arc3,rad=0.15"})
         mid = pa + 0.5 * (pb - pa) + 0.12 * np.array([-(pb - pa)[1], (pb - pa)[0]])
-        ax.text(*mid, f"{k + 1}: {t:.4f} s", fontsize=7, color="#d62728", ha="center", va="center", zorder=4,
+        ax.text(*mid, "\n".join(labels), fontsize=7, color="#d62728", ha="center", va="center", zorder=4,
                 bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.9})
     ax.set_xlim(-1.15, 1.15)
     ax.set_ylim(min(1.0 - lv for lv in levels) - 0.35, 1.35)
