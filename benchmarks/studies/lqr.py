@@ -23,8 +23,9 @@ CONTROLLERS: tuple[tuple[str, bool, Trigger], ...] = (
 
 def rows() -> dict:
     import bistiff as b
-    from bistiff.control.closed_loop import Disturbance, Loop, run
+    from bistiff.control.closed_loop import Loop, run
     from bistiff.control.lqr import hybrid_lqr, plan_reference
+    from bistiff.control.plant_loop import Disturbance
     from bistiff.experiments.config import shipped
     from bistiff.ocp import solve
     from bistiff.robustness.spec import Sample, plant_of, robustness_spec

@@ -70,8 +70,9 @@ def _study(samples: int, seed: int):
 
 def curves(chosen: list[int], samples: int, seed: int) -> list[dict]:
     """Per plant (the nominal, then each chosen sample): its jitter as drawn and v / bound at every offset."""
-    from bistiff.control.closed_loop import Disturbance, Loop
+    from bistiff.control.closed_loop import Loop
     from bistiff.control.mpc import run_mpc
+    from bistiff.control.plant_loop import Disturbance
     from bistiff.control.replan import Replanner
     from bistiff.robustness.bound import oracle as _oracle
     from bistiff.robustness.spec import RELATIVE, Sample, plant_of

@@ -46,9 +46,10 @@ from bistiff.version import __version__
 
 if TYPE_CHECKING:  # the lazy names below, for type checkers and editors
     from bistiff.actuators.friction import FrictionModel
-    from bistiff.control.closed_loop import Disturbance, Loop
+    from bistiff.control.closed_loop import Loop
     from bistiff.control.lqr import LqrWeights, hybrid_lqr, plan_reference
     from bistiff.control.mpc import MpcController, run_mpc
+    from bistiff.control.plant_loop import Disturbance
     from bistiff.control.replan import MpcOptions, Replanner
     from bistiff.errors import ConfigError, IntegrationError, SolveFailed
     from bistiff.experiments.config import load as load_experiment
@@ -89,7 +90,8 @@ _LAZY: dict[str, tuple[str, str]] = {
     **{n: ("bistiff.control.lqr", n) for n in ("hybrid_lqr", "plan_reference", "LqrWeights")},
     **{n: ("bistiff.control.mpc", n) for n in ("MpcController", "run_mpc")},
     **{n: ("bistiff.control.replan", n) for n in ("MpcOptions", "Replanner")},
-    **{n: ("bistiff.control.closed_loop", n) for n in ("Disturbance", "Loop")},
+    "Loop": ("bistiff.control.closed_loop", "Loop"),
+    "Disturbance": ("bistiff.control.plant_loop", "Disturbance"),
 }
 
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import bistiff as b
-from bistiff.homotopy.friction_plan import SmoothFriction, commanded_rows, phases_of
+from bistiff.homotopy.friction_plan import commanded_rows
+from bistiff.homotopy.smooth_friction import SmoothFriction, phases_of
 from bistiff.hybrid.modes import Mode
 from bistiff.params import ClutchParams
 from bistiff.simulate.inputs import Controls, Schedule
@@ -78,7 +79,30 @@ def test_short_ramps_approach_the_capacity_aware_ideal_optimum():
     sched = cap.schedule()
     cmd = Schedule(((0.0, sched.modes[0]), (sched.times[1] - 0.002, sched.modes[1])))
     plan = plan_on_friction(exp.bsa_system(), clutch, cmd, cap.controls(), 0.2)
-    assert plan.result.success and plan.eps == 0.01
+    assert plan.result.success and plan.v_tcp_friction == max(h["v_tcp_friction"] for h in plan.history
+                                                               if h["v_tcp_friction"] is not None)
     assert plan.v_tcp_friction == pytest.approx(plan.v_tcp_planned, rel=0.01)  # achieved 6.6e-4
     assert 0.99 * cap.v_tcp <= plan.v_tcp_friction <= 1.001 * cap.v_tcp
     assert plan.max_clutch_torque <= 30.0 * (1 + 1e-12)
+
+
+def test_simulation_3s_friction_plan_is_the_judges_choice():
+    """Simulation 3's 30 Nm plan: of the homotopy's converged steps the one the event-driven simulator judges
+    fastest (not the optimiser's last), every converged step judged in the history."""
+    from dataclasses import replace
+
+    from bistiff.experiments.config import shipped
+    from bistiff.homotopy.friction_plan import plan_on_friction
+    from bistiff.ocp import solve
+    from bistiff.ocp.problem import Limits
+    from bistiff.paper.sim3 import advanced
+
+    exp = shipped("sim3")
+    fr = exp.friction()
+    clutch = replace(fr.clutch, torque_max=30.0)
+    cap = solve(exp.problem().with_(limits=Limits.of_clutch(clutch)), exp.method, exp.ipopt)
+    plan = plan_on_friction(exp.bsa_system(), clutch, advanced(cap.schedule(), fr.advance), cap.controls(), 0.2)
+    converged = [h for h in plan.history if h["status"] == "Solve_Succeeded"]
+    assert len(converged) >= 2 and all(h["v_tcp_friction"] is not None for h in converged)
+    assert plan.v_tcp_friction == max(h["v_tcp_friction"] for h in converged)
+    assert plan.eps == next(h["eps"] for h in converged if h["v_tcp_friction"] == plan.v_tcp_friction)

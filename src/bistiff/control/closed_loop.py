@@ -40,12 +40,13 @@ import numpy as np
 from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.lqr import HybridLqr, Reference
+from bistiff.control.plant_loop import Disturbance, PlantLoop
 from bistiff.errors import ConfigError
 from bistiff.hybrid.modes import Clutch, Mode
 from bistiff.ocp.result import OcpResult
 from bistiff.params import ClutchParams
 from bistiff.simulate.ideal import simulate
-from bistiff.simulate.inputs import Controls, Schedule, relaxing
+from bistiff.simulate.inputs import Controls, Schedule
 from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Disturbance", "Loop", "PendingSwitch", "SampledController",
@@ -56,24 +57,6 @@ Trigger = Literal["time", "state"]  # when a clutch switches: at the plan's time
 TRIGGERS: tuple[Trigger, ...] = get_args(Trigger)
 RESOLUTION = 1e-9  # rad/s: a blind controller's velocity commands are quantised to this (``played``)
 FINE = 20  # breakpoints per sample near a state-triggered switch: it is made within dt / FINE of its instant
-
-
-@dataclass(frozen=True, kw_only=True)
-class Disturbance:
-    """What differs from the plan at run time (the plant itself is passed to ``run``)."""
-
-    x0_offset: tuple[float, ...] | None = None  # added to the plan's initial state
-    motor_lag: float = 0.0  # s, first-order lag of the motor velocity
-    motor_start: str = "rest"  # with a lag: the motor at rest at t = 0 ("rest"), or at its first command ("settled")
-    noise: float = 0.0  # standard deviation of the measurement noise (state units), per state
-    delay: float = 0.0  # s, measurement-to-command delay (rounded to whole samples)
-    clutch_latency: float = 0.0  # s, every clutch command this late
-    clutch_jitter: tuple[float, ...] = ()  # s, per switch, added to the latency
-    seed: int = 0  # of the measurement noise
-
-    def late(self, i: int) -> float:
-        """How long after its command switch ``i``'s clutches act: the latency plus its jitter, at least 0 (s)."""
-        return max(0.0, self.clutch_latency + (self.clutch_jitter[i] if i < len(self.clutch_jitter) else 0.0))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -166,18 +149,11 @@ class SampledController:
         if trigger not in TRIGGERS:
             raise ValueError(f"trigger = {trigger!r}: must be one of {', '.join(TRIGGERS)}")
         self.system, self.ref, self.lqr, self.trigger = system, ref, lqr, trigger
-        self.d = disturbance or Disturbance()
+        self.plant_loop = PlantLoop(system, ref, disturbance)  # samples, measurement, saturation, motor lag
+        self.d = self.plant_loop.d
         self.ff = plan.controls()
-        self.lo, self.hi = system.input_bounds()
-        self.rng = np.random.default_rng(self.d.seed)
-        self.delay_k = int(round(self.d.delay / ref.dt))
         self.window = window
-        self.history: list[np.ndarray] = []  # measured states at the samples
-        self.k_last = -1
         self.du = np.zeros(system.nu)
-        self.u_act: np.ndarray | None = None  # the motor velocity (with a lag) at the last call
-        self.u_held = np.zeros(system.nu)  # the command held since then
-        self.t_last = float(ref.t[0])
         self.next_switch = 0  # state trigger: the next switch to make
         self.pending: PendingSwitch | None = None  # a triggered switch waiting for its latency
         self.advance = advance  # friction clutches: commands this early, so the guard is the plan's state then
@@ -189,48 +165,24 @@ class SampledController:
         self.switched_at: list[float] = []
         self.h_last: float | None = None  # the guard's value at the last sample (a crossing fires it)
 
-    def _sample(self, t: float) -> int | None:
-        k = int(np.floor((t - self.ref.t[0]) / self.ref.dt + 1e-9))
-        on_grid = abs(self.ref.t[0] + k * self.ref.dt - t) < 1e-9
-        return k if on_grid and k > self.k_last and k < len(self.ref.u) else None
-
     def __call__(self, t: float, x: np.ndarray, mode: Mode | None
                  ) -> tuple[np.ndarray | Callable[[float], np.ndarray], Mode | None]:
         """The input held from t on and a mode to switch to now (``simulate``'s feedback)."""
         new_mode = None
-        k = self._sample(t)
+        k = self.plant_loop.sample(t)
         if k is not None and not self.blind:
-            self.k_last = k
-            x_hat = x + (self.rng.normal(0.0, self.d.noise, x.size) if self.d.noise > 0 else 0.0)
-            self.history.append(x_hat)
+            x_hat = self.plant_loop.measure(k, x)
             if self.lqr is not None:
-                kd = max(0, k - self.delay_k)
-                self.du = -self.lqr.gain(kd) @ (self.history[kd] - self.ref.x[kd])
+                kd = max(0, k - self.plant_loop.delay_k)
+                self.du = -self.lqr.gain(kd) @ (self.plant_loop.history[kd] - self.ref.x[kd])
             if self.trigger == "state":
                 new_mode = self._state_trigger(t, x_hat)
         if self.pending is not None and t >= self.pending.at - 1e-12:
             new_mode, self.pending = self.pending.mode, None
-        u = self._lagged(t, np.clip(self.ff(t + 1e-12) + self.du, self.lo, self.hi))
+        u = self.plant_loop.lagged(t, self.plant_loop.saturated(self.ff(t + 1e-12) + self.du))
         if new_mode is not None:
             self.switched_at.append(t)
         return u, new_mode
-
-    def _lagged(self, t: float, u_cmd: np.ndarray) -> np.ndarray | Callable[[float], np.ndarray]:
-        """The input from t on for the command ``u_cmd``: itself, or through the motor lag.
-
-        Exact: the velocity relaxes exponentially towards the held command.
-        """
-        u: np.ndarray | Callable[[float], np.ndarray] = u_cmd
-        if self.d.motor_lag > 0:
-            tau = self.d.motor_lag
-            if self.u_act is None:  # the motor starts at rest with the robot, or settled at its first command
-                self.u_act = np.zeros_like(u_cmd) if self.d.motor_start == "rest" else u_cmd.copy()
-                self.u_held = self.u_act.copy()
-            self.u_act = self.u_held + (self.u_act - self.u_held) * np.exp(-(t - self.t_last) / tau)
-            self.u_held = u_cmd
-            u = relaxing(t, self.u_act.copy(), u_cmd, tau)
-        self.t_last = t
-        return u
 
     @property
     def blind(self) -> bool:
@@ -246,7 +198,7 @@ class SampledController:
         """
         if not self.blind:  # an internal invariant, not bad input
             raise AssertionError("expected self.blind")
-        cmd = np.array([np.clip(self.ff(t + 1e-12), self.lo, self.hi) for t in times[:-1]])
+        cmd = np.array([self.plant_loop.saturated(self.ff(t + 1e-12)) for t in times[:-1]])
         cmd = np.round(cmd / RESOLUTION) * RESOLUTION
         return Controls(times, cmd, lag=self.d.motor_lag, lag_start=self.d.motor_start)
 

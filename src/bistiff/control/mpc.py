@@ -30,8 +30,9 @@ from dataclasses import replace
 import numpy as np
 
 from bistiff.actuators.bsa import BsaSystem
-from bistiff.control.closed_loop import FINE, Loop, PendingSwitch, SampledController, released_joint, started
+from bistiff.control.closed_loop import FINE, Loop, PendingSwitch, released_joint, started
 from bistiff.control.lqr import Reference
+from bistiff.control.plant_loop import PlantLoop
 from bistiff.control.replan import SWITCHES, Applied, MpcOptions, MpcStep, PendingPlan, Replanner
 from bistiff.control.steps import step_statistics
 from bistiff.errors import ConfigError
@@ -47,7 +48,7 @@ __all__ = ["MpcOptions", "MpcController", "Replanner", "run_mpc", "run_mpc_frict
 WINDOW = 0.02  # s: the state trigger waits at most this long past the plan's instant (and looks this early)
 
 
-class MpcController(SampledController):
+class MpcController:
     """The feedback of ``simulate`` (module docstring): re-plans at the MPC samples, plays the latest plan.
 
     The re-planning is the ``Replanner``'s; the controller keeps the plant loop's side (samples, noise, delay,
@@ -65,8 +66,16 @@ class MpcController(SampledController):
         """
         loop = loop or Loop()
         system = replanner.problem.system
-        super().__init__(system, plan, ref, None, trigger="time", disturbance=loop.disturbance,
-                         advance=loop.advance, lead=loop.lead)
+        if not (isinstance(loop.lead, (int, float)) and math.isfinite(loop.lead) and loop.lead >= 0):
+            raise ValueError(f"lead = {loop.lead!r}: must be a time >= 0 (s)")
+        self.system, self.ref = system, ref
+        self.plant_loop = PlantLoop(system, ref, loop.disturbance)  # samples, measurement, saturation, motor lag
+        self.d = self.plant_loop.d
+        self.advance, self.lead = loop.advance, float(loop.lead)  # the switches' commands this much early
+        self.pending: PendingSwitch | None = None  # a commanded switch waiting for its latency
+        self.switched_at: list[float] = []
+        self.h_last: float | None = None  # the state trigger's guard at the last sample
+        self.plan_times = plan.controls().times  # the offline plan's grid: where its held input changes
         self.ramp = ramp
         self.ramps_end = -math.inf  # when the ramps of the last commanded switch end
         self.replanner = replace(replanner, t_end=float(ref.t[-1]))
@@ -101,22 +110,21 @@ class MpcController(SampledController):
             self.applied = self.waiting.applied
             self.steps[self.waiting.step] = replace(self.steps[self.waiting.step], applied_at=t)
             self.waiting = None
-        k = self._sample(t)
+        pl = self.plant_loop
+        k = pl.sample(t)
         if k is not None:
-            self.k_last = k
-            x_hat = x + (self.rng.normal(0.0, self.d.noise, x.size) if self.d.noise > 0 else 0.0)
-            self.history.append(x_hat)
+            x_hat = pl.measure(k, x)
             if self.adapt is not None:  # the measurements as the re-plans see them
                 self.adapt.sense(x)
-                if k >= self.delay_k:
-                    self.adapt.observe(self.history[k - self.delay_k], mode if mode is not None else
+                if k >= pl.delay_k:
+                    self.adapt.observe(pl.history[k - pl.delay_k], mode if mode is not None else
                                        self.problem.modes[self.applied.stage], t > self.ramps_end + self.ref.dt,
-                                       k - self.delay_k)
+                                       k - pl.delay_k)
             if k > 0 and k % self.every == 0:
-                self._replan(t, self.history[max(0, k - self.delay_k)])
-        new_mode = self._switch(t, self.history[-1] if k is not None else None)
+                self._replan(t, pl.delayed(k))
+        new_mode = self._switch(t, x_hat if k is not None else None)
         ff = self.applied.plan.controls()
-        u = self._lagged(t, np.clip(ff(t - self.applied.t0 + 1e-12), self.lo, self.hi))
+        u = pl.lagged(t, pl.saturated(ff(t - self.applied.t0 + 1e-12)))
         if new_mode is not None:
             self.switched_at.append(t)
             self.ramps_end = t + self.ramp
@@ -220,7 +228,7 @@ class MpcController(SampledController):
 
         The timer's instant lies between samples: a switch is made within dt / FINE of it.
         """
-        grid = super().breakpoints()
+        grid = np.union1d(self.ref.t, self.plan_times)
         longest = self.d.clutch_latency + max(self.d.clutch_jitter, default=0.0)
         for tau, _ in self.ref.switches:
             early = tau - self.advance - self.lead

@@ -15,38 +15,36 @@ collocation problem (``bistiff.ocp.transcription``, unchanged):
   of the starting plan (usually the capacity-aware ideal plan, its commands ``advance`` before its switches).
 
 A sticking clutch slips at |g| ~ eps atanh(|zeta| / M) in the smooth model; the event-driven simulator
-(``simulate_friction``), exact stick and slip, judges every plan: ``FrictionPlan.v_tcp_friction``. Not
+(``simulate_friction``), exact stick and slip, judges every plan: ``FrictionPlan.v_tcp_friction``; of the
+homotopy's converged steps the plan is the one it judges fastest (not the optimiser's last), so round-off that
+ends the homotopy a step earlier or later does not move the result. Not
 decision variables here: the ramp durations (the clutch's, fixed); ramps of consecutive switches must not
 overlap (each hold lasts at least ``min_duration``).
 """
 
 from __future__ import annotations
 
-import copy
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
-import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import Flow, System
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.actuators.friction import FrictionModel
 from bistiff.homotopy.driver import Step, homotopy
-from bistiff.hybrid.modes import Mode
-from bistiff.model.functions import sx_function
+from bistiff.homotopy.smooth_friction import Phase, SmoothFriction, phases_of
 from bistiff.ocp.objectives import MaxTcpSpeed
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.warm import warm_options
-from bistiff.params import ActuatorKind, ClutchParams
+from bistiff.params import ClutchParams
 from bistiff.simulate.clutch_commands import ClutchCommands
 from bistiff.simulate.inputs import Controls, Schedule
 from bistiff.simulate.trajectory import Trajectory
 
-__all__ = ["Phase", "SmoothFriction", "FrictionPlan", "phases_of", "plan_on_friction", "commanded_rows", "EPS"]
+__all__ = ["FrictionPlan", "plan_on_friction", "commanded_rows", "EPS"]
 
 # rad/s: the smoothing homotopy of Coulomb's sign, coarse to fine (ratio ~0.7: steps of 0.5 failed now and then)
 EPS = (0.1, 0.07, 0.05, 0.035, 0.025, 0.018, 0.013, 0.01)
@@ -55,160 +53,6 @@ RAMP_INTERVALS = 10  # intervals per ramp phase (2 ms each for the paper's 20 ms
 MAX_STEPS = 16  # Ipopt calls of the homotopy, retries included
 STEP_MAX_ITER = 300  # Ipopt iterations per homotopy step (converged steps take 60-260)
 STEP_TOL = 1e-6  # Ipopt tol per step: the judge, not the optimiser, decides what a plan reaches
-
-
-@dataclass(frozen=True)
-class Phase:
-    """A piece of the horizon on which every clutch capacity is linear in time.
-
-    From ``M_start`` to ``M_end`` (2n, Nm) over ``ramp`` seconds (pinned), or constant (``ramp`` None, free
-    duration). ``index`` keeps phases of equal capacities apart; ``commanded``: the commanded mode then.
-    """
-
-    index: int
-    M_start: tuple[float, ...]
-    M_end: tuple[float, ...]
-    ramp: float | None
-    commanded: Mode
-
-    @property
-    def name(self) -> str:
-        """For the record: the commanded mode and the phase's kind."""
-        return f"{self.commanded.name}:{'ramp' if self.ramp is not None else 'hold'}{self.index}"
-
-
-def phases_of(schedule: Schedule, clutch: ClutchParams, t_f: float) -> tuple[tuple[Phase, ...], tuple[float, ...]]:
-    """The phases of a commanded schedule (command times = the schedule's switching times) and their durations.
-
-    ValueError when the ramps of two switches overlap or a ramp runs past t_f (a commanded plan this
-    formulation cannot represent).
-    """
-    cmd = ClutchCommands.from_schedule(schedule, clutch)
-    t0 = schedule.times[0]
-    cuts = np.unique(np.concatenate([[t0, t_f], cmd.breakpoints()]))
-    if cuts[-1] > t_f + 1e-12:
-        raise ValueError(f"a clutch ramp ends at {cuts[-1]:.4g} s, after t_f = {t_f:g} s: command the switch earlier")
-    phases, durations = [], []
-    for k, (a, b) in enumerate(zip(cuts[:-1], cuts[1:], strict=True)):
-        Ma, Mb = cmd.capacity(a), cmd.capacity(b)
-        ramp = None if np.array_equal(Ma, Mb) else float(b - a)
-        mode = [m for t, m in schedule.entries if t <= a + 1e-12][-1]
-        phases.append(Phase(k, tuple(map(float, Ma)), tuple(map(float, Mb)), ramp, mode))
-        durations.append(float(b - a))
-    for p, q in zip(phases, phases[1:], strict=False):
-        if p.ramp is not None and q.ramp is not None and p.commanded != q.commanded:
-            raise ValueError("the ramps of two switches overlap: command them at least one ramp apart")
-    return tuple(phases), tuple(durations)
-
-
-class SmoothFriction(System):
-    """The BSA on friction clutches with smoothed Coulomb friction, one flow per ``Phase`` (module docstring).
-
-    State: the BSA's and the ramp clock ``ramp``; inputs: the motor velocities. Built from the BSA's own
-    ``FrictionModel`` (no second copy of the dynamics). Its modes are the ``phases`` of one plan
-    (``phases_of``): a phase holds the capacities of its clutches, so the model is built for them.
-    """
-
-    kind = ActuatorKind.BSA_FRICTION
-    hybrid = True
-
-    def __init__(self, bsa: BsaSystem, eps: float, phases: tuple[Phase, ...]):
-        if not eps > 0:
-            raise ValueError(f"eps = {eps}: must be > 0 rad/s")
-        if not phases or not all(isinstance(p, Phase) for p in phases):
-            raise ValueError("phases: give the plan's phases (phases_of)")
-        self.bsa, self.eps, self.phases = bsa, float(eps), tuple(phases)
-        self.p_eps = ca.SX.sym("eps")  # the width is a parameter of the flows: ``at`` shares them (and the NLPs)
-        self.model = FrictionModel(bsa)
-        self.chain_params, self.chain, self.n = bsa.chain_params, bsa.chain, bsa.n
-        self.clock = ca.SX.sym("ramp")
-        self.x = ca.vertcat(bsa.x, self.clock)
-        self.u = bsa.u
-        self.state_names = (*bsa.state_names, "ramp")
-        self.input_names = bsa.input_names
-
-    def at(self, eps: float) -> SmoothFriction:
-        """The same model at another smoothing width, sharing its flows and everything built of them.
-
-        The transcriptions and their solvers too: eps is an NLP parameter (``flow_parameters``).
-        """
-        if not eps > 0:
-            raise ValueError(f"eps = {eps}: must be > 0 rad/s")
-        self.cache("transcriptions"), self._phase_flows, self.direction  # made before the copy, which shares them
-        other = copy.copy(self)  # a shallow copy: the dicts of flows and caches are the same objects
-        other.eps = float(eps)
-        return other
-
-    def flow_parameters(self) -> tuple[float, ...]:
-        """The smoothing width eps (rad/s), the flows' input after (x, u)."""
-        return (self.eps,)
-
-    def link_motion(self):
-        """Link angles and rates (q, dq) as expressions in (x, u)."""
-        return self.bsa.link_motion()
-
-    def spring_terms(self):
-        """(spring kinetic, spring potential per joint, P_out per joint, dE_s per joint) in (x, u)."""
-        return self.bsa.spring_terms()
-
-    def _motor_power_expr(self):
-        return self.bsa._motor_power_expr()
-
-    def input_bounds(self):
-        """The BSA's motor velocity bounds."""
-        return self.bsa.input_bounds()
-
-    def state_bounds(self):
-        """Unbounded (the BSA's) and the clock."""
-        lo, hi = self.bsa.state_bounds()
-        return np.append(lo, -np.inf), np.append(hi, np.inf)
-
-    @property
-    def modes(self) -> tuple[Phase, ...]:  # type: ignore[override]  # a plan's phases, not clutch modes
-        """The phases of the plan the model was built for."""
-        return self.phases
-
-    def flow(self, mode=None) -> Flow:
-        """The Flow of one of its phases (built on first use and kept)."""
-        if mode not in self.phases:
-            raise ValueError(f"mode {mode}: not a phase of this SmoothFriction (its modes are its phases)")
-        if mode not in self._phase_flows:
-            self._phase_flows[mode] = self._build_flow(mode)
-        return self._phase_flows[mode]
-
-    @cached_property
-    def _phase_flows(self) -> dict[Phase, Flow]:
-        return {}
-
-    @cached_property
-    def direction(self) -> ca.SX:
-        """Coulomb's sign made smooth, tanh(g / eps), for every clutch's slip velocity g (2n), eps symbolic."""
-        return ca.tanh(ca.DM(self.model.Gamma) @ self.bsa.dxi / self.p_eps)
-
-    def zeta(self, M: ca.SX) -> ca.SX:
-        """Every clutch's friction torque at the state, capacities M (2n): -M tanh(g / eps)."""
-        return -M * self.direction
-
-    def _capacity(self, phase: Phase) -> ca.SX:
-        a, b = ca.DM(phase.M_start), ca.DM(phase.M_end)
-        return a + (b - a) * self.clock if phase.ramp is not None else a
-
-    def _build_flow(self, mode) -> Flow:
-        phase: Phase = mode
-        b = self.bsa
-        M = self._capacity(phase)
-        z_dot = self.model.stick(0).f(b.x, b.u, M, self.direction)[0]
-        rate = 1.0 / phase.ramp if phase.ramp is not None else 0.0
-        xdot = ca.vertcat(z_dot[:b.nx], rate)
-        tag = f"phase{phase.index}"
-        f = sx_function(f"f_{tag}", [self.x, self.u, self.p_eps], [xdot], ["x", "u", "eps"], ["xdot"])
-        g = sx_function(f"g_{tag}", [self.x], [ca.vertcat(b.x, 0.0), ca.SX.zeros(0, 1)], ["x"], ["x_plus", "Lam"])
-        lam = sx_function(f"lam_{tag}", [self.x, self.u, self.p_eps], [self.zeta(M)], ["x", "u", "eps"], ["lam"])
-        return Flow(mode=None, f=f, g=g, extra=lam)
-
-    def describe(self) -> dict:
-        """Parameters, for provenance."""
-        return {**self.bsa.describe(), "smooth_friction": {"eps": self.eps}}
 
 
 @dataclass
@@ -333,11 +177,11 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
                      max_steps: int = MAX_STEPS, progress=None) -> FrictionPlan:
     """Maximise the final TCP speed on friction clutches of ``clutch`` (module docstring).
 
-    ``start_schedule``: the commanded modes and command times to start from (e.g. an ideal plan's switches
-    ``advance`` earlier), ``start_controls``: the motor velocities to start from. Each homotopy step is
-    recorded; a step that fails is retried from the last converged one half-way (geometrically) to its eps,
-    within ``max_steps`` Ipopt calls in all; the plan is that of the last step that converged (a failed first
-    step is returned with its status). ``judge``: run the event-driven friction simulator on the plan.
+    ``start_schedule``, ``start_controls``: the commanded modes, command times and motor velocities to start
+    from (e.g. an ideal plan's switches ``advance`` earlier). A failed step is retried from the last converged
+    one half-way (geometrically) to its eps, within ``max_steps`` Ipopt calls. ``judge``: every converged step
+    run in the event-driven friction simulator, the plan the one it judges fastest; without it the last converged
+    step's (a failed first step is returned with its status).
     """
     from bistiff.ocp.attempt import result, run
     from bistiff.ocp.transcription import transcription_for
@@ -353,7 +197,6 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
                               samples_per_interval=10)
     pinned = {k: p.ramp for k, p in enumerate(phases) if p.ramp is not None}
     history: list[dict] = []
-
     # after the first step, Ipopt starts from the last converged step's primal and dual solution with a small
     # barrier parameter (cold starts of eps < 0.04 rad/s did not converge in 300 iterations; warm ones do)
     warm_opts = warm_options(options)
@@ -378,11 +221,35 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
         return Step(value=(res, system), warm=(r.w, r.multipliers), ok=r.ok)
 
     done = homotopy(eps, lambda e, warm: step(e, *((None, None) if warm is None else warm)), max_calls=max_steps)
-    (res, system), e_best = done.best.value, done.eps
+    candidates = (done.converged or ((done.best, done.eps),)) if judge else ((done.best, done.eps),)  # docstring
+    judged = [_judged(s, e, phases, clutch, (model, x0) if judge else None) for s, e in candidates]
+    for h in history:
+        h["v_tcp_friction"] = next((j.v for j in judged if j.eps == h["eps"] and h["status"] == j.res.status
+                                    and np.isfinite(j.v)), None)
+    best = max(judged, key=lambda j: j.v)
+    return FrictionPlan(schedule=best.schedule, controls=best.res.controls(), clutch=clutch, phases=phases,
+                        result=best.res, eps=best.eps, history=history, judged=best.tr, _system=best.system)
+
+
+@dataclass(frozen=True)
+class _Judged:
+    """A homotopy step's plan and the event-driven simulator's verdict on it (``v``: -inf when not judged)."""
+
+    v: float
+    eps: float
+    res: OcpResult
+    system: SmoothFriction
+    schedule: Schedule
+    tr: Trajectory | None
+
+
+def _judged(step: Step, e: float, phases, clutch: ClutchParams, judge) -> _Judged:
+    """Step ``step``'s plan at width ``e``, run in the friction simulator if ``judge`` = (model, x0) is given."""
+    from bistiff.simulate.friction import simulate_friction
+
+    res, system = step.value
     sched = _commanded_schedule(res, phases)
-    plan = FrictionPlan(schedule=sched, controls=res.controls(), clutch=clutch, phases=phases, result=res,
-                        eps=e_best, history=history, _system=system)
-    if judge:
-        plan.judged = simulate_friction(model, x0, plan.controls, ClutchCommands.from_schedule(sched, clutch),
-                                        samples_per_interval=10)
-    return plan
+    tr = None if judge is None else simulate_friction(judge[0], judge[1], res.controls(),
+                                                     ClutchCommands.from_schedule(sched, clutch),
+                                                     samples_per_interval=10)
+    return _Judged(-np.inf if tr is None else tr.final("v_tcp"), e, res, system, sched, tr)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from bistiff.control.closed_loop import Disturbance, Loop
+from bistiff.control.closed_loop import Loop
+from bistiff.control.plant_loop import Disturbance
 from bistiff.robustness.planned import Planned, planned, sample_clutch
 from bistiff.robustness.spec import Sample, robustness_spec
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from bistiff.actuators.bsa import BsaSystem
-from bistiff.control.closed_loop import Disturbance
 from bistiff.control.lqr import HybridLqr, Reference, hybrid_lqr, plan_reference
+from bistiff.control.plant_loop import Disturbance
 from bistiff.control.replan import Replanner
 from bistiff.engine.cases import worker_cache
 from bistiff.errors import ConfigError

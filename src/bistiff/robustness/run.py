@@ -24,8 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from bistiff.control.closed_loop import Disturbance, Loop, Trigger, run, run_friction
+from bistiff.control.closed_loop import Loop, Trigger, run, run_friction
 from bistiff.control.lqr import HybridLqr
+from bistiff.control.plant_loop import Disturbance
 from bistiff.engine.cases import Case, guarded
 from bistiff.engine.io import save_figure, write_csv, write_json
 from bistiff.engine.provenance import provenance
