@@ -284,47 +284,56 @@ def _stage_interpolant(stage: dict, T: float, tau) -> ca.Function:
     return ca.interpolant("guess", "linear", [ts[keep]], X[:, keep].ravel(order="F"))
 
 
-def rockit_bsa(system, modes, grid, repeats: int, start: dict | None = None) -> dict | None:
-    """rockit's multi-stage DirectCollocation; with ``start`` (``same_start``) from bistiff's durations,
-    rollout states (through an interpolant in the stage time) and controls, as a rockit user would pass them."""
+def rockit_problem(system, modes, grid, start: dict | None = None):
+    """Simulation 1 in rockit's multi-stage DirectCollocation, its initial values set (``start``: ``same_start``'s
+    durations, rollout states through an interpolant in the stage time, and controls, as a rockit user would
+    pass them; else the naive start): (ocp, v_TCP), or None without rockit."""
     try:
         from rockit import DirectCollocation, FreeTime, Ocp
     except ImportError:
         return None
     tau = ca.collocation_points(3, "legendre")
+    ocp = Ocp()
+    stages: list[Any] = []
+    xs: list[Any] = []
+    lo, hi = system.input_bounds()
+    t_start = 0.0
+    for k, (mode, N) in enumerate(zip(modes, grid, strict=True)):
+        T0 = 0.2 / len(modes) if start is None else start["durations"][k]
+        st = ocp.stage(t0=0 if k == 0 else FreeTime(0.1 * k if start is None else t_start), T=FreeTime(T0))
+        x = st.state(system.nx)
+        u = st.control(system.nu)
+        st.set_der(x, system.flow(mode).f(x, u))
+        st.subject_to(lo <= u)
+        st.subject_to(u <= hi)
+        st.subject_to(st.T >= 1e-3)
+        if start is None:
+            st.set_initial(u, _guess_u(system))
+        else:
+            st.set_initial(u, start["stages"][k]["U"])
+            st.set_initial(x, _stage_interpolant(start["stages"][k], T0, tau)(st.t - st.t0))
+        t_start += T0
+        st.method(DirectCollocation(N=N, degree=3, scheme="legendre"))
+        if k == 0:
+            ocp.subject_to(st.at_t0(x) == system.rest_state())
+        else:
+            ocp.subject_to(st.t0 == stages[-1].tf)
+            ocp.subject_to(st.at_t0(x) == system.flow(mode).g(stages[-1].at_tf(xs[-1]))[0])
+        stages.append(st)
+        xs.append(x)
+    ocp.subject_to(stages[-1].tf == 0.2)
+    speed = system.tcp(stages[-1].at_tf(xs[-1]), ca.DM.zeros(system.nu))[2]
+    ocp.add_objective(-speed**2)
+    return ocp, speed
+
+
+def rockit_bsa(system, modes, grid, repeats: int, start: dict | None = None) -> dict | None:
+    """rockit's multi-stage DirectCollocation (``rockit_problem``), from the naive start or ``start``."""
+    if rockit_problem(system, modes, grid, start) is None:
+        return None
 
     def one():
-        ocp = Ocp()
-        stages: list[Any] = []
-        xs: list[Any] = []
-        lo, hi = system.input_bounds()
-        t_start = 0.0
-        for k, (mode, N) in enumerate(zip(modes, grid, strict=True)):
-            T0 = 0.2 / len(modes) if start is None else start["durations"][k]
-            st = ocp.stage(t0=0 if k == 0 else FreeTime(0.1 * k if start is None else t_start), T=FreeTime(T0))
-            x = st.state(system.nx)
-            u = st.control(system.nu)
-            st.set_der(x, system.flow(mode).f(x, u))
-            st.subject_to(lo <= u)
-            st.subject_to(u <= hi)
-            st.subject_to(st.T >= 1e-3)
-            if start is None:
-                st.set_initial(u, _guess_u(system))
-            else:
-                st.set_initial(u, start["stages"][k]["U"])
-                st.set_initial(x, _stage_interpolant(start["stages"][k], T0, tau)(st.t - st.t0))
-            t_start += T0
-            st.method(DirectCollocation(N=N, degree=3, scheme="legendre"))
-            if k == 0:
-                ocp.subject_to(st.at_t0(x) == system.rest_state())
-            else:
-                ocp.subject_to(st.t0 == stages[-1].tf)
-                ocp.subject_to(st.at_t0(x) == system.flow(mode).g(stages[-1].at_tf(xs[-1]))[0])
-            stages.append(st)
-            xs.append(x)
-        ocp.subject_to(stages[-1].tf == 0.2)
-        speed = system.tcp(stages[-1].at_tf(xs[-1]), ca.DM.zeros(system.nu))[2]
-        ocp.add_objective(-speed**2)
+        ocp, speed = rockit_problem(system, modes, grid, start)
         ocp.solver("ipopt", {"expand": True, "print_time": False, "record_time": True,
                              "ipopt": {"max_iter": MAX_ITER, "max_cpu_time": PEER_CPU_LIMIT_S,
                                        "print_level": 0, "sb": "yes"}})
