@@ -164,3 +164,27 @@ def test_every_plan_goes_back_into_simulate(sim3_summary, tmp_path):
 
     folder, _ = sim3_summary
     assert_round_trip(folder, tmp_path)
+
+
+def test_the_60_nm_plans_and_only_they_hold_a_slip_reversal(sim3_summary):
+    """Why MuJoCo's replays of the 60 Nm plans converge at first order in its step (docs/mujoco.md): in the
+    event-driven replay, a clutch that sticks and at once reverses its slip is in both 60 Nm plans (made here
+    as ``reproduce sim3`` makes them) and in neither of the quick run's 30 Nm ones."""
+    from bistiff.actuators.friction import FrictionModel
+    from bistiff.experiments.config import shipped
+    from bistiff.experiments.plans import plans_of
+    from bistiff.paper.sim3 import capacity_plans
+    from bistiff.simulate.friction import simulate_friction
+
+    def reverses(p) -> bool:
+        tr = simulate_friction(FrictionModel(p.system), p.x0, p.controls, p.commands, samples_per_interval=2)
+        return any(e.kind == "reverse" for e in tr.events)
+
+    folder, _ = sim3_summary
+    assert {p.name: reverses(p) for p in plans_of(folder) if p.name != "paper"} == {
+        "capacity_aware_30": False, "friction_optimized_30": False}
+    exp = shipped("sim3")
+    model = FrictionModel(exp.bsa_system())
+    plans, _, launches = capacity_plans(exp, (60.0,), model, exp.bsa_system().rest_state(), lambda _m: None)
+    assert {name: any(e.kind == "reverse" for e in tr.events) for name, tr in launches.items()} == {
+        "capacity-aware plan": True, "friction-optimised plan": True}
