@@ -79,20 +79,21 @@ def test_short_ramps_approach_the_capacity_aware_ideal_optimum():
     sched = cap.schedule()
     cmd = Schedule(((0.0, sched.modes[0]), (sched.times[1] - 0.002, sched.modes[1])))
     plan = plan_on_friction(exp.bsa_system(), clutch, cmd, cap.controls(), 0.2)
-    assert plan.result.success and plan.v_tcp_friction == max(h["v_tcp_friction"] for h in plan.history
-                                                               if h["v_tcp_friction"] is not None)
+    assert plan.result.success and plan.eps == 0.01
     assert plan.v_tcp_friction == pytest.approx(plan.v_tcp_planned, rel=0.01)  # achieved 6.6e-4
     assert 0.99 * cap.v_tcp <= plan.v_tcp_friction <= 1.001 * cap.v_tcp
     assert plan.max_clutch_torque <= 30.0 * (1 + 1e-12)
 
 
-def test_simulation_3s_friction_plan_is_the_judges_choice():
-    """Simulation 3's 30 Nm plan: of the homotopy's converged steps the one the event-driven simulator judges
-    fastest (not the optimiser's last), every converged step judged in the history."""
+def test_simulation_3s_friction_plan_is_stable_to_its_start():
+    """Simulation 3's 30 Nm plan, made for capacities ``CAPACITY_MARGIN`` below the clutch's and judged on the
+    clutch itself, every converged step judged in the history: a start perturbed by 1e-7 (relative, the size of
+    round-off that moved the plan between machines) gives the same judged speed within 1e-4 (without the margin
+    the judge gave 2.74819 and 2.75462 m/s for plans planned alike to five digits)."""
     from dataclasses import replace
 
     from bistiff.experiments.config import shipped
-    from bistiff.homotopy.friction_plan import plan_on_friction
+    from bistiff.homotopy.friction_plan import CAPACITY_MARGIN, plan_on_friction
     from bistiff.ocp import solve
     from bistiff.ocp.problem import Limits
     from bistiff.paper.sim3 import advanced
@@ -101,8 +102,14 @@ def test_simulation_3s_friction_plan_is_the_judges_choice():
     fr = exp.friction()
     clutch = replace(fr.clutch, torque_max=30.0)
     cap = solve(exp.problem().with_(limits=Limits.of_clutch(clutch)), exp.method, exp.ipopt)
-    plan = plan_on_friction(exp.bsa_system(), clutch, advanced(cap.schedule(), fr.advance), cap.controls(), 0.2)
+    plans = []
+    for scale in (0.0, 1e-7):
+        c = cap.controls()
+        start = Controls(c.times, c.values * (1 + scale * np.random.default_rng(5).standard_normal(c.values.shape)))
+        plans.append(plan_on_friction(exp.bsa_system(), clutch, advanced(cap.schedule(), fr.advance), start, 0.2))
+    plan = plans[0]
     converged = [h for h in plan.history if h["status"] == "Solve_Succeeded"]
     assert len(converged) >= 2 and all(h["v_tcp_friction"] is not None for h in converged)
-    assert plan.v_tcp_friction == max(h["v_tcp_friction"] for h in converged)
-    assert plan.eps == next(h["eps"] for h in converged if h["v_tcp_friction"] == plan.v_tcp_friction)
+    assert plan.eps == converged[-1]["eps"] and plan.v_tcp_friction == converged[-1]["v_tcp_friction"]
+    assert plan.clutch == clutch and plan.max_clutch_torque <= 30.0 * (1 - CAPACITY_MARGIN) * (1 + 1e-9)
+    assert plans[1].v_tcp_friction == pytest.approx(plan.v_tcp_friction, abs=1e-4)

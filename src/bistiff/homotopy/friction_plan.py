@@ -15,9 +15,11 @@ collocation problem (``bistiff.ocp.transcription``, unchanged):
   of the starting plan (usually the capacity-aware ideal plan, its commands ``advance`` before its switches).
 
 A sticking clutch slips at |g| ~ eps atanh(|zeta| / M) in the smooth model; the event-driven simulator
-(``simulate_friction``), exact stick and slip, judges every plan: ``FrictionPlan.v_tcp_friction``; of the
-homotopy's converged steps the plan is the one it judges fastest (not the optimiser's last), so round-off that
-ends the homotopy a step earlier or later does not move the result. Not
+(``simulate_friction``), exact stick and slip, judges every converged step's plan (the history keeps each
+verdict; ``FrictionPlan.v_tcp_friction`` the plan's). The plan is the finest converged step's, made for
+capacities ``CAPACITY_MARGIN`` below the clutch's: an optimum of the smooth model rides the capacity, where the
+judge's stick/slip decision flips on round-off; with the margin the judged speed is stable, which choosing the
+step the judge likes best is not (the coarser steps' plans, made for a smoother model, are judged erratically). Not
 decision variables here: the ramp durations (the clutch's, fixed); ramps of consecutive switches must not
 overlap (each hold lasts at least ``min_duration``).
 """
@@ -53,6 +55,10 @@ RAMP_INTERVALS = 10  # intervals per ramp phase (2 ms each for the paper's 20 ms
 MAX_STEPS = 16  # Ipopt calls of the homotopy, retries included
 STEP_MAX_ITER = 300  # Ipopt iterations per homotopy step (converged steps take 60-260)
 STEP_TOL = 1e-6  # Ipopt tol per step: the judge, not the optimiser, decides what a plan reaches
+# the plan is made for clutches this much (relative) weaker than they are: an optimum on the smooth model rides
+# the capacity, where the exact simulator's stick/slip decision flips on round-off (the judged speed of plans
+# equal to five digits moved in the third); a margin keeps every sticking clutch off that edge
+CAPACITY_MARGIN = 3e-3
 
 
 @dataclass
@@ -174,14 +180,14 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
                      t_f: float, *, x0=None, eps: Sequence[float] = EPS, options: IpoptOptions | None = None,
                      degree: int = 3, scheme: str = "radau", hold_rate: float = HOLD_RATE,
                      ramp_intervals: int = RAMP_INTERVALS, min_duration: float = 1e-3, judge: bool = True,
-                     max_steps: int = MAX_STEPS, progress=None) -> FrictionPlan:
+                     max_steps: int = MAX_STEPS, margin: float = CAPACITY_MARGIN, progress=None) -> FrictionPlan:
     """Maximise the final TCP speed on friction clutches of ``clutch`` (module docstring).
 
     ``start_schedule``, ``start_controls``: the commanded modes, command times and motor velocities to start
     from (e.g. an ideal plan's switches ``advance`` earlier). A failed step is retried from the last converged
     one half-way (geometrically) to its eps, within ``max_steps`` Ipopt calls. ``judge``: every converged step
-    run in the event-driven friction simulator, the plan the one it judges fastest; without it the last converged
-    step's (a failed first step is returned with its status).
+    run in the event-driven friction simulator on ``clutch`` (each verdict in the history); the plan is the last
+    converged step's (a failed first step is returned with its status), made for capacities ``margin`` below.
     """
     from bistiff.ocp.attempt import result, run
     from bistiff.ocp.transcription import transcription_for
@@ -189,11 +195,12 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
 
     options = DEFAULT_OPTIONS if options is None else options
     x0 = bsa.rest_state() if x0 is None else np.asarray(x0, float)
-    phases, durations = phases_of(start_schedule, clutch, t_f)
+    planning = _weaker(clutch, margin)  # what the plan is made for; it is judged on ``clutch``
+    phases, durations = phases_of(start_schedule, planning, t_f)
     method = Collocation(degree=degree, scheme=scheme,
                          intervals=_intervals(phases, durations, hold_rate, ramp_intervals))
     model = FrictionModel(bsa)
-    start = simulate_friction(model, x0, start_controls, ClutchCommands.from_schedule(start_schedule, clutch),
+    start = simulate_friction(model, x0, start_controls, ClutchCommands.from_schedule(start_schedule, planning),
                               samples_per_interval=10)
     pinned = {k: p.ramp for k, p in enumerate(phases) if p.ramp is not None}
     history: list[dict] = []
@@ -226,9 +233,16 @@ def plan_on_friction(bsa: BsaSystem, clutch: ClutchParams, start_schedule: Sched
     for h in history:
         h["v_tcp_friction"] = next((j.v for j in judged if j.eps == h["eps"] and h["status"] == j.res.status
                                     and np.isfinite(j.v)), None)
-    best = max(judged, key=lambda j: j.v)
+    best = judged[-1]  # the finest converged step: the coarser ones' plans are made for a smoother model
     return FrictionPlan(schedule=best.schedule, controls=best.res.controls(), clutch=clutch, phases=phases,
                         result=best.res, eps=best.eps, history=history, judged=best.tr, _system=best.system)
+
+
+def _weaker(clutch: ClutchParams, margin: float) -> ClutchParams:
+    """``clutch`` with its capacity ``margin`` (relative) lower: what a plan is made for (``CAPACITY_MARGIN``)."""
+    if not (isinstance(margin, (int, float)) and 0.0 <= margin < 1.0):
+        raise ValueError(f"margin = {margin!r}: must be in [0, 1)")
+    return replace(clutch, torque_max=clutch.torque_max * (1.0 - margin))
 
 
 @dataclass(frozen=True)
