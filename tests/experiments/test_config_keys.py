@@ -96,6 +96,7 @@ CASES = {
     ("limits", "spring_torque"): (33.0, lambda e: _lim(e, "spring_torque"), 33.0),
     ("limits", "spring_energy"): (4.5, lambda e: _lim(e, "spring_energy"), 4.5),
     ("limits", "link_speed"): (12.0, lambda e: _lim(e, "link_speed"), 12.0),
+    ("limits", "positive_work"): (8.5, lambda e: _lim(e, "positive_work"), 8.5),
     ("actuator.bsa", "kind"): ("bsa", lambda e: e.system().kind, "bsa"),
     ("actuator.bsa", "stiffness"): ([50.0, 70.0], lambda e: e.system().params.stiffness, (50.0, 70.0)),
     ("actuator.bsa", "spring_inertia"): (0.002, lambda e: e.system().params.spring_inertia, (0.002, 0.002)),

@@ -155,6 +155,12 @@ REPORT = """# bistiff report
 |---|---|---|
 | BSA v_TCP(t_f) [m/s] | 2.99 | 3.1255 |
 
+## Equal energy (Simulation 1, like with like)
+
+| budget [J] | BSA v_TCP [m/s] | VSA v_TCP [m/s] |
+|---|---|---|
+| 10.16 | 3.1255 | 3.2079 |
+
 ## Simulation 2
 
 | t_f [s] | BSA effort |

@@ -16,8 +16,11 @@ def test_report_from_quick_runs(tmp_path_factory):
     assert "9.92" in vsa_row and f"{s1['vsa']['positive_work_total']:.2f}" in vsa_row
     assert any(line.startswith("| VSA net motor work") for line in text.splitlines())
     assert "Assumptions" in text and "Deviations" in text
+    # like with like: the VSA at the BSA's positive work, its conclusion and figure, read from summary.json
+    eq = s1["equal_energy"]["vsa_at_bsa_work"]
+    assert "## Equal energy" in text and f"{eq['replay_v_tcp']:.4f}" in text and "fig_energy_speed" in text
     page = html.read_text()
-    assert page.startswith("<!DOCTYPE html>") and page.count("data:image/png;base64,") == 5
+    assert page.startswith("<!DOCTYPE html>") and page.count("data:image/png;base64,") == 6
 
 
 def test_report_in_a_real_browser(tmp_path_factory):
@@ -41,6 +44,6 @@ def test_report_in_a_real_browser(tmp_path_factory):
         assert b.errors() == []
         assert {u for u in b.requests() if not u.startswith("data:")} == {html.resolve().as_uri()}
         shot = np.asarray(Image.open(io.BytesIO(b.screenshot())).convert("L"), float)
-    assert len(images) == 7 and all(ok and width > 0 for _, ok, width in images), images
+    assert len(images) == 8 and all(ok and width > 0 for _, ok, width in images), images
     assert {"bsa_animation", "vsa_animation"} <= {alt for alt, _, _ in images}
     assert shot.std() > 20 and (shot < 128).mean() > 0.005  # text, tables and pictures, not a blank page

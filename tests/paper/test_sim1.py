@@ -96,3 +96,25 @@ def test_every_plan_goes_back_into_simulate(sim1_dir, tmp_path):
     from tests.helpers.round_trip import assert_round_trip
 
     assert_round_trip(sim1_dir, tmp_path)
+
+
+def test_each_actuator_at_the_others_positive_work(sim1_dir):
+    """Like with like: the VSA with its positive motor work bounded by the BSA's, and the BSA by the VSA's; the
+    replayed work holds the budget, the bounded VSA is slower than its unbounded optimum and faster than the
+    BSA at the same work, and the BSA (whose optimum needs less than the VSA's) is its unbounded optimum."""
+    s = json.loads((sim1_dir / "summary.json").read_text())
+    eq, works = s["equal_energy"], {k: s[k]["positive_work_total"] for k in ("bsa", "vsa")}
+    v_at_b, b_at_v = eq["vsa_at_bsa_work"], eq["bsa_at_vsa_work"]
+    for row in (v_at_b, b_at_v):
+        assert {"v_tcp", "positive_work", "controls_csv"} <= set(row)
+        assert (sim1_dir / row["controls_csv"]).is_file()
+        assert row["positive_work"] <= row["budget"] * (1 + 1e-3)
+    assert v_at_b["budget"] == pytest.approx(works["bsa"]) and b_at_v["budget"] == pytest.approx(works["vsa"])
+    assert v_at_b["binding"] and v_at_b["positive_work"] == pytest.approx(works["bsa"], rel=1e-3)
+    assert s["bsa"]["v_tcp"] < v_at_b["v_tcp"] < s["vsa"]["v_tcp"] - 0.1
+    assert not b_at_v["binding"] and b_at_v["v_tcp"] == pytest.approx(s["bsa"]["v_tcp"], rel=1e-6)
+    assert v_at_b["v_tcp"] == pytest.approx(v_at_b["replay_v_tcp"], rel=1e-5)
+    assert "VSA is faster than the BSA" in eq["conclusion"]
+    # each of the unbounded VSA's starts carries its positive work: the rollout's local optimum spends less
+    starts = {r["start"]: r for r in eq["vsa_starts"]}
+    assert starts["rollout"]["positive_work"] < works["bsa"] < works["vsa"]

@@ -105,7 +105,8 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "mutate.scores": _json_gen(mutate.score_table), "mutate.classes": _json_gen(mutate.classes_table),
         **{f"discovery.{k}": _json_gen(fn) for k, fn in discovery_tables.TABLES.items()},
     }
-    for key, heading in (("sim1", "Simulation 1"), ("sim2", "Simulation 2"), ("sim3", "Simulation 3"),
+    for key, heading in (("sim1", "Simulation 1"), ("sim1_energy", "Equal energy"), ("sim2", "Simulation 2"),
+                         ("sim3", "Simulation 3"),
                          ("design", "Design"), ("assumptions", "Assumptions")):
         gens[f"report.{key}"] = _report_section(heading)
     return gens

@@ -45,7 +45,8 @@ KEYS: dict[str, tuple[str, ...]] = {
                 "free_durations", "min_duration", "t_f_bounds", "state_bounds", "multistart"),
     "method": ("degree", "scheme", "intervals"),
     "solver": ("max_iter", "tol", "max_seconds"),
-    "limits": ("clutch_torque", "brake_torque", "coupling_torque", "spring_torque", "spring_energy", "link_speed"),
+    "limits": ("clutch_torque", "brake_torque", "coupling_torque", "spring_torque", "spring_energy", "link_speed",
+               "positive_work"),
     **SIMULATE_KEYS,
 }
 #: The studies' own tables: each is read and checked by the study that uses it (``bistiff.design.table``,
@@ -110,7 +111,7 @@ def _limits(lim: dict, kind: str, n: int) -> Limits | None:
         for k in lim:  # as the file names them (clutch_torque, not the two kinds it sets)
             if k in ("clutch_torque", "brake_torque", "coupling_torque"):
                 raise ConfigError(f"limits.{k}: only for the bsa actuator (the {kind} has no clutches)")
-            if kind == ActuatorKind.RIGID and k != "link_speed":
+            if kind == ActuatorKind.RIGID and k not in ("link_speed", "positive_work"):
                 raise ConfigError(f"limits.{k}: the rigid actuator has no spring")
     return build(Limits, **kw)
 

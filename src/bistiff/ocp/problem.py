@@ -122,8 +122,9 @@ class IpoptOptions:
 
 
 LIMIT_KINDS = ("brake_torque", "coupling_torque", "spring_torque", "spring_energy", "link_speed")
+TOTAL_KINDS = ("positive_work",)  # limits on an integral over the horizon: one value, not one per joint
 _LIMIT_UNITS = {"brake_torque": "Nm", "coupling_torque": "Nm", "spring_torque": "Nm", "spring_energy": "J",
-                "link_speed": "rad/s"}
+                "link_speed": "rad/s", "positive_work": "J"}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -136,6 +137,10 @@ class Limits:
     potential energy 1/2 K_i (theta_i - psi_i)^2 (J); ``link_speed``: |dq_i| (rad/s). Each is one value
     for every joint or a tuple with one per joint (``per_joint``). The impulses of the jumps between stages
     (eq. 5) are not torques and are not limited: an ideal clutch engages instantly.
+
+    ``positive_work`` is a budget, not a pointwise limit: the motors' positive work over the horizon, summed
+    over the actuators, int sum_i max(P_i, 0) dt with P_i the motor power (``System.motor_power``; the
+    paper's "energy injected"), at most this (J). One number (``TOTAL_KINDS``).
     """
 
     brake_torque: float | tuple[float, ...] | None = None
@@ -143,8 +148,11 @@ class Limits:
     spring_torque: float | tuple[float, ...] | None = None
     spring_energy: float | tuple[float, ...] | None = None
     link_speed: float | tuple[float, ...] | None = None
+    positive_work: float | None = None  # J, over the horizon, summed over the actuators
 
     def __post_init__(self) -> None:
+        if self.positive_work is not None:
+            check_number("limits", "positive_work", self.positive_work, low=0.0, unit="J")
         for kind in LIMIT_KINDS:
             v = getattr(self, kind)
             if v is None:
@@ -164,12 +172,17 @@ class Limits:
 
     @property
     def kinds(self) -> tuple[str, ...]:
-        """The limits that are set, in ``LIMIT_KINDS`` order."""
-        return tuple(k for k in LIMIT_KINDS if getattr(self, k) is not None)
+        """The limits that are set, in ``LIMIT_KINDS`` then ``TOTAL_KINDS`` order."""
+        return tuple(k for k in LIMIT_KINDS + TOTAL_KINDS if getattr(self, k) is not None)
 
     def per_joint(self, kind: str, n: int) -> np.ndarray:
-        """The limit of each of n joints (inf where unset); ValueError if a tuple has the wrong length."""
+        """The limit of each of n joints (inf where unset); ValueError if a tuple has the wrong length.
+
+        A budget of ``TOTAL_KINDS`` is one value whatever n (an array of one).
+        """
         v = getattr(self, kind)
+        if kind in TOTAL_KINDS:
+            return np.array([np.inf if v is None else float(v)])
         if v is None:
             return np.full(n, np.inf)
         if isinstance(v, tuple):

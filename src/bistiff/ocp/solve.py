@@ -37,7 +37,7 @@ from bistiff.ocp.scan import scan_candidates, scan_durations
 from bistiff.ocp.windows import free_in_windows
 
 # the strategy's steps live in their own modules: attempt (one Ipopt call), guesses, scan, windows
-__all__ = ["solve", "rollout_guess", "scan_candidates", "DOWN_FROM", "best_start"]
+__all__ = ["solve", "rollout_guess", "scan_candidates", "DOWN_FROM", "best_start", "solve_starts"]
 
 DOWN_FROM = {"vsa": 1.5}  # actuator kind -> how much longer the horizon the second start comes down from
 
@@ -65,14 +65,22 @@ def solve(problem: OcpProblem, method: Collocation | None = None, options: Ipopt
         factor = DOWN_FROM.get(str(problem.system.kind))
         if factor is None or initial_guess is not None or strategy != "auto":
             return _solve(problem, method, options, initial_guess=initial_guess, strategy=strategy, throw=throw)
-        return _down_too(problem, method, options, factor, throw)
+        best, _ = solve_starts(problem, method, options, factor)
     finally:
         PROGRESS.reset(token)
+    if not best.success and throw:
+        raise SolveFailed(best, hint="try more intervals, a better initial guess (initial_guess=...) or fixed "
+                                     "durations")
+    return best
 
 
-def _down_too(problem: OcpProblem, method: Collocation | None, options: IpoptOptions | None, factor: float,
-              throw: bool) -> OcpResult:
-    """The better of the rollout's optimum and the one warm-started down from a ``factor`` times longer horizon."""
+def solve_starts(problem: OcpProblem, method: Collocation | None, options: IpoptOptions | None,
+                 factor: float) -> tuple[OcpResult, list[tuple[str, OcpResult]]]:
+    """The rollout's optimum and the one warm-started down from a ``factor`` times longer horizon.
+
+    The better (its history starting with the ``starts`` row) and both, named (what ``solve`` does for the
+    kinds of ``DOWN_FROM``).
+    """
     from dataclasses import replace
 
     rollout = _solve(problem, method, options, initial_guess=None, strategy="auto", throw=False)
@@ -80,12 +88,10 @@ def _down_too(problem: OcpProblem, method: Collocation | None, options: IpoptOpt
                     throw=False)
     down = _solve(problem, method, options, initial_guess=longer, strategy="auto", throw=False) \
         if longer.success else longer
-    best, starts = best_start([("rollout", rollout), (f"down from t_f = {factor * problem.t_f:g} s", down)])
+    tried = [("rollout", rollout), (f"down from t_f = {factor * problem.t_f:g} s", down)]
+    best, starts = best_start(tried)
     best = replace(best, history=({"step": "starts", "status": best.status, "starts": list(starts)}, *best.history))
-    if not best.success and throw:
-        raise SolveFailed(best, hint="try more intervals, a better initial guess (initial_guess=...) or fixed "
-                                     "durations")
-    return best
+    return best, tried
 
 
 def best_start(tried: list[tuple[str, OcpResult]]) -> tuple[OcpResult, tuple[dict, ...]]:

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from bistiff.actuators.base import System
-from bistiff.ocp.problem import Collocation, IpoptOptions, Limits, OcpProblem
+from bistiff.ocp.problem import TOTAL_KINDS, Collocation, IpoptOptions, Limits, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.simulate.trajectory import Trajectory
 
@@ -27,7 +28,11 @@ MAX_ROUNDS = 4  # re-solves with tightened bounds
 
 
 def replay_peaks(system: System, tr: Trajectory) -> dict[str, list[float]]:
-    """Per measure of the system (``System.measures``): the largest magnitude per joint over the samples."""
+    """Per measure of the system (``System.measures``): the largest magnitude per joint over the samples.
+
+    With the ideal simulator's work quadratures (``W_pos*``), also ``positive_work``: the motors' positive
+    work over the replay, summed over the actuators (one value; the budget of ``Limits.positive_work``).
+    """
     X = np.column_stack([tr[n] for n in system.state_names])
     U = np.column_stack([tr[n] for n in system.input_names])
     peaks: dict[str, np.ndarray] = {}
@@ -38,6 +43,9 @@ def replay_peaks(system: System, tr: Trajectory) -> dict[str, list[float]]:
             vals = np.abs(np.asarray(fn.map(int(rows.sum()))(X[rows].T, U[rows].T)))
             peak = vals.max(axis=1)
             peaks[kind] = peak if kind not in peaks else np.maximum(peaks[kind], peak)
+    work = [f"W_pos{i + 1}" for i in range(system.n)]
+    if all(c in tr.columns for c in work):  # the quadratures integrated with the state, from their start
+        peaks["positive_work"] = np.array([sum(tr.final(c) - float(tr[c][0]) for c in work)])
     return {k: v.tolist() for k, v in peaks.items()}
 
 
@@ -84,9 +92,10 @@ def hold_on_replay(problem: OcpProblem, method: Collocation, options: IpoptOptio
         if not bad:
             break
         # each violated bound shrinks by the ratio its replay passed the user's limit (per joint, never loosened)
-        bounds = replace(bounds, **{k: tuple(float(b) for b in np.minimum(
-            bounds.per_joint(k, system.n), bounds.per_joint(k, system.n) / np.maximum(r, 1.0)))
-            for k, r in bad.items()})
+        tighter = {k: bounds.per_joint(k, system.n) / np.maximum(r, 1.0) for k, r in bad.items()}
+        tightened: dict[str, Any] = {k: float(v[0]) if k in TOTAL_KINDS else tuple(float(b) for b in v)
+                                     for k, v in tighter.items()}
+        bounds = replace(bounds, **tightened)
         new = solve(problem.with_(limits=bounds), method, options, initial_guess=res, throw=False)
         rounds.append({"bounds": {k: list(bounds.per_joint(k, system.n)) for k in bounds.kinds},
                        "ipopt_status": new.status, "replay_ratio": {k: v.tolist() for k, v in bad.items()}})

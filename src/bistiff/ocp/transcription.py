@@ -30,7 +30,7 @@ creates its solvers.
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass
+from dataclasses import replace
 from typing import Any
 
 import casadi as ca
@@ -39,6 +39,7 @@ import numpy as np
 from bistiff.actuators.base import Flow, System, clear_system_caches, flow_call
 from bistiff.errors import TooLarge
 from bistiff.hybrid.modes import Mode
+from bistiff.ocp.layout import Builder, StageLayout
 from bistiff.ocp.objectives import Measures, Objective
 from bistiff.ocp.problem import Collocation, RelaxedClutches, Stage
 
@@ -58,45 +59,6 @@ def _stage_flow(system: System, stage: Stage) -> Flow:
     return _relaxed_flow(system) if isinstance(stage, RelaxedClutches) else system.flow(stage)
 
 
-@dataclass(frozen=True)
-class StageLayout:
-    """Where stage k's variables sit in the flat decision vector."""
-
-    N: int
-    h: slice  # the N step lengths
-    X: slice  # nx * (N + 1), column-major
-    Xc: slice  # nx * N * d
-    U: slice  # nu * N
-    C: slice | None = None  # n * N relaxed clutch variables (RelaxedClutches stages)
-
-
-class _Builder:
-    """Accumulates decision variables with bounds and constraints with bounds, in order."""
-
-    def __init__(self):
-        self.w, self.lbw, self.ubw, self.g, self.lbg, self.ubg = [], [], [], [], [], []
-        self.offset = 0
-        self.tags: list[tuple[int | None, str, int, int]] = []  # per con: (stage or None, kind, first row, rows)
-
-    def var(self, sym, lo, hi) -> slice:
-        self.w.append(ca.vec(sym))
-        n = sym.numel()
-        self.lbw.append(np.broadcast_to(lo, sym.shape).ravel(order="F") if np.ndim(lo) else np.full(n, lo))
-        self.ubw.append(np.broadcast_to(hi, sym.shape).ravel(order="F") if np.ndim(hi) else np.full(n, hi))
-        sl = slice(self.offset, self.offset + n)
-        self.offset += n
-        return sl
-
-    def con(self, expr, lo=0.0, hi=0.0, *, kind: str, stage: int | None = None) -> int:
-        """Add constraints lo <= expr <= hi of a ``kind`` (of a ``stage``, or global); the index of the first."""
-        start = sum(e.numel() for e in self.g)
-        self.g.append(ca.vec(expr))
-        self.lbg.append(np.full(expr.numel(), lo))
-        self.ubg.append(np.full(expr.numel(), hi))
-        self.tags.append((stage, kind, start, expr.numel()))
-        return start
-
-
 class Transcription:
     """The NLP of a multi-stage problem.
 
@@ -111,8 +73,8 @@ class Transcription:
         self.objective_kind, self.min_duration = type(objective), min_duration
         self.nx, self.nu, self.d = system.nx, system.nu, method.degree
         self.tau = np.array(ca.collocation_points(self.d, method.scheme))
-        C, D, _ = ca.collocation_coeff(self.tau)
-        self.C, self.D = np.array(C), np.array(D).ravel()
+        C, D, B = ca.collocation_coeff(self.tau)
+        self.C, self.D, self.B = np.array(C), np.array(D).ravel(), np.array(B).ravel()
         Ns = method.per_stage(len(modes))
         self.n_variables = estimated_variables(system, Ns, self.d)
         if self.n_variables > MAX_NLP_VARIABLES:
@@ -131,7 +93,7 @@ class Transcription:
         self._p_flow = ca.MX.sym("flow", self.n_flow)
         self.n_parameters = 1 + n_obj + n_relaxed + self.n_flow
 
-        b = _Builder()
+        b = Builder()
         effort, penalty, x_f, durations, chains, relaxed = self._stages(b, Ns, p_eps)
         for k, ch in chains:
             b.con(ch, kind="equal steps", stage=k)
@@ -182,7 +144,7 @@ class Transcription:
         return {fn.name_out(i): np.abs(v.reshape(fn.size_out(i), order="F")).max(axis=1).tolist()
                 for i, v in enumerate(values)}
 
-    def _limit_rows(self, b: _Builder) -> dict[str, list]:
+    def _limit_rows(self, b: Builder) -> dict[str, list]:
         """Constrain the kinds in ``limit_kinds`` at the collocation points; return every measure, per kind.
 
         The bounds are set per solve by ``limit_bounds``; the measures feed the report.
@@ -197,10 +159,42 @@ class Transcription:
                 if kind in self.limit_kinds:
                     self.limit_rows.append((kind, b.con(values, -np.inf, np.inf, kind=f"limit {kind}", stage=k),
                                              L.N * self.d))
+        if "positive_work" in self.limit_kinds:
+            budget, work = self._positive_work(b)
+            measures["positive_work"] = [work]
+            self.limit_rows.append(("positive_work", b.con(budget, -np.inf, np.inf, kind="limit positive_work"), 1))
         for kind in self.limit_kinds:
             if kind not in measures:
                 raise ValueError(f"limits.{kind}: not a measure of the {self.system.kind} system")
         return measures
+
+    def _positive_work(self, b: Builder):
+        """The motors' positive work over the horizon, as an epigraph.
+
+        Per collocation point and actuator a slack S >= 0 with S >= P (the motor power), integrated by the
+        collocation's quadrature weights.
+
+        At a budget that binds, the optimum holds S = max(P, 0) wherever it matters (a larger S only spends
+        budget); the slacks make the kink of max(P, 0) smooth for the solver. Returns the slacks' integral
+        (the constrained row) and the same quadrature of max(P, 0) (the plan's positive work, for the report).
+        """
+        P = self.system.motor_power
+        budget: Any = 0
+        work: Any = 0
+        for k, (L, Xc, U) in enumerate(zip(self.layouts, self._Xc, self._U, strict=True)):
+            S = ca.MX.sym(f"S{k}", self.system.n, L.N * self.d)
+            self.layouts[k] = replace(L, S=b.var(S, 0.0, np.inf))
+            Uc = ca.reshape(ca.repmat(U, self.d, 1), self.nu, L.N * self.d)
+            power = P.map(L.N * self.d)(Xc, Uc)
+            b.con(S - power, 0.0, np.inf, kind="positive power", stage=k)
+            budget = budget + self._quadrature(S, k)
+            work = work + self._quadrature(ca.fmax(power, 0), k)
+        return budget, work
+
+    def _quadrature(self, values, k: int):
+        """Stage k's integral of the sum over the rows of values at its collocation points (n, N d)."""
+        per_point = ca.reshape(ca.sum1(values), self.d, self.layouts[k].N)  # column j: interval j's points
+        return ca.dot(ca.DM(self.B).T @ per_point, self._h[k])
 
     def limit_bounds(self, limits, lbg: np.ndarray, ubg: np.ndarray) -> None:
         """Set the rows of the constrained limits in lbg, ubg (copies) from a ``Limits``."""
@@ -220,7 +214,7 @@ class Transcription:
             raise ValueError(f"flow parameters: {len(flow)} values for {self.n_flow}")
         return np.array([t_f, *objective.parameter_values(), *eps, *flow], float)
 
-    def _stages(self, b: _Builder, Ns: tuple[int, ...], p_eps):
+    def _stages(self, b: Builder, Ns: tuple[int, ...], p_eps):
         s = self.system
         lo_u, hi_u = s.input_bounds()
         lo_x, hi_x = s.state_bounds()
@@ -231,6 +225,7 @@ class Transcription:
         layouts: list[StageLayout] = []
         self._Xc: list[Any] = []
         self._U: list[Any] = []
+        self._h: list[Any] = []  # each stage's step lengths (1, N)
         durations: list[Any] = []
         chains: list[tuple[int, Any]] = []
         relaxed: list[tuple[int, Any, Any]] = []
@@ -239,6 +234,7 @@ class Transcription:
         prev_end: Any = None
         for k, (mode, N) in enumerate(zip(self.modes, Ns, strict=True)):
             h = ca.MX.sym(f"h{k}", 1, N)
+            self._h.append(h)
             sh = b.var(h, self.min_duration / N, np.inf)
             durations.append(N * h[0])
             if N > 1:
@@ -345,6 +341,10 @@ class Transcription:
             w[L.U] = np.asarray(st["U"]).ravel(order="F")
             if L.C is not None:
                 w[L.C] = np.asarray(st.get("C", np.full((self.system.n, L.N), 0.5))).ravel(order="F")
+            if L.S is not None:  # the tightest slacks of the guess: its positive motor power
+                Uc = np.repeat(np.asarray(st["U"], float), self.d, axis=1)
+                P = np.asarray(self.system.motor_power.map(L.N * self.d)(np.asarray(st["Xc"], float), Uc))
+                w[L.S] = np.maximum(P, 0.0).ravel(order="F")
         return w
 
 

@@ -12,6 +12,7 @@ from pathlib import Path
 from bistiff.control.steps import NAMES
 from bistiff.files import atomic
 from bistiff.paper.describe import ASSUMPTIONS
+from bistiff.paper.energy import energy_section
 from bistiff.paper.html import markdown_to_html
 from bistiff.paper.tables import cell as _f
 from bistiff.paper.tables import discovery_section, plans_section
@@ -245,11 +246,11 @@ DEVIATIONS = """## Deviations and their reasons
   paper's, while the final speed is a few percent higher: the energy is the same, the speed it buys depends
   on the inertia distribution (centres of mass), which the paper does not give. We did not tune any
   parameter to meet a printed number; the sensitivity table shows how K and gravity move the result.
-- **VSA.** Our VSA optimum also lies a few percent above the paper's speed, with the same positive motor
-  work (the paper's "energy injected", Fig. 10) within half a percent; its net motor work is lower because
-  the VSA's motors also do negative work, which the BSA's do not. The VSA problem is non-convex in the
-  stiffness schedule; the paper's solution may be another local optimum, and its k0 is not printed (ours
-  is a decision variable).
+- **VSA.** The VSA problem is non-convex in the stiffness schedule. bistiff's VSA optimum (warm-started down
+  from a longer horizon) is faster than the paper's and spends more positive motor work; from the rollout
+  start it ends in a local optimum with about the paper's energy. Compared at equal positive work (the
+  section above), the VSA is faster than the BSA at every budget; the paper's "comparable" held for its
+  solutions, not for the optima. The VSA's motors also do negative work, which the BSA's do not.
 - **Simulation 3.** Our friction run reaches a similar absolute speed to the paper's 2.7 m/s, which is a
   smaller fraction of our higher ideal speed. The cap on E_p,2 is physical: a 30 Nm brake cannot hold more
   than M²/(2K) = 4.5 J of static spring energy at K = 100 Nm/rad, so the brake slips before the launch.
@@ -300,6 +301,9 @@ def _sections(out: Path, s1: dict | None, s2: dict | None, s3: dict | None) -> t
     if s1:
         lines += sim1_section(s1)
         figures += [("sim1", f) for f in ("fig7_bsa", "fig8_vsa", "fig9_power", "fig10_work", "fig11_sketch")]
+        if s1.get("equal_energy"):
+            lines += energy_section(s1)
+            figures.append(("sim1", "fig_energy_speed"))
     if s2:
         lines += sim2_section(s2)
         figures += [("sim2", f) for f in ("fig12_bsa", "fig12_vsa")]

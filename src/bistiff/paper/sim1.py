@@ -19,14 +19,17 @@ from bistiff.engine.io import save_figure, staged_dir, write_json
 from bistiff.engine.plans import PlanEntry, write_plans
 from bistiff.engine.provenance import provenance
 from bistiff.experiments.config import Experiment, shipped
-from bistiff.ocp.result import OcpResult
-from bistiff.ocp.solve import best_start, solve
+from bistiff.ocp.result import OcpResult, SolveFailed
+from bistiff.ocp.solve import DOWN_FROM, best_start, solve, solve_starts
 from bistiff.paper.describe import ASSUMPTIONS
+from bistiff.paper.energy import BUDGETS, Budgeted, budget_curve, conclusion, equal_energy
 from bistiff.params import BsaParams, ChainParams, SeaParams, as_dict
 from bistiff.simulate.trajectory import Trajectory
 
 __all__ = ["Sim1Config", "ActuatorRun", "Sim1Result", "run", "write", "PAPER"]
 
+EQUAL_ENERGY_CONTROLS = {"vsa_at_bsa_work": "vsa_at_bsa_work_controls.csv",
+                         "bsa_at_vsa_work": "bsa_at_vsa_work_controls.csv"}
 PAPER = {"bsa_v_tcp": 2.99, "vsa_v_tcp": 2.97, "T_p": 0.157, "bsa_energy": 10.16, "vsa_energy": 9.92}
 
 
@@ -44,6 +47,8 @@ class Sim1Config:
     sensitivity: bool = True  # v_TCP and T_p over K and gravity
     sensitivity_stiffness: tuple[float, ...] = (60.0, 80.0, 100.0, 120.0)
     intervals: dict[str, Any] = field(default_factory=dict)  # experiment name -> grid overriding the file's
+    # J, the speed-energy curve's budgets (``bistiff.paper.energy``; None: only each actuator at the other's work)
+    energy_budgets: tuple[float, ...] | None = BUDGETS
 
     @classmethod
     def quick(cls) -> Sim1Config:
@@ -53,7 +58,7 @@ class Sim1Config:
         3e-8 between 10 + 5 and 40 + 20); the VSA keeps its file's grid (16 intervals were 0.4 % off), so the
         quick run reproduces what docs/results.md prints of Simulation 1 (tests/paper/test_docs_numbers.py).
         """
-        return cls(intervals={"sim1": (12, 6)}, refinement=False, sensitivity=False)
+        return cls(intervals={"sim1": (12, 6)}, refinement=False, sensitivity=False, energy_budgets=None)
 
     def experiment(self, name: str) -> Experiment:
         """A shipped experiment on this study's grid."""
@@ -100,6 +105,11 @@ class Sim1Result:
     refinement: list[dict]
     sensitivity: list[dict]
     wall_seconds: float
+    energy: dict[str, list[Budgeted]] = field(default_factory=dict)  # per actuator, its budgeted optima
+
+    def works(self) -> dict[str, float]:
+        """Each actuator's positive motor work at its unbounded optimum (J)."""
+        return {"bsa": float(sum(self.bsa.work.positive)), "vsa": float(sum(self.vsa.work.positive))}
 
 
 def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True,
@@ -112,7 +122,15 @@ def solve_actuator(exp: Experiment, *, intervals=None, throw: bool = True,
     """
     method = exp.method if intervals is None else replace(exp.method, intervals=intervals)
     problem = exp.problem()
-    res = solve(problem, method, exp.ipopt, throw=throw and coarser is None)  # DOWN_FROM's kinds: both starts
+    factor = DOWN_FROM.get(exp.kind)
+    if factor is not None and coarser is None:  # solve()'s two starts, each one's positive work recorded
+        res, tried = solve_starts(problem, method, exp.ipopt, factor)
+        if throw and not res.success:
+            raise SolveFailed(res, hint="try more intervals or a better initial guess")
+        works = [sum(work_summary(r.replay(exp.system()), exp.chain.n).positive) for _, r in tried]
+        return replace(replay(exp.system(), res), starts=tuple({**row, "positive_work": w} for row, w in
+                                                               zip(_starts(res), works, strict=True)))
+    res = solve(problem, method, exp.ipopt, throw=throw and coarser is None)
     if coarser is None:
         return replace(replay(exp.system(), res), starts=_starts(res))
     tried = [("solve()", res), ("the coarser grid's optimum", solve(problem, method, exp.ipopt,
@@ -177,6 +195,7 @@ def run(cfg: Sim1Config | None = None, progress: Callable[[str], None] = print) 
     vsa = solve_actuator(vsa_exp)
     progress(f"sim1: VSA v_TCP = {vsa.result.v_tcp:.4f} m/s, {vsa.result.status}, "
              f"{vsa.result.iterations} iterations, {vsa.result.solve_seconds:.2f} s")
+    energy = _energy(cfg, (bsa_exp, bsa), (vsa_exp, vsa), progress)
     refinement: list[dict] = []
     if cfg.refinement:
         progress("sim1: grid refinement ...")
@@ -194,7 +213,20 @@ def run(cfg: Sim1Config | None = None, progress: Callable[[str], None] = print) 
                                     "ipopt_status": r.status})
                 progress(f"  K = {k:g} Nm/rad, g = {g:g}: v_tcp = {r.v_tcp:.4f} m/s, T_p = {r.switch_times[0]:.4f} s")
     return Sim1Result(config=cfg, experiments=(bsa_exp, vsa_exp), bsa=bsa, vsa=vsa, refinement=refinement,
-                      sensitivity=sensitivity, wall_seconds=time.perf_counter() - t0)
+                      sensitivity=sensitivity, wall_seconds=time.perf_counter() - t0, energy=energy)
+
+
+def _energy(cfg: Sim1Config, bsa: tuple[Experiment, ActuatorRun], vsa: tuple[Experiment, ActuatorRun],
+            progress: Callable[[str], None]) -> dict[str, list[Budgeted]]:
+    """Each actuator at the other's positive motor work.
+
+    With ``energy_budgets``, also over those budgets and the paper VSA's energy.
+    """
+    progress("sim1: like with like, each actuator with its positive motor work bounded ...")
+    works = {"bsa": float(sum(bsa[1].work.positive)), "vsa": float(sum(vsa[1].work.positive))}
+    grid = () if cfg.energy_budgets is None else (*cfg.energy_budgets, PAPER["vsa_energy"])
+    return {me: budget_curve(exp, run.result, (*works.values(), *grid), progress)
+            for me, (exp, run) in (("bsa", bsa), ("vsa", vsa))}
 
 
 def parameters(res: Sim1Result) -> dict:
@@ -218,7 +250,10 @@ def parameters(res: Sim1Result) -> dict:
 def summary(res: Sim1Result) -> dict:
     vsa = res.vsa.summary()
     vsa["k0"] = [float(res.vsa.result.x0[res.vsa.system.index(f"k{i + 1}")]) for i in range(res.vsa.system.n)]
-    return {"bsa": res.bsa.summary(), "vsa": vsa, "paper": PAPER, "refinement": res.refinement,
+    eq = equal_energy(res.energy, res.works(), EQUAL_ENERGY_CONTROLS)
+    eq["conclusion"] = conclusion(eq, res.bsa.replay.final("v_tcp"), res.vsa.replay.final("v_tcp"))
+    eq["vsa_starts"] = list(res.vsa.starts)  # the unbounded VSA's local optima, each with its positive work
+    return {"bsa": res.bsa.summary(), "vsa": vsa, "paper": PAPER, "equal_energy": eq, "refinement": res.refinement,
             "sensitivity": res.sensitivity, "parameters": parameters(res),
             "provenance": provenance(res.wall_seconds)}
 
@@ -226,24 +261,33 @@ def summary(res: Sim1Result) -> dict:
 def write(res: Sim1Result, out: Path) -> Path:
     """Write DIR/sim1/: summary.json, controls and states CSVs, figures 7-11 (PNG and PDF), the animations."""
     from bistiff.engine.motion import write_animations
+    from bistiff.plotting.energy import fig_energy_speed
     from bistiff.plotting.figures import fig_bsa, fig_power, fig_sketch, fig_vsa, fig_work
 
     final = Path(out) / "sim1"
     with staged_dir(final) as d:
-        write_json(d / "summary.json", summary(res))
+        figures = summary(res)
+        write_json(d / "summary.json", figures)
         for kind, run, e in (("bsa", res.bsa, res.experiments[0]), ("vsa", res.vsa, res.experiments[1])):
             run.result.write_controls_csv(d / f"{kind}_controls.csv", t_f=None if e.t_f_bounds else e.t_f)
         res.bsa.replay.to_csv(d / "bsa_states.csv")
         res.vsa.replay.to_csv(d / "vsa_states.csv")
-        runs = (("bsa", res.experiments[0], res.bsa), ("vsa", res.experiments[1], res.vsa))
-        write_plans(d, [PlanEntry.of(key, experiment=exp.source, controls_csv=f"{key}_controls.csv", x0=run.result.x0,
-                                     schedule=run.result.schedule(), v_tcp_bistiff=run.replay.final("v_tcp"))
-                        for key, exp, run in runs])
+        runs = [(key, exp, run.result, run.replay.final("v_tcp"), f"{key}_controls.csv")
+                for key, exp, run in (("bsa", res.experiments[0], res.bsa), ("vsa", res.experiments[1], res.vsa))]
+        works = res.works()
+        for key, (me, other) in (("vsa_at_bsa_work", ("vsa", "bsa")), ("bsa_at_vsa_work", ("bsa", "vsa"))):
+            row = next(r for r in res.energy.get(me, ()) if r.budget == works[other])
+            exp = res.experiments[0 if me == "bsa" else 1]
+            row.result.write_controls_csv(d / EQUAL_ENERGY_CONTROLS[key], t_f=exp.t_f)
+            runs.append((key, exp, row.result, row.replay_v_tcp, EQUAL_ENERGY_CONTROLS[key]))
+        write_plans(d, [PlanEntry.of(key, experiment=exp.source, controls_csv=csv, x0=r.x0, schedule=r.schedule(),
+                                     v_tcp_bistiff=v) for key, exp, r, v, csv in runs])
         n = res.bsa.system.n
         save_figure(fig_bsa(res.bsa.result, res.bsa.replay, res.bsa.system), d / "fig7_bsa")
         save_figure(fig_vsa(res.vsa.result, res.vsa.replay, res.vsa.system), d / "fig8_vsa")
         save_figure(fig_power({"BSA": res.bsa.replay, "VSA": res.vsa.replay}, n), d / "fig9_power")
         save_figure(fig_work({"BSA": res.bsa.work.to_dict(), "VSA": res.vsa.work.to_dict()}, n), d / "fig10_work")
+        save_figure(fig_energy_speed(figures["equal_energy"], PAPER), d / "fig_energy_speed")
         save_figure(fig_sketch({"BSA": (res.bsa.replay, res.bsa.system), "VSA": (res.vsa.replay, res.vsa.system)}),
                     d / "fig11_sketch")
         write_animations(d, [("bsa_animation", "bsa_states.csv", res.bsa.system.chain_params, "Sim. 1, BSA"),
