@@ -137,8 +137,10 @@ def test_no_perturbation_reproduces_the_plan(sim1, trigger, feedback):
 
 
 def test_feedback_corrects_an_initial_offset(sim1):
-    """An initial motor-angle offset: the LQR's final state is closer to the plan's than the open loop's."""
-    system, plan, ref, lqr = sim1
+    """An initial motor-angle offset: the LQR's final state is closer to the plan's than the open loop's (an LQR
+    that may use every input: ``hold_bounds = False``)."""
+    system, plan, ref, _ = sim1
+    lqr = hybrid_lqr(system, ref, hold_bounds=False)
     offset = np.zeros(system.nx)
     offset[system.index("theta2")] = 0.05
     d = Disturbance(x0_offset=tuple(offset))

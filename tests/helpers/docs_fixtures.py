@@ -89,7 +89,10 @@ def limits() -> dict:
 def lqr() -> dict:
     return {"perturbation": {"mass": 0.1, "motor_lag": 0.005, "clutch_jitter": 0.002},
             "rows": [{"controller": "plan", "v_tcp": 3.125523, "v_tcp_perturbed": None},
-                     {"controller": "LQR, time-triggered", "v_tcp": 3.125511, "v_tcp_perturbed": 2.9876}]}
+                     {"controller": "LQR, time-triggered", "v_tcp": 3.125511, "v_tcp_perturbed": 2.9876}],
+            "versus": {"samples": 4, "seed": 7, **{v: {c: {"ratio_p5": 0.9718 + 0.001 * i, "ratio_p50": 0.9926,
+                                                          "ratio_mean": 0.991} for i, c in enumerate(
+                ("open_loop", "lqr_time", "lqr_state"))} for v in ("shipped", "no_jitter", "no_lag", "every_input")}}}
 
 
 def strategy() -> dict:
@@ -191,6 +194,7 @@ FIXTURES: dict[str, tuple[str, object]] = {
     "bench.": ("bench.json", None),  # tests/data/docs/bench.json
     "control.tables": ("summary.json", robustness_summary()),
     "control.lqr": ("lqr.json", lqr()),
+    "control.lqr_versus": ("lqr.json", lqr()),
     "design.": ("design-summary.json", design_summary()),
     "sim3.": ("sim3-summary.json", sim3_summary()),
     "discovery.": ("discovery.json", discovery()),

@@ -333,7 +333,9 @@ def test_every_controller_is_also_judged_on_friction_clutches(tmp_path):
 
 def test_lqr_weights_from_the_table(tmp_path, capsys):
     """The table's weights reach the LQR: a wrong length is refused before any case runs; a heavy input
-    weight gives gains near zero, so the LQR's speed approaches the open loop's."""
+    weight gives gains near zero, so the LQR's speed approaches the open loop's. (With every input correcting,
+    ``lqr_hold_bounds = false``: by default the motors the plan holds at their bounds give no feedback, and on
+    this plan those are all the motors the links feel, so the LQR is the open loop whatever its weights.)"""
     path = _small(tmp_path, samples=2, extra="lqr_q = [1, 1]\n")
     assert main(["robustness", str(path), "--out", str(tmp_path / "w")]) == 2
     assert capsys.readouterr().err.strip() == ("bistiff: error: robustness.lqr_q has 2 entries: the bsa system has 10 "
@@ -342,7 +344,7 @@ def test_lqr_weights_from_the_table(tmp_path, capsys):
     runs = {}
     for r in ("1.0", "1e9"):  # the motor settled at its first command: from rest, both LQRs saturate alike
         out = tmp_path / f"r{r}"
-        table = f'lqr_r = {r}\nmotor_start = "settled"\n'
+        table = f'lqr_r = {r}\nmotor_start = "settled"\nlqr_hold_bounds = false\n'
         assert main(["robustness", str(_small(tmp_path, samples=2, extra=table)), "--out", str(out),
                      "--workers", "1"]) == 0
         runs[r] = json.loads((out / "robustness" / "summary.json").read_text())

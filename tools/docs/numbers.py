@@ -91,6 +91,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "bench.structured": _json_gen(lambda d: bench_tables.structured_table(d["structured"])),
         "mujoco.timesteps": _json_gen(mujoco_convergence.table),
         "limits.table": _json_gen(limits_table.table), "control.lqr": _json_gen(lqr_table.table),
+        "control.lqr_versus": _json_gen(lqr_table.versus_table),
         "ocp.scan": _json_gen(strategy_evidence.scan_table),
         "mujoco.solref": _json_gen(lambda d: mujoco_convergence.table(d, tc=10.0)),
         "mujoco.no_noslip": _json_gen(lambda d: mujoco_convergence.table(d, noslip=0)),

@@ -119,7 +119,9 @@ def guard_of(system: System, plan: OcpResult, i: int, ref: Reference | None = No
     (DEC -> SEA; else the first joint whose clutch changes), at the end of the plan's stage before the
     switch; the sign of its rate there says from which side it is approached (the guard fires on crossing
     it from that side). With ``advance`` > 0 (friction clutches commanded that early, ``ref`` needed): its
-    value in the plan ``advance`` s before the switch, where the command is given.
+    value in the plan ``advance`` s before the switch, where the command is given. With a reference of the
+    lagged motor (``plan_reference(..., motor_lag=...)``, wider than the system's state): its deflection and its
+    rate just before the switch (or the command, ``advance`` earlier), the motion a lagged plant makes.
     """
     before, after = plan.stages[i], plan.stages[i + 1]
     old, new = before.mode, after.mode
@@ -127,6 +129,13 @@ def guard_of(system: System, plan: OcpResult, i: int, ref: Reference | None = No
         raise ConfigError("the plan's stages must be clutch modes (a BSA plan)")
     j = released_joint(system, old, new)
     th, ps = system.index(f"theta{j + 1}"), system.index(f"psi{j + 1}")
+    if ref is not None and ref.x.shape[1] > system.nx:
+        # from the samples before the instant only (one past the switch would fold its kink into the value)
+        at = max(float(ref.t[0]) + ref.dt, before.t_start + before.duration - advance)
+        k = max(1, min(int(np.searchsorted(ref.t, at, side="right")) - 1, len(ref.t) - 1))
+        defl = ref.x[:, th] - ref.x[:, ps]
+        rate = (defl[k] - defl[k - 1]) / ref.dt
+        return j, float(defl[k] + rate * (at - ref.t[k])), float(np.sign(rate) or 1.0)
     if advance > 0:
         if ref is None:
             raise ConfigError("guard_of: advance > 0 needs the plan's reference (ref)")
@@ -159,8 +168,14 @@ class SampledController:
         self.advance = advance  # friction clutches: commands this early, so the guard is the plan's state then
         if not (isinstance(lead, (int, float)) and math.isfinite(lead) and lead >= 0):
             raise ValueError(f"lead = {lead!r}: must be a time >= 0 (s)")
-        self.lead = float(lead)  # time-triggered switches are commanded this much before the plan's instant
-        self.guards = ([guard_of(system, plan, i, ref, advance) for i in range(len(ref.switches))]
+        self.lead = float(lead)  # switches are commanded this much before the plan's instant (the lateness expected)
+        self.early = self.advance + self.lead  # the state trigger's guard: the tracked motion's deflection then
+        # an LQR designed on the lagged motor (``plan_reference(..., motor_lag=...)``) tracks the lagged motion,
+        # its states the motor velocities too; a state trigger then fires on that motion's deflections
+        self.tracked = ref if lqr is None else lqr.reference
+        self.lag_at = system.design_slice().start if self.tracked.x.shape[1] > system.nx else None
+        self.omegas: list[np.ndarray] = []  # the motor velocities at the samples (an LQR on the lagged motor)
+        self.guards = ([guard_of(system, plan, i, self.tracked, self.early) for i in range(len(ref.switches))]
                        if trigger == "state" else [])
         self.switched_at: list[float] = []
         self.h_last: float | None = None  # the guard's value at the last sample (a crossing fires it)
@@ -173,8 +188,7 @@ class SampledController:
         if k is not None and not self.blind:
             x_hat = self.plant_loop.measure(k, x)
             if self.lqr is not None:
-                kd = max(0, k - self.plant_loop.delay_k)
-                self.du = -self.lqr.gain(kd) @ (self.plant_loop.history[kd] - self.ref.x[kd])
+                self.du = self._correction(t, k)
             if self.trigger == "state":
                 new_mode = self._state_trigger(t, x_hat)
         if self.pending is not None and t >= self.pending.at - 1e-12:
@@ -183,6 +197,17 @@ class SampledController:
         if new_mode is not None:
             self.switched_at.append(t)
         return u, new_mode
+
+    def _correction(self, t: float, k: int) -> np.ndarray:
+        """The LQR's input correction at sample k, from the measurement ``delay`` earlier."""
+        kd = max(0, k - self.plant_loop.delay_k)
+        x = self.plant_loop.history[kd]
+        if self.lag_at is not None:
+            omega = self.plant_loop.motor_velocity(t)
+            self.omegas.append(self.tracked.x[k, self.lag_at:self.lag_at + self.system.n] if omega is None
+                               else omega[:self.system.n])
+            x = np.insert(x, self.lag_at, self.omegas[min(kd, len(self.omegas) - 1)])
+        return -self.lqr.gain(kd) @ (x - self.tracked.x[kd]) if self.lqr is not None else self.du
 
     @property
     def blind(self) -> bool:
@@ -216,11 +241,11 @@ class SampledController:
             at = t
         elif h_last is not None and h < 0 and h > h_last and h + (h - h_last) >= 0:
             at = t + self.ref.dt * (-h) / (h - h_last)  # will cross before the next sample: a timer for then
-        elif h_last is not None and h < 0 and h <= h_last and t >= tau - self.advance - self.window:
-            at = max(t, tau - self.advance)  # the spring stopped winding short of its planned deflection (a
+        elif h_last is not None and h < 0 and h <= h_last and t >= tau - self.early - self.window:
+            at = max(t, tau - self.early)  # the spring stopped winding short of its planned deflection (a
             # slipping brake): the guard will not be reached, so the clock decides (releasing at the stall
             # was slower still on Simulation 3's clutches at 20-25 Nm, docs/control.md)
-        elif t >= tau - self.advance + self.window:
+        elif t >= tau - self.early + self.window:
             at = t
         else:
             return None
@@ -246,7 +271,7 @@ def _sampled(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | N
     if trigger == "state" and fine:  # the switch instant lies between samples (a timer): a finer grid near it
         longest = d.clutch_latency + max(d.clutch_jitter, default=0.0)
         for tau, _ in ref.switches:
-            near = np.arange(tau - advance - ctrl.window, tau - advance + ctrl.window + longest, ref.dt / FINE)
+            near = np.arange(tau - ctrl.early - ctrl.window, tau - ctrl.early + ctrl.window + longest, ref.dt / FINE)
             grid = np.union1d(grid, near[(near > grid[0]) & (near < grid[-1])])
     controls, x0 = started(plan, d, grid, ctrl.ff)
     return ctrl, controls, x0
@@ -263,8 +288,8 @@ def run(system: System, plan: OcpResult, ref: Reference, lqr: HybridLqr | None, 
         loop: Loop | None = None) -> Trajectory:
     """Simulate the plant (``loop.plant``, default the planned system) under a SampledController; the Trajectory.
 
-    ``loop.lead``: time-triggered switches are commanded this much before the plan's (the state trigger's instant is
-    its guard's).
+    ``loop.lead``: switches are commanded this much before the plan's: time-triggered ones by the clock, the state
+    trigger's guard is the tracked motion's deflection that much before the switch.
     """
     loop = loop or Loop()
     plant = system if loop.plant is None else loop.plant

@@ -46,7 +46,8 @@ class LqrWeights:
     """Diagonal weights of the LQR.
 
     ``q`` per state (default 1 for angles, 0.01 for rates), ``r`` per input relative to the input bound
-    squared, ``q_final`` the terminal weight as a multiple of ``q``.
+    squared, ``q_final`` the terminal weight as a multiple of ``q``. On a system with a motor lag, ``q`` may
+    leave out the motor velocities (``omega*``): they are weighted as rates.
     """
 
     q: tuple[float, ...] | None = None
@@ -56,12 +57,16 @@ class LqrWeights:
     def matrices(self, system: System) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(Q, R, Q_f) for a system."""
         if self.q is None:
-            q = np.array([0.01 if name.startswith("d") else 1.0 for name in system.state_names])
+            q = np.array([0.01 if name.startswith(("d", "omega")) else 1.0 for name in system.state_names])
             q[system.design_slice()] = 0.0
         else:
-            if len(self.q) != system.nx:
+            lag = system.lag_slice()
+            if len(self.q) == system.nx - (lag.stop - lag.start) < system.nx:  # the motor velocities: rates
+                q = np.insert(np.array(self.q, float), lag.start, np.full(lag.stop - lag.start, 0.01))
+            elif len(self.q) != system.nx:
                 raise ValueError(f"lqr.q has {len(self.q)} entries: the {system.kind} system has {system.nx} states")
-            q = np.array(self.q, float)
+            else:
+                q = np.array(self.q, float)
         _, hi = system.input_bounds()
         r = self.r / np.where(np.isfinite(hi), hi, 1.0) ** 2
         return np.diag(q), np.diag(r), self.q_final * np.diag(q)
@@ -83,13 +88,28 @@ class Reference:
         return float(self.t[1] - self.t[0])
 
 
-def plan_reference(system: System, plan: OcpResult, dt: float = 1e-3) -> Reference:
-    """The plan's controls replayed in the ideal simulator and sampled every ``dt`` (the last sample at t_f)."""
+def plan_reference(system: System, plan: OcpResult, dt: float = 1e-3, *, motor_lag: float = 0.0,
+                   motor_start: str = "rest") -> Reference:
+    """The plan's controls replayed in the ideal simulator and sampled every ``dt`` (the last sample at t_f).
+
+    With ``motor_lag`` > 0: replayed on the system whose motor velocity follows its command through that lag as
+    a state (``System.with_motor_lag``; its states then end with ``omega1..n`` before any design state), the
+    motors at rest at t = 0 (``motor_start = "rest"``) or at their first command (``"settled"``): the motion a
+    lagged plant makes under the plan's commands, which an LQR designed on it tracks (its states include the
+    motor velocity). Without the lag, the plan's own motion.
+    """
     t_f = plan.t_f
     n = max(1, int(round(t_f / dt)))
     t = np.linspace(plan.stages[0].t_start, t_f, n + 1)
     schedule = plan.schedule()
-    tr = simulate(system, plan.x0, plan.controls(), schedule, samples_per_interval=32)
+    x0 = plan.x0
+    if motor_lag > 0:
+        if motor_start not in ("rest", "settled"):
+            raise ValueError(f"motor_start = {motor_start!r}: must be 'rest' or 'settled'")
+        start = np.zeros(system.n) if motor_start == "rest" else plan.controls()(t[0])[:system.n]
+        system = system.with_motor_lag(motor_lag)
+        x0 = system.with_motor_velocity(x0, start)
+    tr = simulate(system, x0, plan.controls(), schedule, samples_per_interval=32)
     # the state right after any jump at a sample time: the simulator's samples after the event
     x = np.column_stack([_at(tr.t, tr[name], t) for name in system.state_names])
     controls = plan.controls()
@@ -206,17 +226,29 @@ def linearise(system: System, ref: Reference, guards: dict[int, np.ndarray] | No
 
 
 def hybrid_lqr(system: System, ref: Reference, weights: LqrWeights | None = None,
-               guards: dict[int, np.ndarray] | None = None) -> HybridLqr:
-    """The discrete Riccati recursion backwards along ``ref`` (module docstring)."""
+               guards: dict[int, np.ndarray] | None = None, *, hold_bounds: bool = True) -> HybridLqr:
+    """The discrete Riccati recursion backwards along ``ref`` (module docstring).
+
+    ``hold_bounds``: an input the reference holds at its bound on a sample interval (a bang arc of a
+    maximum-speed plan) gives no feedback there: a correction could only move it inward, away from the bound
+    the optimum chose, and saturation clips the other side; its column of B_k is dropped, so the gains use the
+    inputs that are free (and the recursion knows the others are not). Off: every input corrects.
+    """
     Q, R, Qf = (weights or LqrWeights()).matrices(system)
     A, B = linearise(system, ref, guards)
+    free = B
+    if hold_bounds:
+        lo, hi = system.input_bounds()
+        tol = 1e-6 * np.maximum(1.0, np.maximum(np.abs(lo), np.abs(hi)))
+        held = (np.abs(ref.u - hi) <= tol) | (np.abs(ref.u - lo) <= tol)  # (K, nu)
+        free = B * ~held[:, None, :]
     P = Qf
     gains = np.zeros((len(A), system.nu, system.nx))
     for k in range(len(A) - 1, -1, -1):
-        BtP = B[k].T @ P
-        Kk = np.linalg.solve(R + BtP @ B[k], BtP @ A[k])
+        BtP = free[k].T @ P
+        Kk = np.linalg.solve(R + BtP @ free[k], BtP @ A[k])
         gains[k] = Kk
-        P = Q + A[k].T @ P @ (A[k] - B[k] @ Kk)
+        P = Q + A[k].T @ P @ (A[k] - free[k] @ Kk)
         P = 0.5 * (P + P.T)
     return HybridLqr(reference=ref, gains=gains, A=A, B=B, P0=P)
 

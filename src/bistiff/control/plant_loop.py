@@ -75,6 +75,18 @@ class PlantLoop:
         """The command within the input bounds."""
         return np.clip(u, self.lo, self.hi)
 
+    def motor_velocity(self, t: float) -> np.ndarray | None:
+        """The motors' velocity at t under the motor lag (the lag's state, as a motor encoder reads it).
+
+        Before the first command: zero if the motors start at rest, None if settled at a command not yet given.
+        Without a lag: the command held since the last call.
+        """
+        if self.d.motor_lag <= 0:
+            return self.u_held.copy()
+        if self.u_act is None:
+            return np.zeros_like(self.u_held) if self.d.motor_start == "rest" else None
+        return self.u_held + (self.u_act - self.u_held) * np.exp(-(t - self.t_last) / self.d.motor_lag)
+
     def lagged(self, t: float, u_cmd: np.ndarray) -> np.ndarray | Callable[[float], np.ndarray]:
         """The input from t on for the command ``u_cmd``: itself, or through the motor lag.
 

@@ -8,7 +8,7 @@ LQR. The study's chunks and sweeps, the MPC's rows and the re-planned bound all 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.lqr import HybridLqr, Reference, hybrid_lqr, plan_reference
@@ -33,7 +33,22 @@ class Planned:
     system: BsaSystem
     plan: OcpResult
     reference: Reference  # the plan sampled for the controllers (``bistiff.control.lqr.plan_reference``)
-    lqr: HybridLqr  # the hybrid LQR on the reference, with the [robustness] table's weights
+    lqr: HybridLqr  # the hybrid LQR for the table's motor lag, with its weights (``lqr_for``)
+    designs: dict = field(default_factory=dict, compare=False, repr=False)  # (lag, start) -> LQR (``lqr_for``)
+
+    def lqr_for(self, motor_lag: float, motor_start: str = "rest") -> HybridLqr:
+        """The hybrid LQR for a plant whose motors lag by ``motor_lag`` (s): designed on that model.
+
+        Along the motion the lagged plant makes under the plan (``plan_reference(..., motor_lag=...)``), its
+        states the motor velocities too; without a lag, ``lqr``'s own design on the plan. Made once per lag.
+        """
+        key = (float(motor_lag), motor_start) if motor_lag > 0 else (0.0, "rest")
+        if key not in self.designs:
+            spec = robustness_spec(self.experiment)
+            lagged = plan_reference(self.system, self.plan, motor_lag=motor_lag, motor_start=motor_start)
+            self.designs[key] = hybrid_lqr(self.system.with_motor_lag(motor_lag), lagged, spec.weights(),
+                                           hold_bounds=spec.lqr_hold_bounds)
+        return self.designs[key]
 
     def plant(self, s: Sample) -> BsaSystem:
         """Sample ``s``'s perturbed plant (``bistiff.robustness.spec.plant_of``)."""
@@ -63,7 +78,10 @@ def planned(data: dict) -> Planned:
         system = exp.bsa_system()
         plan = solve(exp.problem(system), exp.method, exp.ipopt)
         ref = plan_reference(system, plan)
-        return Planned(exp, system, plan, ref, hybrid_lqr(system, ref, robustness_spec(exp).weights()))
+        spec = robustness_spec(exp)
+        unlagged = hybrid_lqr(system, ref, spec.weights(), hold_bounds=spec.lqr_hold_bounds)
+        p = Planned(exp, system, plan, ref, unlagged, designs={(0.0, "rest"): unlagged})
+        return replace(p, lqr=p.lqr_for(spec.motor_lag, spec.motor_start))
 
     return worker_cache("robustness.plan", data, build)
 

@@ -74,7 +74,9 @@ def _each_controller(row: dict, p: Planned, *, disturbance: Disturbance, plant, 
 
     spec = robustness_spec(p.experiment)
     model = FrictionModel(plant) if friction else None  # its stick sets built once for every controller
-    for name, gains, trigger in _controllers(p.lqr, spec.controllers):
+    # the LQRs are designed on the model the plant has: its motor lag (a one-factor row may have none)
+    for name, gains, trigger in _controllers(p.lqr_for(disturbance.motor_lag, disturbance.motor_start),
+                                             spec.controllers):
         tr = run(p.system, p.plan, p.reference, gains, trigger=trigger,
                  loop=Loop(disturbance=disturbance, plant=plant, lead=spec.lead()))
         row["rows"].append({**fields, "controller": name, "v_tcp": tr.final("v_tcp"),

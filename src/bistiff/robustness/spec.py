@@ -33,13 +33,14 @@ __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROL
 
 KEYS = ("mass", "inertia", "com", "stiffness", "spring_inertia", "x0_offset", "motor_lag", "noise", "delay",
         "clutch_latency", "clutch_jitter", "torque_max", "samples", "seed", "one_factor", "oracle", "controllers",
-        "lqr_q", "lqr_r", "lqr_q_final", "motor_start", "mpc_period", "mpc_max_iter", "mpc_switch", "realtime",
+        "lqr_q", "lqr_r", "lqr_q_final", "lqr_hold_bounds", "motor_start", "mpc_period", "mpc_max_iter", "mpc_switch",
+        "realtime",
         "mpc_replan_in_ramps", "mpc_solver", "mpc_estimate", "mpc_compiled", "mpc_torque_noise", "switch_lead")
 
 RELATIVE = ("mass", "inertia", "com", "stiffness", "spring_inertia")
 CONTROLLERS = ("open_loop", "lqr_time", "lqr_state", "mpc")
 DEFAULT_CONTROLLERS = ("open_loop", "lqr_time", "lqr_state")  # the MPC re-plans every 5 ms: asked for by name
-FLAGS = ("one_factor", "oracle", "realtime", "mpc_replan_in_ramps", "mpc_estimate", "mpc_compiled")
+FLAGS = ("one_factor", "oracle", "realtime", "mpc_replan_in_ramps", "mpc_estimate", "mpc_compiled", "lqr_hold_bounds")
 PRIOR_FLOOR = 1e-3  # the estimating MPC's prior std of a parameter the table does not perturb (relative)
 
 
@@ -78,6 +79,7 @@ class RobustnessSpec:
     lqr_q: tuple[float, ...] | None = None  # the LQR's state weights, one per state (``LqrWeights``)
     lqr_r: float = 1.0  # its input weight, relative to the input bound squared
     lqr_q_final: float = 10.0  # its terminal weight, a multiple of lqr_q
+    lqr_hold_bounds: bool = True  # no LQR feedback through an input the plan holds at its bound (``hybrid_lqr``)
 
     def __post_init__(self) -> None:
         for name in FLAGS:
