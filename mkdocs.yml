@@ -11,6 +11,7 @@ nav:
   - Mode-sequence discovery: discovery.md
   - Design: design.md
   - Closed loop: control.md
+  - Identification: identify.md
   - MuJoCo, the second opinion: mujoco.md
   - Spatial arms, the Panda: spatial.md
   - Results against the paper: results.md
@@ -24,6 +25,7 @@ nav:
       - Analysis and figures: api/analysis.md
       - Experiments: api/experiments.md
       - The paper: api/paper.md
+      - Identification: api/identify.md
       - Errors, files, processes, the CLI: api/errors.md
 plugins:
   - search

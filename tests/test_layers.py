@@ -15,12 +15,13 @@ LAYERS = [
     {"model"},
     {"hybrid"},
     {"actuators"},
-    {"simulate", "mujoco", "nlp"},  # mujoco: the second opinion, bistiff's robots replayed in MuJoCo; nlp: solvers
+    {"simulate", "mujoco", "nlp", "shooting"},  # mujoco: the second opinion, MuJoCo replays; nlp: solvers;
+    # shooting: the interval maps with exact sensitivities (identification, real-time MPC)
     {"ocp"},
     {"analysis", "plotting", "control", "homotopy"},  # homotopy: friction plans, contact-implicit modes
     {"engine"},  # the study engine: cases, workers, output folders, files, provenance
     {"experiments"},  # the experiment file: load, validate, run one
-    {"discover", "design", "robustness"},  # the studies, thin users of the engine
+    {"discover", "design", "robustness", "identify"},  # the studies, thin users of the engine; identification
     {"paper"},  # Simulations 1-3, describe, reproduce, the report
     {"cli", "commands", "watchdog", "__init__", "__main__"},
 ]

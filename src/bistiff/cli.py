@@ -53,6 +53,11 @@ def build_parser() -> argparse.ArgumentParser:
     experiment_cmd("run", "solve, replay and plot one experiment", cmd.run)
     experiment_cmd("simulate", "simulate a given schedule (controls, switching times, clutch commands)", cmd.simulate)
     experiment_cmd("check", "validate an experiment file without solving", cmd.check, out=False)
+    ident = sub.add_parser("identify", help="identify the robot's parameters from recordings ([identify] table)")
+    ident.add_argument("experiment", help="experiment TOML file with an [identify] table")
+    ident.add_argument("--out", required=True, help="output folder (identification.json, identified.toml, figures)")
+    _budget_arg(ident)
+    ident.set_defaults(func=cmd.identify)
 
     def study_cmd(name, help_, experiment, out, func):
         """A study's command: the experiment, and the options every study shares (``bistiff.engine.study``)."""

@@ -12,7 +12,7 @@ from pathlib import Path
 from bistiff.files import not_a_folder
 
 __all__ = ["UserError", "printable", "robustness_headline", "check", "run", "simulate", "discover", "design",
-           "robustness", "experiments", "describe", "animate", "reproduce", "mujoco"]
+           "identify", "robustness", "experiments", "describe", "animate", "reproduce", "mujoco"]
 
 
 class UserError(Exception):
@@ -51,11 +51,13 @@ def _load(path: str):
 def check(args) -> int:
     """``bistiff check``: validate a file (every table, those of the studies and [simulate] too)."""
     from bistiff.design.table import design_study
+    from bistiff.identify.spec import identify_spec
     from bistiff.robustness.spec import robustness_spec
 
     exp = _load(args.experiment)
     exp.problem()  # cross-checks that need the system (state names of state_bounds)
-    readers = {"design": design_study, "robustness": robustness_spec, "simulate": lambda e: e.simulate}
+    readers = {"design": design_study, "robustness": robustness_spec, "identify": identify_spec,
+               "simulate": lambda e: e.simulate}
     for name, read in readers.items():  # the tables only some commands read: checked here all the same
         if name in exp.source:
             read(exp)
@@ -97,6 +99,28 @@ def simulate(args) -> int:
     exp = _load(args.experiment)
     out = simulate_experiment(exp, Path(args.out), force=args.force, progress=_progress, mujoco=not args.no_mujoco)
     _results(out, lambda s: f"{exp.name}: v_TCP(t_end) = {s['v_tcp']:.4f} m/s (simulated)")
+    return 0
+
+
+def identify(args) -> int:
+    """``bistiff identify``: fit the [identify] table's parameters; the status, the estimates, the files."""
+    from bistiff.identify.run import identify as run_identify
+
+    exp = _load(args.experiment)
+    s = run_identify(exp, Path(args.out), progress=_progress)
+    _say(f"{exp.name}: identification {s['status']} in {s['iterations']} iterations, {s['seconds']:.1f} s")
+    def shown(x, e) -> str:
+        return "not identified" if x is None else f"{x:.6g} ± {e:.2g}"
+
+    for name, v in s["estimates"].items():
+        sd = s["std"][name]
+        if isinstance(v, list):
+            _say(f"  {name}: " + ", ".join(shown(x, e) for x, e in zip(v, sd, strict=True)))
+        else:
+            _say(f"  {name}: {shown(v, sd)}")
+    for u in s["identifiability"]["unidentified"]:
+        _say(f"  not identified: {' + '.join(f'{c:+.2f} {k}' for k, c in u['combination'].items())}: {u['why']}")
+    _say(f"summary: {Path(args.out) / 'identification.json'}")
     return 0
 
 

@@ -147,6 +147,7 @@ CASES = {
     ("design", "target_speed"): (2.5, lambda e: design_study(e).target_speed, 2.5),
     ("design", "pareto_points"): (5, lambda e: design_study(e).pareto_points, 5),
     ("", "robustness"): None,
+    ("", "identify"): None,  # read by its study (bistiff.identify.spec), tested in tests/identify
     **{("robustness", k): (v, _robustness_field(k), v) for k, v in (
         ("mass", 0.1), ("inertia", 0.2), ("com", 0.05), ("stiffness", 0.15), ("spring_inertia", 0.25),
         ("x0_offset", 0.01), ("motor_lag", 0.01), ("noise", 0.001), ("delay", 0.002), ("clutch_latency", 0.003),

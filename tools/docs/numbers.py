@@ -62,6 +62,7 @@ def _json_gen(fn: Callable[[dict], str | list[str]]) -> Callable[[Path], str]:
 
 
 def _generators() -> dict[str, Callable[[Path], str]]:
+    from benchmarks.studies import identify as identify_study
     from benchmarks.studies import limits as limits_table
     from benchmarks.studies import lqr as lqr_table
     from benchmarks.studies import mpc as mpc_study
@@ -92,6 +93,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "mujoco.timesteps": _json_gen(mujoco_convergence.table),
         "limits.table": _json_gen(limits_table.table), "control.lqr": _json_gen(lqr_table.table),
         "control.lqr_versus": _json_gen(lqr_table.versus_table),
+        "identify.table": _json_gen(identify_study.table),
         "ocp.scan": _json_gen(strategy_evidence.scan_table),
         "mujoco.solref": _json_gen(lambda d: mujoco_convergence.table(d, tc=10.0)),
         "mujoco.no_noslip": _json_gen(lambda d: mujoco_convergence.table(d, noslip=0)),

@@ -29,11 +29,11 @@ import numpy as np
 from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.actuators.parametric import ErrorParameters
-from bistiff.control.lqr import rk4
 from bistiff.control.replan import Replanner
 from bistiff.hybrid.modes import Mode
 from bistiff.nlp.kkt import Buffered
 from bistiff.ocp.result import OcpResult
+from bistiff.shooting.integrator import rk4
 
 __all__ = ["ErrorEstimator", "Adaptation", "torque_sensor", "RESIDUAL_FLOOR", "TORQUE_FLOOR", "LIMIT", "CHUNK"]
 

@@ -33,6 +33,7 @@ from bistiff.actuators.base import System
 from bistiff.hybrid.modes import Mode
 from bistiff.model.functions import sx_function
 from bistiff.ocp.result import OcpResult
+from bistiff.shooting.integrator import rk4
 from bistiff.simulate.ideal import simulate
 
 __all__ = ["LqrWeights", "Reference", "HybridLqr", "plan_reference", "discrete_map", "hybrid_lqr",
@@ -131,18 +132,6 @@ def _mode_at(entries, t: float):
         if tau <= t + 1e-12:
             mode = m
     return mode
-
-
-def rk4(f: ca.Function, z, u, h, steps: int):
-    """``steps`` classic Runge-Kutta steps of ``f(z, u)`` over ``h`` (u held), as an expression in z, u, h."""
-    step = h / steps
-    for _ in range(steps):
-        k1 = f(z, u)
-        k2 = f(z + 0.5 * step * k1, u)
-        k3 = f(z + 0.5 * step * k2, u)
-        k4 = f(z + step * k3, u)
-        z = z + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return z
 
 
 def discrete_map(system: System, mode: Mode | None) -> ca.Function:

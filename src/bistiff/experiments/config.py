@@ -34,7 +34,7 @@ __all__ = ["ConfigError", "Experiment", "SimulateSpec", "FrictionSpec", "KEYS", 
 #: Every key the loader accepts, per table ("actuator.bsa": the actuator table when kind = "bsa").
 KEYS: dict[str, tuple[str, ...]] = {
     "": ("name", "description", "gravity", "robot", "links", "actuator", "problem", "limits", "method", "solver",
-         "simulate", "design", "robustness"),
+         "simulate", "design", "robustness", "identify"),
     "robot": ROBOT_KEYS,
     "links": LINK_KEYS,
     "actuator.bsa": ("kind", "stiffness", "spring_inertia", "motor_velocity_max"),
@@ -50,8 +50,9 @@ KEYS: dict[str, tuple[str, ...]] = {
     **SIMULATE_KEYS,
 }
 #: The studies' own tables: each is read and checked by the study that uses it (``bistiff.design.table``,
-#: ``bistiff.robustness.spec``); ``bistiff check`` checks them all. The loader only requires them to be tables.
-STUDY_TABLES = ("design", "robustness")
+#: ``bistiff.robustness.spec``, ``bistiff.identify.spec``); ``bistiff check`` checks them all. The loader only
+#: requires them to be tables.
+STUDY_TABLES = ("design", "robustness", "identify")
 
 
 def _check_keys(d: dict, path: str, schema: str | None = None) -> None:

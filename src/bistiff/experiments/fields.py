@@ -13,7 +13,7 @@ from bistiff.errors import ConfigError
 from bistiff.params import check_number
 
 __all__ = ["fmt", "relabel", "build", "number", "table", "check_keys", "given", "as_list", "string", "per_joint",
-           "pair"]
+           "pair", "study_table"]
 
 # the owner names the parameter objects use in their messages -> the file's tables and keys
 _RELABEL = {"bsa.": "actuator.", "vsa.": "actuator.", "sea.": "actuator.", "rigid.": "actuator.",
@@ -126,3 +126,15 @@ def pair(v, label: str) -> tuple[float, float]:
     if not v[0] <= v[1]:
         raise ConfigError(f"{label} = [{v[0]:g}, {v[1]:g}]: lo must be <= hi")
     return float(v[0]), float(v[1])
+
+
+def study_table(data: dict, name: str, keys: tuple[str, ...], example: str) -> dict:
+    """A study's own table of an experiment file's data, present and with only its ``keys``; else ConfigError.
+
+    ``example``: what the message suggests the table holds.
+    """
+    d = table(data, name, "")
+    if not d:
+        raise ConfigError(f"{name}: missing; add a [{name}] table ({example})")
+    check_keys(d, name, keys)
+    return d

@@ -23,7 +23,7 @@ from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.replan import SWITCHES, Switch
 from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
-from bistiff.experiments.fields import build, check_keys, given, table
+from bistiff.experiments.fields import build, given, study_table
 from bistiff.model.spatial import SpatialChainParams
 from bistiff.ocp.warm import SOLVERS, Solver
 from bistiff.params import ActuatorKind, BsaParams, ChainParams, check_number
@@ -164,10 +164,7 @@ def robustness_spec(exp: Experiment) -> RobustnessSpec:
 
 
 def _read(exp: Experiment) -> RobustnessSpec:
-    rob = table(exp.source, "robustness", "")
-    if not rob:
-        raise ConfigError("robustness: missing; add a [robustness] table (mass = 0.1, clutch_jitter = 0.005, ...)")
-    check_keys(rob, "robustness", KEYS)
+    rob = study_table(exp.source, "robustness", KEYS, "mass = 0.1, clutch_jitter = 0.005, ...")
     if exp.kind is not ActuatorKind.BSA:
         raise ConfigError(f"robustness: the study runs a bsa's plan and its clutch controllers, not a {exp.kind}")
     spec = build(RobustnessSpec, **given(rob, *KEYS))
