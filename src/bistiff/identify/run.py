@@ -24,7 +24,7 @@ from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
 from bistiff.identify.fit import NULL, Fit, FitOptions, fit, simulate_recording
 from bistiff.identify.model import FAMILIES, ParameterSet, Predictor, substeps_for
-from bistiff.identify.recording import Recording, read_recording
+from bistiff.identify.recording import Recording
 from bistiff.identify.spec import IdentifySpec, identify_spec
 from bistiff.identify.toml_out import identified_toml
 
@@ -156,8 +156,8 @@ def identify(exp: Experiment, out: Path, progress: Callable[[str], None] = print
     """Run the identification of ``exp``'s ``[identify]`` table into ``out`` (module docstring); the summary."""
     spec = identify_spec(exp)
     system = exp.bsa_system()
-    recs = [read_recording(p, system.n) for p in spec.recordings]
-    vals = [read_recording(p, system.n) for p in spec.validate]
+    recs = [spec.read(p, system.n) for p in spec.recordings]
+    vals = [spec.read(p, system.n) for p in spec.validate]
     lag = spec.bounds_of("motor_lag", 0.0)[0] if "motor_lag" in spec.free else spec.known.get("motor_lag")
     params = ParameterSet(system, list(spec.free), spec.known, substeps=substeps_for(recs + vals, lag or None))
     rows = sum(r.samples * len(Predictor(params, r).channels) for r in recs)

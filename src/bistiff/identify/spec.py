@@ -10,6 +10,7 @@
     noise = {q = 1e-4, theta = 1e-4}        # per channel (rad, rad/s, Nm); else estimated from the residuals
     segment = 50                            # samples per shooting segment
     max_iter = 60
+    [identify.bag]                          # recordings that are ROS 2 bags: bistiff.identify.bag
 
 Names are the ``[robustness]`` table's words: ``mass``, ``inertia``, ``com`` (per link), ``stiffness``,
 ``spring_inertia`` (per joint), ``motor_lag``, ``clutch_latency`` (s). Parameters neither free nor known keep
@@ -24,13 +25,14 @@ from pathlib import Path
 from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
 from bistiff.experiments.fields import fmt, study_table
+from bistiff.identify.bag import BagMapping, bag_mapping, is_bag, read_bag
 from bistiff.identify.model import FAMILIES, TIMES
-from bistiff.identify.recording import CHANNELS
+from bistiff.identify.recording import CHANNELS, Recording, read_recording
 from bistiff.params import ActuatorKind
 
 __all__ = ["IdentifySpec", "KEYS", "identify_spec", "DEFAULT_BOUNDS", "LATER"]
 
-KEYS = ("recordings", "validate", "free", "known", "bounds", "noise", "segment", "max_iter")
+KEYS = ("recordings", "validate", "free", "known", "bounds", "noise", "segment", "max_iter", "bag")
 DEFAULT_BOUNDS = {"relative": (0.2, 5.0), "motor_lag": (5e-4, 0.1), "clutch_latency": (0.0, 0.05)}
 LATER = ("torque_max",)  # named by the contract; needs the friction clutches in the fit
 
@@ -56,6 +58,15 @@ class IdentifySpec:
     noise: dict[str, float] = field(default_factory=dict)  # channel family -> level
     segment: int = 50
     max_iter: int = 60
+    bag: BagMapping | None = None  # ``[identify.bag]``: how a ROS 2 bag's topics map to a recording's columns
+
+    def read(self, path: Path, n: int) -> Recording:
+        """One recording or held-out recording: a CSV/NPZ table, or a ROS 2 bag through ``bag``."""
+        if is_bag(path):
+            if self.bag is None:
+                raise ConfigError(f"{path.name}: a ROS 2 bag needs the [identify.bag] table (its topics and joints)")
+            return read_bag(path, n, self.bag)
+        return read_recording(path, n)
 
 
 def _names(family: str, n: int) -> list[str]:
@@ -142,5 +153,9 @@ def identify_spec(exp: Experiment) -> IdentifySpec:
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ConfigError(f"identify.{key} = {fmt(v)}: must be an integer >= 1")
         ints[key] = v
+    bag = ident.get("bag")
+    if bag is not None and not isinstance(bag, dict):
+        raise ConfigError(f"identify.bag = {fmt(bag)}: must be a table ([identify.bag])")
     return IdentifySpec(recordings=recordings, validate=_paths(ident, "validate", base), free=tuple(free),
-                        known=known, bounds=bounds, noise=noise, **ints)
+                        known=known, bounds=bounds, noise=noise, bag=None if bag is None else bag_mapping(bag, n),
+                        **ints)
