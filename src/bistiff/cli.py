@@ -33,6 +33,27 @@ def _budget_arg(c: argparse.ArgumentParser) -> None:
                         "when it runs out the command stops with exit code 3 and keeps no partial results")
 
 
+def _identify_commands(sub) -> None:
+    """``bistiff identify`` and ``bistiff excite``: the robot's parameters from recordings, and what to record."""
+    ident = sub.add_parser("identify", help="identify the robot's parameters from recordings ([identify] table)")
+    ident.add_argument("experiment", help="experiment TOML file with an [identify] table")
+    ident.add_argument("--out", required=True, help="output folder (identification.json, identified.toml, figures)")
+    _budget_arg(ident)
+    ident.set_defaults(func=cmd.identify)
+    exc = sub.add_parser("excite", help="the commands to record for an identification ([identify] table's free "
+                                        "parameters): a multisine and a clutch schedule chosen for the information")
+    exc.add_argument("experiment", help="experiment TOML file with an [identify] table")
+    exc.add_argument("--out", required=True, help="output folder (excitation.csv, excitation.json, a figure)")
+    exc.add_argument("--duration", type=float, default=4.0, help="seconds to record (default 4)")
+    exc.add_argument("--rate", type=float, default=1000.0, help="sample rate, Hz (default 1000)")
+    exc.add_argument("--candidates", type=int, default=8, help="candidate excitations to choose from (default 8)")
+    exc.add_argument("--seed", type=int, default=0, help="seed of the candidates (default 0)")
+    exc.add_argument("--channels", default="q,theta",
+                     help="the channels the robot measures, comma-separated (default q,theta)")
+    _budget_arg(exc)
+    exc.set_defaults(func=cmd.excite)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``bistiff`` command's argument parser, its subcommands bound to ``bistiff.commands``."""
     p = _Parser(prog="bistiff", description=SUMMARY)
@@ -53,11 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     experiment_cmd("run", "solve, replay and plot one experiment", cmd.run)
     experiment_cmd("simulate", "simulate a given schedule (controls, switching times, clutch commands)", cmd.simulate)
     experiment_cmd("check", "validate an experiment file without solving", cmd.check, out=False)
-    ident = sub.add_parser("identify", help="identify the robot's parameters from recordings ([identify] table)")
-    ident.add_argument("experiment", help="experiment TOML file with an [identify] table")
-    ident.add_argument("--out", required=True, help="output folder (identification.json, identified.toml, figures)")
-    _budget_arg(ident)
-    ident.set_defaults(func=cmd.identify)
+    _identify_commands(sub)
 
     def study_cmd(name, help_, experiment, out, func):
         """A study's command: the experiment, and the options every study shares (``bistiff.engine.study``)."""

@@ -12,7 +12,7 @@ from pathlib import Path
 from bistiff.files import not_a_folder
 
 __all__ = ["UserError", "printable", "robustness_headline", "check", "run", "simulate", "discover", "design",
-           "identify", "robustness", "experiments", "describe", "animate", "reproduce", "mujoco"]
+           "identify", "excite", "robustness", "experiments", "describe", "animate", "reproduce", "mujoco"]
 
 
 class UserError(Exception):
@@ -121,6 +121,33 @@ def identify(args) -> int:
     for u in s["identifiability"]["unidentified"]:
         _say(f"  not identified: {' + '.join(f'{c:+.2f} {k}' for k, c in u['combination'].items())}: {u['why']}")
     _say(f"summary: {Path(args.out) / 'identification.json'}")
+    return 0
+
+
+def excite(args) -> int:
+    """``bistiff excite``: the excitation to record; the predicted standard errors and the files."""
+    from bistiff.identify.excite import ExciteOptions
+    from bistiff.identify.excite import excite as run_excite
+    from bistiff.identify.recording import CHANNELS
+
+    exp = _load(args.experiment)
+    channels = tuple(c.strip() for c in args.channels.split(",") if c.strip())
+    bad = [c for c in channels if c not in CHANNELS]
+    if bad or not channels:
+        raise UserError(f"--channels {args.channels!r}: name measured channels of {', '.join(CHANNELS)}")
+    for name, v, low in (("--duration", args.duration, 0.0), ("--rate", args.rate, 0.0)):
+        if not v > low or v != v or v == float("inf"):
+            raise UserError(f"{name} = {v}: must be a positive number")
+    if args.candidates < 1:
+        raise UserError(f"--candidates = {args.candidates}: must be at least 1")
+    s = run_excite(exp, Path(args.out), ExciteOptions(duration=args.duration, rate=args.rate,
+                                                      candidates=args.candidates, seed=args.seed,
+                                                      channels=channels), progress=_progress)
+    _say(f"{exp.name}: excitation {s['chosen'] + 1} of {len(s['candidates'])} (log det {s['log_det']:.2f}); "
+         "predicted standard errors:")
+    for name, sd in s["predicted_std"].items():
+        _say(f"  {name}: {sd:.3g}")
+    _say(f"commands: {Path(args.out) / 'excitation.csv'}")
     return 0
 
 

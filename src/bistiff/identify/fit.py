@@ -31,7 +31,7 @@ import scipy.sparse.linalg as spla
 from bistiff.identify.model import ParameterSet, Predictor
 from bistiff.identify.recording import Recording
 
-__all__ = ["FitOptions", "Fit", "fit", "simulate_recording", "start_state"]
+__all__ = ["FitOptions", "Fit", "fit", "simulate_recording", "start_state", "information"]
 
 RHO = 1.0  # the defects' weight in the merit at first (raised to twice the multipliers)
 NULL = 1e-9  # an eigenvalue of the scaled information this small against the largest: not identified
@@ -249,22 +249,34 @@ def fit(params: ParameterSet, recordings: list[Recording], *, sigma: dict[str, f
 
 
 def _covariance(prob: _Problem, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The covariance of p and its scaled information, the initial states marginalised (module docstring)."""
-    p, npar, nz = w[:prob.np], prob.np, prob.nz
-    theta = prob.params.theta(p)
+    """The covariance of p and its scaled information at the fit's optimum (``information``)."""
+    return information(prob.params, w[:prob.np], prob.preds, [prob.nodes(w, r)[0] for r in range(len(prob.preds))],
+                       prob.weights)
+
+
+def information(params: ParameterSet, p: np.ndarray, preds: list[Predictor], x0: list[np.ndarray],
+                weights: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The covariance of p and its scaled Fisher information, the initial states marginalised.
+
+    Each recording (``preds``) simulated from its initial state ``x0`` with single-shooting sensitivities; its
+    residuals weighted by ``weights`` (1 / noise per channel). Also what a planned recording would tell
+    (``bistiff identify``'s excitation design), at the values it is planned for.
+    """
+    npar, nz = len(p), params.maps.nz
+    theta = params.theta(p)
     F = np.zeros((npar, npar))
-    for r, pred in enumerate(prob.preds):
+    for r, pred in enumerate(preds):
         plan = pred.intervals(theta[2])
-        Z, S, P = pred.shoot(prob.nodes(w, r)[:1], np.array([0, pred.rec.samples - 1]), p, plan)[:3]
+        Z, S, P = pred.shoot(np.asarray(x0[r])[None, :], np.array([0, pred.rec.samples - 1]), p, plan)[:3]
         _, dyz, dyt = pred.predict(Z, p)
-        wt = prob.weights[r][None, :, None]
+        wt = weights[r][None, :, None]
         G = np.concatenate([wt * np.einsum("kcz,kzy->kcy", dyz, S),
                             wt * (np.einsum("kcz,kzp->kcp", dyz, P) + dyt @ theta[1])], axis=2)
         G = G.reshape(-1, nz + npar)
         Fr = G.T @ G
         Fzz, Fzp, Fpp = Fr[:nz, :nz], Fr[:nz, nz:], Fr[nz:, nz:]
         F += Fpp - Fzp.T @ np.linalg.pinv(Fzz, rcond=1e-12) @ Fzp
-    scale = np.array([q.scale for q in prob.params.free])
+    scale = np.array([q.scale for q in params.free])
     info = scale[:, None] * F * scale[None, :]
     vals, vecs = np.linalg.eigh(info)
     keep = vals > NULL * max(vals.max(initial=0.0), 1e-300)

@@ -24,7 +24,7 @@ import numpy as np
 from bistiff.errors import ConfigError
 from bistiff.hybrid.modes import Clutch, Mode
 
-__all__ = ["Recording", "CHANNELS", "read_recording"]
+__all__ = ["Recording", "CHANNELS", "read_recording", "write_recording"]
 
 CHANNELS = ("q", "theta", "psi", "dq", "dtheta", "dpsi", "tau_spring")  # measured, one column per joint
 DERIVED = ("E_", "tcp_", "P_", "W_", "v_tcp")  # trajectory.csv's derived columns: not measurements, ignored
@@ -175,3 +175,15 @@ def read_recording(path: str | Path, n: int) -> Recording:
                            [text[c][r] for c in clutch_cols] if have_clutches else None) for r in range(rows))
     u = np.column_stack([values.pop(f"u{i + 1}") for i in range(n)])
     return Recording(name=path.name, t=t, modes=modes, u=u, measured=values)
+
+
+def write_recording(rec: Recording, path: str | Path, *, commands_only: bool = False) -> None:
+    """The recording as a CSV file (``t``, ``mode``, ``u1..n`` and its measured columns, or only the commands)."""
+    measured = [] if commands_only else list(rec.measured)
+    cols = ["t", "mode", *(f"u{i + 1}" for i in range(rec.u.shape[1])), *measured]
+    with Path(path).open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(cols)
+        for k in range(rec.samples):
+            w.writerow([repr(float(rec.t[k])), rec.modes[k].name, *(repr(float(x)) for x in rec.u[k]),
+                        *(repr(float(rec.measured[c][k])) for c in measured)])

@@ -7,20 +7,19 @@ sensor noise on the measured channels; ``write_csv`` writes a recording as a rob
 
 from __future__ import annotations
 
-import csv
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.hybrid.modes import Mode
-from bistiff.identify.recording import Recording
+from bistiff.identify.recording import Recording, write_recording
 from bistiff.params import paper_bsa, paper_chain
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule
 
-__all__ = ["SCHEDULE", "robot", "record", "write_csv"]
+__all__ = ["SCHEDULE", "Noise", "robot", "record", "play", "write_csv"]
 
 SCHEDULE = ((0.0, "SEA-SEA"), (0.25, "SEA-DEC"), (0.5, "DEC-SEA"), (0.75, "SEA-SEA"))  # fractions of the duration
 
@@ -53,8 +52,29 @@ def record(system: BsaSystem, *, duration: float = 1.0, dt: float = 1e-3, seed: 
                          for _ in range(system.n)])
     u = np.clip(u, -2.0, 2.0)
     cmds = [(tc * duration, Mode.parse(m, system.n)) for tc, m in schedule]
+    modes = tuple([m for tc, m in cmds if tc <= tk + 1e-12][-1] for tk in t)
+    commands = Recording(name=f"rec{seed}.csv", t=t, modes=modes, u=u, measured={})
+    return play(system, commands, Noise(noise, rng), latency=latency, lag=lag, channels=channels)
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Gaussian sensor noise: its standard deviation and the generator drawing it."""
+
+    std: float
+    rng: np.random.Generator
+
+
+def play(system: BsaSystem, commands: Recording, noise: Noise, *, latency: float = 0.0, lag: float = 0.0,
+         channels: tuple[str, ...] = ("q1", "q2", "theta1", "theta2")) -> Recording:
+    """``commands`` (a recording's t, modes and u: e.g. ``bistiff excite``'s) played on ``system``, recorded.
+
+    Every clutch command acts ``latency`` late, the motors lag by ``lag``; the channels are sampled at the
+    commands' times with the noise added.
+    """
+    t, cmds = commands.t, [(float(commands.t[0]), commands.modes[0]), *((tc, m) for tc, _, m in commands.switches())]
     sched = Schedule(tuple([cmds[0]] + [(tc + latency, m) for tc, m in cmds[1:]]))
-    controls = Controls(t, u[:-1], lag=lag) if lag > 0 else Controls(t, u[:-1])
+    controls = Controls(t, commands.u[:-1], lag=lag) if lag > 0 else Controls(t, commands.u[:-1])
     tr = simulate(system, system.rest_state(), controls, sched, samples_per_interval=1, rtol=1e-10, atol=1e-12)
     keep = np.concatenate([tr.t[1:] != tr.t[:-1], [True]])
     measured = {}
@@ -64,17 +84,10 @@ def record(system: BsaSystem, *, duration: float = 1.0, dt: float = 1e-3, seed: 
             v = system.params.stiffness[i] * (tr[f"theta{i + 1}"] - tr[f"psi{i + 1}"])
         else:
             v = tr[c]
-        measured[c] = np.interp(t, tr.t[keep], v[keep]) + rng.normal(0.0, noise, t.size)
-    modes = tuple([m for tc, m in cmds if tc <= tk + 1e-12][-1] for tk in t)
-    return Recording(name=f"rec{seed}.csv", t=t, modes=modes, u=u, measured=measured)
+        measured[c] = np.interp(t, tr.t[keep], v[keep]) + noise.rng.normal(0.0, noise.std, t.size)
+    return replace(commands, measured=measured)
 
 
 def write_csv(rec: Recording, path: str | Path) -> None:
-    """The recording as a CSV file a robot would write."""
-    cols = ["t", "mode", *(f"u{i + 1}" for i in range(rec.u.shape[1])), *rec.measured]
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(cols)
-        for k in range(rec.samples):
-            w.writerow([repr(float(rec.t[k])), rec.modes[k].name, *(repr(float(x)) for x in rec.u[k]),
-                        *(repr(float(rec.measured[c][k])) for c in rec.measured)])
+    """The recording as a CSV file a robot would write (``bistiff.identify.recording.write_recording``)."""
+    write_recording(rec, path)

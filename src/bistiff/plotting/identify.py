@@ -9,7 +9,7 @@ from matplotlib.figure import Figure
 
 from bistiff.plotting.style import figure, finish
 
-__all__ = ["fig_validation"]
+__all__ = ["fig_validation", "fig_excitation"]
 
 UNITS = {"q": "rad", "theta": "rad", "psi": "rad", "dq": "rad/s", "dtheta": "rad/s", "dpsi": "rad/s",
          "tau_spring": "Nm"}
@@ -32,4 +32,19 @@ def fig_validation(rec: Any, channels: list[str], measured: np.ndarray, sims: di
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     fig.suptitle(f"{rec.name}: held out, measured against simulated")
+    return fig
+
+
+def fig_excitation(rec: Any) -> Figure:
+    """The planned recording's commands: the motor velocities and the clutch mode, over time."""
+    fig, axes = figure(2, 1, width=8.0, height=2.2)
+    for i in range(rec.u.shape[1]):
+        axes[0, 0].plot(rec.t, rec.u[:, i], lw=1.0, label=f"u{i + 1}")
+    finish(axes[0, 0], "motor velocity command [rad/s]")
+    names = sorted({m.name for m in rec.modes})
+    axes[1, 0].step(rec.t, [names.index(m.name) for m in rec.modes], where="post", color="k", lw=1.0)
+    axes[1, 0].set_yticks(range(len(names)), names)
+    axes[1, 0].set_ylabel("clutch command")
+    axes[1, 0].set_xlabel("time [s]")
+    fig.suptitle("The excitation to record: motor commands and clutch schedule")
     return fig
