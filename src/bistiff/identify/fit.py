@@ -87,7 +87,7 @@ def start_state(pred: Predictor, k: int, params: ParameterSet, p: np.ndarray) ->
 def simulate_recording(pred: Predictor, p: np.ndarray, z0: np.ndarray) -> np.ndarray:
     """The predicted channels at every sample of the recording from z0 (single shooting), (N, channels)."""
     plan = pred.intervals(pred.params.theta(p)[2])
-    Z = pred.shoot(z0[None, :], np.array([0, pred.rec.samples - 1]), p, plan)[0]
+    Z = pred.shoot(z0[None, :], np.array([0, pred.rec.samples - 1]), p, plan, sensitivities=False)[0]
     return pred.predict(Z, p)[0]
 
 
@@ -120,7 +120,7 @@ class _Problem:
         row_r = row_d = 0
         for r, pred in enumerate(self.preds):
             nodes, b, wt = self.nodes(w, r), self.bounds[r], self.weights[r]
-            Z, S, P, end, end_S, end_P = pred.shoot(nodes, b, p, pred.intervals(theta[2]))
+            Z, S, P, end, end_S, end_P = pred.shoot(nodes, b, p, pred.intervals(theta[2]), sensitivities=jacobian)
             y, dyz, dyt = pred.predict(Z, p)
             rs.append((wt * (y - pred.y)).ravel())
             defects = end[:-1] - nodes[1:]

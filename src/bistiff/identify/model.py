@@ -190,31 +190,36 @@ class Predictor:
                 out.append((mode, None, 0.0))
         return out
 
-    def _mapped(self, key: tuple, m: int) -> ca.Function:
+    def _mapped(self, key: tuple, m: int, jacobians: bool) -> ca.Function:
         """The interval map of a plan entry, mapped over m intervals (made once per entry kind and m)."""
-        if (key, m) not in self._maps:
-            fn = self.maps.step(key[0]) if key[1] is None else self.maps.switch(key[0], key[1])
-            self._maps[key, m] = fn.map(m)
-        return self._maps[key, m]
+        if (key, m, jacobians) not in self._maps:
+            fn = self.maps.step(key[0], jacobians) if key[1] is None else self.maps.switch(key[0], key[1], jacobians)
+            self._maps[key, m, jacobians] = fn.map(m)
+        return self._maps[key, m, jacobians]
 
-    def shoot(self, nodes: np.ndarray, bounds: np.ndarray, p: np.ndarray, plan: list[tuple]) -> tuple:
+    def shoot(self, nodes: np.ndarray, bounds: np.ndarray, p: np.ndarray, plan: list[tuple], *,
+              sensitivities: bool = True) -> tuple:
         """Every segment from its node (segment j: samples bounds[j] to bounds[j + 1]), all segments at once.
 
         Returns the states at every sample Z (N, nz), their sensitivities to their segment's node S (N, nz, nz)
         and to p P (N, nz, np) (a segment's first sample is its node), and each segment's end: Z_end (J, nz),
         S_end, P_end. Intervals of the same kind at the same position in their segments are one mapped call.
+        ``sensitivities = False``: the states alone (S and P are zero), for a trial step.
         """
         theta, dth, _, dl = self.params.theta(p)
         nz, npar, segs = self.maps.nz, len(p), len(bounds) - 1
         t, u, N = self.rec.t, self.rec.u, self.rec.samples
-        Z, S, P = np.zeros((N, nz)), np.zeros((N, nz, nz)), np.zeros((N, nz, npar))
+        Z = np.zeros((N, nz))
+        S, P = (np.zeros((N, nz, nz)), np.zeros((N, nz, npar))) if sensitivities else (np.zeros((N, 0, 0)),) * 2
         cur, cS = np.array(nodes, float), np.repeat(np.eye(nz)[None], segs, axis=0)
         cP = np.zeros((segs, nz, npar))
         lengths = np.diff(bounds)
         for i in range(int(lengths.max())):
             active = np.flatnonzero(lengths > i)
             ks = bounds[active] + i
-            Z[ks], S[ks], P[ks] = cur[active], cS[active], cP[active]
+            Z[ks] = cur[active]
+            if sensitivities:
+                S[ks], P[ks] = cS[active], cP[active]
             groups: dict[tuple, list[int]] = {}
             for a, k in zip(active, ks, strict=True):
                 groups.setdefault(plan[k][:2], []).append(int(a))
@@ -225,7 +230,10 @@ class Predictor:
                 args = [cur[idx].T, u[k].T, theta, h[None, :]]
                 if key[1] is not None:
                     args.append(np.array([[plan[kk][2] for kk in k]]))
-                out = self._mapped(key, m)(*args)
+                out = self._mapped(key, m, sensitivities)(*args)
+                if not sensitivities:
+                    cur[idx] = np.asarray(out if isinstance(out, ca.DM) else out[0]).T
+                    continue
                 A = np.asarray(out[1]).reshape(nz, m, nz).transpose(1, 0, 2)
                 B = np.asarray(out[2]).reshape(nz, m, -1).transpose(1, 0, 2) @ dth
                 if key[1] is not None:
@@ -233,7 +241,9 @@ class Predictor:
                 cur[idx] = np.asarray(out[0]).T
                 cS[idx] = A @ cS[idx]
                 cP[idx] = A @ cP[idx] + B
-        Z[N - 1], S[N - 1], P[N - 1] = cur[-1], cS[-1], cP[-1]
+        Z[N - 1] = cur[-1]
+        if sensitivities:
+            S[N - 1], P[N - 1] = cS[-1], cP[-1]
         return Z, S, P, cur, cS, cP
 
     def predict(self, Z: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -78,15 +78,20 @@ class IntervalMaps:
         x_plus = self.model.flow(mode).g(z[:self.nx], self.theta[:self.ne])[0]
         return ca.vertcat(x_plus, z[self.nx:]) if self.lag else x_plus
 
-    def step(self, mode: Mode) -> ca.Function:
-        """(z, u, theta, h) -> (z_next, A = dz_next/dz, B = dz_next/dtheta): the mode's flow over h."""
-        if mode not in self._steps:
+    def step(self, mode: Mode, jacobians: bool = True) -> ca.Function:
+        """(z, u, theta, h) -> (z_next, A = dz_next/dz, B = dz_next/dtheta): the mode's flow over h.
+
+        ``jacobians = False``: z_next alone (a trial step's evaluation, several times cheaper).
+        """
+        key = (mode, jacobians)
+        if key not in self._steps:
             z1 = rk4(self._rate(mode), self.z, self.u, self.h, self.substeps)
-            self._steps[mode] = self._maybe_compiled(sx_function(
-                f"step_{mode.name.replace('-', '_')}", [self.z, self.u, self.theta, self.h],
-                [z1, ca.jacobian(z1, self.z), ca.jacobian(z1, self.theta)], ["z", "u", "theta", "h"],
-                ["z_next", "A", "B"]))
-        return self._steps[mode]
+            out, names = ([z1, ca.jacobian(z1, self.z), ca.jacobian(z1, self.theta)], ["z_next", "A", "B"]) \
+                if jacobians else ([z1], ["z_next"])
+            self._steps[key] = self._maybe_compiled(sx_function(
+                f"step_{mode.name.replace('-', '_')}{'' if jacobians else '_value'}",
+                [self.z, self.u, self.theta, self.h], out, ["z", "u", "theta", "h"], names))
+        return self._steps[key]
 
     def _maybe_compiled(self, fn: ca.Function) -> ca.Function:
         if not self.compiled:
@@ -100,17 +105,18 @@ class IntervalMaps:
             self.compiled = False  # the interpreted maps: the same values, slower
             return fn
 
-    def switch(self, before: Mode, after: Mode) -> ca.Function:
+    def switch(self, before: Mode, after: Mode, jacobians: bool = True) -> ca.Function:
         """(z, u, theta, h, s) -> (z_next, A, B, ds): ``before``'s flow for s h, ``after``'s jump and flow."""
-        key = (before, after)
+        key = (before, after, jacobians)
         if key not in self._switches:
             z_mid = rk4(self._rate(before), self.z, self.u, self.s * self.h, self.substeps)
             z1 = rk4(self._rate(after), self._jump(after, z_mid), self.u, (1 - self.s) * self.h, self.substeps)
             name = f"switch_{before.name.replace('-', '_')}_{after.name.replace('-', '_')}"
+            out, names = ([z1, ca.jacobian(z1, self.z), ca.jacobian(z1, self.theta), ca.jacobian(z1, self.s)],
+                          ["z_next", "A", "B", "ds"]) if jacobians else ([z1], ["z_next"])
             self._switches[key] = self._maybe_compiled(sx_function(
-                name, [self.z, self.u, self.theta, self.h, self.s],
-                [z1, ca.jacobian(z1, self.z), ca.jacobian(z1, self.theta), ca.jacobian(z1, self.s)],
-                ["z", "u", "theta", "h", "s"], ["z_next", "A", "B", "ds"]))
+                name + ("" if jacobians else "_value"), [self.z, self.u, self.theta, self.h, self.s], out,
+                ["z", "u", "theta", "h", "s"], names))
         return self._switches[key]
 
     def consistent(self, mode: Mode, z: np.ndarray, theta: np.ndarray) -> np.ndarray:
