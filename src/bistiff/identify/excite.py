@@ -58,19 +58,13 @@ def _candidate(rng: np.random.Generator, t: np.ndarray, n: int, bound: float, du
 
 
 def _recording(system, u: np.ndarray, t: np.ndarray, schedule: list, opts: ExciteOptions) -> Recording:
-    """The candidate played on the model: a noiseless recording of the channels the robot has."""
-    from bistiff.simulate.ideal import simulate
-    from bistiff.simulate.inputs import Controls, Schedule
+    """The candidate played on the model (``synthetic.play``): a noiseless recording of the robot's channels."""
+    from bistiff.identify.synthetic import Noise, play
 
-    tr = simulate(system, system.rest_state(), Controls(t, u[:-1]), Schedule(tuple(schedule)),
-                  samples_per_interval=1)
-    keep = np.concatenate([tr.t[1:] != tr.t[:-1], [True]])
-    measured = {f"{ch}{i + 1}": np.interp(t, tr.t[keep], (tr[f"{ch}{i + 1}"] if ch != "tau_spring" else
-                                                          system.params.stiffness[i] * (tr[f"theta{i + 1}"] -
-                                                                                        tr[f"psi{i + 1}"]))[keep])
-                for ch in opts.channels for i in range(system.n)}
     modes = tuple([m for tc, m in schedule if tc <= tk + 1e-12][-1] for tk in t)
-    return Recording(name="excitation.csv", t=t, modes=modes, u=u, measured=measured)
+    commands = Recording(name="excitation.csv", t=t, modes=modes, u=u, measured={})
+    channels = tuple(f"{ch}{i + 1}" for ch in opts.channels for i in range(system.n))
+    return play(system, commands, Noise(0.0, np.random.default_rng(0)), channels=channels)
 
 
 def excite(exp: Experiment, out: Path, options: ExciteOptions | None = None,

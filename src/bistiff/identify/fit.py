@@ -64,11 +64,12 @@ class Fit:
     at_bound: list[str] = field(default_factory=list)
 
 
-def start_state(pred: Predictor, k: int, params: ParameterSet, p: np.ndarray) -> np.ndarray:
-    """A state at sample k from the measurements, projected onto the commanded mode's constraint.
+def start_state(pred: Predictor, k: int, params: ParameterSet, p: np.ndarray,
+                plan: list[tuple] | None = None) -> np.ndarray:
+    """A state at sample k from the measurements, projected onto the mode's constraint there.
 
     Positions as measured, velocities measured or by finite differences of the positions, the motor velocity
-    as commanded, the rest zero.
+    as commanded, the rest zero. ``plan``: the recording's ``Predictor.intervals`` at p, when the caller has it.
     """
     rec, names = pred.rec, pred.maps.state_names
     z = np.zeros(pred.maps.nz)
@@ -80,8 +81,9 @@ def start_state(pred: Predictor, k: int, params: ParameterSet, p: np.ndarray) ->
             z[i] = (rec.measured[nm[1:]][j + 1] - rec.measured[nm[1:]][j - 1]) / (rec.t[j + 1] - rec.t[j - 1])
         elif nm.startswith("omega"):
             z[i] = rec.u[k, int(nm[5:]) - 1]
-    theta = params.theta(p)[0]
-    return pred.maps.consistent(pred.intervals(params.theta(p)[2])[min(k, rec.samples - 2)][0], z, theta)
+    theta, _, latency, _ = params.theta(p)
+    plan = pred.intervals(latency) if plan is None else plan
+    return pred.maps.consistent(plan[min(k, rec.samples - 2)][0], z, theta)
 
 
 def simulate_recording(pred: Predictor, p: np.ndarray, z0: np.ndarray) -> np.ndarray:
@@ -231,7 +233,8 @@ def fit(params: ParameterSet, recordings: list[Recording], *, sigma: dict[str, f
     w = np.zeros(prob.nw)
     w[:prob.np] = p
     for r, pred in enumerate(preds):  # nodes from the measurements
-        prob.nodes(w, r)[:] = [start_state(pred, k, params, p) for k in prob.bounds[r][:-1]]
+        plan = pred.intervals(params.theta(p)[2])  # once per recording, not per node
+        prob.nodes(w, r)[:] = [start_state(pred, k, params, p, plan) for k in prob.bounds[r][:-1]]
     w, it, status = _solve(prob, w, opts, lo, hi)
     p = w[:prob.np]
     at_bound = [q.name for q, v, a, b in zip(params.free, p, lo, hi, strict=True)
