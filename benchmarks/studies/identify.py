@@ -7,6 +7,9 @@
   0.1 mrad of noise; two fitted, one held out): the estimates against the truth (``examples/identify/truth.json``);
 - ``timing``: ten free parameters (masses, inertias, centres of mass, stiffnesses, the lag) from three 4 s
   recordings at 1 kHz with a torque sensor per spring (without one the scale is not identified);
+- ``replan``: the plan on the identified plant, the truth's own optimum, the plan blind to the lag and the
+  latency and the paper's plan, each judged on the truth (bistiff's simulator and MuJoCo), and the blind plan's
+  loss as the lag and the latency are scaled;
 - ``coverage`` (``--seeds N``, 0: none): N noise seeds of one recording, how often the 95 % intervals of the
   masses and stiffnesses hold the truth.
 
@@ -61,9 +64,76 @@ def example() -> dict:
 
     with tempfile.TemporaryDirectory() as tmp:
         s = identify(load(EXAMPLE / "identify.toml"), Path(tmp) / "out", progress=lambda m: print(m, file=sys.stderr))
+        identified = (Path(tmp) / "out" / "identified.toml").read_text()
     truth = json.loads((EXAMPLE / "truth.json").read_text())
     return {"summary": {k: s[k] for k in ("status", "iterations", "estimates", "std", "ci95", "validation",
-                                          "seconds", "noise")}, "truth": truth}
+                                          "seconds", "noise", "replan")}, "truth": truth,
+            "identified_toml": identified}
+
+
+PLANS = {"truth": "the truth's own optimum (its parameters, lag and latency declared)",
+         "identified": "planned on the identified plant (identified.toml)",
+         "blind": "the true masses and springs, blind to the lag and the latency",
+         "nominal": "the paper's plan (the nominal experiment)"}
+
+
+def replan(ex: dict, scales: tuple[float, ...] = (0.5, 1.0, 2.0, 4.0)) -> dict:
+    """Each plan of ``PLANS`` judged on the truth (bistiff's simulator and MuJoCo); the blind plan's loss against
+    the truth's optimum as the lag and the latency are scaled together."""
+    from dataclasses import replace
+
+    from bistiff.experiments.config import load, loads
+    from bistiff.identify.replan import judge, plan_for
+    from bistiff.identify.synthetic import truth_experiment
+    from bistiff.mujoco.replay import replay
+
+    with tempfile.TemporaryDirectory() as tmp:
+        (Path(tmp) / "identified.toml").write_text(ex["identified_toml"])
+        truth = truth_experiment(Path(tmp) / "identified.toml", ex["truth"])
+        identified = loads(ex["identified_toml"])
+    blind = replace(truth, motor_lag=0.0, clutch_latency=0.0)
+    exps = {"truth": truth, "identified": identified, "blind": blind, "nominal": load(EXAMPLE / "identify.toml")}
+    system = truth.system()
+    out: dict = {"plans": {}}
+    for name, exp in exps.items():
+        p = plan_for(exp)
+        mj = replay(system, truth.start_state(system), p.controls, truth.acting(p.commands)).v_tcp
+        out["plans"][name] = {"v_planned": p.v_planned, "on_truth": judge(p, truth), "on_truth_mujoco": mj,
+                              "on_truth_without_timing": judge(p, blind)}
+    best = out["plans"]["truth"]["on_truth"]
+    for row in out["plans"].values():
+        row["keeps"] = row["on_truth"] / best
+    out["without_timing_optimum"] = out["plans"]["blind"]["v_planned"]
+    out["blind_gap"] = best / out["plans"]["blind"]["on_truth"] - 1
+    out["sweep"] = []
+    for k in scales:
+        plant = replace(truth, motor_lag=k * truth.motor_lag, clutch_latency=k * truth.clutch_latency)
+        v_best, v_blind = judge(plan_for(plant), plant), judge(plan_for(blind), plant)
+        out["sweep"].append({"scale": k, "motor_lag": plant.motor_lag, "clutch_latency": plant.clutch_latency,
+                             "optimum": v_best, "blind": v_blind, "gap": v_best / v_blind - 1})
+    return out
+
+
+def replan_table(d: dict) -> str:
+    """Each plan judged on the synthetic truth, in bistiff and in MuJoCo."""
+    r = d["replan"]
+    lines = ["| plan | planned for (m/s) | on the truth (m/s) | in MuJoCo (m/s) | keeps of the truth's optimum | "
+             "on the truth without lag and latency (m/s) |", "|---|---|---|---|---|---|"]
+    for name, what in PLANS.items():
+        p = r["plans"][name]
+        lines.append(f"| {what} | {p['v_planned']:.4f} | {p['on_truth']:.4f} | {p['on_truth_mujoco']:.4f} | "
+                     f"{p['keeps']:.2%} | {p['on_truth_without_timing']:.4f} |")
+    return "\n".join(lines)
+
+
+def sweep_table(d: dict) -> str:
+    """The optimum's gain over the blind plan as the lag and the latency grow together."""
+    lines = ["| motor lag | clutch latency | optimum (m/s) | blind plan (m/s) | the optimum's gain |",
+             "|---|---|---|---|---|"]
+    for row in d["replan"]["sweep"]:
+        lines.append(f"| {row['motor_lag'] * 1e3:.1f} ms | {row['clutch_latency'] * 1e3:.1f} ms | "
+                     f"{row['optimum']:.4f} | {row['blind']:.4f} | {row['gap']:.2%} |")
+    return "\n".join(lines)
 
 
 def timing(compiled: bool = False) -> dict:
@@ -143,7 +213,8 @@ def main(argv: list[str] | None = None) -> int:
     def compute(seeds: int, write_example: int) -> dict:
         if write_example:
             write_example_files()
-        out = {"example": example(), "timing": timing(), "timing_compiled": timing(compiled=True)}
+        ex = example()
+        out = {"example": ex, "replan": replan(ex), "timing": timing(), "timing_compiled": timing(compiled=True)}
         if seeds:
             out["coverage"] = coverage(seeds)
         return out

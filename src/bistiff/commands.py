@@ -94,7 +94,7 @@ def _results(out: Path, headline) -> None:
 
 def simulate(args) -> int:
     """``bistiff simulate``: run a given schedule; the speed and the summary's path on stdout."""
-    from bistiff.experiments.runner import simulate_experiment
+    from bistiff.experiments.simulating import simulate_experiment
 
     exp = _load(args.experiment)
     out = simulate_experiment(exp, Path(args.out), force=args.force, progress=_progress, mujoco=not args.no_mujoco)

@@ -12,10 +12,12 @@ from bistiff.experiments.config import KEYS, parse
 from bistiff.hybrid.modes import Mode
 from bistiff.robustness import spec as robustness_table
 from bistiff.robustness.spec import RobustnessSpec, robustness_spec
+from bistiff.simulate.inputs import Schedule
 from tests.helpers.files import BASE
 from tests.helpers.paths import URDF_EXAMPLES
 
 URDF = URDF_EXAMPLES / "paper_arm.urdf"
+SWITCH = Schedule.of((0.0, "SEA-DEC"), (0.1, "DEC-SEA"))  # a planned switch; its command leads it by the latency
 
 
 def _minimal() -> dict:
@@ -101,9 +103,12 @@ CASES = {
     ("actuator.bsa", "stiffness"): ([50.0, 70.0], lambda e: e.system().params.stiffness, (50.0, 70.0)),
     ("actuator.bsa", "spring_inertia"): (0.002, lambda e: e.system().params.spring_inertia, (0.002, 0.002)),
     ("actuator.bsa", "motor_velocity_max"): (3.0, lambda e: e.system().input_bounds()[1][0], 3.0),
+    ("actuator.bsa", "motor_lag"): (0.004, lambda e: e.system().motor_lag, 0.004),
+    ("actuator.bsa", "clutch_latency"): (0.003, lambda e: e.issued(SWITCH).times[1], 0.1 - 0.003),
     ("actuator.sea", "kind"): ("sea", lambda e: e.system().kind, "sea"),
     ("actuator.sea", "stiffness"): (40.0, lambda e: e.system().params.stiffness, (40.0, 40.0)),
     ("actuator.sea", "motor_velocity_max"): (3.0, lambda e: e.system().input_bounds()[1][0], 3.0),
+    ("actuator.sea", "motor_lag"): (0.004, lambda e: e.system().motor_lag, 0.004),
     ("actuator.vsa", "kind"): ("vsa", lambda e: e.system().kind, "vsa"),
     ("actuator.vsa", "stiffness_min"): (5.0, lambda e: e.system().state_bounds()[0][2], 5.0),
     ("actuator.vsa", "stiffness_max"): (80.0, lambda e: e.system().state_bounds()[1][2], 80.0),

@@ -26,7 +26,7 @@ def simulate_data(folder: Path, entry: PlanEntry) -> dict:
 def simulated_back(folder: Path, tmp: Path) -> list[tuple[PlanEntry, float]]:
     """Each plan of ``folder``'s manifest with the final TCP speed `bistiff simulate` gives its controls file."""
     from bistiff.experiments.config import parse
-    from bistiff.experiments.runner import simulate_experiment
+    from bistiff.experiments.simulating import simulate_experiment
 
     out = []
     for k, entry in enumerate(read_plans(folder)):

@@ -2,6 +2,7 @@
 reported (and resolved by a known value), the motor lag and the clutch latency, the command's contract."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -9,7 +10,7 @@ import pytest
 from bistiff.identify.fit import fit
 from bistiff.identify.model import ParameterSet
 from bistiff.identify.run import identifiability
-from tests.helpers.recordings import record, robot, write_csv
+from tests.helpers.recordings import record, robot, truth_experiment, write_csv
 
 TRUTH = {"mass": (1.05, 0.97), "stiffness": (0.92, 1.06)}
 NOISE = 1e-4
@@ -152,5 +153,27 @@ def test_the_shipped_example(tmp_path):
             assert v == pytest.approx(want, rel=1e-2) and lo <= want <= hi
     for name in ("motor_lag", "clutch_latency"):
         assert s["estimates"][name] == pytest.approx(truth[name], abs=1e-3)
+    # identified.toml declares the plant's lag and latency: bistiff run plans for them
+    from bistiff.experiments.config import load
+
+    planned = load(tmp_path / "out" / "identified.toml")
+    assert planned.motor_lag == s["estimates"]["motor_lag"]
+    assert planned.clutch_latency == s["estimates"]["clutch_latency"]
+    # the plan on the identified plant against the nominal plan, both judged there
+    r = s["replan"]
+    assert r["status"] == "planned" and r["judge"] == "identified"
+    assert r["identified_plan"]["v_on_identified"] == pytest.approx(r["identified_plan"]["v_planned"], rel=1e-6)
+    assert r["nominal_keeps"] == pytest.approx(
+        r["nominal_plan"]["v_on_identified"] / r["identified_plan"]["v_on_identified"], rel=1e-12)
+    # judged on the truth: the identified plan keeps 99 % of the truth's own optimum, which is no slower than the
+    # plan made for the true masses and springs blind to the lag and the latency (how much faster: docs/identify.md)
+    from bistiff.identify.replan import judge, plan_for
+
+    truth_plant = truth_experiment(tmp_path / "out" / "identified.toml", truth)
+    best = judge(plan_for(truth_plant), truth_plant)
+    ours = judge(plan_for(planned), truth_plant)
+    blind = judge(plan_for(replace(truth_plant, motor_lag=0.0, clutch_latency=0.0)), truth_plant)
+    assert ours >= 0.99 * best
+    assert best > blind
     for v in s["validation"]["rec2.csv"].values():
         assert v["identified"]["rmse"] < 0.2 * v["nominal"]["rmse"]

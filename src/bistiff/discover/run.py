@@ -57,6 +57,7 @@ def discover(experiment: Experiment | dict, out: Path, *, max_length: int, inter
     exp = experiment if isinstance(experiment, Experiment) else parse(experiment)
     if exp.kind is not ActuatorKind.BSA:
         raise ConfigError(f"actuator.kind = {exp.kind!r}: mode-sequence discovery needs clutches (bsa)")
+    exp.ideal_timing("discovery")
     if not 1 <= max_length <= 6:
         raise ConfigError(f"--max-length = {max_length}: must be in 1..6")
     _check_sizes(exp, max_length, intervals_per_stage)

@@ -9,13 +9,14 @@ another command's plans from its file names. One entry per plan::
      "values": {"stiffness": [...], ...},        # actuator values that replace the file's (a design), or null
      "controls_csv": "bsa_controls.csv",         # the plan's controls, relative to the folder
      "x0": [...],                                # the start state
-     "schedule": [[0.0, "SEA-DEC"], ...],        # the (commanded) clutch modes, or null (no clutches)
+     "schedule": [[0.0, "SEA-DEC"], ...],        # the clutch commands as issued, or null (no clutches)
      "friction": {"clutch": {...}, "schedule": [[t, mode], ...], "advance": 0.0},  # friction clutches, or null
      "v_tcp_bistiff": 3.1255}                    # bistiff's own prediction of the final TCP speed
 
 ``friction``: the clutch commands are ``ClutchCommands.from_schedule(schedule, ClutchParams(**clutch),
-advance=advance)``. This module writes and reads the entries; ``bistiff.experiments.plans`` builds the
-systems and replays them.
+advance=advance)``. With the experiment's ``[actuator] clutch_latency`` L each command switches its clutch L
+later (``Experiment.acting``); without it the commands are the modes' switches. This module writes and reads
+the entries; ``bistiff.experiments.plans`` builds the systems and replays them.
 """
 
 from __future__ import annotations

@@ -37,8 +37,8 @@ KEYS: dict[str, tuple[str, ...]] = {
          "simulate", "design", "robustness", "identify"),
     "robot": ROBOT_KEYS,
     "links": LINK_KEYS,
-    "actuator.bsa": ("kind", "stiffness", "spring_inertia", "motor_velocity_max"),
-    "actuator.sea": ("kind", "stiffness", "motor_velocity_max"),
+    "actuator.bsa": ("kind", "stiffness", "spring_inertia", "motor_velocity_max", "motor_lag", "clutch_latency"),
+    "actuator.sea": ("kind", "stiffness", "motor_velocity_max", "motor_lag"),
     "actuator.vsa": ("kind", "stiffness_min", "stiffness_max", "stiffness_rate_max", "motor_velocity_max"),
     "actuator.rigid": ("kind", "motor_velocity_max"),
     "problem": ("t_f", "modes", "objective", "target_speed", "direction", "landing_height", "durations",
@@ -84,6 +84,7 @@ def parse(data: dict, *, base_dir: Path | None = None) -> Experiment:
         actuator, problem, limits = apply_urdf_limits(table(data, "robot", ""), chain, kind, act, actuator, problem,
                                                       limits)
     return Experiment(name=name, chain=chain, actuator=actuator, **problem, **start, limits=limits,
+                      **_plant_timing(act, problem["t_f"]),
                       method=_method(table(data, "method", ""), n_stages),
                       ipopt=_solver(table(data, "solver", "")), source=data, base_dir=base_dir)
 
@@ -126,6 +127,16 @@ def _actuator(act: dict, n: int) -> tuple[str, ActuatorParams]:
     if kind == ActuatorKind.BSA:
         kw["spring_inertia"] = per_joint(act, "spring_inertia", "actuator", n, PAPER_SPRING_INERTIA)
     return kind, build(ACTUATORS[kind], **kw)
+
+
+def _plant_timing(act: dict, t_f: float) -> dict[str, Any]:
+    """``[actuator] motor_lag`` and ``clutch_latency`` (s; 0 when absent): the plant as it is, planned for."""
+    out = {}
+    for key, high in (("motor_lag", 1.0), ("clutch_latency", t_f)):
+        if key in act:
+            number("actuator", key, act[key], low=0.0, strict=False, high=high, unit="s")
+            out[key] = float(act[key])
+    return out
 
 
 def _modes(prob: dict, kind: str, n: int) -> tuple[Mode, ...] | None:

@@ -21,6 +21,7 @@ from bistiff.model.spatial import SpatialChainParams
 from bistiff.ocp.objectives import Objective
 from bistiff.ocp.problem import MIN_DURATION, Collocation, IpoptOptions, Limits, OcpProblem
 from bistiff.params import ActuatorKind, BsaParams, ChainParams, DesignSpace, RigidParams, SeaParams, VsaParams
+from bistiff.simulate.inputs import Schedule
 
 __all__ = ["Experiment", "SimulateSpec", "FrictionSpec", "ACTUATORS", "ConfigError"]
 
@@ -49,6 +50,8 @@ class Experiment:
     q0: tuple[float, ...] | None = None  # rad, the start configuration (default: 0)
     start: str | None = None  # "rest" or "equilibrium" (default: equilibrium where gravity loads a joint at q0)
     multistart: bool = False  # solve from every pattern of motor directions (bistiff.ocp.directions)
+    motor_lag: float = 0.0  # s, the motors' first-order velocity lag: a state the plan starts at rest
+    clutch_latency: float = 0.0  # s, from a clutch command to its switch: commands issued this early
     method: Collocation = field(default_factory=Collocation)
     ipopt: IpoptOptions = field(default_factory=IpoptOptions)
     source: dict = field(default_factory=dict, compare=False)
@@ -89,7 +92,8 @@ class Experiment:
         if isinstance(a, VsaParams):
             return VsaSystem(self.chain, a)
         try:
-            return {ActuatorKind.BSA: BsaSystem, ActuatorKind.SEA: SeaSystem}[self.kind](self.chain, a, design)
+            return {ActuatorKind.BSA: BsaSystem, ActuatorKind.SEA: SeaSystem}[self.kind](self.chain, a, design,
+                                                                                       motor_lag=self.motor_lag)
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
 
@@ -138,6 +142,29 @@ class Experiment:
         system = self.system() if system is None else system
         start = self.start or default_start(system, self.q0)
         return start_state(system, self.q0, start, self.modes[0] if self.modes else None)
+
+    def issued(self, schedule: Schedule | None) -> Schedule | None:
+        """The clutch commands of a planned ``schedule``: each issued ``clutch_latency`` before its switch."""
+        if schedule is None or self.clutch_latency == 0:
+            return schedule
+        try:
+            return schedule.shifted(-self.clutch_latency)
+        except ValueError as exc:
+            raise ConfigError(f"actuator.clutch_latency = {self.clutch_latency:g} s: {exc}; its command would "
+                              "precede the motion (a first stage at least that long: problem.durations or "
+                              "min_duration)") from None
+
+    def acting(self, commands: Schedule | None) -> Schedule | None:
+        """The switches of clutch ``commands`` as issued: each ``clutch_latency`` after its command."""
+        return None if commands is None else commands.shifted(self.clutch_latency)
+
+    def ideal_timing(self, study: str) -> None:
+        """ConfigError when the plant declares a motor lag or clutch latency that ``study`` does not plan for yet."""
+        for key in ("motor_lag", "clutch_latency"):
+            if getattr(self, key) > 0:
+                raise ConfigError(f"actuator.{key}: the {study} study plans for ideal motors and clutches; remove "
+                                  "it here (the robustness study's own [robustness] motor_lag / clutch_latency "
+                                  "perturb its plant)")
 
     def with_intervals(self, intervals: int | tuple[int, ...]) -> Experiment:
         """The same experiment on another grid."""

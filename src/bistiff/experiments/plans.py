@@ -31,10 +31,11 @@ __all__ = ["plans_of", "plan_of", "replay_folder", "second_opinion"]
 def plan_of(folder: Path, entry: PlanEntry, system: System | None = None) -> Plan:
     """The replayable plan of one manifest entry, its controls read from its file.
 
-    Its system is built from its experiment and values, or is ``system`` (the one the command built).
+    Its system is built from its experiment and values, or is ``system`` (the one the command built). The
+    manifest's schedules are the clutch commands as issued: they switch the experiment's ``clutch_latency`` later.
     """
+    exp = parse(entry.experiment)
     if system is None:
-        exp = parse(entry.experiment)
         system = exp.system_with(entry.values) if entry.values else exp.system()
     path = Path(folder) / entry.controls_csv
     if not path.is_file():
@@ -46,10 +47,10 @@ def plan_of(folder: Path, entry: PlanEntry, system: System | None = None) -> Pla
     commands = None
     if entry.friction is not None:
         fr = entry.friction
-        commands = ClutchCommands.from_schedule(Schedule(tuple((t, m) for t, m in fr["schedule"])),
+        commands = ClutchCommands.from_schedule(Schedule(tuple(fr["schedule"])).shifted(exp.clutch_latency),
                                                 ClutchParams(**fr["clutch"]), advance=fr["advance"])
-    return Plan(entry.name, system, np.asarray(entry.x0, float)[:system.nx], controls, entry.schedule_of(),
-                entry.v_tcp_bistiff, commands=commands)
+    return Plan(entry.name, system, np.asarray(entry.x0, float)[:system.nx], controls,
+                exp.acting(entry.schedule_of()), entry.v_tcp_bistiff, commands=commands)
 
 
 def plans_of(folder: Path) -> list[Plan]:

@@ -1,4 +1,4 @@
-"""`bistiff run` and `bistiff simulate`.
+"""`bistiff run`, and the writing of its results that `bistiff simulate` (``experiments.simulating``) shares.
 
 One experiment from a TOML file, solved (or simulated), replayed, plotted and written safely (staged folder,
 renamed when complete; a different experiment's results are never overwritten without --force).
@@ -18,31 +18,28 @@ import numpy as np
 from bistiff.actuators.base import System
 from bistiff.analysis.power import work_summary
 from bistiff.engine.io import OutputRefused, check_replaceable, output_lock, save_figure, staged_dir, write_json
-from bistiff.engine.plans import PlanEntry, write_plans
+from bistiff.engine.plans import PlanEntry, schedule_entries, write_plans
 from bistiff.engine.provenance import provenance
 from bistiff.errors import SolveFailed
 from bistiff.experiments.config import ConfigError, Experiment
 from bistiff.experiments.hints import hint
 from bistiff.experiments.plans import plan_of, second_opinion
 from bistiff.experiments.reports import joint_names, position_report, task_report
-from bistiff.files import regular_file
 from bistiff.ocp.progress import current_step
-from bistiff.ocp.result import OcpResult
+from bistiff.ocp.result import REPLAY_SAMPLES, OcpResult
 from bistiff.ocp.solve import DOWN_FROM, solve
 from bistiff.ocp.tighten import Held, hold_on_replay, replay_peaks
 from bistiff.params import ActuatorKind, as_dict
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import (
-    END_TOLERANCE,
     Controls,
     Schedule,
     control_rows,
-    load_controls_csv,
     write_controls_csv,
 )
-from bistiff.simulate.trajectory import Trajectory, label_name
+from bistiff.simulate.trajectory import Trajectory
 
-__all__ = ["run_experiment", "simulate_experiment", "guard_output"]
+__all__ = ["run_experiment", "guard_output", "plant_timing", "solve_experiment", "write_results", "Outcome"]
 
 MARKER = "experiment.json"
 REPLAY_WARN = 1e-3  # relative difference of replayed and optimised v_TCP above which `run` warns
@@ -99,7 +96,8 @@ class _IpoptProgress:
                           f"{now:.1f} s elapsed")
 
 
-def _solve(exp: Experiment, system, progress) -> OcpResult:
+def solve_experiment(exp: Experiment, system, progress) -> OcpResult:
+    """The experiment's optimum on ``system`` (multistart when asked), its progress told; SolveFailed if none."""
     down = DOWN_FROM.get(str(exp.kind))  # solve() also starts from a longer horizon's optimum for these kinds
     starts = "" if down is None or exp.multistart else f"; from the rollout and from t_f = {down * exp.t_f:g} s"
     progress(f"{exp.name}: solving ({exp.kind}, {exp.objective.name}, t_f = {exp.t_f:g} s{starts}) ...")
@@ -138,7 +136,7 @@ class Outcome:
     entry: PlanEntry
 
 
-def _write_results(out: Path, exp: Experiment, command: str, summary: dict, outcome: Outcome, t0: float, *,
+def write_results(out: Path, exp: Experiment, command: str, summary: dict, outcome: Outcome, t0: float, *,
                    figures: dict | None = None, mujoco: bool, progress: Callable[[str], None] = print) -> Path:
     """Everything a run writes, into a staged folder renamed into place when complete.
 
@@ -149,18 +147,20 @@ def _write_results(out: Path, exp: Experiment, command: str, summary: dict, outc
     ``bistiff.engine.second_opinion``), summary.json with provenance, the marker.
     """
     system, tr, res, entry = outcome.system, outcome.tr, outcome.res, outcome.entry
+    commands = entry.schedule_of() if exp.clutch_latency else None  # issued ahead of the modes: their own column
     with staged_dir(out) as d:
         t_f = None if exp.t_f_bounds else exp.t_f  # a fixed horizon: the file ends at it exactly
-        if isinstance(res, OcpResult):
+        if isinstance(res, OcpResult) and commands is None:
             res.write_controls_csv(d / "controls.csv", t_f=t_f)
-        else:  # the controls simulated, as a file ``simulate`` takes back
-            write_controls_csv(d / "controls.csv", control_rows(res, entry.schedule_of()), t_f=t_f)
+        else:  # the controls with the clutch commands as issued, as a file ``simulate`` takes back
+            controls = res.controls() if isinstance(res, OcpResult) else res
+            write_controls_csv(d / "controls.csv", control_rows(controls, entry.schedule_of()), t_f=t_f)
         write_plans(d, [entry])
         tr.to_csv(d / "states.csv")
         if tr.meta.get("system") != "bsa-friction":  # the motion as a joint trajectory (simulate.export)
             from bistiff.simulate.export import write_trajectory
 
-            write_trajectory(tr, system, d)
+            write_trajectory(tr, system, d, commands=commands)
         _figures(d, system, res if isinstance(res, OcpResult) else None, tr)
         from bistiff.engine.motion import write_animations
 
@@ -200,9 +200,13 @@ def _run_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callab
     guard_output(out, exp, force)
     t0 = time.perf_counter()
     system = exp.system()
-    held = hold_on_replay(exp.problem(system), exp.method, exp.ipopt, _solve(exp, system, progress),
+    held = hold_on_replay(exp.problem(system), exp.method, exp.ipopt, solve_experiment(exp, system, progress),
                           progress=lambda m: progress(f"{exp.name}: {m}"))
     res, tr = held.result, held.replay
+    issued = exp.issued(res.schedule())
+    if exp.clutch_latency:  # a sample where each clutch command is issued (trajectory.csv shows it there)
+        marked = replace(res.controls(), marks=issued.times[1:] if issued is not None else ())
+        tr = simulate(system, res.x0, marked, res.schedule(), samples_per_interval=REPLAY_SAMPLES)
     replay_error = abs(tr.final("v_tcp") - res.v_tcp) / max(abs(res.v_tcp), 1e-12)
     if replay_error > REPLAY_WARN:
         progress(f"{exp.name}: warning: the simulator's replay gives v_TCP = {tr.final('v_tcp'):.4f} m/s, "
@@ -219,12 +223,20 @@ def _run_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callab
         **task_report(exp.objective, system, res, tr),
         "position_limits": position_report(exp.problem(system).state_bounds, tr, system.n),
         "parameters": {"chain": as_dict(exp.chain), "actuator": as_dict(exp.actuator)},
-        "experiment": exp.source,
+        **plant_timing(exp, issued), "experiment": exp.source,
     }
     entry = PlanEntry.of("run", experiment=exp.source, controls_csv="controls.csv", x0=res.x0,
-                         schedule=res.schedule(), v_tcp_bistiff=tr.final("v_tcp"))
-    return _write_results(Path(out), exp, "run", summary, Outcome(system, tr, res, entry), t0, mujoco=mujoco,
+                         schedule=issued, v_tcp_bistiff=tr.final("v_tcp"))
+    return write_results(Path(out), exp, "run", summary, Outcome(system, tr, res, entry), t0, mujoco=mujoco,
                           progress=progress)
+
+
+def plant_timing(exp: Experiment, commands: Schedule | None) -> dict:
+    """What summary.json says of the plant's timing: its motor lag and clutch latency, the commands as issued."""
+    out: dict = {"motor_lag": exp.motor_lag, "clutch_latency": exp.clutch_latency}
+    if commands is not None:
+        out["clutch_commands"] = schedule_entries(commands)
+    return out
 
 
 def limits_report(exp: Experiment, res: OcpResult, system, tr=None, held: Held | None = None) -> dict:
@@ -249,134 +261,3 @@ def limits_report(exp: Experiment, res: OcpResult, system, tr=None, held: Held |
         if solved is not None and kind in solved.kinds:
             out[kind]["solved_with"] = list(solved.per_joint(kind, system.n))
     return out
-
-
-BOUND_RELAX = 1e-8  # Ipopt's default bound_relax_factor (bistiff does not change it)
-
-
-def controls_for(exp: Experiment, system, progress) -> tuple[Controls, Schedule | None, np.ndarray, OcpResult | None]:
-    spec = exp.simulate
-    if spec.controls == "optimize":  # the plan whose replay holds the limits (as ``run``'s)
-        res = hold_on_replay(exp.problem(system), exp.method, exp.ipopt, _solve(exp, system, progress),
-                             progress=lambda m: progress(f"{exp.name}: {m}")).result
-        return res.controls(), res.schedule(), res.x0, res
-    if spec.controls == "constant":
-        constant = spec.constant or ()  # the loader requires it with controls = "constant"
-        if len(constant) != system.nu:
-            raise ConfigError(f"simulate.constant has {len(constant)} values: the {exp.kind} system takes "
-                              f"{system.nu} inputs")
-        controls = Controls.constant(constant, exp.t_f)
-        schedule = None
-    else:
-        from bistiff.simulate.export import is_trajectory_file, load_trajectory
-
-        try:
-            regular_file(Path(spec.controls), "simulate.controls")
-            if Path(spec.controls).stat().st_size > MAX_CONTROLS_BYTES:
-                raise ValueError(f"{spec.controls}: larger than {MAX_CONTROLS_BYTES / 1e6:g} MB, the most bistiff "
-                                 "reads of a controls file")
-            read = load_trajectory if is_trajectory_file(spec.controls) else load_controls_csv
-            controls, schedule = read(spec.controls)
-        except FileNotFoundError:
-            raise ConfigError(f"simulate.controls: {spec.controls}: no such file") from None
-        except ValueError as exc:
-            raise ConfigError(f"simulate.controls: {str(exc).removeprefix('simulate.controls: ')}") from None
-        _check_modes(spec.controls, schedule, system)
-        if controls.nu != system.nu:
-            raise ConfigError(f"simulate.controls: {spec.controls} has {controls.nu} inputs: the {exp.kind} "
-                              f"system takes {system.nu}")
-        t_first, t_last = float(controls.times[0]), float(controls.times[-1])
-        if t_first != 0.0:
-            raise ConfigError(f"simulate.controls: {spec.controls} starts at t = {t_first:g} s: it must start at 0")
-        lo, hi = system.input_bounds()
-        slack = 2 * BOUND_RELAX  # Ipopt's optima lie within bound_relax_factor of a bound: bistiff's own files pass
-        for j in range(controls.nu):
-            v = controls.values[:, j]
-            worst = int(np.argmax(np.maximum(v - hi[j], lo[j] - v)))
-            if not lo[j] - slack * max(1.0, abs(lo[j])) <= v[worst] <= hi[j] + slack * max(1.0, abs(hi[j])):
-                raise ConfigError(f"simulate.controls: {spec.controls} row {worst + 1}: {system.input_names[j]} = "
-                                  f"{v[worst]:g} is outside the input bounds [{lo[j]:g}, {hi[j]:g}]")
-        if abs(t_last - exp.t_f) > END_TOLERANCE:
-            raise ConfigError(f"simulate.controls: {spec.controls} ends at t = {t_last:.12g} s, "
-                              f"{t_last - exp.t_f:+.2e} s from problem.t_f = {exp.t_f:.12g} s (a file may end within "
-                              f"{END_TOLERANCE:g} s of it): make the file cover the horizon, or set problem.t_f")
-    if system.hybrid and (spec.switch_times is not None or schedule is None):
-        if spec.switch_times is None:
-            raise ConfigError("simulate.switch_times: needed with problem.modes when the controls have no modes")
-        schedule = Schedule(tuple(zip(spec.switch_times, exp.modes or (), strict=True)))
-    x0 = system.rest_state()
-    if spec.x0 is not None:
-        if len(spec.x0) != system.nx:
-            raise ConfigError(f"simulate.x0 has {len(spec.x0)} values: the {exp.kind} system has {system.nx} states "
-                              f"({', '.join(system.state_names)})")
-        x0 = np.array(spec.x0, float)
-    return controls, schedule, x0, None
-
-
-MAX_CONTROLS_BYTES = 200_000_000  # a controls or trajectory file (1 kHz for 100 s of 32 joints is about 60 MB)
-
-
-def _check_modes(path: str, schedule: Schedule | None, system) -> None:
-    """ConfigError unless every mode of a controls file's schedule is one of the system's."""
-    if schedule is None:
-        return
-    if not system.hybrid:
-        raise ConfigError(f"simulate.controls: {path} names clutch modes ({schedule.entries[0][1].name}, ...): the "
-                          f"{system.kind} system has none; use a file without a mode column")
-    for t, mode in schedule.entries:
-        if mode.n != system.n:
-            raise ConfigError(f"simulate.controls: {path}: mode {mode.name} at t = {t:g} s has {mode.n} joints: the "
-                              f"robot has {system.n} (e.g. {'-'.join(['SEA'] * system.n)})")
-
-
-def simulate_experiment(exp: Experiment, out: Path, *, force: bool = False,
-                        progress: Callable[[str], None] = print, mujoco: bool = True) -> Path:
-    """Run a given schedule (controls, switching times, optional friction clutches).
-
-    Without optimising, or after optimising with ``simulate.controls = "optimize"``; ``out`` is written
-    atomically and held against other runs throughout.
-    """
-    with output_lock(Path(out)):
-        return _simulate_experiment(exp, out, force=force, progress=progress, mujoco=mujoco)
-
-
-def _simulate_experiment(exp: Experiment, out: Path, *, force: bool, progress: Callable[[str], None],
-                         mujoco: bool) -> Path:
-    guard_output(out, exp, force)
-    t0 = time.perf_counter()
-    system = exp.system()
-    controls, schedule, x0, res = controls_for(exp, system, progress)
-    fr = exp.simulate.friction
-    from bistiff.plotting.friction import fig_friction, fig_transition_graph
-
-    cmd = None
-    if fr is None:
-        tr = simulate(system, x0, controls, schedule, samples_per_interval=10)
-        extra = {}
-    else:
-        from bistiff.actuators.friction import FrictionModel
-        from bistiff.simulate.clutch_commands import ClutchCommands
-        from bistiff.simulate.friction import simulate_friction
-
-        if schedule is None:
-            raise ConfigError("simulate.friction: needs a switching schedule (problem.modes with switch_times)")
-        cmd = ClutchCommands.from_schedule(schedule, fr.clutch, advance=fr.advance)
-        progress(f"{exp.name}: simulating the frictional clutch model ...")
-        tr = simulate_friction(FrictionModel(exp.bsa_system()), x0, controls, cmd, samples_per_interval=10)
-        ideal = simulate(system, x0, controls, schedule, samples_per_interval=10)
-        extra = {"friction_loss": tr.final("W_friction"), "v_tcp_ideal": ideal.final("v_tcp"),
-                 "modes_visited": [{"mode": str(s.mode), "t_start": s.t_start, "t_end": s.t_end} for s in tr.segments]}
-    progress(f"{exp.name}: v_TCP(t_end) = {tr.final('v_tcp'):.4f} m/s")
-    summary = {"name": exp.name, "actuator": exp.kind, "v_tcp": tr.final("v_tcp"),
-               "mode_sequence": [label_name(m) for m in tr.mode_sequence],
-               "events": [{"t": e.t, "kind": e.kind, "detail": e.detail} for e in tr.events],
-               "motor_work": tr.final("W_motor"), **extra, "experiment": exp.source}
-    if res is not None:
-        summary["optimised"] = res.to_dict()
-    figures = {} if fr is None else {"fig_friction": lambda: fig_friction(tr, ideal),
-                                     "fig_transitions": lambda: fig_transition_graph(tr)}
-    entry = PlanEntry.of("simulate", experiment=exp.source, controls_csv="controls.csv", x0=x0, schedule=schedule,
-                         v_tcp_bistiff=tr.final("v_tcp"), clutch=None if fr is None else fr.clutch,
-                         advance=0.0 if fr is None else fr.advance)
-    return _write_results(Path(out), exp, "simulate", summary, Outcome(system, tr, controls, entry), t0,
-                          figures=figures, mujoco=mujoco, progress=progress)

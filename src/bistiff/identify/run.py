@@ -4,7 +4,8 @@
 is estimated from a first fit's residuals and the fit repeated with it), analyses identifiability, simulates the
 held-out recordings with the identified and the nominal values, and writes into ``out``:
 ``identification.json`` (status, estimates, std, ci95, correlation, identifiability, residuals, validation,
-noise, seconds), ``identified.toml`` (the experiment with the identified values) and the figures
+noise, seconds; ``replan``: the plan on the identified plant against the nominal plan, both judged there),
+``identified.toml`` (the experiment with the identified values, its motor lag and clutch latency) and the figures
 ``fig_validation_<recording>`` (measured against simulated, and the residuals).
 """
 
@@ -23,7 +24,7 @@ from bistiff.engine.provenance import provenance
 from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
 from bistiff.identify.fit import NULL, Fit, FitOptions, fit, simulate_recording
-from bistiff.identify.model import FAMILIES, ParameterSet, Predictor, substeps_for
+from bistiff.identify.model import FAMILIES, TIMES, ParameterSet, Predictor, substeps_for
 from bistiff.identify.recording import Recording
 from bistiff.identify.spec import IdentifySpec, identify_spec
 from bistiff.identify.toml_out import identified_toml
@@ -105,13 +106,16 @@ def _initial_state(params: ParameterSet, p: np.ndarray, rec: Recording, noise: d
     return z0 if held.maps.nz == params.maps.nz else z0[:params.maps.nz]
 
 
-def _validation(params: ParameterSet, f: Fit, recs: list[Recording], out: Path, noise: dict) -> dict:
-    """Each held-out recording simulated with the identified and the nominal values; its figure written."""
+def _validation(params: ParameterSet, f: Fit, recs: list[Recording], out: Path, noise: dict,
+                declared: dict[str, float]) -> dict:
+    """Each held-out recording simulated with the identified and the nominal values; its figure written.
+
+    The nominal model: the experiment's values, its motor lag and clutch latency (``declared``; else none).
+    """
     from bistiff.plotting.identify import fig_validation
 
-    # the nominal model: the experiment's values, no motor lag, no clutch latency
-    plain = ParameterSet(params.system, [q.name for q in params.free if q.family != "motor_lag"], {},
-                         substeps=params.maps.substeps)
+    free = [q.name for q in params.free if q.family != "motor_lag" and q.name not in declared]
+    plain = ParameterSet(params.system, free, dict(declared), substeps=params.maps.substeps)
     zero = np.zeros(len(plain.free))
     result = {}
     for rec in recs:
@@ -158,19 +162,40 @@ def identify(exp: Experiment, out: Path, progress: Callable[[str], None] = print
     system = exp.bsa_system()
     recs = [spec.read(p, system.n) for p in spec.recordings]
     vals = [spec.read(p, system.n) for p in spec.validate]
-    lag = spec.bounds_of("motor_lag", 0.0)[0] if "motor_lag" in spec.free else spec.known.get("motor_lag")
-    params = ParameterSet(system, list(spec.free), spec.known, substeps=substeps_for(recs + vals, lag or None))
+    declared = {k: float(getattr(exp, k)) for k in TIMES if getattr(exp, k) > 0 and k not in spec.free}
+    fixed = {**declared, **spec.known}  # the experiment's [actuator] motor_lag and clutch_latency, unless given
+    lag = spec.bounds_of("motor_lag", 0.0)[0] if "motor_lag" in spec.free else fixed.get("motor_lag")
+    params = ParameterSet(system, list(spec.free), fixed, substeps=substeps_for(recs + vals, lag or None))
     rows = sum(r.samples * len(Predictor(params, r).channels) for r in recs)
     if rows <= len(params.free):
         raise ConfigError(f"identify: {rows} measured values for {len(params.free)} free parameters: record more")
     t0 = time.perf_counter()
     f, noise = _fit(spec, params, recs, progress)
     with staged_dir(Path(out)) as d:  # nothing half-written: the folder appears when complete
-        return _write(d, exp, spec, f, (recs, vals), noise, t0)
+        summary = _write(d, exp, spec, f, (recs, vals), noise, t0, declared)
+        summary["replan"] = _replan(d, exp, progress)
+        write_json(d / "identification.json", json.loads(json.dumps(summary, allow_nan=False)))
+        return summary
+
+
+def _replan(d: Path, exp: Experiment, progress: Callable[[str], None]) -> dict:
+    """The plan on the identified plant against the nominal plan, both judged there (``bistiff.identify.replan``)."""
+    from bistiff.errors import SolveFailed
+    from bistiff.experiments.config import load
+    from bistiff.identify.replan import replan
+
+    t0 = time.perf_counter()
+    try:
+        out = replan(load(d / "identified.toml"), exp, progress)
+    except SolveFailed as exc:
+        return {"status": f"not planned: Ipopt {exc.status}"}
+    progress(f"identify: the nominal plan keeps {out['nominal_keeps']:.2%} of the identified plan's speed on the "
+             "identified plant")
+    return {"status": "planned", **out, "seconds": time.perf_counter() - t0}
 
 
 def _write(d: Path, exp: Experiment, spec: IdentifySpec, f: Fit, recordings: tuple[list[Recording], ...],
-           noise: dict, t0: float) -> dict:
+           noise: dict, t0: float, declared: dict[str, float]) -> dict:
     """The files of ``identify`` (module docstring) into the staged folder ``d``; the summary."""
     params, (recs, vals) = f.params, recordings
     ident = identifiability(f)
@@ -184,7 +209,7 @@ def _write(d: Path, exp: Experiment, spec: IdentifySpec, f: Fit, recordings: tup
           for nm in params.names}
     dg = np.sqrt(np.clip(np.diag(f.covariance), 1e-300, None))
     corr = f.covariance / np.outer(dg, dg)
-    validation = _validation(params, f, vals, d, noise)
+    validation = _validation(params, f, vals, d, noise, declared)
     status = f.status if not f.at_bound else f"bound ({', '.join(f.at_bound)} on its bound)"
     summary = {"status": status, "iterations": f.iterations, "cost": f.cost,
                "estimates": _per_name(params, est), "std": _per_name(params, sd), "ci95": _per_name(params, ci),
@@ -196,5 +221,4 @@ def _write(d: Path, exp: Experiment, spec: IdentifySpec, f: Fit, recordings: tup
                "recordings": [r.name for r in recs], "validate": [r.name for r in vals],
                "seconds": time.perf_counter() - t0, "provenance": provenance(time.perf_counter() - t0)}
     (d / "identified.toml").write_text(identified_toml(exp, values, hidden))
-    write_json(d / "identification.json", json.loads(json.dumps(summary, allow_nan=False)))
     return summary

@@ -19,7 +19,7 @@ from bistiff.params import paper_bsa, paper_chain
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Controls, Schedule
 
-__all__ = ["SCHEDULE", "Noise", "robot", "record", "play", "write_csv"]
+__all__ = ["SCHEDULE", "Noise", "robot", "record", "play", "write_csv", "truth_experiment"]
 
 SCHEDULE = ((0.0, "SEA-SEA"), (0.25, "SEA-DEC"), (0.5, "DEC-SEA"), (0.75, "SEA-SEA"))  # fractions of the duration
 
@@ -91,3 +91,26 @@ def play(system: BsaSystem, commands: Recording, noise: Noise, *, latency: float
 def write_csv(rec: Recording, path: str | Path) -> None:
     """The recording as a CSV file a robot would write (``bistiff.identify.recording.write_recording``)."""
     write_recording(rec, path)
+
+
+def truth_experiment(identified_toml: Path, truth: dict[str, float]):
+    """The plant synthetic recordings were made on, as an experiment: an identified file with the truth put in.
+
+    ``truth``: ``mass1``, ``stiffness2``, ``motor_lag``, ... (as examples/identify/truth.json has them); the
+    other values are the file's.
+    """
+    import tomllib
+
+    from bistiff.experiments.config import parse
+
+    data = tomllib.loads(Path(identified_toml).read_text())
+    act = data["actuator"]
+    for name, value in truth.items():
+        base = name.rstrip("0123456789")
+        if base in ("mass", "inertia", "com"):
+            data["links"][int(name[len(base):]) - 1][base] = value
+        elif base in ("stiffness", "spring_inertia"):
+            act[base][int(name[len(base):]) - 1] = value
+        else:
+            act[name] = value
+    return parse(data)

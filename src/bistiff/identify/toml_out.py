@@ -82,11 +82,14 @@ def identified_toml(exp: Experiment, values: dict[str, float], hidden: set[str])
     n = exp.chain.n
     act["stiffness"] = [values[f"stiffness{i + 1}"] for i in range(n)]
     act["spring_inertia"] = [values[f"spring_inertia{i + 1}"] for i in range(n)]
+    for key in ("motor_lag", "clutch_latency"):  # the plan is made for them (bistiff run, simulate)
+        act.pop(key, None)
+        if values[key] > 0:
+            act[key] = values[key]
     header = [f"{exp.name}, identified by bistiff identify (identification.json has the estimates, their intervals "
               "and the recordings).",
-              f"The motor lag {values['motor_lag'] * 1e3:.3f} ms and the clutch latency "
-              f"{values['clutch_latency'] * 1e3:.3f} ms are in identification.json: bistiff run plans for ideal "
-              "motors and clutches."]
+              f"The motor lag ({values['motor_lag'] * 1e3:.3f} ms) and the clutch latency "
+              f"({values['clutch_latency'] * 1e3:.3f} ms) are the plant's: bistiff run plans for them."]
     if hidden:
         header.append(f"Not identified from the recordings: {', '.join(sorted(hidden))}; written at the fit's "
                       "representative values (their ratios are identified, their scale is the nominal's).")

@@ -94,9 +94,6 @@ def _values(system: System, name: str) -> np.ndarray:
     if system.design_parameters or system.uncertain:
         raise ExportError(f"a {system.kind} with design or error states: export the plain system with their values "
                           "(Experiment.system_with)")
-    if system.motor_lag > 0:
-        raise ExportError(f"a {system.kind} with a motor-lag state: export the system without it (its motors are "
-                          "velocity servos)")
     return np.asarray(getattr(getattr(system, "params"), name), float)  # noqa: B009 (each kind has its own params)
 
 

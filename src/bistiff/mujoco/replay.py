@@ -3,7 +3,8 @@
 The motion is stepped in segments between breakpoints (control intervals, the schedule's switches and, on
 friction clutches, the capacity ramps' corners), each in equal steps no longer than the time step, so
 that every switch falls on a step boundary. Per step the spring actuators get the motor angles theta(t) at the
-step's midpoint (the exact integral of the piecewise-constant velocity command), a VSA's gains its stiffness
+step's midpoint (the exact integral of the piecewise-constant velocity command; with a motor lag, of the lagged
+velocity, a state advanced exactly), a VSA's gains its stiffness
 k(t) there, friction clutches their capacities M_j(t) there. At a switch of an ideal schedule the joint
 equalities of the new mode are activated with their constants taken from the state at that instant.
 """
@@ -76,6 +77,8 @@ class _Robot:
         self.vsa = system.kind == ActuatorKind.VSA
         state = dict(zip(system.state_names, np.asarray(x0, float), strict=False))
         self.theta = np.array([state[f"theta{i}"] for i in range(1, self.n + 1)])
+        self.lag = system.motor_lag  # the motor velocities omega follow their commands: advanced exactly
+        self.omega = np.array([state[f"omega{i}"] for i in range(1, self.n + 1)]) if self.lag > 0 else None
         self.k = np.array([state[f"k{i}"] for i in range(1, self.n + 1)]) if self.vsa else None
         idx = range(1, self.n + 1)
         joints = [f"q{i}" for i in idx] + ([f"psi{i}" for i in idx] if self.bsa else [])
@@ -119,6 +122,8 @@ class _Robot:
         out: dict[str, float] = {}
         idx = range(1, self.n + 1)
         out |= {f"theta{i}": float(self.theta[i - 1]) for i in idx}
+        if self.omega is not None:
+            out |= {f"omega{i}": float(self.omega[i - 1]) for i in idx}
         if self.vsa:
             if self.k is None:  # an internal invariant, not bad input
                 raise AssertionError("expected self.k is not None")
@@ -165,13 +170,14 @@ class _Record:
     labels: list = field(default_factory=list)
     segments: list[Segment] = field(default_factory=list)
 
-    def add(self, t: float, robot: _Robot, u: np.ndarray, mode, theta: np.ndarray, k: np.ndarray | None) -> None:
-        held = robot.theta, robot.k
-        robot.theta, robot.k = theta, k  # the motor state at t, not at the segment's start
+    def add(self, t: float, robot: _Robot, u: np.ndarray, mode, motor: tuple) -> None:
+        """A sample at ``t`` with the motor state ``motor`` there (theta, k, omega; not the segment's start's)."""
+        held = robot.theta, robot.k, robot.omega
+        robot.theta, robot.k, robot.omega = motor
         self.t.append(float(t))
         self.rows.append(robot.sample(u))
         self.labels.append(mode)
-        robot.theta, robot.k = held
+        robot.theta, robot.k, robot.omega = held
 
     def trajectory(self) -> Trajectory:
         names = list(self.rows[0])
@@ -189,17 +195,23 @@ def _segment(robot: _Robot, a: float, b: float, u: np.ndarray, opts: MjcfOptions
     every = max(1, n_steps // RECORD_PER_INTERVAL)
     ut, uk = u[:robot.n], (u[robot.n:] if robot.vsa else None)
 
-    def k_at(tau: float) -> np.ndarray | None:
-        return None if uk is None or robot.k is None else robot.k + uk * tau
+    def motor(tau: float) -> tuple:
+        """(theta, k, omega) tau after a: the command's integral, through the lag's exponential when lagged."""
+        k = None if uk is None or robot.k is None else robot.k + uk * tau
+        if robot.omega is None:
+            return robot.theta + ut * tau, k, None
+        decay = math.exp(-tau / robot.lag)
+        return (robot.theta + ut * tau + (robot.omega - ut) * robot.lag * (1 - decay), k,
+                ut + (robot.omega - ut) * decay)
 
     for s in range(n_steps):
-        robot.drive(robot.theta + ut * (s + 0.5) * h, k_at((s + 0.5) * h))
+        robot.drive(*motor((s + 0.5) * h)[:2])
         if commands is not None and opts.clutch == "friction":
             robot.grip(commands.capacity(a + (s + 0.5) * h))
         robot.mj.mj_step(robot.model, robot.data)
         if (s + 1) % every == 0 or s == n_steps - 1:
-            rec.add(a + (s + 1) * h, robot, u, mode, robot.theta + ut * (s + 1) * h, k_at((s + 1) * h))
-    robot.theta, robot.k = robot.theta + ut * (b - a), k_at(b - a)
+            rec.add(a + (s + 1) * h, robot, u, mode, motor((s + 1) * h))
+    robot.theta, robot.k, robot.omega = motor(b - a)
     rec.segments.append(Segment(float(a), float(b), mode))
     return n_steps
 
@@ -234,7 +246,7 @@ def replay(system: System, x0: np.ndarray, controls: Controls, schedule: Schedul
                 robot.engage(now)
             mode = now
         if not rec.rows:
-            rec.add(a, robot, u, mode, robot.theta, robot.k)
+            rec.add(a, robot, u, mode, (robot.theta, robot.k, robot.omega))
         steps += _segment(robot, a, b, u, opts, commands, mode, rec)
     return MujocoReplay(trajectory=rec.trajectory(), xml=xml, options=opts,
                         wall_seconds=time.perf_counter() - t_wall, mujoco_version=str(mujoco.__version__), steps=steps)

@@ -164,6 +164,7 @@ def robustness_spec(exp: Experiment) -> RobustnessSpec:
 
 
 def _read(exp: Experiment) -> RobustnessSpec:
+    exp.ideal_timing("robustness")
     rob = study_table(exp.source, "robustness", KEYS, "mass = 0.1, clutch_jitter = 0.005, ...")
     if exp.kind is not ActuatorKind.BSA:
         raise ConfigError(f"robustness: the study runs a bsa's plan and its clutch controllers, not a {exp.kind}")

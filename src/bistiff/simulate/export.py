@@ -14,8 +14,10 @@ One row per sample of the simulator's replay (every control interval's ends and 
 
 At a clutch switch two rows share the time: the state before the jump, then after it (with the new mode).
 The ``.npz`` holds the same columns as arrays (``columns`` lists them; ``mode`` and ``clutchK`` as strings).
-``load_trajectory`` reads either back into piecewise-constant controls and a switching schedule, so
-``[simulate] controls = "trajectory.csv"`` replays it (``bistiff simulate``).
+``load_trajectory`` reads either back into piecewise-constant controls and a switching schedule (the clutch
+commands, from the ``clutchK`` columns), so ``[simulate] controls = "trajectory.csv"`` replays it (``bistiff
+simulate``). With ``[actuator] clutch_latency`` the ``clutchK`` columns hold the commands as issued (a latency
+before the switch, a row there) and ``mode`` the mode the joints are in.
 """
 
 from __future__ import annotations
@@ -41,18 +43,25 @@ def _columns(system: System) -> list[str]:
     return names
 
 
-def write_trajectory(tr: Trajectory, system: System, folder: str | Path, stem: str = "trajectory") -> list[Path]:
+def write_trajectory(tr: Trajectory, system: System, folder: str | Path, stem: str = "trajectory", *,
+                     commands: Schedule | None = None) -> list[Path]:
     """Write FOLDER/STEM.csv and FOLDER/STEM.npz of a replayed motion (module docstring); the paths.
 
     Of the ideal clutch model (``simulate``): a friction replay's stick sets are not clutch commands.
+    ``commands``: the clutch commands as issued, when they lead the modes (a clutch latency); the ``clutchK``
+    columns then hold them (each from its time on), ``mode`` the mode the joints are in. Default: the modes.
     """
     if tr.meta.get("system") == "bsa-friction":
         raise ValueError("write_trajectory: a friction replay has stick sets, not clutch commands")
     folder = Path(folder)
     n, m = system.n, system.nu
     modes = [label_name(lb) for lb in tr.mode]
-    clutches = [[p for p in md.split("-")] if len(md.split("-")) == n and md else [""] * n for md in modes]
+    issued = modes if commands is None else [commands.mode_at(float(t)).name for t in tr.t]
+    clutches = [[p for p in md.split("-")] if len(md.split("-")) == n and md else [""] * n for md in issued]
+    # a lagged motor's velocity is its state omega (the input named dtheta is its command, column u)
+    source = {f"dtheta{i + 1}": f"omega{i + 1}" for i in range(n)} if system.motor_lag > 0 else {}
     numeric = [c for c in _columns(system) if c in tr.columns]
+    col = {c: np.asarray(tr[source.get(c, c)], float) for c in numeric}
     u_names = list(system.input_names)
     header = ["t", "mode", *[f"clutch{i + 1}" for i in range(n)], *numeric, *[f"u{j + 1}" for j in range(m)]]
     csv_path, npz_path = folder / f"{stem}.csv", folder / f"{stem}.npz"
@@ -60,11 +69,11 @@ def write_trajectory(tr: Trajectory, system: System, folder: str | Path, stem: s
         w = csv.writer(fh)
         w.writerow(header)
         for k in range(tr.t.size):
-            w.writerow([repr(float(tr.t[k])), modes[k], *clutches[k], *(repr(float(tr[c][k])) for c in numeric),
+            w.writerow([repr(float(tr.t[k])), modes[k], *clutches[k], *(repr(float(col[c][k])) for c in numeric),
                         *(repr(float(tr[u][k])) for u in u_names)])
     arrays: dict[str, np.ndarray] = {"t": np.asarray(tr.t, float), "mode": np.array(modes)}
     arrays.update({f"clutch{i + 1}": np.array([c[i] for c in clutches]) for i in range(n)})
-    arrays.update({c: np.asarray(tr[c], float) for c in numeric})
+    arrays.update(col)
     arrays.update({f"u{j + 1}": np.asarray(tr[u], float) for j, u in enumerate(u_names)})
     arrays["columns"] = np.array(header)
     with atomic(npz_path, suffix=".npz") as tmp:
@@ -131,6 +140,10 @@ def load_trajectory(path: str | Path) -> tuple[Controls, Schedule | None]:
         raise ValueError(f"{path}: needs two sample times or more")
     schedule = None
     modes = cols.get("mode")
+    n = sum(k.startswith("clutch") and k[6:].isdigit() for k in cols)
+    clutch = [np.asarray(cols[f"clutch{i + 1}"]) for i in range(n) if f"clutch{i + 1}" in cols]
+    if n and len(clutch) == n and all(all(str(v) for v in c) for c in clutch):  # the commands, as issued
+        modes = np.array(["-".join(str(c[k]) for c in clutch) for k in range(t.size)])
     if modes is not None and all(str(md) for md in modes):
         entries: list[tuple[float, Mode]] = []
         for tk, md in zip(times, np.asarray(modes)[last], strict=True):

@@ -96,9 +96,7 @@ def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedu
     x, switches = _checked(system, x0, controls, schedule, t0, t_end)
 
     nm = numeric(system)
-    grid = controls.times if feedback is not None else controls.breakpoints()  # a sampled controller: every sample
-    breaks = sorted({t0, t_end, *[t for t in grid if t0 < t < t_end],
-                     *[t for t, _ in switches[1:] if t < t_end]})
+    breaks = _breaks(controls, switches, t_end, sampled=feedback is not None)
     switch_at = {t: m for t, m in switches}
     mode = switches[0][1]
     x = _apply_jump(nm, mode, x)
@@ -131,6 +129,14 @@ def simulate(system: System, x0: ArrayLike, controls: Controls, schedule: Schedu
             h_last = float(sol.t[-2] - sol.t[-3]) if sol.t.size > 3 else float(sol.t[-2] - sol.t[0])
 
     return _trajectory(system, nm, ts, xs, us, ws, modes, segments, events, rtol=rtol, atol=atol)
+
+
+def _breaks(controls: Controls, switches: list, t_end: float, *, sampled: bool) -> list:
+    """The interval boundaries within [t_0, t_end]: the controls' breakpoints (sampled: every sample), switches."""
+    t0 = float(controls.times[0])
+    grid = np.union1d(controls.times, controls.marks) if sampled else controls.breakpoints()
+    return sorted({t0, t_end, *[t for t in grid if t0 < t < t_end],
+                   *[t for t, _ in switches[1:] if t < t_end]})
 
 
 def _checked(system: System, x0: ArrayLike, controls: Controls, schedule: Schedule | None, t0: float,

@@ -36,7 +36,8 @@ class Controls:
     first-order lag of that time constant: on an interval it relaxes exponentially towards its command
     (smooth across intervals with the same command: no breakpoint). ``lag_start``: where the lagged input
     starts, ``"rest"`` (zero: the motor at rest with the robot, the default) or ``"settled"`` (at the first
-    command, as if it had run before t_0).
+    command, as if it had run before t_0). ``marks``: times that are breakpoints though nothing changes there
+    (the simulators sample there: a trajectory file then has a row where a clutch command is issued).
     """
 
     times: np.ndarray
@@ -44,6 +45,7 @@ class Controls:
     hold: str = "constant"
     lag: float = 0.0
     lag_start: str = "rest"
+    marks: tuple[float, ...] = ()  # times the simulators sample at (e.g. clutch commands issued ahead of a switch)
 
     def __post_init__(self) -> None:
         t = np.asarray(self.times, float).ravel()
@@ -92,7 +94,8 @@ class Controls:
         else:
             slopes = np.diff(self.values, axis=0) / np.diff(t)[:, None]
             change = np.any(slopes[1:] != slopes[:-1], axis=1)
-        return np.concatenate([[t[0]], t[1:-1][change], [t[-1]]])
+        inner = np.union1d(t[1:-1][change], [m for m in self.marks if t[0] < m < t[-1]])
+        return np.concatenate([[t[0]], inner, [t[-1]]])
 
     def interval(self, t: float) -> int:
         """Index k of the interval [t_k, t_k+1) holding t (the last interval includes its end)."""
@@ -148,6 +151,26 @@ class Schedule:
     def times(self) -> tuple[float, ...]:
         """The switching times, s (the first is the initial mode's start)."""
         return tuple(t for t, _ in self.entries)
+
+    def mode_at(self, t: float) -> Mode:
+        """The mode in force at ``t`` (a switch's own instant: the new mode; before the start: the first)."""
+        return next((m for s, m in reversed(self.entries) if s <= t + 1e-12), self.entries[0][1])
+
+    def shifted(self, dt: float) -> Schedule:
+        """Every switch ``dt`` s later (the first entry, the initial mode at t_0, stays).
+
+        A clutch latency L: the switches of commands issued at ``commands`` happen at ``commands.shifted(L)``,
+        and the commands of switches planned at ``plan`` are issued at ``plan.shifted(-L)``. ValueError when a
+        switch would move to or before the initial mode's start.
+        """
+        if dt == 0 or len(self.entries) == 1:
+            return self
+        t0 = self.entries[0][0]
+        first = self.entries[1][0] + dt
+        if not first > t0:
+            raise ValueError(f"the first switch at t = {self.entries[1][0]:.6g} s moved by {dt * 1e3:+.4g} ms would "
+                             f"come at or before the start t = {t0:g} s")
+        return Schedule((self.entries[0], *((t + dt, m) for t, m in self.entries[1:])))
 
 
 def write_controls_csv(path: str | Path, rows: list[dict], *, t_f: float | None = None) -> None:
@@ -242,8 +265,7 @@ def control_rows(controls: Controls, schedule: Schedule | None = None) -> list[d
         u = controls.values[controls.interval(0.5 * (a + b))]
         row: dict = {"t_start": float(a), "t_end": float(b)}
         if schedule is not None:
-            entries = schedule.entries
-            row["mode"] = next((m for s, m in reversed(entries) if s <= a + 1e-12), entries[0][1]).name
+            row["mode"] = schedule.mode_at(float(a)).name
         rows.append(row | {f"u{i + 1}": float(v) for i, v in enumerate(u)})
     return rows
 

@@ -1,0 +1,139 @@
+"""``[actuator] motor_lag`` and ``clutch_latency``: the plan is made for the plant as it is.
+
+The lagged motor velocity is a state from rest; each clutch command is issued a latency before its switch, and
+controls.csv, trajectory.csv and plans.json hold the commands as issued, so ``simulate`` and MuJoCo, given them
+back, make the same motion.
+"""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from bistiff.cli import main
+from bistiff.experiments.config import ConfigError, loads, shipped_files
+from bistiff.ocp.solve import solve
+from bistiff.simulate.export import load_trajectory
+from bistiff.simulate.ideal import simulate
+from bistiff.simulate.inputs import Schedule, load_controls_csv
+
+LAG, LATENCY = 0.005, 0.003
+
+
+def _text(lag=LAG, latency=LATENCY, extra="") -> str:
+    text = shipped_files()["sim1"].read_text().replace("intervals = [40, 20]", "intervals = [12, 6]")
+    timing = (f"\nmotor_lag = {lag!r}" if lag is not None else "") + \
+        (f"\nclutch_latency = {latency!r}" if latency is not None else "")
+    return text.replace("motor_velocity_max = 2.0 # rad/s", "motor_velocity_max = 2.0" + timing) + extra
+
+
+@pytest.fixture(scope="module")
+def lagged_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("timing")
+    (d / "lag.toml").write_text(_text())
+    assert main(["run", str(d / "lag.toml"), "--out", str(d / "run")]) == 0
+    return d, json.loads((d / "run" / "summary.json").read_text())
+
+
+def test_the_commands_lead_the_switch_by_the_latency(lagged_run):
+    d, s = lagged_run
+    assert s["motor_lag"] == LAG and s["clutch_latency"] == LATENCY
+    switch = s["switch_times"][0]
+    controls, commands = load_controls_csv(d / "run" / "controls.csv")
+    assert commands is not None and len(commands.entries) == 2
+    planned = s["clutch_commands"]
+    assert planned[1][0] == pytest.approx(switch - LATENCY, abs=1e-12)
+    assert commands.times[1] == pytest.approx(planned[1][0], abs=1e-12)
+    plans = json.loads((d / "run" / "plans.json").read_text())["plans"][0]
+    assert plans["schedule"] == planned
+    # the switch the plan made is the latency after the command (the replay's mode column)
+    with (d / "run" / "trajectory.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    t = np.array([float(r["t"]) for r in rows])
+    first_dec = t[[r["mode"] == "DEC-SEA" for r in rows]][0]
+    issued = t[[r["clutch1"] == "DEC" for r in rows]][0]
+    assert first_dec - issued == pytest.approx(LATENCY, abs=1e-12)
+    assert issued == pytest.approx(commands.times[1], abs=1e-12)
+    assert first_dec == pytest.approx(switch, abs=1e-12)
+    # the lagged motor starts at rest and follows its command
+    assert float(rows[0]["dtheta1"]) == 0.0 and float(rows[0]["u1"]) != 0.0
+
+
+def test_simulate_and_mujoco_make_the_plan_from_its_files(lagged_run):
+    d, s = lagged_run
+    v = s["replay_v_tcp"]
+    assert s["mujoco"]["rel_diff"] == pytest.approx(0.0, abs=1e-4)
+    for name in ("controls.csv", "trajectory.csv"):
+        (d / f"sim_{name}.toml").write_text(_text(extra=f'\n[simulate]\ncontrols = "run/{name}"\n'))
+        assert main(["simulate", str(d / f"sim_{name}.toml"), "--out", str(d / f"sim_{name}"), "--no-mujoco"]) == 0
+        again = json.loads((d / f"sim_{name}" / "summary.json").read_text())
+        assert again["v_tcp"] == pytest.approx(v, rel=1e-8), name
+        assert again["clutch_commands"] == s["clutch_commands"]
+    # a trajectory file's clutch columns are the commands: its schedule is the issued one
+    _, commands = load_trajectory(d / "run" / "trajectory.csv")
+    assert commands is not None and commands.times[1] == pytest.approx(s["clutch_commands"][1][0], abs=1e-12)
+
+
+def test_the_plan_made_for_the_lag_beats_the_blind_plan_on_the_lagged_plant():
+    """Planning for the lag and the latency pays on the plant that has them; the blind plan loses more there."""
+    aware = loads(_text())
+    blind = loads(_text(lag=None, latency=None))
+    res_a = solve(aware.problem(), aware.method, aware.ipopt)
+    res_b = solve(blind.problem(), blind.method, blind.ipopt)
+    plant = aware.system()
+    x0 = plant.rest_state()
+    # the blind plan's commands as the lagged plant gets them: its switch a latency late
+    v_blind = simulate(plant, x0, res_b.controls(), res_b.schedule().shifted(LATENCY)).final("v_tcp")
+    v_aware = simulate(plant, x0, res_a.controls(), res_a.schedule()).final("v_tcp")
+    assert v_aware == pytest.approx(res_a.v_tcp, rel=1e-6)
+    assert v_aware > v_blind + 0.01
+    assert res_b.v_tcp > v_aware  # the ideal plant is faster than the lagged one
+
+
+def test_bad_timing_is_one_line():
+    with pytest.raises(ConfigError, match="actuator.motor_lag"):
+        loads(_text(lag=-0.001))
+    with pytest.raises(ConfigError, match="actuator.clutch_latency"):
+        loads(_text(latency=0.5))  # longer than the horizon
+    sea = shipped_files()["sim1"].read_text().replace('kind = "bsa"', 'kind = "sea"')
+    with pytest.raises(ConfigError, match="clutch_latency"):
+        loads(sea.replace("spring_inertia = 0.001   # kg m^2 (Table III)", "clutch_latency = 0.002")
+              .replace('modes = ["SEA-DEC", "DEC-SEA"]', ""))
+    exp = loads(_text(latency=0.05))
+    with pytest.raises(ConfigError, match="clutch_latency = 0.05 s: the first switch"):
+        exp.issued(Schedule.of((0.0, "SEA-DEC"), (0.04, "DEC-SEA")))
+
+
+def test_friction_clutches_take_the_lag_as_the_ideal_model_does(lagged_run):
+    """Until the first clutch command the friction clutches stick: the lagged motion is the ideal model's."""
+    d, s = lagged_run
+    (d / "fr.toml").write_text(_text(extra='\n[simulate]\ncontrols = "run/controls.csv"\n'
+                                           '[simulate.friction]\ntorque_max = 1000.0\n'))
+    assert main(["simulate", str(d / "fr.toml"), "--out", str(d / "fr"), "--no-mujoco"]) == 0
+    fr = json.loads((d / "fr" / "summary.json").read_text())
+    assert fr["v_tcp_ideal"] == pytest.approx(s["replay_v_tcp"], rel=1e-8)
+    assert fr["clutch_commands"] == s["clutch_commands"]
+    with (d / "fr" / "states.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    with (d / "run" / "states.csv").open() as fh:
+        ideal = list(csv.DictReader(fh))
+    t_f = np.array([float(r["t"]) for r in rows])
+    t_i = np.array([float(r["t"]) for r in ideal])
+    common = [t for t in np.intersect1d(t_f, t_i) if 0 < t < s["clutch_commands"][1][0]]
+    assert len(common) > 5  # the control grid's times, in both
+    for name in ("q1", "q2", "theta1", "psi1", "dq1"):
+        a = np.array([float(rows[int(np.flatnonzero(t_f == t)[-1])][name]) for t in common])
+        b = np.array([float(ideal[int(np.flatnonzero(t_i == t)[-1])][name]) for t in common])
+        assert np.abs(a - b).max() < 1e-8, name
+
+
+@pytest.mark.parametrize("study", ["design", "robustness"])
+def test_studies_that_do_not_plan_for_the_timing_refuse_it(study):
+    from bistiff.design.table import design_study
+    from bistiff.robustness.spec import robustness_spec
+
+    table = {"design": '\n[design]\nstiffness = [50.0, 200.0]\n', "robustness": '\n[robustness]\nmass = 0.1\n'}
+    exp = loads(_text(extra=table[study]))
+    with pytest.raises(ConfigError, match=f"actuator.motor_lag: the {study} study plans for ideal"):
+        (design_study if study == "design" else robustness_spec)(exp)
