@@ -7,6 +7,8 @@
   0.1 mrad of noise; two fitted, one held out): the estimates against the truth (``examples/identify/truth.json``);
 - ``timing``: ten free parameters (masses, inertias, centres of mass, stiffnesses, the lag) from three 4 s
   recordings at 1 kHz with a torque sensor per spring (without one the scale is not identified);
+- ``mujoco_example``: the same robot's recordings made by MuJoCo (the export) from ``bistiff excite``'s commands
+  (``identify_mujoco.toml``; ``--write-example 1`` writes them too);
 - ``replan``: the plan on the identified plant, the truth's own optimum, the plan blind to the lag and the
   latency and the paper's plan, each judged on the truth (bistiff's simulator and MuJoCo), and the blind plan's
   loss as the lag and the latency are scaled;
@@ -23,6 +25,7 @@ import json
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -58,12 +61,32 @@ def write_example_files() -> None:
     (EXAMPLE / "truth.json").write_text(json.dumps(truth_values(), indent=2) + "\n")
 
 
-def example() -> dict:
+def write_mujoco_example(duration: float = 2.0) -> None:
+    """Recordings of another engine: ``bistiff excite``'s commands for the example's free parameters (one seed per
+    recording) played on the MuJoCo export of the example robot, with its lag, latency and noise."""
+    from bistiff.experiments.config import load
+    from bistiff.identify.excite import ExciteOptions, excite
+    from bistiff.identify.recording import read_recording
+    from bistiff.identify.synthetic import Noise, play, write_csv
+
+    exp = load(EXAMPLE / "identify.toml")
+    for s in range(3):
+        with tempfile.TemporaryDirectory() as tmp:
+            excite(exp, Path(tmp) / "exc", ExciteOptions(duration=duration, seed=s),
+                   progress=lambda m: print(m, file=sys.stderr))
+            commands = read_recording(Path(tmp) / "exc" / "excitation.csv", 2, commands_only=True)
+        rec = play(_truth_robot(), replace(commands, name=f"mujoco{s}.csv"), Noise(NOISE, np.random.default_rng(s)),
+                   latency=LATENCY, lag=LAG, engine="mujoco")
+        write_csv(rec, EXAMPLE / f"mujoco{s}.csv")
+
+
+def example(name: str = "identify.toml") -> dict:
+    """``bistiff identify`` on an example of examples/identify (``identify_mujoco.toml``: MuJoCo's recordings)."""
     from bistiff.experiments.config import load
     from bistiff.identify.run import identify
 
     with tempfile.TemporaryDirectory() as tmp:
-        s = identify(load(EXAMPLE / "identify.toml"), Path(tmp) / "out", progress=lambda m: print(m, file=sys.stderr))
+        s = identify(load(EXAMPLE / name), Path(tmp) / "out", progress=lambda m: print(m, file=sys.stderr))
         identified = (Path(tmp) / "out" / "identified.toml").read_text()
     truth = json.loads((EXAMPLE / "truth.json").read_text())
     return {"summary": {k: s[k] for k in ("status", "iterations", "estimates", "std", "ci95", "validation",
@@ -188,21 +211,27 @@ def coverage(seeds: int) -> dict:
     return out
 
 
-def table(d: dict) -> str:
+def mujoco_table(d: dict) -> str:
+    """The MuJoCo example's estimates against the truth."""
+    return table(d, "mujoco_example")
+
+
+def table(d: dict, key: str = "example") -> str:
     """The example's estimates against the truth."""
-    s, truth = d["example"]["summary"], d["example"]["truth"]
-    lines = ["| parameter | truth | identified | std | 95 % interval | holds the truth |", "|---|---|---|---|---|---|"]
+    s, truth = d[key]["summary"], d[key]["truth"]
+    lines = ["| parameter | truth | identified | std | 95 % interval | holds the truth | error / std |",
+             "|---|---|---|---|---|---|---|"]
     for name, v in s["estimates"].items():
         values = v if isinstance(v, list) else [v]
         stds = s["std"][name] if isinstance(v, list) else [s["std"][name]]
         cis = s["ci95"][name] if isinstance(v, list) else [s["ci95"][name]]
         for i, (x, e, ci) in enumerate(zip(values, stds, cis, strict=True)):
-            key = f"{name}{i + 1}" if isinstance(v, list) else name
+            name_i = f"{name}{i + 1}" if isinstance(v, list) else name
             unit = " ms" if name in ("motor_lag", "clutch_latency") else ""
             k = 1e3 if unit else 1.0
-            holds = "yes" if ci[0] <= truth[key] <= ci[1] else "no"
-            lines.append(f"| {key} | {truth[key] * k:.4g}{unit} | {x * k:.5g}{unit} | {e * k:.2g}{unit} | "
-                         f"[{ci[0] * k:.5g}, {ci[1] * k:.5g}]{unit} | {holds} |")
+            holds = "yes" if ci[0] <= truth[name_i] <= ci[1] else "no"
+            lines.append(f"| {name_i} | {truth[name_i] * k:.4g}{unit} | {x * k:.5g}{unit} | {e * k:.2g}{unit} | "
+                         f"[{ci[0] * k:.5g}, {ci[1] * k:.5g}]{unit} | {holds} | {(x - truth[name_i]) / e:+.1f} |")
     return "\n".join(lines)
 
 
@@ -213,8 +242,10 @@ def main(argv: list[str] | None = None) -> int:
     def compute(seeds: int, write_example: int) -> dict:
         if write_example:
             write_example_files()
+            write_mujoco_example()
         ex = example()
-        out = {"example": ex, "replan": replan(ex), "timing": timing(), "timing_compiled": timing(compiled=True)}
+        out = {"example": ex, "mujoco_example": example("identify_mujoco.toml"), "replan": replan(ex),
+               "timing": timing(), "timing_compiled": timing(compiled=True)}
         if seeds:
             out["coverage"] = coverage(seeds)
         return out

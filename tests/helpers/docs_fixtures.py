@@ -189,18 +189,19 @@ REPORT = """# bistiff report
 | K | 100 Nm/rad |
 """
 
+IDENTIFY_EXAMPLE = {"truth": {"mass1": 5.25, "mass2": 4.462, "motor_lag": 0.006},
+                    "summary": {"estimates": {"mass": [5.2498, 4.4620], "motor_lag": 0.0060},
+                                "std": {"mass": [0.0005, 0.0002], "motor_lag": 1e-6},
+                                "ci95": {"mass": [[5.2488, 5.2508], [4.4616, 4.4624]],
+                                         "motor_lag": [0.005998, 0.006002]}}}
+
 #: generator prefix (or full name) -> (fixture file name, its content)
 FIXTURES: dict[str, tuple[str, object]] = {
     "bench.": ("bench.json", None),  # tests/data/docs/bench.json
     "control.tables": ("summary.json", robustness_summary()),
     "control.lqr": ("lqr.json", lqr()),
     "control.lqr_versus": ("lqr.json", lqr()),
-    "identify.": ("identify.json", {"example": {"truth": {"mass1": 5.25, "mass2": 4.462, "motor_lag": 0.006},
-                                                "summary": {"estimates": {"mass": [5.2498, 4.4620],
-                                                                          "motor_lag": 0.0060},
-                                                            "std": {"mass": [0.0005, 0.0002], "motor_lag": 1e-6},
-                                                            "ci95": {"mass": [[5.2488, 5.2508], [4.4616, 4.4624]],
-                                                                     "motor_lag": [0.005998, 0.006002]}}},
+    "identify.": ("identify.json", {"example": IDENTIFY_EXAMPLE, "mujoco_example": IDENTIFY_EXAMPLE,
                                     "replan": {"plans": {name: {"v_planned": 3.1, "on_truth": 3.0,
                                                                 "on_truth_mujoco": 3.0, "keeps": 0.99,
                                                                 "on_truth_without_timing": 3.1}

@@ -177,3 +177,24 @@ def test_the_shipped_example(tmp_path):
     assert best > blind
     for v in s["validation"]["rec2.csv"].values():
         assert v["identified"]["rmse"] < 0.2 * v["nominal"]["rmse"]
+
+
+def test_the_mujoco_example_meets_the_other_engines_goals(tmp_path):
+    """examples/identify/identify_mujoco.toml: bistiff excite's commands played on the MuJoCo export of the robot
+    (another engine's physics, its clutches joint equalities); masses and stiffnesses within 3 % of the truth,
+    the lag and the latency within 2 ms (the goals for another engine's recordings)."""
+    from bistiff.cli import main
+    from tests.helpers.paths import ROOT
+
+    example = ROOT / "examples" / "identify"
+    assert main(["identify", str(example / "identify_mujoco.toml"), "--out", str(tmp_path / "out")]) == 0
+    s = json.loads((tmp_path / "out" / "identification.json").read_text())
+    truth = json.loads((example / "truth.json").read_text())
+    assert s["status"] == "converged"
+    for family in ("mass", "stiffness"):
+        for i, v in enumerate(s["estimates"][family]):
+            assert v == pytest.approx(truth[f"{family}{i + 1}"], rel=3e-2)
+    for name in ("motor_lag", "clutch_latency"):
+        assert s["estimates"][name] == pytest.approx(truth[name], abs=2e-3)
+    for v in s["validation"]["mujoco2.csv"].values():
+        assert v["identified"]["rmse"] < 0.2 * v["nominal"]["rmse"]

@@ -86,7 +86,7 @@ def _known(n: int) -> set[str]:
             *(f"{c}{i + 1}" for c in CHANNELS for i in range(n))}
 
 
-def _check_header(path: Path, header: list[str], n: int) -> list[str]:
+def _check_header(path: Path, header: list[str], n: int, *, measured: bool = True) -> list[str]:
     """The columns bistiff reads, after checking the header (missing, unknown, a joint count not the robot's)."""
     if len(set(header)) != len(header):
         dup = next(c for c in header if header.count(c) > 1)
@@ -109,7 +109,7 @@ def _check_header(path: Path, header: list[str], n: int) -> list[str]:
         have = [f"{ch}{i + 1}" in header for i in range(n)]
         if any(have) and not all(have):
             raise ConfigError(f"{path.name}: channel {ch} has {sum(have)} of {n} joints' columns")
-    if not any(f"{ch}1" in header for ch in CHANNELS):
+    if measured and not any(f"{ch}1" in header for ch in CHANNELS):
         raise ConfigError(f"{path.name}: no measured channel ({', '.join(CHANNELS)})")
     return [c for c in header if c in known]
 
@@ -137,13 +137,16 @@ def _mode_of(path: Path, row: int, n: int, mode: str | None, clutches: list[str]
     return by_clutch
 
 
-def read_recording(path: str | Path, n: int) -> Recording:
-    """Read and check a recording (module docstring) of a robot with ``n`` joints."""
+def read_recording(path: str | Path, n: int, *, commands_only: bool = False) -> Recording:
+    """Read and check a recording (module docstring) of a robot with ``n`` joints.
+
+    ``commands_only``: a file of commands to play (``bistiff excite``'s ``excitation.csv``), no channel measured.
+    """
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: no such recording")
     header, body = _columns(path)
-    used = _check_header(path, header, n)
+    used = _check_header(path, header, n, measured=not commands_only)
     text: dict[str, list] = {c: [] for c in used}
     if isinstance(body, dict):
         lengths = {c: np.asarray(body[c]).reshape(-1).size for c in used}

@@ -40,8 +40,8 @@ def robot(mass: tuple[float, ...] = (1.0, 1.0), stiffness: tuple[float, ...] = (
 
 def record(system: BsaSystem, *, duration: float = 1.0, dt: float = 1e-3, seed: int = 0, noise: float = 1e-4,
            latency: float = 0.0, lag: float = 0.0, channels: tuple[str, ...] = ("q1", "q2", "theta1", "theta2"),
-           schedule: tuple[tuple[float, str], ...] = SCHEDULE) -> Recording:
-    """A recording of ``system`` (module docstring), named ``rec<seed>.csv``.
+           schedule: tuple[tuple[float, str], ...] = SCHEDULE, engine: str = "bistiff") -> Recording:
+    """A recording of ``system`` (module docstring), named ``rec<seed>.csv``, made by ``engine`` (``play``).
 
     The clutch commands at ``schedule``'s fractions of the duration.
     """
@@ -54,7 +54,7 @@ def record(system: BsaSystem, *, duration: float = 1.0, dt: float = 1e-3, seed: 
     cmds = [(tc * duration, Mode.parse(m, system.n)) for tc, m in schedule]
     modes = tuple([m for tc, m in cmds if tc <= tk + 1e-12][-1] for tk in t)
     commands = Recording(name=f"rec{seed}.csv", t=t, modes=modes, u=u, measured={})
-    return play(system, commands, Noise(noise, rng), latency=latency, lag=lag, channels=channels)
+    return play(system, commands, Noise(noise, rng), latency=latency, lag=lag, channels=channels, engine=engine)
 
 
 @dataclass(frozen=True)
@@ -65,17 +65,29 @@ class Noise:
     rng: np.random.Generator
 
 
+ENGINES = ("bistiff", "mujoco")
+
+
 def play(system: BsaSystem, commands: Recording, noise: Noise, *, latency: float = 0.0, lag: float = 0.0,
-         channels: tuple[str, ...] = ("q1", "q2", "theta1", "theta2")) -> Recording:
+         channels: tuple[str, ...] = ("q1", "q2", "theta1", "theta2"), engine: str = "bistiff") -> Recording:
     """``commands`` (a recording's t, modes and u: e.g. ``bistiff excite``'s) played on ``system``, recorded.
 
     Every clutch command acts ``latency`` late, the motors lag by ``lag``; the channels are sampled at the
-    commands' times with the noise added.
+    commands' times with the noise added. ``engine``: bistiff's event-driven simulator, or MuJoCo's replay of
+    the exported model (``bistiff.mujoco``: another engine's physics, its clutches joint equalities).
     """
+    if engine not in ENGINES:
+        raise ValueError(f"engine = {engine!r}: must be one of {', '.join(ENGINES)}")
     t, cmds = commands.t, [(float(commands.t[0]), commands.modes[0]), *((tc, m) for tc, _, m in commands.switches())]
     sched = Schedule(tuple([cmds[0]] + [(tc + latency, m) for tc, m in cmds[1:]]))
-    controls = Controls(t, commands.u[:-1], lag=lag) if lag > 0 else Controls(t, commands.u[:-1])
-    tr = simulate(system, system.rest_state(), controls, sched, samples_per_interval=1, rtol=1e-10, atol=1e-12)
+    if engine == "mujoco":
+        from bistiff.mujoco.replay import replay
+
+        plant = system.with_motor_lag(lag) if lag > 0 else system
+        tr = replay(plant, plant.rest_state(), Controls(t, commands.u[:-1]), sched).trajectory
+    else:
+        controls = Controls(t, commands.u[:-1], lag=lag) if lag > 0 else Controls(t, commands.u[:-1])
+        tr = simulate(system, system.rest_state(), controls, sched, samples_per_interval=1, rtol=1e-10, atol=1e-12)
     keep = np.concatenate([tr.t[1:] != tr.t[:-1], [True]])
     measured = {}
     for c in channels:

@@ -27,11 +27,13 @@ def fig_validation(rec: Any, channels: list[str], measured: np.ndarray, sims: di
             colour, ls = styles[name]
             ax.plot(rec.t, sim[:, j], color=colour, ls=ls, lw=1.0, label=f"simulated, {name}")
             res.plot(rec.t, sim[:, j] - measured[:, j], color=colour, ls=ls, lw=1.0, label=name)
-        finish(ax, f"{c} [{unit}]", legend=j == 0)
-        finish(res, f"{c} residual [{unit}]", legend=j == 0)
+        finish(ax, f"{c} [{unit}]", legend=False)
+        finish(res, f"{c} residual [{unit}]", legend=False)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     fig.suptitle(f"{rec.name}: held out, measured against simulated")
+    handles, labels = axes[0, 0].get_legend_handles_labels()  # once, below the panels: inside, it covers data
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), fontsize=8)
     return fig
 
 
