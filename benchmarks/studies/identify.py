@@ -149,6 +149,18 @@ def replan_table(d: dict) -> str:
     return "\n".join(lines)
 
 
+def replan_sentence(d: dict) -> str:
+    """What the blind plan loses on the truth: against the same plant without the timing, and against the paper's."""
+    p = d["replan"]["plans"]
+    blind, nominal = p["blind"]["on_truth"], p["nominal"]["on_truth"]
+    return (f"On the truth the blind plan reaches {1 - blind / d['replan']['without_timing_optimum']:.1%} less than "
+            f"the same plant's optimum without the lag and the latency, and {1 - blind / nominal:.2%} less than the "
+            "paper's nominal plan does there, which is blind to the timing too and wrong in the masses and springs "
+            f"besides (it keeps {p['nominal']['keeps']:.2%} of the optimum): the two differ only in the masses "
+            "and springs they were planned for, so on this robot the nominal values happen to offset part of the "
+            "timing's cost.")
+
+
 def sweep_table(d: dict) -> str:
     """The optimum's gain over the blind plan as the lag and the latency grow together."""
     lines = ["| motor lag | clutch latency | optimum (m/s) | blind plan (m/s) | the optimum's gain |",

@@ -96,6 +96,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "identify.table": _json_gen(identify_study.table),
         "identify.replan": _json_gen(identify_study.replan_table),
         "identify.mujoco": _json_gen(identify_study.mujoco_table),
+        "identify.replan_sentence": _json_gen(identify_study.replan_sentence),
         "identify.sweep": _json_gen(identify_study.sweep_table),
         "ocp.scan": _json_gen(strategy_evidence.scan_table),
         "mujoco.solref": _json_gen(lambda d: mujoco_convergence.table(d, tc=10.0)),
