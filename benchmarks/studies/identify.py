@@ -255,9 +255,11 @@ def main(argv: list[str] | None = None) -> int:
         if write_example:
             write_example_files()
             write_mujoco_example()
+        # the timings first, in a fresh process: after the other parts' many CasADi functions the interpreted
+        # fit ran slower in the same process
+        out = {"timing": timing(), "timing_compiled": timing(compiled=True)}
         ex = example()
-        out = {"example": ex, "mujoco_example": example("identify_mujoco.toml"), "replan": replan(ex),
-               "timing": timing(), "timing_compiled": timing(compiled=True)}
+        out |= {"example": ex, "mujoco_example": example("identify_mujoco.toml"), "replan": replan(ex)}
         if seeds:
             out["coverage"] = coverage(seeds)
         return out

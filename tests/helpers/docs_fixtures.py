@@ -206,9 +206,12 @@ FIXTURES: dict[str, tuple[str, object]] = {
                                                                 "on_truth_mujoco": 3.0, "keeps": 0.99,
                                                                 "on_truth_without_timing": 3.1}
                                                          for name in ("truth", "identified", "blind", "nominal")},
+                                               "without_timing_optimum": 3.19, "blind_gap": 0.0096,
                                                "sweep": [{"scale": 1.0, "motor_lag": 0.006,
                                                           "clutch_latency": 0.0034, "optimum": 3.09, "blind": 3.06,
                                                           "gap": 0.0096}]}}),
+    "shooting.": ("shooting.json", {"rows": [{"substeps": 2, "v_tcp": 3.1255233744, "rel_diff": -1.1e-8,
+                                               "switch_diff": -1e-9, "iterations": 8, "seconds": 0.2}]}),
     "design.": ("design-summary.json", design_summary()),
     "sim3.": ("sim3-summary.json", sim3_summary()),
     "discovery.": ("discovery.json", discovery()),

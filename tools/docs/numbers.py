@@ -67,6 +67,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     from benchmarks.studies import lqr as lqr_table
     from benchmarks.studies import mpc as mpc_study
     from benchmarks.studies import mujoco_convergence, switch_timing
+    from benchmarks.studies import shooting as shooting_study
     from benchmarks.studies import spatial as spatial_study
     from benchmarks.studies import strategy as strategy_evidence
 
@@ -94,6 +95,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "limits.table": _json_gen(limits_table.table), "control.lqr": _json_gen(lqr_table.table),
         "control.lqr_versus": _json_gen(lqr_table.versus_table),
         "identify.table": _json_gen(identify_study.table),
+        "shooting.table": _json_gen(shooting_study.table),
         "identify.replan": _json_gen(identify_study.replan_table),
         "identify.mujoco": _json_gen(identify_study.mujoco_table),
         "identify.replan_sentence": _json_gen(identify_study.replan_sentence),

@@ -38,7 +38,10 @@ def robot(mass: tuple[float, ...] = (1.0, 1.0), stiffness: tuple[float, ...] = (
                                                                         strict=True))))
 
 
-def record(system: BsaSystem, *, duration: float = 1.0, dt: float = 1e-3, seed: int = 0, noise: float = 1e-4,
+DT = 1e-3  # s, the recordings' sample interval (1 kHz)
+
+
+def record(system: BsaSystem, *, duration: float = 1.0, seed: int = 0, noise: float = 1e-4,
            latency: float = 0.0, lag: float = 0.0, channels: tuple[str, ...] = ("q1", "q2", "theta1", "theta2"),
            schedule: tuple[tuple[float, str], ...] = SCHEDULE, engine: str = "bistiff") -> Recording:
     """A recording of ``system`` (module docstring), named ``rec<seed>.csv``, made by ``engine`` (``play``).
@@ -46,7 +49,7 @@ def record(system: BsaSystem, *, duration: float = 1.0, dt: float = 1e-3, seed: 
     The clutch commands at ``schedule``'s fractions of the duration.
     """
     rng = np.random.default_rng(seed)
-    t = np.arange(0.0, duration + dt / 2, dt)
+    t = np.arange(0.0, duration + DT / 2, DT)
     freqs = (1.3, 2.9, 4.7, 7.1)
     u = np.column_stack([sum(0.5 * np.sin(2 * np.pi * f * t + rng.uniform(0, 2 * np.pi)) for f in freqs)
                          for _ in range(system.n)])
