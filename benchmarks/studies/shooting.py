@@ -5,7 +5,8 @@
 Simulation 1 (``sim1``, 40 + 20 intervals): the collocation optimum (``bistiff.ocp.solve``), then for each number
 of RK4 steps per interval the multiple-shooting NLP (``bistiff.ocp.shooting``) solved by Ipopt from the
 collocation optimum's commands played by that integrator: the speeds, their relative difference, the switching
-times and Ipopt's iterations and time. Writes ``shooting.json`` with the provenance (``shooting.*`` generators).
+times and Ipopt's iterations and time; ``rti``: the real-time iteration's prepare and feedback phases per QP
+solver (``bistiff.ocp.rti``). Writes ``shooting.json`` with the provenance (``shooting.*`` generators).
 """
 
 from __future__ import annotations
@@ -37,6 +38,54 @@ def substeps(counts: tuple[int, ...] = (1, 2, 4, 8)) -> dict:
     return {"collocation": {"v_tcp": res.v_tcp, "switch": res.stages[0].duration}, "rows": rows}
 
 
+def rti_timing(steps: int = 40, solvers: tuple[str, ...] = ("qpoases", "daqp")) -> dict:
+    """The real-time iteration's phases on Simulation 1's whole horizon (40 + 20 intervals, two RK4 steps), from
+    the shooting optimum, each step's measurement the node plus noise: prepare and feedback times per QP solver."""
+    import casadi as ca
+    import numpy as np
+
+    from bistiff.experiments.config import shipped
+    from bistiff.ocp.rti import RealTimeIteration
+    from bistiff.ocp.shooting import Shooting
+
+    exp = shipped("sim1")
+    problem = exp.problem()
+    ms = Shooting(problem, exp.intervals(), substeps=2)
+    start = ms.rollout(problem.system.rest_state(), [0.157, 0.043], [np.full((2, n), 2.0) for n in exp.intervals()])
+    nlp = ca.nlpsol("s", "ipopt", ms.nlp, {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes",
+                                                                          "bound_relax_factor": 0.0}})
+    lo, hi = ms.bounds()
+    sol = nlp(x0=start, p=ms.parameters(), lbx=lo, ubx=hi, lbg=0.0, ubg=0.0)
+    w0, lam0 = np.asarray(sol["x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+    out = {}
+    for name in solvers:
+        rti = RealTimeIteration(ms, solver=name)
+        rng = np.random.default_rng(0)
+        w, lam, prep_ms, fb_ms = w0.copy(), lam0.copy(), [], []
+        for _ in range(steps):
+            t0 = time.perf_counter()
+            prep = rti.prepare(w, lam, problem.t_f)
+            t1 = time.perf_counter()
+            step = rti.feedback(prep, w0[rti.y[:rti.nz]] + rng.normal(0.0, 1e-4, rti.nz))
+            t2 = time.perf_counter()
+            prep_ms.append((t1 - t0) * 1e3)
+            fb_ms.append((t2 - t1) * 1e3)
+            w, lam = step.w, step.lam
+        out[name] = {"prepare_median": float(np.median(prep_ms)), "prepare_p99": float(np.percentile(prep_ms, 99)),
+                     "feedback_median": float(np.median(fb_ms)), "feedback_p99": float(np.percentile(fb_ms, 99)),
+                     "steps": steps, "variables": int(rti.v.size), "nodes": int(rti.y.size)}
+    return out
+
+
+def rti_table(d: dict) -> str:
+    """The real-time iteration's phases per QP solver (ms)."""
+    lines = ["| QP solver | prepare median | prepare p99 | feedback median | feedback p99 |", "|---|---|---|---|---|"]
+    for name, r in d["rti"].items():
+        lines.append(f"| {name} | {r['prepare_median']:.2f} | {r['prepare_p99']:.2f} | {r['feedback_median']:.3f} | "
+                     f"{r['feedback_p99']:.3f} |")
+    return "\n".join(lines)
+
+
 def table(d: dict) -> str:
     """RK4 steps per interval against the collocation optimum."""
     lines = ["| RK4 steps per interval | optimum (m/s) | from the collocation's | switch moved | Ipopt |",
@@ -51,7 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     """The study from the command line."""
     from benchmarks.studies import measured
 
-    return measured.main(__doc__, "build/shooting", "shooting.json", lambda: substeps(), argv=argv)
+    return measured.main(__doc__, "build/shooting", "shooting.json", lambda: {**substeps(), "rti": rti_timing()},
+                         argv=argv)
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ def test_a_rollout_closes_every_gap_and_packs_back(sim1):
     exp, problem, res = sim1
     ms = Shooting(problem, exp.intervals(), substeps=1)
     w = ms.rollout(problem.system.rest_state(), [0.12, 0.08], [np.full((2, n), 1.5) for n in exp.intervals()])
-    g = np.asarray(ca.Function("g", [ms.nlp["x"]], [ms.nlp["g"]])(w)).ravel()
+    g = np.asarray(ca.Function("g", [ms.nlp["x"], ms.nlp["p"]], [ms.nlp["g"]])(w, ms.parameters())).ravel()
     assert np.abs(g).max() < 1e-12
     durations, Z, U = ms.unpack(w)
     assert np.array_equal(ms.pack(durations, Z, U), w)

@@ -96,6 +96,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "control.lqr_versus": _json_gen(lqr_table.versus_table),
         "identify.table": _json_gen(identify_study.table),
         "shooting.table": _json_gen(shooting_study.table),
+        "shooting.rti": _json_gen(shooting_study.rti_table),
         "identify.replan": _json_gen(identify_study.replan_table),
         "identify.mujoco": _json_gen(identify_study.mujoco_table),
         "identify.replan_sentence": _json_gen(identify_study.replan_sentence),

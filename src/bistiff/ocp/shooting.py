@@ -9,6 +9,7 @@ node states z_{s,0..N_s} and commands u_{s,0..N_s-1} held per interval, with
     z_{s+1,0} = g_{m_{s+1}}(z_{s,N_s})                    (the jump map of the mode entered)
     z_{0,0} = x0,  sum_s T_s = t_f,  T_s >= min_duration, u within the input bounds, z within the state bounds,
 
+with x0 and t_f the NLP's parameters (a re-plan's measured state and what remains of the horizon),
 and the objective's terminal cost (``max_tcp_speed``: -v_TCP(t_f)^2). The same system's flows and jumps feed
 it as they feed the simulator and the collocation: no second copy of the model. Limits and the other
 objectives are not formulated here yet (refused, naming them). ``solve`` hands the NLP to Ipopt (exact
@@ -77,33 +78,33 @@ class Shooting:
         T = ca.MX.sym("T", S)
         Z = [ca.MX.sym(f"Z{s}", nz, n + 1) for s, n in enumerate(self.intervals)]
         U = [ca.MX.sym(f"U{s}", nu, n) for s, n in enumerate(self.intervals)]
-        g = []
+        x0, t_f = ca.MX.sym("x0", nz), ca.MX.sym("t_f")
+        g = [Z[0][:, 0] - x0]  # the start: a parameter (the measured state of a re-plan)
         for s, n in enumerate(self.intervals):
             nxt = self._maps[s](Z[s][:, :-1], U[s], ca.repmat(T[s] / n, 1, n))
             g.append(ca.vec(Z[s][:, 1:] - nxt))
             if s + 1 < S:
                 jump = self.system.flow(p.modes[s + 1]).g  # type: ignore[arg-type]
                 g.append(Z[s + 1][:, 0] - jump(Z[s][:, -1])[0])
-        g.append(ca.sum1(T) - p.t_f)
+        g.append(ca.sum1(T) - t_f)  # the horizon: a parameter (what remains of it, for a re-plan)
         speed = self.system.tcp(x=Z[-1][:, -1], u=ca.DM.zeros(nu))["speed"]
         self._w = ca.vertcat(T, *(ca.vec(z) for z in Z), *(ca.vec(u) for u in U))
-        self.nlp = {"x": self._w, "f": -speed ** 2, "g": ca.vertcat(*g)}
+        # the nodes y and what a robot is given v (durations, commands): the real-time iteration condenses y out
+        self.y, self.v = ca.vertcat(*(ca.vec(z) for z in Z)), ca.vertcat(T, *(ca.vec(u) for u in U))
+        self.nlp = {"x": self._w, "p": ca.vertcat(x0, t_f), "f": -speed ** 2, "g": ca.vertcat(*g)}
         self._speed = ca.Function("speed", [self._w], [speed])
         self.ng = int(self.nlp["g"].numel())
 
-    def bounds(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The variables' bounds (durations, nodes, commands), the first node fixed at ``x0``."""
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The variables' bounds (durations, nodes, commands)."""
         p = self.problem
         zlo, zhi = self.system.state_bounds()
         ulo, uhi = self.system.input_bounds()
         lo = [np.full(p.n_stages, p.min_duration)]
-        hi = [np.full(p.n_stages, p.t_f)]
-        for s, n in enumerate(self.intervals):
-            zl, zh = np.tile(zlo, n + 1), np.tile(zhi, n + 1)
-            if s == 0:
-                zl[:self.nz] = zh[:self.nz] = x0
-            lo.append(zl)
-            hi.append(zh)
+        hi = [np.full(p.n_stages, np.inf)]
+        for n in self.intervals:
+            lo.append(np.tile(zlo, n + 1))
+            hi.append(np.tile(zhi, n + 1))
         lo += [np.tile(ulo, n) for n in self.intervals]
         hi += [np.tile(uhi, n) for n in self.intervals]
         return np.concatenate(lo), np.concatenate(hi)
@@ -152,14 +153,21 @@ class Shooting:
             Z.append(np.column_stack(cols))
         return self.pack(durations, Z, U)
 
-    def solve(self, guess: np.ndarray, options: IpoptOptions | None = None) -> ShootingResult:
-        """Ipopt on the NLP from ``guess`` (exact Hessian): the multiple-shooting optimum."""
+    def parameters(self, x0: np.ndarray | None = None, t_f: float | None = None) -> np.ndarray:
+        """The NLP's parameters: the start (default the problem's) and the horizon (default its t_f)."""
+        p = self.problem
+        start = (p.x0 if p.x0 is not None else self.system.rest_state()) if x0 is None else x0
+        return np.concatenate([np.asarray(start, float).ravel(), [p.t_f if t_f is None else t_f]])
+
+    def solve(self, guess: np.ndarray, options: IpoptOptions | None = None, *, x0: np.ndarray | None = None,
+              t_f: float | None = None) -> ShootingResult:
+        """Ipopt on the NLP from ``guess`` (exact Hessian): the multiple-shooting optimum from ``x0`` over ``t_f``."""
         opts = options or IpoptOptions()
         solver = ca.nlpsol("shooting", "ipopt", self.nlp, {
             "print_time": False, "ipopt": {"print_level": 0, "sb": "yes", "max_iter": opts.max_iter,
                                            "tol": opts.tol, "mu_init": opts.mu_init}})
-        lo, hi = self.bounds(self.problem.x0 if self.problem.x0 is not None else self.system.rest_state())
-        sol = solver(x0=np.clip(guess, lo, hi), lbx=lo, ubx=hi, lbg=0.0, ubg=0.0)
+        lo, hi = self.bounds()
+        sol = solver(x0=np.clip(guess, lo, hi), p=self.parameters(x0, t_f), lbx=lo, ubx=hi, lbg=0.0, ubg=0.0)
         stats = solver.stats()
         w = np.asarray(sol["x"]).ravel()
         durations, Z, U = self.unpack(w)
