@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, field, replace
+from functools import cached_property
 from typing import Literal, get_args
 
 import numpy as np
@@ -21,10 +22,13 @@ from bistiff.nlp.sqp import REAL_TIME, SqpOptions
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.transcription import Transcription
-from bistiff.ocp.warm import SQP_SOLVERS, Solver, resolve
+from bistiff.ocp.warm import SOLVERS, SQP_SOLVERS, Solver, resolve
 
-__all__ = ["MpcOptions", "MpcStep", "Applied", "PendingPlan", "Replanner", "Switch", "SWITCHES"]
+__all__ = ["MpcOptions", "MpcStep", "Applied", "PendingPlan", "Replanner", "Switch", "SWITCHES", "MPC_SOLVERS"]
 
+#: the re-plans' solvers: resolve's (``bistiff.ocp.warm``) and "shooting", a real-time iteration on the
+#: multiple-shooting NLP (``bistiff.control.shooting_mpc``)
+MPC_SOLVERS: tuple[str, ...] = (*SOLVERS, "shooting")
 Switch = Literal["plan", "state"]  # a switch when the latest plan's stage ends, or when its guard is crossed
 SWITCHES: tuple[Switch, ...] = get_args(Switch)
 
@@ -48,7 +52,7 @@ class MpcOptions:
     replan_in_ramps: bool = True
     # the re-solves: "rti" (one ``bistiff.nlp.sqp`` Newton step, its iterate applied; the converged MPC's speeds
     # in less time, docs/control.md), "sqp" (those steps to convergence, at most max_iter) or one warm Ipopt call
-    solver: Solver = "rti"
+    solver: Solver | Literal["shooting"] = "rti"
     # re-plan on the uncertain model with its errors estimated on line from the measured motion
     # (``bistiff.control.estimate``), their prior standard deviations per kind (mass, inertia, com, stiffness,
     # spring inertia; relative), or on the nominal model
@@ -59,12 +63,13 @@ class MpcOptions:
     torque_noise: float | None = None
 
     def __post_init__(self) -> None:
-        from bistiff.ocp.warm import SOLVERS
-
         if self.switch not in SWITCHES:
             raise ValueError(f"mpc switch = {self.switch!r}: must be one of {', '.join(SWITCHES)}")
-        if self.solver not in SOLVERS:
-            raise ValueError(f"mpc solver = {self.solver!r}: must be one of {', '.join(SOLVERS)}")
+        if self.solver not in MPC_SOLVERS:
+            raise ValueError(f"mpc solver = {self.solver!r}: must be one of {', '.join(MPC_SOLVERS)}")
+        if self.solver == "shooting" and self.estimate:
+            raise ValueError("mpc solver = 'shooting': the estimating MPC re-plans on the collocation (rti, sqp, "
+                             "ipopt) for now")
         if not (isinstance(self.period, (int, float)) and 0 < self.period <= 1.0):
             raise ValueError(f"mpc period = {self.period!r}: must be in (0, 1] s")
         if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
@@ -99,6 +104,7 @@ class MpcStep:
     accepted: bool
     solver: str
     applied_at: float | None = None
+    feedback_seconds: float | None = None  # a shooting step's phase after the measurement (its QP), of seconds
 
     def as_dict(self) -> dict:
         """The step as ``Trajectory.meta["mpc"]`` and ``step_statistics`` read it (JSON's keys)."""
@@ -152,8 +158,18 @@ class Replanner:
         """The collocation intervals of each of the problem's stages."""
         return self.method.per_stage(self.problem.n_stages)
 
+    @cached_property
+    def shooting(self):
+        """The real-time iterations of the shooting path (``bistiff.control.shooting_mpc``), built on first use."""
+        from bistiff.control.shooting_mpc import ShootingReplanner
+
+        return ShootingReplanner(self.problem, self.intervals)
+
     def build(self) -> None:
         """Every NLP solver of the re-plans, built now (cached with the system)."""
+        if self.mpc.solver == "shooting":
+            self.shooting.build()
+            return
         from bistiff.nlp.sqp import prepare
         from bistiff.ocp.attempt import nlp_solver
         from bistiff.ocp.warm import warm_options
@@ -178,6 +194,10 @@ class Replanner:
         """
         start = time.perf_counter()
         t_end = self.problem.t_f if self.t_end is None else self.t_end
+        if self.mpc.solver == "shooting":
+            plan, wall, fb = self.shooting.replan(applied.stage, applied.plan, t - applied.t0, x_hat, t_end - t)
+            return (MpcStep(t=t, seconds=wall, iterations=1, status=plan.status, accepted=True, solver="shooting",
+                            feedback_seconds=fb), Applied(plan, t, applied.stage))
         rest = self.problem.with_(system=self.problem.system if system is None else system,
                                   modes=self.problem.modes[applied.stage:], t_f=t_end - t, x0=x_hat,
                                   durations=None, free_durations=True)
@@ -201,7 +221,9 @@ class Replanner:
         plan = applied.plan
         T0 = plan.stages[0].duration
         stages = tuple(replace(st, t_start=st.t_start - T0) for st in plan.stages[1:])
-        old, new = self.transcription(applied.stage), self.transcription(applied.stage + 1)
-        carried = None if plan.multipliers is None or plan.multipliers[0].size != old.nw else \
-            carried_multipliers(old, new, 1, plan.multipliers)
+        carried = None
+        if plan.multipliers is not None:  # a collocation plan's (a shooting plan has none to carry)
+            old, new = self.transcription(applied.stage), self.transcription(applied.stage + 1)
+            carried = None if plan.multipliers[0].size != old.nw else carried_multipliers(old, new, 1,
+                                                                                        plan.multipliers)
         return Applied(replace(plan, stages=stages, multipliers=carried), applied.stage_end, applied.stage + 1)

@@ -33,4 +33,11 @@ def step_statistics(steps: list[dict]) -> dict:
             "step_iterations": {"median": float(np.median(it)), "max": int(it.max())},
             "steps": len(steps), "step_failures": int(sum(not s["accepted"] for s in steps)),
             "step_solvers": dict(sorted(Counter(s.get("solver", "unrecorded") for s in steps).items())),
-            "steps_applied": sum(s.get("applied_at") is not None for s in steps)}
+            "steps_applied": sum(s.get("applied_at") is not None for s in steps), **_feedback(steps)}
+
+
+def _feedback(steps: list[dict]) -> dict:
+    """The feedback phase (ms: median, p99) of the steps that record it (the shooting MPC's), else nothing."""
+    fb = np.array([s["feedback_seconds"] for s in steps if s.get("feedback_seconds") is not None]) * 1e3
+    return {} if fb.size == 0 else {"feedback_ms": {"median": float(np.median(fb)),
+                                                    "p99": float(np.percentile(fb, 99))}}

@@ -15,17 +15,18 @@ machine and in any number of processes.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from typing import Literal
 
 import numpy as np
 
 from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
-from bistiff.control.replan import SWITCHES, Switch
+from bistiff.control.replan import MPC_SOLVERS, SWITCHES, Switch
 from bistiff.errors import ConfigError
 from bistiff.experiments.experiment import Experiment
 from bistiff.experiments.fields import build, given, study_table
 from bistiff.model.spatial import SpatialChainParams
-from bistiff.ocp.warm import SOLVERS, Solver
+from bistiff.ocp.warm import Solver
 from bistiff.params import ActuatorKind, BsaParams, ChainParams, check_number
 
 __all__ = ["RobustnessSpec", "KEYS", "RELATIVE", "CONTROLLERS", "DEFAULT_CONTROLLERS", "draw", "plant_of", "Sample",
@@ -72,7 +73,7 @@ class RobustnessSpec:
     mpc_switch: Switch = "plan"  # the MPC's clutch switch: when its plan's stage ends, or by the state trigger
     realtime: bool = False  # the MPC's plans apply only after their measured solve time
     mpc_replan_in_ramps: bool = True  # friction clutches: the MPC re-plans while a switch's ramps are under way
-    mpc_solver: Solver = "rti"  # the re-solves: one SQP step (``bistiff.nlp.sqp``), "sqp" (to convergence), "ipopt"
+    mpc_solver: Solver | Literal["shooting"] = "rti"  # one SQP step (``bistiff.nlp.sqp``), "sqp", "ipopt", "shooting"
     mpc_estimate: bool = False  # the MPC estimates the model errors on line (``bistiff.control.estimate``)
     mpc_compiled: bool = False  # its KKT functions and estimator compiled to machine code (``bistiff.nlp.compiled``)
     mpc_torque_noise: float | None = None  # Nm: the estimate also reads a spring-torque sensor this noisy (or none)
@@ -104,8 +105,9 @@ class RobustnessSpec:
             raise ValueError(f"robustness.mpc_max_iter = {self.mpc_max_iter!r}: must be an integer >= 1")
         if self.mpc_switch not in SWITCHES:
             raise ValueError(f"robustness.mpc_switch = {self.mpc_switch!r}: must be 'plan' or 'state'")
-        if self.mpc_solver not in SOLVERS:
-            raise ValueError(f"robustness.mpc_solver = {self.mpc_solver!r}: must be one of {', '.join(SOLVERS)}")
+        if self.mpc_solver not in MPC_SOLVERS:
+            raise ValueError(f"robustness.mpc_solver = {self.mpc_solver!r}: must be one of "
+                             f"{', '.join(MPC_SOLVERS)}")
         if self.mpc_torque_noise is not None:
             check_number("robustness", "mpc_torque_noise", self.mpc_torque_noise, low=0.0, strict=False,
                          high=1e3, unit="Nm")

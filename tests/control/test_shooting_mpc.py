@@ -1,0 +1,45 @@
+"""The MPC on real-time iterations of the multiple-shooting NLP (``MpcOptions(solver="shooting")``): the identity,
+the moving switch, a perturbed plant against the collocation RTI's, the timing records."""
+
+import pytest
+
+from bistiff.control.closed_loop import Loop
+from bistiff.control.mpc import run_mpc, step_statistics
+from bistiff.control.replan import MpcOptions, Replanner
+from bistiff.robustness.spec import RELATIVE, Sample, plant_of
+from tests.helpers.control import METHOD
+
+
+def _plant(exp, system, name, e):
+    rel = {k: ((e if k == name else 0.0),) * system.n for k in RELATIVE}
+    return plant_of(exp.chain, exp.actuator, Sample(0, rel, (0.0,) * system.nx, (0.0,)))
+
+
+def test_on_the_nominal_plant_it_lands_on_the_plan(study):
+    """The identity: every 5 ms a step from the measured state, and the motion is the plan's (0.1 %), switching
+    at its instant; each step records its feedback phase."""
+    exp, system, problem, plan, ref = study
+    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="shooting")), plan, ref)
+    assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
+    assert tr.meta["switched_at"] == [pytest.approx(plan.switch_times[0], abs=2e-4)]
+    st = step_statistics(tr.meta["mpc"])
+    assert st["step_failures"] == 0 and st["step_solvers"] == {"shooting": st["steps"]} and st["steps"] > 30
+    assert 0 < st["feedback_ms"]["median"] <= st["step_solve_ms"]["median"]
+
+
+def test_on_a_softer_spring_it_re_plans_the_switch_as_the_collocation_mpc_does(study):
+    """A 10 % softer spring: the switch later than the plan's, and the motion the collocation real-time
+    iteration's (the same speed and switch to 1e-6: the two formulations re-plan the same problem)."""
+    exp, system, problem, plan, ref = study
+    plant = _plant(exp, system, "stiffness", -0.1)
+    ours = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="shooting")), plan, ref,
+                   Loop(plant=plant))
+    theirs = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="rti")), plan, ref, Loop(plant=plant))
+    assert ours.meta["switched_at"][0] > plan.switch_times[0] + 5e-4
+    assert ours.meta["switched_at"][0] == pytest.approx(theirs.meta["switched_at"][0], abs=1e-6)
+    assert ours.final("v_tcp") == pytest.approx(theirs.final("v_tcp"), rel=1e-6)
+
+
+def test_the_estimating_mpc_is_not_on_shooting_yet():
+    with pytest.raises(ValueError, match="shooting"):
+        MpcOptions(solver="shooting", estimate=True)
