@@ -10,8 +10,9 @@ parameters x0, t_f), split as the real-time iteration splits it:
   (its eigenvalues floored at ``floor`` times the largest magnitude: the exact Hessian of -v_TCP^2 and of the
   dynamics is indefinite) and the QP's gradient written as g0 + G_x delta x0;
 - ``feedback(x_measured)``, after it: delta x0 = x_measured - z0, the gradient and the state rows' bounds moved
-  by it, one dense QP solve (``solver``: CasADi's ``conic`` plugin, qpOASES by default; built once in the
-  constructor, nothing rebuilt per step), the step applied: ``Step`` (the new iterate, its multipliers).
+  by it, one dense QP solve (``solver``: CasADi's ``conic`` plugin, daqp by default; built once in the
+  constructor, nothing rebuilt per step), the command: ``Step`` (the new iterate and multipliers computed when
+  asked for, after the command is out).
 
 The QP's v-block Hessian correction C (the convexification) is the full QP's: the condensed QP is exactly the
 sparse QP with Hessian H + diag(0, C) (tested against a dense KKT solve of that QP).
@@ -20,6 +21,7 @@ sparse QP with Hessian H + diag(0, C) (tested against a dense KKT solve of that 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -50,16 +52,43 @@ class Prepared:
     lo: np.ndarray  # (nv,) bounds of delta v
     hi: np.ndarray
     rhs: tuple  # what the multipliers' update needs: (lu, grad_y, H_yy, H_yv)
+    H_dm: ca.DM  # H and the horizon row as CasADi's matrices (converted here, not in the feedback phase)
+    a_dm: ca.DM
 
 
-@dataclass(frozen=True)
 class Step:
-    """A step's result: the new iterate and multipliers, the command to apply now, the QP's status."""
+    """A step's result: the command to apply now and the QP's status.
 
-    w: np.ndarray
-    lam: np.ndarray
-    command: np.ndarray
-    status: str
+    The new iterate ``w`` and multipliers ``lam`` are computed when first asked for (after the command is out: not
+    in the feedback phase).
+    """
+
+    def __init__(self, prep: Prepared, rti: RealTimeIteration, dv: np.ndarray, dx0: np.ndarray, lam_sum: float,
+                 status: str):
+        self.prep, self._rti, self.dv, self.dx0, self.lam_sum, self.status = prep, rti, dv, dx0, lam_sum, status
+        self.command = prep.w[rti.v][rti.u0] + dv[rti.u0]
+
+    @cached_property
+    def dy(self) -> np.ndarray:
+        """The nodes' step."""
+        return self.prep.M @ self.dv + self.prep.m0 + self.prep.m_x @ self.dx0
+
+    @cached_property
+    def w(self) -> np.ndarray:
+        """The new iterate."""
+        w = self.prep.w.copy()
+        w[self._rti.v] += self.dv
+        w[self._rti.y] += self.dy
+        return w
+
+    @cached_property
+    def lam(self) -> np.ndarray:
+        """The new multipliers of the constraints (the full QP's, from its stationarity in the nodes)."""
+        lu, g_y, H_yy, H_yv = self.prep.rhs
+        lam = np.empty(self._rti.ng)
+        lam[self._rti.rows_y] = -lu.solve(g_y + H_yy @ self.dy + H_yv @ self.dv, trans="T")
+        lam[self._rti.ng - 1] = self.lam_sum
+        return lam
 
 
 class RealTimeIteration:
@@ -70,7 +99,7 @@ class RealTimeIteration:
     durations (s per step; a re-plan moves a switch by at most this).
     """
 
-    def __init__(self, shooting: Shooting, *, floor: float = 1e-6, solver: str = "qpoases",
+    def __init__(self, shooting: Shooting, *, floor: float = 1e-6, solver: str = "daqp",
                  duration_step: float = 0.005):
         self.ms, self.floor, self.duration_step = shooting, float(floor), float(duration_step)
         nlp = shooting.nlp
@@ -124,22 +153,12 @@ class RealTimeIteration:
         return Prepared(w=w, lam=lam, t_f=t_f, H=Hc + C, C=C, g0=g0, G_x=G_x, M=M, m0=m0, m_x=m_x,
                         a_sum=a_sum.ravel(),
                         r_sum=-float(g[self.ng - 1]), lo=lo, hi=hi,
-                        rhs=(lu, g_y, H_yy, H_yv))
+                        rhs=(lu, g_y, H_yy, H_yv), H_dm=ca.DM(Hc + C), a_dm=ca.DM(a_sum.reshape(1, -1)))
 
     def feedback(self, prep: Prepared, x_measured: np.ndarray) -> Step:
         """The QP of ``prep`` at the measured state: the step, the command to apply now (module docstring)."""
-        y, v = self.y, self.v
-        dx0 = np.asarray(x_measured, float) - prep.w[y[:self.nz]]
-        sol = self.qp(h=prep.H, g=prep.g0 + prep.G_x @ dx0, a=prep.a_sum[None, :], lba=prep.r_sum, uba=prep.r_sum,
+        dx0 = np.asarray(x_measured, float) - prep.w[self.y[:self.nz]]
+        sol = self.qp(h=prep.H_dm, g=prep.g0 + prep.G_x @ dx0, a=prep.a_dm, lba=prep.r_sum, uba=prep.r_sum,
                       lbx=prep.lo, ubx=prep.hi)
-        dv = np.asarray(sol["x"]).ravel()
         status = str(self.qp.stats().get("return_status", "solved"))
-        dy = prep.M @ dv + prep.m0 + prep.m_x @ dx0
-        w = prep.w.copy()
-        w[v] += dv
-        w[y] += dy
-        lu, g_y, H_yy, H_yv = prep.rhs
-        lam = np.empty(self.ng)
-        lam[self.rows_y] = -lu.solve(g_y + H_yy @ dy + H_yv @ dv, trans="T")
-        lam[self.ng - 1] = float(np.asarray(sol["lam_a"]).ravel()[0])
-        return Step(w=w, lam=lam, command=w[v][self.u0], status=status)
+        return Step(prep, self, sol["x"].full().ravel(), dx0, float(sol["lam_a"]), status)
