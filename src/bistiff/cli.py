@@ -34,7 +34,10 @@ def _budget_arg(c: argparse.ArgumentParser) -> None:
 
 
 def _identify_commands(sub) -> None:
-    """``bistiff identify`` and ``bistiff excite``: the robot's parameters from recordings, and what to record."""
+    """``bistiff identify``, ``bistiff excite`` and ``bistiff mpc-bench``.
+
+    The robot's parameters from recordings, what to record, and the controller a robot runs, timed.
+    """
     ident = sub.add_parser("identify", help="identify the robot's parameters from recordings ([identify] table)")
     ident.add_argument("experiment", help="experiment TOML file with an [identify] table")
     ident.add_argument("--out", required=True, help="output folder (identification.json, identified.toml, figures)")
@@ -52,6 +55,14 @@ def _identify_commands(sub) -> None:
                      help="the channels the robot measures, comma-separated (default q,theta)")
     _budget_arg(exc)
     exc.set_defaults(func=cmd.excite)
+    mb = sub.add_parser("mpc-bench", help="the real-time MPC (bistiff.control.Controller) against the simulator in a "
+                                          "1 kHz loop: the speed it reaches and its phases' timing histogram")
+    mb.add_argument("experiment", help="experiment TOML file (a BSA, objective max_tcp_speed, no limits)")
+    mb.add_argument("--period", type=float, default=0.005, help="seconds between MPC steps (default 0.005)")
+    mb.add_argument("--rate", type=float, default=1000.0, help="the loop's rate, Hz (default 1000)")
+    mb.add_argument("--out", default=None, help="also write OUT/mpc_bench.json (the steps' times, the speed)")
+    _budget_arg(mb)
+    mb.set_defaults(func=cmd.mpc_bench)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -184,6 +184,41 @@ def design(args) -> int:
     return 0
 
 
+def mpc_bench(args) -> int:
+    """``bistiff mpc-bench``: the real-time MPC in a loop against the simulator; its speed and timing histogram."""
+    from bistiff.control.controller import Controller, histogram, run_loop
+
+    exp = _load(args.experiment)
+    if not (0 < args.period <= exp.t_f) or not (0 < args.rate <= 1e5):
+        raise UserError(f"--period {args.period:g} s, --rate {args.rate:g} Hz: a period within the horizon "
+                        f"({exp.t_f:g} s) and a rate in (0, 100000] Hz")
+    try:
+        ctrl = Controller(exp)
+    except ValueError as exc:
+        raise UserError(f"{args.experiment}: {exc}") from None
+    tr, st = run_loop(ctrl, period=args.period, rate=args.rate)
+    v, plan = tr.final("v_tcp"), ctrl.offline.v_tcp
+    _say(f"{exp.name}: {st['steps']} MPC steps every {args.period * 1e3:g} ms in a {args.rate:g} Hz loop: v_TCP(t_f) "
+         f"= {v:.4f} m/s, the plan {plan:.4f} ({v / plan - 1:+.2%})")
+    for name, what in (("feedback_ms", "feedback (measurement to command)"), ("prepare_ms", "prepare (before it)")):
+        s = st[name]
+        _say(f"{what}: median {s['median']:.3f} ms, p99 {s['p99']:.3f} ms, max {s['max']:.3f} ms")
+    _say("feedback phase, ms:")
+    for line in histogram(ctrl.feedback_ms):
+        _say(line)
+    if args.out:
+        from bistiff.engine.io import staged_dir, write_json
+        from bistiff.engine.provenance import provenance
+
+        with staged_dir(Path(args.out)) as d:
+            write_json(d / "mpc_bench.json", {"name": exp.name, "period": args.period, "rate": args.rate,
+                                              "v_tcp": v, "v_tcp_plan": plan, **st,
+                                              "feedback_ms_steps": ctrl.feedback_ms,
+                                              "prepare_ms_steps": ctrl.prepare_ms, "provenance": provenance(0.0)})
+        _say(f"summary: {Path(args.out) / 'mpc_bench.json'}")
+    return 0
+
+
 def robustness(args) -> int:
     """``bistiff robustness``: the Monte Carlo study; its result in words and the summary's path."""
     from bistiff.robustness.run import CONTROLLERS

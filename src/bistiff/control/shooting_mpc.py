@@ -18,7 +18,7 @@ import numpy as np
 
 from bistiff.ocp.problem import OcpProblem
 from bistiff.ocp.result import OcpResult, StageSolution
-from bistiff.ocp.rti import RealTimeIteration
+from bistiff.ocp.rti import Prepared, RealTimeIteration, Step
 from bistiff.ocp.shooting import Shooting
 
 __all__ = ["ShootingReplanner", "SUBSTEPS", "SHOOTING"]
@@ -34,7 +34,7 @@ class ShootingReplanner:
     def __init__(self, problem: OcpProblem, intervals: tuple[int, ...], *, solver: str = "daqp"):
         self.problem, self.intervals, self.solver = problem, tuple(intervals), solver
         self._rti: dict[int, RealTimeIteration] = {}
-        self._lam: dict[int, np.ndarray] = {}
+        self._last: dict[int, Step] = {}
 
     def rti(self, k: int) -> RealTimeIteration:
         """The iteration of the problem that remains from stage ``k`` on (built once)."""
@@ -49,6 +49,22 @@ class ShootingReplanner:
         for k in range(self.problem.n_stages):
             self.rti(k)
 
+    def prepare(self, k: int, plan: OcpResult, elapsed: float, t_rem: float) -> tuple[RealTimeIteration, Prepared]:
+        """The preparation of a step from ``plan`` (in force ``elapsed`` s, in stage ``k``) over ``t_rem`` s.
+
+        The iteration it uses and its prepared QP (the last step's multipliers carried while the stage count holds).
+        """
+        rti = self.rti(k)
+        last = self._last.get(k)
+        lam = last.lam if last is not None else np.zeros(rti.ng)
+        return rti, rti.prepare(self.shifted(rti.ms, plan, elapsed, t_rem), lam, t_rem)
+
+    def feedback(self, k: int, rti: RealTimeIteration, prep: Prepared, x_hat: np.ndarray) -> Step:
+        """The feedback of a prepared step at the measurement (its command; the iterate on demand)."""
+        step = rti.feedback(prep, x_hat)
+        self._last = {k: step}
+        return step
+
     def replan(self, k: int, plan: OcpResult, elapsed: float, x_hat: np.ndarray,
                t_rem: float) -> tuple[OcpResult, float, float]:
         """One step from ``plan`` (in force ``elapsed`` s, in stage ``k`` of the problem) at the measurement.
@@ -56,14 +72,10 @@ class ShootingReplanner:
         The plan it gives, the step's seconds and its feedback phase's seconds.
         """
         start = time.perf_counter()
-        rti = self.rti(k)
-        w = self.shifted(rti.ms, plan, elapsed, t_rem)
-        lam = self._lam.get(k)
-        prep = rti.prepare(w, np.zeros(rti.ng) if lam is None or lam.size != rti.ng else lam, t_rem)
+        rti, prep = self.prepare(k, plan, elapsed, t_rem)
         t_fb = time.perf_counter()
-        step = rti.feedback(prep, x_hat)
+        step = self.feedback(k, rti, prep, x_hat)
         fb = time.perf_counter() - t_fb
-        self._lam = {k: step.lam}
         wall = time.perf_counter() - start
         return self.result(rti.ms, step.w, x_hat, wall), wall, fb
 
