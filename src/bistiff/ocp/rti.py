@@ -91,6 +91,12 @@ class Step:
         return lam
 
 
+def _csc(dm: ca.DM) -> sp.csc_matrix:
+    """A CasADi matrix as scipy's, from its nonzeros (CasADi's own dense conversion is the slow part)."""
+    colind, row = dm.sparsity().get_ccs()
+    return sp.csc_matrix((np.array(dm.nonzeros()), np.array(row), np.array(colind)), shape=dm.shape)
+
+
 class RealTimeIteration:
     """The real-time iteration on ``shooting``'s NLP (module docstring).
 
@@ -130,8 +136,8 @@ class RealTimeIteration:
         ms, v = self.ms, self.v
         z0 = w[self.y[:self.nz]]
         out = self.data(w, lam, ms.parameters(z0, t_f))
-        H_yy, Jy = (sp.csc_matrix(out[k].sparse()) for k in (0, 5))
-        H_yv, H_vv, Jv, a_sum = (out[k].full() for k in (1, 2, 6, 7))
+        H_yy, Jy = (_csc(out[k]) for k in (0, 5))
+        H_yv, H_vv, Jv, a_sum = (_csc(out[k]).toarray() for k in (1, 2, 6, 7))
         g_y, g_v, g = (out[k].full().ravel() for k in (3, 4, 8))
         lu = splu(Jy, permc_spec="NATURAL")  # block bidiagonal in this order: no fill-in
         M = -lu.solve(Jv)
