@@ -135,17 +135,21 @@ def test_identify_command_contract(tmp_path):
                  "--no-mujoco"]) == 0
 
 
-def test_the_shipped_example(tmp_path):
-    """examples/identify from a fresh clone: masses and stiffnesses within 1 % of the truth, the lag and the latency
-    within 1 ms, every 95 % interval holding the truth, and the held-out recording predicted far better than the
-    nominal model predicts it."""
+def _identified_example(name: str, out):
+    """``bistiff identify`` on examples/identify/NAME into ``out``: its identification.json and the truth."""
     from bistiff.cli import main
     from tests.helpers.paths import ROOT
 
     example = ROOT / "examples" / "identify"
-    assert main(["identify", str(example / "identify.toml"), "--out", str(tmp_path / "out")]) == 0
-    s = json.loads((tmp_path / "out" / "identification.json").read_text())
-    truth = json.loads((example / "truth.json").read_text())
+    assert main(["identify", str(example / name), "--out", str(out)]) == 0
+    return json.loads((out / "identification.json").read_text()), json.loads((example / "truth.json").read_text())
+
+
+def test_the_shipped_example(tmp_path):
+    """examples/identify from a fresh clone: masses and stiffnesses within 1 % of the truth, the lag and the latency
+    within 1 ms, every 95 % interval holding the truth, and the held-out recording predicted far better than the
+    nominal model predicts it."""
+    s, truth = _identified_example("identify.toml", tmp_path / "out")
     assert s["status"] == "converged"
     for family in ("mass", "stiffness"):
         for i, (v, (lo, hi)) in enumerate(zip(s["estimates"][family], s["ci95"][family], strict=True)):
@@ -183,13 +187,7 @@ def test_the_mujoco_example_meets_the_other_engines_goals(tmp_path):
     """examples/identify/identify_mujoco.toml: bistiff excite's commands played on the MuJoCo export of the robot
     (another engine's physics, its clutches joint equalities); masses and stiffnesses within 3 % of the truth,
     the lag and the latency within 2 ms (the goals for another engine's recordings)."""
-    from bistiff.cli import main
-    from tests.helpers.paths import ROOT
-
-    example = ROOT / "examples" / "identify"
-    assert main(["identify", str(example / "identify_mujoco.toml"), "--out", str(tmp_path / "out")]) == 0
-    s = json.loads((tmp_path / "out" / "identification.json").read_text())
-    truth = json.loads((example / "truth.json").read_text())
+    s, truth = _identified_example("identify_mujoco.toml", tmp_path / "out")
     assert s["status"] == "converged"
     for family in ("mass", "stiffness"):
         for i, v in enumerate(s["estimates"][family]):

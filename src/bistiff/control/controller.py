@@ -20,7 +20,7 @@ times (ms: median, p99, max) and the steps made.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -84,10 +84,9 @@ class Controller:
         start = time.perf_counter()
         self._adopt()
         while self.stage + 1 < len(self.modes) and t >= self.t0 + self.plan.stages[0].duration - 1e-12:
-            T0 = self.plan.stages[0].duration  # the stage has ended: plan the ones that remain
-            self.plan = replace(self.plan, stages=tuple(replace(st, t_start=st.t_start - T0)
-                                                        for st in self.plan.stages[1:]))
-            self.t0, self.stage = self.t0 + T0, self.stage + 1
+            # the stage has ended: plan the ones that remain
+            self.t0, self.stage = self.t0 + self.plan.stages[0].duration, self.stage + 1
+            self.plan = self.plan.after_first_stage()
         left = self.t0 + self.plan.stages[0].duration - t
         if left < MIN_REMAINING or self.problem.t_f - t < MIN_REMAINING:
             self._prepared = None

@@ -219,11 +219,9 @@ class Replanner:
         from bistiff.ocp.warm import carried_multipliers
 
         plan = applied.plan
-        T0 = plan.stages[0].duration
-        stages = tuple(replace(st, t_start=st.t_start - T0) for st in plan.stages[1:])
         carried = None
         if plan.multipliers is not None:  # a collocation plan's (a shooting plan has none to carry)
             old, new = self.transcription(applied.stage), self.transcription(applied.stage + 1)
             carried = None if plan.multipliers[0].size != old.nw else carried_multipliers(old, new, 1,
                                                                                         plan.multipliers)
-        return Applied(replace(plan, stages=stages, multipliers=carried), applied.stage_end, applied.stage + 1)
+        return Applied(replace(plan.after_first_stage(), multipliers=carried), applied.stage_end, applied.stage + 1)

@@ -191,6 +191,11 @@ class OcpResult:
         omega = np.zeros(system.nu) if omega0 is None else np.asarray(omega0, float)
         return replace(self, stages=tuple(stages), x0=system.with_motor_velocity(self.x0, omega), multipliers=None)
 
+    def after_first_stage(self) -> OcpResult:
+        """The plan without its first stage, timed from that stage's end (what remains once it has been played)."""
+        T0 = self.stages[0].duration
+        return replace(self, stages=tuple(replace(st, t_start=st.t_start - T0) for st in self.stages[1:]))
+
     def controls(self) -> Controls:
         """The optimised piecewise-constant controls on their grid, for replay."""
         times = [self.stages[0].t_start]
