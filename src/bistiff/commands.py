@@ -203,6 +203,9 @@ def mpc_bench(args) -> int:
     for name, what in (("feedback_ms", "feedback (measurement to command)"), ("prepare_ms", "prepare (before it)")):
         s = st[name]
         _say(f"{what}: median {s['median']:.3f} ms, p99 {s['p99']:.3f} ms, max {s['max']:.3f} ms")
+    paths = st["qp_paths"]
+    _say(f"QPs solved in the preparation: {paths['predicted']} of {st['steps']} (the rest by the QP solver); "
+         f"derivatives {'compiled' if st['compiled'] else 'interpreted (no C compiler)'}")
     _say("feedback phase, ms:")
     for line in histogram(ctrl.feedback_ms):
         _say(line)

@@ -41,7 +41,8 @@ def test_between_steps_it_plays_the_plan_and_at_a_step_it_solves(sim1_controller
     x[8] += 0.01  # measured off the plan
     cmd = ctrl.feedback(0.005, x)
     assert ctrl.statistics()["steps"] == 1 and cmd.mode == exp.modes[0]
-    assert cmd.switch_at is not None and abs(cmd.switch_at - ctrl.offline.switch_times[0]) < 0.005
+    # the switch moves, by the durations' trust region at most (5 ms, to the rounding of the sums)
+    assert cmd.switch_at is not None and abs(cmd.switch_at - ctrl.offline.switch_times[0]) <= 0.005 + 1e-9
 
 
 def test_mpc_bench_prints_its_histogram_and_writes_its_file(tmp_path, capsys):

@@ -87,7 +87,7 @@ def test_it_converges_to_the_shooting_optimum(sim1_optimum):
 
 def test_the_feedback_uses_the_measurement_and_builds_nothing(sim1_optimum, monkeypatch):
     """A measured state off the plan changes the command; the feedback phase constructs no CasADi function, no
-    solver and no factorisation (everything it calls was built before)."""
+    solver, no derivative, no condensing and no factorisation (everything it calls was built or computed before)."""
     problem, ms, rti, w, lam = sim1_optimum
     prep = rti.prepare(w, lam, problem.t_f)
 
@@ -96,10 +96,42 @@ def test_the_feedback_uses_the_measurement_and_builds_nothing(sim1_optimum, monk
 
     for name in ("Function", "conic", "qpsol", "nlpsol"):
         monkeypatch.setattr(ca, name, built)
-    monkeypatch.setattr(rti_module, "splu", built)
+    monkeypatch.setattr(rti_module.np.linalg, "eigh", built)  # no convexification
+    monkeypatch.setattr(rti.blocks, "evaluate", built)  # no derivative evaluated
+    monkeypatch.setattr(rti, "_chain", built)  # no condensing
+    monkeypatch.setattr(rti.qp, "prepare", built)  # no QP prepared
     x_hat = w[rti.y[:rti.nz]].copy()
     x_hat[8] += 0.05  # the first link 0.05 rad/s faster than planned
     step = rti.feedback(prep, x_hat)
     nominal = rti.feedback(prep, w[rti.y[:rti.nz]])
     assert np.abs(step.w - nominal.w).max() > 1e-6  # the plan moves with the measurement
     assert step.w[rti.y[8]] == pytest.approx(x_hat[8], abs=1e-12)
+
+
+def test_compiled_and_interpreted_blocks_give_the_same_commands(sim1_optimum):
+    """The per-interval functions as machine code (``compiled``; make test installs gcc) and interpreted: the same
+    blocks (to the last bits: the C does the virtual machine's operations in its order) and the same commands."""
+    problem, ms, rti, w, lam = sim1_optimum
+    fast = RealTimeIteration(ms, compiled=True)
+    assert fast.compiled and not rti.compiled
+    a, b = rti.blocks.evaluate(w, lam), fast.blocks.evaluate(w, lam)
+    for name in ("PhiT", "res", "BT", "c", "H_int", "H_end", "grad_f"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.abs(x - y).max() <= 1e-12 * max(1.0, np.abs(x).max()), name
+    x_hat = w[rti.y[:rti.nz]] + 1e-3 * np.arange(1, rti.nz + 1)
+    s = rti.feedback(rti.prepare(w, lam, problem.t_f), x_hat)
+    t = fast.feedback(fast.prepare(w, lam, problem.t_f), x_hat)
+    assert np.abs(s.command - t.command).max() < 1e-10 and np.abs(s.dv - t.dv).max() < 1e-10
+
+
+def test_near_the_plan_the_prepared_qp_solution_is_the_solvers(sim1_optimum):
+    """A measurement off the plan: the QP solved ahead on the guessed active set (``path == "predicted"``) is the
+    QP solver's solution of the same QP."""
+    problem, ms, rti, w, lam = sim1_optimum
+    prep = rti.prepare(w, lam, problem.t_f)
+    x_hat = w[rti.y[:rti.nz]].copy()
+    x_hat[8] += 0.05
+    step = rti.feedback(prep, x_hat)
+    ref = rti.qp.solve(prep.qp, step.dx0, predicted=False)
+    assert step.path == "predicted" and ref.path == "solver"
+    assert np.abs(step.dv - ref.x).max() < 1e-8 * max(1.0, np.abs(ref.x).max())

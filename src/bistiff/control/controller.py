@@ -14,7 +14,9 @@ of what remains of its problem (``bistiff.control.shooting_mpc``), built in the 
 Between samples the loop holds ``cmd.u`` (or plays ``ctrl.plan`` from ``ctrl.t0``). A stage ends at
 ``cmd.switch_at``: the next ``prepare`` after it plans the stages that remain. No re-plan is made with less than
 ``MIN_REMAINING`` of the stage or the horizon left (the plan in force finishes it). ``statistics()``: the phases'
-times (ms: median, p99, max) and the steps made.
+times (ms: median, p99, max), the steps made, how many of their QPs the preparation had solved ahead (``qp_paths``:
+``predicted``, else ``solver``; ``bistiff.ocp.parametric_qp``) and whether the iterations' derivatives run
+compiled (``compiled``: asked for by default, interpreted when there is no C compiler).
 """
 
 from __future__ import annotations
@@ -46,16 +48,19 @@ class Command:
 class Controller:
     """The MPC as a robot's loop calls it (module docstring)."""
 
-    def __init__(self, experiment: Any, plan: OcpResult | None = None, *, solver: str = "daqp"):
+    def __init__(self, experiment: Any, plan: OcpResult | None = None, *, solver: str = "daqp",
+                 compiled: bool = True):
         """The controller of ``experiment``'s problem, from ``plan`` (default the offline optimum).
 
-        ``experiment``: an ``Experiment`` (``bistiff.experiments``: its problem, method, solver options, intervals).
+        ``experiment``: an ``Experiment`` (``bistiff.experiments``: its problem, method, solver options, intervals);
+        ``solver``: the QP solver when the prepared solution does not hold; ``compiled``: the derivatives as machine
+        code when a C compiler is present (compiled once per machine, cached).
         """
         from bistiff.ocp.solve import solve
 
         self.problem = experiment.problem()
         self.offline = plan if plan is not None else solve(self.problem, experiment.method, experiment.ipopt)
-        self.replanner = ShootingReplanner(self.problem, experiment.intervals(), solver=solver)
+        self.replanner = ShootingReplanner(self.problem, experiment.intervals(), solver=solver, compiled=compiled)
         self.replanner.build()
         self.reset()
 
@@ -66,6 +71,7 @@ class Controller:
         self._step: tuple | None = None
         self.prepare_ms: list[float] = []
         self.feedback_ms: list[float] = []
+        self.paths: list[str] = []
 
     @property
     def modes(self) -> tuple[Mode, ...]:
@@ -108,6 +114,7 @@ class Controller:
             cmd = Command(step.command[:n], self.modes[self.stage],
                           t + T0 if self.stage + 1 < len(self.modes) else None)
             self.feedback_ms.append((time.perf_counter() - start) * 1e3)
+            self.paths.append(step.path)
             return cmd
         u = self.plan.controls()(min(max(t - self.t0, 0.0), self.plan.controls().times[-1]))
         end = self.t0 + self.plan.stages[0].duration
@@ -115,14 +122,16 @@ class Controller:
                        end if self.stage + 1 < len(self.modes) else None)
 
     def statistics(self) -> dict:
-        """The phases' times (ms: median, p99, max) and how many steps were made."""
+        """The phases' times (ms: median, p99, max), how many steps were made, the QPs' paths, ``compiled``."""
         def stats(v: list[float]) -> dict:
             a = np.array(v)
             return {"median": float(np.median(a)), "p99": float(np.percentile(a, 99)), "max": float(a.max())} \
                 if a.size else {"median": None, "p99": None, "max": None}
 
         return {"steps": len(self.feedback_ms), "prepare_ms": stats(self.prepare_ms),
-                "feedback_ms": stats(self.feedback_ms)}
+                "feedback_ms": stats(self.feedback_ms),
+                "qp_paths": {p: self.paths.count(p) for p in ("predicted", "solver")},
+                "compiled": self.replanner.runs_compiled}
 
 
 def run_loop(ctrl: Controller, *, period: float = 0.005, rate: float = 1000.0):

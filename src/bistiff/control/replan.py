@@ -163,7 +163,7 @@ class Replanner:
         """The real-time iterations of the shooting path (``bistiff.control.shooting_mpc``), built on first use."""
         from bistiff.control.shooting_mpc import ShootingReplanner
 
-        return ShootingReplanner(self.problem, self.intervals)
+        return ShootingReplanner(self.problem, self.intervals, compiled=self.mpc.compiled)
 
     def build(self) -> None:
         """Every NLP solver of the re-plans, built now (cached with the system)."""

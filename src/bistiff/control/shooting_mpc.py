@@ -31,8 +31,10 @@ NODE_TAU = np.array([1.0])  # a shooting plan's one "collocation point" per inte
 class ShootingReplanner:
     """Real-time iterations on what remains of ``problem`` (module docstring); ``intervals`` per stage."""
 
-    def __init__(self, problem: OcpProblem, intervals: tuple[int, ...], *, solver: str = "daqp"):
+    def __init__(self, problem: OcpProblem, intervals: tuple[int, ...], *, solver: str = "daqp",
+                 compiled: bool = False):
         self.problem, self.intervals, self.solver = problem, tuple(intervals), solver
+        self.compiled = bool(compiled)  # asked for; ``RealTimeIteration.compiled`` says whether it is
         self._rti: dict[int, RealTimeIteration] = {}
         self._last: dict[int, Step] = {}
 
@@ -41,8 +43,13 @@ class ShootingReplanner:
         if k not in self._rti:
             rest = self.problem.with_(modes=self.problem.modes[k:], durations=None, free_durations=True)
             self._rti[k] = RealTimeIteration(Shooting(rest, self.intervals[k:], substeps=SUBSTEPS),
-                                             solver=self.solver)
+                                             solver=self.solver, compiled=self.compiled)
         return self._rti[k]
+
+    @property
+    def runs_compiled(self) -> bool:
+        """Whether every iteration built so far runs its derivatives compiled (False when none is built)."""
+        return bool(self._rti) and all(r.compiled for r in self._rti.values())
 
     def build(self) -> None:
         """Every stage count's iteration, now (before the motion)."""

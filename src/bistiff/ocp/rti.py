@@ -3,16 +3,20 @@
 One step of a Newton-type method on ``bistiff.ocp.shooting``'s NLP (variables w = durations, nodes, commands;
 parameters x0, t_f), split as the real-time iteration splits it:
 
-- ``prepare(w, lam, t_f)``, before the measurement: the Lagrangian's exact Hessian, the constraints' Jacobian and
-  the gradient at the linearisation point (one CasADi function, built once); the nodes y condensed out of the QP
-  through the sparse LU of the node rows' Jacobian J_y (``scipy.sparse.linalg.splu``): delta y = M delta v + m0 +
-  m_x delta x0, with v = durations and commands (what the robot is given); the condensed Hessian convexified
-  (its eigenvalues floored at ``floor`` times the largest magnitude: the exact Hessian of -v_TCP^2 and of the
-  dynamics is indefinite) and the QP's gradient written as g0 + G_x delta x0;
-- ``feedback(x_measured)``, after it: delta x0 = x_measured - z0, the gradient and the state rows' bounds moved
-  by it, one dense QP solve (``solver``: CasADi's ``conic`` plugin, daqp by default; built once in the
-  constructor, nothing rebuilt per step), the command: ``Step`` (the new iterate and multipliers computed when
-  asked for, after the command is out).
+- ``prepare(w, lam, t_f)``, before the measurement: the NLP's blocks at the linearisation point, interval by
+  interval (``bistiff.ocp.shooting_blocks``: each interval's integrator, its Jacobian and its Lagrangian Hessian,
+  the jumps', the terminal cost's; compiled when asked and a C compiler is present), and the nodes y condensed
+  out of the QP along the chain, node by node: delta y = M delta v + m0 + m_x delta x0, with v = durations and
+  commands (what the robot is given), each node's row of (M, m0, m_x) the previous one's through the interval's
+  A plus its B, c and residual. The condensed Hessian sum_k L_k^T H_k L_k (L_k the interval's local variables'
+  sensitivities) is one matrix product over all intervals, then convexified (its eigenvalues floored at
+  ``floor`` times the largest magnitude: the exact Hessian of -v_TCP^2 and of the dynamics is indefinite); the
+  QP's gradient is written as g0 + G_x delta x0;
+- ``feedback(x_measured)``, after it: delta x0 = x_measured - z0, the gradient moved by it, one dense QP solve
+  (``solver``: CasADi's ``conic`` plugin, daqp by default; built once in the constructor, nothing rebuilt per
+  step), the command: ``Step`` (the new iterate and multipliers computed when asked for, after the command is
+  out: the multipliers by the backward recursion lam_b = r_b + A_b^T lam_{b+1} of the QP's stationarity in the
+  nodes).
 
 The QP's v-block Hessian correction C (the convexification) is the full QP's: the condensed QP is exactly the
 sparse QP with Hessian H + diag(0, C) (tested against a dense KKT solve of that QP).
@@ -23,14 +27,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
-import casadi as ca
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.linalg import splu
 
+from bistiff.ocp.parametric_qp import ParametricQp, QpData
 from bistiff.ocp.shooting import Shooting
+from bistiff.ocp.shooting_blocks import Blocks, ShootingBlocks
 
-__all__ = ["RealTimeIteration", "Prepared", "Step"]
+__all__ = ["RealTimeIteration", "Prepared", "Step", "GUESS_TOL"]
+
+GUESS_TOL = 1e-6  # a variable this close to a bound at the linearisation point is guessed on it (the check
+# catches a wrong guess; an interior-point optimum sits some 1e-8 inside its bounds)
 
 
 @dataclass(frozen=True)
@@ -44,16 +50,27 @@ class Prepared:
     C: np.ndarray  # (nv, nv) its correction (what the convexification added)
     g0: np.ndarray  # (nv,) the gradient at delta x0 = 0
     G_x: np.ndarray  # (nv, nz) its change per delta x0
-    M: np.ndarray  # (ny, nv) the nodes' change per delta v
-    m0: np.ndarray  # (ny,)
-    m_x: np.ndarray  # (ny, nz)
-    a_sum: np.ndarray  # (nv,) the horizon row (sum of durations)
-    r_sum: float  # its right-hand side in delta v
+    P: np.ndarray  # (Ny, nz, nv + 1 + nz) per node its change per delta v, its constant, its change per delta x0
     lo: np.ndarray  # (nv,) bounds of delta v
     hi: np.ndarray
-    rhs: tuple  # what the multipliers' update needs: (lu, grad_y, H_yy, H_yv)
-    H_dm: ca.DM  # H and the horizon row as CasADi's matrices (converted here, not in the feedback phase)
-    a_dm: ca.DM
+    r_sum: float  # the horizon row's right-hand side in delta v
+    blocks: Blocks  # what the multipliers' update needs
+    qp: QpData  # the QP prepared for the feedback (its solution on the guessed active set)
+
+    @property
+    def M(self) -> np.ndarray:
+        """(ny, nv) the nodes' change per delta v."""
+        return self.P[:, :, :self.H.shape[0]].reshape(-1, self.H.shape[0])
+
+    @property
+    def m0(self) -> np.ndarray:
+        """(ny,) the nodes' change at delta v = 0, delta x0 = 0 (the residuals' correction)."""
+        return self.P[:, :, self.H.shape[0]].ravel()
+
+    @property
+    def m_x(self) -> np.ndarray:
+        """(ny, nz) the nodes' change per delta x0."""
+        return self.P[:, :, self.H.shape[0] + 1:].reshape(self.P.shape[0] * self.P.shape[1], -1)
 
 
 class Step:
@@ -64,14 +81,21 @@ class Step:
     """
 
     def __init__(self, prep: Prepared, rti: RealTimeIteration, dv: np.ndarray, dx0: np.ndarray, lam_sum: float,
-                 status: str):
+                 status: str, path: str = "solver"):
         self.prep, self._rti, self.dv, self.dx0, self.lam_sum, self.status = prep, rti, dv, dx0, lam_sum, status
+        self.path = path  # "predicted" (the QP's solution prepared ahead held) or "solver"
         self.command = prep.w[rti.v][rti.u0] + dv[rti.u0]
+
+    @cached_property
+    def dY(self) -> np.ndarray:
+        """(Ny, nz) the nodes' step, node by node."""
+        P, nv = self.prep.P, self.dv.size
+        return P[:, :, :nv] @ self.dv + P[:, :, nv] + P[:, :, nv + 1:] @ self.dx0
 
     @cached_property
     def dy(self) -> np.ndarray:
         """The nodes' step."""
-        return self.prep.M @ self.dv + self.prep.m0 + self.prep.m_x @ self.dx0
+        return self.dY.ravel()
 
     @cached_property
     def w(self) -> np.ndarray:
@@ -84,17 +108,20 @@ class Step:
     @cached_property
     def lam(self) -> np.ndarray:
         """The new multipliers of the constraints (the full QP's, from its stationarity in the nodes)."""
-        lu, g_y, H_yy, H_yv = self.prep.rhs
-        lam = np.empty(self._rti.ng)
-        lam[self._rti.rows_y] = -lu.solve(g_y + H_yy @ self.dy + H_yv @ self.dv, trans="T")
-        lam[self._rti.ng - 1] = self.lam_sum
-        return lam
-
-
-def _csc(dm: ca.DM) -> sp.csc_matrix:
-    """A CasADi matrix as scipy's, from its nonzeros (CasADi's own dense conversion is the slow part)."""
-    colind, row = dm.sparsity().get_ccs()
-    return sp.csc_matrix((np.array(dm.nonzeros()), np.array(row), np.array(colind)), shape=dm.shape)
+        rti, blk, dY = self._rti, self.prep.blocks, self.dY
+        nz, nu = rti.nz, rti.ms.nu
+        xi = np.concatenate([dY[rti.src], self.dv[rti.ucol[:, None] + np.arange(nu)], self.dv[rti.tcol][:, None]],
+                            axis=1)
+        r = np.zeros_like(dY)
+        np.add.at(r, rti.src, np.einsum("kij,kj->ki", blk.H_int[:, :nz, :], xi))
+        r[rti.ends] += np.einsum("sij,sj->si", blk.H_end, dY[rti.ends])
+        r[-1] += blk.grad_f
+        r = -r
+        lam_y = np.empty_like(r)
+        lam_y[-1] = r[-1]
+        for b in range(r.shape[0] - 2, -1, -1):
+            lam_y[b] = r[b] + blk.PhiT[b] @ lam_y[b + 1]
+        return np.concatenate([lam_y.ravel(), [self.lam_sum]])
 
 
 class RealTimeIteration:
@@ -102,69 +129,93 @@ class RealTimeIteration:
 
     ``floor``: the convexified Hessian's smallest eigenvalue, relative to its largest magnitude; ``solver``: the
     conic plugin of the dense QP (``qpoases``, ``daqp``, ...); ``duration_step``: a trust region on the stage
-    durations (s per step; a re-plan moves a switch by at most this).
+    durations (s per step; a re-plan moves a switch by at most this); ``compiled``: the blocks as machine code
+    when a C compiler is present (``self.compiled`` says whether they are).
     """
 
     def __init__(self, shooting: Shooting, *, floor: float = 1e-6, solver: str = "daqp",
-                 duration_step: float = 0.005):
+                 duration_step: float = 0.005, compiled: bool = False):
         self.ms, self.floor, self.duration_step = shooting, float(floor), float(duration_step)
-        nlp = shooting.nlp
-        w, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
-        y, v = shooting.y, shooting.v
-        lam = ca.MX.sym("lam", g.numel())
-        lag = f + ca.dot(lam, g)
-        gy, gv = ca.gradient(lag, y), ca.gradient(lag, v)
-        rows = ca.Slice(0, int(g.numel()) - 1)
-        # the blocks the condensing needs, each as its own output: no sparse indexing in Python
-        self.data = ca.Function("rti_data", [w, lam, p], [
-            ca.jacobian(gy, y), ca.jacobian(gy, v), ca.jacobian(gv, v), ca.gradient(f, y), ca.gradient(f, v),
-            ca.jacobian(g[rows], y), ca.jacobian(g[rows], v), ca.jacobian(g[-1], v), g]).expand()
-        S = shooting.problem.n_stages
-        self.nw, self.nz, self.ng = int(w.numel()), shooting.nz, int(g.numel())
-        ny = shooting.nz * sum(n + 1 for n in shooting.intervals)
-        self.y = np.arange(S, S + ny)  # the nodes, after the durations
-        self.v = np.concatenate([np.arange(S), np.arange(S + ny, self.nw)])  # durations, then commands
-        self.rows_y = np.arange(self.ng - 1)  # every row but the horizon's: square in the nodes
-        self.u0 = np.arange(S, S + shooting.nu)  # the first commands in v (after the durations)
-        nv = self.v.size
+        self.blocks = ShootingBlocks(shooting, compiled=compiled)
+        self.compiled = self.blocks.compiled
+        S, nz, nu = shooting.problem.n_stages, shooting.nz, shooting.nu
+        self.nw, self.nz, self.ng = int(shooting.nlp["x"].numel()), nz, int(shooting.ng)
+        K, Ny = self.blocks.K, self.blocks.Ny
+        self.y = np.arange(S, S + nz * Ny)  # the nodes, after the durations
+        self.v = np.concatenate([np.arange(S), np.arange(S + nz * Ny, self.nw)])  # durations, then commands
+        self.u0 = np.arange(S, S + nu)  # the first commands in v (after the durations)
+        nv = self.nv = self.v.size
+        stage = np.repeat(np.arange(S), shooting.intervals)  # each interval's stage
+        first = np.concatenate([[0], np.cumsum(np.asarray(shooting.intervals) + 1)[:-1]])  # each stage's first node
+        self.src = first[stage] + np.concatenate([np.arange(n) for n in shooting.intervals])  # each interval's node
+        self.ends = first + np.asarray(shooting.intervals)  # each stage's last node
+        self.ucol, self.tcol = S + nu * np.arange(K), stage  # each interval's commands and duration in v
+        self.ncol = nv + 1 + nz  # a node's sensitivity: to delta v, its constant, to delta x0
+        self._L = np.zeros((K, nz + nu + 1, self.ncol))  # the intervals' local variables' sensitivities
+        for i in range(nu):
+            self._L[np.arange(K), nz + i, self.ucol + i] = 1.0
+        self._L[np.arange(K), -1, self.tcol] = 1.0
         self.lo_w, self.hi_w = shooting.bounds()
-        self.qp = ca.conic("rti_qp", solver, {"h": ca.Sparsity.dense(nv, nv), "a": ca.Sparsity.dense(1, nv)},
-                           {"printLevel": "none"} if solver == "qpoases" else {})
+        self.qp = ParametricQp(np.concatenate([np.ones(S), np.zeros(nv - S)]), solver=solver)  # the horizon row
+
+    def _chain(self, blk: Blocks) -> np.ndarray:
+        """Each node's sensitivities (Ny, nz, ncol) along the chain (module docstring)."""
+        nz, nv = self.nz, self.nv
+        P = np.zeros((self.blocks.Ny, nz, self.ncol))
+        P[0, :, nv + 1:] = np.eye(nz)  # the start row z0 - x0 (zero at the linearisation point)
+        D = np.zeros((self.blocks.Ny - 1, nz, self.ncol))
+        trans = self.src  # the transitions of the intervals start at their nodes
+        for i in range(self.ms.nu):
+            D[trans, :, self.ucol + i] = blk.BT[:, i, :]
+        D[trans, :, self.tcol] = blk.c
+        D[:, :, nv] = -blk.res
+        for b in range(self.blocks.Ny - 1):
+            np.matmul(blk.PhiT[b].T, P[b], out=P[b + 1])
+            P[b + 1] += D[b]
+        return P
 
     def prepare(self, w: np.ndarray, lam: np.ndarray, t_f: float) -> Prepared:
         """The condensed, convexified QP at ``(w, lam)`` for the horizon ``t_f`` (module docstring)."""
-        ms, v = self.ms, self.v
-        z0 = w[self.y[:self.nz]]
-        out = self.data(w, lam, ms.parameters(z0, t_f))
-        H_yy, Jy = (_csc(out[k]) for k in (0, 5))
-        H_yv, H_vv, Jv, a_sum = (_csc(out[k]).toarray() for k in (1, 2, 6, 7))
-        g_y, g_v, g = (out[k].full().ravel() for k in (3, 4, 8))
-        lu = splu(Jy, permc_spec="NATURAL")  # block bidiagonal in this order: no fill-in
-        M = -lu.solve(Jv)
-        m0 = -lu.solve(g[self.rows_y])
-        E = np.zeros((self.rows_y.size, self.nz))
-        E[:self.nz] = np.eye(self.nz)  # the start rows z0 - x0: d g / d x0 = -I
-        m_x = lu.solve(E)
-        HyyM = H_yy @ M
-        Hc = M.T @ HyyM + M.T @ H_yv + H_yv.T @ M + H_vv
-        Hc = 0.5 * (Hc + Hc.T)
+        nv, nz, S = self.nv, self.nz, self.ms.problem.n_stages
+        w, lam = np.asarray(w, float), np.asarray(lam, float)
+        blk = self.blocks.evaluate(w, lam)
+        P = self._chain(blk)
+        L = self._L.copy()
+        L[:, :nz, :] = P[self.src]
+        Q = L.reshape(-1, self.ncol).T @ np.matmul(blk.H_int, L).reshape(-1, self.ncol)
+        E = P[self.ends]
+        Q += E.reshape(-1, self.ncol).T @ np.matmul(blk.H_end, E).reshape(-1, self.ncol)
+        Hc = 0.5 * (Q[:nv, :nv] + Q[:nv, :nv].T)
+        C = self._convexification(Hc)
+        wv = w[self.v]
+        lo, hi = self.lo_w[self.v] - wv, self.hi_w[self.v] - wv
+        # a trust region on the durations: a step moves a switch by duration_step at most
+        lo[:S], hi[:S] = np.maximum(lo[:S], -self.duration_step), np.minimum(hi[:S], self.duration_step)
+        g0 = Q[:nv, nv] + P[-1, :, :nv].T @ blk.grad_f
+        G_x, r_sum = Q[:nv, nv + 1:].copy(), -float(w[:S].sum() - t_f)
+        # the active set guessed: the bounds the linearisation point sits on (a plan's commands on their limits)
+        qp = self.qp.prepare(Hc + C, g0, G_x, r_sum, lo, hi, lower=lo >= -GUESS_TOL, upper=hi <= GUESS_TOL)
+        return Prepared(w=w, lam=lam, t_f=t_f, H=Hc + C, C=C, g0=g0, G_x=G_x, P=P, lo=lo, hi=hi, r_sum=r_sum,
+                        blocks=blk, qp=qp)
+
+    def _convexification(self, Hc: np.ndarray) -> np.ndarray:
+        """What the floor adds to ``Hc``.
+
+        Zero, found by one Cholesky factorisation, when ``Hc`` is far enough from singular (every eigenvalue above
+        the floor times the Frobenius norm, which bounds the largest); else the eigenvalues' floor.
+        """
+        scale = max(float(np.linalg.norm(Hc)), 1e-12)
+        try:
+            np.linalg.cholesky(Hc - self.floor * scale * np.eye(Hc.shape[0]))
+            return np.zeros_like(Hc)
+        except np.linalg.LinAlgError:
+            pass
         eig, vec = np.linalg.eigh(Hc)
         low = self.floor * max(float(np.abs(eig).max()), 1e-12)
-        C = (vec * (np.maximum(eig, low) - eig)) @ vec.T
-        lo, hi = self.lo_w[v] - w[v], self.hi_w[v] - w[v]
-        S = ms.problem.n_stages  # a trust region on the durations: a step moves a switch by duration_step at most
-        lo[:S], hi[:S] = np.maximum(lo[:S], -self.duration_step), np.minimum(hi[:S], self.duration_step)
-        g0 = M.T @ (g_y + H_yy @ m0) + g_v + H_yv.T @ m0
-        G_x = M.T @ (H_yy @ m_x) + H_yv.T @ m_x
-        return Prepared(w=w, lam=lam, t_f=t_f, H=Hc + C, C=C, g0=g0, G_x=G_x, M=M, m0=m0, m_x=m_x,
-                        a_sum=a_sum.ravel(),
-                        r_sum=-float(g[self.ng - 1]), lo=lo, hi=hi,
-                        rhs=(lu, g_y, H_yy, H_yv), H_dm=ca.DM(Hc + C), a_dm=ca.DM(a_sum.reshape(1, -1)))
+        return (vec * (np.maximum(eig, low) - eig)) @ vec.T
 
     def feedback(self, prep: Prepared, x_measured: np.ndarray) -> Step:
         """The QP of ``prep`` at the measured state: the step, the command to apply now (module docstring)."""
         dx0 = np.asarray(x_measured, float) - prep.w[self.y[:self.nz]]
-        sol = self.qp(h=prep.H_dm, g=prep.g0 + prep.G_x @ dx0, a=prep.a_dm, lba=prep.r_sum, uba=prep.r_sum,
-                      lbx=prep.lo, ubx=prep.hi)
-        status = str(self.qp.stats().get("return_status", "solved"))
-        return Step(prep, self, sol["x"].full().ravel(), dx0, float(sol["lam_a"]), status)
+        sol = self.qp.solve(prep.qp, dx0)
+        return Step(prep, self, sol.x, dx0, sol.nu, sol.status, sol.path)

@@ -1,0 +1,121 @@
+"""A dense convex QP whose gradient moves with a parameter known only later: solved ahead for a predicted active set.
+
+The real-time iteration's QP, after condensing (``bistiff.ocp.rti``):
+
+    min_x  1/2 x^T H x + (g0 + G d)^T x    s.t.  a^T x = r,  lo <= x <= hi,
+
+with H positive definite and d the measured state's offset, known only in the feedback phase. ``prepare`` (before
+d is known) guesses the active set (the bounds the linearisation point sits on: a plan's commands on their limits
+stay there when it is shifted) and solves the equality-constrained QP on the free variables for every d at once:
+x(d) = X0 + X_d d, the equality's multiplier nu(d) and the active bounds' multipliers mu(d), each affine in d
+(one Cholesky factorisation of the free block). ``solve(d)`` evaluates them and checks the KKT conditions that
+remain (the free variables within their bounds, the active bounds' multipliers of the right sign, both to
+``tol``): when they hold, x(d) is the QP's solution (the QP is convex; nothing is approximated) and the feedback
+is two matrix-vector products. When they do not, the QP goes to ``solver`` (CasADi's ``conic`` plugin, daqp by
+default, built once and called through CasADi's function buffer on numpy's memory: no conversion). ``Solution``
+says which path gave it (``predicted`` or ``solver``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = ["ParametricQp", "QpData", "Solution"]
+
+
+@dataclass(frozen=True)
+class Solution:
+    """A QP's solution: x, the equality's multiplier, the path that gave it and the solver's status."""
+
+    x: np.ndarray
+    nu: float
+    path: str  # "predicted" (the active set guessed in the preparation held) or "solver"
+    status: str
+
+
+@dataclass(frozen=True)
+class QpData:
+    """One prepared QP (module docstring): its data and, when the guess allowed it, its affine solution in d."""
+
+    H: np.ndarray  # column-major (symmetric) memory as the solver reads it
+    g0: np.ndarray
+    G: np.ndarray
+    r: float
+    lo: np.ndarray
+    hi: np.ndarray
+    affine: tuple | None  # (free, lower, upper, X0, X_d, nu0, nu_d, R0, R_d)
+
+
+class ParametricQp:
+    """The QP of ``nv`` variables with one equality row ``a`` (module docstring); ``tol``: the KKT check's."""
+
+    def __init__(self, a: np.ndarray, *, solver: str = "daqp", tol: float = 1e-9):
+        self.a, self.nv, self.tol = np.ascontiguousarray(a, float), int(np.size(a)), float(tol)
+        self.solver = solver
+        opts = {"printLevel": "none"} if solver == "qpoases" else {}
+        self.qp = ca.conic("rti_qp", solver, {"h": ca.Sparsity.dense(self.nv, self.nv),
+                                              "a": ca.Sparsity.dense(1, self.nv)}, opts)
+        self._buf, self._run = self.qp.buffer()
+        self._x, self._lam_a = np.empty(self.nv), np.empty(1)
+        self._in = {n: i for i, n in enumerate(self.qp.name_in())}
+        self._buf.set_arg(self._in["a"], self.a.data)
+        for i, n in enumerate(self.qp.name_out()):
+            if n == "x":
+                self._buf.set_res(i, self._x.data)
+            elif n == "lam_a":
+                self._buf.set_res(i, self._lam_a.data)
+
+    def prepare(self, H: np.ndarray, g0: np.ndarray, G: np.ndarray, r: float, lo: np.ndarray, hi: np.ndarray,
+                lower: np.ndarray, upper: np.ndarray) -> QpData:
+        """The QP's data and its solution for every d on the guessed active set (``lower``, ``upper``: masks)."""
+        return QpData(H=np.asfortranarray(H).ravel(order="F"), g0=np.ascontiguousarray(g0), G=G, r=float(r),
+                      lo=np.ascontiguousarray(lo), hi=np.ascontiguousarray(hi),
+                      affine=self._affine(H, g0, G, r, lo, hi, lower & ~upper, upper))
+
+    def _affine(self, H, g0, G, r, lo, hi, lower, upper) -> tuple | None:
+        free = ~(lower | upper)
+        a = self.a
+        if not np.any(a[free]):
+            return None  # the equality would bind the fixed variables alone: no guess
+        xA = np.where(lower, lo, hi)[~free]
+        H_FF, H_FA = H[np.ix_(free, free)], H[np.ix_(free, ~free)]
+        fac = sla.cho_factor(H_FF)
+        rhs = np.column_stack([-(g0[free] + H_FA @ xA), -G[free], a[free]])
+        Y = sla.cho_solve(fac, rhs)  # H_FF^-1 [c, C_d, a_F]
+        u = Y[:, -1]
+        au = float(a[free] @ u)
+        nu0 = (float(a[free] @ Y[:, 0]) - (r - float(a[~free] @ xA))) / au
+        nu_d = (a[free] @ Y[:, 1:-1]) / au
+        X0, X_d = np.zeros(self.nv), np.zeros((self.nv, G.shape[1]))
+        X0[free], X0[~free] = Y[:, 0] - u * nu0, xA
+        X_d[free] = Y[:, 1:-1] - np.outer(u, nu_d)
+        # the active rows' stationarity residual H_A x + g_A + a_A nu, affine in d
+        R0 = H[~free] @ X0 + g0[~free] + a[~free] * nu0
+        R_d = H[~free] @ X_d + G[~free] + np.outer(a[~free], nu_d)
+        return free, lower[~free], upper[~free], X0, X_d, nu0, nu_d, R0, R_d
+
+    def solve(self, data: QpData, d: np.ndarray, *, predicted: bool = True) -> Solution:
+        """The QP at the parameter ``d`` (module docstring): the predicted solution if its KKT check holds.
+
+        ``predicted = False``: the solver's, the guess not tried (to compare the two).
+        """
+        if predicted and data.affine is not None:
+            free, low, up, X0, X_d, nu0, nu_d, R0, R_d = data.affine
+            x = X0 + X_d @ d
+            R = R0 + R_d @ d
+            tol = self.tol
+            if np.all(x[free] >= data.lo[free] - tol) and np.all(x[free] <= data.hi[free] + tol) \
+                    and np.all(R[low] >= -tol) and np.all(R[up] <= tol):
+                return Solution(x, float(nu0 + nu_d @ d), "predicted", "solved (predicted active set)")
+        g = data.g0 + data.G @ d
+        r = np.array([data.r])
+        for name, arr in (("h", data.H), ("g", g), ("lba", r), ("uba", r), ("lbx", data.lo), ("ubx", data.hi)):
+            self._buf.set_arg(self._in[name], arr.data)
+        self._run()
+        stats = self._buf.stats()
+        status = stats.get("return_status", "solved" if stats.get("success", True) else "failed")
+        return Solution(self._x.copy(), float(self._lam_a[0]), "solver", f"{self.solver}: {status}")
