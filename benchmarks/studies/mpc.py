@@ -33,6 +33,10 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
   other, their step times compare;
 - ``samples200`` is Ipopt's (a record), ``samples200_sqp`` (only with ``--only``) the same with
   ``mpc_solver = "sqp"``, ``samples200_rti`` with the default;
+- ``shooting``: the MPC alone stepped by the real-time iteration on multiple shooting (``mpc_solver = "shooting"``,
+  compiled: ``bistiff.ocp.rti``); ``shooting_1ms`` the same re-planning every 1 ms; ``shooting_realtime`` with
+  ``--realtime`` (``shooting_realtime_cost``: its loss against ``shooting``); ``samples200_shooting`` (only with
+  ``--only``) on 200 samples;
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
 controllers against the bound, the MPC's steps and the wall time, for ``tools/docs/numbers.py`` (``mpc.*``).
@@ -74,13 +78,21 @@ VARIANTS: dict[str, dict[str, Any]] = {
                                    "mpc_torque_noise": noise} for tag, noise in (("01", 0.1), ("2", 2.0), ("5", 5.0))},
     "samples200_torque": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_estimate": True,
                           "mpc_torque_noise": 0.5},
+    "shooting": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "shooting", "mpc_compiled": True},
+    "shooting_1ms": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "shooting", "mpc_compiled": True,
+                     "mpc_period": 0.001},
+    "shooting_realtime": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "shooting",
+                          "mpc_compiled": True, "realtime": True},
+    "samples200_shooting": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "shooting",
+                            "mpc_compiled": True},
 }
 # variant -> the study its MPC's speeds are compared with, per sample
 CHANGES = {"ipopt": "shipped", "sqp": "shipped", "compiled": "alone", "estimate_compiled": "estimate"}
-COSTS = {"realtime": "shipped"}  # --realtime's loss against
+COSTS = {"realtime": "shipped", "shooting_realtime": "shooting"}  # --realtime's loss against
 DEFAULT = ("shipped", "no_lead", "no_lag", "state", "realtime", "ipopt", "sqp", "estimate", "no_jitter",
            "no_jitter_no_lag", "alone", "compiled", "estimate_compiled", "estimate_torque", "estimate_torque_01",
-           "estimate_torque_2", "estimate_torque_5")  # the others on request
+           "estimate_torque_2", "estimate_torque_5", "shooting", "shooting_1ms", "shooting_realtime")  # the others
+# on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
 
@@ -157,6 +169,10 @@ def versus_table(d: dict) -> list[str]:
               "hold_ramps": "MPC, no re-plan during the ramps", "ipopt": "MPC, Ipopt steps",
               "no_lead": "switches commanded at the plan's instant (no lead)", "alone": "MPC alone",
               "compiled": "MPC alone, KKT functions compiled",
+              "shooting": "MPC alone, multiple-shooting real-time iterations",
+              "shooting_1ms": "MPC alone, multiple-shooting real-time iterations every 1 ms",
+              "shooting_realtime": "MPC alone, multiple-shooting real-time iterations, `--realtime`",
+              "samples200_shooting": "MPC alone, multiple-shooting real-time iterations, 200 samples",
               "estimate_compiled": "MPC estimating the model errors, compiled",
               "estimate_torque": "MPC estimating the model errors with a spring-torque sensor, 0.5 Nm",
               "samples200_torque": "MPC estimating the model errors with a spring-torque sensor, 200 samples",

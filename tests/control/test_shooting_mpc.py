@@ -43,3 +43,23 @@ def test_on_a_softer_spring_it_re_plans_the_switch_as_the_collocation_mpc_does(s
 def test_the_estimating_mpc_is_not_on_shooting_yet():
     with pytest.raises(ValueError, match="shooting"):
         MpcOptions(solver="shooting", estimate=True)
+
+
+def test_realtime_applies_a_prepared_step_after_its_feedback_phase(study):
+    """``realtime`` every 1 ms: a real-time iteration's plan applies at the first inner sample after its feedback
+    phase (not after its whole step: the preparation ran before the measurement), and the next step starts only
+    once the whole step has ended; on the softer spring the speed stays within 0.1 % of the non-realtime MPC's."""
+    exp, system, problem, plan, ref = study
+    plant = _plant(exp, system, "stiffness", -0.1)
+    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="shooting", realtime=True, period=0.001,
+                                                                  compiled=True)), plan, ref, Loop(plant=plant))
+    ideal = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="shooting", period=0.001,
+                                                                     compiled=True)), plan, ref, Loop(plant=plant))
+    steps = [s for s in tr.meta["mpc"] if s["applied_at"] is not None]
+    assert len(steps) >= 10
+    for s in steps:
+        assert s["feedback_seconds"] < s["seconds"]
+        assert s["t"] + s["feedback_seconds"] - 1e-12 <= s["applied_at"] < s["t"] + s["feedback_seconds"] + ref.dt
+    for a, b in zip(tr.meta["mpc"][:-1], tr.meta["mpc"][1:], strict=True):
+        assert b["t"] >= a["t"] + a["seconds"] - 1e-12  # one step at a time
+    assert tr.final("v_tcp") == pytest.approx(ideal.final("v_tcp"), rel=1e-3)

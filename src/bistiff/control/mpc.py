@@ -13,7 +13,9 @@ stage ends (a timer at that instant, late by the clutch latency and jitter; on f
 ``closed_loop.lead_of``): the switch moves with the state. A step that does not converge keeps the previous plan
 and is counted (``step_failures``). With ``realtime`` a new plan is applied only once its measured solve time has
 passed (the plant moves on under the previous plan meanwhile) and no re-plan starts before it has, as on a robot
-that solves one problem at a time. On friction clutches ``replan_in_ramps =
+that solves one problem at a time; a real-time iteration's plan (``solver = "shooting"``) applies once its feedback
+phase has passed (its preparation ran before the measurement) and the next starts once its whole step has. On
+friction clutches ``replan_in_ramps =
 False`` makes no re-plan while a switch's ramps are under way.
 
 The first plan is the offline optimum itself (``plan``); the re-plans start at the first MPC sample after
@@ -84,6 +86,7 @@ class MpcController:
         self.t_end = float(ref.t[-1])
         self.applied = Applied(plan, float(ref.t[0]))  # the plan played, its start (absolute), its stage
         self.waiting: PendingPlan | None = None  # realtime: the solve still under way, no re-plan meanwhile
+        self.busy_until = -math.inf  # realtime: a real-time iteration's whole step ends (its plan applied sooner)
         self.commanded = False  # the clutches of the next switch are commanded, the plan's stage not yet over
         self.steps: list[MpcStep] = []  # per re-plan
         self.adapt = None
@@ -199,7 +202,7 @@ class MpcController:
         ``realtime``: a controller that solves one problem at a time starts the next at the first MPC sample after
         its plan has applied. Each solve's ``MpcStep`` in ``steps``, its ``applied_at`` set when its plan takes over.
         """
-        if self.waiting is not None:  # realtime: still solving
+        if self.waiting is not None or t < self.busy_until - 1e-12:  # realtime: still solving
             return
         stage_left = self.applied.stage_end - t
         if self.t_end - t < self.mpc.min_remaining or self.pending is not None or self.commanded or \
@@ -216,7 +219,10 @@ class MpcController:
             self.steps.append(step)
             return
         if self.mpc.realtime:  # the plan from the state at t applies after its solve, on the next inner sample
-            at = t + math.ceil(step.seconds / self.ref.dt - 1e-9) * self.ref.dt
+            # (a prepared step: after its feedback phase, the measurement to the command)
+            latency = step.seconds if step.feedback_seconds is None else step.feedback_seconds
+            at = t + math.ceil(latency / self.ref.dt - 1e-9) * self.ref.dt
+            self.busy_until = t + step.seconds
             self.steps.append(step)
             self.waiting = PendingPlan(at, plan, len(self.steps) - 1)
         else:

@@ -50,23 +50,18 @@ class Blocks:
 
 
 class ShootingBlocks:
-    """The block functions of a ``Shooting`` NLP (module docstring), built once."""
+    """The block functions of a ``Shooting`` NLP (module docstring).
+
+    Each function is built once per system, mode and RK4 step count (kept with the system: the re-plans of a
+    study's samples share them), and compiled once per machine.
+    """
 
     def __init__(self, shooting, *, compiled: bool = False):
-        from bistiff.errors import CompilerMissing
-        from bistiff.nlp.compiled import compiled as compile_fn
-
         self.ms, self.compiled = shooting, bool(compiled)
         ms, nz, nu = shooting, shooting.nz, shooting.nu
-        fns = [self._interval(m) for m in ms.problem.modes]
-        jumps = [self._jump(m) for m in ms.problem.modes[1:]]
-        terminal = self._terminal()
-        if self.compiled:
-            try:
-                fns, jumps = [compile_fn(f) for f in fns], [compile_fn(j) for j in jumps]
-                terminal = compile_fn(terminal)
-            except CompilerMissing:
-                self.compiled = False  # the interpreted blocks: the same values, slower
+        fns = [self._kept(("interval", m, ms.substeps), lambda m=m: self._interval(m)) for m in ms.problem.modes]
+        jumps = [self._kept(("jump", m), lambda m=m: self._jump(m)) for m in ms.problem.modes[1:]]
+        terminal = self._kept(("terminal",), self._terminal)
         self._maps = [f.map(n, "serial") for f, n in zip(fns, ms.intervals, strict=True)]
         self._jumps, self._terminal_fn = jumps, terminal
         self.K, self.S = sum(ms.intervals), ms.problem.n_stages
@@ -81,6 +76,24 @@ class ShootingBlocks:
         for n in ms.intervals:
             self._u_at.append((k, k + nu * n))
             k += nu * n
+
+    def _kept(self, key: tuple, build) -> ca.Function:
+        """The function of ``key`` kept with the system (built, and compiled when asked, at its first use)."""
+        from bistiff.errors import CompilerMissing
+        from bistiff.nlp.compiled import compiled as compile_fn
+
+        cache = self.ms.system.cache("shooting_blocks")
+        full = (*key, self.compiled)
+        if full not in cache:
+            fn = build()
+            if self.compiled:
+                try:
+                    fn = compile_fn(fn)
+                except CompilerMissing:
+                    self.compiled = False  # the interpreted blocks: the same values, slower
+                    return self._kept(key, build)
+            cache[full] = fn
+        return cache[full]
 
     def _interval(self, mode) -> ca.Function:
         """(z, u, h, lam) -> (F, dF/d(z, u, h), Hessian of -lam^T F in (z, u, h)): one interval of a mode."""
