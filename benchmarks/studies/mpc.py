@@ -17,7 +17,7 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
   iteration of ``bistiff.nlp.sqp``), no sweeps; ``ipopt_change``: the largest change of a sample's MPC speed
   against ``shipped`` (ideal, friction);
 - ``sqp``: the MPC alone with SQP steps to convergence (``mpc_solver = "sqp"``), ``sqp_change`` likewise;
-- ``estimate``: the MPC alone re-planning on the uncertain model with its errors estimated on line
+- ``estimate``: the MPC alone (on the collocation) re-planning on the uncertain model with its errors estimated on line
   (``mpc_estimate = true``, ``bistiff.control.estimate``); ``samples200_estimate`` (only with ``--only``) on 200;
   ``estimate_compiled``: the same with its KKT functions and predictions compiled (``estimate_compiled_change``
   against ``estimate``); ``estimate_torque``: the estimate also reading a spring-torque sensor with 0.5 Nm of
@@ -27,7 +27,8 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
   motor lag): what the timing errors cost against the bound (which has none);
 - ``no_lead``: the time-triggered controllers (open loop, time-triggered LQR, MPC) commanding each switch at the
   plan's instant (``switch_lead = 0``; the shipped "auto" leads by the middle of the clutch's lateness range);
-- ``alone``: the MPC alone as shipped (real-time iterations), no sweeps; ``compiled``: the same with its KKT
+- ``alone``: the MPC alone on the collocation's real-time iterations (the shipped default until issue 52), no
+  sweeps; ``compiled``: the same with its KKT
   functions compiled to machine code (``mpc_compiled = true``; ``compiled_change``: the largest change of a
   sample's speed against ``alone``, zero when the compiled code computes what the VM does); run one after the
   other, their step times compare;
@@ -35,8 +36,9 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
   ``mpc_solver = "sqp"``, ``samples200_rti`` with the default;
 - ``shooting``: the MPC alone stepped by the real-time iteration on multiple shooting (``mpc_solver = "shooting"``,
   compiled: ``bistiff.ocp.rti``); ``shooting_1ms`` the same re-planning every 1 ms; ``shooting_realtime`` with
-  ``--realtime`` (``shooting_realtime_cost``: its loss against ``shooting``); ``samples200_shooting`` (only with
-  ``--only``) on 200 samples;
+  ``--realtime`` (``shooting_realtime_cost``: its loss against ``shooting``); ``estimate_torque_shooting`` the
+  estimating MPC with the 0.5 Nm torque sensor on it; ``samples200_shooting`` (only with ``--only``) on 200
+  samples;
 
 each into ``OUT/<variant>`` (a rerun resumes its cases), and writes ``OUT/mpc.json``: per variant the summary's
 controllers against the bound, the MPC's steps and the wall time, for ``tools/docs/numbers.py`` (``mpc.*``).
@@ -64,15 +66,16 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "samples200_sqp": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "sqp"},
     "samples200_rti": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "rti"},
     "sqp": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "sqp"},
-    "estimate": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True},
+    "estimate": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True, "mpc_solver": "rti"},
     "no_jitter": {"controllers": ["open_loop", "mpc"], "one_factor": False, "clutch_jitter": 0.0},
     "no_jitter_no_lag": {"controllers": ["open_loop", "mpc"], "one_factor": False, "clutch_jitter": 0.0,
                          "motor_lag": 0.0},
     "samples200_estimate": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_estimate": True},
     "no_lead": {"controllers": ["open_loop", "lqr_time", "mpc"], "one_factor": False, "switch_lead": 0.0},
-    "alone": {"controllers": ["mpc"], "one_factor": False},
-    "compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_compiled": True},
-    "estimate_compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True, "mpc_compiled": True},
+    "alone": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "rti"},
+    "compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_compiled": True, "mpc_solver": "rti"},
+    "estimate_compiled": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True, "mpc_compiled": True,
+                          "mpc_solver": "rti"},
     "estimate_torque": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True, "mpc_torque_noise": 0.5},
     **{f"estimate_torque_{tag}": {"controllers": ["mpc"], "one_factor": False, "mpc_estimate": True,
                                    "mpc_torque_noise": noise} for tag, noise in (("01", 0.1), ("2", 2.0), ("5", 5.0))},
@@ -83,6 +86,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
                      "mpc_period": 0.001},
     "shooting_realtime": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "shooting",
                           "mpc_compiled": True, "realtime": True},
+    "estimate_torque_shooting": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "shooting",
+                                 "mpc_estimate": True, "mpc_torque_noise": 0.5},
     "samples200_shooting": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "shooting",
                             "mpc_compiled": True},
 }
@@ -91,7 +96,8 @@ CHANGES = {"ipopt": "shipped", "sqp": "shipped", "compiled": "alone", "estimate_
 COSTS = {"realtime": "shipped", "shooting_realtime": "shooting"}  # --realtime's loss against
 DEFAULT = ("shipped", "no_lead", "no_lag", "state", "realtime", "ipopt", "sqp", "estimate", "no_jitter",
            "no_jitter_no_lag", "alone", "compiled", "estimate_compiled", "estimate_torque", "estimate_torque_01",
-           "estimate_torque_2", "estimate_torque_5", "shooting", "shooting_1ms", "shooting_realtime")  # the others
+           "estimate_torque_2", "estimate_torque_5", "shooting", "shooting_1ms", "shooting_realtime",
+           "estimate_torque_shooting")  # the others
 # on request
 NAMES = {"open_loop": "open loop", "lqr_time": "LQR, time-triggered", "lqr_state": "LQR, state-triggered",
          "mpc": "MPC"}
@@ -173,6 +179,8 @@ def versus_table(d: dict) -> list[str]:
               "shooting_1ms": "MPC alone, multiple-shooting real-time iterations every 1 ms",
               "shooting_realtime": "MPC alone, multiple-shooting real-time iterations, `--realtime`",
               "samples200_shooting": "MPC alone, multiple-shooting real-time iterations, 200 samples",
+              "estimate_torque_shooting": "MPC estimating the model errors with a spring-torque sensor, 0.5 Nm, "
+                                          "multiple-shooting real-time iterations",
               "estimate_compiled": "MPC estimating the model errors, compiled",
               "estimate_torque": "MPC estimating the model errors with a spring-torque sensor, 0.5 Nm",
               "samples200_torque": "MPC estimating the model errors with a spring-torque sensor, 200 samples",

@@ -5,8 +5,9 @@
 Simulation 1 (``sim1``, 40 + 20 intervals): the collocation optimum (``bistiff.ocp.solve``), then for each number
 of RK4 steps per interval the multiple-shooting NLP (``bistiff.ocp.shooting``) solved by Ipopt from the
 collocation optimum's commands played by that integrator: the speeds, their relative difference, the switching
-times and Ipopt's iterations and time; ``rti``: the real-time iteration's prepare and feedback phases per QP
-solver (``bistiff.ocp.rti``). Writes ``shooting.json`` with the provenance (``shooting.*`` generators).
+times and Ipopt's iterations and time; ``rti``: the real-time iteration's prepare and feedback phases and the whole
+step, its blocks interpreted and compiled (``bistiff.ocp.rti``), and the QP solver alone on the same QPs. Writes
+``shooting.json`` with the provenance (``shooting.*`` generators).
 """
 
 from __future__ import annotations
@@ -38,9 +39,11 @@ def substeps(counts: tuple[int, ...] = (1, 2, 4, 8)) -> dict:
     return {"collocation": {"v_tcp": res.v_tcp, "switch": res.stages[0].duration}, "rows": rows}
 
 
-def rti_timing(steps: int = 40, solvers: tuple[str, ...] = ("qpoases", "daqp")) -> dict:
+def rti_timing(steps: int = 40) -> dict:
     """The real-time iteration's phases on Simulation 1's whole horizon (40 + 20 intervals, two RK4 steps), from
-    the shooting optimum, each step's measurement the node plus noise: prepare and feedback times per QP solver."""
+    the shooting optimum, each step's measurement the node plus noise: prepare, feedback and the whole step, with
+    the blocks interpreted and compiled; per step also the QP by daqp alone (the feedback's fallback) on the same
+    data, and how many feedbacks the prepared solution answered."""
     import casadi as ca
     import numpy as np
 
@@ -58,31 +61,39 @@ def rti_timing(steps: int = 40, solvers: tuple[str, ...] = ("qpoases", "daqp")) 
     sol = nlp(x0=start, p=ms.parameters(), lbx=lo, ubx=hi, lbg=0.0, ubg=0.0)
     w0, lam0 = np.asarray(sol["x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
     out = {}
-    for name in solvers:
-        rti = RealTimeIteration(ms, solver=name)
+    for name, compiled in (("interpreted", False), ("compiled", True)):
+        rti = RealTimeIteration(ms, compiled=compiled)
         rng = np.random.default_rng(0)
-        w, lam, prep_ms, fb_ms = w0.copy(), lam0.copy(), [], []
+        w, lam = w0.copy(), lam0.copy()
+        ms_of: dict[str, list[float]] = {"prepare": [], "feedback": [], "step": [], "daqp": []}
+        predicted = 0
         for _ in range(steps):
             t0 = time.perf_counter()
             prep = rti.prepare(w, lam, problem.t_f)
             t1 = time.perf_counter()
             step = rti.feedback(prep, w0[rti.y[:rti.nz]] + rng.normal(0.0, 1e-4, rti.nz))
             t2 = time.perf_counter()
-            prep_ms.append((t1 - t0) * 1e3)
-            fb_ms.append((t2 - t1) * 1e3)
+            rti.qp.solve(prep.qp, step.dx0, predicted=False)
+            t3 = time.perf_counter()
+            for key, dt in (("prepare", t1 - t0), ("feedback", t2 - t1), ("step", t2 - t0), ("daqp", t3 - t2)):
+                ms_of[key].append(dt * 1e3)
+            predicted += step.path == "predicted"
             w, lam = step.w, step.lam
-        out[name] = {"prepare_median": float(np.median(prep_ms)), "prepare_p99": float(np.percentile(prep_ms, 99)),
-                     "feedback_median": float(np.median(fb_ms)), "feedback_p99": float(np.percentile(fb_ms, 99)),
-                     "steps": steps, "variables": int(rti.v.size), "nodes": int(rti.y.size)}
+        out[name] = {**{f"{k}_{q}": float(np.median(v) if q == "median" else np.percentile(v, 99))
+                        for k, v in ms_of.items() for q in ("median", "p99")},
+                     "compiled": rti.compiled, "predicted": predicted, "steps": steps, "variables": int(rti.v.size),
+                     "nodes": int(rti.y.size)}
     return out
 
 
 def rti_table(d: dict) -> str:
-    """The real-time iteration's phases per QP solver (ms)."""
-    lines = ["| QP solver | prepare median | prepare p99 | feedback median | feedback p99 |", "|---|---|---|---|---|"]
+    """The real-time iteration's phases, blocks interpreted and compiled (ms)."""
+    lines = ["| blocks | prepare median | p99 | feedback median | p99 | whole step median | p99 | "
+             "QP solved ahead | daqp alone: median |", "|---|---|---|---|---|---|---|---|---|"]
     for name, r in d["rti"].items():
         lines.append(f"| {name} | {r['prepare_median']:.2f} | {r['prepare_p99']:.2f} | {r['feedback_median']:.3f} | "
-                     f"{r['feedback_p99']:.3f} |")
+                     f"{r['feedback_p99']:.3f} | {r['step_median']:.2f} | {r['step_p99']:.2f} | "
+                     f"{r['predicted']} of {r['steps']} | {r['daqp_median']:.3f} |")
     return "\n".join(lines)
 
 

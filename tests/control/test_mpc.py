@@ -59,10 +59,11 @@ def test_the_sqp_steps_land_where_ipopts_do(study):
 
 
 def test_real_time_iterations_apply_one_step_a_re_plan(study):
-    """``solver = "rti"``, the default: one SQP step a re-plan, its iterate applied (no step counted failed): on
-    the nominal plant the plan (0.1 %), on the softer spring within 1e-4 of the converged MPC's speed."""
+    """``solver = "rti"`` (the default is "shooting", ``tests/control/test_shooting_mpc.py``): one SQP step a
+    re-plan on the collocation, its iterate applied (no step counted failed): on the nominal plant the plan (0.1 %),
+    on the softer spring within 1e-4 of the converged MPC's speed."""
     exp, system, problem, plan, ref = study
-    assert MpcOptions().solver == "rti"
+    assert MpcOptions().solver == "shooting"
     tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(solver="rti")), plan, ref)
     assert tr.final("v_tcp") == pytest.approx(plan.v_tcp, rel=1e-3)
     st = step_statistics(tr.meta["mpc"])
@@ -128,7 +129,8 @@ def test_realtime_solves_one_problem_at_a_time(study):
     plan takes over but those whose solve outlasts their stage (dropped with it) or the motion (up to b877c2c
     each re-plan superseded the one being solved: hardly a plan applied)."""
     exp, system, problem, plan, ref = study
-    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(realtime=True, period=0.001)), plan, ref,
+    tr = run_mpc(Replanner(problem, METHOD, exp.ipopt, MpcOptions(realtime=True, period=0.001, solver="rti")), plan,
+                 ref,
                  Loop(plant=_plant(exp, system, "stiffness", -0.1)))
     steps = tr.meta["mpc"]
     applied = [s for s in steps if s["applied_at"] is not None]
@@ -194,7 +196,10 @@ def test_the_study_writes_the_mpcs_contract(tmp_path, capsys):
     s = json.loads((out / "robustness" / "summary.json").read_text())
     for key in ("v_tcp_mean", "v_tcp_p5", "v_tcp_p50", "success_rate", "samples"):
         assert key in s["mpc"] and key in s["friction"]["mpc"]
-    assert set(s["mpc"]["step_solve_ms"]) == {"median", "p99", "max"} and s["mpc"]["step_failures"] >= 0
+    # the shooting MPC (the default): its feedback phase beside the whole step, and whether its blocks ran compiled
+    assert set(s["mpc"]["step_solve_ms"]) == {"median", "p99", "max", "feedback_median", "feedback_p99"}
+    assert s["mpc"]["step_failures"] >= 0 and s["mpc"]["compiled"] is True  # make test installs gcc
+    assert s["mpc"]["step_solve_ms"]["feedback_median"] <= s["mpc"]["step_solve_ms"]["median"]
     assert s["mpc"]["steps"] > 0 and s["friction"]["mpc"]["steps"] > 0
     for table in (s["oracle"]["versus"], s["friction"]["versus"]):
         assert set(table["mpc"]) == {"ratio_p5", "ratio_p50", "ratio_mean", "success_rate"}

@@ -96,9 +96,9 @@ def test_the_mpc_compiled_plays_the_same_motion(cache):
     ref = plan_reference(system, plan)
     rel = {k: ((-0.1 if k == "stiffness" else 0.0),) * system.n for k in RELATIVE}
     plant = plant_of(exp.chain, exp.actuator, Sample(0, rel, (0.0,) * system.nx, (0.0,)))
-    a, c = (run_mpc(Replanner(problem, TINY, exp.ipopt, MpcOptions(compiled=f)), plan, ref, Loop(plant=plant))
-            for f in (False, True))
-    ctrl = MpcController(Replanner(problem, TINY, exp.ipopt, MpcOptions(compiled=True)), plan, ref)
+    a, c = (run_mpc(Replanner(problem, TINY, exp.ipopt, MpcOptions(compiled=f, solver="rti")), plan, ref,
+                    Loop(plant=plant)) for f in (False, True))
+    ctrl = MpcController(Replanner(problem, TINY, exp.ipopt, MpcOptions(compiled=True, solver="rti")), plan, ref)
     assert all(kkt(ctrl.replanner.transcription(k)).compiled for k in range(problem.n_stages)) and cache[1]() == 4
     assert a.final("v_tcp") == c.final("v_tcp") and a.meta["switched_at"] == c.meta["switched_at"]
     assert [s["iterations"] for s in a.meta["mpc"]] == [s["iterations"] for s in c.meta["mpc"]]

@@ -285,18 +285,28 @@ def test_robustness_command_bad_input(tmp_path, capsys):
 
 def test_a_compiled_mpc_without_a_c_compiler_stops_before_any_case(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("CC", "no-such-compiler-bistiff")
-    path = _small(tmp_path, samples=2, extra='controllers = ["mpc"]\nmpc_compiled = true\n')
+    path = _small(tmp_path, samples=2, extra='controllers = ["mpc"]\nmpc_compiled = true\nmpc_solver = "rti"\n')
     assert main(["robustness", str(path), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("bistiff: error: compiled functions need a C compiler") and "\n" not in err
     assert not (tmp_path / "o" / "robustness").exists()
 
 
+def test_without_a_c_compiler_the_shooting_mpc_runs_interpreted_and_says_so(tmp_path, monkeypatch):
+    """The default MPC (multiple-shooting real-time iterations, its blocks compiled where a C compiler is): with
+    none it runs on the interpreted blocks, and the summary says so (``mpc.compiled``)."""
+    monkeypatch.setenv("CC", "no-such-compiler-bistiff")
+    path = _small(tmp_path, samples=1, extra='controllers = ["mpc"]\n')
+    assert main(["robustness", str(path), "--out", str(tmp_path / "o"), "--workers", "1"]) == 0
+    s = json.loads((tmp_path / "o" / "robustness" / "summary.json").read_text())
+    assert s["spec"]["mpc_solver"] == "shooting" and s["mpc"]["compiled"] is False and s["mpc"]["steps"] > 0
+
+
 def test_a_compiled_mpc_compiles_before_the_cases_and_says_so(tmp_path, capsys, monkeypatch):
     """``mpc_compiled = true``: the MPC's KKT functions (two stage counts, check and values each) are compiled in
     the command's process before any case, with a progress line; the cases load them from the cache."""
     monkeypatch.setenv("BISTIFF_CACHE", str(tmp_path / "cache"))
-    path = _small(tmp_path, samples=1, extra='controllers = ["mpc"]\nmpc_compiled = true\n')
+    path = _small(tmp_path, samples=1, extra='controllers = ["mpc"]\nmpc_compiled = true\nmpc_solver = "rti"\n')
     out = tmp_path / "o"
     assert main(["robustness", str(path), "--out", str(out), "--workers", "1"]) == 0
     err = capsys.readouterr().err

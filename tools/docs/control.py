@@ -81,6 +81,25 @@ def _mpc_steps(s: dict) -> list[str]:
     return out
 
 
+def mpc_bench(s: dict) -> str:
+    """What ``bistiff mpc-bench`` printed, from its ``mpc_bench.json`` (the speeds, the phases, the histogram)."""
+    from bistiff.control.controller import histogram
+
+    v, plan = s["v_tcp"], s["v_tcp_plan"]
+    out = ["```text", f"{s['name']}: {s['steps']} MPC steps every {s['period'] * 1e3:g} ms in a {s['rate']:g} Hz loop: "
+           f"v_TCP(t_f) = {v:.4f} m/s, the plan {plan:.4f} ({v / plan - 1:+.2%})"]
+    for name, what in (("feedback_ms", "feedback (measurement to command)"), ("prepare_ms", "prepare (before it)")):
+        st = s[name]
+        out.append(f"{what}: median {st['median']:.3f} ms, p99 {st['p99']:.3f} ms, max {st['max']:.3f} ms")
+    paths = s.get("qp_paths")
+    if paths is not None:
+        out.append(f"QPs solved in the preparation: {paths['predicted']} of {s['steps']} (the rest by the QP "
+                   f"solver); derivatives {'compiled' if s.get('compiled') else 'interpreted (no C compiler)'}")
+    out += ["feedback phase, ms:", *histogram(s["feedback_ms_steps"]), "```", "",
+            f"<sub>`bistiff mpc-bench` at git {s['provenance'].get('git_revision', '')[:7]}.</sub>"]
+    return "\n".join(out)
+
+
 def main() -> int:
     print(tables(json.loads(Path(sys.argv[1]).read_text())))
     return 0

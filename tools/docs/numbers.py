@@ -84,6 +84,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "design.tables": _json_gen(design_tables.tables),
         "design.sea_beats": _json_gen(design_tables.sea_beats),
         "design.starts": _json_gen(design_tables.starts), "control.tables": _json_gen(control_tables.tables),
+        "control.mpc_bench": _json_gen(control_tables.mpc_bench),
         "bench.ocp": _json_gen(lambda d: bench_tables.ocp_table(d["ocp"])),
         "bench.simulator": _json_gen(lambda d: bench_tables.simulator_table(d["simulator"])),
         "bench.scaling": _json_gen(lambda d: bench_tables.scaling_table(d["scaling"])),

@@ -201,7 +201,7 @@ class Adaptation:
         if not isinstance(system, BsaSystem) or system.design is not None or system.motor_lag > 0 or \
                 system.uncertain:
             raise ValueError("mpc estimate: a plain BsaSystem's plan (no design, error or motor-lag states)")
-        prior, compiled, torque_std = mpc.estimate_prior, mpc.compiled, mpc.torque_noise or 0.0
+        prior, compiled, torque_std = mpc.estimate_prior, mpc.kkt_compiled, mpc.torque_noise or 0.0
         cache = system.cache("uncertain model")  # one per system: its NLPs and solvers are built once
         if "model" not in cache:
             cache["model"] = ErrorParameters(BsaSystem(system.chain_params, system.params, uncertain=True))

@@ -50,32 +50,44 @@ class MpcOptions:
     # friction clutches: re-plan while a switch's ramps are under way (the model's clutches are ideal: it plans
     # from a slipping state as if the new mode held), or not until they have ended
     replan_in_ramps: bool = True
-    # the re-solves: "rti" (one ``bistiff.nlp.sqp`` Newton step, its iterate applied; the converged MPC's speeds
-    # in less time, docs/control.md), "sqp" (those steps to convergence, at most max_iter) or one warm Ipopt call
-    solver: Solver | Literal["shooting"] = "rti"
+    # the re-solves: "shooting" (one real-time iteration of the multiple-shooting NLP, prepared before the
+    # measurement: ``bistiff.control.shooting_mpc``; the collocation RTI's speeds in less time, docs/control.md),
+    # "rti" (one ``bistiff.nlp.sqp`` Newton step on the collocation, its iterate applied), "sqp" (those steps to
+    # convergence, at most max_iter) or one warm Ipopt call
+    solver: Solver | Literal["shooting"] = "shooting"
     # re-plan on the uncertain model with its errors estimated on line from the measured motion
     # (``bistiff.control.estimate``), their prior standard deviations per kind (mass, inertia, com, stiffness,
     # spring inertia; relative), or on the nominal model
     estimate: bool = False
-    compiled: bool = False  # KKT functions, estimator as machine code (``bistiff.nlp.compiled``): the same plans
+    # machine code (``bistiff.nlp.compiled``: the same plans): None, each part's default (the shooting blocks
+    # compiled when a C compiler is present; the collocation's KKT functions and the estimator interpreted);
+    # True, all of them (the collocation's need a compiler); False, none
+    compiled: bool | None = None
     estimate_prior: tuple[float, ...] = (0.1, 0.1, 0.1, 0.1, 0.1)
     # the estimate also reads a spring-torque sensor with this noise (Nm, standard deviation); None: no sensor
     torque_noise: float | None = None
+
+    @property
+    def kkt_compiled(self) -> bool:
+        """Whether the collocation's KKT functions and the estimator are compiled (only when asked)."""
+        return bool(self.compiled)
+
+    @property
+    def blocks_compiled(self) -> bool:
+        """Whether the shooting blocks are compiled (unless refused; interpreted anyway without a C compiler)."""
+        return self.compiled is not False
 
     def __post_init__(self) -> None:
         if self.switch not in SWITCHES:
             raise ValueError(f"mpc switch = {self.switch!r}: must be one of {', '.join(SWITCHES)}")
         if self.solver not in MPC_SOLVERS:
             raise ValueError(f"mpc solver = {self.solver!r}: must be one of {', '.join(MPC_SOLVERS)}")
-        if self.solver == "shooting" and self.estimate:
-            raise ValueError("mpc solver = 'shooting': the estimating MPC re-plans on the collocation (rti, sqp, "
-                             "ipopt) for now")
         if not (isinstance(self.period, (int, float)) and 0 < self.period <= 1.0):
             raise ValueError(f"mpc period = {self.period!r}: must be in (0, 1] s")
         if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
             raise ValueError(f"mpc max_iter = {self.max_iter!r}: must be an integer >= 1")
         for name in ("estimate", "compiled"):
-            if not isinstance(getattr(self, name), bool):
+            if not isinstance(getattr(self, name), bool) and not (name == "compiled" and self.compiled is None):
                 raise ValueError(f"mpc {name} = {getattr(self, name)!r}: must be true or false")
         prior = self.estimate_prior
         if not isinstance(prior, tuple) or len(prior) != 5 or not all(
@@ -163,7 +175,7 @@ class Replanner:
         """The real-time iterations of the shooting path (``bistiff.control.shooting_mpc``), built on first use."""
         from bistiff.control.shooting_mpc import ShootingReplanner
 
-        return ShootingReplanner(self.problem, self.intervals, compiled=self.mpc.compiled)
+        return ShootingReplanner(self.problem, self.intervals, compiled=self.mpc.blocks_compiled)
 
     def build(self) -> None:
         """Every NLP solver of the re-plans, built now (cached with the system)."""
@@ -178,7 +190,7 @@ class Replanner:
             tr = self.transcription(k)
             nlp_solver(tr, warm_options(self.options))
             if self.mpc.solver in SQP_SOLVERS:
-                prepare(tr, self.mpc.compiled)
+                prepare(tr, self.mpc.kkt_compiled)
 
     def transcription(self, k: int) -> Transcription:
         """The NLP of the problem that remains from stage ``k`` on (cached with the system)."""
@@ -195,7 +207,9 @@ class Replanner:
         start = time.perf_counter()
         t_end = self.problem.t_f if self.t_end is None else self.t_end
         if self.mpc.solver == "shooting":
-            plan, wall, fb = self.shooting.replan(applied.stage, applied.plan, t - applied.t0, x_hat, t_end - t)
+            flow = None if system is None else system.flow_parameters()  # the estimate's model errors
+            plan, wall, fb = self.shooting.replan(applied.stage, applied.plan, t - applied.t0, x_hat, t_end - t,
+                                                  flow)
             return (MpcStep(t=t, seconds=wall, iterations=1, status=plan.status, accepted=True, solver="shooting",
                             feedback_seconds=fb), Applied(plan, t, applied.stage))
         rest = self.problem.with_(system=self.problem.system if system is None else system,
@@ -203,7 +217,7 @@ class Replanner:
                                   durations=None, free_durations=True)
         method = replace(self.method, intervals=tuple(self.intervals[applied.stage:]))
         r = resolve(rest, applied.plan, method, self.options, elapsed=t - applied.t0, max_iter=self.mpc.max_iter,
-                    solver=self.mpc.solver, sqp=SqpOptions(compiled=self.mpc.compiled))
+                    solver=self.mpc.solver, sqp=SqpOptions(compiled=self.mpc.kkt_compiled))
         wall = time.perf_counter() - start
         ok = r.success or r.status == REAL_TIME  # a real-time iteration's iterate is applied, converged or not
         step = MpcStep(t=t, seconds=wall, iterations=r.iterations, status=r.status, accepted=ok,

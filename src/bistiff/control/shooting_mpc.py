@@ -56,15 +56,17 @@ class ShootingReplanner:
         for k in range(self.problem.n_stages):
             self.rti(k)
 
-    def prepare(self, k: int, plan: OcpResult, elapsed: float, t_rem: float) -> tuple[RealTimeIteration, Prepared]:
+    def prepare(self, k: int, plan: OcpResult, elapsed: float, t_rem: float,
+                flow=None) -> tuple[RealTimeIteration, Prepared]:
         """The preparation of a step from ``plan`` (in force ``elapsed`` s, in stage ``k``) over ``t_rem`` s.
 
-        The iteration it uses and its prepared QP (the last step's multipliers carried while the stage count holds).
+        The iteration it uses and its prepared QP (the last step's multipliers carried while the stage count holds);
+        ``flow``: the model's flow parameters (an estimating MPC's errors; default the problem's system's).
         """
         rti = self.rti(k)
         last = self._last.get(k)
         lam = last.lam if last is not None else np.zeros(rti.ng)
-        return rti, rti.prepare(self.shifted(rti.ms, plan, elapsed, t_rem), lam, t_rem)
+        return rti, rti.prepare(self.shifted(rti.ms, plan, elapsed, t_rem), lam, t_rem, flow)
 
     def feedback(self, k: int, rti: RealTimeIteration, prep: Prepared, x_hat: np.ndarray) -> Step:
         """The feedback of a prepared step at the measurement (its command; the iterate on demand)."""
@@ -73,13 +75,13 @@ class ShootingReplanner:
         return step
 
     def replan(self, k: int, plan: OcpResult, elapsed: float, x_hat: np.ndarray,
-               t_rem: float) -> tuple[OcpResult, float, float]:
+               t_rem: float, flow=None) -> tuple[OcpResult, float, float]:
         """One step from ``plan`` (in force ``elapsed`` s, in stage ``k`` of the problem) at the measurement.
 
-        The plan it gives, the step's seconds and its feedback phase's seconds.
+        The plan it gives, the step's seconds and its feedback phase's seconds (``flow``: as ``prepare``'s).
         """
         start = time.perf_counter()
-        rti, prep = self.prepare(k, plan, elapsed, t_rem)
+        rti, prep = self.prepare(k, plan, elapsed, t_rem, flow)
         t_fb = time.perf_counter()
         step = self.feedback(k, rti, prep, x_hat)
         fb = time.perf_counter() - t_fb

@@ -27,7 +27,7 @@ import casadi as ca
 
 from bistiff.errors import CompilerMissing
 
-__all__ = ["compiled", "cache_dir", "compiler", "FLAGS", "CACHE_ENV", "CC_ENV"]
+__all__ = ["compiled", "cache_dir", "compiler", "has_compiler", "FLAGS", "CACHE_ENV", "CC_ENV"]
 
 FLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")  # -O0 compiles faster, its code is slower
 CACHE_ENV = "BISTIFF_CACHE"  # where the compiled libraries are kept (default: $XDG_CACHE_HOME/bistiff or ~/.cache)
@@ -51,6 +51,15 @@ def compiler() -> str:
             return path
     raise CompilerMissing(f"compiled functions need a C compiler ({' or '.join(names)}: not found); install one "
                           "(apt-get install gcc) or leave them uncompiled (mpc_compiled = false)")
+
+
+def has_compiler() -> bool:
+    """Whether ``compiler`` finds a C compiler."""
+    try:
+        compiler()
+    except CompilerMissing:
+        return False
+    return True
 
 
 def _version(cc: str) -> str:

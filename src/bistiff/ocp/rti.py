@@ -174,11 +174,14 @@ class RealTimeIteration:
             P[b + 1] += D[b]
         return P
 
-    def prepare(self, w: np.ndarray, lam: np.ndarray, t_f: float) -> Prepared:
-        """The condensed, convexified QP at ``(w, lam)`` for the horizon ``t_f`` (module docstring)."""
+    def prepare(self, w: np.ndarray, lam: np.ndarray, t_f: float, flow=None) -> Prepared:
+        """The condensed, convexified QP at ``(w, lam)`` for the horizon ``t_f`` (module docstring).
+
+        ``flow``: the system's flow parameters (default its own; an estimating MPC's model at its latest estimate).
+        """
         nv, nz, S = self.nv, self.nz, self.ms.problem.n_stages
         w, lam = np.asarray(w, float), np.asarray(lam, float)
-        blk = self.blocks.evaluate(w, lam)
+        blk = self.blocks.evaluate(w, lam, flow)
         P = self._chain(blk)
         L = self._L.copy()
         L[:, :nz, :] = P[self.src]

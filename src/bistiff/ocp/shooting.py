@@ -9,7 +9,8 @@ node states z_{s,0..N_s} and commands u_{s,0..N_s-1} held per interval, with
     z_{s+1,0} = g_{m_{s+1}}(z_{s,N_s})                    (the jump map of the mode entered)
     z_{0,0} = x0,  sum_s T_s = t_f,  T_s >= min_duration, u within the input bounds, z within the state bounds,
 
-with x0 and t_f the NLP's parameters (a re-plan's measured state and what remains of the horizon),
+with x0 and t_f the NLP's parameters (a re-plan's measured state and what remains of the horizon; after them the
+system's flow parameters where its flows take some, ``System.flow_parameters``: an estimating MPC's model errors),
 and the objective's terminal cost (``max_tcp_speed``: -v_TCP(t_f)^2). The same system's flows and jumps feed
 it as they feed the simulator and the collocation: no second copy of the model. Limits and the other
 objectives are not formulated here yet (refused, naming them). ``solve`` hands the NLP to Ipopt (exact
@@ -23,6 +24,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from bistiff.actuators.base import flow_call
 from bistiff.ocp.objectives import MaxTcpSpeed
 from bistiff.ocp.problem import IpoptOptions, OcpProblem
 from bistiff.shooting.integrator import rk4
@@ -62,15 +64,20 @@ class Shooting:
         self.problem, self.intervals, self.substeps = problem, tuple(int(n) for n in intervals), int(substeps)
         system = problem.system
         self.system, self.nz, self.nu = system, system.nx, system.nu
+        self.n_flow = len(system.flow_parameters())
         self._steps = [self._step(m) for m in problem.modes]
         self._maps = [step.map(n) for step, n in zip(self._steps, self.intervals, strict=True)]
         self._build()
 
     def _step(self, mode) -> ca.Function:
-        """(z, u, h) -> the state after one interval of length h: the mode's RK4 steps (mapped over a stage)."""
-        z, u, h = ca.SX.sym("z", self.nz), ca.SX.sym("u", self.nu), ca.SX.sym("h")
+        """(z, u, h, e) -> the state after one interval of length h: the mode's RK4 steps (mapped over a stage)."""
+        z, u, h, e = ca.SX.sym("z", self.nz), ca.SX.sym("u", self.nu), ca.SX.sym("h"), ca.SX.sym("e", self.n_flow)
         f = self.system.flow(mode).f
-        return ca.Function("F", [z, u, h], [rk4(lambda a, b: f(a, b), z, u, h, self.substeps)])
+        return ca.Function("F", [z, u, h, e], [rk4(lambda a, b: flow_call(f, e, a, b), z, u, h, self.substeps)])
+
+    def jump(self, mode, z, e):
+        """The jump map into ``mode`` at ``z`` (the flow parameters ``e`` where it takes them)."""
+        return flow_call(self.system.flow(mode).g, e, z)[0]
 
     def _build(self) -> None:
         p, nz, nu = self.problem, self.nz, self.nu
@@ -78,20 +85,19 @@ class Shooting:
         T = ca.MX.sym("T", S)
         Z = [ca.MX.sym(f"Z{s}", nz, n + 1) for s, n in enumerate(self.intervals)]
         U = [ca.MX.sym(f"U{s}", nu, n) for s, n in enumerate(self.intervals)]
-        x0, t_f = ca.MX.sym("x0", nz), ca.MX.sym("t_f")
+        x0, t_f, e = ca.MX.sym("x0", nz), ca.MX.sym("t_f"), ca.MX.sym("e", self.n_flow)
         g = [Z[0][:, 0] - x0]  # the start: a parameter (the measured state of a re-plan)
         for s, n in enumerate(self.intervals):
-            nxt = self._maps[s](Z[s][:, :-1], U[s], ca.repmat(T[s] / n, 1, n))
+            nxt = self._maps[s](Z[s][:, :-1], U[s], ca.repmat(T[s] / n, 1, n), ca.repmat(e, 1, n))
             g.append(ca.vec(Z[s][:, 1:] - nxt))
             if s + 1 < S:
-                jump = self.system.flow(p.modes[s + 1]).g  # type: ignore[arg-type]
-                g.append(Z[s + 1][:, 0] - jump(Z[s][:, -1])[0])
+                g.append(Z[s + 1][:, 0] - self.jump(p.modes[s + 1], Z[s][:, -1], e))
         g.append(ca.sum1(T) - t_f)  # the horizon: a parameter (what remains of it, for a re-plan)
         speed = self.system.tcp(x=Z[-1][:, -1], u=ca.DM.zeros(nu))["speed"]
         self._w = ca.vertcat(T, *(ca.vec(z) for z in Z), *(ca.vec(u) for u in U))
         # the nodes y and what a robot is given v (durations, commands): the real-time iteration condenses y out
         self.y, self.v = ca.vertcat(*(ca.vec(z) for z in Z)), ca.vertcat(T, *(ca.vec(u) for u in U))
-        self.nlp = {"x": self._w, "p": ca.vertcat(x0, t_f), "f": -speed ** 2, "g": ca.vertcat(*g)}
+        self.nlp = {"x": self._w, "p": ca.vertcat(x0, t_f, e), "f": -speed ** 2, "g": ca.vertcat(*g)}
         self._speed = ca.Function("speed", [self._w], [speed])
         self.ng = int(self.nlp["g"].numel())
 
@@ -142,22 +148,27 @@ class Shooting:
     def rollout(self, x0: np.ndarray, durations, U) -> np.ndarray:
         """The variables of commands ``U`` and ``durations`` played from ``x0``: nodes on the integrator's motion."""
         Z, z = [], np.asarray(x0, float)
+        e = np.array(self.system.flow_parameters())
         for s, n in enumerate(self.intervals):
             if s:
-                jump = self.system.flow(self.problem.modes[s]).g  # type: ignore[arg-type]
-                z = np.asarray(jump(z)[0]).ravel()
+                z = np.asarray(self.jump(self.problem.modes[s], z, e)).ravel()
             cols = [z]
             for j in range(n):
-                z = np.asarray(self._steps[s](z, U[s][:, j], durations[s] / n)).ravel()
+                z = np.asarray(self._steps[s](z, U[s][:, j], durations[s] / n, e)).ravel()
                 cols.append(z)
             Z.append(np.column_stack(cols))
         return self.pack(durations, Z, U)
 
-    def parameters(self, x0: np.ndarray | None = None, t_f: float | None = None) -> np.ndarray:
-        """The NLP's parameters: the start (default the problem's) and the horizon (default its t_f)."""
+    def parameters(self, x0: np.ndarray | None = None, t_f: float | None = None, flow=None) -> np.ndarray:
+        """The NLP's parameters: the start, the horizon and the flow parameters.
+
+        By default the problem's start, its t_f and the system's flow parameters.
+        """
         p = self.problem
         start = (p.x0 if p.x0 is not None else self.system.rest_state()) if x0 is None else x0
-        return np.concatenate([np.asarray(start, float).ravel(), [p.t_f if t_f is None else t_f]])
+        e = self.system.flow_parameters() if flow is None else flow
+        return np.concatenate([np.asarray(start, float).ravel(), [p.t_f if t_f is None else t_f],
+                               np.asarray(e, float).ravel()])
 
     def solve(self, guess: np.ndarray, options: IpoptOptions | None = None, *, x0: np.ndarray | None = None,
               t_f: float | None = None) -> ShootingResult:

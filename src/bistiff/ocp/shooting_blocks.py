@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from bistiff.actuators.base import flow_call
 from bistiff.model.functions import sx_function
 from bistiff.shooting.integrator import rk4
 
@@ -96,25 +97,29 @@ class ShootingBlocks:
         return cache[full]
 
     def _interval(self, mode) -> ca.Function:
-        """(z, u, h, lam) -> (F, dF/d(z, u, h), Hessian of -lam^T F in (z, u, h)): one interval of a mode."""
+        """(z, u, h, lam, e) -> (F, dF/d(z, u, h), Hessian of -lam^T F in (z, u, h)): one interval of a mode.
+
+        e: the system's flow parameters (empty for most).
+        """
         ms = self.ms
         z, u, h, lam = ca.SX.sym("z", ms.nz), ca.SX.sym("u", ms.nu), ca.SX.sym("h"), ca.SX.sym("lam", ms.nz)
+        e = ca.SX.sym("e", ms.n_flow)
         f = ms.system.flow(mode).f
-        F = rk4(lambda a, b: f(a, b), z, u, h, ms.substeps)
+        F = rk4(lambda a, b: flow_call(f, e, a, b), z, u, h, ms.substeps)
         xi = ca.vertcat(z, u, h)
         H = ca.hessian(-ca.dot(lam, F), xi)[0]
-        return sx_function(f"rti_interval_{mode.name.replace('-', '_')}_{ms.substeps}", [z, u, h, lam],
-                           [F, ca.densify(ca.jacobian(F, xi)), ca.densify(H)], ["z", "u", "h", "lam"],
+        return sx_function(f"rti_interval_{mode.name.replace('-', '_')}_{ms.substeps}", [z, u, h, lam, e],
+                           [F, ca.densify(ca.jacobian(F, xi)), ca.densify(H)], ["z", "u", "h", "lam", "e"],
                            ["F", "J", "H"])
 
     def _jump(self, mode) -> ca.Function:
-        """(z, lam) -> (G, dG/dz, Hessian of -lam^T G): the jump map into a mode."""
+        """(z, lam, e) -> (G, dG/dz, Hessian of -lam^T G): the jump map into a mode."""
         ms = self.ms
-        z, lam = ca.SX.sym("z", ms.nz), ca.SX.sym("lam", ms.nz)
-        G = ms.system.flow(mode).g(z)[0]
-        return sx_function(f"rti_jump_{mode.name.replace('-', '_')}", [z, lam],
+        z, lam, e = ca.SX.sym("z", ms.nz), ca.SX.sym("lam", ms.nz), ca.SX.sym("e", ms.n_flow)
+        G = ms.jump(mode, z, e)
+        return sx_function(f"rti_jump_{mode.name.replace('-', '_')}", [z, lam, e],
                            [G, ca.densify(ca.jacobian(G, z)), ca.densify(ca.hessian(-ca.dot(lam, G), z)[0])],
-                           ["z", "lam"], ["G", "J", "H"])
+                           ["z", "lam", "e"], ["G", "J", "H"])
 
     def _terminal(self) -> ca.Function:
         """Z -> (f, grad f, Hessian of f): the terminal cost -v_TCP^2 at the last node."""
@@ -124,14 +129,16 @@ class ShootingBlocks:
         return sx_function("rti_terminal", [z], [f, ca.gradient(f, z), ca.densify(ca.hessian(f, z)[0])], ["z"],
                            ["f", "g", "H"])
 
-    def evaluate(self, w: np.ndarray, lam: np.ndarray) -> Blocks:
+    def evaluate(self, w: np.ndarray, lam: np.ndarray, flow=None) -> Blocks:
         """The blocks at variables ``w`` (durations, nodes, commands) and row multipliers ``lam`` (module docstring).
 
-        Each function writes into numpy's memory through CasADi's function buffers (no conversion of its outputs).
+        ``flow``: the flow parameters (default the system's). Each function writes into numpy's memory through
+        CasADi's function buffers (no conversion of its outputs).
         """
         nz, nu, S = self.nz, self.nu, self.S
         nxi = nz + nu + 1
         w, lam = np.ascontiguousarray(w, float), np.ascontiguousarray(lam, float)
+        e = np.ascontiguousarray(self.ms.system.flow_parameters() if flow is None else flow, float).ravel()
         F, JT, H_int = np.empty((self.K, nz)), np.empty((self.K, nxi, nz)), np.empty((self.K, nxi, nxi))
         PhiT, res = np.empty((self.Ny - 1, nz, nz)), np.empty((self.Ny - 1, nz))
         H_end, grad_f = np.empty((S, nz, nz)), np.empty(nz)
@@ -140,7 +147,7 @@ class ShootingBlocks:
             (z0, z1), (u0, u1) = self._z_at[s], self._u_at[s]
             h = np.full(n, w[s] / n)
             # the rows z_{j+1} - F_j of this stage: the multipliers of rows b + 1 .. b + n
-            self._run(self._maps[s], [w[z0:z1 - nz], w[u0:u1], h, lam[nz * (b + 1):nz * (b + 1 + n)]],
+            self._run(self._maps[s], [w[z0:z1 - nz], w[u0:u1], h, lam[nz * (b + 1):nz * (b + 1 + n)], np.tile(e, n)],
                       [F[k:k + n], JT[k:k + n], H_int[k:k + n]])
             res[b:b + n] = w[z0 + nz:z1].reshape((n, nz)) - F[k:k + n]
             PhiT[b:b + n] = JT[k:k + n, :nz]
@@ -148,7 +155,7 @@ class ShootingBlocks:
             if s + 1 < S:
                 z_next = w[self._z_at[s + 1][0]:self._z_at[s + 1][0] + nz]
                 G, JGT = np.empty(nz), np.empty((nz, nz))
-                self._run(self._jumps[s], [w[z1 - nz:z1], lam[nz * (b + 1):nz * (b + 2)]], [G, JGT, H_end[s]])
+                self._run(self._jumps[s], [w[z1 - nz:z1], lam[nz * (b + 1):nz * (b + 2)], e], [G, JGT, H_end[s]])
                 PhiT[b], res[b] = JGT, z_next - G
                 b += 1
             else:

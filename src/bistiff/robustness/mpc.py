@@ -44,7 +44,7 @@ def mpc_rows(row: dict, p: Planned, *, disturbance: Disturbance, plant, drawn: S
                             "mpc_step_ms_max": st["step_solve_ms"]["max"]})
         row.setdefault("mpc_steps", {}).setdefault(name, []).extend(
             {"seconds": s["seconds"], "iterations": s["iterations"], "accepted": s["accepted"], "solver": s["solver"],
-             "applied_at": s["applied_at"]}
+             "applied_at": s["applied_at"], "feedback_seconds": s.get("feedback_seconds")}
             for s in tr.meta["mpc"])
 
 
@@ -60,19 +60,22 @@ def mpc_summary(chunks: list[dict]) -> dict:
 
 
 def compile_ahead(data: dict, progress=None) -> None:
-    """The MPC's compiled KKT functions (``mpc_compiled``) made in this process before any case runs.
+    """The MPC's compiled functions made in this process before any case runs.
 
-    The workers then load them from ``bistiff.nlp.compiled``'s cache instead of compiling them in a case (one
-    worker compiling, the others waiting on its lock, and no word of it); ``progress`` says so.
+    The collocation's KKT functions with ``mpc_compiled``, the shooting blocks by default. The workers then load them
+    from ``bistiff.nlp.compiled``'s cache instead of compiling them in a case (one worker compiling, the others
+    waiting on its lock, and no word of it); ``progress`` says so.
     """
     import time
 
     from bistiff.control.mpc import MpcController
     from bistiff.nlp.compiled import cache_dir
     p = planned(data)
+    what = "real-time iteration's blocks" if robustness_spec(p.experiment).mpc_solver == "shooting" else \
+        "KKT functions"
     if progress:
-        progress(f"robustness: compiling the MPC's KKT functions (once per machine, kept in {cache_dir()}) ...")
+        progress(f"robustness: compiling the MPC's {what} (once per machine, kept in {cache_dir()}) ...")
     t = time.perf_counter()
     MpcController(p.replanner(), p.plan, p.reference)
     if progress:
-        progress(f"robustness: the MPC's KKT functions ready ({time.perf_counter() - t:.0f} s)")
+        progress(f"robustness: the MPC's {what} ready ({time.perf_counter() - t:.0f} s)")

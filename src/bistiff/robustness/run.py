@@ -33,6 +33,7 @@ from bistiff.engine.provenance import provenance
 from bistiff.engine.study import Study
 from bistiff.errors import ConfigError
 from bistiff.experiments.config import Experiment, parse
+from bistiff.nlp.compiled import has_compiler
 from bistiff.ocp.warm import SQP_SOLVERS
 from bistiff.robustness import bound
 from bistiff.robustness.mpc import mpc_rows, mpc_summary
@@ -230,7 +231,9 @@ def robustness(experiment: Experiment | dict, out: Path, *, samples: int | None 
         spec.weights().matrices(exp.bsa_system())
     except ValueError as exc:
         raise ConfigError(str(exc).replace("lqr.q", "robustness.lqr_q")) from None
-    if spec.mpc_compiled and "mpc" in spec.controllers and spec.mpc_solver in SQP_SOLVERS:
+    mpc = spec.mpc()
+    if "mpc" in spec.controllers and (mpc.kkt_compiled and spec.mpc_solver in SQP_SOLVERS or
+                                      mpc.blocks_compiled and spec.mpc_solver == "shooting" and has_compiler()):
         from bistiff.nlp.compiled import compiler
         from bistiff.robustness.mpc import compile_ahead
 
@@ -336,6 +339,8 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: l
                "success_threshold": SUCCESS,
                "case_seconds": sum(c.get("wall_seconds", 0.0) for c in [*chunks, *sweeps]),
                "provenance": provenance(wall)}
+    if "mpc" in summary and spec.mpc_solver == "shooting":  # the blocks: compiled, or interpreted (no compiler)
+        summary["mpc"]["compiled"] = spec.mpc().blocks_compiled and has_compiler()
     if "friction" in summary:
         if "mpc_friction" in steps:
             summary["friction"]["mpc"].update(steps["mpc_friction"])

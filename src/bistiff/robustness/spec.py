@@ -73,9 +73,13 @@ class RobustnessSpec:
     mpc_switch: Switch = "plan"  # the MPC's clutch switch: when its plan's stage ends, or by the state trigger
     realtime: bool = False  # the MPC's plans apply only after their measured solve time
     mpc_replan_in_ramps: bool = True  # friction clutches: the MPC re-plans while a switch's ramps are under way
-    mpc_solver: Solver | Literal["shooting"] = "rti"  # one SQP step (``bistiff.nlp.sqp``), "sqp", "ipopt", "shooting"
+    # a real-time iteration of the multiple shooting (``bistiff.control.shooting_mpc``), or of the collocation ("rti":
+    # one ``bistiff.nlp.sqp`` step), "sqp", "ipopt"
+    mpc_solver: Solver | Literal["shooting"] = "shooting"
     mpc_estimate: bool = False  # the MPC estimates the model errors on line (``bistiff.control.estimate``)
-    mpc_compiled: bool = False  # its KKT functions and estimator compiled to machine code (``bistiff.nlp.compiled``)
+    # its functions as machine code (``bistiff.nlp.compiled``): unset, the shooting blocks compiled where a C compiler
+    # is (``MpcOptions.compiled``); true, also the collocation's KKT functions and the estimator; false, none
+    mpc_compiled: bool | None = None
     mpc_torque_noise: float | None = None  # Nm: the estimate also reads a spring-torque sensor this noisy (or none)
     lqr_q: tuple[float, ...] | None = None  # the LQR's state weights, one per state (``LqrWeights``)
     lqr_r: float = 1.0  # its input weight, relative to the input bound squared
@@ -84,7 +88,7 @@ class RobustnessSpec:
 
     def __post_init__(self) -> None:
         for name in FLAGS:
-            if not isinstance(getattr(self, name), bool):
+            if not isinstance(getattr(self, name), bool) and not (name == "mpc_compiled" and self.mpc_compiled is None):
                 raise ValueError(f"robustness.{name} = {getattr(self, name)!r}: must be true or false")
         if self.motor_start not in ("rest", "settled"):
             raise ValueError(f"robustness.motor_start = {self.motor_start!r}: must be 'rest' or 'settled'")
