@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 import tomllib
@@ -127,7 +128,8 @@ def main(argv: list[str] | None = None) -> int:
                         "samples": data["robustness"]["samples"], "seed": args.seed, "changes": VARIANTS[name],
                         **{k: s[k] for k in ("oracle", "friction", *NAMES) if k in s},
                         "solver": data["robustness"].get("mpc_solver", RobustnessSpec().mpc_solver),
-                        "commit": _short(provenance(0.0)["git_revision"])}  # each variant its own (tables)
+                        "commit": _short(provenance(0.0)["git_revision"]),  # each variant its own (tables)
+                        "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "default")}
         for v, against in COSTS.items():  # the same samples (seed), the MPC with and without --realtime
             if v in result and against in result:
                 rt, sh = result[v]["mpc"], result[against]["mpc"]

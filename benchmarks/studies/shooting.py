@@ -12,6 +12,7 @@ step, its blocks interpreted and compiled (``bistiff.ocp.rti``), and the QP solv
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 
@@ -82,7 +83,7 @@ def rti_timing(steps: int = 40) -> dict:
         out[name] = {**{f"{k}_{q}": float(np.median(v) if q == "median" else np.percentile(v, 99))
                         for k, v in ms_of.items() for q in ("median", "p99")},
                      "compiled": rti.compiled, "predicted": predicted, "steps": steps, "variables": int(rti.v.size),
-                     "nodes": int(rti.y.size)}
+                     "nodes": int(rti.y.size), "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "default")}
     return out
 
 
