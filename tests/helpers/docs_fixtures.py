@@ -222,6 +222,8 @@ FIXTURES: dict[str, tuple[str, object]] = {
                                                           "feedback_median": 0.08, "feedback_p99": 0.5,
                                                           "step_median": 3.1, "step_p99": 4.2, "predicted": 39,
                                                           "steps": 40, "daqp_median": 1.0}}}),
+    "sysid.": ("sysid.json", {**{k: {"errors": {n: 0.001 for n in ("mass1", "mass2", "stiffness1", "stiffness2")},
+                                     "seconds": 2.0, "status": "converged"} for k in ("bistiff", "mujoco_sysid")}}),
     "design.": ("design-summary.json", design_summary()),
     "sim3.": ("sim3-summary.json", sim3_summary()),
     "discovery.": ("discovery.json", discovery()),

@@ -70,6 +70,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     from benchmarks.studies import shooting as shooting_study
     from benchmarks.studies import spatial as spatial_study
     from benchmarks.studies import strategy as strategy_evidence
+    from benchmarks.studies import sysid as sysid_study
 
     from tools import mutate
     from tools.docs import bench as bench_tables
@@ -98,6 +99,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "identify.table": _json_gen(identify_study.table),
         "shooting.table": _json_gen(shooting_study.table),
         "shooting.rti": _json_gen(shooting_study.rti_table),
+        "sysid.table": _json_gen(sysid_study.table),
         "identify.replan": _json_gen(identify_study.replan_table),
         "identify.mujoco": _json_gen(identify_study.mujoco_table),
         "identify.replan_sentence": _json_gen(identify_study.replan_sentence),
