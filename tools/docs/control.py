@@ -95,8 +95,7 @@ def mpc_bench(s: dict) -> str:
     if paths is not None:
         out.append(f"QPs solved in the preparation: {paths['predicted']} of {s['steps']} (the rest by the QP "
                    f"solver); derivatives {'compiled' if s.get('compiled') else 'interpreted (no C compiler)'}")
-    out += ["feedback phase, ms:", *histogram(s["feedback_ms_steps"]), "```", "",
-            f"<sub>`bistiff mpc-bench` at git {s['provenance'].get('git_revision', '')[:7]}.</sub>"]
+    out += ["feedback phase, ms:", *histogram(s["feedback_ms_steps"]), "```"]
     return "\n".join(out)
 
 
