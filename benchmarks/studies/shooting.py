@@ -40,11 +40,9 @@ def substeps(counts: tuple[int, ...] = (1, 2, 4, 8)) -> dict:
     return {"collocation": {"v_tcp": res.v_tcp, "switch": res.stages[0].duration}, "rows": rows}
 
 
-def rti_timing(steps: int = 40) -> dict:
-    """The real-time iteration's phases on Simulation 1's whole horizon (40 + 20 intervals, two RK4 steps), from
-    the shooting optimum, each step's measurement the node plus noise: prepare, feedback and the whole step, with
-    the blocks interpreted and compiled; per step also the QP by daqp alone (the feedback's fallback) on the same
-    data, and how many feedbacks the prepared solution answered."""
+def _at_optimum():
+    """Simulation 1's shooting NLP (40 + 20 intervals, two RK4 steps) at Ipopt's optimum: its compiled iteration,
+    the optimum, its multipliers and the horizon."""
     import casadi as ca
     import numpy as np
 
@@ -60,7 +58,21 @@ def rti_timing(steps: int = 40) -> dict:
                                                                           "bound_relax_factor": 0.0}})
     lo, hi = ms.bounds()
     sol = nlp(x0=start, p=ms.parameters(), lbx=lo, ubx=hi, lbg=0.0, ubg=0.0)
-    w0, lam0 = np.asarray(sol["x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+    return (RealTimeIteration(ms, compiled=True), np.asarray(sol["x"]).ravel(), np.asarray(sol["lam_g"]).ravel(),
+            problem.t_f)
+
+
+def rti_timing(steps: int = 40) -> dict:
+    """The real-time iteration's phases on Simulation 1's whole horizon (40 + 20 intervals, two RK4 steps), from
+    the shooting optimum, each step's measurement the node plus noise: prepare, feedback and the whole step, with
+    the blocks interpreted and compiled; per step also the QP by daqp alone (the feedback's fallback) on the same
+    data, and how many feedbacks the prepared solution answered."""
+    import numpy as np
+
+    from bistiff.ocp.rti import RealTimeIteration
+
+    base, w0, lam0, t_f = _at_optimum()
+    ms = base.ms
     out = {}
     for name, compiled in (("interpreted", False), ("compiled", True)):
         rti = RealTimeIteration(ms, compiled=compiled)
@@ -70,7 +82,7 @@ def rti_timing(steps: int = 40) -> dict:
         predicted = 0
         for _ in range(steps):
             t0 = time.perf_counter()
-            prep = rti.prepare(w, lam, problem.t_f)
+            prep = rti.prepare(w, lam, t_f)
             t1 = time.perf_counter()
             step = rti.feedback(prep, w0[rti.y[:rti.nz]] + rng.normal(0.0, 1e-4, rti.nz))
             t2 = time.perf_counter()
@@ -112,8 +124,20 @@ def main(argv: list[str] | None = None) -> int:
     """The study from the command line."""
     from benchmarks.studies import measured
 
-    return measured.main(__doc__, "build/shooting", "shooting.json", lambda: {**substeps(), "rti": rti_timing()},
-                         argv=argv)
+    return measured.main(__doc__, "build/shooting", "shooting.json",
+                         lambda: {**substeps(), "rti": rti_timing(), "hpipm": hpipm()}, argv=argv)
+
+
+def hpipm() -> dict:
+    """The QP of one step at the shooting optimum in HPIPM's stage form against the condensed one
+    (``benchmarks/studies/shooting_hpipm.py``), the measurement 1e-3 off the node."""
+    import numpy as np
+
+    from benchmarks.studies.shooting_hpipm import hpipm_timing
+
+    rti, w0, lam0, t_f = _at_optimum()
+    prep = rti.prepare(w0, lam0, t_f)
+    return hpipm_timing(rti, prep, 1e-3 * np.arange(1, rti.nz + 1))
 
 
 if __name__ == "__main__":

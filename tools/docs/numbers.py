@@ -66,7 +66,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
     from benchmarks.studies import limits as limits_table
     from benchmarks.studies import lqr as lqr_table
     from benchmarks.studies import mpc as mpc_study
-    from benchmarks.studies import mujoco_convergence, switch_timing
+    from benchmarks.studies import mujoco_convergence, shooting_hpipm, switch_timing
     from benchmarks.studies import shooting as shooting_study
     from benchmarks.studies import spatial as spatial_study
     from benchmarks.studies import strategy as strategy_evidence
@@ -99,6 +99,7 @@ def _generators() -> dict[str, Callable[[Path], str]]:
         "identify.table": _json_gen(identify_study.table),
         "shooting.table": _json_gen(shooting_study.table),
         "shooting.rti": _json_gen(shooting_study.rti_table),
+        "shooting.hpipm": _json_gen(shooting_hpipm.table),
         "sysid.table": _json_gen(sysid_study.table),
         "identify.replan": _json_gen(identify_study.replan_table),
         "identify.mujoco": _json_gen(identify_study.mujoco_table),
