@@ -82,7 +82,8 @@ def _hpipm(q: dict):
 
     N = q["N"]
     qp = ca.conic("rti_hpipm", "hpipm", {"h": pattern(Hs), "a": pattern(As)},
-                  {"N": N, "nx": [q["nx"]] * (N + 1), "nu": [*q["nus"], 0], "ng": [0] * N + [1]})
+                  {"N": N, "nx": [q["nx"]] * (N + 1), "nu": [*q["nus"], 0], "ng": [0] * N + [1],
+                   "error_on_fail": False})
     nvar, rows = q["H"].shape[0], q["A"].shape[0]
     ins = {"h": Hs.data.copy(), "g": q["g"], "a": As.data.copy(), "lba": q["r"], "uba": q["r"], "lbx": q["lo"],
            "ubx": q["hi"], "x0": np.zeros(nvar), "lam_x0": np.zeros(nvar), "lam_a0": np.zeros(rows)}
@@ -125,8 +126,11 @@ def hpipm_timing(rti, prep, dx0: np.ndarray) -> dict:
     def best(fn) -> float:
         return min(timeit.repeat(fn, number=5, repeat=5)) / 5 * 1e3
 
-    return {"variables": int(q["H"].shape[0]), "stages": q["N"], "condensed_variables": int(nv), "hpipm_ms": best(run),
+    return {"variables": int(q["H"].shape[0]), "stages": q["N"], "condensed_variables": int(nv),
+            "hpipm_ms": best(run),
             "hpipm_iterations": int(buf.stats().get("iter_count", -1)),
+            "hpipm_status": str(buf.stats().get("return_status", "")),
+            "hpipm_success": bool(buf.stats().get("success")),
             "daqp_condensed_ms": best(lambda: rti.qp.solve(data, dx0, predicted=False)),
             "predicted_ms": best(lambda: rti.qp.solve(data, dx0)), "predicted": rti.qp.solve(data, dx0).path,
             "max_diff": float(np.abs(v - ref.x).max()), "step_size": float(np.abs(ref.x).max())}

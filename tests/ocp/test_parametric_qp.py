@@ -63,3 +63,15 @@ def test_no_free_variable_in_the_equality_means_no_guess():
     both[:2] = True
     data = ParametricQp(a).prepare(H, g0, G, 0.05, lo, hi, lower=both, upper=np.zeros(a.size, bool))
     assert data.affine is None
+
+
+def test_an_infeasible_qp_is_a_failed_status_not_an_exception():
+    """The durations bounded to [-0.3, 0.3] cannot sum to 1: the solver fails, and the solution says so with no
+    step (a controller's loop goes on with the plan it has)."""
+    H, g0, G, a, lo, hi, _ = _qp(7)
+    qp = ParametricQp(a)
+    none = np.zeros(a.size, bool)
+    sol = qp.solve(qp.prepare(H, g0, G, 1.0, lo, hi, lower=none, upper=none), np.zeros(G.shape[1]))
+    assert sol.path == "failed" and sol.status.startswith("daqp: ") and not np.any(sol.x)
+    ok = qp.solve(qp.prepare(H, g0, G, 0.05, lo, hi, lower=none, upper=none), np.zeros(G.shape[1]), predicted=False)
+    assert ok.path == "solver"  # the same solver solves the next QP

@@ -15,8 +15,9 @@ Between samples the loop holds ``cmd.u`` (or plays ``ctrl.plan`` from ``ctrl.t0`
 ``cmd.switch_at``: the next ``prepare`` after it plans the stages that remain. No re-plan is made with less than
 ``MIN_REMAINING`` of the stage or the horizon left (the plan in force finishes it). ``statistics()``: the phases'
 times (ms: median, p99, max), the steps made, how many of their QPs the preparation had solved ahead (``qp_paths``:
-``predicted``, else ``solver``; ``bistiff.ocp.parametric_qp``) and whether the iterations' derivatives run
-compiled (``compiled``: asked for by default, interpreted when there is no C compiler).
+``predicted``, else ``solver``, or ``failed``: the solver failed, no step; ``bistiff.ocp.parametric_qp``) and
+whether the iterations' derivatives run compiled (``compiled``: asked for by default, interpreted when there is no
+C compiler).
 """
 
 from __future__ import annotations
@@ -130,7 +131,7 @@ class Controller:
 
         return {"steps": len(self.feedback_ms), "prepare_ms": stats(self.prepare_ms),
                 "feedback_ms": stats(self.feedback_ms),
-                "qp_paths": {p: self.paths.count(p) for p in ("predicted", "solver")},
+                "qp_paths": {p: self.paths.count(p) for p in ("predicted", "solver", "failed")},
                 "compiled": self.replanner.runs_compiled}
 
 

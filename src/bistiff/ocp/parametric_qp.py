@@ -13,7 +13,8 @@ remain (the free variables within their bounds, the active bounds' multipliers o
 ``tol``): when they hold, x(d) is the QP's solution (the QP is convex; nothing is approximated) and the feedback
 is two matrix-vector products. When they do not, the QP goes to ``solver`` (CasADi's ``conic`` plugin, daqp by
 default, built once and called through CasADi's function buffer on numpy's memory: no conversion). ``Solution``
-says which path gave it (``predicted`` or ``solver``).
+says which path gave it (``predicted`` or ``solver``; ``failed`` when the solver failed: then no step, the
+solver's status kept, never an exception in a controller's loop).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ class Solution:
 
     x: np.ndarray
     nu: float
-    path: str  # "predicted" (the active set guessed in the preparation held) or "solver"
+    path: str  # "predicted" (the active set guessed in the preparation held), "solver" or "failed" (no step)
     status: str
 
 
@@ -56,18 +57,19 @@ class ParametricQp:
     def __init__(self, a: np.ndarray, *, solver: str = "daqp", tol: float = 1e-9):
         self.a, self.nv, self.tol = np.ascontiguousarray(a, float), int(np.size(a)), float(tol)
         self.solver = solver
+        # a failed solve is a status, not an exception (a controller's loop must go on: ``solve``)
         opts = {"printLevel": "none"} if solver == "qpoases" else {}
         self.qp = ca.conic("rti_qp", solver, {"h": ca.Sparsity.dense(self.nv, self.nv),
-                                              "a": ca.Sparsity.dense(1, self.nv)}, opts)
+                                              "a": ca.Sparsity.dense(1, self.nv)}, {**opts, "error_on_fail": False})
         self._buf, self._run = self.qp.buffer()
-        self._x, self._lam_a = np.empty(self.nv), np.empty(1)
         self._in = {n: i for i, n in enumerate(self.qp.name_in())}
-        self._buf.set_arg(self._in["a"], self.a.data)
+        # every input and output on numpy's memory (an interface may read or write any of them)
+        self._fixed = {"a": self.a, "x0": np.zeros(self.nv), "lam_x0": np.zeros(self.nv), "lam_a0": np.zeros(1)}
+        for name, arr in self._fixed.items():
+            self._buf.set_arg(self._in[name], arr.data)
+        self._out = {"x": np.empty(self.nv), "cost": np.empty(1), "lam_a": np.empty(1), "lam_x": np.empty(self.nv)}
         for i, n in enumerate(self.qp.name_out()):
-            if n == "x":
-                self._buf.set_res(i, self._x.data)
-            elif n == "lam_a":
-                self._buf.set_res(i, self._lam_a.data)
+            self._buf.set_res(i, self._out[n].data)
 
     def prepare(self, H: np.ndarray, g0: np.ndarray, G: np.ndarray, r: float, lo: np.ndarray, hi: np.ndarray,
                 lower: np.ndarray, upper: np.ndarray) -> QpData:
@@ -118,4 +120,8 @@ class ParametricQp:
         self._run()
         stats = self._buf.stats()
         status = stats.get("return_status", "solved" if stats.get("success", True) else "failed")
-        return Solution(self._x.copy(), float(self._lam_a[0]), "solver", f"{self.solver}: {status}")
+        x = self._out["x"]
+        if not stats.get("success", True) or not np.all(np.isfinite(x)):
+            # no step (the linearisation point, the plan shifted, stays the plan), the solver's status said
+            return Solution(np.zeros(self.nv), 0.0, "failed", f"{self.solver}: {status}")
+        return Solution(x.copy(), float(self._out["lam_a"][0]), "solver", f"{self.solver}: {status}")
