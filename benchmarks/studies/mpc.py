@@ -36,7 +36,9 @@ Runs ``bistiff robustness`` (the library call, two local processes) on
   ``mpc_solver = "sqp"``, ``samples200_rti`` with the default;
 - ``shooting``: the MPC alone stepped by the real-time iteration on multiple shooting (``mpc_solver = "shooting"``,
   compiled: ``bistiff.ocp.rti``); ``shooting_1ms`` the same re-planning every 1 ms; ``shooting_realtime`` with
-  ``--realtime`` (``shooting_realtime_cost``: its loss against ``shooting``); ``estimate_torque_shooting`` the
+  ``--realtime`` (``shooting_realtime_cost``: its loss against ``shooting``); ``rti_1ms`` the collocation's
+  iterations every 1 ms (``rti_1ms_change`` against ``shooting_1ms``, ``shooting_1ms_change`` against
+  ``shooting``: the largest change of a sample's speed); ``estimate_torque_shooting`` the
   estimating MPC with the 0.5 Nm torque sensor on it; ``samples200_shooting`` (only with ``--only``) on 200
   samples;
 
@@ -87,13 +89,15 @@ VARIANTS: dict[str, dict[str, Any]] = {
                      "mpc_period": 0.001},
     "shooting_realtime": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "shooting",
                           "mpc_compiled": True, "realtime": True},
+    "rti_1ms": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "rti", "mpc_period": 0.001},
     "estimate_torque_shooting": {"controllers": ["mpc"], "one_factor": False, "mpc_solver": "shooting",
                                  "mpc_estimate": True, "mpc_torque_noise": 0.5},
     "samples200_shooting": {"controllers": ["mpc"], "one_factor": False, "samples": 200, "mpc_solver": "shooting",
                             "mpc_compiled": True},
 }
 # variant -> the study its MPC's speeds are compared with, per sample
-CHANGES = {"ipopt": "shipped", "sqp": "shipped", "compiled": "alone", "estimate_compiled": "estimate"}
+CHANGES = {"ipopt": "shipped", "sqp": "shipped", "compiled": "alone", "estimate_compiled": "estimate",
+           "rti_1ms": "shooting_1ms", "shooting_1ms": "shooting"}
 COSTS = {"realtime": "shipped", "shooting_realtime": "shooting"}  # --realtime's loss against
 DEFAULT = ("shipped", "no_lead", "no_lag", "state", "realtime", "ipopt", "sqp", "estimate", "no_jitter",
            "no_jitter_no_lag", "alone", "compiled", "estimate_compiled", "estimate_torque", "estimate_torque_01",
@@ -180,6 +184,7 @@ def versus_table(d: dict) -> list[str]:
               "shooting": "MPC alone, multiple-shooting real-time iterations",
               "shooting_1ms": "MPC alone, multiple-shooting real-time iterations every 1 ms",
               "shooting_realtime": "MPC alone, multiple-shooting real-time iterations, `--realtime`",
+              "rti_1ms": "MPC alone, the collocation's real-time iterations every 1 ms",
               "samples200_shooting": "MPC alone, multiple-shooting real-time iterations, 200 samples",
               "estimate_torque_shooting": "MPC estimating the model errors with a spring-torque sensor, 0.5 Nm, "
                                           "multiple-shooting real-time iterations",
