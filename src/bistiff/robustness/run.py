@@ -232,20 +232,24 @@ def robustness(experiment: Experiment | dict, out: Path, *, samples: int | None 
     except ValueError as exc:
         raise ConfigError(str(exc).replace("lqr.q", "robustness.lqr_q")) from None
     mpc = spec.mpc()
-    if "mpc" in spec.controllers and (mpc.kkt_compiled and spec.mpc_solver in SQP_SOLVERS or
-                                      mpc.blocks_compiled and spec.mpc_solver == "shooting" and has_compiler()):
+    compile_first = "mpc" in spec.controllers and (
+        mpc.kkt_compiled and spec.mpc_solver in SQP_SOLVERS or
+        mpc.blocks_compiled and spec.mpc_solver == "shooting" and has_compiler())
+    if compile_first:
         from bistiff.nlp.compiled import compiler
-        from bistiff.robustness.mpc import compile_ahead
 
         compiler()  # CompilerMissing before any case runs
-        compile_ahead(exp.source, progress)
     final = Path(out) / "robustness"
     study = Study("robustness", final, exp.fingerprint(), name=exp.name, workers=workers, scheduler=scheduler,
                   progress=progress)
     data = exp.source
     chunks = [ChunkCase(data, k, min(CHUNK, spec.samples - k)) for k in range(0, spec.samples, CHUNK)]
     cases: list = [*chunks, *(FactorCase(data, f) for f in (factors(spec) if spec.one_factor else []))]
-    with study:
+    with study:  # the output folder is ours (a held one refused at once), then the compile, then the cases
+        if compile_first:
+            from bistiff.robustness.mpc import compile_ahead
+
+            compile_ahead(exp.source, progress)
         ordered = study.solve(cases, solve_case, _label, what=f"{spec.samples} samples in {len(cases)} cases")
         failed = [r for r in ordered if not r.get("success")]
         if failed:
