@@ -71,7 +71,10 @@ def _stage_qp(rti, prep, dx0: np.ndarray) -> dict:
 
 
 def _hpipm(q: dict):
-    """HPIPM on ``q`` through CasADi's conic and its buffer: the solution and the call to time."""
+    """HPIPM on ``q`` through CasADi's conic and its buffer: the solution, the call to time and its statistics.
+
+    The buffer holds pointers into numpy's arrays: the call keeps them alive (freed, a later call would read and
+    write freed memory: HPIPM then failed in some runs, 92 or 100 iterations instead of 5)."""
     import casadi as ca
     import scipy.sparse as sp
 
@@ -95,27 +98,26 @@ def _hpipm(q: dict):
             buf.set_arg(i, keep[n].data)
     for i, n in enumerate(qp.name_out()):
         buf.set_res(i, outs[n].data)  # every output: the interface writes them all
-    run()
-    return outs["x"], run, buf
+    def call():
+        run()
+        return keep, outs  # held by the closure as long as the call is
+
+    call()
+    return outs["x"].copy(), call, buf.stats
 
 
 def hpipm_timing(rti, prep, dx0: np.ndarray) -> dict:
     """HPIPM against the condensed QP of the same projected blocks (module docstring)."""
     nz, nv, S = rti.nz, rti.nv, rti.ms.problem.n_stages
     q = _stage_qp(rti, prep, dx0)
-    x, run, buf = _hpipm(q)
+    x, run, stats = _hpipm(q)
     v = np.zeros(nv)
     v[:S] = x[nz:nz + S]
     for b, k in enumerate(q["interval"]):
         if k >= 0:
             v[rti.ucol[k] + np.arange(rti.ms.nu)] = x[q["uoff"][b]:q["uoff"][b] + rti.ms.nu]
     blk, P = prep.blocks, prep.P
-    L = rti._L.copy()
-    L[:, :nz, :] = P[rti.src]
-    Hp, He = np.array([_psd(h) for h in blk.H_int]), np.array([_psd(h) for h in blk.H_end])
-    Q = L.reshape(-1, rti.ncol).T @ np.matmul(Hp, L).reshape(-1, rti.ncol)
-    E = P[rti.ends]
-    Q += E.reshape(-1, rti.ncol).T @ np.matmul(He, E).reshape(-1, rti.ncol)
+    Q = rti.condensed(P, np.array([_psd(h) for h in blk.H_int]), np.array([_psd(h) for h in blk.H_end]))
     g0 = Q[:nv, nv] + P[-1, :, :nv].T @ blk.grad_f
     from bistiff.ocp.rti import GUESS_TOL
 
@@ -128,9 +130,9 @@ def hpipm_timing(rti, prep, dx0: np.ndarray) -> dict:
 
     return {"variables": int(q["H"].shape[0]), "stages": q["N"], "condensed_variables": int(nv),
             "hpipm_ms": best(run),
-            "hpipm_iterations": int(buf.stats().get("iter_count", -1)),
-            "hpipm_status": str(buf.stats().get("return_status", "")),
-            "hpipm_success": bool(buf.stats().get("success")),
+            "hpipm_iterations": int(stats().get("iter_count", -1)),
+            "hpipm_status": str(stats().get("return_status", "")),
+            "hpipm_success": bool(stats().get("success")),
             "daqp_condensed_ms": best(lambda: rti.qp.solve(data, dx0, predicted=False)),
             "predicted_ms": best(lambda: rti.qp.solve(data, dx0)), "predicted": rti.qp.solve(data, dx0).path,
             "max_diff": float(np.abs(v - ref.x).max()), "step_size": float(np.abs(ref.x).max())}

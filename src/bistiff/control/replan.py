@@ -208,11 +208,11 @@ class Replanner:
         t_end = self.problem.t_f if self.t_end is None else self.t_end
         if self.mpc.solver == "shooting":
             flow = None if system is None else system.flow_parameters()  # the estimate's model errors
-            plan, wall, fb, qp = self.shooting.replan(applied.stage, applied.plan, t - applied.t0, x_hat, t_end - t,
-                                                      flow)
-            if qp.startswith("failed"):  # the QP failed: counted, the plan in force kept
-                return (MpcStep(t=t, seconds=wall, iterations=1, status=qp, accepted=False, solver="shooting",
-                                feedback_seconds=fb), None)
+            plan, wall, fb, step = self.shooting.replan(applied.stage, applied.plan, t - applied.t0, x_hat,
+                                                        t_end - t, flow)
+            if step.path == "failed":  # the QP failed: counted, the plan in force kept
+                return (MpcStep(t=t, seconds=wall, iterations=1, status=f"QP failed ({step.status})", accepted=False,
+                                solver="shooting", feedback_seconds=fb), None)
             return (MpcStep(t=t, seconds=wall, iterations=1, status=plan.status, accepted=True, solver="shooting",
                             feedback_seconds=fb), Applied(plan, t, applied.stage))
         rest = self.problem.with_(system=self.problem.system if system is None else system,

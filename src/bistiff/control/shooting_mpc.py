@@ -75,11 +75,11 @@ class ShootingReplanner:
         return step
 
     def replan(self, k: int, plan: OcpResult, elapsed: float, x_hat: np.ndarray,
-               t_rem: float, flow=None) -> tuple[OcpResult, float, float, str]:
+               t_rem: float, flow=None) -> tuple[OcpResult, float, float, Step]:
         """One step from ``plan`` (in force ``elapsed`` s, in stage ``k`` of the problem) at the measurement.
 
-        The plan it gives, the step's seconds, its feedback phase's seconds (``flow``: as ``prepare``'s) and its
-        QP's status (``Step.status``; a failed QP: no step, the plan shifted).
+        The plan it gives, the step's seconds, its feedback phase's seconds (``flow``: as ``prepare``'s) and the
+        step (its ``path`` and ``status``: a failed QP gives no step, the plan shifted).
         """
         start = time.perf_counter()
         rti, prep = self.prepare(k, plan, elapsed, t_rem, flow)
@@ -87,8 +87,7 @@ class ShootingReplanner:
         step = self.feedback(k, rti, prep, x_hat)
         fb = time.perf_counter() - t_fb
         wall = time.perf_counter() - start
-        return self.result(rti.ms, step.w, x_hat, wall), wall, fb, ("failed: " if step.path == "failed" else "") + \
-            step.status
+        return self.result(rti.ms, step.w, x_hat, wall), wall, fb, step
 
     @staticmethod
     def shifted(ms: Shooting, plan: OcpResult, elapsed: float, t_rem: float) -> np.ndarray:

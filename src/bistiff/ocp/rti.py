@@ -12,11 +12,11 @@ parameters x0, t_f), split as the real-time iteration splits it:
   sensitivities) is one matrix product over all intervals, then convexified (its eigenvalues floored at
   ``floor`` times the largest magnitude: the exact Hessian of -v_TCP^2 and of the dynamics is indefinite); the
   QP's gradient is written as g0 + G_x delta x0;
-- ``feedback(x_measured)``, after it: delta x0 = x_measured - z0, the gradient moved by it, one dense QP solve
-  (``solver``: CasADi's ``conic`` plugin, daqp by default; built once in the constructor, nothing rebuilt per
-  step), the command: ``Step`` (the new iterate and multipliers computed when asked for, after the command is
-  out: the multipliers by the backward recursion lam_b = r_b + A_b^T lam_{b+1} of the QP's stationarity in the
-  nodes).
+- ``feedback(x_measured)``, after it: delta x0 = x_measured - z0, the QP's solution prepared for the guessed active
+  set evaluated there and checked (``bistiff.ocp.parametric_qp``), else one dense QP solve (``solver``: CasADi's
+  ``conic`` plugin, daqp by default; built once in the constructor, nothing rebuilt per step), the command: ``Step``
+  (the new iterate and multipliers computed when asked for, after the command is out: the multipliers by the
+  backward recursion lam_b = r_b + A_b^T lam_{b+1} of the QP's stationarity in the nodes).
 
 The QP's v-block Hessian correction C (the convexification) is the full QP's: the condensed QP is exactly the
 sparse QP with Hessian H + diag(0, C) (tested against a dense KKT solve of that QP).
@@ -83,7 +83,7 @@ class Step:
     def __init__(self, prep: Prepared, rti: RealTimeIteration, dv: np.ndarray, dx0: np.ndarray, lam_sum: float,
                  status: str, path: str = "solver"):
         self.prep, self._rti, self.dv, self.dx0, self.lam_sum, self.status = prep, rti, dv, dx0, lam_sum, status
-        self.path = path  # "predicted" (the QP's solution prepared ahead held) or "solver"
+        self.path = path  # "predicted" (the QP's solution prepared ahead held), "solver" or "failed" (no step)
         self.command = prep.w[rti.v][rti.u0] + dv[rti.u0]
 
     @cached_property
@@ -179,15 +179,11 @@ class RealTimeIteration:
 
         ``flow``: the system's flow parameters (default its own; an estimating MPC's model at its latest estimate).
         """
-        nv, nz, S = self.nv, self.nz, self.ms.problem.n_stages
+        nv, S = self.nv, self.ms.problem.n_stages
         w, lam = np.asarray(w, float), np.asarray(lam, float)
         blk = self.blocks.evaluate(w, lam, flow)
         P = self._chain(blk)
-        L = self._L.copy()
-        L[:, :nz, :] = P[self.src]
-        Q = L.reshape(-1, self.ncol).T @ np.matmul(blk.H_int, L).reshape(-1, self.ncol)
-        E = P[self.ends]
-        Q += E.reshape(-1, self.ncol).T @ np.matmul(blk.H_end, E).reshape(-1, self.ncol)
+        Q = self.condensed(P, blk.H_int, blk.H_end)
         Hc = 0.5 * (Q[:nv, :nv] + Q[:nv, :nv].T)
         C = self._convexification(Hc)
         wv = w[self.v]
@@ -200,6 +196,17 @@ class RealTimeIteration:
         qp = self.qp.prepare(Hc + C, g0, G_x, r_sum, lo, hi, lower=lo >= -GUESS_TOL, upper=hi <= GUESS_TOL)
         return Prepared(w=w, lam=lam, t_f=t_f, H=Hc + C, C=C, g0=g0, G_x=G_x, P=P, lo=lo, hi=hi, r_sum=r_sum,
                         blocks=blk, qp=qp)
+
+    def condensed(self, P: np.ndarray, H_int: np.ndarray, H_end: np.ndarray) -> np.ndarray:
+        """The QP's Hessian (ncol, ncol) in (delta v, its constant, delta x0): sum_k L_k^T H_k L_k.
+
+        Over the intervals and the end nodes, from the nodes' sensitivities ``P`` and the blocks' Hessians.
+        """
+        L = self._L.copy()
+        L[:, :self.nz, :] = P[self.src]
+        Q = L.reshape(-1, self.ncol).T @ np.matmul(H_int, L).reshape(-1, self.ncol)
+        E = P[self.ends]
+        return Q + E.reshape(-1, self.ncol).T @ np.matmul(H_end, E).reshape(-1, self.ncol)
 
     def _convexification(self, Hc: np.ndarray) -> np.ndarray:
         """What the floor adds to ``Hc``.

@@ -65,12 +65,15 @@ class Shooting:
         system = problem.system
         self.system, self.nz, self.nu = system, system.nx, system.nu
         self.n_flow = len(system.flow_parameters())
-        self._steps = [self._step(m) for m in problem.modes]
+        self._steps = [self.step(m) for m in problem.modes]
         self._maps = [step.map(n) for step, n in zip(self._steps, self.intervals, strict=True)]
         self._build()
 
-    def _step(self, mode) -> ca.Function:
-        """(z, u, h, e) -> the state after one interval of length h: the mode's RK4 steps (mapped over a stage)."""
+    def step(self, mode) -> ca.Function:
+        """(z, u, h, e) -> the state after one interval of length h: the mode's RK4 steps.
+
+        Mapped over a stage by the NLP; the real-time iteration's blocks differentiate it.
+        """
         z, u, h, e = ca.SX.sym("z", self.nz), ca.SX.sym("u", self.nu), ca.SX.sym("h"), ca.SX.sym("e", self.n_flow)
         f = self.system.flow(mode).f
         return ca.Function("F", [z, u, h, e], [rk4(lambda a, b: flow_call(f, e, a, b), z, u, h, self.substeps)])

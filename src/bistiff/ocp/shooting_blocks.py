@@ -23,9 +23,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from bistiff.actuators.base import flow_call
 from bistiff.model.functions import sx_function
-from bistiff.shooting.integrator import rk4
 
 __all__ = ["ShootingBlocks", "Blocks"]
 
@@ -104,8 +102,7 @@ class ShootingBlocks:
         ms = self.ms
         z, u, h, lam = ca.SX.sym("z", ms.nz), ca.SX.sym("u", ms.nu), ca.SX.sym("h"), ca.SX.sym("lam", ms.nz)
         e = ca.SX.sym("e", ms.n_flow)
-        f = ms.system.flow(mode).f
-        F = rk4(lambda a, b: flow_call(f, e, a, b), z, u, h, ms.substeps)
+        F = ms.step(mode)(z, u, h, e)  # the NLP's own interval map, as an expression
         xi = ca.vertcat(z, u, h)
         H = ca.hessian(-ca.dot(lam, F), xi)[0]
         return sx_function(f"rti_interval_{mode.name.replace('-', '_')}_{ms.substeps}", [z, u, h, lam, e],
