@@ -17,6 +17,7 @@ from bistiff.ocp.solve import solve
 from bistiff.simulate.export import load_trajectory
 from bistiff.simulate.ideal import simulate
 from bistiff.simulate.inputs import Schedule, load_controls_csv
+from tests.helpers.paths import EXAMPLES
 
 LAG, LATENCY = 0.005, 0.003
 
@@ -128,12 +129,80 @@ def test_friction_clutches_take_the_lag_as_the_ideal_model_does(lagged_run):
         assert np.abs(a - b).max() < 1e-8, name
 
 
-@pytest.mark.parametrize("study", ["design", "robustness"])
-def test_studies_that_do_not_plan_for_the_timing_refuse_it(study):
-    from bistiff.design.table import design_study
+def test_the_robustness_study_refuses_the_timing_it_does_not_plan_for():
     from bistiff.robustness.spec import robustness_spec
 
-    table = {"design": '\n[design]\nstiffness = [50.0, 200.0]\n', "robustness": '\n[robustness]\nmass = 0.1\n'}
-    exp = loads(_text(extra=table[study]))
-    with pytest.raises(ConfigError, match=f"actuator.motor_lag: the {study} study plans for ideal"):
-        (design_study if study == "design" else robustness_spec)(exp)
+    exp = loads(_text(extra='\n[robustness]\nmass = 0.1\n'))
+    with pytest.raises(ConfigError, match="actuator.motor_lag: the robustness study plans for ideal"):
+        robustness_spec(exp)
+
+
+ONE_LINK = (EXAMPLES / "one_link_bsa.toml").read_text().split("[simulate]")[0].replace(
+    "spring_inertia = 0.001", f"spring_inertia = 0.001\nmotor_lag = {LAG!r}\nclutch_latency = {LATENCY!r}")
+
+
+def _issued_ahead(folder, controls_csv, switch_times):
+    """The controls file's clutch commands: each the latency before its planned switch."""
+    _, commands = load_controls_csv(folder / controls_csv)
+    assert commands is not None and len(commands.times) == len(switch_times) + 1
+    assert np.allclose(np.asarray(commands.times[1:]) + LATENCY, switch_times, atol=1e-12)
+    return commands
+
+
+def test_the_design_study_plans_for_the_lag_and_the_latency(tmp_path):
+    """The co-design's optimum is made for the lagged motor and the late clutch: its file replays to its speed."""
+    from tests.helpers.round_trip import assert_round_trip
+
+    (tmp_path / "d.toml").write_text(ONE_LINK + "\n[limits]\nclutch_torque = 10.0\n\n[design]\n"
+                                     "stiffness = [20.0, 400.0]\nspring_inertia = [1e-4, 1e-2]\nhorizons = [0.2]\n"
+                                     "pareto_points = 2\n")
+    assert main(["design", str(tmp_path / "d.toml"), "--out", str(tmp_path / "out"), "--workers", "2"]) == 0
+    d = tmp_path / "out" / "design"
+    s = json.loads((d / "summary.json").read_text())
+    o = s["optimum"]
+    assert s["motor_lag"] == LAG and s["clutch_latency"] == LATENCY
+    assert s["study"]["ideal_motor_series"] == ["vsa", "rigid"]  # no lag state: said, not hidden
+    # the replay on the lagged system is the plan's own speed: the plan was made for that plant
+    assert o["ipopt_status"] == "Solve_Succeeded" and o["replay_rel_error"] < 1e-6
+    plan = json.loads((d / "plans.json").read_text())["plans"][0]
+    switch = [t for t, _ in plan["schedule"][1:]]
+    commands = _issued_ahead(d, "optimum_controls.csv", [t + LATENCY for t in switch])
+    assert [[t, m.name] for t, m in commands.entries] == plan["schedule"] == s["clutch_commands"]
+    assert_round_trip(d, tmp_path / "back", rel=1e-6)  # `simulate` of the file, latency and lag declared
+
+
+def test_discovery_plans_for_the_lag_and_the_latency(tmp_path):
+    from bistiff.discover.run import discover
+    from tests.helpers.round_trip import assert_round_trip
+
+    exp = loads(ONE_LINK)
+    s = discover(exp, tmp_path / "d", max_length=2, intervals_per_stage=6, workers=2)
+    assert s["motor_lag"] == LAG and s["clutch_latency"] == LATENCY
+    best = s["best"]
+    assert s["n_solved"] == s["n_sequences"] and best["sequence"] == ["DEC", "SEA"]  # wind, then release
+    assert best["durations"][0] >= LATENCY - 1e-9  # the first switch's command issued at t >= 0
+    plan = json.loads((tmp_path / "d" / "plans.json").read_text())["plans"][0]
+    _issued_ahead(tmp_path / "d", plan["controls_csv"], np.cumsum(best["durations"])[:-1])
+    assert_round_trip(tmp_path / "d", tmp_path / "back", rel=1e-6)
+
+
+@pytest.mark.parametrize("transcription", ["collocation", "shooting"])
+def test_a_latency_longer_than_the_first_stage_holds_the_first_switch_back(transcription):
+    """The first stage lasts at least the latency: the first switch's command is issued within the motion."""
+    from bistiff.ocp.shooting import Shooting
+
+    exp = loads(ONE_LINK.replace(f"clutch_latency = {LATENCY!r}", ""))
+    free = solve(exp.problem(), exp.method, exp.ipopt)
+    held = exp.problem(first_stage_min=free.durations[0] + 0.02)
+    if transcription == "shooting":
+        lo, _ = Shooting(held, exp.intervals()).bounds()
+        assert lo[0] == pytest.approx(free.durations[0] + 0.02) and lo[1] == held.min_duration
+        return
+    res = solve(held, exp.method, exp.ipopt)
+    # on its bound to Ipopt's bound relaxation (1e-8 per step length, 12 of them)
+    assert res.success and res.durations[0] == pytest.approx(free.durations[0] + 0.02, abs=2e-7)
+    assert res.v_tcp < free.v_tcp
+    with pytest.raises(ValueError, match="problem.durations\\[0\\] = 0.01 s: the first stage must last"):
+        exp.problem(first_stage_min=0.02, durations=(0.01, 0.19), free_durations=False)
+    with pytest.raises(ValueError, match="first_stage_min = 0.2 s: 2 stages do not fit"):
+        exp.problem(first_stage_min=0.2)

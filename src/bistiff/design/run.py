@@ -29,6 +29,7 @@ from bistiff.engine.provenance import provenance
 from bistiff.engine.study import Study
 from bistiff.errors import ConfigError
 from bistiff.experiments.config import Experiment, parse
+from bistiff.experiments.runner import plan_controls, plant_timing
 from bistiff.params import ActuatorKind
 
 __all__ = ["design", "map_cases", "quick", "sea_beats_bsa", "SERIES_BY_COST"]
@@ -100,14 +101,13 @@ def _write(final: Path, exp, optimum: dict, fronts: list[dict], maps: list[dict]
     rows = [optimum, *fronts, *maps]
     from bistiff.engine.plans import PlanEntry, write_plans
     from bistiff.plotting.design import fig_actuator_map, fig_pareto
-    from bistiff.simulate.inputs import controls_of_rows, write_controls_csv
 
     controls = final / "optimum_controls.csv"
-    write_controls_csv(controls, optimum["controls"], t_f=None if exp.t_f_bounds else exp.t_f)
+    issued = plan_controls(exp, controls, optimum["controls"])  # the clutch commands as issued
     values = {k: optimum[k] for k in ("stiffness", "spring_inertia") if optimum.get(k) is not None}
     n_states = exp.system_with(values).nx  # the designed system's start (the design's own states dropped)
     write_plans(final, [PlanEntry.of("optimum", experiment=exp.source, values=values, controls_csv=controls.name,
-                                     x0=optimum["x0"][:n_states], schedule=controls_of_rows(optimum["controls"])[1],
+                                     x0=optimum["x0"][:n_states], schedule=issued,
                                      v_tcp_bistiff=optimum["replay_v_tcp"])])
     _replay_csv(final / "optimum_trajectory.csv", controls, exp, optimum)
     pareto = [p for f in fronts for p in f.get("points", [])]
@@ -128,13 +128,15 @@ def _write(final: Path, exp, optimum: dict, fronts: list[dict], maps: list[dict]
                "optimum": {**best, "controls_csv": str(controls.resolve())},
                "pareto": pareto, "actuator_map": points, "sea_beats_bsa": sea_beats_bsa(points),
                "study": {"horizons": list(design_study(exp).horizons), "target_speed": design_study(exp).target_speed,
-                         "pareto_points": design_study(exp).pareto_points, "series": list(ACTUATOR_SERIES)},
+                         "pareto_points": design_study(exp).pareto_points, "series": list(ACTUATOR_SERIES),
+                         # the series without a motor-lag state: their motors are ideal velocity sources
+                         "ideal_motor_series": [a for a in ("vsa", "rigid") if exp.motor_lag > 0]},
                # the cases' own wall times (summed over workers; a resumed run's provenance has only its own)
                "case_seconds": {k: sum(r.get("wall_seconds", 0.0) for r in rows if r["kind"] == k)
                                 for k in ("optimum", "map", "pareto")},
                "failed_cases": [{"kind": r["kind"], "args": r["args"], "status": r["status"]}
                                 for r in [*fronts, *maps] if not r.get("success")],
-               "provenance": provenance(wall)}
+               **plant_timing(exp, issued), "provenance": provenance(wall)}
     save_figure(fig_pareto(pareto, optimum), final / "fig_pareto")
     save_figure(fig_actuator_map(points, design_study(exp).target_speed), final / "fig_actuator_map")
     write_json(final / "summary.json", summary)
@@ -192,8 +194,8 @@ def _replay_csv(path: Path, controls_csv: Path, exp, optimum: dict) -> None:
     from bistiff.simulate.inputs import load_controls_csv
 
     plain = exp.system_with({k: optimum[k] for k in design_study(exp).space.keys})
-    controls, schedule = load_controls_csv(controls_csv)
-    tr = simulate(plain, np.array(optimum["x0"][:plain.nx]), controls, schedule, samples_per_interval=6)
+    controls, commands = load_controls_csv(controls_csv)  # the clutch commands as issued: they act a latency later
+    tr = simulate(plain, np.array(optimum["x0"][:plain.nx]), controls, exp.acting(commands), samples_per_interval=6)
     tr.to_csv(path)
 
 

@@ -44,7 +44,6 @@ def design_study(exp: Experiment) -> DesignStudy:
 
 
 def _read(exp: Experiment) -> DesignStudy:
-    exp.ideal_timing("design")
     des = table(exp.source, "design", "")
     if not des:
         raise ConfigError("design: missing; add a [design] table (stiffness = [lo, hi], spring_inertia = "

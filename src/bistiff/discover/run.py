@@ -57,7 +57,6 @@ def discover(experiment: Experiment | dict, out: Path, *, max_length: int, inter
     exp = experiment if isinstance(experiment, Experiment) else parse(experiment)
     if exp.kind is not ActuatorKind.BSA:
         raise ConfigError(f"actuator.kind = {exp.kind!r}: mode-sequence discovery needs clutches (bsa)")
-    exp.ideal_timing("discovery")
     if not 1 <= max_length <= 6:
         raise ConfigError(f"--max-length = {max_length}: must be in 1..6")
     _check_sizes(exp, max_length, intervals_per_stage)
@@ -109,6 +108,7 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
     import csv
 
     from bistiff.engine.provenance import provenance
+    from bistiff.experiments.runner import plant_timing
 
     cols = ["rank", "sequence", "effective_sequence", "status", "v_tcp", "objective", "effort", "durations",
             "iterations", "solve_seconds", "max_clutch_torque"]
@@ -137,7 +137,7 @@ def _write_outputs(out: Path, exp, ranked: list[dict], optima: list[dict], ci: d
             "problem": {"t_f": exp.t_f, "objective": exp.source.get("problem", {}).get("objective"),
                         "limits": None if exp.limits is None else
                         {k: getattr(exp.limits, k) for k in exp.limits.kinds}},
-            "provenance": provenance()}
+            **plant_timing(exp, None), "provenance": provenance()}
 
 
 def ranking_markdown(name: str, ranked: list[dict], optima: list[dict], paper: dict | None, ci: dict | None,
@@ -217,10 +217,11 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tupl
 
     from bistiff.engine.io import save_figure
     from bistiff.engine.plans import PlanEntry, write_plans
+    from bistiff.experiments.runner import plan_controls
     from bistiff.ocp.tighten import replay_peaks
     from bistiff.plotting.style import figure, finish
     from bistiff.simulate.ideal import simulate
-    from bistiff.simulate.inputs import controls_of_rows, write_controls_csv
+    from bistiff.simulate.inputs import controls_of_rows
 
     system = exp.system()
     picks = []
@@ -237,12 +238,11 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tupl
         tr = simulate(system, np.array(r["x0"]), *controls_of_rows(r["controls"]), samples_per_interval=6)
         name = "-".join(m.replace("-", "") for m in r["sequence"])
         tr.to_csv(traj_dir / f"{name}.csv")
-        write_controls_csv(traj_dir / f"{name}_controls.csv", r["controls"], t_f=None if exp.t_f_bounds else exp.t_f)
+        issued = plan_controls(exp, traj_dir / f"{name}_controls.csv", r["controls"])  # the commands as issued
         if r is picks[0]:  # the best sequence, as `bistiff mujoco` replays it
             csv_name = f"trajectories/{name}_controls.csv"
             write_plans(out, [PlanEntry.of("best", experiment=exp.source, controls_csv=csv_name, x0=r["x0"],
-                                           schedule=controls_of_rows(r["controls"])[1],
-                                           v_tcp_bistiff=tr.final("v_tcp"))])
+                                           schedule=issued, v_tcp_bistiff=tr.final("v_tcp"))])
         peaks[tuple(r["sequence"])] = replay_peaks(system, tr)
         animations.append((f"{name}_animation", f"{name}.csv", system.chain_params, " → ".join(r["sequence"])))
         label = " → ".join(r["sequence"]) + (" (paper)" if r is paper else "")

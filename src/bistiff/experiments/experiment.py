@@ -125,7 +125,7 @@ class Experiment:
         fields_: dict[str, Any] = dict(t_f=self.t_f, objective=self.objective, modes=self.modes or (None,),
                        durations=self.durations, free_durations=self.free_durations,
                        min_duration=self.min_duration, t_f_bounds=self.t_f_bounds, state_bounds=self.state_bounds,
-                       limits=self.limits)
+                       limits=self.limits, first_stage_min=self.clutch_latency)
         fields_.update(changes)
         if "x0" not in fields_ and (self.q0 is not None or self.start is not None):
             fields_["x0"] = self.start_state(system)

@@ -35,11 +35,13 @@ from bistiff.simulate.inputs import (
     Controls,
     Schedule,
     control_rows,
+    controls_of_rows,
     write_controls_csv,
 )
 from bistiff.simulate.trajectory import Trajectory
 
-__all__ = ["run_experiment", "guard_output", "plant_timing", "solve_experiment", "write_results", "Outcome"]
+__all__ = ["run_experiment", "guard_output", "plant_timing", "plan_controls", "solve_experiment", "write_results",
+           "Outcome"]
 
 MARKER = "experiment.json"
 REPLAY_WARN = 1e-3  # relative difference of replayed and optimised v_TCP above which `run` warns
@@ -261,3 +263,16 @@ def limits_report(exp: Experiment, res: OcpResult, system, tr=None, held: Held |
         if solved is not None and kind in solved.kinds:
             out[kind]["solved_with"] = list(solved.per_joint(kind, system.n))
     return out
+
+
+def plan_controls(exp: Experiment, path: Path, rows: list[dict]) -> Schedule | None:
+    """A plan's control rows (``OcpResult.control_rows``) as a controls file, its clutch commands as issued.
+
+    With ``[actuator] clutch_latency`` the mode column holds each command the latency before its switch (the file
+    ``bistiff simulate`` takes back); returns the commands (None without clutches).
+    """
+    controls, schedule = controls_of_rows(rows)
+    issued = exp.issued(schedule)
+    write_controls_csv(path, control_rows(controls, issued) if exp.clutch_latency else rows,
+                       t_f=None if exp.t_f_bounds else exp.t_f)
+    return issued

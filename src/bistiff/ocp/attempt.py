@@ -91,6 +91,10 @@ def bounds(tr: Transcription, problem: OcpProblem, durations: tuple[float, ...] 
     for k, T in (pinned or {}).items():
         L = tr.layouts[k]
         lbw[L.h] = ubw[L.h] = T / L.N
+    if problem.first_stage_min > 0 and len(tr.layouts) > 1:  # the first switch's command issued at t >= 0
+        L = tr.layouts[0]
+        lbw[L.h] = np.maximum(lbw[L.h], problem.first_stage_min / L.N)
+        ubw[L.h] = np.maximum(ubw[L.h], lbw[L.h])
     return lbw, ubw
 
 

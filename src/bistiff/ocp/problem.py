@@ -246,6 +246,7 @@ class OcpProblem:
     state_bounds: dict | None = None  # state name -> (lo, hi)
     limits: Limits | None = None
     guess_input: tuple[float, ...] | None = None  # the rollout guess's constant input (default: motors at +max)
+    first_stage_min: float = 0.0  # s, the first stage at least this long (a clutch latency: its command at t >= 0)
 
     def __post_init__(self) -> None:
         expect("system", self.system, System, "a System (BsaSystem, VsaSystem, SeaSystem, RigidSystem)")
@@ -264,6 +265,7 @@ class OcpProblem:
         object.__setattr__(self, "modes", modes)
         check_timing(t_f=self.t_f, n_stages=len(modes), durations=self.durations,
                      free_durations=self.free_durations, min_duration=self.min_duration, t_f_bounds=self.t_f_bounds)
+        self._check_first_stage(len(modes))
         x0 = self.system.rest_state() if self.x0 is None else np.asarray(self.x0, float).ravel()
         if x0.size != self.system.nx or not np.all(np.isfinite(x0)):
             raise ValueError(f"x0 must be {self.system.nx} finite numbers")
@@ -283,6 +285,16 @@ class OcpProblem:
                                      "has no clutches)")
                 if kind in ("spring_torque", "spring_energy") and not self.system.has_spring:
                     raise ValueError(f"limits.{kind}: the rigid actuator has no spring")
+
+    def _check_first_stage(self, n_stages: int) -> None:
+        """ValueError when ``first_stage_min`` is not a duration the stages leave room for."""
+        check_number("problem", "first_stage_min", self.first_stage_min, low=0.0, strict=False, unit="s")
+        if n_stages > 1 and self.first_stage_min + (n_stages - 1) * self.min_duration >= self.t_f:
+            raise ValueError(f"problem.first_stage_min = {self.first_stage_min:g} s: {n_stages} stages do not fit "
+                             f"in t_f = {self.t_f:g} s")
+        if n_stages > 1 and self.durations is not None and self.durations[0] < self.first_stage_min:
+            raise ValueError(f"problem.durations[0] = {self.durations[0]:g} s: the first stage must last at least "
+                             f"{self.first_stage_min:g} s (the clutch latency: its command is issued that early)")
 
     def rest_or_x0(self) -> np.ndarray:
         """The initial state (``x0``, which ``__post_init__`` sets to the rest state when not given)."""

@@ -110,6 +110,8 @@ class Shooting:
         zlo, zhi = self.system.state_bounds()
         ulo, uhi = self.system.input_bounds()
         lo = [np.full(p.n_stages, p.min_duration)]
+        if p.n_stages > 1:  # the first switch's command issued at t >= 0 (a clutch latency)
+            lo[0][0] = max(p.min_duration, p.first_stage_min)
         hi = [np.full(p.n_stages, np.inf)]
         for n in self.intervals:
             lo.append(np.tile(zlo, n + 1))
