@@ -206,3 +206,6 @@ def test_a_latency_longer_than_the_first_stage_holds_the_first_switch_back(trans
         exp.problem(first_stage_min=0.02, durations=(0.01, 0.19), free_durations=False)
     with pytest.raises(ValueError, match="first_stage_min = 0.2 s: 2 stages do not fit"):
         exp.problem(first_stage_min=0.2)
+    # an MPC's remaining problem has no such bound: its controller leads its commands itself
+    rest = held.from_stage(1, t_f=0.1)
+    assert rest.first_stage_min == 0.0 and rest.modes == held.modes[1:] and rest.free_durations

@@ -196,7 +196,7 @@ class Replanner:
         """The NLP of the problem that remains from stage ``k`` on (cached with the system)."""
         from bistiff.ocp.attempt import transcription
 
-        rest = self.problem.with_(modes=self.problem.modes[k:], durations=None, free_durations=True)
+        rest = self.problem.from_stage(k)
         return transcription(rest, replace(self.method, intervals=tuple(self.intervals[k:])))
 
     def replan(self, t: float, x_hat: np.ndarray, applied: Applied, system=None) -> tuple[MpcStep, Applied | None]:
@@ -215,9 +215,8 @@ class Replanner:
                                 solver="shooting", feedback_seconds=fb), None)
             return (MpcStep(t=t, seconds=wall, iterations=1, status=plan.status, accepted=True, solver="shooting",
                             feedback_seconds=fb), Applied(plan, t, applied.stage))
-        rest = self.problem.with_(system=self.problem.system if system is None else system,
-                                  modes=self.problem.modes[applied.stage:], t_f=t_end - t, x0=x_hat,
-                                  durations=None, free_durations=True)
+        rest = self.problem.from_stage(applied.stage, system=self.problem.system if system is None else system,
+                                       t_f=t_end - t, x0=x_hat)
         method = replace(self.method, intervals=tuple(self.intervals[applied.stage:]))
         r = resolve(rest, applied.plan, method, self.options, elapsed=t - applied.t0, max_iter=self.mpc.max_iter,
                     solver=self.mpc.solver, sqp=SqpOptions(compiled=self.mpc.kkt_compiled))

@@ -41,7 +41,7 @@ class ShootingReplanner:
     def rti(self, k: int) -> RealTimeIteration:
         """The iteration of the problem that remains from stage ``k`` on (built once)."""
         if k not in self._rti:
-            rest = self.problem.with_(modes=self.problem.modes[k:], durations=None, free_durations=True)
+            rest = self.problem.from_stage(k)
             self._rti[k] = RealTimeIteration(Shooting(rest, self.intervals[k:], substeps=SUBSTEPS),
                                              solver=self.solver, compiled=self.compiled)
         return self._rti[k]

@@ -312,3 +312,12 @@ class OcpProblem:
         from dataclasses import replace
 
         return replace(self, **changes)
+
+    def from_stage(self, k: int, **changes: Any) -> OcpProblem:
+        """The problem that remains from stage ``k`` on (an MPC's): its durations free, ``changes`` applied.
+
+        Without the first-stage bound: a re-plan's switch may come sooner than a clutch latency (its controller
+        issues the command with its own lead, ``bistiff.control.mpc``).
+        """
+        return self.with_(modes=self.modes[k:], durations=None, free_durations=True, first_stage_min=0.0,
+                          **changes)
