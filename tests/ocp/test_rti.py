@@ -1,6 +1,8 @@
 """The real-time iteration (``bistiff.ocp.rti``): the condensed QP is the sparse QP, the optimum is its fixed
 point, it converges to the shooting optimum, the feedback phase uses the measurement and builds nothing."""
 
+import tracemalloc
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -103,9 +105,32 @@ def test_the_feedback_uses_the_measurement_and_builds_nothing(sim1_optimum, monk
     x_hat = w[rti.y[:rti.nz]].copy()
     x_hat[8] += 0.05  # the first link 0.05 rad/s faster than planned
     step = rti.feedback(prep, x_hat)
+    moved = step.w
     nominal = rti.feedback(prep, w[rti.y[:rti.nz]])
-    assert np.abs(step.w - nominal.w).max() > 1e-6  # the plan moves with the measurement
-    assert step.w[rti.y[8]] == pytest.approx(x_hat[8], abs=1e-12)
+    assert np.abs(moved - nominal.w).max() > 1e-6  # the plan moves with the measurement
+    assert moved[rti.y[8]] == pytest.approx(x_hat[8], abs=1e-12)
+    with pytest.raises(RuntimeError, match="fed back again"):  # its arrays now hold the later step's
+        step.dv  # noqa: B018
+
+
+def test_the_feedback_allocates_no_array(sim1_optimum):
+    """On the predicted path the feedback writes into arrays the preparation allocated: while it runs, the memory
+    Python traces (numpy's arrays included) rises by less than one array of the QP's size."""
+    problem, ms, rti, w, lam = sim1_optimum
+    prep = rti.prepare(w, lam, problem.t_f)
+    x_hat = w[rti.y[:rti.nz]].copy()
+    x_hat[8] += 0.05
+    rti.feedback(prep, x_hat)  # once before: what a first call creates (method caches) is not the feedback's
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        step = rti.feedback(prep, x_hat)
+        rise = tracemalloc.get_traced_memory()[1] - before
+    finally:
+        tracemalloc.stop()
+    assert step.path == "predicted"
+    assert rise < 8 * rti.nv, rise  # bytes: an array of nv floats is 8 nv
 
 
 def test_compiled_and_interpreted_blocks_give_the_same_commands(sim1_optimum):

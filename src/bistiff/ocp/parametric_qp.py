@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["ParametricQp", "QpData", "Solution"]
+__all__ = ["ParametricQp", "QpData", "Affine", "Solution"]
 
 
 @dataclass(frozen=True)
@@ -40,15 +40,42 @@ class Solution:
 
 @dataclass(frozen=True)
 class QpData:
-    """One prepared QP (module docstring): its data and, when the guess allowed it, its affine solution in d."""
+    """One prepared QP (module docstring): its data and, when the guess allowed it, its affine solution in d.
+
+    With its own work arrays, allocated here (``solve_into`` allocates none on the predicted path).
+    """
 
     H: np.ndarray  # column-major (symmetric) memory as the solver reads it
     g0: np.ndarray
     G: np.ndarray
-    r: float
+    r: np.ndarray  # (1,) the equality's right-hand side
     lo: np.ndarray
     hi: np.ndarray
-    affine: tuple | None  # (free, lower, upper, X0, X_d, nu0, nu_d, R0, R_d)
+    affine: Affine | None
+    g: np.ndarray  # (nv,) the gradient at the last d (the solver's input, written by ``solve_into``)
+
+
+@dataclass(frozen=True)
+class Affine:
+    """The solution on the guessed active set, affine in d, and its KKT check as bounds (module docstring).
+
+    x(d) = X0 + X_d d must lie within ``x_lo`` .. ``x_hi`` (the free variables' bounds widened by the tolerance;
+    infinite for the active ones); the active bounds' multipliers, signed so that they must be >= -tol,
+    s(d) = S0 + S_d d.
+    """
+
+    X0: np.ndarray
+    X_d: np.ndarray
+    nu0: float
+    nu_d: np.ndarray  # (nd,)
+    S0: np.ndarray
+    S_d: np.ndarray
+    x_lo: np.ndarray
+    x_hi: np.ndarray
+    s: np.ndarray  # (n_active,) the signed multipliers at the last d
+    work: np.ndarray  # (nv,) bool, scratch of the check
+    work_s: np.ndarray  # (n_active,) bool
+    s_floor: np.ndarray  # (n_active,) -tol
 
 
 class ParametricQp:
@@ -70,15 +97,17 @@ class ParametricQp:
         self._out = {"x": np.empty(self.nv), "cost": np.empty(1), "lam_a": np.empty(1), "lam_x": np.empty(self.nv)}
         for i, n in enumerate(self.qp.name_out()):
             self._buf.set_res(i, self._out[n].data)
+        self._bound: QpData | None = None  # the QP whose arrays the solver's inputs point at
 
     def prepare(self, H: np.ndarray, g0: np.ndarray, G: np.ndarray, r: float, lo: np.ndarray, hi: np.ndarray,
                 lower: np.ndarray, upper: np.ndarray) -> QpData:
         """The QP's data and its solution for every d on the guessed active set (``lower``, ``upper``: masks)."""
-        return QpData(H=np.asfortranarray(H).ravel(order="F"), g0=np.ascontiguousarray(g0), G=G, r=float(r),
-                      lo=np.ascontiguousarray(lo), hi=np.ascontiguousarray(hi),
-                      affine=self._affine(H, g0, G, r, lo, hi, lower & ~upper, upper))
+        return QpData(H=np.asfortranarray(H).ravel(order="F"), g0=np.ascontiguousarray(g0), G=np.ascontiguousarray(G),
+                      r=np.array([float(r)]), lo=np.ascontiguousarray(lo), hi=np.ascontiguousarray(hi),
+                      affine=self._affine(H, g0, G, r, lo, hi, lower & ~upper, upper),
+                      g=np.empty(self.nv))
 
-    def _affine(self, H, g0, G, r, lo, hi, lower, upper) -> tuple | None:
+    def _affine(self, H, g0, G, r, lo, hi, lower, upper) -> Affine | None:
         free = ~(lower | upper)
         a = self.a
         if not np.any(a[free]):
@@ -95,33 +124,55 @@ class ParametricQp:
         X0, X_d = np.zeros(self.nv), np.zeros((self.nv, G.shape[1]))
         X0[free], X0[~free] = Y[:, 0] - u * nu0, xA
         X_d[free] = Y[:, 1:-1] - np.outer(u, nu_d)
-        # the active rows' stationarity residual H_A x + g_A + a_A nu, affine in d
+        # the active rows' stationarity residual H_A x + g_A + a_A nu, affine in d: >= 0 on a lower bound, <= 0 on
+        # an upper one (signed: >= 0 both)
+        sign = np.where(lower[~free], 1.0, -1.0)
         R0 = H[~free] @ X0 + g0[~free] + a[~free] * nu0
         R_d = H[~free] @ X_d + G[~free] + np.outer(a[~free], nu_d)
-        return free, lower[~free], upper[~free], X0, X_d, nu0, nu_d, R0, R_d
+        tol = self.tol
+        n_active = int((~free).sum())
+        return Affine(X0=X0, X_d=np.ascontiguousarray(X_d), nu0=float(nu0), nu_d=np.ascontiguousarray(nu_d),
+                      S0=sign * R0, S_d=np.ascontiguousarray(sign[:, None] * R_d),
+                      x_lo=np.where(free, lo - tol, -np.inf), x_hi=np.where(free, hi + tol, np.inf),
+                      s=np.empty(n_active), work=np.empty(self.nv, bool), work_s=np.empty(n_active, bool),
+                      s_floor=np.full(n_active, -tol))
 
     def solve(self, data: QpData, d: np.ndarray, *, predicted: bool = True) -> Solution:
         """The QP at the parameter ``d`` (module docstring): the predicted solution if its KKT check holds.
 
-        ``predicted = False``: the solver's, the guess not tried (to compare the two).
+        ``predicted = False``: the solver's, the guess not tried (to compare the two). The solution is a copy
+        (``solve_into`` leaves it in ``data``'s arrays).
         """
-        if predicted and data.affine is not None:
-            free, low, up, X0, X_d, nu0, nu_d, R0, R_d = data.affine
-            x = X0 + X_d @ d
-            R = R0 + R_d @ d
-            tol = self.tol
-            if np.all(x[free] >= data.lo[free] - tol) and np.all(x[free] <= data.hi[free] + tol) \
-                    and np.all(R[low] >= -tol) and np.all(R[up] <= tol):
-                return Solution(x, float(nu0 + nu_d @ d), "predicted", "solved (predicted active set)")
-        g = data.g0 + data.G @ d
-        r = np.array([data.r])
-        for name, arr in (("h", data.H), ("g", g), ("lba", r), ("uba", r), ("lbx", data.lo), ("ubx", data.hi)):
-            self._buf.set_arg(self._in[name], arr.data)
+        x, nu = np.empty(self.nv), np.empty(1)
+        path, status = self.solve_into(data, d, x, nu, predicted=predicted)
+        return Solution(x, float(nu[0]), path, status)
+
+    def solve_into(self, data: QpData, d: np.ndarray, x: np.ndarray, nu: np.ndarray, *,
+                   predicted: bool = True) -> tuple[str, str]:
+        """``solve`` into ``x`` (nv,) and ``nu`` (1,): (path, status); no array allocated on the predicted path."""
+        aff = data.affine
+        if predicted and aff is not None:  # np.dot and the ufuncs into given arrays: nothing allocated
+            np.add(np.dot(aff.X_d, d, out=x), aff.X0, out=x)
+            np.add(np.dot(aff.S_d, d, out=aff.s), aff.S0, out=aff.s)
+            if not (np.count_nonzero(np.less(x, aff.x_lo, out=aff.work)) or
+                    np.count_nonzero(np.greater(x, aff.x_hi, out=aff.work)) or
+                    np.count_nonzero(np.less(aff.s, aff.s_floor, out=aff.work_s))):
+                nu[0] = aff.nu0 + np.dot(aff.nu_d, d)  # (a broadcast or a (1, n) product would allocate)
+                return "predicted", "solved (predicted active set)"
+        np.add(np.dot(data.G, d, out=data.g), data.g0, out=data.g)
+        if self._bound is not data:  # the solver reads this QP's arrays in place (set once per prepared QP)
+            for name, arr in (("h", data.H), ("g", data.g), ("lba", data.r), ("uba", data.r), ("lbx", data.lo),
+                              ("ubx", data.hi)):
+                self._buf.set_arg(self._in[name], arr.data)
+            self._bound = data
         self._run()
         stats = self._buf.stats()
         status = stats.get("return_status", "solved" if stats.get("success", True) else "failed")
-        x = self._out["x"]
-        if not stats.get("success", True) or not np.all(np.isfinite(x)):
+        if not stats.get("success", True) or not np.all(np.isfinite(self._out["x"])):
             # no step (the linearisation point, the plan shifted, stays the plan), the solver's status said
-            return Solution(np.zeros(self.nv), 0.0, "failed", f"{self.solver}: {status}")
-        return Solution(x.copy(), float(self._out["lam_a"][0]), "solver", f"{self.solver}: {status}")
+            x[:] = 0.0
+            nu[:] = 0.0
+            return "failed", f"{self.solver}: {status}"
+        np.copyto(x, self._out["x"])
+        np.copyto(nu, self._out["lam_a"])
+        return "solver", f"{self.solver}: {status}"

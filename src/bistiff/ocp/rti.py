@@ -56,6 +56,14 @@ class Prepared:
     r_sum: float  # the horizon row's right-hand side in delta v
     blocks: Blocks  # what the multipliers' update needs
     qp: QpData  # the QP prepared for the feedback (its solution on the guessed active set)
+    z0: np.ndarray  # (nz,) the first node at the linearisation point
+    u0: np.ndarray  # (nu,) its first commands
+    dx0: np.ndarray  # (nz,) the feedback's measured offset (written by ``feedback``, as the three below)
+    dv: np.ndarray  # (nv,) its step of the durations and commands
+    nu: np.ndarray  # (1,) the horizon row's new multiplier
+    command: np.ndarray  # (nu,) its command
+    fed: np.ndarray  # (1,) how many feedbacks were made of this preparation
+    dv_u0: np.ndarray  # (nu,) the view of dv on the first commands
 
     @property
     def M(self) -> np.ndarray:
@@ -80,11 +88,36 @@ class Step:
     in the feedback phase).
     """
 
-    def __init__(self, prep: Prepared, rti: RealTimeIteration, dv: np.ndarray, dx0: np.ndarray, lam_sum: float,
-                 status: str, path: str = "solver"):
-        self.prep, self._rti, self.dv, self.dx0, self.lam_sum, self.status = prep, rti, dv, dx0, lam_sum, status
+    def __init__(self, prep: Prepared, rti: RealTimeIteration, status: str, path: str = "solver"):
+        self.prep, self._rti, self.status = prep, rti, status
         self.path = path  # "predicted" (the QP's solution prepared ahead held), "solver" or "failed" (no step)
-        self.command = prep.w[rti.v][rti.u0] + dv[rti.u0]
+        self._fed = int(prep.fed[0])
+
+    def _fresh(self, arr: np.ndarray) -> np.ndarray:
+        """One of the preparation's arrays the feedback wrote, while they still hold this step's."""
+        if self.prep.fed[0] != self._fed:
+            raise RuntimeError("this step's preparation was fed back again: its arrays hold the later step")
+        return arr
+
+    @property
+    def dv(self) -> np.ndarray:
+        """(nv,) the step of the durations and commands (the preparation's array: copy it to keep it)."""
+        return self._fresh(self.prep.dv)
+
+    @property
+    def dx0(self) -> np.ndarray:
+        """(nz,) the measured offset from the linearisation point."""
+        return self._fresh(self.prep.dx0)
+
+    @property
+    def command(self) -> np.ndarray:
+        """(nu,) the command to apply now."""
+        return self._fresh(self.prep.command)
+
+    @property
+    def lam_sum(self) -> float:
+        """The horizon row's new multiplier."""
+        return float(self._fresh(self.prep.nu)[0])
 
     @cached_property
     def dY(self) -> np.ndarray:
@@ -143,7 +176,7 @@ class RealTimeIteration:
         K, Ny = self.blocks.K, self.blocks.Ny
         self.y = np.arange(S, S + nz * Ny)  # the nodes, after the durations
         self.v = np.concatenate([np.arange(S), np.arange(S + nz * Ny, self.nw)])  # durations, then commands
-        self.u0 = np.arange(S, S + nu)  # the first commands in v (after the durations)
+        self.u0 = slice(S, S + nu)  # the first commands in v (after the durations)
         nv = self.nv = self.v.size
         stage = np.repeat(np.arange(S), shooting.intervals)  # each interval's stage
         first = np.concatenate([[0], np.cumsum(np.asarray(shooting.intervals) + 1)[:-1]])  # each stage's first node
@@ -194,8 +227,11 @@ class RealTimeIteration:
         G_x, r_sum = Q[:nv, nv + 1:].copy(), -float(w[:S].sum() - t_f)
         # the active set guessed: the bounds the linearisation point sits on (a plan's commands on their limits)
         qp = self.qp.prepare(Hc + C, g0, G_x, r_sum, lo, hi, lower=lo >= -GUESS_TOL, upper=hi <= GUESS_TOL)
+        dv = np.empty(nv)
         return Prepared(w=w, lam=lam, t_f=t_f, H=Hc + C, C=C, g0=g0, G_x=G_x, P=P, lo=lo, hi=hi, r_sum=r_sum,
-                        blocks=blk, qp=qp)
+                        blocks=blk, qp=qp, z0=w[self.y[:self.nz]].copy(), u0=wv[self.u0].copy(),
+                        dx0=np.empty(self.nz), dv=dv, nu=np.empty(1), command=np.empty(self.ms.nu),
+                        fed=np.zeros(1, dtype=np.int64), dv_u0=dv[self.u0])
 
     def condensed(self, P: np.ndarray, H_int: np.ndarray, H_end: np.ndarray) -> np.ndarray:
         """The QP's Hessian (ncol, ncol) in (delta v, its constant, delta x0): sum_k L_k^T H_k L_k.
@@ -225,7 +261,13 @@ class RealTimeIteration:
         return (vec * (np.maximum(eig, low) - eig)) @ vec.T
 
     def feedback(self, prep: Prepared, x_measured: np.ndarray) -> Step:
-        """The QP of ``prep`` at the measured state: the step, the command to apply now (module docstring)."""
-        dx0 = np.asarray(x_measured, float) - prep.w[self.y[:self.nz]]
-        sol = self.qp.solve(prep.qp, dx0)
-        return Step(prep, self, sol.x, dx0, sol.nu, sol.status, sol.path)
+        """The QP of ``prep`` at the measured state: the step, the command to apply now (module docstring).
+
+        Into ``prep``'s own arrays, allocated in the preparation (no array is allocated here when the prepared
+        solution holds): a second feedback of the same preparation replaces the first one's step.
+        """
+        prep.fed[0] += 1
+        np.subtract(x_measured, prep.z0, out=prep.dx0)
+        path, status = self.qp.solve_into(prep.qp, prep.dx0, prep.dv, prep.nu)
+        np.add(prep.u0, prep.dv_u0, out=prep.command)
+        return Step(prep, self, status, path)
