@@ -111,13 +111,14 @@ class Controller:
             _, rti, prep = self._prepared
             step = self.replanner.feedback(self.stage, rti, prep, x)
             self._prepared, self._step = None, (t, self.stage, rti, step, x)
-            T0 = float(prep.w[rti.v][0] + step.dv[0])
+            T0 = float(prep.w[rti.v[0]] + step.dv[0])  # the first stage's duration (no copy of w's v-part)
             cmd = Command(step.command[:n], self.modes[self.stage],
                           t + T0 if self.stage + 1 < len(self.modes) else None)
             self.feedback_ms.append((time.perf_counter() - start) * 1e3)
             self.paths.append(step.path)
             return cmd
-        u = self.plan.controls()(min(max(t - self.t0, 0.0), self.plan.controls().times[-1]))
+        ff = self.plan.controls()
+        u = ff(min(max(t - self.t0, 0.0), ff.times[-1]))
         end = self.t0 + self.plan.stages[0].duration
         return Command(np.asarray(u, float)[:n], self.modes[self.stage],
                        end if self.stage + 1 < len(self.modes) else None)

@@ -197,7 +197,17 @@ class OcpResult:
         return replace(self, stages=tuple(replace(st, t_start=st.t_start - T0) for st in self.stages[1:]))
 
     def controls(self) -> Controls:
-        """The optimised piecewise-constant controls on their grid, for replay."""
+        """The optimised piecewise-constant controls on their grid, for replay.
+
+        Built once per result (a closed loop reads them at every sample); the result is immutable, so is this.
+        """
+        cached = self.__dict__.get("_controls")
+        if cached is None:
+            cached = self._build_controls()
+            object.__setattr__(self, "_controls", cached)  # not a field: ``replace`` builds its own
+        return cached
+
+    def _build_controls(self) -> Controls:
         times = [self.stages[0].t_start]
         values: list[np.ndarray] = []
         for s in self.stages:
