@@ -129,12 +129,52 @@ def test_friction_clutches_take_the_lag_as_the_ideal_model_does(lagged_run):
         assert np.abs(a - b).max() < 1e-8, name
 
 
-def test_the_robustness_study_refuses_the_timing_it_does_not_plan_for():
+ZERO = ("mass", "inertia", "com", "stiffness", "spring_inertia", "clutch_jitter")
+
+
+def _robustness(tmp_path, name, text, **table):
+    """The robustness study of ``text`` on one sample, every controller, the table's errors ``table`` only."""
+    import tomllib
+
+    from bistiff.robustness.run import robustness
+
+    data = tomllib.loads(text)
+    data["robustness"] = {**{k: 0.0 for k in ZERO}, "samples": 1, "one_factor": False,
+                          "controllers": ["open_loop", "lqr_time", "lqr_state", "mpc"], **table}
+    return robustness(data, tmp_path / name, workers=1, progress=lambda _m: None)
+
+
+def test_the_robustness_study_plans_for_the_declared_lag_and_latency(tmp_path):
+    """With [actuator] motor_lag and clutch_latency the study's plan is made for them and its plant has them: on the
+    plant as declared (no other error) every controller makes the plan's motion and the bound is the plan; the plan
+    blind to them, on the same plant, is slower and its bound the same."""
+    s = _robustness(tmp_path, "aware", _text(lag=0.01))
+    assert s["planned_for"] == {"motor_lag": 0.01, "clutch_latency": LATENCY}
+    assert s["spec"]["motor_lag"] == 0.01 and s["spec"]["clutch_latency"] == LATENCY  # the plant as declared
+    assert s["switch_lead_s"] == pytest.approx(LATENCY)  # each command the latency early
+    nominal = s["open_loop"]["v_tcp_nominal"]
+    for c in ("open_loop", "lqr_time", "mpc"):
+        assert s[c]["v_tcp_mean"] == pytest.approx(nominal, rel=1e-6), c
+    # the state trigger switches within dt / 20 of the guard's crossing (``closed_loop.FINE``): the identity's goal
+    assert s["lqr_state"]["v_tcp_mean"] == pytest.approx(nominal, rel=1e-4)
+    assert s["oracle"]["v_tcp_mean"] == pytest.approx(nominal, rel=1e-6)
+    blind = _robustness(tmp_path, "blind", _text(lag=None, latency=None), motor_lag=0.01, clutch_latency=LATENCY)
+    assert blind["planned_for"] == {"motor_lag": 0.0, "clutch_latency": 0.0}
+    # on the same plant the blind plan (its switches led by the latency all the same: "auto") is slower, by little
+    # (the lag's share: docs/identify.md's sweep), and the bound is the plan made for the plant
+    assert blind["open_loop"]["v_tcp_mean"] < s["open_loop"]["v_tcp_mean"] * (1 - 1e-4)
+    assert blind["oracle"]["v_tcp_mean"] == pytest.approx(nominal, rel=1e-4)  # the same plant's bound
+
+
+@pytest.mark.parametrize("table, message", [
+    ('motor_start = "settled"', "robustness.motor_start = 'settled': the plan for actuator.motor_lag starts"),
+    ('mpc_estimate = true\ncontrollers = ["mpc"]', "robustness.mpc_estimate: the estimating MPC has no motor-lag"),
+])
+def test_the_robustness_study_refuses_what_the_declared_lag_cannot_have(table, message):
     from bistiff.robustness.spec import robustness_spec
 
-    exp = loads(_text(extra='\n[robustness]\nmass = 0.1\n'))
-    with pytest.raises(ConfigError, match="actuator.motor_lag: the robustness study plans for ideal"):
-        robustness_spec(exp)
+    with pytest.raises(ConfigError, match=message.replace("(", "\\(")):
+        robustness_spec(loads(_text(extra=f"\n[robustness]\nmass = 0.1\n{table}\n")))
 
 
 ONE_LINK = (EXAMPLES / "one_link_bsa.toml").read_text().split("[simulate]")[0].replace(

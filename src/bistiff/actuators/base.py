@@ -126,6 +126,12 @@ class System(ConstantStates):
                              f"velocities, not {x.size} and {w.size}")
         return np.concatenate([x[:sl.start], w, x[sl.start:]])
 
+    def without_motor_velocity(self, x: ArrayLike) -> np.ndarray:
+        """A state of this system with its motor velocities removed (``with_motor_velocity``'s inverse)."""
+        x = np.asarray(x, float).ravel()
+        sl = self.lag_slice()
+        return np.concatenate([x[:sl.start], x[sl.stop:]])
+
     @property
     def spatial(self) -> bool:
         """Whether the chain is spatial (a URDF arm: 3-D TCP, z up) rather than planar (2-D, y up)."""

@@ -210,6 +210,9 @@ class MpcController:
                 (not self.mpc.replan_in_ramps and t < self.ramps_end - 1e-12):
             return
         start = time.perf_counter()
+        if x_hat.size < self.system.nx:  # a model with the motor lag as a state: the motors' encoders read it
+            omega = self.plant_loop.motor_velocity(t)  # (None only before a settled motor's first command)
+            x_hat = self.system.with_motor_velocity(x_hat, self.plant_loop.u_held if omega is None else omega)
         # the estimating MPC's model at the latest estimate (its time is the step's)
         system = None if self.adapt is None else self.adapt.updated()
         updating = time.perf_counter() - start
@@ -244,7 +247,8 @@ class MpcController:
 
 
 def _start(ctrl: MpcController, plan: OcpResult) -> tuple[Controls, np.ndarray]:
-    return started(plan, ctrl.d, ctrl.breakpoints(), plan.controls())
+    """The feedforward on the controller's breakpoints and the plant's start (without the model's lag state)."""
+    return started(plan.without_motor_velocity(ctrl.system), ctrl.d, ctrl.breakpoints(), plan.controls())
 
 
 def _finished(tr: Trajectory, ctrl: MpcController, switched_at: list[float]) -> Trajectory:
@@ -267,7 +271,8 @@ def run_mpc(replanner: Replanner, plan: OcpResult, ref: Reference, loop: Loop | 
     controls, x0 = _start(ctrl, plan)
     schedule = plan.schedule()
     first = None if schedule is None else Schedule((schedule.entries[0],))
-    plant = ctrl.system if loop.plant is None else loop.plant
+    plant = ctrl.system.with_motor_lag(0.0) if loop.plant is None and ctrl.system.motor_lag > 0 else \
+        ctrl.system if loop.plant is None else loop.plant  # a model's lag state: the plant loop lags by itself
     tr = simulate(plant, x0, controls, first, samples_per_interval=loop.samples, feedback=ctrl)
     return _finished(tr, ctrl, list(ctrl.switched_at))
 

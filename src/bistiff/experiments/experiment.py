@@ -158,14 +158,6 @@ class Experiment:
         """The switches of clutch ``commands`` as issued: each ``clutch_latency`` after its command."""
         return None if commands is None else commands.shifted(self.clutch_latency)
 
-    def ideal_timing(self, study: str) -> None:
-        """ConfigError when the plant declares a motor lag or clutch latency that ``study`` does not plan for yet."""
-        for key in ("motor_lag", "clutch_latency"):
-            if getattr(self, key) > 0:
-                raise ConfigError(f"actuator.{key}: the {study} study plans for ideal motors and clutches; remove "
-                                  "it here (the robustness study's own [robustness] motor_lag / clutch_latency "
-                                  "perturb its plant)")
-
     def with_intervals(self, intervals: int | tuple[int, ...]) -> Experiment:
         """The same experiment on another grid."""
         return replace(self, method=replace(self.method, intervals=intervals))

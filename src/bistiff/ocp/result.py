@@ -191,6 +191,19 @@ class OcpResult:
         omega = np.zeros(system.nu) if omega0 is None else np.asarray(omega0, float)
         return replace(self, stages=tuple(stages), x0=system.with_motor_velocity(self.x0, omega), multipliers=None)
 
+    def without_motor_velocity(self, system: System) -> OcpResult:
+        """A result of ``system`` (with a motor-lag state) as one of the same system without it.
+
+        Its motion and commands kept, the motor velocities dropped: what a plant that lags by itself (a controller's
+        loop, ``bistiff.control.plant_loop``) plays to make that motion. No multipliers (the problem is another).
+        """
+        sl = system.lag_slice()
+        if sl.stop == sl.start:
+            return self
+        keep = np.r_[0:sl.start, sl.stop:system.nx]
+        return replace(self, stages=tuple(replace(st, X=st.X[keep], Xc=st.Xc[keep]) for st in self.stages),
+                       x0=system.without_motor_velocity(self.x0), multipliers=None)
+
     def after_first_stage(self) -> OcpResult:
         """The plan without its first stage, timed from that stage's end (what remains once it has been played)."""
         T0 = self.stages[0].duration

@@ -22,7 +22,7 @@ def mpc_rows(row: dict, p: Planned, *, disturbance: Disturbance, plant, drawn: S
     from bistiff.control.mpc import run_mpc, run_mpc_friction, step_statistics
     from bistiff.errors import IntegrationError
 
-    exp, plan, ref = p.experiment, p.plan, p.reference
+    exp, plan, ref = p.experiment, p.mpc_plan, p.reference
     replanner = p.replanner()
     loop = Loop(disturbance=disturbance, plant=plant, lead=robustness_spec(exp).lead())
     runs = [("mpc", lambda: run_mpc(replanner, plan, ref, loop))]
@@ -76,6 +76,6 @@ def compile_ahead(data: dict, progress=None) -> None:
     if progress:
         progress(f"robustness: compiling the MPC's {what} (once per machine, kept in {cache_dir()}) ...")
     t = time.perf_counter()
-    MpcController(p.replanner(), p.plan, p.reference)
+    MpcController(p.replanner(), p.mpc_plan, p.reference)
     if progress:
         progress(f"robustness: the MPC's {what} ready ({time.perf_counter() - t:.0f} s)")

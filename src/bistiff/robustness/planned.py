@@ -9,6 +9,7 @@ LQR. The study's chunks and sweeps, the MPC's rows and the re-planned bound all 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import cast
 
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.lqr import HybridLqr, Reference, hybrid_lqr, plan_reference
@@ -35,6 +36,14 @@ class Planned:
     reference: Reference  # the plan sampled for the controllers (``bistiff.control.lqr.plan_reference``)
     lqr: HybridLqr  # the hybrid LQR for the table's motor lag, with its weights (``lqr_for``)
     designs: dict = field(default_factory=dict, compare=False, repr=False)  # (lag, start) -> LQR (``lqr_for``)
+    # with [actuator] motor_lag: the plan as made, the lag a state (``plan`` is it without: the commands and the
+    # motion a plant that lags by itself plays and makes), what the MPC re-plans from
+    lagged: OcpResult | None = None
+
+    @property
+    def mpc_plan(self) -> OcpResult:
+        """The plan the MPC starts from: on its model (with the declared motor lag as a state, if any)."""
+        return self.plan if self.lagged is None else self.lagged
 
     def lqr_for(self, motor_lag: float, motor_start: str = "rest") -> HybridLqr:
         """The hybrid LQR for a plant whose motors lag by ``motor_lag`` (s): designed on that model.
@@ -57,7 +66,8 @@ class Planned:
     def replanner(self) -> Replanner:
         """The MPC's re-planner of the plan: the experiment's problem, method and Ipopt options, the table's MPC."""
         exp = self.experiment
-        return Replanner(exp.problem(self.system), exp.method, exp.ipopt, robustness_spec(exp).mpc())
+        model = self.system if self.lagged is None else exp.bsa_system()  # the declared lag a state of its plans
+        return Replanner(exp.problem(model), exp.method, exp.ipopt, robustness_spec(exp).mpc())
 
     @property
     def friction(self) -> FrictionSpec:
@@ -75,12 +85,16 @@ def planned(data: dict) -> Planned:
         from bistiff.ocp.solve import solve
 
         exp = parse(data)
-        system = exp.bsa_system()
-        plan = solve(exp.problem(system), exp.method, exp.ipopt)
+        model = exp.bsa_system()  # with [actuator] motor_lag, the lag a state
+        made = solve(exp.problem(model), exp.method, exp.ipopt)
+        lagged = made if model.motor_lag > 0 else None
+        # the plant loop lags by itself: its system has ideal motors
+        system = cast(BsaSystem, model.with_motor_lag(0.0)) if lagged is not None else model
+        plan = made.without_motor_velocity(model)
         ref = plan_reference(system, plan)
         spec = robustness_spec(exp)
         unlagged = hybrid_lqr(system, ref, spec.weights(), hold_bounds=spec.lqr_hold_bounds)
-        p = Planned(exp, system, plan, ref, unlagged, designs={(0.0, "rest"): unlagged})
+        p = Planned(exp, system, plan, ref, unlagged, designs={(0.0, "rest"): unlagged}, lagged=lagged)
         return replace(p, lqr=p.lqr_for(spec.motor_lag, spec.motor_start))
 
     return worker_cache("robustness.plan", data, build)

@@ -334,6 +334,8 @@ def _write(final: Path, exp, spec: RobustnessSpec, chunks: list[dict], sweeps: l
     steps = mpc_summary(chunks)
     summary = {"name": exp.name, "spec": {k: getattr(spec, k) for k in spec.__dataclass_fields__},
                "switch_lead_s": spec.lead(),  # the time-triggered controllers' (``switch_lead``, resolved)
+               # what the plan was made for ([actuator]); ``spec`` has the plant's (by default the same)
+               "planned_for": {"motor_lag": exp.motor_lag, "clutch_latency": exp.clutch_latency},
                **{c: {**_stats(v, nominal), **steps.get(c, {})} for c, v in speeds.items()},
                "one_factor": [r for c in sweeps for r in c["rows"]],
                **({"friction": _on_friction_stats(rows, spec.controllers, chunks[0]["v_tcp_nominal_friction"])}

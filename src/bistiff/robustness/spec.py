@@ -170,16 +170,43 @@ def robustness_spec(exp: Experiment) -> RobustnessSpec:
 
 
 def _read(exp: Experiment) -> RobustnessSpec:
-    exp.ideal_timing("robustness")
     rob = study_table(exp.source, "robustness", KEYS, "mass = 0.1, clutch_jitter = 0.005, ...")
     if exp.kind is not ActuatorKind.BSA:
         raise ConfigError(f"robustness: the study runs a bsa's plan and its clutch controllers, not a {exp.kind}")
     spec = build(RobustnessSpec, **given(rob, *KEYS))
+    spec = _plant_timing(exp, spec, rob)
     for key in ("clutch_jitter", "clutch_latency", "delay"):  # timing errors beyond the motion say nothing
         v = getattr(spec, key)
         if v >= exp.t_f:
             raise ConfigError(f"robustness.{key} = {v:g} s: must be < problem.t_f = {exp.t_f:g} s (an error that "
                               "large moves a switch out of the motion)")
+    return spec
+
+
+def _plant_timing(exp: Experiment, spec: RobustnessSpec, rob: dict) -> RobustnessSpec:
+    """The plant's timing: the table's ``motor_lag`` and ``clutch_latency``, by default ``[actuator]``'s.
+
+    With ``[actuator] motor_lag`` the plan is made for it (a state from rest); the table's value, when given, is
+    the plant's (a lag error), else the plant lags as declared. Likewise the latency: the plan's commands are
+    issued ``[actuator] clutch_latency`` early (the controllers' switch lead), the plant's clutches act the
+    table's ``clutch_latency`` (default the declared one) after them.
+    """
+    if exp.motor_lag > 0:
+        if spec.motor_start != "rest":
+            raise ConfigError(f"robustness.motor_start = {spec.motor_start!r}: the plan for actuator.motor_lag "
+                              "starts its motors at rest; remove it")
+        if spec.mpc_estimate and "mpc" in spec.controllers:
+            raise ConfigError("robustness.mpc_estimate: the estimating MPC has no motor-lag state; with "
+                              "actuator.motor_lag remove it (the MPC then re-plans with the lag as a state)")
+        if "motor_lag" not in rob:
+            spec = replace(spec, motor_lag=exp.motor_lag)
+    if exp.clutch_latency > 0:
+        if "clutch_latency" not in rob:
+            spec = replace(spec, clutch_latency=exp.clutch_latency)
+        if spec.switch_lead == "auto":  # the controllers lead by the latency they know: the declared one
+            from bistiff.control.closed_loop import lead_of
+
+            spec = replace(spec, switch_lead=lead_of(exp.clutch_latency, spec.clutch_jitter))
     return spec
 
 
