@@ -134,6 +134,24 @@ def test_the_robustness_figures_draw_and_name_every_controller():
     assert figure_problems(fig) == []
 
 
+def test_the_discovery_figure_draws_every_replay_and_marks_the_papers_sequence():
+    from matplotlib.colors import to_hex
+
+    from bistiff.plotting.discover import PAPER_COLOUR, fig_sequences
+    from bistiff.simulate.trajectory import Trajectory
+
+    t = np.linspace(0.0, 0.2, 21)
+    replays = [(label, Trajectory(t=t, columns={"v_tcp": v * t / 0.2}, mode=(None,) * t.size, segments=(), events=()))
+               for label, v in (("SEA-DEC → DEC-SEA (paper)", 3.1), ("SEA-SEA", 2.5))]
+    top = [{"effective_sequence": ["SEA-DEC", "DEC-SEA"], "v_tcp": 3.1}, {"effective_sequence": ["SEA-SEA"],
+                                                                          "v_tcp": 2.5}]
+    fig = fig_sequences(replays, top, ("SEA-DEC", "DEC-SEA"), 0.2)
+    lines, bars = fig.axes[0].lines, fig.axes[1].patches
+    assert [line.get_label() for line in lines] == ["SEA-DEC → DEC-SEA (paper): 3.100 m/s", "SEA-SEA: 2.500 m/s"]
+    assert [to_hex(b.get_facecolor()) for b in bars][0] == PAPER_COLOUR and len(bars) == 2
+    assert figure_problems(fig) == []
+
+
 def test_the_launch_still_is_for_papers(tmp_path):
     """animation_launch.png was a 320 x 320 frame of the GIF; now 300 dpi, and a vector PDF beside it."""
     from PIL import Image

@@ -219,7 +219,7 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tupl
     from bistiff.engine.plans import PlanEntry, write_plans
     from bistiff.experiments.runner import plan_controls
     from bistiff.ocp.tighten import replay_peaks
-    from bistiff.plotting.style import figure, finish
+    from bistiff.plotting.discover import fig_sequences
     from bistiff.simulate.ideal import simulate
     from bistiff.simulate.inputs import controls_of_rows
 
@@ -233,7 +233,7 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tupl
     traj_dir.mkdir(exist_ok=True)
     animations: list = []
     peaks = {}
-    fig, axes = figure(1, 2, width=11.0, height=3.6, sharex=False)
+    replays = []
     for r in picks:
         tr = simulate(system, np.array(r["x0"]), *controls_of_rows(r["controls"]), samples_per_interval=6)
         name = "-".join(m.replace("-", "") for m in r["sequence"])
@@ -245,20 +245,10 @@ def _trajectories_and_figure(out: Path, exp, ranked, optima, paper) -> dict[tupl
                                            schedule=issued, v_tcp_bistiff=tr.final("v_tcp"))])
         peaks[tuple(r["sequence"])] = replay_peaks(system, tr)
         animations.append((f"{name}_animation", f"{name}.csv", system.chain_params, " → ".join(r["sequence"])))
-        label = " → ".join(r["sequence"]) + (" (paper)" if r is paper else "")
-        axes[0, 0].plot(tr.t, tr["v_tcp"], label=f"{label}: {tr.final('v_tcp'):.3f} m/s")
+        replays.append((" → ".join(r["sequence"]) + (" (paper)" if r is paper else ""), tr))
     from bistiff.engine.motion import write_animations
 
     write_animations(traj_dir, animations)  # the best sequences' motions (and the paper's)
-    finish(axes[0, 0], "$v_{TCP}$ [m/s]", outside=False)
-    axes[0, 0].set_xlabel("time [s]")
-    top = best_per_sequence(optima)[:10]
-    axes[0, 1].barh(range(len(top)), [g["v_tcp"] for g in top],
-                    color=["#d62728" if tuple(g["effective_sequence"]) == PAPER_SEQUENCE else "#1f77b4" for g in top])
-    axes[0, 1].set_yticks(range(len(top)), [" → ".join(g["effective_sequence"]) for g in top], fontsize=7)
-    axes[0, 1].invert_yaxis()
-    axes[0, 1].set_xlabel("$v_{TCP}(t_f)$ [m/s] (red: the paper's sequence)")
-    finish(axes[0, 1], "effective sequence (best 10)", legend=False)
-    fig.suptitle(f"mode-sequence discovery, t_f = {exp.t_f:g} s")
-    save_figure(fig, out / "fig_sequences")
+    save_figure(fig_sequences(replays, best_per_sequence(optima)[:10], PAPER_SEQUENCE, exp.t_f),
+                out / "fig_sequences")
     return peaks
