@@ -30,8 +30,8 @@ the brake is ``frictionloss`` on psi_i and the coupling ``frictionloss`` on the 
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
@@ -107,90 +107,95 @@ def _quat(rpy: tuple[float, float, float]) -> np.ndarray:
     return q
 
 
-def _spatial_links(chain: SpatialChainParams) -> list[str]:
-    """A spatial chain's bodies (a joint's frame from its parent's, its axis, the inertia; the TCP site).
+def _el(parent: ET.Element, tag: str, **attrs: str) -> ET.Element:
+    """A child element (attributes in the order given; ``class_`` for ``class``)."""
+    return ET.SubElement(parent, tag, {k.rstrip("_"): v for k, v in attrs.items()})
 
-    Each body's pos and quat are the URDF origin of its joint; the link's inertia is about its centre of mass
-    (``fullinertia``); the TCP site sits in the last link's frame.
+
+@dataclass(frozen=True)
+class _Body:
+    """One link's body: its frame in its parent's, its hinge, its inertial element and its drawn geometry."""
+
+    frame: dict[str, str]
+    axis: str
+    inertial: dict[str, str]
+    geom: dict[str, str]
+
+
+def _bodies(system: System) -> tuple[list[_Body], dict[str, str]]:
+    """The chain's bodies and the TCP site's attributes (in the last link's frame).
+
+    Spatial: each body's pos and quat the URDF origin of its joint, the link's inertia about its centre of mass
+    (``fullinertia``). Planar: link i hangs from the last one's tip along -z on a hinge about -y.
     """
-    lines: list[str] = []
-    indent = "    "
-    for i, (jt, lk) in enumerate(zip(chain.joints, chain.links, strict=True), 1):
-        inertia = np.asarray(lk.inertia, float)
-        full = _vec(inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2])
-        lines += [f'{indent}<body name="link{i}" pos="{_vec(*jt.xyz)}" quat="{_vec(*_quat(jt.rpy))}">',
-                  f'{indent}  <joint name="q{i}" type="hinge" axis="{_vec(*jt.axis)}"/>',
-                  f'{indent}  <inertial pos="{_vec(*lk.com)}" mass="{_num(lk.mass)}" fullinertia="{full}"/>',
-                  f'{indent}  <geom type="sphere" size="{_num(2 * LINK_RADIUS)}" rgba="0.3 0.4 0.7 1"/>']
-        indent += "  "
-    lines.append(f'{indent}<site name="tcp" pos="{_vec(*chain.tcp_xyz)}" quat="{_vec(*_quat(chain.tcp_rpy))}" '
-                 'size="0.02"/>')
-    for _ in chain.links:
-        indent = indent[:-2]
-        lines.append(f"{indent}</body>")
-    return lines
-
-
-def _links(system: System) -> list[str]:
     chain = system.chain_params
     if isinstance(chain, SpatialChainParams):
-        return _spatial_links(chain)
-    lines: list[str] = []
-    indent = "    "
-    for i, link in enumerate(chain.links, 1):
-        pos = "0 0 0" if i == 1 else _vec(0, 0, -chain.links[i - 2].length)
-        inertia = max(float(link.inertia), 1e-12)
-        lines += [f'{indent}<body name="link{i}" pos="{pos}">',
-                  f'{indent}  <joint name="q{i}" type="hinge" axis="0 -1 0"/>',
-                  f'{indent}  <inertial pos="{_vec(0, 0, -link.com_distance)}" mass="{_num(link.mass)}" '
-                  f'diaginertia="{_vec(inertia, inertia, inertia)}"/>',
-                  f'{indent}  <geom type="capsule" fromto="{_vec(0, 0, 0, 0, 0, -link.length)}" '
-                  f'size="{_num(LINK_RADIUS)}" rgba="0.3 0.4 0.7 1"/>']
-        indent += "  "
-    lines.append(f'{indent}<site name="tcp" pos="{_vec(0, 0, -chain.links[-1].length)}" size="0.02"/>')
-    for _ in chain.links:
-        indent = indent[:-2]
-        lines.append(f"{indent}</body>")
-    return lines
+        bodies = []
+        for jt, lk in zip(chain.joints, chain.links, strict=True):
+            inertia = np.asarray(lk.inertia, float)
+            full = _vec(inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2], inertia[1, 2])
+            bodies.append(_Body({"pos": _vec(*jt.xyz), "quat": _vec(*_quat(jt.rpy))}, _vec(*jt.axis),
+                                {"pos": _vec(*lk.com), "mass": _num(lk.mass), "fullinertia": full},
+                                {"type": "sphere", "size": _num(2 * LINK_RADIUS)}))
+        return bodies, {"pos": _vec(*chain.tcp_xyz), "quat": _vec(*_quat(chain.tcp_rpy))}
+    bodies = []
+    for i, link in enumerate(chain.links):
+        moment = max(float(link.inertia), 1e-12)
+        bodies.append(_Body({"pos": "0 0 0" if i == 0 else _vec(0, 0, -chain.links[i - 1].length)}, "0 -1 0",
+                            {"pos": _vec(0, 0, -link.com_distance), "mass": _num(link.mass),
+                             "diaginertia": _vec(moment, moment, moment)},
+                            {"type": "capsule", "fromto": _vec(0, 0, 0, 0, 0, -link.length),
+                             "size": _num(LINK_RADIUS)}))
+    return bodies, {"pos": _vec(0, 0, -chain.links[-1].length)}
 
 
-def _friction(opts: MjcfOptions) -> str:
+def _links(world: ET.Element, system: System) -> None:
+    """The chain as nested bodies ``link1..n`` on hinges ``q1..n``, the TCP site ``tcp`` in the last one."""
+    bodies, tcp = _bodies(system)
+    parent = world
+    for i, b in enumerate(bodies, 1):
+        parent = _el(parent, "body", name=f"link{i}", **b.frame)
+        _el(parent, "joint", name=f"q{i}", type="hinge", axis=b.axis)
+        _el(parent, "inertial", **b.inertial)
+        _el(parent, "geom", **b.geom, rgba="0.3 0.4 0.7 1")
+    _el(parent, "site", name="tcp", **tcp, size="0.02")
+
+
+def _friction(opts: MjcfOptions) -> dict[str, str]:
     """The friction constraints' softness: the same time constant as the equalities, impedance near 1."""
     if opts.solref is None:  # an internal invariant, not bad input
         raise AssertionError("expected opts.solref is not None")
-    return f'solreffriction="{_vec(*opts.solref)}" solimpfriction="{_vec(*SOLIMP)}"'
+    return {"solreffriction": _vec(*opts.solref), "solimpfriction": _vec(*SOLIMP)}
 
 
-def _rotors(system: System, opts: MjcfOptions) -> list[str]:
-    lines = []
+def _rotors(world: ET.Element, system: System, opts: MjcfOptions) -> None:
     for i, js in enumerate(_values(system, "spring_inertia"), 1):
-        lines += [f'    <body name="rotor{i}" pos="{_vec(0, 0.1 * i, 0)}">',
-                  f'      <joint name="psi{i}" type="hinge" axis="0 -1 0" {_friction(opts)}/>',
-                  f'      <inertial pos="0 0 0" mass="{_num(ROTOR_MASS)}" diaginertia="{_vec(js, js, js)}"/>',
-                  '      <geom type="cylinder" fromto="0 -0.01 0 0 0.01 0" size="0.05" rgba="0.8 0.5 0.2 1"/>',
-                  "    </body>"]
-    return lines
+        body = _el(world, "body", name=f"rotor{i}", pos=_vec(0, 0.1 * i, 0))
+        _el(body, "joint", name=f"psi{i}", type="hinge", axis="0 -1 0", **_friction(opts))
+        _el(body, "inertial", pos="0 0 0", mass=_num(ROTOR_MASS), diaginertia=_vec(js, js, js))
+        _el(body, "geom", type="cylinder", fromto="0 -0.01 0 0 0.01 0", size="0.05", rgba="0.8 0.5 0.2 1")
 
 
-def _clutches(system: System, opts: MjcfOptions) -> list[str]:
+def _clutches(root: ET.Element, system: System, opts: MjcfOptions) -> None:
     n = system.n
     if opts.clutch == "friction":
-        return ["  <tendon>"] + [f'    <fixed name="coupling{i}" {_friction(opts)}><joint joint="q{i}" coef="1"/>'
-                                 f'<joint joint="psi{i}" coef="-1"/></fixed>' for i in range(1, n + 1)] + \
-            ["  </tendon>"]
+        tendon = _el(root, "tendon")
+        for i in range(1, n + 1):
+            fixed = _el(tendon, "fixed", name=f"coupling{i}", **_friction(opts))
+            _el(fixed, "joint", joint=f"q{i}", coef="1")
+            _el(fixed, "joint", joint=f"psi{i}", coef="-1")
+        return
     if opts.solref is None:  # an internal invariant, not bad input
         raise AssertionError("expected opts.solref is not None")
-    solref, solimp = _vec(*opts.solref), _vec(*SOLIMP)
-    lines = ["  <equality>"]
+    soft = {"solref": _vec(*opts.solref), "solimp": _vec(*SOLIMP)}
+    equality = _el(root, "equality")
     for i in range(1, n + 1):
-        lines += [f'    <joint name="brake{i}" joint1="psi{i}" polycoef="0 0 0 0 0" active="false" '
-                  f'solref="{solref}" solimp="{solimp}"/>',
-                  f'    <joint name="coupling{i}" joint1="q{i}" joint2="psi{i}" polycoef="0 1 0 0 0" '
-                  f'active="false" solref="{solref}" solimp="{solimp}"/>']
-    return lines + ["  </equality>"]
+        _el(equality, "joint", name=f"brake{i}", joint1=f"psi{i}", polycoef="0 0 0 0 0", active="false", **soft)
+        _el(equality, "joint", name=f"coupling{i}", joint1=f"q{i}", joint2=f"psi{i}", polycoef="0 1 0 0 0",
+            active="false", **soft)
 
 
-def _actuators(system: System) -> list[str]:
+def _actuators(root: ET.Element, system: System) -> None:
     n = system.n
     if system.kind == ActuatorKind.BSA:
         joints, gains = [f"psi{i}" for i in range(1, n + 1)], _values(system, "stiffness")
@@ -201,8 +206,9 @@ def _actuators(system: System) -> list[str]:
     else:
         raise ExportError(f"a {system.kind} robot: the MuJoCo export writes BSA, SEA and VSA robots (a rigid "
                           "velocity source is a kinematic input, not a force MuJoCo applies)")
-    return ["  <actuator>"] + [f'    <position name="spring{i}" joint="{j}" kp="{_num(k)}"/>'
-                               for i, (j, k) in enumerate(zip(joints, gains, strict=True), 1)] + ["  </actuator>"]
+    actuator = _el(root, "actuator")
+    for i, (j, k) in enumerate(zip(joints, gains, strict=True), 1):
+        _el(actuator, "position", name=f"spring{i}", joint=j, kp=_num(k))
 
 
 def _gravity(system: System) -> str:
@@ -216,21 +222,19 @@ def mjcf(system: System, options: MjcfOptions | None = None, *, title: str = "bi
     hybrid = system.kind == ActuatorKind.BSA
     if opts.clutch == "friction" and not hybrid:
         raise ExportError(f"clutch = 'friction' on a {system.kind}: only a BSA has clutches")
-    noslip = opts.noslip_iterations if opts.clutch == "friction" else 0
-    lines = [f"<mujoco model={quoteattr(title)}>",
-             "  <!-- written by bistiff.mujoco: the robot of bistiff's equations (docs/mujoco.md) -->",
-             '  <compiler angle="radian" autolimits="true"/>',
-             f'  <option timestep="{_num(opts.timestep)}" gravity="{_gravity(system)}" '
-             f'integrator="{opts.integrator}" noslip_iterations="{noslip}">',
-             '    <flag contact="disable"/>',
-             "  </option>",
-             '  <default><geom contype="0" conaffinity="0"/></default>',
-             "  <worldbody>",
-             '    <light pos="0 -2 1" dir="0 1 -0.5"/>',
-             *_links(system),
-             *(_rotors(system, opts) if hybrid else []),
-             "  </worldbody>",
-             *(_clutches(system, opts) if hybrid else []),
-             *_actuators(system),
-             "</mujoco>"]
-    return "\n".join(lines) + "\n"
+    root = ET.Element("mujoco", {"model": title})
+    root.append(ET.Comment(" written by bistiff.mujoco: the robot of bistiff's equations (docs/mujoco.md) "))
+    _el(root, "compiler", angle="radian", autolimits="true")
+    option = _el(root, "option", timestep=_num(opts.timestep), gravity=_gravity(system), integrator=opts.integrator,
+                 noslip_iterations=str(opts.noslip_iterations if opts.clutch == "friction" else 0))
+    _el(option, "flag", contact="disable")
+    _el(_el(root, "default"), "geom", contype="0", conaffinity="0")
+    world = _el(root, "worldbody")
+    _el(world, "light", pos="0 -2 1", dir="0 1 -0.5")
+    _links(world, system)
+    if hybrid:
+        _rotors(world, system, opts)
+        _clutches(root, system, opts)
+    _actuators(root, system)
+    ET.indent(root, space="  ")
+    return ET.tostring(root, encoding="unicode") + "\n"
