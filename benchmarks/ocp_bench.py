@@ -191,16 +191,16 @@ def _collocate(opti, f, x0, N: int, T, bounds: tuple, guess_u, start=None, d: in
         Xc = opti.variable(nx, d)
         U = opti.variable(nu)
         opti.subject_to(opti.bounded(lo, U, hi))
-        opti.set_initial(U, guess_u if start is None else start["U"][:, j])
+        opti.set_initial(U, guess_u if start is None else start.U[:, j])
         if start is not None:
-            opti.set_initial(Xc, start["Xc"][:, j * d:(j + 1) * d])
+            opti.set_initial(Xc, start.Xc[:, j * d:(j + 1) * d])
         Z = ca.horzcat(x, Xc)
         dZ = Z @ C
         for c in range(d):
             opti.subject_to(dZ[:, c] == h * f(Xc[:, c], U))
         x_next = opti.variable(nx)
         if start is not None:
-            opti.set_initial(x_next, start["X"][:, j + 1])
+            opti.set_initial(x_next, start.X[:, j + 1])
         opti.subject_to(x_next == Z @ D)
         x = x_next
     return x
@@ -269,15 +269,15 @@ def plain_opti(system, modes, grid, repeats: int, start: dict | None = None) -> 
     return _repeat(one, repeats)
 
 
-def _stage_interpolant(stage: dict, T: float, tau) -> ca.Function:
+def _stage_interpolant(stage, T: float, tau) -> ca.Function:
     """A stage of bistiff's rollout guess as a function of the stage's own time (linear between the grid and
     collocation points), so that rockit's set_initial evaluates it at its own collocation roots."""
     import numpy as np
 
-    N = stage["U"].shape[1]
+    N = stage.U.shape[1]
     h = T / N
     ts = np.concatenate([np.arange(N + 1) * h, ((np.arange(N)[:, None] + np.asarray(tau)[None, :]) * h).ravel()])
-    X = np.hstack([stage["X"], stage["Xc"]])
+    X = np.hstack([stage.X, stage.Xc])
     order = np.argsort(ts, kind="stable")
     ts, X = ts[order], X[:, order]
     keep = np.concatenate([[True], np.diff(ts) > 1e-12])
@@ -310,7 +310,7 @@ def rockit_problem(system, modes, grid, start: dict | None = None):
         if start is None:
             st.set_initial(u, _guess_u(system))
         else:
-            st.set_initial(u, start["stages"][k]["U"])
+            st.set_initial(u, start["stages"][k].U)
             st.set_initial(x, _stage_interpolant(start["stages"][k], T0, tau)(st.t - st.t0))
         t_start += T0
         st.method(DirectCollocation(N=N, degree=3, scheme="legendre"))

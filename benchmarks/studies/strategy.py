@@ -27,7 +27,7 @@ def _v(f: float) -> float:
 
 def _call(r, tr) -> dict:
     return {"status": r.status, "iterations": r.iterations, "v_tcp": _v(r.f),
-            "durations": [float(s["T"]) for s in tr.unpack(r.w)]}
+            "durations": [float(s.T) for s in tr.unpack(r.w)]}
 
 
 def two_stage(stiffness: float | None = None) -> dict:

@@ -269,17 +269,17 @@ def test_the_scans_integrated_starts_are_the_simulators_rollout(bsa, monkeypatch
     from bistiff.simulate import Controls, Schedule
 
     for k, (st, mode, L) in enumerate(zip(fast, PAPER_MODES, tr.layouts, strict=True)):
-        grid = t0 + st["T"] * np.arange(L.N + 1) / L.N
+        grid = t0 + st.T * np.arange(L.N + 1) / L.N
         traj = simulate(bsa, x, Controls(grid, np.tile([2.0, 2.0], (L.N, 1))), Schedule.of((t0, mode)),
                         samples_per_interval=400)
-        tc = (grid[:-1, None] + st["T"] / L.N * tr.tau[None, :]).ravel()
+        tc = (grid[:-1, None] + st.T / L.N * tr.tau[None, :]).ravel()
         for i, name in enumerate(bsa.state_names):
             scale = 1.0 + np.abs(traj[name]).max()
-            assert np.abs(st["X"][i] - np.interp(grid, traj.t, traj[name])).max() < 1e-4 * scale
-            assert np.abs(st["Xc"][i] - np.interp(tc, traj.t, traj[name])).max() < 1e-4 * scale
-        assert st["T"] == pytest.approx(d[k])
-        x = st["X"][:, -1]
-        t0 += st["T"]
+            assert np.abs(st.X[i] - np.interp(grid, traj.t, traj[name])).max() < 1e-4 * scale
+            assert np.abs(st.Xc[i] - np.interp(tc, traj.t, traj[name])).max() < 1e-4 * scale
+        assert st.T == pytest.approx(d[k])
+        x = st.X[:, -1]
+        t0 += st.T
 
     def broken(*args, **kwargs):
         raise RuntimeError("CVODES failed")
@@ -287,8 +287,8 @@ def test_the_scans_integrated_starts_are_the_simulators_rollout(bsa, monkeypatch
     monkeypatch.setattr(tr, "rollout_function", broken)
     fallback = tr.unpack(S.rollout_guess(tr, pr, d, coarse=True))
     for st, fb in zip(fast, fallback, strict=True):  # the simulator's rollout: the same stage ends (its samples
-        assert np.abs(fb["X"][:, [0, -1]] - st["X"][:, [0, -1]]).max() < 1e-4  # are interpolated linearly in
-        assert 1e-4 < np.abs(fb["Xc"] - st["Xc"]).max() < 0.05  # between: off by up to 1e-2 in the fast spring)
+        assert np.abs(fb.X[:, [0, -1]] - st.X[:, [0, -1]]).max() < 1e-4  # are interpolated linearly in
+        assert 1e-4 < np.abs(fb.Xc - st.Xc).max() < 0.05  # between: off by up to 1e-2 in the fast spring)
 
 
 def test_a_failing_scan_start_falls_back_silently(bsa, capfd):

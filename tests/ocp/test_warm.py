@@ -6,6 +6,7 @@ import pytest
 import bistiff as b
 from bistiff.ocp import Collocation, MaxTcpSpeed, OcpProblem, solve
 from bistiff.ocp.attempt import transcription
+from bistiff.ocp.layout import StageValues
 from bistiff.ocp.warm import carried_multipliers, resolve, shifted_guess
 
 METHOD = Collocation(degree=3, scheme="legendre", intervals=(20, 10))
@@ -101,10 +102,10 @@ def test_shifted_guess_starts_where_the_plan_is(sim1):
     problem, r = sim1
     tr = transcription(problem, METHOD)
     w = shifted_guess(tr, problem, r, 0.0)
-    np.testing.assert_allclose(w, tr.pack([{"T": s.duration, "X": s.X, "Xc": s.Xc, "U": s.U} for s in r.stages]),
+    np.testing.assert_allclose(w, tr.pack([StageValues(T=s.duration, X=s.X, Xc=s.Xc, U=s.U) for s in r.stages]),
                                atol=1e-12)
     later = tr.unpack(shifted_guess(tr, problem, r, 0.05))
-    assert later[0]["T"] == pytest.approx(r.durations[0] - 0.05) and later[1]["T"] == pytest.approx(r.durations[1])
+    assert later[0].T == pytest.approx(r.durations[0] - 0.05) and later[1].T == pytest.approx(r.durations[1])
     with pytest.raises(ValueError, match="stages remain"):
         shifted_guess(tr, problem, r, 0.19)
 

@@ -90,7 +90,9 @@ def contact_implicit(bsa: BsaSystem, t_f: float, *, intervals: int = 40, switch_
                      ubx=ubw, lbg=tr.lbg, ubg=tr.ubg)
         st = solver.stats()
         w = np.asarray(sol["x"]).ravel()
-        c = tr.unpack(w)[0]["C"]
+        c = tr.unpack(w)[0].C
+        if c is None:  # an internal invariant: the relaxed stage has its clutch variables
+            raise AssertionError("the contact-implicit stage has no clutch variables")
         history.append({"eps": e, "status": st["return_status"], "iterations": int(st["iter_count"]),
                         "v_tcp": float(tr.speed_fn(w)), "max_fractional": float(np.max(np.minimum(c, 1 - c)))})
         return Step(value=c, warm=w, ok=bool(st["success"]))

@@ -37,6 +37,7 @@ from bistiff.actuators.bsa import BsaSystem
 from bistiff.actuators.friction import FrictionModel
 from bistiff.homotopy.driver import Step, homotopy
 from bistiff.homotopy.smooth_friction import Phase, SmoothFriction, phases_of
+from bistiff.ocp.layout import StageValues
 from bistiff.ocp.objectives import MaxTcpSpeed
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
@@ -159,7 +160,7 @@ def _guess(tr, phases, durations, traj: Trajectory, controls: Controls, bsa: Bsa
             return np.vstack([X, clock])
 
         U = np.array([controls(0.5 * (a + c)) for a, c in zip(grid[:-1], grid[1:], strict=True)]).T
-        stages.append({"T": T, "X": sample(grid), "Xc": sample(tc), "U": U})
+        stages.append(StageValues(T=T, X=sample(grid), Xc=sample(tc), U=U))
         t += T
     return tr.pack(stages)
 

@@ -166,9 +166,8 @@ def result(tr: Transcription, problem: OcpProblem, run: Attempt, history: list[d
     stages, t = [], 0.0
     for mode, s in zip(problem.modes, tr.unpack(run.w), strict=True):
         stages.append(StageSolution(mode=None if isinstance(mode, RelaxedClutches) else mode, t_start=t,
-                                    duration=s["T"], X=s["X"], Xc=s["Xc"], U=s["U"],
-                                    _tau=tr.tau))
-        t += s["T"]
+                                    duration=s.T, X=s.X, Xc=s.Xc, U=s.U, _tau=tr.tau))
+        t += s.T
     sys = problem.system
     status = run.status
     step = run.step

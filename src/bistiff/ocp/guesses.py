@@ -12,6 +12,7 @@ import numpy as np
 import bistiff.budget as budget
 from bistiff.actuators.base import System
 from bistiff.hybrid.modes import Clutch, Mode
+from bistiff.ocp.layout import StageValues
 from bistiff.ocp.problem import OcpProblem, RelaxedClutches
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.transcription import Transcription
@@ -86,7 +87,7 @@ def rollout_guess(tr: Transcription, problem: OcpProblem, durations: tuple[float
         tc = (grid[:-1, None] + (T / L.N) * tr.tau[None, :]).ravel()
         Xc = np.array([np.interp(tc, traj.t, traj[n]) for n in system.state_names])
         X[:, -1] = [traj.final(n) for n in system.state_names]
-        stages.append({"T": T, "X": X, "Xc": Xc, "U": U.T})
+        stages.append(StageValues(T=T, X=X, Xc=Xc, U=U.T))
         x = X[:, -1]
         t += T
     return tr.pack(stages)
@@ -109,7 +110,7 @@ def _integrated_guess(tr: Transcription, problem: OcpProblem, durations, x: np.n
         Y = np.hstack([x[:, None], np.asarray(F(x0=x, p=np.append(u, T))["xf"])])
         if not np.all(np.isfinite(Y)):
             raise RuntimeError("the rollout diverged")
-        stages.append({"T": T, "X": Y[:, nodes], "Xc": Y[:, coll], "U": np.tile(u, (L.N, 1)).T})
+        stages.append(StageValues(T=T, X=Y[:, nodes], Xc=Y[:, coll], U=np.tile(u, (L.N, 1)).T))
         x = Y[:, -1]
     return tr.pack(stages)
 
@@ -131,5 +132,5 @@ def resample_guess(tr: Transcription, problem: OcpProblem, res: OcpResult, durat
         mid_src = (np.arange(src.N) + 0.5) / src.N
         mid = (np.arange(L.N) + 0.5) / L.N
         U = np.array([np.interp(mid, mid_src, src.U[i]) for i in range(tr.nu)])
-        stages.append({"T": T, "X": X, "Xc": Xc, "U": U})
+        stages.append(StageValues(T=T, X=X, Xc=Xc, U=U))
     return tr.pack(stages)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["StageLayout", "Builder"]
+__all__ = ["StageLayout", "StageValues", "Builder"]
 
 
 @dataclass(frozen=True)
@@ -21,6 +21,17 @@ class StageLayout:
     U: slice  # nu * N
     C: slice | None = None  # n * N relaxed clutch variables (RelaxedClutches stages)
     S: slice | None = None  # n * N d positive-power slacks (a positive_work budget): S >= max(P, 0)
+
+
+@dataclass(frozen=True)
+class StageValues:
+    """Stage k's values in a decision vector (``Transcription.unpack`` / ``pack``): its duration and grids."""
+
+    T: float  # s, the stage's duration
+    X: np.ndarray  # (nx, N + 1) the states at the grid points
+    Xc: np.ndarray  # (nx, N d) at the collocation points
+    U: np.ndarray  # (nu, N) the inputs per interval
+    C: np.ndarray | None = None  # (n, N) relaxed clutch variables (RelaxedClutches stages; None: 0.5 when packed)
 
 
 class Builder:

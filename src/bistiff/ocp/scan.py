@@ -114,5 +114,5 @@ def scan_durations(problem: OcpProblem, method: Collocation, options: IpoptOptio
     for _, cand, r in runs[:MULTISTART_KEEP]:
         free = free_in_windows(tr, scan_options, problem, r, cand, history)
         if free.status in ACCEPTABLE and free.f < best_obj:
-            best, best_obj = tuple(st["T"] for st in tr.unpack(free.w)), free.f
+            best, best_obj = tuple(st.T for st in tr.unpack(free.w)), free.f
     return best

@@ -39,7 +39,7 @@ import numpy as np
 from bistiff.actuators.base import Flow, System, clear_system_caches, flow_call
 from bistiff.errors import TooLarge
 from bistiff.hybrid.modes import Mode
-from bistiff.ocp.layout import Builder, StageLayout
+from bistiff.ocp.layout import Builder, StageLayout, StageValues
 from bistiff.ocp.objectives import Measures, Objective
 from bistiff.ocp.problem import Collocation, RelaxedClutches, Stage
 
@@ -319,31 +319,27 @@ class Transcription:
             self._rollouts[key] = (F, where[:N + 1], where[N + 1:])
         return self._rollouts[key]
 
-    def unpack(self, w: np.ndarray) -> list[dict]:
+    def unpack(self, w: np.ndarray) -> list[StageValues]:
         """Per stage: duration T, X (nx, N+1), Xc (nx, N d), U (nu, N) and, for relaxed stages, C (n, N)."""
-        out = []
-        for L in self.layouts:
-            st = {"T": float(np.sum(w[L.h])), "X": w[L.X].reshape((self.nx, L.N + 1), order="F"),
-                  "Xc": w[L.Xc].reshape((self.nx, L.N * self.d), order="F"),
-                  "U": w[L.U].reshape((self.nu, L.N), order="F")}
-            if L.C is not None:
-                st["C"] = w[L.C].reshape((self.system.n, L.N), order="F")
-            out.append(st)
-        return out
+        return [StageValues(T=float(np.sum(w[L.h])), X=w[L.X].reshape((self.nx, L.N + 1), order="F"),
+                            Xc=w[L.Xc].reshape((self.nx, L.N * self.d), order="F"),
+                            U=w[L.U].reshape((self.nu, L.N), order="F"),
+                            C=None if L.C is None else w[L.C].reshape((self.system.n, L.N), order="F"))
+                for L in self.layouts]
 
-    def pack(self, stages: list[dict]) -> np.ndarray:
+    def pack(self, stages: list[StageValues]) -> np.ndarray:
         """The decision vector of per-stage values (``unpack``'s layout); C defaults to 0.5."""
         w = np.zeros(self.nw)
         for L, st in zip(self.layouts, stages, strict=True):
-            w[L.h] = st["T"] / L.N
-            w[L.X] = np.asarray(st["X"]).ravel(order="F")
-            w[L.Xc] = np.asarray(st["Xc"]).ravel(order="F")
-            w[L.U] = np.asarray(st["U"]).ravel(order="F")
+            w[L.h] = st.T / L.N
+            w[L.X] = np.asarray(st.X).ravel(order="F")
+            w[L.Xc] = np.asarray(st.Xc).ravel(order="F")
+            w[L.U] = np.asarray(st.U).ravel(order="F")
             if L.C is not None:
-                w[L.C] = np.asarray(st.get("C", np.full((self.system.n, L.N), 0.5))).ravel(order="F")
+                w[L.C] = np.asarray(np.full((self.system.n, L.N), 0.5) if st.C is None else st.C).ravel(order="F")
             if L.S is not None:  # the tightest slacks of the guess: its positive motor power
-                Uc = np.repeat(np.asarray(st["U"], float), self.d, axis=1)
-                P = np.asarray(self.system.motor_power.map(L.N * self.d)(np.asarray(st["Xc"], float), Uc))
+                Uc = np.repeat(np.asarray(st.U, float), self.d, axis=1)
+                P = np.asarray(self.system.motor_power.map(L.N * self.d)(np.asarray(st.Xc, float), Uc))
                 w[L.S] = np.maximum(P, 0.0).ravel(order="F")
         return w
 

@@ -20,6 +20,7 @@ from bistiff.errors import expect
 from bistiff.nlp.attempt import ACCEPTABLE, Attempt
 from bistiff.nlp.sqp import CAPPED, REAL_TIME, SqpOptions, solve_sqp
 from bistiff.ocp.attempt import bounds, record, result, row_bounds, run, transcription
+from bistiff.ocp.layout import StageValues
 from bistiff.ocp.problem import Collocation, IpoptOptions, OcpProblem
 from bistiff.ocp.result import OcpResult
 from bistiff.ocp.transcription import Transcription
@@ -59,7 +60,7 @@ def shifted_guess(tr: Transcription, problem: OcpProblem, previous: OcpResult, e
         Xc = src.at_normalised(s0 + (1 - s0) * ((np.arange(L.N)[:, None] + tr.tau[None, :]) / L.N).ravel())
         mid = s0 + (1 - s0) * (np.arange(L.N) + 0.5) / L.N
         j = np.minimum((mid * src.N).astype(int), src.N - 1)
-        out.append({"T": (1 - s0) * src.duration, "X": X, "Xc": Xc, "U": src.U[:, j]})
+        out.append(StageValues(T=(1 - s0) * src.duration, X=X, Xc=Xc, U=src.U[:, j]))
     return tr.pack(out)
 
 

@@ -53,7 +53,7 @@ def free_in_windows(tr: Transcription, options: IpoptOptions, problem: OcpProble
             r_new = record(history, "free durations", run(tr, _strict_pivoting(options), problem, r.w, durations=d,
                                                           window=rho, cap=WINDOW_MAX_ITER, step=f"{name} (retry)"),
                            window=[[x * (1 - rho), x * (1 + rho)] for x in d], retry=True)
-        d_new = tuple(s["T"] for s in tr.unpack(r_new.w))
+        d_new = tuple(s.T for s in tr.unpack(r_new.w))
         if r_new.status not in ACCEPTABLE:
             return r_new if r.status not in ACCEPTABLE else r
         r = r_new
