@@ -29,6 +29,26 @@ def test_in_a_1khz_loop_it_lands_on_the_plan(sim1_controller):
     assert again.final("v_tcp") == pytest.approx(tr.final("v_tcp"), rel=1e-12)
 
 
+def test_on_a_plant_that_lags_and_switches_late_it_commands_ahead_and_lands_on_the_plan():
+    """[actuator] motor_lag and clutch_latency: the controller's model has the lag as a state (the measured state
+    ends with the motor velocities), each switch is commanded the latency before the plan's instant and the plant
+    switches that much after the command: the plan's speed within 0.1 %."""
+    from bistiff.experiments.config import loads
+
+    lag, latency = 0.005, 0.003
+    exp = loads(shipped_files()["sim1"].read_text().replace("motor_velocity_max = 2.0 # rad/s",
+                f"motor_velocity_max = 2.0\nmotor_lag = {lag}\nclutch_latency = {latency}"))
+    ctrl = Controller(exp, compiled=False)
+    assert ctrl.problem.system.nx == 12 and ctrl.latency == latency
+    held = ctrl.feedback(0.0, ctrl.problem.system.rest_state())
+    assert held.switch_at == pytest.approx(ctrl.offline.switch_times[0] - latency)
+    tr, st = run_loop(ctrl)
+    assert tr.final("v_tcp") == pytest.approx(ctrl.offline.v_tcp, rel=1e-3)
+    commanded = np.ceil((ctrl.offline.switch_times[0] - latency) * 1e3 - 1e-6) / 1e3  # the first loop sample after
+    assert [e.t for e in tr.events] == [pytest.approx(np.ceil((commanded + latency) * 1e3 - 1e-6) / 1e3, abs=1e-9)]
+    assert st["steps"] > 30
+
+
 def test_between_steps_it_plays_the_plan_and_at_a_step_it_solves(sim1_controller):
     exp, ctrl = sim1_controller
     ctrl.reset()

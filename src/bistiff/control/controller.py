@@ -11,6 +11,10 @@ of what remains of its problem (``bistiff.control.shooting_mpc``), built in the 
         send(cmd.u, cmd.mode)               # cmd.mode (the clutches now), cmd.switch_at (when to command
                                             # the next stage's mode, s; None in the last stage)
 
+With ``[actuator] clutch_latency`` L, ``switch_at`` is L before the plan's switch (the clutches act L after their
+command); with ``[actuator] motor_lag`` the model's state ends with the motor velocities (``omega1..n``, as the
+motors' encoders read them) and ``cmd.u`` are the lagged motors' velocity commands.
+
 Between samples the loop holds ``cmd.u`` (or plays ``ctrl.plan`` from ``ctrl.t0``). A stage ends at
 ``cmd.switch_at``: the next ``prepare`` after it plans the stages that remain. No re-plan is made with less than
 ``MIN_REMAINING`` of the stage or the horizon left (the plan in force finishes it). ``statistics()``: the phases'
@@ -43,7 +47,7 @@ class Command:
 
     u: np.ndarray
     mode: Mode
-    switch_at: float | None
+    switch_at: float | None  # s: when to command the next stage's clutches (its switch a clutch latency later)
 
 
 class Controller:
@@ -60,6 +64,7 @@ class Controller:
         from bistiff.ocp.solve import solve
 
         self.problem = experiment.problem()
+        self.latency = float(getattr(experiment, "clutch_latency", 0.0))  # s, from a clutch command to its switch
         self.offline = plan if plan is not None else solve(self.problem, experiment.method, experiment.ipopt)
         self.replanner = ShootingReplanner(self.problem, experiment.intervals(), solver=solver, compiled=compiled)
         self.replanner.build()
@@ -113,7 +118,7 @@ class Controller:
             self._prepared, self._step = None, (t, self.stage, rti, step, x)
             T0 = float(prep.w[rti.v[0]] + step.dv[0])  # the first stage's duration (no copy of w's v-part)
             cmd = Command(step.command[:n], self.modes[self.stage],
-                          t + T0 if self.stage + 1 < len(self.modes) else None)
+                          t + T0 - self.latency if self.stage + 1 < len(self.modes) else None)
             self.feedback_ms.append((time.perf_counter() - start) * 1e3)
             self.paths.append(step.path)
             return cmd
@@ -121,7 +126,7 @@ class Controller:
         u = ff(min(max(t - self.t0, 0.0), ff.times[-1]))
         end = self.t0 + self.plan.stages[0].duration
         return Command(np.asarray(u, float)[:n], self.modes[self.stage],
-                       end if self.stage + 1 < len(self.modes) else None)
+                       end - self.latency if self.stage + 1 < len(self.modes) else None)
 
     def statistics(self) -> dict:
         """The phases' times (ms: median, p99, max), how many steps were made, the QPs' paths, ``compiled``."""
@@ -140,8 +145,9 @@ def run_loop(ctrl: Controller, *, period: float = 0.005, rate: float = 1000.0):
     """The controller against bistiff's simulator in a ``rate`` Hz loop, an MPC step every ``period`` s.
 
     At each loop sample the command of ``ctrl.feedback`` is held to the next; at the MPC samples ``prepare`` comes
-    first. A clutch switch is commanded at the first loop sample at or after the plan's ``switch_at``. The motion
-    (a ``Trajectory``) and the controller's statistics.
+    first. A clutch switch is commanded at the first loop sample at or after the plan's ``switch_at`` and made at
+    the first one at or after its command plus the clutch latency. The motion (a ``Trajectory``) and the
+    controller's statistics.
     """
     from bistiff.simulate.ideal import simulate
     from bistiff.simulate.inputs import Controls
@@ -154,18 +160,19 @@ def run_loop(ctrl: Controller, *, period: float = 0.005, rate: float = 1000.0):
     times = np.append(np.arange(0.0, t_f - 0.5 * dt, dt), t_f)
     system = ctrl.problem.system
     ctrl.reset()
-    commanded = {"stage": 0}
+    commanded: dict[str, float] = {"acts": 0.0}  # when the commanded stage's clutches act
+    stages = {"commanded": 0}  # the stage whose clutches are commanded
 
     def hook(t: float, x: np.ndarray, mode):
         k = int(round(t / dt))
         if k % every == 0:
             ctrl.prepare(t)
         cmd = ctrl.feedback(t, x)
-        stage = max(commanded["stage"], ctrl.stage)
+        stage = max(stages["commanded"], ctrl.stage)
         if cmd.switch_at is not None and t >= cmd.switch_at - 1e-12 and stage == ctrl.stage:
-            stage = ctrl.stage + 1
-        commanded["stage"] = stage
-        target = ctrl.modes[stage]
+            stage, commanded["acts"] = ctrl.stage + 1, t + ctrl.latency
+        stages["commanded"] = stage
+        target = ctrl.modes[stage if t >= commanded["acts"] - 1e-12 else stage - 1]
         return cmd.u, (target if target != mode else None)
 
     x0 = ctrl.problem.x0 if ctrl.problem.x0 is not None else system.rest_state()
