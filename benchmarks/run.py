@@ -130,7 +130,7 @@ GROUPS = ("simulator", "ocp", "structured", "sqp", "scaling", "jobs")
 # the docs' studies (``benchmarks.studies``): each writes its own JSON under build/ (the docs' sources), run by name
 # (``--only limits,lqr``); minutes to an hour each, so not in the default run
 STUDIES = ("limits", "lqr", "strategy", "spatial", "mujoco_convergence", "mpc", "switch_timing", "design_grid",
-           "discovery", "identify", "shooting", "sysid")
+           "discovery", "identify", "shooting", "sysid", "planned_timing")
 
 
 def main() -> None:
