@@ -95,6 +95,42 @@ def test_with_motor_velocity_inserts_before_the_design_states():
     with pytest.raises(ValueError, match="a state of 12 values and 2 motor velocities, not 14 and 2"):
         sys.with_motor_velocity(lifted, [0.0, 0.0])  # already has its motor velocities
     np.testing.assert_array_equal(plain.with_motor_velocity(x, [9.0, 9.0]), x)  # no lag: the state as it is
+    np.testing.assert_array_equal(sys.without_motor_velocity(lifted), x)  # its inverse
+    np.testing.assert_array_equal(plain.without_motor_velocity(x), x)
+
+
+@given(seed=st.integers(0, 10_000))
+@settings(max_examples=10, deadline=None)
+def test_a_plan_without_its_motor_velocities_is_the_plan_it_was_lifted_from(seed):
+    """``OcpResult.without_motor_velocity`` undoes ``with_motor_velocity`` (states, collocation values, start, the
+    commands); its controls are built once per result and a changed result builds its own."""
+    from dataclasses import replace
+
+    from bistiff.ocp.result import OcpResult, StageSolution
+
+    rng = np.random.default_rng(seed)
+    stages, t = [], 0.0
+    for mode, N in (("SEA-DEC", 3), ("DEC-SEA", 2)):
+        T = float(rng.uniform(0.05, 0.1))
+        stages.append(StageSolution(mode=b.Mode.parse(mode, 2), t_start=t, duration=T,
+                                    X=rng.normal(size=(PLAIN.nx, N + 1)), Xc=rng.normal(size=(PLAIN.nx, 3 * N)),
+                                    U=rng.uniform(-2, 2, (2, N)), _tau=np.array([0.15, 0.5, 0.85])))
+        t += T
+    plan = OcpResult(status="Solve_Succeeded", success=True, iterations=0, solve_seconds=0.0, objective=0.0,
+                     v_tcp=1.0, effort=0.0, x0=rng.normal(size=PLAIN.nx), stages=tuple(stages),
+                     state_names=PLAIN.state_names, input_names=("u1", "u2"), tau=np.array([0.15, 0.5, 0.85]))
+    lifted = plan.with_motor_velocity(LAGGED, rng.normal(size=2))
+    back = lifted.without_motor_velocity(LAGGED)
+    np.testing.assert_array_equal(back.x0, plan.x0)
+    assert lifted.state_names == LAGGED.state_names and back.state_names == plan.state_names
+    for a, c in zip(back.stages, plan.stages, strict=True):
+        np.testing.assert_array_equal(a.X, c.X)
+        np.testing.assert_array_equal(a.Xc, c.Xc)
+        np.testing.assert_array_equal(a.U, c.U)
+    assert plan.without_motor_velocity(PLAIN) is plan  # no lag state: the plan as it is
+    assert lifted.controls() is lifted.controls()  # built once
+    faster = replace(lifted, stages=tuple(replace(s, U=2 * s.U) for s in lifted.stages))
+    np.testing.assert_array_equal(faster.controls().values, 2 * lifted.controls().values)
 
 
 @pytest.mark.parametrize("bad", [-0.1, 2.0, float("nan"), True, "0.01"])

@@ -189,7 +189,8 @@ class OcpResult:
             stages.append(replace(st, X=np.insert(st.X, [sl.start] * st.U.shape[0], nodes, axis=0),
                                   Xc=np.insert(st.Xc, [sl.start] * st.U.shape[0], np.repeat(st.U, d, axis=1), axis=0)))
         omega = np.zeros(system.nu) if omega0 is None else np.asarray(omega0, float)
-        return replace(self, stages=tuple(stages), x0=system.with_motor_velocity(self.x0, omega), multipliers=None)
+        return replace(self, stages=tuple(stages), x0=system.with_motor_velocity(self.x0, omega), multipliers=None,
+                       state_names=tuple(system.state_names))
 
     def without_motor_velocity(self, system: System) -> OcpResult:
         """A result of ``system`` (with a motor-lag state) as one of the same system without it.
@@ -202,7 +203,8 @@ class OcpResult:
             return self
         keep = np.r_[0:sl.start, sl.stop:system.nx]
         return replace(self, stages=tuple(replace(st, X=st.X[keep], Xc=st.Xc[keep]) for st in self.stages),
-                       x0=system.without_motor_velocity(self.x0), multipliers=None)
+                       x0=system.without_motor_velocity(self.x0), multipliers=None,
+                       state_names=tuple(n for n in self.state_names if n not in system.lag_names()))
 
     def after_first_stage(self) -> OcpResult:
         """The plan without its first stage, timed from that stage's end (what remains once it has been played)."""
