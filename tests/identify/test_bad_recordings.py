@@ -72,7 +72,8 @@ def test_fewer_samples_than_free_parameters(tmp_path, capsys, good):
     ('free = ["mass"]\nknown = {mass = [5.0, 4.6]}\n', "mass1, mass2 both free and known"),
     ('free = ["torque_max"]\n', "identifying the friction clutches' capacity is not supported yet"),
     ('free = ["mass"]\nnoise = {gyro = 0.1}\n', "identify.noise.gyro: not a channel"),
-    ('free = ["mass"]\nbounds = {mass = [3.0, 1.0]}\n', "need lo < hi")])
+    ('free = ["mass"]\nbounds = {mass = [3.0, 1.0]}\n', "need lo < hi"),
+    ('free = ["mass"]\ncompiled = "yes"\n', "identify.compiled = 'yes': must be true or false")])
 def test_bad_identify_tables(tmp_path, capsys, good, table, says):
     assert says in _run(tmp_path, good, capsys, table=table)
 

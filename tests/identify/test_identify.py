@@ -129,6 +129,17 @@ def test_identify_command_contract(tmp_path):
     v = s["validation"]["rec2.csv"]["q2"]
     assert v["identified"]["rmse"] < v["nominal"]["rmse"] and v["identified"]["nrmse"] < 0.05
     assert (tmp_path / "out" / "fig_validation_rec2.png").is_file()
+    # the interval maps as machine code by default (make test installs a C compiler); interpreted, the same fit
+    from bistiff.nlp.compiled import has_compiler
+
+    assert s["compiled"] is has_compiler()
+    text = (tmp_path / "exp.toml").read_text()
+    (tmp_path / "vm.toml").write_text(text + "compiled = false\n")
+    assert main(["identify", str(tmp_path / "vm.toml"), "--out", str(tmp_path / "vm")]) == 0
+    vm = json.loads((tmp_path / "vm" / "identification.json").read_text())
+    assert vm["compiled"] is False and vm["iterations"] == s["iterations"]
+    for name in ("mass", "stiffness"):
+        assert vm["estimates"][name] == pytest.approx(s["estimates"][name], rel=1e-9)
     # identified.toml is an experiment bistiff runs
     assert main(["check", str(tmp_path / "out" / "identified.toml")]) == 0
     assert main(["run", str(tmp_path / "out" / "identified.toml"), "--out", str(tmp_path / "run"),

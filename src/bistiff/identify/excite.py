@@ -84,7 +84,8 @@ def excite(exp: Experiment, out: Path, options: ExciteOptions | None = None,
     for c in range(opts.candidates):
         u, schedule = _candidate(rng, t, system.n, bound, opts.duration)
         rec = _recording(system, u, t, schedule, opts)
-        params = ParameterSet(system, list(spec.free), spec.known, substeps=substeps_for([rec]))
+        params = ParameterSet(system, list(spec.free), spec.known, substeps=substeps_for([rec]),
+                              compiled=spec.compiles)
         p = params.start()
         pred = Predictor(params, rec)
         weights = [np.array([1.0 / noise[ch.rstrip("0123456789")] for ch in pred.channels])]

@@ -98,7 +98,7 @@ def _initial_state(params: ParameterSet, p: np.ndarray, rec: Recording, noise: d
     """A held-out recording's initial state: fitted to its first ``WINDOW`` samples, the parameters held."""
     values = params.values(p)
     held = ParameterSet(params.system, [], {**params.fixed, **{q.name: values[q.name] for q in params.free}},
-                        substeps=params.maps.substeps)
+                        substeps=params.maps.substeps, compiled=params.maps.compiled)
     k = min(rec.samples, WINDOW)
     head = replace(rec, t=rec.t[:k], modes=rec.modes[:k], u=rec.u[:k],
                    measured={c: v[:k] for c, v in rec.measured.items()})
@@ -115,7 +115,8 @@ def _validation(params: ParameterSet, f: Fit, recs: list[Recording], out: Path, 
     from bistiff.plotting.identify import fig_validation
 
     free = [q.name for q in params.free if q.family != "motor_lag" and q.name not in declared]
-    plain = ParameterSet(params.system, free, dict(declared), substeps=params.maps.substeps)
+    plain = ParameterSet(params.system, free, dict(declared), substeps=params.maps.substeps,
+                         compiled=params.maps.compiled)
     zero = np.zeros(len(plain.free))
     result = {}
     for rec in recs:
@@ -165,7 +166,8 @@ def identify(exp: Experiment, out: Path, progress: Callable[[str], None] = print
     declared = {k: float(getattr(exp, k)) for k in TIMES if getattr(exp, k) > 0 and k not in spec.free}
     fixed = {**declared, **spec.known}  # the experiment's [actuator] motor_lag and clutch_latency, unless given
     lag = spec.bounds_of("motor_lag", 0.0)[0] if "motor_lag" in spec.free else fixed.get("motor_lag")
-    params = ParameterSet(system, list(spec.free), fixed, substeps=substeps_for(recs + vals, lag or None))
+    params = ParameterSet(system, list(spec.free), fixed, substeps=substeps_for(recs + vals, lag or None),
+                          compiled=spec.compiles)
     rows = sum(r.samples * len(Predictor(params, r).channels) for r in recs)
     if rows <= len(params.free):
         raise ConfigError(f"identify: {rows} measured values for {len(params.free)} free parameters: record more")
@@ -219,6 +221,7 @@ def _write(d: Path, exp: Experiment, spec: IdentifySpec, f: Fit, recordings: tup
                "identifiability": ident, "noise": noise, "known": spec.known,
                "residuals": f.residuals, "validation": validation,
                "recordings": [r.name for r in recs], "validate": [r.name for r in vals],
+               "compiled": params.maps.compiled,  # whether the interval maps ran as machine code
                "seconds": time.perf_counter() - t0, "provenance": provenance(time.perf_counter() - t0)}
     (d / "identified.toml").write_text(identified_toml(exp, values, hidden))
     return summary

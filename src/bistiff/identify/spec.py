@@ -10,6 +10,7 @@
     noise = {q = 1e-4, theta = 1e-4}        # per channel (rad, rad/s, Nm); else estimated from the residuals
     segment = 50                            # samples per shooting segment
     max_iter = 60
+    compiled = true                         # the interval maps as machine code (default: where a C compiler is)
     [identify.bag]                          # recordings that are ROS 2 bags: bistiff.identify.bag
 
 Names are the ``[robustness]`` table's words: ``mass``, ``inertia``, ``com`` (per link), ``stiffness``,
@@ -32,7 +33,7 @@ from bistiff.params import ActuatorKind
 
 __all__ = ["IdentifySpec", "KEYS", "identify_spec", "DEFAULT_BOUNDS", "LATER"]
 
-KEYS = ("recordings", "validate", "free", "known", "bounds", "noise", "segment", "max_iter", "bag")
+KEYS = ("recordings", "validate", "free", "known", "bounds", "noise", "segment", "max_iter", "bag", "compiled")
 DEFAULT_BOUNDS = {"relative": (0.2, 5.0), "motor_lag": (5e-4, 0.1), "clutch_latency": (0.0, 0.05)}
 LATER = ("torque_max",)  # named by the contract; needs the friction clutches in the fit
 
@@ -59,6 +60,14 @@ class IdentifySpec:
     segment: int = 50
     max_iter: int = 60
     bag: BagMapping | None = None  # ``[identify.bag]``: how a ROS 2 bag's topics map to a recording's columns
+    compiled: bool | None = None  # the interval maps as machine code; None: where a C compiler is
+
+    @property
+    def compiles(self) -> bool:
+        """Whether the interval maps are to be compiled (``compiled``, else whether a C compiler is present)."""
+        from bistiff.nlp.compiled import has_compiler
+
+        return has_compiler() if self.compiled is None else self.compiled
 
     def read(self, path: Path, n: int) -> Recording:
         """One recording or held-out recording: a CSV/NPZ table, or a ROS 2 bag through ``bag``."""
@@ -156,6 +165,9 @@ def identify_spec(exp: Experiment) -> IdentifySpec:
     bag = ident.get("bag")
     if bag is not None and not isinstance(bag, dict):
         raise ConfigError(f"identify.bag = {fmt(bag)}: must be a table ([identify.bag])")
+    compiled = ident.get("compiled")
+    if compiled is not None and not isinstance(compiled, bool):
+        raise ConfigError(f"identify.compiled = {fmt(compiled)}: must be true or false")
     return IdentifySpec(recordings=recordings, validate=_paths(ident, "validate", base), free=tuple(free),
                         known=known, bounds=bounds, noise=noise, bag=None if bag is None else bag_mapping(bag, n),
-                        **ints)
+                        compiled=compiled, **ints)
