@@ -160,19 +160,18 @@ def run_loop(ctrl: Controller, *, period: float = 0.005, rate: float = 1000.0):
     times = np.append(np.arange(0.0, t_f - 0.5 * dt, dt), t_f)
     system = ctrl.problem.system
     ctrl.reset()
-    commanded: dict[str, float] = {"acts": 0.0}  # when the commanded stage's clutches act
-    stages = {"commanded": 0}  # the stage whose clutches are commanded
+    commanded, acts = 0, 0.0  # the stage whose clutches are commanded, and when they act
 
     def hook(t: float, x: np.ndarray, mode):
+        nonlocal commanded, acts
         k = int(round(t / dt))
         if k % every == 0:
             ctrl.prepare(t)
         cmd = ctrl.feedback(t, x)
-        stage = max(stages["commanded"], ctrl.stage)
-        if cmd.switch_at is not None and t >= cmd.switch_at - 1e-12 and stage == ctrl.stage:
-            stage, commanded["acts"] = ctrl.stage + 1, t + ctrl.latency
-        stages["commanded"] = stage
-        target = ctrl.modes[stage if t >= commanded["acts"] - 1e-12 else stage - 1]
+        commanded = max(commanded, ctrl.stage)
+        if cmd.switch_at is not None and t >= cmd.switch_at - 1e-12 and commanded == ctrl.stage:
+            commanded, acts = ctrl.stage + 1, t + ctrl.latency
+        target = ctrl.modes[commanded if t >= acts - 1e-12 else commanded - 1]
         return cmd.u, (target if target != mode else None)
 
     x0 = ctrl.problem.x0 if ctrl.problem.x0 is not None else system.rest_state()

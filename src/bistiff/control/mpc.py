@@ -31,6 +31,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from bistiff.actuators.base import System
 from bistiff.actuators.bsa import BsaSystem
 from bistiff.control.closed_loop import FINE, Loop, PendingSwitch, released_joint, started
 from bistiff.control.lqr import Reference
@@ -251,6 +252,13 @@ def _start(ctrl: MpcController, plan: OcpResult) -> tuple[Controls, np.ndarray]:
     return started(plan.without_motor_velocity(ctrl.system), ctrl.d, ctrl.breakpoints(), plan.controls())
 
 
+def _plant(model: System, loop: Loop) -> System:
+    """The plant an MPC run simulates: ``loop.plant``, else its model (without a lag state: the loop lags itself)."""
+    if loop.plant is not None:
+        return loop.plant
+    return model.with_motor_lag(0.0) if model.motor_lag > 0 else model
+
+
 def _finished(tr: Trajectory, ctrl: MpcController, switched_at: list[float]) -> Trajectory:
     """The run's trajectory with its switches, the steps (``MpcStep.as_dict``) and the estimate in ``meta``."""
     tr.meta["switched_at"] = switched_at
@@ -271,9 +279,7 @@ def run_mpc(replanner: Replanner, plan: OcpResult, ref: Reference, loop: Loop | 
     controls, x0 = _start(ctrl, plan)
     schedule = plan.schedule()
     first = None if schedule is None else Schedule((schedule.entries[0],))
-    plant = ctrl.system.with_motor_lag(0.0) if loop.plant is None and ctrl.system.motor_lag > 0 else \
-        ctrl.system if loop.plant is None else loop.plant  # a model's lag state: the plant loop lags by itself
-    tr = simulate(plant, x0, controls, first, samples_per_interval=loop.samples, feedback=ctrl)
+    tr = simulate(_plant(ctrl.system, loop), x0, controls, first, samples_per_interval=loop.samples, feedback=ctrl)
     return _finished(tr, ctrl, list(ctrl.switched_at))
 
 
@@ -290,7 +296,7 @@ def run_mpc_friction(replanner: Replanner, plan: OcpResult, ref: Reference, clut
     from bistiff.simulate.friction import simulate_friction
 
     loop = loop or Loop()
-    plant = replanner.problem.system if loop.plant is None else loop.plant
+    plant = _plant(replanner.problem.system, loop)
     if not isinstance(plant, BsaSystem):
         raise ConfigError("friction clutches need a BSA plant (a system with clutches)")
     model = FrictionModel(plant) if model is None else model

@@ -108,8 +108,8 @@ def _quat(rpy: tuple[float, float, float]) -> np.ndarray:
 
 
 def _el(parent: ET.Element, tag: str, **attrs: str) -> ET.Element:
-    """A child element (attributes in the order given; ``class_`` for ``class``)."""
-    return ET.SubElement(parent, tag, {k.rstrip("_"): v for k, v in attrs.items()})
+    """A child element, its attributes in the order given."""
+    return ET.SubElement(parent, tag, attrs)
 
 
 @dataclass(frozen=True)

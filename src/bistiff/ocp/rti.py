@@ -63,7 +63,6 @@ class Prepared:
     nu: np.ndarray  # (1,) the horizon row's new multiplier
     command: np.ndarray  # (nu,) its command
     fed: np.ndarray  # (1,) how many feedbacks were made of this preparation
-    dv_u0: np.ndarray  # (nu,) the view of dv on the first commands
 
     @property
     def M(self) -> np.ndarray:
@@ -227,11 +226,10 @@ class RealTimeIteration:
         G_x, r_sum = Q[:nv, nv + 1:].copy(), -float(w[:S].sum() - t_f)
         # the active set guessed: the bounds the linearisation point sits on (a plan's commands on their limits)
         qp = self.qp.prepare(Hc + C, g0, G_x, r_sum, lo, hi, lower=lo >= -GUESS_TOL, upper=hi <= GUESS_TOL)
-        dv = np.empty(nv)
         return Prepared(w=w, lam=lam, t_f=t_f, H=Hc + C, C=C, g0=g0, G_x=G_x, P=P, lo=lo, hi=hi, r_sum=r_sum,
                         blocks=blk, qp=qp, z0=w[self.y[:self.nz]].copy(), u0=wv[self.u0].copy(),
-                        dx0=np.empty(self.nz), dv=dv, nu=np.empty(1), command=np.empty(self.ms.nu),
-                        fed=np.zeros(1, dtype=np.int64), dv_u0=dv[self.u0])
+                        dx0=np.empty(self.nz), dv=np.empty(nv), nu=np.empty(1), command=np.empty(self.ms.nu),
+                        fed=np.zeros(1, dtype=np.int64))
 
     def condensed(self, P: np.ndarray, H_int: np.ndarray, H_end: np.ndarray) -> np.ndarray:
         """The QP's Hessian (ncol, ncol) in (delta v, its constant, delta x0): sum_k L_k^T H_k L_k.
@@ -269,5 +267,5 @@ class RealTimeIteration:
         prep.fed[0] += 1
         np.subtract(x_measured, prep.z0, out=prep.dx0)
         path, status = self.qp.solve_into(prep.qp, prep.dx0, prep.dv, prep.nu)
-        np.add(prep.u0, prep.dv_u0, out=prep.command)
+        np.add(prep.u0, prep.dv[self.u0], out=prep.command)  # a view: no array's memory allocated
         return Step(prep, self, status, path)
